@@ -1,0 +1,53 @@
+"""Typing for the compiled core (rust/bindings.rs)."""
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+def induced_velocity(
+    targets: npt.NDArray[np.float64],
+    sources: npt.NDArray[np.float64],
+    gamma: npt.NDArray[np.float64],
+    delta: float = 0.0,
+) -> npt.NDArray[np.float64]: ...
+def self_induced_velocity(
+    points: npt.NDArray[np.float64], gamma: npt.NDArray[np.float64], delta: float = 0.0
+) -> npt.NDArray[np.float64]: ...
+def thread_count() -> int: ...
+
+class AeroCore:
+    step: int
+    wake_size: int
+    def __init__(
+        self,
+        b: npt.NDArray[np.float64],
+        a: npt.NDArray[np.float64],
+        x_ref: npt.NDArray[np.float64],
+        y_ref: npt.NDArray[np.float64],
+        panels: int,
+        u_inf: float,
+        rho: float,
+        delta_plate: float,
+        delta_wake: float,
+        poses: npt.NDArray[np.float64],
+    ) -> None: ...
+    def evaluate(
+        self, poses: npt.NDArray[np.float64], tau: float
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def commit(self) -> None: ...
+    def convect(self, dt: float) -> None: ...
+    def bound_gamma(self) -> npt.NDArray[np.float64]: ...
+    def bound_circulation(self) -> npt.NDArray[np.float64]: ...
+    def wake_circulation(self) -> npt.NDArray[np.float64]: ...
+    def wake(
+        self,
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.uint32],
+        npt.NDArray[np.uint32],
+    ]: ...
+    def influence_matrix(self, poses: npt.NDArray[np.float64], tau: float) -> npt.NDArray[np.float64]: ...
+    def min_plate_distance(self, poses: npt.NDArray[np.float64]) -> tuple[float, int, int]: ...

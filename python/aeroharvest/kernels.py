@@ -1,0 +1,84 @@
+"""Public face of the point-vortex kernels (MODEL.md, "Kernels and regularisation").
+
+Circulation is positive clockwise: a unit vortex at r0 induces u = Δy/(2π(r² + δ²)),
+v = −Δx/(2π(r² + δ²)) at r, with Δ = r − r0. δ = 0 is the singular kernel; a coincident source adds
+nothing, so the self-term is 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _core
+
+
+def _points(name: str, a) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
+        raise ValueError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (n, 2), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr
+
+
+def _gamma(a, n: int, against: str) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
+        raise ValueError(f"gamma must be a real numeric array, got dtype {arr.dtype}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if arr.ndim != 1:
+        raise ValueError(f"gamma must be one-dimensional, got shape {arr.shape}")
+    if arr.shape[0] != n:
+        raise ValueError(f"gamma has length {arr.shape[0]} but {against} has {n} rows")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("gamma contains NaN or inf")
+    return arr
+
+
+def _delta(delta) -> float:
+    try:
+        d = float(delta)
+    except (TypeError, ValueError):
+        raise ValueError(f"delta must be a real number >= 0 (m), got {delta!r}") from None
+    if not np.isfinite(d) or d < 0.0:
+        raise ValueError(f"delta must be a finite number >= 0 (m), got {delta!r}")
+    return d
+
+
+def induced_velocity(targets, sources, gamma, delta: float = 0.0) -> np.ndarray:
+    """Velocity (m/s) induced at ``targets`` by point vortices.
+
+    Parameters
+    ----------
+    targets : (M, 2) array of positions (m).
+    sources : (N, 2) array of vortex positions (m).
+    gamma : (N,) circulations (m²/s, clockwise positive).
+    delta : Krasny core (m), >= 0; 0 is the singular kernel.
+
+    Returns
+    -------
+    (M, 2) array of (u, v) in m/s.
+    """
+    t = _points("targets", targets)
+    s = _points("sources", sources)
+    g = _gamma(gamma, s.shape[0], "sources")
+    d = _delta(delta)
+    if t.shape[0] == 0:
+        return np.zeros((0, 2))
+    return _core.induced_velocity(t, s, g, d)
+
+
+def self_induced_velocity(points, gamma, delta: float = 0.0) -> np.ndarray:
+    """Velocity (m/s) that a set of point vortices induces on itself, without the self-term.
+
+    Parameters are as for :func:`induced_velocity`; returns (N, 2).
+    """
+    p = _points("points", points)
+    g = _gamma(gamma, p.shape[0], "points")
+    d = _delta(delta)
+    if p.shape[0] == 0:
+        return np.zeros((0, 2))
+    return _core.self_induced_velocity(p, g, d)

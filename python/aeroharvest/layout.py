@@ -1,0 +1,161 @@
+"""Arrangements of harvesters: vertical stacks, tandem rows, staggered grids or any positions.
+
+A layout is a list of harvesters (which may differ) and the rest position of each reference point
+(x_ref, y_ref) in metres, with x downstream and y up.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .harvester import Harvester
+
+#: Smallest allowed gap between two plates at rest, as a fraction of the (smaller) chord. Below a tenth
+#: of a chord the plates' interaction is carried by a handful of vortex points (3 element lengths at
+#: N = 30), and the attached, inviscid flow the model assumes between them no longer holds.
+MIN_GAP_CHORDS = 0.1
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Harvesters and the rest positions (m) of their reference points."""
+
+    harvesters: tuple[Harvester, ...]
+    positions: np.ndarray = field(repr=False)
+
+    def __init__(self, harvesters: Sequence[Harvester] | Harvester, positions: np.ndarray | Sequence) -> None:
+        pos = np.asarray(positions, dtype=float)
+        if pos.ndim == 1 and pos.size == 2:
+            pos = pos.reshape(1, 2)
+        if pos.ndim != 2 or pos.shape[1] != 2 or pos.shape[0] == 0:
+            raise ValueError(f"positions must have shape (n, 2) with n >= 1, got {pos.shape}")
+        if not np.all(np.isfinite(pos)):
+            raise ValueError("positions must be finite")
+        hs = _harvesters(harvesters, pos.shape[0])
+        object.__setattr__(self, "harvesters", hs)
+        object.__setattr__(self, "positions", pos.copy())
+        self.positions.setflags(write=False)
+        _check_gaps(self)
+
+    @property
+    def n(self) -> int:
+        """Number of harvesters."""
+        return len(self.harvesters)
+
+    def __len__(self) -> int:
+        return self.n
+
+    def segments(self) -> np.ndarray:
+        """Leading- and trailing-edge positions at rest, shape (n, 2, 2) (m)."""
+        out = np.empty((self.n, 2, 2))
+        for i, (h, (x, y)) in enumerate(zip(self.harvesters, self.positions)):
+            out[i, 0] = (x + h.s_le, y)
+            out[i, 1] = (x + h.s_te, y)
+        return out
+
+    def to_dict(self) -> dict:
+        return {
+            "positions": self.positions.tolist(),
+            "harvesters": [h.to_dict() for h in self.harvesters],
+        }
+
+
+def _harvesters(h: Sequence[Harvester] | Harvester, n: int) -> tuple[Harvester, ...]:
+    if isinstance(h, Harvester):
+        return (h,) * n
+    hs = tuple(h)
+    if len(hs) != n:
+        raise ValueError(f"{len(hs)} harvesters given for {n} positions")
+    for i, x in enumerate(hs):
+        if not isinstance(x, Harvester):
+            raise TypeError(f"harvesters[{i}] must be a Harvester, got {type(x).__name__}")
+    return hs
+
+
+def _segment_distance(a0, a1, b0, b1) -> float:
+    def point_seg(p, s0, s1):
+        d = s1 - s0
+        t = np.clip(np.dot(p - s0, d) / max(np.dot(d, d), 1e-300), 0.0, 1.0)
+        return float(np.hypot(*(s0 + t * d - p)))
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    if orient(a0, a1, b0) * orient(a0, a1, b1) < 0 and orient(b0, b1, a0) * orient(b0, b1, a1) < 0:
+        return 0.0
+    return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
+
+
+def _check_gaps(layout: Layout) -> None:
+    seg = layout.segments()
+    for i in range(layout.n):
+        for j in range(i + 1, layout.n):
+            d = _segment_distance(seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1])
+            c = min(layout.harvesters[i].chord, layout.harvesters[j].chord)
+            if d < MIN_GAP_CHORDS * c:
+                what = "overlap or touch" if d <= 0.0 else f"are {d:.4g} m apart"
+                raise ValueError(
+                    f"harvesters {i} and {j} {what}: plates must be at least {MIN_GAP_CHORDS} chord "
+                    f"({MIN_GAP_CHORDS * c:.4g} m) apart at rest"
+                )
+
+
+def vertical(h: Harvester | Sequence[Harvester], n: int | None = None, spacing: float | None = None) -> Layout:
+    """``n`` harvesters stacked vertically, reference points ``spacing`` (m) apart, centred on y = 0.
+
+    Harvester 0 is on top. ``spacing`` is the paper's d (d/b = 1 means ``spacing = h.b``).
+    """
+    n = _count(h, n)
+    if spacing is None:
+        raise ValueError("spacing (m) is required for a vertical layout")
+    spacing = _positive("spacing", spacing)
+    y = ((n - 1) / 2.0 - np.arange(n)) * spacing
+    return Layout(h, np.column_stack([np.zeros(n), y]))
+
+
+def tandem(h: Harvester | Sequence[Harvester], n: int | None = None, gap: float | None = None) -> Layout:
+    """``n`` harvesters in a row along the stream, ``gap`` (m) from each trailing edge to the next leading edge."""
+    n = _count(h, n)
+    if gap is None:
+        raise ValueError("gap (m) is required for a tandem layout")
+    gap = _positive("gap", gap)
+    hs = _harvesters(h, n)
+    x = [0.0]
+    for i in range(1, n):
+        x.append(x[-1] + hs[i - 1].s_te + gap - hs[i].s_le)
+    return Layout(hs, np.column_stack([np.array(x), np.zeros(n)]))
+
+
+def staggered(
+    h: Harvester | Sequence[Harvester], n: int | None = None, spacing: float = 0.0, stagger: float = 0.0
+) -> Layout:
+    """A vertical stack whose harvester i is shifted ``i * stagger`` (m) downstream."""
+    base = vertical(h, n, spacing)
+    pos = base.positions.copy()
+    pos[:, 0] = np.arange(base.n) * float(stagger)
+    return Layout(base.harvesters, pos)
+
+
+def single(h: Harvester | None = None) -> Layout:
+    """One harvester at the origin."""
+    return Layout(h or Harvester.erturk2010(), np.zeros((1, 2)))
+
+
+def _count(h, n) -> int:
+    if n is None:
+        if isinstance(h, Harvester):
+            raise ValueError("n (number of harvesters) is required with a single Harvester")
+        n = len(h)
+    if int(n) != n or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n}")
+    return int(n)
+
+
+def _positive(name: str, x: float) -> float:
+    x = float(x)
+    if not np.isfinite(x) or x <= 0:
+        raise ValueError(f"{name} must be a finite number > 0 (m), got {x}")
+    return x

@@ -1,0 +1,410 @@
+//! One aerodynamic evaluation of K plates over a frozen wake: circulations from the no-penetration and
+//! Kelvin conditions, then unsteady-Bernoulli loads (MODEL.md, "Shedding", "Loads").
+//!
+//! The system keeps the committed state of the last time level t_n (bound circulations, trailing-edge
+//! positions, poses and the wake). `evaluate` solves a trial state at t_n + τ without changing it;
+//! `commit` makes the last evaluation the new time level and sheds its vortices into the wake.
+
+use crate::kernel;
+use crate::lattice::{self, Frame, Plate, Pose};
+use crate::wake::Wake;
+use nalgebra::{DMatrix, DVector};
+
+/// Physical and numerical settings of the flow.
+#[derive(Clone, Copy, Debug)]
+pub struct Flow {
+    /// Free-stream speed U∞ (m/s) along +x.
+    pub u_inf: f64,
+    /// Air density ρ (kg/m³).
+    pub rho: f64,
+    /// Core at points on the plates (m); 0 is the singular kernel (MODEL.md default).
+    pub delta_plate: f64,
+    /// Krasny core for velocities at wake vortices (m).
+    pub delta_wake: f64,
+}
+
+/// The outcome of one evaluation at t_n + τ.
+#[derive(Clone, Debug, Default)]
+pub struct Evaluation {
+    pub tau: f64,
+    pub poses: Vec<Pose>,
+    /// Bound circulations, plate after plate (m²/s).
+    pub gamma: Vec<f64>,
+    /// Circulation and position of the vortex each plate sheds.
+    pub shed_gamma: Vec<f64>,
+    pub shed_x: Vec<f64>,
+    pub shed_y: Vec<f64>,
+    /// Pressure jump of every element (Pa).
+    pub dp: Vec<f64>,
+    /// Lift (N/m, +y) and moment about the reference point (N m/m, nose-up) per plate.
+    pub lift: Vec<f64>,
+    pub moment: Vec<f64>,
+}
+
+/// Errors that the bindings turn into Python exceptions.
+#[derive(Debug)]
+pub enum AeroError {
+    Singular,
+    Shape(String),
+}
+
+pub struct AeroSystem {
+    pub plates: Vec<Plate>,
+    pub flow: Flow,
+    pub wake: Wake,
+    diag: Vec<Vec<f64>>,
+    offs: Vec<usize>,
+    /// Committed state at t_n.
+    pub step: u32,
+    pub gamma_prev: Vec<f64>,
+    pub poses_prev: Vec<Pose>,
+    te_prev: Vec<(f64, f64)>,
+    pub last: Option<Evaluation>,
+}
+
+impl AeroSystem {
+    /// A system at rest-state t = 0 with the plates at `poses`, no circulation and an empty wake.
+    pub fn new(plates: Vec<Plate>, flow: Flow, poses: Vec<Pose>) -> Result<Self, AeroError> {
+        if poses.len() != plates.len() {
+            return Err(AeroError::Shape(format!(
+                "{} poses for {} plates",
+                poses.len(),
+                plates.len()
+            )));
+        }
+        let diag = plates
+            .iter()
+            .map(|p| p.self_influence(flow.delta_plate))
+            .collect();
+        let mut offs = Vec::with_capacity(plates.len());
+        let mut acc = 0;
+        for p in &plates {
+            offs.push(acc);
+            acc += p.n;
+        }
+        let te_prev = plates
+            .iter()
+            .zip(&poses)
+            .map(|(p, q)| p.frame(q).point(p.s_te))
+            .collect();
+        Ok(AeroSystem {
+            diag,
+            offs,
+            gamma_prev: vec![0.0; acc],
+            poses_prev: poses,
+            te_prev,
+            step: 0,
+            wake: Wake::default(),
+            last: None,
+            plates,
+            flow,
+        })
+    }
+
+    pub fn n_bound(&self) -> usize {
+        self.gamma_prev.len()
+    }
+
+    pub fn frames(&self, poses: &[Pose]) -> Vec<Frame> {
+        self.plates
+            .iter()
+            .zip(poses)
+            .map(|(p, q)| p.frame(q))
+            .collect()
+    }
+
+    /// Bound vortex positions at the committed poses, with their circulations.
+    pub fn bound_vortices(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let frames = self.frames(&self.poses_prev);
+        let mut x = Vec::with_capacity(self.n_bound());
+        let mut y = Vec::with_capacity(self.n_bound());
+        for (p, f) in self.plates.iter().zip(&frames) {
+            for &s in &p.s_vp {
+                let (a, b) = f.point(s);
+                x.push(a);
+                y.push(b);
+            }
+        }
+        (x, y, self.gamma_prev.clone())
+    }
+
+    /// Where each plate sheds its vortex at t_n + τ: 25 % of the way from the new trailing edge to
+    /// the fluid that left the old trailing edge, r_TE(t_n) + U∞ τ x̂.
+    fn shed_positions(&self, frames: &[Frame], tau: f64) -> Vec<(f64, f64)> {
+        self.plates
+            .iter()
+            .zip(frames)
+            .zip(&self.te_prev)
+            .map(|((p, f), &(xo, yo))| {
+                let (xt, yt) = f.point(p.s_te);
+                (
+                    xt + 0.25 * (xo + self.flow.u_inf * tau - xt),
+                    yt + 0.25 * (yo - yt),
+                )
+            })
+            .collect()
+    }
+
+    /// The influence matrix at `poses` and time offset τ (for tests and the NumPy oracle).
+    pub fn influence_matrix(&self, poses: &[Pose], tau: f64) -> (usize, Vec<f64>) {
+        let frames = self.frames(poses);
+        let shed = self.shed_positions(&frames, tau);
+        lattice::assemble(
+            &self.plates,
+            &frames,
+            &self.diag,
+            &shed,
+            self.flow.delta_plate,
+        )
+    }
+
+    /// Solve the circulations and loads at t_n + τ for trial `poses`, over the frozen wake.
+    pub fn evaluate(&mut self, poses: &[Pose], tau: f64) -> Result<&Evaluation, AeroError> {
+        let kp = self.plates.len();
+        if poses.len() != kp {
+            return Err(AeroError::Shape(format!(
+                "{} poses for {} plates",
+                poses.len(),
+                kp
+            )));
+        }
+        let nb = self.n_bound();
+        let frames = self.frames(poses);
+        let shed = self.shed_positions(&frames, tau);
+
+        // Control points, then vortex points, of every plate: one kernel call for the wake's velocity.
+        let mut tx = Vec::with_capacity(2 * nb);
+        let mut ty = Vec::with_capacity(2 * nb);
+        for (p, f) in self.plates.iter().zip(&frames) {
+            for &s in &p.s_cp {
+                let (a, b) = f.point(s);
+                tx.push(a);
+                ty.push(b);
+            }
+        }
+        for (p, f) in self.plates.iter().zip(&frames) {
+            for &s in &p.s_vp {
+                let (a, b) = f.point(s);
+                tx.push(a);
+                ty.push(b);
+            }
+        }
+        let mut uw = vec![0.0; 2 * nb];
+        let mut vw = vec![0.0; 2 * nb];
+        if !self.wake.is_empty() {
+            kernel::induced_velocity(
+                &tx,
+                &ty,
+                &self.wake.x,
+                &self.wake.y,
+                &self.wake.gamma,
+                self.flow.delta_plate,
+                &mut uw,
+                &mut vw,
+            );
+        }
+
+        // No-penetration at every CP, Kelvin per plate.
+        let (size, a) = lattice::assemble(
+            &self.plates,
+            &frames,
+            &self.diag,
+            &shed,
+            self.flow.delta_plate,
+        );
+        let mut rhs = DVector::<f64>::zeros(size);
+        for (p, (plate, f)) in self.plates.iter().zip(&frames).enumerate() {
+            for j in 0..plate.n {
+                let i = self.offs[p] + j;
+                let (vpx, vpy) = f.velocity(plate.s_cp[j]);
+                let ux = self.flow.u_inf + uw[i] - vpx;
+                let uy = vw[i] - vpy;
+                rhs[i] = -(ux * f.nx + uy * f.ny);
+            }
+            rhs[nb + p] = self.gamma_prev[self.offs[p]..self.offs[p] + plate.n]
+                .iter()
+                .sum();
+        }
+        let amat = DMatrix::from_row_slice(size, size, &a);
+        let sol = amat.lu().solve(&rhs).ok_or(AeroError::Singular)?;
+        let gamma: Vec<f64> = sol.as_slice()[..nb].to_vec();
+        let shed_gamma: Vec<f64> = sol.as_slice()[nb..].to_vec();
+
+        // Loads. V_m at VP_k: free stream + wake + other plates' bound vortices + all shed vortices.
+        // The plate's own other vortices induce a velocity normal to the plate (they are collinear with
+        // VP_k), so they add nothing to V_m·t̂ and are left out.
+        let d2 = self.flow.delta_plate * self.flow.delta_plate;
+        let mut dp = vec![0.0; nb];
+        let mut lift = vec![0.0; kp];
+        let mut moment = vec![0.0; kp];
+        let mut bx = Vec::with_capacity(nb);
+        let mut by = Vec::with_capacity(nb);
+        for k in 0..nb {
+            bx.push(tx[nb + k]);
+            by.push(ty[nb + k]);
+        }
+        let sx: Vec<f64> = shed.iter().map(|s| s.0).collect();
+        let sy: Vec<f64> = shed.iter().map(|s| s.1).collect();
+        for (p, (plate, f)) in self.plates.iter().zip(&frames).enumerate() {
+            let o = self.offs[p];
+            let mut phi = 0.0;
+            let mut phi_prev = 0.0;
+            for k in 0..plate.n {
+                let i = o + k;
+                let (x, y) = (bx[i], by[i]);
+                let mut um = self.flow.u_inf + uw[nb + i];
+                let mut vm = vw[nb + i];
+                for (q, other) in self.plates.iter().enumerate() {
+                    if q != p {
+                        let oq = self.offs[q];
+                        let (du, dv) = kernel::velocity_at(
+                            x,
+                            y,
+                            &bx[oq..oq + other.n],
+                            &by[oq..oq + other.n],
+                            &gamma[oq..oq + other.n],
+                            d2,
+                        );
+                        um += du;
+                        vm += dv;
+                    }
+                }
+                let (du, dv) = kernel::velocity_at(x, y, &sx, &sy, &shed_gamma, d2);
+                um += du;
+                vm += dv;
+                let (vpx, vpy) = f.velocity(plate.s_vp[k]);
+                let tang = (um - vpx) * f.tx + (vm - vpy) * f.ty;
+                phi += gamma[i];
+                phi_prev += self.gamma_prev[i];
+                let dpk = self.flow.rho * (tang * gamma[i] / plate.dx + (phi - phi_prev) / tau);
+                dp[i] = dpk;
+                lift[p] += dpk * plate.dx * f.ny;
+                moment[p] -= plate.s_vp[k] * dpk * plate.dx;
+            }
+        }
+        self.last = Some(Evaluation {
+            tau,
+            poses: poses.to_vec(),
+            gamma,
+            shed_gamma,
+            shed_x: sx,
+            shed_y: sy,
+            dp,
+            lift,
+            moment,
+        });
+        Ok(self.last.as_ref().unwrap())
+    }
+
+    /// Make the last evaluation the new time level: shed its vortices and keep its circulations,
+    /// poses and trailing edges.
+    pub fn commit(&mut self) -> Result<(), AeroError> {
+        let ev = self
+            .last
+            .take()
+            .ok_or_else(|| AeroError::Shape("commit before any evaluate".into()))?;
+        self.step += 1;
+        for p in 0..self.plates.len() {
+            self.wake.push(
+                ev.shed_x[p],
+                ev.shed_y[p],
+                ev.shed_gamma[p],
+                p as u32,
+                self.step,
+            );
+        }
+        let frames = self.frames(&ev.poses);
+        self.te_prev = self
+            .plates
+            .iter()
+            .zip(&frames)
+            .map(|(p, f)| f.point(p.s_te))
+            .collect();
+        self.gamma_prev = ev.gamma;
+        self.poses_prev = ev.poses;
+        Ok(())
+    }
+
+    /// Convect the wake over `dt` with the velocity at t_n (free stream, wake, committed bound
+    /// vortices; Krasny core δ_wake), then it stays frozen for the step.
+    pub fn convect(&mut self, dt: f64) {
+        if self.wake.is_empty() {
+            return;
+        }
+        let (bx, by, bg) = self.bound_vortices();
+        self.wake
+            .convect(dt, self.flow.u_inf, &bx, &by, &bg, self.flow.delta_wake);
+    }
+
+    /// Bound circulation of each plate at t_n.
+    pub fn bound_circulation(&self) -> Vec<f64> {
+        self.plates
+            .iter()
+            .enumerate()
+            .map(|(p, pl)| {
+                self.gamma_prev[self.offs[p]..self.offs[p] + pl.n]
+                    .iter()
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// Smallest distance between any two plates at `poses`, with the pair.
+    pub fn min_plate_distance(&self, poses: &[Pose]) -> (f64, usize, usize) {
+        let frames = self.frames(poses);
+        let seg: Vec<_> = self
+            .plates
+            .iter()
+            .zip(&frames)
+            .map(|(p, f)| (f.point(p.s_le), f.point(p.s_te)))
+            .collect();
+        let mut best = (f64::INFINITY, 0, 0);
+        for i in 0..seg.len() {
+            for j in i + 1..seg.len() {
+                let d = lattice::segment_distance(seg[i].0, seg[i].1, seg[j].0, seg[j].1);
+                if d < best.0 {
+                    best = (d, i, j);
+                }
+            }
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_plate(n: usize, alpha: f64) -> AeroSystem {
+        let plate = Plate::new(0.5, -0.5, n, 0.0, 0.0);
+        let flow = Flow {
+            u_inf: 1.0,
+            rho: 1.0,
+            delta_plate: 0.0,
+            delta_wake: 0.0,
+        };
+        AeroSystem::new(
+            vec![plate],
+            flow,
+            vec![Pose {
+                theta: alpha,
+                ..Default::default()
+            }],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn kelvin_holds_each_step() {
+        let mut s = one_plate(10, 0.05);
+        let dt = s.plates[0].dx;
+        for _ in 0..20 {
+            s.convect(dt);
+            let poses = s.poses_prev.clone();
+            s.evaluate(&poses, dt).unwrap();
+            s.commit().unwrap();
+            let total = s.bound_circulation()[0] + s.wake.circulation_of(0);
+            assert!(total.abs() < 1e-13, "total circulation {total}");
+        }
+    }
+}

@@ -1,0 +1,372 @@
+//! pyo3 wrappers only: numpy in and out, shapes and finiteness checked, the GIL released around every
+//! kernel, and Rust errors (or, defensively, panics) turned into Python exceptions.
+
+use crate::aero::{AeroError, AeroSystem, Flow};
+use crate::kernel;
+use crate::lattice::{Plate, Pose};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// Run `f` without the GIL; a panic becomes RuntimeError instead of crossing into Python.
+fn detached<T: Send, F: FnOnce() -> T + Send>(py: Python<'_>, f: F) -> PyResult<T> {
+    py.detach(|| catch_unwind(AssertUnwindSafe(f)))
+        .map_err(|_| {
+            PyRuntimeError::new_err("internal error in the aeroharvest core (please report)")
+        })
+}
+
+fn all_finite(name: &str, xs: &[f64]) -> PyResult<()> {
+    if let Some(i) = xs.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "{name}: entry {i} is not finite ({})",
+            xs[i]
+        )));
+    }
+    Ok(())
+}
+
+fn finite_scalar(name: &str, x: f64) -> PyResult<()> {
+    if !x.is_finite() {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be finite, got {x}"
+        )));
+    }
+    Ok(())
+}
+
+fn nonneg(name: &str, x: f64) -> PyResult<()> {
+    finite_scalar(name, x)?;
+    if x < 0.0 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must be >= 0, got {x}"
+        )));
+    }
+    Ok(())
+}
+
+/// An (n, cols) array as `cols` contiguous columns, checked for shape and finiteness.
+fn columns(name: &str, a: &PyReadonlyArray2<'_, f64>, cols: usize) -> PyResult<Vec<Vec<f64>>> {
+    let v = a.as_array();
+    if v.ncols() != cols {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, {cols}), got ({}, {})",
+            v.nrows(),
+            v.ncols()
+        )));
+    }
+    let out: Vec<Vec<f64>> = (0..cols).map(|c| v.column(c).to_vec()).collect();
+    for (c, col) in out.iter().enumerate() {
+        all_finite(&format!("{name}[:, {c}]"), col)?;
+    }
+    Ok(out)
+}
+
+fn vector(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
+    let v = a.as_array().to_vec();
+    all_finite(name, &v)?;
+    Ok(v)
+}
+
+fn interleave<'py>(
+    py: Python<'py>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let n = u.len();
+    let mut out = Vec::with_capacity(2 * n);
+    for i in 0..n {
+        out.push(u[i]);
+        out.push(v[i]);
+    }
+    out.into_pyarray(py).reshape([n, 2])
+}
+
+/// Velocity (M, 2) induced at `targets` (M, 2) by point vortices at `sources` (N, 2) of circulation
+/// `gamma` (N,), clockwise positive, with Krasny core `delta` (m).
+#[pyfunction]
+#[pyo3(signature = (targets, sources, gamma, delta=0.0))]
+fn induced_velocity<'py>(
+    py: Python<'py>,
+    targets: PyReadonlyArray2<'py, f64>,
+    sources: PyReadonlyArray2<'py, f64>,
+    gamma: PyReadonlyArray1<'py, f64>,
+    delta: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    nonneg("delta", delta)?;
+    let t = columns("targets", &targets, 2)?;
+    let s = columns("sources", &sources, 2)?;
+    let g = vector("gamma", &gamma)?;
+    if g.len() != s[0].len() {
+        return Err(PyValueError::new_err(format!(
+            "gamma has length {} but sources has {} rows",
+            g.len(),
+            s[0].len()
+        )));
+    }
+    let m = t[0].len();
+    let (u, v) = detached(py, || {
+        let (mut u, mut v) = (vec![0.0; m], vec![0.0; m]);
+        kernel::induced_velocity(&t[0], &t[1], &s[0], &s[1], &g, delta, &mut u, &mut v);
+        (u, v)
+    })?;
+    interleave(py, u, v)
+}
+
+/// Self-induced velocity (N, 2) of point vortices at `points` (N, 2), without the self-term.
+#[pyfunction]
+#[pyo3(signature = (points, gamma, delta=0.0))]
+fn self_induced_velocity<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+    gamma: PyReadonlyArray1<'py, f64>,
+    delta: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    nonneg("delta", delta)?;
+    let p = columns("points", &points, 2)?;
+    let g = vector("gamma", &gamma)?;
+    if g.len() != p[0].len() {
+        return Err(PyValueError::new_err(format!(
+            "gamma has length {} but points has {} rows",
+            g.len(),
+            p[0].len()
+        )));
+    }
+    let n = g.len();
+    let (u, v) = detached(py, || {
+        let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+        kernel::self_induced_velocity(&p[0], &p[1], &g, delta, &mut u, &mut v);
+        (u, v)
+    })?;
+    interleave(py, u, v)
+}
+
+fn aero_err(e: AeroError) -> PyErr {
+    match e {
+        AeroError::Singular => {
+            PyRuntimeError::new_err("the influence matrix is singular (plates coincide?)")
+        }
+        AeroError::Shape(s) => PyValueError::new_err(s),
+    }
+}
+
+fn poses_from(name: &str, a: &PyReadonlyArray2<'_, f64>, k: usize) -> PyResult<Vec<Pose>> {
+    let c = columns(name, a, 4)?;
+    if c[0].len() != k {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have {k} rows (one per plate), got {}",
+            c[0].len()
+        )));
+    }
+    Ok((0..k)
+        .map(|i| Pose {
+            h: c[0][i],
+            theta: c[1][i],
+            hdot: c[2][i],
+            thetadot: c[3][i],
+        })
+        .collect())
+}
+
+/// The aerodynamic state of K plates and their wakes, kept in Rust between steps.
+///
+/// Poses are arrays (K, 4) of [h (m, down), θ (rad, nose-up), ḣ (m/s), θ̇ (rad/s)].
+#[pyclass(module = "aeroharvest._core")]
+struct AeroCore {
+    sys: AeroSystem,
+}
+
+#[pymethods]
+impl AeroCore {
+    /// `b`, `a`, `x_ref`, `y_ref` are per plate (semichord in m, reference-point parameter a, rest
+    /// position of the reference point in m); `panels` elements per plate.
+    #[new]
+    #[pyo3(signature = (b, a, x_ref, y_ref, panels, u_inf, rho, delta_plate, delta_wake, poses))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        b: PyReadonlyArray1<'_, f64>,
+        a: PyReadonlyArray1<'_, f64>,
+        x_ref: PyReadonlyArray1<'_, f64>,
+        y_ref: PyReadonlyArray1<'_, f64>,
+        panels: usize,
+        u_inf: f64,
+        rho: f64,
+        delta_plate: f64,
+        delta_wake: f64,
+        poses: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<Self> {
+        let (b, a, xr, yr) = (
+            vector("b", &b)?,
+            vector("a", &a)?,
+            vector("x_ref", &x_ref)?,
+            vector("y_ref", &y_ref)?,
+        );
+        let k = b.len();
+        if k == 0 || a.len() != k || xr.len() != k || yr.len() != k {
+            return Err(PyValueError::new_err(
+                "b, a, x_ref and y_ref must have one entry per plate (at least one)",
+            ));
+        }
+        if panels == 0 {
+            return Err(PyValueError::new_err("panels must be >= 1"));
+        }
+        if let Some(i) = b.iter().position(|&x| x <= 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "b[{i}] must be > 0, got {}",
+                b[i]
+            )));
+        }
+        finite_scalar("u_inf", u_inf)?;
+        if u_inf <= 0.0 {
+            return Err(PyValueError::new_err(format!(
+                "u_inf must be > 0, got {u_inf}"
+            )));
+        }
+        finite_scalar("rho", rho)?;
+        if rho <= 0.0 {
+            return Err(PyValueError::new_err(format!("rho must be > 0, got {rho}")));
+        }
+        nonneg("delta_plate", delta_plate)?;
+        nonneg("delta_wake", delta_wake)?;
+        let poses = poses_from("poses", &poses, k)?;
+        let plates = (0..k)
+            .map(|i| Plate::new(b[i], a[i], panels, xr[i], yr[i]))
+            .collect();
+        let flow = Flow {
+            u_inf,
+            rho,
+            delta_plate,
+            delta_wake,
+        };
+        Ok(AeroCore {
+            sys: AeroSystem::new(plates, flow, poses).map_err(aero_err)?,
+        })
+    }
+
+    /// Solve circulations and loads at t_n + `tau` for trial `poses`; returns (lift, moment), each (K,),
+    /// in N/m and N m/m. The committed state is not changed.
+    fn evaluate<'py>(
+        &mut self,
+        py: Python<'py>,
+        poses: PyReadonlyArray2<'py, f64>,
+        tau: f64,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+        finite_scalar("tau", tau)?;
+        if tau <= 0.0 {
+            return Err(PyValueError::new_err(format!("tau must be > 0, got {tau}")));
+        }
+        let poses = poses_from("poses", &poses, self.sys.plates.len())?;
+        let sys = &mut self.sys;
+        let (l, m) = detached(py, || {
+            sys.evaluate(&poses, tau)
+                .map(|e| (e.lift.clone(), e.moment.clone()))
+        })?
+        .map_err(aero_err)?;
+        Ok((l.into_pyarray(py), m.into_pyarray(py)))
+    }
+
+    /// Make the last evaluation the new time level and shed its vortices.
+    fn commit(&mut self) -> PyResult<()> {
+        self.sys.commit().map_err(aero_err)
+    }
+
+    /// Convect the wake over `dt` (s) with the velocities at t_n (explicit Euler).
+    fn convect(&mut self, py: Python<'_>, dt: f64) -> PyResult<()> {
+        finite_scalar("dt", dt)?;
+        if dt <= 0.0 {
+            return Err(PyValueError::new_err(format!("dt must be > 0, got {dt}")));
+        }
+        let sys = &mut self.sys;
+        detached(py, || sys.convect(dt))
+    }
+
+    /// Number of committed time levels.
+    #[getter]
+    fn step(&self) -> u32 {
+        self.sys.step
+    }
+
+    #[getter]
+    fn wake_size(&self) -> usize {
+        self.sys.wake.len()
+    }
+
+    /// Bound circulations at t_n, plate after plate (m²/s).
+    fn bound_gamma<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sys.gamma_prev.clone().into_pyarray(py)
+    }
+
+    /// Total bound circulation of each plate at t_n (m²/s).
+    fn bound_circulation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sys.bound_circulation().into_pyarray(py)
+    }
+
+    /// Total circulation of each plate's wake (m²/s).
+    fn wake_circulation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        (0..self.sys.plates.len())
+            .map(|p| self.sys.wake.circulation_of(p as u32))
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
+    }
+
+    /// The wake as (x, y, gamma, plate, step) arrays (a copy).
+    #[allow(clippy::type_complexity)]
+    fn wake<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<u32>>,
+        Bound<'py, PyArray1<u32>>,
+    ) {
+        let w = &self.sys.wake;
+        (
+            w.x.clone().into_pyarray(py),
+            w.y.clone().into_pyarray(py),
+            w.gamma.clone().into_pyarray(py),
+            w.plate.clone().into_pyarray(py),
+            w.step.clone().into_pyarray(py),
+        )
+    }
+
+    /// Influence matrix (S, S), S = K(N+1), at trial `poses` and time offset `tau` (for checks).
+    fn influence_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        poses: PyReadonlyArray2<'py, f64>,
+        tau: f64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        finite_scalar("tau", tau)?;
+        let poses = poses_from("poses", &poses, self.sys.plates.len())?;
+        let (size, a) = self.sys.influence_matrix(&poses, tau);
+        a.into_pyarray(py).reshape([size, size])
+    }
+
+    /// Smallest distance (m) between two plates at `poses`, and the pair (i, j).
+    fn min_plate_distance(
+        &self,
+        poses: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<(f64, usize, usize)> {
+        let poses = poses_from("poses", &poses, self.sys.plates.len())?;
+        Ok(self.sys.min_plate_distance(&poses))
+    }
+}
+
+/// Number of threads rayon uses (RAYON_NUM_THREADS, else the core count).
+#[pyfunction]
+fn thread_count() -> usize {
+    rayon::current_num_threads()
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(induced_velocity, m)?)?;
+    m.add_function(wrap_pyfunction!(self_induced_velocity, m)?)?;
+    m.add_function(wrap_pyfunction!(thread_count, m)?)?;
+    m.add_class::<AeroCore>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,121 @@
+//! The wake store: free point vortices shed from the trailing edges, and their convection.
+//!
+//! Structure of arrays so that the kernels read contiguous slices. Each vortex remembers the plate that
+//! shed it and the step at which it was shed (for plots, per-plate Kelvin checks and restarts).
+
+use crate::kernel;
+
+/// Free vortices of all plates' wakes.
+#[derive(Clone, Debug, Default)]
+pub struct Wake {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// Circulation (m²/s, clockwise positive).
+    pub gamma: Vec<f64>,
+    /// Index of the plate that shed the vortex.
+    pub plate: Vec<u32>,
+    /// Step at which it was shed (1 = the starting vortex).
+    pub step: Vec<u32>,
+    /// Scratch velocities, kept to avoid reallocating every step.
+    u: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl Wake {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    pub fn push(&mut self, x: f64, y: f64, gamma: f64, plate: u32, step: u32) {
+        self.x.push(x);
+        self.y.push(y);
+        self.gamma.push(gamma);
+        self.plate.push(plate);
+        self.step.push(step);
+    }
+
+    /// Total circulation shed by `plate`, summed in shedding order.
+    pub fn circulation_of(&self, plate: u32) -> f64 {
+        self.gamma
+            .iter()
+            .zip(&self.plate)
+            .filter(|(_, &p)| p == plate)
+            .map(|(g, _)| *g)
+            .sum()
+    }
+
+    /// Velocity at every wake vortex: free stream + wake self-induction + the bound vortices
+    /// (bx, by, bg), all with Krasny core `delta`. Returns (u, v) borrowed from the scratch buffers.
+    pub fn velocities(
+        &mut self,
+        u_inf: f64,
+        bx: &[f64],
+        by: &[f64],
+        bg: &[f64],
+        delta: f64,
+    ) -> (&[f64], &[f64]) {
+        let m = self.len();
+        self.u.resize(m, 0.0);
+        self.v.resize(m, 0.0);
+        kernel::self_induced_velocity(
+            &self.x,
+            &self.y,
+            &self.gamma,
+            delta,
+            &mut self.u,
+            &mut self.v,
+        );
+        if !bx.is_empty() {
+            let mut ub = vec![0.0; m];
+            let mut vb = vec![0.0; m];
+            kernel::induced_velocity(&self.x, &self.y, bx, by, bg, delta, &mut ub, &mut vb);
+            for i in 0..m {
+                self.u[i] += ub[i];
+                self.v[i] += vb[i];
+            }
+        }
+        for ui in self.u.iter_mut() {
+            *ui += u_inf;
+        }
+        (&self.u, &self.v)
+    }
+
+    /// Explicit-Euler convection over `dt` (MODEL.md, eq. 16): every velocity is computed at the old
+    /// positions before any vortex moves.
+    pub fn convect(&mut self, dt: f64, u_inf: f64, bx: &[f64], by: &[f64], bg: &[f64], delta: f64) {
+        self.velocities(u_inf, bx, by, bg, delta);
+        for i in 0..self.len() {
+            self.x[i] += self.u[i] * dt;
+            self.y[i] += self.v[i] * dt;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lone_vortex_drifts_with_free_stream() {
+        let mut w = Wake::default();
+        w.push(1.0, 2.0, 3.0, 0, 1);
+        w.convect(0.1, 5.0, &[], &[], &[], 0.01);
+        assert!((w.x[0] - 1.5).abs() < 1e-15 && (w.y[0] - 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn opposite_pair_translates_together() {
+        // Γ at (0, 0.5) and −Γ at (0, −0.5), clockwise positive: the pair moves along −x at Γ/(2π d).
+        let mut w = Wake::default();
+        w.push(0.0, 0.5, 1.0, 0, 1);
+        w.push(0.0, -0.5, -1.0, 0, 1);
+        let (u, v) = w.velocities(0.0, &[], &[], &[], 0.0);
+        let expect = -1.0 * kernel::INV_TWO_PI;
+        assert!((u[0] - expect).abs() < 1e-15 && (u[1] - expect).abs() < 1e-15);
+        assert!(v[0].abs() < 1e-15 && v[1].abs() < 1e-15);
+    }
+}
