@@ -1,0 +1,554 @@
+"""TOML case files: one simulation described completely, validated before anything runs.
+
+A case is a TOML file (read with :mod:`tomllib`) with these tables; every key is optional and takes the
+default shown. Any other key, a value of the wrong type or a value out of range raises
+:class:`CaseError`, whose message names the file, the dotted key (``layout.spacing``) and what is allowed.
+
+.. code-block:: toml
+
+    name = "paper-default"        # free text
+    [flow]
+    speed = 8.7                   # free-stream speed U∞ (m/s), > 0
+    rho = 1.225                   # air density (kg/m^3), > 0
+    [numerics]
+    panels = 30                   # elements per plate N, 1 ... 1000
+    steps = 13700                 # time steps, 1 ... 10^8
+    dt = "auto"                   # "auto" (Δt = Δx/U∞) or seconds > 0
+    delta = "auto"                # Krasny core δ at wake vortices: "auto" (= Δx) or metres >= 0
+    tol = 1e-10                   # relative tolerance of the coupling iteration, (0, 1)
+    max_iterations = 20           # coupling iterations per step, 1 ... 1000
+    wake_solver = "auto"          # "auto" | "direct" | "fmm"
+    wake_tol = 1e-10              # relative accuracy of the fast wake summation, (0, 1)
+    [layout]
+    kind = "vertical"             # "vertical" | "tandem" | "staggered" | "single" | "positions"
+    n = 2                         # number of harvesters, 1 ... 100 (positions: len(positions))
+    spacing = 0.125               # vertical distance d between reference points (m), > 0 ...
+    spacing_b = 1.0               # ... or the same in semichords, d/b (give one of the two)
+    gap = 0.125                   # tandem: trailing edge to next leading edge (m), > 0; or gap_b
+    stagger = 0.0                 # staggered: downstream shift per harvester (m); or stagger_b
+    positions = [[0.0, 0.0]]      # positions: rest positions (x, y) of the reference points (m)
+    [harvester]                   # overrides of Harvester.erturk2010() for every harvester
+    R = 100e3                     #   (keys are the Harvester fields: m, m_f, I_p, b, a, ..., R)
+    [[harvesters]]                # optional: one table per harvester, overriding [harvester]
+    [initial]                     # initial state, a number (all harvesters) or a list of n numbers
+    h = [0.02, -0.02]             #   plunge (m, down);  theta (rad), V (V), hdot (m/s), thetadot (rad/s)
+    antiphase = false             #   negate the initial state of every odd harvester
+    [output]
+    path = "result.nc"            # where `aeroharvest run` writes the Result (relative to the case file)
+    plot = true                   # also write a PNG of time histories and the final wake
+    snapshots = [470, 3390]       # steps at which the wake is kept, 0 ... steps
+
+``spacing_b``, ``gap_b`` and ``stagger_b`` are in semichords of harvester 0. Lengths in semichords and in
+metres are alternatives: give one of each pair. :meth:`Case.with_overrides` (used by sweeps) replaces
+the other member of a pair when it sets one.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .harvester import UNITS as HARVESTER_UNITS
+from .harvester import Harvester
+from .layout import Layout, single, staggered, tandem, vertical
+
+__all__ = ["Case", "CaseError", "load_case", "SCHEMA"]
+
+
+class CaseError(ValueError):
+    """A case file or case dictionary that cannot be run; the message names the source and the key."""
+
+    def __init__(self, source: str, key: str | None, message: str) -> None:
+        self.source, self.key = source, key
+        where = f"{source}: {key}" if key else source
+        super().__init__(f"{where}: {message}")
+
+
+# --- schema ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One scalar key: its type, its allowed range and its default."""
+
+    kind: str  # "float" | "int" | "str" | "bool" | "choice" | "auto_float" | "float_list" | "int_list" | "points"
+    default: Any = None
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+    units: str = ""
+
+    def describe(self) -> str:
+        """The allowed values, for error messages."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "str":
+            return "a string"
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "points":
+            return "a list of [x, y] pairs of finite numbers (m)"
+        rng = self._range()
+        base = {
+            "float": "a number",
+            "int": "an integer",
+            "auto_float": '"auto" or a number',
+            "float_list": "a number or a list of one number per harvester",
+            "int_list": "a list of integers",
+        }[self.kind]
+        return base + (f" in {rng}" if rng else "") + (f" ({self.units})" if self.units else "")
+
+    def _range(self) -> str:
+        if self.lo is None and self.hi is None:
+            return ""
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        left = "(" if self.lo_open or self.lo is None else "["
+        right = ")" if self.hi_open or self.hi is None else "]"
+        return f"{left}{lo}, {hi}{right}"
+
+    def in_range(self, x: float) -> bool:
+        if not math.isfinite(x):
+            return False
+        if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+            return False
+        if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
+            return False
+        return True
+
+
+def _pos(default, units, **kw) -> Spec:
+    return Spec("float", default, lo=0.0, lo_open=True, units=units, **kw)
+
+
+_HARVESTER_SPECS = {f.name: Spec("float", None, units=HARVESTER_UNITS[f.name]) for f in dataclasses.fields(Harvester)}
+
+#: Every section and key of a case, with its type, range and default (None: absent unless given).
+SCHEMA: dict[str, dict[str, Spec]] = {
+    "flow": {"speed": _pos(8.7, "m/s"), "rho": _pos(1.225, "kg/m^3")},
+    "numerics": {
+        "panels": Spec("int", 30, lo=1, hi=1000),
+        "steps": Spec("int", 13700, lo=1, hi=100_000_000),
+        "dt": Spec("auto_float", "auto", lo=0.0, lo_open=True, units="s"),
+        "delta": Spec("auto_float", "auto", lo=0.0, units="m"),
+        "tol": Spec("float", 1e-10, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+        "max_iterations": Spec("int", 20, lo=1, hi=1000),
+        "wake_solver": Spec("choice", "auto", choices=("auto", "direct", "fmm")),
+        "wake_tol": Spec("float", 1e-10, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    },
+    "layout": {
+        "kind": Spec("choice", "vertical", choices=("vertical", "tandem", "staggered", "single", "positions")),
+        "n": Spec("int", None, lo=1, hi=100),
+        "spacing": _pos(None, "m"),
+        "spacing_b": _pos(None, "semichords"),
+        "gap": _pos(None, "m"),
+        "gap_b": _pos(None, "semichords"),
+        "stagger": Spec("float", None, units="m"),
+        "stagger_b": Spec("float", None, units="semichords"),
+        "positions": Spec("points", None),
+    },
+    "harvester": _HARVESTER_SPECS,
+    "initial": {
+        "h": Spec("float_list", 0.0, lo=-1.0, hi=1.0, units="m"),
+        "theta": Spec("float_list", 0.0, lo=-math.pi / 2, hi=math.pi / 2, units="rad"),
+        "V": Spec("float_list", 0.0, lo=-1e6, hi=1e6, units="V"),
+        "hdot": Spec("float_list", 0.0, lo=-1e3, hi=1e3, units="m/s"),
+        "thetadot": Spec("float_list", 0.0, lo=-1e4, hi=1e4, units="rad/s"),
+        "antiphase": Spec("bool", False),
+    },
+    "output": {
+        "path": Spec("str", "result.nc"),
+        "plot": Spec("bool", True),
+        "snapshots": Spec("int_list", [], lo=0),
+    },
+}
+
+#: Members of a pair that give the same length in metres or in semichords: at most one may be set.
+ALTERNATIVES = {"spacing": "spacing_b", "gap": "gap_b", "stagger": "stagger_b"}
+ALTERNATIVES.update({v: k for k, v in ALTERNATIVES.items()})
+
+#: Layout keys each kind uses (the rest are an error, so that a typo cannot be silently ignored).
+_LAYOUT_KEYS = {
+    "vertical": {"n", "spacing", "spacing_b"},
+    "tandem": {"n", "gap", "gap_b"},
+    "staggered": {"n", "spacing", "spacing_b", "stagger", "stagger_b"},
+    "single": {"n"},
+    "positions": {"n", "positions"},
+}
+_INITIAL_STATE = ("h", "theta", "V", "hdot", "thetadot")
+
+
+# --- checking --------------------------------------------------------------------------------------
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _check_value(src: str, key: str, spec: Spec, x: Any) -> Any:
+    """The value ``x`` of ``key``, normalised (int -> float ...), or a CaseError."""
+
+    def bad(what: str = "") -> CaseError:
+        got = f"got {x!r}" + (f" ({what})" if what else "")
+        return CaseError(src, key, f"must be {spec.describe()}, {got}")
+
+    k = spec.kind
+    if k == "str":
+        if not isinstance(x, str):
+            raise bad()
+        return x
+    if k == "bool":
+        if not isinstance(x, bool):
+            raise bad()
+        return x
+    if k == "choice":
+        if x not in spec.choices:
+            raise bad()
+        return x
+    if k == "int":
+        if isinstance(x, float) and x.is_integer():
+            x = int(x)
+        if not isinstance(x, int) or isinstance(x, bool) or not spec.in_range(x):
+            raise bad()
+        return int(x)
+    if k == "float":
+        if not _is_number(x) or not spec.in_range(float(x)):
+            raise bad()
+        return float(x)
+    if k == "auto_float":
+        if x == "auto":
+            return x
+        if not _is_number(x) or not spec.in_range(float(x)):
+            raise bad()
+        return float(x)
+    if k == "float_list":
+        if _is_number(x):
+            if not spec.in_range(float(x)):
+                raise bad()
+            return float(x)
+        if not isinstance(x, (list, tuple)) or not x:
+            raise bad()
+        out = []
+        for i, v in enumerate(x):
+            if not _is_number(v) or not spec.in_range(float(v)):
+                raise bad(f"item {i}")
+            out.append(float(v))
+        return out
+    if k == "int_list":
+        if not isinstance(x, (list, tuple)):
+            raise bad()
+        out = []
+        for i, v in enumerate(x):
+            if isinstance(v, float) and v.is_integer():
+                v = int(v)
+            if not isinstance(v, int) or isinstance(v, bool) or not spec.in_range(v):
+                raise bad(f"item {i}")
+            out.append(int(v))
+        return out
+    if k == "points":
+        if not isinstance(x, (list, tuple)) or not x:
+            raise bad()
+        out = []
+        for i, p in enumerate(x):
+            if (
+                not isinstance(p, (list, tuple))
+                or len(p) != 2
+                or not all(_is_number(v) and math.isfinite(v) for v in p)
+            ):
+                raise bad(f"item {i}")
+            out.append([float(p[0]), float(p[1])])
+        return out
+    raise AssertionError(k)
+
+
+def _check_section(src: str, name: str, table: Any, specs: Mapping[str, Spec], prefix: str | None = None) -> dict:
+    prefix = prefix or name
+    if not isinstance(table, Mapping):
+        raise CaseError(src, prefix, f"must be a table, got {table!r}")
+    out = {}
+    for key, value in table.items():
+        if key not in specs:
+            raise CaseError(src, f"{prefix}.{key}", f"unknown key; allowed keys of [{name}]: {', '.join(specs)}")
+        out[key] = _check_value(src, f"{prefix}.{key}", specs[key], value)
+    return out
+
+
+def _harvester(src: str, prefix: str, params: Mapping[str, float], base: Harvester) -> Harvester:
+    """A Harvester, with harvester.py's own ValueError re-raised as a CaseError naming the key."""
+    try:
+        return base.replace(**params)
+    except (TypeError, ValueError) as e:
+        msg = str(e)
+        names = [k for k in params if f"Harvester.{k}" in msg] or [
+            k for k in HARVESTER_UNITS if f"Harvester.{k}" in msg
+        ]
+        key = f"{prefix}.{names[0]}" if names else prefix
+        raise CaseError(src, key, msg) from None
+
+
+# --- the case -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """A validated case. ``data`` is its normalised dictionary (see :meth:`to_dict`).
+
+    Build one with :func:`load_case` or :meth:`from_dict`; both check everything and raise
+    :class:`CaseError`.
+    """
+
+    data: dict
+    source: str = "<dict>"
+
+    # construction --------------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>") -> "Case":
+        """Validate a case dictionary (the TOML structure) and fill in the defaults."""
+        src = str(source)
+        if not isinstance(d, Mapping):
+            raise CaseError(src, None, f"a case must be a table, got {type(d).__name__}")
+        allowed = {"name", "harvesters", *SCHEMA}
+        for key in d:
+            if key not in allowed:
+                raise CaseError(src, key, f"unknown key; allowed top-level keys: {', '.join(sorted(allowed))}")
+        data: dict[str, Any] = {"name": _check_value(src, "name", Spec("str"), d.get("name", "case"))}
+        for section, specs in SCHEMA.items():
+            given = _check_section(src, section, d.get(section, {}), specs)
+            data[section] = {k: copy.deepcopy(s.default) for k, s in specs.items() if s.default is not None}
+            if section in ("layout", "harvester"):
+                data[section] = {}
+            data[section].update(given)
+        lay = data["layout"]
+        lay.setdefault("kind", "vertical")
+        if lay["kind"] != "positions":
+            lay.setdefault("n", 1 if lay["kind"] == "single" else 2)
+        hs = d.get("harvesters", [])
+        if not isinstance(hs, list) or not all(isinstance(t, Mapping) for t in hs):
+            raise CaseError(src, "harvesters", "must be an array of tables ([[harvesters]]), one per harvester")
+        data["harvesters"] = [
+            _check_section(src, "harvesters", t, _HARVESTER_SPECS, prefix=f"harvesters.{i}") for i, t in enumerate(hs)
+        ]
+        case = cls(data, src)
+        case._check_consistency()
+        return case
+
+    def _check_consistency(self) -> None:
+        src, d = self.source, self.data
+        lay = d["layout"]
+        kind = lay["kind"]
+        for key in lay:
+            if key != "kind" and key not in _LAYOUT_KEYS[kind]:
+                raise CaseError(
+                    src, f"layout.{key}", f"is not used by kind = {kind!r} (it uses {', '.join(sorted(_LAYOUT_KEYS[kind]))})"
+                )
+        for a, b in (("spacing", "spacing_b"), ("gap", "gap_b"), ("stagger", "stagger_b")):
+            if a in lay and b in lay:
+                raise CaseError(src, f"layout.{b}", f"give layout.{a} (m) or layout.{b} (semichords), not both")
+        n = self.n
+        if kind == "single" and n != 1:
+            raise CaseError(src, "layout.n", f"must be 1 for kind = 'single', got {n}")
+        if kind == "positions":
+            if "positions" not in lay:
+                raise CaseError(src, "layout.positions", "is required for kind = 'positions'")
+            if "n" in lay and lay["n"] != len(lay["positions"]):
+                raise CaseError(src, "layout.n", f"is {lay['n']} but layout.positions has {len(lay['positions'])} entries")
+        need = {"vertical": "spacing", "staggered": "spacing", "tandem": "gap"}.get(kind)
+        if need and need not in lay and f"{need}_b" not in lay:
+            raise CaseError(src, f"layout.{need}", f"is required for kind = {kind!r}: give layout.{need} (m) or layout.{need}_b (semichords)")
+        hs = d["harvesters"]
+        if hs and len(hs) != n:
+            raise CaseError(src, "harvesters", f"has {len(hs)} tables but the layout has n = {n} harvesters")
+        for key in _INITIAL_STATE:
+            v = d["initial"][key]
+            if isinstance(v, list) and len(v) != n:
+                raise CaseError(src, f"initial.{key}", f"has {len(v)} values but the layout has n = {n} harvesters")
+        steps = d["numerics"]["steps"]
+        for i, s in enumerate(d["output"]["snapshots"]):
+            if s > steps:
+                raise CaseError(src, "output.snapshots", f"item {i} = {s} must be in [0, {steps}] (numerics.steps)")
+        # Build what the run needs, so that every remaining fault (harvester parameters, plates that
+        # overlap or sit too close) is reported now, naming the key.
+        self.harvesters()
+        self.layout()
+
+    # accessors -------------------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.data["name"]
+
+    @property
+    def n(self) -> int:
+        """Number of harvesters."""
+        lay = self.data["layout"]
+        if lay["kind"] == "positions" and "positions" in lay:
+            return len(lay["positions"])
+        return lay.get("n", 2)
+
+    @property
+    def speed(self) -> float:
+        """Free-stream speed U∞ (m/s)."""
+        return self.data["flow"]["speed"]
+
+    @property
+    def steps(self) -> int:
+        return self.data["numerics"]["steps"]
+
+    @property
+    def panels(self) -> int:
+        return self.data["numerics"]["panels"]
+
+    def harvesters(self) -> tuple[Harvester, ...]:
+        """One Harvester per position: Harvester.erturk2010() with [harvester] then [[harvesters]] applied."""
+        base = _harvester(self.source, "harvester", self.data["harvester"], Harvester.erturk2010())
+        hs = self.data["harvesters"]
+        if not hs:
+            return (base,) * self.n
+        return tuple(_harvester(self.source, f"harvesters.{i}", t, base) for i, t in enumerate(hs))
+
+    def layout(self) -> Layout:
+        """The aeroharvest.Layout; overlapping or too-close plates raise CaseError naming the pair."""
+        lay, hs = self.data["layout"], self.harvesters()
+        b = hs[0].b
+        kind = lay["kind"]
+
+        def length(name: str, default: float | None = None) -> float | None:
+            if name in lay:
+                return lay[name]
+            if f"{name}_b" in lay:
+                return lay[f"{name}_b"] * b
+            return default
+
+        try:
+            if kind == "vertical":
+                return vertical(list(hs), spacing=length("spacing"))
+            if kind == "tandem":
+                return tandem(list(hs), gap=length("gap"))
+            if kind == "staggered":
+                return staggered(list(hs), spacing=length("spacing"), stagger=length("stagger", 0.0))
+            if kind == "single":
+                return single(hs[0])
+            return Layout(list(hs), np.array(lay["positions"], dtype=float))
+        except ValueError as e:
+            key = {"vertical": "spacing", "staggered": "spacing", "tandem": "gap"}.get(kind, "positions")
+            if key != "positions" and key not in lay and f"{key}_b" in lay:
+                key = f"{key}_b"
+            raise CaseError(self.source, f"layout.{key}", str(e)) from None
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, qdot0): arrays (K, 3) of (h, θ, V) and (K, 2) of (ḣ, θ̇), in m, rad, V, m/s, rad/s."""
+        ini, n = self.data["initial"], self.n
+        cols = {k: np.broadcast_to(np.asarray(ini[k], dtype=float), (n,)).copy() for k in _INITIAL_STATE}
+        if ini.get("antiphase", False):
+            sign = np.where(np.arange(n) % 2 == 1, -1.0, 1.0)
+            cols = {k: v * sign for k, v in cols.items()}
+        q0 = np.column_stack([cols["h"], cols["theta"], cols["V"]])
+        qdot0 = np.column_stack([cols["hdot"], cols["thetadot"]])
+        return q0, qdot0
+
+    def simulate_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of aeroharvest.simulate (layout, speed and steps included).
+
+        ``dt`` and ``delta`` are None for "auto" (Δt = Δx/U∞ and δ = Δx).
+        """
+        num, q0_qdot0 = self.data["numerics"], self.initial_state()
+        return {
+            "layout": self.layout(),
+            "speed": self.speed,
+            "steps": num["steps"],
+            "panels": num["panels"],
+            "dt": None if num["dt"] == "auto" else num["dt"],
+            "delta": None if num["delta"] == "auto" else num["delta"],
+            "rho": self.data["flow"]["rho"],
+            "q0": q0_qdot0[0],
+            "qdot0": q0_qdot0[1],
+            "tol": num["tol"],
+            "max_iterations": num["max_iterations"],
+            "wake_solver": num["wake_solver"],
+            "wake_tol": num["wake_tol"],
+            "snapshots": list(self.data["output"]["snapshots"]),
+        }
+
+    def output_path(self) -> Path:
+        """output.path, relative to the case file's directory when the case came from a file."""
+        p = Path(self.data["output"]["path"])
+        if not p.is_absolute() and os.path.isfile(self.source):
+            p = Path(self.source).parent / p
+        return p
+
+    # conversions -----------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The normalised case (defaults filled in); ``Case.from_dict(c.to_dict()) == c``."""
+        return copy.deepcopy(self.data)
+
+    def to_json(self) -> str:
+        """Canonical JSON of :meth:`to_dict` (sorted keys), e.g. for hashing."""
+        return json.dumps(self.data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Case) and self.data == other.data
+
+    def __hash__(self) -> int:
+        return hash(self.to_json())
+
+    def with_overrides(self, overrides: Mapping[str, Any], source: str | None = None) -> "Case":
+        """A new case with dotted keys replaced, validated again.
+
+        Keys are ``section.key`` (``flow.speed``, ``layout.spacing_b``, ``harvester.R``), ``name``, or
+        ``harvesters.I.key`` for harvester I. Setting one of a metres/semichords pair (``spacing`` and
+        ``spacing_b``) removes the other.
+        """
+        d = self.to_dict()
+        for dotted, value in overrides.items():
+            parts = str(dotted).split(".")
+            if parts == ["name"]:
+                d["name"] = value
+                continue
+            if len(parts) == 3 and parts[0] == "harvesters":
+                try:
+                    i = int(parts[1])
+                except ValueError:
+                    raise CaseError(source or self.source, dotted, "harvester index must be an integer") from None
+                hs = d["harvesters"] or [{} for _ in range(self.n)]
+                if not 0 <= i < len(hs):
+                    raise CaseError(source or self.source, dotted, f"harvester index must be in [0, {len(hs) - 1}]")
+                hs[i][parts[2]] = value
+                d["harvesters"] = hs
+                continue
+            if len(parts) != 2 or parts[0] not in SCHEMA:
+                raise CaseError(
+                    source or self.source, dotted, f"unknown key; use section.key with a section in {', '.join(SCHEMA)}"
+                )
+            section, key = parts
+            d[section][key] = value
+            if section == "layout" and key in ALTERNATIVES:
+                d[section].pop(ALTERNATIVES[key], None)
+        return Case.from_dict(d, source=source or self.source)
+
+
+def load_case(path: str | os.PathLike) -> Case:
+    """Read and validate a TOML case file; every fault is a CaseError naming the file (and key or line)."""
+    path = Path(path)
+    try:
+        text = path.read_bytes()
+    except OSError as e:
+        raise CaseError(str(path), None, f"cannot read the case file: {e.strerror or e}") from None
+    try:
+        d = tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise CaseError(str(path), None, f"not UTF-8 text: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        # tomllib's message ends with "(at line L, column C)".
+        raise CaseError(str(path), None, f"invalid TOML: {e}") from None
+    return Case.from_dict(d, source=str(path))
