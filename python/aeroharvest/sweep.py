@@ -1,0 +1,756 @@
+"""Sweeps over any case parameter, on any ``concurrent.futures.Executor``, resumable after a kill.
+
+A sweep is a base :class:`~aeroharvest.case.Case` and a list of points, each a set of dotted overrides
+(``{"flow.speed": 9.0, "layout.spacing_b": 2}``, see :meth:`Case.with_overrides`): the cartesian
+product of ``[sweep.grid]`` and/or an explicit ``[[sweep.points]]`` list. Each point is one call of a
+*point function* ``func(params) -> xarray.Dataset``; the default, :func:`run_point`, runs
+``aeroharvest.simulate`` or ``aeroharvest.flutter_speed`` and keeps the chosen outputs.
+
+The store is a directory:
+
+- ``<hash>.nc``: one NetCDF-4 file per finished point, named by the sha256 of the canonical JSON of its
+  full parameters (the whole case, the kind, the outputs and the options). It is written to a
+  temporary file in the same directory, fsynced and renamed (``os.replace``), so a point file is
+  either complete or absent. It carries the parameters (``sweep_params``) and a sha256 of its decoded
+  contents (``payload_sha256``), which the reader checks, so a corrupted or truncated file is an error,
+  never a silent partial read.
+- ``<hash>.error.json``: the error of a point that failed; the sweep goes on without it.
+- ``index.nc``: the scalar (and per-harvester) outputs of every point along a ``point`` dimension, with
+  one coordinate per swept parameter, a ``status`` and an ``error`` variable. It is derived from the
+  point files and rewritten atomically; the point files are the truth.
+
+Rerunning a sweep skips the finished points (and recomputes any whose file fails the check), so a sweep
+killed with SIGKILL resumes where it stopped and ends with every point exactly once.
+
+Sweep files are TOML: the case tables (or ``sweep.base``, a case file relative to the sweep file) plus
+
+.. code-block:: toml
+
+    [sweep]
+    kind = "flutter"                      # "simulate" | "flutter"
+    outputs = ["flutter_speed"]           # simulate: "mean_power", "lco_amplitude", "result";
+                                          # flutter: "flutter_speed" (frequency included)
+    store = "fig8-time.sweep"             # directory, relative to the sweep file
+    window = 8.0                          # simulate: steady window, the last `window` seconds (or "auto")
+    [sweep.flutter]                       # keyword arguments of aeroharvest.flutter_speed
+    method = "time"
+    [sweep.grid]                          # cartesian product
+    "layout.spacing_b" = [1.0, 2.0, 3.0]
+    [[sweep.points]]                      # and/or explicit points (combined with every grid point)
+    "flow.speed" = 9.0
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import itertools
+import json
+import math
+import multiprocessing
+import os
+import tempfile
+import time
+import tomllib
+import traceback
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from .case import SCHEMA, Case, CaseError
+
+__all__ = [
+    "Sweep",
+    "SweepStore",
+    "StoreError",
+    "ResultFileError",
+    "load_sweep",
+    "run_sweep",
+    "run_point",
+    "local_executor",
+    "dask_executor",
+    "load_result_checked",
+    "point_hash",
+    "canonical_json",
+]
+
+KINDS = ("simulate", "flutter")
+OUTPUTS = {"simulate": ("mean_power", "lco_amplitude", "result"), "flutter": ("flutter_speed",)}
+DEFAULT_OUTPUTS = {"simulate": ("mean_power",), "flutter": ("flutter_speed",)}
+#: Variables every Result file has (schema.md); load_result_checked's default.
+RESULT_VARIABLES = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power")
+_INDEX = "index.nc"
+_TMP_PREFIX = ".tmp-"
+
+
+class ResultFileError(ValueError):
+    """A result or point file that is missing, unreadable, truncated, incomplete or corrupted."""
+
+
+class StoreError(ResultFileError):
+    """A sweep store that cannot be used (a corrupted point file, a foreign directory ...)."""
+
+
+# --- canonical parameters and hashing ---------------------------------------------------------------
+
+
+def canonical_json(obj: Any) -> str:
+    """JSON with sorted keys and no spaces; floats as Python's shortest round-trip repr."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def point_hash(params: Mapping[str, Any]) -> str:
+    """sha256 (hex) of the canonical JSON of a point's full parameters (``overrides`` excluded)."""
+    full = {k: v for k, v in params.items() if k != "overrides"}
+    return hashlib.sha256(canonical_json(full).encode()).hexdigest()
+
+
+def _payload_digest(ds: xr.Dataset) -> str:
+    """sha256 of the decoded values, dtypes and shapes of every variable and coordinate."""
+    h = hashlib.sha256()
+    for name in sorted(map(str, ds.variables)):
+        v = ds.variables[name]
+        a = np.asarray(v.values)
+        h.update(canonical_json([name, list(v.dims), list(a.shape)]).encode())
+        if a.dtype.kind in "OUS":
+            h.update(canonical_json([str(x) for x in a.ravel().tolist()]).encode())
+        else:
+            h.update(a.dtype.str.encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+# --- checked reading ---------------------------------------------------------------------------------
+
+
+def load_result_checked(
+    path: str | os.PathLike,
+    variables: Sequence[str] = RESULT_VARIABLES,
+    marker: str = "status",
+    require_completed: bool = False,
+) -> xr.Dataset:
+    """Open a NetCDF result fully into memory, or raise ResultFileError saying what is wrong.
+
+    Checks that the file opens as NetCDF-4, that every name in ``variables`` is there, that the
+    completion marker attribute ``marker`` is present (a Result's ``status``; ``"completed"`` when
+    ``require_completed``), that every value can be read (a truncated file fails here), and, if the
+    file has a ``payload_sha256`` attribute (sweep point files), that its contents match it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ResultFileError(f"{path}: no such result file")
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            ds = ds.load()
+    except Exception as e:  # h5py raises OSError, KeyError, ValueError ... on damaged files
+        raise ResultFileError(
+            f"{path}: not a readable NetCDF-4 file (truncated or corrupted?): {type(e).__name__}: {e}"
+        ) from None
+    missing = [v for v in variables if v not in ds.variables]
+    if missing:
+        raise ResultFileError(f"{path}: incomplete result, missing variables {', '.join(missing)}")
+    if marker not in ds.attrs:
+        raise ResultFileError(f"{path}: no completion marker attribute {marker!r}; the file was not finished")
+    if require_completed and ds.attrs[marker] != "completed":
+        raise ResultFileError(f"{path}: the run did not complete: {marker} = {ds.attrs[marker]!r}")
+    expected = ds.attrs.get("payload_sha256")
+    if expected is not None and _payload_digest(ds) != expected:
+        raise ResultFileError(f"{path}: contents do not match payload_sha256; the file is corrupted")
+    return ds
+
+
+# --- the sweep definition ----------------------------------------------------------------------------
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """{"layout": {"n": [1, 2]}} -> {"layout.n": [1, 2]}; quoted dotted keys pass through."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A base case and the overrides of each point; ``kind`` says which call each point is."""
+
+    base: Case
+    points: tuple[dict[str, Any], ...]
+    kind: str = "simulate"
+    outputs: tuple[str, ...] = ("mean_power",)
+    options: dict[str, Any] = field(default_factory=dict)
+    store: Path | None = None
+    source: str = "<sweep>"
+
+    @classmethod
+    def grid(
+        cls,
+        base: Case,
+        grid: Mapping[str, Sequence[Any]] | None = None,
+        points: Sequence[Mapping[str, Any]] | None = None,
+        kind: str = "simulate",
+        outputs: Sequence[str] | None = None,
+        options: Mapping[str, Any] | None = None,
+        store: str | os.PathLike | None = None,
+        source: str = "<sweep>",
+    ) -> "Sweep":
+        """The cartesian product of ``grid`` (dotted key -> values), times each explicit point."""
+        if kind not in KINDS:
+            raise CaseError(source, "sweep.kind", f"must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+        outputs = tuple(outputs or DEFAULT_OUTPUTS[kind])
+        for o in outputs:
+            if o not in OUTPUTS[kind]:
+                raise CaseError(
+                    source, "sweep.outputs", f"{o!r} is not an output of kind = {kind!r}; allowed: {', '.join(OUTPUTS[kind])}"
+                )
+        grid = dict(grid or {})
+        for key, values in grid.items():
+            if not isinstance(values, (list, tuple)) or not values:
+                raise CaseError(source, f"sweep.grid.{key}", f"must be a non-empty list of values, got {values!r}")
+        explicit = [dict(p) for p in (points or [{}])]
+        combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
+        pts = tuple({**c, **p} for c in combos for p in explicit)
+        sweep = cls(base, pts, kind, outputs, dict(options or {}), Path(store) if store else None, source)
+        sweep.cases()  # validate every point now, before anything runs
+        return sweep
+
+    def swept_keys(self) -> list[str]:
+        """The dotted keys that some point overrides, in first-seen order."""
+        keys: dict[str, None] = {}
+        for p in self.points:
+            keys.update(dict.fromkeys(p))
+        return list(keys)
+
+    def cases(self) -> list[Case]:
+        out = []
+        for i, p in enumerate(self.points):
+            out.append(self.base.with_overrides(p, source=f"{self.source} (point {i}: {canonical_json(p)})"))
+        return out
+
+    def point_params(self) -> list[dict[str, Any]]:
+        """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides."""
+        return [
+            {
+                "kind": self.kind,
+                "outputs": list(self.outputs),
+                "options": self.options,
+                "case": c.to_dict(),
+                "overrides": p,
+            }
+            for c, p in zip(self.cases(), self.points)
+        ]
+
+
+def load_sweep(path: str | os.PathLike) -> Sweep:
+    """Read a sweep TOML file; faults are CaseErrors naming the file and the key."""
+    path = Path(path)
+    src = str(path)
+    try:
+        d = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise CaseError(src, None, f"cannot read the sweep file: {e.strerror or e}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise CaseError(src, None, f"invalid TOML: {e}") from None
+    spec = d.pop("sweep", None)
+    if not isinstance(spec, dict):
+        raise CaseError(src, "sweep", "a sweep file needs a [sweep] table")
+    allowed = {"kind", "outputs", "store", "window", "base", "grid", "points", "flutter"}
+    for k in spec:
+        if k not in allowed:
+            raise CaseError(src, f"sweep.{k}", f"unknown key; allowed keys of [sweep]: {', '.join(sorted(allowed))}")
+    if "base" in spec:
+        if d:
+            raise CaseError(src, "sweep.base", "give the base case either as sweep.base or as tables here, not both")
+        if not isinstance(spec["base"], str):
+            raise CaseError(src, "sweep.base", "must be the path of a case file (a string)")
+        from .case import load_case
+
+        base = load_case(path.parent / spec["base"])
+    else:
+        base = Case.from_dict(d, source=src)
+    kind = spec.get("kind", "simulate")
+    outputs = spec.get("outputs")
+    if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
+        raise CaseError(src, "sweep.outputs", "must be a list of strings")
+    options: dict[str, Any] = {}
+    if "window" in spec:
+        w = spec["window"]
+        if w != "auto" and (not isinstance(w, (int, float)) or isinstance(w, bool) or not w > 0 or not math.isfinite(w)):
+            raise CaseError(src, "sweep.window", f'must be "auto" or a number of seconds > 0, got {w!r}')
+        options["window"] = w
+    if "flutter" in spec:
+        if kind != "flutter" or not isinstance(spec["flutter"], dict):
+            raise CaseError(src, "sweep.flutter", "is a table of flutter_speed options, for kind = 'flutter' only")
+        options["flutter"] = spec["flutter"]
+    grid = spec.get("grid", {})
+    if not isinstance(grid, dict):
+        raise CaseError(src, "sweep.grid", "must be a table of dotted key = [values]")
+    points = spec.get("points")
+    if points is not None and (not isinstance(points, list) or not all(isinstance(p, dict) for p in points)):
+        raise CaseError(src, "sweep.points", "must be an array of tables ([[sweep.points]])")
+    grid = _flatten(grid)
+    # The swept keys are all case keys: check them up front so the message names sweep.grid.<key>.
+    for key in grid:
+        _check_dotted(src, f"sweep.grid.{key}", key)
+    for i, p in enumerate(points or []):
+        for key in _flatten(p):
+            _check_dotted(src, f"sweep.points.{i}.{key}", key)
+    store = spec.get("store", f"{path.stem}.sweep")
+    if not isinstance(store, str):
+        raise CaseError(src, "sweep.store", "must be a directory path (a string)")
+    return Sweep.grid(
+        base,
+        grid,
+        [_flatten(p) for p in points] if points else None,
+        kind=kind,
+        outputs=outputs,
+        options=options,
+        store=path.parent / store,
+        source=src,
+    )
+
+
+def _check_dotted(src: str, where: str, key: str) -> None:
+    parts = key.split(".")
+    if parts == ["name"]:
+        return
+    if len(parts) == 3 and parts[0] == "harvesters" and parts[1].isdigit() and parts[2] in SCHEMA["harvester"]:
+        return
+    if len(parts) == 2 and parts[0] in SCHEMA and parts[1] in SCHEMA[parts[0]]:
+        return
+    raise CaseError(src, where, f"{key!r} is not a case key (section.key, e.g. flow.speed, layout.spacing_b, harvester.R)")
+
+
+# --- the default point function -----------------------------------------------------------------
+
+
+def run_point(params: Mapping[str, Any]) -> xr.Dataset:
+    """One sweep point: ``aeroharvest.simulate`` or ``aeroharvest.flutter_speed`` on ``params["case"]``.
+
+    Outputs (``params["outputs"]``):
+
+    - simulate: ``mean_power`` (W, per harvester, over the steady window), ``lco_amplitude`` (plunge m
+      and pitch rad amplitudes per harvester, from the ellipse fit of aeroharvest.analysis),
+      ``result`` (the whole Result Dataset);
+    - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz).
+    """
+    import aeroharvest as ah  # the simulator and flutter modules are imported lazily, in the worker
+
+    case = Case.from_dict(params["case"], source="<sweep point>")
+    outputs, options = params["outputs"], params.get("options", {})
+    if params["kind"] == "flutter":
+        kw = case.simulate_kwargs()
+        fr = ah.flutter_speed(kw["layout"], panels=kw["panels"], rho=kw["rho"], **options.get("flutter", {}))
+        speed = np.nan if fr.speed is None else float(fr.speed)
+        freq = np.nan if getattr(fr, "frequency", None) is None else float(fr.frequency)
+        ds = xr.Dataset(
+            {
+                "flutter_speed": ((), speed, {"units": "m/s", "long_name": "flutter speed"}),
+                "flutter_frequency": ((), freq, {"units": "Hz", "long_name": "flutter frequency"}),
+            }
+        )
+        ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
+        return ds
+    res = ah.simulate(**case.simulate_kwargs())
+    full = res.ds
+    window = options.get("window")
+    steady = full if window in (None, "auto") else full.sel(time=slice(float(full.time[-1]) - window, None))
+    out = full.copy() if "result" in outputs else xr.Dataset(coords={"harvester": full.harvester})
+    out.attrs = dict(full.attrs)
+    if "mean_power" in outputs:
+        p = np.asarray(res.mean_power(window=None if window in (None, "auto") else window), dtype=float)
+        out["mean_power"] = ("harvester", p, {"units": "W", "long_name": "mean harvested power"})
+    if "lco_amplitude" in outputs:
+        from .analysis import lco_amplitude
+
+        for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
+            amp = [float(lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
+            out[f"lco_{var}"] = ("harvester", np.array(amp), {"units": units, "long_name": f"LCO amplitude of {var}"})
+    return out
+
+
+# --- executors ----------------------------------------------------------------------------------
+
+
+def available_cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def _init_worker(threads: int) -> None:
+    # Before the first Rust call in this process, so rayon's global pool takes this size.
+    os.environ["RAYON_NUM_THREADS"] = str(threads)
+
+
+def local_executor(workers: int | None = None, threads: int | None = None) -> ProcessPoolExecutor:
+    """A process pool started with "spawn" (never fork: rayon's threads do not survive a fork).
+
+    ``workers`` × ``threads`` (RAYON_NUM_THREADS in each worker) must not exceed the cores, so the
+    Rust threads and the workers share the machine without oversubscribing it. By default there is one
+    worker per core and the cores are split evenly.
+    """
+    cores = available_cores()
+    workers = workers or cores
+    if workers < 1 or workers > cores:
+        raise ValueError(f"workers must be in [1, {cores}] (the cores available), got {workers}")
+    threads = threads or max(1, cores // workers)
+    if threads < 1 or workers * threads > cores:
+        raise ValueError(
+            f"workers x threads = {workers} x {threads} must not exceed the {cores} cores available"
+        )
+    return ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker, initargs=(threads,)
+    )
+
+
+def dask_executor(address: str | None = None, workers: int | None = None) -> tuple[Executor, Callable[[], None]]:
+    """An Executor on dask.distributed and a function that closes what was opened.
+
+    With ``address`` it connects to that scheduler (``tcp://host:8786``); the cluster's workers must
+    have aeroharvest installed and should run with ``--nthreads 1`` and RAYON_NUM_THREADS set to the
+    cores per worker process. Without it, a LocalCluster of ``workers`` processes (one thread each).
+    """
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ImportError("dask sweeps need the optional extra: pip install 'aeroharvest[dask]'") from None
+    if address:
+        client = Client(address)
+        return client.get_executor(), client.close
+    cores = available_cores()
+    workers = workers or cores
+    threads = max(1, cores // workers)
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        env={"RAYON_NUM_THREADS": str(threads)},
+    )
+    client = Client(cluster)
+
+    def close() -> None:
+        client.close()
+        cluster.close()
+
+    return client.get_executor(), close
+
+
+# --- the store -------------------------------------------------------------------------------------
+
+
+def _fsync_dir(path: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+class SweepStore:
+    """A directory of point files named by the hash of their parameters (see the module docstring)."""
+
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+
+    def point_path(self, h: str) -> Path:
+        return self.root / f"{h}.nc"
+
+    def error_path(self, h: str) -> Path:
+        return self.root / f"{h}.error.json"
+
+    @property
+    def index_path(self) -> Path:
+        return self.root / _INDEX
+
+    def finished(self) -> list[str]:
+        """Hashes of the point files present (not checked)."""
+        return sorted(p.stem for p in self.root.glob("*.nc") if p.name != _INDEX and not p.name.startswith("."))
+
+    def clean_temporaries(self) -> int:
+        """Remove temporary files left by a writer that was killed; returns how many."""
+        n = 0
+        for p in self.root.glob(f"{_TMP_PREFIX}*"):
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                n += 1
+        return n
+
+    def _atomic(self, final: Path, write: Callable[[Path], None]) -> None:
+        fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, suffix=final.suffix, dir=self.root)
+        os.close(fd)
+        tmp_path = Path(tmp)
+        try:
+            write(tmp_path)
+            with open(tmp_path, "rb+") as f:
+                os.fsync(f.fileno())
+            os.replace(tmp_path, final)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                tmp_path.unlink()
+            raise
+        _fsync_dir(self.root)
+
+    def _write_netcdf(self, final: Path, ds: xr.Dataset) -> None:
+        def write(tmp: Path) -> None:
+            ds.to_netcdf(tmp, engine="h5netcdf")
+            # The digest is taken of what a reader decodes, so writer and reader agree exactly.
+            with xr.open_dataset(tmp, engine="h5netcdf") as back:
+                digest = _payload_digest(back.load())
+            import h5py
+
+            with h5py.File(tmp, "a") as f:
+                f.attrs["payload_sha256"] = digest
+
+        self._atomic(final, write)
+
+    def write_point(self, h: str, params: Mapping[str, Any], ds: xr.Dataset) -> None:
+        """Write a finished point atomically (and drop any earlier error record of it)."""
+        ds = ds.copy()
+        ds.attrs.pop("payload_sha256", None)
+        ds.attrs["sweep_point"] = h
+        ds.attrs["sweep_params"] = canonical_json(params)
+        ds.attrs.setdefault("status", "completed")
+        from . import __version__
+
+        ds.attrs.setdefault("aeroharvest_version", __version__)
+        self._write_netcdf(self.point_path(h), ds)
+        with contextlib.suppress(FileNotFoundError):
+            self.error_path(h).unlink()
+
+    def write_error(self, h: str, params: Mapping[str, Any], error: str) -> None:
+        text = json.dumps({"point": h, "params": params, "error": error}, indent=1, sort_keys=True)
+        self._atomic(self.error_path(h), lambda p: p.write_text(text))
+
+    def read_error(self, h: str) -> str | None:
+        try:
+            return json.loads(self.error_path(h).read_text())["error"]
+        except (FileNotFoundError, ValueError, KeyError):
+            return None
+
+    def load_point(self, h: str) -> xr.Dataset:
+        """The point's Dataset, checked; StoreError if it is missing, corrupted or not this point."""
+        path = self.point_path(h)
+        try:
+            ds = load_result_checked(path, variables=(), marker="payload_sha256")
+        except ResultFileError as e:
+            raise StoreError(f"sweep store {self.root}: point {h}: {e}") from None
+        if ds.attrs.get("sweep_point") != h:
+            raise StoreError(f"sweep store {self.root}: {path.name} holds point {ds.attrs.get('sweep_point')!r}")
+        return ds
+
+    def quarantine(self, h: str) -> Path:
+        """Move a bad point file aside (``<hash>.nc.corrupt``) so that it is recomputed."""
+        bad = self.point_path(h).with_suffix(".nc.corrupt")
+        os.replace(self.point_path(h), bad)
+        return bad
+
+    def write_index(self, index: xr.Dataset) -> None:
+        self._write_netcdf(self.index_path, index)
+
+    def load_index(self) -> xr.Dataset:
+        try:
+            return load_result_checked(self.index_path, variables=("status",), marker="payload_sha256")
+        except ResultFileError as e:
+            raise StoreError(f"sweep store {self.root}: {e}") from None
+
+
+def _scalar_outputs(ds: xr.Dataset) -> dict[str, xr.DataArray]:
+    """Numeric variables with no dimension or only ``harvester``: what the index gathers."""
+    return {
+        str(k): v
+        for k, v in ds.data_vars.items()
+        if set(v.dims) <= {"harvester"} and v.dtype.kind in "biuf"
+    }
+
+
+def build_index(
+    params: Sequence[Mapping[str, Any]], hashes: Sequence[str], outputs: Mapping[str, xr.Dataset], errors: Mapping[str, str]
+) -> xr.Dataset:
+    """The index Dataset: one entry per point, the swept parameters as coordinates along ``point``."""
+    n = len(hashes)
+    keys: dict[str, None] = {}
+    for p in params:
+        keys.update(dict.fromkeys(p["overrides"]))
+    coords: dict[str, Any] = {"point": np.arange(n), "point_hash": ("point", np.array(hashes, dtype=object))}
+    for key in keys:
+        vals = [p["overrides"].get(key) for p in params]
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
+            arr = np.array(vals, dtype=float if any(isinstance(v, float) for v in vals) else np.int64)
+        else:
+            arr = np.array([canonical_json(v) for v in vals], dtype=object)
+        coords[key] = ("point", arr)
+    status = [
+        "completed" if h in outputs else ("failed" if h in errors else "pending") for h in hashes
+    ]
+    data: dict[str, Any] = {
+        "status": ("point", np.array(status, dtype=object)),
+        "error": ("point", np.array([errors.get(h, "") for h in hashes], dtype=object)),
+    }
+    names: dict[str, xr.DataArray] = {}
+    k_max = 0
+    for ds in outputs.values():
+        for name, v in _scalar_outputs(ds).items():
+            names.setdefault(name, v)
+            if "harvester" in v.dims:
+                k_max = max(k_max, v.sizes["harvester"])
+    for name, proto in names.items():
+        per_k = "harvester" in proto.dims
+        arr = np.full((n, k_max) if per_k else (n,), np.nan)
+        for i, h in enumerate(hashes):
+            if h in outputs and name in outputs[h]:
+                v = np.asarray(outputs[h][name].values, dtype=float)
+                if per_k:
+                    arr[i, : v.shape[0]] = v
+                else:
+                    arr[i] = v
+        data[name] = (("point", "harvester") if per_k else ("point",), arr, dict(proto.attrs))
+    if k_max:
+        coords["harvester"] = np.arange(k_max)
+    index = xr.Dataset(data, coords=coords)
+    index.attrs["swept"] = canonical_json(list(keys))
+    index.attrs["points"] = n
+    index.attrs["completed"] = sum(s == "completed" for s in status)
+    index.attrs["failed"] = sum(s == "failed" for s in status)
+    return index
+
+
+# --- running -------------------------------------------------------------------------------------
+
+
+@dataclass
+class SweepReport:
+    """What a run of :func:`run_sweep` did; ``index`` is the index Dataset."""
+
+    index: xr.Dataset
+    store: Path
+    total: int
+    skipped: int
+    computed: int
+    failed: int
+    recomputed_corrupt: int
+    seconds: float
+
+
+def run_sweep(
+    sweep: Sweep,
+    store: str | os.PathLike | None = None,
+    executor: Executor | None = None,
+    func: Callable[[Mapping[str, Any]], xr.Dataset] = run_point,
+    workers: int | None = None,
+    threads: int | None = None,
+    retry_failed: bool = True,
+    progress: bool = True,
+    index_interval: float = 5.0,
+) -> SweepReport:
+    """Run every point of ``sweep`` not already in the store, writing each as it finishes.
+
+    ``executor`` is any concurrent.futures.Executor (e.g. ``distributed.Client(...).get_executor()``);
+    by default a :func:`local_executor` with ``workers`` and ``threads``, shut down at the end. Points
+    are computed by ``func`` in the workers and written by this process, so the store need not be
+    visible to the workers. A point that raises is recorded in ``<hash>.error.json`` and the sweep goes
+    on; it is retried on the next run unless ``retry_failed`` is false.
+    """
+    t0 = time.perf_counter()
+    root = Path(store) if store is not None else sweep.store
+    if root is None:
+        raise ValueError("store: give a directory for the sweep's results")
+    st = SweepStore(root)
+    st.clean_temporaries()
+    params = sweep.point_params()
+    hashes = [point_hash(p) for p in params]
+    unique = dict(zip(hashes, params))  # a grid may name the same point twice; run it once
+    hashes, params = list(unique), list(unique.values())
+    outputs: dict[str, xr.Dataset] = {}
+    errors: dict[str, str] = {}
+    corrupt = 0
+    present = set(st.finished())
+    todo: list[str] = []
+    for h in unique:
+        if h in present:
+            try:
+                outputs[h] = _index_part(st.load_point(h))
+                continue
+            except StoreError as e:
+                warnings.warn(f"{e}; moved aside to {st.quarantine(h).name} and recomputed", stacklevel=2)
+                corrupt += 1
+        err = st.read_error(h)
+        if err is not None and not retry_failed:
+            errors[h] = err
+            continue
+        todo.append(h)
+    skipped = len(outputs) + len(errors)
+
+    def write_index() -> xr.Dataset:
+        index = build_index(params, hashes, outputs, errors)
+        st.write_index(index)
+        return index
+
+    own = executor is None
+    if own and todo:
+        executor = local_executor(workers, threads)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(unique), initial=skipped, unit="point", desc="sweep", dynamic_ncols=True)
+        bar.set_postfix(done=len(outputs), failed=len(errors), left=len(todo))
+    failed = 0
+    try:
+        futures: dict[Future, str] = {executor.submit(func, unique[h]): h for h in todo} if todo else {}
+        last = time.monotonic()
+        for fut in as_completed(futures):
+            h = futures[fut]
+            try:
+                ds = fut.result()
+                if not isinstance(ds, xr.Dataset):
+                    raise TypeError(f"the point function returned {type(ds).__name__}, not an xarray.Dataset")
+                st.write_point(h, unique[h], ds)
+                outputs[h] = _index_part(ds)
+                errors.pop(h, None)
+            except Exception as e:
+                msg = f"{type(e).__name__}: {e}"
+                tb = "".join(traceback.format_exception(e))
+                st.write_error(h, unique[h], msg + "\n" + tb)
+                errors[h] = msg
+                failed += 1
+            if bar is not None:
+                left = len(unique) - len(outputs) - len(errors)
+                bar.set_postfix(done=len(outputs), failed=len(errors), left=left, refresh=False)
+                bar.update(1)
+            if time.monotonic() - last > index_interval:
+                write_index()
+                last = time.monotonic()
+    finally:
+        if bar is not None:
+            bar.close()
+        if own and executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+    index = write_index()
+    return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0)
+
+
+def _index_part(ds: xr.Dataset) -> xr.Dataset:
+    """Only the variables the index needs, so a long sweep does not keep every Result in memory."""
+    return xr.Dataset(_scalar_outputs(ds)).load()
+
+
+def open_sweep(store: str | os.PathLike) -> tuple[xr.Dataset, Callable[[str], xr.Dataset]]:
+    """The index of a store and a function that loads (checked) the point with a given hash."""
+    st = SweepStore(store)
+    return st.load_index(), st.load_point
