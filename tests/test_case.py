@@ -1,0 +1,274 @@
+"""Case files: loading, defaults, round trips, overrides, and every kind of bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import aeroharvest as ah
+from aeroharvest.case import Case, CaseError, load_case
+
+CASES = Path(__file__).resolve().parents[1] / "cases"
+
+
+def write(tmp_path: Path, text: str, name: str = "case.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+# --- the shipped cases ------------------------------------------------------------------------------
+
+
+def test_paper_default_is_the_papers_case():
+    c = load_case(CASES / "paper-default.toml")
+    kw = c.simulate_kwargs()
+    layout = kw["layout"]
+    h = ah.Harvester.erturk2010()
+    assert layout.n == 2
+    # Vertical, d/b = 1, harvester 0 on top.
+    np.testing.assert_allclose(layout.positions, [[0.0, h.b / 2], [0.0, -h.b / 2]])
+    assert kw["speed"] == 8.7 and kw["panels"] == 30 and kw["steps"] == 13700 and kw["rho"] == 1.225
+    assert kw["dt"] is None and kw["delta"] is None  # "auto": Δt = Δx/U∞, δ = Δx
+    np.testing.assert_array_equal(kw["q0"], [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]])
+    np.testing.assert_array_equal(kw["qdot0"], np.zeros((2, 2)))
+    assert kw["q0"].shape == (2, 3) and kw["qdot0"].shape == (2, 2)
+    assert all(x == h for x in layout.harvesters)
+
+
+def test_single_case():
+    c = load_case(CASES / "single.toml")
+    assert c.layout().n == 1
+    np.testing.assert_array_equal(c.simulate_kwargs()["q0"], [[0.001, 0.0, 0.0]])
+
+
+def test_shipped_sweep_files_load():
+    from aeroharvest.sweep import load_sweep
+
+    for p in CASES.glob("*.toml"):
+        text = p.read_text()
+        if "[sweep]" in text:
+            sw = load_sweep(p)
+            assert len(sw.points) >= 2
+        else:
+            load_case(p)
+
+
+def test_defaults_and_round_trip():
+    c = Case.from_dict({"layout": {"spacing_b": 2.0}})
+    d = c.to_dict()
+    assert d["flow"] == {"speed": 8.7, "rho": 1.225}
+    assert d["layout"] == {"kind": "vertical", "n": 2, "spacing_b": 2.0}
+    assert Case.from_dict(d) == c
+    assert Case.from_dict(d).to_json() == c.to_json()
+    np.testing.assert_allclose(c.layout().positions[:, 1], [0.125, -0.125])  # d = 2b = 0.25 m
+
+
+def test_toml_round_trip(tmp_path):
+    """to_dict() written back as TOML loads to the same case (no None values, only TOML types)."""
+    c = load_case(CASES / "paper-default.toml")
+
+    def toml(d: dict) -> str:
+        def val(v):
+            if isinstance(v, bool):
+                return "true" if v else "false"
+            if isinstance(v, str):
+                return f'"{v}"'
+            if isinstance(v, list):
+                return "[" + ", ".join(val(x) for x in v) + "]"
+            return repr(v)
+
+        lines = [f'name = "{d["name"]}"']
+        for sec, tab in d.items():
+            if isinstance(tab, dict):
+                lines.append(f"[{sec}]")
+                lines += [f"{k} = {val(v)}" for k, v in tab.items()]
+        for t in d["harvesters"]:
+            lines.append("[[harvesters]]")
+            lines += [f"{k} = {val(v)}" for k, v in t.items()]
+        return "\n".join(lines) + "\n"
+
+    back = load_case(write(tmp_path, toml(c.to_dict())))
+    assert back == c
+
+
+def test_per_harvester_parameters_and_overrides():
+    c = Case.from_dict(
+        {
+            "layout": {"kind": "tandem", "n": 2, "gap_b": 2.0},
+            "harvester": {"R": 5e4},
+            "harvesters": [{}, {"k_h": 5000.0}],
+        }
+    )
+    h0, h1 = c.layout().harvesters
+    assert h0.R == h1.R == 5e4
+    assert h0.k_h == ah.Harvester().k_h and h1.k_h == 5000.0
+    # Tandem: trailing edge of 0 to leading edge of 1 is gap_b semichords.
+    seg = c.layout().segments()
+    assert seg[1, 0, 0] - seg[0, 1, 0] == pytest.approx(2.0 * h0.b)
+
+
+def test_with_overrides_replaces_the_other_unit():
+    c = Case.from_dict({"layout": {"spacing": 0.125}})
+    c2 = c.with_overrides({"layout.spacing_b": 3.0, "flow.speed": 9.0, "harvester.R": 1e4, "numerics.panels": 10})
+    assert "spacing" not in c2.data["layout"]
+    assert c2.layout().positions[0, 1] - c2.layout().positions[1, 1] == pytest.approx(3.0 * 0.125)
+    assert c2.speed == 9.0 and c2.harvesters()[0].R == 1e4 and c2.panels == 10
+    assert c.data["layout"] == {"kind": "vertical", "n": 2, "spacing": 0.125}  # original unchanged
+    c3 = c.with_overrides({"harvesters.1.R": 2e4})
+    assert [h.R for h in c3.harvesters()] == [1e5, 2e4]
+
+
+def test_antiphase_and_scalar_initial_state_follow_n():
+    c = Case.from_dict({"layout": {"n": 3, "spacing_b": 1.5}, "initial": {"h": 0.01, "antiphase": True}})
+    q0, qdot0 = c.initial_state()
+    np.testing.assert_array_equal(q0[:, 0], [0.01, -0.01, 0.01])
+    c4 = c.with_overrides({"layout.n": 4})
+    np.testing.assert_array_equal(c4.initial_state()[0][:, 0], [0.01, -0.01, 0.01, -0.01])
+
+
+def test_positions_layout():
+    c = Case.from_dict({"layout": {"kind": "positions", "positions": [[0, 0], [0.5, 0.3], [1.0, 0.0]]}})
+    assert c.n == 3
+    np.testing.assert_array_equal(c.layout().positions, [[0, 0], [0.5, 0.3], [1.0, 0.0]])
+
+
+def test_output_path_is_relative_to_the_case_file(tmp_path):
+    p = write(tmp_path, '[layout]\nspacing_b = 1\n[output]\npath = "out/r.nc"\n')
+    assert load_case(p).output_path() == tmp_path / "out" / "r.nc"
+
+
+# --- bad input: the message names file, key and allowed range ----------------------------------------
+
+
+def expect_error(tmp_path: Path, text: str, *fragments: str) -> CaseError:
+    p = write(tmp_path, text)
+    with pytest.raises(CaseError) as e:
+        load_case(p)
+    msg = str(e.value)
+    assert str(p) in msg, msg
+    for f in fragments:
+        assert f in msg, f"{f!r} not in {msg!r}"
+    assert isinstance(e.value, ValueError)
+    return e.value
+
+
+def test_invalid_toml_names_file_and_line(tmp_path):
+    e = expect_error(tmp_path, '[flow]\nspeed = 8.7\nrho = = 1.2\n', "invalid TOML", "line 3")
+    assert e.key is None
+
+
+def test_unknown_key(tmp_path):
+    e = expect_error(tmp_path, "[flow]\nsped = 8.7\n", "flow.sped", "unknown key", "speed, rho")
+    assert e.key == "flow.sped"
+    expect_error(tmp_path, "[flw]\nspeed = 8.7\n", "flw", "unknown key")
+    expect_error(tmp_path, "[harvester]\nRR = 3\n", "harvester.RR", "unknown key")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[[harvesters]]\nfoo = 1\n[[harvesters]]\n", "harvesters.0.foo")
+
+
+def test_wrong_type(tmp_path):
+    expect_error(tmp_path, '[flow]\nspeed = "fast"\n', "flow.speed", "a number in (0, inf) (m/s)", "'fast'")
+    expect_error(tmp_path, "[numerics]\npanels = 30.5\n", "numerics.panels", "an integer in [1, 1000]")
+    expect_error(tmp_path, "[numerics]\npanels = true\n", "numerics.panels", "an integer")
+    expect_error(tmp_path, '[numerics]\ndt = "small"\n', "numerics.dt", '"auto" or a number in (0, inf) (s)')
+    expect_error(tmp_path, "[output]\nplot = 1\n", "output.plot", "true or false")
+    expect_error(tmp_path, "flow = 3\n", "flow", "must be a table")
+
+
+def test_value_out_of_range(tmp_path):
+    expect_error(tmp_path, "[flow]\nspeed = -1.0\n", "flow.speed", "(0, inf)", "-1.0")
+    expect_error(tmp_path, "[flow]\nspeed = 0\n", "flow.speed", "(0, inf)")
+    expect_error(tmp_path, "[numerics]\npanels = 0\n", "numerics.panels", "[1, 1000]")
+    expect_error(tmp_path, "[numerics]\ntol = 1.5\n", "numerics.tol", "(0, 1)")
+    expect_error(tmp_path, "[numerics]\nwake_solver = 'magic'\n", "numerics.wake_solver", "'direct', 'fmm'")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[numerics]\nsteps = 100\n[output]\nsnapshots = [50, 200]\n", "output.snapshots", "[0, 100]")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\nh = [0.02, nan]\n", "initial.h", "[-1, 1] (m)", "item 1")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\ntheta = [0, 0, 0]\n", "initial.theta", "n = 2")
+
+
+def test_harvester_errors_name_the_key(tmp_path):
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[harvester]\nR = -5.0\n", "harvester.R", "> 0 ohm")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[harvester]\na = 2.0\n", "harvester.a", "[-1, 1]")
+    expect_error(
+        tmp_path, "[layout]\nspacing_b = 1\n[[harvesters]]\n[[harvesters]]\nI_p = 1e-6\n", "harvesters.1.I_p", "positive-definite"
+    )
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[[harvesters]]\n", "harvesters", "1 tables", "n = 2")
+
+
+def test_layout_inconsistencies(tmp_path):
+    expect_error(tmp_path, "[layout]\nkind = 'vertical'\n", "layout.spacing", "required")
+    expect_error(tmp_path, "[layout]\nspacing = 0.1\nspacing_b = 1\n", "layout.spacing_b", "not both")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\ngap = 0.1\n", "layout.gap", "not used by kind = 'vertical'")
+    expect_error(tmp_path, "[layout]\nkind = 'single'\nn = 2\n", "layout.n", "must be 1")
+    expect_error(tmp_path, "[layout]\nkind = 'positions'\n", "layout.positions", "required")
+    expect_error(tmp_path, "[layout]\nkind = 'positions'\npositions = [[0, 0], [1]]\n", "layout.positions", "item 1")
+
+
+def test_overlapping_plates_name_the_pair(tmp_path):
+    """layout.py's gap check, reached through the case loader: the error names the pair and the key."""
+    # Reference points 0.1 b = 0.0125 m apart, below the 0.1 chord = 0.025 m minimum gap.
+    e = expect_error(tmp_path, "[layout]\nn = 3\nspacing_b = 0.1\n", "layout.spacing_b", "harvesters 0 and 1")
+    assert "0.1 chord" in str(e)
+    # Overlap: two positions on top of each other (plates cross) -> "overlap or touch".
+    expect_error(
+        tmp_path,
+        "[layout]\nkind = 'positions'\npositions = [[0, 0], [1.0, 0.0], [1.1, 0.0]]\n",
+        "layout.positions",
+        "harvesters 1 and 2",
+        "overlap or touch",
+    )
+
+
+def test_overrides_are_validated():
+    c = load_case(CASES / "paper-default.toml")
+    with pytest.raises(CaseError, match=r"flow\.speed.*\(0, inf\)"):
+        c.with_overrides({"flow.speed": -3.0})
+    with pytest.raises(CaseError, match=r"flow\.sped"):
+        c.with_overrides({"flow.sped": 3.0})
+    with pytest.raises(CaseError, match=r"harvesters\.5\.R.*\[0, 1\]"):
+        c.with_overrides({"harvesters.5.R": 3.0})
+
+
+def test_missing_file_is_a_case_error(tmp_path):
+    with pytest.raises(CaseError, match="cannot read"):
+        load_case(tmp_path / "nope.toml")
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    speed=st.floats(0.1, 50.0),
+    spacing_b=st.floats(1.0, 20.0),
+    n=st.integers(1, 4),
+    panels=st.integers(1, 60),
+    R=st.floats(1e2, 1e7),
+)
+def test_valid_cases_round_trip(speed, spacing_b, n, panels, R):
+    """Property: every valid case survives to_dict/from_dict and its layout matches its spacing."""
+    c = Case.from_dict(
+        {
+            "flow": {"speed": speed},
+            "numerics": {"panels": panels},
+            "layout": {"n": n, "spacing_b": spacing_b},
+            "harvester": {"R": R},
+        }
+    )
+    assert Case.from_dict(c.to_dict()) == c
+    y = c.layout().positions[:, 1]
+    np.testing.assert_allclose(-np.diff(y), spacing_b * 0.125)
+    assert c.simulate_kwargs()["q0"].shape == (n, 3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.dictionaries(st.sampled_from(["flow", "numerics", "layout", "initial", "output"]),
+                       st.dictionaries(st.text(min_size=1, max_size=8), st.one_of(st.integers(), st.floats(), st.text(max_size=5)), max_size=3),
+                       max_size=3))
+def test_random_tables_raise_only_case_errors(d):
+    """Property: any garbage gives a CaseError (never another exception type)."""
+    try:
+        Case.from_dict(d)
+    except CaseError:
+        pass
