@@ -264,10 +264,13 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
     spec = d.pop("sweep", None)
     if not isinstance(spec, dict):
         raise CaseError(src, "sweep", "a sweep file needs a [sweep] table")
-    allowed = {"kind", "outputs", "store", "window", "base", "grid", "points", "flutter"}
+    allowed = {"kind", "outputs", "store", "window", "base", "grid", "points", "flutter", "function"}
     for k in spec:
         if k not in allowed:
             raise CaseError(src, f"sweep.{k}", f"unknown key; allowed keys of [sweep]: {', '.join(sorted(allowed))}")
+    kind = spec.get("kind", "simulate")
+    if kind not in KINDS:
+        raise CaseError(src, "sweep.kind", f"must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
     if "base" in spec:
         if d:
             raise CaseError(src, "sweep.base", "give the base case either as sweep.base or as tables here, not both")
@@ -278,7 +281,6 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         base = load_case(path.parent / spec["base"])
     else:
         base = Case.from_dict(d, source=src)
-    kind = spec.get("kind", "simulate")
     outputs = spec.get("outputs")
     if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
         raise CaseError(src, "sweep.outputs", "must be a list of strings")
@@ -305,6 +307,12 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
     for i, p in enumerate(points or []):
         for key in _flatten(p):
             _check_dotted(src, f"sweep.points.{i}.{key}", key)
+    if "function" in spec:
+        try:
+            resolve_function(spec["function"])
+        except (TypeError, ValueError, ImportError, AttributeError) as e:
+            raise CaseError(src, "sweep.function", f'must name a point function as "module:name": {e}') from None
+        options["function"] = spec["function"]
     store = spec.get("store", f"{path.stem}.sweep")
     if not isinstance(store, str):
         raise CaseError(src, "sweep.store", "must be a directory path (a string)")
@@ -332,6 +340,19 @@ def _check_dotted(src: str, where: str, key: str) -> None:
 
 
 # --- the default point function -----------------------------------------------------------------
+
+
+def resolve_function(name: str) -> Callable[[Mapping[str, Any]], xr.Dataset]:
+    """The function named "package.module:function" (for ``sweep.function``)."""
+    import importlib
+
+    if not isinstance(name, str) or name.count(":") != 1:
+        raise ValueError(f"expected 'module:function', got {name!r}")
+    mod, attr = name.split(":")
+    f = getattr(importlib.import_module(mod), attr)
+    if not callable(f):
+        raise TypeError(f"{name} is not callable")
+    return f
 
 
 def run_point(params: Mapping[str, Any]) -> xr.Dataset:
@@ -651,7 +672,7 @@ def run_sweep(
     sweep: Sweep,
     store: str | os.PathLike | None = None,
     executor: Executor | None = None,
-    func: Callable[[Mapping[str, Any]], xr.Dataset] = run_point,
+    func: Callable[[Mapping[str, Any]], xr.Dataset] | None = None,
     workers: int | None = None,
     threads: int | None = None,
     retry_failed: bool = True,
@@ -662,11 +683,14 @@ def run_sweep(
 
     ``executor`` is any concurrent.futures.Executor (e.g. ``distributed.Client(...).get_executor()``);
     by default a :func:`local_executor` with ``workers`` and ``threads``, shut down at the end. Points
-    are computed by ``func`` in the workers and written by this process, so the store need not be
+    are computed by ``func`` (default: ``sweep.function`` of the sweep file, else :func:`run_point`)
+    in the workers and written by this process, so the store need not be
     visible to the workers. A point that raises is recorded in ``<hash>.error.json`` and the sweep goes
     on; it is retried on the next run unless ``retry_failed`` is false.
     """
     t0 = time.perf_counter()
+    if func is None:
+        func = resolve_function(sweep.options["function"]) if "function" in sweep.options else run_point
     root = Path(store) if store is not None else sweep.store
     if root is None:
         raise ValueError("store: give a directory for the sweep's results")

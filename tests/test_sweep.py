@@ -1,0 +1,431 @@
+"""Sweeps: grids, the hashed store, failures, corruption, kill-and-resume, and Dask against the local pool."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import sweep_points
+from aeroharvest import cli
+from aeroharvest.case import Case, CaseError, load_case
+from aeroharvest.sweep import (
+    ResultFileError,
+    StoreError,
+    Sweep,
+    SweepStore,
+    _payload_digest,
+    available_cores,
+    load_result_checked,
+    load_sweep,
+    local_executor,
+    point_hash,
+    run_sweep,
+)
+
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
+PYTHONPATH = os.pathsep.join([str(ROOT / "python"), str(TESTS)])
+
+
+@pytest.fixture(autouse=True)
+def _workers_find_the_helpers(monkeypatch):
+    # Spawned pool workers and dask worker processes import sweep_points and this tree's aeroharvest.
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([PYTHONPATH, os.environ.get("PYTHONPATH", "")]))
+
+
+def base_case() -> Case:
+    return Case.from_dict({"layout": {"n": 2, "spacing_b": 1.0}, "numerics": {"panels": 20, "steps": 100}})
+
+
+def small_sweep(n_speeds: int = 3) -> Sweep:
+    return Sweep.grid(
+        base_case(),
+        {"flow.speed": [8.0 + 0.5 * i for i in range(n_speeds)], "layout.spacing_b": [1.0, 2.0]},
+    )
+
+
+def store_files(root: Path) -> list[str]:
+    return sorted(p.name for p in root.iterdir())
+
+
+def assert_same_points(a: Path, b: Path) -> None:
+    """Two stores hold the same points, with identical contents bit for bit."""
+    sa, sb = SweepStore(a), SweepStore(b)
+    assert sa.finished() == sb.finished()
+    for h in sa.finished():
+        da, db = sa.load_point(h), sb.load_point(h)
+        xr.testing.assert_identical(da.drop_attrs(), db.drop_attrs())
+        assert da.attrs["payload_sha256"] == db.attrs["payload_sha256"]
+        for v in da.data_vars:
+            assert da[v].values.tobytes() == db[v].values.tobytes()
+
+
+# --- sweep definitions -----------------------------------------------------------------------------
+
+
+def test_grid_is_the_cartesian_product_in_order():
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0], "harvester.R": [1e4, 1e5, 1e6]})
+    assert sw.points == tuple({"flow.speed": s, "harvester.R": r} for s in (8.0, 9.0) for r in (1e4, 1e5, 1e6))
+    cases = sw.cases()
+    assert [c.speed for c in cases] == [8.0] * 3 + [9.0] * 3
+    assert [c.harvesters()[1].R for c in cases] == [1e4, 1e5, 1e6] * 2
+
+
+def test_grid_times_explicit_points():
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}, points=[{"layout.n": 1}, {"layout.n": 3, "initial.h": 0.01}])
+    assert len(sw.points) == 4
+    assert [c.n for c in sw.cases()] == [1, 3, 1, 3]
+
+
+def test_hash_depends_on_the_full_parameters_only():
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]})
+    p0, p1 = sw.point_params()
+    assert point_hash(p0) != point_hash(p1)
+    # The same case reached through other overrides, or with keys in another order, hashes the same.
+    same = dict(p0, overrides={"something": "else"})
+    assert point_hash(same) == point_hash(p0)
+    reordered = json.loads(json.dumps(p0, sort_keys=False))
+    reordered["case"] = dict(reversed(list(reordered["case"].items())))
+    assert point_hash(reordered) == point_hash(p0)
+    assert len(point_hash(p0)) == 64
+
+
+def test_sweep_file_errors_name_file_and_key(tmp_path):
+    def bad(text: str, *fragments: str) -> None:
+        p = tmp_path / "s.toml"
+        p.write_text(text)
+        with pytest.raises(CaseError) as e:
+            load_sweep(p)
+        for f in (str(p), *fragments):
+            assert f in str(e.value), str(e.value)
+
+    layout = "[layout]\nspacing_b = 1\n"
+    bad(layout, "[sweep]")
+    bad(layout + "[sweep]\nkind = 'sim'\n", "sweep.kind", "'simulate', 'flutter'")
+    bad(layout + "[sweep]\nkinds = 'simulate'\n", "sweep.kinds", "unknown key")
+    bad(layout + "[sweep]\noutputs = ['flutter_speed']\n", "sweep.outputs", "mean_power")
+    bad(layout + "[sweep.grid]\n'flow.sped' = [1, 2]\n", "sweep.grid.flow.sped", "not a case key")
+    bad(layout + "[sweep.grid]\n'flow.speed' = 3\n", "sweep.grid.flow.speed", "non-empty list")
+    bad(layout + "[sweep.grid]\n'flow.speed' = [8.0, -1.0]\n", "point 1", "flow.speed", "(0, inf)")
+    bad(layout + "[sweep.grid]\n'layout.spacing_b' = [1.0, 0.1]\n", "point 1", "harvesters 0 and 1")
+    bad(layout + "[sweep]\nwindow = -2\n", "sweep.window")
+    bad(layout + "[sweep]\nfunction = 'nope:f'\n", "sweep.function")
+    bad(layout + "[sweep\n", "invalid TOML", "line 3")
+
+
+def test_sweep_file_with_nested_grid_and_base(tmp_path):
+    (tmp_path / "base.toml").write_text("[layout]\nspacing_b = 1.0\n[numerics]\npanels = 10\n")
+    p = tmp_path / "s.toml"
+    p.write_text(
+        "[sweep]\nbase = 'base.toml'\nfunction = 'sweep_points:kernel_point'\n"
+        "[sweep.grid.flow]\nspeed = [8.0, 9.0]\n[sweep.grid.harvester]\nR = [1e4, 2e4]\n"
+    )
+    sw = load_sweep(p)
+    assert sw.swept_keys() == ["flow.speed", "harvester.R"]
+    assert sw.base == load_case(tmp_path / "base.toml")
+    assert sw.store == tmp_path / "s.sweep"
+    assert len(sw.points) == 4
+
+
+# --- running on the local pool ---------------------------------------------------------------------
+
+
+def test_local_sweep_stores_every_point_and_rerun_skips(tmp_path):
+    sw = small_sweep()
+    rep = run_sweep(sw, tmp_path / "st", func=sweep_points.kernel_point, workers=2, progress=False)
+    assert (rep.total, rep.computed, rep.skipped, rep.failed) == (6, 6, 0, 0)
+    params = sw.point_params()
+    st = SweepStore(tmp_path / "st")
+    assert st.finished() == sorted(point_hash(p) for p in params)
+    # Each stored point equals the point function run here, bit for bit.
+    for p in params:
+        stored = st.load_point(point_hash(p))
+        direct = sweep_points.kernel_point(p)
+        for v in direct.data_vars:
+            assert stored[v].values.tobytes() == direct[v].values.tobytes()
+        assert json.loads(stored.attrs["sweep_params"]) == p
+    # The index: one entry per point, the swept parameters as coordinates.
+    index = xr.open_dataset(tmp_path / "st" / "index.nc", engine="h5netcdf").load()
+    assert index.sizes["point"] == 6
+    np.testing.assert_array_equal(index["flow.speed"], [8.0, 8.0, 8.5, 8.5, 9.0, 9.0])
+    np.testing.assert_array_equal(index["layout.spacing_b"], [1.0, 2.0] * 3)
+    assert list(index.status.values) == ["completed"] * 6
+    for i, p in enumerate(params):
+        assert index.speed_sum[i].item() == sweep_points.kernel_point(p).speed_sum.item()
+    assert index.downwash.dims == ("point", "harvester")
+    assert "field" not in index  # only scalar and per-harvester outputs go into the index
+    # Rerun: nothing computed, nothing changed.
+    before = {n: (tmp_path / "st" / n).read_bytes() for n in store_files(tmp_path / "st") if n != "index.nc"}
+    rep2 = run_sweep(sw, tmp_path / "st", func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep2.computed, rep2.skipped) == (0, 6)
+    after = {n: (tmp_path / "st" / n).read_bytes() for n in store_files(tmp_path / "st") if n != "index.nc"}
+    assert before == after
+
+
+def test_extended_sweep_computes_only_the_new_points(tmp_path):
+    run_sweep(small_sweep(2), tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    rep = run_sweep(small_sweep(3), tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep.skipped, rep.computed) == (4, 2)
+
+
+def test_failed_points_are_recorded_and_the_sweep_goes_on(tmp_path):
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.5, 8.5, 10.0]})
+    rep = run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=2, progress=False)
+    assert (rep.computed, rep.failed) == (2, 2)
+    index = rep.index
+    assert list(index.status.values) == ["completed", "failed", "completed", "failed"]
+    assert "FloatingPointError: diverged at speed 9.5" in index.error[1].item()
+    assert np.isnan(index.speed_sum[1]) and np.isfinite(index.speed_sum[0])
+    hashes = [point_hash(p) for p in sw.point_params()]
+    err = json.loads((tmp_path / f"{hashes[3]}.error.json").read_text())
+    assert "diverged at speed 10.0" in err["error"] and "Traceback" in err["error"]
+    assert err["params"]["case"]["flow"]["speed"] == 10.0
+    assert not (tmp_path / f"{hashes[1]}.nc").exists()
+    # Rerun without retry: the failures stay recorded; with retry they run again (and fail again).
+    rep2 = run_sweep(sw, tmp_path, func=sweep_points.failing_point, retry_failed=False, progress=False)
+    assert (rep2.skipped, rep2.computed, rep2.failed) == (4, 0, 0)
+    rep3 = run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=1, progress=False)
+    assert (rep3.skipped, rep3.failed) == (2, 2)
+    # Once the point function works, the retried points succeed and their error records go away.
+    rep4 = run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert rep4.computed == 2 and int(rep4.index.attrs["failed"]) == 0
+    assert not list(tmp_path.glob("*.error.json"))
+
+
+def test_a_point_function_that_returns_no_dataset_is_a_failure(tmp_path):
+    rep = run_sweep(small_sweep(1), tmp_path, func=sweep_points.not_a_dataset, workers=1, progress=False)
+    assert rep.failed == 2
+    assert "not an xarray.Dataset" in rep.index.error[0].item()
+
+
+def test_local_pool_splits_the_cores_between_workers_and_rayon(tmp_path):
+    cores = available_cores()
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.1, 8.2, 8.3]})
+    for workers in sorted({1, cores}):
+        st = tmp_path / f"w{workers}"
+        run_sweep(sw, st, func=sweep_points.threads_point, workers=workers, progress=False)
+        idx = xr.open_dataset(st / "index.nc", engine="h5netcdf").load()
+        threads = set(idx.rayon_threads.values.tolist())
+        assert threads == {cores // workers}
+        assert workers * max(threads) <= cores
+    with pytest.raises(ValueError, match="workers must be in"):
+        local_executor(workers=cores + 1)
+    with pytest.raises(ValueError, match="must not exceed"):
+        local_executor(workers=1, threads=cores + 1)
+
+
+def test_pool_uses_spawn():
+    ex = local_executor(workers=1)
+    try:
+        assert ex._mp_context.get_start_method() == "spawn"
+    finally:
+        ex.shutdown()
+
+
+# --- corrupted files -------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def finished_store(tmp_path):
+    sw = small_sweep(1)
+    run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    return sw, SweepStore(tmp_path)
+
+
+def test_truncated_point_file_is_an_error_and_is_recomputed(finished_store):
+    sw, st = finished_store
+    h = st.finished()[0]
+    good = st.load_point(h)
+    path = st.point_path(h)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(StoreError, match=r"not a readable NetCDF-4 file \(truncated or corrupted\?\)") as e:
+        st.load_point(h)
+    assert h in str(e.value)
+    with pytest.warns(UserWarning, match="moved aside"):
+        rep = run_sweep(sw, st.root, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep.recomputed_corrupt, rep.computed, rep.skipped) == (1, 1, 1)
+    xr.testing.assert_identical(st.load_point(h).drop_attrs(), good.drop_attrs())
+    assert (st.root / f"{h}.nc.corrupt").exists()
+
+
+def test_flipped_bytes_in_the_data_are_detected(finished_store):
+    """A bit flip inside a value array leaves a readable HDF5 file: the payload digest catches it."""
+    _, st = finished_store
+    h = st.finished()[0]
+    ds = st.load_point(h)
+    path = st.point_path(h)
+    raw = bytearray(path.read_bytes())
+    needle = ds["field"].values.tobytes()[:16]
+    at = bytes(raw).find(needle)
+    assert at > 0, "the field's bytes are stored uncompressed"
+    raw[at + 3] ^= 0x40
+    path.write_bytes(bytes(raw))
+    with pytest.raises(StoreError, match="payload_sha256"):
+        st.load_point(h)
+
+
+def test_a_point_file_under_the_wrong_name_is_rejected(finished_store):
+    _, st = finished_store
+    a, b = st.finished()
+    os.replace(st.point_path(a), st.point_path(b))
+    with pytest.raises(StoreError, match="holds point"):
+        st.load_point(b)
+
+
+def test_load_result_checked(tmp_path):
+    t = np.arange(4.0)
+    full = xr.Dataset(
+        {v: (("time", "harvester"), np.ones((4, 2))) for v in ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power")},
+        coords={"time": t},
+        attrs={"status": "completed", "steps_completed": 3},
+    )
+    full.to_netcdf(tmp_path / "ok.nc", engine="h5netcdf")
+    ds = load_result_checked(tmp_path / "ok.nc", require_completed=True)
+    np.testing.assert_array_equal(ds.h.values, 1.0)
+
+    full.drop_vars("lift").to_netcdf(tmp_path / "nolift.nc", engine="h5netcdf")
+    with pytest.raises(ResultFileError, match="missing variables lift"):
+        load_result_checked(tmp_path / "nolift.nc")
+
+    full.drop_attrs().to_netcdf(tmp_path / "nomark.nc", engine="h5netcdf")
+    with pytest.raises(ResultFileError, match="no completion marker attribute 'status'"):
+        load_result_checked(tmp_path / "nomark.nc")
+
+    diverged = full.copy()
+    diverged.attrs["status"] = "diverged at step 2"
+    diverged.to_netcdf(tmp_path / "div.nc", engine="h5netcdf")
+    assert load_result_checked(tmp_path / "div.nc").attrs["status"] == "diverged at step 2"
+    with pytest.raises(ResultFileError, match="did not complete"):
+        load_result_checked(tmp_path / "div.nc", require_completed=True)
+
+    data = (tmp_path / "ok.nc").read_bytes()
+    for cut in (0, 10, len(data) // 3, len(data) - 100):
+        (tmp_path / "cut.nc").write_bytes(data[:cut])
+        with pytest.raises(ResultFileError, match="truncated or corrupted"):
+            load_result_checked(tmp_path / "cut.nc")
+    (tmp_path / "text.nc").write_text("not netcdf")
+    with pytest.raises(ResultFileError):
+        load_result_checked(tmp_path / "text.nc")
+    with pytest.raises(ResultFileError, match="no such result file"):
+        load_result_checked(tmp_path / "missing.nc")
+
+
+def test_payload_digest_sees_values_and_shapes():
+    a = xr.Dataset({"x": ("n", np.array([1.0, 2.0]))})
+    assert _payload_digest(a) == _payload_digest(a.copy(deep=True))
+    assert _payload_digest(a) != _payload_digest(xr.Dataset({"x": ("n", np.array([1.0, np.nextafter(2.0, 3.0)]))}))
+    assert _payload_digest(a) != _payload_digest(xr.Dataset({"x": (("n", "m"), np.array([[1.0, 2.0]]))}))
+
+
+# --- kill and resume -------------------------------------------------------------------------------
+
+KILLED_SWEEP = textwrap.dedent(
+    """
+    import sys
+    from aeroharvest.case import Case
+    from aeroharvest.sweep import Sweep, run_sweep
+    import sweep_points
+
+    base = Case.from_dict({"layout": {"n": 2, "spacing_b": 1.0}, "numerics": {"panels": 20}})
+    sw = Sweep.grid(base, {"flow.speed": [8.0 + 0.1 * i for i in range(6)], "layout.spacing_b": [1.0, 2.0]})
+    if __name__ == "__main__":
+        run_sweep(sw, sys.argv[1], func=getattr(sweep_points, sys.argv[2]), workers=int(sys.argv[3]),
+                  progress=False, index_interval=0.0)
+    """
+)
+
+
+def test_sigkill_mid_sweep_then_resume(tmp_path, monkeypatch):
+    script = tmp_path / "killed_sweep.py"
+    script.write_text(KILLED_SWEEP)
+    store = tmp_path / "store"
+    env = dict(os.environ, SWEEP_TEST_SLEEP="0.4")
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(store), "slow_point", "2"], env=env, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if store.exists() and len(SweepStore(store).finished()) >= 3:
+                break
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            time.sleep(0.02)
+        else:
+            pytest.fail("no point was written within 120 s")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its pool workers: one process group
+        proc.wait()
+    done_at_kill = len(SweepStore(store).finished())
+    assert 3 <= done_at_kill < 12, done_at_kill
+
+    # A writer killed in the middle of a write leaves only a temporary file: make sure one is there.
+    (store / ".tmp-killed.nc").write_bytes(b"\x89HDF\r\n\x1a\n partial")
+
+    # Resume (no pause now) and compare with an uninterrupted sweep.
+    monkeypatch.setenv("SWEEP_TEST_SLEEP", "0")
+    ns: dict = {"__name__": "killed_sweep"}
+    exec(compile(KILLED_SWEEP, "killed_sweep", "exec"), ns)
+    sw = ns["sw"]
+    rep = run_sweep(sw, store, func=sweep_points.slow_point, workers=2, progress=False)
+    assert rep.skipped == done_at_kill and rep.computed == 12 - done_at_kill and rep.failed == 0
+    ref = tmp_path / "ref"
+    run_sweep(sw, ref, func=sweep_points.kernel_point, workers=2, progress=False)
+
+    hashes = sorted(point_hash(p) for p in sw.point_params())
+    assert store_files(store) == sorted([f"{h}.nc" for h in hashes] + ["index.nc"])  # each point once, no debris
+    for h in hashes:
+        load_result_checked(store / f"{h}.nc", variables=("speed_sum", "downwash", "field"), marker="payload_sha256")
+    assert_same_points(store, ref)
+    a = xr.open_dataset(store / "index.nc", engine="h5netcdf").load()
+    b = xr.open_dataset(ref / "index.nc", engine="h5netcdf").load()
+    xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+
+
+# --- dask ---------------------------------------------------------------------------------------------
+
+
+def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    sw = small_sweep(3)
+    run_sweep(sw, tmp_path / "pool", func=sweep_points.kernel_point, workers=2, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, env={"RAYON_NUM_THREADS": "1"}
+    ) as cluster, distributed.Client(cluster) as client:
+        rep = run_sweep(sw, tmp_path / "dask", executor=client.get_executor(), func=sweep_points.kernel_point, progress=False)
+        pids = set(client.run(os.getpid).values())
+    assert rep.computed == 6 and rep.failed == 0
+    assert os.getpid() not in pids and len(pids) == 2  # the points really ran in 2 worker processes
+    assert_same_points(tmp_path / "pool", tmp_path / "dask")
+
+
+# --- command line -----------------------------------------------------------------------------------
+
+
+def test_cli_sweep(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(
+        "[layout]\nspacing_b = 1.0\n[numerics]\npanels = 10\n"
+        "[sweep]\nfunction = 'sweep_points:failing_point'\nstore = 'out'\n"
+        "[sweep.grid]\n'flow.speed' = [8.0, 9.5]\n"
+    )
+    rc = cli.main(["sweep", str(p), "--workers", "1", "--no-progress", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1  # one point failed
+    assert out["points"] == 2 and out["computed"] == 1 and out["failed"] == 1
+    assert Path(out["store"]) == tmp_path / "out"
+    rc = cli.main(["sweep", str(p), "--no-progress", "--skip-failed"])
+    assert rc == 1 and "failed point 1" in capsys.readouterr().out
+    (tmp_path / "bad.toml").write_text("[sweep]\nkind = 3\n")
+    assert cli.main(["sweep", str(tmp_path / "bad.toml")]) == 2
+    assert "sweep.kind" in capsys.readouterr().err
