@@ -32,6 +32,7 @@ Sweep files are TOML: the case tables (or ``sweep.base``, a case file relative t
                                           # flutter: "flutter_speed" (frequency included)
     store = "fig8-time.sweep"             # directory, relative to the sweep file
     window = 8.0                          # simulate: steady window, the last `window` seconds (or "auto")
+    function = "mypackage.points:f"       # optional: another point function f(params) -> Dataset
     [sweep.flutter]                       # keyword arguments of aeroharvest.flutter_speed
     method = "time"
     [sweep.grid]                          # cartesian product
