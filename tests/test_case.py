@@ -119,6 +119,8 @@ def test_with_overrides_replaces_the_other_unit():
     assert c2.layout().positions[0, 1] - c2.layout().positions[1, 1] == pytest.approx(3.0 * 0.125)
     assert c2.speed == 9.0 and c2.harvesters()[0].R == 1e4 and c2.panels == 10
     assert c.data["layout"] == {"kind": "vertical", "n": 2, "spacing": 0.125}  # original unchanged
+    c4 = c.with_overrides({"layout.kind": "tandem", "layout.spacing": None, "layout.gap_b": 2.0})
+    assert c4.data["layout"] == {"kind": "tandem", "n": 2, "gap_b": 2.0}
     c3 = c.with_overrides({"harvesters.1.R": 2e4})
     assert [h.R for h in c3.harvesters()] == [1e5, 2e4]
 

@@ -429,3 +429,102 @@ def test_cli_sweep(tmp_path, capsys):
     (tmp_path / "bad.toml").write_text("[sweep]\nkind = 3\n")
     assert cli.main(["sweep", str(tmp_path / "bad.toml")]) == 2
     assert "sweep.kind" in capsys.readouterr().err
+
+
+# --- the default point function, against stand-ins for simulate and flutter_speed -------------------
+
+
+class _FakeResult:
+    def __init__(self, ds: xr.Dataset) -> None:
+        self.ds = ds
+
+    def mean_power(self, window=None):
+        p = self.ds.power
+        if window is not None:
+            p = p.sel(time=slice(float(self.ds.time[-1]) - window, None))
+        return p.mean("time").values
+
+
+def _fake_simulate(calls):
+    def simulate(layout, speed, steps, *, panels, dt, delta, rho, q0, qdot0, tol, max_iterations, wake_solver, wake_tol, snapshots):
+        calls.append(dict(layout=layout, speed=speed, steps=steps, panels=panels, q0=q0, rho=rho, dt=dt))
+        t = np.linspace(0.0, 10.0, 1001)
+        k = layout.n
+        amp = np.arange(1, k + 1) * 0.01
+        h = amp * np.sin(2 * np.pi * t)[:, None]
+        hdot = amp * 2 * np.pi * np.cos(2 * np.pi * t)[:, None]
+        V = 10.0 * np.sin(2 * np.pi * t)[:, None] * np.ones(k)
+        R = np.array([x.R for x in layout.harvesters])
+        ds = xr.Dataset(
+            {"h": (("time", "harvester"), h), "hdot": (("time", "harvester"), hdot),
+             "theta": (("time", "harvester"), 2 * h), "thetadot": (("time", "harvester"), 2 * hdot),
+             "V": (("time", "harvester"), V), "power": (("time", "harvester"), V**2 / R)},
+            coords={"time": t, "harvester": np.arange(k)},
+            attrs={"status": "completed", "case": "{}"},
+        )
+        return _FakeResult(ds)
+
+    return simulate
+
+
+def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
+    import types
+
+    import aeroharvest
+    from aeroharvest.sweep import run_point
+
+    calls: list = []
+    monkeypatch.setattr(aeroharvest, "simulate", _fake_simulate(calls), raising=False)
+    fake_analysis = types.ModuleType("aeroharvest.analysis")
+    fake_analysis.lco_amplitude = lambda x, xdot: (x.max() - x.min()) / 2  # stand-in for the ellipse fit
+    monkeypatch.setitem(sys.modules, "aeroharvest.analysis", fake_analysis)
+    sw = Sweep.grid(load_case(ROOT / "cases" / "paper-default.toml"), {"harvester.R": [5e4, 2e5]},
+                    outputs=["mean_power", "lco_amplitude"], options={"window": 5.0})
+    p = sw.point_params()[1]
+    ds = run_point(p)
+    (call,) = calls
+    assert call["speed"] == 8.7 and call["steps"] == 13700 and call["panels"] == 30 and call["dt"] is None
+    np.testing.assert_array_equal(call["q0"][:, 0], [0.02, -0.02])
+    assert all(h.R == 2e5 for h in call["layout"].harvesters)
+    # V = 10 sin(2πt) over whole periods: mean power V0²/(2R).
+    np.testing.assert_allclose(ds.mean_power, 100 / (2 * 2e5), rtol=2e-3)
+    np.testing.assert_allclose(ds.lco_h, [0.01, 0.02], rtol=1e-6)
+    np.testing.assert_allclose(ds.lco_theta, [0.02, 0.04], rtol=1e-6)
+    assert "h" not in ds  # "result" not asked for: only the outputs are kept
+    full = run_point(dict(p, outputs=["result"]))
+    assert "h" in full and full.sizes["time"] == 1001
+
+
+def test_run_point_flutter(monkeypatch):
+    import dataclasses
+
+    import aeroharvest
+    from aeroharvest.sweep import run_point
+
+    @dataclasses.dataclass
+    class FR:
+        speed: float | None
+        frequency: float | None
+
+    seen = {}
+
+    def flutter_speed(layout, panels, rho, method="linear"):
+        seen.update(n=layout.n, panels=panels, rho=rho, method=method)
+        return FR(None, None) if layout.positions[0, 1] > 1.0 else FR(7.78, 5.0)
+
+    monkeypatch.setattr(aeroharvest, "flutter_speed", flutter_speed, raising=False)
+    sw = load_sweep(ROOT / "cases" / "fig8-time.toml")
+    ds = run_point(sw.point_params()[0])
+    assert seen == {"n": 2, "panels": 30, "rho": 1.225, "method": "time"}
+    assert ds.flutter_speed.item() == 7.78 and ds.flutter_frequency.item() == 5.0
+    far = Sweep.grid(sw.base, {"layout.spacing_b": [20.0]}, kind="flutter").point_params()[0]
+    ds = run_point(far)
+    assert np.isnan(ds.flutter_speed.item()) and ds.attrs["status"].startswith("no flutter")
+
+
+def test_missing_simulator_fails_before_any_point(tmp_path, monkeypatch):
+    import aeroharvest
+
+    monkeypatch.delattr(aeroharvest, "simulate", raising=False)
+    with pytest.raises(RuntimeError, match="aeroharvest.simulate"):
+        run_sweep(small_sweep(1), tmp_path, progress=False)

@@ -507,7 +507,7 @@ class Case:
 
         Keys are ``section.key`` (``flow.speed``, ``layout.spacing_b``, ``harvester.R``), ``name``, or
         ``harvesters.I.key`` for harvester I. Setting one of a metres/semichords pair (``spacing`` and
-        ``spacing_b``) removes the other.
+        ``spacing_b``) removes the other; a value of None removes the key.
         """
         d = self.to_dict()
         for dotted, value in overrides.items():
@@ -531,6 +531,9 @@ class Case:
                     source or self.source, dotted, f"unknown key; use section.key with a section in {', '.join(SCHEMA)}"
                 )
             section, key = parts
+            if value is None:  # None removes a key (e.g. layout.spacing when switching to tandem)
+                d[section].pop(key, None)
+                continue
             d[section][key] = value
             if section == "layout" and key in ALTERNATIVES:
                 d[section].pop(ALTERNATIVES[key], None)

@@ -692,6 +692,8 @@ def run_sweep(
     t0 = time.perf_counter()
     if func is None:
         func = resolve_function(sweep.options["function"]) if "function" in sweep.options else run_point
+    if func is run_point:
+        _preflight(sweep.kind)
     root = Path(store) if store is not None else sweep.store
     if root is None:
         raise ValueError("store: give a directory for the sweep's results")
@@ -768,6 +770,15 @@ def run_sweep(
             executor.shutdown(wait=True, cancel_futures=True)
     index = write_index()
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0)
+
+
+def _preflight(kind: str) -> None:
+    """Fail at once, not once per point, when this build lacks the function the points call."""
+    import aeroharvest as ah
+
+    need = "flutter_speed" if kind == "flutter" else "simulate"
+    if not hasattr(ah, need):
+        raise RuntimeError(f"kind = {kind!r} sweeps call aeroharvest.{need}, which this build of aeroharvest lacks")
 
 
 def _index_part(ds: xr.Dataset) -> xr.Dataset:
