@@ -81,6 +81,13 @@ def test_grid_is_the_cartesian_product_in_order():
     assert [c.harvesters()[1].R for c in cases] == [1e4, 1e5, 1e6] * 2
 
 
+def test_numpy_values_are_accepted_and_hash_as_python_numbers():
+    a = Sweep.grid(base_case(), {"flow.speed": np.linspace(8.0, 9.0, 3), "layout.n": np.arange(1, 3)})
+    b = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0], "layout.n": [1, 2]})
+    assert [point_hash(p) for p in a.point_params()] == [point_hash(p) for p in b.point_params()]
+    assert json.dumps(a.point_params())  # plain JSON all the way down
+
+
 def test_grid_times_explicit_points():
     sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}, points=[{"layout.n": 1}, {"layout.n": 3, "initial.h": 0.01}])
     assert len(sw.points) == 4
@@ -528,3 +535,26 @@ def test_missing_simulator_fails_before_any_point(tmp_path, monkeypatch):
     monkeypatch.delattr(aeroharvest, "simulate", raising=False)
     with pytest.raises(RuntimeError, match="aeroharvest.simulate"):
         run_sweep(small_sweep(1), tmp_path, progress=False)
+
+
+def test_index_pads_per_harvester_outputs_and_keeps_list_parameters(tmp_path):
+    sw = Sweep.grid(
+        base_case(),
+        points=[{"layout.n": 1, "initial.h": [0.01]}, {"layout.n": 3, "initial.h": [0.01, 0.0, -0.01]}],
+    )
+    rep = run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    index = xr.open_dataset(tmp_path / "index.nc", engine="h5netcdf").load()
+    assert index.downwash.shape == (2, 3)
+    assert np.isfinite(index.downwash[0, 0]) and np.isnan(index.downwash[0, 1:]).all()
+    assert np.isfinite(index.downwash[1]).all()
+    np.testing.assert_array_equal(index["layout.n"], [1, 3])
+    assert [json.loads(s) for s in index["initial.h"].values] == [[0.01], [0.01, 0.0, -0.01]]
+    xr.testing.assert_identical(index.drop_attrs(), rep.index.drop_attrs())
+
+
+def test_progress_bar_shows_done_failed_left(tmp_path, capsys):
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.5, 8.5]})
+    run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=1, progress=True)
+    err = capsys.readouterr().err
+    assert "3/3" in err and "done=2" in err and "failed=1" in err and "left=0" in err
+    assert "point/s" in err or "s/point" in err  # the rate tqdm uses for its ETA

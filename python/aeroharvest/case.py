@@ -197,6 +197,17 @@ def _is_number(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
+def _plain(x: Any) -> Any:
+    """numpy scalars and arrays as Python numbers and lists (so that values hash and print as TOML)."""
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
 def _check_value(src: str, key: str, spec: Spec, x: Any) -> Any:
     """The value ``x`` of ``key``, normalised (int -> float ...), or a CaseError."""
 
@@ -204,6 +215,7 @@ def _check_value(src: str, key: str, spec: Spec, x: Any) -> Any:
         got = f"got {x!r}" + (f" ({what})" if what else "")
         return CaseError(src, key, f"must be {spec.describe()}, {got}")
 
+    x = _plain(x)
     k = spec.kind
     if k == "str":
         if not isinstance(x, str):

@@ -55,7 +55,7 @@ import time
 import tomllib
 import traceback
 import warnings
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -214,11 +214,13 @@ class Sweep:
                 raise CaseError(
                     source, "sweep.outputs", f"{o!r} is not an output of kind = {kind!r}; allowed: {', '.join(OUTPUTS[kind])}"
                 )
-        grid = dict(grid or {})
+        from .case import _plain
+
+        grid = {k: _plain(v) for k, v in (grid or {}).items()}
         for key, values in grid.items():
             if not isinstance(values, (list, tuple)) or not values:
                 raise CaseError(source, f"sweep.grid.{key}", f"must be a non-empty list of values, got {values!r}")
-        explicit = [dict(p) for p in (points or [{}])]
+        explicit = [{k: _plain(v) for k, v in p.items()} for p in (points or [{}])]
         combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
         pts = tuple({**c, **p} for c in combos for p in explicit)
         sweep = cls(base, pts, kind, outputs, dict(options or {}), Path(store) if store else None, source)
