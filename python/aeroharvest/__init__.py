@@ -8,23 +8,23 @@ free-wake unsteady vortex-lattice method (after Roccia et al. 2020).
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from . import _core
+from ._version import __version__
 from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
-
-try:
-    __version__ = version("aeroharvest")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = _core.__version__
+from .results import Result
+from .simulate import SimulationError, simulate, simulate_motion
 
 __all__ = [
     "Harvester",
     "Layout",
+    "Result",
+    "SimulationError",
     "induced_velocity",
     "self_induced_velocity",
+    "simulate",
+    "simulate_motion",
     "single",
     "staggered",
     "tandem",

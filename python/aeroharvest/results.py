@@ -1,0 +1,156 @@
+"""Simulation results as an xarray Dataset, written to and read from NetCDF-4 (h5netcdf).
+
+The Dataset carries every input in its ``case`` attribute (JSON), so a saved file alone can rerun the
+case, and a ``status`` attribute that says whether the run completed or why it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+VARIABLES = {
+    "h": ("m", "plunge of the reference point (positive down)"),
+    "theta": ("rad", "pitch (positive nose-up)"),
+    "V": ("V", "voltage across the load resistance"),
+    "hdot": ("m/s", "plunge rate"),
+    "thetadot": ("rad/s", "pitch rate"),
+    "lift": ("N/m", "aerodynamic force along +y per unit span"),
+    "moment": ("N m/m", "aerodynamic moment about the reference point (nose-up) per unit span"),
+    "power": ("W", "electrical power V^2/R"),
+    "bound_circulation": ("m^2/s", "total bound circulation of the plate (clockwise positive)"),
+    "wake_circulation": ("m^2/s", "total circulation of the plate's wake (clockwise positive)"),
+}
+
+REQUIRED = tuple(VARIABLES) + ("iterations",)
+FORMAT_MARK = "aeroharvest-result-1"
+
+
+class ResultFileError(ValueError):
+    """A result file that is missing, truncated, corrupted or not an aeroharvest result."""
+
+
+class Result:
+    """The outcome of a simulation, backed by an :class:`xarray.Dataset` (``.ds``)."""
+
+    def __init__(self, ds: xr.Dataset) -> None:
+        self.ds = ds
+
+    def __repr__(self) -> str:
+        a = self.ds.attrs
+        return (
+            f"Result({self.ds.sizes['harvester']} harvesters, {a.get('steps_completed')} steps, "
+            f"status={a.get('status')!r})"
+        )
+
+    def __getitem__(self, name: str) -> xr.DataArray:
+        return self.ds[name]
+
+    @property
+    def case(self) -> dict:
+        """Every input of the run (as passed to :func:`aeroharvest.simulate`)."""
+        return json.loads(self.ds.attrs["case"])
+
+    @property
+    def completed(self) -> bool:
+        return self.ds.attrs.get("status") == "completed"
+
+    def mean_power(self, window: tuple[float, float] | float | None = None) -> xr.DataArray:
+        """Mean electrical power (W) per harvester over a time window.
+
+        ``window`` is (t0, t1) in seconds, or a float: the last that many seconds; by default the
+        last quarter of the run.
+        """
+        t = self.ds["time"].values
+        if window is None:
+            t0, t1 = t[0] + 0.75 * (t[-1] - t[0]), t[-1]
+        elif np.isscalar(window):
+            t0, t1 = t[-1] - float(window), t[-1]
+        else:
+            t0, t1 = map(float, window)
+        if not t1 > t0:
+            raise ValueError(f"window must have t1 > t0 (s), got ({t0}, {t1})")
+        sel = self.ds["power"].sel(time=slice(t0, t1))
+        if sel.sizes["time"] == 0:
+            raise ValueError(f"window ({t0}, {t1}) s contains no samples (run spans {t[0]}..{t[-1]} s)")
+        out = sel.mean("time")
+        out.attrs = {"units": "W", "long_name": f"mean power over {t0:.4g}..{t1:.4g} s"}
+        return out
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write NetCDF-4 atomically (temporary file, then rename)."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        self.ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Result":
+        """Read a result written by :meth:`save`; a truncated or foreign file raises ResultFileError."""
+        path = Path(path)
+        if not path.is_file():
+            raise ResultFileError(f"{path}: no such result file")
+        try:
+            ds = xr.load_dataset(path, engine="h5netcdf")
+        except Exception as exc:  # h5py/h5netcdf raise many types for damaged files
+            raise ResultFileError(f"{path}: not a readable NetCDF-4 file ({type(exc).__name__}: {exc})") from None
+        if ds.attrs.get("format") != FORMAT_MARK:
+            raise ResultFileError(f"{path}: not an aeroharvest result (format attribute missing)")
+        missing = [v for v in REQUIRED if v not in ds]
+        if missing:
+            raise ResultFileError(f"{path}: incomplete result, missing variables {missing}")
+        return cls(ds)
+
+
+def build_dataset(
+    time: np.ndarray,
+    records: dict[str, np.ndarray],
+    iterations: np.ndarray,
+    snapshots: list[tuple[int, float, object]],
+    case: dict,
+    status: str,
+    version: str,
+) -> xr.Dataset:
+    """Assemble the Dataset from recorded arrays (time rows, harvester columns)."""
+    k = records["h"].shape[1]
+    data = {
+        name: (("time", "harvester"), records[name], {"units": u, "long_name": ln})
+        for name, (u, ln) in VARIABLES.items()
+    }
+    data["iterations"] = (("time",), iterations, {"units": "1", "long_name": "coupling iterations of the step"})
+    coords = {
+        "time": ("time", time, {"units": "s", "long_name": "time"}),
+        "harvester": ("harvester", np.arange(k)),
+    }
+    if snapshots:
+        size = max(len(s[2].x) for s in snapshots)
+        wx = np.full((len(snapshots), size), np.nan)
+        wy = np.full_like(wx, np.nan)
+        wg = np.full_like(wx, np.nan)
+        wp = np.full((len(snapshots), size), -1, dtype=np.int32)
+        for i, (_, _, w) in enumerate(snapshots):
+            n = len(w.x)
+            wx[i, :n], wy[i, :n], wg[i, :n], wp[i, :n] = w.x, w.y, w.gamma, w.plate
+        data["wake_x"] = (("snapshot", "vortex"), wx, {"units": "m", "long_name": "wake vortex x"})
+        data["wake_y"] = (("snapshot", "vortex"), wy, {"units": "m", "long_name": "wake vortex y"})
+        data["wake_gamma"] = (("snapshot", "vortex"), wg, {"units": "m^2/s", "long_name": "wake circulation"})
+        data["wake_plate"] = (("snapshot", "vortex"), wp, {"units": "1", "long_name": "shedding plate (-1: none)"})
+        coords["snapshot_step"] = ("snapshot", np.array([s[0] for s in snapshots]), {"units": "1"})
+        coords["snapshot_time"] = ("snapshot", np.array([s[1] for s in snapshots]), {"units": "s"})
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update(
+        {
+            "format": FORMAT_MARK,
+            "case": json.dumps(case),
+            "status": status,
+            "steps_completed": int(len(time) - 1),
+            "aeroharvest_version": version,
+            "conventions": "x downstream, y up; h positive down; theta nose-up; circulation clockwise",
+        }
+    )
+    return ds

@@ -1,0 +1,359 @@
+"""The strongly coupled simulation: UVLM aerodynamics + piezoelastic harvesters + Hamming's method.
+
+Each step (MODEL.md, "Time integration and coupling", paper §4):
+
+1. convect every wake vortex with its velocity at t_n (explicit Euler), then freeze the wake;
+2. iterate structure → plate poses → circulations and loads → structure (Hamming's corrector) until the
+   state changes by less than ``tol``, relative;
+3. evaluate the loads once more at the accepted state, and shed its vortices.
+
+The first three steps are RK4 (the impulsive start from rest, with the starting vortex shed as usual).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._version import __version__
+from .aero import Aerodynamics, poses
+from .hamming import ConvergenceError, Hamming
+from .layout import Layout
+from .results import Result, build_dataset
+from .structure import ArrayStructure
+
+RHO_AIR = 1.225  # kg/m³ (MODEL.md)
+
+
+class SimulationError(RuntimeError):
+    """A run that stopped early: divergence, a bound exceeded, plates touching, or no convergence.
+
+    ``result`` holds everything up to the last good step and can be saved.
+    """
+
+    def __init__(self, message: str, result: Result) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Wall time (s) spent in the Rust core and in total, for the overhead figures."""
+
+    total: float
+    core: float
+    steps: int
+
+
+def default_dt(layout: Layout, speed: float, panels: int) -> float:
+    """Δt = Δx/U∞ with Δx the (smallest) element length c/N (s)."""
+    dx = min(h.chord for h in layout.harvesters) / panels
+    return dx / speed
+
+
+def default_delta(layout: Layout, panels: int) -> float:
+    """Krasny core δ = Δx, one element length (m)."""
+    return min(h.chord for h in layout.harvesters) / panels
+
+
+def _positive(name: str, x, unit: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number > 0 ({unit}), got {x!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be a finite number > 0 ({unit}), got {x!r}")
+    return v
+
+
+def _count(name: str, x, lo: int, hi: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not lo <= x <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {x!r}")
+    return int(x)
+
+
+def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> np.ndarray:
+    if x is None:
+        return np.full((k, len(cols)), default)
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 1 and k == 1:
+        a = a.reshape(1, -1)
+    if a.ndim != 2 or a.shape[0] != k or a.shape[1] not in cols:
+        allowed = " or ".join(f"({k}, {c})" for c in cols)
+        raise ValueError(f"{name} must have shape {allowed} (one row per harvester), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+def _column_change(delta: np.ndarray, y: np.ndarray) -> float:
+    """Largest relative change over the state variables, each scaled by its own magnitude."""
+    scale = np.max(np.abs(y), axis=0)
+    err = np.max(np.abs(delta), axis=0)
+    rel = np.where(scale > 0.0, err / np.where(scale > 0.0, scale, 1.0), err)
+    return float(np.max(rel))
+
+
+def simulate(
+    layout: Layout,
+    speed: float,
+    steps: int,
+    *,
+    panels: int = 30,
+    dt: float | None = None,
+    delta: float | None = None,
+    delta_plate: float = 0.0,
+    rho: float = RHO_AIR,
+    q0=None,
+    qdot0=None,
+    tol: float = 1e-10,
+    max_iterations: int = 20,
+    snapshots: Sequence[int] = (),
+    max_plunge: float | None = None,
+    max_pitch: float = math.radians(60.0),
+    min_gap: float | None = None,
+    progress: bool = False,
+) -> Result:
+    """Simulate an array of harvesters in a uniform stream.
+
+    Parameters
+    ----------
+    layout : harvesters and their rest positions (see :func:`aeroharvest.vertical`).
+    speed : free-stream speed U∞ (m/s).
+    steps : number of time steps.
+    panels : elements N per plate.
+    dt : time step (s); default Δx/U∞.
+    delta : Krasny core (m) at wake vortices; default Δx.
+    delta_plate : core (m) at points on the plates; default 0 (singular kernel).
+    rho : air density (kg/m³).
+    q0 : initial (h, θ, V) per harvester, shape (K, 3), in (m, rad, V); default 0.
+    qdot0 : initial (ḣ, θ̇) per harvester, shape (K, 2) or (K, 3) (a V̇ column is ignored: the circuit
+        is first order), in (m/s, rad/s); default 0.
+    tol : relative tolerance of the coupling iteration.
+    max_iterations : coupling iterations allowed per step.
+    snapshots : steps at which to store the wake.
+    max_plunge : |h| bound (m) that stops the run; default one chord.
+    max_pitch : |θ| bound (rad) that stops the run; default 60°.
+    min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
+    progress : show a progress bar (steps/s and wake size).
+
+    Returns
+    -------
+    Result, with time histories in SI units. On divergence, a bound, touching plates or no
+    convergence, raises :class:`SimulationError` whose ``result`` holds the run up to there.
+    """
+    if not isinstance(layout, Layout):
+        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    speed = _positive("speed", speed, "m/s")
+    steps = _count("steps", steps, 1, 10_000_000)
+    panels = _count("panels", panels, 1, 1000)
+    dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
+    dx = min(h.chord for h in layout.harvesters) / panels
+    delta = dx if delta is None else float(delta)
+    if not math.isfinite(delta) or delta < 0:
+        raise ValueError(f"delta must be a finite number >= 0 (m), got {delta}")
+    if not math.isfinite(delta_plate) or delta_plate < 0:
+        raise ValueError(f"delta_plate must be a finite number >= 0 (m), got {delta_plate}")
+    rho = _positive("rho", rho, "kg/m^3")
+    if not (0.0 < tol <= 1e-3):
+        raise ValueError(f"tol must be in (0, 1e-3], got {tol}")
+    max_iterations = _count("max_iterations", max_iterations, 1, 1000)
+    max_plunge = min(h.chord for h in layout.harvesters) if max_plunge is None else _positive("max_plunge", max_plunge, "m")
+    max_pitch = _positive("max_pitch", max_pitch, "rad")
+    min_gap = 0.25 * dx if min_gap is None else float(min_gap)
+    snaps = sorted({_count("snapshots[i]", int(s) if isinstance(s, (int, np.integer)) else s, 0, steps) for s in snapshots})
+    k = layout.n
+    q = _states("q0", q0, k, (3,))
+    qd = _states("qdot0", qdot0, k, (2, 3))[:, :2]
+    y0 = np.column_stack([q, qd])
+
+    case = {
+        "layout": layout.to_dict(),
+        "speed": speed,
+        "steps": steps,
+        "panels": panels,
+        "dt": dt,
+        "delta": delta,
+        "delta_plate": delta_plate,
+        "rho": rho,
+        "q0": q.tolist(),
+        "qdot0": qd.tolist(),
+        "tol": tol,
+        "max_iterations": max_iterations,
+        "snapshots": snaps,
+        "max_plunge": max_plunge,
+        "max_pitch": max_pitch,
+        "min_gap": min_gap,
+    }
+    run = _Run(layout, speed, steps, panels, dt, delta, delta_plate, rho, y0, tol, max_iterations, case)
+    return run.execute(snaps, max_plunge, max_pitch, min_gap, progress)
+
+
+class _Run:
+    """One simulation in progress: the integrator, the aerodynamics and the records."""
+
+    def __init__(self, layout, speed, steps, panels, dt, delta, delta_plate, rho, y0, tol, max_iterations, case):
+        self.layout, self.steps, self.dt, self.case = layout, steps, dt, case
+        self.harvesters = layout.harvesters
+        self.structure = ArrayStructure(layout.harvesters)
+        self.aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y0)
+        k = layout.n
+        self.loads = (np.zeros(k), np.zeros(k))
+        self.t_level = 0.0
+        self.core_time = 0.0
+        f0 = self.structure.rhs(y0, *self.loads)
+        self.integrator = Hamming(self._rhs, 0.0, y0, dt, f0=f0, tol=tol, max_iterations=max_iterations, norm=_column_change)
+        self.rec = {name: np.full((steps + 1, k), np.nan) for name in
+                    ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power",
+                     "bound_circulation", "wake_circulation")}
+        self.iterations = np.zeros(steps + 1, dtype=np.int32)
+        self.r_load = np.array([h.R for h in layout.harvesters])
+        self._record(0, y0, *self.loads, np.zeros(k), np.zeros(k), 0)
+        self.snapshots: list = []
+
+    def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        c0 = _time.perf_counter()
+        self.loads = self.aero.loads(y, t - self.t_level)
+        self.core_time += _time.perf_counter() - c0
+        return self.structure.rhs(y, *self.loads)
+
+    def _record(self, n, y, lift, moment, bound, wake, iters) -> None:
+        r = self.rec
+        r["h"][n], r["theta"][n], r["V"][n], r["hdot"][n], r["thetadot"][n] = y.T
+        r["lift"][n], r["moment"][n] = lift, moment
+        r["power"][n] = y[:, 2] ** 2 / self.r_load
+        r["bound_circulation"][n], r["wake_circulation"][n] = bound, wake
+        self.iterations[n] = iters
+
+    def _result(self, last: int, status: str) -> Result:
+        time = np.arange(last + 1) * self.dt
+        recs = {k: v[: last + 1] for k, v in self.rec.items()}
+        ds = build_dataset(time, recs, self.iterations[: last + 1], self.snapshots, self.case, status, __version__)
+        return Result(ds)
+
+    def _fault(self, last: int, message: str):
+        return SimulationError(message, self._result(last, message))
+
+    def execute(self, snaps, max_plunge, max_pitch, min_gap, progress) -> Result:
+        from tqdm.auto import tqdm
+
+        snapset = set(snaps)
+        if 0 in snapset:
+            self.snapshots.append((0, 0.0, self.aero.wake()))
+        wall0 = _time.perf_counter()
+        bar = tqdm(total=self.steps, disable=not progress, unit="step", desc="simulate", mininterval=0.5)
+        try:
+            for n in range(self.steps):
+                step = n + 1
+                self.t_level = self.integrator.t
+                c0 = _time.perf_counter()
+                self.aero.convect(self.dt)
+                self.core_time += _time.perf_counter() - c0
+                try:
+                    info = self.integrator.step()
+                except ConvergenceError as e:
+                    raise self._fault(n, f"{e} (t = {step * self.dt:.6g} s)") from None
+                # The integrator's last evaluation was at the accepted state: shed its vortices.
+                self.aero.commit()
+                y = self.integrator.y_n
+                lift, moment = self.loads
+                if not (np.all(np.isfinite(y)) and np.all(np.isfinite(lift)) and np.all(np.isfinite(moment))):
+                    bad = int(np.argmax(~np.all(np.isfinite(np.column_stack([y, lift, moment])), axis=1)))
+                    raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
+                                         f"in harvester {bad}")
+                bound, wake = self.aero.circulation()
+                self._record(step, y, lift, moment, bound, wake, info.iterations)
+                over_h = np.flatnonzero(np.abs(y[:, 0]) > max_plunge)
+                over_t = np.flatnonzero(np.abs(y[:, 1]) > max_pitch)
+                if over_h.size or over_t.size:
+                    i = int(over_h[0]) if over_h.size else int(over_t[0])
+                    what = (f"plunge |h| = {abs(y[i, 0]):.4g} m exceeds {max_plunge:.4g} m" if over_h.size
+                            else f"pitch |theta| = {math.degrees(abs(y[i, 1])):.4g} deg exceeds "
+                                 f"{math.degrees(max_pitch):.4g} deg")
+                    raise self._fault(step, f"harvester {i} out of bounds at step {step} "
+                                            f"(t = {step * self.dt:.6g} s): {what}")
+                if self.layout.n > 1:
+                    d, i, j = self.aero.min_distance(y)
+                    if d < min_gap:
+                        raise self._fault(step, f"harvesters {i} and {j} touch at step {step} "
+                                                f"(t = {step * self.dt:.6g} s): gap {d:.4g} m < {min_gap:.4g} m")
+                if step in snapset:
+                    self.snapshots.append((step, step * self.dt, self.aero.wake()))
+                bar.update(1)
+                if step % 100 == 0:
+                    bar.set_postfix(wake=self.aero.wake_size, refresh=False)
+        finally:
+            bar.close()
+        self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps)
+        res = self._result(self.steps, "completed")
+        res.timing = self.timing
+        return res
+
+
+def simulate_motion(
+    layout: Layout,
+    speed: float,
+    steps: int,
+    motion: Callable[[float], np.ndarray] | np.ndarray,
+    *,
+    panels: int = 30,
+    dt: float | None = None,
+    delta: float | None = None,
+    delta_plate: float = 0.0,
+    rho: float = RHO_AIR,
+    snapshots: Sequence[int] = (),
+) -> Result:
+    """Aerodynamics only: the plates follow a prescribed motion and the loads are recorded.
+
+    ``motion`` is a function t (s) -> (K, 4) array of (h, θ, ḣ, θ̇) in (m, rad, m/s, rad/s), or an
+    array of shape (steps + 1, K, 4) sampled at t = n Δt. The circuit is not simulated (V = 0).
+    """
+    if not isinstance(layout, Layout):
+        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    speed = _positive("speed", speed, "m/s")
+    steps = _count("steps", steps, 1, 10_000_000)
+    panels = _count("panels", panels, 1, 1000)
+    dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
+    delta = default_delta(layout, panels) if delta is None else float(delta)
+    k = layout.n
+    if callable(motion):
+        def pose_at(n):
+            return np.asarray(motion(n * dt), dtype=float).reshape(k, 4)
+    else:
+        arr = np.asarray(motion, dtype=float)
+        if arr.shape != (steps + 1, k, 4):
+            raise ValueError(f"motion array must have shape ({steps + 1}, {k}, 4), got {arr.shape}")
+        def pose_at(n):
+            return arr[n]
+    p0 = pose_at(0)
+    if not np.all(np.isfinite(p0)):
+        raise ValueError("motion must be finite")
+    y_of = lambda p: np.column_stack([p[:, 0], p[:, 1], np.zeros(k), p[:, 2], p[:, 3]])  # noqa: E731
+    aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y_of(p0))
+    names = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation", "wake_circulation")
+    rec = {nm: np.zeros((steps + 1, k)) for nm in names}
+    rec["h"][0], rec["theta"][0], rec["hdot"][0], rec["thetadot"][0] = p0.T
+    snapset, snaps = set(snapshots), []
+    for n in range(steps):
+        aero.convect(dt)
+        p = pose_at(n + 1)
+        lift, moment = aero.loads(y_of(p), dt)
+        aero.commit()
+        b, w = aero.circulation()
+        rec["h"][n + 1], rec["theta"][n + 1], rec["hdot"][n + 1], rec["thetadot"][n + 1] = p.T
+        rec["lift"][n + 1], rec["moment"][n + 1] = lift, moment
+        rec["bound_circulation"][n + 1], rec["wake_circulation"][n + 1] = b, w
+        if n + 1 in snapset:
+            snaps.append((n + 1, (n + 1) * dt, aero.wake()))
+    case = {"layout": layout.to_dict(), "speed": speed, "steps": steps, "panels": panels, "dt": dt,
+            "delta": delta, "delta_plate": delta_plate, "rho": rho, "mode": "prescribed motion"}
+    ds = build_dataset(np.arange(steps + 1) * dt, rec, np.zeros(steps + 1, dtype=np.int32), snaps, case,
+                       "completed", __version__)
+    return Result(ds)
+
+
+__all__ = ["SimulationError", "simulate", "simulate_motion", "default_dt", "default_delta", "poses"]
