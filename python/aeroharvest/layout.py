@@ -106,13 +106,14 @@ def _check_gaps(layout: Layout) -> None:
 def vertical(h: Harvester | Sequence[Harvester], n: int | None = None, spacing: float | None = None) -> Layout:
     """``n`` harvesters stacked vertically, reference points ``spacing`` (m) apart, centred on y = 0.
 
-    Harvester 0 is on top. ``spacing`` is the paper's d (d/b = 1 means ``spacing = h.b``).
+    Harvester 0 is at the bottom and y grows with the index. ``spacing`` is the paper's d (d/b = 1
+    means ``spacing = h.b``).
     """
     n = _count(h, n)
     if spacing is None:
         raise ValueError("spacing (m) is required for a vertical layout")
     spacing = _positive("spacing", spacing)
-    y = ((n - 1) / 2.0 - np.arange(n)) * spacing
+    y = (np.arange(n) - (n - 1) / 2.0) * spacing
     return Layout(h, np.column_stack([np.zeros(n), y]))
 
 
