@@ -78,7 +78,7 @@ def _count(name: str, x, lo: int, hi: int) -> int:
 
 def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> np.ndarray:
     if x is None:
-        return np.full((k, len(cols)), default)
+        return np.full((k, cols[0]), default)
     a = np.asarray(x, dtype=float)
     if a.ndim == 1 and k == 1:
         a = a.reshape(1, -1)
@@ -193,6 +193,18 @@ def simulate(
     return run.execute(snaps, max_plunge, max_pitch, min_gap, progress)
 
 
+class _NonFinite(ArithmeticError):
+    """A trial state that is NaN or inf (raised before it reaches the core)."""
+
+    def __init__(self, harvester: int) -> None:
+        self.harvester = harvester
+
+
+def _first_bad_row(*arrays: np.ndarray) -> int | None:
+    ok = np.all(np.isfinite(np.column_stack(arrays)), axis=1)
+    return None if ok.all() else int(np.argmin(ok))
+
+
 class _Run:
     """One simulation in progress: the integrator, the aerodynamics and the records."""
 
@@ -216,6 +228,8 @@ class _Run:
         self.snapshots: list = []
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        if not np.isfinite(y).all():
+            raise _NonFinite(_first_bad_row(y))
         c0 = _time.perf_counter()
         self.loads = self.aero.loads(y, t - self.t_level)
         self.core_time += _time.perf_counter() - c0
@@ -257,12 +271,15 @@ class _Run:
                     info = self.integrator.step()
                 except ConvergenceError as e:
                     raise self._fault(n, f"{e} (t = {step * self.dt:.6g} s)") from None
+                except _NonFinite as e:
+                    raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
+                                         f"in harvester {e.harvester}") from None
                 # The integrator's last evaluation was at the accepted state: shed its vortices.
                 self.aero.commit()
                 y = self.integrator.y_n
                 lift, moment = self.loads
-                if not (np.all(np.isfinite(y)) and np.all(np.isfinite(lift)) and np.all(np.isfinite(moment))):
-                    bad = int(np.argmax(~np.all(np.isfinite(np.column_stack([y, lift, moment])), axis=1)))
+                bad = _first_bad_row(y, lift, moment)
+                if bad is not None:
                     raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
                                          f"in harvester {bad}")
                 bound, wake = self.aero.circulation()

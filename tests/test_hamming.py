@@ -1,0 +1,74 @@
+"""Hamming's predictor–corrector on its own: order, exactness, errors."""
+
+import numpy as np
+import pytest
+
+from aeroharvest.hamming import ConvergenceError, Hamming
+
+
+def oscillator(w):
+    a = np.array([[0.0, 1.0], [-(w**2), 0.0]])
+    return lambda t, y: a @ y
+
+
+def solve(f, y0, dt, t_end, **kw):
+    integ = Hamming(f, 0.0, np.array(y0, float), dt, **kw)
+    steps = int(round(t_end / dt))
+    for _ in range(steps):
+        integ.step()
+    return integ.y_n, integ.t
+
+
+def test_observed_order_at_least_four_on_linear_oscillator():
+    # Hamming's method is a 4th-order scheme; its final step y = c + 9/121 (p − c) cancels the
+    # principal h⁵ local error of the corrector, so on smooth problems the observed global order is
+    # close to 5. Either way it must not fall below 4.
+    w = 2 * np.pi
+    errs = []
+    dts = [1 / 40, 1 / 80, 1 / 160, 1 / 320]
+    for dt in dts:
+        y, t = solve(oscillator(w), [1.0, 0.0], dt, 2.0, tol=1e-14)
+        exact = np.array([np.cos(w * t), -w * np.sin(w * t)])
+        errs.append(np.linalg.norm(y - exact))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 3.9), orders
+    assert np.all(orders < 5.3), orders
+
+
+def test_exponential_decay_and_time_bookkeeping():
+    y, t = solve(lambda t, y: -3.0 * y, [2.0], 1e-3, 1.0)
+    assert t == pytest.approx(1.0)
+    assert y[0] == pytest.approx(2.0 * np.exp(-3.0), rel=1e-10)
+
+
+def test_time_dependent_rhs_is_integrated_at_the_right_times():
+    # y' = cos t, y(0) = 0 -> y = sin t; wrong stage times would show at first order.
+    y, t = solve(lambda t, y: np.array([np.cos(t)]), [0.0], 0.01, 3.0)
+    assert y[0] == pytest.approx(np.sin(t), abs=1e-9)
+
+
+def test_last_evaluation_is_at_accepted_state():
+    seen = []
+
+    def f(t, y):
+        seen.append((t, y.copy()))
+        return -y
+
+    integ = Hamming(f, 0.0, np.array([1.0]), 0.1)
+    for _ in range(6):
+        integ.step()
+        t_last, y_last = seen[-1]
+        assert t_last == pytest.approx(integ.t)
+        assert np.array_equal(y_last, integ.y_n)
+
+
+def test_non_convergence_raises_with_step_and_residual():
+    # A stiff problem with a large step makes the corrector's fixed-point iteration diverge.
+    with pytest.raises(ConvergenceError, match=r"step 4: residual"):
+        solve(lambda t, y: -1e4 * y, [1.0], 0.1, 1.0, max_iterations=5)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, np.nan, np.inf])
+def test_bad_dt(bad):
+    with pytest.raises(ValueError, match="dt"):
+        Hamming(lambda t, y: y, 0.0, np.zeros(1), bad)

@@ -1,0 +1,136 @@
+"""The coupled simulator: flutter onset in the time domain, coupling iterations, faults, results."""
+
+import json
+
+import numpy as np
+import pytest
+
+import aeroharvest as ah
+from aeroharvest.structure import ArrayStructure
+
+H = ah.Harvester.erturk2010()
+
+
+def envelope_ratio(h, n):
+    """Peak |h| over the last n samples against the first n samples after the start transient."""
+    return np.abs(h[-n:]).max() / np.abs(h[200 : 200 + n]).max()
+
+
+@pytest.mark.parametrize("speed,grows", [(8.8, False), (9.3, True)])
+def test_single_harvester_flutter_onset_n10(speed, grows):
+    # The paper's flutter speed for N = 10 is 9.055 m/s: below it the plunge decays, above it grows.
+    r = ah.simulate(ah.single(H), speed, 2000, panels=10, q0=[[1e-3, 0.0, 0.0]])
+    ratio = envelope_ratio(r["h"].values[:, 0], 500)
+    assert (ratio > 1.05) if grows else (ratio < 0.95), ratio
+
+
+def test_coupling_iterations_after_impulsive_start():
+    r = ah.simulate(ah.vertical(H, 2, H.b), 8.7, 200, panels=30, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    it = r["iterations"].values
+    assert it[21:].max() <= 5, it[21:].max()
+    assert it[21:].min() >= 1
+
+
+def test_two_plates_started_apart_collide_and_stop_with_partial_result(tmp_path):
+    layout = ah.vertical(H, 2, H.b)
+    with pytest.raises(ah.SimulationError, match=r"harvesters 0 and 1 touch at step 3[0-9]{2} \(t = ") as ei:
+        ah.simulate(layout, 9.4, 600, panels=30, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    res = ei.value.result
+    step = int(str(ei.value).split("step ")[1].split()[0])
+    assert 340 <= step <= 380  # MODEL.md: near step 360
+    assert res.ds.sizes["time"] == step + 1
+    assert np.all(np.isfinite(res["h"].values))
+    path = res.save(tmp_path / "partial.nc")
+    back = ah.Result.load(path)
+    assert "touch" in back.ds.attrs["status"]
+
+
+def test_out_of_bounds_pitch_stops_run():
+    with pytest.raises(ah.SimulationError, match=r"harvester 0 out of bounds at step \d+ .*pitch") as ei:
+        ah.simulate(ah.single(H), 12.0, 3000, panels=10, q0=[[0.0, 0.05, 0.0]], max_pitch=np.radians(5.0))
+    assert np.all(np.abs(ei.value.result["theta"].values[:-1]) <= np.radians(5.0))
+
+
+def test_nan_state_stops_at_first_bad_step(monkeypatch):
+    calls = {"n": 0}
+    orig = ArrayStructure.rhs
+
+    def poisoned(self, y, lift, moment):
+        calls["n"] += 1
+        out = orig(self, y, lift, moment)
+        if calls["n"] > 200:
+            out = out.copy()
+            out[1, 0] = np.nan
+        return out
+
+    monkeypatch.setattr(ArrayStructure, "rhs", poisoned)
+    with pytest.raises(ah.SimulationError, match=r"NaN or inf at step \d+ .* in harvester 1") as ei:
+        ah.simulate(ah.vertical(H, 2, 2 * H.b), 8.0, 100, panels=10)
+    ds = ei.value.result.ds
+    assert np.all(np.isfinite(ds["h"].values))
+    assert ds.sizes["time"] > 10
+
+
+def test_result_round_trip_and_case_rerun(tmp_path):
+    layout = ah.vertical(H.replace(R=5e4), 2, 1.5 * H.b)
+    r = ah.simulate(layout, 8.0, 60, panels=10, q0=[[1e-3, 0, 0], [0, 0.01, 0]], snapshots=[0, 30, 60])
+    path = r.save(tmp_path / "r.nc")
+    back = ah.Result.load(path)
+    for v in ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power"):
+        np.testing.assert_array_equal(back[v].values, r[v].values)
+        assert back[v].attrs["units"]
+    assert back["wake_x"].shape[0] == 3
+    assert int(np.sum(back["wake_plate"].values[2] >= 0)) == 2 * 60
+    case = back.case
+    assert case["layout"]["harvesters"][0]["R"] == 5e4
+    # The saved case alone reruns the run, bit for bit.
+    lay = ah.Layout([ah.Harvester(**d) for d in case["layout"]["harvesters"]], case["layout"]["positions"])
+    again = ah.simulate(lay, case["speed"], case["steps"], panels=case["panels"], q0=case["q0"], qdot0=case["qdot0"])
+    np.testing.assert_array_equal(again["V"].values, r["V"].values)
+    json.dumps(case)
+
+
+def test_power_is_v_squared_over_r_and_mean_power_window():
+    r = ah.simulate(ah.single(H), 9.0, 300, panels=10, q0=[[1e-3, 0, 0]])
+    np.testing.assert_allclose(r["power"].values, r["V"].values ** 2 / H.R)
+    t = r["time"].values
+    mp = r.mean_power((t[100], t[-1]))
+    assert float(mp[0]) == pytest.approx(float(r["power"].values[100:, 0].mean()))
+    with pytest.raises(ValueError, match="window"):
+        r.mean_power((1.0, 0.5))
+
+
+def test_corrupted_result_file_is_a_clear_error(tmp_path):
+    r = ah.simulate(ah.single(H), 9.0, 20, panels=10)
+    path = r.save(tmp_path / "r.nc")
+    data = path.read_bytes()
+    (tmp_path / "trunc.nc").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ah.results.ResultFileError, match="trunc.nc"):
+        ah.Result.load(tmp_path / "trunc.nc")
+    (tmp_path / "junk.nc").write_bytes(b"not a netcdf file")
+    with pytest.raises(ah.results.ResultFileError, match="junk.nc"):
+        ah.Result.load(tmp_path / "junk.nc")
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"speed": -1.0}, "speed"),
+        ({"speed": float("nan")}, "speed"),
+        ({"steps": 0}, "steps"),
+        ({"panels": 0}, "panels"),
+        ({"dt": 0.0}, "dt"),
+        ({"delta": -1.0}, "delta"),
+        ({"rho": 0.0}, "rho"),
+        ({"q0": [[0.0, 0.0]]}, "q0"),
+        ({"qdot0": [[np.inf, 0.0]]}, "qdot0"),
+        ({"tol": 0.0}, "tol"),
+        ({"snapshots": [5000]}, "snapshots"),
+    ],
+)
+def test_bad_input_is_rejected_before_any_step(kwargs, match):
+    args = {"speed": 9.0, "steps": 100}
+    args.update(kwargs)
+    speed, steps = args.pop("speed"), args.pop("steps")
+    with pytest.raises(ValueError, match=match):
+        ah.simulate(ah.single(H), speed, steps, panels=args.pop("panels", 10), **args)
