@@ -336,6 +336,39 @@ impl AeroSystem {
             .convect(dt, self.flow.u_inf, &bx, &by, &bg, self.flow.delta_wake);
     }
 
+    /// Replace the committed state (for restarts): the wake, bound circulations, poses and step count.
+    /// The trailing-edge positions follow from the poses.
+    pub fn restore(
+        &mut self,
+        wake: Wake,
+        gamma_prev: Vec<f64>,
+        poses_prev: Vec<Pose>,
+        step: u32,
+    ) -> Result<(), AeroError> {
+        if gamma_prev.len() != self.n_bound() || poses_prev.len() != self.plates.len() {
+            return Err(AeroError::Shape(format!(
+                "restore: {} circulations and {} poses for {} bound vortices on {} plates",
+                gamma_prev.len(),
+                poses_prev.len(),
+                self.n_bound(),
+                self.plates.len()
+            )));
+        }
+        let frames = self.frames(&poses_prev);
+        self.te_prev = self
+            .plates
+            .iter()
+            .zip(&frames)
+            .map(|(p, f)| f.point(p.s_te))
+            .collect();
+        self.wake = wake;
+        self.gamma_prev = gamma_prev;
+        self.poses_prev = poses_prev;
+        self.step = step;
+        self.last = None;
+        Ok(())
+    }
+
     /// Bound circulation of each plate at t_n.
     pub fn bound_circulation(&self) -> Vec<f64> {
         self.plates

@@ -4,6 +4,7 @@
 use crate::aero::{AeroError, AeroSystem, Flow};
 use crate::kernel;
 use crate::lattice::{Plate, Pose};
+use crate::wake::Wake;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -330,6 +331,58 @@ impl AeroCore {
             w.plate.clone().into_pyarray(py),
             w.step.clone().into_pyarray(py),
         )
+    }
+
+    /// The committed poses (K, 4) at t_n.
+    fn poses<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let k = self.sys.poses_prev.len();
+        let flat: Vec<f64> = self
+            .sys
+            .poses_prev
+            .iter()
+            .flat_map(|p| [p.h, p.theta, p.hdot, p.thetadot])
+            .collect();
+        flat.into_pyarray(py).reshape([k, 4])
+    }
+
+    /// Replace the committed state (restart from a checkpoint).
+    #[allow(clippy::too_many_arguments)]
+    fn restore(
+        &mut self,
+        wake_x: PyReadonlyArray1<'_, f64>,
+        wake_y: PyReadonlyArray1<'_, f64>,
+        wake_gamma: PyReadonlyArray1<'_, f64>,
+        wake_plate: PyReadonlyArray1<'_, u32>,
+        wake_step: PyReadonlyArray1<'_, u32>,
+        gamma: PyReadonlyArray1<'_, f64>,
+        poses: PyReadonlyArray2<'_, f64>,
+        step: u32,
+    ) -> PyResult<()> {
+        let (x, y, g) = (
+            vector("wake_x", &wake_x)?,
+            vector("wake_y", &wake_y)?,
+            vector("wake_gamma", &wake_gamma)?,
+        );
+        let plate = wake_plate.as_array().to_vec();
+        let wstep = wake_step.as_array().to_vec();
+        let m = x.len();
+        if y.len() != m || g.len() != m || plate.len() != m || wstep.len() != m {
+            return Err(PyValueError::new_err(
+                "wake_x, wake_y, wake_gamma, wake_plate and wake_step must have one length",
+            ));
+        }
+        let k = self.sys.plates.len();
+        if let Some(i) = plate.iter().position(|&p| p as usize >= k) {
+            return Err(PyValueError::new_err(format!(
+                "wake_plate[{i}] = {} but there are {k} plates",
+                plate[i]
+            )));
+        }
+        let gamma = vector("gamma", &gamma)?;
+        let poses = poses_from("poses", &poses, k)?;
+        self.sys
+            .restore(Wake::from_parts(x, y, g, plate, wstep), gamma, poses, step)
+            .map_err(aero_err)
     }
 
     /// Influence matrix (S, S), S = K(N+1), at trial `poses` and time offset `tau` (for checks).

@@ -30,6 +30,25 @@ impl Wake {
         self.x.is_empty()
     }
 
+    /// A wake from its arrays (all of one length, checked by the caller).
+    pub fn from_parts(
+        x: Vec<f64>,
+        y: Vec<f64>,
+        gamma: Vec<f64>,
+        plate: Vec<u32>,
+        step: Vec<u32>,
+    ) -> Self {
+        Wake {
+            x,
+            y,
+            gamma,
+            plate,
+            step,
+            u: Vec::new(),
+            v: Vec::new(),
+        }
+    }
+
     pub fn push(&mut self, x: f64, y: f64, gamma: f64, plate: u32, step: u32) {
         self.x.push(x);
         self.y.push(y);

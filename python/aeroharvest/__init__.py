@@ -14,7 +14,7 @@ from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
 from .results import Result
-from .simulate import SimulationError, simulate, simulate_motion
+from .simulate import SimulationError, resume, simulate, simulate_motion
 
 __all__ = [
     "Harvester",
@@ -23,6 +23,7 @@ __all__ = [
     "SimulationError",
     "induced_velocity",
     "self_induced_velocity",
+    "resume",
     "simulate",
     "simulate_motion",
     "single",

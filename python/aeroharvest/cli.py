@@ -19,6 +19,73 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The paper's default case (MODEL.md): two vertical harvesters at d/b = 1, 8.7 m/s, N = 30, started
+#: anti-phase at h = ±20 mm (harvester 0, the lower one, pushed down; so the plates first move apart).
+DEFAULT_STEPS = 4000
+
+
+def _default_case(steps: int | None):
+    from . import Harvester, vertical
+
+    h = Harvester.erturk2010()
+    layout = vertical(h, 2, h.b)
+    kwargs = dict(panels=30, q0=[[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]])
+    return layout, 8.7, steps or DEFAULT_STEPS, kwargs
+
+
+def _run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .simulate import SimulationError, simulate
+
+    if args.case:
+        from .case import load_case
+
+        case = load_case(args.case)
+        layout, speed, steps, kwargs = case.layout(), case.speed, args.steps or case.steps, case.simulate_kwargs()
+        kwargs.pop("steps", None)
+    else:
+        layout, speed, steps, kwargs = _default_case(args.steps)
+        if not args.json:
+            print(f"default case: 2 vertical harvesters, d/b = 1, U = {speed} m/s, N = 30, {steps} steps "
+                  f"(~{steps * 0.25 / 30 / speed:.1f} s of flow)")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    status = 0
+    try:
+        res = simulate(layout, speed, steps, progress=not args.json, **kwargs)
+    except SimulationError as e:
+        res, status = e.result, 3
+        print(f"run stopped: {e}", file=sys.stderr)
+    path = res.save(out / "result.nc")
+    png = None
+    if not args.no_plot:
+        from . import plotting
+
+        png = out / "result.png"
+        plotting.summary(res.ds).savefig(png, dpi=110)
+    t = res.ds["time"].values
+    window = max(t[-1] - t[0], 0.0) * 0.25
+    mp = res.mean_power(window) if window > 0 else None
+    summary = {
+        "status": res.ds.attrs["status"],
+        "steps_completed": int(res.ds.attrs["steps_completed"]),
+        "time_s": float(t[-1]),
+        "mean_power_W": None if mp is None else [float(x) for x in mp.values],
+        "mean_power_window_s": [float(t[-1] - window), float(t[-1])],
+        "result": str(path),
+        "figure": None if png is None else str(png),
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"wrote {path}" + (f" and {png}" if png else ""))
+        if mp is not None:
+            for i, p in enumerate(mp.values):
+                print(f"harvester {i}: mean power {1e3 * p:.3f} mW over the last {window:.2f} s")
+    return status
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aeroharvest", description=__doc__)
     p.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
@@ -26,6 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="version, core build and thread count")
     info.add_argument("--json", action="store_true", help="machine-readable output")
     info.set_defaults(func=_info)
+    run = sub.add_parser("run", help="simulate a case (default: the paper's two harvesters at d/b = 1, 8.7 m/s)")
+    run.add_argument("case", nargs="?", help="TOML case file (default: the paper's case)")
+    run.add_argument("--steps", type=int, default=None, help="override the number of steps")
+    run.add_argument("--out", default=".", help="output directory for result.nc and result.png")
+    run.add_argument("--no-plot", action="store_true", help="do not write result.png")
+    run.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    run.set_defaults(func=_run)
     return p
 
 

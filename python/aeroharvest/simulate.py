@@ -13,9 +13,11 @@ The first three steps are RK4 (the impulsive start from rest, with the starting 
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -117,6 +119,9 @@ def simulate(
     max_pitch: float = math.radians(60.0),
     min_gap: float | None = None,
     progress: bool = False,
+    checkpoint: str | os.PathLike | None = None,
+    checkpoint_every: int | None = None,
+    checkpoint_seconds: float | None = None,
 ) -> Result:
     """Simulate an array of harvesters in a uniform stream.
 
@@ -140,6 +145,8 @@ def simulate(
     max_pitch : |θ| bound (rad) that stops the run; default 60°.
     min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
     progress : show a progress bar (steps/s and wake size).
+    checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
+        and/or every ``checkpoint_seconds`` of wall time; :func:`resume` continues from it.
 
     Returns
     -------
@@ -148,6 +155,39 @@ def simulate(
     """
     if not isinstance(layout, Layout):
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
+                           max_iterations, snapshots, max_plunge, max_pitch, min_gap)
+    run = _Run(layout, case)
+    return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def resume(
+    checkpoint: str | os.PathLike,
+    *,
+    progress: bool = False,
+    checkpoint_every: int | None = None,
+    checkpoint_seconds: float | None = None,
+) -> Result:
+    """Continue a run from a checkpoint written by :func:`simulate`; the result is bit-identical to
+    an uninterrupted run. The checkpoint keeps being updated at the given intervals."""
+    from .checkpoint import load_checkpoint
+
+    state = load_checkpoint(checkpoint)
+    run = _Run(layout_from_dict(state.case["layout"]), state.case)
+    run.restore(state)
+    return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def layout_from_dict(d: dict) -> Layout:
+    """The layout stored in a case dictionary (``Result.case["layout"]``)."""
+    from .harvester import Harvester
+
+    return Layout([Harvester(**h) for h in d["harvesters"]], d["positions"])
+
+
+def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
+                    max_iterations, snapshots, max_plunge, max_pitch, min_gap) -> dict:
+    """Check every input before any step runs; returns the case as plain JSON-able data."""
     speed = _positive("speed", speed, "m/s")
     steps = _count("steps", steps, 1, 10_000_000)
     panels = _count("panels", panels, 1, 1000)
@@ -156,22 +196,22 @@ def simulate(
     delta = dx if delta is None else float(delta)
     if not math.isfinite(delta) or delta < 0:
         raise ValueError(f"delta must be a finite number >= 0 (m), got {delta}")
+    delta_plate = float(delta_plate)
     if not math.isfinite(delta_plate) or delta_plate < 0:
         raise ValueError(f"delta_plate must be a finite number >= 0 (m), got {delta_plate}")
     rho = _positive("rho", rho, "kg/m^3")
     if not (0.0 < tol <= 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3], got {tol}")
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
-    max_plunge = min(h.chord for h in layout.harvesters) if max_plunge is None else _positive("max_plunge", max_plunge, "m")
+    chord = min(h.chord for h in layout.harvesters)
+    max_plunge = chord if max_plunge is None else _positive("max_plunge", max_plunge, "m")
     max_pitch = _positive("max_pitch", max_pitch, "rad")
     min_gap = 0.25 * dx if min_gap is None else float(min_gap)
-    snaps = sorted({_count("snapshots[i]", int(s) if isinstance(s, (int, np.integer)) else s, 0, steps) for s in snapshots})
+    snaps = sorted({_count("snapshots[i]", s, 0, steps) for s in snapshots})
     k = layout.n
     q = _states("q0", q0, k, (3,))
     qd = _states("qdot0", qdot0, k, (2, 3))[:, :2]
-    y0 = np.column_stack([q, qd])
-
-    case = {
+    return {
         "layout": layout.to_dict(),
         "speed": speed,
         "steps": steps,
@@ -189,8 +229,6 @@ def simulate(
         "max_pitch": max_pitch,
         "min_gap": min_gap,
     }
-    run = _Run(layout, speed, steps, panels, dt, delta, delta_plate, rho, y0, tol, max_iterations, case)
-    return run.execute(snaps, max_plunge, max_pitch, min_gap, progress)
 
 
 class _NonFinite(ArithmeticError):
@@ -205,28 +243,95 @@ def _first_bad_row(*arrays: np.ndarray) -> int | None:
     return None if ok.all() else int(np.argmin(ok))
 
 
+class _Checkpointer:
+    """Decides when to write a checkpoint: every K steps and/or every T seconds of wall time."""
+
+    def __init__(self, path, every, seconds) -> None:
+        self.path = Path(path)
+        self.every = None if every is None else _count("checkpoint_every", every, 1, 10_000_000)
+        self.seconds = None if seconds is None else _positive("checkpoint_seconds", seconds, "s")
+        if self.every is None and self.seconds is None:
+            self.every = 1000
+        self.last = _time.monotonic()
+
+    @classmethod
+    def make(cls, path, every, seconds) -> "_Checkpointer | None":
+        return None if path is None else cls(path, every, seconds)
+
+    def due(self, step: int) -> bool:
+        if self.every is not None and step % self.every == 0:
+            return True
+        return self.seconds is not None and _time.monotonic() - self.last >= self.seconds
+
+    def write(self, run: "_Run", step: int) -> None:
+        from .checkpoint import save_checkpoint
+
+        save_checkpoint(self.path, run.state(step))
+        self.last = _time.monotonic()
+
+
 class _Run:
     """One simulation in progress: the integrator, the aerodynamics and the records."""
 
-    def __init__(self, layout, speed, steps, panels, dt, delta, delta_plate, rho, y0, tol, max_iterations, case):
-        self.layout, self.steps, self.dt, self.case = layout, steps, dt, case
-        self.harvesters = layout.harvesters
-        self.structure = ArrayStructure(layout.harvesters)
-        self.aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y0)
+    def __init__(self, layout: Layout, case: dict) -> None:
+        self.layout, self.case = layout, case
+        self.steps, self.dt = case["steps"], case["dt"]
         k = layout.n
+        y0 = np.column_stack([np.array(case["q0"], dtype=float), np.array(case["qdot0"], dtype=float)])
+        self.structure = ArrayStructure(layout.harvesters)
+        self.aero = Aerodynamics(layout, case["speed"], case["panels"], case["rho"], case["delta"],
+                                 case["delta_plate"], y0)
         self.loads = (np.zeros(k), np.zeros(k))
         self.t_level = 0.0
         self.core_time = 0.0
         f0 = self.structure.rhs(y0, *self.loads)
-        self.integrator = Hamming(self._rhs, 0.0, y0, dt, f0=f0, tol=tol, max_iterations=max_iterations, norm=_column_change)
-        self.rec = {name: np.full((steps + 1, k), np.nan) for name in
-                    ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power",
-                     "bound_circulation", "wake_circulation")}
-        self.iterations = np.zeros(steps + 1, dtype=np.int32)
+        self.integrator = Hamming(self._rhs, 0.0, y0, self.dt, f0=f0, tol=case["tol"],
+                                  max_iterations=case["max_iterations"], norm=_column_change)
+        self.rec = {name: np.full((self.steps + 1, k), np.nan) for name in RECORDS}
+        self.iterations = np.zeros(self.steps + 1, dtype=np.int32)
         self.r_load = np.array([h.R for h in layout.harvesters])
         self._record(0, y0, *self.loads, np.zeros(k), np.zeros(k), 0)
         self.snapshots: list = []
+        self.start = 0
 
+    # -- state for checkpoints ------------------------------------------------------------------
+    def state(self, step: int):
+        from .checkpoint import RunState
+
+        it = self.integrator
+        wx, wy, wg, wp, ws = self.aero.core.wake()
+        return RunState(
+            case=self.case,
+            step=step,
+            records={k: v[: step + 1].copy() for k, v in self.rec.items()},
+            iterations=self.iterations[: step + 1].copy(),
+            hamming_y=np.array(list(it.y)),
+            hamming_f=np.array(list(it.fs)),
+            hamming_pc=None if it.pc is None else np.array(it.pc),
+            wake=(wx, wy, wg, wp, ws),
+            gamma=self.aero.core.bound_gamma(),
+            poses=self.aero.core.poses(),
+            snapshots=list(self.snapshots),
+        )
+
+    def restore(self, st) -> None:
+        """Continue from a checkpoint: the same case, and every piece of state put back exactly."""
+        n = st.step
+        for name, arr in st.records.items():
+            self.rec[name][: n + 1] = arr
+        self.iterations[: n + 1] = st.iterations
+        it = self.integrator
+        it.n = n
+        it.y.clear()
+        it.y.extend(np.array(v) for v in st.hamming_y)
+        it.fs.clear()
+        it.fs.extend(np.array(v) for v in st.hamming_f)
+        it.pc = None if st.hamming_pc is None else (np.array(st.hamming_pc[0]), np.array(st.hamming_pc[1]))
+        self.aero.core.restore(*st.wake, st.gamma, st.poses, n)
+        self.snapshots = list(st.snapshots)
+        self.start = n
+
+    # -- the step loop ----------------------------------------------------------------------------
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         if not np.isfinite(y).all():
             raise _NonFinite(_first_bad_row(y))
@@ -252,16 +357,37 @@ class _Run:
     def _fault(self, last: int, message: str):
         return SimulationError(message, self._result(last, message))
 
-    def execute(self, snaps, max_plunge, max_pitch, min_gap, progress) -> Result:
+    def _check(self, step: int, y: np.ndarray, lift, moment) -> None:
+        """Stop at the first non-finite state, bound exceeded, or touching plates."""
+        c, t = self.case, step * self.dt
+        bad = _first_bad_row(y, lift, moment)
+        if bad is not None:
+            raise self._fault(step - 1, f"state became NaN or inf at step {step} (t = {t:.6g} s) in harvester {bad}")
+        over_h = np.flatnonzero(np.abs(y[:, 0]) > c["max_plunge"])
+        over_t = np.flatnonzero(np.abs(y[:, 1]) > c["max_pitch"])
+        if over_h.size or over_t.size:
+            i = int(over_h[0]) if over_h.size else int(over_t[0])
+            what = (f"plunge |h| = {abs(y[i, 0]):.4g} m exceeds {c['max_plunge']:.4g} m" if over_h.size
+                    else f"pitch |theta| = {math.degrees(abs(y[i, 1])):.4g} deg exceeds "
+                         f"{math.degrees(c['max_pitch']):.4g} deg")
+            raise self._fault(step, f"harvester {i} out of bounds at step {step} (t = {t:.6g} s): {what}")
+        if self.layout.n > 1:
+            d, i, j = self.aero.min_distance(y)
+            if d < c["min_gap"]:
+                raise self._fault(step, f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): "
+                                        f"gap {d:.4g} m < {c['min_gap']:.4g} m")
+
+    def execute(self, progress: bool, checkpointer: "_Checkpointer | None" = None) -> Result:
         from tqdm.auto import tqdm
 
-        snapset = set(snaps)
-        if 0 in snapset:
+        snapset = set(self.case["snapshots"])
+        if self.start == 0 and 0 in snapset:
             self.snapshots.append((0, 0.0, self.aero.wake()))
         wall0 = _time.perf_counter()
-        bar = tqdm(total=self.steps, disable=not progress, unit="step", desc="simulate", mininterval=0.5)
+        bar = tqdm(total=self.steps, initial=self.start, disable=not progress, unit="step", desc="simulate",
+                   mininterval=0.5)
         try:
-            for n in range(self.steps):
+            for n in range(self.start, self.steps):
                 step = n + 1
                 self.t_level = self.integrator.t
                 c0 = _time.perf_counter()
@@ -278,37 +404,25 @@ class _Run:
                 self.aero.commit()
                 y = self.integrator.y_n
                 lift, moment = self.loads
-                bad = _first_bad_row(y, lift, moment)
-                if bad is not None:
-                    raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
-                                         f"in harvester {bad}")
                 bound, wake = self.aero.circulation()
                 self._record(step, y, lift, moment, bound, wake, info.iterations)
-                over_h = np.flatnonzero(np.abs(y[:, 0]) > max_plunge)
-                over_t = np.flatnonzero(np.abs(y[:, 1]) > max_pitch)
-                if over_h.size or over_t.size:
-                    i = int(over_h[0]) if over_h.size else int(over_t[0])
-                    what = (f"plunge |h| = {abs(y[i, 0]):.4g} m exceeds {max_plunge:.4g} m" if over_h.size
-                            else f"pitch |theta| = {math.degrees(abs(y[i, 1])):.4g} deg exceeds "
-                                 f"{math.degrees(max_pitch):.4g} deg")
-                    raise self._fault(step, f"harvester {i} out of bounds at step {step} "
-                                            f"(t = {step * self.dt:.6g} s): {what}")
-                if self.layout.n > 1:
-                    d, i, j = self.aero.min_distance(y)
-                    if d < min_gap:
-                        raise self._fault(step, f"harvesters {i} and {j} touch at step {step} "
-                                                f"(t = {step * self.dt:.6g} s): gap {d:.4g} m < {min_gap:.4g} m")
+                self._check(step, y, lift, moment)
                 if step in snapset:
                     self.snapshots.append((step, step * self.dt, self.aero.wake()))
+                if checkpointer is not None and step < self.steps and checkpointer.due(step):
+                    checkpointer.write(self, step)
                 bar.update(1)
                 if step % 100 == 0:
                     bar.set_postfix(wake=self.aero.wake_size, refresh=False)
         finally:
             bar.close()
-        self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps)
+        self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps - self.start)
         res = self._result(self.steps, "completed")
         res.timing = self.timing
         return res
+
+
+RECORDS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation", "wake_circulation")
 
 
 def simulate_motion(
@@ -373,4 +487,4 @@ def simulate_motion(
     return Result(ds)
 
 
-__all__ = ["SimulationError", "simulate", "simulate_motion", "default_dt", "default_delta", "poses"]
+__all__ = ["SimulationError", "simulate", "resume", "simulate_motion", "layout_from_dict", "default_dt", "default_delta", "poses"]

@@ -1,0 +1,121 @@
+"""Checkpoints of one long simulation: everything needed to continue it bit for bit.
+
+A checkpoint holds the case, the records so far, Hamming's history (last four states, three slopes,
+the last predictor and corrector), the wake (positions, circulations, shedding plate and step), the
+bound circulations and poses of the last time level, and the wake snapshots taken so far. It is one
+NetCDF-4 file written atomically (temporary file, fsync, rename), so a crash never leaves a partial
+checkpoint behind.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .aero import WakeSnapshot
+
+FORMAT_MARK = "aeroharvest-checkpoint-1"
+_REQUIRED = ("hamming_y", "hamming_f", "wake_x", "wake_y", "wake_gamma", "wake_plate", "wake_step", "gamma", "poses",
+             "iterations")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, truncated, corrupted or not an aeroharvest checkpoint."""
+
+
+@dataclass
+class RunState:
+    case: dict
+    step: int
+    records: dict[str, np.ndarray]
+    iterations: np.ndarray
+    hamming_y: np.ndarray
+    hamming_f: np.ndarray
+    hamming_pc: np.ndarray | None
+    wake: tuple
+    gamma: np.ndarray
+    poses: np.ndarray
+    snapshots: list = field(default_factory=list)
+
+
+def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
+    """Write ``st`` to ``path`` atomically."""
+    path = Path(path)
+    data = {name: (("time", "harvester"), arr) for name, arr in st.records.items()}
+    data["iterations"] = (("time",), st.iterations)
+    data["hamming_y"] = (("hist_y", "harvester", "state"), st.hamming_y)
+    data["hamming_f"] = (("hist_f", "harvester", "state"), st.hamming_f)
+    if st.hamming_pc is not None:
+        data["hamming_pc"] = (("pc", "harvester", "state"), st.hamming_pc)
+    wx, wy, wg, wp, ws = st.wake
+    data.update(
+        wake_x=(("vortex",), wx), wake_y=(("vortex",), wy), wake_gamma=(("vortex",), wg),
+        wake_plate=(("vortex",), wp.astype(np.int64)), wake_step=(("vortex",), ws.astype(np.int64)),
+        gamma=(("bound",), st.gamma), poses=(("harvester", "pose"), st.poses),
+    )
+    for i, (step, t, w) in enumerate(st.snapshots):
+        for name in ("x", "y", "gamma", "plate", "step"):
+            arr = getattr(w, name)
+            data[f"snap{i}_{name}"] = ((f"snap{i}_vortex",), arr.astype(np.int64) if arr.dtype.kind in "iu" else arr)
+    ds = xr.Dataset(data)
+    ds.attrs.update(
+        format=FORMAT_MARK,
+        case=json.dumps(st.case),
+        step=int(st.step),
+        snapshot_steps=json.dumps([[int(s), float(t)] for s, t, _ in st.snapshots]),
+    )
+    tmp = path.with_name(path.name + ".tmp")
+    ds.to_netcdf(tmp, engine="h5netcdf")
+    with open(tmp, "rb") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike) -> RunState:
+    """Read a checkpoint; anything damaged or foreign raises :class:`CheckpointError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint")
+    try:
+        ds = xr.load_dataset(path, engine="h5netcdf")
+    except Exception as exc:  # damaged HDF5 raises many types
+        raise CheckpointError(f"{path}: not a readable NetCDF-4 checkpoint ({type(exc).__name__}: {exc})") from None
+    if ds.attrs.get("format") != FORMAT_MARK:
+        raise CheckpointError(f"{path}: not an aeroharvest checkpoint (format attribute missing)")
+    missing = [v for v in _REQUIRED if v not in ds]
+    if missing:
+        raise CheckpointError(f"{path}: incomplete checkpoint, missing {missing}")
+    try:
+        case = json.loads(ds.attrs["case"])
+        step = int(ds.attrs["step"])
+        snaps_meta = json.loads(ds.attrs["snapshot_steps"])
+    except (KeyError, ValueError) as exc:
+        raise CheckpointError(f"{path}: damaged checkpoint attributes ({exc})") from None
+    records = {name: ds[name].values for name in ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power",
+                                                  "bound_circulation", "wake_circulation")}
+    if any(v.shape[0] != step + 1 for v in records.values()) or ds["iterations"].shape[0] != step + 1:
+        raise CheckpointError(f"{path}: records do not match the checkpoint step {step}")
+    snapshots = []
+    for i, (s, t) in enumerate(snaps_meta):
+        w = WakeSnapshot(*(ds[f"snap{i}_{n}"].values for n in ("x", "y", "gamma", "plate", "step")))
+        snapshots.append((s, t, WakeSnapshot(w.x, w.y, w.gamma, w.plate.astype(np.uint32), w.step.astype(np.uint32))))
+    return RunState(
+        case=case,
+        step=step,
+        records=records,
+        iterations=ds["iterations"].values.astype(np.int32),
+        hamming_y=ds["hamming_y"].values,
+        hamming_f=ds["hamming_f"].values,
+        hamming_pc=ds["hamming_pc"].values if "hamming_pc" in ds else None,
+        wake=(ds["wake_x"].values, ds["wake_y"].values, ds["wake_gamma"].values,
+              ds["wake_plate"].values.astype(np.uint32), ds["wake_step"].values.astype(np.uint32)),
+        gamma=ds["gamma"].values,
+        poses=np.ascontiguousarray(ds["poses"].values),
+        snapshots=snapshots,
+    )

@@ -1,0 +1,84 @@
+"""Checkpoint and restart of one simulation, and end-to-end determinism across thread counts."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import aeroharvest as ah
+from aeroharvest.checkpoint import CheckpointError, load_checkpoint
+
+H = ah.Harvester.erturk2010()
+CASE = dict(panels=12, q0=[[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], snapshots=[0, 50, 150, 240])
+VARS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation",
+        "wake_circulation", "iterations", "wake_x", "wake_y", "wake_gamma", "wake_plate")
+
+
+def layout():
+    return ah.vertical(H, 2, 1.5 * H.b)
+
+
+def assert_identical(a, b):
+    for v in VARS:
+        assert a[v].values.tobytes() == b[v].values.tobytes(), v
+
+
+def test_resumed_run_is_bit_identical(tmp_path, monkeypatch):
+    full = ah.simulate(layout(), 9.0, 240, **CASE)
+    ck = tmp_path / "ck.nc"
+    # Interrupt after step 130 by making the 131st convection raise, as a crash would.
+    from aeroharvest import aero
+
+    calls = {"n": 0}
+    orig = aero.Aerodynamics.convect
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > 130:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
+    with pytest.raises(KeyboardInterrupt):
+        ah.simulate(layout(), 9.0, 240, checkpoint=ck, checkpoint_every=25, **CASE)
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    assert load_checkpoint(ck).step == 125
+    again = ah.resume(ck)
+    assert again.completed
+    assert_identical(full, again)
+
+
+def test_damaged_checkpoint_is_a_clear_error(tmp_path):
+    ck = tmp_path / "ck.nc"
+    ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **dict(CASE, snapshots=[0, 50]))
+    data = ck.read_bytes()
+    (tmp_path / "cut.nc").write_bytes(data[: len(data) // 3])
+    with pytest.raises(CheckpointError, match="cut.nc"):
+        ah.resume(tmp_path / "cut.nc")
+    with pytest.raises(CheckpointError, match="no such checkpoint"):
+        ah.resume(tmp_path / "missing.nc")
+    r = ah.simulate(ah.single(H), 9.0, 10, panels=8)
+    r.save(tmp_path / "result.nc")
+    with pytest.raises(CheckpointError, match="not an aeroharvest checkpoint"):
+        ah.resume(tmp_path / "result.nc")
+
+
+SCRIPT = """
+import sys, aeroharvest as ah
+h = ah.Harvester.erturk2010()
+r = ah.simulate(ah.vertical(h, 2, h.b), 9.0, 150, panels=20, q0=[[0.01, 0, 0], [-0.01, 0, 0]], snapshots=[150])
+r.save(sys.argv[1])
+"""
+
+
+def test_full_run_bit_identical_for_one_and_two_threads(tmp_path):
+    out = {}
+    for n in (1, 2):
+        path = tmp_path / f"r{n}.nc"
+        env = dict(os.environ, RAYON_NUM_THREADS=str(n))
+        subprocess.run([sys.executable, "-c", SCRIPT, str(path)], env=env, check=True)
+        out[n] = ah.Result.load(path)
+    assert_identical(out[1], out[2])
+    assert np.abs(out[1]["h"].values).max() > 0
