@@ -36,9 +36,20 @@ def _default_case(steps: int | None):
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .simulate import SimulationError, simulate
+    from .simulate import SimulationError, resume, simulate
 
-    if args.case:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ck = out / "checkpoint.nc"
+    ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
+    if args.resume:
+        if args.case:
+            print("error: --resume continues the checkpoint in --out; do not give a case file", file=sys.stderr)
+            return 2
+        if not ck.is_file():
+            print(f"error: --resume: no checkpoint at {ck}", file=sys.stderr)
+            return 2
+    elif args.case:
         from .case import load_case
 
         case = load_case(args.case)
@@ -49,14 +60,17 @@ def _run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"default case: 2 vertical harvesters, d/b = 1, U = {speed} m/s, N = 30, {steps} steps "
                   f"(~{steps * 0.25 / 30 / speed:.1f} s of flow)")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     status = 0
     try:
-        res = simulate(layout, speed, steps, progress=not args.json, **kwargs)
+        if args.resume:
+            res = resume(ck, progress=not args.json, **ck_args)
+        else:
+            res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, **ck_args, **kwargs)
     except SimulationError as e:
         res, status = e.result, 3
         print(f"run stopped: {e}", file=sys.stderr)
+    if res.completed:
+        ck.unlink(missing_ok=True)
     path = res.save(out / "result.nc")
     png = None
     if not args.no_plot:
@@ -99,6 +113,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=".", help="output directory for result.nc and result.png")
     run.add_argument("--no-plot", action="store_true", help="do not write result.png")
     run.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    run.add_argument("--resume", action="store_true", help="continue the interrupted run in --out from its checkpoint")
+    run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
+                     help="save the full state every K steps (default 500)")
+    run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
+                     help="and at least every T seconds of wall time (default 120)")
     run.set_defaults(func=_run)
     return p
 

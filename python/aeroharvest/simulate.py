@@ -122,6 +122,7 @@ def simulate(
     checkpoint: str | os.PathLike | None = None,
     checkpoint_every: int | None = None,
     checkpoint_seconds: float | None = None,
+    circuit: str = "auto",
 ) -> Result:
     """Simulate an array of harvesters in a uniform stream.
 
@@ -147,6 +148,10 @@ def simulate(
     progress : show a progress bar (steps/s and wake size).
     checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
         and/or every ``checkpoint_seconds`` of wall time; :func:`resume` continues from it.
+    circuit : how the piezoelectric circuit C_eq V̇ + V/R + λḣ = 0 is integrated. "hamming" keeps it in
+        Hamming's method (the paper's scheme), which is stable only for Δt < 1.30 R C_eq; "exact" solves
+        it exactly over each step (exponential integrator, ḣ linear in the step); "auto" (default) uses
+        "exact" for the harvesters with Δt > 0.5 R C_eq and "hamming" for the others.
 
     Returns
     -------
@@ -156,7 +161,7 @@ def simulate(
     if not isinstance(layout, Layout):
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
-                           max_iterations, snapshots, max_plunge, max_pitch, min_gap)
+                           max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
@@ -185,8 +190,34 @@ def layout_from_dict(d: dict) -> Layout:
     return Layout([Harvester(**h) for h in d["harvesters"]], d["positions"])
 
 
+#: Hamming's method with the corrector converged is stable on y' = −y/τ for Δt/τ < 1.2999 (measured in
+#: tests/test_circuit.py); "auto" hands the circuit to the exact integrator well before that.
+HAMMING_STABLE_DT_OVER_TAU = 1.2999
+EXACT_CIRCUIT_ABOVE = 0.5
+
+
+def _circuit_mode(layout: Layout, dt: float, circuit: str) -> list[bool]:
+    """Per harvester: True where the circuit is integrated exactly."""
+    z = [dt / h.rc_time for h in layout.harvesters]
+    if circuit == "auto":
+        return [zi > EXACT_CIRCUIT_ABOVE for zi in z]
+    if circuit == "exact":
+        return [True] * layout.n
+    if circuit == "hamming":
+        for i, (zi, h) in enumerate(zip(z, layout.harvesters)):
+            if zi >= HAMMING_STABLE_DT_OVER_TAU:
+                raise ValueError(
+                    f"dt = {dt:.4g} s makes the circuit of harvester {i} stiff for Hamming's method "
+                    f"(dt/(R C_eq) = {zi:.3g} >= {HAMMING_STABLE_DT_OVER_TAU}); the largest stable dt is "
+                    f"{HAMMING_STABLE_DT_OVER_TAU * h.rc_time:.4g} s. Use circuit='auto' or 'exact' to "
+                    f"integrate the circuit exactly instead."
+                )
+        return [False] * layout.n
+    raise ValueError(f"circuit must be 'auto', 'exact' or 'hamming', got {circuit!r}")
+
+
 def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
-                    max_iterations, snapshots, max_plunge, max_pitch, min_gap) -> dict:
+                    max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit="auto") -> dict:
     """Check every input before any step runs; returns the case as plain JSON-able data."""
     speed = _positive("speed", speed, "m/s")
     steps = _count("steps", steps, 1, 10_000_000)
@@ -228,6 +259,7 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
         "max_plunge": max_plunge,
         "max_pitch": max_pitch,
         "min_gap": min_gap,
+        "circuit_exact": _circuit_mode(layout, dt, circuit),
     }
 
 
@@ -290,6 +322,11 @@ class _Run:
         self.rec = {name: np.full((self.steps + 1, k), np.nan) for name in RECORDS}
         self.iterations = np.zeros(self.steps + 1, dtype=np.int32)
         self.r_load = np.array([h.R for h in layout.harvesters])
+        self.exact = np.array(case.get("circuit_exact", [False] * k), dtype=bool)
+        if self.exact.any():
+            hs = [h for h, e in zip(layout.harvesters, self.exact) if e]
+            self._tau = np.array([h.rc_time for h in hs])
+            self._lam_c = np.array([h.lam / h.C_eq for h in hs])
         self._record(0, y0, *self.loads, np.zeros(k), np.zeros(k), 0)
         self.snapshots: list = []
         self.start = 0
@@ -332,13 +369,29 @@ class _Run:
         self.start = n
 
     # -- the step loop ----------------------------------------------------------------------------
+    def _v_exact(self, s: float, hdot_end: np.ndarray) -> np.ndarray:
+        """Exact V(t_n + s) of the stiff circuits, with ḣ linear from ḣ_n to ``hdot_end`` over s."""
+        tau, v0, hd0 = self._tau, self._v_n, self._hd_n
+        e = np.exp(-s / tau)
+        one_e = -np.expm1(-s / tau)
+        i0 = tau * one_e
+        i1 = s * i0 - tau * tau * one_e + tau * s * e
+        return e * v0 - self._lam_c * (hd0 * i0 + (hdot_end - hd0) * (i1 / s))
+
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         if not np.isfinite(y).all():
             raise _NonFinite(_first_bad_row(y))
+        s = t - self.t_level
+        if self.exact.any():
+            y = y.copy()
+            y[self.exact, 2] = self._v_exact(s, y[self.exact, 3])
         c0 = _time.perf_counter()
-        self.loads = self.aero.loads(y, t - self.t_level)
+        self.loads = self.aero.loads(y, s)
         self.core_time += _time.perf_counter() - c0
-        return self.structure.rhs(y, *self.loads)
+        out = self.structure.rhs(y, *self.loads)
+        if self.exact.any():
+            out[self.exact, 2] = 0.0  # V is not integrated by Hamming's method for these harvesters
+        return out
 
     def _record(self, n, y, lift, moment, bound, wake, iters) -> None:
         r = self.rec
@@ -390,6 +443,9 @@ class _Run:
             for n in range(self.start, self.steps):
                 step = n + 1
                 self.t_level = self.integrator.t
+                if self.exact.any():
+                    y_n = self.integrator.y_n
+                    self._v_n, self._hd_n = y_n[self.exact, 2].copy(), y_n[self.exact, 3].copy()
                 c0 = _time.perf_counter()
                 self.aero.convect(self.dt)
                 self.core_time += _time.perf_counter() - c0
@@ -403,6 +459,9 @@ class _Run:
                 # The integrator's last evaluation was at the accepted state: shed its vortices.
                 self.aero.commit()
                 y = self.integrator.y_n
+                if self.exact.any():
+                    # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
+                    y[self.exact, 2] = self._v_exact(self.dt, y[self.exact, 3])
                 lift, moment = self.loads
                 bound, wake = self.aero.circulation()
                 self._record(step, y, lift, moment, bound, wake, info.iterations)
