@@ -1,0 +1,88 @@
+"""Simulator cost: Python-side vs Rust-side time per step at given wake sizes, and full-run wall time.
+
+    python scripts/bench_simulate.py overhead [--wakes 1000 5000] [--steps 200] [--solver direct]
+    python scripts/bench_simulate.py full [--harvesters 1] [--steps 13700] [--solver direct]
+
+"overhead" runs one harvester (N = 30, 8.7 m/s) until the wake holds W vortices, checkpoints, then
+times `steps` further steps from the checkpoint (median over repeats) and splits each step into time
+inside the Rust core (convection + aerodynamic evaluations) and everything else (Python).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import aeroharvest as ah
+from aeroharvest.checkpoint import load_checkpoint
+from aeroharvest.simulate import _Run, layout_from_dict
+
+
+def cpu() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        return next(line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name"))
+    except Exception:
+        return platform.processor()
+
+
+def overhead(wakes, steps, repeats, solver):
+    h = ah.Harvester.erturk2010()
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        for w in wakes:
+            ck = Path(d) / f"ck{w}.nc"
+            kw = {} if solver is None else {"wake_solver": solver}
+            ah.simulate(ah.single(h), 8.7, w + steps, panels=30, q0=[[1e-3, 0, 0]], checkpoint=ck,
+                        checkpoint_every=w, **kw)
+            st = load_checkpoint(ck)
+            totals, cores = [], []
+            for _ in range(repeats):
+                run = _Run(layout_from_dict(st.case["layout"]), st.case)
+                run.restore(st)
+                run.execute(False)
+                totals.append(run.timing.total / steps)
+                cores.append(run.timing.core / steps)
+            t, c = statistics.median(totals), statistics.median(cores)
+            rows.append({"wake": w, "step_ms": 1e3 * t, "core_ms": 1e3 * c, "python_ms": 1e3 * (t - c),
+                         "python_fraction": (t - c) / t})
+    return rows
+
+
+def full(harvesters, steps, solver):
+    h = ah.Harvester.erturk2010()
+    lay = ah.single(h) if harvesters == 1 else ah.vertical(h, harvesters, h.b)
+    q0 = [[0.02 * (-1) ** i, 0, 0] for i in range(harvesters)]
+    kw = {} if solver is None else {"wake_solver": solver}
+    t0 = time.perf_counter()
+    r = ah.simulate(lay, 8.7, steps, panels=30, q0=q0, progress=True, **kw)
+    wall = time.perf_counter() - t0
+    return {"harvesters": harvesters, "steps": steps, "wall_s": wall, "core_s": r.timing.core,
+            "mean_power_mW_last_8s": [1e3 * float(x) for x in r.mean_power(8.0).values]}
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("what", choices=["overhead", "full"])
+    p.add_argument("--wakes", type=int, nargs="+", default=[1000, 5000])
+    p.add_argument("--steps", type=int, default=None)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--harvesters", type=int, default=1)
+    p.add_argument("--solver", default=None, help="wake solver (direct|fmm|auto), if supported")
+    a = p.parse_args()
+    print(f"# {time.strftime('%Y-%m-%d')} · {cpu()} · threads {ah._core.thread_count()}")
+    if a.what == "overhead":
+        for row in overhead(a.wakes, a.steps or 200, a.repeats, a.solver):
+            print(json.dumps(row))
+    else:
+        print(json.dumps(full(a.harvesters, a.steps or 13_700, a.solver)))
+
+
+if __name__ == "__main__":
+    main()
