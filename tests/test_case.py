@@ -27,12 +27,12 @@ def write(tmp_path: Path, text: str, name: str = "case.toml") -> Path:
 def test_paper_default_is_the_papers_case():
     c = load_case(CASES / "paper-default.toml")
     kw = c.simulate_kwargs()
-    layout = kw["layout"]
+    layout, speed, steps = c.simulate_args()
     h = ah.Harvester.erturk2010()
     assert layout.n == 2
-    # Vertical, d/b = 1, harvester 0 on top.
-    np.testing.assert_allclose(layout.positions, [[0.0, h.b / 2], [0.0, -h.b / 2]])
-    assert kw["speed"] == 8.7 and kw["panels"] == 30 and kw["steps"] == 13700 and kw["rho"] == 1.225
+    # Vertical, d/b = 1, harvester 0 at the bottom (layout.vertical).
+    np.testing.assert_allclose(layout.positions, [[0.0, -h.b / 2], [0.0, h.b / 2]])
+    assert speed == 8.7 and kw["panels"] == 30 and steps == 13700 and kw["rho"] == 1.225
     assert kw["dt"] is None and kw["delta"] is None  # "auto": Δt = Δx/U∞, δ = Δx
     np.testing.assert_array_equal(kw["q0"], [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]])
     np.testing.assert_array_equal(kw["qdot0"], np.zeros((2, 2)))
@@ -65,7 +65,7 @@ def test_defaults_and_round_trip():
     assert d["layout"] == {"kind": "vertical", "n": 2, "spacing_b": 2.0}
     assert Case.from_dict(d) == c
     assert Case.from_dict(d).to_json() == c.to_json()
-    np.testing.assert_allclose(c.layout().positions[:, 1], [0.125, -0.125])  # d = 2b = 0.25 m
+    np.testing.assert_allclose(c.layout().positions[:, 1], [-0.125, 0.125])  # d = 2b = 0.25 m
 
 
 def test_toml_round_trip(tmp_path):
@@ -116,7 +116,7 @@ def test_with_overrides_replaces_the_other_unit():
     c = Case.from_dict({"layout": {"spacing": 0.125}})
     c2 = c.with_overrides({"layout.spacing_b": 3.0, "flow.speed": 9.0, "harvester.R": 1e4, "numerics.panels": 10})
     assert "spacing" not in c2.data["layout"]
-    assert c2.layout().positions[0, 1] - c2.layout().positions[1, 1] == pytest.approx(3.0 * 0.125)
+    assert c2.layout().positions[1, 1] - c2.layout().positions[0, 1] == pytest.approx(3.0 * 0.125)
     assert c2.speed == 9.0 and c2.harvesters()[0].R == 1e4 and c2.panels == 10
     assert c.data["layout"] == {"kind": "vertical", "n": 2, "spacing": 0.125}  # original unchanged
     c4 = c.with_overrides({"layout.kind": "tandem", "layout.spacing": None, "layout.gap_b": 2.0})
@@ -235,6 +235,36 @@ def test_overrides_are_validated():
         c.with_overrides({"harvesters.5.R": 3.0})
 
 
+def test_simulate_kwargs_fit_the_simulator():
+    """simulate(*args, **kwargs) accepts what the case gives; options it lacks are refused by name."""
+    import inspect
+
+    accepted = set(inspect.signature(ah.simulate).parameters)
+    c = load_case(CASES / "paper-default.toml")
+    assert set(c.simulate_kwargs()) <= accepted
+    fmm = c.with_overrides({"numerics.wake_solver": "fmm"})
+    if "wake_solver" in accepted:
+        assert fmm.simulate_kwargs()["wake_solver"] == "fmm"
+    else:
+        with pytest.raises(CaseError, match="numerics.wake_solver.*not supported"):
+            fmm.simulate_kwargs()
+    lim = c.with_overrides({"limits.max_plunge": 0.1, "limits.min_gap": 0.002, "numerics.circuit": "exact"})
+    kw = lim.simulate_kwargs()
+    assert (kw["max_plunge"], kw["min_gap"], kw["circuit"]) == (0.1, 0.002, "exact")
+    assert c.simulate_kwargs()["max_plunge"] is None  # "auto": the simulator's default bound
+
+
+def test_a_short_case_runs(tmp_path):
+    """End to end through the real simulator: a case file gives a Result with the case's inputs."""
+    p = write(tmp_path, "[layout]\nkind = 'single'\n[numerics]\npanels = 8\nsteps = 30\n[flow]\nspeed = 9.0\n"
+                        "[initial]\nh = 0.001\n[harvester]\nR = 5e4\n")
+    c = load_case(p)
+    res = ah.simulate(*c.simulate_args(), **c.simulate_kwargs())
+    assert res.ds.sizes["time"] == 31 and res.ds.attrs["status"] == "completed"
+    assert res.ds["h"].values[0, 0] == 0.001
+    assert res.case["layout"]["harvesters"][0]["R"] == 5e4
+
+
 def test_missing_file_is_a_case_error(tmp_path):
     with pytest.raises(CaseError, match="cannot read"):
         load_case(tmp_path / "nope.toml")
@@ -260,7 +290,7 @@ def test_valid_cases_round_trip(speed, spacing_b, n, panels, R):
     )
     assert Case.from_dict(c.to_dict()) == c
     y = c.layout().positions[:, 1]
-    np.testing.assert_allclose(-np.diff(y), spacing_b * 0.125)
+    np.testing.assert_allclose(np.abs(np.diff(y)), spacing_b * 0.125)
     assert c.simulate_kwargs()["q0"].shape == (n, 3)
 
 

@@ -453,7 +453,7 @@ class _FakeResult:
 
 
 def _fake_simulate(calls):
-    def simulate(layout, speed, steps, *, panels, dt, delta, rho, q0, qdot0, tol, max_iterations, wake_solver, wake_tol, snapshots):
+    def simulate(layout, speed, steps, *, panels, dt, delta, rho, q0, qdot0, tol, max_iterations, snapshots, **other):
         calls.append(dict(layout=layout, speed=speed, steps=steps, panels=panels, q0=q0, rho=rho, dt=dt))
         t = np.linspace(0.0, 10.0, 1001)
         k = layout.n
@@ -517,7 +517,7 @@ def test_run_point_flutter(monkeypatch):
 
     def flutter_speed(layout, panels, rho, method="linear"):
         seen.update(n=layout.n, panels=panels, rho=rho, method=method)
-        return FR(None, None) if layout.positions[0, 1] > 1.0 else FR(7.78, 5.0)
+        return FR(None, None) if np.ptp(layout.positions[:, 1]) > 2.0 else FR(7.78, 5.0)
 
     monkeypatch.setattr(aeroharvest, "flutter_speed", flutter_speed, raising=False)
     sw = load_sweep(ROOT / "cases" / "fig8-time.toml")
@@ -558,3 +558,36 @@ def test_progress_bar_shows_done_failed_left(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "3/3" in err and "done=2" in err and "failed=1" in err and "left=0" in err
     assert "point/s" in err or "s/point" in err  # the rate tqdm uses for its ETA
+
+
+def test_real_simulate_sweep_on_the_pool(tmp_path):
+    """run_point with the real simulator, in spawned workers: a stopped run is an outcome, not a failure."""
+    import aeroharvest as ah
+    from aeroharvest.sweep import run_point
+
+    base = Case.from_dict(
+        {
+            "layout": {"kind": "single"},
+            "numerics": {"panels": 8, "steps": 150},
+            "initial": {"h": 0.001},
+            "limits": {"max_plunge": 0.0015},
+        }
+    )
+    # 8 m/s decays (below flutter); 14 m/s grows past the 1.5 mm bound and stops near step 86.
+    sw = Sweep.grid(base, {"flow.speed": [8.0, 14.0]}, outputs=["mean_power", "result"], options={"window": 0.1})
+    rep = run_sweep(sw, tmp_path, workers=2, progress=False)
+    assert (rep.computed, rep.failed) == (2, 0)
+    idx = rep.index
+    assert idx.run_status[0].item() == "completed"
+    assert "out of bounds" in idx.run_status[1].item()
+    assert np.isfinite(idx.mean_power[0, 0]) and np.isnan(idx.mean_power[1, 0])
+    st = SweepStore(tmp_path)
+    p0, p1 = sw.point_params()
+    slow = st.load_point(point_hash(p0))
+    # The stored Result equals a run here, bit for bit, and its mean power is Result.mean_power's.
+    here = ah.simulate(*sw.cases()[0].simulate_args(), **sw.cases()[0].simulate_kwargs())
+    assert slow["h"].values.tobytes() == here.ds["h"].values.tobytes()
+    assert idx.mean_power[0, 0].item() == float(here.mean_power(0.1)[0])
+    stopped = st.load_point(point_hash(p1))
+    assert stopped.attrs["steps_completed"] < 150 and np.all(np.isfinite(stopped["h"].values))
+    xr.testing.assert_identical(run_point(p1).drop_attrs(), stopped.drop_attrs())

@@ -19,6 +19,12 @@ default shown. Any other key, a value of the wrong type or a value out of range 
     max_iterations = 20           # coupling iterations per step, 1 ... 1000
     wake_solver = "auto"          # "auto" | "direct" | "fmm"
     wake_tol = 1e-10              # relative accuracy of the fast wake summation, (0, 1)
+    delta_plate = 0.0             # core (m) at points on the plates, >= 0 (MODEL.md: none)
+    circuit = "auto"              # "auto" | "hamming" | "exact": integration of the piezo circuit
+    [limits]                      # a run stops (its results kept) when a bound is passed
+    max_plunge = "auto"           # |h| bound: "auto" (one chord) or metres > 0
+    max_pitch = 1.0471975511965976  # |θ| bound (rad), (0, π/2]; default 60°
+    min_gap = "auto"              # plates closer than this touch: "auto" (Δx/4) or metres > 0
     [layout]
     kind = "vertical"             # "vertical" | "tandem" | "staggered" | "single" | "positions"
     n = 2                         # number of harvesters, 1 ... 100 (positions: len(positions))
@@ -147,6 +153,13 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "max_iterations": Spec("int", 20, lo=1, hi=1000),
         "wake_solver": Spec("choice", "auto", choices=("auto", "direct", "fmm")),
         "wake_tol": Spec("float", 1e-10, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+        "delta_plate": Spec("float", 0.0, lo=0.0, units="m"),
+        "circuit": Spec("choice", "auto", choices=("auto", "hamming", "exact")),
+    },
+    "limits": {
+        "max_plunge": Spec("auto_float", "auto", lo=0.0, lo_open=True, units="m"),
+        "max_pitch": Spec("float", math.radians(60.0), lo=0.0, hi=math.pi / 2, lo_open=True, units="rad"),
+        "min_gap": Spec("auto_float", "auto", lo=0.0, lo_open=True, units="m"),
     },
     "layout": {
         "kind": Spec("choice", "vertical", choices=("vertical", "tandem", "staggered", "single", "positions")),
@@ -469,28 +482,53 @@ class Case:
         qdot0 = np.column_stack([cols["hdot"], cols["thetadot"]])
         return q0, qdot0
 
-    def simulate_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of aeroharvest.simulate (layout, speed and steps included).
+    def simulate_args(self) -> tuple[Layout, float, int]:
+        """The positional arguments of aeroharvest.simulate: (layout, speed (m/s), steps)."""
+        return self.layout(), self.speed, self.steps
 
-        ``dt`` and ``delta`` are None for "auto" (Δt = Δx/U∞ and δ = Δx).
+    def simulate_kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of aeroharvest.simulate, so that
+        ``simulate(*case.simulate_args(), **case.simulate_kwargs())`` runs the case.
+
+        "auto" values become None (Δt = Δx/U∞, δ = Δx, the default bounds). Keys that this build's
+        ``simulate`` does not take (``wake_solver``, ``wake_tol`` before the fast wake) are left out
+        while they hold their defaults; a non-default value it cannot honour is a CaseError.
         """
-        num, q0_qdot0 = self.data["numerics"], self.initial_state()
-        return {
-            "layout": self.layout(),
-            "speed": self.speed,
-            "steps": num["steps"],
+        num, lim, (q0, qdot0) = self.data["numerics"], self.data["limits"], self.initial_state()
+
+        def auto(v: Any) -> Any:
+            return None if v == "auto" else v
+
+        kw = {
             "panels": num["panels"],
-            "dt": None if num["dt"] == "auto" else num["dt"],
-            "delta": None if num["delta"] == "auto" else num["delta"],
+            "dt": auto(num["dt"]),
+            "delta": auto(num["delta"]),
+            "delta_plate": num["delta_plate"],
             "rho": self.data["flow"]["rho"],
-            "q0": q0_qdot0[0],
-            "qdot0": q0_qdot0[1],
+            "q0": q0,
+            "qdot0": qdot0,
             "tol": num["tol"],
             "max_iterations": num["max_iterations"],
+            "snapshots": list(self.data["output"]["snapshots"]),
+            "max_plunge": auto(lim["max_plunge"]),
+            "max_pitch": lim["max_pitch"],
+            "min_gap": auto(lim["min_gap"]),
+            "circuit": num["circuit"],
             "wake_solver": num["wake_solver"],
             "wake_tol": num["wake_tol"],
-            "snapshots": list(self.data["output"]["snapshots"]),
         }
+        accepted = _simulate_parameters()
+        if accepted is None:  # no simulator in this build: hand over everything
+            return kw
+        for key in [k for k in kw if k not in accepted]:
+            section = "limits" if key in lim else ("flow" if key == "rho" else "numerics")
+            default = SCHEMA[section][key].default if key in SCHEMA.get(section, {}) else None
+            if self.data[section].get(key) != default:
+                raise CaseError(
+                    self.source, f"{section}.{key}", "is not supported by this build's aeroharvest.simulate; leave it out"
+                )
+            del kw[key]
+        return kw
 
     def output_path(self) -> Path:
         """output.path, relative to the case file's directory when the case came from a file."""
@@ -550,6 +588,17 @@ class Case:
             if section == "layout" and key in ALTERNATIVES:
                 d[section].pop(ALTERNATIVES[key], None)
         return Case.from_dict(d, source=source or self.source)
+
+
+def _simulate_parameters() -> set[str] | None:
+    """Names of aeroharvest.simulate's parameters, or None when there is no simulator."""
+    import inspect
+
+    try:
+        from .simulate import simulate
+    except ImportError:
+        return None
+    return set(inspect.signature(simulate).parameters)
 
 
 def load_case(path: str | os.PathLike) -> Case:

@@ -90,8 +90,12 @@ _INDEX = "index.nc"
 _TMP_PREFIX = ".tmp-"
 
 
-class ResultFileError(ValueError):
-    """A result or point file that is missing, unreadable, truncated, incomplete or corrupted."""
+try:  # one error type for every damaged file, shared with results.py
+    from .results import ResultFileError
+except ImportError:  # pragma: no cover - a build without the simulator
+
+    class ResultFileError(ValueError):  # type: ignore[no-redef]
+        """A result or point file that is missing, unreadable, truncated, incomplete or corrupted."""
 
 
 class StoreError(ResultFileError):
@@ -373,8 +377,7 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     case = Case.from_dict(params["case"], source="<sweep point>")
     outputs, options = params["outputs"], params.get("options", {})
     if params["kind"] == "flutter":
-        kw = case.simulate_kwargs()
-        fr = ah.flutter_speed(kw["layout"], panels=kw["panels"], rho=kw["rho"], **options.get("flutter", {}))
+        fr = ah.flutter_speed(case.layout(), panels=case.panels, rho=case.data["flow"]["rho"], **options.get("flutter", {}))
         speed = np.nan if fr.speed is None else float(fr.speed)
         freq = np.nan if getattr(fr, "frequency", None) is None else float(fr.frequency)
         ds = xr.Dataset(
@@ -385,21 +388,34 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         )
         ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
         return ds
-    res = ah.simulate(**case.simulate_kwargs())
+    stopped = None
+    try:
+        res = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
+    except ah.SimulationError as e:
+        # A run that diverged, passed a bound or made the plates touch is an outcome of this point
+        # (a bifurcation diagram needs it), not a fault of the sweep: keep it, with NaN outputs.
+        if getattr(e, "result", None) is None:
+            raise
+        res, stopped = e.result, str(e)
     full = res.ds
     window = options.get("window")
     steady = full if window in (None, "auto") else full.sel(time=slice(float(full.time[-1]) - window, None))
     out = full.copy() if "result" in outputs else xr.Dataset(coords={"harvester": full.harvester})
     out.attrs = dict(full.attrs)
+    if stopped is not None:
+        out.attrs["status"] = stopped
+    nan = np.full(case.n, np.nan)
     if "mean_power" in outputs:
-        p = np.asarray(res.mean_power(window=None if window in (None, "auto") else window), dtype=float)
+        p = nan if stopped else np.asarray(res.mean_power(None if window in (None, "auto") else window), dtype=float)
         out["mean_power"] = ("harvester", p, {"units": "W", "long_name": "mean harvested power"})
     if "lco_amplitude" in outputs:
         from .analysis import lco_amplitude
 
         for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
-            amp = [float(lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
-            out[f"lco_{var}"] = ("harvester", np.array(amp), {"units": units, "long_name": f"LCO amplitude of {var}"})
+            amp = nan if stopped else np.array(
+                [float(lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
+            )
+            out[f"lco_{var}"] = ("harvester", amp, {"units": units, "long_name": f"LCO amplitude of {var}"})
     return out
 
 
@@ -625,6 +641,8 @@ def build_index(
     data: dict[str, Any] = {
         "status": ("point", np.array(status, dtype=object)),
         "error": ("point", np.array([errors.get(h, "") for h in hashes], dtype=object)),
+        # The point's own status: "completed", or why its run stopped (diverged, plates touched ...).
+        "run_status": ("point", np.array([outputs[h].attrs.get("status", "") if h in outputs else "" for h in hashes], dtype=object)),
     }
     names: dict[str, xr.DataArray] = {}
     k_max = 0
@@ -785,7 +803,9 @@ def _preflight(kind: str) -> None:
 
 def _index_part(ds: xr.Dataset) -> xr.Dataset:
     """Only the variables the index needs, so a long sweep does not keep every Result in memory."""
-    return xr.Dataset(_scalar_outputs(ds)).load()
+    part = xr.Dataset(_scalar_outputs(ds)).load()
+    part.attrs["status"] = str(ds.attrs.get("status", "completed"))
+    return part
 
 
 def open_sweep(store: str | os.PathLike) -> tuple[xr.Dataset, Callable[[str], xr.Dataset]]:
