@@ -125,6 +125,15 @@ def test_with_overrides_replaces_the_other_unit():
     assert [h.R for h in c3.harvesters()] == [1e5, 2e4]
 
 
+def test_with_steps_drops_snapshots_past_the_end():
+    c = load_case(CASES / "paper-default.toml")
+    short = c.with_steps(1000)
+    assert short.steps == 1000 and short.data["output"]["snapshots"] == [470, 1000]
+    assert c.with_steps(20000).data["output"]["snapshots"] == [470, 3390, 13700]
+    with pytest.raises(CaseError, match="numerics.steps"):
+        c.with_steps(0)
+
+
 def test_antiphase_and_scalar_initial_state_follow_n():
     c = Case.from_dict({"layout": {"n": 3, "spacing_b": 1.5}, "initial": {"h": 0.01, "antiphase": True}})
     q0, qdot0 = c.initial_state()

@@ -552,6 +552,15 @@ class Case:
     def __hash__(self) -> int:
         return hash(self.to_json())
 
+    def with_steps(self, steps: int) -> "Case":
+        """The case run for ``steps`` steps instead (e.g. ``aeroharvest run --steps``): wake snapshots
+        past the new end are dropped, and the last step is snapshotted instead if any were."""
+        snaps = self.data["output"]["snapshots"]
+        keep = [s for s in snaps if s <= steps]
+        if len(keep) < len(snaps) and steps not in keep:
+            keep.append(steps)
+        return self.with_overrides({"numerics.steps": steps, "output.snapshots": keep})
+
     def with_overrides(self, overrides: Mapping[str, Any], source: str | None = None) -> "Case":
         """A new case with dotted keys replaced, validated again.
 
