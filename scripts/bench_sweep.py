@@ -4,8 +4,9 @@ The point (``--point aero``, the default) is a real, cheap aerodynamic run throu
 plate held at the pitch angle initial.theta in a uniform stream, started impulsively, for
 numerics.steps steps of the free-wake UVLM (convect, solve, shed), returning the lift over its
 thin-airfoil value (Wagner's function at the final time). It needs only the core, not the simulator.
-``--point flutter`` or ``--point simulate`` uses aeroharvest.sweep.run_point instead, once
-aeroharvest.flutter_speed / aeroharvest.simulate exist.
+``--point simulate`` uses aeroharvest.sweep.run_point instead: a coupled run of one harvester (N = 30,
+from h = 1 mm, speeds 8.0, 8.2, ... m/s) with its mean power; ``--point flutter`` calls
+aeroharvest.flutter_speed (once it exists).
 
 Every configuration runs the whole sweep into a fresh store (pool start-up, hashing, atomic NetCDF
 writes and the index included) ``--repeats`` times and reports the median; the baseline is the same
@@ -87,6 +88,7 @@ def make_sweep(points: int, steps: int, kind: str) -> Sweep:
             {"layout.spacing_b": [1.0 + 0.5 * i for i in range(points)]},
             kind="flutter",
         )
+    base = base.with_overrides({"initial.theta": 0.0, "initial.h": 0.001})
     return Sweep.grid(base, {"flow.speed": [8.0 + 0.2 * i for i in range(points)]}, kind="simulate")
 
 
