@@ -330,7 +330,7 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         kind=kind,
         outputs=outputs,
         options=options,
-        store=path.parent / store,
+        store=Path(os.path.normpath(path.parent / store)),
         source=src,
     )
 
