@@ -591,3 +591,21 @@ def test_real_simulate_sweep_on_the_pool(tmp_path):
     stopped = st.load_point(point_hash(p1))
     assert stopped.attrs["steps_completed"] < 150 and np.all(np.isfinite(stopped["h"].values))
     xr.testing.assert_identical(run_point(p1).drop_attrs(), stopped.drop_attrs())
+
+
+def test_cli_sweep_on_a_scheduler_address_matches_the_local_pool(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    p = tmp_path / "s.toml"
+    p.write_text(
+        "[layout]\nspacing_b = 1.0\n[numerics]\npanels = 12\n"
+        "[sweep]\nfunction = 'sweep_points:kernel_point'\n"
+        "[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n'harvester.R' = [1e4, 1e5]\n"
+    )
+    assert cli.main(["sweep", str(p), "--store", str(tmp_path / "pool"), "--workers", "2", "--no-progress"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rc = cli.main(["sweep", str(p), "--store", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address,
+                       "--no-progress", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["computed"] == 4
+    assert_same_points(tmp_path / "pool", tmp_path / "dask")
