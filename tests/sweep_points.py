@@ -76,3 +76,12 @@ def threads_point(params: dict) -> xr.Dataset:
 
 def not_a_dataset(params: dict):
     return 42
+
+
+def crashing_point(params: dict) -> xr.Dataset:
+    """Kills its worker process (like a segfault or the OOM killer) at 9.5 m/s; works otherwise."""
+    case = Case.from_dict(params["case"])
+    if case.speed == 9.5:
+        os._exit(13)
+    time.sleep(0.2)
+    return kernel_point(params)

@@ -609,3 +609,12 @@ def test_cli_sweep_on_a_scheduler_address_matches_the_local_pool(tmp_path, capsy
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["computed"] == 4
     assert_same_points(tmp_path / "pool", tmp_path / "dask")
+
+
+def test_a_worker_that_dies_fails_only_its_own_point(tmp_path):
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.5, 9.0, 8.2, 8.7]})
+    rep = run_sweep(sw, tmp_path, func=sweep_points.crashing_point, workers=2, progress=False)
+    status = dict(zip(rep.index["flow.speed"].values.tolist(), rep.index.status.values.tolist()))
+    assert status == {8.0: "completed", 8.5: "completed", 9.5: "failed", 9.0: "completed", 8.2: "completed", 8.7: "completed"}
+    assert "died while running this point alone" in rep.index.error.values[2]
+    assert (rep.computed, rep.failed) == (5, 1)

@@ -43,6 +43,7 @@ Sweep files are TOML: the case tables (or ``sweep.base``, a case file relative t
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import hashlib
 import itertools
@@ -56,7 +57,8 @@ import tomllib
 import traceback
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -699,6 +701,7 @@ def run_sweep(
     retry_failed: bool = True,
     progress: bool = True,
     index_interval: float = 5.0,
+    max_pending: int | None = None,
 ) -> SweepReport:
     """Run every point of ``sweep`` not already in the store, writing each as it finishes.
 
@@ -707,7 +710,9 @@ def run_sweep(
     are computed by ``func`` (default: ``sweep.function`` of the sweep file, else :func:`run_point`)
     in the workers and written by this process, so the store need not be
     visible to the workers. A point that raises is recorded in ``<hash>.error.json`` and the sweep goes
-    on; it is retried on the next run unless ``retry_failed`` is false.
+    on; it is retried on the next run unless ``retry_failed`` is false. At most ``max_pending``
+    points are submitted at a time (default: twice the workers of the local pool; all at once on a
+    given executor, whose size is unknown here). The index is rewritten every ``index_interval`` s.
     """
     t0 = time.perf_counter()
     if func is None:
@@ -758,28 +763,80 @@ def run_sweep(
         bar = tqdm(total=len(unique), initial=skipped, unit="point", desc="sweep", dynamic_ncols=True)
         bar.set_postfix(done=len(outputs), failed=len(errors), left=len(todo))
     failed = 0
+    queue: collections.deque[str] = collections.deque(todo)
+    pending: dict[Future, str] = {}
+
+    def record(h: str, ds: xr.Dataset | None, e: BaseException | None) -> None:
+        nonlocal failed
+        try:
+            if e is not None:
+                raise e
+            if not isinstance(ds, xr.Dataset):
+                raise TypeError(f"the point function returned {type(ds).__name__}, not an xarray.Dataset")
+            st.write_point(h, unique[h], ds)
+            outputs[h] = _index_part(ds)
+            errors.pop(h, None)
+        except Exception as err:  # the point failed: record it and go on
+            msg = f"{type(err).__name__}: {err}"
+            st.write_error(h, unique[h], msg + "\n" + "".join(traceback.format_exception(err)))
+            errors[h] = msg
+            failed += 1
+        if bar is not None:
+            left = len(unique) - len(outputs) - len(errors)
+            bar.set_postfix(done=len(outputs), failed=len(errors), left=left, refresh=False)
+            bar.update(1)
+
     try:
-        futures: dict[Future, str] = {executor.submit(func, unique[h]): h for h in todo} if todo else {}
+        # A bounded number of points in flight: finished results are dropped as soon as they are
+        # written (a Result can be large), and an interrupted sweep has little work to cancel.
+        limit = max_pending or (2 * (workers or available_cores()) if own else len(todo))
         last = time.monotonic()
-        for fut in as_completed(futures):
-            h = futures[fut]
-            try:
-                ds = fut.result()
-                if not isinstance(ds, xr.Dataset):
-                    raise TypeError(f"the point function returned {type(ds).__name__}, not an xarray.Dataset")
-                st.write_point(h, unique[h], ds)
-                outputs[h] = _index_part(ds)
-                errors.pop(h, None)
-            except Exception as e:
-                msg = f"{type(e).__name__}: {e}"
-                tb = "".join(traceback.format_exception(e))
-                st.write_error(h, unique[h], msg + "\n" + tb)
-                errors[h] = msg
-                failed += 1
-            if bar is not None:
-                left = len(unique) - len(outputs) - len(errors)
-                bar.set_postfix(done=len(outputs), failed=len(errors), left=left, refresh=False)
-                bar.update(1)
+        suspects: collections.deque[str] = collections.deque()  # in flight when a worker died
+        alone: set[str] = set()  # suspects run one at a time, so a second death names the culprit
+        while queue or pending or suspects:
+            pool_broke = False
+            while True:
+                if suspects:
+                    if pending:
+                        break
+                    source = suspects
+                elif queue and len(pending) < limit:
+                    source = queue
+                else:
+                    break
+                h = source.popleft()
+                try:
+                    fut = executor.submit(func, unique[h])
+                except BrokenProcessPool:
+                    if not own:
+                        raise
+                    source.appendleft(h)
+                    pool_broke = True
+                    break
+                if source is suspects:
+                    alone.add(h)
+                pending[fut] = h
+            done, _ = wait(pending, return_when=FIRST_COMPLETED) if pending else (set(), set())
+            broken = []
+            for fut in done:
+                h = pending.pop(fut)
+                e = fut.exception()
+                if own and isinstance(e, BrokenProcessPool):
+                    broken.append(h)
+                else:
+                    record(h, None if e else fut.result(), e)
+            if broken or pool_broke:
+                # A worker died (killed, out of memory, a crash in native code) and every point in
+                # flight failed with it. Start a new pool and rerun those points one at a time: the
+                # innocent ones then finish, and only a point that kills its worker alone fails.
+                broken += [pending.pop(f) for f in list(pending)]
+                executor.shutdown(wait=True, cancel_futures=True)
+                executor = local_executor(workers, threads)
+                for h in broken:
+                    if h in alone:
+                        record(h, None, BrokenProcessPool("the worker process died while running this point alone"))
+                    else:
+                        suspects.append(h)
             if time.monotonic() - last > index_interval:
                 write_index()
                 last = time.monotonic()
