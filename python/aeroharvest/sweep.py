@@ -14,10 +14,15 @@ The store is a directory:
   either complete or absent. It carries the parameters (``sweep_params``) and a sha256 of its decoded
   contents (``payload_sha256``), which the reader checks, so a corrupted or truncated file is an error,
   never a silent partial read.
-- ``<hash>.error.json``: the error of a point that failed; the sweep goes on without it.
+- ``<hash>.error.json``: the error (and traceback) of a point that failed; the sweep goes on without
+  it. A run that stops itself (``SimulationError``: divergence, a bound, touching plates) is not a
+  failure but an outcome: its point file holds the run up to there, NaN outputs, and the reason in
+  its ``status`` attribute. A worker process that dies takes only its own point down: the pool is
+  restarted and the points that were in flight are rerun one at a time.
 - ``index.nc``: the scalar (and per-harvester) outputs of every point along a ``point`` dimension, with
-  one coordinate per swept parameter, a ``status`` and an ``error`` variable. It is derived from the
-  point files and rewritten atomically; the point files are the truth.
+  one coordinate per swept parameter, ``status`` (completed / failed / pending), ``error`` and
+  ``run_status`` (the point's own status) variables. It is derived from the point files and rewritten
+  atomically; the point files are the truth.
 
 Rerunning a sweep skips the finished points (and recomputes any whose file fails the check), so a sweep
 killed with SIGKILL resumes where it stopped and ends with every point exactly once.
