@@ -65,7 +65,8 @@ def assert_same_points(a: Path, b: Path) -> None:
     for h in sa.finished():
         da, db = sa.load_point(h), sb.load_point(h)
         xr.testing.assert_identical(da.drop_attrs(), db.drop_attrs())
-        assert da.attrs["payload_sha256"] == db.attrs["payload_sha256"]
+        # (attributes may differ: kernel_point records the worker's rayon thread count)
+        assert _payload_digest(da.drop_attrs()) == _payload_digest(db.drop_attrs())
         for v in da.data_vars:
             assert da[v].values.tobytes() == db[v].values.tobytes()
 
@@ -256,7 +257,7 @@ def test_truncated_point_file_is_an_error_and_is_recomputed(finished_store):
     path = st.point_path(h)
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(StoreError, match=r"not a readable NetCDF-4 file \(truncated or corrupted\?\)") as e:
+    with pytest.raises(StoreError, match=r"no checksum trailer; the file is truncated") as e:
         st.load_point(h)
     assert h in str(e.value)
     with pytest.warns(UserWarning, match="moved aside"):
@@ -267,7 +268,7 @@ def test_truncated_point_file_is_an_error_and_is_recomputed(finished_store):
 
 
 def test_flipped_bytes_in_the_data_are_detected(finished_store):
-    """A bit flip inside a value array leaves a readable HDF5 file: the payload digest catches it."""
+    """A bit flip inside a value array leaves a readable HDF5 file: the checksums catch it."""
     _, st = finished_store
     h = st.finished()[0]
     ds = st.load_point(h)
@@ -278,8 +279,11 @@ def test_flipped_bytes_in_the_data_are_detected(finished_store):
     assert at > 0, "the field's bytes are stored uncompressed"
     raw[at + 3] ^= 0x40
     path.write_bytes(bytes(raw))
-    with pytest.raises(StoreError, match="payload_sha256"):
+    with pytest.raises(StoreError, match="checksum mismatch"):
         st.load_point(h)
+    # Without the file checksum, the digest of the decoded contents still sees it.
+    with pytest.raises(ResultFileError, match="payload_sha256"):
+        load_result_checked(path, variables=(), marker="payload_sha256", checksum="none")
 
 
 def test_a_point_file_under_the_wrong_name_is_rejected(finished_store):
@@ -602,6 +606,8 @@ def test_cli_sweep_on_a_scheduler_address_matches_the_local_pool(tmp_path, capsy
         "[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n'harvester.R' = [1e4, 1e5]\n"
     )
     assert cli.main(["sweep", str(p), "--store", str(tmp_path / "pool"), "--workers", "2", "--no-progress"]) == 0
+    # Default RAYON_NUM_THREADS in these workers (2 threads each, unlike the pool's 1): the Rust core's
+    # results do not depend on the thread count, so the points still agree bit for bit.
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         rc = cli.main(["sweep", str(p), "--store", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address,
                        "--no-progress", "--json"])
@@ -618,3 +624,49 @@ def test_a_worker_that_dies_fails_only_its_own_point(tmp_path):
     assert status == {8.0: "completed", 8.5: "completed", 9.5: "failed", 9.0: "completed", 8.2: "completed", 8.7: "completed"}
     assert "died while running this point alone" in rep.index.error.values[2]
     assert (rep.computed, rep.failed) == (5, 1)
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # h5netcdf's __del__ after a failed open
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    n=st.integers(1, 50),
+    seed=st.integers(0, 2**32 - 1),
+    where=st.floats(0.0, 1.0, exclude_max=True),
+    bit=st.integers(0, 7),
+)
+def test_any_flipped_bit_is_detected_or_harmless(tmp_path_factory, n, seed, where, bit):
+    """Property: after one bit of a point file is flipped anywhere, the reader raises StoreError
+    (some flips make HDF5 itself hang, so the file's checksum is checked before HDF5 reads it)."""
+    rng = np.random.default_rng(seed)
+    ds = xr.Dataset(
+        {"x": ("i", rng.standard_normal(n)), "k": ("i", rng.integers(-5, 5, n)), "s": ((), float(rng.random()))},
+        attrs={"note": "abc", "steps": n},
+    )
+    st_ = SweepStore(tmp_path_factory.mktemp("flip"))
+    st_.write_point("p", {"seed": seed}, ds)
+    good = st_.load_point("p")
+    path = st_.point_path("p")
+    raw = bytearray(path.read_bytes())
+    raw[int(where * len(raw))] ^= 1 << bit
+    path.write_bytes(bytes(raw))
+    with pytest.raises(StoreError, match="checksum"):  # every flip, before HDF5 parses the file
+        st_.load_point("p")
+
+
+def test_a_file_that_hangs_hdf5_is_refused_before_hdf5_reads_it(tmp_path):
+    """tests/data/hdf5-attribute-hang.nc makes HDF5 loop forever on its attributes; with the checksum
+    required it is refused at once (as a store file without a trailer, or with a wrong one)."""
+    bad = (TESTS / "data" / "hdf5-attribute-hang.nc").read_bytes()
+    p = tmp_path / "bad.nc"
+    p.write_bytes(bad)
+    t = time.perf_counter()
+    with pytest.raises(ResultFileError, match="no checksum trailer"):
+        load_result_checked(p, variables=(), checksum="required")
+    p.write_bytes(bad + b"\naeroharvest-sha256:" + b"0" * 64 + b"\n")
+    with pytest.raises(ResultFileError, match="checksum mismatch"):
+        load_result_checked(p, variables=())
+    assert time.perf_counter() - t < 5.0

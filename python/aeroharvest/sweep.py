@@ -51,6 +51,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import hashlib
+import io
 import itertools
 import json
 import math
@@ -84,6 +85,7 @@ __all__ = [
     "local_executor",
     "dask_executor",
     "load_result_checked",
+    "append_checksum",
     "point_hash",
     "canonical_json",
 ]
@@ -124,8 +126,12 @@ def point_hash(params: Mapping[str, Any]) -> str:
 
 
 def _payload_digest(ds: xr.Dataset) -> str:
-    """sha256 of the decoded values, dtypes and shapes of every variable and coordinate."""
+    """sha256 of the decoded values, dtypes and shapes of every variable and coordinate, and of the
+    attributes (but ``payload_sha256`` itself)."""
     h = hashlib.sha256()
+    for k in sorted(ds.attrs):
+        if k != "payload_sha256":
+            h.update(canonical_json([k, np.asarray(ds.attrs[k]).tolist()]).encode())
     for name in sorted(map(str, ds.variables)):
         v = ds.variables[name]
         a = np.asarray(v.values)
@@ -141,24 +147,59 @@ def _payload_digest(ds: xr.Dataset) -> str:
 # --- checked reading ---------------------------------------------------------------------------------
 
 
+#: Every file the store writes ends with this tag and the sha256 (hex) of the bytes before it. HDF5
+#: ignores bytes past its end-of-file address, so the file stays an ordinary NetCDF-4 file; the reader
+#: checks the digest *before* HDF5 parses anything, because some damaged HDF5 metadata makes the
+#: library loop forever instead of failing (found by flipping single bits of a point file).
+_TRAILER_TAG = b"\naeroharvest-sha256:"
+_TRAILER_LEN = len(_TRAILER_TAG) + 64 + 1
+
+
+def append_checksum(path: str | os.PathLike) -> None:
+    """Append the checksum trailer to a finished NetCDF file (before it is renamed into place)."""
+    with open(path, "rb+") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+        f.write(_TRAILER_TAG + digest.encode() + b"\n")
+
+
+def _verified_bytes(path: Path, checksum: str) -> bytes | None:
+    """The file's HDF5 bytes after the trailer check; None when there is no trailer and it is optional."""
+    data = path.read_bytes()
+    tail = data[-_TRAILER_LEN:]
+    if len(data) < _TRAILER_LEN or not tail.startswith(_TRAILER_TAG):
+        if checksum == "required":
+            raise ResultFileError(f"{path}: no checksum trailer; the file is truncated or was not written by the store")
+        return None
+    body, digest = data[:-_TRAILER_LEN], tail[len(_TRAILER_TAG) : -1]
+    if hashlib.sha256(body).hexdigest().encode() != digest:
+        raise ResultFileError(f"{path}: sha256 checksum mismatch; the file is corrupted")
+    return body
+
+
 def load_result_checked(
     path: str | os.PathLike,
     variables: Sequence[str] = RESULT_VARIABLES,
     marker: str = "status",
     require_completed: bool = False,
+    checksum: str = "auto",
 ) -> xr.Dataset:
     """Open a NetCDF result fully into memory, or raise ResultFileError saying what is wrong.
 
-    Checks that the file opens as NetCDF-4, that every name in ``variables`` is there, that the
-    completion marker attribute ``marker`` is present (a Result's ``status``; ``"completed"`` when
-    ``require_completed``), that every value can be read (a truncated file fails here), and, if the
-    file has a ``payload_sha256`` attribute (sweep point files), that its contents match it.
+    Checks, in order: the checksum trailer of :func:`append_checksum` (``checksum="auto"``: when
+    present; ``"required"``: always; ``"none"``: never); that the file opens as NetCDF-4; that every
+    name in ``variables`` is there; that the completion marker attribute ``marker`` is present (a
+    Result's ``status``; ``"completed"`` when ``require_completed``); that every value can be read (a
+    truncated file fails here); and, if the file has a ``payload_sha256`` attribute (sweep point
+    files), that its decoded contents match it. Without a trailer a damaged file is usually an error
+    from HDF5, but HDF5 can also hang on some damaged metadata: write files with a trailer.
     """
     path = Path(path)
     if not path.is_file():
         raise ResultFileError(f"{path}: no such result file")
+    body = None if checksum == "none" else _verified_bytes(path, checksum)
     try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
+        source = io.BytesIO(body) if body is not None else path
+        with xr.open_dataset(source, engine="h5netcdf") as ds:
             ds = ds.load()
     except Exception as e:  # h5py raises OSError, KeyError, ValueError ... on damaged files
         raise ResultFileError(
@@ -563,6 +604,7 @@ class SweepStore:
 
             with h5py.File(tmp, "a") as f:
                 f.attrs["payload_sha256"] = digest
+            append_checksum(tmp)
 
         self._atomic(final, write)
 
@@ -594,7 +636,7 @@ class SweepStore:
         """The point's Dataset, checked; StoreError if it is missing, corrupted or not this point."""
         path = self.point_path(h)
         try:
-            ds = load_result_checked(path, variables=(), marker="payload_sha256")
+            ds = load_result_checked(path, variables=(), marker="payload_sha256", checksum="required")
         except ResultFileError as e:
             raise StoreError(f"sweep store {self.root}: point {h}: {e}") from None
         if ds.attrs.get("sweep_point") != h:
@@ -612,7 +654,9 @@ class SweepStore:
 
     def load_index(self) -> xr.Dataset:
         try:
-            return load_result_checked(self.index_path, variables=("status",), marker="payload_sha256")
+            return load_result_checked(
+                self.index_path, variables=("status",), marker="payload_sha256", checksum="required"
+            )
         except ResultFileError as e:
             raise StoreError(f"sweep store {self.root}: {e}") from None
 
