@@ -12,8 +12,9 @@ The store is a directory:
   full parameters (the whole case, the kind, the outputs and the options). It is written to a
   temporary file in the same directory, fsynced and renamed (``os.replace``), so a point file is
   either complete or absent. It carries the parameters (``sweep_params``) and a sha256 of its decoded
-  contents (``payload_sha256``), which the reader checks, so a corrupted or truncated file is an error,
-  never a silent partial read.
+  contents (``payload_sha256``), and ends with a sha256 trailer of its bytes, which the reader checks
+  before HDF5 parses the file (a damaged HDF5 file can make the library hang), so a corrupted or
+  truncated file is an error, never a hang or a silent partial read.
 - ``<hash>.error.json``: the error (and traceback) of a point that failed; the sweep goes on without
   it. A run that stops itself (``SimulationError``: divergence, a bound, touching plates) is not a
   failure but an outcome: its point file holds the run up to there, NaN outputs, and the reason in
