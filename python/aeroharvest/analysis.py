@@ -1,0 +1,786 @@
+"""Post-flutter analysis of a run: envelopes and growth rates, steady state, spectra, ellipse fits of
+phase portraits (LCO amplitude) and mean harvested power.
+
+Everything here works on plain arrays (a signal ``x`` sampled at times ``t`` in seconds) except
+:func:`mean_power` and :func:`lco_summary`, which read the simulator's Result Dataset (see the schema:
+variables ``h``, ``theta``, ``V``, ``hdot``, ``thetadot``, ``power`` on (time, harvester)).
+
+Cycle amplitudes are measured as half the peak-to-peak swing between consecutive extrema. For an
+envelope A e^{σt} this sequence is exactly geometric (each extremum is −e^{σT/2} times the previous
+one), so a log-linear fit returns σ without bias, and a static offset of the signal does not enter.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.fft
+import scipy.optimize
+import scipy.signal
+import scipy.stats
+
+__all__ = [
+    "Ellipse",
+    "GrowthRate",
+    "LCOSummary",
+    "MeanPower",
+    "Peak",
+    "Spectrum",
+    "cycle_amplitudes",
+    "dominant_frequency",
+    "envelope",
+    "extrema",
+    "fit_ellipse",
+    "growth_rate",
+    "lco_amplitude",
+    "lco_summary",
+    "mean_power",
+    "sidebands",
+    "spectrum",
+    "steady_state",
+]
+
+
+# --------------------------------------------------------------------------------------------------
+# input checks
+
+
+def _signal(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"x must be one-dimensional, got shape {x.shape}")
+    if t.shape != x.shape:
+        raise ValueError(f"t must have the shape of x {x.shape}, got {t.shape}")
+    if x.size < 3:
+        raise ValueError(f"x needs at least 3 samples, got {x.size}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(t))):
+        raise ValueError("x and t must be finite (drop the samples after a fault first)")
+    if np.any(np.diff(t) <= 0.0):
+        raise ValueError("t must be strictly increasing (s)")
+    return x, t
+
+
+def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = "window") -> np.ndarray:
+    if window is None:
+        return np.ones(t.shape, dtype=bool)
+    try:
+        t0, t1 = (float(w) for w in window)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (t0, t1) in s, got {window!r}") from None
+    if not t0 < t1:
+        raise ValueError(f"{name} must have t0 < t1 (s), got ({t0}, {t1})")
+    if t1 < t[0] or t0 > t[-1]:
+        raise ValueError(f"{name} ({t0}, {t1}) s lies outside the signal's time range ({t[0]}, {t[-1]}) s")
+    mask = (t >= t0) & (t <= t1)
+    if mask.sum() < 3:
+        raise ValueError(f"{name} ({t0}, {t1}) s holds fewer than 3 samples")
+    return mask
+
+
+# --------------------------------------------------------------------------------------------------
+# extrema, cycle amplitudes, envelope and growth rate
+
+
+def extrema(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Alternating local maxima and minima of a sampled signal, refined by parabolic interpolation.
+
+    Returns ``(t_ext, x_ext)``: times (s) and values of the extrema, in time order, alternating
+    between maxima and minima. A plateau or a run of equal samples counts once.
+    """
+    x, t = _signal(x, t)
+    dx = np.diff(x)
+    # indices i where the slope changes sign (ignore exact zeros by carrying the previous sign)
+    s = np.sign(dx)
+    nz = np.flatnonzero(s)
+    if nz.size < 2:
+        return np.empty(0), np.empty(0)
+    s_f = s[nz]
+    change = np.flatnonzero(s_f[1:] != s_f[:-1])
+    idx = nz[change + 1]  # first sample after the turning point (index into x is idx)
+    out_t, out_x = [], []
+    for i in idx:
+        # the extremum sits at sample i (between slope dx[i-1] and dx[i]); refine on (i-1, i, i+1)
+        if i <= 0 or i >= x.size - 1:
+            continue
+        y0, y1, y2 = x[i - 1], x[i], x[i + 1]
+        den = y0 - 2.0 * y1 + y2
+        h0, h1 = t[i] - t[i - 1], t[i + 1] - t[i]
+        if den != 0.0 and abs(h0 - h1) <= 1e-9 * max(h0, h1):
+            p = 0.5 * (y0 - y2) / den
+            p = float(np.clip(p, -0.5, 0.5))
+            out_t.append(t[i] + p * h1)
+            out_x.append(y1 - 0.25 * (y0 - y2) * p)
+        else:
+            out_t.append(t[i])
+            out_x.append(y1)
+    te, xe = np.asarray(out_t), np.asarray(out_x)
+    # enforce alternation (noise can give two maxima in a row): keep the larger |swing|
+    if te.size > 1:
+        keep_t, keep_x = [te[0]], [xe[0]]
+        for ti, xi in zip(te[1:], xe[1:]):
+            if len(keep_x) >= 2 and (xi - keep_x[-1]) * (keep_x[-1] - keep_x[-2]) > 0:
+                keep_t[-1], keep_x[-1] = ti, xi  # same direction: the previous was not a true extremum
+            elif xi == keep_x[-1]:
+                continue
+            else:
+                keep_t.append(ti)
+                keep_x.append(xi)
+        te, xe = np.asarray(keep_t), np.asarray(keep_x)
+    return te, xe
+
+
+def cycle_amplitudes(x: Any, t: Any, window: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Half peak-to-peak amplitudes between consecutive extrema.
+
+    Returns ``(t_mid, amplitude)``: the midpoint times (s) of each pair of consecutive extrema and half
+    their difference (units of ``x``). Two values per oscillation cycle.
+    """
+    x, t = _signal(x, t)
+    m = _window_mask(t, window)
+    te, xe = extrema(x[m], t[m])
+    if te.size < 2:
+        return np.empty(0), np.empty(0)
+    return 0.5 * (te[1:] + te[:-1]), 0.5 * np.abs(np.diff(xe))
+
+
+def envelope(x: Any, t: Any, method: str = "hilbert") -> np.ndarray:
+    """The response envelope of ``x`` at every sample time ``t`` (units of ``x``).
+
+    ``method="hilbert"``: modulus of the analytic signal of ``x − mean(x)`` (scipy.signal.hilbert);
+    accurate away from the ends (end effects over about one period).
+    ``method="peaks"``: cycle amplitudes (half peak-to-peak) interpolated log-linearly in time, held
+    constant beyond the first and last extremum; robust for long signals and static offsets.
+    """
+    x, t = _signal(x, t)
+    if method == "hilbert":
+        return np.abs(scipy.signal.hilbert(x - x.mean()))
+    if method == "peaks":
+        tm, a = cycle_amplitudes(x, t)
+        if tm.size == 0:
+            raise ValueError("x has no oscillation (fewer than two extrema): no peak envelope")
+        a = np.maximum(a, np.finfo(float).tiny)
+        return np.exp(np.interp(t, tm, np.log(a)))
+    raise ValueError(f"method must be 'hilbert' or 'peaks', got {method!r}")
+
+
+class GrowthRate(NamedTuple):
+    """Growth rate σ (1/s) of an envelope A e^{σt}, from a linear fit of log-amplitude against time."""
+
+    sigma: float
+    """growth rate (1/s); negative when the response decays"""
+    stderr: float
+    """standard error of σ (1/s) from the fit's residuals"""
+    n: int
+    """number of amplitude samples in the fit"""
+    window: tuple[float, float]
+    """time window (s) actually fitted"""
+    method: str
+
+
+def growth_rate(
+    x: Any, t: Any, window: tuple[float, float] | None = None, method: str = "peaks"
+) -> GrowthRate:
+    """Growth rate σ (1/s) of the envelope of ``x`` within ``window`` = (t0, t1) in s.
+
+    ``method="peaks"`` (default) fits log of the half peak-to-peak cycle amplitudes against their
+    times, which is unbiased for an exponential envelope and insensitive to offsets; its standard error
+    comes from the residuals of nearly independent points. ``method="hilbert"`` fits log of the Hilbert
+    envelope at every sample of the window (the envelope is computed on the whole signal, so keep the
+    window one period away from the signal's ends); its samples are correlated, so its standard error
+    is optimistic.
+
+    Skip the start transient by choosing ``t0``. Resolving σ of a few 0.01/s needs a window of several
+    seconds (tens of cycles).
+    """
+    x, t = _signal(x, t)
+    m = _window_mask(t, window)
+    if method == "peaks":
+        tm, a = cycle_amplitudes(x[m], t[m])
+        ok = a > 0.0
+        tm, a = tm[ok], a[ok]
+        if tm.size < 3:
+            raise ValueError(
+                f"window holds {tm.size} cycle amplitudes; growth_rate needs at least 3 (two cycles): "
+                "widen the window"
+            )
+        y = np.log(a)
+    elif method == "hilbert":
+        env = envelope(x, t, "hilbert")[m]
+        tm = t[m]
+        ok = env > 0.0
+        tm, y = tm[ok], np.log(env[ok])
+        if tm.size < 3:
+            raise ValueError("window holds fewer than 3 samples with a non-zero envelope")
+    else:
+        raise ValueError(f"method must be 'peaks' or 'hilbert', got {method!r}")
+    fit = scipy.stats.linregress(tm, y)
+    return GrowthRate(float(fit.slope), float(fit.stderr), int(tm.size), (float(tm[0]), float(tm[-1])), method)
+
+
+# --------------------------------------------------------------------------------------------------
+# steady state
+
+
+def steady_state(
+    x: Any,
+    t: Any,
+    rtol: float = 0.01,
+    cycles: int = 10,
+    block: int = 1,
+) -> tuple[float, float] | None:
+    """The window (t0, t1) in s over which the limit cycle has settled, or None.
+
+    The signal is split into its oscillation cycles (extremum to extremum of the same kind, taken
+    ``block`` cycles at a time, so that ``block=2`` handles period-doubled orbits) and each block's
+    amplitude is half its peak-to-peak swing. The steady window is the longest tail of the signal over
+    which every block amplitude lies within ``rtol`` (relative) of the tail's mean amplitude; it must
+    span at least ``cycles`` cycles, and it always ends at the last sample. A still-growing or
+    decaying signal has no such tail and gives None.
+    """
+    x, t = _signal(x, t)
+    if not (0.0 < rtol < 1.0):
+        raise ValueError(f"rtol must lie in (0, 1), got {rtol}")
+    if int(cycles) != cycles or cycles < 2:
+        raise ValueError(f"cycles must be an integer >= 2, got {cycles}")
+    if int(block) != block or block < 1:
+        raise ValueError(f"block must be an integer >= 1, got {block}")
+    te, xe = extrema(x, t)
+    # maxima indices into te: cycles run from one maximum to the next
+    if te.size < 3:
+        return None
+    first_max = 0 if (te.size > 1 and xe[0] > xe[1]) else 1
+    starts = np.arange(first_max, te.size - 2 * block, 2 * block)
+    if starts.size < max(1, int(np.ceil(cycles / block))):
+        return None
+    amp = np.empty(starts.size)
+    for k, i in enumerate(starts):
+        seg = xe[i : i + 2 * block + 1]
+        amp[k] = 0.5 * (seg.max() - seg.min())
+    need = int(np.ceil(cycles / block))
+    best = None
+    # grow the tail backwards while it stays within rtol of its running mean
+    for k in range(starts.size - 1, -1, -1):
+        mean = amp[k:].mean()
+        if mean <= 0.0 or np.max(np.abs(amp[k:] - mean)) > rtol * mean:
+            break
+        if starts.size - k >= need:
+            best = k
+    if best is None:
+        return None
+    return float(te[starts[best]]), float(t[-1])
+
+
+# --------------------------------------------------------------------------------------------------
+# spectrum
+
+
+class Peak(NamedTuple):
+    frequency: float
+    """Hz"""
+    amplitude: float
+    """one-sided amplitude (units of x): a sinusoid A sin(2πft) has amplitude A"""
+
+
+@dataclass
+class Spectrum:
+    """One-sided amplitude spectrum of a real signal (Hann window by default).
+
+    ``amplitude`` is scaled so that a sinusoid A sin(2π f t) shows a peak of height ≈ A at f.
+    """
+
+    frequency: np.ndarray
+    """Hz"""
+    amplitude: np.ndarray
+    """units of the signal"""
+    df: float
+    """bin width of the (zero-padded) FFT, Hz"""
+    resolution: float
+    """1/duration of the analysed window, Hz (the unpadded bin width)"""
+    window: str
+    _xw: np.ndarray = field(repr=False, default_factory=lambda: np.empty(0))
+    _tt: np.ndarray = field(repr=False, default_factory=lambda: np.empty(0))
+    _wsum: float = field(repr=False, default=1.0)
+
+    def amplitude_at(self, f: float) -> float:
+        """Amplitude at any frequency f (Hz), from the windowed DTFT (no scalloping loss)."""
+        z = np.sum(self._xw * np.exp(-2j * np.pi * f * self._tt))
+        scale = 1.0 if f == 0.0 else 2.0
+        return float(scale * abs(z) / self._wsum)
+
+    def _refine(self, i: int, polish: bool = True) -> Peak:
+        a = self.amplitude
+        if 0 < i < a.size - 1 and min(a[i - 1], a[i], a[i + 1]) > 0.0:
+            # parabolic interpolation on log-amplitude (near-Gaussian main lobe of the Hann window)
+            y0, y1, y2 = np.log(a[i - 1 : i + 2])
+            den = y0 - 2.0 * y1 + y2
+            p = 0.5 * (y0 - y2) / den if den != 0.0 else 0.0
+            p = float(np.clip(p, -0.5, 0.5))
+        else:
+            p = 0.0
+        f = self.frequency[i] + p * self.df
+        if polish and self._xw.size and f > 0.0:
+            # polish: maximise the DTFT modulus within half a padded bin of the parabolic estimate
+            res = scipy.optimize.minimize_scalar(
+                lambda ff: -self.amplitude_at(ff),
+                bounds=(max(f - 0.5 * self.df, 0.0), f + 0.5 * self.df),
+                method="bounded",
+                options={"xatol": 1e-5 * self.df},
+            )
+            f = float(res.x)
+            return Peak(f, self.amplitude_at(f))
+        # the parabola's vertex on log-amplitude
+        if 0 < i < a.size - 1 and p != 0.0:
+            y0, y1, y2 = np.log(a[i - 1 : i + 2])
+            return Peak(float(f), float(np.exp(y1 - 0.25 * (y0 - y2) * p)))
+        return Peak(float(f), float(a[i]))
+
+    def peaks(
+        self, min_rel: float = 0.03, fmin: float = 0.0, fmax: float | None = None, polish: bool = True
+    ) -> list[Peak]:
+        """Spectral peaks above ``min_rel`` × the largest, sorted by decreasing amplitude.
+
+        Each peak is located by parabolic interpolation of the log-amplitude over its three highest
+        bins; with ``polish`` (default) the frequency is then refined by maximising the windowed DTFT
+        within half a bin, and the amplitude is the DTFT's at that frequency (no scalloping loss).
+        The zero-frequency bin is never a peak."""
+        if not 0.0 <= min_rel < 1.0:
+            raise ValueError(f"min_rel must lie in [0, 1), got {min_rel}")
+        a = self.amplitude.copy()
+        sel = self.frequency >= max(fmin, 0.0)
+        if fmax is not None:
+            sel &= self.frequency <= fmax
+        sel[0] = False
+        a[~sel] = 0.0
+        if not np.any(a > 0.0):
+            return []
+        # the Hann main lobe is 4 unpadded bins wide: peaks closer than 2 bins are one lobe
+        dist = max(1, int(round(2.0 * self.resolution / self.df)))
+        idx, _ = scipy.signal.find_peaks(a, height=min_rel * a.max(), distance=dist)
+        out = [self._refine(int(i), polish) for i in idx]
+        return sorted(out, key=lambda p: -p.amplitude)
+
+    def dominant_frequency(self, fmin: float = 0.0, fmax: float | None = None) -> float:
+        """Frequency (Hz) of the largest peak, to a small fraction of a bin."""
+        a = self.amplitude.copy()
+        sel = self.frequency >= fmin
+        if fmax is not None:
+            sel &= self.frequency <= fmax
+        sel[0] = False
+        a[~sel] = 0.0
+        if not np.any(a > 0.0):
+            raise ValueError("the spectrum has no peak (constant signal?)")
+        return self._refine(int(np.argmax(a))).frequency
+
+    def sidebands(self, min_rel: float = 0.03, fmax: float | None = None) -> list[tuple[float, float, Peak]]:
+        """Peaks other than the fundamental as ``(f/f0, A/A0, peak)``, sorted by frequency.
+
+        The fundamental is the largest peak. The paper's Fig. 11 shows sidebands at f/f0 = 2 and 3/2.
+        """
+        pk = self.peaks(min_rel, 0.0, fmax)
+        if not pk:
+            return []
+        f0, a0 = pk[0]
+        return sorted(((p.frequency / f0, p.amplitude / a0, p) for p in pk[1:]), key=lambda r: r[0])
+
+
+def spectrum(
+    x: Any,
+    t: Any,
+    window: tuple[float, float] | None = None,
+    taper: str = "hann",
+    pad: int = 4,
+    detrend: bool = True,
+) -> Spectrum:
+    """One-sided FFT amplitude spectrum of ``x`` (sampled uniformly at ``t``, s) within ``window``.
+
+    ``taper`` is any scipy.signal window name ("hann" by default, "boxcar" for none); ``pad`` is the
+    zero-padding factor (FFT length = pad × samples, rounded up to a fast length); ``detrend`` removes
+    the mean first so the zero bin does not leak into low frequencies.
+    """
+    x, t = _signal(x, t)
+    m = _window_mask(t, window)
+    x, t = x[m], t[m]
+    dt = np.diff(t)
+    if np.ptp(dt) > 1e-6 * dt.mean():
+        raise ValueError("spectrum needs uniformly sampled t (constant time step)")
+    if int(pad) != pad or pad < 1:
+        raise ValueError(f"pad must be an integer >= 1, got {pad}")
+    dt = float(dt.mean())
+    n = x.size
+    w = scipy.signal.get_window(taper, n, fftbins=False)
+    xd = x - x.mean() if detrend else x
+    xw = xd * w
+    nfft = scipy.fft.next_fast_len(int(pad) * n, real=True)
+    spec = scipy.fft.rfft(xw, nfft)
+    freq = scipy.fft.rfftfreq(nfft, dt)
+    amp = 2.0 * np.abs(spec) / w.sum()
+    amp[0] *= 0.5
+    if nfft % 2 == 0:
+        amp[-1] *= 0.5
+    return Spectrum(freq, amp, float(freq[1]), 1.0 / (n * dt), taper, xw, t - t[0], float(w.sum()))
+
+
+def dominant_frequency(x: Any, t: Any, window: tuple[float, float] | None = None, **kw: Any) -> float:
+    """Dominant frequency (Hz) of ``x`` within ``window``; see :func:`spectrum`."""
+    return spectrum(x, t, window, **kw).dominant_frequency()
+
+
+def sidebands(
+    x: Any, t: Any, window: tuple[float, float] | None = None, min_rel: float = 0.03, **kw: Any
+) -> list[tuple[float, float, Peak]]:
+    """Sidebands ``(f/f0, A/A0, peak)`` of ``x`` within ``window``; see :meth:`Spectrum.sidebands`."""
+    return spectrum(x, t, window, **kw).sidebands(min_rel)
+
+
+# --------------------------------------------------------------------------------------------------
+# ellipse fit
+
+
+@dataclass(frozen=True)
+class Ellipse:
+    """An ellipse: centre, semi-axes (major ≥ minor) and orientation of the major axis.
+
+    The points are ``centre + shape @ (cos s, sin s)``; ``shape`` is the 2×2 matrix whose columns are
+    the semi-axis vectors.
+    """
+
+    centre: tuple[float, float]
+    semi_axes: tuple[float, float]
+    angle: float
+    """orientation of the major axis from the x axis, rad in (−π/2, π/2]"""
+    shape: np.ndarray = field(repr=False)
+    conic: np.ndarray = field(repr=False)
+    """coefficients (A, B, C, D, E, F) of A x² + B xy + C y² + D x + E y + F = 0, unit norm"""
+    rms_residual: float = float("nan")
+    """rms algebraic distance of the fitted points, in units of the semi-minor axis (≈ relative)"""
+
+    @property
+    def half_width(self) -> float:
+        """Half the extent of the ellipse along x (units of x)."""
+        return float(np.hypot(*self.shape[0]))
+
+    @property
+    def half_height(self) -> float:
+        """Half the extent of the ellipse along y (units of y)."""
+        return float(np.hypot(*self.shape[1]))
+
+    def points(self, n: int = 200) -> np.ndarray:
+        """``n`` points on the ellipse, shape (n, 2)."""
+        s = np.linspace(0.0, 2.0 * np.pi, n)
+        return np.asarray(self.centre) + (self.shape @ np.vstack([np.cos(s), np.sin(s)])).T
+
+
+def fit_ellipse(x: Any, y: Any) -> Ellipse:
+    """Direct least-squares ellipse fit (Fitzgibbon et al. 1999, numerically stable form of
+    Halíř & Flusser 1998). Always returns an ellipse (never a hyperbola) for ≥ 6 points.
+
+    The data are centred and scaled per axis before the fit so that, e.g., θ (rad) against θ̇ (rad/s)
+    is as well conditioned as two coordinates of equal size; the result is mapped back.
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    if x.shape != y.shape:
+        raise ValueError(f"x and y must have the same length, got {x.size} and {y.size}")
+    if x.size < 6:
+        raise ValueError(f"fit_ellipse needs at least 6 points, got {x.size}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("x and y must be finite")
+    mx, my = x.mean(), y.mean()
+    sx, sy = x.std(), y.std()
+    if sx == 0.0 or sy == 0.0:
+        raise ValueError("x and y must both vary: the points lie on a line")
+    u, v = (x - mx) / sx, (y - my) / sy
+    D1 = np.column_stack([u * u, u * v, v * v])
+    D2 = np.column_stack([u, v, np.ones_like(u)])
+    S1, S2, S3 = D1.T @ D1, D1.T @ D2, D2.T @ D2
+    T = -np.linalg.solve(S3, S2.T)
+    Mr = S1 + S2 @ T
+    # premultiply by the inverse of the constraint matrix C1 = [[0,0,2],[0,-1,0],[2,0,0]]
+    Mr = np.vstack([Mr[2] / 2.0, -Mr[1], Mr[0] / 2.0])
+    _, vecs = np.linalg.eig(Mr)
+    vecs = np.real(vecs)
+    cond = 4.0 * vecs[0] * vecs[2] - vecs[1] ** 2
+    ok = np.flatnonzero(cond > 0.0)
+    if ok.size == 0:
+        raise ValueError("no ellipse fits these points (degenerate or collinear data)")
+    a1 = vecs[:, ok[np.argmax(cond[ok])]]
+    coef = np.concatenate([a1, T @ a1])  # conic in (u, v)
+    A, B, C, D, E, F = coef
+    Q = np.array([[A, B / 2.0], [B / 2.0, C]])
+    cu = np.linalg.solve(2.0 * Q, [-D, -E])
+    Fc = F + 0.5 * (D * cu[0] + E * cu[1])  # value of the conic at its centre
+    lam, vec = np.linalg.eigh(Q / -Fc)
+    if np.any(lam <= 0.0):
+        raise ValueError("the fitted conic is not a real ellipse")
+    shape_uv = vec @ np.diag(1.0 / np.sqrt(lam))  # columns: semi-axis vectors in (u, v)
+    S = np.diag([sx, sy])
+    shape = S @ shape_uv
+    centre = (float(mx + sx * cu[0]), float(my + sy * cu[1]))
+    # semi-axes and orientation in (x, y) from the SVD of the shape matrix
+    U, sig, _ = np.linalg.svd(shape)
+    major = U[:, 0]
+    angle = float(np.arctan2(major[1], major[0]))
+    if angle <= -np.pi / 2:
+        angle += np.pi
+    elif angle > np.pi / 2:
+        angle -= np.pi
+    shape_xy = U @ np.diag(sig)
+    # conic in (x, y): substitute u = (x - mx)/sx, v = (y - my)/sy
+    Ax, Bx, Cx = A / sx**2, B / (sx * sy), C / sy**2
+    Dx = D / sx - 2 * A * mx / sx**2 - B * my / (sx * sy)
+    Ex = E / sy - 2 * C * my / sy**2 - B * mx / (sx * sy)
+    Fx = F + A * mx**2 / sx**2 + B * mx * my / (sx * sy) + C * my**2 / sy**2 - D * mx / sx - E * my / sy
+    conic = np.array([Ax, Bx, Cx, Dx, Ex, Fx])
+    conic /= np.linalg.norm(conic)
+    r = (D1 @ coef[:3] + D2 @ coef[3:]) / -Fc  # = (p−c)ᵀQ'(p−c) − 1 per point
+    return Ellipse(centre, (float(sig[0]), float(sig[1])), angle, shape_xy, conic, float(np.sqrt(np.mean(r**2)) / 2))
+
+
+def lco_amplitude(x: Any, xdot: Any) -> float:
+    """LCO amplitude of ``x``: the half-width along x of the ellipse fitted to the phase portrait
+    (x, ẋ) (units of x). Pass the steady window only."""
+    return fit_ellipse(x, xdot).half_width
+
+
+# --------------------------------------------------------------------------------------------------
+# the Result Dataset
+
+
+_DOT = {"h": "hdot", "theta": "thetadot"}
+
+
+def _case(ds: Any) -> dict:
+    c = ds.attrs.get("case")
+    if c is None:
+        return {}
+    if isinstance(c, (bytes, str)):
+        try:
+            return json.loads(c)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"attrs['case'] is not valid JSON: {e}") from None
+    return dict(c)
+
+
+def harvester_params(ds: Any) -> list[dict]:
+    """Per-harvester parameters from ``attrs['case']`` (``layout.harvesters``, ``harvesters`` or a
+    single ``harvester`` dict), or from variables ``harvester_<name>`` on dimension harvester."""
+    k = ds.sizes["harvester"]
+    case = _case(ds)
+    hs = None
+    for src in (case.get("layout", {}) if isinstance(case.get("layout"), dict) else {}, case):
+        if isinstance(src.get("harvesters"), list):
+            hs = [dict(h) for h in src["harvesters"]]
+            break
+        if isinstance(src.get("harvester"), dict):
+            hs = [dict(src["harvester"]) for _ in range(k)]
+            break
+    if hs is None:
+        hs = [{} for _ in range(k)]
+    if len(hs) != k:
+        raise ValueError(f"attrs['case'] lists {len(hs)} harvesters but the Dataset has {k}")
+    for name in ds.data_vars:
+        if name.startswith("harvester_") and ds[name].dims == ("harvester",):
+            key = name[len("harvester_") :]
+            for i in range(k):
+                hs[i].setdefault(key, float(ds[name].values[i]))
+    return hs
+
+
+def _steady_time(ds: Any, t: np.ndarray, n: int, var: str, rtol: float) -> tuple[float, float] | None:
+    """Steady window common to every oscillating harvester (the latest start), from ``var``.
+
+    A harvester that stays (nearly) at rest, e.g. the middle plate of a symmetric three-plate array,
+    does not take part: its swing is below 1e-6 of the largest."""
+    x = np.asarray(ds[var].values[:n], dtype=float)
+    swing = np.ptp(x, axis=0)
+    if not np.any(swing > 0):
+        return None
+    starts = []
+    for i in np.flatnonzero(swing > 1e-6 * swing.max()):
+        w = steady_state(x[:, i], t, rtol=rtol)
+        if w is None:
+            return None
+        starts.append(w[0])
+    return max(starts), float(t[-1])
+
+
+def _completed(ds: Any) -> int:
+    """Number of valid time samples (the run may have stopped on a fault)."""
+    n = ds.sizes["time"]
+    sc = ds.attrs.get("steps_completed")
+    if sc is not None:
+        n = min(n, int(sc) + 1)
+    return n
+
+
+def steady_window(
+    ds: Any, var: str = "theta", rtol: float = 0.01, fraction: float = 0.25
+) -> tuple[tuple[float, float], bool]:
+    """``(window, detected)``: the steady window of ``var`` for all harvesters if one is detected
+    (see :func:`steady_state`), otherwise the last ``fraction`` of the run and ``detected = False``."""
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction must lie in (0, 1], got {fraction}")
+    n = _completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    w = _steady_time(ds, t, n, var, rtol)
+    if w is not None:
+        return w, True
+    return (float(t[-1] - fraction * (t[-1] - t[0])), float(t[-1])), False
+
+
+def _whole_cycles(x: np.ndarray, t: np.ndarray) -> slice:
+    """Slice of the samples between the first and last upward mean-crossings (whole cycles)."""
+    y = x - x.mean()
+    up = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
+    if up.size < 2:
+        return slice(0, x.size)
+    return slice(int(up[0]), int(up[-1]) + 1)
+
+
+@dataclass(frozen=True)
+class MeanPower:
+    """Mean harvested power over a window."""
+
+    per_harvester: np.ndarray
+    """W, one per harvester"""
+    total: float
+    """W, the array's sum"""
+    window: tuple[float, float]
+    """s"""
+    detected: bool
+    """True if the window is a detected steady state (not a fallback or a given window)"""
+
+
+def _power(ds: Any, n: int) -> np.ndarray:
+    """V²/R (W) on (time, harvester); R from the case, else the ``power`` variable."""
+    if "V" in ds:
+        hs = harvester_params(ds)
+        R = [h.get("R") for h in hs]
+        if all(r is not None for r in R):
+            R = np.asarray(R, dtype=float)
+            if np.any(R <= 0):
+                raise ValueError(f"harvester R must be > 0 ohm, got {R}")
+            V = np.asarray(ds["V"].values[:n], dtype=float)
+            return V**2 / R[None, :]
+    if "power" in ds:
+        return np.asarray(ds["power"].values[:n], dtype=float)
+    raise ValueError("the Dataset needs V with R in attrs['case'] (or harvester_R), or a power variable")
+
+
+def mean_power(
+    ds: Any,
+    window: tuple[float, float] | None = None,
+    fraction: float = 0.25,
+    var: str = "theta",
+    rtol: float = 0.01,
+    whole_cycles: bool = True,
+) -> MeanPower:
+    """Mean of V²/R (W) per harvester and for the array over ``window`` = (t0, t1) in s.
+
+    Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
+    last ``fraction`` of the run. With ``whole_cycles`` the average is taken over whole voltage cycles
+    inside the window (between its first and last upward mean-crossing), which removes the bias of a
+    partial cycle.
+    """
+    n = _completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    detected = False
+    if window is None:
+        window, detected = steady_window(ds, var, rtol, fraction)
+    m = _window_mask(t, window)
+    P = _power(ds, n)
+    V = np.asarray(ds["V"].values[:n], dtype=float) if "V" in ds else np.sqrt(P)
+    out = np.empty(P.shape[1])
+    for i in range(P.shape[1]):
+        tw, pw = t[m], P[m, i]
+        if whole_cycles:
+            s = _whole_cycles(V[m, i], tw)
+            tw, pw = tw[s], pw[s]
+        out[i] = np.trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
+    w = (float(t[m][0]), float(t[m][-1]))
+    return MeanPower(out, float(out.sum()), w, detected)
+
+
+@dataclass(frozen=True)
+class LCOSummary:
+    """The numbers a bifurcation diagram needs from one run (arrays are per harvester)."""
+
+    var: str
+    amplitude: np.ndarray
+    """LCO amplitude of ``var`` from the ellipse fit (units of var: m for h, rad for theta)"""
+    amplitude_peak: np.ndarray
+    """mean half peak-to-peak amplitude of ``var`` over the window (same units), a cross-check"""
+    voltage_amplitude: np.ndarray
+    """V, ellipse fit of (V, dV/dt)"""
+    frequency: np.ndarray
+    """dominant frequency of ``var``, Hz"""
+    mean_power: np.ndarray
+    """W"""
+    total_power: float
+    """W"""
+    window: tuple[float, float]
+    """s"""
+    steady: bool
+    """True if the window is a detected steady state"""
+    speed: float | None = None
+    """m/s, from attrs['case'] when present"""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat dict (one value per key and harvester), e.g. for a CSV row."""
+        d: dict[str, Any] = {"var": self.var, "speed": self.speed, "t0": self.window[0], "t1": self.window[1],
+                             "steady": self.steady, "total_power": self.total_power}
+        for name in ("amplitude", "amplitude_peak", "voltage_amplitude", "frequency", "mean_power"):
+            for i, v in enumerate(getattr(self, name)):
+                d[f"{name}_{i}"] = float(v)
+        return d
+
+
+def _rate(ds: Any, name: str, n: int, t: np.ndarray) -> np.ndarray:
+    dot = _DOT.get(name)
+    if dot is not None and dot in ds:
+        return np.asarray(ds[dot].values[:n], dtype=float)
+    return np.gradient(np.asarray(ds[name].values[:n], dtype=float), t, axis=0)
+
+
+def lco_summary(
+    ds: Any,
+    var: str = "theta",
+    window: tuple[float, float] | None = None,
+    rtol: float = 0.01,
+    fraction: float = 0.25,
+) -> LCOSummary:
+    """LCO amplitude (ellipse fit of (var, var_dot) on the steady window), voltage amplitude,
+    dominant frequency and mean power of every harvester of one run, and the window used.
+
+    The rate of ``var`` is ``hdot``/``thetadot`` when present, else a finite difference.
+    """
+    if var not in ds:
+        raise ValueError(f"var must be a variable of the Dataset (h, theta, V, ...), got {var!r}")
+    n = _completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    steady = False
+    if window is None:
+        window, steady = steady_window(ds, var, rtol, fraction)
+    m = _window_mask(t, window)
+    x = np.asarray(ds[var].values[:n], dtype=float)
+    xd = _rate(ds, var, n, t)
+    V = np.asarray(ds["V"].values[:n], dtype=float)
+    Vd = np.gradient(V, t, axis=0)
+    k = x.shape[1]
+    amp, amp_pk, vamp, freq = (np.full(k, np.nan) for _ in range(4))
+    for i in range(k):
+        if np.ptp(x[m, i]) > 0:
+            amp[i] = lco_amplitude(x[m, i], xd[m, i])
+            _, a = cycle_amplitudes(x[m, i], t[m])
+            amp_pk[i] = float(a.mean()) if a.size else np.nan
+            freq[i] = spectrum(x[m, i], t[m]).dominant_frequency()
+        if np.ptp(V[m, i]) > 0:
+            vamp[i] = lco_amplitude(V[m, i], Vd[m, i])
+    mp = mean_power(ds, window=window)
+    speed = _case(ds).get("speed")
+    return LCOSummary(var, amp, amp_pk, vamp, freq, mp.per_harvester, mp.total, mp.window, steady,
+                      None if speed is None else float(speed))

@@ -1,0 +1,353 @@
+"""Tests of aeroharvest.analysis on signals whose answers are known in closed form."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aeroharvest import analysis as an
+
+TWO_PI = 2.0 * np.pi
+
+
+def growing(sigma, f, t, amp=1.0, phase=0.3, offset=0.0):
+    return offset + amp * np.exp(sigma * t) * np.sin(TWO_PI * f * t + phase)
+
+
+def synthetic_ds(t, theta, V, R=(100e3, 100e3), thetadot=None, h=None, with_power=False, speed=8.7):
+    """A Dataset following the Result schema (only the variables the analysis reads)."""
+    theta = np.asarray(theta)
+    V = np.asarray(V)
+    k = theta.shape[1]
+    if thetadot is None:
+        thetadot = np.gradient(theta, t, axis=0)
+    h = np.zeros_like(theta) if h is None else h
+    R = np.asarray(R, dtype=float)
+    hv = {"b": 0.125, "a": -0.5}
+    case = {
+        "speed": speed,
+        "panels": 30,
+        "steps": t.size - 1,
+        "layout": {
+            "positions": [[0.0, ((k - 1) / 2 - i) * 0.125] for i in range(k)],
+            "harvesters": [dict(hv, R=float(R[i])) for i in range(k)],
+        },
+    }
+    dims = ("time", "harvester")
+    data = {
+        "h": (dims, h, {"units": "m"}),
+        "theta": (dims, theta, {"units": "rad"}),
+        "thetadot": (dims, thetadot, {"units": "rad/s"}),
+        "V": (dims, V, {"units": "V"}),
+    }
+    if with_power:
+        data["power"] = (dims, V**2 / R[None, :], {"units": "W"})
+    return xr.Dataset(
+        data,
+        coords={"time": ("time", t, {"units": "s"}), "harvester": np.arange(k)},
+        attrs={"case": json.dumps(case), "status": "completed", "steps_completed": t.size - 1},
+    )
+
+
+# ------------------------------------------------------------------------------------------------
+# growth rate and envelope
+
+
+@pytest.mark.parametrize("sigma", [0.03, -0.04, 0.01, 0.5, -0.8])
+def test_growth_rate_of_exponential_envelope_with_start_transient(sigma):
+    dt = 1e-3
+    t = np.arange(0.0, 20.0, dt)
+    # a fast-decaying start transient at another frequency, to be skipped by the window
+    x = growing(sigma, 5.13, t) + 0.8 * np.exp(-3.0 * t) * np.sin(TWO_PI * 17.0 * t)
+    g = an.growth_rate(x, t, window=(5.0, 20.0))
+    assert g.sigma == pytest.approx(sigma, abs=2e-4)
+    assert g.n > 100
+    assert g.window[0] >= 5.0 and g.window[1] <= 20.0
+    # including the transient spoils the fit (the test can fail)
+    g_all = an.growth_rate(x, t, window=(0.0, 3.0))
+    assert abs(g_all.sigma - sigma) > 1e-3
+
+
+def test_growth_rate_ignores_static_offset_and_hilbert_agrees():
+    t = np.arange(0.0, 12.0, 5e-4)
+    x = growing(0.02, 4.0, t, amp=1e-3, offset=5e-3)  # offset larger than the oscillation
+    g = an.growth_rate(x, t, window=(2.0, 12.0))
+    assert g.sigma == pytest.approx(0.02, abs=1e-4)
+    gh = an.growth_rate(x - 5e-3, t, window=(2.0, 10.0), method="hilbert")
+    assert gh.sigma == pytest.approx(0.02, abs=1e-3)
+
+
+def test_growth_rate_stderr_covers_the_error_with_noise():
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 30.0, 1e-3)
+    x = growing(0.03, 5.0, t) + rng.normal(0.0, 2e-3, t.size)
+    # noise adds spurious extrema: smooth first, as a user would (a moving average of 11 samples)
+    xs = np.convolve(x, np.ones(11) / 11, mode="same")
+    g = an.growth_rate(xs[20:-20], t[20:-20], window=(3.0, 29.0))
+    assert g.stderr > 0.0
+    assert abs(g.sigma - 0.03) < max(5 * g.stderr, 1e-3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    sigma=st.floats(-0.5, 0.5),
+    f=st.floats(2.0, 10.0),
+    phase=st.floats(0.0, TWO_PI),
+)
+def test_growth_rate_property(sigma, f, phase):
+    t = np.arange(0.0, 8.0, 1e-3)
+    x = growing(sigma, f, t, phase=phase)
+    assert an.growth_rate(x, t, window=(1.0, 8.0)).sigma == pytest.approx(sigma, abs=5e-4)
+
+
+@pytest.mark.parametrize("method,tol", [("hilbert", 2e-2), ("peaks", 1e-2)])
+def test_envelope_of_growing_sinusoid(method, tol):
+    t = np.arange(0.0, 10.0, 1e-3)
+    x = growing(0.1, 5.0, t, amp=2.0)
+    env = an.envelope(x, t, method=method)
+    inner = (t > 1.0) & (t < 9.0)
+    # hilbert: end effects of the periodic extension (the signal grows 2.7x) decay slowly inwards;
+    # peaks: the half peak-to-peak lags the envelope by a quarter period, a relative bias of σT/4
+    assert np.max(np.abs(env[inner] / (2.0 * np.exp(0.1 * t[inner])) - 1.0)) < tol
+
+
+def test_growth_rate_bad_input():
+    t = np.arange(0.0, 1.0, 0.01)
+    with pytest.raises(ValueError, match="window"):
+        an.growth_rate(np.sin(TWO_PI * t), t, window=(0.5, 0.2))
+    with pytest.raises(ValueError, match="t must"):
+        an.growth_rate(np.sin(TWO_PI * t), t[::-1])
+    with pytest.raises(ValueError, match="cycle amplitudes"):
+        an.growth_rate(np.sin(TWO_PI * t), t, window=(0.0, 0.3))
+    with pytest.raises(ValueError, match="method"):
+        an.growth_rate(np.sin(TWO_PI * t), t, method="fft")
+
+
+# ------------------------------------------------------------------------------------------------
+# steady state
+
+
+def test_steady_state_of_saturating_signal():
+    t = np.arange(0.0, 30.0, 1e-3)
+    env = np.tanh(t / 3.0)
+    x = env * np.sin(TWO_PI * 5.0 * t)
+    w = an.steady_state(x, t, rtol=0.01)
+    assert w is not None
+    t0, t1 = w
+    assert t1 == t[-1]
+    # inside the window the envelope is within 2 rtol of its final value, and it was not before
+    # a few cycles earlier: 1 - tanh(t0/3) < 0.02 <=> t0 > 3 atanh(0.98) = 6.9 s
+    assert 1.0 - np.tanh(t0 / 3.0) < 0.021
+    assert t0 < 12.0
+
+
+def test_steady_state_none_while_growing_or_decaying():
+    t = np.arange(0.0, 30.0, 1e-3)
+    assert an.steady_state(growing(0.05, 5.0, t), t, rtol=0.01) is None
+    assert an.steady_state(growing(-0.05, 5.0, t), t, rtol=0.01) is None
+    # too short to hold `cycles` cycles
+    assert an.steady_state(np.sin(TWO_PI * 5 * t[:1500]), t[:1500], cycles=10) is None
+
+
+def test_steady_state_period_doubled_orbit_needs_blocks():
+    t = np.arange(0.0, 20.0, 1e-3)
+    x = np.sin(TWO_PI * 4.0 * t) + 0.4 * np.sin(TWO_PI * 2.0 * t + 0.3)
+    w = an.steady_state(x, t, rtol=0.01, block=2)
+    assert w is not None and w[0] < 1.0
+
+
+# ------------------------------------------------------------------------------------------------
+# spectrum
+
+
+def test_spectrum_frequencies_amplitudes_and_sidebands():
+    dt = 1e-3
+    t = np.arange(0.0, 10.0, dt)
+    f0 = 5.137  # off-bin (bin 0.1 Hz)
+    x = 2.0 * np.sin(TWO_PI * f0 * t) + 0.3 * np.sin(TWO_PI * 2 * f0 * t + 1.0) + 0.2 * np.cos(TWO_PI * 1.5 * f0 * t)
+    x += 0.7  # mean removed by detrend
+    s = an.spectrum(x, t)
+    assert s.resolution == pytest.approx(0.1, rel=1e-3)
+    assert s.dominant_frequency() == pytest.approx(f0, abs=1e-3 * s.resolution)
+    sb = s.sidebands(min_rel=0.05)
+    ratios = [r for r, _, _ in sb]
+    assert ratios == pytest.approx([1.5, 2.0], abs=1e-3)
+    rel = [a for _, a, _ in sb]
+    assert rel == pytest.approx([0.1, 0.15], rel=1e-2)
+    pk = s.peaks(0.05)
+    assert pk[0].amplitude == pytest.approx(2.0, rel=1e-3)
+
+
+def test_spectrum_parabolic_interpolation_alone_is_a_fraction_of_a_bin():
+    t = np.arange(0.0, 4.0, 1e-3)
+    for f in (3.11, 3.17, 3.23):
+        s = an.spectrum(np.sin(TWO_PI * f * t), t, pad=1)
+        p = s.peaks(0.5, polish=False)[0]
+        assert abs(p.frequency - f) < 0.05 * s.resolution
+        # the raw Hann spectrum loses up to 15 % at mid-bin; the log-parabola's vertex is within 4 %
+        assert p.amplitude == pytest.approx(1.0, rel=4e-2)
+        assert abs(p.amplitude - 1.0) <= abs(s.amplitude.max() - 1.0) + 1e-12
+
+
+def test_spectrum_boxcar_on_bin_is_exact_and_bad_input():
+    t = np.arange(0.0, 2.0, 1e-2)
+    s = an.spectrum(3.0 * np.sin(TWO_PI * 5.0 * t), t, taper="boxcar", pad=1)
+    i = np.argmax(s.amplitude)
+    assert s.frequency[i] == pytest.approx(5.0)
+    assert s.amplitude[i] == pytest.approx(3.0, rel=1e-9)
+    tt = t.copy()
+    tt[5] += 3e-3
+    with pytest.raises(ValueError, match="uniformly"):
+        an.spectrum(np.sin(tt), tt)
+    with pytest.raises(ValueError, match="pad"):
+        an.spectrum(np.sin(t), t, pad=0)
+
+
+# ------------------------------------------------------------------------------------------------
+# ellipse fit
+
+
+def ellipse_points(c, a, b, phi, s):
+    R = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])
+    p = R @ np.vstack([a * np.cos(s), b * np.sin(s)])
+    return c[0] + p[0], c[1] + p[1]
+
+
+@pytest.mark.parametrize(
+    "c,a,b,phi",
+    [((1.0, -2.0), 3.0, 0.5, 0.6), ((0.0, 0.0), 1.0, 0.8, -1.2), ((1e-3, 0.0), 0.3, 0.2, 0.0)],
+)
+def test_fit_ellipse_noisy_points(c, a, b, phi):
+    rng = np.random.default_rng(7)
+    s = rng.uniform(0, TWO_PI, 400)
+    x, y = ellipse_points(c, a, b, phi, s)
+    noise = 0.005 * b
+    e = an.fit_ellipse(x + rng.normal(0, noise, s.size), y + rng.normal(0, noise, s.size))
+    assert e.centre == pytest.approx(c, abs=3 * noise)
+    assert e.semi_axes == pytest.approx((a, b), rel=5e-3)
+    if phi != 0.0:
+        assert e.angle == pytest.approx(phi, abs=5e-3)
+    else:
+        assert abs(np.sin(e.angle)) < 5e-3
+    half_width = np.sqrt(a**2 * np.cos(phi) ** 2 + b**2 * np.sin(phi) ** 2)
+    assert e.half_width == pytest.approx(half_width, rel=5e-3)
+    assert e.rms_residual < 0.05
+
+
+def test_fit_ellipse_exact_on_an_arc_and_points_lie_on_it():
+    s = np.linspace(0.2, 2.5, 30)  # a third of the ellipse
+    x, y = ellipse_points((2.0, 1.0), 2.0, 1.0, 0.4, s)
+    e = an.fit_ellipse(x, y)
+    assert e.semi_axes == pytest.approx((2.0, 1.0), rel=1e-8)
+    assert e.centre == pytest.approx((2.0, 1.0), abs=1e-8)
+    pts = e.points(50)
+    A, B, C, D, E, F = e.conic
+    val = A * pts[:, 0] ** 2 + B * pts[:, 0] * pts[:, 1] + C * pts[:, 1] ** 2 + D * pts[:, 0] + E * pts[:, 1] + F
+    assert np.max(np.abs(val)) < 1e-9
+
+
+def test_lco_amplitude_of_badly_scaled_phase_portrait():
+    # pitch LCO: θ = 0.3 rad, θ̇ = ωθ ≈ 32 rad/s, at a small offset
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 2000)
+    w = TWO_PI * 5.13
+    th = 0.01 + 0.3 * np.sin(w * t)
+    thd = 0.3 * w * np.cos(w * t)
+    amp = an.lco_amplitude(th + rng.normal(0, 1e-3, t.size), thd + rng.normal(0, 0.1, t.size))
+    assert amp == pytest.approx(0.3, rel=2e-3)
+
+
+def test_fit_ellipse_bad_input():
+    with pytest.raises(ValueError, match="at least 6"):
+        an.fit_ellipse([1, 2, 3], [1, 2, 3])
+    with pytest.raises(ValueError, match="line|ellipse"):
+        an.fit_ellipse(np.arange(10.0), np.zeros(10))
+    with pytest.raises(ValueError, match="same length"):
+        an.fit_ellipse(np.arange(10.0), np.zeros(9))
+
+
+# ------------------------------------------------------------------------------------------------
+# Dataset level
+
+
+def test_mean_power_of_sinusoidal_voltage():
+    t = np.arange(0.0, 10.0, 1e-3)
+    w = TWO_PI * 5.0
+    V0 = np.array([100.0, 60.0])
+    R = (100e3, 50e3)
+    V = V0[None, :] * np.sin(w * t[:, None] + np.array([0.0, 1.0]))
+    theta = 0.2 * np.sin(w * t[:, None] + np.array([0.0, 1.0]))
+    ds = synthetic_ds(t, theta, V, R=R)
+    expected = V0**2 / (2 * np.asarray(R))
+    mp = an.mean_power(ds, window=(2.03, 8.71))  # not whole cycles
+    assert mp.per_harvester == pytest.approx(expected, rel=1e-4)
+    assert mp.total == pytest.approx(expected.sum(), rel=1e-4)
+    # whole-cycle trimming is what makes this accurate over a short window: without it, it is not
+    short = an.mean_power(ds, window=(2.03, 2.41), whole_cycles=False).per_harvester
+    assert np.max(np.abs(short / expected - 1)) > 1e-2
+    short = an.mean_power(ds, window=(2.03, 2.41)).per_harvester
+    assert short == pytest.approx(expected, rel=2e-3)
+
+
+def test_mean_power_default_window_is_the_detected_steady_state():
+    t = np.arange(0.0, 20.0, 1e-3)
+    w = TWO_PI * 5.0
+    env = np.tanh(t / 2.0)[:, None]
+    theta = 0.2 * env * np.sin(w * t[:, None] + np.array([0.0, np.pi]))
+    V = 100.0 * env * np.sin(w * t[:, None] + np.array([0.5, 0.5 + np.pi]))
+    ds = synthetic_ds(t, theta, V, with_power=True)
+    mp = an.mean_power(ds)
+    assert mp.detected
+    assert 4.0 < mp.window[0] < 10.0
+    assert mp.per_harvester == pytest.approx(100.0**2 / 2e5, rel=5e-3)
+    # falling back on the power variable alone gives the same
+    ds2 = ds.drop_vars("V")
+    assert an.mean_power(ds2, window=mp.window, whole_cycles=False).per_harvester == pytest.approx(
+        mp.per_harvester, rel=2e-3
+    )
+    # a still-growing run: no steady state, last quarter used
+    ds3 = synthetic_ds(t, 1e-3 * np.exp(0.2 * t)[:, None] * np.sin(w * t)[:, None] * np.ones((1, 2)), V)
+    mp3 = an.mean_power(ds3)
+    assert not mp3.detected
+    assert mp3.window[0] == pytest.approx(15.0, abs=2e-3)
+
+
+def test_lco_summary_numbers():
+    t = np.arange(0.0, 12.0, 1e-3)
+    f = 4.7
+    w = TWO_PI * f
+    A = np.array([0.25, 0.3])
+    theta = A * np.sin(w * t[:, None])
+    thetadot = A * w * np.cos(w * t[:, None])
+    V = np.array([110.0, 90.0]) * np.sin(w * t[:, None] - 0.4)
+    ds = synthetic_ds(t, theta, V, thetadot=thetadot)
+    s = an.lco_summary(ds)
+    assert s.steady and s.window[0] < 3.0
+    assert s.amplitude == pytest.approx(A, rel=1e-4)
+    assert s.amplitude_peak == pytest.approx(A, rel=1e-4)
+    assert s.frequency == pytest.approx([f, f], abs=1e-4)
+    assert s.voltage_amplitude == pytest.approx([110.0, 90.0], rel=1e-3)
+    assert s.mean_power == pytest.approx(np.array([110.0, 90.0]) ** 2 / 2e5, rel=1e-3)
+    assert s.speed == 8.7
+    d = s.to_dict()
+    assert d["amplitude_1"] == pytest.approx(0.3, rel=1e-4)
+    with pytest.raises(ValueError, match="var"):
+        an.lco_summary(ds, var="psi")
+
+
+def test_truncated_run_uses_completed_steps_only():
+    t = np.arange(0.0, 10.0, 1e-3)
+    theta = 0.2 * np.sin(TWO_PI * 5 * t)[:, None] * np.ones((1, 2))
+    V = 50.0 * np.sin(TWO_PI * 5 * t)[:, None] * np.ones((1, 2))
+    theta[8000:] = np.nan
+    V[8000:] = np.nan
+    ds = synthetic_ds(t, theta, V)
+    ds.attrs["steps_completed"] = 7999
+    mp = an.mean_power(ds)
+    assert np.all(np.isfinite(mp.per_harvester))
+    assert mp.per_harvester == pytest.approx(50.0**2 / 2e5, rel=1e-3)
