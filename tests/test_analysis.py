@@ -351,3 +351,10 @@ def test_truncated_run_uses_completed_steps_only():
     mp = an.mean_power(ds)
     assert np.all(np.isfinite(mp.per_harvester))
     assert mp.per_harvester == pytest.approx(50.0**2 / 2e5, rel=1e-3)
+
+
+def test_exported_from_the_package():
+    import aeroharvest as ah
+
+    assert ah.analysis is an
+    assert ah.plotting.summary is not None

@@ -19,9 +19,11 @@ from .simulate import SimulationError, resume, simulate, simulate_motion
 __all__ = [
     "Harvester",
     "Layout",
+    "analysis",
     "Result",
     "SimulationError",
     "induced_velocity",
+    "plotting",
     "self_induced_velocity",
     "resume",
     "simulate",
@@ -32,3 +34,15 @@ __all__ = [
     "vertical",
     "__version__",
 ]
+
+
+_LAZY_MODULES = ("analysis", "plotting")  # scipy.signal and matplotlib cost ~1 s to import
+
+
+def __getattr__(name: str):
+    """Import ``aeroharvest.analysis`` and ``aeroharvest.plotting`` on first use."""
+    if name in _LAZY_MODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,585 @@
+"""Figures of a run and of a study: time histories, phase portraits with the fitted ellipse, wake
+snapshots and animations, spectra, flutter curves and bifurcation diagrams.
+
+Every function returns a :class:`matplotlib.figure.Figure` built on the Agg canvas directly (no pyplot,
+so nothing depends on the user's backend or a display) and saves a PNG when given ``path``. Axes carry
+units; titles name the case (layout, d/b, U∞, N) read from the Dataset's ``attrs['case']``.
+
+Display units: plunge h in mm, pitch θ in degrees, voltage in V, power in mW, time in s, lengths of the
+wake in m. The schema's circulation is positive clockwise (MODEL.md); wake vortices are red for Γ > 0
+(clockwise) and blue for Γ < 0.
+"""
+
+from __future__ import annotations
+
+import shutil
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib import animation
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from . import analysis as an
+
+__all__ = [
+    "animate_wake",
+    "bifurcation",
+    "case_title",
+    "flutter_curve",
+    "phase_portrait",
+    "plate_segments",
+    "save",
+    "spectrum_plot",
+    "summary",
+    "time_histories",
+    "wake_snapshot",
+]
+
+#: (scale from SI, display unit, label) of each state variable.
+DISPLAY = {
+    "h": (1e3, "mm", "plunge h"),
+    "theta": (180.0 / np.pi, "deg", "pitch θ"),
+    "V": (1.0, "V", "voltage V"),
+    "power": (1e3, "mW", "power P = V²/R"),
+    "hdot": (1e3, "mm/s", "plunge rate ḣ"),
+    "thetadot": (180.0 / np.pi, "deg/s", "pitch rate θ̇"),
+    "lift": (1.0, "N/m", "lift"),
+    "moment": (1.0, "N m/m", "moment"),
+}
+_RATE = {"h": "hdot", "theta": "thetadot", "V": None}
+_POS_COLOUR, _NEG_COLOUR = "tab:red", "tab:blue"
+
+
+def _figure(**kw: Any) -> Figure:
+    fig = Figure(**kw)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
+    """Write ``fig`` to ``path`` (PNG unless the suffix says otherwise) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def _maybe_save(fig: Figure, path: str | Path | None) -> Figure:
+    if path is not None:
+        save(fig, path)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------------
+# reading the case
+
+
+def _positions(ds: Any) -> np.ndarray:
+    case = an._case(ds)
+    k = ds.sizes["harvester"]
+    for src in (case.get("layout") if isinstance(case.get("layout"), dict) else {}, case):
+        if "positions" in src:
+            pos = np.asarray(src["positions"], dtype=float).reshape(-1, 2)
+            if pos.shape[0] != k:
+                raise ValueError(f"attrs['case'] has {pos.shape[0]} positions for {k} harvesters")
+            return pos
+    if "harvester_x" in ds and "harvester_y" in ds:
+        return np.column_stack([ds["harvester_x"].values, ds["harvester_y"].values]).astype(float)
+    raise ValueError("the Dataset's attrs['case'] has no layout positions (case['layout']['positions'])")
+
+
+def _geometry(ds: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rest positions (K, 2) in m, semichords b (K,) in m and reference-point parameters a (K,)."""
+    pos = _positions(ds)
+    hs = an.harvester_params(ds)
+    try:
+        b = np.array([float(h["b"]) for h in hs])
+        a = np.array([float(h.get("a", -0.5)) for h in hs])
+    except KeyError:
+        raise ValueError("the Dataset's attrs['case'] gives no semichord b for every harvester") from None
+    return pos, b, a
+
+
+def plate_segments(ds: Any, step: int) -> np.ndarray:
+    """Leading- and trailing-edge positions (K, 2, 2) in m of every plate at time index ``step``.
+
+    A chordwise offset s from the reference point sits at (x_ref, y_ref − h) + s (cos θ, −sin θ); the
+    leading edge is at s = −b(1 + a) and the trailing edge a chord 2b behind it (MODEL.md).
+    """
+    pos, b, a = _geometry(ds)
+    h = np.asarray(ds["h"].values[step], dtype=float)
+    th = np.asarray(ds["theta"].values[step], dtype=float)
+    s = np.column_stack([-b * (1.0 + a), -b * (1.0 + a) + 2.0 * b])  # (K, 2)
+    x = pos[:, 0, None] + s * np.cos(th)[:, None]
+    y = pos[:, 1, None] - h[:, None] - s * np.sin(th)[:, None]
+    return np.stack([np.stack([x[:, 0], y[:, 0]], -1), np.stack([x[:, 1], y[:, 1]], -1)], axis=1)
+
+
+def case_title(ds: Any) -> str:
+    """A short title naming the case: number of harvesters, layout and d/b, U∞ and N."""
+    case = an._case(ds)
+    k = ds.sizes["harvester"]
+    parts = [f"{k} harvester" + ("s" if k != 1 else "")]
+    try:
+        pos, b, _ = _geometry(ds)
+    except ValueError:
+        pos = None
+    if pos is not None and k >= 2:
+        if np.allclose(pos[:, 0], pos[0, 0]):
+            d = np.abs(np.diff(pos[:, 1]))
+            parts.append(f"vertical, d/b = {d.mean() / b[0]:.3g}" if np.allclose(d, d[0]) else "vertical")
+        elif np.allclose(pos[:, 1], pos[0, 1]):
+            parts.append("tandem")
+        else:
+            parts.append("staggered")
+    if case.get("speed") is not None:
+        parts.append(f"U∞ = {float(case['speed']):.4g} m/s")
+    if case.get("panels") is not None:
+        parts.append(f"N = {int(case['panels'])}")
+    status = ds.attrs.get("status")
+    if status not in (None, "completed"):
+        parts.append(f"stopped at step {ds.attrs.get('steps_completed', '?')}")
+    return ", ".join(parts)
+
+
+def _valid(ds: Any) -> int:
+    return an._completed(ds)
+
+
+def _label(var: str) -> str:
+    scale, unit, name = DISPLAY[var]
+    return f"{name} ({unit})"
+
+
+# --------------------------------------------------------------------------------------------------
+# time histories and phase portraits
+
+
+def time_histories(
+    ds: Any,
+    variables: Sequence[str] = ("h", "theta", "V", "power"),
+    window: tuple[float, float] | None = None,
+    path: str | Path | None = None,
+    fig: Figure | None = None,
+    ncols: int = 1,
+) -> Figure:
+    """Plunge (mm), pitch (deg), voltage (V) and power (mW) of every harvester against time (s).
+
+    ``window`` (s) shades a time window (e.g. the steady window used for the mean power). The panels
+    fill ``ncols`` columns; ``fig`` may be a (sub)figure to draw into.
+    """
+    n = _valid(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    nrows = -(-len(variables) // ncols)
+    if fig is None:
+        fig = _figure(figsize=(8.0 * ncols, 2.0 * nrows + 0.6), layout="constrained")
+    grid = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
+    axes = [grid[r, c] for r in range(nrows) for c in range(ncols)]
+    for ax in axes[len(variables):]:
+        ax.set_visible(False)
+    axes = axes[: len(variables)]
+    k = ds.sizes["harvester"]
+    for ax, var in zip(axes, variables):
+        y = _variable(ds, var, n)
+        scale = DISPLAY[var][0]
+        for i in range(k):
+            ax.plot(t, scale * y[:, i], lw=0.8, label=f"harvester {i}")
+        ax.set_ylabel(_label(var))
+        ax.grid(True, lw=0.3)
+        if window is not None:
+            ax.axvspan(*window, color="0.85", zorder=0)
+    for c in range(ncols):
+        col = [ax for j, ax in enumerate(axes) if j % ncols == c]
+        if col:
+            col[-1].set_xlabel("time t (s)")
+            col[-1].xaxis.set_tick_params(labelbottom=True)
+    if k > 1:
+        axes[0].legend(loc="upper left", fontsize="small", ncol=min(k, 4))
+    if ncols == 1:
+        axes[0].set_title(case_title(ds))
+    else:
+        fig.suptitle(case_title(ds))
+    return _maybe_save(fig, path)
+
+
+def _variable(ds: Any, var: str, n: int) -> np.ndarray:
+    if var == "power" and "power" not in ds:
+        return an._power(ds, n)
+    if var not in ds:
+        raise ValueError(f"variable {var!r} is not in the Dataset")
+    return np.asarray(ds[var].values[:n], dtype=float)
+
+
+def phase_portrait(
+    ds: Any,
+    var: str = "theta",
+    window: tuple[float, float] | None = None,
+    harvesters: Sequence[int] | None = None,
+    path: str | Path | None = None,
+) -> Figure:
+    """Phase portrait (var, var rate) of each harvester: the transient in light colour, the steady
+    window (detected when not given, s) in dark, and the ellipse fitted to the window (dashed)."""
+    if var not in _RATE:
+        raise ValueError(f"var must be one of {sorted(_RATE)}, got {var!r}")
+    n = _valid(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    if window is None:
+        window, _ = an.steady_window(ds, var)
+    m = an._window_mask(t, window)
+    x = _variable(ds, var, n)
+    xd = an._rate(ds, var, n, t)
+    scale, unit, name = DISPLAY[var]
+    k = ds.sizes["harvester"]
+    idx = list(range(k)) if harvesters is None else [int(i) for i in harvesters]
+    fig = _figure(figsize=(4.2 * len(idx), 4.2), layout="constrained")
+    axes = fig.subplots(1, len(idx), squeeze=False)[0]
+    for ax, i in zip(axes, idx):
+        ax.plot(scale * x[:, i], scale * xd[:, i], lw=0.4, color="tab:blue", alpha=0.4, label="transient")
+        ax.plot(scale * x[m, i], scale * xd[m, i], lw=0.6, color="k", label="steady window")
+        if np.ptp(x[m, i]) > 0 and np.ptp(xd[m, i]) > 0:
+            try:
+                e = an.fit_ellipse(x[m, i], xd[m, i])
+                p = e.points()
+                ax.plot(scale * p[:, 0], scale * p[:, 1], "--", color="tab:red", lw=1.2,
+                        label=f"fitted ellipse, amplitude {scale * e.half_width:.3g} {unit}")
+            except ValueError:
+                pass
+        ax.set_xlabel(f"{name} ({unit})")
+        ax.set_ylabel(f"{name} rate ({unit}/s)")
+        ax.set_title(f"harvester {i}, window {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
+        ax.legend(fontsize="x-small", loc="upper right")
+        ax.grid(True, lw=0.3)
+    fig.suptitle(case_title(ds))
+    return _maybe_save(fig, path)
+
+
+# --------------------------------------------------------------------------------------------------
+# wake
+
+
+def _snapshot(ds: Any, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
+        raise ValueError("the Dataset holds no wake snapshot (request snapshots when running)")
+    ns = ds.sizes["snapshot"]
+    if not -ns <= snapshot < ns:
+        raise ValueError(f"snapshot must lie in [{-ns}, {ns - 1}], got {snapshot}")
+    snapshot %= ns
+    step = int(ds["snapshot_step"].values[snapshot]) if "snapshot_step" in ds else -1
+    x = np.asarray(ds["wake_x"].values[snapshot], dtype=float)
+    y = np.asarray(ds["wake_y"].values[snapshot], dtype=float)
+    g = np.asarray(ds["wake_gamma"].values[snapshot], dtype=float)
+    plate = np.asarray(ds["wake_plate"].values[snapshot]) if "wake_plate" in ds else np.zeros(x.size, int)
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(g) & (plate >= 0)
+    return step, x[ok], y[ok], g[ok], plate[ok]
+
+
+def _time_index(ds: Any, snapshot: int, step: int) -> int:
+    """Time index of a snapshot: the sample at its snapshot_time, else its step."""
+    t = np.asarray(ds["time"].values, dtype=float)
+    if "snapshot_time" in ds:
+        ts = float(ds["snapshot_time"].values[snapshot])
+        return int(np.argmin(np.abs(t - ts)))
+    if step < 0:
+        return _valid(ds) - 1
+    return min(step, _valid(ds) - 1)
+
+
+def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
+    step, x, y, g, _ = _snapshot(ds, snapshot)
+    ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
+    artists = []
+    for sign, colour in ((1.0, _POS_COLOUR), (-1.0, _NEG_COLOUR)):
+        sel = np.sign(g) == sign
+        artists.append(ax.scatter(x[sel], y[sel], s=size, c=colour, linewidths=0, zorder=2))
+    for i, seg in enumerate(plate_segments(ds, ti)):
+        (line,) = ax.plot(seg[:, 0], seg[:, 1], "-", color="k", lw=2.5, solid_capstyle="round", zorder=3)
+        artists.append(line)
+    return artists
+
+
+def _wake_legend(ax: Axes) -> None:
+    handles = [
+        Line2D([], [], ls="", marker="o", color=_POS_COLOUR, label="Γ > 0 (clockwise)"),
+        Line2D([], [], ls="", marker="o", color=_NEG_COLOUR, label="Γ < 0 (counter-clockwise)"),
+        Line2D([], [], color="k", lw=2.5, label="plates"),
+    ]
+    ax.legend(handles=handles, fontsize="x-small", loc="upper right")
+
+
+def wake_snapshot(
+    ds: Any,
+    snapshot: int = -1,
+    ax: Axes | None = None,
+    path: str | Path | None = None,
+    size: float = 4.0,
+    extent_chords: float | None = 20.0,
+) -> Figure:
+    """The wake vortices of one snapshot, coloured by the sign of Γ, and the plates at their pose at
+    that step (x and y in m, equal aspect). Draws into ``ax`` when given.
+
+    ``extent_chords`` limits the view to the near field: from one chord ahead of the foremost leading
+    edge to that many chords behind it (a wake of 13,700 steps is some 100 m long); None shows all.
+    """
+    if ax is None:
+        fig = _figure(figsize=(10.0, 4.0), layout="constrained")
+        ax = fig.add_subplot()
+    else:
+        fig = ax.get_figure()
+    step, *_ = _snapshot(ds, snapshot)
+    ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
+    _draw_wake(ax, ds, snapshot, size)
+    if extent_chords is not None:
+        if not extent_chords > 0:
+            raise ValueError(f"extent_chords must be > 0 or None, got {extent_chords}")
+        seg = plate_segments(ds, ti)
+        c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
+        x0 = float(seg[..., 0].min()) - c
+        x1 = x0 + (extent_chords + 1.0) * c
+        _, wx, wy, _, _ = _snapshot(ds, snapshot)
+        ys = np.concatenate([seg[..., 1].ravel(), wy[(wx >= x0) & (wx <= x1)]])
+        y0, y1 = float(ys.min()) - 0.5 * c, float(ys.max()) + 0.5 * c
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal", adjustable="box")
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m), downstream")
+    ax.set_ylabel("y (m)")
+    t = float(ds["time"].values[ti])
+    ax.set_title(f"{case_title(ds)}\nwake at step {step}, t = {t:.3f} s", fontsize="medium")
+    ax.grid(True, lw=0.3)
+    _wake_legend(ax)
+    return _maybe_save(fig, path)
+
+
+def summary(ds: Any, path: str | Path | None = None) -> Figure:
+    """Time histories (h, θ, V, power) above the last wake snapshot, in one figure (for ``run``)."""
+    fig = _figure(figsize=(14.0, 10.0), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1.5, 1.0])
+    time_histories(ds, fig=top, ncols=2)
+    ax = bottom.add_subplot()
+    if "wake_x" in ds and ds.sizes.get("snapshot", 0) > 0:
+        wake_snapshot(ds, -1, ax=ax)
+    else:
+        ax.text(0.5, 0.5, "no wake snapshot in this result", ha="center", va="center", transform=ax.transAxes)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title("wake")
+    return _maybe_save(fig, path)
+
+
+def animate_wake(
+    ds: Any, path: str | Path, fps: int = 10, every: int = 1, dpi: int = 100, size: float = 3.0
+) -> Path:
+    """An animation of the wake snapshots (every ``every``-th) with the plates, written to ``path``.
+
+    ``.gif`` is written with Pillow; ``.mp4`` with ffmpeg if it is on PATH, otherwise a GIF is written
+    beside it (same name, suffix .gif) with a warning. Returns the path written.
+    """
+    path = Path(path)
+    if int(every) != every or every < 1:
+        raise ValueError(f"every must be an integer >= 1, got {every}")
+    if int(fps) != fps or fps < 1:
+        raise ValueError(f"fps must be an integer >= 1, got {fps}")
+    if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
+        raise ValueError("the Dataset holds no wake snapshot to animate")
+    frames = list(range(0, ds.sizes["snapshot"], int(every)))
+    if path.suffix.lower() == ".mp4":
+        if shutil.which("ffmpeg") and animation.writers.is_available("ffmpeg"):
+            writer: animation.AbstractMovieWriter = animation.FFMpegWriter(fps=fps)
+        else:
+            path = path.with_suffix(".gif")
+            warnings.warn(f"ffmpeg is not available: writing a GIF to {path} instead", stacklevel=2)
+            writer = animation.PillowWriter(fps=fps)
+    elif path.suffix.lower() == ".gif":
+        writer = animation.PillowWriter(fps=fps)
+    else:
+        raise ValueError(f"path must end in .gif or .mp4, got {path.name!r}")
+    # fixed limits over all frames, so the view does not jump
+    xs, ys = [], []
+    for s in frames:
+        _, x, y, _, _ = _snapshot(ds, s)
+        ti = _time_index(ds, s, int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else -1)
+        seg = plate_segments(ds, ti)
+        xs += [x, seg[..., 0].ravel()]
+        ys += [y, seg[..., 1].ravel()]
+    xa, ya = np.concatenate(xs), np.concatenate(ys)
+    pad = 0.05 * max(np.ptp(xa), np.ptp(ya), 1e-3)
+    fig = _figure(figsize=(10.0, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    title = case_title(ds)
+    with writer.saving(fig, str(path), dpi):
+        for s in frames:
+            ax.clear()
+            _draw_wake(ax, ds, s, size)
+            ax.set_xlim(xa.min() - pad, xa.max() + pad)
+            ax.set_ylim(ya.min() - pad, ya.max() + pad)
+            ax.set_aspect("equal", adjustable="box")
+            ax.set_xlabel("x (m), downstream")
+            ax.set_ylabel("y (m)")
+            step = int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else s
+            t = float(ds["snapshot_time"].values[s]) if "snapshot_time" in ds else float("nan")
+            ax.set_title(f"{title}\nwake at step {step}, t = {t:.3f} s", fontsize="medium")
+            _wake_legend(ax)
+            writer.grab_frame()
+    return path
+
+
+# --------------------------------------------------------------------------------------------------
+# spectra and study-level figures
+
+
+def spectrum_plot(
+    data: Any,
+    t: Any = None,
+    var: str = "theta",
+    harvester: int = 0,
+    window: tuple[float, float] | None = None,
+    fmax: float | None = None,
+    min_rel: float = 0.03,
+    title: str | None = None,
+    units: str | None = None,
+    path: str | Path | None = None,
+) -> Figure:
+    """Amplitude spectrum of ``var`` of one harvester (from a Dataset, over ``window`` or the steady
+    window) or of an array ``data`` sampled at ``t`` (s), with the fundamental and the sidebands
+    labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2)."""
+    if t is None:
+        ds = data
+        n = _valid(ds)
+        tt = np.asarray(ds["time"].values[:n], dtype=float)
+        if window is None:
+            window, _ = an.steady_window(ds, var)
+        scale, unit, name = DISPLAY[var]
+        x = scale * _variable(ds, var, n)[:, harvester]
+        title = title or f"{case_title(ds)}\nspectrum of {name}, harvester {harvester}"
+    else:
+        x, tt = np.asarray(data, dtype=float), np.asarray(t, dtype=float)
+        unit, name = units or "–", "signal"
+        title = title or "amplitude spectrum"
+    s = an.spectrum(x, tt, window)
+    fig = _figure(figsize=(7.0, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    ax.plot(s.frequency, s.amplitude, lw=0.9, color="k")
+    pk = s.peaks(min_rel, fmax=fmax)
+    if pk:
+        f0, a0 = pk[0]
+        ax.plot([f0], [a0], "o", color="tab:red", ms=5)
+        ax.annotate(f"f₀ = {f0:.3f} Hz", (f0, a0), textcoords="offset points", xytext=(6, 0), fontsize="small")
+        for r, _, p in s.sidebands(min_rel, fmax=fmax):
+            ax.plot([p.frequency], [p.amplitude], "s", color="tab:blue", ms=4)
+            ax.annotate(f"{r:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points", xytext=(5, 3),
+                        fontsize="small")
+    ax.set_xlim(0.0, fmax if fmax is not None else min(s.frequency[-1], 5.0 * (pk[0][0] if pk else 10.0)))
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel(f"amplitude of {name} ({unit})")
+    ax.set_title(title, fontsize="medium")
+    ax.grid(True, lw=0.3)
+    return _maybe_save(fig, path)
+
+
+def _pair(p: Any) -> tuple[np.ndarray, np.ndarray]:
+    x, y = p
+    return np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
+
+
+def flutter_curve(
+    d_over_b: Any,
+    speed: Any,
+    reference: float | None = None,
+    paper: Any = None,
+    title: str = "Flutter speed of two vertical harvesters against their spacing",
+    label: str = "aeroharvest",
+    path: str | Path | None = None,
+) -> Figure:
+    """Flutter speed U_F (m/s) against spacing d/b, with the single-harvester ``reference`` speed
+    (m/s) as a horizontal line and the paper's points ``paper`` = (d/b values, speeds) or a mapping
+    {d/b: speed} marked."""
+    x, y = _pair((d_over_b, speed))
+    if x.shape != y.shape:
+        raise ValueError(f"d_over_b and speed must have the same length, got {x.size} and {y.size}")
+    fig = _figure(figsize=(7.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    order = np.argsort(x)
+    ax.plot(x[order], y[order], "o-", ms=4, color="k", label=label)
+    if reference is not None:
+        ax.axhline(float(reference), ls="--", color="tab:green", lw=1.0,
+                   label=f"single harvester, {float(reference):.4g} m/s")
+    if paper is not None:
+        px, py = _pair((list(paper.keys()), list(paper.values()))) if isinstance(paper, Mapping) else _pair(paper)
+        ax.plot(px, py, "s", mfc="none", color="tab:red", ms=7, label="paper (Roccia et al. 2020)")
+    ax.set_xlabel("spacing d/b (–)")
+    ax.set_ylabel("flutter speed U_F (m/s)")
+    ax.set_title(title, fontsize="medium")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize="small")
+    return _maybe_save(fig, path)
+
+
+def bifurcation(
+    speeds: Any,
+    amplitudes: Any,
+    hopf: float | None = None,
+    max_power: float | tuple[float, float] | None = None,
+    paper: Any = None,
+    ylabel: str = "pitch LCO amplitude (deg)",
+    title: str = "Bifurcation diagram",
+    labels: Sequence[str] | None = None,
+    path: str | Path | None = None,
+) -> Figure:
+    """A bifurcation diagram: ``amplitudes`` (already in display units, shape (n,) or (n, K) for K
+    harvesters) against free-stream speed (m/s).
+
+    ``hopf``: the Hopf speed (m/s), drawn as a vertical line and a point at zero amplitude.
+    ``max_power``: the speed (m/s) of maximum mean power, or (speed, value), drawn as a dotted line.
+    ``paper``: the paper's values: a pair (speeds, values) of points, or a mapping with any of
+    ``"hopf"`` (m/s), ``"max"`` ((speed, value) or speed) and ``"points"`` ((speeds, values)).
+    """
+    u = np.atleast_1d(np.asarray(speeds, dtype=float))
+    amp = np.asarray(amplitudes, dtype=float)
+    if amp.ndim == 1:
+        amp = amp[:, None]
+    if amp.shape[0] != u.size:
+        raise ValueError(f"amplitudes must have one row per speed ({u.size}), got shape {amp.shape}")
+    fig = _figure(figsize=(7.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    order = np.argsort(u)
+    for i in range(amp.shape[1]):
+        lab = labels[i] if labels is not None else (f"harvester {i}" if amp.shape[1] > 1 else "aeroharvest")
+        ax.plot(u[order], amp[order, i], "o-", ms=4, lw=1.0, label=lab)
+    if hopf is not None:
+        ax.axvline(float(hopf), ls="--", color="tab:green", lw=1.0, label=f"Hopf, {float(hopf):.4g} m/s")
+        ax.plot([float(hopf)], [0.0], "D", color="tab:green", ms=6)
+    if max_power is not None:
+        mp = np.atleast_1d(np.asarray(max_power, dtype=float))
+        ax.axvline(mp[0], ls=":", color="tab:purple", lw=1.2, label=f"maximum mean power, {mp[0]:.4g} m/s")
+        if mp.size > 1:
+            ax.plot([mp[0]], [mp[1]], "*", color="tab:purple", ms=10)
+    if paper is not None:
+        pd = dict(paper) if isinstance(paper, Mapping) else {"points": paper}
+        if "points" in pd:
+            px, py = _pair(pd["points"])
+            ax.plot(px, py, "s", mfc="none", color="tab:red", ms=7, label="paper")
+        if "hopf" in pd:
+            ax.axvline(float(pd["hopf"]), ls="--", color="tab:red", lw=0.8,
+                       label=f"paper Hopf, {float(pd['hopf']):.4g} m/s")
+        if "max" in pd:
+            m = np.atleast_1d(np.asarray(pd["max"], dtype=float))
+            if m.size > 1:
+                ax.plot([m[0]], [m[1]], "*", mfc="none", color="tab:red", ms=12,
+                        label=f"paper maximum, {m[1]:.5g} at {m[0]:.3g} m/s")
+            else:
+                ax.axvline(m[0], ls=":", color="tab:red", lw=0.8, label=f"paper maximum, {m[0]:.3g} m/s")
+    ax.set_xlabel("free-stream speed U∞ (m/s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize="medium")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize="small")
+    return _maybe_save(fig, path)

@@ -1,0 +1,226 @@
+"""Tests of aeroharvest.plotting on a small synthetic Dataset following the Result schema."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+import xarray as xr
+from matplotlib.figure import Figure
+from PIL import Image
+
+from aeroharvest import plotting as pl
+
+TWO_PI = 2.0 * np.pi
+B = 0.125
+
+
+def synthetic_result(steps=2000, k=2, snapshots=(200, 1000, 1999), status="completed"):
+    """A two-plate LCO at 5 Hz with a convecting wake: every schema variable, correct units."""
+    dt = 1e-3
+    t = np.arange(steps + 1) * dt
+    w = TWO_PI * 5.0
+    env = np.tanh(t / 0.5)[:, None]
+    sign = np.array([1.0, -1.0, 0.5][:k])
+    h = 0.01 * env * np.sin(w * t)[:, None] * sign
+    theta = np.deg2rad(15.0) * env * np.sin(w * t + 1.0)[:, None] * sign
+    V = 100.0 * env * np.sin(w * t + 0.3)[:, None] * sign
+    dims = ("time", "harvester")
+    u = lambda a, unit, name: (dims, a, {"units": unit, "long_name": name})  # noqa: E731
+    positions = [[0.0, ((k - 1) / 2 - i) * B] for i in range(k)]
+    case = {
+        "layout": {"positions": positions, "harvesters": [{"b": B, "a": -0.5, "R": 100e3}] * k},
+        "speed": 8.7,
+        "panels": 30,
+        "steps": steps,
+        "dt": dt,
+    }
+    nv = max(snapshots) + 1
+    wx = np.full((len(snapshots), nv * k), np.nan)
+    wy = np.full_like(wx, np.nan)
+    wg = np.full_like(wx, np.nan)
+    wp = np.full(wx.shape, -1, dtype=np.int64)
+    for j, s in enumerate(snapshots):
+        age = np.arange(s + 1)[::-1] * dt  # shed at step s - age/dt
+        for i in range(k):
+            sl = slice(i * (s + 1), (i + 1) * (s + 1))
+            wx[j, sl] = 0.19 + 8.7 * age
+            wy[j, sl] = positions[i][1] + 0.01 * np.sin(w * (t[s] - age)) * sign[i]
+            wg[j, sl] = 0.01 * np.cos(w * (t[s] - age))
+            wp[j, sl] = i
+    ds = xr.Dataset(
+        {
+            "h": u(h, "m", "plunge"),
+            "theta": u(theta, "rad", "pitch"),
+            "V": u(V, "V", "voltage"),
+            "hdot": u(np.gradient(h, t, axis=0), "m/s", "plunge rate"),
+            "thetadot": u(np.gradient(theta, t, axis=0), "rad/s", "pitch rate"),
+            "power": u(V**2 / 100e3, "W", "power"),
+            "wake_x": (("snapshot", "vortex"), wx, {"units": "m"}),
+            "wake_y": (("snapshot", "vortex"), wy, {"units": "m"}),
+            "wake_gamma": (("snapshot", "vortex"), wg, {"units": "m^2/s"}),
+            "wake_plate": (("snapshot", "vortex"), wp),
+        },
+        coords={
+            "time": ("time", t, {"units": "s"}),
+            "harvester": np.arange(k),
+            "snapshot_step": ("snapshot", np.asarray(snapshots)),
+            "snapshot_time": ("snapshot", t[list(snapshots)], {"units": "s"}),
+        },
+        attrs={"case": json.dumps(case), "status": status, "steps_completed": steps, "aeroharvest_version": "0"},
+    )
+    return ds
+
+
+def assert_labelled(fig: Figure, title_has: str | None = None):
+    axes = [ax for ax in fig.get_axes() if ax.get_visible()]
+    assert axes
+    unit = re.compile(r"\(.+\)")
+    for ax in axes:
+        for lab in (ax.get_xlabel(), ax.get_ylabel()):
+            # shared x axes label only the bottom panel
+            if lab or not ax.get_shared_x_axes().get_siblings(ax)[1:]:
+                assert unit.search(lab), f"axis label without units: {lab!r}"
+    titles = [ax.get_title() for ax in axes] + [getattr(fig, "_suptitle", None) and fig._suptitle.get_text()]
+    text = " ".join(t for t in titles if t)
+    assert text
+    if title_has:
+        assert title_has in text
+
+
+@pytest.fixture(scope="module")
+def ds():
+    return synthetic_result()
+
+
+def test_case_title_names_the_case(ds):
+    title = pl.case_title(ds)
+    assert "2 harvesters" in title and "d/b = 1" in title and "8.7 m/s" in title and "N = 30" in title
+    ds2 = ds.copy()
+    ds2.attrs["status"] = "plates 0 and 1 touch"
+    ds2.attrs["steps_completed"] = 1500
+    assert "stopped at step 1500" in pl.case_title(ds2)
+
+
+def test_time_histories(ds, tmp_path):
+    fig = pl.time_histories(ds, path=tmp_path / "th.png")
+    assert len(fig.get_axes()) == 4
+    ylabels = [ax.get_ylabel() for ax in fig.get_axes()]
+    assert ylabels == ["plunge h (mm)", "pitch θ (deg)", "voltage V (V)", "power P = V²/R (mW)"]
+    assert fig.get_axes()[-1].get_xlabel() == "time t (s)"
+    assert_labelled(fig, "d/b = 1")
+    # the plotted plunge is in mm: its peak is 10 mm
+    line = fig.get_axes()[0].get_lines()[0]
+    assert np.max(line.get_ydata()) == pytest.approx(10.0, rel=3e-3)
+    assert (tmp_path / "th.png").stat().st_size > 1000
+
+
+def test_phase_portrait_with_fitted_ellipse(ds, tmp_path):
+    fig = pl.phase_portrait(ds, "theta", path=tmp_path / "pp.png")
+    assert_labelled(fig)
+    ax = fig.get_axes()[0]
+    assert ax.get_xlabel() == "pitch θ (deg)"
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    fitted = [lab for lab in labels if lab.startswith("fitted ellipse")]
+    assert fitted, labels
+    # the LCO amplitude in the legend is the known 15 deg
+    assert float(fitted[0].split("amplitude ")[1].split()[0]) == pytest.approx(15.0, rel=1e-2)
+    with pytest.raises(ValueError, match="var"):
+        pl.phase_portrait(ds, "lift")
+
+
+def test_plate_segments_follow_model_conventions(ds):
+    # at step 0 the plates are at rest: LE at x_ref - b(1 + a) = -0.0625 m, TE 2b behind
+    seg = pl.plate_segments(ds, 0)
+    assert seg.shape == (2, 2, 2)
+    assert seg[0, 0] == pytest.approx([-0.0625, 0.0625])
+    assert seg[0, 1] == pytest.approx([0.1875, 0.0625])
+    # nose-up pitch lifts the LE and lowers the TE; plunge (positive down) lowers both
+    ds2 = ds.copy(deep=True)
+    ds2["theta"][0, 0] = 0.1
+    ds2["h"][0, 0] = 0.01
+    seg = pl.plate_segments(ds2, 0)
+    le, te = seg[0]
+    assert le[1] == pytest.approx(0.0625 - 0.01 + 0.0625 * np.sin(0.1))
+    assert te[1] == pytest.approx(0.0625 - 0.01 - 0.1875 * np.sin(0.1))
+    assert np.hypot(*(te - le)) == pytest.approx(2 * B)
+
+
+def test_wake_snapshot_and_summary(ds, tmp_path):
+    fig = pl.wake_snapshot(ds, -1, path=tmp_path / "wake.png")
+    assert_labelled(fig, "step 1999")
+    # near field by default: one chord ahead of the foremost LE at that step to 20 chords behind it
+    x0 = pl.plate_segments(ds, 1999)[:, 0, 0].min() - 2 * B
+    assert -0.32 < x0 < -0.30
+    assert fig.get_axes()[0].get_xlim() == pytest.approx((x0, x0 + 21 * 2 * B))
+    fig = pl.wake_snapshot(ds, -1, extent_chords=None)
+    ax = fig.get_axes()[0]
+    cols = ax.collections
+    n = sum(c.get_offsets().shape[0] for c in cols)
+    assert n == 2 * 2000  # every non-padding vortex drawn once
+    colours = {tuple(np.round(c.get_facecolor()[0], 3)) for c in cols if c.get_offsets().shape[0]}
+    assert len(colours) == 2  # both signs present, two colours
+    fig = pl.summary(ds, path=tmp_path / "summary.png")
+    assert_labelled(fig)
+    assert (tmp_path / "summary.png").stat().st_size > 1000
+    with pytest.raises(ValueError, match="snapshot"):
+        pl.wake_snapshot(ds, 5)
+
+
+def test_animate_wake_gif(ds, tmp_path):
+    out = pl.animate_wake(ds, tmp_path / "wake.gif", fps=5)
+    assert out.exists()
+    with Image.open(out) as im:
+        assert im.n_frames == 3
+    with pytest.warns(UserWarning, match="ffmpeg") if not pl.shutil.which("ffmpeg") else _nothing():
+        out = pl.animate_wake(ds, tmp_path / "wake.mp4")
+    assert out.exists() and out.stat().st_size > 1000
+    with pytest.raises(ValueError, match="gif"):
+        pl.animate_wake(ds, tmp_path / "wake.avi")
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+def test_spectrum_plot_marks_sidebands(tmp_path):
+    t = np.arange(0.0, 10.0, 1e-3)
+    x = np.sin(TWO_PI * 4.0 * t) + 0.2 * np.sin(TWO_PI * 8.0 * t) + 0.1 * np.sin(TWO_PI * 6.0 * t)
+    fig = pl.spectrum_plot(x, t, units="deg", title="test signal", path=tmp_path / "s.png")
+    assert_labelled(fig)
+    texts = [tx.get_text() for tx in fig.get_axes()[0].texts]
+    assert any(tx.startswith("f₀ = 4.000") for tx in texts)
+    assert "1.5 f₀" in texts and "2 f₀" in texts
+
+
+def test_spectrum_plot_from_dataset(ds):
+    fig = pl.spectrum_plot(ds, var="theta")
+    assert_labelled(fig, "d/b = 1")
+    assert fig.get_axes()[0].get_ylabel() == "amplitude of pitch θ (deg)"
+
+
+def test_flutter_curve_and_bifurcation(tmp_path):
+    db = np.arange(1, 11)
+    fig = pl.flutter_curve(db, 9.4 - 1.6 / db, reference=9.451, paper={1: 7.78, 2: 9.00},
+                           path=tmp_path / "fc.png")
+    assert_labelled(fig, "Flutter")
+    labels = [ln.get_label() for ln in fig.get_axes()[0].get_lines()]
+    assert any("paper" in lab for lab in labels) and any("single harvester" in lab for lab in labels)
+    u = np.linspace(7.8, 9.6, 10)
+    amp = np.column_stack([20 * np.sqrt(u - 7.78), 20 * np.sqrt(u - 7.78)])
+    fig = pl.bifurcation(u, amp, hopf=7.78, max_power=(8.7, 63.0),
+                         paper={"hopf": 7.78, "max": (8.7, 63.049)}, ylabel="mean power per harvester (mW)",
+                         title="Fig. 12(b): d/b = 1", path=tmp_path / "bif.png")
+    assert_labelled(fig, "d/b = 1")
+    labels = [ln.get_label() for ln in fig.get_axes()[0].get_lines()]
+    assert any("Hopf, 7.78" in lab for lab in labels)
+    assert any("paper maximum, 63.049" in lab for lab in labels)
+    assert any("maximum mean power, 8.7" in lab for lab in labels)
+    with pytest.raises(ValueError, match="one row per speed"):
+        pl.bifurcation(u, amp[:-1])
