@@ -146,6 +146,19 @@ def test_steady_state_of_saturating_signal():
     assert t0 < 12.0
 
 
+def test_steady_state_with_strong_harmonic_and_noise():
+    rng = np.random.default_rng(5)
+    t = np.arange(0.0, 30.0, 1e-3)
+    env = np.tanh(t / 3.0)
+    w = TWO_PI * 4.0
+    # extra local extrema every cycle (2nd harmonic) and noise: cycles are still counted once
+    x = env * (np.sin(w * t) + 0.6 * np.sin(2 * w * t + 0.5)) + rng.normal(0, 2e-3, t.size)
+    w_ = an.steady_state(x, t, rtol=0.01)
+    assert w_ is not None and 6.0 < w_[0] < 14.0
+    up = an.up_crossings(x, t)
+    assert up.size == pytest.approx(4.0 * 30.0, abs=4)
+
+
 def test_steady_state_none_while_growing_or_decaying():
     t = np.arange(0.0, 30.0, 1e-3)
     assert an.steady_state(growing(0.05, 5.0, t), t, rtol=0.01) is None

@@ -41,6 +41,7 @@ __all__ = [
     "sidebands",
     "spectrum",
     "steady_state",
+    "up_crossings",
 ]
 
 
@@ -225,6 +226,27 @@ def growth_rate(
 # steady state
 
 
+def up_crossings(x: Any, t: Any, level: float | None = None, hysteresis: float = 0.05) -> np.ndarray:
+    """Sample indices where ``x`` crosses ``level`` upwards, after having been below
+    ``level − hysteresis × (half the swing of x about level)``; small wiggles near the level (noise,
+    harmonics) therefore do not count. ``level`` defaults to the mean of the second half of ``x``.
+    """
+    x, t = _signal(x, t)
+    if level is None:
+        level = float(x[x.size // 2 :].mean())
+    y = x - level
+    eps = hysteresis * 0.5 * (y.max() - y.min())
+    out = []
+    armed = False
+    for i in np.flatnonzero((y < -eps) | (y >= 0.0)):
+        if y[i] < -eps:
+            armed = True
+        elif armed:
+            out.append(i)
+            armed = False
+    return np.asarray(out, dtype=int)
+
+
 def steady_state(
     x: Any,
     t: Any,
@@ -234,12 +256,13 @@ def steady_state(
 ) -> tuple[float, float] | None:
     """The window (t0, t1) in s over which the limit cycle has settled, or None.
 
-    The signal is split into its oscillation cycles (extremum to extremum of the same kind, taken
-    ``block`` cycles at a time, so that ``block=2`` handles period-doubled orbits) and each block's
-    amplitude is half its peak-to-peak swing. The steady window is the longest tail of the signal over
-    which every block amplitude lies within ``rtol`` (relative) of the tail's mean amplitude; it must
-    span at least ``cycles`` cycles, and it always ends at the last sample. A still-growing or
-    decaying signal has no such tail and gives None.
+    The signal is split into oscillation cycles at its upward crossings of its late mean (see
+    :func:`up_crossings`), taken ``block`` cycles at a time (``block=2`` for period-doubled orbits),
+    and each block's amplitude is half its peak-to-peak swing. The steady window is the longest tail
+    of the signal over which every block amplitude lies within ``rtol`` (relative) of the tail's mean
+    amplitude; it must span at least ``cycles`` cycles, and it always ends at the last sample.
+    A still-growing or decaying signal has no such tail and gives None — unless its amplitude changes
+    by less than about 2·rtol over ``cycles`` cycles, which this test cannot tell from steady.
     """
     x, t = _signal(x, t)
     if not (0.0 < rtol < 1.0):
@@ -248,30 +271,24 @@ def steady_state(
         raise ValueError(f"cycles must be an integer >= 2, got {cycles}")
     if int(block) != block or block < 1:
         raise ValueError(f"block must be an integer >= 1, got {block}")
-    te, xe = extrema(x, t)
-    # maxima indices into te: cycles run from one maximum to the next
-    if te.size < 3:
+    if np.ptp(x) == 0.0:
         return None
-    first_max = 0 if (te.size > 1 and xe[0] > xe[1]) else 1
-    starts = np.arange(first_max, te.size - 2 * block, 2 * block)
-    if starts.size < max(1, int(np.ceil(cycles / block))):
-        return None
-    amp = np.empty(starts.size)
-    for k, i in enumerate(starts):
-        seg = xe[i : i + 2 * block + 1]
-        amp[k] = 0.5 * (seg.max() - seg.min())
+    up = up_crossings(x, t)[:: int(block)]
     need = int(np.ceil(cycles / block))
+    if up.size - 1 < need:
+        return None
+    amp = np.array([0.5 * np.ptp(x[i:j + 1]) for i, j in zip(up[:-1], up[1:])])
     best = None
-    # grow the tail backwards while it stays within rtol of its running mean
-    for k in range(starts.size - 1, -1, -1):
+    # grow the tail backwards while it stays within rtol of its mean
+    for k in range(amp.size - 1, -1, -1):
         mean = amp[k:].mean()
         if mean <= 0.0 or np.max(np.abs(amp[k:] - mean)) > rtol * mean:
             break
-        if starts.size - k >= need:
+        if amp.size - k >= need:
             best = k
     if best is None:
         return None
-    return float(te[starts[best]]), float(t[-1])
+    return float(t[up[best]]), float(t[-1])
 
 
 # --------------------------------------------------------------------------------------------------
