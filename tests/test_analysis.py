@@ -371,3 +371,95 @@ def test_exported_from_the_package():
 
     assert ah.analysis is an
     assert ah.plotting.summary is not None
+
+
+# ------------------------------------------------------------------------------------------------
+# mirror symmetry
+
+
+def _lco(t, k, signs, phases=None):
+    w = TWO_PI * 5.0
+    phases = np.zeros(k) if phases is None else np.asarray(phases)
+    return np.asarray(signs)[None, :] * np.sin(w * t[:, None] + phases[None, :])
+
+
+def test_symmetry_defect_mirror_and_in_phase():
+    t = np.arange(0.0, 4.0, 1e-3)
+    h = 0.01 * _lco(t, 2, [1.0, -1.0])
+    ds = synthetic_ds(t, h, 100 * h, h=h)
+    assert an.symmetry_defect(ds, "h")[(0, 1)] == pytest.approx(0.0, abs=1e-12)
+    h2 = 0.01 * _lco(t, 2, [1.0, 1.0])
+    ds2 = synthetic_ds(t, h2, 100 * h2, h=h2)
+    assert an.symmetry_defect(ds2, "h")[(0, 1)] == pytest.approx(1.0, rel=1e-9)
+    assert an.symmetry_defect(ds2, "theta")[(0, 1)] == pytest.approx(1.0, rel=1e-9)
+    with pytest.raises(ValueError, match="var"):
+        an.symmetry_defect(ds, "psi")
+
+
+def test_symmetry_trend_falls_when_the_flow_symmetrises():
+    t = np.arange(0.0, 10.0, 1e-3)
+    h = 0.01 * _lco(t, 2, [1.0, -1.0])
+    h[:, 1] += 0.005 * np.exp(-0.5 * t) * np.sin(TWO_PI * 5.0 * t)  # asymmetric part dies out
+    ds = synthetic_ds(t, h, 100 * h, h=h)
+    tm, d = an.symmetry_trend(ds, "h", windows=5)
+    assert tm == pytest.approx([1.0, 3.0, 5.0, 7.0, 9.0], abs=1e-3)
+    assert np.all(np.diff(d[(0, 1)]) < 0)
+    assert d[(0, 1)][-1] < 0.1 * d[(0, 1)][0]
+
+
+def test_three_plates_middle_at_rest_and_departure_time():
+    t = np.arange(0.0, 6.0, 1e-3)
+    h = 0.01 * _lco(t, 3, [1.0, 0.0, -1.0])
+    h[:, 1] = 1e-9 * np.exp(3.0 * t) * np.sin(TWO_PI * 5 * t)  # round-off grows out of the middle
+    ds = synthetic_ds(t, h, 100 * h, h=h, R=(1e5, 1e5, 1e5))
+    d = an.symmetry_defect(ds, "h", window=(0.0, 2.0))
+    assert set(d) == {(0, 2), (1, 1)}
+    assert d[(0, 2)] == pytest.approx(0.0, abs=1e-12)
+    assert d[(1, 1)] < 1e-4
+    # |h_mid| passes 1 % of the others' 10 mm amplitude when 1e-9 e^{3t} = 1e-4: t = ln(1e5)/3 = 3.84 s
+    td = an.departure_time(h[:, 1], t, threshold=1e-4)
+    assert td == pytest.approx(np.log(1e5) / 3.0, abs=0.1)
+    assert an.departure_time(h[:, 0] * 0, t, 1e-4) is None
+
+
+def _with_wake(ds, x0, y0, g0, x1, y1, g1):
+    n = max(x0.size, x1.size) * 2
+    wx = np.full((1, n), np.nan)
+    wy, wg = wx.copy(), wx.copy()
+    wp = np.full((1, n), -1)
+    m0, m1 = x0.size, x1.size
+    wx[0, :m0], wy[0, :m0], wg[0, :m0], wp[0, :m0] = x0, y0, g0, 0
+    wx[0, m0:m0 + m1], wy[0, m0:m0 + m1], wg[0, m0:m0 + m1], wp[0, m0:m0 + m1] = x1, y1, g1, 1
+    return ds.assign(
+        wake_x=(("snapshot", "vortex"), wx), wake_y=(("snapshot", "vortex"), wy),
+        wake_gamma=(("snapshot", "vortex"), wg), wake_plate=(("snapshot", "vortex"), wp),
+    ).assign_coords(snapshot_step=("snapshot", [ds.sizes["time"] - 1]))
+
+
+def test_wake_symmetry():
+    t = np.arange(0.0, 1.0, 1e-3)
+    h = 0.01 * _lco(t, 2, [1.0, -1.0])
+    ds = synthetic_ds(t, h, 100 * h, h=h)
+    x = np.linspace(0.2, 5.0, 300)
+    y0 = 0.0625 + 0.02 * np.sin(3 * x)
+    g0 = 0.01 * np.cos(3 * x)
+    sym = _with_wake(ds, x, y0, g0, x, -y0, -g0)  # the midline is y = 0
+    r = an.wake_symmetry(sym)[(0, 1)]
+    assert r["distance"] == pytest.approx(0.0, abs=1e-12)
+    assert r["circulation"] == pytest.approx(0.0, abs=1e-12)
+    asym = _with_wake(ds, x, y0, g0, x, -y0 + 0.025, g0)  # shifted by 0.1 chord, same-sign Γ
+    r = an.wake_symmetry(asym)[(0, 1)]
+    assert r["distance"] == pytest.approx(0.1, rel=0.2)
+    assert r["circulation"] == pytest.approx(1.0, rel=1e-6)
+    assert an.wake_symmetry(asym, extent=1.0)[(0, 1)]["distance"] > 0
+
+
+def test_symmetry_needs_a_mirror_symmetric_layout():
+    t = np.arange(0.0, 1.0, 1e-3)
+    h = 0.01 * _lco(t, 2, [1.0, -1.0])
+    ds = synthetic_ds(t, h, 100 * h, h=h)
+    case = json.loads(ds.attrs["case"])
+    case["layout"]["positions"] = [[0.0, 0.0], [0.3, 0.2]]
+    ds.attrs["case"] = json.dumps(case)
+    with pytest.raises(ValueError, match="mirror"):
+        an.symmetry_defect(ds)

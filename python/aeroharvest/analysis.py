@@ -30,6 +30,7 @@ __all__ = [
     "Peak",
     "Spectrum",
     "cycle_amplitudes",
+    "departure_time",
     "dominant_frequency",
     "envelope",
     "extrema",
@@ -41,7 +42,10 @@ __all__ = [
     "sidebands",
     "spectrum",
     "steady_state",
+    "symmetry_defect",
+    "symmetry_trend",
     "up_crossings",
+    "wake_symmetry",
 ]
 
 
@@ -801,3 +805,164 @@ def lco_summary(
     speed = _case(ds).get("speed")
     return LCOSummary(var, amp, amp_pk, vamp, freq, mp.per_harvester, mp.total, mp.window, steady,
                       None if speed is None else float(speed))
+
+
+# --------------------------------------------------------------------------------------------------
+# plate geometry and wake snapshots from the Dataset
+
+
+def _positions(ds: Any) -> np.ndarray:
+    """Rest positions (K, 2) of the reference points (m), from attrs['case'] (``layout.positions`` or
+    ``positions``) or variables ``harvester_x``/``harvester_y``."""
+    case = _case(ds)
+    k = ds.sizes["harvester"]
+    for src in (case.get("layout") if isinstance(case.get("layout"), dict) else {}, case):
+        if "positions" in src:
+            pos = np.asarray(src["positions"], dtype=float).reshape(-1, 2)
+            if pos.shape[0] != k:
+                raise ValueError(f"attrs['case'] has {pos.shape[0]} positions for {k} harvesters")
+            return pos
+    if "harvester_x" in ds and "harvester_y" in ds:
+        return np.column_stack([ds["harvester_x"].values, ds["harvester_y"].values]).astype(float)
+    raise ValueError("the Dataset's attrs['case'] has no layout positions (case['layout']['positions'])")
+
+
+def _geometry(ds: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rest positions (K, 2) in m, semichords b (K,) in m and reference-point parameters a (K,)."""
+    pos = _positions(ds)
+    hs = harvester_params(ds)
+    try:
+        b = np.array([float(h["b"]) for h in hs])
+        a = np.array([float(h.get("a", -0.5)) for h in hs])
+    except KeyError:
+        raise ValueError("the Dataset's attrs['case'] gives no semichord b for every harvester") from None
+    return pos, b, a
+
+
+def _snapshot(ds: Any, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(step, x, y, Γ, shedding plate) of the wake vortices of one snapshot, padding removed."""
+    if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
+        raise ValueError("the Dataset holds no wake snapshot (request snapshots when running)")
+    ns = ds.sizes["snapshot"]
+    if not -ns <= snapshot < ns:
+        raise ValueError(f"snapshot must lie in [{-ns}, {ns - 1}], got {snapshot}")
+    snapshot %= ns
+    step = int(ds["snapshot_step"].values[snapshot]) if "snapshot_step" in ds else -1
+    x = np.asarray(ds["wake_x"].values[snapshot], dtype=float)
+    y = np.asarray(ds["wake_y"].values[snapshot], dtype=float)
+    g = np.asarray(ds["wake_gamma"].values[snapshot], dtype=float)
+    plate = np.asarray(ds["wake_plate"].values[snapshot]) if "wake_plate" in ds else np.zeros(x.size, int)
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(g) & (plate >= 0)
+    return step, x[ok], y[ok], g[ok], plate[ok]
+
+
+# --------------------------------------------------------------------------------------------------
+# mirror symmetry of a vertical array (the paper's Fig. 13 and 14)
+
+
+def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
+    """Pairs (i, j) of harvesters that mirror each other about the array's horizontal midline, and the
+    midline's height y_m (m). Harvester i at y_i mirrors j with y_j = 2 y_m − y_i at the same x."""
+    pos = _positions(ds)
+    ym = float(0.5 * (pos[:, 1].max() + pos[:, 1].min()))
+    k = pos.shape[0]
+    pairs = []
+    tol = 1e-9 * max(1.0, float(np.ptp(pos)))
+    for i in range(k):
+        d = np.hypot(pos[:, 0] - pos[i, 0], pos[:, 1] - (2 * ym - pos[i, 1]))
+        j = int(np.argmin(d))
+        if d[j] > tol:
+            raise ValueError(f"harvester {i} has no mirror image about y = {ym} m: the layout is not mirror-symmetric")
+        if i <= j:
+            pairs.append((i, j))
+    return pairs, ym
+
+
+def symmetry_defect(
+    ds: Any, var: str = "h", window: tuple[float, float] | None = None
+) -> dict[tuple[int, int], float]:
+    """How far the motion is from mirror symmetry about the array's midline, per mirror pair (i, j).
+
+    Mirror symmetry means x_j(t) = −x_i(t) for h, θ and V. The defect of a pair is
+    rms(x_i + x_j) / (rms x_i + rms x_j) over ``window`` (s; default the whole run): 0 for a mirror
+    image, 1 for identical (in-phase) motion. For the middle plate of an odd array (i = j) it is
+    rms(x_i) / mean rms of the other plates: 0 while it stays at rest (the paper's Fig. 14).
+    """
+    if var not in ds:
+        raise ValueError(f"var must be a variable of the Dataset (h, theta, V), got {var!r}")
+    n = _completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    m = _window_mask(t, window)
+    x = np.asarray(ds[var].values[:n], dtype=float)[m]
+    rms = np.sqrt(np.mean(x**2, axis=0))
+    pairs, _ = _mirror_pairs(ds)
+    out = {}
+    for i, j in pairs:
+        if i != j:
+            den = rms[i] + rms[j]
+            out[(i, j)] = float(np.sqrt(np.mean((x[:, i] + x[:, j]) ** 2)) / den) if den > 0 else 0.0
+        else:
+            others = np.delete(rms, i)
+            ref = others.mean() if others.size else 0.0
+            out[(i, j)] = float(rms[i] / ref) if ref > 0 else (0.0 if rms[i] == 0 else np.inf)
+    return out
+
+
+def symmetry_trend(
+    ds: Any, var: str = "h", windows: int = 10
+) -> tuple[np.ndarray, dict[tuple[int, int], np.ndarray]]:
+    """:func:`symmetry_defect` in ``windows`` consecutive equal time windows: ``(t_mid, defects)``
+    with t_mid (s) the window centres and one array of defects per mirror pair. A flow that tends to
+    symmetry shows defects falling towards 0."""
+    if int(windows) != windows or windows < 1:
+        raise ValueError(f"windows must be an integer >= 1, got {windows}")
+    n = _completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    edges = np.linspace(t[0], t[-1], int(windows) + 1)
+    res = [symmetry_defect(ds, var, (a, b)) for a, b in zip(edges[:-1], edges[1:])]
+    return 0.5 * (edges[:-1] + edges[1:]), {p: np.array([r[p] for r in res]) for p in res[0]}
+
+
+def wake_symmetry(ds: Any, snapshot: int = -1, extent: float | None = None) -> dict[tuple[int, int], dict[str, float]]:
+    """Mirror symmetry of the wake of one snapshot, per mirror pair (i, j) with i ≠ j.
+
+    Each vortex of plate i is mirrored about the midline (y → 2 y_m − y, Γ → −Γ) and matched with the
+    nearest vortex of plate j. Returns ``distance``: the mean distance of the matches in chords, and
+    ``circulation``: Σ|Γ_j + Γ_i,mirrored| / Σ(|Γ_i| + |Γ_j|) over the matches (0 when symmetric).
+    ``extent`` (m) keeps only the vortices within that distance downstream of the foremost reference
+    point.
+    """
+    from scipy.spatial import cKDTree
+
+    step, x, y, g, plate = _snapshot(ds, snapshot)
+    pos, b, _ = _geometry(ds)
+    if extent is not None:
+        keep = x <= pos[:, 0].min() + float(extent)
+        x, y, g, plate = x[keep], y[keep], g[keep], plate[keep]
+    pairs, ym = _mirror_pairs(ds)
+    out = {}
+    for i, j in pairs:
+        if i == j:
+            continue
+        si, sj = plate == i, plate == j
+        if not (si.any() and sj.any()):
+            raise ValueError(f"snapshot {snapshot} has no wake vortices of plate {i} or {j}")
+        tree = cKDTree(np.column_stack([x[sj], y[sj]]))
+        dist, idx = tree.query(np.column_stack([x[si], 2 * ym - y[si]]))
+        gi, gj = g[si], g[sj][idx]
+        den = np.sum(np.abs(gi) + np.abs(gj))
+        out[(i, j)] = {
+            "distance": float(dist.mean() / (2.0 * b[i])),
+            "circulation": float(np.sum(np.abs(gj + gi)) / den) if den > 0 else 0.0,
+        }
+    return out
+
+
+def departure_time(x: Any, t: Any, threshold: float) -> float | None:
+    """First time (s) at which |x − x(0)| exceeds ``threshold`` (units of x), or None if it never does:
+    how long a plate started at rest stays at rest."""
+    x, t = _signal(x, t)
+    if not threshold > 0:
+        raise ValueError(f"threshold must be > 0, got {threshold}")
+    i = np.flatnonzero(np.abs(x - x[0]) > threshold)
+    return float(t[i[0]]) if i.size else None

@@ -80,39 +80,13 @@ def _maybe_save(fig: Figure, path: str | Path | None) -> Figure:
 # reading the case
 
 
-def _positions(ds: Any) -> np.ndarray:
-    case = an._case(ds)
-    k = ds.sizes["harvester"]
-    for src in (case.get("layout") if isinstance(case.get("layout"), dict) else {}, case):
-        if "positions" in src:
-            pos = np.asarray(src["positions"], dtype=float).reshape(-1, 2)
-            if pos.shape[0] != k:
-                raise ValueError(f"attrs['case'] has {pos.shape[0]} positions for {k} harvesters")
-            return pos
-    if "harvester_x" in ds and "harvester_y" in ds:
-        return np.column_stack([ds["harvester_x"].values, ds["harvester_y"].values]).astype(float)
-    raise ValueError("the Dataset's attrs['case'] has no layout positions (case['layout']['positions'])")
-
-
-def _geometry(ds: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rest positions (K, 2) in m, semichords b (K,) in m and reference-point parameters a (K,)."""
-    pos = _positions(ds)
-    hs = an.harvester_params(ds)
-    try:
-        b = np.array([float(h["b"]) for h in hs])
-        a = np.array([float(h.get("a", -0.5)) for h in hs])
-    except KeyError:
-        raise ValueError("the Dataset's attrs['case'] gives no semichord b for every harvester") from None
-    return pos, b, a
-
-
 def plate_segments(ds: Any, step: int) -> np.ndarray:
     """Leading- and trailing-edge positions (K, 2, 2) in m of every plate at time index ``step``.
 
     A chordwise offset s from the reference point sits at (x_ref, y_ref − h) + s (cos θ, −sin θ); the
     leading edge is at s = −b(1 + a) and the trailing edge a chord 2b behind it (MODEL.md).
     """
-    pos, b, a = _geometry(ds)
+    pos, b, a = an._geometry(ds)
     h = np.asarray(ds["h"].values[step], dtype=float)
     th = np.asarray(ds["theta"].values[step], dtype=float)
     s = np.column_stack([-b * (1.0 + a), -b * (1.0 + a) + 2.0 * b])  # (K, 2)
@@ -127,7 +101,7 @@ def case_title(ds: Any) -> str:
     k = ds.sizes["harvester"]
     parts = [f"{k} harvester" + ("s" if k != 1 else "")]
     try:
-        pos, b, _ = _geometry(ds)
+        pos, b, _ = an._geometry(ds)
     except ValueError:
         pos = None
     if pos is not None and k >= 2:
@@ -263,22 +237,6 @@ def phase_portrait(
 # wake
 
 
-def _snapshot(ds: Any, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
-        raise ValueError("the Dataset holds no wake snapshot (request snapshots when running)")
-    ns = ds.sizes["snapshot"]
-    if not -ns <= snapshot < ns:
-        raise ValueError(f"snapshot must lie in [{-ns}, {ns - 1}], got {snapshot}")
-    snapshot %= ns
-    step = int(ds["snapshot_step"].values[snapshot]) if "snapshot_step" in ds else -1
-    x = np.asarray(ds["wake_x"].values[snapshot], dtype=float)
-    y = np.asarray(ds["wake_y"].values[snapshot], dtype=float)
-    g = np.asarray(ds["wake_gamma"].values[snapshot], dtype=float)
-    plate = np.asarray(ds["wake_plate"].values[snapshot]) if "wake_plate" in ds else np.zeros(x.size, int)
-    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(g) & (plate >= 0)
-    return step, x[ok], y[ok], g[ok], plate[ok]
-
-
 def _time_index(ds: Any, snapshot: int, step: int) -> int:
     """Time index of a snapshot: the sample at its snapshot_time, else its step."""
     t = np.asarray(ds["time"].values, dtype=float)
@@ -291,7 +249,7 @@ def _time_index(ds: Any, snapshot: int, step: int) -> int:
 
 
 def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
-    step, x, y, g, _ = _snapshot(ds, snapshot)
+    step, x, y, g, _ = an._snapshot(ds, snapshot)
     ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
     artists = []
     for sign, colour in ((1.0, _POS_COLOUR), (-1.0, _NEG_COLOUR)):
@@ -331,7 +289,7 @@ def wake_snapshot(
         ax = fig.add_subplot()
     else:
         fig = ax.get_figure()
-    step, *_ = _snapshot(ds, snapshot)
+    step, *_ = an._snapshot(ds, snapshot)
     ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
     _draw_wake(ax, ds, snapshot, size)
     if extent_chords is not None:
@@ -341,7 +299,7 @@ def wake_snapshot(
         c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
         x0 = float(seg[..., 0].min()) - c
         x1 = x0 + (extent_chords + 1.0) * c
-        _, wx, wy, _, _ = _snapshot(ds, snapshot)
+        _, wx, wy, _, _ = an._snapshot(ds, snapshot)
         ys = np.concatenate([seg[..., 1].ravel(), wy[(wx >= x0) & (wx <= x1)]])
         y0, y1 = float(ys.min()) - 0.5 * c, float(ys.max()) + 0.5 * c
         ax.set_xlim(x0, x1)
@@ -404,7 +362,7 @@ def animate_wake(
     # fixed limits over all frames, so the view does not jump
     xs, ys = [], []
     for s in frames:
-        _, x, y, _, _ = _snapshot(ds, s)
+        _, x, y, _, _ = an._snapshot(ds, s)
         ti = _time_index(ds, s, int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else -1)
         seg = plate_segments(ds, ti)
         xs += [x, seg[..., 0].ravel()]
