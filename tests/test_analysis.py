@@ -463,3 +463,31 @@ def test_symmetry_needs_a_mirror_symmetric_layout():
     ds.attrs["case"] = json.dumps(case)
     with pytest.raises(ValueError, match="mirror"):
         an.symmetry_defect(ds)
+
+
+# ------------------------------------------------------------------------------------------------
+# bifurcation numbers
+
+
+def test_hopf_speed_from_square_root_branch():
+    u = np.array([7.0, 7.5, 7.9, 8.1, 8.3, 8.5, 9.0])
+    a = np.where(u > 7.78, 12.0 * np.sqrt(np.clip(u - 7.78, 0, None)), 0.0)
+    est = an.hopf_speed(u, a, points=4)
+    assert est.speed == pytest.approx(7.78, abs=1e-9)
+    assert est.slope == pytest.approx(144.0)
+    # with noise the standard error covers the error
+    rng = np.random.default_rng(2)
+    an_ = a * (1 + rng.normal(0, 0.01, a.size))
+    est = an.hopf_speed(u, an_, points=4)
+    assert abs(est.speed - 7.78) < max(4 * est.stderr, 1e-3)
+    assert an.hopf_speed([7.9, 8.1], [12 * 0.12**0.5, 12 * 0.32**0.5]).speed == pytest.approx(7.78)
+    with pytest.raises(ValueError, match="does not grow"):
+        an.hopf_speed(u[2:], a[2:][::-1])
+
+
+def test_max_power_speed_parabolic():
+    u = np.linspace(8.0, 9.6, 9)
+    p = 63.049 - 40.0 * (u - 8.7) ** 2
+    us, pm = an.max_power_speed(u, p)
+    assert us == pytest.approx(8.7, abs=1e-9) and pm == pytest.approx(63.049)
+    assert an.max_power_speed(u, u) == (9.6, 9.6)  # at an end: the sample itself

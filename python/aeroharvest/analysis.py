@@ -25,6 +25,7 @@ import scipy.stats
 __all__ = [
     "Ellipse",
     "GrowthRate",
+    "HopfEstimate",
     "LCOSummary",
     "MeanPower",
     "Peak",
@@ -36,8 +37,10 @@ __all__ = [
     "extrema",
     "fit_ellipse",
     "growth_rate",
+    "hopf_speed",
     "lco_amplitude",
     "lco_summary",
+    "max_power_speed",
     "mean_power",
     "sidebands",
     "spectrum",
@@ -966,3 +969,67 @@ def departure_time(x: Any, t: Any, threshold: float) -> float | None:
         raise ValueError(f"threshold must be > 0, got {threshold}")
     i = np.flatnonzero(np.abs(x - x[0]) > threshold)
     return float(t[i[0]]) if i.size else None
+
+
+# --------------------------------------------------------------------------------------------------
+# bifurcation diagrams
+
+
+class HopfEstimate(NamedTuple):
+    speed: float
+    """m/s, where the fitted A² reaches zero"""
+    stderr: float
+    """m/s, standard error from the fit (nan with only two points)"""
+    slope: float
+    """d(A²)/dU of the fit (amplitude units² per m/s)"""
+
+
+def hopf_speed(speeds: Any, amplitudes: Any, points: int = 4) -> HopfEstimate:
+    """Hopf speed from LCO amplitudes just above it: near a supercritical Hopf bifurcation
+    A² ∝ (U − U_H), so a straight-line fit of A² against U over the ``points`` lowest speeds with a
+    non-zero amplitude gives U_H where it crosses zero. Speeds in m/s; amplitudes in any unit."""
+    u = np.asarray(speeds, dtype=float).ravel()
+    a = np.asarray(amplitudes, dtype=float).ravel()
+    if u.shape != a.shape:
+        raise ValueError(f"speeds and amplitudes must have the same length, got {u.size} and {a.size}")
+    if int(points) != points or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points}")
+    ok = np.isfinite(u) & np.isfinite(a) & (a > 0)
+    order = np.argsort(u[ok])
+    uu, aa = u[ok][order][: int(points)], a[ok][order][: int(points)]
+    if uu.size < 2 or np.ptp(uu) == 0:
+        raise ValueError("hopf_speed needs at least two distinct speeds with a non-zero amplitude")
+    if uu.size == 2:
+        slope = (aa[1] ** 2 - aa[0] ** 2) / (uu[1] - uu[0])
+        if slope <= 0:
+            raise ValueError("the amplitude does not grow with speed: no supercritical Hopf branch here")
+        return HopfEstimate(float(uu[0] - aa[0] ** 2 / slope), float("nan"), float(slope))
+    fit = scipy.stats.linregress(uu, aa**2)
+    if fit.slope <= 0:
+        raise ValueError("the amplitude does not grow with speed: no supercritical Hopf branch here")
+    uh = -fit.intercept / fit.slope
+    # error propagation for the root of intercept + slope·U (covariance of slope and intercept)
+    cov = -np.mean(uu) * fit.stderr**2
+    var = (fit.intercept_stderr**2 + uh**2 * fit.stderr**2 + 2 * uh * cov) / fit.slope**2
+    return HopfEstimate(float(uh), float(np.sqrt(max(var, 0.0))), float(fit.slope))
+
+
+def max_power_speed(speeds: Any, power: Any) -> tuple[float, float]:
+    """Speed (m/s) and value of the maximum of a mean-power curve sampled at ``speeds``, refined by
+    a parabola through the largest sample and its neighbours (the sample itself at an end)."""
+    u = np.asarray(speeds, dtype=float).ravel()
+    p = np.asarray(power, dtype=float).ravel()
+    if u.shape != p.shape or u.size == 0:
+        raise ValueError(f"speeds and power must have the same non-zero length, got {u.size} and {p.size}")
+    ok = np.isfinite(u) & np.isfinite(p)
+    order = np.argsort(u[ok])
+    u, p = u[ok][order], p[ok][order]
+    if u.size == 0:
+        raise ValueError("no finite (speed, power) pair")
+    i = int(np.argmax(p))
+    if 0 < i < u.size - 1:
+        c = np.polyfit(u[i - 1 : i + 2], p[i - 1 : i + 2], 2)
+        if c[0] < 0:
+            us = -c[1] / (2 * c[0])
+            return float(us), float(np.polyval(c, us))
+    return float(u[i]), float(p[i])
