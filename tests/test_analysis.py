@@ -170,8 +170,13 @@ def test_steady_state_none_while_growing_or_decaying():
 def test_steady_state_period_doubled_orbit_needs_blocks():
     t = np.arange(0.0, 20.0, 1e-3)
     x = np.sin(TWO_PI * 4.0 * t) + 0.4 * np.sin(TWO_PI * 2.0 * t + 0.3)
+    # cycle amplitudes alternate: one cycle at a time it never looks settled, two at a time it does
+    assert an.steady_state(x, t, rtol=0.01, block=1) is None
     w = an.steady_state(x, t, rtol=0.01, block=2)
     assert w is not None and w[0] < 1.0
+    assert an.steady_state(x, t, rtol=0.01) == w  # the default tries blocks of 1 to 4 cycles
+    # a growing period-doubled orbit is still not steady with any block
+    assert an.steady_state(x * np.exp(0.05 * t), t, rtol=0.01) is None
 
 
 # ------------------------------------------------------------------------------------------------
@@ -491,3 +496,21 @@ def test_max_power_speed_parabolic():
     us, pm = an.max_power_speed(u, p)
     assert us == pytest.approx(8.7, abs=1e-9) and pm == pytest.approx(63.049)
     assert an.max_power_speed(u, u) == (9.6, 9.6)  # at an end: the sample itself
+
+
+def test_mean_power_equal_for_mirror_image_harvesters():
+    # V_1 = -V_0 with a growing envelope: whole cycles of P are the same for both
+    t = np.arange(0.0, 5.0, 1e-3)
+    v = 100.0 * np.exp(0.3 * t) * np.sin(TWO_PI * 4.9 * t)
+    V = np.column_stack([v, -v])
+    ds = synthetic_ds(t, V / 500.0, V)
+    mp = an.mean_power(ds, window=(3.23, 4.31))
+    assert mp.per_harvester[0] == pytest.approx(mp.per_harvester[1], rel=1e-12)
+
+
+def test_spectrum_ignores_the_trend_lobe():
+    t = np.arange(0.0, 2.0, 1e-3)
+    x = np.sin(TWO_PI * 5.0 * t) + 3.0 * t  # a strong drift in the window
+    s = an.spectrum(x, t)
+    assert s.dominant_frequency() == pytest.approx(5.0, abs=0.02)
+    assert all(p.frequency >= 2 * s.resolution for p in s.peaks(0.0))

@@ -259,13 +259,14 @@ def steady_state(
     t: Any,
     rtol: float = 0.01,
     cycles: int = 10,
-    block: int = 1,
+    block: int | None = None,
 ) -> tuple[float, float] | None:
     """The window (t0, t1) in s over which the limit cycle has settled, or None.
 
     The signal is split into oscillation cycles at its upward crossings of its late mean (see
-    :func:`up_crossings`), taken ``block`` cycles at a time (``block=2`` for period-doubled orbits),
-    and each block's amplitude is half its peak-to-peak swing. The steady window is the longest tail
+    :func:`up_crossings`), taken ``block`` cycles at a time (``block=2`` for period-doubled orbits,
+    whose cycle amplitudes alternate; by default 1, then 2, 3 and 4 are tried in turn), and each
+    block's amplitude is half its peak-to-peak swing. The steady window is the longest tail
     of the signal over which every block amplitude lies within ``rtol`` (relative) of the tail's mean
     amplitude; it must span at least ``cycles`` cycles, and it always ends at the last sample.
     A still-growing or decaying signal has no such tail and gives None — unless its amplitude changes
@@ -276,8 +277,14 @@ def steady_state(
         raise ValueError(f"rtol must lie in (0, 1), got {rtol}")
     if int(cycles) != cycles or cycles < 2:
         raise ValueError(f"cycles must be an integer >= 2, got {cycles}")
+    if block is None:
+        for b in (1, 2, 3, 4):
+            w = steady_state(x, t, rtol, cycles, b)
+            if w is not None:
+                return w
+        return None
     if int(block) != block or block < 1:
-        raise ValueError(f"block must be an integer >= 1, got {block}")
+        raise ValueError(f"block must be an integer >= 1 or None, got {block}")
     if np.ptp(x) == 0.0:
         return None
     up = up_crossings(x, t)[:: int(block)]
@@ -370,14 +377,14 @@ class Spectrum:
         Each peak is located by parabolic interpolation of the log-amplitude over its three highest
         bins; with ``polish`` (default) the frequency is then refined by maximising the windowed DTFT
         within half a bin, and the amplitude is the DTFT's at that frequency (no scalloping loss).
-        The zero-frequency bin is never a peak."""
+        Frequencies below two resolution bins (2/duration) are never peaks."""
         if not 0.0 <= min_rel < 1.0:
             raise ValueError(f"min_rel must lie in [0, 1), got {min_rel}")
         a = self.amplitude.copy()
-        sel = self.frequency >= max(fmin, 0.0)
+        # below two resolution bins a "peak" is the zero-frequency lobe (a trend in the window)
+        sel = self.frequency >= max(fmin, 2.0 * self.resolution)
         if fmax is not None:
             sel &= self.frequency <= fmax
-        sel[0] = False
         a[~sel] = 0.0
         if not np.any(a > 0.0):
             return []
@@ -385,18 +392,18 @@ class Spectrum:
         dist = max(1, int(round(2.0 * self.resolution / self.df)))
         idx, _ = scipy.signal.find_peaks(a, height=min_rel * a.max(), distance=dist)
         out = [self._refine(int(i), polish) for i in idx]
+        out = [p for p in out if p.frequency >= max(fmin, 2.0 * self.resolution)]
         return sorted(out, key=lambda p: -p.amplitude)
 
     def dominant_frequency(self, fmin: float = 0.0, fmax: float | None = None) -> float:
-        """Frequency (Hz) of the largest peak, to a small fraction of a bin."""
+        """Frequency (Hz) of the largest peak above 2/duration, to a small fraction of a bin."""
         a = self.amplitude.copy()
-        sel = self.frequency >= fmin
+        sel = self.frequency >= max(fmin, 2.0 * self.resolution)
         if fmax is not None:
             sel &= self.frequency <= fmax
-        sel[0] = False
         a[~sel] = 0.0
         if not np.any(a > 0.0):
-            raise ValueError("the spectrum has no peak (constant signal?)")
+            raise ValueError("the spectrum has no peak above 2/duration (constant signal or window too short?)")
         return self._refine(int(np.argmax(a))).frequency
 
     def sidebands(self, min_rel: float = 0.03, fmax: float | None = None) -> list[tuple[float, float, Peak]]:
@@ -656,12 +663,15 @@ def steady_window(
     return (float(t[-1] - fraction * (t[-1] - t[0])), float(t[-1])), False
 
 
-def _whole_cycles(x: np.ndarray, t: np.ndarray) -> slice:
-    """Slice of the samples between the first and last upward mean-crossings (whole cycles)."""
-    y = x - x.mean()
-    up = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
+def _whole_cycles(p: np.ndarray, t: np.ndarray) -> slice:
+    """Slice of the samples of a power signal between its first and last (hysteretic) upward
+    crossings of its mean: whole cycles of P, so whole half-cycles of V. Mirror-image harvesters
+    (V_j = −V_i) get the same slice."""
+    if np.ptp(p) == 0.0:
+        return slice(0, p.size)
+    up = up_crossings(p, t, level=float(p.mean()))
     if up.size < 2:
-        return slice(0, x.size)
+        return slice(0, p.size)
     return slice(int(up[0]), int(up[-1]) + 1)
 
 
@@ -707,8 +717,8 @@ def mean_power(
 
     Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
     last ``fraction`` of the run. With ``whole_cycles`` the average is taken over whole voltage cycles
-    inside the window (between its first and last upward mean-crossing), which removes the bias of a
-    partial cycle.
+    inside the window (between the first and last upward mean-crossings of P), which removes the bias
+    of a partial cycle.
     """
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
@@ -717,12 +727,11 @@ def mean_power(
         window, detected = steady_window(ds, var, rtol, fraction)
     m = _window_mask(t, window)
     P = _power(ds, n)
-    V = np.asarray(ds["V"].values[:n], dtype=float) if "V" in ds else np.sqrt(P)
     out = np.empty(P.shape[1])
     for i in range(P.shape[1]):
         tw, pw = t[m], P[m, i]
         if whole_cycles:
-            s = _whole_cycles(V[m, i], tw)
+            s = _whole_cycles(pw, tw)
             tw, pw = tw[s], pw[s]
         out[i] = np.trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
     w = (float(t[m][0]), float(t[m][-1]))

@@ -163,7 +163,8 @@ def time_histories(
         y = _variable(ds, var, n)
         scale = DISPLAY[var][0]
         for i in range(k):
-            ax.plot(t, scale * y[:, i], lw=0.8, label=f"harvester {i}")
+            # dashed odd harvesters: mirror-image plates have equal power, and must stay visible
+            ax.plot(t, scale * y[:, i], lw=0.8, ls="-" if i % 2 == 0 else "--", label=f"harvester {i}")
         ax.set_ylabel(_label(var))
         ax.grid(True, lw=0.3)
         if window is not None:
@@ -203,8 +204,10 @@ def phase_portrait(
         raise ValueError(f"var must be one of {sorted(_RATE)}, got {var!r}")
     n = _valid(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
+    detected = None
     if window is None:
-        window, _ = an.steady_window(ds, var)
+        window, detected = an.steady_window(ds, var)
+    what = {None: "window", True: "steady window", False: "last quarter (not steady)"}[detected]
     m = an._window_mask(t, window)
     x = _variable(ds, var, n)
     xd = an._rate(ds, var, n, t)
@@ -215,7 +218,7 @@ def phase_portrait(
     axes = fig.subplots(1, len(idx), squeeze=False)[0]
     for ax, i in zip(axes, idx):
         ax.plot(scale * x[:, i], scale * xd[:, i], lw=0.4, color="tab:blue", alpha=0.4, label="transient")
-        ax.plot(scale * x[m, i], scale * xd[m, i], lw=0.6, color="k", label="steady window")
+        ax.plot(scale * x[m, i], scale * xd[m, i], lw=0.6, color="k", label=what)
         if np.ptp(x[m, i]) > 0 and np.ptp(xd[m, i]) > 0:
             try:
                 e = an.fit_ellipse(x[m, i], xd[m, i])
@@ -226,7 +229,7 @@ def phase_portrait(
                 pass
         ax.set_xlabel(f"{name} ({unit})")
         ax.set_ylabel(f"{name} rate ({unit}/s)")
-        ax.set_title(f"harvester {i}, window {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
+        ax.set_title(f"harvester {i}, {what} {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
         ax.legend(fontsize="x-small", loc="upper right")
         ax.grid(True, lw=0.3)
     fig.suptitle(case_title(ds))
