@@ -224,3 +224,35 @@ def test_flutter_curve_and_bifurcation(tmp_path):
     assert any("maximum mean power, 8.7" in lab for lab in labels)
     with pytest.raises(ValueError, match="one row per speed"):
         pl.bifurcation(u, amp[:-1])
+
+
+def test_plot_result_from_a_saved_file(ds, tmp_path):
+    pytest.importorskip("aeroharvest.results")
+    from aeroharvest.results import FORMAT_MARK, Result
+
+    d = ds.copy()
+    d.attrs["format"] = FORMAT_MARK
+    for name in ("lift", "moment", "bound_circulation", "wake_circulation"):
+        d[name] = d["h"] * 0.0
+    d["iterations"] = ("time", np.zeros(d.sizes["time"], dtype=np.int32))
+    path = Result(d).save(tmp_path / "run.nc")
+    written = pl.plot_result(path, animate=True)
+    names = sorted(p.name for p in written)
+    assert names[:3] == ["run_phase.png", "run_spectrum.png", "run_summary.png"]
+    assert names[3].startswith("run_wake.")
+    assert all(p.exists() and p.stat().st_size > 1000 for p in written)
+
+
+def test_figures_of_a_real_short_run(tmp_path):
+    """A real coupled run (2 plates, N = 10, 240 steps): the figures are built from its Dataset."""
+    ah = pytest.importorskip("aeroharvest")
+    if not hasattr(ah, "simulate"):
+        pytest.skip("simulator not available")
+    h = ah.Harvester.erturk2010()
+    res = ah.simulate(ah.vertical(h, n=2, spacing=h.b), speed=8.7, steps=240, panels=10,
+                      q0=[[0.02, 0, 0], [-0.02, 0, 0]], snapshots=[120, 240])
+    written = pl.plot_result(res, out=tmp_path, animate=True)
+    assert len(written) == 4
+    seg = pl.plate_segments(res.ds, 240)
+    # plates keep their chord at any pose
+    assert np.hypot(*(seg[:, 1] - seg[:, 0]).T) == pytest.approx([2 * B, 2 * B])

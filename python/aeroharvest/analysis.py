@@ -1,13 +1,18 @@
 """Post-flutter analysis of a run: envelopes and growth rates, steady state, spectra, ellipse fits of
-phase portraits (LCO amplitude) and mean harvested power.
+phase portraits (LCO amplitude), mean harvested power, mirror symmetry, and the numbers of a
+bifurcation diagram (Hopf speed, speed of maximum power).
 
-Everything here works on plain arrays (a signal ``x`` sampled at times ``t`` in seconds) except
-:func:`mean_power` and :func:`lco_summary`, which read the simulator's Result Dataset (see the schema:
-variables ``h``, ``theta``, ``V``, ``hdot``, ``thetadot``, ``power`` on (time, harvester)).
+The signal functions work on plain arrays (a signal ``x`` sampled at times ``t`` in seconds). The
+Dataset functions (:func:`steady_window`, :func:`mean_power`, :func:`lco_summary`,
+:func:`symmetry_defect`, :func:`symmetry_trend`, :func:`wake_symmetry`) read the simulator's Result
+Dataset: variables ``h``, ``theta``, ``V``, ``hdot``, ``thetadot``, ``power`` on (time, harvester), the
+wake snapshots, and the inputs in ``attrs['case']`` (``layout.positions``, ``layout.harvesters``).
 
-Cycle amplitudes are measured as half the peak-to-peak swing between consecutive extrema. For an
+Growth rates use cycle amplitudes: half the peak-to-peak swing between consecutive extrema. For an
 envelope A e^{σt} this sequence is exactly geometric (each extremum is −e^{σT/2} times the previous
 one), so a log-linear fit returns σ without bias, and a static offset of the signal does not enter.
+Steady state and whole-cycle averages split the signal at hysteretic mean up-crossings instead, which
+harmonics and noise do not confuse.
 """
 
 from __future__ import annotations
@@ -126,12 +131,12 @@ def extrema(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
             out_t.append(t[i])
             out_x.append(y1)
     te, xe = np.asarray(out_t), np.asarray(out_x)
-    # enforce alternation (noise can give two maxima in a row): keep the larger |swing|
+    # sign changes of the slope alternate by construction; guard against a refined value that does not
     if te.size > 1:
         keep_t, keep_x = [te[0]], [xe[0]]
         for ti, xi in zip(te[1:], xe[1:]):
             if len(keep_x) >= 2 and (xi - keep_x[-1]) * (keep_x[-1] - keep_x[-2]) > 0:
-                keep_t[-1], keep_x[-1] = ti, xi  # same direction: the previous was not a true extremum
+                keep_t[-1], keep_x[-1] = ti, xi  # same direction: the previous was not an extremum
             elif xi == keep_x[-1]:
                 continue
             else:
@@ -195,8 +200,10 @@ def growth_rate(
     """Growth rate σ (1/s) of the envelope of ``x`` within ``window`` = (t0, t1) in s.
 
     ``method="peaks"`` (default) fits log of the half peak-to-peak cycle amplitudes against their
-    times, which is unbiased for an exponential envelope and insensitive to offsets; its standard error
-    comes from the residuals of nearly independent points. ``method="hilbert"`` fits log of the Hilbert
+    times, which is unbiased for an exponential envelope and insensitive to offsets; it assumes a nearly
+    sinusoidal signal (one maximum and one minimum per cycle, as near flutter onset). Its standard
+    error comes from the residuals (consecutive amplitudes share an extremum, so with noise it is
+    somewhat optimistic). ``method="hilbert"`` fits log of the Hilbert
     envelope at every sample of the window (the envelope is computed on the whole signal, so keep the
     window one period away from the signal's ends); its samples are correlated, so its standard error
     is optimistic.
@@ -487,7 +494,8 @@ class Ellipse:
     conic: np.ndarray = field(repr=False)
     """coefficients (A, B, C, D, E, F) of A x² + B xy + C y² + D x + E y + F = 0, unit norm"""
     rms_residual: float = float("nan")
-    """rms algebraic distance of the fitted points, in units of the semi-minor axis (≈ relative)"""
+    """rms of ((p − c)ᵀQ(p − c) − 1)/2 over the fitted points p, with Q the ellipse's matrix: about the
+    rms relative radial deviation of the points from the ellipse (0 on it)"""
 
     @property
     def half_width(self) -> float:

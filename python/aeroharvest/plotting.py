@@ -33,6 +33,7 @@ __all__ = [
     "case_title",
     "flutter_curve",
     "phase_portrait",
+    "plot_result",
     "plate_segments",
     "save",
     "spectrum_plot",
@@ -544,3 +545,39 @@ def bifurcation(
     ax.grid(True, lw=0.3)
     ax.legend(fontsize="small")
     return _maybe_save(fig, path)
+
+
+def plot_result(
+    result: Any, out: str | Path | None = None, animate: bool = False, var: str = "theta"
+) -> list[Path]:
+    """Every figure of one run, for ``aeroharvest plot RESULT.nc [--animate]``.
+
+    ``result`` is a Dataset, a Result (``.ds``) or a path to a saved result. Writes, into ``out``
+    (default: beside the file, or the working directory): ``<stem>_summary.png`` (time histories and
+    last wake), ``<stem>_phase.png`` (phase portraits of ``var`` with the fitted ellipses),
+    ``<stem>_spectrum.png`` (spectrum of ``var`` of harvester 0 over the steady window) and, with
+    ``animate``, ``<stem>_wake.gif`` (or .mp4 when ffmpeg exists). Returns the paths written.
+    """
+    stem, base = "result", Path.cwd()
+    if isinstance(result, (str, Path)):
+        from .results import Result
+
+        path = Path(result)
+        ds = Result.load(path).ds
+        stem, base = path.stem, path.parent
+    else:
+        ds = getattr(result, "ds", result)
+    out = Path(out) if out is not None else base
+    out.mkdir(parents=True, exist_ok=True)
+    written = [save(summary(ds), out / f"{stem}_summary.png")]
+    n = _valid(ds)
+    if n >= 8 and np.ptp(np.asarray(ds[var].values[:n], dtype=float)) > 0:
+        written.append(save(phase_portrait(ds, var), out / f"{stem}_phase.png"))
+        try:
+            written.append(save(spectrum_plot(ds, var=var), out / f"{stem}_spectrum.png"))
+        except ValueError as e:  # a window too short to hold a peak
+            warnings.warn(f"no spectrum figure: {e}", stacklevel=2)
+    if animate:
+        suffix = ".mp4" if shutil.which("ffmpeg") else ".gif"
+        written.append(animate_wake(ds, out / f"{stem}_wake{suffix}"))
+    return written
