@@ -514,3 +514,24 @@ def test_spectrum_ignores_the_trend_lobe():
     s = an.spectrum(x, t)
     assert s.dominant_frequency() == pytest.approx(5.0, abs=0.02)
     assert all(p.frequency >= 2 * s.resolution for p in s.peaks(0.0))
+
+
+def test_bifurcation_data_from_summaries():
+    t = np.arange(0.0, 6.0, 1e-3)
+    w = TWO_PI * 5.0
+    sums = []
+    speeds = [8.9, 7.9, 8.1, 8.3, 8.5, 8.7]  # unsorted on purpose
+    for u in speeds:
+        a = 0.05 * np.sqrt(u - 7.78)
+        v0 = 100.0 * (1.0 - (u - 8.7) ** 2)
+        th = a * np.sin(w * t)[:, None] * np.array([1.0, -1.0])
+        V = v0 * np.sin(w * t)[:, None] * np.array([1.0, -1.0])
+        ds = synthetic_ds(t, th, V, thetadot=a * w * np.cos(w * t)[:, None] * np.array([1.0, -1.0]), speed=u)
+        sums.append(an.lco_summary(ds))
+    d = an.bifurcation_data(sums)
+    assert list(d["speed"]) == sorted(speeds)
+    assert d["amplitude"].shape == (6, 2)
+    assert d["hopf"].speed == pytest.approx(7.78, abs=2e-3)
+    us, pm = d["max_power"]
+    assert us == pytest.approx(8.7, abs=0.02)
+    assert pm == pytest.approx(100.0**2 / 2e5, rel=2e-3)

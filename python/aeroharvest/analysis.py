@@ -35,6 +35,7 @@ __all__ = [
     "MeanPower",
     "Peak",
     "Spectrum",
+    "bifurcation_data",
     "cycle_amplitudes",
     "departure_time",
     "dominant_frequency",
@@ -1050,3 +1051,32 @@ def max_power_speed(speeds: Any, power: Any) -> tuple[float, float]:
             us = -c[1] / (2 * c[0])
             return float(us), float(np.polyval(c, us))
     return float(u[i]), float(p[i])
+
+
+def bifurcation_data(summaries: Any, hopf_points: int = 4) -> dict[str, Any]:
+    """Collect :class:`LCOSummary` objects of runs at several speeds into the arrays of a
+    bifurcation diagram, sorted by speed, with the Hopf speed and the speed of maximum mean power.
+
+    Returns a dict: ``speed`` (n,) m/s; ``amplitude``, ``voltage_amplitude``, ``frequency``,
+    ``mean_power`` (n, K) in the summaries' units (rad or m, V, Hz, W); ``total_power`` (n,) W;
+    ``steady`` (n,) bool; ``hopf`` (:class:`HopfEstimate` of the mean amplitude over the harvesters,
+    or None when it cannot be estimated); ``max_power`` ((speed, W per harvester) of the mean power
+    averaged over the harvesters).
+    """
+    summaries = list(summaries)
+    if not summaries:
+        raise ValueError("summaries must hold at least one LCOSummary")
+    if any(s.speed is None for s in summaries):
+        raise ValueError("every summary needs its speed (attrs['case']['speed'] of its run)")
+    summaries.sort(key=lambda s: s.speed)
+    out: dict[str, Any] = {"speed": np.array([s.speed for s in summaries], dtype=float)}
+    for name in ("amplitude", "voltage_amplitude", "frequency", "mean_power"):
+        out[name] = np.vstack([np.asarray(getattr(s, name), dtype=float) for s in summaries])
+    out["total_power"] = np.array([s.total_power for s in summaries])
+    out["steady"] = np.array([s.steady for s in summaries])
+    try:
+        out["hopf"] = hopf_speed(out["speed"], np.nanmean(out["amplitude"], axis=1), hopf_points)
+    except ValueError:
+        out["hopf"] = None
+    out["max_power"] = max_power_speed(out["speed"], np.nanmean(out["mean_power"], axis=1))
+    return out
