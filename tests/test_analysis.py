@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from aeroharvest import analysis as an
@@ -535,3 +535,40 @@ def test_bifurcation_data_from_summaries():
     us, pm = d["max_power"]
     assert us == pytest.approx(8.7, abs=0.02)
     assert pm == pytest.approx(100.0**2 / 2e5, rel=2e-3)
+
+
+# ------------------------------------------------------------------------------------------------
+# property tests
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    cx=st.floats(-10, 10), cy=st.floats(-10, 10),
+    a=st.floats(0.1, 10), ratio=st.floats(0.05, 1.0), phi=st.floats(-1.5, 1.5),
+    s0=st.floats(0, TWO_PI), arc=st.floats(1.0, TWO_PI), sx=st.floats(1e-3, 1e3),
+)
+def test_fit_ellipse_exact_and_scale_covariant(cx, cy, a, ratio, phi, s0, arc, sx):
+    b = a * ratio
+    s = s0 + np.linspace(0.0, arc, 40)
+    x, y = ellipse_points((cx, cy), a, b, phi, s)
+    e = an.fit_ellipse(x, y)
+    assert e.semi_axes == pytest.approx((a, b), rel=1e-5, abs=1e-6 * a)
+    assert e.centre == pytest.approx((cx, cy), abs=1e-5 * a)
+    hw = np.sqrt(a**2 * np.cos(phi) ** 2 + b**2 * np.sin(phi) ** 2)
+    assert e.half_width == pytest.approx(hw, rel=1e-5)
+    # stretching x by sx stretches the half-width by sx (the fit is covariant under axis scaling)
+    e2 = an.fit_ellipse(sx * x, y)
+    assert e2.half_width == pytest.approx(sx * hw, rel=1e-5)
+    assert e2.half_height == pytest.approx(e.half_height, rel=1e-5)
+
+
+@settings(max_examples=30, deadline=None)
+@given(f=st.floats(1.0, 40.0), amp=st.floats(1e-3, 1e3), phase=st.floats(0, TWO_PI), dur=st.floats(2.0, 8.0))
+def test_spectrum_recovers_any_sinusoid(f, amp, phase, dur):
+    # with fewer cycles the negative-frequency image leaks into the peak (documented in spectrum())
+    assume(f * dur >= 8.0)
+    t = np.arange(0.0, dur, 2e-3)
+    s = an.spectrum(amp * np.sin(TWO_PI * f * t + phase), t)
+    pk = s.peaks(0.5)[0]
+    assert pk.frequency == pytest.approx(f, abs=0.01 * s.resolution)
+    assert pk.amplitude == pytest.approx(amp, rel=1e-3)

@@ -439,6 +439,10 @@ def spectrum(
     ``taper`` is any scipy.signal window name ("hann" by default, "boxcar" for none); ``pad`` is the
     zero-padding factor (FFT length = pad × samples, rounded up to a fast length); ``detrend`` removes
     the mean first so the zero bin does not leak into low frequencies.
+
+    With the Hann window and the default polishing, a lone sinusoid's frequency comes out within
+    1 % of a bin and its amplitude within 0.1 % once the window holds about 8 cycles or more; with
+    fewer, the negative-frequency image leaks into the peak.
     """
     x, t = _signal(x, t)
     m = _window_mask(t, window)
