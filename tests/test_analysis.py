@@ -572,3 +572,24 @@ def test_spectrum_recovers_any_sinusoid(f, amp, phase, dur):
     pk = s.peaks(0.5)[0]
     assert pk.frequency == pytest.approx(f, abs=0.01 * s.resolution)
     assert pk.amplitude == pytest.approx(amp, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_growth_rates_of_real_runs_bracket_the_paper_flutter_speed():
+    """One harvester, N = 10, from h(0) = 1 mm (issue 3): the plunge envelope decays at 8.8 m/s and
+    grows at 9.3 m/s; σ interpolated linearly to zero gives the flutter speed, which the paper puts at
+    9.055 m/s for N = 10. About 20 s."""
+    import aeroharvest as ah
+
+    h = ah.Harvester.erturk2010()
+    sig = []
+    for u in (8.8, 9.3):
+        ds = ah.simulate(ah.single(h), speed=u, steps=2000, panels=10, q0=[[1e-3, 0, 0]]).ds
+        t, x = ds.time.values, ds.h.values[:, 0]
+        g = an.growth_rate(x, t, window=(1.0, t[-1]))
+        gh = an.growth_rate(x, t, window=(1.5, t[-1] - 0.5), method="hilbert")
+        assert gh.sigma == pytest.approx(g.sigma, rel=0.05)
+        sig.append(g.sigma)
+    assert sig[0] < 0 < sig[1]
+    u_f = 8.8 + 0.5 * (-sig[0]) / (sig[1] - sig[0])
+    assert u_f == pytest.approx(9.055, rel=5e-3)

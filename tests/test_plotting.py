@@ -256,3 +256,17 @@ def test_figures_of_a_real_short_run(tmp_path):
     seg = pl.plate_segments(res.ds, 240)
     # plates keep their chord at any pose
     assert np.hypot(*(seg[:, 1] - seg[:, 0]).T) == pytest.approx([2 * B, 2 * B])
+
+
+def test_summary_without_wake_and_truncated_run(ds):
+    d = ds.drop_vars(["wake_x", "wake_y", "wake_gamma", "wake_plate", "snapshot_step", "snapshot_time"])
+    fig = pl.summary(d)
+    assert_labelled(fig)
+    with pytest.raises(ValueError, match="no wake snapshot"):
+        pl.animate_wake(d, "x.gif")
+    # a run stopped by a fault: only the completed steps are drawn, and the title says so
+    d = ds.isel(time=slice(0, 1201))
+    d.attrs.update(status="plates 0 and 1 touch at step 1200", steps_completed=1200)
+    fig = pl.time_histories(d)
+    assert "stopped at step 1200" in fig.get_axes()[0].get_title()
+    assert fig.get_axes()[0].get_lines()[0].get_xdata().size == 1201
