@@ -65,6 +65,8 @@ def _run(args: argparse.Namespace) -> int:
         if args.resume:
             res = resume(ck, progress=not args.json, **ck_args)
         else:
+            # The summary figure shows the final wake, so always keep that snapshot.
+            kwargs["snapshots"] = sorted(set(kwargs.get("snapshots", ())) | {steps})
             res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, **ck_args, **kwargs)
     except SimulationError as e:
         res, status = e.result, 3
@@ -76,8 +78,7 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_plot:
         from . import plotting
 
-        png = out / "result.png"
-        plotting.summary(res.ds).savefig(png, dpi=110)
+        png = plotting.save(plotting.summary(res.ds), out / "result.png", dpi=110)
     t = res.ds["time"].values
     window = max(t[-1] - t[0], 0.0) * 0.25
     mp = res.mean_power(window) if window > 0 else None
@@ -100,6 +101,20 @@ def _run(args: argparse.Namespace) -> int:
     return status
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from . import plotting
+    from .results import Result, ResultFileError
+
+    try:
+        Result.load(args.result)
+    except ResultFileError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for path in plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var):
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aeroharvest", description=__doc__)
     p.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
@@ -119,6 +134,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
                      help="and at least every T seconds of wall time (default 120)")
     run.set_defaults(func=_run)
+    plot = sub.add_parser("plot", help="figures of a saved result (time histories, phase portrait, spectrum, wake)")
+    plot.add_argument("result", help="result.nc written by `aeroharvest run`")
+    plot.add_argument("--out", default=None, help="output directory (default: beside the file)")
+    plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (GIF)")
+    plot.add_argument("--var", default="theta", help="variable for the phase portrait and spectrum")
+    plot.set_defaults(func=_plot)
     return p
 
 
