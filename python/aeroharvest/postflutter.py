@@ -1,0 +1,1048 @@
+"""Reproduction of the paper's post-flutter study (§5.2, Figs 10–14) and the δ/N sensitivity study.
+
+Each ``reproduce_figNN(out, quick=False)`` runs the simulator (through :func:`run_many`, a spawn
+process pool until the sweep machinery replaces it), writes PNGs, CSVs and a machine-readable
+``figNN_summary.json`` into ``out``, and returns the key numbers as a dict. ``quick=True`` runs tiny
+versions (N = 10, a few hundred steps) that exercise the whole pipeline in seconds; their numbers are
+placeholders, not a reproduction.
+
+Every run is cached in ``out/runs/<name>.nc`` keyed by its full specification, so Fig. 10 and Fig. 12
+(and Fig. 11 and Fig. 13) share their runs, and an interrupted study restarts where it stopped (a run
+in progress continues from its checkpoint). Runs that stop on a fault (plates touching, a bound
+exceeded, divergence) are kept and reported as such, never dropped.
+
+Numbering: the paper's harvesters 1, 2, 3 are our harvesters 0, 1, 2, with harvester 0 at the
+bottom of a vertical stack (:func:`aeroharvest.vertical`). Units: SI in the data and CSVs (m, rad, V,
+W, s) unless the column name says otherwise (``_deg``, ``_mW``).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import time
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.stats
+
+from . import analysis as an
+
+__all__ = [
+    "PAPER",
+    "RunSpec",
+    "LandauFit",
+    "choose_delta",
+    "landau_fit",
+    "reproduce_all",
+    "reproduce_fig10",
+    "reproduce_fig11",
+    "reproduce_fig12",
+    "reproduce_fig13",
+    "reproduce_fig14",
+    "reproduction_table",
+    "run_many",
+    "run_point",
+    "sensitivity",
+    "worker_info",
+]
+
+#: The paper's numbers (Roccia et al. 2020, §5.2) and MODEL.md's linear flutter speeds (N = 30).
+PAPER: dict[str, Any] = {
+    "flutter_speed": {1: 7.78, 2: 9.00},  # m/s, two vertical harvesters, by d/b
+    "max_power": {1: (8.7, 63.049e-3), 2: (10.5, 320.277e-3)},  # (m/s, W per harvester), by d/b
+    "sideband_ratios": (2.0, 1.5),  # Fig. 11(c): sidebands at 2 and 3/2 of the fundamental
+    "fig13_steps": (470, 3390, 4570, 5510, 6930, 8220, 9280),
+    "model_md_8p7": {"pitch_amplitude_deg": 17.0, "voltage_amplitude_V": 113.0, "mean_power_W": 62.9e-3},
+}
+
+FULL_PANELS, FULL_STEPS = 30, 13_700
+QUICK_PANELS, QUICK_STEPS = 10, 600
+#: Speed grids (m/s) of the bifurcation diagrams, dense near the linear flutter speeds for the Hopf fit.
+SPEEDS = {
+    1: (7.6, 7.7, 7.8, 7.85, 7.9, 8.0, 8.1, 8.2, 8.4, 8.6, 8.7, 8.8, 9.0, 9.2, 9.4, 9.6),
+    2: (8.8, 8.9, 9.0, 9.05, 9.1, 9.2, 9.3, 9.5, 9.75, 10.0, 10.25, 10.5, 10.75, 11.0, 11.25, 11.5),
+}
+QUICK_SPEEDS = {1: (8.0, 8.7, 9.4), 2: (9.5, 10.5)}
+#: MODEL.md's anti-phase start: harvester 0 (bottom) pushed down, harvester 1 up, so they move apart.
+ANTI_PHASE_Q0 = ((0.02, 0.0, 0.0), (-0.02, 0.0, 0.0))
+#: The paper's Fig. 13 start: q1(0) = 0, q2(0) = (−1 mm, 0, 0).
+FIG13_Q0 = ((0.0, 0.0, 0.0), (-1.0e-3, 0.0, 0.0))
+#: Fig. 14: θ0 is not given in the paper; this choice (2°) is ours.
+FIG14_THETA0 = math.radians(2.0)
+DELTAS = (0.5, 1.0, 2.0, 5.0)  # Krasny δ / Δx of the sensitivity study (10× span)
+PANELS_STUDY = (20, 30, 40)
+QUICK_PANELS_STUDY = (8, 10, 12)
+SENSITIVITY_SPEED = 8.7
+
+
+# --------------------------------------------------------------------------------------------------
+# one run
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that defines one run of the study (JSON-able; the cache key).
+
+    ``d_over_b``: vertical spacing d/b of ``n`` harvesters (Harvester.erturk2010()); ``speed`` m/s;
+    ``delta_over_dx``: Krasny core δ in element lengths Δx = c/N; ``q0`` (K, 3) in (m, rad, V);
+    ``snapshots``: steps at which the wake is stored.
+    """
+
+    tag: str
+    n: int
+    d_over_b: float
+    speed: float
+    steps: int
+    panels: int
+    delta_over_dx: float = 1.0
+    q0: tuple = ANTI_PHASE_Q0
+    snapshots: tuple = ()
+
+    def to_json(self) -> str:
+        d = asdict(self)
+        d["q0"] = [list(map(float, r)) for r in self.q0]
+        d["snapshots"] = [int(s) for s in self.snapshots]
+        return json.dumps(d, sort_keys=True)
+
+    @property
+    def name(self) -> str:
+        key = hashlib.sha1(self.to_json().encode()).hexdigest()[:8]
+        return (f"{self.tag}_n{self.n}_db{self.d_over_b:g}_U{self.speed:g}_N{self.panels}"
+                f"_d{self.delta_over_dx:g}_s{self.steps}_{key}")
+
+
+def _layout(spec: RunSpec):
+    from .harvester import Harvester
+    from .layout import vertical
+
+    h = Harvester.erturk2010()
+    return vertical(h, spec.n, spec.d_over_b * h.b), h
+
+
+def _status(message: str) -> str:
+    if message == "completed":
+        return "completed"
+    return "collided" if " touch " in message else "fault"
+
+
+def _load_cached(path: Path, spec: RunSpec):
+    from .results import Result, ResultFileError
+
+    if not path.is_file():
+        return None
+    try:
+        res = Result.load(path)
+    except ResultFileError:
+        return None
+    return res if res.ds.attrs.get("postflutter_spec") == spec.to_json() else None
+
+
+def _simulate(spec: RunSpec, path: Path):
+    """Run (or continue from the checkpoint) and save the result, faults included."""
+    from .simulate import SimulationError, resume, simulate
+
+    layout, h = _layout(spec)
+    dx = h.chord / spec.panels
+    ck = path.with_name(path.stem + ".checkpoint.nc")
+    try:
+        if ck.is_file():
+            res = resume(ck, checkpoint_seconds=300.0)
+        else:
+            res = simulate(layout, spec.speed, spec.steps, panels=spec.panels, delta=spec.delta_over_dx * dx,
+                           q0=[list(r) for r in spec.q0], snapshots=list(spec.snapshots),
+                           checkpoint=ck, checkpoint_seconds=300.0)
+    except SimulationError as e:
+        res = e.result
+    res.ds.attrs["postflutter_spec"] = spec.to_json()
+    res.save(path)
+    ck.unlink(missing_ok=True)
+    return res
+
+
+def _late_growth_rate(x: np.ndarray, t: np.ndarray) -> float:
+    """Growth rate (1/s) of the cycle amplitudes over the second half of the run (nan if too short)."""
+    try:
+        return an.growth_rate(x, t, window=(t[0] + 0.5 * (t[-1] - t[0]), t[-1])).sigma
+    except ValueError:
+        return float("nan")
+
+
+def summarise(ds: Any, spec: RunSpec | None = None) -> dict[str, Any]:
+    """The JSON-able record of one run: status, classification, LCO numbers per harvester.
+
+    ``classification``: ``lco`` (a steady limit cycle was detected), ``decaying`` or ``growing``
+    (not settled; sign of the late growth rate), ``collided`` (plates touched: the model has no
+    contact), ``fault`` (another fault), ``short`` (too few cycles to analyse).
+    """
+    n = an._completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    theta = np.asarray(ds["theta"].values[:n], dtype=float)
+    status_msg = str(ds.attrs.get("status"))
+    rec: dict[str, Any] = {
+        "status": _status(status_msg),
+        "message": status_msg,
+        "steps_completed": int(ds.attrs.get("steps_completed", n - 1)),
+        "time_s": float(t[-1]),
+        "max_abs_pitch_deg": np.degrees(np.max(np.abs(theta), axis=0)).tolist(),
+    }
+    if spec is not None:
+        rec.update(name=spec.name, spec=json.loads(spec.to_json()), speed=spec.speed, d_over_b=spec.d_over_b)
+    else:
+        rec["speed"] = an._case(ds).get("speed")
+    k = theta.shape[1]
+    nan = [float("nan")] * k
+    rec.update(steady=False, window=None, pitch_amplitude_deg=nan, pitch_peak_deg=nan, voltage_amplitude_V=nan,
+               frequency_Hz=nan, mean_power_W=nan, late_growth_rate=float("nan"), landau=None)
+    if rec["status"] != "completed":
+        rec["classification"] = rec["status"]
+        return rec
+    try:
+        s = an.lco_summary(ds, "theta")
+    except ValueError as e:
+        rec["classification"] = "short"
+        rec["analysis_error"] = str(e)
+        return rec
+    rec.update(
+        steady=bool(s.steady), window=[float(w) for w in s.window],
+        pitch_amplitude_deg=np.degrees(s.amplitude).tolist(), pitch_peak_deg=np.degrees(s.amplitude_peak).tolist(),
+        voltage_amplitude_V=np.asarray(s.voltage_amplitude).tolist(), frequency_Hz=np.asarray(s.frequency).tolist(),
+        mean_power_W=np.asarray(s.mean_power).tolist(),
+    )
+    rec["late_growth_rate"] = _late_growth_rate(theta[:, 0], t)
+    try:
+        lf = landau_fit(theta[:, 0], t, window=(t[0] + 0.1 * (t[-1] - t[0]), t[-1]))
+        rec["landau"] = {"sigma": lf.sigma, "beta": lf.beta, "amplitude_deg": math.degrees(lf.amplitude),
+                         "n": lf.n}
+    except ValueError:
+        pass
+    if s.steady:
+        rec["classification"] = "lco"
+    elif np.isfinite(rec["late_growth_rate"]):
+        rec["classification"] = "decaying" if rec["late_growth_rate"] < 0 else "growing"
+    else:
+        rec["classification"] = "short"
+    return rec
+
+
+def run_point(spec: RunSpec, runs_dir: str | os.PathLike) -> dict[str, Any]:
+    """Run one case (or take it from the cache in ``runs_dir``) and return its :func:`summarise`
+    record, with ``path`` (the NetCDF result), ``cached`` and ``wall_s`` (s of wall time)."""
+    runs_dir = Path(runs_dir)
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    path = runs_dir / f"{spec.name}.nc"
+    t0 = time.perf_counter()
+    res = _load_cached(path, spec)
+    cached = res is not None
+    if res is None:
+        res = _simulate(spec, path)
+        res.ds.attrs["postflutter_wall_s"] = time.perf_counter() - t0
+        res.save(path)
+    rec = summarise(res.ds, spec)
+    rec.update(path=str(path), cached=cached, wall_s=float(res.ds.attrs.get("postflutter_wall_s", float("nan"))))
+    return rec
+
+
+# --------------------------------------------------------------------------------------------------
+# running many
+
+
+def _worker_init() -> None:
+    # Each worker runs the Rust core on one thread: 2 workers on 2 cores, no oversubscription. Set
+    # before the first kernel call, which is when rayon sizes its global pool.
+    os.environ["RAYON_NUM_THREADS"] = "1"
+
+
+def worker_info(_: Any = None) -> dict[str, Any]:
+    """(pid, RAYON_NUM_THREADS, the core's thread count) of the calling process: a pool probe."""
+    from . import _core
+
+    return {"pid": os.getpid(), "RAYON_NUM_THREADS": os.environ.get("RAYON_NUM_THREADS"),
+            "threads": int(_core.thread_count())}
+
+
+def run_many(
+    func: Callable[[Any], Any], points: Iterable[Any], executor: Executor | None = None, workers: int = 2
+) -> list[Any]:
+    """``[func(p) for p in points]``, in order, computed in parallel.
+
+    Without ``executor``: a spawn ``ProcessPoolExecutor`` with ``workers`` (default 2) processes, each
+    with RAYON_NUM_THREADS=1. Any ``concurrent.futures.Executor`` (e.g. a Dask client's
+    ``get_executor()`` or the sweep module's) may be passed instead; its ``map`` is used. ``func`` and
+    the points must be picklable (module-level functions, ``functools.partial`` of them).
+    """
+    points = list(points)
+    if not points:
+        return []
+    if executor is not None:
+        return list(executor.map(func, points))
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers}")
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(int(workers), len(points)), mp_context=ctx,
+                             initializer=_worker_init) as ex:
+        return list(ex.map(func, points))
+
+
+def _run_specs(specs: Sequence[RunSpec], out: Path, executor: Executor | None) -> list[dict[str, Any]]:
+    recs = run_many(partial(run_point, runs_dir=str(out / "runs")), specs, executor)
+    for r in recs:
+        if r["status"] == "fault":
+            warnings.warn(f"run {r['name']} stopped: {r['message']}", stacklevel=3)
+    return recs
+
+
+# --------------------------------------------------------------------------------------------------
+# Stuart–Landau fit of a transient (LCO amplitude and linear growth rate without waiting for steady)
+
+
+@dataclass(frozen=True)
+class LandauFit:
+    """dA/dt = σA − βA³ fitted to the cycle amplitudes A(t) of a transient.
+
+    ``sigma`` (1/s) is the linear growth rate at zero amplitude, ``beta`` (1/(s·unit²)) the cubic
+    saturation; ``amplitude`` = sqrt(σ/β) is the LCO amplitude it predicts (0 when σ ≤ 0, nan when
+    β ≤ 0 < σ: no saturation seen). Valid near a supercritical Hopf point only.
+    """
+
+    sigma: float
+    beta: float
+    amplitude: float
+    n: int
+
+
+def landau_fit(x: Any, t: Any, window: tuple[float, float] | None = None) -> LandauFit:
+    """Fit d ln A/dt = σ − βA² to the cycle amplitudes of ``x`` within ``window`` (s).
+
+    The amplitude rate comes from centred differences of ln A over one whole cycle (amplitudes two
+    half-cycles apart), so an offset of the signal, which makes consecutive half-cycle amplitudes
+    alternate, cancels.
+    """
+    tm, a = an.cycle_amplitudes(x, t, window)
+    ok = a > 0
+    tm, a = tm[ok], a[ok]
+    if a.size < 7:
+        raise ValueError(f"landau_fit needs at least 7 cycle amplitudes (3 cycles), got {a.size}")
+    la = np.log(a)
+    rate = (la[4:] - la[:-4]) / (tm[4:] - tm[:-4])  # over two cycles, centred on sample i+2
+    a2 = (0.5 * (a[4:] + a[:-4])) ** 2
+    # a (nearly) constant amplitude leaves the slope undetermined: report a steady orbit instead
+    if np.ptp(a2) <= 1e-6 * a2.mean():
+        raise ValueError("the amplitude does not change within the window: no Landau fit (steady already?)")
+    fit = scipy.stats.linregress(a2, rate)
+    sigma, beta = float(fit.intercept), float(-fit.slope)
+    if sigma <= 0:
+        amp = 0.0
+    elif beta <= 0:
+        amp = float("nan")
+    else:
+        amp = math.sqrt(sigma / beta)
+    return LandauFit(sigma, beta, amp, int(rate.size))
+
+
+# --------------------------------------------------------------------------------------------------
+# output helpers
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
+    """Rows of flat values; list values are expanded into ``name_0, name_1, ...`` columns."""
+    flat = []
+    for r in rows:
+        d: dict[str, Any] = {}
+        for k, v in r.items():
+            if isinstance(v, (list, tuple, np.ndarray)):
+                for i, x in enumerate(v):
+                    d[f"{k}_{i}"] = x
+            elif isinstance(v, dict) or k in ("spec", "_lco"):
+                continue
+            else:
+                d[k] = v
+        flat.append(d)
+    cols: list[str] = []
+    for d in flat:
+        cols += [c for c in d if c not in cols]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        w.writerows(flat)
+    return path
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return None if not math.isfinite(float(x)) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def _write_summary(out: Path, name: str, summary: dict[str, Any]) -> Path:
+    path = out / f"{name}_summary.json"
+    path.write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=False) + "\n")
+    return path
+
+
+def _settings(quick: bool) -> tuple[int, int]:
+    return (QUICK_PANELS, QUICK_STEPS) if quick else (FULL_PANELS, FULL_STEPS)
+
+
+def _header(name: str, quick: bool, t0: float, files: list[Path], **kw: Any) -> dict[str, Any]:
+    panels, steps = _settings(quick)
+    return {
+        "figure": name,
+        "quick": quick,
+        "placeholder": quick,
+        "note": "quick run (N = 10, few hundred steps): pipeline check, NOT a reproduction" if quick else
+                "full run",
+        "command": f"aeroharvest reproduce {name}" + (" --quick" if quick else ""),
+        "wall_s": time.perf_counter() - t0,
+        "panels": panels,
+        "steps": steps,
+        "files": [str(p.name) for p in files],
+        **kw,
+    }
+
+
+def _new_figure(**kw: Any):
+    from . import plotting as pl
+
+    return pl._figure(**kw)
+
+
+# --------------------------------------------------------------------------------------------------
+# bifurcation diagrams (Figs 10 and 12)
+
+
+def _bifurcation_specs(d_over_b: int, quick: bool) -> list[RunSpec]:
+    panels, steps = _settings(quick)
+    speeds = (QUICK_SPEEDS if quick else SPEEDS)[d_over_b]
+    return [RunSpec("bif", 2, float(d_over_b), float(u), steps, panels) for u in speeds]
+
+
+def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[str, Any]:
+    """Hopf speed (A² fit over steady LCOs; and the zero of the Landau σ(U)), maximum mean power."""
+    lco = [r for r in recs if r["classification"] == "lco"]
+    completed = [r for r in recs if r["status"] == "completed" and r["classification"] != "short"]
+    out: dict[str, Any] = {
+        "d_over_b": d_over_b,
+        "runs": len(recs),
+        "lco_runs": len(lco),
+        "classification": {r["speed"]: r["classification"] for r in recs},
+        "collided_speeds": [r["speed"] for r in recs if r["status"] == "collided"],
+        "fault_speeds": [r["speed"] for r in recs if r["status"] == "fault"],
+        "paper_flutter_speed": PAPER["flutter_speed"][d_over_b],
+        "paper_max_power_speed": PAPER["max_power"][d_over_b][0],
+        "paper_max_power_mW": 1e3 * PAPER["max_power"][d_over_b][1],
+    }
+    uf = PAPER["flutter_speed"][d_over_b]
+    hopf = None
+    if len(lco) >= 2:
+        try:
+            hopf = an.hopf_speed([r["speed"] for r in lco], [np.nanmean(r["pitch_amplitude_deg"]) for r in lco])
+        except ValueError as e:
+            out["hopf_error"] = str(e)
+    out["hopf_speed"] = None if hopf is None else hopf.speed
+    out["hopf_stderr"] = None if hopf is None else hopf.stderr
+    out["hopf_points"] = sorted(r["speed"] for r in lco)[:4]
+    if hopf is not None:
+        out["hopf_rel_diff"] = hopf.speed / uf - 1.0
+        out["hopf_within_0p5pct"] = bool(abs(hopf.speed / uf - 1.0) <= 0.005)
+    # independent estimate: where the Landau fits' linear growth rate σ(U) crosses zero
+    lf = [(r["speed"], r["landau"]["sigma"]) for r in completed if r.get("landau")]
+    lf.sort()
+    if len(lf) >= 2:
+        u, s = np.array(lf[:6]).T
+        fit = scipy.stats.linregress(u, s)
+        out["landau_hopf_speed"] = float(-fit.intercept / fit.slope) if fit.slope > 0 else None
+    pool, steady_only = (lco, True) if lco else (completed, False)
+    if pool:
+        us, pw = an.max_power_speed([r["speed"] for r in pool], [np.nanmean(r["mean_power_W"]) for r in pool])
+        out.update(max_power_speed=us, max_power_mW=1e3 * pw, max_power_from_steady_runs=steady_only)
+        p0 = PAPER["max_power"][d_over_b][1]
+        out["max_power_rel_diff"] = pw / p0 - 1.0
+    return out
+
+
+def _bifurcation_study(out: Path, quick: bool, executor: Executor | None) -> dict[int, list[dict[str, Any]]]:
+    specs = {d: _bifurcation_specs(d, quick) for d in (1, 2)}
+    flat = [s for d in (1, 2) for s in specs[d]]
+    recs = _run_specs(flat, out, executor)
+    res, i = {}, 0
+    for d in (1, 2):
+        res[d] = recs[i:i + len(specs[d])]
+        i += len(specs[d])
+    return res
+
+
+def _case_text(d_over_b: float, quick: bool, start: str = "h = ±20 mm anti-phase start") -> str:
+    panels, steps = _settings(quick)
+    q = " [QUICK placeholder]" if quick else ""
+    return f"2 vertical harvesters, d/b = {d_over_b:g}, N = {panels}, δ = Δx, {steps} steps, {start}{q}"
+
+
+def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_power=None, hopf=None):
+    """A bifurcation figure via plotting.bifurcation, with unsettled and faulted runs added."""
+    from . import plotting as pl
+
+    lco = [r for r in recs if r["classification"] == "lco"]
+    k = 2
+    if lco:
+        u = [r["speed"] for r in lco]
+        y = scale * np.array([r[key] for r in lco], dtype=float)
+    else:
+        u, y = [np.nan], np.full((1, k), np.nan)
+    fig = pl.bifurcation(u, y, hopf=hopf, max_power=max_power, paper=paper, ylabel=ylabel,
+                         title=f"{what}\n{_case_text(d_over_b, quick)}",
+                         labels=[f"harvester {i} (steady LCO)" for i in range(k)])
+    ax = fig.axes[0]
+    unsettled = [r for r in recs if r["classification"] in ("decaying", "growing")]
+    if unsettled:
+        uu = [r["speed"] for r in unsettled]
+        yy = scale * np.nanmean(np.array([r[key] for r in unsettled], dtype=float), axis=1)
+        ax.plot(uu, yy, "o", mfc="none", color="0.4", ms=6, label="not settled (last quarter of run)")
+    bad = [r for r in recs if r["status"] != "completed"]
+    if bad:
+        ub = [r["speed"] for r in bad]
+        if key == "pitch_amplitude_deg":
+            yb = [max(r["max_abs_pitch_deg"]) for r in bad]
+            lab = "stopped: plates touch / fault (peak |θ| before the stop)"
+        else:
+            yb = [0.0] * len(bad)
+            lab = "stopped: plates touch / fault (no LCO value)"
+        ax.plot(ub, yb, "x", color="tab:red", ms=8, mew=2, label=lab)
+    ax.legend(fontsize="x-small")
+    return fig
+
+
+def _records_rows(recs):
+    rows = []
+    for r in recs:
+        row = {k: r[k] for k in ("speed", "d_over_b", "status", "classification", "steady", "steps_completed",
+                                 "time_s", "wall_s", "late_growth_rate")}
+        row["window"] = r["window"] or [float("nan"), float("nan")]
+        for k in ("pitch_amplitude_deg", "pitch_peak_deg", "voltage_amplitude_V", "frequency_Hz",
+                  "max_abs_pitch_deg"):
+            row[k] = r[k]
+        row["mean_power_mW"] = [1e3 * p for p in r["mean_power_W"]]
+        row["landau_amplitude_deg"] = r["landau"]["amplitude_deg"] if r.get("landau") else float("nan")
+        row["landau_sigma"] = r["landau"]["sigma"] if r.get("landau") else float("nan")
+        row["message"] = r["message"]
+        row["file"] = Path(r["path"]).name
+        rows.append(row)
+    return rows
+
+
+def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Fig. 10: pitch LCO amplitude against U∞ for d/b = 1 and 2, with the Hopf speed (A² fit) and the
+    paper's flutter speeds. Writes ``fig10_db{1,2}.png/.csv`` and ``fig10_summary.json``."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    study = _bifurcation_study(out, quick, executor)
+    files, cases = [], {}
+    from . import plotting as pl
+
+    for d, recs in study.items():
+        nums = _bifurcation_numbers(recs, d)
+        fig = _diagram(recs, d, quick, "pitch_amplitude_deg", 1.0, "pitch LCO amplitude (deg)",
+                       "Fig. 10: pitch LCO amplitude (ellipse fit)", paper={"hopf": PAPER["flutter_speed"][d]},
+                       hopf=nums["hopf_speed"],
+                       max_power=nums.get("max_power_speed"))
+        files.append(pl.save(fig, out / f"fig10_db{d}.png"))
+        files.append(_write_csv(out / f"fig10_db{d}.csv", _records_rows(recs)))
+        cases[f"d/b={d}"] = nums
+    summary = _header("fig10", quick, t0, files, cases=cases)
+    _write_summary(out, "fig10", summary)
+    return summary
+
+
+def reproduce_fig12(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Fig. 12: voltage LCO amplitude and mean power per harvester against U∞ for d/b = 1 and 2, with
+    the speed of maximum power and the paper's maximum marked. Writes ``fig12_db{1,2}_{voltage,power}.png``,
+    ``fig12_db{1,2}.csv`` and ``fig12_summary.json``."""
+    from . import plotting as pl
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    study = _bifurcation_study(out, quick, executor)
+    files, cases = [], {}
+    for d, recs in study.items():
+        nums = _bifurcation_numbers(recs, d)
+        hopf = nums["hopf_speed"]
+        mp = (nums["max_power_speed"], nums["max_power_mW"]) if "max_power_speed" in nums else None
+        fig = _diagram(recs, d, quick, "voltage_amplitude_V", 1.0, "voltage LCO amplitude (V)",
+                       "Fig. 12(a): voltage LCO amplitude", paper={"hopf": PAPER["flutter_speed"][d]}, hopf=hopf,
+                       max_power=None if mp is None else mp[0])
+        files.append(pl.save(fig, out / f"fig12_db{d}_voltage.png"))
+        pu, pp = PAPER["max_power"][d]
+        fig = _diagram(recs, d, quick, "mean_power_W", 1e3, "mean power per harvester (mW)",
+                       "Fig. 12(b): mean harvested power", paper={"hopf": PAPER["flutter_speed"][d], "max": (pu, 1e3 * pp)},
+                       hopf=hopf, max_power=mp)
+        files.append(pl.save(fig, out / f"fig12_db{d}_power.png"))
+        files.append(_write_csv(out / f"fig12_db{d}.csv", _records_rows(recs)))
+        cases[f"d/b={d}"] = nums
+    summary = _header("fig12", quick, t0, files, cases=cases)
+    _write_summary(out, "fig12", summary)
+    return summary
+
+
+# --------------------------------------------------------------------------------------------------
+# Figs 11 and 13: d/b = 1, 9.4 m/s, the paper's Fig. 13 start
+
+
+def _fig13_spec(quick: bool) -> RunSpec:
+    panels, steps = _settings(quick)
+    snaps = PAPER["fig13_steps"]
+    if quick:  # the same fractions of the run
+        snaps = tuple(max(1, round(s * steps / FULL_STEPS)) for s in snaps)
+    return RunSpec("fig13", 2, 1.0, 9.4, steps, panels, 1.0, FIG13_Q0, tuple(snaps))
+
+
+def _load(rec: dict[str, Any]):
+    from .results import Result
+
+    return Result.load(rec["path"]).ds
+
+
+def _fig11_figure(ds, window, detected, quick):
+    """(a) transient, (b) steady, (c) FFT, (d) phase portrait, (e) fitted ellipse — pitch, harvester 0."""
+    n = an._completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    th = np.degrees(np.asarray(ds["theta"].values[:n, 0], dtype=float))
+    thd = np.degrees(np.asarray(ds["thetadot"].values[:n, 0], dtype=float))
+    m = an._window_mask(t, window)
+    tr = t < window[0]
+    fig = _new_figure(figsize=(15.0, 8.5), layout="constrained")
+    axs = fig.subplots(2, 3)
+    what = "steady window" if detected else "last quarter (NOT steady)"
+    axs[0, 0].plot(t[tr], th[tr], lw=0.6, color="tab:blue")
+    axs[0, 0].set_title("(a) transient", fontsize="medium")
+    axs[0, 1].plot(t[m], th[m], lw=0.6, color="k")
+    axs[0, 1].set_title(f"(b) {what}, {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
+    for ax in axs[0, :2]:
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel("pitch θ (deg)")
+        ax.grid(True, lw=0.3)
+    s = an.spectrum(th, t, window)
+    ax = axs[0, 2]
+    ax.plot(s.frequency, s.amplitude, lw=0.9, color="k")
+    pk = s.peaks(0.03)
+    f0 = pk[0].frequency if pk else float("nan")
+    if pk:
+        ax.plot([f0], [pk[0].amplitude], "o", color="tab:red")
+        ax.annotate(f"f₀ = {f0:.3f} Hz", (f0, pk[0].amplitude), xytext=(6, 0), textcoords="offset points",
+                    fontsize="small")
+        for r, _, p in s.sidebands(0.03):
+            ax.plot([p.frequency], [p.amplitude], "s", color="tab:blue", ms=4)
+            ax.annotate(f"{r:.3g} f₀", (p.frequency, p.amplitude), xytext=(4, 3), textcoords="offset points",
+                        fontsize="small")
+        for r in PAPER["sideband_ratios"]:
+            ax.axvline(r * f0, ls=":", color="tab:red", lw=0.9)
+        ax.plot([], [], ls=":", color="tab:red", label="paper's sidebands: 3/2 f₀ and 2 f₀")
+        ax.legend(fontsize="x-small")
+        ax.set_xlim(0.0, 4.0 * f0)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("amplitude of θ (deg)")
+    ax.set_title("(c) FFT of pitch (Hann window) over (b)", fontsize="medium")
+    ax.grid(True, lw=0.3)
+    ax = axs[1, 0]
+    ax.plot(th[tr], thd[tr], lw=0.4, color="tab:blue", label="transient")
+    ax.plot(th[m], thd[m], lw=0.6, color="k", label=what)
+    ax.set_title("(d) phase portrait", fontsize="medium")
+    ax = axs[1, 1]
+    ax.plot(th[m], thd[m], lw=0.6, color="k", label=what)
+    e = an.fit_ellipse(th[m], thd[m])
+    p = e.points()
+    ax.plot(p[:, 0], p[:, 1], "--", color="tab:red", lw=1.4,
+            label=f"fitted ellipse: amplitude {e.half_width:.3g} deg")
+    ax.set_title("(e) fitted ellipse (direct least squares)", fontsize="medium")
+    for ax in axs[1, :2]:
+        ax.set_xlabel("pitch θ (deg)")
+        ax.set_ylabel("pitch rate θ̇ (deg/s)")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize="x-small", loc="upper right")
+    axs[1, 2].set_visible(False)
+    from . import plotting as pl
+
+    fig.suptitle(f"Fig. 11: pitch of harvester 0 (paper's 1) — {pl.case_title(ds)}, start q1 = 0, "
+                 f"q2 = (−1 mm, 0, 0)" + (" [QUICK placeholder]" if quick else ""))
+    return fig, s, e
+
+
+def reproduce_fig11(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Fig. 11: pitch time series, FFT with sidebands, phase portrait and fitted ellipse at 9.4 m/s,
+    d/b = 1. The ±20 mm anti-phase start collides at this speed (MODEL.md), so this uses the paper's
+    Fig. 13 start (q1 = 0, q2 = (−1 mm, 0, 0)) and shares its run."""
+    from . import plotting as pl
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (rec,) = _run_specs([_fig13_spec(quick)], out, executor)
+    ds = _load(rec)
+    n = an._completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    window, detected = an.steady_window(ds, "theta")
+    fig, s, e = _fig11_figure(ds, window, detected, quick)
+    files = [pl.save(fig, out / "fig11.png")]
+    th = np.asarray(ds["theta"].values[:n], dtype=float)
+    files.append(_write_csv(out / "fig11_pitch.csv", [{"t_s": ti, "theta_deg": np.degrees(r).tolist()}
+                                                       for ti, r in zip(t, th)]))
+    files.append(_write_csv(out / "fig11_spectrum.csv", [{"frequency_Hz": f, "amplitude_deg": a}
+                                                          for f, a in zip(s.frequency, s.amplitude)]))
+    pk = s.peaks(0.03)
+    f0 = pk[0].frequency if pk else float("nan")
+    sb = s.sidebands(0.03)
+    found = {str(r): any(abs(q / r - 1.0) < 0.03 for q, _, _ in sb) for r in PAPER["sideband_ratios"]}
+    summary = _header(
+        "fig11", quick, t0, files,
+        case=_case_text(1.0, quick, "paper's Fig. 13 start q1 = 0, q2 = (−1 mm, 0, 0)") + ", U∞ = 9.4 m/s",
+        run=_small(rec),
+        window=list(window), steady=bool(detected),
+        fundamental_Hz=f0,
+        sidebands=[{"ratio": q, "relative_amplitude": a, "frequency_Hz": p.frequency} for q, a, p in sb],
+        paper_sideband_ratios=list(PAPER["sideband_ratios"]),
+        paper_sidebands_found=found,
+        pitch_amplitude_deg=e.half_width,
+        ellipse_rms_residual=e.rms_residual,
+        note_start="the ±20 mm anti-phase start collides at 9.4 m/s (MODEL.md); the Fig. 13 start is used",
+    )
+    _write_summary(out, "fig11", summary)
+    return summary
+
+
+def _small(rec: dict[str, Any]) -> dict[str, Any]:
+    keys = ("name", "status", "message", "classification", "steps_completed", "time_s", "wall_s", "cached", "steady",
+            "window", "pitch_amplitude_deg", "voltage_amplitude_V", "frequency_Hz", "mean_power_W", "max_abs_pitch_deg")
+    return {k: rec.get(k) for k in keys}
+
+
+def _trend_numbers(tm: np.ndarray, defect: np.ndarray) -> dict[str, Any]:
+    ok = np.isfinite(defect)
+    d = defect[ok]
+    rho = float(scipy.stats.spearmanr(tm[ok], d).statistic) if d.size >= 3 and np.ptp(d) > 0 else float("nan")
+    return {"first": float(d[0]) if d.size else None, "last": float(d[-1]) if d.size else None,
+            "spearman_rho": rho,
+            "tends_to_symmetry": bool(d.size >= 3 and d[-1] < 0.5 * d[0] and rho < 0)}
+
+
+def reproduce_fig13(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Fig. 13: wake snapshots of d/b = 1 at 9.4 m/s from q1 = 0, q2 = (−1 mm, 0, 0) at the paper's steps,
+    coloured by the sign of Γ, and the trend of the mirror-symmetry defect of the motion and the wake.
+    Writes ``fig13_wake.png``, ``fig13_symmetry.png/.csv``, ``fig13_wake_symmetry.csv`` and the summary."""
+    from . import plotting as pl
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = _fig13_spec(quick)
+    (rec,) = _run_specs([spec], out, executor)
+    ds = _load(rec)
+    files = []
+    ns = ds.sizes.get("snapshot", 0)
+    wake_rows = []
+    if ns:
+        fig = _new_figure(figsize=(11.0, 2.9 * ns), layout="constrained")
+        axs = fig.subplots(ns, 1, squeeze=False)[:, 0]
+        for i, ax in enumerate(axs):
+            pl.wake_snapshot(ds, i, ax=ax, size=3.0)
+            ax.set_title(f"({'abcdefg'[i] if i < 7 else i}) step {int(ds['snapshot_step'].values[i])}, "
+                         f"t = {float(ds['snapshot_time'].values[i]):.3f} s", fontsize="medium")
+            ws = an.wake_symmetry(ds, i, extent=20 * 0.25)
+            wake_rows.append({"step": int(ds["snapshot_step"].values[i]), "t_s": float(ds["snapshot_time"].values[i]),
+                              "distance_chords": ws[(0, 1)]["distance"], "circulation_defect": ws[(0, 1)]["circulation"]})
+        fig.suptitle(f"Fig. 13: wake evolution, {pl.case_title(ds)}, start q1 = 0, q2 = (−1 mm, 0, 0); red Γ > 0 "
+                     "(clockwise), blue Γ < 0" + (" [QUICK placeholder]" if quick else ""))
+        files.append(pl.save(fig, out / "fig13_wake.png", dpi=110))
+        files.append(_write_csv(out / "fig13_wake_symmetry.csv", wake_rows))
+    windows = 5 if quick else 13
+    trends, rows = {}, None
+    fig = _new_figure(figsize=(8.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    for var, lab in (("h", "plunge"), ("theta", "pitch"), ("V", "voltage")):
+        tm, dd = an.symmetry_trend(ds, var, windows)
+        defect = dd[(0, 1)]
+        trends[var] = _trend_numbers(tm, defect)
+        ax.semilogy(tm, np.maximum(defect, 1e-16), "o-", ms=4, label=f"{lab} {var}")
+        if rows is None:
+            rows = [{"t_mid_s": x} for x in tm]
+        for r, v in zip(rows, defect):
+            r[f"defect_{var}"] = v
+    ax.set_xlabel("time t (s), window centre")
+    ax.set_ylabel("mirror-symmetry defect rms(x₀+x₁)/(rms x₀+rms x₁) (–)")
+    ax.set_title(f"Fig. 13 check: symmetry of the motion (0 = mirror image)\n{pl.case_title(ds)}"
+                 + (" [QUICK]" if quick else ""), fontsize="medium")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(fontsize="small")
+    files.append(pl.save(fig, out / "fig13_symmetry.png"))
+    files.append(_write_csv(out / "fig13_symmetry.csv", rows or []))
+    summary = _header("fig13", quick, t0, files, run=_small(rec), snapshot_steps=list(spec.snapshots),
+                      paper_snapshot_steps=list(PAPER["fig13_steps"]), motion_symmetry=trends,
+                      wake_symmetry=wake_rows, paper="the flow is symmetrised as time increases",
+                      tends_to_symmetry=bool(trends["h"]["tends_to_symmetry"] and trends["theta"]["tends_to_symmetry"]))
+    _write_summary(out, "fig13", summary)
+    return summary
+
+
+# --------------------------------------------------------------------------------------------------
+# Fig. 14: three harvesters, the middle one at rest
+
+
+def _fig14_spec(quick: bool) -> RunSpec:
+    panels, steps = _settings(quick)
+    snaps = tuple(sorted({max(1, steps // 4), steps // 2, steps}))
+    q0 = ((0.0, FIG14_THETA0, 0.0), (0.0, 0.0, 0.0), (0.0, -FIG14_THETA0, 0.0))
+    return RunSpec("fig14", 3, 1.0, 9.4, steps, panels, 1.0, q0, snaps)
+
+
+#: thresholds (absolute, SI) at which the middle plate counts as having left rest
+H_THRESHOLDS = (1e-9, 1e-6, 1e-3)  # m
+THETA_THRESHOLDS = (1e-9, 1e-6, math.radians(0.1))  # rad
+
+
+def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Fig. 14: three vertical harvesters (d/b = 1, 9.4 m/s) from q1 = (0, θ0, 0), q2 = 0,
+    q3 = (0, −θ0, 0) with θ0 = 2° (our choice; the paper gives none): does the middle plate stay at
+    rest, and for how long (first time |h| or |θ| exceeds each threshold)?"""
+    from . import plotting as pl
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (rec,) = _run_specs([_fig14_spec(quick)], out, executor)
+    ds = _load(rec)
+    n = an._completed(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    h1 = np.asarray(ds["h"].values[:n, 1], dtype=float)
+    th1 = np.asarray(ds["theta"].values[:n, 1], dtype=float)
+    dep_h = {f"{x:g} m": an.departure_time(h1, t, x) for x in H_THRESHOLDS}
+    dep_t = {f"{x:g} rad": an.departure_time(th1, t, x) for x in THETA_THRESHOLDS}
+    defect = an.symmetry_defect(ds, "theta")
+    rest = all(v is None for v in list(dep_h.values())[-1:] + list(dep_t.values())[-1:])
+    files = [pl.save(pl.time_histories(ds, ("h", "theta", "V")), out / "fig14_histories.png")]
+    fig = _new_figure(figsize=(8.0, 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    ax.semilogy(t, np.maximum(np.abs(np.degrees(th1)), 1e-20), lw=0.8, label="|θ₁| middle plate (deg)")
+    ax.semilogy(t, np.maximum(np.abs(1e3 * h1), 1e-20), lw=0.8, label="|h₁| middle plate (mm)")
+    ax.semilogy(t, np.abs(np.degrees(np.asarray(ds["theta"].values[:n, 0]))), lw=0.5, color="0.6",
+                label="|θ₀| outer plate (deg)")
+    ax.axhline(0.1, ls=":", color="tab:red", lw=0.8, label="0.1° threshold")
+    ax.set_ylim(1e-16, None)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("|θ| (deg), |h| (mm)")
+    ax.set_title(f"Fig. 14: does the middle plate stay at rest? θ0 = {math.degrees(FIG14_THETA0):g}°\n"
+                 f"{pl.case_title(ds)}" + (" [QUICK]" if quick else ""), fontsize="medium")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(fontsize="x-small")
+    files.append(pl.save(fig, out / "fig14_middle.png"))
+    if ds.sizes.get("snapshot", 0):
+        files.append(pl.save(pl.wake_snapshot(ds, -1), out / "fig14_wake.png"))
+    files.append(_write_csv(out / "fig14_middle.csv", [{"t_s": a, "h1_m": b, "theta1_rad": c}
+                                                       for a, b, c in zip(t, h1, th1)]))
+    summary = _header(
+        "fig14", quick, t0, files, run=_small(rec), theta0_deg=math.degrees(FIG14_THETA0),
+        departure_time_h_s=dep_h, departure_time_theta_s=dep_t,
+        middle_max_abs_h_m=float(np.max(np.abs(h1))), middle_max_abs_theta_deg=float(np.degrees(np.max(np.abs(th1)))),
+        symmetry_defect_theta={f"{i},{j}": v for (i, j), v in defect.items()},
+        middle_at_rest_whole_run=bool(rest),
+        paper="an unstable solution where the middle harvester does not move; round-off will break it",
+    )
+    _write_summary(out, "fig14", summary)
+    return summary
+
+
+# --------------------------------------------------------------------------------------------------
+# sensitivity to δ and N
+
+
+def choose_delta(rows: Sequence[dict[str, Any]], tol: float = 0.02) -> dict[str, Any]:
+    """The default Krasny δ/Δx from a δ study: rows with ``delta_over_dx``, ``mean_power_W`` and
+    ``pitch_amplitude_deg`` (per-harvester lists or scalars) and ``classification``.
+
+    Only steady LCO rows count. A δ is on a plateau when its mean power and pitch amplitude both lie
+    within ``tol`` (relative) of those of a neighbouring δ of the study. The choice is the plateau
+    member closest to δ = Δx (in log δ; the smaller on a tie); with no plateau δ = Δx is kept and
+    ``converged`` is False.
+    """
+    if not 0 < tol < 1:
+        raise ValueError(f"tol must lie in (0, 1), got {tol}")
+    ok = sorted((r for r in rows if r.get("classification") == "lco"), key=lambda r: r["delta_over_dx"])
+    d = np.array([float(r["delta_over_dx"]) for r in ok])
+    p = np.array([float(np.nanmean(r["mean_power_W"])) for r in ok])
+    a = np.array([float(np.nanmean(r["pitch_amplitude_deg"])) for r in ok])
+    plateau = []
+    for i in range(d.size):
+        for j in (i - 1, i + 1):
+            if 0 <= j < d.size and abs(p[i] / p[j] - 1) <= tol and abs(a[i] / a[j] - 1) <= tol:
+                plateau.append(float(d[i]))
+                break
+    if plateau:
+        choice = min(plateau, key=lambda x: (abs(math.log(x)), x))
+        why = (f"δ/Δx = {choice:g}: on the plateau {plateau} where mean power and pitch amplitude change by "
+               f"≤ {100 * tol:g} % between neighbouring δ; closest to one element length")
+        return {"delta_over_dx": choice, "converged": True, "plateau": plateau, "tol": tol, "reason": why}
+    why = (f"no two neighbouring steady δ values agree within {100 * tol:g} % "
+           f"({d.size} steady runs): δ = Δx kept (MODEL.md's default), results depend on δ")
+    return {"delta_over_dx": 1.0, "converged": False, "plateau": [], "tol": tol, "reason": why}
+
+
+def _sensitivity_specs(quick: bool) -> tuple[list[RunSpec], list[RunSpec]]:
+    panels, steps = _settings(quick)
+    ns = QUICK_PANELS_STUDY if quick else PANELS_STUDY
+    ds = [RunSpec("bif", 2, 1.0, SENSITIVITY_SPEED, steps, panels, float(dl)) for dl in DELTAS]
+    # equal simulated time at every N (Δt = Δx/U ∝ 1/N): steps ∝ N, as in the paper's Table 4
+    nsp = [RunSpec("bif", 2, 1.0, SENSITIVITY_SPEED, round(steps * nn / panels), nn, 1.0) for nn in ns]
+    return ds, nsp
+
+
+def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Mean power and pitch LCO amplitude at d/b = 1, 8.7 m/s against the Krasny core δ (0.5, 1, 2,
+    5 Δx at N = 30) and against N (20, 30, 40 at δ = Δx, equal simulated time), from the ±20 mm start;
+    the default δ chosen from it (:func:`choose_delta`). Writes ``sensitivity.csv``,
+    ``sensitivity_delta.png``, ``sensitivity_panels.png`` and ``sensitivity_summary.json``."""
+    from . import plotting as pl
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sd, sn = _sensitivity_specs(quick)
+    recs = _run_specs(sd + sn, out, executor)
+    rd, rn = recs[: len(sd)], recs[len(sd):]
+    rows = []
+    for study, rr, ss in (("delta", rd, sd), ("panels", rn, sn)):
+        for r, s in zip(rr, ss):
+            rows.append({"study": study, "delta_over_dx": s.delta_over_dx, "panels": s.panels, "steps": s.steps,
+                         "status": r["status"], "classification": r["classification"], "steady": r["steady"],
+                         "pitch_amplitude_deg": r["pitch_amplitude_deg"], "voltage_amplitude_V": r["voltage_amplitude_V"],
+                         "mean_power_mW": [1e3 * p for p in r["mean_power_W"]], "mean_power_W": r["mean_power_W"],
+                         "frequency_Hz": r["frequency_Hz"], "window": r["window"] or [np.nan, np.nan],
+                         "wall_s": r["wall_s"], "file": Path(r["path"]).name})
+    files = [_write_csv(out / "sensitivity.csv", [{k: v for k, v in r.items() if k != "mean_power_W"} for r in rows])]
+    q = " [QUICK placeholder]" if quick else ""
+    p0 = 1e3 * PAPER["max_power"][1][1]
+    for study, key, xlabel, logx in (("delta", "delta_over_dx", "Krasny core δ / Δx (–)", True),
+                                     ("panels", "panels", "elements per plate N (–)", False)):
+        sel = [r for r in rows if r["study"] == study]
+        x = np.array([r[key] for r in sel], dtype=float)
+        steady = np.array([r["classification"] == "lco" for r in sel])
+        fig = _new_figure(figsize=(11.0, 4.2), layout="constrained")
+        ax1, ax2 = fig.subplots(1, 2)
+        for ax, col, ylabel in ((ax1, "mean_power_mW", "mean power per harvester (mW)"),
+                                (ax2, "pitch_amplitude_deg", "pitch LCO amplitude (deg)")):
+            y = np.array([np.nanmean(r[col]) for r in sel], dtype=float)
+            ax.plot(x, y, "-", color="k", lw=0.8)
+            ax.plot(x[steady], y[steady], "o", color="k", label="steady LCO")
+            ax.plot(x[~steady], y[~steady], "o", mfc="none", color="0.4", label="not steady / stopped")
+            if col == "mean_power_mW":
+                ax.axhline(p0, ls="--", color="tab:red", lw=0.9, label=f"paper, {p0:.5g} mW")
+            else:
+                ax.axhline(PAPER["model_md_8p7"]["pitch_amplitude_deg"], ls="--", color="tab:green", lw=0.9,
+                           label="MODEL.md reference, 17°")
+            if logx:
+                ax.set_xscale("log")
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.grid(True, which="both", lw=0.3)
+            ax.legend(fontsize="x-small")
+        fixed = f"N = {sd[0].panels}" if study == "delta" else "δ = Δx"
+        fig.suptitle(f"Sensitivity to {'δ' if study == 'delta' else 'N'}: 2 vertical harvesters, d/b = 1, "
+                     f"U∞ = {SENSITIVITY_SPEED} m/s, {fixed}, ±20 mm start{q}")
+        files.append(pl.save(fig, out / f"sensitivity_{study}.png"))
+    choice = choose_delta([r for r in rows if r["study"] == "delta"])
+    summary = _header("sensitivity", quick, t0, files, speed=SENSITIVITY_SPEED, d_over_b=1.0,
+                      rows=[{k: v for k, v in r.items()} for r in rows], chosen_delta=choice,
+                      paper_mean_power_mW=p0, model_md_reference=PAPER["model_md_8p7"])
+    _write_summary(out, "sensitivity", summary)
+    return summary
+
+
+# --------------------------------------------------------------------------------------------------
+# everything
+
+
+def _fmt(x: Any, f: str = ".4g") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return format(x, f)
+
+
+def reproduction_table(s: dict[str, Any]) -> str:
+    """Markdown table, paper beside ours, from :func:`reproduce_all`'s summary (for REPRODUCTION.md)."""
+    lines = ["| quantity | paper | ours | note |", "|---|---|---|---|"]
+    quick = any(v.get("quick") for v in s.values() if isinstance(v, dict) and "quick" in v)
+    tag = " (QUICK placeholder)" if quick else ""
+    for fig in ("fig10", "fig12"):
+        if fig not in s:
+            continue
+        for case, c in s[fig]["cases"].items():
+            if fig == "fig10":
+                lines.append(f"| Hopf speed, {case} (m/s) | {c['paper_flutter_speed']} (linear flutter) | "
+                             f"{_fmt(c.get('hopf_speed'))} ± {_fmt(c.get('hopf_stderr'), '.2g')} "
+                             f"(Landau σ = 0: {_fmt(c.get('landau_hopf_speed'))}) | "
+                             f"rel. diff {_fmt(c.get('hopf_rel_diff'), '+.2%')}, {c['lco_runs']}/{c['runs']} steady, "
+                             f"collided at {c['collided_speeds']}{tag} |")
+            else:
+                lines.append(f"| max mean power, {case} | {c['paper_max_power_mW']:.6g} mW at "
+                             f"{c['paper_max_power_speed']} m/s | {_fmt(c.get('max_power_mW'))} mW at "
+                             f"{_fmt(c.get('max_power_speed'))} m/s | rel. diff {_fmt(c.get('max_power_rel_diff'), '+.1%')}"
+                             f"{'' if c.get('max_power_from_steady_runs', True) else ', from unsettled runs'}{tag} |")
+    if "fig11" in s:
+        f = s["fig11"]
+        sb = ", ".join(f"{d['ratio']:.3g}" for d in f["sidebands"]) or "none"
+        lines.append(f"| frequency content at 9.4 m/s, d/b = 1 | sidebands at 2 and 3/2 f₀ | f₀ = "
+                     f"{_fmt(f['fundamental_Hz'])} Hz, peaks at {sb} f₀ | steady: {f['steady']}{tag} |")
+    if "fig13" in s:
+        m = s["fig13"]["motion_symmetry"]
+        lines.append(f"| symmetry, d/b = 1, 9.4 m/s, Fig. 13 start | symmetrises | defect θ "
+                     f"{_fmt(m['theta']['first'], '.2g')} → {_fmt(m['theta']['last'], '.2g')}, h "
+                     f"{_fmt(m['h']['first'], '.2g')} → {_fmt(m['h']['last'], '.2g')} | tends to symmetry: "
+                     f"{s['fig13']['tends_to_symmetry']}{tag} |")
+    if "fig14" in s:
+        f = s["fig14"]
+        lines.append(f"| middle plate of 3, θ0 = {f['theta0_deg']:g}° | stays at rest (unstable) | leaves |θ| > "
+                     f"1e-6 rad at {_fmt(f['departure_time_theta_s'].get('1e-06 rad'))} s, > 0.1° at "
+                     f"{_fmt(f['departure_time_theta_s'].get(f'{math.radians(0.1):g} rad'))} s of "
+                     f"{_fmt(f['run']['time_s'])} s | {tag} |")
+    if "sensitivity" in s:
+        c = s["sensitivity"]["chosen_delta"]
+        lines.append(f"| default δ | — | {c['delta_over_dx']:g} Δx | {c['reason']}{tag} |")
+    return "\n".join(lines) + "\n"
+
+
+def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Every figure and the sensitivity study; writes ``summary.json`` (all numbers, run times and
+    the total) and ``reproduction_table.md`` into ``out``."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    s: dict[str, Any] = {}
+    for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
+                    ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):
+        s[name] = f(out, quick=quick, executor=executor)
+    s["total_wall_s"] = time.perf_counter() - t0
+    s["command"] = "aeroharvest reproduce all" + (" --quick" if quick else "")
+    (out / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
+    (out / "reproduction_table.md").write_text(reproduction_table(s))
+    return s
