@@ -498,7 +498,7 @@ def _bifurcation_study(out: Path, quick: bool, executor: Executor | None) -> dic
 def _case_text(d_over_b: float, quick: bool, start: str = "h = ±20 mm anti-phase start") -> str:
     panels, steps = _settings(quick)
     q = " [QUICK placeholder]" if quick else ""
-    return f"2 vertical harvesters, d/b = {d_over_b:g}, N = {panels}, δ = Δx, {steps} steps, {start}{q}"
+    return f"2 vertical harvesters, d/b = {d_over_b:g}, N = {panels}, δ = Δx, {steps} steps,\n{start}{q}"
 
 
 def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_power=None, hopf=None):
@@ -636,7 +636,7 @@ def _fig11_figure(ds, window, detected, quick):
     tr = t < window[0]
     fig = _new_figure(figsize=(15.0, 8.5), layout="constrained")
     axs = fig.subplots(2, 3)
-    what = "steady window" if detected else "last quarter (NOT steady)"
+    what = "steady window" if detected else "last half (NOT steady)"
     axs[0, 0].plot(t[tr], th[tr], lw=0.6, color="tab:blue")
     axs[0, 0].set_title("(a) transient", fontsize="medium")
     axs[0, 1].plot(t[m], th[m], lw=0.6, color="k")
@@ -663,6 +663,8 @@ def _fig11_figure(ds, window, detected, quick):
         ax.plot([], [], ls=":", color="tab:red", label="paper's sidebands: 3/2 f₀ and 2 f₀")
         ax.legend(fontsize="x-small")
         ax.set_xlim(0.0, 4.0 * f0)
+    else:
+        ax.set_xlim(0.0, 25.0)
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("amplitude of θ (deg)")
     ax.set_title("(c) FFT of pitch (Hann window) over (b)", fontsize="medium")
@@ -686,7 +688,7 @@ def _fig11_figure(ds, window, detected, quick):
     axs[1, 2].set_visible(False)
     from . import plotting as pl
 
-    fig.suptitle(f"Fig. 11: pitch of harvester 0 (paper's 1) — {pl.case_title(ds)}, start q1 = 0, "
+    fig.suptitle(f"Fig. 11: pitch of harvester 0 (paper's 1) — {pl.case_title(ds)},\nstart q1 = 0, "
                  f"q2 = (−1 mm, 0, 0)" + (" [QUICK placeholder]" if quick else ""))
     return fig, s, e
 
@@ -704,7 +706,8 @@ def reproduce_fig11(out: str | os.PathLike, quick: bool = False, executor: Execu
     ds = _load(rec)
     n = an._completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
-    window, detected = an.steady_window(ds, "theta")
+    # not steady: analyse the last half (more cycles for the FFT than the default last quarter)
+    window, detected = an.steady_window(ds, "theta", fraction=0.5)
     fig, s, e = _fig11_figure(ds, window, detected, quick)
     files = [pl.save(fig, out / "fig11.png")]
     th = np.asarray(ds["theta"].values[:n], dtype=float)
@@ -718,7 +721,7 @@ def reproduce_fig11(out: str | os.PathLike, quick: bool = False, executor: Execu
     found = {str(r): any(abs(q / r - 1.0) < 0.03 for q, _, _ in sb) for r in PAPER["sideband_ratios"]}
     summary = _header(
         "fig11", quick, t0, files,
-        case=_case_text(1.0, quick, "paper's Fig. 13 start q1 = 0, q2 = (−1 mm, 0, 0)") + ", U∞ = 9.4 m/s",
+        case=_case_text(1.0, quick, "paper's Fig. 13 start q1 = 0, q2 = (−1 mm, 0, 0)").replace("\n", " ") + ", U∞ = 9.4 m/s",
         run=_small(rec),
         window=list(window), steady=bool(detected),
         fundamental_Hz=f0,
@@ -764,16 +767,16 @@ def reproduce_fig13(out: str | os.PathLike, quick: bool = False, executor: Execu
     ns = ds.sizes.get("snapshot", 0)
     wake_rows = []
     if ns:
-        fig = _new_figure(figsize=(11.0, 2.9 * ns), layout="constrained")
+        fig = _new_figure(figsize=(11.0, 1.9 * ns + 0.8), layout="constrained")
         axs = fig.subplots(ns, 1, squeeze=False)[:, 0]
         for i, ax in enumerate(axs):
-            pl.wake_snapshot(ds, i, ax=ax, size=3.0)
+            pl.wake_snapshot(ds, i, ax=ax, size=3.0, extent_chords=8.0)
             ax.set_title(f"({'abcdefg'[i] if i < 7 else i}) step {int(ds['snapshot_step'].values[i])}, "
                          f"t = {float(ds['snapshot_time'].values[i]):.3f} s", fontsize="medium")
             ws = an.wake_symmetry(ds, i, extent=20 * 0.25)
             wake_rows.append({"step": int(ds["snapshot_step"].values[i]), "t_s": float(ds["snapshot_time"].values[i]),
                               "distance_chords": ws[(0, 1)]["distance"], "circulation_defect": ws[(0, 1)]["circulation"]})
-        fig.suptitle(f"Fig. 13: wake evolution, {pl.case_title(ds)}, start q1 = 0, q2 = (−1 mm, 0, 0); red Γ > 0 "
+        fig.suptitle(f"Fig. 13: wake evolution, {pl.case_title(ds)},\nstart q1 = 0, q2 = (−1 mm, 0, 0); red Γ > 0 "
                      "(clockwise), blue Γ < 0" + (" [QUICK placeholder]" if quick else ""))
         files.append(pl.save(fig, out / "fig13_wake.png", dpi=110))
         files.append(_write_csv(out / "fig13_wake_symmetry.csv", wake_rows))
@@ -849,7 +852,7 @@ def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Execu
     ax.semilogy(t, np.abs(np.degrees(np.asarray(ds["theta"].values[:n, 0]))), lw=0.5, color="0.6",
                 label="|θ₀| outer plate (deg)")
     ax.axhline(0.1, ls=":", color="tab:red", lw=0.8, label="0.1° threshold")
-    ax.set_ylim(1e-16, None)
+    ax.set_ylim(1e-20, None)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("|θ| (deg), |h| (mm)")
     ax.set_title(f"Fig. 14: does the middle plate stay at rest? θ0 = {math.degrees(FIG14_THETA0):g}°\n"

@@ -1,0 +1,225 @@
+"""Tests of aeroharvest.postflutter: the pool runner, the Stuart–Landau fit, the δ choice, and every
+reproduction end to end in its quick form (N = 10, 600 steps), with the physics checks a quick run
+can make (a collision recorded, the middle plate of a mirror-symmetric three-plate start at rest,
+the two-plate flow tending to mirror symmetry)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aeroharvest import postflutter as pf
+
+TWO_PI = 2.0 * np.pi
+
+
+# --------------------------------------------------------------------------------------------------
+# run_many
+
+
+def _square(x):
+    return x * x
+
+
+def test_run_many_spawn_workers_use_one_rayon_thread():
+    info = pf.run_many(pf.worker_info, range(4))
+    assert len(info) == 4
+    assert {i["RAYON_NUM_THREADS"] for i in info} == {"1"}
+    assert {i["threads"] for i in info} == {1}
+    assert 1 <= len({i["pid"] for i in info}) <= 2  # at most 2 worker processes
+
+
+def test_run_many_keeps_order_and_uses_a_given_executor():
+    pts = list(range(20))[::-1]
+    with ThreadPoolExecutor(3) as ex:
+        assert pf.run_many(_square, pts, executor=ex) == [p * p for p in pts]
+    assert pf.run_many(_square, []) == []
+    with pytest.raises(ValueError, match="workers"):
+        pf.run_many(_square, [1], workers=0)
+
+
+# --------------------------------------------------------------------------------------------------
+# Stuart–Landau fit on the exact solution of dA/dt = σA − βA³
+
+
+def landau_signal(sigma, a_inf, a0, f=5.0, duration=20.0, dt=1e-3, offset=0.0):
+    t = np.arange(0.0, duration, dt)
+    a = a_inf / np.sqrt(1.0 + (a_inf**2 / a0**2 - 1.0) * np.exp(-2.0 * sigma * t))
+    return t, offset + a * np.sin(TWO_PI * f * t)
+
+
+@settings(max_examples=15, deadline=None)
+@given(sigma=st.floats(0.2, 1.5), a_inf=st.floats(0.05, 0.5), ratio=st.floats(0.02, 0.3))
+def test_landau_fit_recovers_growth_rate_and_lco_amplitude(sigma, a_inf, ratio):
+    t, x = landau_signal(sigma, a_inf, ratio * a_inf)
+    fit = pf.landau_fit(x, t)
+    assert fit.sigma == pytest.approx(sigma, rel=0.03)
+    assert fit.beta == pytest.approx(sigma / a_inf**2, rel=0.05)
+    assert fit.amplitude == pytest.approx(a_inf, rel=0.02)
+
+
+def test_landau_fit_decay_from_above_and_offset():
+    # approach to the LCO from above (the ±20 mm start near onset), with a static offset
+    t, x = landau_signal(0.8, 0.1, 0.3, offset=0.05)
+    fit = pf.landau_fit(x, t)
+    assert fit.amplitude == pytest.approx(0.1, rel=0.02)
+    assert fit.sigma == pytest.approx(0.8, rel=0.05)
+
+
+def test_landau_fit_below_onset_gives_zero_amplitude():
+    t = np.arange(0.0, 10.0, 1e-3)
+    x = 0.1 * np.exp(-0.4 * t) * np.sin(TWO_PI * 5.0 * t)  # linear decay: σ = −0.4, β = 0
+    fit = pf.landau_fit(x, t)
+    assert fit.sigma == pytest.approx(-0.4, rel=0.02)
+    assert fit.amplitude == 0.0
+
+
+def test_landau_fit_rejects_steady_and_short_signals():
+    t = np.arange(0.0, 5.0, 1e-3)
+    with pytest.raises(ValueError, match="does not change"):
+        pf.landau_fit(np.sin(TWO_PI * 5.0 * t), t)
+    with pytest.raises(ValueError, match="at least 7"):
+        pf.landau_fit(np.sin(TWO_PI * 5.0 * t[:500]), t[:500])
+
+
+# --------------------------------------------------------------------------------------------------
+# the choice of δ
+
+
+def _row(d, p, a, cls="lco"):
+    return {"delta_over_dx": d, "mean_power_W": [p, p], "pitch_amplitude_deg": [a, a], "classification": cls}
+
+
+def test_choose_delta_picks_the_plateau_member_nearest_one_element():
+    rows = [_row(0.5, 0.0630, 17.0), _row(1.0, 0.0632, 17.1), _row(2.0, 0.0700, 18.5), _row(5.0, 0.09, 21.0)]
+    c = pf.choose_delta(rows)
+    assert c["converged"] and c["delta_over_dx"] == 1.0 and c["plateau"] == [0.5, 1.0]
+
+
+def test_choose_delta_moves_off_one_element_when_it_is_not_on_the_plateau():
+    rows = [_row(0.5, 0.050, 15.0), _row(1.0, 0.058, 16.0), _row(2.0, 0.0630, 17.0), _row(5.0, 0.0635, 17.1)]
+    c = pf.choose_delta(rows)
+    assert c["converged"] and c["delta_over_dx"] == 2.0
+
+
+def test_choose_delta_ignores_unsettled_runs_and_reports_no_plateau():
+    rows = [_row(0.5, 0.05, 15.0), _row(1.0, 0.0501, 15.0, "collided"), _row(2.0, 0.07, 18.0), _row(5.0, 0.09, 21.0)]
+    c = pf.choose_delta(rows)
+    assert not c["converged"] and c["delta_over_dx"] == 1.0 and "no two" in c["reason"]
+    with pytest.raises(ValueError, match="tol"):
+        pf.choose_delta(rows, tol=0.0)
+
+
+def test_run_spec_name_is_a_stable_function_of_every_input():
+    a = pf.RunSpec("bif", 2, 1.0, 8.7, 100, 10)
+    assert a.name == pf.RunSpec("bif", 2, 1.0, 8.7, 100, 10).name
+    assert a.name != pf.RunSpec("bif", 2, 1.0, 8.7, 100, 10, delta_over_dx=2.0).name
+    assert a.name != pf.RunSpec("bif", 2, 1.0, 8.7, 100, 10, q0=pf.FIG13_Q0).name
+
+
+# --------------------------------------------------------------------------------------------------
+# every reproduction, quick, end to end
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    return out, pf.reproduce_all(out, quick=True)
+
+
+def _csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_quick_all_writes_every_file_and_a_machine_readable_summary(quick):
+    out, s = quick
+    for name in ("fig10", "fig11", "fig12", "fig13", "fig14", "sensitivity"):
+        summ = json.loads((out / f"{name}_summary.json").read_text())
+        assert summ["quick"] is True and summ["placeholder"] is True
+        assert summ["command"].startswith("aeroharvest reproduce")
+        assert summ["wall_s"] > 0
+        for f in summ["files"]:
+            assert (out / f).stat().st_size > 0
+        assert any(f.endswith(".png") for f in summ["files"]) and any(f.endswith(".csv") for f in summ["files"])
+    total = json.loads((out / "summary.json").read_text())
+    assert total["total_wall_s"] > 0
+    table = (out / "reproduction_table.md").read_text()
+    assert "63.049 mW at 8.7 m/s" in table and "320.277 mW" in table and "QUICK" in table
+
+
+def test_quick_bifurcation_records_the_collision_at_9p4(quick):
+    out, s = quick
+    c1 = s["fig10"]["cases"]["d/b=1"]
+    # MODEL.md: from ±20 mm at 9.4 m/s, d/b = 1, the plates touch (the model has no contact)
+    assert c1["classification"]["9.4"] == "collided" and 9.4 in c1["collided_speeds"]
+    rows = {float(r["speed"]): r for r in _csv(out / "fig10_db1.csv")}
+    assert set(rows) == set(pf.QUICK_SPEEDS[1])  # no run dropped
+    assert rows[9.4]["status"] == "collided" and "touch" in rows[9.4]["message"]
+    assert c1["paper_flutter_speed"] == 7.78 and s["fig12"]["cases"]["d/b=2"]["paper_max_power_mW"] == 320.277
+    # the completed runs harvest: positive mean power, equal for mirror-image plates
+    for r in rows.values():
+        if r["status"] == "completed":
+            p0, p1 = float(r["mean_power_mW_0"]), float(r["mean_power_mW_1"])
+            assert p0 > 0 and p1 == pytest.approx(p0, rel=1e-6)
+
+
+def test_quick_fig12_and_fig10_share_runs(quick):
+    out, s = quick
+    assert s["fig10"]["cases"]["d/b=1"]["max_power_mW"] == s["fig12"]["cases"]["d/b=1"]["max_power_mW"]
+    n_runs = len(list((out / "runs").glob("*.nc")))
+    # 5 bifurcation + 1 Fig. 11/13 + 1 Fig. 14 + 7 sensitivity, of which δ = Δx, N = 10 is a bifurcation run
+    assert n_runs == 5 + 1 + 1 + 6
+    assert not list((out / "runs").glob("*checkpoint*"))
+
+
+def test_quick_fig14_middle_plate_stays_at_rest_by_mirror_symmetry(quick):
+    _, s = quick
+    f = s["fig14"]
+    outer = f["run"]["max_abs_pitch_deg"][0]
+    assert outer == pytest.approx(math.degrees(pf.FIG14_THETA0), rel=0.5)
+    assert f["run"]["max_abs_pitch_deg"][2] == pytest.approx(outer, rel=1e-9)
+    assert f["middle_max_abs_theta_deg"] < 1e-9 * outer
+    assert f["symmetry_defect_theta"]["0,2"] < 1e-9
+    assert f["middle_at_rest_whole_run"] is True
+
+
+def test_quick_fig13_snapshots_and_symmetrisation(quick):
+    out, s = quick
+    f = s["fig13"]
+    want = [max(1, round(x * pf.QUICK_STEPS / pf.FULL_STEPS)) for x in pf.PAPER["fig13_steps"]]
+    assert f["snapshot_steps"] == want
+    assert [r["step"] for r in f["wake_symmetry"]] == want
+    # the paper: from q2 = −1 mm the flow symmetrises; the motion's mirror defect falls
+    th = f["motion_symmetry"]["theta"]
+    assert th["last"] < th["first"]
+    assert len(_csv(out / "fig13_symmetry.csv")) == 5
+
+
+def test_quick_fig11_spectrum_and_ellipse(quick):
+    out, s = quick
+    f = s["fig11"]
+    assert f["pitch_amplitude_deg"] > 0
+    spec = _csv(out / "fig11_spectrum.csv")
+    fr = np.array([float(r["frequency_Hz"]) for r in spec])
+    amp = np.array([float(r["amplitude_deg"]) for r in spec])
+    # the pitch oscillates near the coupled flutter frequency (~5 Hz), not at a spurious one
+    assert 3.5 < fr[np.argmax(amp)] < 6.5
+
+
+def test_quick_sensitivity_rows_and_choice(quick):
+    _, s = quick
+    r = s["sensitivity"]
+    assert [x["delta_over_dx"] for x in r["rows"] if x["study"] == "delta"] == list(pf.DELTAS)
+    assert [x["panels"] for x in r["rows"] if x["study"] == "panels"] == list(pf.QUICK_PANELS_STUDY)
+    # equal simulated time at every N
+    steps = {x["panels"]: x["steps"] for x in r["rows"] if x["study"] == "panels"}
+    assert steps == {n: round(pf.QUICK_STEPS * n / pf.QUICK_PANELS) for n in pf.QUICK_PANELS_STUDY}
+    assert r["chosen_delta"]["delta_over_dx"] in pf.DELTAS and r["chosen_delta"]["reason"]
