@@ -175,8 +175,9 @@ def test_quick_fig12_and_fig10_share_runs(quick):
     out, s = quick
     assert s["fig10"]["cases"]["d/b=1"]["max_power_mW"] == s["fig12"]["cases"]["d/b=1"]["max_power_mW"]
     n_runs = len(list((out / "runs").glob("*.nc")))
-    # 5 bifurcation + 1 Fig. 11/13 + 1 Fig. 14 + 7 sensitivity, of which δ = Δx, N = 10 is a bifurcation run
-    assert n_runs == 5 + 1 + 1 + 6
+    # 5 bifurcation + 1 Fig. 11/13 + 1 Fig. 14 + 7 sensitivity runs, of which one (δ = Δx, N = 10, 8.7 m/s)
+    # is a bifurcation run and counts in both of its studies
+    assert n_runs == 5 + 1 + 1 + (4 - 1) + (3 - 1)
     assert not list((out / "runs").glob("*checkpoint*"))
 
 
@@ -223,3 +224,25 @@ def test_quick_sensitivity_rows_and_choice(quick):
     steps = {x["panels"]: x["steps"] for x in r["rows"] if x["study"] == "panels"}
     assert steps == {n: round(pf.QUICK_STEPS * n / pf.QUICK_PANELS) for n in pf.QUICK_PANELS_STUDY}
     assert r["chosen_delta"]["delta_over_dx"] in pf.DELTAS and r["chosen_delta"]["reason"]
+
+
+def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path):
+    """A study stopped mid-run resumes from the run's checkpoint, bit-identical to a fresh run."""
+    import aeroharvest as ah
+
+    spec = pf.RunSpec("ck", 2, 1.0, 8.7, 300, 10)
+    layout, h = pf._layout(spec)
+    ck = tmp_path / "runs" / f"{spec.name}.checkpoint.nc"
+    ck.parent.mkdir()
+    # leaves the checkpoint of step 200 behind, as a run killed after it would
+    ah.simulate(layout, spec.speed, spec.steps, panels=spec.panels, delta=h.chord / spec.panels,
+                q0=[list(r) for r in spec.q0], checkpoint=ck, checkpoint_every=200)
+    assert ck.is_file()
+    resumed = pf.run_point(spec, tmp_path / "runs")
+    assert not ck.is_file() and resumed["status"] == "completed" and not resumed["cached"]
+    fresh = pf.run_point(spec, tmp_path / "fresh")
+    a, b = pf._load(resumed), pf._load(fresh)
+    np.testing.assert_array_equal(a["theta"].values, b["theta"].values)
+    np.testing.assert_array_equal(a["V"].values, b["V"].values)
+    again = pf.run_point(spec, tmp_path / "runs")
+    assert again["cached"] and again["pitch_amplitude_deg"] == resumed["pitch_amplitude_deg"]

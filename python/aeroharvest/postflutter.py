@@ -335,7 +335,9 @@ def landau_fit(x: Any, t: Any, window: tuple[float, float] | None = None) -> Lan
         raise ValueError(f"landau_fit needs at least 7 cycle amplitudes (3 cycles), got {a.size}")
     la = np.log(a)
     rate = (la[4:] - la[:-4]) / (tm[4:] - tm[:-4])  # over two cycles, centred on sample i+2
-    a2 = (0.5 * (a[4:] + a[:-4])) ** 2
+    # the mean A² over the same two cycles (Simpson's rule on the 5 half-cycle samples): the rate over
+    # the interval is σ − β⟨A²⟩ exactly, which the end-point average would bias when A changes fast
+    a2 = (a[:-4] ** 2 + 4 * a[1:-3] ** 2 + 2 * a[2:-2] ** 2 + 4 * a[3:-1] ** 2 + a[4:] ** 2) / 12.0
     # a (nearly) constant amplitude leaves the slope undetermined: report a steady orbit instead
     if np.ptp(a2) <= 1e-6 * a2.mean():
         raise ValueError("the amplitude does not change within the window: no Landau fit (steady already?)")
@@ -448,7 +450,7 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[
         "d_over_b": d_over_b,
         "runs": len(recs),
         "lco_runs": len(lco),
-        "classification": {r["speed"]: r["classification"] for r in recs},
+        "classification": {f"{r['speed']:g}": r["classification"] for r in recs},
         "collided_speeds": [r["speed"] for r in recs if r["status"] == "collided"],
         "fault_speeds": [r["speed"] for r in recs if r["status"] == "fault"],
         "paper_flutter_speed": PAPER["flutter_speed"][d_over_b],
@@ -459,7 +461,7 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[
     hopf = None
     if len(lco) >= 2:
         try:
-            hopf = an.hopf_speed([r["speed"] for r in lco], [np.nanmean(r["pitch_amplitude_deg"]) for r in lco])
+            hopf = an.hopf_speed([r["speed"] for r in lco], [_nanmean(r["pitch_amplitude_deg"]) for r in lco])
         except ValueError as e:
             out["hopf_error"] = str(e)
     out["hopf_speed"] = None if hopf is None else hopf.speed
@@ -468,7 +470,18 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[
     if hopf is not None:
         out["hopf_rel_diff"] = hopf.speed / uf - 1.0
         out["hopf_within_0p5pct"] = bool(abs(hopf.speed / uf - 1.0) <= 0.005)
+    # runs that have not settled: the A² fit over the LCO amplitudes their Landau fits predict
+    la = [(r["speed"], r["landau"]["amplitude_deg"]) for r in completed
+          if r.get("landau") and r["landau"]["amplitude_deg"] is not None and r["landau"]["amplitude_deg"] > 0
+          and math.isfinite(r["landau"]["amplitude_deg"])]
+    out["landau_amplitude_hopf_speed"] = None
+    if len(la) >= 2:
+        try:
+            out["landau_amplitude_hopf_speed"] = an.hopf_speed(*zip(*la)).speed
+        except ValueError:
+            pass
     # independent estimate: where the Landau fits' linear growth rate σ(U) crosses zero
+    out["landau_hopf_speed"] = None
     lf = [(r["speed"], r["landau"]["sigma"]) for r in completed if r.get("landau")]
     lf.sort()
     if len(lf) >= 2:
@@ -477,7 +490,7 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[
         out["landau_hopf_speed"] = float(-fit.intercept / fit.slope) if fit.slope > 0 else None
     pool, steady_only = (lco, True) if lco else (completed, False)
     if pool:
-        us, pw = an.max_power_speed([r["speed"] for r in pool], [np.nanmean(r["mean_power_W"]) for r in pool])
+        us, pw = an.max_power_speed([r["speed"] for r in pool], [_nanmean(r["mean_power_W"]) for r in pool])
         out.update(max_power_speed=us, max_power_mW=1e3 * pw, max_power_from_steady_runs=steady_only)
         p0 = PAPER["max_power"][d_over_b][1]
         out["max_power_rel_diff"] = pw / p0 - 1.0
@@ -954,7 +967,7 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
         ax1, ax2 = fig.subplots(1, 2)
         for ax, col, ylabel in ((ax1, "mean_power_mW", "mean power per harvester (mW)"),
                                 (ax2, "pitch_amplitude_deg", "pitch LCO amplitude (deg)")):
-            y = np.array([np.nanmean(r[col]) for r in sel], dtype=float)
+            y = np.array([_nanmean(r[col]) for r in sel], dtype=float)
             ax.plot(x, y, "-", color="k", lw=0.8)
             ax.plot(x[steady], y[steady], "o", color="k", label="steady LCO")
             ax.plot(x[~steady], y[~steady], "o", mfc="none", color="0.4", label="not steady / stopped")
@@ -985,6 +998,11 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
 # everything
 
 
+def _nanmean(x: Any) -> float:
+    a = np.asarray(x, dtype=float)
+    return float(np.nanmean(a)) if np.any(np.isfinite(a)) else float("nan")
+
+
 def _fmt(x: Any, f: str = ".4g") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
@@ -1003,7 +1021,8 @@ def reproduction_table(s: dict[str, Any]) -> str:
             if fig == "fig10":
                 lines.append(f"| Hopf speed, {case} (m/s) | {c['paper_flutter_speed']} (linear flutter) | "
                              f"{_fmt(c.get('hopf_speed'))} ± {_fmt(c.get('hopf_stderr'), '.2g')} "
-                             f"(Landau σ = 0: {_fmt(c.get('landau_hopf_speed'))}) | "
+                             f"(Landau: σ(U) = 0 at {_fmt(c.get('landau_hopf_speed'))}, A² fit of predicted "
+                             f"amplitudes {_fmt(c.get('landau_amplitude_hopf_speed'))}) | "
                              f"rel. diff {_fmt(c.get('hopf_rel_diff'), '+.2%')}, {c['lco_runs']}/{c['runs']} steady, "
                              f"collided at {c['collided_speeds']}{tag} |")
             else:
@@ -1041,9 +1060,17 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     s: dict[str, Any] = {}
-    for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
-                    ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):
-        s[name] = f(out, quick=quick, executor=executor)
+    own = executor is None
+    if own:  # one pool for every figure (spawning workers costs seconds)
+        executor = ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn"),
+                                       initializer=_worker_init)
+    try:
+        for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
+                        ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):
+            s[name] = f(out, quick=quick, executor=executor)
+    finally:
+        if own:
+            executor.shutdown()
     s["total_wall_s"] = time.perf_counter() - t0
     s["command"] = "aeroharvest reproduce all" + (" --quick" if quick else "")
     (out / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
