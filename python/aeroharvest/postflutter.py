@@ -455,7 +455,7 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[
         "fault_speeds": [r["speed"] for r in recs if r["status"] == "fault"],
         "paper_flutter_speed": PAPER["flutter_speed"][d_over_b],
         "paper_max_power_speed": PAPER["max_power"][d_over_b][0],
-        "paper_max_power_mW": 1e3 * PAPER["max_power"][d_over_b][1],
+        "paper_max_power_mW": round(1e3 * PAPER["max_power"][d_over_b][1], 6),
     }
     uf = PAPER["flutter_speed"][d_over_b]
     hopf = None
@@ -957,7 +957,7 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
                          "wall_s": r["wall_s"], "file": Path(r["path"]).name})
     files = [_write_csv(out / "sensitivity.csv", [{k: v for k, v in r.items() if k != "mean_power_W"} for r in rows])]
     q = " [QUICK placeholder]" if quick else ""
-    p0 = 1e3 * PAPER["max_power"][1][1]
+    p0 = round(1e3 * PAPER["max_power"][1][1], 6)
     for study, key, xlabel, logx in (("delta", "delta_over_dx", "Krasny core δ / Δx (–)", True),
                                      ("panels", "panels", "elements per plate N (–)", False)):
         sel = [r for r in rows if r["study"] == study]
@@ -1043,10 +1043,16 @@ def reproduction_table(s: dict[str, Any]) -> str:
                      f"{s['fig13']['tends_to_symmetry']}{tag} |")
     if "fig14" in s:
         f = s["fig14"]
-        lines.append(f"| middle plate of 3, θ0 = {f['theta0_deg']:g}° | stays at rest (unstable) | leaves |θ| > "
-                     f"1e-6 rad at {_fmt(f['departure_time_theta_s'].get('1e-06 rad'))} s, > 0.1° at "
-                     f"{_fmt(f['departure_time_theta_s'].get(f'{math.radians(0.1):g} rad'))} s of "
-                     f"{_fmt(f['run']['time_s'])} s | {tag} |")
+        dep = f["departure_time_theta_s"]
+
+        def when(key: str) -> str:
+            v = dep.get(key)
+            return "never" if v is None else f"at {v:.4g} s"
+
+        lines.append(f"| middle plate of 3, θ0 = {f['theta0_deg']:g}° | stays at rest (unstable) | pitch beyond "
+                     f"1e-6 rad {when('1e-06 rad')}, beyond 0.1° {when(f'{math.radians(0.1):g} rad')}, in a "
+                     f"{_fmt(f['run']['time_s'])} s run; max pitch {_fmt(f['middle_max_abs_theta_deg'], '.2g')}° | "
+                     f"{f['run']['classification']}{tag} |")
     if "sensitivity" in s:
         c = s["sensitivity"]["chosen_delta"]
         lines.append(f"| default δ | — | {c['delta_over_dx']:g} Δx | {c['reason']}{tag} |")
