@@ -856,6 +856,18 @@ def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Execu
     dep_h = {f"{x:g} m": an.departure_time(h1, t, x) for x in H_THRESHOLDS}
     dep_t = {f"{x:g} rad": an.departure_time(th1, t, x) for x in THETA_THRESHOLDS}
     defect = an.symmetry_defect(ds, "theta")
+    # round-off in the middle plate grows (or not) through the unstable symmetric solution: its rate,
+    # and when it would reach 0.1° at that rate
+    sigma_mid, t_visible = None, None
+    if np.ptp(th1) > 0:
+        try:
+            sigma_mid = an.growth_rate(th1, t, window=(t[0] + 0.5 * (t[-1] - t[0]), t[-1])).sigma
+        except ValueError:
+            sigma_mid = None
+    if sigma_mid is not None and sigma_mid > 0:
+        _, amp = an.cycle_amplitudes(th1, t, (t[0] + 0.5 * (t[-1] - t[0]), t[-1]))
+        if amp.size and amp[-1] > 0:
+            t_visible = float(t[-1] + max(0.0, math.log(math.radians(0.1) / amp[-1])) / sigma_mid)
     rest = all(v is None for v in list(dep_h.values())[-1:] + list(dep_t.values())[-1:])
     files = [pl.save(pl.time_histories(ds, ("h", "theta", "V")), out / "fig14_histories.png")]
     fig = _new_figure(figsize=(8.0, 4.5), layout="constrained")
@@ -883,6 +895,8 @@ def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Execu
         middle_max_abs_h_m=float(np.max(np.abs(h1))), middle_max_abs_theta_deg=float(np.degrees(np.max(np.abs(th1)))),
         symmetry_defect_theta={f"{i},{j}": v for (i, j), v in defect.items()},
         middle_at_rest_whole_run=bool(rest),
+        middle_growth_rate_per_s=sigma_mid,
+        middle_predicted_time_to_0p1deg_s=t_visible,
         paper="an unstable solution where the middle harvester does not move; round-off will break it",
     )
     _write_summary(out, "fig14", summary)
