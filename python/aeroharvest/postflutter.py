@@ -279,7 +279,9 @@ def run_many(
     Without ``executor``: a spawn ``ProcessPoolExecutor`` with ``workers`` (default 2) processes, each
     with RAYON_NUM_THREADS=1. Any ``concurrent.futures.Executor`` (e.g. a Dask client's
     ``get_executor()`` or the sweep module's) may be passed instead; its ``map`` is used. ``func`` and
-    the points must be picklable (module-level functions, ``functools.partial`` of them).
+    the points must be picklable (module-level functions, ``functools.partial`` of them). A script
+    that calls this must guard its entry point with ``if __name__ == "__main__":`` (spawn re-imports
+    it). An exception in ``func`` propagates; results already cached by :func:`run_point` are kept.
     """
     points = list(points)
     if not points:
