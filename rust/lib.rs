@@ -13,6 +13,8 @@
 pub mod aero;
 /// pyo3 wrappers: numpy in and out, GIL released, errors as Python exceptions.
 mod bindings;
+/// Fast multipole method for large vortex sets (quadtree, complex expansions).
+pub mod fmm;
 /// Regularised point-vortex kernel and direct sums, parallel over targets.
 pub mod kernel;
 /// Plate geometry and influence-matrix assembly.

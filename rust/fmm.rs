@@ -1,0 +1,896 @@
+//! Fast multipole method for the 2D point-vortex velocity, on complex variables.
+//!
+//! The field is `u − i v = i/(2π) Σ_k Γ_k / (z − z_k)` (clockwise-positive Γ, MODEL.md), so only the
+//! analytic sum `f(z) = Σ Γ_k / (z − z_k)` is expanded: multipole moments `α_m = Σ Γ_k ((z_k − c)/r)^m`
+//! and local coefficients `β_l` of `f = Σ β_l ((z − c)/r)^l`, both scaled by the cell radius r so that
+//! every coefficient stays O(Σ|Γ|) whatever the units (no overflow on a 100 m wake or at 1e100 m).
+//!
+//! * Tree: adaptive, over tight bounding boxes. A cell is split in x and y (4 children) unless it is
+//!   more than twice as long one way, when it is split across its long side only (2 children). So the
+//!   cells of a long thin wake sheet stay squarish. Splitting stops at `leaf_size` points, at a zero
+//!   extent (coincident points) or when a split would not separate the points.
+//! * Interactions: a dual-tree traversal. A target/source cell pair is *far* when
+//!   `r_t + r_s ≤ θ |c_t − c_s|`; far pairs use M2L (or M2P for a small target leaf). Near leaf pairs,
+//!   and far pairs whose Krasny core is not negligible (below), are summed directly with the same
+//!   regularised kernel as [`crate::kernel`], via [`crate::kernel::velocity_at`].
+//! * Regularisation: the far field uses the singular kernel. For a source at distance r from a target
+//!   the Krasny kernel differs from it by the relative amount δ²/(r² + δ²) ≤ δ²/r_min², with
+//!   r_min = |c_t − c_s| − r_t − r_s. A pair is therefore only treated as far if
+//!   δ² ≤ [`DELTA_SAFETY`]·tol·r_min²; otherwise the two whole cells are summed directly.
+//! * Order: the truncation error of a far pair is at most θ^p/(1 − θ) relative to Σ|Γ_s|/|c_t − c_s|;
+//!   p is the smallest order with `θ^p ≤ P_SAFETY·tol` (see [`order_for_tol`]).
+//!
+//! Determinism: the traversal is serial, every target's sums run in a fixed order, and rayon only
+//! splits the work over cells (upward pass by level, downward pass by level, then target leaves), so
+//! results are bit-identical for any number of threads.
+//!
+//! ```
+//! use aeroharvest::fmm::self_induced_velocity_fmm;
+//! use aeroharvest::kernel::self_induced_velocity;
+//! let n = 4000;
+//! let x: Vec<f64> = (0..n).map(|i| 1e-2 * i as f64).collect();
+//! let y: Vec<f64> = (0..n).map(|i| 0.1 * (0.05 * i as f64).sin()).collect();
+//! let g: Vec<f64> = (0..n).map(|i| (0.01 * i as f64).cos()).collect();
+//! let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+//! let (mut ud, mut vd) = (vec![0.0; n], vec![0.0; n]);
+//! self_induced_velocity_fmm(&x, &y, &g, 0.0, 1e-10, &mut u, &mut v);
+//! self_induced_velocity(&x, &y, &g, 0.0, &mut ud, &mut vd);
+//! let scale = ud.iter().chain(&vd).fold(0.0f64, |a, b| a.max(b.abs()));
+//! let err = (0..n).fold(0.0f64, |a, i| a.max((u[i] - ud[i]).abs()).max((v[i] - vd[i]).abs()));
+//! assert!(err <= 1e-10 * scale);
+//! ```
+
+use crate::kernel::{velocity_at, INV_TWO_PI};
+use rayon::prelude::*;
+use std::ops::{Add, AddAssign, Mul, Neg, Sub};
+
+/// Below this many sources, `method="auto"` uses the direct sum (measured with benches/fmm.rs and
+/// scripts/bench_fmm.py on the wake-like cloud at tol 1e-10; see BENCHMARKS.md).
+pub const AUTO_CROSSOVER: usize = 1500;
+
+/// Default number of points per leaf.
+pub const DEFAULT_LEAF_SIZE: usize = 64;
+
+/// Default separation ratio θ: a pair is far when r_t + r_s ≤ θ |c_t − c_s|.
+pub const DEFAULT_THETA: f64 = 0.5;
+
+/// Far pairs need δ² ≤ DELTA_SAFETY · tol · r_min² (regularisation error well below tol).
+pub const DELTA_SAFETY: f64 = 0.1;
+
+/// The order p satisfies θ^p ≤ P_SAFETY · tol.
+pub const P_SAFETY: f64 = 0.1;
+
+/// Smallest and largest expansion order.
+pub const P_MIN: usize = 2;
+pub const P_MAX: usize = 64;
+
+/// Tolerances outside this range are clamped (the bindings reject them first).
+pub const TOL_MIN: f64 = 1e-15;
+pub const TOL_MAX: f64 = 1e-2;
+
+/// Deepest level of the tree: only reached by clouds with points a few ulps apart.
+const MAX_DEPTH: usize = 96;
+
+/// A small target leaf evaluates far cells directly from their moments (M2P) when
+/// its size times this factor is at most p: cheaper than M2L (p²) followed by L2P (size·p).
+const M2P_FACTOR: usize = 2;
+
+// ---------------------------------------------------------------------------------------------
+// Complex arithmetic (just what the expansions need).
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct C64 {
+    re: f64,
+    im: f64,
+}
+
+const ZERO: C64 = C64 { re: 0.0, im: 0.0 };
+const ONE: C64 = C64 { re: 1.0, im: 0.0 };
+
+impl C64 {
+    #[inline]
+    fn new(re: f64, im: f64) -> C64 {
+        C64 { re, im }
+    }
+    #[inline]
+    fn scale(self, s: f64) -> C64 {
+        C64::new(self.re * s, self.im * s)
+    }
+    /// 1/z, scaled first so that |z| near the overflow limit still gives a finite result.
+    #[inline]
+    fn recip(self) -> C64 {
+        let s = self.re.abs().max(self.im.abs());
+        if !(s > 0.0) || !s.is_finite() {
+            return ZERO;
+        }
+        let (a, b) = (self.re / s, self.im / s);
+        let d = (a * a + b * b) * s;
+        C64::new(a / d, -b / d)
+    }
+}
+
+impl Add for C64 {
+    type Output = C64;
+    #[inline]
+    fn add(self, o: C64) -> C64 {
+        C64::new(self.re + o.re, self.im + o.im)
+    }
+}
+impl AddAssign for C64 {
+    #[inline]
+    fn add_assign(&mut self, o: C64) {
+        self.re += o.re;
+        self.im += o.im;
+    }
+}
+impl Sub for C64 {
+    type Output = C64;
+    #[inline]
+    fn sub(self, o: C64) -> C64 {
+        C64::new(self.re - o.re, self.im - o.im)
+    }
+}
+impl Neg for C64 {
+    type Output = C64;
+    #[inline]
+    fn neg(self) -> C64 {
+        C64::new(-self.re, -self.im)
+    }
+}
+impl Mul for C64 {
+    type Output = C64;
+    #[inline]
+    fn mul(self, o: C64) -> C64 {
+        C64::new(
+            self.re * o.re - self.im * o.im,
+            self.re * o.im + self.im * o.re,
+        )
+    }
+}
+
+/// a / r for a length r ≥ 0, and 0 when r = 0 (all points of the cell sit at its centre).
+#[inline]
+fn over(a: C64, r: f64) -> C64 {
+    if r > 0.0 {
+        a.scale(1.0 / r)
+    } else {
+        ZERO
+    }
+}
+
+#[inline]
+fn ratio(a: f64, r: f64) -> f64 {
+    if r > 0.0 {
+        a / r
+    } else {
+        0.0
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parameters.
+
+/// Expansion order p for a relative tolerance `tol`: the smallest p with θ^p ≤ P_SAFETY·tol.
+pub fn order_for_tol(tol: f64, theta: f64) -> usize {
+    let tol = clamp_tol(tol);
+    let theta = if theta > 0.0 && theta < 1.0 {
+        theta
+    } else {
+        DEFAULT_THETA
+    };
+    let p = ((P_SAFETY * tol).ln() / theta.ln()).ceil();
+    (p.max(P_MIN as f64) as usize).min(P_MAX)
+}
+
+fn clamp_tol(tol: f64) -> f64 {
+    if tol >= TOL_MIN && tol <= TOL_MAX {
+        tol
+    } else if tol > TOL_MAX {
+        TOL_MAX
+    } else {
+        TOL_MIN // also NaN: the safe side
+    }
+}
+
+/// Tuning knobs of the FMM; [`FmmParams::default`] is what the public functions use.
+#[derive(Clone, Copy, Debug)]
+pub struct FmmParams {
+    /// Most points in a leaf (≥ 1).
+    pub leaf_size: usize,
+    /// Separation ratio θ in (0, 1).
+    pub theta: f64,
+    /// Fixed expansion order instead of the one from `tol` (for convergence studies).
+    pub order: Option<usize>,
+}
+
+impl Default for FmmParams {
+    fn default() -> Self {
+        FmmParams {
+            leaf_size: DEFAULT_LEAF_SIZE,
+            theta: DEFAULT_THETA,
+            order: None,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tree.
+
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    /// Range of the cell's points in the tree's permuted arrays.
+    begin: usize,
+    end: usize,
+    /// Expansion centre (the centre of the tight bounding box) and the largest distance of a point from it.
+    cx: f64,
+    cy: f64,
+    radius: f64,
+    parent: usize,
+    first_child: usize,
+    n_child: usize,
+}
+
+impl Cell {
+    #[inline]
+    fn is_leaf(&self) -> bool {
+        self.n_child == 0
+    }
+    #[inline]
+    fn count(&self) -> usize {
+        self.end - self.begin
+    }
+    #[inline]
+    fn children(&self) -> std::ops::Range<usize> {
+        self.first_child..self.first_child + self.n_child
+    }
+}
+
+const NO_PARENT: usize = usize::MAX;
+
+/// Quadtree over a point set, cells in breadth-first order, so each level is a contiguous range.
+struct Tree {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    /// perm[j] = index in the caller's arrays of the tree's point j.
+    perm: Vec<usize>,
+    cells: Vec<Cell>,
+    levels: Vec<(usize, usize)>,
+    leaves: Vec<usize>,
+}
+
+fn make_cell(x: &[f64], y: &[f64], begin: usize, end: usize, parent: usize) -> (Cell, [f64; 4]) {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for j in begin..end {
+        x0 = x0.min(x[j]);
+        x1 = x1.max(x[j]);
+        y0 = y0.min(y[j]);
+        y1 = y1.max(y[j]);
+    }
+    // Halves first: no overflow for coordinates near f64::MAX.
+    let cx = 0.5 * x0 + 0.5 * x1;
+    let cy = 0.5 * y0 + 0.5 * y1;
+    let mut r2 = 0.0f64;
+    for j in begin..end {
+        let (dx, dy) = (x[j] - cx, y[j] - cy);
+        r2 = r2.max(dx * dx + dy * dy);
+    }
+    let cell = Cell {
+        begin,
+        end,
+        cx,
+        cy,
+        radius: r2.sqrt(),
+        parent,
+        first_child: 0,
+        n_child: 0,
+    };
+    (cell, [x0, x1, y0, y1])
+}
+
+impl Tree {
+    fn build(xs: &[f64], ys: &[f64], leaf_size: usize) -> Tree {
+        let n = xs.len();
+        let leaf_size = leaf_size.max(1);
+        let mut x = xs.to_vec();
+        let mut y = ys.to_vec();
+        let mut perm: Vec<usize> = (0..n).collect();
+        let mut cells = Vec::new();
+        let mut boxes = Vec::new();
+        let mut levels = Vec::new();
+        if n == 0 {
+            return Tree {
+                x,
+                y,
+                perm,
+                cells,
+                levels,
+                leaves: Vec::new(),
+            };
+        }
+        let (root, bb) = make_cell(&x, &y, 0, n, NO_PARENT);
+        cells.push(root);
+        boxes.push(bb);
+        // Scratch for the stable 4-way partition.
+        let (mut sx, mut sy, mut sp) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+        let mut quad = vec![0u8; n];
+        let mut lo = 0;
+        for depth in 0..=MAX_DEPTH {
+            let hi = cells.len();
+            levels.push((lo, hi));
+            if depth == MAX_DEPTH {
+                break;
+            }
+            for c in lo..hi {
+                let cell = cells[c];
+                let [x0, x1, y0, y1] = boxes[c];
+                if cell.count() <= leaf_size {
+                    continue;
+                }
+                let (w, h) = (x1 - x0, y1 - y0);
+                // Split across a side only if it is at least half the other (squarish children).
+                let split_x = w > 0.0 && 2.0 * w >= h;
+                let split_y = h > 0.0 && 2.0 * h >= w;
+                if !split_x && !split_y {
+                    continue; // coincident points
+                }
+                let (mx, my) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
+                let mut counts = [0usize; 4];
+                for j in cell.begin..cell.end {
+                    let q = (split_x && x[j] >= mx) as u8 + 2 * (split_y && y[j] >= my) as u8;
+                    quad[j] = q;
+                    counts[q as usize] += 1;
+                }
+                if counts.iter().filter(|&&k| k > 0).count() < 2 {
+                    continue; // the split does not separate the points (a few ulps apart)
+                }
+                let mut start = [0usize; 4];
+                let mut acc = cell.begin;
+                for q in 0..4 {
+                    start[q] = acc;
+                    acc += counts[q];
+                }
+                let mut next = start;
+                for j in cell.begin..cell.end {
+                    let q = quad[j] as usize;
+                    let k = next[q];
+                    next[q] += 1;
+                    sx[k] = x[j];
+                    sy[k] = y[j];
+                    sp[k] = perm[j];
+                }
+                x[cell.begin..cell.end].copy_from_slice(&sx[cell.begin..cell.end]);
+                y[cell.begin..cell.end].copy_from_slice(&sy[cell.begin..cell.end]);
+                perm[cell.begin..cell.end].copy_from_slice(&sp[cell.begin..cell.end]);
+                let first = cells.len();
+                for q in 0..4 {
+                    if counts[q] > 0 {
+                        let (ch, bb) = make_cell(&x, &y, start[q], start[q] + counts[q], c);
+                        cells.push(ch);
+                        boxes.push(bb);
+                    }
+                }
+                cells[c].first_child = first;
+                cells[c].n_child = cells.len() - first;
+            }
+            if cells.len() == hi {
+                break;
+            }
+            lo = hi;
+        }
+        let leaves = (0..cells.len()).filter(|&c| cells[c].is_leaf()).collect();
+        Tree {
+            x,
+            y,
+            perm,
+            cells,
+            levels,
+            leaves,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Source tree: the tree plus the multipole moments.
+
+/// Quadtree + multipole moments of a source set, built once and evaluated many times.
+pub struct SourceTree {
+    tree: Tree,
+    gamma: Vec<f64>,
+    delta2: f64,
+    tol: f64,
+    theta: f64,
+    leaf_size: usize,
+    p: usize,
+    /// Moments α_m of cell c at moments[c*p + m].
+    moments: Vec<C64>,
+    /// binom[n*p + k] = C(n, k) for n, k < p.
+    binom: Vec<f64>,
+    /// m2l[l*p + m] = C(l + m, m).
+    m2l: Vec<f64>,
+}
+
+/// Interaction lists per target cell, in traversal order.
+struct Lists {
+    m2l: Vec<Vec<u32>>,
+    m2p: Vec<Vec<u32>>,
+    near: Vec<Vec<u32>>,
+}
+
+impl SourceTree {
+    /// Build the tree and moments of point vortices (sx, sy) of circulation `gamma` (clockwise
+    /// positive, m²/s), Krasny core `delta` (m), for relative tolerance `tol` (1e-13 … 1e-6 intended;
+    /// clamped to [1e-15, 1e-2]). Panics only on mismatched lengths.
+    pub fn new(sx: &[f64], sy: &[f64], gamma: &[f64], delta: f64, tol: f64) -> SourceTree {
+        SourceTree::with_params(sx, sy, gamma, delta, tol, FmmParams::default())
+    }
+
+    /// As [`SourceTree::new`], with explicit leaf size, θ and (optionally) order.
+    pub fn with_params(
+        sx: &[f64],
+        sy: &[f64],
+        gamma: &[f64],
+        delta: f64,
+        tol: f64,
+        params: FmmParams,
+    ) -> SourceTree {
+        assert!(sy.len() == sx.len() && gamma.len() == sx.len());
+        let theta = if params.theta > 0.0 && params.theta < 1.0 {
+            params.theta
+        } else {
+            DEFAULT_THETA
+        };
+        let tol = clamp_tol(tol);
+        let p = match params.order {
+            Some(p) => p.clamp(1, P_MAX),
+            None => order_for_tol(tol, theta),
+        };
+        let leaf_size = params.leaf_size.max(1);
+        let tree = Tree::build(sx, sy, leaf_size);
+        let gamma: Vec<f64> = tree.perm.iter().map(|&k| gamma[k]).collect();
+        let mut binom = vec![0.0; p * p];
+        for n in 0..p {
+            binom[n * p] = 1.0;
+            for k in 1..=n {
+                binom[n * p + k] =
+                    binom[(n - 1) * p + k - 1] + if k < n { binom[(n - 1) * p + k] } else { 0.0 };
+            }
+        }
+        // C(l+m, m) up to l + m = 2p − 2, from a Pascal row recurrence.
+        let mut m2l = vec![0.0; p * p];
+        for l in 0..p {
+            for m in 0..p {
+                m2l[l * p + m] = if l == 0 || m == 0 {
+                    1.0
+                } else {
+                    m2l[(l - 1) * p + m] + m2l[l * p + m - 1]
+                };
+            }
+        }
+        let mut st = SourceTree {
+            tree,
+            gamma,
+            delta2: delta * delta,
+            tol,
+            theta,
+            leaf_size,
+            p,
+            moments: Vec::new(),
+            binom,
+            m2l,
+        };
+        st.upward();
+        st
+    }
+
+    /// Expansion order in use.
+    pub fn order(&self) -> usize {
+        self.p
+    }
+
+    /// Number of sources.
+    pub fn len(&self) -> usize {
+        self.gamma.len()
+    }
+
+    /// True if there are no sources.
+    pub fn is_empty(&self) -> bool {
+        self.gamma.is_empty()
+    }
+
+    /// Number of tree cells (diagnostics).
+    pub fn cell_count(&self) -> usize {
+        self.tree.cells.len()
+    }
+
+    /// P2M at the leaves and M2M upwards, level by level from the deepest.
+    fn upward(&mut self) {
+        let p = self.p;
+        let nc = self.tree.cells.len();
+        let mut moments = vec![ZERO; nc * p];
+        let tree = &self.tree;
+        let gamma = &self.gamma;
+        let binom = &self.binom;
+        for &(lo, hi) in tree.levels.iter().rev() {
+            let (head, children) = moments.split_at_mut(hi * p);
+            let children: &[C64] = children;
+            head[lo * p..]
+                .par_chunks_mut(p)
+                .enumerate()
+                .for_each(|(k, out)| {
+                    let c = lo + k;
+                    let cell = &tree.cells[c];
+                    if cell.is_leaf() {
+                        p2m(tree, gamma, cell, out);
+                    } else {
+                        for ch in cell.children() {
+                            let cc = &tree.cells[ch];
+                            let a = &children[(ch - hi) * p..(ch - hi + 1) * p];
+                            m2m(a, cc, cell, binom, out);
+                        }
+                    }
+                });
+        }
+        self.moments = moments;
+    }
+
+    /// Velocities at arbitrary targets (targets may differ from sources). Writes `u`, `v` (m/s).
+    /// Panics only on mismatched lengths.
+    pub fn eval(&self, tx: &[f64], ty: &[f64], u: &mut [f64], v: &mut [f64]) {
+        let m = tx.len();
+        assert!(ty.len() == m && u.len() == m && v.len() == m);
+        if m == 0 {
+            return;
+        }
+        if self.is_empty() {
+            u.fill(0.0);
+            v.fill(0.0);
+            return;
+        }
+        let targets = Tree::build(tx, ty, self.leaf_size);
+        self.evaluate(&targets, u, v);
+    }
+
+    /// Velocities at the sources themselves, without the self-term (wake self-induction).
+    /// Panics only on mismatched lengths.
+    pub fn eval_self(&self, u: &mut [f64], v: &mut [f64]) {
+        assert!(u.len() == self.len() && v.len() == self.len());
+        if self.is_empty() {
+            return;
+        }
+        // A point's own contribution in its leaf's direct sum is exactly 0 (zero numerator), and it
+        // never lies in a far cell of its own leaf, so the self-term is excluded as in kernel.rs.
+        self.evaluate(&self.tree, u, v);
+    }
+
+    fn evaluate(&self, tt: &Tree, u: &mut [f64], v: &mut [f64]) {
+        let lists = self.lists(tt);
+        let locals = self.downward(tt, &lists);
+        let p = self.p;
+        let st = &self.tree;
+        // Leaves, in parallel; each returns its targets' velocities in tree order.
+        let results: Vec<Vec<(f64, f64)>> = tt
+            .leaves
+            .par_iter()
+            .map(|&t| {
+                let cell = &tt.cells[t];
+                // Direct-sum cells: this leaf's and its ancestors' (δ-limited far pairs), root first.
+                let mut chain = Vec::new();
+                let mut a = t;
+                while a != NO_PARENT {
+                    chain.push(a);
+                    a = tt.cells[a].parent;
+                }
+                chain.reverse();
+                let local = locals.as_ref().and_then(|(loc, has)| {
+                    if has[t] {
+                        Some(&loc[t * p..(t + 1) * p])
+                    } else {
+                        None
+                    }
+                });
+                (cell.begin..cell.end)
+                    .map(|j| {
+                        let (x, y) = (tt.x[j], tt.y[j]);
+                        let (mut un, mut vn) = (0.0, 0.0);
+                        for &a in &chain {
+                            for &s in &lists.near[a] {
+                                let sc = &st.cells[s as usize];
+                                let r = sc.begin..sc.end;
+                                let (du, dv) = velocity_at(
+                                    x,
+                                    y,
+                                    &st.x[r.clone()],
+                                    &st.y[r.clone()],
+                                    &self.gamma[r],
+                                    self.delta2,
+                                );
+                                un += du;
+                                vn += dv;
+                            }
+                        }
+                        let z = C64::new(x, y);
+                        let mut f = ZERO;
+                        for &s in &lists.m2p[t] {
+                            f += self.m2p(s as usize, z);
+                        }
+                        if let Some(loc) = local {
+                            f += l2p(loc, cell, z);
+                        }
+                        // u − i v = (i/2π) f  ⇒  u = −Im f/2π, v = −Re f/2π.
+                        (un - f.im * INV_TWO_PI, vn - f.re * INV_TWO_PI)
+                    })
+                    .collect()
+            })
+            .collect();
+        for (&t, res) in tt.leaves.iter().zip(&results) {
+            let cell = &tt.cells[t];
+            for (j, &(a, b)) in (cell.begin..cell.end).zip(res) {
+                let k = tt.perm[j];
+                u[k] = a;
+                v[k] = b;
+            }
+        }
+    }
+
+    /// Dual-tree traversal (serial, so the lists are in a fixed order).
+    fn lists(&self, tt: &Tree) -> Lists {
+        let nt = tt.cells.len();
+        let mut lists = Lists {
+            m2l: vec![Vec::new(); nt],
+            m2p: vec![Vec::new(); nt],
+            near: vec![Vec::new(); nt],
+        };
+        if nt > 0 && !self.tree.cells.is_empty() {
+            self.traverse(tt, 0, 0, &mut lists);
+        }
+        lists
+    }
+
+    fn traverse(&self, tt: &Tree, t: usize, s: usize, lists: &mut Lists) {
+        let tc = &tt.cells[t];
+        let sc = &self.tree.cells[s];
+        let (dx, dy) = (tc.cx - sc.cx, tc.cy - sc.cy);
+        let dist = (dx * dx + dy * dy).sqrt();
+        let rsum = tc.radius + sc.radius;
+        if dist.is_finite() && dist > 0.0 && rsum <= self.theta * dist {
+            let rmin = dist - rsum;
+            if self.delta2 == 0.0 || self.delta2 <= DELTA_SAFETY * self.tol * rmin * rmin {
+                if tc.is_leaf() && tc.count() * M2P_FACTOR <= self.p {
+                    lists.m2p[t].push(s as u32);
+                } else {
+                    lists.m2l[t].push(s as u32);
+                }
+            } else {
+                // Well separated, but the Krasny core still matters: sum the two cells directly.
+                lists.near[t].push(s as u32);
+            }
+            return;
+        }
+        match (tc.is_leaf(), sc.is_leaf()) {
+            (true, true) => lists.near[t].push(s as u32),
+            (false, true) => {
+                for ch in tc.children() {
+                    self.traverse(tt, ch, s, lists);
+                }
+            }
+            (true, false) => {
+                for ch in sc.children() {
+                    self.traverse(tt, t, ch, lists);
+                }
+            }
+            (false, false) => {
+                if tc.radius >= sc.radius {
+                    for ch in tc.children() {
+                        self.traverse(tt, ch, s, lists);
+                    }
+                } else {
+                    for ch in sc.children() {
+                        self.traverse(tt, t, ch, lists);
+                    }
+                }
+            }
+        }
+    }
+
+    /// M2L and L2L, level by level from the root. Returns None if no cell has a far field.
+    fn downward(&self, tt: &Tree, lists: &Lists) -> Option<(Vec<C64>, Vec<bool>)> {
+        let p = self.p;
+        let nt = tt.cells.len();
+        let mut has = vec![false; nt];
+        for c in 0..nt {
+            let parent = tt.cells[c].parent;
+            has[c] = !lists.m2l[c].is_empty() || (parent != NO_PARENT && has[parent]);
+        }
+        if !has.iter().any(|&h| h) {
+            return None;
+        }
+        let mut loc = vec![ZERO; nt * p];
+        for &(lo, hi) in &tt.levels {
+            let (done, cur) = loc.split_at_mut(lo * p);
+            let done: &[C64] = done;
+            cur[..(hi - lo) * p]
+                .par_chunks_mut(p)
+                .enumerate()
+                .for_each(|(k, out)| {
+                    let c = lo + k;
+                    if !has[c] {
+                        return;
+                    }
+                    let cell = &tt.cells[c];
+                    if cell.parent != NO_PARENT && has[cell.parent] {
+                        let par = &tt.cells[cell.parent];
+                        l2l(
+                            &done[cell.parent * p..(cell.parent + 1) * p],
+                            par,
+                            cell,
+                            &self.binom,
+                            out,
+                        );
+                    }
+                    for &s in &lists.m2l[c] {
+                        self.m2l_into(s as usize, cell, out);
+                    }
+                });
+        }
+        Some((loc, has))
+    }
+
+    /// Add the local expansion about target cell `tc` of source cell `s`'s multipole.
+    fn m2l_into(&self, s: usize, tc: &Cell, out: &mut [C64]) {
+        let p = self.p;
+        let sc = &self.tree.cells[s];
+        let alpha = &self.moments[s * p..(s + 1) * p];
+        // z − c_s = ζ_t + D, D = c_t − c_s:
+        // β_l = (1/D) (−r_t/D)^l Σ_m C(l+m, m) α_m (r_s/D)^m.
+        let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
+        let x = inv_d.scale(sc.radius);
+        let ny = -inv_d.scale(tc.radius);
+        let mut a = [ZERO; P_MAX];
+        let mut xp = ONE;
+        for m in 0..p {
+            a[m] = alpha[m] * xp;
+            xp = xp * x;
+        }
+        // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
+        let mut b = [ZERO; P_MAX];
+        for m in 0..p {
+            let am = a[m];
+            let col = &self.m2l[m * p..(m + 1) * p]; // C(m+l, l) = C(l+m, m): symmetric
+            for (bl, &c) in b[..p].iter_mut().zip(col) {
+                bl.re += c * am.re;
+                bl.im += c * am.im;
+            }
+        }
+        let mut yp = inv_d;
+        for l in 0..p {
+            out[l] += yp * b[l];
+            yp = yp * ny;
+        }
+    }
+
+    /// f(z) from the multipole of source cell `s`: (1/t) Σ α_m (r_s/t)^m, t = z − c_s (Horner).
+    fn m2p(&self, s: usize, z: C64) -> C64 {
+        let p = self.p;
+        let sc = &self.tree.cells[s];
+        let alpha = &self.moments[s * p..(s + 1) * p];
+        let inv_t = (z - C64::new(sc.cx, sc.cy)).recip();
+        let x = inv_t.scale(sc.radius);
+        let mut acc = ZERO;
+        for m in (0..p).rev() {
+            acc = acc * x + alpha[m];
+        }
+        acc * inv_t
+    }
+}
+
+/// α_m = Σ Γ_k ((z_k − c)/r)^m over the leaf's points.
+fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
+    let c = C64::new(cell.cx, cell.cy);
+    for j in cell.begin..cell.end {
+        let w = over(C64::new(tree.x[j], tree.y[j]) - c, cell.radius);
+        let mut pw = C64::new(gamma[j], 0.0);
+        for o in out.iter_mut() {
+            *o += pw;
+            pw = pw * w;
+        }
+    }
+}
+
+/// Add the child's moments, re-centred on the parent: (z_k − c0)/r0 = a (z_k − c1)/r1 + b,
+/// a = r1/r0, b = (c1 − c0)/r0, so α0_n = Σ_m C(n, m) b^(n−m) a^m α1_m.
+fn m2m(child: &[C64], cc: &Cell, pc: &Cell, binom: &[f64], out: &mut [C64]) {
+    let p = out.len();
+    let a = ratio(cc.radius, pc.radius);
+    let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
+    let mut s = [ZERO; P_MAX];
+    let mut bp = [ZERO; P_MAX];
+    let (mut ap, mut bk) = (1.0, ONE);
+    for m in 0..p {
+        s[m] = child[m].scale(ap);
+        bp[m] = bk;
+        ap *= a;
+        bk = bk * b;
+    }
+    for n in 0..p {
+        let mut acc = ZERO;
+        for m in 0..=n {
+            acc += (bp[n - m] * s[m]).scale(binom[n * p + m]);
+        }
+        out[n] += acc;
+    }
+}
+
+/// Re-centre the parent's local expansion on the child: (z − c0)/r0 = a η + b with η = (z − c1)/r1,
+/// a = r1/r0, b = (c1 − c0)/r0, so γ_k = a^k Σ_{l≥k} C(l, k) b^(l−k) β_l.
+fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
+    let p = out.len();
+    let a = ratio(cc.radius, pc.radius);
+    let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
+    let mut bp = [ZERO; P_MAX];
+    let mut bk = ONE;
+    for item in bp.iter_mut().take(p) {
+        *item = bk;
+        bk = bk * b;
+    }
+    let mut ak = 1.0;
+    for k in 0..p {
+        let mut acc = ZERO;
+        for l in k..p {
+            acc += (bp[l - k] * parent[l]).scale(binom[l * p + k]);
+        }
+        out[k] += acc.scale(ak);
+        ak *= a;
+    }
+}
+
+/// f(z) = Σ β_l ((z − c)/r)^l (Horner).
+fn l2p(beta: &[C64], cell: &Cell, z: C64) -> C64 {
+    let w = over(z - C64::new(cell.cx, cell.cy), cell.radius);
+    let mut acc = ZERO;
+    for l in (0..beta.len()).rev() {
+        acc = acc * w + beta[l];
+    }
+    acc
+}
+
+// ---------------------------------------------------------------------------------------------
+// One-shot functions.
+
+/// Velocity induced at targets (tx, ty) by point vortices (sx, sy, gamma) with Krasny core `delta`,
+/// by the FMM to relative tolerance `tol`. Same conventions and output as
+/// [`crate::kernel::induced_velocity`].
+#[allow(clippy::too_many_arguments)]
+pub fn induced_velocity_fmm(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    gamma: &[f64],
+    delta: f64,
+    tol: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    SourceTree::new(sx, sy, gamma, delta, tol).eval(tx, ty, u, v);
+}
+
+/// Self-induced velocity of a set of point vortices (the self-term is 0), by the FMM.
+pub fn self_induced_velocity_fmm(
+    x: &[f64],
+    y: &[f64],
+    gamma: &[f64],
+    delta: f64,
+    tol: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    SourceTree::new(x, y, gamma, delta, tol).eval_self(u, v);
+}
+
+#[cfg(test)]
+mod tests;
