@@ -12,13 +12,13 @@
 //! * Interactions: a dual-tree traversal. A target/source cell pair is *far* when
 //!   `r_t + r_s ≤ θ |c_t − c_s|`; far pairs use M2L (or M2P for a small target leaf). Near leaf pairs,
 //!   and far pairs whose Krasny core is not negligible (below), are summed directly with the same
-//!   regularised kernel as [`crate::kernel`], via [`crate::kernel::velocity_at`].
+//!   regularised kernel as [`crate::kernel`] (same formula, blocked over targets).
 //! * Regularisation: the far field uses the singular kernel. For a source at distance r from a target
 //!   the Krasny kernel differs from it by the relative amount δ²/(r² + δ²) ≤ δ²/r_min², with
 //!   r_min = |c_t − c_s| − r_t − r_s. A pair is therefore only treated as far if
 //!   δ² ≤ [`DELTA_SAFETY`]·tol·r_min²; otherwise the two whole cells are summed directly.
-//! * Order: the truncation error of a far pair is at most θ^p/(1 − θ) relative to Σ|Γ_s|/|c_t − c_s|;
-//!   p is the smallest order with `θ^p ≤ P_SAFETY·tol` (see [`order_for_tol`]).
+//! * Order: the truncation error of a far pair is at most θ^p/(1 − θ) relative to Σ|Γ_s|/|c_t − c_s|
+//!   in the worst case, and p is the smallest order with `θ^p ≤ tol` (see [`order_for_tol`]).
 //!
 //! Determinism: the traversal is serial, every target's sums run in a fixed order, and rayon only
 //! splits the work over cells (upward pass by level, downward pass by level, then target leaves), so
@@ -40,7 +40,7 @@
 //! assert!(err <= 1e-10 * scale);
 //! ```
 
-use crate::kernel::{velocity_at, INV_TWO_PI};
+use crate::kernel::INV_TWO_PI;
 use rayon::prelude::*;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
@@ -49,7 +49,7 @@ use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 pub const AUTO_CROSSOVER: usize = 1500;
 
 /// Default number of points per leaf.
-pub const DEFAULT_LEAF_SIZE: usize = 64;
+pub const DEFAULT_LEAF_SIZE: usize = 96;
 
 /// Default separation ratio θ: a pair is far when r_t + r_s ≤ θ |c_t − c_s|.
 pub const DEFAULT_THETA: f64 = 0.5;
@@ -57,8 +57,13 @@ pub const DEFAULT_THETA: f64 = 0.5;
 /// Far pairs need δ² ≤ DELTA_SAFETY · tol · r_min² (regularisation error well below tol).
 pub const DELTA_SAFETY: f64 = 0.1;
 
-/// The order p satisfies θ^p ≤ P_SAFETY · tol.
-pub const P_SAFETY: f64 = 0.1;
+/// The order p satisfies θ^(P_RATE·p) ≤ P_SAFETY · tol: the worst-case truncation bound of a far
+/// pair (θ^p relative to Σ|Γ_s|/|c_t − c_s|). Measured errors at this order are 10–1000× below tol
+/// (BENCHMARKS.md); a faster assumed rate (P_RATE = 1.5) failed by 0.86·tol on one wake cloud.
+pub const P_SAFETY: f64 = 1.0;
+
+/// Assumed convergence rate exponent (see [`P_SAFETY`]).
+pub const P_RATE: f64 = 1.0;
 
 /// Smallest and largest expansion order.
 pub const P_MIN: usize = 2;
@@ -170,7 +175,7 @@ fn ratio(a: f64, r: f64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Parameters.
 
-/// Expansion order p for a relative tolerance `tol`: the smallest p with θ^p ≤ P_SAFETY·tol.
+/// Expansion order p for a relative tolerance `tol`: the smallest p with θ^(P_RATE·p) ≤ P_SAFETY·tol.
 pub fn order_for_tol(tol: f64, theta: f64) -> usize {
     let tol = clamp_tol(tol);
     let theta = if theta > 0.0 && theta < 1.0 {
@@ -178,7 +183,7 @@ pub fn order_for_tol(tol: f64, theta: f64) -> usize {
     } else {
         DEFAULT_THETA
     };
-    let p = ((P_SAFETY * tol).ln() / theta.ln()).ceil();
+    let p = ((P_SAFETY * tol).ln() / (P_RATE * theta.ln())).ceil();
     (p.max(P_MIN as f64) as usize).min(P_MAX)
 }
 
@@ -292,6 +297,66 @@ fn make_cell(x: &[f64], y: &[f64], begin: usize, end: usize, parent: usize) -> (
     (cell, [x0, x1, y0, y1])
 }
 
+/// Partition one cell's points (its own slices) into up to 4 children, stably; no children if the
+/// cell cannot be split (coincident points, or points too close for the midpoint to separate them).
+fn split_cell(
+    x: &mut [f64],
+    y: &mut [f64],
+    perm: &mut [usize],
+    cell: &Cell,
+    bbox: [f64; 4],
+    index: usize,
+) -> Vec<(Cell, [f64; 4])> {
+    let [x0, x1, y0, y1] = bbox;
+    let (w, h) = (x1 - x0, y1 - y0);
+    // Split across a side only if it is at least half the other (squarish children).
+    let split_x = w > 0.0 && 2.0 * w >= h;
+    let split_y = h > 0.0 && 2.0 * h >= w;
+    if !split_x && !split_y {
+        return Vec::new();
+    }
+    let (mx, my) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
+    let n = x.len();
+    let mut quad = vec![0u8; n];
+    let mut counts = [0usize; 4];
+    for j in 0..n {
+        let q = (split_x && x[j] >= mx) as u8 + 2 * (split_y && y[j] >= my) as u8;
+        quad[j] = q;
+        counts[q as usize] += 1;
+    }
+    if counts.iter().filter(|&&k| k > 0).count() < 2 {
+        return Vec::new();
+    }
+    let mut start = [0usize; 4];
+    let mut acc = 0;
+    for q in 0..4 {
+        start[q] = acc;
+        acc += counts[q];
+    }
+    let (mut sx, mut sy, mut sp) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    let mut next = start;
+    for j in 0..n {
+        let q = quad[j] as usize;
+        let k = next[q];
+        next[q] += 1;
+        sx[k] = x[j];
+        sy[k] = y[j];
+        sp[k] = perm[j];
+    }
+    x.copy_from_slice(&sx);
+    y.copy_from_slice(&sy);
+    perm.copy_from_slice(&sp);
+    (0..4)
+        .filter(|&q| counts[q] > 0)
+        .map(|q| {
+            let (mut ch, bb) = make_cell(x, y, start[q], start[q] + counts[q], index);
+            ch.begin += cell.begin;
+            ch.end += cell.begin;
+            (ch, bb)
+        })
+        .collect()
+}
+
 impl Tree {
     fn build(xs: &[f64], ys: &[f64], leaf_size: usize) -> Tree {
         let n = xs.len();
@@ -315,9 +380,6 @@ impl Tree {
         let (root, bb) = make_cell(&x, &y, 0, n, NO_PARENT);
         cells.push(root);
         boxes.push(bb);
-        // Scratch for the stable 4-way partition.
-        let (mut sx, mut sy, mut sp) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
-        let mut quad = vec![0u8; n];
         let mut lo = 0;
         for depth in 0..=MAX_DEPTH {
             let hi = cells.len();
@@ -325,57 +387,44 @@ impl Tree {
             if depth == MAX_DEPTH {
                 break;
             }
-            for c in lo..hi {
-                let cell = cells[c];
-                let [x0, x1, y0, y1] = boxes[c];
+            // The level's cells own disjoint, increasing point ranges: hand each its own slices.
+            let mut tasks = Vec::new();
+            let (mut xr, mut yr, mut pr): (&mut [f64], &mut [f64], &mut [usize]) =
+                (&mut x, &mut y, &mut perm);
+            let mut pos = 0;
+            for (c, cell) in cells.iter().enumerate().take(hi).skip(lo) {
                 if cell.count() <= leaf_size {
                     continue;
                 }
-                let (w, h) = (x1 - x0, y1 - y0);
-                // Split across a side only if it is at least half the other (squarish children).
-                let split_x = w > 0.0 && 2.0 * w >= h;
-                let split_y = h > 0.0 && 2.0 * h >= w;
-                if !split_x && !split_y {
-                    continue; // coincident points
+                let (skip, len) = (cell.begin - pos, cell.count());
+                let (_, r) = std::mem::take(&mut xr).split_at_mut(skip);
+                let (xc, r) = r.split_at_mut(len);
+                xr = r;
+                let (_, r) = std::mem::take(&mut yr).split_at_mut(skip);
+                let (yc, r) = r.split_at_mut(len);
+                yr = r;
+                let (_, r) = std::mem::take(&mut pr).split_at_mut(skip);
+                let (pc, r) = r.split_at_mut(len);
+                pr = r;
+                pos = cell.end;
+                tasks.push((c, xc, yc, pc));
+            }
+            let cells_ref = &cells;
+            let boxes_ref = &boxes;
+            let split: Vec<(usize, Vec<(Cell, [f64; 4])>)> = tasks
+                .into_par_iter()
+                .map(|(c, xc, yc, pc)| (c, split_cell(xc, yc, pc, &cells_ref[c], boxes_ref[c], c)))
+                .collect();
+            for (c, children) in split {
+                if children.is_empty() {
+                    continue;
                 }
-                let (mx, my) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
-                let mut counts = [0usize; 4];
-                for j in cell.begin..cell.end {
-                    let q = (split_x && x[j] >= mx) as u8 + 2 * (split_y && y[j] >= my) as u8;
-                    quad[j] = q;
-                    counts[q as usize] += 1;
+                cells[c].first_child = cells.len();
+                cells[c].n_child = children.len();
+                for (ch, bb) in children {
+                    cells.push(ch);
+                    boxes.push(bb);
                 }
-                if counts.iter().filter(|&&k| k > 0).count() < 2 {
-                    continue; // the split does not separate the points (a few ulps apart)
-                }
-                let mut start = [0usize; 4];
-                let mut acc = cell.begin;
-                for q in 0..4 {
-                    start[q] = acc;
-                    acc += counts[q];
-                }
-                let mut next = start;
-                for j in cell.begin..cell.end {
-                    let q = quad[j] as usize;
-                    let k = next[q];
-                    next[q] += 1;
-                    sx[k] = x[j];
-                    sy[k] = y[j];
-                    sp[k] = perm[j];
-                }
-                x[cell.begin..cell.end].copy_from_slice(&sx[cell.begin..cell.end]);
-                y[cell.begin..cell.end].copy_from_slice(&sy[cell.begin..cell.end]);
-                perm[cell.begin..cell.end].copy_from_slice(&sp[cell.begin..cell.end]);
-                let first = cells.len();
-                for q in 0..4 {
-                    if counts[q] > 0 {
-                        let (ch, bb) = make_cell(&x, &y, start[q], start[q] + counts[q], c);
-                        cells.push(ch);
-                        boxes.push(bb);
-                    }
-                }
-                cells[c].first_child = first;
-                cells[c].n_child = cells.len() - first;
             }
             if cells.len() == hi {
                 break;
@@ -507,6 +556,25 @@ impl SourceTree {
         self.tree.cells.len()
     }
 
+    /// Work counts of self-evaluation: (cells, M2L pairs, M2P pairs, direct pair interactions).
+    #[doc(hidden)]
+    pub fn self_work(&self) -> (usize, usize, usize, usize) {
+        let tt = &self.tree;
+        let lists = self.lists(tt);
+        let m2l = lists.m2l.iter().map(Vec::len).sum();
+        let m2p = lists.m2p.iter().map(Vec::len).sum();
+        let direct = (0..tt.cells.len())
+            .map(|t| {
+                let nt = tt.cells[t].count();
+                lists.near[t]
+                    .iter()
+                    .map(|&s| nt * self.tree.cells[s as usize].count())
+                    .sum::<usize>()
+            })
+            .sum();
+        (tt.cells.len(), m2l, m2p, direct)
+    }
+
     /// P2M at the leaves and M2M upwards, level by level from the deepest.
     fn upward(&mut self) {
         let p = self.p;
@@ -593,27 +661,32 @@ impl SourceTree {
                         None
                     }
                 });
-                (cell.begin..cell.end)
-                    .map(|j| {
-                        let (x, y) = (tt.x[j], tt.y[j]);
-                        let (mut un, mut vn) = (0.0, 0.0);
-                        for &a in &chain {
-                            for &s in &lists.near[a] {
-                                let sc = &st.cells[s as usize];
-                                let r = sc.begin..sc.end;
-                                let (du, dv) = velocity_at(
-                                    x,
-                                    y,
-                                    &st.x[r.clone()],
-                                    &st.y[r.clone()],
-                                    &self.gamma[r],
-                                    self.delta2,
-                                );
-                                un += du;
-                                vn += dv;
-                            }
+                let mut out = Vec::with_capacity(cell.count());
+                for b0 in (cell.begin..cell.end).step_by(BLOCK) {
+                    let nb = BLOCK.min(cell.end - b0);
+                    // Pad a short block with copies of its first target; their sums are discarded.
+                    let (mut bx, mut by) = ([tt.x[b0]; BLOCK], [tt.y[b0]; BLOCK]);
+                    bx[..nb].copy_from_slice(&tt.x[b0..b0 + nb]);
+                    by[..nb].copy_from_slice(&tt.y[b0..b0 + nb]);
+                    let (mut un, mut vn) = ([0.0; BLOCK], [0.0; BLOCK]);
+                    for &a in &chain {
+                        for &s in &lists.near[a] {
+                            let sc = &st.cells[s as usize];
+                            let r = sc.begin..sc.end;
+                            p2p_block(
+                                &bx,
+                                &by,
+                                &st.x[r.clone()],
+                                &st.y[r.clone()],
+                                &self.gamma[r],
+                                self.delta2,
+                                &mut un,
+                                &mut vn,
+                            );
                         }
-                        let z = C64::new(x, y);
+                    }
+                    for i in 0..nb {
+                        let z = C64::new(bx[i], by[i]);
                         let mut f = ZERO;
                         for &s in &lists.m2p[t] {
                             f += self.m2p(s as usize, z);
@@ -622,9 +695,10 @@ impl SourceTree {
                             f += l2p(loc, cell, z);
                         }
                         // u − i v = (i/2π) f  ⇒  u = −Im f/2π, v = −Re f/2π.
-                        (un - f.im * INV_TWO_PI, vn - f.re * INV_TWO_PI)
-                    })
-                    .collect()
+                        out.push(((un[i] - f.im) * INV_TWO_PI, (vn[i] - f.re) * INV_TWO_PI));
+                    }
+                }
+                out
             })
             .collect();
         for (&t, res) in tt.leaves.iter().zip(&results) {
@@ -788,15 +862,104 @@ impl SourceTree {
     }
 }
 
+/// Targets per near-field block: the inner loop runs over the block, so it vectorises while each
+/// target's sum still runs over the sources in order (thread-independent).
+const BLOCK: usize = 8;
+
+/// Raw near-field sums (times 2π) for a block of targets against a source range, with exactly the
+/// kernel of kernel.rs: w = Γ/(r² + δ²) (0 if r² + δ² = 0), u += w Δy, v −= w Δx.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn p2p_block_impl(
+    tx: &[f64; BLOCK],
+    ty: &[f64; BLOCK],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64; BLOCK],
+    v: &mut [f64; BLOCK],
+) {
+    let n = sx.len().min(sy.len()).min(g.len());
+    for k in 0..n {
+        let (xs, ys, gk) = (sx[k], sy[k], g[k]);
+        for i in 0..BLOCK {
+            let dx = tx[i] - xs;
+            let dy = ty[i] - ys;
+            let r2 = dx * dx + dy * dy + delta2;
+            let w = if r2 > 0.0 { gk / r2 } else { 0.0 };
+            u[i] += w * dy;
+            v[i] -= w * dx;
+        }
+    }
+}
+
+/// The same loop compiled for AVX2. Rust never fuses a*b + c, so it rounds exactly like the
+/// baseline build: the choice of path cannot change a result.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn p2p_block_avx2(
+    tx: &[f64; BLOCK],
+    ty: &[f64; BLOCK],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64; BLOCK],
+    v: &mut [f64; BLOCK],
+) {
+    p2p_block_impl(tx, ty, sx, sy, g, delta2, u, v)
+}
+
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn p2p_block(
+    tx: &[f64; BLOCK],
+    ty: &[f64; BLOCK],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64; BLOCK],
+    v: &mut [f64; BLOCK],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { p2p_block_avx2(tx, ty, sx, sy, g, delta2, u, v) };
+            return;
+        }
+    }
+    p2p_block_impl(tx, ty, sx, sy, g, delta2, u, v)
+}
+
 /// α_m = Σ Γ_k ((z_k − c)/r)^m over the leaf's points.
 fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
     let c = C64::new(cell.cx, cell.cy);
-    for j in cell.begin..cell.end {
-        let w = over(C64::new(tree.x[j], tree.y[j]) - c, cell.radius);
-        let mut pw = C64::new(gamma[j], 0.0);
+    let w = |j: usize| over(C64::new(tree.x[j], tree.y[j]) - c, cell.radius);
+    let g = |j: usize| C64::new(gamma[j], 0.0);
+    let mut j = cell.begin;
+    // Four points at a time: four independent power chains instead of one long one.
+    while j + 4 <= cell.end {
+        let (w0, w1, w2, w3) = (w(j), w(j + 1), w(j + 2), w(j + 3));
+        let (mut p0, mut p1, mut p2, mut p3) = (g(j), g(j + 1), g(j + 2), g(j + 3));
+        for o in out.iter_mut() {
+            *o += (p0 + p1) + (p2 + p3);
+            p0 = p0 * w0;
+            p1 = p1 * w1;
+            p2 = p2 * w2;
+            p3 = p3 * w3;
+        }
+        j += 4;
+    }
+    for j in j..cell.end {
+        let wj = w(j);
+        let mut pw = g(j);
         for o in out.iter_mut() {
             *o += pw;
-            pw = pw * w;
+            pw = pw * wj;
         }
     }
 }

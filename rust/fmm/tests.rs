@@ -270,3 +270,24 @@ fn order_follows_tolerance() {
     assert_eq!(order_for_tol(f64::NAN, 0.5), order_for_tol(TOL_MIN, 0.5));
     assert!(order_for_tol(1e-13, 0.5) <= P_MAX);
 }
+
+#[test]
+fn far_field_is_used_and_core_limits_it() {
+    // The accuracy tests above mean something only if the expansions carry part of the field.
+    let c = wake(20000, 100.0);
+    let st = SourceTree::new(&c.0, &c.1, &c.2, 0.0, 1e-10);
+    let (_, m2l, m2p, direct) = st.self_work();
+    assert!(m2l + m2p > 1000, "{m2l} {m2p}");
+    assert!(direct < 20000 * 20000 / 10, "{direct}");
+    // A core of 1 cm at tol 1e-10 needs r_min ≥ 0.01/√(1e-11) ≈ 3 km: everything is summed directly.
+    let st = SourceTree::new(&c.0, &c.1, &c.2, 0.01, 1e-10);
+    let (_, m2l, m2p, direct) = st.self_work();
+    assert_eq!((m2l, m2p, direct), (0, 0, 20000 * 20000));
+    // At tol 1e-6 and δ = 1e-4 m the far field starts beyond 0.1 m·√10 ≈ 0.3 m: mostly far again.
+    let st = SourceTree::new(&c.0, &c.1, &c.2, 1e-4, 1e-6);
+    let (_, m2l, m2p, direct) = st.self_work();
+    assert!(
+        m2l + m2p > 100 && direct < 20000 * 20000 / 4,
+        "{m2l} {m2p} {direct}"
+    );
+}
