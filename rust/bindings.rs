@@ -2,6 +2,7 @@
 //! kernel, and Rust errors (or, defensively, panics) turned into Python exceptions.
 
 use crate::aero::{AeroError, AeroSystem, Flow};
+use crate::fmm;
 use crate::kernel;
 use crate::lattice::{Plate, Pose};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
@@ -83,18 +84,54 @@ fn interleave<'py>(
     out.into_pyarray(py).reshape([n, 2])
 }
 
+/// Which summation a kernel call uses.
+#[derive(Clone, Copy, PartialEq)]
+enum Method {
+    Auto,
+    Direct,
+    Fmm,
+}
+
+fn method_from(method: &str, tol: f64) -> PyResult<Method> {
+    let m = match method {
+        "auto" => Method::Auto,
+        "direct" => Method::Direct,
+        "fmm" => Method::Fmm,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "method must be 'auto', 'direct' or 'fmm', got {method:?}"
+            )))
+        }
+    };
+    // NaN fails both comparisons and is rejected too.
+    if !(tol >= TOL_LO && tol <= TOL_HI) {
+        return Err(PyValueError::new_err(format!(
+            "tol must be a relative tolerance in [{TOL_LO:e}, {TOL_HI:e}], got {tol}"
+        )));
+    }
+    Ok(m)
+}
+
+/// The range of `tol` accepted from Python (the FMM's order covers it, see fmm::order_for_tol).
+const TOL_LO: f64 = 1e-13;
+const TOL_HI: f64 = 1e-6;
+
 /// Velocity (M, 2) induced at `targets` (M, 2) by point vortices at `sources` (N, 2) of circulation
-/// `gamma` (N,), clockwise positive, with Krasny core `delta` (m).
+/// `gamma` (N,), clockwise positive, with Krasny core `delta` (m). `method` is "direct", "fmm" (fast
+/// multipole, max error ≤ tol·max|u|) or "auto" (direct below the measured crossover).
 #[pyfunction]
-#[pyo3(signature = (targets, sources, gamma, delta=0.0))]
+#[pyo3(signature = (targets, sources, gamma, delta=0.0, method="auto", tol=1e-10))]
 fn induced_velocity<'py>(
     py: Python<'py>,
     targets: PyReadonlyArray2<'py, f64>,
     sources: PyReadonlyArray2<'py, f64>,
     gamma: PyReadonlyArray1<'py, f64>,
     delta: f64,
+    method: &str,
+    tol: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     nonneg("delta", delta)?;
+    let method = method_from(method, tol)?;
     let t = columns("targets", &targets, 2)?;
     let s = columns("sources", &sources, 2)?;
     let g = vector("gamma", &gamma)?;
@@ -108,22 +145,41 @@ fn induced_velocity<'py>(
     let m = t[0].len();
     let (u, v) = detached(py, || {
         let (mut u, mut v) = (vec![0.0; m], vec![0.0; m]);
-        kernel::induced_velocity(&t[0], &t[1], &s[0], &s[1], &g, delta, &mut u, &mut v);
+        let use_fmm = match method {
+            Method::Direct => false,
+            Method::Fmm => true,
+            Method::Auto => fmm::auto_uses_fmm(
+                m,
+                g.len(),
+                delta,
+                tol,
+                fmm::extent(&[&t[0], &s[0]], &[&t[1], &s[1]]),
+            ),
+        };
+        if use_fmm {
+            fmm::induced_velocity_fmm(&t[0], &t[1], &s[0], &s[1], &g, delta, tol, &mut u, &mut v);
+        } else {
+            kernel::induced_velocity(&t[0], &t[1], &s[0], &s[1], &g, delta, &mut u, &mut v);
+        }
         (u, v)
     })?;
     interleave(py, u, v)
 }
 
 /// Self-induced velocity (N, 2) of point vortices at `points` (N, 2), without the self-term.
+/// `method` and `tol` as for `induced_velocity`.
 #[pyfunction]
-#[pyo3(signature = (points, gamma, delta=0.0))]
+#[pyo3(signature = (points, gamma, delta=0.0, method="auto", tol=1e-10))]
 fn self_induced_velocity<'py>(
     py: Python<'py>,
     points: PyReadonlyArray2<'py, f64>,
     gamma: PyReadonlyArray1<'py, f64>,
     delta: f64,
+    method: &str,
+    tol: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     nonneg("delta", delta)?;
+    let method = method_from(method, tol)?;
     let p = columns("points", &points, 2)?;
     let g = vector("gamma", &gamma)?;
     if g.len() != p[0].len() {
@@ -136,7 +192,16 @@ fn self_induced_velocity<'py>(
     let n = g.len();
     let (u, v) = detached(py, || {
         let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
-        kernel::self_induced_velocity(&p[0], &p[1], &g, delta, &mut u, &mut v);
+        let use_fmm = match method {
+            Method::Direct => false,
+            Method::Fmm => true,
+            Method::Auto => fmm::auto_uses_fmm(n, n, delta, tol, fmm::extent(&[&p[0]], &[&p[1]])),
+        };
+        if use_fmm {
+            fmm::self_induced_velocity_fmm(&p[0], &p[1], &g, delta, tol, &mut u, &mut v);
+        } else {
+            kernel::self_induced_velocity(&p[0], &p[1], &g, delta, &mut u, &mut v);
+        }
         (u, v)
     })?;
     interleave(py, u, v)
@@ -368,5 +433,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(thread_count, m)?)?;
     m.add_class::<AeroCore>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("FMM_AUTO_CROSSOVER", fmm::AUTO_CROSSOVER)?;
     Ok(())
 }

@@ -1024,6 +1024,40 @@ fn l2p(beta: &[C64], cell: &Cell, z: C64) -> C64 {
 // ---------------------------------------------------------------------------------------------
 // One-shot functions.
 
+/// Whether `method="auto"` should use the FMM for `m` targets and `n` sources with core `delta` and
+/// tolerance `tol`, `extent` being the largest side of the bounding box of targets and sources.
+///
+/// Cost model: direct ≈ m·n, FMM ≈ (m + n)·AUTO_CROSSOVER/2 (so for self-induction, m = n, the switch
+/// is at n = AUTO_CROSSOVER). And no pair can be far if the cloud is smaller than the distance
+/// δ/√(DELTA_SAFETY·tol) at which the Krasny core becomes negligible: then the FMM would only add work.
+pub fn auto_uses_fmm(m: usize, n: usize, delta: f64, tol: f64, extent: f64) -> bool {
+    let (mf, nf) = (m as f64, n as f64);
+    if n < AUTO_CROSSOVER || mf * nf <= (mf + nf) * (AUTO_CROSSOVER as f64) / 2.0 {
+        return false;
+    }
+    let r_delta = delta.abs() / (DELTA_SAFETY * clamp_tol(tol)).sqrt();
+    delta == 0.0 || r_delta < extent
+}
+
+/// Largest side of the bounding box of the given point sets (0 if empty; never NaN for finite input).
+pub fn extent(xs: &[&[f64]], ys: &[&[f64]]) -> f64 {
+    let span = |sets: &[&[f64]]| {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for s in sets {
+            for &a in s.iter() {
+                lo = lo.min(a);
+                hi = hi.max(a);
+            }
+        }
+        if hi >= lo {
+            hi - lo
+        } else {
+            0.0
+        }
+    };
+    span(xs).max(span(ys))
+}
+
 /// Velocity induced at targets (tx, ty) by point vortices (sx, sy, gamma) with Krasny core `delta`,
 /// by the FMM to relative tolerance `tol`. Same conventions and output as
 /// [`crate::kernel::induced_velocity`].

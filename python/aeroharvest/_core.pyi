@@ -4,15 +4,22 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+FMM_AUTO_CROSSOVER: int
 
 def induced_velocity(
     targets: npt.NDArray[np.float64],
     sources: npt.NDArray[np.float64],
     gamma: npt.NDArray[np.float64],
     delta: float = 0.0,
+    method: str = "auto",
+    tol: float = 1e-10,
 ) -> npt.NDArray[np.float64]: ...
 def self_induced_velocity(
-    points: npt.NDArray[np.float64], gamma: npt.NDArray[np.float64], delta: float = 0.0
+    points: npt.NDArray[np.float64],
+    gamma: npt.NDArray[np.float64],
+    delta: float = 0.0,
+    method: str = "auto",
+    tol: float = 1e-10,
 ) -> npt.NDArray[np.float64]: ...
 def thread_count() -> int: ...
 

@@ -3,6 +3,19 @@
 Circulation is positive clockwise: a unit vortex at r0 induces u = Δy/(2π(r² + δ²)),
 v = −Δx/(2π(r² + δ²)) at r, with Δ = r − r0. δ = 0 is the singular kernel; a coincident source adds
 nothing, so the self-term is 0.
+
+Both functions sum either directly (O(M·N)) or with the fast multipole method of rust/fmm.rs
+(O(M + N)), chosen by ``method``:
+
+- ``"direct"``: the exact sum, in source order.
+- ``"fmm"``: the FMM, whose error is bounded by the relative tolerance ``tol``:
+  ``max_i |u_fmm,i − u_direct,i| ≤ tol · max_i |u_direct,i|`` (both velocity components, maximum over
+  all targets). Far cells use the singular kernel; a pair of cells is only treated as far once the
+  Krasny core is negligible there (δ²/r² ≤ 0.1·tol), so a large ``delta`` with a tight ``tol`` makes
+  the FMM fall back to direct sums (correct, but no faster).
+- ``"auto"`` (default): the direct sum below the measured crossover
+  (``_core.FMM_AUTO_CROSSOVER`` sources for self-induction) or when the core rules out any far
+  field, the FMM above. Results never differ between the methods by more than ``tol``.
 """
 
 from __future__ import annotations
@@ -48,7 +61,29 @@ def _delta(delta) -> float:
     return d
 
 
-def induced_velocity(targets, sources, gamma, delta: float = 0.0) -> np.ndarray:
+METHODS = ("auto", "direct", "fmm")
+TOL_RANGE = (1e-13, 1e-6)
+
+
+def _method(method) -> str:
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got {method!r}")
+    return method
+
+
+def _tol(tol) -> float:
+    try:
+        t = float(tol)
+    except (TypeError, ValueError):
+        raise ValueError(f"tol must be a real number in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}], got {tol!r}") from None
+    if not (TOL_RANGE[0] <= t <= TOL_RANGE[1]):  # also rejects NaN
+        raise ValueError(f"tol must be in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}] (relative), got {tol!r}")
+    return t
+
+
+def induced_velocity(
+    targets, sources, gamma, delta: float = 0.0, method: str = "auto", tol: float = 1e-10
+) -> np.ndarray:
     """Velocity (m/s) induced at ``targets`` by point vortices.
 
     Parameters
@@ -57,6 +92,8 @@ def induced_velocity(targets, sources, gamma, delta: float = 0.0) -> np.ndarray:
     sources : (N, 2) array of vortex positions (m).
     gamma : (N,) circulations (m²/s, clockwise positive).
     delta : Krasny core (m), >= 0; 0 is the singular kernel.
+    method : "auto", "direct" or "fmm" (see the module docstring).
+    tol : relative tolerance of the FMM, in [1e-13, 1e-6]; ignored by "direct".
 
     Returns
     -------
@@ -66,19 +103,26 @@ def induced_velocity(targets, sources, gamma, delta: float = 0.0) -> np.ndarray:
     s = _points("sources", sources)
     g = _gamma(gamma, s.shape[0], "sources")
     d = _delta(delta)
+    m = _method(method)
+    tl = _tol(tol)
     if t.shape[0] == 0:
         return np.zeros((0, 2))
-    return _core.induced_velocity(t, s, g, d)
+    return _core.induced_velocity(t, s, g, d, m, tl)
 
 
-def self_induced_velocity(points, gamma, delta: float = 0.0) -> np.ndarray:
+def self_induced_velocity(
+    points, gamma, delta: float = 0.0, method: str = "auto", tol: float = 1e-10
+) -> np.ndarray:
     """Velocity (m/s) that a set of point vortices induces on itself, without the self-term.
 
-    Parameters are as for :func:`induced_velocity`; returns (N, 2).
+    Parameters are as for :func:`induced_velocity` (``method``, ``tol`` included); returns (N, 2)
+    in m/s.
     """
     p = _points("points", points)
     g = _gamma(gamma, p.shape[0], "points")
     d = _delta(delta)
+    m = _method(method)
+    tl = _tol(tol)
     if p.shape[0] == 0:
         return np.zeros((0, 2))
-    return _core.self_induced_velocity(p, g, d)
+    return _core.self_induced_velocity(p, g, d, m, tl)
