@@ -1,0 +1,310 @@
+"""The fast multipole method (rust/fmm.rs) against the direct sum, through the public kernels.
+
+Error measure (the one the FMM's ``tol`` promises):
+
+    err = max_i max(|u_i − u_direct,i|, |v_i − v_direct,i|) / max_i max(|u_direct,i|, |v_direct,i|)
+
+i.e. the largest error of any velocity component at any target, relative to the largest velocity
+component of the exact (direct) field. It must be ≤ tol.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import aeroharvest as ah
+from aeroharvest import _core
+
+TOLS = [1e-6, 1e-8, 1e-10, 1e-12, 1e-13]
+
+
+# ---------------------------------------------------------------------------------------------
+# Clouds
+
+
+def uniform(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    return rng.random((n, 2)), rng.standard_normal(n)
+
+
+def clustered(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gaussian blobs whose widths span four decades, one blob of equal-sign vortices."""
+    k = max(1, n // 300)
+    centres = rng.random((k, 2)) * 10.0
+    widths = 10.0 ** rng.uniform(-4, 0, k)
+    which = rng.integers(0, k, n)
+    p = centres[which] + rng.standard_normal((n, 2)) * widths[which, None]
+    g = np.where(which == 0, 1.0, rng.standard_normal(n))
+    return p, g
+
+
+def wake(rng: np.random.Generator, n: int, length: float = 100.0) -> tuple[np.ndarray, np.ndarray]:
+    """Two rolled-up wake sheets, 0.25 m apart at the plates, ``length`` m long (a long thin cloud),
+    with a spiral every 0.5 m and sinusoidal, anti-phase shed circulation."""
+    per = n // 2
+    s = np.arange(per) / per * length
+    phase = np.mod(s / 0.5, 1.0)
+    centre = np.floor(s / 0.5) * 0.5 + 0.25
+    ang = 12.0 * phase + rng.uniform(0, 2 * np.pi)
+    rad = 0.06 * np.sqrt(phase)
+    pts, gam = [], []
+    for sign in (1.0, -1.0):
+        x = centre + rad * np.cos(ang)
+        y = sign * (0.0625 + rad * np.sin(ang))
+        pts.append(np.column_stack([x, y]))
+        gam.append(sign * 0.01 * np.sin(6.0 * phase))
+    return np.concatenate(pts), np.concatenate(gam)
+
+
+def spirals(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tightly rolled-up spirals (points crowd toward each centre)."""
+    k = max(1, n // 500)
+    t = rng.random(n)
+    which = rng.integers(0, k, n)
+    r = 0.2 * t**2
+    a = 40.0 * t
+    c = np.column_stack([which * 1.0, np.zeros(n)])
+    p = c + np.column_stack([r * np.cos(a), r * np.sin(a)])
+    return p, 0.01 * (1.0 + t)
+
+
+def with_near_duplicates(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A cloud in which a third of the points are exact copies and a third are 1e-12 m away."""
+    p, g = uniform(rng, n)
+    m = n // 3
+    p[m : 2 * m] = p[:m]
+    p[2 * m : 3 * m] = p[:m] + 1e-12 * rng.standard_normal((m, 2))
+    return p, g
+
+
+CLOUDS = {
+    "uniform": uniform,
+    "clustered": clustered,
+    "wake": wake,
+    "spirals": spirals,
+    "duplicates": with_near_duplicates,
+}
+
+
+def rel_error(a: np.ndarray, ref: np.ndarray) -> float:
+    scale = np.abs(ref).max()
+    err = np.abs(a - ref).max()
+    return float(err / scale) if scale > 0 else float(err)
+
+
+# ---------------------------------------------------------------------------------------------
+# Accuracy
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    kind=st.sampled_from(sorted(CLOUDS)),
+    n=st.integers(300, 4000),
+    seed=st.integers(0, 2**32 - 1),
+    tol=st.sampled_from(TOLS),
+    delta=st.sampled_from([0.0, 1e-9, 1e-4, 0.25 / 30]),
+)
+def test_self_induction_within_tolerance(kind, n, seed, tol, delta):
+    p, g = CLOUDS[kind](np.random.default_rng(seed), n)
+    ref = ah.self_induced_velocity(p, g, delta, method="direct")
+    got = ah.self_induced_velocity(p, g, delta, method="fmm", tol=tol)
+    assert np.all(np.isfinite(got))
+    assert rel_error(got, ref) <= tol
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    kind=st.sampled_from(sorted(CLOUDS)),
+    n=st.integers(300, 4000),
+    m=st.integers(1, 400),
+    seed=st.integers(0, 2**32 - 1),
+    tol=st.sampled_from(TOLS),
+)
+def test_distinct_targets_within_tolerance(kind, n, m, seed, tol):
+    rng = np.random.default_rng(seed)
+    p, g = CLOUDS[kind](rng, n)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    t = lo + (hi - lo) * rng.random((m, 2))
+    ref = ah.induced_velocity(t, p, g, method="direct")
+    got = ah.induced_velocity(t, p, g, method="fmm", tol=tol)
+    assert rel_error(got, ref) <= tol
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-10, 1e-13])
+@pytest.mark.parametrize("delta", [0.0, 1e-5, 0.25 / 30])
+def test_large_wake_within_tolerance(tol, delta):
+    """A 20,000-vortex, 100 m wake: a tree deep enough for every translation to be used."""
+    p, g = wake(np.random.default_rng(1), 20_000)
+    ref = ah.self_induced_velocity(p, g, delta, method="direct")
+    got = ah.self_induced_velocity(p, g, delta, method="fmm", tol=tol)
+    assert rel_error(got, ref) <= tol
+
+
+def test_plate_points_against_a_long_wake():
+    """The simulator's case: 120 points on two plates against a 30,000-vortex wake."""
+    rng = np.random.default_rng(2)
+    p, g = wake(rng, 30_000, length=60.0)
+    s = np.linspace(-0.5, 0.0, 60)
+    plates = np.concatenate([np.column_stack([s, np.full(60, y)]) for y in (0.0625, -0.0625)])
+    for tol in (1e-6, 1e-10, 1e-13):
+        ref = ah.induced_velocity(plates, p, g, method="direct")
+        got = ah.induced_velocity(plates, p, g, method="fmm", tol=tol)
+        assert rel_error(got, ref) <= tol
+
+
+def test_error_falls_with_order():
+    """Tighter tol means a higher order; on a cloud far above the round-off floor the error must fall."""
+    p, g = uniform(np.random.default_rng(3), 20_000)
+    g = np.abs(g)  # one sign: a smooth far field, so truncation, not round-off, sets the error
+    ref = ah.self_induced_velocity(p, g, method="direct")
+    # The order grows by about 1.7 per decade of tol (θ = 1/2); by 2e-14 round-off takes over.
+    tols = (1e-6, 3e-7, 1e-7)
+    errs = [rel_error(ah.self_induced_velocity(p, g, method="fmm", tol=t), ref) for t in tols]
+    assert all(e <= t for e, t in zip(errs, tols))
+    assert errs[0] > 1e-13, "the cloud must be above the round-off floor for this test to mean anything"
+    assert errs[1] < 0.5 * errs[0] and errs[2] < 0.5 * errs[1], errs
+
+
+# ---------------------------------------------------------------------------------------------
+# Invariants
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    kind=st.sampled_from(["uniform", "clustered", "wake", "spirals"]),
+    n=st.integers(500, 4000),
+    seed=st.integers(0, 2**32 - 1),
+    tol=st.sampled_from([1e-6, 1e-10]),
+    delta=st.sampled_from([0.0, 1e-3]),
+)
+def test_conservation_to_tolerance(kind, n, seed, tol, delta):
+    """Self-induction conserves ΣΓ u, ΣΓ v and ΣΓ (x u + y v) (= 0); the FMM to its tolerance:
+    |ΣΓ_i e_i| ≤ Σ|Γ_i| |e_i| ≤ tol · max|u| · Σ|Γ_i| (times |r_i| for the angular sum)."""
+    p, g = CLOUDS[kind](np.random.default_rng(seed), n)
+    p = p - p.mean(axis=0)
+    vel = ah.self_induced_velocity(p, g, delta, method="fmm", tol=tol)
+    umax = np.abs(ah.self_induced_velocity(p, g, delta, method="direct")).max()
+    eps = tol + 1e-14  # the direct sum's own round-off
+    ga = np.abs(g)
+    r = np.abs(p).sum(axis=1)
+    assert abs(np.sum(g * vel[:, 0])) <= eps * umax * ga.sum()
+    assert abs(np.sum(g * vel[:, 1])) <= eps * umax * ga.sum()
+    assert abs(np.sum(g * (p[:, 0] * vel[:, 0] + p[:, 1] * vel[:, 1]))) <= eps * umax * (ga * r).sum()
+
+
+def test_unit_vortex_convention_far_away():
+    """A unit clockwise vortex gives v = −1/2π at distance 1 to the right, through the far field."""
+    rng = np.random.default_rng(4)
+    src = np.vstack([[0.0, 0.0], 100.0 + rng.random((5000, 2))])
+    g = np.concatenate([[1.0], np.zeros(5000)])
+    t = np.array([[1.0, 0.0], [0.0, 1.0]])
+    vel = ah.induced_velocity(t, src, g, method="fmm", tol=1e-13)
+    np.testing.assert_allclose(vel, [[0.0, -1 / (2 * np.pi)], [1 / (2 * np.pi), 0.0]], atol=1e-15)
+
+
+def test_degenerate_sets():
+    z = ah.self_induced_velocity(np.zeros((0, 2)), np.zeros(0), method="fmm")
+    assert z.shape == (0, 2)
+    t = np.random.default_rng(5).random((10, 2))
+    assert np.all(ah.induced_velocity(t, np.zeros((0, 2)), np.zeros(0), method="fmm") == 0.0)
+    # All points coincident: every velocity is exactly 0, singular kernel or not.
+    p = np.tile([0.3, -0.2], (5000, 1))
+    for delta in (0.0, 0.1):
+        assert np.all(ah.self_induced_velocity(p, np.ones(5000), delta, method="fmm") == 0.0)
+
+
+def test_extreme_but_finite_values_do_not_fail():
+    rng = np.random.default_rng(6)
+    for scale in (1e-150, 1e150):
+        p, g = uniform(rng, 3000)
+        ref = ah.self_induced_velocity(p * scale, g, method="direct")
+        got = ah.self_induced_velocity(p * scale, g, method="fmm", tol=1e-10)
+        assert rel_error(got, ref) <= 1e-10
+    # Near the overflow limit the direct sum itself overflows; the FMM must still return, not crash.
+    p = np.column_stack([np.linspace(-1.0, 1.0, 3000) * 1e308, np.zeros(3000)])
+    ah.self_induced_velocity(p, np.full(3000, 1e300), 1e300, method="fmm")
+
+
+# ---------------------------------------------------------------------------------------------
+# Method selection and arguments
+
+
+def test_auto_is_direct_below_crossover_and_fmm_above():
+    rng = np.random.default_rng(7)
+    n = _core.FMM_AUTO_CROSSOVER - 1
+    p, g = wake(rng, n)
+    a = ah.self_induced_velocity(p, g)
+    assert np.array_equal(a, ah.self_induced_velocity(p, g, method="direct"))
+    p, g = wake(rng, 4 * _core.FMM_AUTO_CROSSOVER)
+    a = ah.self_induced_velocity(p, g, tol=1e-8)
+    assert np.array_equal(a, ah.self_induced_velocity(p, g, method="fmm", tol=1e-8))
+    assert rel_error(a, ah.self_induced_velocity(p, g, method="direct")) <= 1e-8
+    # A core too large for any far pair at this tol: auto stays direct.
+    b = ah.self_induced_velocity(p, g, 0.1, tol=1e-10)
+    assert np.array_equal(b, ah.self_induced_velocity(p, g, 0.1, method="direct"))
+
+
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(method="multipole"), "method"),
+        (dict(method=None), "method"),
+        (dict(tol=1e-3), "tol"),
+        (dict(tol=1e-14), "tol"),
+        (dict(tol=float("nan")), "tol"),
+        (dict(tol="tight"), "tol"),
+    ],
+)
+def test_bad_arguments_name_themselves(kwargs, word):
+    p = np.random.default_rng(8).random((10, 2))
+    with pytest.raises(ValueError, match=word):
+        ah.self_induced_velocity(p, np.ones(10), **kwargs)
+    with pytest.raises(ValueError, match=word):
+        ah.induced_velocity(p, p, np.ones(10), **kwargs)
+
+
+def test_core_rejects_bad_method_and_tol_directly():
+    p = np.zeros((3, 2))
+    with pytest.raises(ValueError, match="method"):
+        _core.self_induced_velocity(p, np.ones(3), 0.0, "fast", 1e-10)
+    with pytest.raises(ValueError, match="tol"):
+        _core.induced_velocity(p, p, np.ones(3), 0.0, "fmm", 0.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# Determinism
+
+_SCRIPT = """
+import hashlib, numpy as np, aeroharvest as ah
+from aeroharvest import _core
+rng = np.random.default_rng(9)
+per = 20000
+s = np.arange(per) / per * 80.0
+ph = np.mod(s / 0.5, 1.0)
+c = np.floor(s / 0.5) * 0.5 + 0.25
+p = np.concatenate([np.column_stack([c + 0.06*np.sqrt(ph)*np.cos(12*ph), sg*(0.0625 + 0.06*np.sqrt(ph)*np.sin(12*ph))]) for sg in (1, -1)])
+g = np.concatenate([0.01*np.sin(6*ph), -0.01*np.sin(6*ph)])
+a = ah.self_induced_velocity(p, g, 1e-4, method="fmm", tol=1e-8)
+b = ah.induced_velocity(rng.random((300, 2)), p, g, method="fmm", tol=1e-12)
+print(_core.thread_count(), hashlib.sha256(a.tobytes() + b.tobytes()).hexdigest())
+"""
+
+
+def test_bit_identical_for_one_and_two_threads():
+    pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(ah.__file__)))
+    out = {}
+    for threads in ("1", "2"):
+        env = dict(os.environ, RAYON_NUM_THREADS=threads, PYTHONPATH=pkg_root)
+        res = subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, check=True)
+        count, digest = res.stdout.split()
+        assert count == threads
+        out[threads] = digest
+    assert out["1"] == out["2"]
+    assert hashlib.sha256(b"").hexdigest() not in out.values()
