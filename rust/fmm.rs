@@ -46,7 +46,7 @@ use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// Below this many sources, `method="auto"` uses the direct sum (measured with benches/fmm.rs and
 /// scripts/bench_fmm.py on the wake-like cloud at tol 1e-10; see BENCHMARKS.md).
-pub const AUTO_CROSSOVER: usize = 1500;
+pub const AUTO_CROSSOVER: usize = 1000;
 
 /// Default number of points per leaf.
 pub const DEFAULT_LEAF_SIZE: usize = 96;
