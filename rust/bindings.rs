@@ -104,7 +104,7 @@ fn method_from(method: &str, tol: f64) -> PyResult<Method> {
         }
     };
     // NaN fails both comparisons and is rejected too.
-    if !(tol >= TOL_LO && tol <= TOL_HI) {
+    if !(TOL_LO..=TOL_HI).contains(&tol) {
         return Err(PyValueError::new_err(format!(
             "tol must be a relative tolerance in [{TOL_LO:e}, {TOL_HI:e}], got {tol}"
         )));

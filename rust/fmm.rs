@@ -105,7 +105,7 @@ impl C64 {
     #[inline]
     fn recip(self) -> C64 {
         let s = self.re.abs().max(self.im.abs());
-        if !(s > 0.0) || !s.is_finite() {
+        if s.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !s.is_finite() {
             return ZERO;
         }
         let (a, b) = (self.re / s, self.im / s);
@@ -188,7 +188,7 @@ pub fn order_for_tol(tol: f64, theta: f64) -> usize {
 }
 
 fn clamp_tol(tol: f64) -> f64 {
-    if tol >= TOL_MIN && tol <= TOL_MAX {
+    if (TOL_MIN..=TOL_MAX).contains(&tol) {
         tol
     } else if tol > TOL_MAX {
         TOL_MAX
@@ -297,6 +297,9 @@ fn make_cell(x: &[f64], y: &[f64], begin: usize, end: usize, parent: usize) -> (
     (cell, [x0, x1, y0, y1])
 }
 
+/// A new cell and its bounding box [x0, x1, y0, y1].
+type Child = (Cell, [f64; 4]);
+
 /// Partition one cell's points (its own slices) into up to 4 children, stably; no children if the
 /// cell cannot be split (coincident points, or points too close for the midpoint to separate them).
 fn split_cell(
@@ -306,7 +309,7 @@ fn split_cell(
     cell: &Cell,
     bbox: [f64; 4],
     index: usize,
-) -> Vec<(Cell, [f64; 4])> {
+) -> Vec<Child> {
     let [x0, x1, y0, y1] = bbox;
     let (w, h) = (x1 - x0, y1 - y0);
     // Split across a side only if it is at least half the other (squarish children).
@@ -411,7 +414,7 @@ impl Tree {
             }
             let cells_ref = &cells;
             let boxes_ref = &boxes;
-            let split: Vec<(usize, Vec<(Cell, [f64; 4])>)> = tasks
+            let split: Vec<(usize, Vec<Child>)> = tasks
                 .into_par_iter()
                 .map(|(c, xc, yc, pc)| (c, split_cell(xc, yc, pc, &cells_ref[c], boxes_ref[c], c)))
                 .collect();
@@ -832,8 +835,7 @@ impl SourceTree {
         }
         // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
         let mut b = [ZERO; P_MAX];
-        for m in 0..p {
-            let am = a[m];
+        for (m, &am) in a.iter().enumerate().take(p) {
             let col = &self.m2l[m * p..(m + 1) * p]; // C(m+l, l) = C(l+m, m): symmetric
             for (bl, &c) in b[..p].iter_mut().zip(col) {
                 bl.re += c * am.re;
