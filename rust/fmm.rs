@@ -16,9 +16,9 @@
 //! * Regularisation: the far field uses the singular kernel. For a source at distance r from a target
 //!   the Krasny kernel differs from it by the relative amount δ²/(r² + δ²) ≤ δ²/r_min², with
 //!   r_min = |c_t − c_s| − r_t − r_s. A pair is therefore only treated as far if
-//!   δ² ≤ [`DELTA_SAFETY`]·tol·r_min²; otherwise the two whole cells are summed directly.
+//!   δ² ≤ [`DELTA_SAFETY`](crate::fmm::DELTA_SAFETY)·tol·r_min²; otherwise the two whole cells are summed directly.
 //! * Order: the truncation error of a far pair is at most θ^p/(1 − θ) relative to Σ|Γ_s|/|c_t − c_s|
-//!   in the worst case, and p is the smallest order with `θ^p ≤ tol` (see [`order_for_tol`]).
+//!   in the worst case, and p is the smallest order with `θ^p ≤ tol` (see [`order_for_tol`](crate::fmm::order_for_tol)).
 //!
 //! Determinism: the traversal is serial, every target's sums run in a fixed order, and rayon only
 //! splits the work over cells (upward pass by level, downward pass by level, then target leaves), so
