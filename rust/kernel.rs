@@ -9,21 +9,111 @@
 //! δ = 0 is the singular kernel. A source that coincides with a target contributes nothing (its
 //! numerator vanishes, and the 0/0 is defined as 0), so the self-term of a set is 0 for every δ.
 //!
-//! Determinism: every target's sum runs over the sources in their given order, and rayon only splits
-//! the targets, so results are bit-identical for any number of threads.
+//! Speed: the sums run in SIMD across targets (each lane is a different target, every lane runs the
+//! same operations over the sources in their given order), chosen at run time from what the CPU has
+//! ([`Simd`]): AVX-512 with a 14-bit reciprocal refined by Newton and residual steps to full
+//! precision, AVX2+FMA with exact division, or the plain scalar formula. No build flag is needed, so
+//! wheels run on any x86-64.
+//!
+//! Determinism: a target's velocity depends only on that target, the sources and the SIMD path, never
+//! on its lane, its tile or how rayon splits the targets, so results are bit-identical for any number
+//! of threads. The path is fixed per process (and per call by the range check in
+//! [`induced_velocity_with`]); different CPUs may differ in the last bits (all paths agree with the
+//! plain formula to ~1e-15 relative per pair).
 
 use rayon::prelude::*;
+use std::sync::OnceLock;
+
+#[cfg(target_arch = "x86_64")]
+mod x86;
 
 /// 1/(2π).
 pub const INV_TWO_PI: f64 = 0.159_154_943_091_895_35;
 
-/// Targets per rayon task: large enough to amortise scheduling, small enough to balance 2+ cores.
-const CHUNK: usize = 64;
-
 /// Below this many pair interactions the sum runs on the calling thread (rayon costs more than it saves).
 const SERIAL_PAIRS: usize = 1 << 15;
 
-/// Velocity induced at one target by all sources, summed in source order.
+/// Rayon tasks per thread: enough to balance uneven progress of 2+ shared cores, few enough to
+/// amortise scheduling. With 120 targets on 2 threads this still gives 4 tasks of 32 targets.
+const TASKS_PER_THREAD: usize = 4;
+
+/// The instruction-set path of the direct sums.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Simd {
+    /// The plain formula, one target at a time ([`velocity_at`]).
+    Scalar,
+    /// 4 targets per vector (AVX2 + FMA), exact division.
+    Avx2,
+    /// 8 targets per vector (AVX-512F), exact division.
+    Avx512Div,
+    /// 8 targets per vector (AVX-512F), reciprocal estimate plus Newton and residual steps.
+    Avx512,
+}
+
+impl Simd {
+    /// Every path, slowest first.
+    pub const ALL: [Simd; 4] = [Simd::Scalar, Simd::Avx2, Simd::Avx512Div, Simd::Avx512];
+
+    /// Short name, also accepted by the `AEROHARVEST_SIMD` environment variable.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Scalar => "scalar",
+            Simd::Avx2 => "avx2",
+            Simd::Avx512Div => "avx512-div",
+            Simd::Avx512 => "avx512",
+        }
+    }
+
+    /// Whether this CPU can run the path.
+    pub fn available(self) -> bool {
+        match self {
+            Simd::Scalar => true,
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512Div | Simd::Avx512 => is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Targets per tile: the unit of work of one call of the inner kernel.
+    fn tile(self) -> usize {
+        match self {
+            Simd::Scalar => 8,
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2 => x86::AVX2_TILE,
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx512Div | Simd::Avx512 => x86::AVX512_TILE,
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => 8,
+        }
+    }
+}
+
+/// The fastest path this CPU runs, capped by the environment variable `AEROHARVEST_SIMD`
+/// (`scalar`, `avx2`, `avx512-div` or `avx512`; for tests and benchmarks). Read once per process.
+pub fn active() -> Simd {
+    static ACTIVE: OnceLock<Simd> = OnceLock::new();
+    *ACTIVE.get_or_init(|| {
+        let cap = std::env::var("AEROHARVEST_SIMD")
+            .ok()
+            .and_then(|s| Simd::ALL.into_iter().find(|p| p.name() == s.trim()))
+            .unwrap_or(Simd::Avx512);
+        Simd::ALL
+            .into_iter()
+            .filter(|p| *p <= cap && p.available())
+            .max()
+            .unwrap_or(Simd::Scalar)
+    })
+}
+
+/// Name of the active path (for `aeroharvest info`).
+pub fn simd_level() -> &'static str {
+    active().name()
+}
+
+/// Velocity induced at one target by all sources, summed in source order (the plain formula).
 #[inline]
 pub fn velocity_at(
     tx: f64,
@@ -51,6 +141,7 @@ pub fn velocity_at(
 ///
 /// Writes into `u`, `v` (length of the targets). Panics only on mismatched lengths, which the
 /// bindings check first.
+#[allow(clippy::too_many_arguments)]
 pub fn induced_velocity(
     tx: &[f64],
     ty: &[f64],
@@ -61,25 +152,7 @@ pub fn induced_velocity(
     u: &mut [f64],
     v: &mut [f64],
 ) {
-    let m = tx.len();
-    assert!(ty.len() == m && u.len() == m && v.len() == m);
-    assert!(sy.len() == sx.len() && gamma.len() == sx.len());
-    let delta2 = delta * delta;
-    let body = |i0: usize, uc: &mut [f64], vc: &mut [f64]| {
-        for (j, (uj, vj)) in uc.iter_mut().zip(vc.iter_mut()).enumerate() {
-            let (a, b) = velocity_at(tx[i0 + j], ty[i0 + j], sx, sy, gamma, delta2);
-            *uj = a;
-            *vj = b;
-        }
-    };
-    if m.saturating_mul(sx.len()) < SERIAL_PAIRS {
-        body(0, u, v);
-    } else {
-        u.par_chunks_mut(CHUNK)
-            .zip(v.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (uc, vc))| body(c * CHUNK, uc, vc));
-    }
+    induced_velocity_with(active(), tx, ty, sx, sy, gamma, delta, u, v);
 }
 
 /// Self-induced velocity of a set of point vortices (the self-term is 0).
@@ -94,47 +167,333 @@ pub fn self_induced_velocity(
     induced_velocity(x, y, x, y, gamma, delta, u, v);
 }
 
+/// [`induced_velocity`] on a chosen path (falls back to scalar if the CPU lacks it).
+///
+/// The reciprocal path is exact to ~1 ulp per pair only while every r² stays far from the ends of
+/// the double range, so it is taken only when all inputs are 0 or of magnitude in [2⁻⁴⁰⁰, 2⁴⁸⁰]
+/// (|Γ| ≤ 2⁶⁰): then every nonzero r² lies in [2⁻⁹⁰⁴, 2⁹⁶⁴]. Otherwise the call divides exactly.
+#[allow(clippy::too_many_arguments)]
+pub fn induced_velocity_with(
+    simd: Simd,
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    gamma: &[f64],
+    delta: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    let m = tx.len();
+    assert!(ty.len() == m && u.len() == m && v.len() == m);
+    assert!(sy.len() == sx.len() && gamma.len() == sx.len());
+    if m == 0 {
+        return;
+    }
+    if sx.is_empty() {
+        u.fill(0.0);
+        v.fill(0.0);
+        return;
+    }
+    let mut simd = if simd.available() { simd } else { Simd::Scalar };
+    if simd == Simd::Avx512 && !reciprocal_safe(tx, ty, sx, sy, gamma, delta) {
+        simd = Simd::Avx512Div;
+    }
+    let delta2 = delta * delta;
+    let tile = simd.tile();
+    let body = |i0: usize, uc: &mut [f64], vc: &mut [f64]| {
+        for (t, (ut, vt)) in uc.chunks_mut(tile).zip(vc.chunks_mut(tile)).enumerate() {
+            let a = i0 + t * tile;
+            let b = a + ut.len();
+            tile_sum(simd, &tx[a..b], &ty[a..b], sx, sy, gamma, delta2, ut, vt);
+        }
+    };
+    if m.saturating_mul(sx.len()) < SERIAL_PAIRS {
+        body(0, u, v);
+    } else {
+        // Whole tiles per task, at least TASKS_PER_THREAD tasks per thread when there are enough
+        // tiles. The split never changes what a target computes, only who computes it.
+        let tiles = m.div_ceil(tile);
+        let tasks = TASKS_PER_THREAD * rayon::current_num_threads();
+        let chunk = tiles.div_ceil(tasks).max(1) * tile;
+        u.par_chunks_mut(chunk)
+            .zip(v.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(c, (uc, vc))| body(c * chunk, uc, vc));
+    }
+}
+
+/// Whether every input is 0 or has a magnitude in [2⁻⁴⁰⁰, 2⁴⁸⁰] (|Γ| ≤ 2⁶⁰), so that every nonzero
+/// r² = Δx² + Δy² + δ² lies in [2⁻⁹⁰⁴, 2⁹⁶⁴] (a nonzero difference of such numbers is a multiple
+/// of 2⁻⁴⁵²) and the reciprocal estimate and its refinement neither overflow nor go subnormal.
+fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], delta: f64) -> bool {
+    const LO: f64 = 3.872_591_914_849_318e-121; // 2^-400
+    const HI: f64 = 3.121_748_550_315_992_3e144; // 2^480
+    const G_HI: f64 = 1_152_921_504_606_846_976.0; // 2^60
+    let ok = |a: f64| {
+        let a = a.abs();
+        a == 0.0 || (LO..=HI).contains(&a)
+    };
+    ok(delta)
+        && tx.iter().chain(ty).chain(sx).chain(sy).all(|&a| ok(a))
+        && g.iter().all(|&a| ok(a) && a.abs() <= G_HI)
+}
+
+/// One tile of targets (at most `simd.tile()`) against all sources.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn tile_sum(
+    simd: Simd,
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    match simd {
+        // SAFETY: `induced_velocity_with` only selects a SIMD path that `Simd::available` confirmed
+        // on this CPU, and the tile functions accept any tile length up to their tile size.
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { x86::tile_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v) },
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512Div => unsafe { x86::tile_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v) },
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => unsafe { x86::tile_avx2(tx, ty, sx, sy, g, delta2, u, v) },
+        _ => {
+            for i in 0..tx.len() {
+                (u[i], v[i]) = velocity_at(tx[i], ty[i], sx, sy, g, delta2);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn cloud(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        // A small LCG so the tests need no crate; values in [-1, 1).
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let x = (0..n).map(|_| next()).collect();
+        let y = (0..n).map(|_| next()).collect();
+        let g = (0..n).map(|_| next()).collect();
+        (x, y, g)
+    }
+
+    fn paths() -> Vec<Simd> {
+        Simd::ALL.into_iter().filter(|p| p.available()).collect()
+    }
+
     #[test]
     fn unit_vortex_convention() {
         // A unit clockwise vortex at the origin gives v = −1/2π at (1, 0) and u = +1/2π at (0, 1).
-        let (mut u, mut v) = (vec![0.0; 2], vec![0.0; 2]);
-        induced_velocity(
-            &[1.0, 0.0],
-            &[0.0, 1.0],
-            &[0.0],
-            &[0.0],
-            &[1.0],
-            0.0,
-            &mut u,
-            &mut v,
-        );
-        assert!((v[0] + INV_TWO_PI).abs() < 1e-16 && u[0].abs() < 1e-16);
-        assert!((u[1] - INV_TWO_PI).abs() < 1e-16 && v[1].abs() < 1e-16);
+        for p in paths() {
+            let (mut u, mut v) = (vec![0.0; 2], vec![0.0; 2]);
+            induced_velocity_with(
+                p,
+                &[1.0, 0.0],
+                &[0.0, 1.0],
+                &[0.0],
+                &[0.0],
+                &[1.0],
+                0.0,
+                &mut u,
+                &mut v,
+            );
+            assert!(
+                (v[0] + INV_TWO_PI).abs() < 1e-16 && u[0].abs() < 1e-16,
+                "{p:?}"
+            );
+            assert!(
+                (u[1] - INV_TWO_PI).abs() < 1e-16 && v[1].abs() < 1e-16,
+                "{p:?}"
+            );
+        }
     }
 
     #[test]
     fn self_term_is_zero_for_singular_kernel() {
-        let (mut u, mut v) = (vec![0.0; 1], vec![0.0; 1]);
-        self_induced_velocity(&[0.3], &[0.2], &[5.0], 0.0, &mut u, &mut v);
-        assert_eq!((u[0], v[0]), (0.0, 0.0));
+        for p in paths() {
+            let (mut u, mut v) = (vec![0.0; 3], vec![0.0; 3]);
+            let x = [0.3, 0.3, 1.3];
+            let y = [0.2, 0.2, 0.2];
+            // Two coincident vortices and one 1 m to the right: the coincident pair adds nothing.
+            induced_velocity_with(p, &x, &y, &x, &y, &[5.0, 7.0, 1.0], 0.0, &mut u, &mut v);
+            assert_eq!(u[0], 0.0, "{p:?}");
+            assert!((v[0] - INV_TWO_PI).abs() < 1e-16, "{p:?}");
+            assert_eq!(
+                (u[0].to_bits(), v[0].to_bits()),
+                (u[1].to_bits(), v[1].to_bits())
+            );
+        }
     }
 
     #[test]
-    fn parallel_equals_serial_bitwise() {
-        let n = 3000;
-        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
-        let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos()).collect();
-        let g: Vec<f64> = (0..n).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
-        let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
-        self_induced_velocity(&x, &y, &g, 0.01, &mut u, &mut v);
-        for i in 0..n {
-            let (a, b) = velocity_at(x[i], y[i], &x, &y, &g, 1e-4);
-            assert_eq!(a.to_bits(), u[i].to_bits());
-            assert_eq!(b.to_bits(), v[i].to_bits());
+    fn every_path_matches_plain_formula() {
+        let (x, y, g) = cloud(301, 7);
+        let (tx, ty, _) = cloud(77, 8);
+        for delta in [0.0, 1e-3, 0.3] {
+            for p in paths() {
+                let (mut u, mut v) = (vec![0.0; 77], vec![0.0; 77]);
+                induced_velocity_with(p, &tx, &ty, &x, &y, &g, delta, &mut u, &mut v);
+                for i in 0..77 {
+                    let (a, b) = velocity_at(tx[i], ty[i], &x, &y, &g, delta * delta);
+                    // Scale: the sum of the magnitudes of the terms.
+                    let s: f64 = (0..301)
+                        .map(|k| {
+                            let (dx, dy) = (tx[i] - x[k], ty[i] - y[k]);
+                            g[k].abs() * dx.hypot(dy) / (dx * dx + dy * dy + delta * delta)
+                        })
+                        .sum::<f64>()
+                        * INV_TWO_PI;
+                    assert!((a - u[i]).abs() <= 1e-14 * s, "{p:?} {i} {a} {}", u[i]);
+                    assert!((b - v[i]).abs() <= 1e-14 * s, "{p:?} {i} {b} {}", v[i]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn single_pair_is_within_1e15_of_plain_formula() {
+        let (sx, sy, g) = cloud(4000, 11);
+        let (tx, ty, _) = cloud(4000, 12);
+        for p in paths() {
+            for delta in [0.0, 0.05] {
+                let mut worst: f64 = 0.0;
+                for k in 0..4000 {
+                    let (mut u, mut v) = ([0.0], [0.0]);
+                    let s = (&sx[k..k + 1], &sy[k..k + 1], &g[k..k + 1]);
+                    induced_velocity_with(
+                        p,
+                        &tx[k..k + 1],
+                        &ty[k..k + 1],
+                        s.0,
+                        s.1,
+                        s.2,
+                        delta,
+                        &mut u,
+                        &mut v,
+                    );
+                    let (a, b) = velocity_at(tx[k], ty[k], s.0, s.1, s.2, delta * delta);
+                    worst = worst
+                        .max(((a - u[0]) / a).abs())
+                        .max(((b - v[0]) / b).abs());
+                }
+                assert!(
+                    worst <= 1e-15,
+                    "{p:?} delta={delta}: worst relative {worst:e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn result_does_not_depend_on_lane_tile_or_threads() {
+        let n = 3001;
+        let (x, y, g) = cloud(n, 3);
+        for p in paths() {
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+                pool.install(|| induced_velocity_with(p, &x, &y, &x, &y, &g, 0.01, &mut u, &mut v));
+                (u, v)
+            };
+            let (u1, v1) = run(1);
+            let (u2, v2) = run(2);
+            let (u3, v3) = run(3);
+            for i in 0..n {
+                assert_eq!(u1[i].to_bits(), u2[i].to_bits());
+                assert_eq!(v1[i].to_bits(), v2[i].to_bits());
+                assert_eq!(u1[i].to_bits(), u3[i].to_bits());
+                assert_eq!(v1[i].to_bits(), v3[i].to_bits());
+            }
+            // The same targets alone, or shifted by one lane, give the same bits.
+            for i0 in [0usize, 1, 5, 2990] {
+                let len = 11.min(n - i0);
+                let (mut u, mut v) = (vec![0.0; len], vec![0.0; len]);
+                let (a, b) = (i0, i0 + len);
+                induced_velocity_with(p, &x[a..b], &y[a..b], &x, &y, &g, 0.01, &mut u, &mut v);
+                for j in 0..len {
+                    assert_eq!(u[j].to_bits(), u1[a + j].to_bits(), "{p:?} {}", a + j);
+                    assert_eq!(v[j].to_bits(), v1[a + j].to_bits(), "{p:?} {}", a + j);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reciprocal_path_guards_the_double_range() {
+        // Inputs near the ends of the range take the exact-division path and still match the
+        // plain formula exactly in the trivial cases.
+        for (tx, sx) in [(1e-300, 0.0), (1e200, -1e200), (1.0, 1.0 + f64::EPSILON)] {
+            for p in paths() {
+                let (mut u, mut v) = ([0.0], [0.0]);
+                induced_velocity_with(p, &[tx], &[0.0], &[sx], &[0.0], &[1.0], 0.0, &mut u, &mut v);
+                let (a, b) = velocity_at(tx, 0.0, &[sx], &[0.0], &[1.0], 0.0);
+                assert_eq!(u[0], a, "{p:?} {tx}");
+                assert!(
+                    (b == v[0]) || ((b - v[0]) / b).abs() <= 1e-15,
+                    "{p:?} {tx}: {b} vs {}",
+                    v[0]
+                );
+            }
+        }
+        assert!(!reciprocal_safe(
+            &[1e-300],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[1.0],
+            0.0
+        ));
+        assert!(!reciprocal_safe(
+            &[1.0],
+            &[0.0],
+            &[0.0],
+            &[0.0],
+            &[1.0],
+            1e-200
+        ));
+        assert!(reciprocal_safe(
+            &[1.0],
+            &[0.0],
+            &[0.0],
+            &[-3.0],
+            &[1.0],
+            1e-3
+        ));
+    }
+
+    #[test]
+    fn empty_sources_give_zero() {
+        for p in paths() {
+            let (mut u, mut v) = ([1.0, 2.0], [3.0, 4.0]);
+            induced_velocity_with(
+                p,
+                &[0.0, 1.0],
+                &[0.0, 1.0],
+                &[],
+                &[],
+                &[],
+                0.1,
+                &mut u,
+                &mut v,
+            );
+            assert_eq!((u, v), ([0.0, 0.0], [0.0, 0.0]));
         }
     }
 }

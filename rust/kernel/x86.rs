@@ -1,0 +1,160 @@
+//! x86-64 SIMD tiles of the direct sum: each lane is a different target, and every lane runs the same
+//! instructions over the sources in their given order, so a target's result does not depend on its
+//! lane or on the other targets of the tile.
+//!
+//! These functions are compiled for AVX2+FMA or AVX-512F with `#[target_feature]` and must only be
+//! called after run-time detection (see `Simd::available`).
+
+use std::arch::x86_64::*;
+
+use super::INV_TWO_PI;
+
+/// Vectors of 8 targets per AVX-512 tile: enough independent chains to keep both FMA ports busy,
+/// few enough (4 × (x, y, u, v) = 16 of 32 registers) that nothing spills.
+const AVX512_VECS: usize = 4;
+pub const AVX512_TILE: usize = 8 * AVX512_VECS;
+
+/// Vectors of 4 targets per AVX2 tile (16 ymm registers only).
+const AVX2_VECS: usize = 2;
+pub const AVX2_TILE: usize = 4 * AVX2_VECS;
+
+/// The targets of a tile, padded with copies of the last one (so padding lanes compute a finite,
+/// discarded result).
+#[inline(always)]
+fn padded<const T: usize>(t: &[f64]) -> [f64; T] {
+    let mut p = [t[t.len() - 1]; T];
+    p[..t.len()].copy_from_slice(t);
+    p
+}
+
+/// Γ/r² for 8 lanes to ~1 ulp, without a division: a 14-bit reciprocal estimate x₀, one Newton step
+/// x₁ = x₀ + x₀(1 − r² x₀) (relative error ≲ 2⁻²⁸), the quotient q = Γ x₁, and one residual step
+/// q + x₁(Γ − r² q), whose error is ≲ 2⁻⁵⁶ plus the final rounding. Lanes with r² = 0 give 0.
+///
+/// Needs r² = 0 or within [2⁻⁹⁰⁴, 2⁹⁶⁴] (checked by the caller's range test).
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn quotient_rcp(g: __m512d, r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m512d {
+    let x0 = _mm512_rcp14_pd(r2);
+    let x1 = _mm512_fmadd_pd(x0, _mm512_fnmadd_pd(r2, x0, one), x0);
+    let q = _mm512_mul_pd(g, x1);
+    let res = _mm512_fnmadd_pd(r2, q, g);
+    _mm512_maskz_fmadd_pd(nonzero, x1, res, q)
+}
+
+/// One tile (at most [`AVX512_TILE`] targets) against all sources; `RCP` selects the reciprocal
+/// refinement over exact division.
+///
+/// # Safety
+/// The CPU must support AVX-512F. `u`, `v` must be as long as `tx`, `ty` (1 ..= AVX512_TILE), and
+/// `sy`, `g` as long as `sx`.
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn tile_avx512<const RCP: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    const V: usize = AVX512_VECS;
+    let m = tx.len();
+    debug_assert!(m >= 1 && m <= AVX512_TILE && ty.len() == m && u.len() == m && v.len() == m);
+    let px = padded::<AVX512_TILE>(tx);
+    let py = padded::<AVX512_TILE>(ty);
+    let zero = _mm512_setzero_pd();
+    let one = _mm512_set1_pd(1.0);
+    let d2 = _mm512_set1_pd(delta2);
+    let mut x = [zero; V];
+    let mut y = [zero; V];
+    let mut au = [zero; V];
+    let mut av = [zero; V];
+    for j in 0..V {
+        x[j] = _mm512_loadu_pd(px.as_ptr().add(8 * j));
+        y[j] = _mm512_loadu_pd(py.as_ptr().add(8 * j));
+    }
+    for ((&a, &b), &c) in sx.iter().zip(sy).zip(g) {
+        let (bx, by, bg) = (_mm512_set1_pd(a), _mm512_set1_pd(b), _mm512_set1_pd(c));
+        for j in 0..V {
+            let dx = _mm512_sub_pd(x[j], bx);
+            let dy = _mm512_sub_pd(y[j], by);
+            let r2 = _mm512_fmadd_pd(dx, dx, _mm512_fmadd_pd(dy, dy, d2));
+            // 0/0 (coincident point, singular kernel) is defined as no contribution.
+            let nonzero = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+            let w = if RCP {
+                quotient_rcp(bg, r2, one, nonzero)
+            } else {
+                _mm512_maskz_div_pd(nonzero, bg, r2)
+            };
+            au[j] = _mm512_fmadd_pd(w, dy, au[j]);
+            av[j] = _mm512_fnmadd_pd(w, dx, av[j]);
+        }
+    }
+    let scale = _mm512_set1_pd(INV_TWO_PI);
+    let mut ou = [0.0; AVX512_TILE];
+    let mut ov = [0.0; AVX512_TILE];
+    for j in 0..V {
+        _mm512_storeu_pd(ou.as_mut_ptr().add(8 * j), _mm512_mul_pd(au[j], scale));
+        _mm512_storeu_pd(ov.as_mut_ptr().add(8 * j), _mm512_mul_pd(av[j], scale));
+    }
+    u.copy_from_slice(&ou[..m]);
+    v.copy_from_slice(&ov[..m]);
+}
+
+/// One tile (at most [`AVX2_TILE`] targets) against all sources, with exact division.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA; lengths as for [`tile_avx512`].
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn tile_avx2(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    const V: usize = AVX2_VECS;
+    let m = tx.len();
+    debug_assert!(m >= 1 && m <= AVX2_TILE && ty.len() == m && u.len() == m && v.len() == m);
+    let px = padded::<AVX2_TILE>(tx);
+    let py = padded::<AVX2_TILE>(ty);
+    let zero = _mm256_setzero_pd();
+    let d2 = _mm256_set1_pd(delta2);
+    let mut x = [zero; V];
+    let mut y = [zero; V];
+    let mut au = [zero; V];
+    let mut av = [zero; V];
+    for j in 0..V {
+        x[j] = _mm256_loadu_pd(px.as_ptr().add(4 * j));
+        y[j] = _mm256_loadu_pd(py.as_ptr().add(4 * j));
+    }
+    for ((&a, &b), &c) in sx.iter().zip(sy).zip(g) {
+        let (bx, by, bg) = (_mm256_set1_pd(a), _mm256_set1_pd(b), _mm256_set1_pd(c));
+        for j in 0..V {
+            let dx = _mm256_sub_pd(x[j], bx);
+            let dy = _mm256_sub_pd(y[j], by);
+            let r2 = _mm256_fmadd_pd(dx, dx, _mm256_fmadd_pd(dy, dy, d2));
+            // All-ones where r² > 0; the AND turns 0/0 = NaN into +0.
+            let nonzero = _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero);
+            let w = _mm256_and_pd(_mm256_div_pd(bg, r2), nonzero);
+            au[j] = _mm256_fmadd_pd(w, dy, au[j]);
+            av[j] = _mm256_fnmadd_pd(w, dx, av[j]);
+        }
+    }
+    let scale = _mm256_set1_pd(INV_TWO_PI);
+    let mut ou = [0.0; AVX2_TILE];
+    let mut ov = [0.0; AVX2_TILE];
+    for j in 0..V {
+        _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), _mm256_mul_pd(au[j], scale));
+        _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), _mm256_mul_pd(av[j], scale));
+    }
+    u.copy_from_slice(&ou[..m]);
+    v.copy_from_slice(&ov[..m]);
+}
