@@ -35,6 +35,7 @@ fn padded<const T: usize>(t: &[f64]) -> [f64; T] {
 #[target_feature(enable = "avx512f")]
 #[inline]
 fn quotient_rcp(g: __m512d, r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m512d {
+    // With an all-ones mask the compiler drops the masking (the regularised case).
     let x0 = _mm512_rcp14_pd(r2);
     let x1 = _mm512_fmadd_pd(x0, _mm512_fnmadd_pd(r2, x0, one), x0);
     let q = _mm512_mul_pd(g, x1);
@@ -43,7 +44,8 @@ fn quotient_rcp(g: __m512d, r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m
 }
 
 /// One tile (at most [`AVX512_TILE`] targets) against all sources; `RCP` selects the reciprocal
-/// refinement over exact division.
+/// refinement over exact division. With δ² > 0 every r² is positive, so the 0/0 mask is skipped
+/// (one compare fewer per 8 pairs); the arithmetic of each lane is the same either way.
 ///
 /// # Safety
 /// The CPU must support AVX-512F. `u`, `v` must be as long as `tx`, `ty` (1 ..= AVX512_TILE), and
@@ -51,6 +53,26 @@ fn quotient_rcp(g: __m512d, r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn tile_avx512<const RCP: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    if delta2 > 0.0 {
+        tile_avx512_core::<RCP, false>(tx, ty, sx, sy, g, delta2, u, v)
+    } else {
+        tile_avx512_core::<RCP, true>(tx, ty, sx, sy, g, delta2, u, v)
+    }
+}
+
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool>(
     tx: &[f64],
     ty: &[f64],
     sx: &[f64],
@@ -83,7 +105,11 @@ pub unsafe fn tile_avx512<const RCP: bool>(
             let dy = _mm512_sub_pd(y[j], by);
             let r2 = _mm512_fmadd_pd(dx, dx, _mm512_fmadd_pd(dy, dy, d2));
             // 0/0 (coincident point, singular kernel) is defined as no contribution.
-            let nonzero = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+            let nonzero = if MASK {
+                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero)
+            } else {
+                0xff
+            };
             let w = if RCP {
                 quotient_rcp(bg, r2, one, nonzero)
             } else {
