@@ -170,8 +170,9 @@ pub fn self_induced_velocity(
 /// [`induced_velocity`] on a chosen path (falls back to scalar if the CPU lacks it).
 ///
 /// The reciprocal path is exact to ~1 ulp per pair only while every r² stays far from the ends of
-/// the double range, so it is taken only when all inputs are 0 or of magnitude in [2⁻⁴⁰⁰, 2⁴⁸⁰]
-/// (|Γ| ≤ 2⁶⁰): then every nonzero r² lies in [2⁻⁹⁰⁴, 2⁹⁶⁴]. Otherwise the call divides exactly.
+/// the double range, so it is taken only when all coordinates and δ are 0 or of magnitude in
+/// [2⁻⁴⁰⁰, 2⁴⁸⁰] (and |Γ| ≤ 2⁶⁰): then every nonzero r² lies in [2⁻⁹⁰⁴, 2⁹⁶⁴]. Otherwise the call
+/// divides exactly.
 #[allow(clippy::too_many_arguments)]
 pub fn induced_velocity_with(
     simd: Simd,
@@ -223,7 +224,7 @@ pub fn induced_velocity_with(
     }
 }
 
-/// Whether every input is 0 or has a magnitude in [2⁻⁴⁰⁰, 2⁴⁸⁰] (|Γ| ≤ 2⁶⁰), so that every nonzero
+/// Whether every coordinate and δ is 0 or has a magnitude in [2⁻⁴⁰⁰, 2⁴⁸⁰], and |Γ| ≤ 2⁶⁰, so that every nonzero
 /// r² = Δx² + Δy² + δ² lies in [2⁻⁹⁰⁴, 2⁹⁶⁴] (a nonzero difference of such numbers is a multiple
 /// of 2⁻⁴⁵²) and the reciprocal estimate and its refinement neither overflow nor go subnormal.
 fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], delta: f64) -> bool {
@@ -234,9 +235,10 @@ fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], de
         let a = a.abs();
         a == 0.0 || (LO..=HI).contains(&a)
     };
+    // Γ needs no lower bound: a tiny Γ only makes the quotient tiny, as it does in the plain formula.
     ok(delta)
         && tx.iter().chain(ty).chain(sx).chain(sy).all(|&a| ok(a))
-        && g.iter().all(|&a| ok(a) && a.abs() <= G_HI)
+        && g.iter().all(|&a| a.abs() <= G_HI)
 }
 
 /// One tile of targets (at most `simd.tile()`) against all sources.

@@ -1,0 +1,179 @@
+"""The Rust direct sums against a plain NumPy oracle and exact rational arithmetic, and their
+bit-for-bit determinism across thread counts and tilings.
+
+Relative errors of a sum are measured against the sum of the magnitudes of its terms (its condition
+scale, vortex_oracle.abs_scale), because a sum that cancels has no meaningful relative error of its own.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import aeroharvest as ah
+from aeroharvest import _core
+from vortex_oracle import EPS, INV_TWO_PI, abs_scale, velocity
+
+PATHS = ["scalar", "avx2", "avx512-div", "avx512"]
+
+
+def _cloud(rng, n, spread=1.0):
+    return rng.uniform(-spread, spread, (n, 2)), rng.standard_normal(n)
+
+
+@pytest.mark.parametrize("delta", [0.0, 1e-3, 0.1])
+@pytest.mark.parametrize(("m", "n"), [(1, 1), (7, 3), (8, 50), (9, 50), (31, 200), (33, 200), (120, 3000), (1000, 1000)])
+def test_induced_velocity_matches_numpy(m, n, delta):
+    rng = np.random.default_rng(1000 * m + n)
+    tg, _ = _cloud(rng, m)
+    src, gam = _cloud(rng, n)
+    got = ah.induced_velocity(tg, src, gam, delta)
+    want = velocity(tg, src, gam, delta)
+    scale = abs_scale(tg, src, gam, delta)
+    assert got.shape == (m, 2)
+    assert np.all(np.abs(got - want) <= 1e-14 * scale[:, None])
+
+
+@pytest.mark.parametrize("delta", [0.0, 1e-2])
+@pytest.mark.parametrize("n", [2, 33, 2000])
+def test_self_induced_velocity_matches_numpy(n, delta):
+    rng = np.random.default_rng(n)
+    pts, gam = _cloud(rng, n)
+    got = ah.self_induced_velocity(pts, gam, delta)
+    want = velocity(pts, pts, gam, delta)  # the 0/0 rule drops the self-term
+    scale = abs_scale(pts, pts, gam, delta)
+    assert np.all(np.abs(got - want) <= 1e-14 * scale[:, None])
+    # On random clouds the sums barely cancel, so the error is small against the velocities too.
+    assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    tg=arrays(float, st.tuples(st.integers(1, 40), st.just(2)), elements=st.floats(-1e3, 1e3)),
+    src=arrays(float, st.tuples(st.integers(1, 40), st.just(2)), elements=st.floats(-1e3, 1e3)),
+    delta=st.one_of(st.just(0.0), st.floats(1e-6, 10.0)),
+    data=st.data(),
+)
+def test_random_inputs_match_numpy(tg, src, delta, data):
+    gam = data.draw(arrays(float, len(src), elements=st.floats(-1e2, 1e2)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        want = velocity(tg, src, gam, delta)
+        scale = abs_scale(tg, src, gam, delta)
+    finite = np.isfinite(want).all(axis=1) & np.isfinite(scale)  # pairs closer than ~1e-154 overflow
+    got = ah.induced_velocity(tg, src, gam, delta)
+    assert np.all(np.abs(got - want)[finite] <= 1e-14 * scale[finite, None] + 1e-300)
+
+
+# --- one pair against exact rational arithmetic ---------------------------------------------------
+
+def _exact_pair(t, s, g, delta):
+    """(u, v) of one pair in exact arithmetic (with the double 1/(2π) of the code), as Fractions."""
+    dx = Fraction(t[0]) - Fraction(s[0])
+    dy = Fraction(t[1]) - Fraction(s[1])
+    r2 = dx * dx + dy * dy + Fraction(delta) ** 2
+    w = Fraction(g) / r2 * Fraction(INV_TWO_PI)
+    return w * dy, -w * dx
+
+
+@pytest.mark.parametrize("delta", [0.0, 0.05])
+def test_one_pair_is_within_1e15_of_exact_and_of_the_plain_formula(delta):
+    rng = np.random.default_rng(7)
+    worst_exact = worst_plain = worst_numpy = 0.0
+    for _ in range(1500):
+        t, s = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
+        g = float(rng.standard_normal())
+        got = ah.induced_velocity(t[None], s[None], [g], delta)[0]
+        plain = velocity(t[None], s[None], [g], delta)[0]
+        exact = _exact_pair(t, s, g, delta)
+        for k in (0, 1):
+            e = float(exact[k])
+            worst_exact = max(worst_exact, abs(float((Fraction(got[k]) - exact[k]) / exact[k])))
+            worst_numpy = max(worst_numpy, abs(float((Fraction(plain[k]) - exact[k]) / exact[k])))
+            worst_plain = max(worst_plain, abs(got[k] - plain[k]) / abs(e))
+    assert worst_exact <= 1e-15, worst_exact
+    assert worst_plain <= 1e-15, worst_plain
+    # The plain formula itself rounds 7 times; the kernel is no less accurate than it.
+    assert worst_exact <= max(worst_numpy, 4 * EPS)
+
+
+# --- every SIMD path, and determinism across threads ----------------------------------------------
+
+_PROBE = textwrap.dedent(
+    """
+    import hashlib, json, sys
+    import numpy as np
+    import aeroharvest as ah
+    from aeroharvest import _core
+    sys.path.insert(0, sys.argv[1])
+    from vortex_oracle import velocity, abs_scale
+    rng = np.random.default_rng(5)
+    pts, gam = rng.uniform(-1, 1, (3001, 2)), rng.standard_normal(3001)
+    tg = rng.uniform(-1, 1, (120, 2))
+    wake, wg = rng.uniform(-1, 3, (30000, 2)), 1e-2 * rng.standard_normal(30000)
+    small, sg = rng.uniform(-1, 1, (37, 2)), rng.standard_normal(37)
+    cases = {
+        "self_reg": ah.self_induced_velocity(pts, gam, 0.01),
+        "self_sing": ah.self_induced_velocity(pts, gam, 0.0),
+        "plate_wake": ah.induced_velocity(tg, wake, wg, 0.0),
+        "serial": ah.self_induced_velocity(small, sg, 0.0),
+    }
+    # Accuracy of this path against the plain formula.
+    err = 0.0
+    for t, s, g, d, got in [(pts[:300], pts, gam, 0.01, cases["self_reg"][:300]),
+                            (tg, wake, wg, 0.0, cases["plate_wake"]),
+                            (small, small, sg, 0.0, cases["serial"])]:
+        err = max(err, float((np.abs(got - velocity(t, s, g, d)) / abs_scale(t, s, g, d)[:, None]).max()))
+    print(json.dumps({
+        "threads": _core.thread_count(),
+        "simd": getattr(_core, "simd_level", lambda: None)(),
+        "err": err,
+        "hash": {k: hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest() for k, v in cases.items()},
+    }))
+    """
+)
+
+
+def _probe(threads: int, simd: str) -> dict:
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads), AEROHARVEST_SIMD=simd)
+    out = subprocess.run(
+        [sys.executable, "-c", _PROBE, str(Path(__file__).parent)],
+        env=env, check=True, capture_output=True, text=True, timeout=300,
+    )
+    return json.loads(out.stdout)
+
+
+@pytest.mark.parametrize("simd", PATHS)
+def test_bit_identical_for_one_and_two_threads(simd):
+    one, two = _probe(1, simd), _probe(2, simd)
+    assert (one["threads"], two["threads"]) == (1, 2)  # the setting took effect
+    if one["simd"] is not None:  # reported once the bindings expose it
+        assert one["simd"] == two["simd"]
+        assert one["simd"] == simd or PATHS.index(one["simd"]) < PATHS.index(simd)
+    assert one["hash"] == two["hash"]
+    assert max(one["err"], two["err"]) <= 1e-14
+
+
+def test_result_does_not_depend_on_neighbouring_targets():
+    # A target's velocity is computed the same whatever lane, tile or rayon task it falls in.
+    rng = np.random.default_rng(3)
+    wake, wg = rng.uniform(-1, 3, (20000, 2)), rng.standard_normal(20000)
+    tg = rng.uniform(-1, 1, (777, 2))
+    full = ah.induced_velocity(tg, wake, wg, 0.0)
+    for a, b in [(0, 1), (5, 6), (3, 40), (100, 777), (776, 777)]:
+        np.testing.assert_array_equal(ah.induced_velocity(tg[a:b], wake, wg, 0.0), full[a:b])
+
+
+def test_thread_count_is_reported():
+    assert _core.thread_count() >= 1
