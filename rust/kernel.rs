@@ -34,7 +34,7 @@ pub const INV_TWO_PI: f64 = 0.159_154_943_091_895_35;
 const SERIAL_PAIRS: usize = 1 << 15;
 
 /// Rayon tasks per thread: enough to balance uneven progress of 2+ shared cores, few enough to
-/// amortise scheduling. With 120 targets on 2 threads this still gives 4 tasks of 32 targets.
+/// amortise scheduling. With 120 targets on 2 threads this gives 8 tasks of 16 targets.
 const TASKS_PER_THREAD: usize = 4;
 
 /// The instruction-set path of the direct sums.
@@ -77,16 +77,17 @@ impl Simd {
         }
     }
 
-    /// Targets per tile: the unit of work of one call of the inner kernel.
-    fn tile(self) -> usize {
+    /// Targets per tile, the unit of work of one call of the inner kernel: (wide, narrow). Wide tiles
+    /// keep more independent chains in flight; narrow ones (one vector) split few targets finely.
+    fn tiles(self) -> (usize, usize) {
         match self {
-            Simd::Scalar => 8,
+            Simd::Scalar => (8, 1),
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx2 => x86::AVX2_TILE,
+            Simd::Avx2 => (x86::AVX2_TILE, 4),
             #[cfg(target_arch = "x86_64")]
-            Simd::Avx512Div | Simd::Avx512 => x86::AVX512_TILE,
+            Simd::Avx512Div | Simd::Avx512 => (x86::AVX512_TILE, 8),
             #[cfg(not(target_arch = "x86_64"))]
-            _ => 8,
+            _ => (8, 1),
         }
     }
 }
@@ -201,7 +202,12 @@ pub fn induced_velocity_with(
         simd = Simd::Avx512Div;
     }
     let delta2 = delta * delta;
-    let tile = simd.tile();
+    let threads = rayon::current_num_threads();
+    let tasks = TASKS_PER_THREAD * threads;
+    // Narrow tiles when wide ones would not give every thread TASKS_PER_THREAD tasks (e.g. 120 plate
+    // points against a large wake). The tile size never changes what a target computes.
+    let (wide, narrow) = simd.tiles();
+    let tile = if m >= wide * tasks { wide } else { narrow };
     let body = |i0: usize, uc: &mut [f64], vc: &mut [f64]| {
         for (t, (ut, vt)) in uc.chunks_mut(tile).zip(vc.chunks_mut(tile)).enumerate() {
             let a = i0 + t * tile;
@@ -214,9 +220,7 @@ pub fn induced_velocity_with(
     } else {
         // Whole tiles per task, at least TASKS_PER_THREAD tasks per thread when there are enough
         // tiles. The split never changes what a target computes, only who computes it.
-        let tiles = m.div_ceil(tile);
-        let tasks = TASKS_PER_THREAD * rayon::current_num_threads();
-        let chunk = tiles.div_ceil(tasks).max(1) * tile;
+        let chunk = m.div_ceil(tile).div_ceil(tasks).max(1) * tile;
         u.par_chunks_mut(chunk)
             .zip(v.par_chunks_mut(chunk))
             .enumerate()
@@ -405,15 +409,25 @@ mod tests {
         let n = 3001;
         let (x, y, g) = cloud(n, 3);
         for p in paths() {
-            let run = |threads: usize| {
+            let run_m = |threads: usize, m: usize| {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()
                     .unwrap();
-                let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
-                pool.install(|| induced_velocity_with(p, &x, &y, &x, &y, &g, 0.01, &mut u, &mut v));
+                let (mut u, mut v) = (vec![0.0; m], vec![0.0; m]);
+                pool.install(|| {
+                    induced_velocity_with(p, &x[..m], &y[..m], &x, &y, &g, 0.01, &mut u, &mut v)
+                });
                 (u, v)
             };
+            let run = |threads: usize| run_m(threads, n);
+            // 300 targets take wide tiles on 1 thread and narrow ones on 3.
+            let (a1, b1) = run_m(1, 300);
+            let (a3, b3) = run_m(3, 300);
+            for i in 0..300 {
+                assert_eq!(a1[i].to_bits(), a3[i].to_bits(), "{p:?} {i}");
+                assert_eq!(b1[i].to_bits(), b3[i].to_bits(), "{p:?} {i}");
+            }
             let (u1, v1) = run(1);
             let (u2, v2) = run(2);
             let (u3, v3) = run(3);

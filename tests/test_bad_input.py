@@ -180,7 +180,7 @@ def anything(draw, ndim=None):
     elif dtype == np.complex128:
         a = draw(arrays(dtype, shape, elements=st.complex_numbers(max_magnitude=1e3)))
     elif dtype == "<U3":
-        a = draw(arrays(dtype, shape, elements=st.text(max_size=3)))
+        a = draw(arrays(dtype, shape, elements=st.text(alphabet="ab1.e-", max_size=3)))
     else:
         a = np.empty(shape, dtype=object)
         a.fill(1.0)

@@ -127,6 +127,8 @@ _PROBE = textwrap.dedent(
         "self_reg": ah.self_induced_velocity(pts, gam, 0.01),
         "self_sing": ah.self_induced_velocity(pts, gam, 0.0),
         "plate_wake": ah.induced_velocity(tg, wake, wg, 0.0),
+        # 200 targets: wide tiles on one thread, narrow ones on two.
+        "mid_wake": ah.induced_velocity(pts[:200], wake, wg, 0.0),
         "serial": ah.self_induced_velocity(small, sg, 0.0),
     }
     # Accuracy of this path against the plain formula.

@@ -62,17 +62,29 @@ pub unsafe fn tile_avx512<const RCP: bool>(
     u: &mut [f64],
     v: &mut [f64],
 ) {
+    // Only as many vectors as the tile needs: a short tile (few targets, or the last one) pads at most
+    // 7 lanes. The arithmetic of a lane is the same for every vector count.
+    macro_rules! go {
+        ($mask:expr) => {
+            match tx.len().div_ceil(8) {
+                1 => tile_avx512_core::<RCP, $mask, 1>(tx, ty, sx, sy, g, delta2, u, v),
+                2 => tile_avx512_core::<RCP, $mask, 2>(tx, ty, sx, sy, g, delta2, u, v),
+                3 => tile_avx512_core::<RCP, $mask, 3>(tx, ty, sx, sy, g, delta2, u, v),
+                _ => tile_avx512_core::<RCP, $mask, AVX512_VECS>(tx, ty, sx, sy, g, delta2, u, v),
+            }
+        };
+    }
     if delta2 > 0.0 {
-        tile_avx512_core::<RCP, false>(tx, ty, sx, sy, g, delta2, u, v)
+        go!(false)
     } else {
-        tile_avx512_core::<RCP, true>(tx, ty, sx, sy, g, delta2, u, v)
+        go!(true)
     }
 }
 
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool>(
+unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool, const V: usize>(
     tx: &[f64],
     ty: &[f64],
     sx: &[f64],
@@ -82,9 +94,8 @@ unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool>(
     u: &mut [f64],
     v: &mut [f64],
 ) {
-    const V: usize = AVX512_VECS;
     let m = tx.len();
-    debug_assert!(m >= 1 && m <= AVX512_TILE && ty.len() == m && u.len() == m && v.len() == m);
+    debug_assert!(m >= 1 && m <= 8 * V && ty.len() == m && u.len() == m && v.len() == m);
     let px = padded::<AVX512_TILE>(tx);
     let py = padded::<AVX512_TILE>(ty);
     let zero = _mm512_setzero_pd();
@@ -146,9 +157,28 @@ pub unsafe fn tile_avx2(
     u: &mut [f64],
     v: &mut [f64],
 ) {
-    const V: usize = AVX2_VECS;
+    if tx.len() <= 4 {
+        tile_avx2_core::<1>(tx, ty, sx, sy, g, delta2, u, v)
+    } else {
+        tile_avx2_core::<AVX2_VECS>(tx, ty, sx, sy, g, delta2, u, v)
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn tile_avx2_core<const V: usize>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
     let m = tx.len();
-    debug_assert!(m >= 1 && m <= AVX2_TILE && ty.len() == m && u.len() == m && v.len() == m);
+    debug_assert!(m >= 1 && m <= 4 * V && ty.len() == m && u.len() == m && v.len() == m);
     let px = padded::<AVX2_TILE>(tx);
     let py = padded::<AVX2_TILE>(ty);
     let zero = _mm256_setzero_pd();
