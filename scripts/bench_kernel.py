@@ -2,6 +2,7 @@
 
     PYTHONPATH=python python scripts/bench_kernel.py                 # N = 2000, 5000, 20000
     PYTHONPATH=python python scripts/bench_kernel.py --sizes 20000 --repeats 9
+    PYTHONPATH=python python scripts/bench_kernel.py --sizes 20000 --paths     # + each SIMD path, 1 thread
 
 Peers (numba is a benchmark-only dependency):
 - ``numpy``: the vectorised O(N²) sum of NumPy vortex codes, in blocks of target rows so that the
@@ -100,10 +101,11 @@ def cloud(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return pts, gamma
 
 
-def timed(f, *args) -> tuple[float, np.ndarray]:
-    t0 = time.perf_counter()
+def timed(f, *args) -> tuple[float, float, np.ndarray]:
+    """Wall time, process CPU time (summed over threads) and the result of one call."""
+    c0, t0 = time.process_time(), time.perf_counter()
     r = f(*args)
-    return time.perf_counter() - t0, r
+    return time.perf_counter() - t0, time.process_time() - c0, r
 
 
 def peak_gflops() -> float | None:
@@ -120,13 +122,48 @@ def peak_gflops() -> float | None:
     return per_core * (os.cpu_count() or 1)
 
 
+_PATH_PROBE = """
+import sys, time, numpy as np, aeroharvest as ah
+n, delta, repeats = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+rng = np.random.default_rng(0)
+pts, g = rng.uniform(0, 1, (n, 2)), rng.standard_normal(n)
+ah.self_induced_velocity(pts, g, delta)
+cpu = []
+for _ in range(repeats):
+    c0 = time.process_time()
+    ah.self_induced_velocity(pts, g, delta)
+    cpu.append(time.process_time() - c0)
+print(min(cpu))
+"""
+
+
+def per_path(n: int, delta: float, repeats: int, peak_core: float | None) -> None:
+    """Every SIMD path on one thread, in pairs per CPU-second (best of `repeats`)."""
+    import sys
+
+    print(f"\n  SIMD paths, one thread (RAYON_NUM_THREADS=1), N = {n}, best of {repeats}, process CPU time")
+    print(f"  {'path':>11} {'pairs/cpu-s':>11} {'GFLOP/s':>8} {'% core peak':>11}")
+    for path in ["scalar", "avx2", "avx512-div", "avx512"]:
+        env = dict(os.environ, RAYON_NUM_THREADS="1", AEROHARVEST_SIMD=path)
+        out = subprocess.run(
+            [sys.executable, "-c", _PATH_PROBE, str(n), str(delta), str(repeats)],
+            env=env, check=True, capture_output=True, text=True,
+        ).stdout
+        rate = n * n / float(out)
+        gf = rate * FLOPS_PER_PAIR / 1e9
+        pk = f"{100 * gf / peak_core:10.1f}%" if peak_core else "        n/a"
+        print(f"  {path:>11} {rate:>11.3e} {gf:>8.1f} {pk}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[2000, 5000, 20000])
     ap.add_argument("--repeats", type=int, default=7, help="rounds per size (median reported)")
     ap.add_argument("--numpy-max", type=int, default=20000, help="skip NumPy above this N")
+    ap.add_argument("--numpy-repeats", type=int, default=3, help="rounds that include NumPy (it is slow)")
     ap.add_argument("--delta", type=float, default=1e-3, help="Krasny core (m)")
     ap.add_argument("--peak-gflops", type=float, default=None, help="machine peak; measured if omitted")
+    ap.add_argument("--paths", action="store_true", help="also time every SIMD path on one thread")
     args = ap.parse_args()
 
     model = next(
@@ -134,8 +171,14 @@ def main() -> None:
         platform.processor(),
     )
     print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}  {model}, {os.cpu_count()} cores")
-    print(f"  aeroharvest {ah.__version__}, rayon threads {_core.thread_count()}, "
-          f"SIMD {getattr(_core, 'simd_level', lambda: 'n/a')()}, numpy {np.__version__}")
+    flags = next((ln for ln in open("/proc/cpuinfo") if ln.startswith("flags")), "").split()
+    simd = getattr(_core, "simd_level", None)
+    simd = simd() if simd else (
+        f"auto (cpu has avx512f: {'avx512f' in flags}, avx2+fma: {'avx2' in flags and 'fma' in flags}; "
+        f"AEROHARVEST_SIMD={os.environ.get('AEROHARVEST_SIMD', 'unset')})"
+    )
+    print(f"  aeroharvest {ah.__version__}, rayon threads {_core.thread_count()}, SIMD {simd}, numpy {np.__version__}")
+    print(f"  load average before the run: {os.getloadavg()[0]:.2f} (1 min)")
     peak = args.peak_gflops or peak_gflops()
 
     impls = {"rust": ah.self_induced_velocity, "numpy": numpy_self, **numba_kernels()}
@@ -151,28 +194,41 @@ def main() -> None:
         f(p0, g0, args.delta)
 
     print(f"\n  delta = {args.delta} m, {args.repeats} rounds, medians; pairs/s = N^2 / time")
-    print(f"  {'N':>7} {'impl':>15} {'time (s)':>10} {'pairs/s':>10} {'GFLOP/s':>8} {'% peak':>7} "
-          f"{'rust x':>7} {'max rel err':>11}")
+    print("  pairs/cpu-s = N^2 / process CPU time (all threads): efficiency, less sensitive to other load")
+    print(f"  {'N':>7} {'impl':>15} {'time (s)':>10} {'pairs/s':>10} {'pairs/cpu-s':>11} {'GFLOP/s':>8} "
+          f"{'% peak':>7} {'rust x':>7} {'max rel err':>11}")
     for n in args.sizes:
         pts, g = cloud(n)
         names = [k for k in impls if not (k == "numpy" and n > args.numpy_max)]
         times = {k: [] for k in names}
+        cpu = {k: [] for k in names}
+        rust_t = {k: [] for k in names}
         results = {}
-        for _ in range(args.repeats):
+        for r in range(args.repeats):
             for k in names:
-                t, r = timed(impls[k], pts, g, args.delta)
+                if k == "numpy" and r >= args.numpy_repeats:
+                    continue
+                t, c, res = timed(impls[k], pts, g, args.delta)
                 times[k].append(t)
-                results[k] = r
+                cpu[k].append(c)
+                results[k] = res
+            for k in names:  # the Rust time of the same round, for the ratio
+                if len(rust_t[k]) < len(times[k]):
+                    rust_t[k].append(times["rust"][-1])
         ref = results["rust"]
         scale = np.abs(ref).max()
         for k in names:
             t = statistics.median(times[k])
             rate = n * n / t
+            cpu_rate = n * n / statistics.median(cpu[k])
             gf = rate * FLOPS_PER_PAIR / 1e9
             pk = f"{100 * gf / peak:6.1f}%" if peak else "    n/a"
-            ratio = statistics.median(tk / tr for tk, tr in zip(times[k], times["rust"]))
+            ratio = statistics.median(tk / tr for tk, tr in zip(times[k], rust_t[k]))
             err = np.abs(results[k] - ref).max() / scale
-            print(f"  {n:>7} {k:>15} {t:>10.4f} {rate:>10.3e} {gf:>8.1f} {pk:>7} {ratio:>7.2f} {err:>11.1e}")
+            print(f"  {n:>7} {k:>15} {t:>10.4f} {rate:>10.3e} {cpu_rate:>11.3e} {gf:>8.1f} {pk:>7} "
+                  f"{ratio:>7.2f} {err:>11.1e}")
+    if args.paths:
+        per_path(10_000, args.delta, 5, peak / (os.cpu_count() or 1) if peak else None)
 
 
 if __name__ == "__main__":
