@@ -516,6 +516,7 @@ def test_run_point_flutter(monkeypatch):
     class FR:
         speed: float | None
         frequency: float | None
+        pitch_plunge: tuple = (0.55, 0.56)
 
     seen = {}
 
@@ -528,6 +529,8 @@ def test_run_point_flutter(monkeypatch):
     ds = run_point(sw.point_params()[0])
     assert seen == {"n": 2, "panels": 30, "rho": 1.225, "method": "time"}
     assert ds.flutter_speed.item() == 7.78 and ds.flutter_frequency.item() == 5.0
+    np.testing.assert_array_equal(ds.pitch_plunge, [0.55, 0.56])
+    assert "voltage_plunge" not in ds
     far = Sweep.grid(sw.base, {"layout.spacing_b": [20.0]}, kind="flutter").point_params()[0]
     ds = run_point(far)
     assert np.isnan(ds.flutter_speed.item()) and ds.attrs["status"].startswith("no flutter")

@@ -419,7 +419,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     - simulate: ``mean_power`` (W, per harvester, over the steady window), ``lco_amplitude`` (plunge m
       and pitch rad amplitudes per harvester, from the ellipse fit of aeroharvest.analysis),
       ``result`` (the whole Result Dataset);
-    - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz).
+    - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz), with
+      the mode's ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and ``power_plunge`` (mW/mm²) per
+      harvester when flutter_speed gives them.
     """
     import aeroharvest as ah  # the simulator and flutter modules are imported lazily, in the worker
 
@@ -435,6 +437,11 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
                 "flutter_frequency": ((), freq, {"units": "Hz", "long_name": "flutter frequency"}),
             }
         )
+        # The flutter mode's ratios per harvester (paper Table 3, Fig. 9), when the result has them.
+        for name, units in (("pitch_plunge", "deg/mm"), ("voltage_plunge", "V/mm"), ("power_plunge", "mW/mm^2")):
+            vals = getattr(fr, name, None)
+            if vals is not None and len(vals) == case.n:
+                ds[name] = ("harvester", np.asarray(vals, dtype=float), {"units": units, "long_name": f"{name} ratio of the flutter mode"})
         ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
         return ds
     stopped = None
