@@ -437,6 +437,8 @@ def test_cli_sweep(tmp_path, capsys):
     assert Path(out["store"]) == tmp_path / "out"
     rc = cli.main(["sweep", str(p), "--no-progress", "--skip-failed"])
     assert rc == 1 and "failed point 1" in capsys.readouterr().out
+    assert cli.main(["sweep", str(p), "--workers", "999", "--no-progress"]) == 2
+    assert "workers must be in" in capsys.readouterr().err
     (tmp_path / "bad.toml").write_text("[sweep]\nkind = 3\n")
     assert cli.main(["sweep", str(tmp_path / "bad.toml")]) == 2
     assert "sweep.kind" in capsys.readouterr().err

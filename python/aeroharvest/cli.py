@@ -126,9 +126,9 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     executor, close = None, None
-    if args.scheduler or args.dask:
-        executor, close = dask_executor(args.scheduler, workers=args.workers)
     try:
+        if args.scheduler or args.dask:
+            executor, close = dask_executor(args.scheduler, workers=args.workers)
         report = run_sweep(
             sweep,
             store=args.store,
@@ -138,6 +138,9 @@ def _sweep(args: argparse.Namespace) -> int:
             retry_failed=not args.skip_failed,
             progress=not args.no_progress,
         )
+    except (RuntimeError, ImportError, ValueError, OSError) as e:  # no simulator, no dask, bad --workers ...
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     finally:
         if close is not None:
             close()
