@@ -172,7 +172,7 @@ def _verified_bytes(path: Path, checksum: str) -> bytes | None:
             raise ResultFileError(f"{path}: no checksum trailer; the file is truncated or was not written by the store")
         return None
     body, digest = data[:-_TRAILER_LEN], tail[len(_TRAILER_TAG) : -1]
-    if hashlib.sha256(body).hexdigest().encode() != digest:
+    if hashlib.sha256(body).hexdigest().encode() != digest or not tail.endswith(b"\n"):
         raise ResultFileError(f"{path}: sha256 checksum mismatch; the file is corrupted")
     return body
 
