@@ -172,9 +172,9 @@ def test_result_does_not_depend_on_neighbouring_targets():
     rng = np.random.default_rng(3)
     wake, wg = rng.uniform(-1, 3, (20000, 2)), rng.standard_normal(20000)
     tg = rng.uniform(-1, 1, (777, 2))
-    full = ah.induced_velocity(tg, wake, wg, 0.0)
+    full = ah.induced_velocity(tg, wake, wg, 0.0, method="direct")
     for a, b in [(0, 1), (5, 6), (3, 40), (100, 777), (776, 777)]:
-        np.testing.assert_array_equal(ah.induced_velocity(tg[a:b], wake, wg, 0.0), full[a:b])
+        np.testing.assert_array_equal(ah.induced_velocity(tg[a:b], wake, wg, 0.0, method="direct"), full[a:b])
 
 
 def test_thread_count_is_reported():
