@@ -5,10 +5,20 @@
 //! positions, poses and the wake). `evaluate` solves a trial state at t_n + τ without changing it;
 //! `commit` makes the last evaluation the new time level and sheds its vortices into the wake.
 
+use crate::fmm::{self, SourceTree};
 use crate::kernel;
 use crate::lattice::{self, Frame, Plate, Pose};
 use crate::wake::Wake;
 use nalgebra::{DMatrix, DVector};
+
+/// How velocities induced by the wake are summed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WakeSolver {
+    Direct,
+    Fmm,
+    /// The FMM where it is cheaper at the tolerance (fmm::auto_uses_fmm), else direct.
+    Auto,
+}
 
 /// Physical and numerical settings of the flow.
 #[derive(Clone, Copy, Debug)]
@@ -21,6 +31,23 @@ pub struct Flow {
     pub delta_plate: f64,
     /// Krasny core for velocities at wake vortices (m).
     pub delta_wake: f64,
+    /// Summation of wake-induced velocities, and the FMM's relative tolerance.
+    pub solver: WakeSolver,
+    pub tol: f64,
+    /// Optional far-wake cutoff (m downstream of a plate's reference point). Vortices beyond it are
+    /// merged into one fixed far vortex per plate at (x_ref + cutoff, y_ref), so each plate's total
+    /// circulation is kept. None (the default of MODEL.md) keeps the whole wake.
+    pub cutoff: Option<f64>,
+}
+
+impl Flow {
+    fn use_fmm(&self, targets: usize, sources: usize, delta: f64, extent: f64) -> bool {
+        match self.solver {
+            WakeSolver::Direct => false,
+            WakeSolver::Fmm => sources > 0,
+            WakeSolver::Auto => fmm::auto_uses_fmm(targets, sources, delta, self.tol, extent),
+        }
+    }
 }
 
 /// The outcome of one evaluation at t_n + τ.
@@ -60,6 +87,11 @@ pub struct AeroSystem {
     pub poses_prev: Vec<Pose>,
     te_prev: Vec<(f64, f64)>,
     pub last: Option<Evaluation>,
+    /// Far vortex of each plate (only with a cutoff): position and accumulated circulation.
+    pub far: Vec<(f64, f64, f64)>,
+    /// The frozen wake (plus far vortices) as a source tree, built once per step when the FMM is used
+    /// for the plate points, and reused by every coupling iteration of the step.
+    frozen: Option<SourceTree>,
 }
 
 impl AeroSystem {
@@ -96,6 +128,11 @@ impl AeroSystem {
             step: 0,
             wake: Wake::default(),
             last: None,
+            far: plates
+                .iter()
+                .map(|p| (p.x_ref + flow.cutoff.unwrap_or(0.0), p.y_ref, 0.0))
+                .collect(),
+            frozen: None,
             plates,
             flow,
         })
@@ -191,18 +228,7 @@ impl AeroSystem {
         }
         let mut uw = vec![0.0; 2 * nb];
         let mut vw = vec![0.0; 2 * nb];
-        if !self.wake.is_empty() {
-            kernel::induced_velocity(
-                &tx,
-                &ty,
-                &self.wake.x,
-                &self.wake.y,
-                &self.wake.gamma,
-                self.flow.delta_plate,
-                &mut uw,
-                &mut vw,
-            );
-        }
+        self.frozen_wake_velocity(&tx, &ty, &mut uw, &mut vw);
 
         // No-penetration at every CP, Kelvin per plate.
         let (size, a) = lattice::assemble(
@@ -296,6 +322,88 @@ impl AeroSystem {
         Ok(self.last.as_ref().unwrap())
     }
 
+    /// Sources that act on the plates: the wake, then the far vortices (if a cutoff is set).
+    fn wake_sources(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mut x = self.wake.x.clone();
+        let mut y = self.wake.y.clone();
+        let mut g = self.wake.gamma.clone();
+        if self.flow.cutoff.is_some() {
+            for &(fx, fy, fg) in &self.far {
+                x.push(fx);
+                y.push(fy);
+                g.push(fg);
+            }
+        }
+        (x, y, g)
+    }
+
+    /// Velocity of the frozen wake at plate points (core δ_plate). With the FMM, the source tree is
+    /// built on the first call of a step and reused by the later coupling iterations.
+    fn frozen_wake_velocity(&mut self, tx: &[f64], ty: &[f64], u: &mut [f64], v: &mut [f64]) {
+        let n = self.wake.len()
+            + if self.flow.cutoff.is_some() {
+                self.far.len()
+            } else {
+                0
+            };
+        if n == 0 {
+            return;
+        }
+        let d = self.flow.delta_plate;
+        if self.frozen.is_none() {
+            let ext = fmm::extent(&[&self.wake.x, tx], &[&self.wake.y, ty]);
+            if self.flow.use_fmm(tx.len(), n, d, ext) {
+                let (x, y, g) = self.wake_sources();
+                self.frozen = Some(SourceTree::new(&x, &y, &g, d, self.flow.tol));
+            }
+        }
+        match &self.frozen {
+            Some(tree) => tree.eval(tx, ty, u, v),
+            None => {
+                if self.flow.cutoff.is_some() {
+                    let (x, y, g) = self.wake_sources();
+                    kernel::induced_velocity(tx, ty, &x, &y, &g, d, u, v);
+                } else {
+                    kernel::induced_velocity(
+                        tx,
+                        ty,
+                        &self.wake.x,
+                        &self.wake.y,
+                        &self.wake.gamma,
+                        d,
+                        u,
+                        v,
+                    );
+                }
+            }
+        }
+    }
+
+    /// Merge the vortices beyond the cutoff into their plate's far vortex (Kelvin is kept).
+    fn apply_cutoff(&mut self) {
+        let Some(cut) = self.flow.cutoff else { return };
+        let w = &mut self.wake;
+        let mut keep = 0;
+        for i in 0..w.x.len() {
+            let p = w.plate[i] as usize;
+            if w.x[i] > self.plates[p].x_ref + cut {
+                self.far[p].2 += w.gamma[i];
+            } else {
+                w.x[keep] = w.x[i];
+                w.y[keep] = w.y[i];
+                w.gamma[keep] = w.gamma[i];
+                w.plate[keep] = w.plate[i];
+                w.step[keep] = w.step[i];
+                keep += 1;
+            }
+        }
+        w.x.truncate(keep);
+        w.y.truncate(keep);
+        w.gamma.truncate(keep);
+        w.plate.truncate(keep);
+        w.step.truncate(keep);
+    }
+
     /// Make the last evaluation the new time level: shed its vortices and keep its circulations,
     /// poses and trailing edges.
     pub fn commit(&mut self) -> Result<(), AeroError> {
@@ -322,18 +430,34 @@ impl AeroSystem {
             .collect();
         self.gamma_prev = ev.gamma;
         self.poses_prev = ev.poses;
+        self.frozen = None;
         Ok(())
     }
 
     /// Convect the wake over `dt` with the velocity at t_n (free stream, wake, committed bound
     /// vortices; Krasny core δ_wake), then it stays frozen for the step.
     pub fn convect(&mut self, dt: f64) {
+        self.frozen = None;
         if self.wake.is_empty() {
             return;
         }
-        let (bx, by, bg) = self.bound_vortices();
-        self.wake
-            .convect(dt, self.flow.u_inf, &bx, &by, &bg, self.flow.delta_wake);
+        let (mut bx, mut by, mut bg) = self.bound_vortices();
+        if self.flow.cutoff.is_some() {
+            for &(fx, fy, fg) in &self.far {
+                bx.push(fx);
+                by.push(fy);
+                bg.push(fg);
+            }
+        }
+        let m = self.wake.len();
+        let ext = fmm::extent(&[&self.wake.x], &[&self.wake.y]);
+        let (u, d, tol) = (self.flow.u_inf, self.flow.delta_wake, self.flow.tol);
+        if self.flow.use_fmm(m, m + bx.len(), d, ext) {
+            self.wake.convect_fmm(dt, u, &bx, &by, &bg, d, tol);
+        } else {
+            self.wake.convect(dt, u, &bx, &by, &bg, d);
+        }
+        self.apply_cutoff();
     }
 
     /// Replace the committed state (for restarts): the wake, bound circulations, poses and step count.
@@ -366,6 +490,7 @@ impl AeroSystem {
         self.poses_prev = poses_prev;
         self.step = step;
         self.last = None;
+        self.frozen = None;
         Ok(())
     }
 

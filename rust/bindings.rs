@@ -1,7 +1,7 @@
 //! pyo3 wrappers only: numpy in and out, shapes and finiteness checked, the GIL released around every
 //! kernel, and Rust errors (or, defensively, panics) turned into Python exceptions.
 
-use crate::aero::{AeroError, AeroSystem, Flow};
+use crate::aero::{AeroError, AeroSystem, Flow, WakeSolver};
 use crate::fmm;
 use crate::kernel;
 use crate::lattice::{Plate, Pose};
@@ -248,7 +248,8 @@ impl AeroCore {
     /// `b`, `a`, `x_ref`, `y_ref` are per plate (semichord in m, reference-point parameter a, rest
     /// position of the reference point in m); `panels` elements per plate.
     #[new]
-    #[pyo3(signature = (b, a, x_ref, y_ref, panels, u_inf, rho, delta_plate, delta_wake, poses))]
+    #[pyo3(signature = (b, a, x_ref, y_ref, panels, u_inf, rho, delta_plate, delta_wake, poses,
+                        wake_solver="auto", wake_tol=1e-10, wake_cutoff=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         b: PyReadonlyArray1<'_, f64>,
@@ -261,6 +262,9 @@ impl AeroCore {
         delta_plate: f64,
         delta_wake: f64,
         poses: PyReadonlyArray2<'_, f64>,
+        wake_solver: &str,
+        wake_tol: f64,
+        wake_cutoff: Option<f64>,
     ) -> PyResult<Self> {
         let (b, a, xr, yr) = (
             vector("b", &b)?,
@@ -299,11 +303,36 @@ impl AeroCore {
         let plates = (0..k)
             .map(|i| Plate::new(b[i], a[i], panels, xr[i], yr[i]))
             .collect();
+        let solver = match wake_solver {
+            "auto" => WakeSolver::Auto,
+            "direct" => WakeSolver::Direct,
+            "fmm" => WakeSolver::Fmm,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "wake_solver must be 'auto', 'direct' or 'fmm', got {other:?}"
+                )))
+            }
+        };
+        if !(wake_tol.is_finite() && (1e-13..=1e-6).contains(&wake_tol)) {
+            return Err(PyValueError::new_err(format!(
+                "wake_tol must be in [1e-13, 1e-6], got {wake_tol}"
+            )));
+        }
+        if let Some(c) = wake_cutoff {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "wake_cutoff must be a distance > 0 (m), got {c}"
+                )));
+            }
+        }
         let flow = Flow {
             u_inf,
             rho,
             delta_plate,
             delta_wake,
+            solver,
+            tol: wake_tol,
+            cutoff: wake_cutoff,
         };
         Ok(AeroCore {
             sys: AeroSystem::new(plates, flow, poses).map_err(aero_err)?,
@@ -368,12 +397,37 @@ impl AeroCore {
         self.sys.bound_circulation().into_pyarray(py)
     }
 
-    /// Total circulation of each plate's wake (m²/s).
+    /// Total circulation of each plate's wake, its far vortex included (m²/s).
     fn wake_circulation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         (0..self.sys.plates.len())
-            .map(|p| self.sys.wake.circulation_of(p as u32))
+            .map(|p| self.sys.wake.circulation_of(p as u32) + self.sys.far[p].2)
             .collect::<Vec<_>>()
             .into_pyarray(py)
+    }
+
+    /// Circulation merged into each plate's far vortex (m²/s; zeros without a cutoff).
+    fn far_circulation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sys
+            .far
+            .iter()
+            .map(|f| f.2)
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
+    }
+
+    /// Set the far vortices' circulations (restart from a checkpoint).
+    fn set_far_circulation(&mut self, gamma: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let g = vector("gamma", &gamma)?;
+        if g.len() != self.sys.far.len() {
+            return Err(PyValueError::new_err(format!(
+                "gamma must have {} entries",
+                self.sys.far.len()
+            )));
+        }
+        for (f, gi) in self.sys.far.iter_mut().zip(g) {
+            f.2 = gi;
+        }
+        Ok(())
     }
 
     /// The wake as (x, y, gamma, plate, step) arrays (a copy).

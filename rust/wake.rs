@@ -3,6 +3,7 @@
 //! Structure of arrays so that the kernels read contiguous slices. Each vortex remembers the plate that
 //! shed it and the step at which it was shed (for plots, per-plate Kelvin checks and restarts).
 
+use crate::fmm::SourceTree;
 use crate::kernel;
 
 /// Free vortices of all plates' wakes.
@@ -101,6 +102,35 @@ impl Wake {
             *ui += u_inf;
         }
         (&self.u, &self.v)
+    }
+
+    /// As [`Wake::convect`], with the velocities by the FMM (wake and bound vortices in one tree).
+    #[allow(clippy::too_many_arguments)]
+    pub fn convect_fmm(
+        &mut self,
+        dt: f64,
+        u_inf: f64,
+        bx: &[f64],
+        by: &[f64],
+        bg: &[f64],
+        delta: f64,
+        tol: f64,
+    ) {
+        let m = self.len();
+        let mut sx = self.x.clone();
+        let mut sy = self.y.clone();
+        let mut sg = self.gamma.clone();
+        sx.extend_from_slice(bx);
+        sy.extend_from_slice(by);
+        sg.extend_from_slice(bg);
+        let tree = SourceTree::new(&sx, &sy, &sg, delta, tol);
+        self.u.resize(m, 0.0);
+        self.v.resize(m, 0.0);
+        tree.eval(&self.x, &self.y, &mut self.u, &mut self.v);
+        for i in 0..m {
+            self.x[i] += (self.u[i] + u_inf) * dt;
+            self.y[i] += self.v[i] * dt;
+        }
     }
 
     /// Explicit-Euler convection over `dt` (MODEL.md, eq. 16): every velocity is computed at the old

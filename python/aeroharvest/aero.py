@@ -40,6 +40,10 @@ class Aerodynamics:
     delta : Krasny core (m) for velocities at wake vortices.
     delta_plate : core (m) at points on the plates; 0 is the singular kernel (MODEL.md).
     y0 : initial state (K, 5); the plates start at its poses with no circulation (impulsive start).
+    wake_solver : "auto" | "direct" | "fmm": how wake-induced velocities are summed.
+    wake_tol : relative tolerance of the FMM.
+    wake_cutoff : optional far-wake cutoff (m downstream of each reference point); None keeps the
+        whole wake (MODEL.md).
     """
 
     def __init__(
@@ -51,6 +55,9 @@ class Aerodynamics:
         delta: float,
         delta_plate: float,
         y0: np.ndarray,
+        wake_solver: str = "auto",
+        wake_tol: float = 1e-10,
+        wake_cutoff: float | None = None,
     ) -> None:
         hs = layout.harvesters
         self.layout = layout
@@ -66,6 +73,9 @@ class Aerodynamics:
             float(delta_plate),
             float(delta),
             poses(y0),
+            wake_solver,
+            float(wake_tol),
+            None if wake_cutoff is None else float(wake_cutoff),
         )
 
     def loads(self, y: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ from .aero import WakeSnapshot
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
 _REQUIRED = ("hamming_y", "hamming_f", "wake_x", "wake_y", "wake_gamma", "wake_plate", "wake_step", "gamma", "poses",
-             "iterations")
+             "far_gamma", "iterations")
 
 
 class CheckpointError(ValueError):
@@ -40,6 +40,7 @@ class RunState:
     wake: tuple
     gamma: np.ndarray
     poses: np.ndarray
+    far: np.ndarray
     snapshots: list = field(default_factory=list)
 
 
@@ -57,6 +58,7 @@ def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
         wake_x=(("vortex",), wx), wake_y=(("vortex",), wy), wake_gamma=(("vortex",), wg),
         wake_plate=(("vortex",), wp.astype(np.int64)), wake_step=(("vortex",), ws.astype(np.int64)),
         gamma=(("bound",), st.gamma), poses=(("harvester", "pose"), st.poses),
+        far_gamma=(("harvester",), st.far),
     )
     for i, (step, t, w) in enumerate(st.snapshots):
         for name in ("x", "y", "gamma", "plate", "step"):
@@ -117,5 +119,6 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
               ds["wake_plate"].values.astype(np.uint32), ds["wake_step"].values.astype(np.uint32)),
         gamma=ds["gamma"].values,
         poses=np.ascontiguousarray(ds["poses"].values),
+        far=np.ascontiguousarray(ds["far_gamma"].values),
         snapshots=snapshots,
     )

@@ -123,6 +123,9 @@ def simulate(
     checkpoint_every: int | None = None,
     checkpoint_seconds: float | None = None,
     circuit: str = "auto",
+    wake_solver: str = "auto",
+    wake_tol: float = 1e-10,
+    wake_chords: float | None = None,
 ) -> Result:
     """Simulate an array of harvesters in a uniform stream.
 
@@ -152,6 +155,14 @@ def simulate(
         Hamming's method (the paper's scheme), which is stable only for Δt < 1.30 R C_eq; "exact" solves
         it exactly over each step (exponential integrator, ḣ linear in the step); "auto" (default) uses
         "exact" for the harvesters with Δt > 0.5 R C_eq and "hamming" for the others.
+    wake_solver : "auto" (default), "direct" or "fmm": how wake-induced velocities are summed. "auto"
+        takes the fast multipole method where it is cheaper at ``wake_tol``: always for the plate
+        points (singular kernel), and for wake-on-wake velocities only where the Krasny core allows far
+        interactions within the tolerance (see BENCHMARKS.md).
+    wake_tol : relative tolerance of the FMM (1e-13 to 1e-6).
+    wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
+        merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
+        MODEL.md, off by default; see REPRODUCTION.md for its measured effect.
 
     Returns
     -------
@@ -162,6 +173,7 @@ def simulate(
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
                            max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
+    case.update(_wake_options(wake_solver, wake_tol, wake_chords))
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
@@ -188,6 +200,17 @@ def layout_from_dict(d: dict) -> Layout:
     from .harvester import Harvester
 
     return Layout([Harvester(**h) for h in d["harvesters"]], d["positions"])
+
+
+def _wake_options(solver: str, tol: float, chords: float | None) -> dict:
+    if solver not in ("auto", "direct", "fmm"):
+        raise ValueError(f"wake_solver must be 'auto', 'direct' or 'fmm', got {solver!r}")
+    tol = float(tol)
+    if not (1e-13 <= tol <= 1e-6):
+        raise ValueError(f"wake_tol must be in [1e-13, 1e-6], got {tol}")
+    if chords is not None:
+        chords = _positive("wake_chords", chords, "chords")
+    return {"wake_solver": solver, "wake_tol": tol, "wake_chords": chords}
 
 
 #: Hamming's method with the corrector converged is stable on y' = −y/τ for Δt/τ < 1.2999 (measured in
@@ -311,8 +334,11 @@ class _Run:
         k = layout.n
         y0 = np.column_stack([np.array(case["q0"], dtype=float), np.array(case["qdot0"], dtype=float)])
         self.structure = ArrayStructure(layout.harvesters)
+        chords = case.get("wake_chords")
+        cutoff = None if chords is None else chords * max(h.chord for h in layout.harvesters)
         self.aero = Aerodynamics(layout, case["speed"], case["panels"], case["rho"], case["delta"],
-                                 case["delta_plate"], y0)
+                                 case["delta_plate"], y0, case.get("wake_solver", "auto"),
+                                 case.get("wake_tol", 1e-10), cutoff)
         self.loads = (np.zeros(k), np.zeros(k))
         self.t_level = 0.0
         self.core_time = 0.0
@@ -348,6 +374,7 @@ class _Run:
             wake=(wx, wy, wg, wp, ws),
             gamma=self.aero.core.bound_gamma(),
             poses=self.aero.core.poses(),
+            far=self.aero.core.far_circulation(),
             snapshots=list(self.snapshots),
         )
 
@@ -365,6 +392,7 @@ class _Run:
         it.fs.extend(np.array(v) for v in st.hamming_f)
         it.pc = None if st.hamming_pc is None else (np.array(st.hamming_pc[0]), np.array(st.hamming_pc[1]))
         self.aero.core.restore(*st.wake, st.gamma, st.poses, n)
+        self.aero.core.set_far_circulation(st.far)
         self.snapshots = list(st.snapshots)
         self.start = n
 
