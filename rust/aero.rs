@@ -20,6 +20,9 @@ pub enum WakeSolver {
     Auto,
 }
 
+/// Wake size from which "auto" evaluates the wake at the plate points with the FMM.
+pub const PLATE_FMM_FROM: usize = 5000;
+
 /// Physical and numerical settings of the flow.
 #[derive(Clone, Copy, Debug)]
 pub struct Flow {
@@ -352,7 +355,13 @@ impl AeroSystem {
         let d = self.flow.delta_plate;
         if self.frozen.is_none() {
             let ext = fmm::extent(&[&self.wake.x, tx], &[&self.wake.y, ty]);
-            if self.flow.use_fmm(tx.len(), n, d, ext) {
+            // The tree is reused by ~5 evaluations per step, so the plain cost model of a one-shot
+            // sum undersells it; measured: worth it from a few thousand wake vortices on.
+            let fmm = match self.flow.solver {
+                WakeSolver::Auto => n >= PLATE_FMM_FROM && self.flow.use_fmm(n, n, d, ext),
+                _ => self.flow.use_fmm(tx.len(), n, d, ext),
+            };
+            if fmm {
                 let (x, y, g) = self.wake_sources();
                 self.frozen = Some(SourceTree::new(&x, &y, &g, d, self.flow.tol));
             }
