@@ -127,11 +127,11 @@ import sys, time, numpy as np, aeroharvest as ah
 n, delta, repeats = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 rng = np.random.default_rng(0)
 pts, g = rng.uniform(0, 1, (n, 2)), rng.standard_normal(n)
-ah.self_induced_velocity(pts, g, delta)
+ah.self_induced_velocity(pts, g, delta, method="direct")
 cpu = []
 for _ in range(repeats):
     c0 = time.process_time()
-    ah.self_induced_velocity(pts, g, delta)
+    ah.self_induced_velocity(pts, g, delta, method="direct")
     cpu.append(time.process_time() - c0)
 print(min(cpu))
 """
@@ -181,7 +181,11 @@ def main() -> None:
     print(f"  load average before the run: {os.getloadavg()[0]:.2f} (1 min)")
     peak = args.peak_gflops or peak_gflops()
 
-    impls = {"rust": ah.self_induced_velocity, "numpy": numpy_self, **numba_kernels()}
+    def rust(points, gamma, delta):
+        # The direct sum, never the FMM that method="auto" picks for large sets.
+        return ah.self_induced_velocity(points, gamma, delta, method="direct")
+
+    impls = {"rust": rust, "numpy": numpy_self, **numba_kernels()}
     try:
         import numba
 

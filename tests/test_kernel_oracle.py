@@ -1,5 +1,6 @@
 """The Rust direct sums against a plain NumPy oracle and exact rational arithmetic, and their
-bit-for-bit determinism across thread counts and tilings.
+bit-for-bit determinism across thread counts and tilings. Every call asks for method="direct",
+since "auto" may choose the FMM for large sets.
 
 Relative errors of a sum are measured against the sum of the magnitudes of its terms (its condition
 scale, vortex_oracle.abs_scale), because a sum that cancels has no meaningful relative error of its own.
@@ -39,7 +40,7 @@ def test_induced_velocity_matches_numpy(m, n, delta):
     rng = np.random.default_rng(1000 * m + n)
     tg, _ = _cloud(rng, m)
     src, gam = _cloud(rng, n)
-    got = ah.induced_velocity(tg, src, gam, delta)
+    got = ah.induced_velocity(tg, src, gam, delta, method="direct")
     want = velocity(tg, src, gam, delta)
     scale = abs_scale(tg, src, gam, delta)
     assert got.shape == (m, 2)
@@ -51,7 +52,7 @@ def test_induced_velocity_matches_numpy(m, n, delta):
 def test_self_induced_velocity_matches_numpy(n, delta):
     rng = np.random.default_rng(n)
     pts, gam = _cloud(rng, n)
-    got = ah.self_induced_velocity(pts, gam, delta)
+    got = ah.self_induced_velocity(pts, gam, delta, method="direct")
     want = velocity(pts, pts, gam, delta)  # the 0/0 rule drops the self-term
     scale = abs_scale(pts, pts, gam, delta)
     assert np.all(np.abs(got - want) <= 1e-14 * scale[:, None])
@@ -72,7 +73,7 @@ def test_random_inputs_match_numpy(tg, src, delta, data):
         want = velocity(tg, src, gam, delta)
         scale = abs_scale(tg, src, gam, delta)
     finite = np.isfinite(want).all(axis=1) & np.isfinite(scale)  # pairs closer than ~1e-154 overflow
-    got = ah.induced_velocity(tg, src, gam, delta)
+    got = ah.induced_velocity(tg, src, gam, delta, method="direct")
     assert np.all(np.abs(got - want)[finite] <= 1e-14 * scale[finite, None] + 1e-300)
 
 
@@ -94,7 +95,7 @@ def test_one_pair_is_within_1e15_of_exact_and_of_the_plain_formula(delta):
     for _ in range(1500):
         t, s = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
         g = float(rng.standard_normal())
-        got = ah.induced_velocity(t[None], s[None], [g], delta)[0]
+        got = ah.induced_velocity(t[None], s[None], [g], delta, method="direct")[0]
         plain = velocity(t[None], s[None], [g], delta)[0]
         exact = _exact_pair(t, s, g, delta)
         for k in (0, 1):
@@ -124,12 +125,12 @@ _PROBE = textwrap.dedent(
     wake, wg = rng.uniform(-1, 3, (30000, 2)), 1e-2 * rng.standard_normal(30000)
     small, sg = rng.uniform(-1, 1, (37, 2)), rng.standard_normal(37)
     cases = {
-        "self_reg": ah.self_induced_velocity(pts, gam, 0.01),
-        "self_sing": ah.self_induced_velocity(pts, gam, 0.0),
-        "plate_wake": ah.induced_velocity(tg, wake, wg, 0.0),
+        "self_reg": ah.self_induced_velocity(pts, gam, 0.01, method="direct"),
+        "self_sing": ah.self_induced_velocity(pts, gam, 0.0, method="direct"),
+        "plate_wake": ah.induced_velocity(tg, wake, wg, 0.0, method="direct"),
         # 200 targets: wide tiles on one thread, narrow ones on two.
-        "mid_wake": ah.induced_velocity(pts[:200], wake, wg, 0.0),
-        "serial": ah.self_induced_velocity(small, sg, 0.0),
+        "mid_wake": ah.induced_velocity(pts[:200], wake, wg, 0.0, method="direct"),
+        "serial": ah.self_induced_velocity(small, sg, 0.0, method="direct"),
     }
     # Accuracy of this path against the plain formula.
     err = 0.0
