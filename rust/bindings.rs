@@ -527,6 +527,12 @@ impl AeroCore {
     }
 }
 
+/// The SIMD path the direct kernel dispatches to on this CPU ("avx512", "avx2", "scalar", …).
+#[pyfunction]
+fn simd_level() -> &'static str {
+    kernel::simd_level()
+}
+
 /// Number of threads rayon uses (RAYON_NUM_THREADS, else the core count).
 #[pyfunction]
 fn thread_count() -> usize {
@@ -538,6 +544,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(induced_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(self_induced_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(thread_count, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_level, m)?)?;
     m.add_class::<AeroCore>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FMM_AUTO_CROSSOVER", fmm::AUTO_CROSSOVER)?;

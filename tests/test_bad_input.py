@@ -46,15 +46,11 @@ def test_bad_gamma_shape_or_length(bad):
         ah.self_induced_velocity(S, bad)
 
 
-@pytest.mark.xfail(strict=True, reason="kernels.py: np.ascontiguousarray makes a 0-d gamma 1-d, so a "
-                   "scalar gamma is accepted for a single source (proposed fix in the kernel report)")
 def test_scalar_gamma_is_rejected():
     with pytest.raises(ValueError, match="gamma"):
         ah.induced_velocity(T, S[:1], 1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="kernels.py: np.asarray raises its own ValueError for ragged "
-                   "lists, which does not name the argument (proposed fix in the kernel report)")
 def test_ragged_input_names_the_argument():
     with pytest.raises(ValueError, match="targets"):
         ah.induced_velocity([[0.0, 1.0], [2.0]], S, G)

@@ -10,7 +10,8 @@ from . import __version__, _core
 
 
 def _info(args: argparse.Namespace) -> int:
-    info = {"version": __version__, "core": _core.__file__, "threads": _core.thread_count()}
+    info = {"version": __version__, "core": _core.__file__, "threads": _core.thread_count(),
+            "simd": _core.simd_level()}
     if args.json:
         print(json.dumps(info))
     else:

@@ -25,8 +25,15 @@ import numpy as np
 from . import _core
 
 
+def _array(name: str, a) -> np.ndarray:
+    try:
+        return np.asarray(a)
+    except (ValueError, TypeError) as exc:  # ragged lists and the like
+        raise ValueError(f"{name} must be a rectangular numeric array ({exc})") from None
+
+
 def _points(name: str, a) -> np.ndarray:
-    arr = np.asarray(a)
+    arr = _array(name, a)
     if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
         raise ValueError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
     arr = np.ascontiguousarray(arr, dtype=np.float64)
@@ -38,12 +45,12 @@ def _points(name: str, a) -> np.ndarray:
 
 
 def _gamma(a, n: int, against: str) -> np.ndarray:
-    arr = np.asarray(a)
+    arr = _array("gamma", a)
     if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
         raise ValueError(f"gamma must be a real numeric array, got dtype {arr.dtype}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
     if arr.ndim != 1:
         raise ValueError(f"gamma must be one-dimensional, got shape {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
     if arr.shape[0] != n:
         raise ValueError(f"gamma has length {arr.shape[0]} but {against} has {n} rows")
     if not np.all(np.isfinite(arr)):
@@ -52,6 +59,8 @@ def _gamma(a, n: int, against: str) -> np.ndarray:
 
 
 def _delta(delta) -> float:
+    if isinstance(delta, (bool, np.bool_)):
+        raise ValueError(f"delta must be a real number >= 0 (m), got {delta!r}")
     try:
         d = float(delta)
     except (TypeError, ValueError):
