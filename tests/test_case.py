@@ -195,6 +195,8 @@ def test_value_out_of_range(tmp_path):
     expect_error(tmp_path, "[flow]\nspeed = 0\n", "flow.speed", "(0, inf)")
     expect_error(tmp_path, "[numerics]\npanels = 0\n", "numerics.panels", "[1, 1000]")
     expect_error(tmp_path, "[numerics]\ntol = 1.5\n", "numerics.tol", "(0, 1)")
+    expect_error(tmp_path, "[numerics]\nwake_tol = 1e-3\n", "numerics.wake_tol", "[1e-13, 1e-06]")
+    expect_error(tmp_path, "[numerics]\nwake_chords = 'auto'\n", "numerics.wake_chords", '"none" or a number in (0, inf) (chords)')
     expect_error(tmp_path, "[numerics]\nwake_solver = 'magic'\n", "numerics.wake_solver", "'direct', 'fmm'")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[numerics]\nsteps = 100\n[output]\nsnapshots = [50, 200]\n", "output.snapshots", "[0, 100]")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\nh = [0.02, nan]\n", "initial.h", "[-1, 1] (m)", "item 1")
@@ -257,6 +259,9 @@ def test_simulate_kwargs_fit_the_simulator():
     else:
         with pytest.raises(CaseError, match="numerics.wake_solver.*not supported"):
             fmm.simulate_kwargs()
+    far = c.with_overrides({"numerics.wake_chords": 20.0, "numerics.wake_tol": 1e-8})
+    if "wake_chords" in accepted:
+        assert far.simulate_kwargs()["wake_chords"] == 20.0 and c.simulate_kwargs()["wake_chords"] is None
     lim = c.with_overrides({"limits.max_plunge": 0.1, "limits.min_gap": 0.002, "numerics.circuit": "exact"})
     kw = lim.simulate_kwargs()
     assert (kw["max_plunge"], kw["min_gap"], kw["circuit"]) == (0.1, 0.002, "exact")

@@ -18,7 +18,8 @@ default shown. Any other key, a value of the wrong type or a value out of range 
     tol = 1e-10                   # relative tolerance of the coupling iteration, (0, 1)
     max_iterations = 20           # coupling iterations per step, 1 ... 1000
     wake_solver = "auto"          # "auto" | "direct" | "fmm"
-    wake_tol = 1e-10              # relative accuracy of the fast wake summation, (0, 1)
+    wake_tol = 1e-10              # relative tolerance of the fast wake summation, [1e-13, 1e-6]
+    wake_chords = "none"          # far-wake cutoff: "none" or chords downstream of each plate, > 0
     delta_plate = 0.0             # core (m) at points on the plates, >= 0 (MODEL.md: none)
     circuit = "auto"              # "auto" | "hamming" | "exact": integration of the piezo circuit
     [limits]                      # a run stops (its results kept) when a bound is passed
@@ -110,7 +111,7 @@ class Spec:
         base = {
             "float": "a number",
             "int": "an integer",
-            "auto_float": '"auto" or a number',
+            "auto_float": f'"{self.default if self.default in ("auto", "none") else "auto"}" or a number',
             "float_list": "a number or a list of one number per harvester",
             "int_list": "a list of integers",
         }[self.kind]
@@ -152,7 +153,8 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "tol": Spec("float", 1e-10, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
         "max_iterations": Spec("int", 20, lo=1, hi=1000),
         "wake_solver": Spec("choice", "auto", choices=("auto", "direct", "fmm")),
-        "wake_tol": Spec("float", 1e-10, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+        "wake_tol": Spec("float", 1e-10, lo=1e-13, hi=1e-6),
+        "wake_chords": Spec("auto_float", "none", lo=0.0, lo_open=True, units="chords"),
         "delta_plate": Spec("float", 0.0, lo=0.0, units="m"),
         "circuit": Spec("choice", "auto", choices=("auto", "hamming", "exact")),
     },
@@ -253,7 +255,8 @@ def _check_value(src: str, key: str, spec: Spec, x: Any) -> Any:
             raise bad()
         return float(x)
     if k == "auto_float":
-        if x == "auto":
+        word = "none" if spec.default == "none" else "auto"
+        if x == word:
             return x
         if not _is_number(x) or not spec.in_range(float(x)):
             raise bad()
@@ -497,7 +500,7 @@ class Case:
         num, lim, (q0, qdot0) = self.data["numerics"], self.data["limits"], self.initial_state()
 
         def auto(v: Any) -> Any:
-            return None if v == "auto" else v
+            return None if v in ("auto", "none") else v
 
         kw = {
             "panels": num["panels"],
@@ -516,6 +519,7 @@ class Case:
             "circuit": num["circuit"],
             "wake_solver": num["wake_solver"],
             "wake_tol": num["wake_tol"],
+            "wake_chords": auto(num["wake_chords"]),
         }
         accepted = _simulate_parameters()
         if accepted is None:  # no simulator in this build: hand over everything
