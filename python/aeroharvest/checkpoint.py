@@ -9,6 +9,7 @@ checkpoint behind.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -18,6 +19,8 @@ import numpy as np
 import xarray as xr
 
 from .aero import WakeSnapshot
+from .integrity import append_checksum, verified_bytes
+from .results import ResultFileError
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
 _REQUIRED = ("hamming_y", "hamming_f", "wake_x", "wake_y", "wake_gamma", "wake_plate", "wake_step", "gamma", "poses",
@@ -73,6 +76,7 @@ def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
     )
     tmp = path.with_name(path.name + ".tmp")
     ds.to_netcdf(tmp, engine="h5netcdf")
+    append_checksum(tmp)
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
@@ -85,7 +89,11 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint")
     try:
-        ds = xr.load_dataset(path, engine="h5netcdf")
+        body = verified_bytes(path, "required")  # checked before HDF5, which can hang on damage
+    except ResultFileError as exc:
+        raise CheckpointError(str(exc).replace("result", "checkpoint")) from None
+    try:
+        ds = xr.load_dataset(io.BytesIO(body), engine="h5netcdf")
     except Exception as exc:  # damaged HDF5 raises many types
         raise CheckpointError(f"{path}: not a readable NetCDF-4 checkpoint ({type(exc).__name__}: {exc})") from None
     if ds.attrs.get("format") != FORMAT_MARK:

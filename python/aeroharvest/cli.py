@@ -20,23 +20,27 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-#: The paper's default case (MODEL.md): two vertical harvesters at d/b = 1, 8.7 m/s, N = 30, started
-#: anti-phase at h = ±20 mm (harvester 0, the lower one, pushed down; so the plates first move apart).
-DEFAULT_STEPS = 4000
-
-
-def _default_case(steps: int | None):
-    from . import Harvester, vertical
-
-    h = Harvester.erturk2010()
-    layout = vertical(h, 2, h.b)
-    kwargs = dict(panels=30, q0=[[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]])
-    return layout, 8.7, steps or DEFAULT_STEPS, kwargs
+#: The paper's default case (MODEL.md, cases/paper-default.toml): two vertical harvesters at d/b = 1,
+#: 8.7 m/s, N = 30, started anti-phase at h = ±20 mm (harvester 0, the lower one, pushed down, so the
+#: plates first move apart), 13,700 steps as in the paper's Table 4.
+PAPER_DEFAULT = {
+    "name": "paper-default",
+    "flow": {"speed": 8.7, "rho": 1.225},
+    "numerics": {"panels": 30, "steps": 13700},
+    "layout": {"kind": "vertical", "n": 2, "spacing_b": 1.0},
+    "initial": {"h": [0.02, -0.02]},
+    "output": {"snapshots": [470, 3390, 13700]},
+}
+#: Far-wake cutoff of the default run (chords). It changes the mean power by ~0.1 % or less
+#: (REPRODUCTION.md) and makes the 13,700-step run take seconds instead of minutes; --full-wake keeps
+#: the whole wake of MODEL.md.
+DEFAULT_WAKE_CHORDS = 40.0
 
 
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from .case import Case, CaseError, load_case
     from .simulate import SimulationError, resume, simulate
 
     out = Path(args.out)
@@ -50,17 +54,29 @@ def _run(args: argparse.Namespace) -> int:
         if not ck.is_file():
             print(f"error: --resume: no checkpoint at {ck}", file=sys.stderr)
             return 2
-    elif args.case:
-        from .case import load_case
-
-        case = load_case(args.case)
-        layout, speed, steps, kwargs = case.layout(), case.speed, args.steps or case.steps, case.simulate_kwargs()
-        kwargs.pop("steps", None)
     else:
-        layout, speed, steps, kwargs = _default_case(args.steps)
+        try:
+            if args.case:
+                case = load_case(args.case)
+            else:
+                d = json.loads(json.dumps(PAPER_DEFAULT))
+                if not args.full_wake:
+                    d["numerics"]["wake_chords"] = DEFAULT_WAKE_CHORDS
+                case = Case.from_dict(d, source="<paper default case>")
+            if args.full_wake:
+                case = case.with_overrides({"numerics.wake_chords": None})
+            if args.steps is not None:
+                case = case.with_steps(args.steps)
+            layout, speed, steps = case.simulate_args()
+            kwargs = case.simulate_kwargs()
+        except CaseError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
         if not args.json:
-            print(f"default case: 2 vertical harvesters, d/b = 1, U = {speed} m/s, N = 30, {steps} steps "
-                  f"(~{steps * 0.25 / 30 / speed:.1f} s of flow)")
+            cut = kwargs.get("wake_chords")
+            print(f"case {case.data.get('name') or args.case}: {layout.n} harvester(s), U = {speed} m/s, "
+                  f"N = {kwargs.get('panels', 30)}, {steps} steps"
+                  + (f", far wake merged beyond {cut:g} chords (--full-wake to keep it all)" if cut else ", full wake"))
     status = 0
     try:
         if args.resume:
@@ -80,15 +96,17 @@ def _run(args: argparse.Namespace) -> int:
         from . import plotting
 
         png = plotting.save(plotting.summary(res.ds), out / "result.png", dpi=110)
+    from .analysis import mean_power
+
     t = res.ds["time"].values
-    window = max(t[-1] - t[0], 0.0) * 0.25
-    mp = res.mean_power(window) if window > 0 else None
+    mp = mean_power(res.ds) if len(t) > 8 else None
     summary = {
         "status": res.ds.attrs["status"],
         "steps_completed": int(res.ds.attrs["steps_completed"]),
         "time_s": float(t[-1]),
-        "mean_power_W": None if mp is None else [float(x) for x in mp.values],
-        "mean_power_window_s": [float(t[-1] - window), float(t[-1])],
+        "mean_power_W": None if mp is None else [float(x) for x in mp.per_harvester],
+        "mean_power_window_s": None if mp is None else list(map(float, mp.window)),
+        "steady_state_detected": None if mp is None else bool(mp.detected),
         "result": str(path),
         "figure": None if png is None else str(png),
     }
@@ -97,8 +115,10 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(f"wrote {path}" + (f" and {png}" if png else ""))
         if mp is not None:
-            for i, p in enumerate(mp.values):
-                print(f"harvester {i}: mean power {1e3 * p:.3f} mW over the last {window:.2f} s")
+            how = "steady limit cycle" if mp.detected else "no steady state detected; last quarter"
+            t0, t1 = mp.window
+            for i, p in enumerate(mp.per_harvester):
+                print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how})")
     return status
 
 
@@ -194,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=".", help="output directory for result.nc and result.png")
     run.add_argument("--no-plot", action="store_true", help="do not write result.png")
     run.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    run.add_argument("--full-wake", action="store_true", help="keep the whole wake (no far-wake cutoff)")
     run.add_argument("--resume", action="store_true", help="continue the interrupted run in --out from its checkpoint")
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
                      help="save the full state every K steps (default 500)")

@@ -83,20 +83,30 @@ class Result:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write NetCDF-4 atomically (temporary file, then rename)."""
+        from .integrity import append_checksum
+
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp")
         self.ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
+        append_checksum(tmp)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
         os.replace(tmp, path)
         return path
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":
         """Read a result written by :meth:`save`; a truncated or foreign file raises ResultFileError."""
+        import io
+
+        from .integrity import verified_bytes
+
         path = Path(path)
         if not path.is_file():
             raise ResultFileError(f"{path}: no such result file")
+        body = verified_bytes(path, "auto")  # before HDF5 sees a damaged file (it can hang on some)
         try:
-            ds = xr.load_dataset(path, engine="h5netcdf")
+            ds = xr.load_dataset(io.BytesIO(body) if body is not None else path, engine="h5netcdf")
         except Exception as exc:  # h5py/h5netcdf raise many types for damaged files
             raise ResultFileError(f"{path}: not a readable NetCDF-4 file ({type(exc).__name__}: {exc})") from None
         if ds.attrs.get("format") != FORMAT_MARK:
