@@ -67,6 +67,10 @@ PAPER: dict[str, Any] = {
 }
 
 FULL_PANELS, FULL_STEPS = 30, 13_700
+#: Far-wake cutoff (chords) of the full runs. At d/b = 1, 8.7 m/s, 13,700 steps it changes the mean
+#: power by a measured 0.1 % or less against the whole wake (REPRODUCTION.md) and makes the ~40 runs
+#: of the study take minutes instead of hours. Quick runs keep the whole wake.
+FULL_WAKE_CHORDS = 40.0
 QUICK_PANELS, QUICK_STEPS = 10, 600
 #: Speed grids (m/s) of the bifurcation diagrams, dense near the linear flutter speeds for the Hopf fit.
 SPEEDS = {
@@ -108,6 +112,7 @@ class RunSpec:
     delta_over_dx: float = 1.0
     q0: tuple = ANTI_PHASE_Q0
     snapshots: tuple = ()
+    wake_chords: float | None = None
 
     def to_json(self) -> str:
         d = asdict(self)
@@ -161,7 +166,7 @@ def _simulate(spec: RunSpec, path: Path):
         else:
             res = simulate(layout, spec.speed, spec.steps, panels=spec.panels, delta=spec.delta_over_dx * dx,
                            q0=[list(r) for r in spec.q0], snapshots=list(spec.snapshots),
-                           checkpoint=ck, checkpoint_seconds=300.0)
+                           checkpoint=ck, checkpoint_seconds=300.0, wake_chords=spec.wake_chords)
     except SimulationError as e:
         res = e.result
     res.ds.attrs["postflutter_spec"] = spec.to_json()
@@ -407,6 +412,10 @@ def _write_summary(out: Path, name: str, summary: dict[str, Any]) -> Path:
     return path
 
 
+def _chords(quick: bool) -> float | None:
+    return None if quick else FULL_WAKE_CHORDS
+
+
 def _settings(quick: bool) -> tuple[int, int]:
     return (QUICK_PANELS, QUICK_STEPS) if quick else (FULL_PANELS, FULL_STEPS)
 
@@ -441,7 +450,7 @@ def _new_figure(**kw: Any):
 def _bifurcation_specs(d_over_b: int, quick: bool) -> list[RunSpec]:
     panels, steps = _settings(quick)
     speeds = (QUICK_SPEEDS if quick else SPEEDS)[d_over_b]
-    return [RunSpec("bif", 2, float(d_over_b), float(u), steps, panels) for u in speeds]
+    return [RunSpec("bif", 2, float(d_over_b), float(u), steps, panels, wake_chords=_chords(quick)) for u in speeds]
 
 
 def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[str, Any]:
@@ -632,7 +641,7 @@ def _fig13_spec(quick: bool) -> RunSpec:
     snaps = PAPER["fig13_steps"]
     if quick:  # the same fractions of the run
         snaps = tuple(max(1, round(s * steps / FULL_STEPS)) for s in snaps)
-    return RunSpec("fig13", 2, 1.0, 9.4, steps, panels, 1.0, FIG13_Q0, tuple(snaps))
+    return RunSpec("fig13", 2, 1.0, 9.4, steps, panels, 1.0, FIG13_Q0, tuple(snaps), _chords(quick))
 
 
 def _load(rec: dict[str, Any]):
@@ -832,7 +841,7 @@ def _fig14_spec(quick: bool) -> RunSpec:
     panels, steps = _settings(quick)
     snaps = tuple(sorted({max(1, steps // 4), steps // 2, steps}))
     q0 = ((0.0, FIG14_THETA0, 0.0), (0.0, 0.0, 0.0), (0.0, -FIG14_THETA0, 0.0))
-    return RunSpec("fig14", 3, 1.0, 9.4, steps, panels, 1.0, q0, snaps)
+    return RunSpec("fig14", 3, 1.0, 9.4, steps, panels, 1.0, q0, snaps, _chords(quick))
 
 
 #: thresholds (absolute, SI) at which the middle plate counts as having left rest
@@ -943,9 +952,11 @@ def choose_delta(rows: Sequence[dict[str, Any]], tol: float = 0.02) -> dict[str,
 def _sensitivity_specs(quick: bool) -> tuple[list[RunSpec], list[RunSpec]]:
     panels, steps = _settings(quick)
     ns = QUICK_PANELS_STUDY if quick else PANELS_STUDY
-    ds = [RunSpec("bif", 2, 1.0, SENSITIVITY_SPEED, steps, panels, float(dl)) for dl in DELTAS]
+    ds = [RunSpec("bif", 2, 1.0, SENSITIVITY_SPEED, steps, panels, float(dl), wake_chords=_chords(quick))
+          for dl in DELTAS]
     # equal simulated time at every N (Δt = Δx/U ∝ 1/N): steps ∝ N, as in the paper's Table 4
-    nsp = [RunSpec("bif", 2, 1.0, SENSITIVITY_SPEED, round(steps * nn / panels), nn, 1.0) for nn in ns]
+    nsp = [RunSpec("bif", 2, 1.0, SENSITIVITY_SPEED, round(steps * nn / panels), nn, 1.0, wake_chords=_chords(quick))
+           for nn in ns]
     return ds, nsp
 
 
