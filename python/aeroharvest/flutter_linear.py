@@ -1,0 +1,304 @@
+"""Exact linearisation, about rest, of the UVLM time-stepping scheme (MODEL.md) as a discrete map.
+
+At rest every circulation is zero, so the free wake is a flat force-free sheet; a change of a wake
+vortex's position changes velocities only at second order. To first order, then, the wake of plate p
+is a row of point vortices at fixed positions x_TE + (j + 1/4) U∞Δt, y = y_p, and each step passes its
+circulations one slot downstream. The last slot accumulates what reaches it, so the total circulation of
+each plate and its wake is conserved (one neutral eigenvalue exactly 1 per plate, which is excluded).
+
+One step n → n+1 is the linear system E z(n+1) = H z(n), with, per plate p, the state
+
+    z_p = (h, θ, V, ḣ, θ̇,  Γ_1 … Γ_N,  w_0 … w_{Nw−1},  L, M)
+
+(plunge m, pitch rad, voltage V, their rates; bound circulations m²/s from the leading edge; wake
+slots m²/s, w_0 shed this step; aerodynamic lift N/m and moment N about the reference point).
+The structure is advanced with the trapezoidal rule (A-stable, second order), with the loads at n+1
+computed implicitly from the circulations at n+1, as the strong coupling of the simulator does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+
+from .harvester import Harvester
+from .layout import MIN_GAP_CHORDS, Layout
+
+#: Structural states per harvester: h, θ, V, ḣ, θ̇.
+N_STRUCT = 5
+#: Load states per harvester: L, M.
+N_LOAD = 2
+
+
+@dataclass(frozen=True)
+class LinearGeometry:
+    """Rest geometry of the lattice and the flat wakes (all positions in m)."""
+
+    panels: int
+    wake_slots: int
+    x_vp: tuple[np.ndarray, ...]  # absolute x of the vortex points, per plate
+    x_cp: tuple[np.ndarray, ...]
+    s_vp: tuple[np.ndarray, ...]  # chordwise offsets from the reference point
+    s_cp: tuple[np.ndarray, ...]
+    x_wake: tuple[np.ndarray, ...]  # wake slot positions, per plate
+    y: np.ndarray  # rest height of each plate
+    dx: np.ndarray  # element length per plate
+
+    @property
+    def n(self) -> int:
+        return len(self.y)
+
+    @property
+    def block(self) -> int:
+        """State size per harvester."""
+        return N_STRUCT + self.panels + self.wake_slots + N_LOAD
+
+
+def wake_slots_for(layout: Layout, panels: int, wake_chords: float, step_length: float) -> int:
+    """Number of wake slots that spans ``wake_chords`` chords of the longest plate (at least 2)."""
+    chord = max(h.chord for h in layout.harvesters)
+    return max(2, int(math.ceil(wake_chords * chord / step_length)))
+
+
+def geometry(layout: Layout, panels: int, wake_slots: int, step_length: float) -> LinearGeometry:
+    """Rest geometry; ``step_length`` = U∞Δt (m), the distance a shed vortex travels per step.
+
+    Raises ValueError when a flat wake would pass through another plate (e.g. a tandem row).
+    """
+    x_vp, x_cp, s_vp, s_cp, x_w, dxs = [], [], [], [], [], []
+    for h, (x0, _) in zip(layout.harvesters, layout.positions):
+        sv, sc = h.lattice(panels)
+        s_vp.append(sv)
+        s_cp.append(sc)
+        x_vp.append(x0 + sv)
+        x_cp.append(x0 + sc)
+        x_w.append(x0 + h.s_te + (np.arange(wake_slots) + 0.25) * step_length)
+        dxs.append(h.chord / panels)
+    geo = LinearGeometry(
+        panels, wake_slots, tuple(x_vp), tuple(x_cp), tuple(s_vp), tuple(s_cp), tuple(x_w),
+        layout.positions[:, 1].copy(), np.array(dxs),
+    )
+    _check_wakes(layout, geo)
+    return geo
+
+
+def _check_wakes(layout: Layout, geo: LinearGeometry) -> None:
+    """A flat wake must pass no other plate: the linearisation assumes it is force-free and apart."""
+    for p in range(geo.n):
+        w0, w1 = geo.x_wake[p][0], geo.x_wake[p][-1]
+        for q in range(geo.n):
+            if q == p:
+                continue
+            hq = layout.harvesters[q]
+            xq = layout.positions[q, 0]
+            le, te = xq + hq.s_le, xq + hq.s_te
+            gap = MIN_GAP_CHORDS * min(hq.chord, layout.harvesters[p].chord)
+            if abs(geo.y[q] - geo.y[p]) < gap and te >= w0 and le <= w1:
+                raise ValueError(
+                    f"the flat wake of harvester {p} (y = {geo.y[p]:.4g} m, x from {w0:.4g} to {w1:.4g} m) "
+                    f"cuts harvester {q} (y = {geo.y[q]:.4g} m, x from {le:.4g} to {te:.4g} m): the linear "
+                    f"flutter analysis needs every wake to pass at least {MIN_GAP_CHORDS} chord from other "
+                    f"plates (tandem rows are not supported; use method='time')"
+                )
+
+
+def normal_influence(x_t: np.ndarray, y_t: float, x_s: np.ndarray, y_s: float) -> np.ndarray:
+    """Upward velocity (m/s) at targets from unit clockwise point vortices, singular kernel.
+
+    K(Δ)·ŷ = −Δx / (2π |Δ|²), Δ = target − source (MODEL.md, "Conventions").
+    """
+    ddx = x_t[:, None] - x_s[None, :]
+    ddy = y_t - y_s
+    return -ddx / (2.0 * math.pi * (ddx * ddx + ddy * ddy))
+
+
+def structural_ode(h: Harvester) -> tuple[np.ndarray, np.ndarray]:
+    """y' = A y + B F for y = (h, θ, V, ḣ, θ̇) and F = (L, M) (MODEL.md, "Equations of motion")."""
+    s = h.m * h.x_theta * h.b
+    Ms = np.array([[h.m + h.m_f, s], [s, h.I_p]])
+    Mi = np.linalg.inv(Ms)
+    A = np.zeros((N_STRUCT, N_STRUCT))
+    A[0, 3] = 1.0
+    A[1, 4] = 1.0
+    # Ms q̈ = −[k_h h − (λ/l) V + d_h ḣ, k_θ θ + d_θ θ̇] + [−L, M]
+    force_of_y = np.zeros((2, N_STRUCT))
+    force_of_y[0, 0] = -h.k_h
+    force_of_y[0, 2] = h.lam / h.span
+    force_of_y[0, 3] = -h.d_h
+    force_of_y[1, 1] = -h.k_theta
+    force_of_y[1, 4] = -h.d_theta
+    A[3:5] = Mi @ force_of_y
+    A[2, 2] = -1.0 / (h.R * h.C_eq)
+    A[2, 3] = -h.lam / h.C_eq
+    B = np.zeros((N_STRUCT, N_LOAD))
+    B[3:5] = Mi @ np.diag([-1.0, 1.0])
+    return A, B
+
+
+@dataclass(frozen=True)
+class LinearStep:
+    """The linear step split into a small core and the wake shift register.
+
+    Core state per plate: c_p = (h, θ, V, ḣ, θ̇, Γ_1…Γ_N, w_0, L, M) (size 8 + N). The core equations are
+    E_c c(n+1) + Σ_q W_pq w_q(n+1) = H_c c(n), where W_pq (N × Nw) is the upward velocity at plate p's
+    control points from plate q's wake slots (rows of the no-penetration conditions only), and the slots
+    follow w_j(n+1) = w_{j−1}(n) (j ≥ 1), with the last slot accumulating.
+    """
+
+    E_c: np.ndarray
+    H_c: np.ndarray
+    W: dict[tuple[int, int], np.ndarray]
+    geo: LinearGeometry
+    dt: float
+
+    @property
+    def core(self) -> int:
+        return N_STRUCT + self.geo.panels + 1 + N_LOAD
+
+    def cp_rows(self, p: int) -> slice:
+        o = p * self.core + N_STRUCT
+        return slice(o, o + self.geo.panels)
+
+    def shed_col(self, q: int) -> int:
+        return q * self.core + N_STRUCT + self.geo.panels
+
+    # --- the reduced (nonlinear) eigenproblem Q(μ) c = 0 with the wake eliminated exactly ---
+    def wake_series(self, mu: complex) -> tuple[np.ndarray, np.ndarray]:
+        """Weights ω_j(μ) with w_j = ω_j w_0 on an eigenvector, and dω_j/dμ.
+
+        μ w_j = w_{j−1} gives w_j = μ^{−j} w_0 for j < Nw − 1; the accumulating last slot gives
+        (μ − 1) w_L = w_{L−1}, so w_L = μ^{−(L−1)} w_0 / (μ − 1).
+        """
+        Nw = self.geo.wake_slots
+        j = np.arange(Nw, dtype=float)
+        inv = 1.0 / mu
+        w = inv ** j
+        dw = -j * inv ** (j + 1)
+        L = Nw - 1
+        base = inv ** (L - 1)
+        w[L] = base / (mu - 1.0)
+        dw[L] = -(L - 1) * inv ** L / (mu - 1.0) - base / (mu - 1.0) ** 2
+        return w, dw
+
+    def Q(self, mu: complex) -> tuple[np.ndarray, np.ndarray]:
+        """Q(μ) = μ E_c − H_c + μ·(wake at the control points), and dQ/dμ."""
+        w, dw = self.wake_series(mu)
+        Q = mu * self.E_c - self.H_c
+        dQ = self.E_c.astype(complex)
+        n = self.geo.n
+        for p in range(n):
+            r = self.cp_rows(p)
+            for q in range(n):
+                Wpq = self.W[(p, q)]
+                g = Wpq @ w
+                dg = Wpq @ dw
+                c = self.shed_col(q)
+                Q[r, c] += mu * g
+                dQ[r, c] += g + mu * dg
+        return Q, dQ
+
+    def refine(self, mu0: complex, tol: float = 1e-13, maxiter: int = 50) -> complex:
+        """Newton on det Q(μ) = 0 from ``mu0``: μ ← μ − 1 / tr(Q⁻¹ Q')."""
+        mu = complex(mu0)
+        for _ in range(maxiter):
+            Q, dQ = self.Q(mu)
+            try:
+                step = 1.0 / np.trace(np.linalg.solve(Q, dQ))
+            except np.linalg.LinAlgError:
+                return mu
+            mu -= step
+            if abs(step) < tol * max(1.0, abs(mu)):
+                return mu
+        raise RuntimeError(f"Newton on the reduced flutter eigenproblem did not converge from μ = {mu0}")
+
+    def mode(self, mu: complex) -> np.ndarray:
+        """Core eigenvector at eigenvalue ``mu`` (null vector of Q(μ))."""
+        Q, _ = self.Q(mu)
+        _, _, vh = np.linalg.svd(Q)
+        return vh[-1].conj()
+
+    # --- the full map, for dense checks and seeds ---
+    def full(self) -> tuple[np.ndarray, np.ndarray]:
+        """Dense E, H of the whole state (core states then every wake slot j ≥ 1, plate by plate)."""
+        n, Nw, nc = self.geo.n, self.geo.wake_slots, self.core
+        nwk = Nw - 1
+        size = n * nc + n * nwk
+        E = np.zeros((size, size))
+        H = np.zeros((size, size))
+        E[: n * nc, : n * nc] = self.E_c
+        H[: n * nc, : n * nc] = self.H_c
+        off = n * nc
+        for p in range(n):
+            r = self.cp_rows(p)
+            for q in range(n):
+                Wpq = self.W[(p, q)]
+                E[r, self.shed_col(q)] += Wpq[:, 0]
+                E[r, off + q * nwk: off + (q + 1) * nwk] += Wpq[:, 1:]
+        for q in range(n):
+            o = off + q * nwk
+            for j in range(nwk):  # slot j + 1
+                E[o + j, o + j] = 1.0
+                src = self.shed_col(q) if j == 0 else o + j - 1
+                H[o + j, src] = 1.0
+            H[o + nwk - 1, o + nwk - 1] += 1.0
+        return E, H
+
+    def transition(self) -> np.ndarray:
+        """T = E⁻¹ H, dense."""
+        E, H = self.full()
+        return scipy.linalg.solve(E, H)
+
+
+def step(layout: Layout, geo: LinearGeometry, speed: float, dt: float, rho: float) -> LinearStep:
+    """The linear step at free-stream ``speed`` (m/s), time step ``dt`` (s) and air density ``rho`` (kg/m³)."""
+    n, N = geo.n, geo.panels
+    nc = N_STRUCT + N + 1 + N_LOAD
+    iY, iG, iS, iF = 0, N_STRUCT, N_STRUCT + N, N_STRUCT + N + 1
+    E = np.zeros((n * nc, n * nc))
+    H = np.zeros((n * nc, n * nc))
+    W: dict[tuple[int, int], np.ndarray] = {}
+    for p, h in enumerate(layout.harvesters):
+        o = p * nc
+        A, B = structural_ode(h)
+        I5 = np.eye(N_STRUCT)
+        ys, fs = slice(o + iY, o + iY + N_STRUCT), slice(o + iF, o + iF + N_LOAD)
+        # trapezoidal rule: (I − dt/2 A) y' − dt/2 B F' = (I + dt/2 A) y + dt/2 B F
+        E[ys, ys] = I5 - 0.5 * dt * A
+        E[ys, fs] = -0.5 * dt * B
+        H[ys, ys] = I5 + 0.5 * dt * A
+        H[ys, fs] = 0.5 * dt * B
+
+        # no-penetration at every CP of plate p, at n+1: Σ (K·ŷ) Γ + U θ + ḣ + s_cp θ̇ = 0
+        r = slice(o + iG, o + iG + N)
+        for q in range(n):
+            oq = q * nc
+            E[r, oq + iG: oq + iG + N] = normal_influence(geo.x_cp[p], geo.y[p], geo.x_vp[q], geo.y[q])
+            W[(p, q)] = normal_influence(geo.x_cp[p], geo.y[p], geo.x_wake[q], geo.y[q])
+        E[r, o + 1] = speed
+        E[r, o + 3] = 1.0
+        E[r, o + 4] = geo.s_cp[p]
+
+        # Kelvin, per plate: Σ Γ(n+1) + w_0(n+1) = Σ Γ(n)
+        k = o + iS
+        E[k, o + iG: o + iG + N] = 1.0
+        E[k, k] = 1.0
+        H[k, o + iG: o + iG + N] = 1.0
+
+        # loads: Δp_k = ρ [U Γ_k/Δx + (Φ_k(n+1) − Φ_k(n))/Δt], Φ_k = Σ_{i≤k} Γ_i;
+        # L = Σ Δp_k Δx, M = −Σ s_vp,k Δp_k Δx.  Σ_k Φ_k = Σ_i (N − i) Γ_i, Σ_k s_k Φ_k = Σ_i (Σ_{k≥i} s_k) Γ_i.
+        dx = geo.dx[p]
+        s = geo.s_vp[p]
+        count = (N - np.arange(N)).astype(float)
+        s_tail = np.cumsum(s[::-1])[::-1]
+        g = slice(o + iG, o + iG + N)
+        E[o + iF, o + iF] = 1.0
+        E[o + iF + 1, o + iF + 1] = 1.0
+        E[o + iF, g] = -(rho * speed + rho * dx / dt * count)
+        E[o + iF + 1, g] = rho * speed * s + rho * dx / dt * s_tail
+        H[o + iF, g] = -rho * dx / dt * count
+        H[o + iF + 1, g] = rho * dx / dt * s_tail
+    return LinearStep(E, H, W, geo, dt)
