@@ -175,13 +175,12 @@ class LinearStep:
         """
         Nw = self.geo.wake_slots
         j = np.arange(Nw, dtype=float)
-        inv = 1.0 / mu
-        w = inv ** j
-        dw = -j * inv ** (j + 1)
+        w = np.exp(-j * np.log(complex(mu)))  # μ^{−j}
+        dw = -j * w / mu
         L = Nw - 1
-        base = inv ** (L - 1)
+        base = w[L - 1]
         w[L] = base / (mu - 1.0)
-        dw[L] = -(L - 1) * inv ** L / (mu - 1.0) - base / (mu - 1.0) ** 2
+        dw[L] = -(L - 1) * base / mu / (mu - 1.0) - base / (mu - 1.0) ** 2
         return w, dw
 
     def Q(self, mu: complex) -> tuple[np.ndarray, np.ndarray]:
@@ -194,25 +193,41 @@ class LinearStep:
             r = self.cp_rows(p)
             for q in range(n):
                 Wpq = self.W[(p, q)]
-                g = Wpq @ w
-                dg = Wpq @ dw
+                g = Wpq @ w.real + 1j * (Wpq @ w.imag)  # real BLAS (real @ complex is slow)
+                dg = Wpq @ dw.real + 1j * (Wpq @ dw.imag)
                 c = self.shed_col(q)
                 Q[r, c] += mu * g
                 dQ[r, c] += g + mu * dg
         return Q, dQ
 
-    def refine(self, mu0: complex, tol: float = 1e-13, maxiter: int = 50) -> complex:
-        """Newton on det Q(μ) = 0 from ``mu0``: μ ← μ − 1 / tr(Q⁻¹ Q')."""
+    def refine(
+        self, mu0: complex, found: tuple[complex, ...] = (), tol: float = 1e-13, maxiter: int = 25
+    ) -> complex:
+        """Newton on det Q(μ) = 0 from ``mu0``: μ ← μ − 1 / (tr(Q⁻¹ Q') − Σ_k 1/(μ − μ_k)).
+
+        The sum deflates the roots ``found`` already (and their conjugates), so that a seed near a
+        nearly degenerate pair (two distant plates) converges to the other root of the pair.
+        Raises RuntimeError when Newton does not converge (seeds of truncated-wake modes).
+        """
         mu = complex(mu0)
-        for _ in range(maxiter):
+        roots = [complex(r) for r in found] + [complex(r).conjugate() for r in found]
+        for it in range(maxiter):
+            if any(abs(mu - r) < 1e-12 for r in roots):
+                raise RuntimeError(f"seed μ = {mu0} is a root found already")
             Q, dQ = self.Q(mu)
             try:
-                step = 1.0 / np.trace(np.linalg.solve(Q, dQ))
+                d = np.trace(np.linalg.solve(Q, dQ)) - sum(1.0 / (mu - r) for r in roots)
             except np.linalg.LinAlgError:
                 return mu
+            if not np.isfinite(d) or d == 0:
+                break
+            step = 1.0 / d
             mu -= step
             if abs(step) < tol * max(1.0, abs(mu)):
                 return mu
+            # a converging Newton run from a good seed takes ~5 steps; give up early on bad seeds
+            if not 0.2 < abs(mu) < 5.0 or (it >= 10 and abs(step) > 1e-6):
+                break
         raise RuntimeError(f"Newton on the reduced flutter eigenproblem did not converge from μ = {mu0}")
 
     def mode(self, mu: complex) -> np.ndarray:

@@ -1,0 +1,338 @@
+"""Flutter onset of a harvester array: the cut-in wind speed, three ways.
+
+- ``method="linear"`` (default): the exact linearisation of the UVLM time-stepping scheme about rest
+  (:mod:`aeroharvest.flutter_linear`); flutter is where the spectral radius of the step map, leaving
+  out the neutral circulation modes, crosses 1.
+- ``method="theodorsen"``: classical frequency-domain flutter of one harvester with the piezoelectric
+  circuit and the exact C(k) (:mod:`aeroharvest.theodorsen`).
+- ``method="time"``: growth rates of the nonlinear simulator's response, bracketed and refined.
+
+>>> import aeroharvest as ah
+>>> res = ah.flutter_speed(ah.single(), panels=10)
+>>> round(res.speed, 2)
+9.06
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import flutter_linear as fl
+from .harvester import Harvester
+from .layout import Layout
+
+METHODS = ("linear", "time", "theodorsen")
+DEFAULT_RHO = 1.225  # kg/m³, MODEL.md
+DEFAULT_WAKE_CHORDS = 160.0
+DEFAULT_SPEED_RANGE = (2.0, 20.0)
+
+#: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.
+_NEUTRAL_TOL = 1e-7
+#: Length (chords) of the short wake whose dense spectrum seeds the Newton refinement.
+_SEED_WAKE_CHORDS = 4.0
+
+
+@dataclass
+class FlutterResult:
+    """Flutter onset of a layout.
+
+    Attributes
+    ----------
+    speed : flutter speed U_F (m/s), or None when no flutter was found (see ``message``).
+    frequency : flutter frequency (Hz), or None.
+    pitch_plunge : per harvester, |θ|/|h| of the flutter mode (°/mm).
+    voltage_plunge : per harvester, |V|/|h| (V/mm).
+    power_plunge : per harvester, P/h² = (V/h)²/R (mW/mm²).
+    method : "linear", "time" or "theodorsen".
+    message : what was found, in words.
+    diagnostics : method-specific details (eigenvalues, growth rates, wake length, convergence).
+    """
+
+    speed: float | None
+    frequency: float | None
+    pitch_plunge: tuple[float, ...]
+    voltage_plunge: tuple[float, ...]
+    power_plunge: tuple[float, ...]
+    method: str
+    message: str
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def found(self) -> bool:
+        """True when a flutter speed was found in the searched range."""
+        return self.speed is not None
+
+    def to_dict(self) -> dict:
+        """A JSON-serialisable dict (complex numbers as [re, im])."""
+        return _jsonable(dataclasses.asdict(self))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (complex, np.complexfloating)):
+        return [float(x.real), float(x.imag)]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def mode_ratios(h: Harvester, plunge: complex, pitch: complex, voltage: complex) -> tuple[float, float, float]:
+    """Table 3's normalised amplitudes: (|θ|/|h| in °/mm, |V|/|h| in V/mm, (V/h)²/R in mW/mm²)."""
+    ah = abs(plunge) * 1e3  # mm
+    if ah == 0.0:
+        return (math.inf, math.inf, math.inf)
+    v_per_mm = abs(voltage) / ah
+    return (math.degrees(abs(pitch)) / ah, v_per_mm, v_per_mm**2 / h.R * 1e3)
+
+
+def flutter_speed(
+    layout: Layout,
+    panels: int = 30,
+    method: str = "linear",
+    speed_range: tuple[float, float] = DEFAULT_SPEED_RANGE,
+    wake_chords: float = DEFAULT_WAKE_CHORDS,
+    dt: float | None = None,
+    rho: float = DEFAULT_RHO,
+    grid: int = 25,
+    xtol: float = 1e-6,
+    convergence_check: bool = True,
+    **time_options,
+) -> FlutterResult:
+    """Flutter (cut-in) speed of ``layout``: the lowest free-stream speed at which it is unstable.
+
+    Parameters
+    ----------
+    layout : the harvesters and their rest positions (m).
+    panels : elements per plate, N ≥ 2 (linear and time methods).
+    method : "linear" (exact linearised UVLM, default), "time" (nonlinear simulator) or "theodorsen"
+        (one harvester, exact C(k)).
+    speed_range : (lo, hi) free-stream speeds searched (m/s), 0 < lo < hi.
+    wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0).
+    dt : time step (s); default Δx/U∞ at every speed, so shed vortices are one element apart.
+    rho : air density (kg/m³), > 0.
+    grid : number of speeds of the coarse bracketing grid (≥ 2).
+    xtol : absolute tolerance (m/s) of the root finder.
+    convergence_check : also solve with the wake twice as long and report the change (linear).
+    time_options : passed to the time-domain search (method="time").
+
+    Returns
+    -------
+    FlutterResult; its ``speed`` is None, with a message saying so, when there is no flutter in the range.
+    """
+    if not isinstance(layout, Layout):
+        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    lo, hi = _speed_range(speed_range)
+    if not (isinstance(panels, (int, np.integer)) and panels >= 2):
+        raise ValueError(f"panels must be an integer >= 2, got {panels!r}")
+    if not (math.isfinite(rho) and rho > 0):
+        raise ValueError(f"rho must be a finite number > 0 (kg/m³), got {rho}")
+    if not (math.isfinite(wake_chords) and wake_chords > 0):
+        raise ValueError(f"wake_chords must be a finite number > 0 (chords), got {wake_chords}")
+    if dt is not None and not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be None or a finite number > 0 (s), got {dt}")
+    if int(grid) < 2:
+        raise ValueError(f"grid must be >= 2 speeds, got {grid}")
+    if method == "theodorsen":
+        from .theodorsen import theodorsen_flutter
+
+        return theodorsen_flutter(layout, rho=rho, speed_range=(lo, hi))
+    if method == "time":
+        from .flutter_time import time_flutter
+
+        return time_flutter(layout, panels=panels, speed_range=(lo, hi), rho=rho, dt=dt, **time_options)
+    return LinearFlutter(layout, int(panels), wake_chords, dt, rho).solve(
+        lo, hi, int(grid), xtol, convergence_check
+    )
+
+
+def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in speed_range)
+    except (TypeError, ValueError):
+        raise ValueError(f"speed_range must be a pair (lo, hi) of speeds in m/s, got {speed_range!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ValueError(f"speed_range must satisfy 0 < lo < hi (m/s), got ({lo}, {hi})")
+    return lo, hi
+
+
+class LinearFlutter:
+    """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
+
+    def __init__(self, layout: Layout, panels: int, wake_chords: float, dt: float | None, rho: float) -> None:
+        self.layout = layout
+        self.panels = panels
+        self.wake_chords = wake_chords
+        self.dt = dt
+        self.rho = rho
+        # check once that no flat wake cuts a plate (the wake spans wake_chords at every speed)
+        dx = min(h.chord for h in layout.harvesters) / panels
+        fl.geometry(layout, panels, fl.wake_slots_for(layout, panels, 2 * wake_chords, dx), dx)
+
+    def time_step(self, speed: float) -> float:
+        """Δt (s) at ``speed``: the given dt, or Δx/U∞ with Δx the smallest element length."""
+        if self.dt is not None:
+            return self.dt
+        return min(h.chord for h in self.layout.harvesters) / self.panels / speed
+
+    def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
+        dt = self.time_step(speed)
+        step_length = speed * dt
+        slots = fl.wake_slots_for(self.layout, self.panels, wake_chords, step_length)
+        geo = fl.geometry(self.layout, self.panels, slots, step_length)
+        return fl.step(self.layout, geo, speed, dt, self.rho)
+
+    def eigenvalues(
+        self, speed: float, wake_chords: float | None = None, seeds: Sequence[complex] | None = None
+    ) -> tuple[np.ndarray, fl.LinearStep]:
+        """Leading eigenvalues μ (Im μ ≥ 0, neutral modes left out) of the step map at ``speed``.
+
+        Every returned μ is a root of the reduced eigenproblem of the full-length wake, so an exact
+        eigenvalue of that map. Without ``seeds``, the dense spectrum of a short-wake map gives the
+        starting points, each continued to the full wake length by doubling it; seeds are tried in
+        order of decreasing |μ| until the 2 structural oscillatory modes per harvester are found
+        (the others are truncated-wake modes, which do not converge). ``seeds`` are instead the
+        continuous-time exponents s (1/s) of modes tracked from a nearby speed, refined from exp(s Δt).
+        """
+        wc = self.wake_chords if wake_chords is None else wake_chords
+        full = self._build(speed, wc)
+        wanted = 2 * self.layout.n
+        if seeds is None:
+            stages = [min(wc, _SEED_WAKE_CHORDS)]
+            while stages[-1] < wc:
+                stages.append(min(wc, 2 * stages[-1]))
+            seed_step = self._build(speed, stages[0])
+            mu = np.linalg.eigvals(seed_step.transition())
+            mu = mu[(np.abs(mu - 1.0) > _NEUTRAL_TOL) & (mu.imag >= -1e-12)]
+            mu = mu[np.argsort(-np.abs(mu))][: 4 * self.layout.n + 4]
+            steps = [self._build(speed, w) for w in stages[1:-1]] + [full]
+        else:
+            mu = np.exp(np.asarray(seeds, dtype=complex) * full.dt)
+            wanted = min(wanted, len(mu))
+            steps = [full]
+        found: list[list[complex]] = [[] for _ in steps]
+        for m0 in mu:
+            m = complex(m0)
+            try:
+                path = []
+                for st, f in zip(steps, found):
+                    m = st.refine(m, tuple(f))
+                    path.append(m)
+            except RuntimeError:
+                continue
+            if abs(m - 1.0) > _NEUTRAL_TOL and np.isfinite(m):
+                for f, pm in zip(found, path):
+                    f.append(complex(pm.real, abs(pm.imag)))
+            if len(found[-1]) >= wanted:
+                break
+        if not found[-1]:
+            raise RuntimeError(f"no eigenvalue of the linear step map converged at {speed} m/s")
+        return np.array(sorted(found[-1], key=lambda z: -abs(z))), full
+
+    def radius(self, speed: float, wake_chords: float | None = None, seeds=None) -> float:
+        """Spectral radius of the step map less 1 (> 0: unstable)."""
+        mu, _ = self.eigenvalues(speed, wake_chords, seeds)
+        return float(np.abs(mu[0])) - 1.0
+
+    def exponents(self, speed: float, wake_chords: float | None = None, seeds=None) -> np.ndarray:
+        """Continuous-time exponents s = ln μ / Δt (1/s) of the leading modes at ``speed``."""
+        mu, step = self.eigenvalues(speed, wake_chords, seeds)
+        return np.log(mu) / step.dt
+
+    def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
+        speeds = np.linspace(lo, hi, grid)
+        modes: list[np.ndarray] = []
+        for U in speeds:
+            s = None
+            if modes:  # track the modes from the previous grid speed; dense seeds if one is lost
+                s = self.exponents(U, seeds=modes[-1])
+                if len(s) < len(modes[-1]):
+                    s = None
+            modes.append(self.exponents(U) if s is None else s)
+            if modes[-1][0].real > 0.0:
+                break
+        growth = [float(s[0].real) for s in modes]
+        diag = {
+            "panels": self.panels,
+            "wake_chords": self.wake_chords,
+            "rho": self.rho,
+            "grid_speeds": speeds[: len(modes)].tolist(),
+            "grid_growth_rates": growth,  # 1/s, of the least stable mode
+        }
+        if growth[0] > 0.0:
+            return _no_result(
+                self.layout, "linear",
+                f"already unstable at the lowest speed searched, {lo:g} m/s: flutter below {lo:g} m/s", diag,
+            )
+        if growth[-1] <= 0.0:
+            return _no_result(self.layout, "linear", f"no flutter below {hi:g} m/s", diag)
+        k = len(modes) - 1
+        # track every structural mode from both ends of the bracket, so that a switch of the
+        # least stable mode inside it is seen
+        seeds = np.concatenate([modes[k - 1], modes[k]])
+        U_f = brentq(lambda U: self.radius(U, seeds=seeds), speeds[k - 1], speeds[k], xtol=xtol, rtol=1e-12)
+        res = self.result_at(U_f, diag, seeds)
+        if convergence_check:
+            a, b = U_f * 0.99, U_f * 1.01
+            f2 = lambda U: self.radius(U, 2 * self.wake_chords, seeds)  # noqa: E731
+            try:
+                U_2 = brentq(f2, a, b, xtol=xtol, rtol=1e-12)
+                res.diagnostics["speed_wake_doubled"] = U_2
+                res.diagnostics["wake_doubling_change"] = (U_2 - U_f) / U_f
+            except ValueError:
+                res.diagnostics["wake_doubling_change"] = "root left ±1 % of the speed when the wake was doubled"
+        return res
+
+    def result_at(self, speed: float, diag: dict, seeds=None) -> FlutterResult:
+        """The flutter result at a speed where the least stable mode is neutral."""
+        mu, step = self.eigenvalues(speed, seeds=seeds)
+        crit = complex(mu[0])
+        dt = step.dt
+        c = step.mode(crit)
+        pitch, volt, power, plunge = [], [], [], []
+        for p, h in enumerate(self.layout.harvesters):
+            o = p * step.core
+            r = mode_ratios(h, c[o], c[o + 1], c[o + 2])
+            pitch.append(r[0])
+            volt.append(r[1])
+            power.append(r[2])
+            plunge.append(c[o])
+        plunge = np.array(plunge)
+        ref = plunge[np.argmax(np.abs(plunge))]
+        rel = plunge / ref
+        freq = math.atan2(crit.imag, crit.real) / (2.0 * math.pi * dt)
+        diag = dict(diag)
+        diag.update(
+            {
+                "dt": dt,
+                "wake_slots": step.geo.wake_slots,
+                "eigenvalues": mu.tolist(),  # leading eigenvalues of the step map at U_F
+                "growth_rates": (np.log(np.abs(mu)) / dt).tolist(),  # 1/s
+                "frequencies": (np.angle(mu) / (2 * math.pi * dt)).tolist(),  # Hz
+                "plunge_amplitude": np.abs(rel).tolist(),  # |h_p| / max |h|
+                "plunge_phase_deg": np.degrees(np.angle(rel)).tolist(),
+            }
+        )
+        return FlutterResult(
+            float(speed), float(freq), tuple(pitch), tuple(volt), tuple(power), "linear",
+            f"flutter at {speed:.6g} m/s, {freq:.4g} Hz", diag,
+        )
+
+
+def _no_result(layout: Layout, method: str, message: str, diag: dict) -> FlutterResult:
+    nan = (math.nan,) * layout.n
+    return FlutterResult(None, None, nan, nan, nan, method, message, diag)
