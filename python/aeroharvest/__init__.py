@@ -8,26 +8,41 @@ free-wake unsteady vortex-lattice method (after Roccia et al. 2020).
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from . import _core
+from ._version import __version__
 from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
-
-try:
-    __version__ = version("aeroharvest")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = _core.__version__
+from .results import Result
+from .simulate import SimulationError, resume, simulate, simulate_motion
 
 __all__ = [
     "Harvester",
     "Layout",
+    "analysis",
+    "Result",
+    "SimulationError",
     "induced_velocity",
+    "plotting",
     "self_induced_velocity",
+    "resume",
+    "simulate",
+    "simulate_motion",
     "single",
     "staggered",
     "tandem",
     "vertical",
     "__version__",
 ]
+
+
+_LAZY_MODULES = ("analysis", "plotting")  # scipy.signal and matplotlib cost ~1 s to import
+
+
+def __getattr__(name: str):
+    """Import ``aeroharvest.analysis`` and ``aeroharvest.plotting`` on first use."""
+    if name in _LAZY_MODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,549 @@
+"""The strongly coupled simulation: UVLM aerodynamics + piezoelastic harvesters + Hamming's method.
+
+Each step (MODEL.md, "Time integration and coupling", paper §4):
+
+1. convect every wake vortex with its velocity at t_n (explicit Euler), then freeze the wake;
+2. iterate structure → plate poses → circulations and loads → structure (Hamming's corrector) until the
+   state changes by less than ``tol``, relative;
+3. evaluate the loads once more at the accepted state, and shed its vortices.
+
+The first three steps are RK4 (the impulsive start from rest, with the starting vortex shed as usual).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._version import __version__
+from .aero import Aerodynamics, poses
+from .hamming import ConvergenceError, Hamming
+from .layout import Layout
+from .results import Result, build_dataset
+from .structure import ArrayStructure
+
+RHO_AIR = 1.225  # kg/m³ (MODEL.md)
+
+
+class SimulationError(RuntimeError):
+    """A run that stopped early: divergence, a bound exceeded, plates touching, or no convergence.
+
+    ``result`` holds everything up to the last good step and can be saved.
+    """
+
+    def __init__(self, message: str, result: Result) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Wall time (s) spent in the Rust core and in total, for the overhead figures."""
+
+    total: float
+    core: float
+    steps: int
+
+
+def default_dt(layout: Layout, speed: float, panels: int) -> float:
+    """Δt = Δx/U∞ with Δx the (smallest) element length c/N (s)."""
+    dx = min(h.chord for h in layout.harvesters) / panels
+    return dx / speed
+
+
+def default_delta(layout: Layout, panels: int) -> float:
+    """Krasny core δ = Δx, one element length (m)."""
+    return min(h.chord for h in layout.harvesters) / panels
+
+
+def _positive(name: str, x, unit: str) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number > 0 ({unit}), got {x!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name} must be a finite number > 0 ({unit}), got {x!r}")
+    return v
+
+
+def _count(name: str, x, lo: int, hi: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not lo <= x <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {x!r}")
+    return int(x)
+
+
+def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> np.ndarray:
+    if x is None:
+        return np.full((k, cols[0]), default)
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 1 and k == 1:
+        a = a.reshape(1, -1)
+    if a.ndim != 2 or a.shape[0] != k or a.shape[1] not in cols:
+        allowed = " or ".join(f"({k}, {c})" for c in cols)
+        raise ValueError(f"{name} must have shape {allowed} (one row per harvester), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+def _column_change(delta: np.ndarray, y: np.ndarray) -> float:
+    """Largest relative change over the state variables, each scaled by its own magnitude."""
+    scale = np.max(np.abs(y), axis=0)
+    err = np.max(np.abs(delta), axis=0)
+    rel = np.where(scale > 0.0, err / np.where(scale > 0.0, scale, 1.0), err)
+    return float(np.max(rel))
+
+
+def simulate(
+    layout: Layout,
+    speed: float,
+    steps: int,
+    *,
+    panels: int = 30,
+    dt: float | None = None,
+    delta: float | None = None,
+    delta_plate: float = 0.0,
+    rho: float = RHO_AIR,
+    q0=None,
+    qdot0=None,
+    tol: float = 1e-10,
+    max_iterations: int = 20,
+    snapshots: Sequence[int] = (),
+    max_plunge: float | None = None,
+    max_pitch: float = math.radians(60.0),
+    min_gap: float | None = None,
+    progress: bool = False,
+    checkpoint: str | os.PathLike | None = None,
+    checkpoint_every: int | None = None,
+    checkpoint_seconds: float | None = None,
+    circuit: str = "auto",
+) -> Result:
+    """Simulate an array of harvesters in a uniform stream.
+
+    Parameters
+    ----------
+    layout : harvesters and their rest positions (see :func:`aeroharvest.vertical`).
+    speed : free-stream speed U∞ (m/s).
+    steps : number of time steps.
+    panels : elements N per plate.
+    dt : time step (s); default Δx/U∞.
+    delta : Krasny core (m) at wake vortices; default Δx.
+    delta_plate : core (m) at points on the plates; default 0 (singular kernel).
+    rho : air density (kg/m³).
+    q0 : initial (h, θ, V) per harvester, shape (K, 3), in (m, rad, V); default 0.
+    qdot0 : initial (ḣ, θ̇) per harvester, shape (K, 2) or (K, 3) (a V̇ column is ignored: the circuit
+        is first order), in (m/s, rad/s); default 0.
+    tol : relative tolerance of the coupling iteration.
+    max_iterations : coupling iterations allowed per step.
+    snapshots : steps at which to store the wake.
+    max_plunge : |h| bound (m) that stops the run; default one chord.
+    max_pitch : |θ| bound (rad) that stops the run; default 60°.
+    min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
+    progress : show a progress bar (steps/s and wake size).
+    checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
+        and/or every ``checkpoint_seconds`` of wall time; :func:`resume` continues from it.
+    circuit : how the piezoelectric circuit C_eq V̇ + V/R + λḣ = 0 is integrated. "hamming" keeps it in
+        Hamming's method (the paper's scheme), which is stable only for Δt < 1.30 R C_eq; "exact" solves
+        it exactly over each step (exponential integrator, ḣ linear in the step); "auto" (default) uses
+        "exact" for the harvesters with Δt > 0.5 R C_eq and "hamming" for the others.
+
+    Returns
+    -------
+    Result, with time histories in SI units. On divergence, a bound, touching plates or no
+    convergence, raises :class:`SimulationError` whose ``result`` holds the run up to there.
+    """
+    if not isinstance(layout, Layout):
+        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
+                           max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
+    run = _Run(layout, case)
+    return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def resume(
+    checkpoint: str | os.PathLike,
+    *,
+    progress: bool = False,
+    checkpoint_every: int | None = None,
+    checkpoint_seconds: float | None = None,
+) -> Result:
+    """Continue a run from a checkpoint written by :func:`simulate`; the result is bit-identical to
+    an uninterrupted run. The checkpoint keeps being updated at the given intervals."""
+    from .checkpoint import load_checkpoint
+
+    state = load_checkpoint(checkpoint)
+    run = _Run(layout_from_dict(state.case["layout"]), state.case)
+    run.restore(state)
+    return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def layout_from_dict(d: dict) -> Layout:
+    """The layout stored in a case dictionary (``Result.case["layout"]``)."""
+    from .harvester import Harvester
+
+    return Layout([Harvester(**h) for h in d["harvesters"]], d["positions"])
+
+
+#: Hamming's method with the corrector converged is stable on y' = −y/τ for Δt/τ < 1.2999 (measured in
+#: tests/test_circuit.py); "auto" hands the circuit to the exact integrator well before that.
+HAMMING_STABLE_DT_OVER_TAU = 1.2999
+EXACT_CIRCUIT_ABOVE = 0.5
+
+
+def _circuit_mode(layout: Layout, dt: float, circuit: str) -> list[bool]:
+    """Per harvester: True where the circuit is integrated exactly."""
+    z = [dt / h.rc_time for h in layout.harvesters]
+    if circuit == "auto":
+        return [zi > EXACT_CIRCUIT_ABOVE for zi in z]
+    if circuit == "exact":
+        return [True] * layout.n
+    if circuit == "hamming":
+        for i, (zi, h) in enumerate(zip(z, layout.harvesters)):
+            if zi >= HAMMING_STABLE_DT_OVER_TAU:
+                raise ValueError(
+                    f"dt = {dt:.4g} s makes the circuit of harvester {i} stiff for Hamming's method "
+                    f"(dt/(R C_eq) = {zi:.3g} >= {HAMMING_STABLE_DT_OVER_TAU}); the largest stable dt is "
+                    f"{HAMMING_STABLE_DT_OVER_TAU * h.rc_time:.4g} s. Use circuit='auto' or 'exact' to "
+                    f"integrate the circuit exactly instead."
+                )
+        return [False] * layout.n
+    raise ValueError(f"circuit must be 'auto', 'exact' or 'hamming', got {circuit!r}")
+
+
+def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
+                    max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit="auto") -> dict:
+    """Check every input before any step runs; returns the case as plain JSON-able data."""
+    speed = _positive("speed", speed, "m/s")
+    steps = _count("steps", steps, 1, 10_000_000)
+    panels = _count("panels", panels, 1, 1000)
+    dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
+    dx = min(h.chord for h in layout.harvesters) / panels
+    delta = dx if delta is None else float(delta)
+    if not math.isfinite(delta) or delta < 0:
+        raise ValueError(f"delta must be a finite number >= 0 (m), got {delta}")
+    delta_plate = float(delta_plate)
+    if not math.isfinite(delta_plate) or delta_plate < 0:
+        raise ValueError(f"delta_plate must be a finite number >= 0 (m), got {delta_plate}")
+    rho = _positive("rho", rho, "kg/m^3")
+    if not (0.0 < tol <= 1e-3):
+        raise ValueError(f"tol must be in (0, 1e-3], got {tol}")
+    max_iterations = _count("max_iterations", max_iterations, 1, 1000)
+    chord = min(h.chord for h in layout.harvesters)
+    max_plunge = chord if max_plunge is None else _positive("max_plunge", max_plunge, "m")
+    max_pitch = _positive("max_pitch", max_pitch, "rad")
+    min_gap = 0.25 * dx if min_gap is None else float(min_gap)
+    snaps = sorted({_count("snapshots[i]", s, 0, steps) for s in snapshots})
+    k = layout.n
+    q = _states("q0", q0, k, (3,))
+    qd = _states("qdot0", qdot0, k, (2, 3))[:, :2]
+    return {
+        "layout": layout.to_dict(),
+        "speed": speed,
+        "steps": steps,
+        "panels": panels,
+        "dt": dt,
+        "delta": delta,
+        "delta_plate": delta_plate,
+        "rho": rho,
+        "q0": q.tolist(),
+        "qdot0": qd.tolist(),
+        "tol": tol,
+        "max_iterations": max_iterations,
+        "snapshots": snaps,
+        "max_plunge": max_plunge,
+        "max_pitch": max_pitch,
+        "min_gap": min_gap,
+        "circuit_exact": _circuit_mode(layout, dt, circuit),
+    }
+
+
+class _NonFinite(ArithmeticError):
+    """A trial state that is NaN or inf (raised before it reaches the core)."""
+
+    def __init__(self, harvester: int) -> None:
+        self.harvester = harvester
+
+
+def _first_bad_row(*arrays: np.ndarray) -> int | None:
+    ok = np.all(np.isfinite(np.column_stack(arrays)), axis=1)
+    return None if ok.all() else int(np.argmin(ok))
+
+
+class _Checkpointer:
+    """Decides when to write a checkpoint: every K steps and/or every T seconds of wall time."""
+
+    def __init__(self, path, every, seconds) -> None:
+        self.path = Path(path)
+        self.every = None if every is None else _count("checkpoint_every", every, 1, 10_000_000)
+        self.seconds = None if seconds is None else _positive("checkpoint_seconds", seconds, "s")
+        if self.every is None and self.seconds is None:
+            self.every = 1000
+        self.last = _time.monotonic()
+
+    @classmethod
+    def make(cls, path, every, seconds) -> "_Checkpointer | None":
+        return None if path is None else cls(path, every, seconds)
+
+    def due(self, step: int) -> bool:
+        if self.every is not None and step % self.every == 0:
+            return True
+        return self.seconds is not None and _time.monotonic() - self.last >= self.seconds
+
+    def write(self, run: "_Run", step: int) -> None:
+        from .checkpoint import save_checkpoint
+
+        save_checkpoint(self.path, run.state(step))
+        self.last = _time.monotonic()
+
+
+class _Run:
+    """One simulation in progress: the integrator, the aerodynamics and the records."""
+
+    def __init__(self, layout: Layout, case: dict) -> None:
+        self.layout, self.case = layout, case
+        self.steps, self.dt = case["steps"], case["dt"]
+        k = layout.n
+        y0 = np.column_stack([np.array(case["q0"], dtype=float), np.array(case["qdot0"], dtype=float)])
+        self.structure = ArrayStructure(layout.harvesters)
+        self.aero = Aerodynamics(layout, case["speed"], case["panels"], case["rho"], case["delta"],
+                                 case["delta_plate"], y0)
+        self.loads = (np.zeros(k), np.zeros(k))
+        self.t_level = 0.0
+        self.core_time = 0.0
+        f0 = self.structure.rhs(y0, *self.loads)
+        self.integrator = Hamming(self._rhs, 0.0, y0, self.dt, f0=f0, tol=case["tol"],
+                                  max_iterations=case["max_iterations"], norm=_column_change)
+        self.rec = {name: np.full((self.steps + 1, k), np.nan) for name in RECORDS}
+        self.iterations = np.zeros(self.steps + 1, dtype=np.int32)
+        self.r_load = np.array([h.R for h in layout.harvesters])
+        self.exact = np.array(case.get("circuit_exact", [False] * k), dtype=bool)
+        if self.exact.any():
+            hs = [h for h, e in zip(layout.harvesters, self.exact) if e]
+            self._tau = np.array([h.rc_time for h in hs])
+            self._lam_c = np.array([h.lam / h.C_eq for h in hs])
+        self._record(0, y0, *self.loads, np.zeros(k), np.zeros(k), 0)
+        self.snapshots: list = []
+        self.start = 0
+
+    # -- state for checkpoints ------------------------------------------------------------------
+    def state(self, step: int):
+        from .checkpoint import RunState
+
+        it = self.integrator
+        wx, wy, wg, wp, ws = self.aero.core.wake()
+        return RunState(
+            case=self.case,
+            step=step,
+            records={k: v[: step + 1].copy() for k, v in self.rec.items()},
+            iterations=self.iterations[: step + 1].copy(),
+            hamming_y=np.array(list(it.y)),
+            hamming_f=np.array(list(it.fs)),
+            hamming_pc=None if it.pc is None else np.array(it.pc),
+            wake=(wx, wy, wg, wp, ws),
+            gamma=self.aero.core.bound_gamma(),
+            poses=self.aero.core.poses(),
+            snapshots=list(self.snapshots),
+        )
+
+    def restore(self, st) -> None:
+        """Continue from a checkpoint: the same case, and every piece of state put back exactly."""
+        n = st.step
+        for name, arr in st.records.items():
+            self.rec[name][: n + 1] = arr
+        self.iterations[: n + 1] = st.iterations
+        it = self.integrator
+        it.n = n
+        it.y.clear()
+        it.y.extend(np.array(v) for v in st.hamming_y)
+        it.fs.clear()
+        it.fs.extend(np.array(v) for v in st.hamming_f)
+        it.pc = None if st.hamming_pc is None else (np.array(st.hamming_pc[0]), np.array(st.hamming_pc[1]))
+        self.aero.core.restore(*st.wake, st.gamma, st.poses, n)
+        self.snapshots = list(st.snapshots)
+        self.start = n
+
+    # -- the step loop ----------------------------------------------------------------------------
+    def _v_exact(self, s: float, hdot_end: np.ndarray) -> np.ndarray:
+        """Exact V(t_n + s) of the stiff circuits, with ḣ linear from ḣ_n to ``hdot_end`` over s."""
+        tau, v0, hd0 = self._tau, self._v_n, self._hd_n
+        e = np.exp(-s / tau)
+        one_e = -np.expm1(-s / tau)
+        i0 = tau * one_e
+        i1 = s * i0 - tau * tau * one_e + tau * s * e
+        return e * v0 - self._lam_c * (hd0 * i0 + (hdot_end - hd0) * (i1 / s))
+
+    def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        if not np.isfinite(y).all():
+            raise _NonFinite(_first_bad_row(y))
+        s = t - self.t_level
+        if self.exact.any():
+            y = y.copy()
+            y[self.exact, 2] = self._v_exact(s, y[self.exact, 3])
+        c0 = _time.perf_counter()
+        self.loads = self.aero.loads(y, s)
+        self.core_time += _time.perf_counter() - c0
+        out = self.structure.rhs(y, *self.loads)
+        if self.exact.any():
+            out[self.exact, 2] = 0.0  # V is not integrated by Hamming's method for these harvesters
+        return out
+
+    def _record(self, n, y, lift, moment, bound, wake, iters) -> None:
+        r = self.rec
+        r["h"][n], r["theta"][n], r["V"][n], r["hdot"][n], r["thetadot"][n] = y.T
+        r["lift"][n], r["moment"][n] = lift, moment
+        r["power"][n] = y[:, 2] ** 2 / self.r_load
+        r["bound_circulation"][n], r["wake_circulation"][n] = bound, wake
+        self.iterations[n] = iters
+
+    def _result(self, last: int, status: str) -> Result:
+        time = np.arange(last + 1) * self.dt
+        recs = {k: v[: last + 1] for k, v in self.rec.items()}
+        ds = build_dataset(time, recs, self.iterations[: last + 1], self.snapshots, self.case, status, __version__)
+        return Result(ds)
+
+    def _fault(self, last: int, message: str):
+        return SimulationError(message, self._result(last, message))
+
+    def _check(self, step: int, y: np.ndarray, lift, moment) -> None:
+        """Stop at the first non-finite state, bound exceeded, or touching plates."""
+        c, t = self.case, step * self.dt
+        bad = _first_bad_row(y, lift, moment)
+        if bad is not None:
+            raise self._fault(step - 1, f"state became NaN or inf at step {step} (t = {t:.6g} s) in harvester {bad}")
+        over_h = np.flatnonzero(np.abs(y[:, 0]) > c["max_plunge"])
+        over_t = np.flatnonzero(np.abs(y[:, 1]) > c["max_pitch"])
+        if over_h.size or over_t.size:
+            i = int(over_h[0]) if over_h.size else int(over_t[0])
+            what = (f"plunge |h| = {abs(y[i, 0]):.4g} m exceeds {c['max_plunge']:.4g} m" if over_h.size
+                    else f"pitch |theta| = {math.degrees(abs(y[i, 1])):.4g} deg exceeds "
+                         f"{math.degrees(c['max_pitch']):.4g} deg")
+            raise self._fault(step, f"harvester {i} out of bounds at step {step} (t = {t:.6g} s): {what}")
+        if self.layout.n > 1:
+            d, i, j = self.aero.min_distance(y)
+            if d < c["min_gap"]:
+                raise self._fault(step, f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): "
+                                        f"gap {d:.4g} m < {c['min_gap']:.4g} m")
+
+    def execute(self, progress: bool, checkpointer: "_Checkpointer | None" = None) -> Result:
+        from tqdm.auto import tqdm
+
+        snapset = set(self.case["snapshots"])
+        if self.start == 0 and 0 in snapset:
+            self.snapshots.append((0, 0.0, self.aero.wake()))
+        wall0 = _time.perf_counter()
+        bar = tqdm(total=self.steps, initial=self.start, disable=not progress, unit="step", desc="simulate",
+                   mininterval=0.5)
+        try:
+            for n in range(self.start, self.steps):
+                step = n + 1
+                self.t_level = self.integrator.t
+                if self.exact.any():
+                    y_n = self.integrator.y_n
+                    self._v_n, self._hd_n = y_n[self.exact, 2].copy(), y_n[self.exact, 3].copy()
+                c0 = _time.perf_counter()
+                self.aero.convect(self.dt)
+                self.core_time += _time.perf_counter() - c0
+                try:
+                    info = self.integrator.step()
+                except ConvergenceError as e:
+                    raise self._fault(n, f"{e} (t = {step * self.dt:.6g} s)") from None
+                except _NonFinite as e:
+                    raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
+                                         f"in harvester {e.harvester}") from None
+                # The integrator's last evaluation was at the accepted state: shed its vortices.
+                self.aero.commit()
+                y = self.integrator.y_n
+                if self.exact.any():
+                    # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
+                    y[self.exact, 2] = self._v_exact(self.dt, y[self.exact, 3])
+                lift, moment = self.loads
+                bound, wake = self.aero.circulation()
+                self._record(step, y, lift, moment, bound, wake, info.iterations)
+                self._check(step, y, lift, moment)
+                if step in snapset:
+                    self.snapshots.append((step, step * self.dt, self.aero.wake()))
+                if checkpointer is not None and step < self.steps and checkpointer.due(step):
+                    checkpointer.write(self, step)
+                bar.update(1)
+                if step % 100 == 0:
+                    bar.set_postfix(wake=self.aero.wake_size, refresh=False)
+        finally:
+            bar.close()
+        self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps - self.start)
+        res = self._result(self.steps, "completed")
+        res.timing = self.timing
+        return res
+
+
+RECORDS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation", "wake_circulation")
+
+
+def simulate_motion(
+    layout: Layout,
+    speed: float,
+    steps: int,
+    motion: Callable[[float], np.ndarray] | np.ndarray,
+    *,
+    panels: int = 30,
+    dt: float | None = None,
+    delta: float | None = None,
+    delta_plate: float = 0.0,
+    rho: float = RHO_AIR,
+    snapshots: Sequence[int] = (),
+) -> Result:
+    """Aerodynamics only: the plates follow a prescribed motion and the loads are recorded.
+
+    ``motion`` is a function t (s) -> (K, 4) array of (h, θ, ḣ, θ̇) in (m, rad, m/s, rad/s), or an
+    array of shape (steps + 1, K, 4) sampled at t = n Δt. The circuit is not simulated (V = 0).
+    """
+    if not isinstance(layout, Layout):
+        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    speed = _positive("speed", speed, "m/s")
+    steps = _count("steps", steps, 1, 10_000_000)
+    panels = _count("panels", panels, 1, 1000)
+    dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
+    delta = default_delta(layout, panels) if delta is None else float(delta)
+    k = layout.n
+    if callable(motion):
+        def pose_at(n):
+            return np.asarray(motion(n * dt), dtype=float).reshape(k, 4)
+    else:
+        arr = np.asarray(motion, dtype=float)
+        if arr.shape != (steps + 1, k, 4):
+            raise ValueError(f"motion array must have shape ({steps + 1}, {k}, 4), got {arr.shape}")
+        def pose_at(n):
+            return arr[n]
+    p0 = pose_at(0)
+    if not np.all(np.isfinite(p0)):
+        raise ValueError("motion must be finite")
+    y_of = lambda p: np.column_stack([p[:, 0], p[:, 1], np.zeros(k), p[:, 2], p[:, 3]])  # noqa: E731
+    aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y_of(p0))
+    names = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation", "wake_circulation")
+    rec = {nm: np.zeros((steps + 1, k)) for nm in names}
+    rec["h"][0], rec["theta"][0], rec["hdot"][0], rec["thetadot"][0] = p0.T
+    snapset, snaps = set(snapshots), []
+    for n in range(steps):
+        aero.convect(dt)
+        p = pose_at(n + 1)
+        lift, moment = aero.loads(y_of(p), dt)
+        aero.commit()
+        b, w = aero.circulation()
+        rec["h"][n + 1], rec["theta"][n + 1], rec["hdot"][n + 1], rec["thetadot"][n + 1] = p.T
+        rec["lift"][n + 1], rec["moment"][n + 1] = lift, moment
+        rec["bound_circulation"][n + 1], rec["wake_circulation"][n + 1] = b, w
+        if n + 1 in snapset:
+            snaps.append((n + 1, (n + 1) * dt, aero.wake()))
+    case = {"layout": layout.to_dict(), "speed": speed, "steps": steps, "panels": panels, "dt": dt,
+            "delta": delta, "delta_plate": delta_plate, "rho": rho, "mode": "prescribed motion"}
+    ds = build_dataset(np.arange(steps + 1) * dt, rec, np.zeros(steps + 1, dtype=np.int32), snaps, case,
+                       "completed", __version__)
+    return Result(ds)
+
+
+__all__ = ["SimulationError", "simulate", "resume", "simulate_motion", "layout_from_dict", "default_dt", "default_delta", "poses"]
