@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from . import _core
 from ._version import __version__
+from .flutter import FlutterResult, flutter_speed
 from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
@@ -17,8 +18,10 @@ from .results import Result
 from .simulate import SimulationError, resume, simulate, simulate_motion
 
 __all__ = [
+    "FlutterResult",
     "Harvester",
     "Layout",
+    "flutter_speed",
     "analysis",
     "Result",
     "SimulationError",

@@ -100,6 +100,65 @@ def _run(args: argparse.Namespace) -> int:
     return status
 
 
+def _flutter_layout(args: argparse.Namespace):
+    """The layout for ``aeroharvest flutter``: a case file, or one Erturk harvester / --n vertical ones."""
+    from . import Harvester, single, vertical
+
+    if args.case:
+        from .flutter_case import load_flutter_case
+
+        return load_flutter_case(args.case)
+    h = Harvester.erturk2010()
+    if args.n == 1:
+        return single(h), {}
+    return vertical(h, args.n, args.spacing_b * h.b), {}
+
+
+def _flutter(args: argparse.Namespace) -> int:
+    from .flutter import flutter_speed
+
+    try:
+        layout, opts = _flutter_layout(args)
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for k in ("panels", "wake_chords", "rho"):
+        if getattr(args, k) is not None:
+            opts[k] = getattr(args, k)
+    if args.speed_range is not None:
+        opts["speed_range"] = tuple(args.speed_range)
+    opts.setdefault("method", args.method)
+    try:
+        res = flutter_speed(layout, **opts)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(res.to_dict()))
+        return 0
+    print(f"{res.method}: {res.message}")
+    if res.found:
+        for i in range(layout.n):
+            print(f"harvester {i}: pitch/plunge {res.pitch_plunge[i]:.6f} deg/mm, voltage/plunge "
+                  f"{res.voltage_plunge[i]:.6f} V/mm, P/h^2 {res.power_plunge[i]:.6f} mW/mm^2")
+        ch = res.diagnostics.get("wake_doubling_change")
+        if isinstance(ch, float):
+            print(f"wake {res.diagnostics['wake_chords']:g} chords; doubling it changes U_F by {100 * ch:+.2e} %")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from . import reproduce
+
+    if args.what == "table3":
+        rows = reproduce.table3(args.out)
+        print((__import__("pathlib").Path(args.out) / "table3.md").read_text())
+    else:
+        rows = reproduce.fig8(args.out, panels=args.panels or 30)
+        print(f"wrote {args.out}/fig8.csv and {args.out}/fig8.png ({len(rows)} spacings)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aeroharvest", description=__doc__)
     p.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
@@ -119,6 +178,22 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
                      help="and at least every T seconds of wall time (default 120)")
     run.set_defaults(func=_run)
+    fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: one Erturk harvester, linear UVLM")
+    fl.add_argument("case", nargs="?", help="TOML case file with [layout] and [harvester] tables (optional)")
+    fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default="linear")
+    fl.add_argument("--n", type=int, default=1, help="number of vertical harvesters without a case file")
+    fl.add_argument("--spacing-b", type=float, default=1.0, help="vertical spacing d/b without a case file")
+    fl.add_argument("--panels", type=int, default=None, help="elements per plate (default 30)")
+    fl.add_argument("--wake-chords", type=float, default=None, help="linearised wake length in chords")
+    fl.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), default 1.225")
+    fl.add_argument("--speed-range", type=float, nargs=2, metavar=("LO", "HI"), help="speeds searched (m/s)")
+    fl.add_argument("--json", action="store_true", help="print the result as JSON")
+    fl.set_defaults(func=_flutter)
+    rep = sub.add_parser("reproduce", help="reproduce the paper's Table 3 or Figure 8")
+    rep.add_argument("what", choices=("table3", "fig8"))
+    rep.add_argument("--out", default="out", help="output directory (default out/)")
+    rep.add_argument("--panels", type=int, default=None, help="elements per plate for fig8 (default 30)")
+    rep.set_defaults(func=_reproduce)
     return p
 
 
