@@ -1,0 +1,257 @@
+"""Flutter onset: linear UVLM step map (Table 3, two harvesters), Theodorsen, API and CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import aeroharvest as ah
+from aeroharvest import flutter_linear as fl
+from aeroharvest.flutter import LinearFlutter, flutter_speed
+from aeroharvest.reproduce import TABLE3
+from aeroharvest.theodorsen import theodorsen_c
+
+H = ah.Harvester.erturk2010()
+
+
+def _step(layout, N, wake_chords, U, rho=1.225):
+    dx = H.chord / N
+    geo = fl.geometry(layout, N, fl.wake_slots_for(layout, N, wake_chords, dx), dx)
+    return fl.step(layout, geo, U, dx / U, rho)
+
+
+# ---------------------------------------------------------------- the paper's numbers
+
+
+def _check_table3(N):
+    r = flutter_speed(ah.single(H), panels=N, speed_range=(8.0, 11.0), grid=4)
+    U, pitch, volt, power = TABLE3[N]
+    assert r.speed == pytest.approx(U, rel=1e-3)
+    assert r.pitch_plunge[0] == pytest.approx(pitch, rel=1e-3)
+    assert r.voltage_plunge[0] == pytest.approx(volt, rel=1e-3)
+    assert r.power_plunge[0] == pytest.approx(power, rel=1e-3)
+    assert 5.0 < r.frequency < 5.3
+    # the flat wake is long enough: doubling it moves U_F by < 0.01 %
+    assert abs(r.diagnostics["wake_doubling_change"]) < 1e-4
+
+
+@pytest.mark.parametrize("N", [10, 20, 30])
+def test_table3_speeds_and_ratios(N):
+    _check_table3(N)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("N", [40, 50, 60])
+def test_table3_fine_meshes(N):
+    _check_table3(N)
+
+
+@pytest.mark.parametrize("db, paper", [(1.0, 7.78), (2.0, 9.00)])
+def test_two_vertical_harvesters(db, paper):
+    r = flutter_speed(ah.vertical(H, 2, db * H.b), panels=30, speed_range=(7.0, 10.0), grid=4,
+                      convergence_check=False)
+    assert r.speed == pytest.approx(paper, rel=2e-3)
+    # identical harvesters in a mirror-symmetric layout flutter in a mirror-symmetric mode:
+    # equal amplitudes, plunge in anti-phase
+    assert r.pitch_plunge[0] == pytest.approx(r.pitch_plunge[1], rel=1e-6)
+    amp = r.diagnostics["plunge_amplitude"]
+    assert amp[0] == pytest.approx(amp[1], rel=1e-6)
+    dphi = (r.diagnostics["plunge_phase_deg"][1] - r.diagnostics["plunge_phase_deg"][0]) % 360.0
+    assert dphi == pytest.approx(180.0, abs=1e-3)
+
+
+def test_theodorsen_reference():
+    r = flutter_speed(ah.single(H), method="theodorsen")
+    assert r.speed == pytest.approx(9.650, abs=0.005)
+    assert r.frequency == pytest.approx(5.13, abs=0.005)
+    # MODEL.md's exact-Theodorsen ratios
+    assert r.pitch_plunge[0] == pytest.approx(0.5528, abs=1e-4)
+    assert r.voltage_plunge[0] == pytest.approx(4.660, abs=1e-3)
+    assert r.power_plunge[0] == pytest.approx(0.2172, abs=1e-4)
+
+
+def test_uvlm_tends_to_theodorsen():
+    th = flutter_speed(ah.single(H), method="theodorsen").speed
+    u = [flutter_speed(ah.single(H), panels=N, speed_range=(8.0, 11.0), grid=4, convergence_check=False).speed
+         for N in (5, 10, 20)]
+    assert u[0] < u[1] < u[2] < th
+    # first-order convergence in 1/N: the gap halves when N doubles, and the Richardson extrapolation
+    # 2 U(20) − U(10) lands on Theodorsen's exact continuum value
+    assert (th - u[2]) / (th - u[1]) == pytest.approx(0.5, abs=0.05)
+    assert 2 * u[2] - u[1] == pytest.approx(th, rel=5e-4)
+
+
+# ---------------------------------------------------------------- analytic checks of the pieces
+
+
+def test_theodorsen_function_limits():
+    # C(k) → 1 for steady flow and → 1/2 for high frequency; known value at k = 0.1 (Bisplinghoff)
+    assert theodorsen_c(1e-6) == pytest.approx(1.0, abs=1e-4)
+    assert theodorsen_c(1e3) == pytest.approx(0.5, abs=1e-3)
+    assert theodorsen_c(0.1) == pytest.approx(0.8319 - 0.1723j, abs=2e-4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=5),
+    st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=5),
+)
+def test_normal_influence_matches_the_rust_kernel(targets, sources):
+    t = np.array(targets)
+    s = np.array(sources)
+    d2 = ((t[:, None, :] - s[None, :, :]) ** 2).sum(-1)
+    if d2.min() < 1e-6:
+        return
+    for j in range(len(s)):
+        g = np.zeros(len(s))
+        g[j] = 1.0
+        v = ah.induced_velocity(t, s, g)[:, 1]
+        for i in range(len(t)):
+            k = fl.normal_influence(t[i:i + 1, 0], t[i, 1], s[j:j + 1, 0], s[j, 1])[0, 0]
+            assert k == pytest.approx(v[i], rel=1e-9, abs=1e-12)
+
+
+def test_structure_alone_is_the_trapezoidal_map_of_the_ode():
+    # with (almost) no air the loads vanish and every structural eigenvalue of the step map is the
+    # trapezoidal (Cayley) image (1 + sΔt/2)/(1 − sΔt/2) of an eigenvalue s of y' = A y
+    N, U = 6, 5.0
+    step = _step(ah.single(H), N, 3.0, U, rho=1e-12)
+    mu = np.linalg.eigvals(step.transition())
+    A, _ = fl.structural_ode(H)
+    dt = step.dt
+    for s in np.linalg.eigvals(A):
+        expected = (1 + s * dt / 2) / (1 - s * dt / 2)
+        assert np.min(np.abs(mu - expected)) < 1e-9
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.floats(3.0, 15.0), st.integers(3, 9), st.integers(1, 2))
+def test_circulation_of_each_plate_and_its_wake_is_conserved(U, N, n):
+    layout = ah.single(H) if n == 1 else ah.vertical(H, 2, 1.5 * H.b)
+    step = _step(layout, N, 2.0, U)
+    E, Hm = step.full()
+    T = np.linalg.solve(E, Hm)
+    nc, nw = step.core, step.geo.wake_slots - 1
+    for p in range(n):
+        ell = np.zeros(T.shape[0])
+        ell[p * nc + fl.N_STRUCT: p * nc + fl.N_STRUCT + N + 1] = 1.0  # bound Γ and the shed vortex
+        ell[n * nc + p * nw: n * nc + (p + 1) * nw] = 1.0  # the rest of its wake
+        np.testing.assert_allclose(ell @ T, ell, atol=1e-9)
+    # hence one neutral eigenvalue exactly 1 per plate
+    mu = np.linalg.eigvals(T)
+    assert np.sum(np.abs(mu - 1.0) < 1e-7) == n
+
+
+@pytest.mark.parametrize("U", [6.0, 9.0, 10.5])
+def test_reduced_eigenproblem_gives_the_dense_spectral_radius(U):
+    # the Newton roots of the reduced problem are exact eigenvalues of the full map, and the
+    # least stable one is the full map's spectral radius (neutral modes left out)
+    N, wc = 8, 8.0
+    layout = ah.vertical(H, 2, 2.0 * H.b)
+    lf = LinearFlutter(layout, N, wc, None, 1.225)
+    mu, step = lf.eigenvalues(U)
+    dense = np.linalg.eigvals(step.transition())
+    dense = dense[np.abs(dense - 1.0) > 1e-7]
+    for m in mu:
+        assert np.min(np.abs(dense - m)) < 1e-8
+    assert abs(mu[0]) == pytest.approx(np.max(np.abs(dense)), abs=1e-10)
+
+
+# ---------------------------------------------------------------- behaviour and bad input
+
+
+def test_no_flutter_in_range_is_a_result_not_an_error():
+    r = flutter_speed(ah.single(H), panels=10, speed_range=(3.0, 8.0), grid=4)
+    assert r.speed is None and not r.found
+    assert r.message == "no flutter below 8 m/s"
+    assert all(math.isnan(x) for x in r.pitch_plunge)
+    json.dumps(r.to_dict(), allow_nan=False)
+    # a stiff, heavily damped plunge does not flutter at all in the range
+    stiff = H.replace(d_h=200.0)
+    r = flutter_speed(ah.single(stiff), panels=10, speed_range=(3.0, 15.0), grid=5)
+    assert r.speed is None and "no flutter below 15 m/s" in r.message
+    assert max(r.diagnostics["grid_growth_rates"]) < 0
+
+
+def test_tandem_wake_cutting_a_plate_is_rejected():
+    with pytest.raises(ValueError, match="cuts harvester 1"):
+        flutter_speed(ah.tandem(H, 2, gap=H.chord), panels=10)
+
+
+def test_staggered_layout_with_clear_wakes_is_accepted():
+    layout = ah.staggered(H, 2, spacing=2.0 * H.b, stagger=H.b)
+    r = flutter_speed(layout, panels=8, speed_range=(6.0, 11.0), grid=3, convergence_check=False)
+    assert r.found and 6.0 < r.speed < 11.0
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"method": "nope"}, "method"),
+        ({"speed_range": (5.0, 4.0)}, "speed_range"),
+        ({"speed_range": (-1.0, 4.0)}, "speed_range"),
+        ({"panels": 1}, "panels"),
+        ({"rho": 0.0}, "rho"),
+        ({"wake_chords": -1.0}, "wake_chords"),
+        ({"dt": 0.0}, "dt"),
+    ],
+)
+def test_bad_arguments_raise_value_errors(kw, match):
+    with pytest.raises(ValueError, match=match):
+        flutter_speed(ah.single(H), **kw)
+
+
+def test_theodorsen_needs_one_harvester():
+    with pytest.raises(ValueError, match="one isolated harvester"):
+        flutter_speed(ah.vertical(H, 2, H.b), method="theodorsen")
+
+
+def test_explicit_time_step_agrees_with_the_default():
+    # dt = Δx/U_F given explicitly reproduces the default (Δt = Δx/U at every speed) at U_F
+    r = flutter_speed(ah.single(H), panels=10, speed_range=(8.0, 10.0), grid=3, convergence_check=False)
+    dt = H.chord / 10 / r.speed
+    r2 = flutter_speed(ah.single(H), panels=10, speed_range=(8.0, 10.0), grid=3, dt=dt, convergence_check=False)
+    assert r2.speed == pytest.approx(r.speed, rel=2e-4)
+
+
+def test_result_to_dict_is_json():
+    r = flutter_speed(ah.single(H), panels=6, speed_range=(6.0, 11.0), grid=3)
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
+    assert d["method"] == "linear" and d["speed"] == pytest.approx(r.speed)
+    assert len(d["diagnostics"]["eigenvalues"][0]) == 2  # complex as [re, im]
+
+
+def test_cli_flutter_json(capsys):
+    from aeroharvest.cli import main
+
+    assert main(["flutter", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["speed"] == pytest.approx(TABLE3[10][0], rel=1e-3)
+
+
+def test_cli_flutter_case_file(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    case = tmp_path / "case.toml"
+    case.write_text('[layout]\nkind = "tandem"\nn = 2\ngap_b = 2.0\n[flutter]\npanels = 8\n')
+    assert main(["flutter", str(case)]) == 2
+    assert "cuts harvester" in capsys.readouterr().err
+
+
+def test_reproduce_writes_table_and_figure(tmp_path):
+    from aeroharvest import reproduce
+
+    rows = reproduce.table3(tmp_path, panels=(10,), progress=False)
+    assert rows[0]["speed_diff_pct"] == pytest.approx(0.0, abs=0.1)
+    assert rows[-1]["panels"] == "Theodorsen"
+    md = (tmp_path / "table3.md").read_text()
+    assert "Theodorsen" in md and "| 10 |" in md
+    assert (tmp_path / "table3.csv").read_text().count("\n") == 3
+    rows = reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
+    assert len(rows) == 2 and all(r["speed"] for r in rows)
+    assert (tmp_path / "fig8.png").stat().st_size > 10_000
