@@ -255,3 +255,27 @@ def test_reproduce_writes_table_and_figure(tmp_path):
     rows = reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
     assert len(rows) == 2 and all(r["speed"] for r in rows)
     assert (tmp_path / "fig8.png").stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------- time-domain search
+
+
+def _check_time_vs_linear(N, duration):
+    lin = flutter_speed(ah.single(H), panels=N, speed_range=(8.0, 11.0), grid=4, convergence_check=False)
+    r = flutter_speed(ah.single(H), panels=N, method="time", guess=lin.speed, duration=duration)
+    assert r.method == "time" and r.found
+    assert r.speed == pytest.approx(lin.speed, rel=3e-3)
+    assert r.diagnostics["uncertainty"] < 1e-3 * r.speed
+    sig = r.diagnostics["growth_rates"]
+    assert min(sig) < 0 < max(sig)  # the zero growth rate was bracketed by real runs
+    assert r.frequency == pytest.approx(lin.frequency, rel=5e-3)
+    assert r.pitch_plunge[0] == pytest.approx(lin.pitch_plunge[0], rel=5e-3)
+
+
+def test_time_domain_search_agrees_with_linear_n10():
+    _check_time_vs_linear(10, 3.0)
+
+
+@pytest.mark.slow
+def test_time_domain_search_agrees_with_linear_n20():
+    _check_time_vs_linear(20, 4.0)

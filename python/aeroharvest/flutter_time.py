@@ -1,0 +1,161 @@
+"""Time-domain flutter search: growth rates of the nonlinear simulator's response, bracketed and refined.
+
+From a small perturbation (default h = 1 mm on harvester 0), the plunge envelope of a run grows or
+decays at the rate σ of the least stable mode once the start transient has died out. σ(U) is measured
+with :func:`aeroharvest.analysis.growth_rate` (log of the cycle amplitudes, least squares) over a window
+of several seconds, bracketed around a first guess (by default the linear method's speed) and refined
+by regula falsi (Illinois). Each run costs seconds to minutes, so the search is short: a handful of runs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .layout import Layout
+
+
+def growth_rate_at(
+    layout: Layout, speed: float, panels: int, duration: float, skip: float, q0, dt: float | None,
+    rho: float, **sim_kwargs
+) -> dict:
+    """σ (1/s) of the plunge envelope at ``speed`` (m/s), over t in (skip, duration) s."""
+    from . import analysis
+    from .simulate import SimulationError, default_dt, simulate
+
+    step = dt if dt is not None else default_dt(layout, speed, panels)
+    steps = int(math.ceil(duration / step))
+    try:
+        res = simulate(layout, speed, steps, panels=panels, dt=dt, rho=rho, q0=q0, **sim_kwargs)
+        status = "completed"
+    except SimulationError as e:  # e.g. the response left its bounds: use what there is
+        res, status = e.result, str(e)
+    ds = res.ds
+    t = ds["time"].values
+    h = ds["h"].values
+    k = int(np.argmax(np.abs(h[-1])))  # the harvester that moves most at the end
+    win = (skip, t[-1])
+    g = analysis.growth_rate(h[:, k], t, window=win)
+    freq = analysis.dominant_frequency(h[:, k], t, window=win)
+    # amplitude ratios over the last cycles (the flutter mode dominates there)
+    ratios = []
+    for i in range(layout.n):
+        amp = {v: analysis.cycle_amplitudes(ds[v].values[:, i], t, window=win)[1][-5:].mean()
+               for v in ("h", "theta", "V")}
+        ratios.append((math.degrees(amp["theta"]) / (amp["h"] * 1e3), amp["V"] / (amp["h"] * 1e3)))
+    return {"speed": float(speed), "sigma": g.sigma, "stderr": g.stderr, "cycles": g.n // 2, "steps": steps,
+            "harvester": k, "frequency": freq, "ratios": ratios, "status": status}
+
+
+def time_flutter(
+    layout: Layout,
+    panels: int = 10,
+    speed_range: tuple[float, float] = (2.0, 20.0),
+    rho: float = 1.225,
+    dt: float | None = None,
+    guess: float | None = None,
+    bracket: float = 0.02,
+    duration: float = 6.0,
+    skip: float = 1.0,
+    q0=None,
+    max_runs: int = 6,
+    rtol: float = 2e-4,
+    **sim_kwargs,
+):
+    """Flutter speed from the nonlinear simulator's growth rates.
+
+    Parameters
+    ----------
+    guess : first estimate of U_F (m/s); default the linear method's speed.
+    bracket : relative half-width of the first bracket around ``guess`` (widened until σ changes sign).
+    duration, skip : length of each run and of its start transient (s); σ is fitted over (skip, duration).
+    q0 : initial (h, θ, V) per harvester (m, rad, V); default h = 1 mm on harvester 0.
+    max_runs : simulator runs allowed.
+    rtol : stop when the bracket's relative width or the last correction is below this.
+
+    The result's ``diagnostics["runs"]`` lists every (speed, σ, stderr) measured, and
+    ``diagnostics["uncertainty"]`` the speed uncertainty (m/s): the σ standard error propagated
+    through the slope dσ/dU plus the last regula-falsi correction.
+    """
+    from .flutter import FlutterResult, _no_result, flutter_speed
+
+    lo, hi = speed_range
+    if not (0.0 < bracket < 0.5):
+        raise ValueError(f"bracket must lie in (0, 0.5) (relative half-width), got {bracket}")
+    if not (duration > skip >= 0.0):
+        raise ValueError(f"need duration > skip >= 0 (s), got duration = {duration}, skip = {skip}")
+    if q0 is None:
+        q0 = np.zeros((layout.n, 3))
+        q0[0, 0] = 1e-3
+    diag: dict = {"panels": panels, "duration_s": duration, "skip_s": skip, "runs": []}
+    if guess is None:
+        lin = flutter_speed(layout, panels=panels, speed_range=speed_range, rho=rho, dt=dt, convergence_check=False)
+        diag["linear_speed"] = lin.speed
+        if not lin.found:
+            return _no_result(layout, "time", f"{lin.message} (linear pre-scan; no runs made)", diag)
+        guess = lin.speed
+    runs: list[dict] = diag["runs"]
+
+    def sigma(U: float) -> float:
+        if len(runs) >= max_runs:
+            raise _OutOfRuns
+        runs.append(growth_rate_at(layout, U, panels, duration, skip, q0, dt, rho, **sim_kwargs))
+        return runs[-1]["sigma"]
+
+    try:
+        a, b = max(lo, guess * (1 - bracket)), min(hi, guess * (1 + bracket))
+        fa, fb = sigma(a), sigma(b)
+        while fa > 0 and a > lo:  # widen downwards
+            a, b, fb = max(lo, a - (b - a)), a, fa
+            fa = sigma(a)
+        while fb <= 0 and b < hi:  # widen upwards
+            a, fa, b = b, fb, min(hi, b + (b - a))
+            fb = sigma(b)
+        if fa > 0:
+            return _no_result(layout, "time", f"growing already at {a:g} m/s: flutter below {a:g} m/s", diag)
+        if fb <= 0:
+            return _no_result(layout, "time", f"no flutter below {b:g} m/s", diag)
+        side = 0
+        correction = b - a
+        x = a - fa * (b - a) / (fb - fa)
+        while True:
+            x_new = a - fa * (b - a) / (fb - fa)
+            correction = abs(x_new - x) if len(runs) > 2 else b - a
+            x = x_new
+            if (b - a) / x < rtol or correction / x < rtol or len(runs) >= max_runs:
+                break
+            fx = sigma(x)
+            if fx > 0:
+                b, fb = x, fx
+                if side == 1:
+                    fa *= 0.5  # Illinois: stop a stale end from slowing convergence
+                side = 1
+            else:
+                a, fa = x, fx
+                if side == -1:
+                    fb *= 0.5
+                side = -1
+    except _OutOfRuns:
+        pass
+    # the final estimate: σ linear in U through the two measured runs nearest the root
+    meas = sorted(runs, key=lambda r: r["speed"])
+    pos = [r for r in meas if r["sigma"] > 0]
+    neg = [r for r in meas if r["sigma"] <= 0]
+    r0, r1 = neg[-1], pos[0]
+    slope = (r1["sigma"] - r0["sigma"]) / (r1["speed"] - r0["speed"])
+    U_f = r0["speed"] - r0["sigma"] / slope
+    near = min(runs, key=lambda r: abs(r["speed"] - U_f))
+    unc = near["stderr"] / abs(slope) + (correction if len(runs) > 2 else (r1["speed"] - r0["speed"]) / 2)
+    diag.update({"uncertainty": unc, "slope_dsigma_dU": slope, "growth_rates": [r["sigma"] for r in runs],
+                 "speeds": [r["speed"] for r in runs]})
+    pitch = tuple(r[0] for r in near["ratios"])
+    volt = tuple(r[1] for r in near["ratios"])
+    power = tuple(v**2 / h.R * 1e3 for v, h in zip(volt, layout.harvesters))
+    return FlutterResult(
+        float(U_f), float(near["frequency"]), pitch, volt, power, "time", f"flutter at {U_f:.5g} ± {unc:.2g} m/s ({len(runs)} runs)", diag
+    )
+
+
+class _OutOfRuns(Exception):
+    pass
