@@ -279,3 +279,20 @@ def test_time_domain_search_agrees_with_linear_n10():
 @pytest.mark.slow
 def test_time_domain_search_agrees_with_linear_n20():
     _check_time_vs_linear(20, 4.0)
+
+
+def test_mode_families_of_a_vertical_pair():
+    # far apart, the in-phase and anti-phase families split symmetrically about the single harvester
+    N = 10
+    single = flutter_speed(ah.single(H), panels=N, speed_range=(8.0, 10.0), grid=3, convergence_check=False).speed
+    pair = ah.vertical(H, 2, 20.0 * H.b)
+    u = {ph: flutter_speed(pair, panels=N, speed_range=(8.0, 10.0), grid=3, convergence_check=False,
+                           mode_phase=ph) for ph in ("in-phase", "anti-phase")}
+    lo, hi = sorted(r.speed for r in u.values())
+    assert lo < single < hi
+    assert abs((hi - single) - (single - lo)) < 0.1 * (hi - lo)
+    assert hi - lo < 0.02 * single
+    both = flutter_speed(pair, panels=N, speed_range=(8.0, 10.0), grid=3, convergence_check=False)
+    assert both.speed == pytest.approx(lo, rel=1e-9)
+    with pytest.raises(ValueError, match="two harvesters"):
+        flutter_speed(ah.single(H), mode_phase="in-phase")

@@ -28,6 +28,7 @@ from .harvester import Harvester
 from .layout import Layout
 
 METHODS = ("linear", "time", "theodorsen")
+MODE_PHASES = (None, "in-phase", "anti-phase")
 DEFAULT_RHO = 1.225  # kg/m³, MODEL.md
 DEFAULT_WAKE_CHORDS = 160.0
 DEFAULT_SPEED_RANGE = (2.0, 20.0)
@@ -109,6 +110,7 @@ def flutter_speed(
     grid: int = 25,
     xtol: float = 1e-6,
     convergence_check: bool = True,
+    mode_phase: str | None = None,
     **time_options,
 ) -> FlutterResult:
     """Flutter (cut-in) speed of ``layout``: the lowest free-stream speed at which it is unstable.
@@ -126,6 +128,9 @@ def flutter_speed(
     grid : number of speeds of the coarse bracketing grid (≥ 2).
     xtol : absolute tolerance (m/s) of the root finder.
     convergence_check : also solve with the wake twice as long and report the change (linear).
+    mode_phase : two harvesters only (linear): None (default) for the least stable mode of any kind,
+        or "in-phase" / "anti-phase" for the flutter speed of that family of modes (plunges within 90°
+        of in phase / of anti-phase; anti-phase is the mirror-symmetric motion of a vertical pair).
     time_options : passed to the time-domain search (method="time").
 
     Returns
@@ -155,7 +160,7 @@ def flutter_speed(
         from .flutter_time import time_flutter
 
         return time_flutter(layout, panels=panels, speed_range=(lo, hi), rho=rho, dt=dt, **time_options)
-    return LinearFlutter(layout, int(panels), wake_chords, dt, rho).solve(
+    return LinearFlutter(layout, int(panels), wake_chords, dt, rho, mode_phase).solve(
         lo, hi, int(grid), xtol, convergence_check
     )
 
@@ -173,7 +178,15 @@ def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
 class LinearFlutter:
     """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
 
-    def __init__(self, layout: Layout, panels: int, wake_chords: float, dt: float | None, rho: float) -> None:
+    def __init__(
+        self, layout: Layout, panels: int, wake_chords: float, dt: float | None, rho: float,
+        mode_phase: str | None = None,
+    ) -> None:
+        if mode_phase not in MODE_PHASES:
+            raise ValueError(f"mode_phase must be one of {MODE_PHASES}, got {mode_phase!r}")
+        if mode_phase is not None and layout.n != 2:
+            raise ValueError(f"mode_phase applies to two harvesters, the layout has {layout.n}")
+        self.mode_phase = mode_phase
         self.layout = layout
         self.panels = panels
         self.wake_chords = wake_chords
@@ -243,29 +256,49 @@ class LinearFlutter:
             raise RuntimeError(f"no eigenvalue of the linear step map converged at {speed} m/s")
         return np.array(sorted(found[-1], key=lambda z: -abs(z))), full
 
-    def radius(self, speed: float, wake_chords: float | None = None, seeds=None) -> float:
-        """Spectral radius of the step map less 1 (> 0: unstable)."""
-        mu, _ = self.eigenvalues(speed, wake_chords, seeds)
-        return float(np.abs(mu[0])) - 1.0
+    def critical(self, mu: np.ndarray, step: fl.LinearStep) -> int:
+        """Index in ``mu`` (sorted by decreasing |μ|) of the least stable mode of the wanted family.
 
-    def exponents(self, speed: float, wake_chords: float | None = None, seeds=None) -> np.ndarray:
-        """Continuous-time exponents s = ln μ / Δt (1/s) of the leading modes at ``speed``."""
+        With ``mode_phase`` = "in-phase" / "anti-phase" (two harvesters), only modes whose plunges are
+        within 90° of in phase / of anti-phase count.
+        """
+        if self.mode_phase is None:
+            return 0
+        o = step.core
+        for i, m in enumerate(mu):
+            c = step.mode(complex(m))
+            in_phase = (c[o] * np.conj(c[0])).real > 0.0
+            if in_phase == (self.mode_phase == "in-phase"):
+                return i
+        raise RuntimeError(f"no {self.mode_phase} mode among the tracked eigenvalues")
+
+    def radius(self, speed: float, wake_chords: float | None = None, seeds=None) -> float:
+        """Spectral radius of the step map (of the wanted mode family) less 1 (> 0: unstable)."""
         mu, step = self.eigenvalues(speed, wake_chords, seeds)
-        return np.log(mu) / step.dt
+        return float(np.abs(mu[self.critical(mu, step)])) - 1.0
+
+    def exponents(self, speed: float, wake_chords: float | None = None, seeds=None) -> tuple[np.ndarray, int]:
+        """Continuous-time exponents s = ln μ / Δt (1/s) of the leading modes at ``speed``, and the
+        index of the critical one."""
+        mu, step = self.eigenvalues(speed, wake_chords, seeds)
+        return np.log(mu) / step.dt, self.critical(mu, step)
 
     def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
         speeds = np.linspace(lo, hi, grid)
         modes: list[np.ndarray] = []
+        growth: list[float] = []
         for U in speeds:
             s = None
             if modes:  # track the modes from the previous grid speed; dense seeds if one is lost
-                s = self.exponents(U, seeds=modes[-1])
+                s, k = self.exponents(U, seeds=modes[-1])
                 if len(s) < len(modes[-1]):
                     s = None
-            modes.append(self.exponents(U) if s is None else s)
-            if modes[-1][0].real > 0.0:
+            if s is None:
+                s, k = self.exponents(U)
+            modes.append(s)
+            growth.append(float(s[k].real))
+            if growth[-1] > 0.0:
                 break
-        growth = [float(s[0].real) for s in modes]
         diag = {
             "panels": self.panels,
             "wake_chords": self.wake_chords,
@@ -300,7 +333,7 @@ class LinearFlutter:
     def result_at(self, speed: float, diag: dict, seeds=None) -> FlutterResult:
         """The flutter result at a speed where the least stable mode is neutral."""
         mu, step = self.eigenvalues(speed, seeds=seeds)
-        crit = complex(mu[0])
+        crit = complex(mu[self.critical(mu, step)])
         dt = step.dt
         c = step.mode(crit)
         pitch, volt, power, plunge = [], [], [], []
@@ -320,6 +353,7 @@ class LinearFlutter:
             {
                 "dt": dt,
                 "wake_slots": step.geo.wake_slots,
+                "mode_phase": self.mode_phase,
                 "eigenvalues": mu.tolist(),  # leading eigenvalues of the step map at U_F
                 "growth_rates": (np.log(np.abs(mu)) / dt).tolist(),  # 1/s
                 "frequencies": (np.angle(mu) / (2 * math.pi * dt)).tolist(),  # Hz

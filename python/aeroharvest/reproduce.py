@@ -131,6 +131,8 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
     """Figure 8: flutter speed of two vertical harvesters against d/b, with the single-harvester line.
 
     Writes ``fig8.csv`` and ``fig8.png`` in ``out``. Returns one dict per d/b (harvester 0 is the top one).
+    The flutter speeds of the anti-phase (mirror-symmetric) and in-phase families of modes are solved
+    separately; the array's flutter speed is the lower of the two.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -139,33 +141,36 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
     rows: list[dict] = []
     for db in spacings:
         t0 = time.perf_counter()
-        r = flutter_speed(vertical(h, 2, float(db) * h.b), panels=panels, wake_chords=wake_chords,
-                          speed_range=(5.0, 14.0), grid=10, convergence_check=False)
+        layout = vertical(h, 2, float(db) * h.b)
+        # the two families of modes of a mirror-symmetric pair; the array flutters at the lower speed
+        fam = {ph: flutter_speed(layout, panels=panels, wake_chords=wake_chords, speed_range=(5.0, 14.0),
+                                 grid=10, convergence_check=False, mode_phase=ph)
+               for ph in ("anti-phase", "in-phase")}
+        found = [r for r in fam.values() if r.found]
+        r = min(found, key=lambda x: x.speed) if found else fam["anti-phase"]
         rows.append({
             "d_over_b": float(db),
             "speed": r.speed,
+            "critical_mode": r.diagnostics.get("mode_phase") if r.found else None,
+            "speed_anti_phase": fam["anti-phase"].speed,
+            "speed_in_phase": fam["in-phase"].speed,
             "frequency_hz": r.frequency,
             "pitch_plunge_deg_mm": r.pitch_plunge[0],
             "voltage_plunge_V_mm": r.voltage_plunge[0],
             "power_plunge_mW_mm2": r.power_plunge[0],
-            "phase_h1_h0_deg": _relative_phase(r.diagnostics.get("plunge_phase_deg")),
+            "anti_phase_pitch_plunge_deg_mm": fam["anti-phase"].pitch_plunge[0],
+            "anti_phase_voltage_plunge_V_mm": fam["anti-phase"].voltage_plunge[0],
+            "anti_phase_power_plunge_mW_mm2": fam["anti-phase"].power_plunge[0],
             "speed_paper": FIG8_PAPER.get(float(db)),
             "single_speed": ref.speed,
             "seconds": time.perf_counter() - t0,
         })
         if progress:
-            print(f"d/b = {db:g}: {r.speed} m/s ({rows[-1]['seconds']:.1f} s)", flush=True)
+            print(f"d/b = {db:g}: {r.speed} m/s, anti-phase {fam['anti-phase'].speed}, in-phase "
+                  f"{fam['in-phase'].speed} ({rows[-1]['seconds']:.1f} s)", flush=True)
     _write_csv(out / "fig8.csv", rows)
     _fig8_plot(rows, ref.speed, panels, out / "fig8.png")
     return rows
-
-
-def _relative_phase(phases: list[float] | None) -> float | None:
-    """Phase of harvester 1's plunge relative to harvester 0's (°, in (−180, 180])."""
-    if not phases:
-        return None
-    d = (phases[1] - phases[0] + 180.0) % 360.0 - 180.0
-    return 180.0 if d == -180.0 else d
 
 
 def _fig8_plot(rows: list[dict], single_speed: float, panels: int, path: Path) -> None:
@@ -174,10 +179,14 @@ def _fig8_plot(rows: list[dict], single_speed: float, panels: int, path: Path) -
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    d = np.array([r["d_over_b"] for r in rows])
-    u = np.array([np.nan if r["speed"] is None else r["speed"] for r in rows])
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(d, u, "o-", label=f"two harvesters, linear UVLM (N = {panels})")
+    def col(name):
+        return np.array([np.nan if r[name] is None else r[name] for r in rows])
+
+    d = col("d_over_b")
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    ax.plot(d, col("speed"), "o-", color="C0", lw=2, label=f"two harvesters, linear UVLM (N = {panels})")
+    ax.plot(d, col("speed_anti_phase"), "^--", color="C1", ms=4, lw=1, label="anti-phase (mirror-symmetric) modes")
+    ax.plot(d, col("speed_in_phase"), "v--", color="C2", ms=4, lw=1, label="in-phase modes")
     ax.axhline(single_speed, color="k", ls="--", lw=1, label=f"single harvester, ours: {single_speed:.3f} m/s")
     ax.axhline(FIG8_REFERENCE, color="gray", ls=":", lw=1, label=f"single harvester, paper: {FIG8_REFERENCE} m/s")
     pd = sorted(FIG8_PAPER)
@@ -186,7 +195,9 @@ def _fig8_plot(rows: list[dict], single_speed: float, panels: int, path: Path) -
     ax.set_ylabel("flutter speed $U_F$ (m/s)")
     ax.set_title("Figure 8: flutter speed of two vertical Erturk harvesters against spacing")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="lower right")
+    lo = np.nanmin(col("speed"))
+    ax.set_ylim(lo - 0.3, max(np.nanmax(col("speed_anti_phase")), FIG8_REFERENCE) + 0.3)
+    ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
