@@ -231,10 +231,14 @@ class LinearStep:
         raise RuntimeError(f"Newton on the reduced flutter eigenproblem did not converge from μ = {mu0}")
 
     def mode(self, mu: complex) -> np.ndarray:
-        """Core eigenvector at eigenvalue ``mu`` (null vector of Q(μ))."""
+        """Core eigenvector at eigenvalue ``mu`` (null vector of Q(μ)), by two steps of inverse iteration."""
         Q, _ = self.Q(mu)
-        _, _, vh = np.linalg.svd(Q)
-        return vh[-1].conj()
+        lu = scipy.linalg.lu_factor(Q)
+        x = np.ones(Q.shape[0], dtype=complex)
+        for _ in range(2):
+            x = scipy.linalg.lu_solve(lu, x)
+            x /= np.linalg.norm(x)
+        return x
 
     # --- the full map, for dense checks and seeds ---
     def full(self) -> tuple[np.ndarray, np.ndarray]:
