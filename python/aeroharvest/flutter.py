@@ -36,7 +36,7 @@ DEFAULT_SPEED_RANGE = (2.0, 20.0)
 #: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.
 _NEUTRAL_TOL = 1e-7
 #: Length (chords) of the short wake whose dense spectrum seeds the Newton refinement.
-_SEED_WAKE_CHORDS = 4.0
+_SEED_WAKE_CHORDS = 2.0
 
 
 @dataclass
