@@ -35,8 +35,8 @@ DEFAULT_SPEED_RANGE = (2.0, 20.0)
 
 #: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.
 _NEUTRAL_TOL = 1e-7
-#: Length (chords) of the short wake whose dense spectrum seeds the Newton refinement.
-_SEED_WAKE_CHORDS = 2.0
+#: Lengths (chords) of the short wakes whose dense spectrum seeds the Newton refinement, tried in turn.
+_SEED_WAKE_CHORDS = (4.0, 8.0)
 
 
 @dataclass
@@ -224,21 +224,36 @@ class LinearFlutter:
         wc = self.wake_chords if wake_chords is None else wake_chords
         full = self._build(speed, wc)
         wanted = 2 * self.layout.n
-        if seeds is None:
-            stages = [min(wc, _SEED_WAKE_CHORDS)]
-            while stages[-1] < wc:
-                stages.append(min(wc, 2 * stages[-1]))
-            seed_step = self._build(speed, stages[0])
-            mu = np.linalg.eigvals(seed_step.transition())
-            mu = mu[(np.abs(mu - 1.0) > _NEUTRAL_TOL) & (mu.imag >= -1e-12)]
-            mu = mu[np.argsort(-np.abs(mu))][: 4 * self.layout.n + 4]
-            steps = [self._build(speed, w) for w in stages[1:-1]] + [full]
+        if seeds is not None:
+            mu0 = np.exp(np.asarray(seeds, dtype=complex) * full.dt)
+            found = self._continue(mu0, [full], min(wanted, len(mu0)))
         else:
-            mu = np.exp(np.asarray(seeds, dtype=complex) * full.dt)
-            wanted = min(wanted, len(mu))
-            steps = [full]
+            # short seed wakes are cheap but may miss a mode: lengthen the seed wake if they do
+            found = []
+            for seed_chords in _SEED_WAKE_CHORDS:
+                stages = [min(wc, seed_chords)]
+                while stages[-1] < wc:
+                    stages.append(min(wc, 2 * stages[-1]))
+                mu0 = np.linalg.eigvals(self._build(speed, stages[0]).transition())
+                mu0 = mu0[(np.abs(mu0 - 1.0) > _NEUTRAL_TOL) & (mu0.imag >= -1e-12)]
+                mu0 = mu0[np.argsort(-np.abs(mu0))][: 4 * self.layout.n + 4]
+                steps = [self._build(speed, w) for w in stages[1:-1]] + [full]
+                f = self._continue(mu0, steps, wanted)
+                if len(f) > len(found):
+                    found = f
+                # a missing damped mode is normal at low speed; only an empty set, or a missing
+                # family of modes that was asked for, calls for a longer seed wake
+                if (found and self._family_index(found, full) is not None) or stages[0] >= wc:
+                    break
+        if not found:
+            raise RuntimeError(f"no eigenvalue of the linear step map converged at {speed} m/s")
+        return np.array(sorted(found, key=lambda z: -abs(z))), full
+
+    @staticmethod
+    def _continue(mu0: np.ndarray, steps: list[fl.LinearStep], wanted: int) -> list[complex]:
+        """Refine seeds ``mu0`` through the maps ``steps`` (wakes of growing length), with deflation."""
         found: list[list[complex]] = [[] for _ in steps]
-        for m0 in mu:
+        for m0 in mu0:
             m = complex(m0)
             try:
                 path = []
@@ -252,9 +267,7 @@ class LinearFlutter:
                     f.append(complex(pm.real, abs(pm.imag)))
             if len(found[-1]) >= wanted:
                 break
-        if not found[-1]:
-            raise RuntimeError(f"no eigenvalue of the linear step map converged at {speed} m/s")
-        return np.array(sorted(found[-1], key=lambda z: -abs(z))), full
+        return found[-1]
 
     def critical(self, mu: np.ndarray, step: fl.LinearStep) -> int:
         """Index in ``mu`` (sorted by decreasing |μ|) of the least stable mode of the wanted family.
@@ -262,15 +275,21 @@ class LinearFlutter:
         With ``mode_phase`` = "in-phase" / "anti-phase" (two harvesters), only modes whose plunges are
         within 90° of in phase / of anti-phase count.
         """
+        i = self._family_index(mu, step)
+        if i is None:
+            raise RuntimeError(f"no {self.mode_phase} mode among the tracked eigenvalues")
+        return i
+
+    def _family_index(self, mu, step: fl.LinearStep) -> int | None:
         if self.mode_phase is None:
-            return 0
+            return 0 if len(mu) else None
         o = step.core
         for i, m in enumerate(mu):
             c = step.mode(complex(m))
             in_phase = (c[o] * np.conj(c[0])).real > 0.0
             if in_phase == (self.mode_phase == "in-phase"):
                 return i
-        raise RuntimeError(f"no {self.mode_phase} mode among the tracked eigenvalues")
+        return None
 
     def radius(self, speed: float, wake_chords: float | None = None, seeds=None) -> float:
         """Spectral radius of the step map (of the wanted mode family) less 1 (> 0: unstable)."""

@@ -14,6 +14,11 @@ One step n → n+1 is the linear system E z(n+1) = H z(n), with, per plate p, th
 slots m²/s, w_0 shed this step; aerodynamic lift N/m and moment N about the reference point).
 The structure is advanced with the trapezoidal rule (A-stable, second order), with the loads at n+1
 computed implicitly from the circulations at n+1, as the strong coupling of the simulator does.
+
+The wake slots form a shift register, so on an eigenvector w_j = μ^{−j} w_0 (the last slot
+w_L = μ^{−(L−1)} w_0/(μ − 1)). Eliminating them exactly leaves a small nonlinear eigenproblem
+Q(μ) c = 0 of size 8 + N per plate (:meth:`LinearStep.Q`), whose roots Newton's method finds from
+seeds; the wake can then be hundreds of chords long at no cost.
 """
 
 from __future__ import annotations
@@ -23,7 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.sparse as sp
 
 from .harvester import Harvester
 from .layout import MIN_GAP_CHORDS, Layout
