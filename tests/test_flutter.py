@@ -296,3 +296,14 @@ def test_mode_families_of_a_vertical_pair():
     assert both.speed == pytest.approx(lo, rel=1e-9)
     with pytest.raises(ValueError, match="two harvesters"):
         flutter_speed(ah.single(H), mode_phase="in-phase")
+
+
+@pytest.mark.slow
+def test_time_domain_confirms_both_mode_families_at_d6():
+    # d/b = 6, N = 10: started in phase the simulator finds the in-phase branch, started in anti-phase
+    # the anti-phase one, each where the linear analysis puts it (~50 s)
+    pair = ah.vertical(H, 2, 6.0 * H.b)
+    for ph, q0 in (("in-phase", [[1e-3, 0, 0], [1e-3, 0, 0]]), ("anti-phase", [[1e-3, 0, 0], [-1e-3, 0, 0]])):
+        lin = flutter_speed(pair, panels=10, speed_range=(8.0, 11.0), grid=4, convergence_check=False, mode_phase=ph)
+        r = flutter_speed(pair, panels=10, method="time", q0=q0, guess=lin.speed, duration=4.0)
+        assert r.speed == pytest.approx(lin.speed, rel=3e-3)
