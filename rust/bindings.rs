@@ -1,7 +1,8 @@
 //! pyo3 wrappers only: numpy in and out, shapes and finiteness checked, the GIL released around every
 //! kernel, and Rust errors (or, defensively, panics) turned into Python exceptions.
 
-use crate::aero::{AeroError, AeroSystem, Flow};
+use crate::aero::{AeroError, AeroSystem, Flow, WakeSolver};
+use crate::fmm;
 use crate::kernel;
 use crate::lattice::{Plate, Pose};
 use crate::wake::Wake;
@@ -84,18 +85,54 @@ fn interleave<'py>(
     out.into_pyarray(py).reshape([n, 2])
 }
 
+/// Which summation a kernel call uses.
+#[derive(Clone, Copy, PartialEq)]
+enum Method {
+    Auto,
+    Direct,
+    Fmm,
+}
+
+fn method_from(method: &str, tol: f64) -> PyResult<Method> {
+    let m = match method {
+        "auto" => Method::Auto,
+        "direct" => Method::Direct,
+        "fmm" => Method::Fmm,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "method must be 'auto', 'direct' or 'fmm', got {method:?}"
+            )))
+        }
+    };
+    // NaN fails both comparisons and is rejected too.
+    if !(TOL_LO..=TOL_HI).contains(&tol) {
+        return Err(PyValueError::new_err(format!(
+            "tol must be a relative tolerance in [{TOL_LO:e}, {TOL_HI:e}], got {tol}"
+        )));
+    }
+    Ok(m)
+}
+
+/// The range of `tol` accepted from Python (the FMM's order covers it, see fmm::order_for_tol).
+const TOL_LO: f64 = 1e-13;
+const TOL_HI: f64 = 1e-6;
+
 /// Velocity (M, 2) induced at `targets` (M, 2) by point vortices at `sources` (N, 2) of circulation
-/// `gamma` (N,), clockwise positive, with Krasny core `delta` (m).
+/// `gamma` (N,), clockwise positive, with Krasny core `delta` (m). `method` is "direct", "fmm" (fast
+/// multipole, max error ≤ tol·max|u|) or "auto" (direct below the measured crossover).
 #[pyfunction]
-#[pyo3(signature = (targets, sources, gamma, delta=0.0))]
+#[pyo3(signature = (targets, sources, gamma, delta=0.0, method="auto", tol=1e-10))]
 fn induced_velocity<'py>(
     py: Python<'py>,
     targets: PyReadonlyArray2<'py, f64>,
     sources: PyReadonlyArray2<'py, f64>,
     gamma: PyReadonlyArray1<'py, f64>,
     delta: f64,
+    method: &str,
+    tol: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     nonneg("delta", delta)?;
+    let method = method_from(method, tol)?;
     let t = columns("targets", &targets, 2)?;
     let s = columns("sources", &sources, 2)?;
     let g = vector("gamma", &gamma)?;
@@ -109,22 +146,41 @@ fn induced_velocity<'py>(
     let m = t[0].len();
     let (u, v) = detached(py, || {
         let (mut u, mut v) = (vec![0.0; m], vec![0.0; m]);
-        kernel::induced_velocity(&t[0], &t[1], &s[0], &s[1], &g, delta, &mut u, &mut v);
+        let use_fmm = match method {
+            Method::Direct => false,
+            Method::Fmm => true,
+            Method::Auto => fmm::auto_uses_fmm(
+                m,
+                g.len(),
+                delta,
+                tol,
+                fmm::extent(&[&t[0], &s[0]], &[&t[1], &s[1]]),
+            ),
+        };
+        if use_fmm {
+            fmm::induced_velocity_fmm(&t[0], &t[1], &s[0], &s[1], &g, delta, tol, &mut u, &mut v);
+        } else {
+            kernel::induced_velocity(&t[0], &t[1], &s[0], &s[1], &g, delta, &mut u, &mut v);
+        }
         (u, v)
     })?;
     interleave(py, u, v)
 }
 
 /// Self-induced velocity (N, 2) of point vortices at `points` (N, 2), without the self-term.
+/// `method` and `tol` as for `induced_velocity`.
 #[pyfunction]
-#[pyo3(signature = (points, gamma, delta=0.0))]
+#[pyo3(signature = (points, gamma, delta=0.0, method="auto", tol=1e-10))]
 fn self_induced_velocity<'py>(
     py: Python<'py>,
     points: PyReadonlyArray2<'py, f64>,
     gamma: PyReadonlyArray1<'py, f64>,
     delta: f64,
+    method: &str,
+    tol: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     nonneg("delta", delta)?;
+    let method = method_from(method, tol)?;
     let p = columns("points", &points, 2)?;
     let g = vector("gamma", &gamma)?;
     if g.len() != p[0].len() {
@@ -137,7 +193,16 @@ fn self_induced_velocity<'py>(
     let n = g.len();
     let (u, v) = detached(py, || {
         let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
-        kernel::self_induced_velocity(&p[0], &p[1], &g, delta, &mut u, &mut v);
+        let use_fmm = match method {
+            Method::Direct => false,
+            Method::Fmm => true,
+            Method::Auto => fmm::auto_uses_fmm(n, n, delta, tol, fmm::extent(&[&p[0]], &[&p[1]])),
+        };
+        if use_fmm {
+            fmm::self_induced_velocity_fmm(&p[0], &p[1], &g, delta, tol, &mut u, &mut v);
+        } else {
+            kernel::self_induced_velocity(&p[0], &p[1], &g, delta, &mut u, &mut v);
+        }
         (u, v)
     })?;
     interleave(py, u, v)
@@ -183,7 +248,8 @@ impl AeroCore {
     /// `b`, `a`, `x_ref`, `y_ref` are per plate (semichord in m, reference-point parameter a, rest
     /// position of the reference point in m); `panels` elements per plate.
     #[new]
-    #[pyo3(signature = (b, a, x_ref, y_ref, panels, u_inf, rho, delta_plate, delta_wake, poses))]
+    #[pyo3(signature = (b, a, x_ref, y_ref, panels, u_inf, rho, delta_plate, delta_wake, poses,
+                        wake_solver="auto", wake_tol=1e-10, wake_cutoff=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         b: PyReadonlyArray1<'_, f64>,
@@ -196,6 +262,9 @@ impl AeroCore {
         delta_plate: f64,
         delta_wake: f64,
         poses: PyReadonlyArray2<'_, f64>,
+        wake_solver: &str,
+        wake_tol: f64,
+        wake_cutoff: Option<f64>,
     ) -> PyResult<Self> {
         let (b, a, xr, yr) = (
             vector("b", &b)?,
@@ -234,11 +303,36 @@ impl AeroCore {
         let plates = (0..k)
             .map(|i| Plate::new(b[i], a[i], panels, xr[i], yr[i]))
             .collect();
+        let solver = match wake_solver {
+            "auto" => WakeSolver::Auto,
+            "direct" => WakeSolver::Direct,
+            "fmm" => WakeSolver::Fmm,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "wake_solver must be 'auto', 'direct' or 'fmm', got {other:?}"
+                )))
+            }
+        };
+        if !(wake_tol.is_finite() && (1e-13..=1e-6).contains(&wake_tol)) {
+            return Err(PyValueError::new_err(format!(
+                "wake_tol must be in [1e-13, 1e-6], got {wake_tol}"
+            )));
+        }
+        if let Some(c) = wake_cutoff {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "wake_cutoff must be a distance > 0 (m), got {c}"
+                )));
+            }
+        }
         let flow = Flow {
             u_inf,
             rho,
             delta_plate,
             delta_wake,
+            solver,
+            tol: wake_tol,
+            cutoff: wake_cutoff,
         };
         Ok(AeroCore {
             sys: AeroSystem::new(plates, flow, poses).map_err(aero_err)?,
@@ -303,12 +397,37 @@ impl AeroCore {
         self.sys.bound_circulation().into_pyarray(py)
     }
 
-    /// Total circulation of each plate's wake (m²/s).
+    /// Total circulation of each plate's wake, its far vortex included (m²/s).
     fn wake_circulation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         (0..self.sys.plates.len())
-            .map(|p| self.sys.wake.circulation_of(p as u32))
+            .map(|p| self.sys.wake.circulation_of(p as u32) + self.sys.far[p].2)
             .collect::<Vec<_>>()
             .into_pyarray(py)
+    }
+
+    /// Circulation merged into each plate's far vortex (m²/s; zeros without a cutoff).
+    fn far_circulation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.sys
+            .far
+            .iter()
+            .map(|f| f.2)
+            .collect::<Vec<_>>()
+            .into_pyarray(py)
+    }
+
+    /// Set the far vortices' circulations (restart from a checkpoint).
+    fn set_far_circulation(&mut self, gamma: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let g = vector("gamma", &gamma)?;
+        if g.len() != self.sys.far.len() {
+            return Err(PyValueError::new_err(format!(
+                "gamma must have {} entries",
+                self.sys.far.len()
+            )));
+        }
+        for (f, gi) in self.sys.far.iter_mut().zip(g) {
+            f.2 = gi;
+        }
+        Ok(())
     }
 
     /// The wake as (x, y, gamma, plate, step) arrays (a copy).
@@ -408,6 +527,12 @@ impl AeroCore {
     }
 }
 
+/// The SIMD path the direct kernel dispatches to on this CPU ("avx512", "avx2", "scalar", …).
+#[pyfunction]
+fn simd_level() -> &'static str {
+    kernel::simd_level()
+}
+
 /// Number of threads rayon uses (RAYON_NUM_THREADS, else the core count).
 #[pyfunction]
 fn thread_count() -> usize {
@@ -419,7 +544,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(induced_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(self_induced_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(thread_count, m)?)?;
+    m.add_function(wrap_pyfunction!(simd_level, m)?)?;
     m.add_class::<AeroCore>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("FMM_AUTO_CROSSOVER", fmm::AUTO_CROSSOVER)?;
     Ok(())
 }

@@ -10,7 +10,8 @@ from . import __version__, _core
 
 
 def _info(args: argparse.Namespace) -> int:
-    info = {"version": __version__, "core": _core.__file__, "threads": _core.thread_count()}
+    info = {"version": __version__, "core": _core.__file__, "threads": _core.thread_count(),
+            "simd": _core.simd_level()}
     if args.json:
         print(json.dumps(info))
     else:
@@ -65,6 +66,8 @@ def _run(args: argparse.Namespace) -> int:
         if args.resume:
             res = resume(ck, progress=not args.json, **ck_args)
         else:
+            # The summary figure shows the final wake, so always keep that snapshot.
+            kwargs["snapshots"] = sorted(set(kwargs.get("snapshots", ())) | {steps})
             res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, **ck_args, **kwargs)
     except SimulationError as e:
         res, status = e.result, 3
@@ -76,8 +79,7 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_plot:
         from . import plotting
 
-        png = out / "result.png"
-        plotting.summary(res.ds).savefig(png, dpi=110)
+        png = plotting.save(plotting.summary(res.ds), out / "result.png", dpi=110)
     t = res.ds["time"].values
     window = max(t[-1] - t[0], 0.0) * 0.25
     mp = res.mean_power(window) if window > 0 else None
@@ -159,6 +161,85 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from . import plotting
+    from .results import Result, ResultFileError
+
+    try:
+        Result.load(args.result)
+    except ResultFileError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for path in plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var):
+        print(f"wrote {path}")
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    """`aeroharvest sweep SWEEP.toml`: run (or resume) a sweep; see aeroharvest.sweep."""
+    from .case import CaseError
+    from .sweep import dask_executor, load_sweep, run_sweep
+
+    try:
+        sweep = load_sweep(args.sweep)
+    except CaseError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    executor, close = None, None
+    try:
+        if args.scheduler or args.dask:
+            executor, close = dask_executor(args.scheduler, workers=args.workers)
+        report = run_sweep(
+            sweep,
+            store=args.store,
+            executor=executor,
+            workers=args.workers,
+            threads=args.threads,
+            retry_failed=not args.skip_failed,
+            progress=not args.no_progress,
+        )
+    except (RuntimeError, ImportError, ValueError, OSError) as e:  # no simulator, no dask, bad --workers ...
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    finally:
+        if close is not None:
+            close()
+    summary = {
+        "store": str(report.store),
+        "index": str(report.store / "index.nc"),
+        "points": report.total,
+        "skipped": report.skipped,
+        "computed": report.computed,
+        "failed": int(report.index.attrs["failed"]),
+        "recomputed_corrupt": report.recomputed_corrupt,
+        "seconds": round(report.seconds, 3),
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k}: {v}")
+        for i in range(report.total):
+            if str(report.index.status[i].values) == "failed":
+                print(f"failed point {i} ({report.index.point_hash[i].values}): {report.index.error[i].values}")
+    return 1 if summary["failed"] else 0
+
+
+def _add_sweep_parser(sub) -> None:
+    sw = sub.add_parser("sweep", help="run or resume a sweep over case parameters (SWEEP.toml)")
+    sw.add_argument("sweep", help="sweep file: a case plus a [sweep] table")
+    sw.add_argument("--store", help="result directory (default: sweep.store of the file)")
+    sw.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    sw.add_argument("--threads", type=int, help="RAYON_NUM_THREADS per local worker (default: cores / workers)")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
+    where.add_argument("--dask", action="store_true", help="run on a local dask.distributed cluster")
+    sw.add_argument("--skip-failed", action="store_true", help="do not retry points that failed before")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--json", action="store_true", help="machine-readable summary")
+    sw.set_defaults(func=_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aeroharvest", description=__doc__)
     p.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
@@ -194,6 +275,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="out", help="output directory (default out/)")
     rep.add_argument("--panels", type=int, default=None, help="elements per plate for fig8 (default 30)")
     rep.set_defaults(func=_reproduce)
+    plot = sub.add_parser("plot", help="figures of a saved result (time histories, phase portrait, spectrum, wake)")
+    plot.add_argument("result", help="result.nc written by `aeroharvest run`")
+    plot.add_argument("--out", default=None, help="output directory (default: beside the file)")
+    plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (GIF)")
+    plot.add_argument("--var", default="theta", help="variable for the phase portrait and spectrum")
+    plot.set_defaults(func=_plot)
+    _add_sweep_parser(sub)
     return p
 
 

@@ -1,6 +1,6 @@
-"""A minimal TOML case reader for ``aeroharvest flutter CASE.toml``.
+"""Case files for ``aeroharvest flutter CASE.toml``: the full case loader plus a [flutter] table.
 
-It reads only what flutter needs; the full case loader (``aeroharvest.case``) is used instead when present.
+Without ``aeroharvest.case`` a minimal reader takes the [harvester] and [layout] tables below.
 
     [harvester]          # optional overrides of Harvester.erturk2010() (SI units)
     R = 1e5
@@ -36,32 +36,43 @@ def _length(table: dict, name: str, b: float, default: float | None = None) -> f
 
 
 def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
-    """(layout, flutter_speed keyword arguments) from a TOML case file."""
-    try:
-        from .case import load_case  # the full loader, when it exists
-    except ImportError:
-        load_case = None
-    text = Path(path).read_text()
-    data = tomllib.loads(text)
-    opts = {k: v for k, v in data.get("flutter", {}).items() if k in _FLUTTER_KEYS}
-    unknown = set(data.get("flutter", {})) - _FLUTTER_KEYS
+    """(layout, flutter_speed keyword arguments) from a TOML case file.
+
+    An optional [flutter] table holds flutter_speed options. The rest of the file is read by the full
+    case loader (:mod:`aeroharvest.case`: layout, harvesters, numerics.panels, flow.rho), or, without
+    it, by the minimal reader of this module.
+    """
+    data = tomllib.loads(Path(path).read_text())
+    fl_table = data.pop("flutter", {})
+    unknown = set(fl_table) - _FLUTTER_KEYS
     if unknown:
-        raise ValueError(f"[flutter] has unknown keys {sorted(unknown)}; allowed: {sorted(_FLUTTER_KEYS)}")
+        raise ValueError(f"{path}: [flutter] has unknown keys {sorted(unknown)}; allowed: {sorted(_FLUTTER_KEYS)}")
+    opts = dict(fl_table)
     if "speed_range" in opts:
         opts["speed_range"] = tuple(opts["speed_range"])
-    if load_case is not None and "layout" not in data:
-        case = load_case(path)
+    try:
+        from .case import Case
+    except ImportError:
+        Case = None
+    if Case is not None:
+        case = Case.from_dict(data, source=str(path))
+        opts.setdefault("panels", case.panels)
+        opts.setdefault("rho", case.data["flow"]["rho"])
         return case.layout(), opts
+    return _minimal_layout(data), opts
+
+
+def _minimal_layout(data: dict) -> Layout:
     h = Harvester.erturk2010().replace(**data.get("harvester", {}))
     lay = data.get("layout", {})
     kind = lay.get("kind", "single")
     n = int(lay.get("n", 1))
     if kind == "single":
-        return single(h), opts
+        return single(h)
     if kind == "vertical":
-        return vertical(h, n, _length(lay, "spacing", h.b)), opts
+        return vertical(h, n, _length(lay, "spacing", h.b))
     if kind == "tandem":
-        return tandem(h, n, _length(lay, "gap", h.b)), opts
+        return tandem(h, n, _length(lay, "gap", h.b))
     if kind == "staggered":
-        return staggered(h, n, _length(lay, "spacing", h.b), _length(lay, "stagger", h.b, 0.0)), opts
+        return staggered(h, n, _length(lay, "spacing", h.b), _length(lay, "stagger", h.b, 0.0))
     raise ValueError(f"[layout] kind must be 'single', 'vertical', 'tandem' or 'staggered', got {kind!r}")

@@ -1,0 +1,677 @@
+"""Sweeps: grids, the hashed store, failures, corruption, kill-and-resume, and Dask against the local pool."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import sweep_points
+from aeroharvest import cli
+from aeroharvest.case import Case, CaseError, load_case
+from aeroharvest.sweep import (
+    ResultFileError,
+    StoreError,
+    Sweep,
+    SweepStore,
+    _payload_digest,
+    available_cores,
+    load_result_checked,
+    load_sweep,
+    local_executor,
+    point_hash,
+    run_sweep,
+)
+
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
+PYTHONPATH = os.pathsep.join([str(ROOT / "python"), str(TESTS)])
+
+
+@pytest.fixture(autouse=True)
+def _workers_find_the_helpers(monkeypatch):
+    # Spawned pool workers and dask worker processes import sweep_points and this tree's aeroharvest.
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([PYTHONPATH, os.environ.get("PYTHONPATH", "")]))
+
+
+def base_case() -> Case:
+    return Case.from_dict({"layout": {"n": 2, "spacing_b": 1.0}, "numerics": {"panels": 20, "steps": 100}})
+
+
+def small_sweep(n_speeds: int = 3) -> Sweep:
+    return Sweep.grid(
+        base_case(),
+        {"flow.speed": [8.0 + 0.5 * i for i in range(n_speeds)], "layout.spacing_b": [1.0, 2.0]},
+    )
+
+
+def store_files(root: Path) -> list[str]:
+    return sorted(p.name for p in root.iterdir())
+
+
+def assert_same_points(a: Path, b: Path) -> None:
+    """Two stores hold the same points, with identical contents bit for bit."""
+    sa, sb = SweepStore(a), SweepStore(b)
+    assert sa.finished() == sb.finished()
+    for h in sa.finished():
+        da, db = sa.load_point(h), sb.load_point(h)
+        xr.testing.assert_identical(da.drop_attrs(), db.drop_attrs())
+        # (attributes may differ: kernel_point records the worker's rayon thread count)
+        assert _payload_digest(da.drop_attrs()) == _payload_digest(db.drop_attrs())
+        for v in da.data_vars:
+            assert da[v].values.tobytes() == db[v].values.tobytes()
+
+
+# --- sweep definitions -----------------------------------------------------------------------------
+
+
+def test_grid_is_the_cartesian_product_in_order():
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0], "harvester.R": [1e4, 1e5, 1e6]})
+    assert sw.points == tuple({"flow.speed": s, "harvester.R": r} for s in (8.0, 9.0) for r in (1e4, 1e5, 1e6))
+    cases = sw.cases()
+    assert [c.speed for c in cases] == [8.0] * 3 + [9.0] * 3
+    assert [c.harvesters()[1].R for c in cases] == [1e4, 1e5, 1e6] * 2
+
+
+def test_numpy_values_are_accepted_and_hash_as_python_numbers():
+    a = Sweep.grid(base_case(), {"flow.speed": np.linspace(8.0, 9.0, 3), "layout.n": np.arange(1, 3)})
+    b = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0], "layout.n": [1, 2]})
+    assert [point_hash(p) for p in a.point_params()] == [point_hash(p) for p in b.point_params()]
+    assert json.dumps(a.point_params())  # plain JSON all the way down
+
+
+def test_grid_times_explicit_points():
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}, points=[{"layout.n": 1}, {"layout.n": 3, "initial.h": 0.01}])
+    assert len(sw.points) == 4
+    assert [c.n for c in sw.cases()] == [1, 3, 1, 3]
+
+
+def test_hash_depends_on_the_full_parameters_only():
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]})
+    p0, p1 = sw.point_params()
+    assert point_hash(p0) != point_hash(p1)
+    # The same case reached through other overrides, or with keys in another order, hashes the same.
+    same = dict(p0, overrides={"something": "else"})
+    assert point_hash(same) == point_hash(p0)
+    reordered = json.loads(json.dumps(p0, sort_keys=False))
+    reordered["case"] = dict(reversed(list(reordered["case"].items())))
+    assert point_hash(reordered) == point_hash(p0)
+    assert len(point_hash(p0)) == 64
+
+
+def test_sweep_file_errors_name_file_and_key(tmp_path):
+    def bad(text: str, *fragments: str) -> None:
+        p = tmp_path / "s.toml"
+        p.write_text(text)
+        with pytest.raises(CaseError) as e:
+            load_sweep(p)
+        for f in (str(p), *fragments):
+            assert f in str(e.value), str(e.value)
+
+    layout = "[layout]\nspacing_b = 1\n"
+    bad(layout, "[sweep]")
+    bad(layout + "[sweep]\nkind = 'sim'\n", "sweep.kind", "'simulate', 'flutter'")
+    bad(layout + "[sweep]\nkinds = 'simulate'\n", "sweep.kinds", "unknown key")
+    bad(layout + "[sweep]\noutputs = ['flutter_speed']\n", "sweep.outputs", "mean_power")
+    bad(layout + "[sweep.grid]\n'flow.sped' = [1, 2]\n", "sweep.grid.flow.sped", "not a case key")
+    bad(layout + "[sweep.grid]\n'flow.speed' = 3\n", "sweep.grid.flow.speed", "non-empty list")
+    bad(layout + "[sweep.grid]\n'flow.speed' = [8.0, -1.0]\n", "point 1", "flow.speed", "(0, inf)")
+    bad(layout + "[sweep.grid]\n'layout.spacing_b' = [1.0, 0.1]\n", "point 1", "harvesters 0 and 1")
+    bad(layout + "[sweep]\nwindow = -2\n", "sweep.window")
+    bad(layout + "[sweep]\nfunction = 'nope:f'\n", "sweep.function")
+    bad(layout + "[sweep\n", "invalid TOML", "line 3")
+
+
+def test_sweep_file_with_nested_grid_and_base(tmp_path):
+    (tmp_path / "base.toml").write_text("[layout]\nspacing_b = 1.0\n[numerics]\npanels = 10\n")
+    p = tmp_path / "s.toml"
+    p.write_text(
+        "[sweep]\nbase = 'base.toml'\nfunction = 'sweep_points:kernel_point'\n"
+        "[sweep.grid.flow]\nspeed = [8.0, 9.0]\n[sweep.grid.harvester]\nR = [1e4, 2e4]\n"
+    )
+    sw = load_sweep(p)
+    assert sw.swept_keys() == ["flow.speed", "harvester.R"]
+    assert sw.base == load_case(tmp_path / "base.toml")
+    assert sw.store == tmp_path / "s.sweep"
+    assert len(sw.points) == 4
+
+
+# --- running on the local pool ---------------------------------------------------------------------
+
+
+def test_local_sweep_stores_every_point_and_rerun_skips(tmp_path):
+    sw = small_sweep()
+    rep = run_sweep(sw, tmp_path / "st", func=sweep_points.kernel_point, workers=2, progress=False)
+    assert (rep.total, rep.computed, rep.skipped, rep.failed) == (6, 6, 0, 0)
+    params = sw.point_params()
+    st = SweepStore(tmp_path / "st")
+    assert st.finished() == sorted(point_hash(p) for p in params)
+    # Each stored point equals the point function run here, bit for bit.
+    for p in params:
+        stored = st.load_point(point_hash(p))
+        direct = sweep_points.kernel_point(p)
+        for v in direct.data_vars:
+            assert stored[v].values.tobytes() == direct[v].values.tobytes()
+        assert json.loads(stored.attrs["sweep_params"]) == p
+    # The index: one entry per point, the swept parameters as coordinates.
+    index = xr.open_dataset(tmp_path / "st" / "index.nc", engine="h5netcdf").load()
+    assert index.sizes["point"] == 6
+    np.testing.assert_array_equal(index["flow.speed"], [8.0, 8.0, 8.5, 8.5, 9.0, 9.0])
+    np.testing.assert_array_equal(index["layout.spacing_b"], [1.0, 2.0] * 3)
+    assert list(index.status.values) == ["completed"] * 6
+    for i, p in enumerate(params):
+        assert index.speed_sum[i].item() == sweep_points.kernel_point(p).speed_sum.item()
+    assert index.downwash.dims == ("point", "harvester")
+    assert "field" not in index  # only scalar and per-harvester outputs go into the index
+    # Rerun: nothing computed, nothing changed.
+    before = {n: (tmp_path / "st" / n).read_bytes() for n in store_files(tmp_path / "st") if n != "index.nc"}
+    rep2 = run_sweep(sw, tmp_path / "st", func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep2.computed, rep2.skipped) == (0, 6)
+    after = {n: (tmp_path / "st" / n).read_bytes() for n in store_files(tmp_path / "st") if n != "index.nc"}
+    assert before == after
+
+
+def test_extended_sweep_computes_only_the_new_points(tmp_path):
+    run_sweep(small_sweep(2), tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    rep = run_sweep(small_sweep(3), tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep.skipped, rep.computed) == (4, 2)
+
+
+def test_failed_points_are_recorded_and_the_sweep_goes_on(tmp_path):
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.5, 8.5, 10.0]})
+    rep = run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=2, progress=False)
+    assert (rep.computed, rep.failed) == (2, 2)
+    index = rep.index
+    assert list(index.status.values) == ["completed", "failed", "completed", "failed"]
+    assert "FloatingPointError: diverged at speed 9.5" in index.error[1].item()
+    assert np.isnan(index.speed_sum[1]) and np.isfinite(index.speed_sum[0])
+    hashes = [point_hash(p) for p in sw.point_params()]
+    err = json.loads((tmp_path / f"{hashes[3]}.error.json").read_text())
+    assert "diverged at speed 10.0" in err["error"] and "Traceback" in err["error"]
+    assert err["params"]["case"]["flow"]["speed"] == 10.0
+    assert not (tmp_path / f"{hashes[1]}.nc").exists()
+    # Rerun without retry: the failures stay recorded; with retry they run again (and fail again).
+    rep2 = run_sweep(sw, tmp_path, func=sweep_points.failing_point, retry_failed=False, progress=False)
+    assert (rep2.skipped, rep2.computed, rep2.failed) == (4, 0, 0)
+    rep3 = run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=1, progress=False)
+    assert (rep3.skipped, rep3.failed) == (2, 2)
+    # Once the point function works, the retried points succeed and their error records go away.
+    rep4 = run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert rep4.computed == 2 and int(rep4.index.attrs["failed"]) == 0
+    assert not list(tmp_path.glob("*.error.json"))
+
+
+def test_a_point_function_that_returns_no_dataset_is_a_failure(tmp_path):
+    rep = run_sweep(small_sweep(1), tmp_path, func=sweep_points.not_a_dataset, workers=1, progress=False)
+    assert rep.failed == 2
+    assert "not an xarray.Dataset" in rep.index.error[0].item()
+
+
+def test_local_pool_splits_the_cores_between_workers_and_rayon(tmp_path):
+    cores = available_cores()
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.1, 8.2, 8.3]})
+    for workers in sorted({1, cores}):
+        st = tmp_path / f"w{workers}"
+        run_sweep(sw, st, func=sweep_points.threads_point, workers=workers, progress=False)
+        idx = xr.open_dataset(st / "index.nc", engine="h5netcdf").load()
+        threads = set(idx.rayon_threads.values.tolist())
+        assert threads == {cores // workers}
+        assert workers * max(threads) <= cores
+    with pytest.raises(ValueError, match="workers must be in"):
+        local_executor(workers=cores + 1)
+    with pytest.raises(ValueError, match="must not exceed"):
+        local_executor(workers=1, threads=cores + 1)
+
+
+def test_pool_uses_spawn():
+    ex = local_executor(workers=1)
+    try:
+        assert ex._mp_context.get_start_method() == "spawn"
+    finally:
+        ex.shutdown()
+
+
+# --- corrupted files -------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def finished_store(tmp_path):
+    sw = small_sweep(1)
+    run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    return sw, SweepStore(tmp_path)
+
+
+def test_truncated_point_file_is_an_error_and_is_recomputed(finished_store):
+    sw, st = finished_store
+    h = st.finished()[0]
+    good = st.load_point(h)
+    path = st.point_path(h)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(StoreError, match=r"no checksum trailer; the file is truncated") as e:
+        st.load_point(h)
+    assert h in str(e.value)
+    with pytest.warns(UserWarning, match="moved aside"):
+        rep = run_sweep(sw, st.root, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep.recomputed_corrupt, rep.computed, rep.skipped) == (1, 1, 1)
+    xr.testing.assert_identical(st.load_point(h).drop_attrs(), good.drop_attrs())
+    assert (st.root / f"{h}.nc.corrupt").exists()
+
+
+def test_flipped_bytes_in_the_data_are_detected(finished_store):
+    """A bit flip inside a value array leaves a readable HDF5 file: the checksums catch it."""
+    _, st = finished_store
+    h = st.finished()[0]
+    ds = st.load_point(h)
+    path = st.point_path(h)
+    raw = bytearray(path.read_bytes())
+    needle = ds["field"].values.tobytes()[:16]
+    at = bytes(raw).find(needle)
+    assert at > 0, "the field's bytes are stored uncompressed"
+    raw[at + 3] ^= 0x40
+    path.write_bytes(bytes(raw))
+    with pytest.raises(StoreError, match="checksum mismatch"):
+        st.load_point(h)
+    # Without the file checksum, the digest of the decoded contents still sees it.
+    with pytest.raises(ResultFileError, match="payload_sha256"):
+        load_result_checked(path, variables=(), marker="payload_sha256", checksum="none")
+
+
+def test_a_point_file_under_the_wrong_name_is_rejected(finished_store):
+    _, st = finished_store
+    a, b = st.finished()
+    os.replace(st.point_path(a), st.point_path(b))
+    with pytest.raises(StoreError, match="holds point"):
+        st.load_point(b)
+
+
+def test_load_result_checked(tmp_path):
+    t = np.arange(4.0)
+    full = xr.Dataset(
+        {v: (("time", "harvester"), np.ones((4, 2))) for v in ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power")},
+        coords={"time": t},
+        attrs={"status": "completed", "steps_completed": 3},
+    )
+    full.to_netcdf(tmp_path / "ok.nc", engine="h5netcdf")
+    ds = load_result_checked(tmp_path / "ok.nc", require_completed=True)
+    np.testing.assert_array_equal(ds.h.values, 1.0)
+
+    full.drop_vars("lift").to_netcdf(tmp_path / "nolift.nc", engine="h5netcdf")
+    with pytest.raises(ResultFileError, match="missing variables lift"):
+        load_result_checked(tmp_path / "nolift.nc")
+
+    full.drop_attrs().to_netcdf(tmp_path / "nomark.nc", engine="h5netcdf")
+    with pytest.raises(ResultFileError, match="no completion marker attribute 'status'"):
+        load_result_checked(tmp_path / "nomark.nc")
+
+    diverged = full.copy()
+    diverged.attrs["status"] = "diverged at step 2"
+    diverged.to_netcdf(tmp_path / "div.nc", engine="h5netcdf")
+    assert load_result_checked(tmp_path / "div.nc").attrs["status"] == "diverged at step 2"
+    with pytest.raises(ResultFileError, match="did not complete"):
+        load_result_checked(tmp_path / "div.nc", require_completed=True)
+
+    data = (tmp_path / "ok.nc").read_bytes()
+    for cut in (0, 10, len(data) // 3, len(data) - 100):
+        (tmp_path / "cut.nc").write_bytes(data[:cut])
+        with pytest.raises(ResultFileError, match="truncated or corrupted"):
+            load_result_checked(tmp_path / "cut.nc")
+    (tmp_path / "text.nc").write_text("not netcdf")
+    with pytest.raises(ResultFileError):
+        load_result_checked(tmp_path / "text.nc")
+    with pytest.raises(ResultFileError, match="no such result file"):
+        load_result_checked(tmp_path / "missing.nc")
+
+
+def test_payload_digest_sees_values_and_shapes():
+    a = xr.Dataset({"x": ("n", np.array([1.0, 2.0]))})
+    assert _payload_digest(a) == _payload_digest(a.copy(deep=True))
+    assert _payload_digest(a) != _payload_digest(xr.Dataset({"x": ("n", np.array([1.0, np.nextafter(2.0, 3.0)]))}))
+    assert _payload_digest(a) != _payload_digest(xr.Dataset({"x": (("n", "m"), np.array([[1.0, 2.0]]))}))
+
+
+# --- kill and resume -------------------------------------------------------------------------------
+
+KILLED_SWEEP = textwrap.dedent(
+    """
+    import sys
+    from aeroharvest.case import Case
+    from aeroharvest.sweep import Sweep, run_sweep
+    import sweep_points
+
+    base = Case.from_dict({"layout": {"n": 2, "spacing_b": 1.0}, "numerics": {"panels": 20}})
+    sw = Sweep.grid(base, {"flow.speed": [8.0 + 0.1 * i for i in range(6)], "layout.spacing_b": [1.0, 2.0]})
+    if __name__ == "__main__":
+        run_sweep(sw, sys.argv[1], func=getattr(sweep_points, sys.argv[2]), workers=int(sys.argv[3]),
+                  progress=False, index_interval=0.0)
+    """
+)
+
+
+def test_sigkill_mid_sweep_then_resume(tmp_path, monkeypatch):
+    script = tmp_path / "killed_sweep.py"
+    script.write_text(KILLED_SWEEP)
+    store = tmp_path / "store"
+    env = dict(os.environ, SWEEP_TEST_SLEEP="0.4")
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(store), "slow_point", "2"], env=env, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if store.exists() and len(SweepStore(store).finished()) >= 3:
+                break
+            assert proc.poll() is None, "the sweep ended before it could be killed"
+            time.sleep(0.02)
+        else:
+            pytest.fail("no point was written within 120 s")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its pool workers: one process group
+        proc.wait()
+    done_at_kill = len(SweepStore(store).finished())
+    assert 3 <= done_at_kill < 12, done_at_kill
+
+    # A writer killed in the middle of a write leaves only a temporary file: make sure one is there.
+    (store / ".tmp-killed.nc").write_bytes(b"\x89HDF\r\n\x1a\n partial")
+
+    # Resume (no pause now) and compare with an uninterrupted sweep.
+    monkeypatch.setenv("SWEEP_TEST_SLEEP", "0")
+    ns: dict = {"__name__": "killed_sweep"}
+    exec(compile(KILLED_SWEEP, "killed_sweep", "exec"), ns)
+    sw = ns["sw"]
+    rep = run_sweep(sw, store, func=sweep_points.slow_point, workers=2, progress=False)
+    assert rep.skipped == done_at_kill and rep.computed == 12 - done_at_kill and rep.failed == 0
+    ref = tmp_path / "ref"
+    run_sweep(sw, ref, func=sweep_points.kernel_point, workers=2, progress=False)
+
+    hashes = sorted(point_hash(p) for p in sw.point_params())
+    assert store_files(store) == sorted([f"{h}.nc" for h in hashes] + ["index.nc"])  # each point once, no debris
+    for h in hashes:
+        load_result_checked(store / f"{h}.nc", variables=("speed_sum", "downwash", "field"), marker="payload_sha256")
+    assert_same_points(store, ref)
+    a = xr.open_dataset(store / "index.nc", engine="h5netcdf").load()
+    b = xr.open_dataset(ref / "index.nc", engine="h5netcdf").load()
+    xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+
+
+# --- dask ---------------------------------------------------------------------------------------------
+
+
+def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    sw = small_sweep(3)
+    run_sweep(sw, tmp_path / "pool", func=sweep_points.kernel_point, workers=2, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, env={"RAYON_NUM_THREADS": "1"}
+    ) as cluster, distributed.Client(cluster) as client:
+        rep = run_sweep(sw, tmp_path / "dask", executor=client.get_executor(), func=sweep_points.kernel_point, progress=False)
+        pids = set(client.run(os.getpid).values())
+    assert rep.computed == 6 and rep.failed == 0
+    assert os.getpid() not in pids and len(pids) == 2  # the points really ran in 2 worker processes
+    assert_same_points(tmp_path / "pool", tmp_path / "dask")
+
+
+# --- command line -----------------------------------------------------------------------------------
+
+
+def test_cli_sweep(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(
+        "[layout]\nspacing_b = 1.0\n[numerics]\npanels = 10\n"
+        "[sweep]\nfunction = 'sweep_points:failing_point'\nstore = 'out'\n"
+        "[sweep.grid]\n'flow.speed' = [8.0, 9.5]\n"
+    )
+    rc = cli.main(["sweep", str(p), "--workers", "1", "--no-progress", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 1  # one point failed
+    assert out["points"] == 2 and out["computed"] == 1 and out["failed"] == 1
+    assert Path(out["store"]) == tmp_path / "out"
+    rc = cli.main(["sweep", str(p), "--no-progress", "--skip-failed"])
+    assert rc == 1 and "failed point 1" in capsys.readouterr().out
+    assert cli.main(["sweep", str(p), "--workers", "999", "--no-progress"]) == 2
+    assert "workers must be in" in capsys.readouterr().err
+    (tmp_path / "bad.toml").write_text("[sweep]\nkind = 3\n")
+    assert cli.main(["sweep", str(tmp_path / "bad.toml")]) == 2
+    assert "sweep.kind" in capsys.readouterr().err
+
+
+# --- the default point function, against stand-ins for simulate and flutter_speed -------------------
+
+
+class _FakeResult:
+    def __init__(self, ds: xr.Dataset) -> None:
+        self.ds = ds
+
+    def mean_power(self, window=None):
+        p = self.ds.power
+        if window is not None:
+            p = p.sel(time=slice(float(self.ds.time[-1]) - window, None))
+        return p.mean("time").values
+
+
+def _fake_simulate(calls):
+    def simulate(layout, speed, steps, *, panels, dt, delta, rho, q0, qdot0, tol, max_iterations, snapshots, **other):
+        calls.append(dict(layout=layout, speed=speed, steps=steps, panels=panels, q0=q0, rho=rho, dt=dt))
+        t = np.linspace(0.0, 10.0, 1001)
+        k = layout.n
+        amp = np.arange(1, k + 1) * 0.01
+        h = amp * np.sin(2 * np.pi * t)[:, None]
+        hdot = amp * 2 * np.pi * np.cos(2 * np.pi * t)[:, None]
+        V = 10.0 * np.sin(2 * np.pi * t)[:, None] * np.ones(k)
+        R = np.array([x.R for x in layout.harvesters])
+        ds = xr.Dataset(
+            {"h": (("time", "harvester"), h), "hdot": (("time", "harvester"), hdot),
+             "theta": (("time", "harvester"), 2 * h), "thetadot": (("time", "harvester"), 2 * hdot),
+             "V": (("time", "harvester"), V), "power": (("time", "harvester"), V**2 / R)},
+            coords={"time": t, "harvester": np.arange(k)},
+            attrs={"status": "completed", "case": "{}"},
+        )
+        return _FakeResult(ds)
+
+    return simulate
+
+
+def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
+    import types
+
+    import aeroharvest
+    from aeroharvest.sweep import run_point
+
+    calls: list = []
+    monkeypatch.setattr(aeroharvest, "simulate", _fake_simulate(calls), raising=False)
+    fake_analysis = types.ModuleType("aeroharvest.analysis")
+    fake_analysis.lco_amplitude = lambda x, xdot: (x.max() - x.min()) / 2  # stand-in for the ellipse fit
+    monkeypatch.setitem(sys.modules, "aeroharvest.analysis", fake_analysis)
+    sw = Sweep.grid(load_case(ROOT / "cases" / "paper-default.toml"), {"harvester.R": [5e4, 2e5]},
+                    outputs=["mean_power", "lco_amplitude"], options={"window": 5.0})
+    p = sw.point_params()[1]
+    ds = run_point(p)
+    (call,) = calls
+    assert call["speed"] == 8.7 and call["steps"] == 13700 and call["panels"] == 30 and call["dt"] is None
+    np.testing.assert_array_equal(call["q0"][:, 0], [0.02, -0.02])
+    assert all(h.R == 2e5 for h in call["layout"].harvesters)
+    # V = 10 sin(2πt) over whole periods: mean power V0²/(2R).
+    np.testing.assert_allclose(ds.mean_power, 100 / (2 * 2e5), rtol=2e-3)
+    np.testing.assert_allclose(ds.lco_h, [0.01, 0.02], rtol=1e-6)
+    np.testing.assert_allclose(ds.lco_theta, [0.02, 0.04], rtol=1e-6)
+    assert "h" not in ds  # "result" not asked for: only the outputs are kept
+    full = run_point(dict(p, outputs=["result"]))
+    assert "h" in full and full.sizes["time"] == 1001
+
+
+def test_run_point_flutter(monkeypatch):
+    import dataclasses
+
+    import aeroharvest
+    from aeroharvest.sweep import run_point
+
+    @dataclasses.dataclass
+    class FR:
+        speed: float | None
+        frequency: float | None
+        pitch_plunge: tuple = (0.55, 0.56)
+
+    seen = {}
+
+    def flutter_speed(layout, panels, rho, method="linear"):
+        seen.update(n=layout.n, panels=panels, rho=rho, method=method)
+        return FR(None, None) if np.ptp(layout.positions[:, 1]) > 2.0 else FR(7.78, 5.0)
+
+    monkeypatch.setattr(aeroharvest, "flutter_speed", flutter_speed, raising=False)
+    sw = load_sweep(ROOT / "cases" / "fig8-time.toml")
+    ds = run_point(sw.point_params()[0])
+    assert seen == {"n": 2, "panels": 30, "rho": 1.225, "method": "time"}
+    assert ds.flutter_speed.item() == 7.78 and ds.flutter_frequency.item() == 5.0
+    np.testing.assert_array_equal(ds.pitch_plunge, [0.55, 0.56])
+    assert "voltage_plunge" not in ds
+    far = Sweep.grid(sw.base, {"layout.spacing_b": [20.0]}, kind="flutter").point_params()[0]
+    ds = run_point(far)
+    assert np.isnan(ds.flutter_speed.item()) and ds.attrs["status"].startswith("no flutter")
+
+
+def test_missing_simulator_fails_before_any_point(tmp_path, monkeypatch):
+    import aeroharvest
+
+    monkeypatch.delattr(aeroharvest, "simulate", raising=False)
+    with pytest.raises(RuntimeError, match="aeroharvest.simulate"):
+        run_sweep(small_sweep(1), tmp_path, progress=False)
+
+
+def test_index_pads_per_harvester_outputs_and_keeps_list_parameters(tmp_path):
+    sw = Sweep.grid(
+        base_case(),
+        points=[{"layout.n": 1, "initial.h": [0.01]}, {"layout.n": 3, "initial.h": [0.01, 0.0, -0.01]}],
+    )
+    rep = run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    index = xr.open_dataset(tmp_path / "index.nc", engine="h5netcdf").load()
+    assert index.downwash.shape == (2, 3)
+    assert np.isfinite(index.downwash[0, 0]) and np.isnan(index.downwash[0, 1:]).all()
+    assert np.isfinite(index.downwash[1]).all()
+    np.testing.assert_array_equal(index["layout.n"], [1, 3])
+    assert [json.loads(s) for s in index["initial.h"].values] == [[0.01], [0.01, 0.0, -0.01]]
+    xr.testing.assert_identical(index.drop_attrs(), rep.index.drop_attrs())
+
+
+def test_progress_bar_shows_done_failed_left(tmp_path, capsys):
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.5, 8.5]})
+    run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=1, progress=True)
+    err = capsys.readouterr().err
+    assert "3/3" in err and "done=2" in err and "failed=1" in err and "left=0" in err
+    assert "point/s" in err or "s/point" in err  # the rate tqdm uses for its ETA
+
+
+def test_real_simulate_sweep_on_the_pool(tmp_path):
+    """run_point with the real simulator, in spawned workers: a stopped run is an outcome, not a failure."""
+    import aeroharvest as ah
+    from aeroharvest.sweep import run_point
+
+    base = Case.from_dict(
+        {
+            "layout": {"kind": "single"},
+            "numerics": {"panels": 8, "steps": 150},
+            "initial": {"h": 0.001},
+            "limits": {"max_plunge": 0.0015},
+        }
+    )
+    # 8 m/s decays (below flutter); 14 m/s grows past the 1.5 mm bound and stops near step 86.
+    sw = Sweep.grid(base, {"flow.speed": [8.0, 14.0]}, outputs=["mean_power", "result"], options={"window": 0.1})
+    rep = run_sweep(sw, tmp_path, workers=2, progress=False)
+    assert (rep.computed, rep.failed) == (2, 0)
+    idx = rep.index
+    assert idx.run_status[0].item() == "completed"
+    assert "out of bounds" in idx.run_status[1].item()
+    assert np.isfinite(idx.mean_power[0, 0]) and np.isnan(idx.mean_power[1, 0])
+    st = SweepStore(tmp_path)
+    p0, p1 = sw.point_params()
+    slow = st.load_point(point_hash(p0))
+    # The stored Result equals a run here, bit for bit, and its mean power is Result.mean_power's.
+    here = ah.simulate(*sw.cases()[0].simulate_args(), **sw.cases()[0].simulate_kwargs())
+    assert slow["h"].values.tobytes() == here.ds["h"].values.tobytes()
+    assert idx.mean_power[0, 0].item() == float(here.mean_power(0.1)[0])
+    stopped = st.load_point(point_hash(p1))
+    assert stopped.attrs["steps_completed"] < 150 and np.all(np.isfinite(stopped["h"].values))
+    xr.testing.assert_identical(run_point(p1).drop_attrs(), stopped.drop_attrs())
+
+
+def test_cli_sweep_on_a_scheduler_address_matches_the_local_pool(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    p = tmp_path / "s.toml"
+    p.write_text(
+        "[layout]\nspacing_b = 1.0\n[numerics]\npanels = 12\n"
+        "[sweep]\nfunction = 'sweep_points:kernel_point'\n"
+        "[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n'harvester.R' = [1e4, 1e5]\n"
+    )
+    assert cli.main(["sweep", str(p), "--store", str(tmp_path / "pool"), "--workers", "2", "--no-progress"]) == 0
+    # Default RAYON_NUM_THREADS in these workers (2 threads each, unlike the pool's 1): the Rust core's
+    # results do not depend on the thread count, so the points still agree bit for bit.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rc = cli.main(["sweep", str(p), "--store", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address,
+                       "--no-progress", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["computed"] == 4
+    assert_same_points(tmp_path / "pool", tmp_path / "dask")
+
+
+def test_a_worker_that_dies_fails_only_its_own_point(tmp_path):
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.5, 9.0, 8.2, 8.7]})
+    rep = run_sweep(sw, tmp_path, func=sweep_points.crashing_point, workers=2, progress=False)
+    status = dict(zip(rep.index["flow.speed"].values.tolist(), rep.index.status.values.tolist()))
+    assert status == {8.0: "completed", 8.5: "completed", 9.5: "failed", 9.0: "completed", 8.2: "completed", 8.7: "completed"}
+    assert "died while running this point alone" in rep.index.error.values[2]
+    assert (rep.computed, rep.failed) == (5, 1)
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # h5netcdf's __del__ after a failed open
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    n=st.integers(1, 50),
+    seed=st.integers(0, 2**32 - 1),
+    where=st.floats(0.0, 1.0, exclude_max=True),
+    bit=st.integers(0, 7),
+)
+def test_any_flipped_bit_is_detected_or_harmless(tmp_path_factory, n, seed, where, bit):
+    """Property: after one bit of a point file is flipped anywhere, the reader raises StoreError
+    (some flips make HDF5 itself hang, so the file's checksum is checked before HDF5 reads it)."""
+    rng = np.random.default_rng(seed)
+    ds = xr.Dataset(
+        {"x": ("i", rng.standard_normal(n)), "k": ("i", rng.integers(-5, 5, n)), "s": ((), float(rng.random()))},
+        attrs={"note": "abc", "steps": n},
+    )
+    st_ = SweepStore(tmp_path_factory.mktemp("flip"))
+    st_.write_point("p", {"seed": seed}, ds)
+    good = st_.load_point("p")
+    path = st_.point_path("p")
+    raw = bytearray(path.read_bytes())
+    raw[int(where * len(raw))] ^= 1 << bit
+    path.write_bytes(bytes(raw))
+    with pytest.raises(StoreError, match="checksum"):  # every flip, before HDF5 parses the file
+        st_.load_point("p")
+
+
+def test_a_file_that_hangs_hdf5_is_refused_before_hdf5_reads_it(tmp_path):
+    """tests/data/hdf5-attribute-hang.nc makes HDF5 loop forever on its attributes; with the checksum
+    required it is refused at once (as a store file without a trailer, or with a wrong one)."""
+    bad = (TESTS / "data" / "hdf5-attribute-hang.nc").read_bytes()
+    p = tmp_path / "bad.nc"
+    p.write_bytes(bad)
+    t = time.perf_counter()
+    with pytest.raises(ResultFileError, match="no checksum trailer"):
+        load_result_checked(p, variables=(), checksum="required")
+    p.write_bytes(bad + b"\naeroharvest-sha256:" + b"0" * 64 + b"\n")
+    with pytest.raises(ResultFileError, match="checksum mismatch"):
+        load_result_checked(p, variables=())
+    assert time.perf_counter() - t < 5.0
