@@ -121,8 +121,17 @@ def _table3_markdown(rows: list[dict], theodorsen: float, wake_chords: float) ->
         f"Theodorsen (exact C(k), a = −0.5, ρ = 1.225 kg/m³): {theodorsen:.4f} m/s. The UVLM flutter speed rises "
         "toward it as N grows (last column). Erturk et al. (2010): analytical "
         f"{ERTURK_ANALYTICAL} m/s, experimental {ERTURK_EXPERIMENTAL} m/s.",
-        "",
     ]
+    mesh = [r for r in rows if isinstance(r["panels"], int)]
+    if len(mesh) >= 2:
+        a, b = mesh[-2], mesh[-1]
+        # the error is first order in 1/N: U(N) ≈ U∞ − c/N, so two meshes give U∞
+        u_inf = (b["panels"] * b["speed_ours"] - a["panels"] * a["speed_ours"]) / (b["panels"] - a["panels"])
+        lines.append(
+            f"Richardson extrapolation of N = {a['panels']} and {b['panels']} (error ∝ 1/N): {u_inf:.4f} m/s, "
+            f"{_pct(u_inf, theodorsen):+.3f} % from Theodorsen."
+        )
+    lines.append("")
     return "\n".join(lines)
 
 
