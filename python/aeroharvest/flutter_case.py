@@ -1,0 +1,78 @@
+"""Case files for ``aeroharvest flutter CASE.toml``: the full case loader plus a [flutter] table.
+
+Without ``aeroharvest.case`` a minimal reader takes the [harvester] and [layout] tables below.
+
+    [harvester]          # optional overrides of Harvester.erturk2010() (SI units)
+    R = 1e5
+    [layout]
+    kind = "vertical"    # "single" | "vertical" | "tandem" | "staggered"
+    n = 2
+    spacing_b = 1.0      # d/b (or spacing = metres); tandem: gap_b / gap; staggered: stagger_b / stagger
+    [flutter]            # optional keyword arguments of flutter_speed
+    panels = 30
+    method = "linear"
+    speed_range = [2.0, 20.0]
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from .harvester import Harvester
+from .layout import Layout, single, staggered, tandem, vertical
+
+_FLUTTER_KEYS = {"panels", "method", "speed_range", "wake_chords", "dt", "rho", "grid", "xtol"}
+
+
+def _length(table: dict, name: str, b: float, default: float | None = None) -> float:
+    if name in table:
+        return float(table[name])
+    if f"{name}_b" in table:
+        return float(table[f"{name}_b"]) * b
+    if default is None:
+        raise ValueError(f"[layout] needs '{name}' (m) or '{name}_b' (in semichords)")
+    return default
+
+
+def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
+    """(layout, flutter_speed keyword arguments) from a TOML case file.
+
+    An optional [flutter] table holds flutter_speed options. The rest of the file is read by the full
+    case loader (:mod:`aeroharvest.case`: layout, harvesters, numerics.panels, flow.rho), or, without
+    it, by the minimal reader of this module.
+    """
+    data = tomllib.loads(Path(path).read_text())
+    fl_table = data.pop("flutter", {})
+    unknown = set(fl_table) - _FLUTTER_KEYS
+    if unknown:
+        raise ValueError(f"{path}: [flutter] has unknown keys {sorted(unknown)}; allowed: {sorted(_FLUTTER_KEYS)}")
+    opts = dict(fl_table)
+    if "speed_range" in opts:
+        opts["speed_range"] = tuple(opts["speed_range"])
+    try:
+        from .case import Case
+    except ImportError:
+        Case = None
+    if Case is not None:
+        case = Case.from_dict(data, source=str(path))
+        opts.setdefault("panels", case.panels)
+        opts.setdefault("rho", case.data["flow"]["rho"])
+        return case.layout(), opts
+    return _minimal_layout(data), opts
+
+
+def _minimal_layout(data: dict) -> Layout:
+    h = Harvester.erturk2010().replace(**data.get("harvester", {}))
+    lay = data.get("layout", {})
+    kind = lay.get("kind", "single")
+    n = int(lay.get("n", 1))
+    if kind == "single":
+        return single(h)
+    if kind == "vertical":
+        return vertical(h, n, _length(lay, "spacing", h.b))
+    if kind == "tandem":
+        return tandem(h, n, _length(lay, "gap", h.b))
+    if kind == "staggered":
+        return staggered(h, n, _length(lay, "spacing", h.b), _length(lay, "stagger", h.b, 0.0))
+    raise ValueError(f"[layout] kind must be 'single', 'vertical', 'tandem' or 'staggered', got {kind!r}")
