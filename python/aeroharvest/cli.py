@@ -169,15 +169,36 @@ def _flutter(args: argparse.Namespace) -> int:
     return 0
 
 
-def _reproduce(args: argparse.Namespace) -> int:
-    from . import reproduce
+POSTFLUTTER = ("fig10", "fig11", "fig12", "fig13", "fig14", "sensitivity")
 
-    if args.what == "table3":
-        rows = reproduce.table3(args.out)
-        print((__import__("pathlib").Path(args.out) / "table3.md").read_text())
-    else:
-        rows = reproduce.fig8(args.out, panels=args.panels or 30)
-        print(f"wrote {args.out}/fig8.csv and {args.out}/fig8.png ({len(rows)} spacings)")
+
+def _reproduce(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from . import postflutter, reproduce
+
+    out = Path(args.out)
+    todo = ("table3", "fig8", "postflutter") if args.what == "all" else (args.what,)
+    t_all = time.perf_counter()
+    for what in todo:
+        t0 = time.perf_counter()
+        if what == "table3":
+            reproduce.table3(out)
+            print((out / "table3.md").read_text())
+        elif what == "fig8":
+            rows = reproduce.fig8(out, panels=args.panels or 30)
+            print(f"wrote {out}/fig8.csv and {out}/fig8.png ({len(rows)} spacings)")
+        elif what == "postflutter":  # figs 10-14 and the sensitivity study, on one process pool
+            postflutter.reproduce_all(out, quick=args.quick)
+            print(f"wrote figs 10-14 and the sensitivity study into {out}/ (table: {out}/reproduction_table.md)")
+        else:
+            fn = postflutter.sensitivity if what == "sensitivity" else getattr(postflutter, f"reproduce_{what}")
+            fn(out, quick=args.quick)
+            print(f"wrote {what} into {out}/ (summary in {out}/{what}_summary.json)")
+        print(f"{what}: {time.perf_counter() - t0:.1f} s")
+    if args.what == "all":
+        print(f"all: {time.perf_counter() - t_all:.1f} s")
     return 0
 
 
@@ -291,8 +312,10 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--speed-range", type=float, nargs=2, metavar=("LO", "HI"), help="speeds searched (m/s)")
     fl.add_argument("--json", action="store_true", help="print the result as JSON")
     fl.set_defaults(func=_flutter)
-    rep = sub.add_parser("reproduce", help="reproduce the paper's Table 3 or Figure 8")
-    rep.add_argument("what", choices=("table3", "fig8"))
+    rep = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (paper beside ours)")
+    rep.add_argument("what", choices=("table3", "fig8") + POSTFLUTTER + ("all",))
+    rep.add_argument("--quick", action="store_true",
+                     help="short, coarse post-flutter runs (N = 10, 600 steps) to check the pipeline")
     rep.add_argument("--out", default="out", help="output directory (default out/)")
     rep.add_argument("--panels", type=int, default=None, help="elements per plate for fig8 (default 30)")
     rep.set_defaults(func=_reproduce)
