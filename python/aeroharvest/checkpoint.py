@@ -24,7 +24,7 @@ from .results import ResultFileError
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
 _REQUIRED = ("hamming_y", "hamming_f", "wake_x", "wake_y", "wake_gamma", "wake_plate", "wake_step", "gamma", "poses",
-             "far_gamma", "iterations")
+             "far_gamma", "state_scale", "iterations")
 
 
 class CheckpointError(ValueError):
@@ -44,6 +44,7 @@ class RunState:
     gamma: np.ndarray
     poses: np.ndarray
     far: np.ndarray
+    scale: np.ndarray
     snapshots: list = field(default_factory=list)
 
 
@@ -62,6 +63,7 @@ def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
         wake_plate=(("vortex",), wp.astype(np.int64)), wake_step=(("vortex",), ws.astype(np.int64)),
         gamma=(("bound",), st.gamma), poses=(("harvester", "pose"), st.poses),
         far_gamma=(("harvester",), st.far),
+        state_scale=(("state",), st.scale),
     )
     for i, (step, t, w) in enumerate(st.snapshots):
         for name in ("x", "y", "gamma", "plate", "step"):
@@ -128,5 +130,6 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
         gamma=ds["gamma"].values,
         poses=np.ascontiguousarray(ds["poses"].values),
         far=np.ascontiguousarray(ds["far_gamma"].values),
+        scale=ds["state_scale"].values,
         snapshots=snapshots,
     )

@@ -92,12 +92,22 @@ def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> 
     return a
 
 
-def _column_change(delta: np.ndarray, y: np.ndarray) -> float:
-    """Largest relative change over the state variables, each scaled by its own magnitude."""
-    scale = np.max(np.abs(y), axis=0)
-    err = np.max(np.abs(delta), axis=0)
-    rel = np.where(scale > 0.0, err / np.where(scale > 0.0, scale, 1.0), err)
-    return float(np.max(rel))
+class _StateScale:
+    """Relative change of the corrector iterate, per state variable, against the largest magnitude
+    that variable has reached so far in the run (its amplitude), not its instantaneous value: a
+    plunge or pitch passing through zero must not make the 1e-10 tolerance unreachable."""
+
+    def __init__(self, y0: np.ndarray) -> None:
+        self.scale = np.max(np.abs(y0), axis=0)
+
+    def update(self, y: np.ndarray) -> None:
+        np.maximum(self.scale, np.max(np.abs(y), axis=0), out=self.scale)
+
+    def __call__(self, delta: np.ndarray, y: np.ndarray) -> float:
+        scale = np.maximum(self.scale, np.max(np.abs(y), axis=0))
+        err = np.max(np.abs(delta), axis=0)
+        rel = np.where(scale > 0.0, err / np.where(scale > 0.0, scale, 1.0), err)
+        return float(np.max(rel))
 
 
 def simulate(
@@ -343,8 +353,9 @@ class _Run:
         self.t_level = 0.0
         self.core_time = 0.0
         f0 = self.structure.rhs(y0, *self.loads)
+        self.state_scale = _StateScale(y0)
         self.integrator = Hamming(self._rhs, 0.0, y0, self.dt, f0=f0, tol=case["tol"],
-                                  max_iterations=case["max_iterations"], norm=_column_change)
+                                  max_iterations=case["max_iterations"], norm=self.state_scale)
         self.rec = {name: np.full((self.steps + 1, k), np.nan) for name in RECORDS}
         self.iterations = np.zeros(self.steps + 1, dtype=np.int32)
         self.r_load = np.array([h.R for h in layout.harvesters])
@@ -375,6 +386,7 @@ class _Run:
             gamma=self.aero.core.bound_gamma(),
             poses=self.aero.core.poses(),
             far=self.aero.core.far_circulation(),
+            scale=self.state_scale.scale.copy(),
             snapshots=list(self.snapshots),
         )
 
@@ -393,6 +405,7 @@ class _Run:
         it.pc = None if st.hamming_pc is None else (np.array(st.hamming_pc[0]), np.array(st.hamming_pc[1]))
         self.aero.core.restore(*st.wake, st.gamma, st.poses, n)
         self.aero.core.set_far_circulation(st.far)
+        self.state_scale.scale = np.array(st.scale, dtype=float)
         self.snapshots = list(st.snapshots)
         self.start = n
 
@@ -491,6 +504,7 @@ class _Run:
                     # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
                     y[self.exact, 2] = self._v_exact(self.dt, y[self.exact, 3])
                 lift, moment = self.loads
+                self.state_scale.update(y)
                 bound, wake = self.aero.circulation()
                 self._record(step, y, lift, moment, bound, wake, info.iterations)
                 self._check(step, y, lift, moment)
