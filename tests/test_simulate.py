@@ -140,3 +140,10 @@ def test_bad_input_is_rejected_before_any_step(kwargs, match):
     speed, steps = args.pop("speed"), args.pop("steps")
     with pytest.raises(ValueError, match=match):
         ah.simulate(ah.single(H), speed, steps, panels=args.pop("panels", 10), **args)
+
+
+def test_plates_crossing_inside_a_step_are_reported_as_touching():
+    # At 9.2 m/s the plates meet at their leading edges with 44° of pitch; the trial states of the
+    # coupling iteration cross before any accepted state is closer than the gap.
+    with pytest.raises(ah.SimulationError, match=r"harvesters 0 and 1 touch at step \d+ .*coupling iteration"):
+        ah.simulate(ah.vertical(H, 2, H.b), 9.2, 600, panels=30, q0=[[0.02, 0, 0], [-0.02, 0, 0]])

@@ -367,6 +367,7 @@ class _Run:
         self._record(0, y0, *self.loads, np.zeros(k), np.zeros(k), 0)
         self.snapshots: list = []
         self.start = 0
+        self._trials: list[np.ndarray] = []  # the trial states of the current step (for diagnosis)
 
     # -- state for checkpoints ------------------------------------------------------------------
     def state(self, step: int):
@@ -419,7 +420,21 @@ class _Run:
         i1 = s * i0 - tau * tau * one_e + tau * s * e
         return e * v0 - self._lam_c * (hd0 * i0 + (hdot_end - hd0) * (i1 / s))
 
+    def _diagnose(self, step: int, message: str) -> str:
+        """Why the corrector failed: plates that touched (or crossed) within the step, or the
+        iteration itself."""
+        t = step * self.dt
+        if self.layout.n > 1:
+            finite = [y for y in self._trials if np.isfinite(y).all()]
+            if finite:
+                d, i, j = min(self.aero.min_distance(y) for y in finite)
+                if d < self.case["min_gap"]:
+                    return (f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): gap {d:.4g} m < "
+                            f"{self.case['min_gap']:.4g} m in the coupling iteration, which then failed: {message}")
+        return f"{message} (t = {t:.6g} s)"
+
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self._trials.append(y)
         if not np.isfinite(y).all():
             raise _NonFinite(_first_bad_row(y))
         s = t - self.t_level
@@ -484,6 +499,7 @@ class _Run:
             for n in range(self.start, self.steps):
                 step = n + 1
                 self.t_level = self.integrator.t
+                self._trials.clear()
                 if self.exact.any():
                     y_n = self.integrator.y_n
                     self._v_n, self._hd_n = y_n[self.exact, 2].copy(), y_n[self.exact, 3].copy()
@@ -493,7 +509,7 @@ class _Run:
                 try:
                     info = self.integrator.step()
                 except ConvergenceError as e:
-                    raise self._fault(n, f"{e} (t = {step * self.dt:.6g} s)") from None
+                    raise self._fault(n, self._diagnose(step, str(e))) from None
                 except _NonFinite as e:
                     raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
                                          f"in harvester {e.harvester}") from None
