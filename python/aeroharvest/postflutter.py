@@ -453,7 +453,16 @@ def _bifurcation_specs(d_over_b: int, quick: bool) -> list[RunSpec]:
     return [RunSpec("bif", 2, float(d_over_b), float(u), steps, panels, wake_chords=_chords(quick)) for u in speeds]
 
 
-def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[str, Any]:
+def _linear_flutter(d_over_b: float, panels: int) -> float | None:
+    """The linear flutter speed of the pair (aeroharvest.flutter_speed), for the Hopf check."""
+    from .flutter import flutter_speed
+
+    layout, h = _layout(RunSpec("lin", 2, float(d_over_b), 1.0, 1, panels))
+    res = flutter_speed(layout, panels=panels)
+    return None if res.speed is None else float(res.speed)
+
+
+def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int, panels: int = FULL_PANELS) -> dict[str, Any]:
     """Hopf speed (A² fit over steady LCOs; and the zero of the Landau σ(U)), maximum mean power."""
     lco = [r for r in recs if r["classification"] == "lco"]
     completed = [r for r in recs if r["status"] == "completed" and r["classification"] != "short"]
@@ -499,6 +508,22 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int) -> dict[
         u, s = np.array(lf[:6]).T
         fit = scipy.stats.linregress(u, s)
         out["landau_hopf_speed"] = float(-fit.intercept / fit.slope) if fit.slope > 0 else None
+    # The Hopf speed proper is where small motions stop decaying: the zero of the growth rate σ(U).
+    # The A² ∝ (U − U_H) fit is kept as a second estimate; it assumes the parabolic branch of a
+    # weakly nonlinear Hopf, which the d/b = 1 branch leaves within a few tenths of a m/s of onset.
+    out["hopf_speed_a2"], out["hopf_stderr_a2"] = out.pop("hopf_speed"), out.pop("hopf_stderr")
+    out.pop("hopf_rel_diff", None)
+    out.pop("hopf_within_0p5pct", None)
+    out["hopf_speed"] = out["landau_hopf_speed"] if out["landau_hopf_speed"] is not None else out["hopf_speed_a2"]
+    out["hopf_method"] = "growth rate σ(U) = 0" if out["landau_hopf_speed"] is not None else "A² fit"
+    out["hopf_stderr"] = None if out["landau_hopf_speed"] is not None else out["hopf_stderr_a2"]
+    if out["hopf_speed"] is not None:
+        out["hopf_rel_diff"] = out["hopf_speed"] / uf - 1.0
+        lin = _linear_flutter(d_over_b, panels)
+        out["linear_flutter_speed"] = lin
+        if lin is not None:
+            out["hopf_rel_diff_linear"] = out["hopf_speed"] / lin - 1.0
+            out["hopf_within_0p5pct"] = bool(abs(out["hopf_speed"] / lin - 1.0) <= 0.005)
     pool, steady_only = (lco, True) if lco else (completed, False)
     if pool:
         us, pw = an.max_power_speed([r["speed"] for r in pool], [_nanmean(r["mean_power_W"]) for r in pool])
@@ -588,7 +613,7 @@ def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Execu
     from . import plotting as pl
 
     for d, recs in study.items():
-        nums = _bifurcation_numbers(recs, d)
+        nums = _bifurcation_numbers(recs, d, _settings(quick)[0])
         fig = _diagram(recs, d, quick, "pitch_amplitude_deg", 1.0, "pitch LCO amplitude (deg)",
                        "Fig. 10: pitch LCO amplitude (ellipse fit)", paper={"hopf": PAPER["flutter_speed"][d]},
                        hopf=nums["hopf_speed"],
@@ -613,7 +638,7 @@ def reproduce_fig12(out: str | os.PathLike, quick: bool = False, executor: Execu
     study = _bifurcation_study(out, quick, executor)
     files, cases = [], {}
     for d, recs in study.items():
-        nums = _bifurcation_numbers(recs, d)
+        nums = _bifurcation_numbers(recs, d, _settings(quick)[0])
         hopf = nums["hopf_speed"]
         mp = (nums["max_power_speed"], nums["max_power_mW"]) if "max_power_speed" in nums else None
         fig = _diagram(recs, d, quick, "voltage_amplitude_V", 1.0, "voltage LCO amplitude (V)",
@@ -1047,10 +1072,11 @@ def reproduction_table(s: dict[str, Any]) -> str:
         for case, c in s[fig]["cases"].items():
             if fig == "fig10":
                 lines.append(f"| Hopf speed, {case} (m/s) | {c['paper_flutter_speed']} (linear flutter) | "
-                             f"{_fmt(c.get('hopf_speed'))} ± {_fmt(c.get('hopf_stderr'), '.2g')} "
-                             f"(Landau: σ(U) = 0 at {_fmt(c.get('landau_hopf_speed'))}, A² fit of predicted "
-                             f"amplitudes {_fmt(c.get('landau_amplitude_hopf_speed'))}) | "
-                             f"rel. diff {_fmt(c.get('hopf_rel_diff'), '+.2%')}, {c['lco_runs']}/{c['runs']} steady, "
+                             f"{_fmt(c.get('hopf_speed'))} ({c.get('hopf_method')}; linear flutter "
+                             f"{_fmt(c.get('linear_flutter_speed'))}; A² fit of steady LCOs "
+                             f"{_fmt(c.get('hopf_speed_a2'))}, of predicted amplitudes "
+                             f"{_fmt(c.get('landau_amplitude_hopf_speed'))}) | "
+                             f"vs linear {_fmt(c.get('hopf_rel_diff_linear'), '+.2%')}, vs paper {_fmt(c.get('hopf_rel_diff'), '+.2%')}, {c['lco_runs']}/{c['runs']} steady, "
                              f"collided at {c['collided_speeds']}{tag} |")
             else:
                 lines.append(f"| max mean power, {case} | {c['paper_max_power_mW']:.6g} mW at "
