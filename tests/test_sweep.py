@@ -32,9 +32,13 @@ from aeroharvest.sweep import (
     run_sweep,
 )
 
+import aeroharvest  # noqa: E402
+
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
-PYTHONPATH = os.pathsep.join([str(ROOT / "python"), str(TESTS)])
+# The aeroharvest that this process imported (installed or editable), not the source tree, which has
+# no compiled core after a plain `pip install .`.
+PYTHONPATH = os.pathsep.join([str(Path(aeroharvest.__file__).resolve().parent.parent), str(TESTS)])
 
 
 @pytest.fixture(autouse=True)
