@@ -543,12 +543,19 @@ mod tests {
     use super::*;
 
     fn one_plate(n: usize, alpha: f64) -> AeroSystem {
+        one_plate_with(n, alpha, WakeSolver::Direct, None)
+    }
+
+    fn one_plate_with(n: usize, alpha: f64, solver: WakeSolver, cutoff: Option<f64>) -> AeroSystem {
         let plate = Plate::new(0.5, -0.5, n, 0.0, 0.0);
         let flow = Flow {
             u_inf: 1.0,
             rho: 1.0,
             delta_plate: 0.0,
-            delta_wake: 0.0,
+            delta_wake: 0.1,
+            solver,
+            tol: 1e-10,
+            cutoff,
         };
         AeroSystem::new(
             vec![plate],
@@ -573,5 +580,41 @@ mod tests {
             let total = s.bound_circulation()[0] + s.wake.circulation_of(0);
             assert!(total.abs() < 1e-13, "total circulation {total}");
         }
+    }
+
+    #[test]
+    fn cutoff_merges_the_far_wake_and_keeps_kelvin() {
+        let mut s = one_plate_with(10, 0.05, WakeSolver::Direct, Some(2.0));
+        let dt = s.plates[0].dx;
+        for _ in 0..60 {
+            s.convect(dt);
+            let poses = s.poses_prev.clone();
+            s.evaluate(&poses, dt).unwrap();
+            s.commit().unwrap();
+        }
+        assert!(s.wake.x.iter().all(|&x| x <= 2.0 + 1e-12));
+        assert!(
+            s.far[0].2 != 0.0,
+            "the starting vortex has passed the cutoff"
+        );
+        let total = s.bound_circulation()[0] + s.wake.circulation_of(0) + s.far[0].2;
+        assert!(total.abs() < 1e-13, "total circulation {total}");
+    }
+
+    #[test]
+    fn fmm_and_direct_loads_agree() {
+        let mut a = one_plate_with(10, 0.05, WakeSolver::Direct, None);
+        let mut b = one_plate_with(10, 0.05, WakeSolver::Fmm, None);
+        let dt = a.plates[0].dx;
+        for _ in 0..40 {
+            for s in [&mut a, &mut b] {
+                s.convect(dt);
+                let poses = s.poses_prev.clone();
+                s.evaluate(&poses, dt).unwrap();
+                s.commit().unwrap();
+            }
+        }
+        let (ga, gb) = (a.bound_circulation()[0], b.bound_circulation()[0]);
+        assert!((ga - gb).abs() <= 1e-10 * ga.abs(), "{ga} vs {gb}");
     }
 }
