@@ -424,6 +424,29 @@ def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
     assert_same_points(tmp_path / "pool", tmp_path / "dask")
 
 
+def test_real_flutter_sweep_is_bit_identical_on_the_pool_and_on_dask(tmp_path):
+    # The linear flutter points go through LAPACK (mode shapes), whose last bits depend on its thread
+    # count: both executors must run it with one BLAS thread per worker.
+    distributed = pytest.importorskip("distributed")
+    (tmp_path / "f.toml").write_text(
+        "[layout]\nkind = 'vertical'\nn = 2\nspacing_b = 1.0\n[numerics]\npanels = 10\n"
+        "[sweep]\nkind = 'flutter'\noutputs = ['flutter_speed']\n[sweep.flutter]\nmethod = 'linear'\n"
+        "[sweep.grid]\n'layout.spacing_b' = [1.0, 2.0, 5.0]\n"
+    )
+    sw = load_sweep(tmp_path / "f.toml")
+    run_sweep(sw, tmp_path / "pool", workers=2, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, env={"RAYON_NUM_THREADS": "1"}
+    ) as cluster, distributed.Client(cluster) as client:
+        run_sweep(sw, tmp_path / "dask", executor=client.get_executor(), progress=False)
+    a = xr.load_dataset(tmp_path / "pool" / "index.nc")
+    b = xr.load_dataset(tmp_path / "dask" / "index.nc")
+    assert np.all(np.isfinite(a["flutter_speed"].values))
+    for name in a.data_vars:
+        if a[name].dtype.kind == "f":
+            assert a[name].values.tobytes() == b[name].values.tobytes(), name
+
+
 # --- command line -----------------------------------------------------------------------------------
 
 

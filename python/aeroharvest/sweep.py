@@ -480,6 +480,12 @@ def local_executor(workers: int | None = None, threads: int | None = None) -> Pr
         raise ValueError(
             f"workers x threads = {workers} x {threads} must not exceed the {cores} cores available"
         )
+    # One BLAS/OpenMP thread per worker, as dask's workers have: LAPACK's results (the flutter mode
+    # shapes) depend on its thread count in the last bits, and a sweep must agree bit for bit whichever
+    # executor runs it. Spawned workers inherit the environment; this process's BLAS is already loaded,
+    # so only the workers see the change.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
     return ProcessPoolExecutor(
         max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker, initargs=(threads,)
     )
