@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from theory import harmonic_fit, jones_wagner, theodorsen_lift
+from theory import harmonic_fit, jones_wagner, theodorsen_lift, theodorsen_moment
 
 import aeroharvest as ah
 
@@ -38,7 +38,7 @@ def test_step_change_of_angle_follows_wagner():
     assert dev.max() < 0.02, dev.max()
 
 
-def harmonic_case(k, kind, cycles=3):
+def harmonic_case(k, kind, cycles=3, load="lift"):
     w = k * U / B
     period = 2 * np.pi / w
     dt = 2 * B / 30 / U
@@ -50,11 +50,12 @@ def harmonic_case(k, kind, cycles=3):
         return np.array([[h0 * np.sin(w * t), th0 * np.sin(w * t), h0 * w * np.cos(w * t), th0 * w * np.cos(w * t)]])
 
     r = ah.simulate_motion(ah.single(H), U, steps, motion, panels=30, rho=RHO)
-    t, lift = r["time"].values, r["lift"].values[:, 0]
+    t, values = r["time"].values, r[load].values[:, 0]
     last = t >= t[-1] - period
-    got = harmonic_fit(t[last], lift[last], w)
+    got = harmonic_fit(t[last], values[last], w)
     # sin ωt = Re(−i e^{iωt})
-    want = theodorsen_lift(k, U, B, RHO, H.a, -1j * h0, -1j * th0)
+    theory = theodorsen_lift if load == "lift" else theodorsen_moment
+    want = theory(k, U, B, RHO, H.a, -1j * h0, -1j * th0)
     return abs(got) / abs(want) - 1.0, np.degrees(np.angle(got / want))
 
 
@@ -64,6 +65,16 @@ def test_harmonic_motion_matches_theodorsen(k, amp_tol, kind):
     amp, phase = harmonic_case(k, kind)
     assert abs(amp) < amp_tol, amp
     assert abs(phase) < 2.0, phase
+
+
+@pytest.mark.parametrize("kind,amp_tol,phase_tol", [("pitch", 0.02, 2.0), ("plunge", 0.04, 3.5)])
+def test_harmonic_moment_about_the_quarter_chord_matches_theodorsen(kind, amp_tol, phase_tol):
+    # About a = −1/2 the moment is purely non-circulatory in Theodorsen's theory: it checks the
+    # moment's sign, the Φ-rate term and that forces act at the vortex points. Measured (N = 30):
+    # pitch −1.0 % / −1.2°, plunge −3.2 % / −2.7° at k = 0.5.
+    amp, phase = harmonic_case(0.5, kind, load="moment")
+    assert abs(amp) < amp_tol, amp
+    assert abs(phase) < phase_tol, phase
 
 
 @pytest.mark.slow

@@ -16,6 +16,34 @@ VARS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound
         "wake_circulation", "iterations", "wake_x", "wake_y", "wake_gamma", "wake_plate")
 
 
+@pytest.mark.parametrize("crash_after,every", [(3, 2), (37, 5)])
+def test_resume_with_exact_circuit_and_far_wake_cutoff(tmp_path, monkeypatch, crash_after, every):
+    # Exercises the far vortices, the exact-circuit path and a crash inside the RK4 start.
+    lay = ah.vertical(H.replace(R=2e3), 2, 1.5 * H.b)
+    kw = dict(panels=10, q0=[[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], wake_chords=2.0, snapshots=[40])
+    full = ah.simulate(lay, 9.0, 80, **kw)
+    assert full.case["circuit_exact"] == [True, True]
+    ck = tmp_path / "ck.nc"
+    from aeroharvest import aero
+
+    calls = {"n": 0}
+    orig = aero.Aerodynamics.convect
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > crash_after:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
+    with pytest.raises(KeyboardInterrupt):
+        ah.simulate(lay, 9.0, 80, checkpoint=ck, checkpoint_every=every, **kw)
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    again = ah.resume(ck)
+    assert_identical(full, again)
+    assert np.abs(full["wake_circulation"].values[-1]).max() > 0
+
+
 def layout():
     return ah.vertical(H, 2, 1.5 * H.b)
 

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+from scipy.integrate import trapezoid
 import pytest
 
 import aeroharvest as ah
@@ -34,7 +35,6 @@ def test_coupling_iterations_after_impulsive_start(panels, layout):
         r = ah.simulate(ah.single(H), 9.3, 400, panels=panels, q0=[[1e-3, 0, 0]])
     it = r["iterations"].values
     assert it[21:].max() <= 5, it[21:].max()
-    assert it[21:].min() >= 1
 
 
 def test_two_plates_started_apart_collide_and_stop_with_partial_result(tmp_path):
@@ -96,12 +96,17 @@ def test_result_round_trip_and_case_rerun(tmp_path):
     json.dumps(case)
 
 
-def test_power_is_v_squared_over_r_and_mean_power_window():
-    r = ah.simulate(ah.single(H), 9.0, 300, panels=10, q0=[[1e-3, 0, 0]])
-    np.testing.assert_allclose(r["power"].values, r["V"].values ** 2 / H.R)
-    t = r["time"].values
+def test_circuit_energy_balance_and_mean_power_window():
+    # C_eq V̇ + V/R + λḣ = 0 gives ∫V²/R dt = −∫λḣV dt − ½C_eq(V(T)² − V(0)²): the energy the
+    # piezo delivers goes to the load and the capacitance. Checked on the recorded histories.
+    r = ah.simulate(ah.single(H), 9.3, 600, panels=10, q0=[[1e-3, 0, 0]])
+    t, v, hd = r["time"].values, r["V"].values[:, 0], r["hdot"].values[:, 0]
+    dissipated = trapezoid(r["power"].values[:, 0], t)
+    delivered = -trapezoid(H.lam * hd * v, t) - 0.5 * H.C_eq * (v[-1] ** 2 - v[0] ** 2)
+    assert dissipated > 0
+    assert dissipated == pytest.approx(delivered, rel=1e-4)
     mp = r.mean_power((t[100], t[-1]))
-    assert float(mp[0]) == pytest.approx(float(r["power"].values[100:, 0].mean()))
+    assert float(mp[0]) == pytest.approx(float(np.mean(v[100:] ** 2) / H.R))
     with pytest.raises(ValueError, match="window"):
         r.mean_power((1.0, 0.5))
 

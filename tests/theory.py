@@ -35,3 +35,16 @@ def harmonic_fit(t: np.ndarray, x: np.ndarray, w: float) -> complex:
     A = np.column_stack([np.cos(w * t), -np.sin(w * t), np.ones_like(t)])
     c, *_ = np.linalg.lstsq(A, x, rcond=None)
     return complex(c[0], c[1])
+
+
+def theodorsen_moment(k: float, U: float, b: float, rho: float, a: float, h0: complex, theta0: complex) -> complex:
+    """Complex moment amplitude (N m/m, nose-up) about x = a b, same motion as :func:`theodorsen_lift`.
+
+    M = πρb²[b a ḧ − U b(1/2 − a) θ̇ − b²(1/8 + a²) θ̈] + 2πρUb²(a + 1/2) C(k) [ḣ + Uθ + b(1/2 − a) θ̇].
+    """
+    w = k * U / b
+    hd, hdd = 1j * w * h0, -(w**2) * h0
+    td, tdd = 1j * w * theta0, -(w**2) * theta0
+    noncirc = np.pi * rho * b**2 * (b * a * hdd - U * b * (0.5 - a) * td - b**2 * (0.125 + a * a) * tdd)
+    circ = 2 * np.pi * rho * U * b**2 * (a + 0.5) * theodorsen_C(k) * (hd + U * theta0 + b * (0.5 - a) * td)
+    return noncirc + circ

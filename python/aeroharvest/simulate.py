@@ -166,9 +166,9 @@ def simulate(
         it exactly over each step (exponential integrator, ḣ linear in the step); "auto" (default) uses
         "exact" for the harvesters with Δt > 0.5 R C_eq and "hamming" for the others.
     wake_solver : "auto" (default), "direct" or "fmm": how wake-induced velocities are summed. "auto"
-        takes the fast multipole method where it is cheaper at ``wake_tol``: always for the plate
-        points (singular kernel), and for wake-on-wake velocities only where the Krasny core allows far
-        interactions within the tolerance (see BENCHMARKS.md).
+        takes the fast multipole method where it is cheaper at ``wake_tol``: for the plate points
+        (singular kernel) once the wake holds 5,000 vortices, and for wake-on-wake velocities only where
+        the Krasny core allows far interactions within the tolerance (see BENCHMARKS.md).
     wake_tol : relative tolerance of the FMM (1e-13 to 1e-6).
     wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
@@ -264,6 +264,10 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     if not math.isfinite(delta_plate) or delta_plate < 0:
         raise ValueError(f"delta_plate must be a finite number >= 0 (m), got {delta_plate}")
     rho = _positive("rho", rho, "kg/m^3")
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        raise ValueError(f"tol must be a number in (0, 1e-3], got {tol!r}") from None
     if not (0.0 < tol <= 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3], got {tol}")
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
@@ -567,10 +571,21 @@ def simulate_motion(
     panels = _count("panels", panels, 1, 1000)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     delta = default_delta(layout, panels) if delta is None else float(delta)
+    for name, value in (("delta", delta), ("delta_plate", float(delta_plate))):
+        if not math.isfinite(value) or value < 0:
+            raise ValueError(f"{name} must be a finite number >= 0 (m), got {value}")
+    rho = _positive("rho", rho, "kg/m^3")
+    snapshots = [_count("snapshots[i]", s_, 0, steps) for s_ in snapshots]
     k = layout.n
     if callable(motion):
         def pose_at(n):
-            return np.asarray(motion(n * dt), dtype=float).reshape(k, 4)
+            p = np.asarray(motion(n * dt), dtype=float)
+            if p.size != 4 * k:
+                raise ValueError(f"motion(t) must return {k} rows of (h, theta, hdot, thetadot), got shape {p.shape}")
+            p = p.reshape(k, 4)
+            if not np.all(np.isfinite(p)):
+                raise ValueError(f"motion(t) is not finite at step {n} (t = {n * dt:.6g} s)")
+            return p
     else:
         arr = np.asarray(motion, dtype=float)
         if arr.shape != (steps + 1, k, 4):
