@@ -369,20 +369,18 @@ impl AeroSystem {
         match &self.frozen {
             Some(tree) => tree.eval(tx, ty, u, v),
             None => {
+                let w = &self.wake;
+                kernel::induced_velocity(tx, ty, &w.x, &w.y, &w.gamma, d, u, v);
                 if self.flow.cutoff.is_some() {
-                    let (x, y, g) = self.wake_sources();
-                    kernel::induced_velocity(tx, ty, &x, &y, &g, d, u, v);
-                } else {
-                    kernel::induced_velocity(
-                        tx,
-                        ty,
-                        &self.wake.x,
-                        &self.wake.y,
-                        &self.wake.gamma,
-                        d,
-                        u,
-                        v,
-                    );
+                    // The few far vortices are added to the sum rather than copying the wake per call.
+                    let fx: Vec<f64> = self.far.iter().map(|f| f.0).collect();
+                    let fy: Vec<f64> = self.far.iter().map(|f| f.1).collect();
+                    let fg: Vec<f64> = self.far.iter().map(|f| f.2).collect();
+                    for i in 0..tx.len() {
+                        let (du, dv) = kernel::velocity_at(tx[i], ty[i], &fx, &fy, &fg, d * d);
+                        u[i] += du;
+                        v[i] += dv;
+                    }
                 }
             }
         }

@@ -20,7 +20,7 @@ import xarray as xr
 
 from .aero import WakeSnapshot
 from .integrity import append_checksum, verified_bytes
-from .results import ResultFileError
+from .results import VARIABLES, ResultFileError
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
 _REQUIRED = ("hamming_y", "hamming_f", "wake_x", "wake_y", "wake_gamma", "wake_plate", "wake_step", "gamma", "poses",
@@ -109,8 +109,7 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
         snaps_meta = json.loads(ds.attrs["snapshot_steps"])
     except (KeyError, ValueError) as exc:
         raise CheckpointError(f"{path}: damaged checkpoint attributes ({exc})") from None
-    records = {name: ds[name].values for name in ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power",
-                                                  "bound_circulation", "wake_circulation")}
+    records = {name: ds[name].values for name in VARIABLES}
     if any(v.shape[0] != step + 1 for v in records.values()) or ds["iterations"].shape[0] != step + 1:
         raise CheckpointError(f"{path}: records do not match the checkpoint step {step}")
     snapshots = []

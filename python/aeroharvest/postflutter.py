@@ -603,8 +603,8 @@ def _records_rows(recs):
 
 
 def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
-    """Fig. 10: pitch LCO amplitude against U∞ for d/b = 1 and 2, with the Hopf speed (A² fit) and the
-    paper's flutter speeds. Writes ``fig10_db{1,2}.png/.csv`` and ``fig10_summary.json``."""
+    """Fig. 10: pitch LCO amplitude against U∞ for d/b = 1 and 2, with the Hopf speed (zero of the growth
+    rate; the A² fit is in the summary) and the paper's flutter speeds. Writes ``fig10_db{1,2}.png/.csv`` and ``fig10_summary.json``."""
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -25,7 +25,7 @@ from ._version import __version__
 from .aero import Aerodynamics, poses
 from .hamming import ConvergenceError, Hamming
 from .layout import Layout
-from .results import Result, build_dataset
+from .results import VARIABLES, Result, build_dataset
 from .structure import ArrayStructure
 
 RHO_AIR = 1.225  # kg/m³ (MODEL.md)
@@ -543,7 +543,7 @@ class _Run:
         return res
 
 
-RECORDS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation", "wake_circulation")
+RECORDS = tuple(VARIABLES)  # the recorded time histories, as results.py describes them
 
 
 def simulate_motion(
@@ -597,8 +597,7 @@ def simulate_motion(
         raise ValueError("motion must be finite")
     y_of = lambda p: np.column_stack([p[:, 0], p[:, 1], np.zeros(k), p[:, 2], p[:, 3]])  # noqa: E731
     aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y_of(p0))
-    names = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation", "wake_circulation")
-    rec = {nm: np.zeros((steps + 1, k)) for nm in names}
+    rec = {nm: np.zeros((steps + 1, k)) for nm in RECORDS}
     rec["h"][0], rec["theta"][0], rec["hdot"][0], rec["thetadot"][0] = p0.T
     snapset, snaps = set(snapshots), []
     for n in range(steps):
