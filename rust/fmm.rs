@@ -54,8 +54,17 @@ pub const DEFAULT_LEAF_SIZE: usize = 96;
 /// Default separation ratio θ: a pair is far when r_t + r_s ≤ θ |c_t − c_s|.
 pub const DEFAULT_THETA: f64 = 0.5;
 
-/// Far pairs need δ² ≤ DELTA_SAFETY · tol · r_min² (regularisation error well below tol).
+/// Far pairs need δ² ≤ DELTA_SAFETY · tol · r_min² to use the singular kernel alone; otherwise the
+/// Krasny-core correction of [`regular`] is added, with an error budget of DELTA_SAFETY · tol.
 pub const DELTA_SAFETY: f64 = 0.1;
+
+/// A far pair takes the core correction (cost ≈ M·Q³ for M terms at order Q) instead of being split
+/// or summed directly (cost n_t·n_s) when CORR_COST·M·Q³ ≤ n_t·n_s.
+pub const CORR_COST: f64 = 1.0;
+
+/// Each truncation of a core-correction local expansion may drop terms worth this fraction of the
+/// correction's error budget (a cell's expansion is truncated once per level on its way down).
+const CORR_TRUNCATION: f64 = 0.01;
 
 /// The order p satisfies θ^(P_RATE·p) ≤ P_SAFETY · tol: the worst-case truncation bound of a far
 /// pair (θ^p relative to Σ|Γ_s|/|c_t − c_s|). Measured errors at this order are 10–1000× below tol
@@ -458,19 +467,35 @@ pub struct SourceTree {
     theta: f64,
     leaf_size: usize,
     p: usize,
+    /// The order was given ([`FmmParams::order`]): every pair uses it.
+    fixed_order: bool,
     /// Moments α_m of cell c at moments[c*p + m].
     moments: Vec<C64>,
     /// binom[n*p + k] = C(n, k) for n, k < p.
     binom: Vec<f64>,
     /// m2l[l*p + m] = C(l + m, m).
     m2l: Vec<f64>,
+    /// Σ|Γ| of each cell.
+    gabs: Vec<f64>,
+    /// Coefficient tables of the core correction (only with δ > 0).
+    corr: Option<regular::Tables>,
 }
 
 /// Interaction lists per target cell, in traversal order.
 struct Lists {
-    m2l: Vec<Vec<u32>>,
-    m2p: Vec<Vec<u32>>,
+    /// Far pairs by M2L and by M2P: (source cell, expansion order for the pair).
+    m2l: Vec<Vec<(u32, u8)>>,
+    m2p: Vec<Vec<(u32, u8)>>,
     near: Vec<Vec<u32>>,
+    /// Far pairs that also take the Krasny-core correction: (source cell, orders of its terms).
+    corr: Vec<Vec<(u32, regular::Orders)>>,
+}
+
+/// Core-correction local expansions of the target cells (None where a cell has none), and the
+/// total degree each keeps.
+struct CorrLocals {
+    loc: Vec<Option<Box<regular::Poly>>>,
+    degree: Vec<usize>,
 }
 
 impl SourceTree {
@@ -531,9 +556,16 @@ impl SourceTree {
             theta,
             leaf_size,
             p,
+            fixed_order: params.order.is_some(),
             moments: Vec::new(),
             binom,
             m2l,
+            gabs: Vec::new(),
+            corr: if delta != 0.0 {
+                Some(regular::Tables::new())
+            } else {
+                None
+            },
         };
         st.upward();
         st
@@ -607,6 +639,17 @@ impl SourceTree {
                 });
         }
         self.moments = moments;
+        // Σ|Γ| per cell, children before parents.
+        let mut gabs = vec![0.0; nc];
+        for c in (0..nc).rev() {
+            let cell = &tree.cells[c];
+            gabs[c] = if cell.is_leaf() {
+                gamma[cell.begin..cell.end].iter().map(|g| g.abs()).sum()
+            } else {
+                cell.children().map(|ch| gabs[ch]).sum()
+            };
+        }
+        self.gabs = gabs;
     }
 
     /// Velocities at arbitrary targets (targets may differ from sources). Writes `u`, `v` (m/s).
@@ -641,6 +684,7 @@ impl SourceTree {
     fn evaluate(&self, tt: &Tree, u: &mut [f64], v: &mut [f64]) {
         let lists = self.lists(tt);
         let locals = self.downward(tt, &lists);
+        let corr = self.correction(tt, &lists);
         let p = self.p;
         let st = &self.tree;
         // Leaves, in parallel; each returns its targets' velocities in tree order.
@@ -657,9 +701,9 @@ impl SourceTree {
                     a = tt.cells[a].parent;
                 }
                 chain.reverse();
-                let local = locals.as_ref().and_then(|(loc, has)| {
-                    if has[t] {
-                        Some(&loc[t * p..(t + 1) * p])
+                let local = locals.as_ref().and_then(|(loc, deg)| {
+                    if deg[t] > 0 {
+                        Some(&loc[t * p..t * p + deg[t]])
                     } else {
                         None
                     }
@@ -691,11 +735,16 @@ impl SourceTree {
                     for i in 0..nb {
                         let z = C64::new(bx[i], by[i]);
                         let mut f = ZERO;
-                        for &s in &lists.m2p[t] {
-                            f += self.m2p(s as usize, z);
+                        for &(s, pp) in &lists.m2p[t] {
+                            f += self.m2p(s as usize, z, pp as usize);
                         }
                         if let Some(loc) = local {
                             f += l2p(loc, cell, z);
+                        }
+                        if let Some(CorrLocals { loc, degree }) = &corr {
+                            if let Some(lt) = &loc[t] {
+                                f += regular::l2p(lt, degree[t], cell, z);
+                            }
                         }
                         // u − i v = (i/2π) f  ⇒  u = −Im f/2π, v = −Re f/2π.
                         out.push(((un[i] - f.im) * INV_TWO_PI, (vn[i] - f.re) * INV_TWO_PI));
@@ -721,6 +770,7 @@ impl SourceTree {
             m2l: vec![Vec::new(); nt],
             m2p: vec![Vec::new(); nt],
             near: vec![Vec::new(); nt],
+            corr: vec![Vec::new(); nt],
         };
         if nt > 0 && !self.tree.cells.is_empty() {
             self.traverse(tt, 0, 0, &mut lists);
@@ -736,17 +786,40 @@ impl SourceTree {
         let rsum = tc.radius + sc.radius;
         if dist.is_finite() && dist > 0.0 && rsum <= self.theta * dist {
             let rmin = dist - rsum;
-            if self.delta2 == 0.0 || self.delta2 <= DELTA_SAFETY * self.tol * rmin * rmin {
-                if tc.is_leaf() && tc.count() * M2P_FACTOR <= self.p {
-                    lists.m2p[t].push(s as u32);
-                } else {
-                    lists.m2l[t].push(s as u32);
-                }
+            let far = if self.delta2 == 0.0 || self.delta2 <= DELTA_SAFETY * self.tol * rmin * rmin
+            {
+                Some(None)
             } else {
-                // Well separated, but the Krasny core still matters: sum the two cells directly.
-                lists.near[t].push(s as u32);
+                // The Krasny core still matters: add its correction if that is cheaper than the
+                // direct sum of the two cells.
+                regular::plan(
+                    rsum / dist,
+                    self.delta2 / (dist * dist),
+                    DELTA_SAFETY * self.tol,
+                )
+                .filter(|o| CORR_COST * regular::cost(o) <= (tc.count() * sc.count()) as f64)
+                .map(Some)
+            };
+            match far {
+                Some(c) => {
+                    let pp = self.pair_order(rsum / dist) as u8;
+                    if tc.is_leaf() && tc.count() * M2P_FACTOR <= self.p {
+                        lists.m2p[t].push((s as u32, pp));
+                    } else {
+                        lists.m2l[t].push((s as u32, pp));
+                    }
+                    if let Some(orders) = c {
+                        lists.corr[t].push((s as u32, orders));
+                    }
+                    return;
+                }
+                None if tc.is_leaf() && sc.is_leaf() => {
+                    lists.near[t].push(s as u32);
+                    return;
+                }
+                // Otherwise split, as for a near pair: smaller cells may take the correction.
+                None => {}
             }
-            return;
         }
         match (tc.is_leaf(), sc.is_leaf()) {
             (true, true) => lists.near[t].push(s as u32),
@@ -774,8 +847,130 @@ impl SourceTree {
         }
     }
 
-    /// M2L and L2L, level by level from the root. Returns None if no cell has a far field.
-    fn downward(&self, tt: &Tree, lists: &Lists) -> Option<(Vec<C64>, Vec<bool>)> {
+    /// The Krasny-core correction: double moments of the source cells that the lists use (to the
+    /// order they need), then its local expansions down the target tree. None if no pair takes it.
+    fn correction(&self, tt: &Tree, lists: &Lists) -> Option<CorrLocals> {
+        let tables = self.corr.as_ref()?;
+        if lists.corr.iter().all(Vec::is_empty) {
+            return None;
+        }
+        let st = &self.tree;
+        // Order of each source cell's moments: its own pairs', and at least its parent's (M2M).
+        let mut need = vec![0usize; st.cells.len()];
+        for pairs in &lists.corr {
+            for &(s, o) in pairs {
+                need[s as usize] = need[s as usize].max(o[0] as usize);
+            }
+        }
+        for c in 0..st.cells.len() {
+            let parent = st.cells[c].parent;
+            if parent != NO_PARENT {
+                need[c] = need[c].max(need[parent]);
+            }
+        }
+        let mut moments: Vec<Option<Box<regular::Poly>>> = vec![None; st.cells.len()];
+        for &(lo, hi) in st.levels.iter().rev() {
+            let (head, children) = moments.split_at_mut(hi);
+            let children: &[Option<Box<regular::Poly>>] = children;
+            head[lo..].par_iter_mut().enumerate().for_each(|(k, out)| {
+                let c = lo + k;
+                let q = need[c];
+                if q == 0 {
+                    return;
+                }
+                let cell = &st.cells[c];
+                let mut mom = regular::Poly::zero();
+                if cell.is_leaf() {
+                    regular::p2m(&st.x, &st.y, &self.gamma, cell, q, &mut mom);
+                } else {
+                    for ch in cell.children() {
+                        if let Some(cm) = &children[ch - hi] {
+                            regular::m2m(cm, &st.cells[ch], cell, q, tables, &mut mom);
+                        }
+                    }
+                }
+                regular::mirror(&mut mom, q);
+                *out = Some(mom);
+            });
+        }
+        // Scale Σ Σ|Γ_s|/|D| of the pairs a target cell and its ancestors hold: the truncation of
+        // its expansion gets a small share of the tolerance relative to it.
+        let nt = tt.cells.len();
+        let mut scale = vec![0.0f64; nt];
+        for c in 0..nt {
+            let tc = &tt.cells[c];
+            if tc.parent != NO_PARENT {
+                scale[c] = scale[tc.parent];
+            }
+            for &(s, _) in &lists.corr[c] {
+                let sc = &st.cells[s as usize];
+                scale[c] += self.gabs[s as usize] / (tc.cx - sc.cx).hypot(tc.cy - sc.cy);
+            }
+        }
+        // Local expansions level by level from the root, each with the total degree it keeps.
+        let mut loc: Vec<Option<Box<regular::Poly>>> = Vec::with_capacity(nt);
+        let mut degree: Vec<usize> = Vec::with_capacity(nt);
+        for &(lo, hi) in &tt.levels {
+            let (done, done_deg): (&[Option<Box<regular::Poly>>], &[usize]) = (&loc, &degree);
+            let level: Vec<(Option<Box<regular::Poly>>, usize)> = (lo..hi)
+                .into_par_iter()
+                .map(|c| {
+                    let cell = &tt.cells[c];
+                    let parent = cell.parent;
+                    let inherited = parent != NO_PARENT && done_deg[parent] > 0;
+                    if !inherited && lists.corr[c].is_empty() {
+                        return (None, 0);
+                    }
+                    let mut out = regular::Poly::zero();
+                    let mut n = 0;
+                    if inherited {
+                        n = done_deg[parent];
+                        let par = done[parent]
+                            .as_ref()
+                            .expect("a degree > 0 has coefficients");
+                        regular::l2l(par, n, &tt.cells[parent], cell, tables, &mut out);
+                    }
+                    for (s, o) in &lists.corr[c] {
+                        let s = *s as usize;
+                        let mom = moments[s].as_ref().expect("the pair's source has moments");
+                        regular::m2l(mom, &st.cells[s], cell, self.delta2, o, tables, &mut out);
+                        n = n.max(2 * o[0] as usize - 1);
+                    }
+                    let eps = CORR_TRUNCATION * DELTA_SAFETY * self.tol * scale[c];
+                    let n = regular::truncate(&out, n, eps);
+                    if n == 0 {
+                        (None, 0)
+                    } else {
+                        (Some(out), n)
+                    }
+                })
+                .collect();
+            for (l, n) in level {
+                loc.push(l);
+                degree.push(n);
+            }
+        }
+        Some(CorrLocals { loc, degree })
+    }
+
+    /// Expansion order of a far pair with (r_t + r_s)/|c_t − c_s| = t ≤ θ: the smallest p with
+    /// t^(P_RATE·p) ≤ P_SAFETY·tol, as [`order_for_tol`] for the worst case t = θ (a fixed order
+    /// from [`FmmParams::order`] is kept for every pair).
+    fn pair_order(&self, t: f64) -> usize {
+        if self.fixed_order || !(t > 0.0) {
+            return if self.fixed_order {
+                self.p
+            } else {
+                P_MIN.min(self.p)
+            };
+        }
+        let p = ((P_SAFETY * self.tol).ln() / (P_RATE * t.ln())).ceil();
+        (p.max(P_MIN as f64) as usize).min(self.p)
+    }
+
+    /// M2L and L2L, level by level from the root. Returns None if no cell has a far field, else the
+    /// local coefficients and how many of each cell's to evaluate (0: none).
+    fn downward(&self, tt: &Tree, lists: &Lists) -> Option<(Vec<C64>, Vec<usize>)> {
         let p = self.p;
         let nt = tt.cells.len();
         let mut has = vec![false; nt];
@@ -809,16 +1004,17 @@ impl SourceTree {
                             out,
                         );
                     }
-                    for &s in &lists.m2l[c] {
-                        self.m2l_into(s as usize, cell, out);
+                    for &(s, pp) in &lists.m2l[c] {
+                        self.m2l_into(s as usize, cell, pp as usize, out);
                     }
                 });
         }
-        Some((loc, has))
+        let deg = has.iter().map(|&h| if h { p } else { 0 }).collect();
+        Some((loc, deg))
     }
 
     /// Add the local expansion about target cell `tc` of source cell `s`'s multipole.
-    fn m2l_into(&self, s: usize, tc: &Cell, out: &mut [C64]) {
+    fn m2l_into(&self, s: usize, tc: &Cell, pp: usize, out: &mut [C64]) {
         let p = self.p;
         let sc = &self.tree.cells[s];
         let alpha = &self.moments[s * p..(s + 1) * p];
@@ -829,35 +1025,35 @@ impl SourceTree {
         let ny = -inv_d.scale(tc.radius);
         let mut a = [ZERO; P_MAX];
         let mut xp = ONE;
-        for m in 0..p {
+        for m in 0..pp {
             a[m] = alpha[m] * xp;
             xp = xp * x;
         }
         // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
         let mut b = [ZERO; P_MAX];
-        for (m, &am) in a.iter().enumerate().take(p) {
-            let col = &self.m2l[m * p..(m + 1) * p]; // C(m+l, l) = C(l+m, m): symmetric
-            for (bl, &c) in b[..p].iter_mut().zip(col) {
+        for (m, &am) in a.iter().enumerate().take(pp) {
+            let col = &self.m2l[m * p..m * p + pp]; // C(m+l, l) = C(l+m, m): symmetric
+            for (bl, &c) in b[..pp].iter_mut().zip(col) {
                 bl.re += c * am.re;
                 bl.im += c * am.im;
             }
         }
         let mut yp = inv_d;
-        for l in 0..p {
+        for l in 0..pp {
             out[l] += yp * b[l];
             yp = yp * ny;
         }
     }
 
     /// f(z) from the multipole of source cell `s`: (1/t) Σ α_m (r_s/t)^m, t = z − c_s (Horner).
-    fn m2p(&self, s: usize, z: C64) -> C64 {
+    fn m2p(&self, s: usize, z: C64, pp: usize) -> C64 {
         let p = self.p;
         let sc = &self.tree.cells[s];
-        let alpha = &self.moments[s * p..(s + 1) * p];
+        let alpha = &self.moments[s * p..s * p + pp];
         let inv_t = (z - C64::new(sc.cx, sc.cy)).recip();
         let x = inv_t.scale(sc.radius);
         let mut acc = ZERO;
-        for m in (0..p).rev() {
+        for m in (0..pp).rev() {
             acc = acc * x + alpha[m];
         }
         acc * inv_t
@@ -1013,7 +1209,7 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
     }
 }
 
-/// f(z) = Σ β_l ((z − c)/r)^l (Horner).
+/// f(z) = Σ β_l ((z − c)/r)^l over the given coefficients (Horner).
 fn l2p(beta: &[C64], cell: &Cell, z: C64) -> C64 {
     let w = over(z - C64::new(cell.cx, cell.cy), cell.radius);
     let mut acc = ZERO;
@@ -1090,6 +1286,8 @@ pub fn self_induced_velocity_fmm(
 ) {
     SourceTree::new(x, y, gamma, delta, tol).eval_self(u, v);
 }
+
+mod regular;
 
 #[cfg(test)]
 mod tests;

@@ -150,10 +150,12 @@ fn distinct_targets_meet_tolerance() {
             vec![0.0; 120],
             vec![0.0; 120],
         );
-        induced_velocity_fmm(&tx, &ty, &s.0, &s.1, &s.2, 0.0, tol, &mut u, &mut v);
-        induced_velocity(&tx, &ty, &s.0, &s.1, &s.2, 0.0, &mut ud, &mut vd);
-        let e = rel_err(&u, &v, &ud, &vd);
-        assert!(e <= tol, "tol {tol}: {e}");
+        for &delta in &[0.0, 0.25 / 30.0] {
+            induced_velocity_fmm(&tx, &ty, &s.0, &s.1, &s.2, delta, tol, &mut u, &mut v);
+            induced_velocity(&tx, &ty, &s.0, &s.1, &s.2, delta, &mut ud, &mut vd);
+            let e = rel_err(&u, &v, &ud, &vd);
+            assert!(e <= tol, "tol {tol} delta {delta}: {e}");
+        }
     }
 }
 
@@ -279,10 +281,15 @@ fn far_field_is_used_and_core_limits_it() {
     let (_, m2l, m2p, direct) = st.self_work();
     assert!(m2l + m2p > 1000, "{m2l} {m2p}");
     assert!(direct < 20000 * 20000 / 10, "{direct}");
-    // A core of 1 cm at tol 1e-10 needs r_min ≥ 0.01/√(1e-11) ≈ 3 km: everything is summed directly.
+    // A core of 1 cm at tol 1e-10 would need r_min ≥ 0.01/√(1e-11) ≈ 3 km for the singular far
+    // field alone: the core correction makes most pairs far all the same, within tolerance.
     let st = SourceTree::new(&c.0, &c.1, &c.2, 0.01, 1e-10);
     let (_, m2l, m2p, direct) = st.self_work();
-    assert_eq!((m2l, m2p, direct), (0, 0, 20000 * 20000));
+    assert!(
+        m2l + m2p > 1000 && direct < 20000 * 20000 / 10,
+        "{m2l} {m2p} {direct}"
+    );
+    assert!(self_err(&c, 0.01, 1e-10, FmmParams::default()) <= 1e-10);
     // At tol 1e-6 and δ = 1e-4 m the far field starts beyond 0.1 m·√10 ≈ 0.3 m: mostly far again.
     let st = SourceTree::new(&c.0, &c.1, &c.2, 1e-4, 1e-6);
     let (_, m2l, m2p, direct) = st.self_work();

@@ -1,0 +1,73 @@
+//! Probe of the FMM on the wake-like cloud: time, work counts and (optionally) error against direct.
+//!
+//! `cargo run --release --example fmm_probe -- N TOL LEAF THETA DELTA LENGTH [check]`
+//! (two rolled-up sheets of N/2 vortices over LENGTH m, Krasny core DELTA m; "check" also runs the
+//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|).
+use aeroharvest::fmm::{FmmParams, SourceTree};
+use aeroharvest::kernel::self_induced_velocity;
+use std::time::Instant;
+
+fn wake(n: usize, length: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (mut x, mut y, mut g) = (Vec::new(), Vec::new(), Vec::new());
+    let per = n / 2;
+    for sign in [1.0, -1.0] {
+        for k in 0..per {
+            let s = k as f64 / per as f64 * length;
+            let phase = (s / 0.5).fract();
+            let centre = (s / 0.5).floor() * 0.5 + 0.25;
+            let (ang, rad) = (12.0 * phase, 0.06 * phase.sqrt());
+            x.push(centre + rad * ang.cos());
+            y.push(sign * (0.0625 + rad * ang.sin()));
+            g.push(sign * 0.01 * (6.0 * phase).sin());
+        }
+    }
+    (x, y, g)
+}
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let arg = |i: usize, d: &str| a.get(i).cloned().unwrap_or_else(|| d.to_string());
+    let n: usize = arg(1, "10000").parse().unwrap();
+    let tol: f64 = arg(2, "1e-10").parse().unwrap();
+    let leaf: usize = arg(3, "96").parse().unwrap();
+    let theta: f64 = arg(4, "0.5").parse().unwrap();
+    let delta: f64 = arg(5, "0.008333333333333333").parse().unwrap();
+    let length: f64 = arg(6, "100").parse().unwrap();
+    let check = a.iter().any(|s| s == "check");
+    let (x, y, g) = wake(n, length);
+    let params = FmmParams {
+        leaf_size: leaf,
+        theta,
+        order: None,
+    };
+    let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+    let mut times = Vec::new();
+    let mut work = (0, 0, 0, 0);
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        let st = SourceTree::with_params(&x, &y, &g, delta, tol, params);
+        st.eval_self(&mut u, &mut v);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        work = st.self_work();
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let (cells, m2l, m2p, direct) = work;
+    print!(
+        "N {n} tol {tol:e} leaf {leaf} theta {theta} delta {delta} length {length}: {:.2} ms \
+         (median of 5); cells {cells}, M2L {m2l}, M2P {m2p}, direct pairs/N^2 {:.4}",
+        times[2],
+        direct as f64 / (n as f64 * n as f64)
+    );
+    if check {
+        let (mut ud, mut vd) = (vec![0.0; n], vec![0.0; n]);
+        let t0 = Instant::now();
+        self_induced_velocity(&x, &y, &g, delta, &mut ud, &mut vd);
+        let td = t0.elapsed().as_secs_f64() * 1e3;
+        let scale = ud.iter().chain(&vd).fold(0.0f64, |m, b| m.max(b.abs()));
+        let err = (0..n).fold(0.0f64, |m, i| {
+            m.max((u[i] - ud[i]).abs()).max((v[i] - vd[i]).abs())
+        });
+        print!("; direct {td:.2} ms; err {:.2e}", err / scale);
+    }
+    println!();
+}

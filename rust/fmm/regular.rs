@@ -1,0 +1,472 @@
+//! Far field of the Krasny core: the part of the regularised kernel that the singular expansions of
+//! fmm.rs leave out.
+//!
+//! For |w| > δ the Krasny kernel expands as
+//! `w̄/(|w|² + δ²) = Σ_{m≥0} (−δ²)^m w^−(m+1) w̄^−m`.
+//! The term m = 0 is the singular kernel of the analytic expansions. Each term m ≥ 1 is an analytic
+//! power times an anti-analytic one, so it needs moments in ζ and ζ̄ and local expansions in η and η̄:
+//!
+//! * moments `N_pq = Σ Γ_k ζ_k^p ζ̄_k^q`, ζ = (z_k − c_s)/r_s;
+//! * local coefficients `L_jl` of the correction `Σ L_jl η^j η̄^l`, η = (z − c_t)/r_t.
+//!
+//! With D = c_t − c_s, A = r_t/D, B = r_s/D, so w = D (1 + Aη − Bζ):
+//! `w^−(m+1) = D^−(m+1) Σ_{j,p} c^m_jp (−Aη)^j (Bζ)^p` with `c^m_jp = (m+j+p)!/(m! j! p!)`, and the
+//! conjugate series for w̄^−m with c^(m−1). So, keeping j + p < Q and l + q < Q,
+//! `L_jl += D^−1 (−δ²/|D|²)^m (−A)^j (−Ā)^l Σ_p c^m_jp Σ_q c^(m−1)_lq B^p B̄^q N_pq`,
+//! two real-coefficient matrix products (Q³ each) per term. Both translations are separable in the
+//! two variables (M2M and L2L shift a polynomial, exactly).
+//!
+//! [`plan`] picks the number of terms M and the order Q of a pair from worst-case bounds, so the
+//! correction's error stays under a given fraction of tol relative to Σ|Γ_s|/|D|, the same scale as
+//! the singular expansions' bound.
+
+use super::{over, ratio, Cell, C64};
+
+/// Largest order Q of the correction expansions.
+pub const Q_MAX: usize = 16;
+
+/// Most terms of the δ² series.
+pub const M_MAX: usize = 4;
+
+#[inline]
+fn conj(a: C64) -> C64 {
+    C64::new(a.re, -a.im)
+}
+
+/// Coefficient tables: `multi[m][j*Q_MAX + p] = (m+j+p)!/(m! j! p!)` for m ≤ M_MAX, and binomials.
+pub(super) struct Tables {
+    multi: Vec<Vec<f64>>,
+    binom: Vec<f64>,
+}
+
+impl Tables {
+    pub(super) fn new() -> Tables {
+        let q = Q_MAX;
+        let mut binom = vec![0.0; q * q];
+        for n in 0..q {
+            binom[n * q] = 1.0;
+            for k in 1..=n {
+                binom[n * q + k] = binom[(n - 1) * q + k - 1] + binom[(n - 1) * q + k];
+            }
+        }
+        // (m+j+p)!/(m! j! p!) = C(m+j+p, m) C(j+p, j), from Pascal's rule in each index:
+        // c^m_jp = c^m_(j−1)p + c^m_j(p−1) + c^(m−1)_jp.
+        let mut multi: Vec<Vec<f64>> = Vec::new();
+        for m in 0..=M_MAX {
+            let mut t = vec![0.0; q * q];
+            for j in 0..q {
+                for p in 0..q {
+                    t[j * q + p] = if j == 0 && p == 0 {
+                        1.0
+                    } else {
+                        let a = if j > 0 { t[(j - 1) * q + p] } else { 0.0 };
+                        let b = if p > 0 { t[j * q + p - 1] } else { 0.0 };
+                        let c = if m > 0 { multi[m - 1][j * q + p] } else { 0.0 };
+                        a + b + c
+                    };
+                }
+            }
+            multi.push(t);
+        }
+        Tables { multi, binom }
+    }
+
+    #[inline]
+    fn binom(&self, n: usize, k: usize) -> f64 {
+        self.binom[n * Q_MAX + k]
+    }
+}
+
+/// Orders of the correction terms of a pair: `orders[m−1]` = Q_m for m = 1 … M, then zeros.
+pub(super) type Orders = [u8; M_MAX];
+
+/// The number of terms M and the order Q_m of each term for a pair, or None if no
+/// (M ≤ M_MAX, Q_m ≤ Q_MAX) meets `budget`.
+///
+/// `t = (r_s + r_t)/|D| < 1`, `b = δ²/|D|²`. Errors are relative to Σ|Γ_s|/|D|:
+/// * dropping the terms m > M: at most β^(M+1)/(1 − t), β = δ²/r_min² = b/(1 − t)² (the series'
+///   remainder is (1/w)(−β_w)^(M+1)/(1 + β_w) with |w| ≥ r_min);
+/// * truncating term m at order Q: b^m (F_m F'_m − F_m(Q) F'_m(Q)), with F_m = Σ_n C(m+n, n) tⁿ =
+///   (1−t)^−(m+1) and F'_m = (1−t)^−m the absolute sums of its two series, F(Q) their partial sums
+///   to n < Q.
+///
+/// The dropped terms get half of the budget, and each kept term an equal share of the other half.
+pub(super) fn plan(t: f64, b: f64, budget: f64) -> Option<Orders> {
+    if !((0.0..1.0).contains(&t) && b >= 0.0 && budget > 0.0) {
+        return None;
+    }
+    let beta = b / ((1.0 - t) * (1.0 - t));
+    if beta >= 1.0 {
+        return None;
+    }
+    let half = 0.5 * budget;
+    let mut terms = 0;
+    let mut bp = beta * beta;
+    for m in 1..=M_MAX {
+        if bp / (1.0 - t) <= half {
+            terms = m;
+            break;
+        }
+        bp *= beta;
+    }
+    if terms == 0 {
+        return None;
+    }
+    let share = half / terms as f64;
+    let mut orders = [0u8; M_MAX];
+    let inv = 1.0 / (1.0 - t);
+    let mut bm = 1.0;
+    for m in 1..=terms {
+        bm *= b;
+        let fa = inv.powi(m as i32 + 1);
+        let fb = inv.powi(m as i32);
+        // Partial sums of C(m+n, n) tⁿ and C(m−1+n, n) tⁿ over n < q, grown with q.
+        let (mut sa, mut sb, mut ca, mut cb) = (0.0, 0.0, 1.0, 1.0);
+        for q in 1..=Q_MAX {
+            let n = (q - 1) as f64;
+            sa += ca;
+            sb += cb;
+            ca *= t * (m as f64 + n + 1.0) / (n + 1.0);
+            cb *= t * (m as f64 + n) / (n + 1.0);
+            // (F_a − S_a) F_b + S_a (F_b − S_b): both tails are non-negative.
+            let err = bm * ((fa - sa).max(0.0) * fb + sa * (fb - sb).max(0.0));
+            if err <= share {
+                orders[m - 1] = q as u8;
+                break;
+            }
+        }
+        if orders[m - 1] == 0 {
+            return None;
+        }
+    }
+    Some(orders)
+}
+
+/// Work of a correction M2L with these orders (multiply–adds, up to a constant).
+pub(super) fn cost(orders: &Orders) -> f64 {
+    orders.iter().map(|&q| (q as f64).powi(3)).sum()
+}
+
+/// Coefficients per expansion.
+pub(super) const QQ: usize = Q_MAX * Q_MAX;
+
+/// A double series Σ c_ab x^a x̄^b (a, b < Q_MAX), c_ab at [a*Q_MAX + b], real and imaginary parts
+/// apart so that the row operations below vectorise.
+#[derive(Clone)]
+pub(super) struct Poly {
+    re: [f64; QQ],
+    im: [f64; QQ],
+}
+
+impl Poly {
+    pub(super) fn zero() -> Box<Poly> {
+        Box::new(Poly {
+            re: [0.0; QQ],
+            im: [0.0; QQ],
+        })
+    }
+}
+
+/// Powers x^0 … x^(n−1), real and imaginary parts apart.
+#[inline(always)]
+fn powers(x: C64, n: usize) -> ([f64; Q_MAX], [f64; Q_MAX]) {
+    let (mut re, mut im) = ([0.0; Q_MAX], [0.0; Q_MAX]);
+    let mut p = C64::new(1.0, 0.0);
+    for k in 0..n.min(Q_MAX) {
+        re[k] = p.re;
+        im[k] = p.im;
+        p = p * x;
+    }
+    (re, im)
+}
+
+/// dst[k] += a · src[k] for the k in `range` (complex, in place). The lanes are independent, so
+/// every path rounds alike.
+#[inline(always)]
+fn axpy(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64]) {
+    for (((dr, di), &xr), &xi) in dre.iter_mut().zip(dim.iter_mut()).zip(sre).zip(sim) {
+        *dr += a.re * xr - a.im * xi;
+        *di += a.re * xi + a.im * xr;
+    }
+}
+
+/// dst[k] += c[k] · a (real row c, complex scalar a).
+#[inline(always)]
+fn axpy_real(dre: &mut [f64], dim: &mut [f64], a: C64, c: &[f64]) {
+    for ((dr, di), &ck) in dre.iter_mut().zip(dim.iter_mut()).zip(c) {
+        *dr += ck * a.re;
+        *di += ck * a.im;
+    }
+}
+
+/// Double moments of a leaf to order q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
+pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
+    let c = C64::new(cell.cx, cell.cy);
+    for j in cell.begin..cell.end {
+        let zeta = over(C64::new(x[j], y[j]) - c, cell.radius);
+        let (zr, zi) = powers(zeta, q);
+        // conj(ζ^r), so that the row update is a plain complex axpy.
+        let mut ci = [0.0; Q_MAX];
+        for k in 0..q {
+            ci[k] = -zi[k];
+        }
+        for p in 0..q {
+            let g = C64::new(zr[p] * gamma[j], zi[p] * gamma[j]);
+            let row = p * Q_MAX;
+            axpy(
+                &mut out.re[row + p..row + q],
+                &mut out.im[row + p..row + q],
+                g,
+                &zr[p..q],
+                &ci[p..q],
+            );
+        }
+    }
+}
+
+/// Fill the lower triangle of a Hermitian double series from its upper one (Γ real: N_rp = conj N_pr).
+pub(super) fn mirror(out: &mut Poly, q: usize) {
+    for p in 0..q {
+        for r in 0..p {
+            out.re[p * Q_MAX + r] = out.re[r * Q_MAX + p];
+            out.im[p * Q_MAX + r] = -out.im[r * Q_MAX + p];
+        }
+    }
+}
+
+/// The shift matrix S[P][p] = C(P, p) a^p b^(P−p) (p ≤ P) of ζ_parent = a ζ_child + b, or, with
+/// `upper`, its transpose-like T[j'][j] = C(j, j') a^j' b^(j−j') (j ≥ j') of η_parent = a η_child + b.
+#[inline(always)]
+fn shift_matrix(a: f64, b: C64, q: usize, upper: bool, tb: &Tables) -> Box<Poly> {
+    let (br, bi) = powers(b, q);
+    let mut ap = [0.0; Q_MAX];
+    let mut ak = 1.0;
+    for item in ap.iter_mut().take(q) {
+        *item = ak;
+        ak *= a;
+    }
+    let mut s = Poly::zero();
+    for big in 0..q {
+        for small in 0..=big {
+            let f = tb.binom(big, small) * ap[small];
+            let (i, k) = if upper { (small, big) } else { (big, small) };
+            s.re[i * Q_MAX + k] = f * br[big - small];
+            s.im[i * Q_MAX + k] = f * bi[big - small];
+        }
+    }
+    s
+}
+
+/// Add the child's double moments re-centred on the parent, to order q, upper triangle:
+/// N_parent = S N_child S^H with S the shift of ζ_parent = a ζ_child + b, a = r_c/r_p,
+/// b = (c_c − c_p)/r_p.
+pub(super) fn m2m(child: &Poly, cc: &Cell, pc: &Cell, q: usize, tb: &Tables, out: &mut Poly) {
+    let a = ratio(cc.radius, pc.radius);
+    let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
+    let s = shift_matrix(a, b, q, false, tb);
+    // y = S N_child (row axpys).
+    let mut y = Poly::zero();
+    for big in 0..q {
+        let (yr, yi) = (
+            &mut y.re[big * Q_MAX..big * Q_MAX + q],
+            &mut y.im[big * Q_MAX..big * Q_MAX + q],
+        );
+        for p in 0..=big {
+            let f = C64::new(s.re[big * Q_MAX + p], s.im[big * Q_MAX + p]);
+            axpy(
+                yr,
+                yi,
+                f,
+                &child.re[p * Q_MAX..p * Q_MAX + q],
+                &child.im[p * Q_MAX..p * Q_MAX + q],
+            );
+        }
+    }
+    // out[P][R] += Σ_r y[P][r] conj(S[R][r]), for R ≥ P; conj(S[R][r]) is row r of S^H.
+    let mut sh = Poly::zero();
+    for big in 0..q {
+        for r in 0..=big {
+            sh.re[r * Q_MAX + big] = s.re[big * Q_MAX + r];
+            sh.im[r * Q_MAX + big] = -s.im[big * Q_MAX + r];
+        }
+    }
+    for big in 0..q {
+        let row = big * Q_MAX;
+        for r in 0..q {
+            let f = C64::new(y.re[row + r], y.im[row + r]);
+            let lo = big.max(r);
+            axpy(
+                &mut out.re[row + lo..row + q],
+                &mut out.im[row + lo..row + q],
+                f,
+                &sh.re[r * Q_MAX + lo..r * Q_MAX + q],
+                &sh.im[r * Q_MAX + lo..r * Q_MAX + q],
+            );
+        }
+    }
+}
+
+/// Add to the local coefficients `out` of target cell tc the core correction of source cell sc,
+/// whose double moments are `mom`, with the terms and orders of `orders` ([`plan`]); δ² = `delta2`.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn m2l(
+    mom: &Poly,
+    sc: &Cell,
+    tc: &Cell,
+    delta2: f64,
+    orders: &Orders,
+    tb: &Tables,
+    out: &mut Poly,
+) {
+    let q = orders[0] as usize;
+    let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
+    let b = inv_d.scale(sc.radius);
+    let neg_a = -inv_d.scale(tc.radius);
+    let inv_d2 = inv_d.re * inv_d.re + inv_d.im * inv_d.im;
+    // Ñ_pr = B^p B̄^r N_pr.
+    let (bre, bim) = powers(b, q);
+    let mut nt = Poly::zero();
+    for p in 0..q {
+        let bp = C64::new(bre[p], bim[p]);
+        for r in 0..q {
+            let k = p * Q_MAX + r;
+            let br = C64::new(bre[r], -bim[r]);
+            let v = bp * br * C64::new(mom.re[k], mom.im[k]);
+            nt.re[k] = v.re;
+            nt.im[k] = v.im;
+        }
+    }
+    // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr   (j + p < q_m, l + r < q_m).
+    let mut acc = Poly::zero();
+    let mut x = Poly::zero(); // x[p][l]
+    let mut fm = 1.0;
+    for (m, &qm) in (1..=M_MAX).zip(orders) {
+        let qm = qm as usize;
+        if qm == 0 {
+            break;
+        }
+        fm *= -delta2 * inv_d2;
+        let cl = &tb.multi[m - 1];
+        let cj = &tb.multi[m];
+        for p in 0..qm {
+            let row = p * Q_MAX;
+            x.re[row..row + qm].fill(0.0);
+            x.im[row..row + qm].fill(0.0);
+            // c^(m−1) is symmetric, so its row r holds c^(m−1)_lr for every l.
+            for r in 0..qm {
+                let n = C64::new(nt.re[row + r], nt.im[row + r]);
+                let (xr, xi) = (&mut x.re[row..row + qm - r], &mut x.im[row..row + qm - r]);
+                axpy_real(xr, xi, n, &cl[r * Q_MAX..r * Q_MAX + qm - r]);
+            }
+        }
+        for j in 0..qm {
+            let row = j * Q_MAX;
+            for p in 0..qm - j {
+                let c = cj[row + p] * fm;
+                let (ar, ai) = (&mut acc.re[row..row + qm], &mut acc.im[row..row + qm]);
+                let src = p * Q_MAX;
+                axpy(
+                    ar,
+                    ai,
+                    C64::new(c, 0.0),
+                    &x.re[src..src + qm],
+                    &x.im[src..src + qm],
+                );
+            }
+        }
+    }
+    // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l].
+    let (are, aim) = powers(neg_a, q);
+    let cim: Vec<f64> = aim.iter().map(|v| -v).collect();
+    for j in 0..q {
+        let f = inv_d * C64::new(are[j], aim[j]);
+        let row = j * Q_MAX;
+        for l in 0..q {
+            let v = f * C64::new(are[l], cim[l]) * C64::new(acc.re[row + l], acc.im[row + l]);
+            out.re[row + l] += v.re;
+            out.im[row + l] += v.im;
+        }
+    }
+}
+
+/// Add the parent's local coefficients (total degree < n), re-centred on the child:
+/// η_parent = a η_child + b, a = r_c/r_p, b = (c_c − c_p)/r_p: L_child = T L T^H, exactly.
+pub(super) fn l2l(parent: &Poly, n: usize, pc: &Cell, cc: &Cell, tb: &Tables, out: &mut Poly) {
+    let q = n.min(Q_MAX);
+    let a = ratio(cc.radius, pc.radius);
+    let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
+    let t = shift_matrix(a, b, q, true, tb);
+    // z[j'][l] = Σ_{j ≥ j'} T[j'][j] L[j][l], for l < n − j.
+    let mut z = Poly::zero();
+    for jj in 0..q {
+        let row = jj * Q_MAX;
+        for j in jj..q {
+            let w = q.min(n - j);
+            let f = C64::new(t.re[row + j], t.im[row + j]);
+            let src = j * Q_MAX;
+            axpy(
+                &mut z.re[row..row + w],
+                &mut z.im[row..row + w],
+                f,
+                &parent.re[src..src + w],
+                &parent.im[src..src + w],
+            );
+        }
+    }
+    // out[j'][l'] += Σ_{l ≥ l'} z[j'][l] conj(T[l'][l]); row l of T^H holds conj(T[l'][l]), l' ≤ l.
+    let mut th = Poly::zero();
+    for l in 0..q {
+        for ll in 0..=l {
+            th.re[l * Q_MAX + ll] = t.re[ll * Q_MAX + l];
+            th.im[l * Q_MAX + ll] = -t.im[ll * Q_MAX + l];
+        }
+    }
+    for jj in 0..q {
+        let row = jj * Q_MAX;
+        for l in 0..q.min(n - jj) {
+            let f = C64::new(z.re[row + l], z.im[row + l]);
+            axpy(
+                &mut out.re[row..row + l + 1],
+                &mut out.im[row..row + l + 1],
+                f,
+                &th.re[l * Q_MAX..l * Q_MAX + l + 1],
+                &th.im[l * Q_MAX..l * Q_MAX + l + 1],
+            );
+        }
+    }
+}
+
+/// Smallest total degree n' ≤ n such that dropping every L_jl with j + l ≥ n' changes the correction
+/// by at most `eps` anywhere in the cell (|η| ≤ 1 there and in every descendant, so by at most the
+/// sum of the dropped |L_jl|).
+pub(super) fn truncate(loc: &Poly, n: usize, eps: f64) -> usize {
+    let n = n.min(2 * Q_MAX - 1);
+    let mut by_degree = [0.0f64; 2 * Q_MAX];
+    for j in 0..Q_MAX.min(n) {
+        for l in 0..Q_MAX.min(n - j) {
+            let k = j * Q_MAX + l;
+            by_degree[j + l] += loc.re[k].abs() + loc.im[k].abs();
+        }
+    }
+    let (mut tail, mut d) = (0.0, n);
+    while d > 0 && tail + by_degree[d - 1] <= eps {
+        tail += by_degree[d - 1];
+        d -= 1;
+    }
+    d
+}
+
+/// The correction at z: Σ_{j+l<n} L_jl η^j η̄^l, η = (z − c)/r (Horner in η̄, then in η).
+pub(super) fn l2p(loc: &Poly, n: usize, cell: &Cell, z: C64) -> C64 {
+    let eta = over(z - C64::new(cell.cx, cell.cy), cell.radius);
+    let eta_bar = conj(eta);
+    let mut acc = C64::new(0.0, 0.0);
+    for j in (0..Q_MAX.min(n)).rev() {
+        let mut s = C64::new(0.0, 0.0);
+        for l in (0..Q_MAX.min(n - j)).rev() {
+            s = s * eta_bar + C64::new(loc.re[j * Q_MAX + l], loc.im[j * Q_MAX + l]);
+        }
+        acc = acc * eta + s;
+    }
+    acc
+}
