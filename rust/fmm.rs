@@ -732,22 +732,25 @@ impl SourceTree {
                             );
                         }
                     }
+                    // The far field of the block, lane by lane (independent chains that vectorise).
+                    let mut f = Lanes::default();
+                    for &(s, pp) in &lists.m2p[t] {
+                        self.m2p_block(s as usize, &bx, &by, pp as usize, &mut f);
+                    }
+                    if let Some(loc) = local {
+                        l2p_block(loc, cell, &bx, &by, &mut f);
+                    }
+                    if let Some(CorrLocals { loc, degree }) = &corr {
+                        if let Some(lt) = &loc[t] {
+                            regular::l2p_block(lt, degree[t], cell, &bx, &by, &mut f.re, &mut f.im);
+                        }
+                    }
                     for i in 0..nb {
-                        let z = C64::new(bx[i], by[i]);
-                        let mut f = ZERO;
-                        for &(s, pp) in &lists.m2p[t] {
-                            f += self.m2p(s as usize, z, pp as usize);
-                        }
-                        if let Some(loc) = local {
-                            f += l2p(loc, cell, z);
-                        }
-                        if let Some(CorrLocals { loc, degree }) = &corr {
-                            if let Some(lt) = &loc[t] {
-                                f += regular::l2p(lt, degree[t], cell, z);
-                            }
-                        }
                         // u − i v = (i/2π) f  ⇒  u = −Im f/2π, v = −Re f/2π.
-                        out.push(((un[i] - f.im) * INV_TWO_PI, (vn[i] - f.re) * INV_TWO_PI));
+                        out.push((
+                            (un[i] - f.im[i]) * INV_TWO_PI,
+                            (vn[i] - f.re[i]) * INV_TWO_PI,
+                        ));
                     }
                 }
                 out
@@ -957,12 +960,11 @@ impl SourceTree {
     /// t^(P_RATE·p) ≤ P_SAFETY·tol, as [`order_for_tol`] for the worst case t = θ (a fixed order
     /// from [`FmmParams::order`] is kept for every pair).
     fn pair_order(&self, t: f64) -> usize {
-        if self.fixed_order || !(t > 0.0) {
-            return if self.fixed_order {
-                self.p
-            } else {
-                P_MIN.min(self.p)
-            };
+        if self.fixed_order {
+            return self.p;
+        }
+        if t.is_nan() || t <= 0.0 {
+            return P_MIN.min(self.p);
         }
         let p = ((P_SAFETY * self.tol).ln() / (P_RATE * t.ln())).ceil();
         (p.max(P_MIN as f64) as usize).min(self.p)
@@ -1045,24 +1047,44 @@ impl SourceTree {
         }
     }
 
-    /// f(z) from the multipole of source cell `s`: (1/t) Σ α_m (r_s/t)^m, t = z − c_s (Horner).
-    fn m2p(&self, s: usize, z: C64, pp: usize) -> C64 {
+    /// Add f(z) from the multipole of source cell `s` at each lane's z = (bx, by):
+    /// (1/t) Σ α_m (r_s/t)^m, t = z − c_s (Horner over the first `pp` moments).
+    fn m2p_block(&self, s: usize, bx: &[f64; BLOCK], by: &[f64; BLOCK], pp: usize, f: &mut Lanes) {
         let p = self.p;
         let sc = &self.tree.cells[s];
         let alpha = &self.moments[s * p..s * p + pp];
-        let inv_t = (z - C64::new(sc.cx, sc.cy)).recip();
-        let x = inv_t.scale(sc.radius);
-        let mut acc = ZERO;
-        for m in (0..pp).rev() {
-            acc = acc * x + alpha[m];
+        let (mut tr, mut ti, mut xr, mut xi) =
+            ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        for i in 0..BLOCK {
+            let inv_t = (C64::new(bx[i], by[i]) - C64::new(sc.cx, sc.cy)).recip();
+            let x = inv_t.scale(sc.radius);
+            (tr[i], ti[i], xr[i], xi[i]) = (inv_t.re, inv_t.im, x.re, x.im);
         }
-        acc * inv_t
+        let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
+        for a in alpha.iter().rev() {
+            for i in 0..BLOCK {
+                let re = ar[i] * xr[i] - ai[i] * xi[i];
+                let im = ar[i] * xi[i] + ai[i] * xr[i];
+                (ar[i], ai[i]) = (re + a.re, im + a.im);
+            }
+        }
+        for i in 0..BLOCK {
+            f.re[i] += ar[i] * tr[i] - ai[i] * ti[i];
+            f.im[i] += ar[i] * ti[i] + ai[i] * tr[i];
+        }
     }
 }
 
 /// Targets per near-field block: the inner loop runs over the block, so it vectorises while each
 /// target's sum still runs over the sources in order (thread-independent).
-const BLOCK: usize = 8;
+pub(crate) const BLOCK: usize = 8;
+
+/// One complex number per target of a block, real and imaginary parts apart.
+#[derive(Clone, Copy, Default)]
+struct Lanes {
+    re: [f64; BLOCK],
+    im: [f64; BLOCK],
+}
 
 /// Raw near-field sums (times 2π) for a block of targets against a source range, with exactly the
 /// kernel of kernel.rs: w = Γ/(r² + δ²) (0 if r² + δ² = 0), u += w Δy, v −= w Δx.
@@ -1209,14 +1231,28 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
     }
 }
 
-/// f(z) = Σ β_l ((z − c)/r)^l over the given coefficients (Horner).
-fn l2p(beta: &[C64], cell: &Cell, z: C64) -> C64 {
-    let w = over(z - C64::new(cell.cx, cell.cy), cell.radius);
-    let mut acc = ZERO;
-    for l in (0..beta.len()).rev() {
-        acc = acc * w + beta[l];
+/// Add f(z) = Σ β_l ((z − c)/r)^l over the given coefficients at each lane's z (Horner).
+fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
+    let (mut wr, mut wi) = ([0.0; BLOCK], [0.0; BLOCK]);
+    for i in 0..BLOCK {
+        let w = over(
+            C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
+            cell.radius,
+        );
+        (wr[i], wi[i]) = (w.re, w.im);
     }
-    acc
+    let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
+    for b in beta.iter().rev() {
+        for i in 0..BLOCK {
+            let re = ar[i] * wr[i] - ai[i] * wi[i];
+            let im = ar[i] * wi[i] + ai[i] * wr[i];
+            (ar[i], ai[i]) = (re + b.re, im + b.im);
+        }
+    }
+    for i in 0..BLOCK {
+        f.re[i] += ar[i];
+        f.im[i] += ai[i];
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

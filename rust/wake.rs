@@ -163,7 +163,7 @@ mod tests {
         w.push(0.0, 0.5, 1.0, 0, 1);
         w.push(0.0, -0.5, -1.0, 0, 1);
         let (u, v) = w.velocities(0.0, &[], &[], &[], 0.0);
-        let expect = -1.0 * kernel::INV_TWO_PI;
+        let expect = -kernel::INV_TWO_PI;
         assert!((u[0] - expect).abs() < 1e-15 && (u[1] - expect).abs() < 1e-15);
         assert!(v[0].abs() < 1e-15 && v[1].abs() < 1e-15);
     }

@@ -1,7 +1,7 @@
 """Simulator cost: Python-side vs Rust-side time per step at given wake sizes, and full-run wall time.
 
     python scripts/bench_simulate.py overhead [--wakes 1000 5000] [--steps 200] [--solver direct]
-    python scripts/bench_simulate.py full [--harvesters 1] [--steps 13700] [--solver direct] [--wake-chords 40]
+    python scripts/bench_simulate.py full [--harvesters 1] [--steps 13700] [--solver direct] [--tol 1e-10] [--wake-chords 40]
 
 "overhead" runs one harvester (N = 30, 8.7 m/s) until the wake holds W vortices, checkpoints, then
 times `steps` further steps from the checkpoint (median over repeats) and splits each step into time
@@ -55,17 +55,20 @@ def overhead(wakes, steps, repeats, solver):
     return rows
 
 
-def full(harvesters, steps, solver, wake_chords=None):
+def full(harvesters, steps, solver, wake_chords=None, tol=None):
     h = ah.Harvester.erturk2010()
     lay = ah.single(h) if harvesters == 1 else ah.vertical(h, harvesters, h.b)
     q0 = [[0.02 * (-1) ** i, 0, 0] for i in range(harvesters)]
     import resource
 
     kw = {} if solver is None else {"wake_solver": solver}
+    if tol is not None:
+        kw["wake_tol"] = tol
     t0 = time.perf_counter()
     r = ah.simulate(lay, 8.7, steps, panels=30, q0=q0, progress=True, wake_chords=wake_chords, **kw)
     wall = time.perf_counter() - t0
-    return {"harvesters": harvesters, "steps": steps, "wake_chords": wake_chords, "wall_s": wall,
+    return {"harvesters": harvesters, "steps": steps, "wake_chords": wake_chords, "solver": solver,
+            "wake_tol": tol, "wall_s": wall,
             "core_s": r.timing.core, "python_s": wall - r.timing.core,
             "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "mean_power_mW_last_8s": [1e3 * float(x) for x in r.mean_power(8.0).values]}
@@ -79,6 +82,7 @@ def main():
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--harvesters", type=int, default=1)
     p.add_argument("--solver", default=None, help="wake solver (direct|fmm|auto)")
+    p.add_argument("--tol", type=float, default=None, help="FMM relative tolerance (wake_tol)")
     p.add_argument("--wake-chords", type=float, default=None, help="far-wake cutoff (chords); default: whole wake")
     a = p.parse_args()
     print(f"# {time.strftime('%Y-%m-%d')} · {cpu()} · threads {ah._core.thread_count()}")
@@ -86,7 +90,7 @@ def main():
         for row in overhead(a.wakes, a.steps or 200, a.repeats, a.solver):
             print(json.dumps(row))
     else:
-        print(json.dumps(full(a.harvesters, a.steps or 13_700, a.solver, a.wake_chords)))
+        print(json.dumps(full(a.harvesters, a.steps or 13_700, a.solver, a.wake_chords, a.tol)))
 
 
 if __name__ == "__main__":

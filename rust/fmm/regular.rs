@@ -20,18 +20,13 @@
 //! correction's error stays under a given fraction of tol relative to Σ|Γ_s|/|D|, the same scale as
 //! the singular expansions' bound.
 
-use super::{over, ratio, Cell, C64};
+use super::{over, ratio, Cell, BLOCK, C64};
 
 /// Largest order Q of the correction expansions.
 pub const Q_MAX: usize = 16;
 
 /// Most terms of the δ² series.
 pub const M_MAX: usize = 4;
-
-#[inline]
-fn conj(a: C64) -> C64 {
-    C64::new(a.re, -a.im)
-}
 
 /// Coefficient tables: `multi[m][j*Q_MAX + p] = (m+j+p)!/(m! j! p!)` for m ≤ M_MAX, and binomials.
 pub(super) struct Tables {
@@ -164,6 +159,17 @@ impl Poly {
             re: [0.0; QQ],
             im: [0.0; QQ],
         })
+    }
+
+    /// Real and imaginary parts, c_ab at [a*Q_MAX + b].
+    #[cfg(test)]
+    pub(super) fn parts(&self) -> (&[f64; QQ], &[f64; QQ]) {
+        (&self.re, &self.im)
+    }
+
+    #[cfg(test)]
+    pub(super) fn parts_mut(&mut self) -> (&mut [f64; QQ], &mut [f64; QQ]) {
+        (&mut self.re, &mut self.im)
     }
 }
 
@@ -456,17 +462,45 @@ pub(super) fn truncate(loc: &Poly, n: usize, eps: f64) -> usize {
     d
 }
 
-/// The correction at z: Σ_{j+l<n} L_jl η^j η̄^l, η = (z − c)/r (Horner in η̄, then in η).
-pub(super) fn l2p(loc: &Poly, n: usize, cell: &Cell, z: C64) -> C64 {
-    let eta = over(z - C64::new(cell.cx, cell.cy), cell.radius);
-    let eta_bar = conj(eta);
-    let mut acc = C64::new(0.0, 0.0);
-    for j in (0..Q_MAX.min(n)).rev() {
-        let mut s = C64::new(0.0, 0.0);
-        for l in (0..Q_MAX.min(n - j)).rev() {
-            s = s * eta_bar + C64::new(loc.re[j * Q_MAX + l], loc.im[j * Q_MAX + l]);
-        }
-        acc = acc * eta + s;
+/// Add the correction Σ_{j+l<n} L_jl η^j η̄^l, η = (z − c)/r, at each lane's z = (bx, by) to
+/// (fr, fi) (Horner in η̄, then in η; the lanes are independent).
+pub(super) fn l2p_block(
+    loc: &Poly,
+    n: usize,
+    cell: &Cell,
+    bx: &[f64; BLOCK],
+    by: &[f64; BLOCK],
+    fr: &mut [f64; BLOCK],
+    fi: &mut [f64; BLOCK],
+) {
+    let (mut er, mut ei) = ([0.0; BLOCK], [0.0; BLOCK]);
+    for i in 0..BLOCK {
+        let eta = over(
+            C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
+            cell.radius,
+        );
+        (er[i], ei[i]) = (eta.re, eta.im);
     }
-    acc
+    let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
+    for j in (0..Q_MAX.min(n)).rev() {
+        let (mut sr, mut si) = ([0.0; BLOCK], [0.0; BLOCK]);
+        for l in (0..Q_MAX.min(n - j)).rev() {
+            let (cr, ci) = (loc.re[j * Q_MAX + l], loc.im[j * Q_MAX + l]);
+            for i in 0..BLOCK {
+                // s·η̄ + c, with η̄ = (er, −ei).
+                let re = sr[i] * er[i] + si[i] * ei[i];
+                let im = si[i] * er[i] - sr[i] * ei[i];
+                (sr[i], si[i]) = (re + cr, im + ci);
+            }
+        }
+        for i in 0..BLOCK {
+            let re = ar[i] * er[i] - ai[i] * ei[i];
+            let im = ar[i] * ei[i] + ai[i] * er[i];
+            (ar[i], ai[i]) = (re + sr[i], im + si[i]);
+        }
+    }
+    for i in 0..BLOCK {
+        fr[i] += ar[i];
+        fi[i] += ai[i];
+    }
 }

@@ -298,3 +298,190 @@ fn far_field_is_used_and_core_limits_it() {
         "{m2l} {m2p} {direct}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// The Krasny-core correction (regular.rs), operator by operator.
+
+fn disc(r: &mut Rng, n: usize, cx: f64, cy: f64, radius: f64) -> Cloud {
+    let (mut x, mut y, mut g) = (Vec::new(), Vec::new(), Vec::new());
+    while x.len() < n {
+        let (a, b) = (2.0 * r.next() - 1.0, 2.0 * r.next() - 1.0);
+        if a * a + b * b <= 1.0 {
+            x.push(cx + radius * a);
+            y.push(cy + radius * b);
+            g.push(r.next() - 0.5);
+        }
+    }
+    (x, y, g)
+}
+
+/// A cell over all the points, centred at (cx, cy) with the given radius (≥ every distance).
+fn cell_over(n: usize, cx: f64, cy: f64, radius: f64) -> Cell {
+    Cell {
+        begin: 0,
+        end: n,
+        cx,
+        cy,
+        radius,
+        parent: NO_PARENT,
+        first_child: 0,
+        n_child: 0,
+    }
+}
+
+/// The correction of one far pair, by the expansions, at each target.
+fn corrected_pair(
+    s: &Cloud,
+    sc: &Cell,
+    t: &Cloud,
+    tc: &Cell,
+    delta2: f64,
+    orders: &regular::Orders,
+) -> Vec<C64> {
+    let tb = regular::Tables::new();
+    let q = orders[0] as usize;
+    let mut mom = regular::Poly::zero();
+    regular::p2m(&s.0, &s.1, &s.2, sc, q, &mut mom);
+    regular::mirror(&mut mom, q);
+    let mut loc = regular::Poly::zero();
+    regular::m2l(&mom, sc, tc, delta2, orders, &tb, &mut loc);
+    (0..t.0.len())
+        .map(|i| {
+            let (bx, by) = ([t.0[i]; BLOCK], [t.1[i]; BLOCK]);
+            let (mut fr, mut fi) = ([0.0; BLOCK], [0.0; BLOCK]);
+            regular::l2p_block(&loc, 2 * q - 1, tc, &bx, &by, &mut fr, &mut fi);
+            C64::new(fr[0], fi[0])
+        })
+        .collect()
+}
+
+/// The exact correction Σ Γ (conj(w)/(|w|² + δ²) − 1/w), w = z − z_k.
+fn exact_correction(s: &Cloud, z: C64, delta2: f64) -> C64 {
+    let mut acc = ZERO;
+    for k in 0..s.0.len() {
+        let w = z - C64::new(s.0[k], s.1[k]);
+        let r2 = w.re * w.re + w.im * w.im;
+        let krasny = C64::new(w.re / (r2 + delta2), -w.im / (r2 + delta2));
+        acc += (krasny - w.recip()).scale(s.2[k]);
+    }
+    acc
+}
+
+#[test]
+fn core_correction_of_a_pair_meets_its_bound() {
+    // The plan's budget is relative to Σ|Γ_s|/|D|; check it on the worst geometry it accepts
+    // (t = r_s + r_t over |D| up to θ) and over four decades of δ²/|D|².
+    let mut r = Rng(21);
+    let mut accepted = 0;
+    for &t in &[0.5, 0.3, 0.1] {
+        for &b in &[1e-3, 1e-5, 1e-7] {
+            for &budget in &[1e-7, 1e-11, 1e-14] {
+                let d = 1.0;
+                let (rs, rt) = (0.6 * t * d, 0.4 * t * d);
+                let s = disc(&mut r, 60, 0.0, 0.0, rs);
+                let tg = disc(&mut r, 40, d * 0.8, d * 0.6, rt);
+                let (sc, tc) = (cell_over(60, 0.0, 0.0, rs), cell_over(40, 0.8, 0.6, rt));
+                let delta2 = b * d * d;
+                // None: the orders would exceed Q_MAX (the pair is then split or summed directly).
+                let Some(orders) = regular::plan(t, b, budget) else {
+                    continue;
+                };
+                accepted += 1;
+                let got = corrected_pair(&s, &sc, &tg, &tc, delta2, &orders);
+                let scale: f64 = s.2.iter().map(|g| g.abs()).sum::<f64>() / d;
+                for (i, g) in got.iter().enumerate() {
+                    let e = exact_correction(&s, C64::new(tg.0[i], tg.1[i]), delta2);
+                    let err = (g.re - e.re).hypot(g.im - e.im);
+                    // The bound, plus round-off of the exact sum of terms ~ b·scale.
+                    assert!(
+                        err <= budget * scale + 1e-15 * b * scale * 60.0,
+                        "t {t} b {b} budget {budget} orders {orders:?}: {err:e} vs {:e}",
+                        budget * scale
+                    );
+                }
+            }
+        }
+    }
+    assert!(accepted >= 12, "{accepted} of 27 pairs planned");
+}
+
+#[test]
+fn core_correction_needs_more_terms_and_orders_for_tighter_budgets() {
+    let loose = regular::plan(0.2, 1e-4, 1e-6).unwrap();
+    let tight = regular::plan(0.2, 1e-4, 1e-12).unwrap();
+    assert!(tight[0] > loose[0], "{loose:?} {tight:?}");
+    let terms = |o: &regular::Orders| o.iter().filter(|&&q| q > 0).count();
+    assert!(terms(&tight) > terms(&loose), "{loose:?} {tight:?}");
+    // The series diverges once the core reaches the other cell: no plan.
+    assert!(regular::plan(0.5, 0.3, 1e-6).is_none());
+    assert!(regular::plan(1.0, 1e-6, 1e-6).is_none());
+    assert!(regular::plan(f64::NAN, 1e-6, 1e-6).is_none());
+}
+
+#[test]
+fn double_moment_and_local_shifts_are_exact() {
+    let mut r = Rng(5);
+    let q = regular::Q_MAX;
+    let tb = regular::Tables::new();
+    // M2M: moments of a child re-centred on its parent = moments taken about the parent directly.
+    let child = disc(&mut r, 30, 0.3, -0.2, 0.25);
+    let cc = cell_over(30, 0.3, -0.2, 0.25);
+    let pc = cell_over(30, 0.1, 0.0, 0.6);
+    let (mut mc, mut direct, mut shifted) = (
+        regular::Poly::zero(),
+        regular::Poly::zero(),
+        regular::Poly::zero(),
+    );
+    regular::p2m(&child.0, &child.1, &child.2, &cc, q, &mut mc);
+    regular::mirror(&mut mc, q);
+    regular::p2m(&child.0, &child.1, &child.2, &pc, q, &mut direct);
+    regular::mirror(&mut direct, q);
+    regular::m2m(&mc, &cc, &pc, q, &tb, &mut shifted);
+    regular::mirror(&mut shifted, q);
+    let scale: f64 = child.2.iter().map(|g| g.abs()).sum();
+    let (dr, di) = direct.parts();
+    let (sr, si) = shifted.parts();
+    for k in 0..regular::QQ {
+        assert!((dr[k] - sr[k]).abs() <= 1e-13 * scale, "{k}");
+        assert!((di[k] - si[k]).abs() <= 1e-13 * scale, "{k}");
+    }
+    // L2L: a polynomial in η, η̄ re-centred on a child cell takes the same values there.
+    let mut parent = regular::Poly::zero();
+    {
+        let (pr, pi) = parent.parts_mut();
+        for j in 0..q {
+            for l in 0..q - j {
+                pr[j * q + l] = r.next() - 0.5;
+                pi[j * q + l] = r.next() - 0.5;
+            }
+        }
+    }
+    let cc = cell_over(1, 0.2, 0.1, 0.3);
+    let mut child_loc = regular::Poly::zero();
+    regular::l2l(&parent, q, &pc, &cc, &tb, &mut child_loc);
+    for _ in 0..20 {
+        let (a, b) = (2.0 * r.next() - 1.0, 2.0 * r.next() - 1.0);
+        let (bx, by) = ([0.2 + 0.2 * a; BLOCK], [0.1 + 0.2 * b; BLOCK]);
+        let (mut f1r, mut f1i, mut f2r, mut f2i) =
+            ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        regular::l2p_block(&parent, q, &pc, &bx, &by, &mut f1r, &mut f1i);
+        regular::l2p_block(&child_loc, q, &cc, &bx, &by, &mut f2r, &mut f2i);
+        assert!((f1r[0] - f2r[0]).abs() < 1e-12 && (f1i[0] - f2i[0]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn regularised_wake_takes_far_pairs_and_meets_tolerance_at_every_tol() {
+    // δ = spacing, as in the simulator: the correction must carry the far field at every tolerance.
+    let c = wake(8000, 8000.0 / 2.0 * 0.25 / 30.0);
+    for &tol in &[1e-6, 1e-8, 1e-10, 1e-12, 1e-13] {
+        let st = SourceTree::new(&c.0, &c.1, &c.2, 0.25 / 30.0, tol);
+        let (_, m2l, m2p, direct) = st.self_work();
+        assert!(
+            m2l + m2p > 100 && direct < 8000 * 8000 / 4,
+            "tol {tol}: {m2l} {m2p} {direct}"
+        );
+        let e = self_err(&c, 0.25 / 30.0, tol, FmmParams::default());
+        assert!(e <= tol, "tol {tol}: {e}");
+    }
+}
