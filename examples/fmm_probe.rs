@@ -2,7 +2,8 @@
 //!
 //! `cargo run --release --example fmm_probe -- N TOL LEAF THETA DELTA LENGTH [check]`
 //! (two rolled-up sheets of N/2 vortices over LENGTH m, Krasny core DELTA m; "check" also runs the
-//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|).
+//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|). LENGTH may instead be `file:PATH`,
+//! a little-endian f64 file of (x, y, Γ) rows (e.g. a simulator wake); N is then ignored.
 use aeroharvest::fmm::{FmmParams, SourceTree};
 use aeroharvest::kernel::self_induced_velocity;
 use std::time::Instant;
@@ -32,9 +33,26 @@ fn main() {
     let leaf: usize = arg(3, "96").parse().unwrap();
     let theta: f64 = arg(4, "0.5").parse().unwrap();
     let delta: f64 = arg(5, "0.008333333333333333").parse().unwrap();
-    let length: f64 = arg(6, "100").parse().unwrap();
+    let source = arg(6, "100");
     let check = a.iter().any(|s| s == "check");
-    let (x, y, g) = wake(n, length);
+    let (x, y, g) = match source.strip_prefix("file:") {
+        Some(path) => {
+            let bytes = std::fs::read(path).expect("readable file");
+            let v: Vec<f64> = bytes
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                .collect();
+            let rows = v.chunks_exact(3);
+            (
+                rows.clone().map(|r| r[0]).collect(),
+                rows.clone().map(|r| r[1]).collect(),
+                rows.map(|r| r[2]).collect(),
+            )
+        }
+        None => wake(n, source.parse().unwrap()),
+    };
+    let n = x.len();
+    let length = &source;
     let params = FmmParams {
         leaf_size: leaf,
         theta,
@@ -42,20 +60,25 @@ fn main() {
     };
     let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
     let mut times = Vec::new();
+    let mut builds = Vec::new();
     let mut work = (0, 0, 0, 0);
     for _ in 0..5 {
         let t0 = Instant::now();
         let st = SourceTree::with_params(&x, &y, &g, delta, tol, params);
+        builds.push(t0.elapsed().as_secs_f64() * 1e3);
         st.eval_self(&mut u, &mut v);
         times.push(t0.elapsed().as_secs_f64() * 1e3);
         work = st.self_work();
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    builds.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let (cells, m2l, m2p, direct) = work;
     print!(
         "N {n} tol {tol:e} leaf {leaf} theta {theta} delta {delta} length {length}: {:.2} ms \
-         (median of 5); cells {cells}, M2L {m2l}, M2P {m2p}, direct pairs/N^2 {:.4}",
+         (median of 5; tree and moments {:.2} ms); cells {cells}, M2L {m2l}, M2P {m2p}, \
+         direct pairs/N^2 {:.4}",
         times[2],
+        builds[2],
         direct as f64 / (n as f64 * n as f64)
     );
     if check {

@@ -548,5 +548,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<AeroCore>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FMM_AUTO_CROSSOVER", fmm::AUTO_CROSSOVER)?;
+    m.add("FMM_AUTO_CROSSOVER_CORE", fmm::AUTO_CROSSOVER_CORE)?;
     Ok(())
 }

@@ -40,7 +40,7 @@
 //! assert!(err <= 1e-10 * scale);
 //! ```
 
-use crate::kernel::INV_TWO_PI;
+use crate::kernel::{self, INV_TWO_PI};
 use rayon::prelude::*;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
@@ -48,8 +48,17 @@ use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 /// scripts/bench_fmm.py on the wake-like cloud at tol 1e-10; see BENCHMARKS.md).
 pub const AUTO_CROSSOVER: usize = 1000;
 
-/// Default number of points per leaf.
-pub const DEFAULT_LEAF_SIZE: usize = 96;
+/// As [`AUTO_CROSSOVER`], when the Krasny core matters across the cloud (the far field needs the
+/// core correction); measured on simulator wakes, δ = spacing (scripts/bench_fmm.py, BENCHMARKS.md).
+pub const AUTO_CROSSOVER_CORE: usize = 5000;
+
+/// Default number of points per leaf (measured on simulator wakes and the wake-like cloud,
+/// BENCHMARKS.md).
+pub const DEFAULT_LEAF_SIZE: usize = 128;
+
+/// Default number of points per leaf with a Krasny core: larger, because the core correction makes
+/// far pairs of small cells dear while the direct sum runs at full SIMD speed.
+pub const DEFAULT_LEAF_SIZE_CORE: usize = 256;
 
 /// Default separation ratio θ: a pair is far when r_t + r_s ≤ θ |c_t − c_s|.
 pub const DEFAULT_THETA: f64 = 0.5;
@@ -58,8 +67,8 @@ pub const DEFAULT_THETA: f64 = 0.5;
 /// Krasny-core correction of [`regular`] is added, with an error budget of DELTA_SAFETY · tol.
 pub const DELTA_SAFETY: f64 = 0.1;
 
-/// A far pair takes the core correction (cost ≈ M·Q³ for M terms at order Q) instead of being split
-/// or summed directly (cost n_t·n_s) when CORR_COST·M·Q³ ≤ n_t·n_s.
+/// A far pair takes the core correction (cost ≈ Σ_m Q_m³/3 multiply–adds, [`regular::cost`])
+/// instead of being split or summed directly (cost n_t·n_s) when CORR_COST·cost ≤ n_t·n_s.
 pub const CORR_COST: f64 = 1.0;
 
 /// Each truncation of a core-correction local expansion may drop terms worth this fraction of the
@@ -503,7 +512,11 @@ impl SourceTree {
     /// positive, m²/s), Krasny core `delta` (m), for relative tolerance `tol` (1e-13 … 1e-6 intended;
     /// clamped to [1e-15, 1e-2]). Panics only on mismatched lengths.
     pub fn new(sx: &[f64], sy: &[f64], gamma: &[f64], delta: f64, tol: f64) -> SourceTree {
-        SourceTree::with_params(sx, sy, gamma, delta, tol, FmmParams::default())
+        let mut params = FmmParams::default();
+        if delta != 0.0 {
+            params.leaf_size = DEFAULT_LEAF_SIZE_CORE;
+        }
+        SourceTree::with_params(sx, sy, gamma, delta, tol, params)
     }
 
     /// As [`SourceTree::new`], with explicit leaf size, θ and (optionally) order.
@@ -687,6 +700,8 @@ impl SourceTree {
         let corr = self.correction(tt, &lists);
         let p = self.p;
         let st = &self.tree;
+        let near_path =
+            kernel::accumulate_path(&tt.x, &tt.y, &st.x, &st.y, &self.gamma, self.delta2.sqrt());
         // Leaves, in parallel; each returns its targets' velocities in tree order.
         let results: Vec<Vec<(f64, f64)>> = tt
             .leaves
@@ -709,29 +724,60 @@ impl SourceTree {
                     }
                 });
                 let mut out = Vec::with_capacity(cell.count());
-                for b0 in (cell.begin..cell.end).step_by(BLOCK) {
-                    let nb = BLOCK.min(cell.end - b0);
-                    // Pad a short block with copies of its first target; their sums are discarded.
-                    let (mut bx, mut by) = ([tt.x[b0]; BLOCK], [tt.y[b0]; BLOCK]);
-                    bx[..nb].copy_from_slice(&tt.x[b0..b0 + nb]);
-                    by[..nb].copy_from_slice(&tt.y[b0..b0 + nb]);
-                    let (mut un, mut vn) = ([0.0; BLOCK], [0.0; BLOCK]);
-                    for &a in &chain {
-                        for &s in &lists.near[a] {
-                            let sc = &st.cells[s as usize];
-                            let r = sc.begin..sc.end;
-                            p2p_block(
-                                &bx,
-                                &by,
-                                &st.x[r.clone()],
-                                &st.y[r.clone()],
-                                &self.gamma[r],
-                                self.delta2,
-                                &mut un,
-                                &mut vn,
-                            );
+                let (b0, nt) = (cell.begin, cell.count());
+                // Near field: raw sums over this leaf's and its ancestors' direct-sum cells.
+                let (mut un, mut vn) = (vec![0.0; nt], vec![0.0; nt]);
+                let near = || {
+                    chain.iter().flat_map(|&a| &lists.near[a]).map(|&s| {
+                        let sc = &st.cells[s as usize];
+                        sc.begin..sc.end
+                    })
+                };
+                match near_path {
+                    Some(path) => {
+                        for i0 in (0..nt).step_by(kernel::ACC_TILE) {
+                            let i1 = (i0 + kernel::ACC_TILE).min(nt);
+                            let (tx, ty) = (&tt.x[b0 + i0..b0 + i1], &tt.y[b0 + i0..b0 + i1]);
+                            for r in near() {
+                                kernel::accumulate_tile(
+                                    path,
+                                    tx,
+                                    ty,
+                                    &st.x[r.clone()],
+                                    &st.y[r.clone()],
+                                    &self.gamma[r],
+                                    self.delta2,
+                                    &mut un[i0..i1],
+                                    &mut vn[i0..i1],
+                                );
+                            }
                         }
                     }
+                    None => {
+                        for i0 in (0..nt).step_by(BLOCK) {
+                            let (bx, by) = padded_block(&tt.x, &tt.y, b0 + i0, cell.end);
+                            let (mut ub, mut vb) = ([0.0; BLOCK], [0.0; BLOCK]);
+                            for r in near() {
+                                p2p_block(
+                                    &bx,
+                                    &by,
+                                    &st.x[r.clone()],
+                                    &st.y[r.clone()],
+                                    &self.gamma[r],
+                                    self.delta2,
+                                    &mut ub,
+                                    &mut vb,
+                                );
+                            }
+                            let nb = BLOCK.min(nt - i0);
+                            un[i0..i0 + nb].copy_from_slice(&ub[..nb]);
+                            vn[i0..i0 + nb].copy_from_slice(&vb[..nb]);
+                        }
+                    }
+                }
+                for i0 in (0..nt).step_by(BLOCK) {
+                    let nb = BLOCK.min(nt - i0);
+                    let (bx, by) = padded_block(&tt.x, &tt.y, b0 + i0, cell.end);
                     // The far field of the block, lane by lane (independent chains that vectorise).
                     let mut f = Lanes::default();
                     for &(s, pp) in &lists.m2p[t] {
@@ -746,11 +792,9 @@ impl SourceTree {
                         }
                     }
                     for i in 0..nb {
+                        let (un, vn) = (un[i0 + i], vn[i0 + i]);
                         // u − i v = (i/2π) f  ⇒  u = −Im f/2π, v = −Re f/2π.
-                        out.push((
-                            (un[i] - f.im[i]) * INV_TWO_PI,
-                            (vn[i] - f.re[i]) * INV_TWO_PI,
-                        ));
+                        out.push(((un - f.im[i]) * INV_TWO_PI, (vn - f.re[i]) * INV_TWO_PI));
                     }
                 }
                 out
@@ -875,7 +919,8 @@ impl SourceTree {
         for &(lo, hi) in st.levels.iter().rev() {
             let (head, children) = moments.split_at_mut(hi);
             let children: &[Option<Box<regular::Poly>>] = children;
-            head[lo..].par_iter_mut().enumerate().for_each(|(k, out)| {
+            let level = head[lo..].par_iter_mut().enumerate();
+            level.for_each_init(regular::Scratch::new, |ws, (k, out)| {
                 let c = lo + k;
                 let q = need[c];
                 if q == 0 {
@@ -888,7 +933,7 @@ impl SourceTree {
                 } else {
                     for ch in cell.children() {
                         if let Some(cm) = &children[ch - hi] {
-                            regular::m2m(cm, &st.cells[ch], cell, q, tables, &mut mom);
+                            regular::m2m(cm, &st.cells[ch], cell, q, tables, ws, &mut mom);
                         }
                     }
                 }
@@ -917,7 +962,7 @@ impl SourceTree {
             let (done, done_deg): (&[Option<Box<regular::Poly>>], &[usize]) = (&loc, &degree);
             let level: Vec<(Option<Box<regular::Poly>>, usize)> = (lo..hi)
                 .into_par_iter()
-                .map(|c| {
+                .map_init(regular::Scratch::new, |ws, c| {
                     let cell = &tt.cells[c];
                     let parent = cell.parent;
                     let inherited = parent != NO_PARENT && done_deg[parent] > 0;
@@ -931,13 +976,22 @@ impl SourceTree {
                         let par = done[parent]
                             .as_ref()
                             .expect("a degree > 0 has coefficients");
-                        regular::l2l(par, n, &tt.cells[parent], cell, tables, &mut out);
+                        regular::l2l(par, n, &tt.cells[parent], cell, tables, ws, &mut out);
                     }
                     for (s, o) in &lists.corr[c] {
                         let s = *s as usize;
                         let mom = moments[s].as_ref().expect("the pair's source has moments");
-                        regular::m2l(mom, &st.cells[s], cell, self.delta2, o, tables, &mut out);
-                        n = n.max(2 * o[0] as usize - 1);
+                        regular::m2l(
+                            mom,
+                            &st.cells[s],
+                            cell,
+                            self.delta2,
+                            o,
+                            tables,
+                            ws,
+                            &mut out,
+                        );
+                        n = n.max(o[0] as usize);
                     }
                     let eps = CORR_TRUNCATION * DELTA_SAFETY * self.tol * scale[c];
                     let n = regular::truncate(&out, n, eps);
@@ -1084,6 +1138,17 @@ pub(crate) const BLOCK: usize = 8;
 struct Lanes {
     re: [f64; BLOCK],
     im: [f64; BLOCK],
+}
+
+/// The targets begin..begin+BLOCK (clipped at `end`), a short block padded with copies of its first
+/// target (their sums are discarded).
+#[inline]
+fn padded_block(x: &[f64], y: &[f64], begin: usize, end: usize) -> ([f64; BLOCK], [f64; BLOCK]) {
+    let nb = BLOCK.min(end - begin);
+    let (mut bx, mut by) = ([x[begin]; BLOCK], [y[begin]; BLOCK]);
+    bx[..nb].copy_from_slice(&x[begin..begin + nb]);
+    by[..nb].copy_from_slice(&y[begin..begin + nb]);
+    (bx, by)
 }
 
 /// Raw near-field sums (times 2π) for a block of targets against a source range, with exactly the
@@ -1261,16 +1326,20 @@ fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f:
 /// Whether `method="auto"` should use the FMM for `m` targets and `n` sources with core `delta` and
 /// tolerance `tol`, `extent` being the largest side of the bounding box of targets and sources.
 ///
-/// Cost model: direct ≈ m·n, FMM ≈ (m + n)·AUTO_CROSSOVER/2 (so for self-induction, m = n, the switch
-/// is at n = AUTO_CROSSOVER). And no pair can be far if the cloud is smaller than the distance
-/// δ/√(DELTA_SAFETY·tol) at which the Krasny core becomes negligible: then the FMM would only add work.
+/// Cost model: direct ≈ m·n, FMM ≈ (m + n)·crossover/2 (so for self-induction, m = n, the switch
+/// is at n = crossover). The crossover is [`AUTO_CROSSOVER`] when the Krasny core is negligible over
+/// most of the cloud (δ = 0, or the distance δ/√(DELTA_SAFETY·tol) beyond which it is negligible is
+/// under a tenth of the extent), else [`AUTO_CROSSOVER_CORE`]: the core correction makes far pairs
+/// dearer.
 pub fn auto_uses_fmm(m: usize, n: usize, delta: f64, tol: f64, extent: f64) -> bool {
-    let (mf, nf) = (m as f64, n as f64);
-    if n < AUTO_CROSSOVER || mf * nf <= (mf + nf) * (AUTO_CROSSOVER as f64) / 2.0 {
-        return false;
-    }
     let r_delta = delta.abs() / (DELTA_SAFETY * clamp_tol(tol)).sqrt();
-    delta == 0.0 || r_delta < extent
+    let crossover = if delta == 0.0 || 10.0 * r_delta < extent {
+        AUTO_CROSSOVER
+    } else {
+        AUTO_CROSSOVER_CORE
+    };
+    let (mf, nf) = (m as f64, n as f64);
+    n >= crossover && mf * nf > (mf + nf) * (crossover as f64) / 2.0
 }
 
 /// Largest side of the bounding box of the given point sets (0 if empty; never NaN for finite input).

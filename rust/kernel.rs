@@ -245,6 +245,67 @@ fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], de
         && g.iter().all(|&a| a.abs() <= G_HI)
 }
 
+/// Targets per call of [`accumulate_tile`].
+pub(crate) const ACC_TILE: usize = 32;
+
+/// The path for raw near-field sums over these points: AVX-512 (reciprocal when
+/// [`reciprocal_safe`] holds for them, else exact division) or None (the caller's own loop).
+pub(crate) fn accumulate_path(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta: f64,
+) -> Option<Simd> {
+    match active() {
+        Simd::Avx512 if reciprocal_safe(tx, ty, sx, sy, g, delta) => Some(Simd::Avx512),
+        Simd::Avx512 | Simd::Avx512Div => Some(Simd::Avx512Div),
+        _ => None,
+    }
+}
+
+/// Add the raw sums Σ Γ Δy/(r² + δ²) to `u` and −Σ Γ Δx/(r² + δ²) to `v` (no 1/2π) for at most
+/// [`ACC_TILE`] targets, on a path from [`accumulate_path`]. Each lane continues its own sum, in
+/// source order, so splitting the sources over calls changes nothing.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn accumulate_tile(
+    simd: Simd,
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    assert!(tx.len() <= ACC_TILE && !tx.is_empty());
+    assert!(ty.len() == tx.len() && u.len() == tx.len() && v.len() == tx.len());
+    assert!(sy.len() == sx.len() && g.len() == sx.len());
+    match simd {
+        // SAFETY: `accumulate_path` only returns AVX-512 paths that `active` found on this CPU, and
+        // the lengths were checked above (ACC_TILE = AVX512_TILE).
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => unsafe { x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v) },
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512Div => unsafe {
+            x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v)
+        },
+        _ => {
+            for i in 0..tx.len() {
+                for k in 0..sx.len() {
+                    let (dx, dy) = (tx[i] - sx[k], ty[i] - sy[k]);
+                    let r2 = dx * dx + dy * dy + delta2;
+                    let w = if r2 > 0.0 { g[k] / r2 } else { 0.0 };
+                    u[i] += w * dy;
+                    v[i] -= w * dx;
+                }
+            }
+        }
+    }
+}
+
 /// One tile of targets (at most `simd.tile()`) against all sources.
 #[allow(clippy::too_many_arguments)]
 #[inline]

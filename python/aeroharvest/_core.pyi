@@ -5,6 +5,7 @@ import numpy.typing as npt
 
 __version__: str
 FMM_AUTO_CROSSOVER: int
+FMM_AUTO_CROSSOVER_CORE: int
 
 def induced_velocity(
     targets: npt.NDArray[np.float64],

@@ -10,12 +10,13 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
 - ``"direct"``: the exact sum, in source order.
 - ``"fmm"``: the FMM, whose error is bounded by the relative tolerance ``tol``:
   ``max_i |u_fmm,i − u_direct,i| ≤ tol · max_i |u_direct,i|`` (both velocity components, maximum over
-  all targets). Far cells use the singular kernel; a pair of cells is only treated as far once the
-  Krasny core is negligible there (δ²/r² ≤ 0.1·tol), so a large ``delta`` with a tight ``tol`` makes
-  the FMM fall back to direct sums (correct, but no faster).
-- ``"auto"`` (default): the direct sum below the measured crossover
-  (``_core.FMM_AUTO_CROSSOVER`` sources for self-induction) or when the core rules out any far
-  field, the FMM above. Results never differ between the methods by more than ``tol``.
+  all targets). Far cells use the singular kernel plus, where the Krasny core is not negligible
+  (δ²/r² > 0.1·tol), its far-field correction (the series Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in
+  z and z̄, terms and orders chosen per pair so that it keeps 0.1·tol); pairs too close for that
+  are summed directly.
+- ``"auto"`` (default): the direct sum below the measured crossover (``_core.FMM_AUTO_CROSSOVER``
+  sources for self-induction, ``_core.FMM_AUTO_CROSSOVER_CORE`` when the core correction is needed
+  across the cloud), the FMM above. Results never differ between the methods by more than ``tol``.
 """
 
 from __future__ import annotations

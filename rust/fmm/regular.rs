@@ -11,19 +11,20 @@
 //!
 //! With D = c_t − c_s, A = r_t/D, B = r_s/D, so w = D (1 + Aη − Bζ):
 //! `w^−(m+1) = D^−(m+1) Σ_{j,p} c^m_jp (−Aη)^j (Bζ)^p` with `c^m_jp = (m+j+p)!/(m! j! p!)`, and the
-//! conjugate series for w̄^−m with c^(m−1). So, keeping j + p < Q and l + q < Q,
+//! conjugate series for w̄^−m with c^(m−1). So, keeping the terms of total degree j + p + l + q < Q,
 //! `L_jl += D^−1 (−δ²/|D|²)^m (−A)^j (−Ā)^l Σ_p c^m_jp Σ_q c^(m−1)_lq B^p B̄^q N_pq`,
-//! two real-coefficient matrix products (Q³ each) per term. Both translations are separable in the
-//! two variables (M2M and L2L shift a polynomial, exactly).
+//! two real-coefficient products of about Q³/6 multiply–adds each per term. Moments and local
+//! coefficients are kept to total degree < Q (p + q < Q, j + l < Q); both translations are
+//! separable in the two variables and shift a polynomial exactly, so they keep that degree.
 //!
-//! [`plan`] picks the number of terms M and the order Q of a pair from worst-case bounds, so the
+//! [`plan`] picks the number of terms M and the order Q_m of each from worst-case bounds, so the
 //! correction's error stays under a given fraction of tol relative to Σ|Γ_s|/|D|, the same scale as
 //! the singular expansions' bound.
 
 use super::{over, ratio, Cell, BLOCK, C64};
 
-/// Largest order Q of the correction expansions.
-pub const Q_MAX: usize = 16;
+/// Largest order Q (total degree + 1) of the correction expansions.
+pub const Q_MAX: usize = 20;
 
 /// Most terms of the δ² series.
 pub const M_MAX: usize = 4;
@@ -81,9 +82,9 @@ pub(super) type Orders = [u8; M_MAX];
 /// `t = (r_s + r_t)/|D| < 1`, `b = δ²/|D|²`. Errors are relative to Σ|Γ_s|/|D|:
 /// * dropping the terms m > M: at most β^(M+1)/(1 − t), β = δ²/r_min² = b/(1 − t)² (the series'
 ///   remainder is (1/w)(−β_w)^(M+1)/(1 + β_w) with |w| ≥ r_min);
-/// * truncating term m at order Q: b^m (F_m F'_m − F_m(Q) F'_m(Q)), with F_m = Σ_n C(m+n, n) tⁿ =
-///   (1−t)^−(m+1) and F'_m = (1−t)^−m the absolute sums of its two series, F(Q) their partial sums
-///   to n < Q.
+/// * keeping the total degrees N = j + p + l + q < Q_m of term m: its two series have absolute
+///   coefficients C(m+n, n) tⁿ and C(m−1+n', n') tⁿ', whose product series is Σ_N C(2m+N, N) t^N
+///   = (1 − t)^−(2m+1), so the error is at most b^m Σ_{N≥Q_m} C(2m+N, N) t^N.
 ///
 /// The dropped terms get half of the budget, and each kept term an equal share of the other half.
 pub(super) fn plan(t: f64, b: f64, budget: f64) -> Option<Orders> {
@@ -113,19 +114,15 @@ pub(super) fn plan(t: f64, b: f64, budget: f64) -> Option<Orders> {
     let mut bm = 1.0;
     for m in 1..=terms {
         bm *= b;
-        let fa = inv.powi(m as i32 + 1);
-        let fb = inv.powi(m as i32);
-        // Partial sums of C(m+n, n) tⁿ and C(m−1+n, n) tⁿ over n < q, grown with q.
-        let (mut sa, mut sb, mut ca, mut cb) = (0.0, 0.0, 1.0, 1.0);
+        let k = 2.0 * m as f64;
+        // The tail Σ_{N≥Q} C(k+N, N) t^N, from the full sum (1 − t)^−(k+1) less the partial sums.
+        let full = inv.powi(2 * m as i32 + 1);
+        let (mut partial, mut c) = (0.0, 1.0);
         for q in 1..=Q_MAX {
             let n = (q - 1) as f64;
-            sa += ca;
-            sb += cb;
-            ca *= t * (m as f64 + n + 1.0) / (n + 1.0);
-            cb *= t * (m as f64 + n) / (n + 1.0);
-            // (F_a − S_a) F_b + S_a (F_b − S_b): both tails are non-negative.
-            let err = bm * ((fa - sa).max(0.0) * fb + sa * (fb - sb).max(0.0));
-            if err <= share {
+            partial += c;
+            c *= t * (k + n + 1.0) / (n + 1.0);
+            if bm * (full - partial).max(0.0) <= share {
                 orders[m - 1] = q as u8;
                 break;
             }
@@ -139,7 +136,7 @@ pub(super) fn plan(t: f64, b: f64, budget: f64) -> Option<Orders> {
 
 /// Work of a correction M2L with these orders (multiply–adds, up to a constant).
 pub(super) fn cost(orders: &Orders) -> f64 {
-    orders.iter().map(|&q| (q as f64).powi(3)).sum()
+    orders.iter().map(|&q| (q as f64).powi(3) / 3.0).sum()
 }
 
 /// Coefficients per expansion.
@@ -173,6 +170,33 @@ impl Poly {
     }
 }
 
+/// Work space of the translations, reused from call to call (each call writes or zeroes every entry
+/// it reads, so what a buffer held before cannot change a result).
+pub(super) struct Scratch {
+    a: Box<Poly>,
+    b: Box<Poly>,
+    c: Box<Poly>,
+}
+
+impl Scratch {
+    pub(super) fn new() -> Scratch {
+        Scratch {
+            a: Poly::zero(),
+            b: Poly::zero(),
+            c: Poly::zero(),
+        }
+    }
+}
+
+/// Zero the coefficients of total degree < q.
+#[inline(always)]
+fn zero_simplex(p: &mut Poly, q: usize) {
+    for j in 0..q {
+        p.re[j * Q_MAX..j * Q_MAX + q - j].fill(0.0);
+        p.im[j * Q_MAX..j * Q_MAX + q - j].fill(0.0);
+    }
+}
+
 /// Powers x^0 … x^(n−1), real and imaginary parts apart.
 #[inline(always)]
 fn powers(x: C64, n: usize) -> ([f64; Q_MAX], [f64; Q_MAX]) {
@@ -196,6 +220,15 @@ fn axpy(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64]) {
     }
 }
 
+/// dst[k] += a · conj(src[k]).
+#[inline(always)]
+fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64]) {
+    for (((dr, di), &xr), &xi) in dre.iter_mut().zip(dim.iter_mut()).zip(sre).zip(sim) {
+        *dr += a.re * xr + a.im * xi;
+        *di += a.im * xr - a.re * xi;
+    }
+}
+
 /// dst[k] += c[k] · a (real row c, complex scalar a).
 #[inline(always)]
 fn axpy_real(dre: &mut [f64], dim: &mut [f64], a: C64, c: &[f64]) {
@@ -205,7 +238,7 @@ fn axpy_real(dre: &mut [f64], dim: &mut [f64], a: C64, c: &[f64]) {
     }
 }
 
-/// Double moments of a leaf to order q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
+/// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
 pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
     let c = C64::new(cell.cx, cell.cy);
     for j in cell.begin..cell.end {
@@ -216,34 +249,36 @@ pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, ou
         for k in 0..q {
             ci[k] = -zi[k];
         }
-        for p in 0..q {
+        for p in 0..q.div_ceil(2) {
             let g = C64::new(zr[p] * gamma[j], zi[p] * gamma[j]);
-            let row = p * Q_MAX;
+            let (row, top) = (p * Q_MAX, q - p);
             axpy(
-                &mut out.re[row + p..row + q],
-                &mut out.im[row + p..row + q],
+                &mut out.re[row + p..row + top],
+                &mut out.im[row + p..row + top],
                 g,
-                &zr[p..q],
-                &ci[p..q],
+                &zr[p..top],
+                &ci[p..top],
             );
         }
     }
 }
 
-/// Fill the lower triangle of a Hermitian double series from its upper one (Γ real: N_rp = conj N_pr).
+/// Fill the lower triangle of a Hermitian double series of total degree < q from its upper one
+/// (Γ real: N_rp = conj N_pr).
 pub(super) fn mirror(out: &mut Poly, q: usize) {
     for p in 0..q {
-        for r in 0..p {
+        for r in 0..p.min(q - p) {
             out.re[p * Q_MAX + r] = out.re[r * Q_MAX + p];
             out.im[p * Q_MAX + r] = -out.im[r * Q_MAX + p];
         }
     }
 }
 
-/// The shift matrix S[P][p] = C(P, p) a^p b^(P−p) (p ≤ P) of ζ_parent = a ζ_child + b, or, with
-/// `upper`, its transpose-like T[j'][j] = C(j, j') a^j' b^(j−j') (j ≥ j') of η_parent = a η_child + b.
+/// Write into `s` the shift matrix S[P][p] = C(P, p) a^p b^(P−p) (p ≤ P < q) of
+/// ζ_parent = a ζ_child + b, and into `sh` its conjugate transpose (sh[p][P] = conj S[P][p]); only
+/// these entries are written, and only these are read.
 #[inline(always)]
-fn shift_matrix(a: f64, b: C64, q: usize, upper: bool, tb: &Tables) -> Box<Poly> {
+fn shift_matrix(a: f64, b: C64, q: usize, tb: &Tables, s: &mut Poly, sh: &mut Poly) {
     let (br, bi) = powers(b, q);
     let mut ap = [0.0; Q_MAX];
     let mut ak = 1.0;
@@ -251,62 +286,65 @@ fn shift_matrix(a: f64, b: C64, q: usize, upper: bool, tb: &Tables) -> Box<Poly>
         *item = ak;
         ak *= a;
     }
-    let mut s = Poly::zero();
     for big in 0..q {
         for small in 0..=big {
             let f = tb.binom(big, small) * ap[small];
-            let (i, k) = if upper { (small, big) } else { (big, small) };
-            s.re[i * Q_MAX + k] = f * br[big - small];
-            s.im[i * Q_MAX + k] = f * bi[big - small];
+            let (re, im) = (f * br[big - small], f * bi[big - small]);
+            s.re[big * Q_MAX + small] = re;
+            s.im[big * Q_MAX + small] = im;
+            sh.re[small * Q_MAX + big] = re;
+            sh.im[small * Q_MAX + big] = -im;
         }
     }
-    s
 }
 
-/// Add the child's double moments re-centred on the parent, to order q, upper triangle:
+/// Add the child's double moments re-centred on the parent, to total degree < q, upper triangle:
 /// N_parent = S N_child S^H with S the shift of ζ_parent = a ζ_child + b, a = r_c/r_p,
-/// b = (c_c − c_p)/r_p.
-pub(super) fn m2m(child: &Poly, cc: &Cell, pc: &Cell, q: usize, tb: &Tables, out: &mut Poly) {
+/// b = (c_c − c_p)/r_p. N_parent[P][R] only needs N_child[p][r] with p ≤ P, r ≤ R.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn m2m(
+    child: &Poly,
+    cc: &Cell,
+    pc: &Cell,
+    q: usize,
+    tb: &Tables,
+    ws: &mut Scratch,
+    out: &mut Poly,
+) {
     let a = ratio(cc.radius, pc.radius);
     let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
-    let s = shift_matrix(a, b, q, false, tb);
-    // y = S N_child (row axpys).
-    let mut y = Poly::zero();
+    let Scratch { a: s, b: sh, c: y } = ws;
+    shift_matrix(a, b, q, tb, s, sh);
+    // y = S N_child (row axpys), for P + r < q.
+    zero_simplex(y, q);
     for big in 0..q {
-        let (yr, yi) = (
-            &mut y.re[big * Q_MAX..big * Q_MAX + q],
-            &mut y.im[big * Q_MAX..big * Q_MAX + q],
-        );
+        let w = q - big;
+        let row = big * Q_MAX;
         for p in 0..=big {
-            let f = C64::new(s.re[big * Q_MAX + p], s.im[big * Q_MAX + p]);
+            let f = C64::new(s.re[row + p], s.im[row + p]);
+            let src = p * Q_MAX;
             axpy(
-                yr,
-                yi,
+                &mut y.re[row..row + w],
+                &mut y.im[row..row + w],
                 f,
-                &child.re[p * Q_MAX..p * Q_MAX + q],
-                &child.im[p * Q_MAX..p * Q_MAX + q],
+                &child.re[src..src + w],
+                &child.im[src..src + w],
             );
         }
     }
-    // out[P][R] += Σ_r y[P][r] conj(S[R][r]), for R ≥ P; conj(S[R][r]) is row r of S^H.
-    let mut sh = Poly::zero();
-    for big in 0..q {
-        for r in 0..=big {
-            sh.re[r * Q_MAX + big] = s.re[big * Q_MAX + r];
-            sh.im[r * Q_MAX + big] = -s.im[big * Q_MAX + r];
-        }
-    }
-    for big in 0..q {
-        let row = big * Q_MAX;
-        for r in 0..q {
+    // out[P][R] += Σ_{r ≤ R} y[P][r] conj(S[R][r]), for P ≤ R, P + R < q; conj(S[R][r]) is row r of
+    // S^H.
+    for big in 0..q.div_ceil(2) {
+        let (row, top) = (big * Q_MAX, q - big);
+        for r in 0..top {
             let f = C64::new(y.re[row + r], y.im[row + r]);
             let lo = big.max(r);
             axpy(
-                &mut out.re[row + lo..row + q],
-                &mut out.im[row + lo..row + q],
+                &mut out.re[row + lo..row + top],
+                &mut out.im[row + lo..row + top],
                 f,
-                &sh.re[r * Q_MAX + lo..r * Q_MAX + q],
-                &sh.im[r * Q_MAX + lo..r * Q_MAX + q],
+                &sh.re[r * Q_MAX + lo..r * Q_MAX + top],
+                &sh.im[r * Q_MAX + lo..r * Q_MAX + top],
             );
         }
     }
@@ -322,19 +360,24 @@ pub(super) fn m2l(
     delta2: f64,
     orders: &Orders,
     tb: &Tables,
+    ws: &mut Scratch,
     out: &mut Poly,
 ) {
     let q = orders[0] as usize;
+    let Scratch {
+        a: nt,
+        b: acc,
+        c: x,
+    } = ws;
     let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
     let b = inv_d.scale(sc.radius);
     let neg_a = -inv_d.scale(tc.radius);
     let inv_d2 = inv_d.re * inv_d.re + inv_d.im * inv_d.im;
-    // Ñ_pr = B^p B̄^r N_pr.
+    // Ñ_pr = B^p B̄^r N_pr, p + r < q.
     let (bre, bim) = powers(b, q);
-    let mut nt = Poly::zero();
     for p in 0..q {
         let bp = C64::new(bre[p], bim[p]);
-        for r in 0..q {
+        for r in 0..q - p {
             let k = p * Q_MAX + r;
             let br = C64::new(bre[r], -bim[r]);
             let v = bp * br * C64::new(mom.re[k], mom.im[k]);
@@ -342,9 +385,9 @@ pub(super) fn m2l(
             nt.im[k] = v.im;
         }
     }
-    // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr   (j + p < q_m, l + r < q_m).
-    let mut acc = Poly::zero();
-    let mut x = Poly::zero(); // x[p][l]
+    // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr   (j + p + l + r < q_m).
+    zero_simplex(acc, q);
+    // x[p][l], p + l < q_m: zeroed per term below.
     let mut fm = 1.0;
     for (m, &qm) in (1..=M_MAX).zip(orders) {
         let qm = qm as usize;
@@ -356,39 +399,40 @@ pub(super) fn m2l(
         let cj = &tb.multi[m];
         for p in 0..qm {
             let row = p * Q_MAX;
-            x.re[row..row + qm].fill(0.0);
-            x.im[row..row + qm].fill(0.0);
-            // c^(m−1) is symmetric, so its row r holds c^(m−1)_lr for every l.
-            for r in 0..qm {
+            x.re[row..row + qm - p].fill(0.0);
+            x.im[row..row + qm - p].fill(0.0);
+            // c^(m−1) is symmetric, so its row r holds c^(m−1)_lr for every l (l < q_m − p − r).
+            for r in 0..qm - p {
                 let n = C64::new(nt.re[row + r], nt.im[row + r]);
-                let (xr, xi) = (&mut x.re[row..row + qm - r], &mut x.im[row..row + qm - r]);
-                axpy_real(xr, xi, n, &cl[r * Q_MAX..r * Q_MAX + qm - r]);
+                let w = qm - p - r;
+                let (xr, xi) = (&mut x.re[row..row + w], &mut x.im[row..row + w]);
+                axpy_real(xr, xi, n, &cl[r * Q_MAX..r * Q_MAX + w]);
             }
         }
         for j in 0..qm {
             let row = j * Q_MAX;
             for p in 0..qm - j {
-                let c = cj[row + p] * fm;
-                let (ar, ai) = (&mut acc.re[row..row + qm], &mut acc.im[row..row + qm]);
+                let c = cj[j * Q_MAX + p] * fm;
+                let w = qm - j - p;
+                let (ar, ai) = (&mut acc.re[row..row + w], &mut acc.im[row..row + w]);
                 let src = p * Q_MAX;
                 axpy(
                     ar,
                     ai,
                     C64::new(c, 0.0),
-                    &x.re[src..src + qm],
-                    &x.im[src..src + qm],
+                    &x.re[src..src + w],
+                    &x.im[src..src + w],
                 );
             }
         }
     }
-    // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l].
+    // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l], j + l < q.
     let (are, aim) = powers(neg_a, q);
-    let cim: Vec<f64> = aim.iter().map(|v| -v).collect();
     for j in 0..q {
         let f = inv_d * C64::new(are[j], aim[j]);
         let row = j * Q_MAX;
-        for l in 0..q {
-            let v = f * C64::new(are[l], cim[l]) * C64::new(acc.re[row + l], acc.im[row + l]);
+        for l in 0..q - j {
+            let v = f * C64::new(are[l], -aim[l]) * C64::new(acc.re[row + l], acc.im[row + l]);
             out.re[row + l] += v.re;
             out.im[row + l] += v.im;
         }
@@ -397,18 +441,34 @@ pub(super) fn m2l(
 
 /// Add the parent's local coefficients (total degree < n), re-centred on the child:
 /// η_parent = a η_child + b, a = r_c/r_p, b = (c_c − c_p)/r_p: L_child = T L T^H, exactly.
-pub(super) fn l2l(parent: &Poly, n: usize, pc: &Cell, cc: &Cell, tb: &Tables, out: &mut Poly) {
+#[allow(clippy::too_many_arguments)]
+pub(super) fn l2l(
+    parent: &Poly,
+    n: usize,
+    pc: &Cell,
+    cc: &Cell,
+    tb: &Tables,
+    ws: &mut Scratch,
+    out: &mut Poly,
+) {
     let q = n.min(Q_MAX);
     let a = ratio(cc.radius, pc.radius);
     let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
-    let t = shift_matrix(a, b, q, true, tb);
-    // z[j'][l] = Σ_{j ≥ j'} T[j'][j] L[j][l], for l < n − j.
-    let mut z = Poly::zero();
+    // T[j'][j] = C(j, j') a^j' b^(j−j') (j ≥ j') is the transpose of the shift matrix S, and
+    // conj(T[l'][l]) = S^H[l][l'] for l' ≤ l.
+    let Scratch { a: sm, b: sh, c: z } = ws;
+    shift_matrix(a, b, q, tb, sm, sh);
+    // z[j'][l] = Σ_{j ≥ j'} T[j'][j] L[j][l] with T[j'][j] = S[j][j'], for l < n − j.
+    for jj in 0..q {
+        let w = q.min(n - jj);
+        z.re[jj * Q_MAX..jj * Q_MAX + w].fill(0.0);
+        z.im[jj * Q_MAX..jj * Q_MAX + w].fill(0.0);
+    }
     for jj in 0..q {
         let row = jj * Q_MAX;
         for j in jj..q {
             let w = q.min(n - j);
-            let f = C64::new(t.re[row + j], t.im[row + j]);
+            let f = C64::new(sm.re[j * Q_MAX + jj], sm.im[j * Q_MAX + jj]);
             let src = j * Q_MAX;
             axpy(
                 &mut z.re[row..row + w],
@@ -419,24 +479,18 @@ pub(super) fn l2l(parent: &Poly, n: usize, pc: &Cell, cc: &Cell, tb: &Tables, ou
             );
         }
     }
-    // out[j'][l'] += Σ_{l ≥ l'} z[j'][l] conj(T[l'][l]); row l of T^H holds conj(T[l'][l]), l' ≤ l.
-    let mut th = Poly::zero();
-    for l in 0..q {
-        for ll in 0..=l {
-            th.re[l * Q_MAX + ll] = t.re[ll * Q_MAX + l];
-            th.im[l * Q_MAX + ll] = -t.im[ll * Q_MAX + l];
-        }
-    }
+    // out[j'][l'] += Σ_{l ≥ l'} z[j'][l] conj(T[l'][l]), and conj(T[l'][l]) = conj(S[l][l']): row l
+    // of S, conjugated, for l' ≤ l.
     for jj in 0..q {
         let row = jj * Q_MAX;
         for l in 0..q.min(n - jj) {
             let f = C64::new(z.re[row + l], z.im[row + l]);
-            axpy(
+            axpy_conj(
                 &mut out.re[row..row + l + 1],
                 &mut out.im[row..row + l + 1],
                 f,
-                &th.re[l * Q_MAX..l * Q_MAX + l + 1],
-                &th.im[l * Q_MAX..l * Q_MAX + l + 1],
+                &sm.re[l * Q_MAX..l * Q_MAX + l + 1],
+                &sm.im[l * Q_MAX..l * Q_MAX + l + 1],
             );
         }
     }

@@ -344,7 +344,16 @@ fn corrected_pair(
     regular::p2m(&s.0, &s.1, &s.2, sc, q, &mut mom);
     regular::mirror(&mut mom, q);
     let mut loc = regular::Poly::zero();
-    regular::m2l(&mom, sc, tc, delta2, orders, &tb, &mut loc);
+    regular::m2l(
+        &mom,
+        sc,
+        tc,
+        delta2,
+        orders,
+        &tb,
+        &mut regular::Scratch::new(),
+        &mut loc,
+    );
     (0..t.0.len())
         .map(|i| {
             let (bx, by) = ([t.0[i]; BLOCK], [t.1[i]; BLOCK]);
@@ -436,7 +445,15 @@ fn double_moment_and_local_shifts_are_exact() {
     regular::mirror(&mut mc, q);
     regular::p2m(&child.0, &child.1, &child.2, &pc, q, &mut direct);
     regular::mirror(&mut direct, q);
-    regular::m2m(&mc, &cc, &pc, q, &tb, &mut shifted);
+    regular::m2m(
+        &mc,
+        &cc,
+        &pc,
+        q,
+        &tb,
+        &mut regular::Scratch::new(),
+        &mut shifted,
+    );
     regular::mirror(&mut shifted, q);
     let scale: f64 = child.2.iter().map(|g| g.abs()).sum();
     let (dr, di) = direct.parts();
@@ -458,7 +475,15 @@ fn double_moment_and_local_shifts_are_exact() {
     }
     let cc = cell_over(1, 0.2, 0.1, 0.3);
     let mut child_loc = regular::Poly::zero();
-    regular::l2l(&parent, q, &pc, &cc, &tb, &mut child_loc);
+    regular::l2l(
+        &parent,
+        q,
+        &pc,
+        &cc,
+        &tb,
+        &mut regular::Scratch::new(),
+        &mut child_loc,
+    );
     for _ in 0..20 {
         let (a, b) = (2.0 * r.next() - 1.0, 2.0 * r.next() - 1.0);
         let (bx, by) = ([0.2 + 0.2 * a; BLOCK], [0.1 + 0.2 * b; BLOCK]);

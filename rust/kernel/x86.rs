@@ -64,13 +64,52 @@ pub unsafe fn tile_avx512<const RCP: bool>(
 ) {
     // Only as many vectors as the tile needs: a short tile (few targets, or the last one) pads at most
     // 7 lanes. The arithmetic of a lane is the same for every vector count.
+    tile_avx512_dispatch::<RCP, false>(tx, ty, sx, sy, g, delta2, u, v)
+}
+
+/// As [`tile_avx512`], but adding the raw sums Σ Γ Δy/r² to `u` and −Σ Γ Δx/r² to `v` (no 1/2π):
+/// the near field of the FMM, one source cell at a time. Each lane's sum continues from the value
+/// it is given, so the result is the same as one call over the concatenated sources.
+///
+/// # Safety
+/// As for [`tile_avx512`].
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn accumulate_avx512<const RCP: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    tile_avx512_dispatch::<RCP, true>(tx, ty, sx, sy, g, delta2, u, v)
+}
+
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn tile_avx512_dispatch<const RCP: bool, const ACC: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
     macro_rules! go {
         ($mask:expr) => {
             match tx.len().div_ceil(8) {
-                1 => tile_avx512_core::<RCP, $mask, 1>(tx, ty, sx, sy, g, delta2, u, v),
-                2 => tile_avx512_core::<RCP, $mask, 2>(tx, ty, sx, sy, g, delta2, u, v),
-                3 => tile_avx512_core::<RCP, $mask, 3>(tx, ty, sx, sy, g, delta2, u, v),
-                _ => tile_avx512_core::<RCP, $mask, AVX512_VECS>(tx, ty, sx, sy, g, delta2, u, v),
+                1 => tile_avx512_core::<RCP, $mask, ACC, 1>(tx, ty, sx, sy, g, delta2, u, v),
+                2 => tile_avx512_core::<RCP, $mask, ACC, 2>(tx, ty, sx, sy, g, delta2, u, v),
+                3 => tile_avx512_core::<RCP, $mask, ACC, 3>(tx, ty, sx, sy, g, delta2, u, v),
+                _ => tile_avx512_core::<RCP, $mask, ACC, AVX512_VECS>(
+                    tx, ty, sx, sy, g, delta2, u, v,
+                ),
             }
         };
     }
@@ -84,7 +123,7 @@ pub unsafe fn tile_avx512<const RCP: bool>(
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool, const V: usize>(
+unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool, const ACC: bool, const V: usize>(
     tx: &[f64],
     ty: &[f64],
     sx: &[f64],
@@ -109,6 +148,13 @@ unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool, const V: usize>(
         x[j] = _mm512_loadu_pd(px.as_ptr().add(8 * j));
         y[j] = _mm512_loadu_pd(py.as_ptr().add(8 * j));
     }
+    if ACC {
+        let (pu, pv) = (padded::<AVX512_TILE>(u), padded::<AVX512_TILE>(v));
+        for j in 0..V {
+            au[j] = _mm512_loadu_pd(pu.as_ptr().add(8 * j));
+            av[j] = _mm512_loadu_pd(pv.as_ptr().add(8 * j));
+        }
+    }
     for ((&a, &b), &c) in sx.iter().zip(sy).zip(g) {
         let (bx, by, bg) = (_mm512_set1_pd(a), _mm512_set1_pd(b), _mm512_set1_pd(c));
         for j in 0..V {
@@ -130,12 +176,17 @@ unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool, const V: usize>(
             av[j] = _mm512_fnmadd_pd(w, dx, av[j]);
         }
     }
-    let scale = _mm512_set1_pd(INV_TWO_PI);
+    let scale = _mm512_set1_pd(if ACC { 1.0 } else { INV_TWO_PI });
     let mut ou = [0.0; AVX512_TILE];
     let mut ov = [0.0; AVX512_TILE];
     for j in 0..V {
-        _mm512_storeu_pd(ou.as_mut_ptr().add(8 * j), _mm512_mul_pd(au[j], scale));
-        _mm512_storeu_pd(ov.as_mut_ptr().add(8 * j), _mm512_mul_pd(av[j], scale));
+        let (su, sv) = if ACC {
+            (au[j], av[j])
+        } else {
+            (_mm512_mul_pd(au[j], scale), _mm512_mul_pd(av[j], scale))
+        };
+        _mm512_storeu_pd(ou.as_mut_ptr().add(8 * j), su);
+        _mm512_storeu_pd(ov.as_mut_ptr().add(8 * j), sv);
     }
     u.copy_from_slice(&ou[..m]);
     v.copy_from_slice(&ov[..m]);
