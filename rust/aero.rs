@@ -92,9 +92,13 @@ pub struct AeroSystem {
     pub last: Option<Evaluation>,
     /// Far vortex of each plate (only with a cutoff): position and accumulated circulation.
     pub far: Vec<(f64, f64, f64)>,
-    /// The frozen wake (plus far vortices) as a source tree, built once per step when the FMM is used
+    /// The frozen wake (plus far vortices) as a source tree, and how many wake vortices it holds,
+    /// built once per step when the FMM is used
     /// for the plate points, and reused by every coupling iteration of the step.
-    frozen: Option<SourceTree>,
+    frozen: Option<(SourceTree, usize)>,
+    /// After a commit: the step's frozen-wake tree and how many wake vortices it holds (the far
+    /// vortices follow them in it), for the convection that comes next.
+    frozen_for_convect: Option<(SourceTree, usize)>,
 }
 
 impl AeroSystem {
@@ -136,6 +140,7 @@ impl AeroSystem {
                 .map(|p| (p.x_ref + flow.cutoff.unwrap_or(0.0), p.y_ref, 0.0))
                 .collect(),
             frozen: None,
+            frozen_for_convect: None,
             plates,
             flow,
         })
@@ -363,11 +368,22 @@ impl AeroSystem {
             };
             if fmm {
                 let (x, y, g) = self.wake_sources();
-                self.frozen = Some(SourceTree::new(&x, &y, &g, d, self.flow.tol));
+                // The convection at the end of the step reuses the tree with core δ_wake, so its
+                // leaves are sized for that core.
+                let params = fmm::FmmParams {
+                    leaf_size: if self.flow.delta_wake != 0.0 {
+                        fmm::DEFAULT_LEAF_SIZE_CORE
+                    } else {
+                        fmm::DEFAULT_LEAF_SIZE
+                    },
+                    ..fmm::FmmParams::default()
+                };
+                let tree = SourceTree::with_params(&x, &y, &g, d, self.flow.tol, params);
+                self.frozen = Some((tree, self.wake.len()));
             }
         }
         match &self.frozen {
-            Some(tree) => tree.eval(tx, ty, u, v),
+            Some((tree, _)) => tree.eval(tx, ty, u, v),
             None => {
                 let w = &self.wake;
                 kernel::induced_velocity(tx, ty, &w.x, &w.y, &w.gamma, d, u, v);
@@ -437,7 +453,8 @@ impl AeroSystem {
             .collect();
         self.gamma_prev = ev.gamma;
         self.poses_prev = ev.poses;
-        self.frozen = None;
+        // The new vortices are not in the frozen tree: it only serves the convection now.
+        self.frozen_for_convect = self.frozen.take();
         Ok(())
     }
 
@@ -445,10 +462,29 @@ impl AeroSystem {
     /// vortices; Krasny core δ_wake), then it stays frozen for the step.
     pub fn convect(&mut self, dt: f64) {
         self.frozen = None;
+        let frozen = self.frozen_for_convect.take();
         if self.wake.is_empty() {
             return;
         }
         let (mut bx, mut by, mut bg) = self.bound_vortices();
+        let m = self.wake.len();
+        let ext = fmm::extent(&[&self.wake.x], &[&self.wake.y]);
+        let (u, d, tol) = (self.flow.u_inf, self.flow.delta_wake, self.flow.tol);
+        let n_far = if self.flow.cutoff.is_some() {
+            self.far.len()
+        } else {
+            0
+        };
+        if let Some((tree, m_old)) = frozen {
+            // The step's plate tree holds the wake before this step's shedding and the far
+            // vortices: one self-evaluation with δ_wake instead of a new tree.
+            if tree.len() == m_old + n_far && self.flow.use_fmm(m, m + n_far + bx.len(), d, ext) {
+                self.wake
+                    .convect_with_tree(dt, u, &tree, m_old, &bx, &by, &bg, d);
+                self.apply_cutoff();
+                return;
+            }
+        }
         if self.flow.cutoff.is_some() {
             for &(fx, fy, fg) in &self.far {
                 bx.push(fx);
@@ -456,9 +492,6 @@ impl AeroSystem {
                 bg.push(fg);
             }
         }
-        let m = self.wake.len();
-        let ext = fmm::extent(&[&self.wake.x], &[&self.wake.y]);
-        let (u, d, tol) = (self.flow.u_inf, self.flow.delta_wake, self.flow.tol);
         if self.flow.use_fmm(m, m + bx.len(), d, ext) {
             self.wake.convect_fmm(dt, u, &bx, &by, &bg, d, tol);
         } else {
@@ -498,6 +531,7 @@ impl AeroSystem {
         self.step = step;
         self.last = None;
         self.frozen = None;
+        self.frozen_for_convect = None;
         Ok(())
     }
 

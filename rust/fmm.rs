@@ -11,14 +11,21 @@
 //!   extent (coincident points) or when a split would not separate the points.
 //! * Interactions: a dual-tree traversal. A target/source cell pair is *far* when
 //!   `r_t + r_s ≤ θ |c_t − c_s|`; far pairs use M2L (or M2P for a small target leaf). Near leaf pairs,
-//!   and far pairs whose Krasny core is not negligible (below), are summed directly with the same
-//!   regularised kernel as [`crate::kernel`] (same formula, blocked over targets).
-//! * Regularisation: the far field uses the singular kernel. For a source at distance r from a target
-//!   the Krasny kernel differs from it by the relative amount δ²/(r² + δ²) ≤ δ²/r_min², with
-//!   r_min = |c_t − c_s| − r_t − r_s. A pair is therefore only treated as far if
-//!   δ² ≤ [`DELTA_SAFETY`](crate::fmm::DELTA_SAFETY)·tol·r_min²; otherwise the two whole cells are summed directly.
-//! * Order: the truncation error of a far pair is at most θ^p/(1 − θ) relative to Σ|Γ_s|/|c_t − c_s|
-//!   in the worst case, and p is the smallest order with `θ^p ≤ tol` (see [`order_for_tol`](crate::fmm::order_for_tol)).
+//!   and far pairs too close for the core correction (below), are summed directly with the same
+//!   regularised kernel as [`crate::kernel`].
+//! * Regularisation: for a source at distance r the Krasny kernel differs from the singular one by
+//!   the relative amount δ²/(r² + δ²) ≤ δ²/r_min², r_min = |c_t − c_s| − r_t − r_s. A far pair
+//!   with δ² ≤ [`DELTA_SAFETY`](crate::fmm::DELTA_SAFETY)·tol·r_min² uses the singular expansions
+//!   alone. Otherwise it also takes the far-field expansion of the core itself (fmm/regular.rs: the
+//!   series Σ_m (−δ²)^m w^−(m+1) w̄^−m, with moments in ζ and ζ̄), its terms and orders chosen per
+//!   pair from a worst-case bound so that it adds at most DELTA_SAFETY·tol; a pair for which that
+//!   costs more than the direct sum (or cannot converge, δ ≳ r_min) is split or summed directly.
+//! * Order: the truncation error of a far pair with (r_t + r_s)/|c_t − c_s| = t ≤ θ is at most
+//!   t^p/(1 − t) relative to Σ|Γ_s|/|c_t − c_s| in the worst case, and each pair takes the smallest
+//!   order with `t^p ≤ tol`, at most that of the worst case t = θ
+//!   (see [`order_for_tol`](crate::fmm::order_for_tol)).
+//! * Near field: the direct sums run on the AVX-512 tiles of kernel.rs where the CPU has them
+//!   (else a blocked loop), one source cell after another into the same per-target sums.
 //!
 //! Determinism: the traversal is serial, every target's sums run in a fixed order, and rayon only
 //! splits the work over cells (upward pass by level, downward pass by level, then target leaves), so
@@ -486,8 +493,6 @@ pub struct SourceTree {
     m2l: Vec<f64>,
     /// Σ|Γ| of each cell.
     gabs: Vec<f64>,
-    /// Coefficient tables of the core correction (only with δ > 0).
-    corr: Option<regular::Tables>,
 }
 
 /// Interaction lists per target cell, in traversal order.
@@ -574,11 +579,6 @@ impl SourceTree {
             binom,
             m2l,
             gabs: Vec::new(),
-            corr: if delta != 0.0 {
-                Some(regular::Tables::new())
-            } else {
-                None
-            },
         };
         st.upward();
         st
@@ -608,7 +608,7 @@ impl SourceTree {
     #[doc(hidden)]
     pub fn self_work(&self) -> (usize, usize, usize, usize) {
         let tt = &self.tree;
-        let lists = self.lists(tt);
+        let lists = self.lists(tt, self.delta2);
         let m2l = lists.m2l.iter().map(Vec::len).sum();
         let m2p = lists.m2p.iter().map(Vec::len).sum();
         let direct = (0..tt.cells.len())
@@ -679,7 +679,34 @@ impl SourceTree {
             return;
         }
         let targets = Tree::build(tx, ty, self.leaf_size);
-        self.evaluate(&targets, u, v);
+        self.evaluate(&targets, self.delta2, u, v);
+    }
+
+    /// As [`SourceTree::eval`], with Krasny core `delta` (m) instead of the one the tree was built
+    /// with: the moments do not depend on δ, so one tree serves several cores (the simulator's
+    /// singular plate points and regularised wake points).
+    pub fn eval_core(&self, delta: f64, tx: &[f64], ty: &[f64], u: &mut [f64], v: &mut [f64]) {
+        let m = tx.len();
+        assert!(ty.len() == m && u.len() == m && v.len() == m);
+        if m == 0 {
+            return;
+        }
+        if self.is_empty() {
+            u.fill(0.0);
+            v.fill(0.0);
+            return;
+        }
+        let targets = Tree::build(tx, ty, self.leaf_size);
+        self.evaluate(&targets, delta * delta, u, v);
+    }
+
+    /// As [`SourceTree::eval_self`], with Krasny core `delta` (see [`SourceTree::eval_core`]).
+    pub fn eval_self_core(&self, delta: f64, u: &mut [f64], v: &mut [f64]) {
+        assert!(u.len() == self.len() && v.len() == self.len());
+        if self.is_empty() {
+            return;
+        }
+        self.evaluate(&self.tree, delta * delta, u, v);
     }
 
     /// Velocities at the sources themselves, without the self-term (wake self-induction).
@@ -691,17 +718,18 @@ impl SourceTree {
         }
         // A point's own contribution in its leaf's direct sum is exactly 0 (zero numerator), and it
         // never lies in a far cell of its own leaf, so the self-term is excluded as in kernel.rs.
-        self.evaluate(&self.tree, u, v);
+        self.evaluate(&self.tree, self.delta2, u, v);
     }
 
-    fn evaluate(&self, tt: &Tree, u: &mut [f64], v: &mut [f64]) {
-        let lists = self.lists(tt);
+    /// Velocities at the targets of tree `tt` with core δ² = `delta2`.
+    fn evaluate(&self, tt: &Tree, delta2: f64, u: &mut [f64], v: &mut [f64]) {
+        let lists = self.lists(tt, delta2);
         let locals = self.downward(tt, &lists);
-        let corr = self.correction(tt, &lists);
+        let corr = self.correction(tt, &lists, delta2);
         let p = self.p;
         let st = &self.tree;
         let near_path =
-            kernel::accumulate_path(&tt.x, &tt.y, &st.x, &st.y, &self.gamma, self.delta2.sqrt());
+            kernel::accumulate_path(&tt.x, &tt.y, &st.x, &st.y, &self.gamma, delta2.sqrt());
         // Leaves, in parallel; each returns its targets' velocities in tree order.
         let results: Vec<Vec<(f64, f64)>> = tt
             .leaves
@@ -746,7 +774,7 @@ impl SourceTree {
                                     &st.x[r.clone()],
                                     &st.y[r.clone()],
                                     &self.gamma[r],
-                                    self.delta2,
+                                    delta2,
                                     &mut un[i0..i1],
                                     &mut vn[i0..i1],
                                 );
@@ -764,7 +792,7 @@ impl SourceTree {
                                     &st.x[r.clone()],
                                     &st.y[r.clone()],
                                     &self.gamma[r],
-                                    self.delta2,
+                                    delta2,
                                     &mut ub,
                                     &mut vb,
                                 );
@@ -811,7 +839,7 @@ impl SourceTree {
     }
 
     /// Dual-tree traversal (serial, so the lists are in a fixed order).
-    fn lists(&self, tt: &Tree) -> Lists {
+    fn lists(&self, tt: &Tree, delta2: f64) -> Lists {
         let nt = tt.cells.len();
         let mut lists = Lists {
             m2l: vec![Vec::new(); nt],
@@ -820,12 +848,12 @@ impl SourceTree {
             corr: vec![Vec::new(); nt],
         };
         if nt > 0 && !self.tree.cells.is_empty() {
-            self.traverse(tt, 0, 0, &mut lists);
+            self.traverse(tt, 0, 0, delta2, &mut lists);
         }
         lists
     }
 
-    fn traverse(&self, tt: &Tree, t: usize, s: usize, lists: &mut Lists) {
+    fn traverse(&self, tt: &Tree, t: usize, s: usize, delta2: f64, lists: &mut Lists) {
         let tc = &tt.cells[t];
         let sc = &self.tree.cells[s];
         let (dx, dy) = (tc.cx - sc.cx, tc.cy - sc.cy);
@@ -833,19 +861,14 @@ impl SourceTree {
         let rsum = tc.radius + sc.radius;
         if dist.is_finite() && dist > 0.0 && rsum <= self.theta * dist {
             let rmin = dist - rsum;
-            let far = if self.delta2 == 0.0 || self.delta2 <= DELTA_SAFETY * self.tol * rmin * rmin
-            {
+            let far = if delta2 == 0.0 || delta2 <= DELTA_SAFETY * self.tol * rmin * rmin {
                 Some(None)
             } else {
                 // The Krasny core still matters: add its correction if that is cheaper than the
                 // direct sum of the two cells.
-                regular::plan(
-                    rsum / dist,
-                    self.delta2 / (dist * dist),
-                    DELTA_SAFETY * self.tol,
-                )
-                .filter(|o| CORR_COST * regular::cost(o) <= (tc.count() * sc.count()) as f64)
-                .map(Some)
+                regular::plan(rsum / dist, delta2 / (dist * dist), DELTA_SAFETY * self.tol)
+                    .filter(|o| CORR_COST * regular::cost(o) <= (tc.count() * sc.count()) as f64)
+                    .map(Some)
             };
             match far {
                 Some(c) => {
@@ -872,22 +895,22 @@ impl SourceTree {
             (true, true) => lists.near[t].push(s as u32),
             (false, true) => {
                 for ch in tc.children() {
-                    self.traverse(tt, ch, s, lists);
+                    self.traverse(tt, ch, s, delta2, lists);
                 }
             }
             (true, false) => {
                 for ch in sc.children() {
-                    self.traverse(tt, t, ch, lists);
+                    self.traverse(tt, t, ch, delta2, lists);
                 }
             }
             (false, false) => {
                 if tc.radius >= sc.radius {
                     for ch in tc.children() {
-                        self.traverse(tt, ch, s, lists);
+                        self.traverse(tt, ch, s, delta2, lists);
                     }
                 } else {
                     for ch in sc.children() {
-                        self.traverse(tt, t, ch, lists);
+                        self.traverse(tt, t, ch, delta2, lists);
                     }
                 }
             }
@@ -896,8 +919,8 @@ impl SourceTree {
 
     /// The Krasny-core correction: double moments of the source cells that the lists use (to the
     /// order they need), then its local expansions down the target tree. None if no pair takes it.
-    fn correction(&self, tt: &Tree, lists: &Lists) -> Option<CorrLocals> {
-        let tables = self.corr.as_ref()?;
+    fn correction(&self, tt: &Tree, lists: &Lists, delta2: f64) -> Option<CorrLocals> {
+        let tables = regular::tables();
         if lists.corr.iter().all(Vec::is_empty) {
             return None;
         }
@@ -981,16 +1004,7 @@ impl SourceTree {
                     for (s, o) in &lists.corr[c] {
                         let s = *s as usize;
                         let mom = moments[s].as_ref().expect("the pair's source has moments");
-                        regular::m2l(
-                            mom,
-                            &st.cells[s],
-                            cell,
-                            self.delta2,
-                            o,
-                            tables,
-                            ws,
-                            &mut out,
-                        );
+                        regular::m2l(mom, &st.cells[s], cell, delta2, o, tables, ws, &mut out);
                         n = n.max(o[0] as usize);
                     }
                     let eps = CORR_TRUNCATION * DELTA_SAFETY * self.tol * scale[c];

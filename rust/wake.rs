@@ -133,6 +133,58 @@ impl Wake {
         }
     }
 
+    /// As [`Wake::convect_fmm`], reusing `tree`, a source tree of the first `m_old` wake vortices
+    /// followed by `extra_in_tree` further sources (the far vortices), built for this step's plate
+    /// evaluations. Its velocities at those vortices come from one self-evaluation with core `delta`;
+    /// the vortices shed since (m_old.., few) are its targets too, and the sources not in it (those
+    /// shed since, and the bound vortices bx, by, bg) are summed directly.
+    #[allow(clippy::too_many_arguments)]
+    pub fn convect_with_tree(
+        &mut self,
+        dt: f64,
+        u_inf: f64,
+        tree: &SourceTree,
+        m_old: usize,
+        bx: &[f64],
+        by: &[f64],
+        bg: &[f64],
+        delta: f64,
+    ) {
+        let m = self.len();
+        assert!(m_old <= m && tree.len() >= m_old);
+        let (mut tu, mut tv) = (vec![0.0; tree.len()], vec![0.0; tree.len()]);
+        tree.eval_self_core(delta, &mut tu, &mut tv);
+        self.u.clear();
+        self.v.clear();
+        self.u.extend_from_slice(&tu[..m_old]);
+        self.v.extend_from_slice(&tv[..m_old]);
+        self.u.resize(m, 0.0);
+        self.v.resize(m, 0.0);
+        if m > m_old {
+            let (nu, nv) = (&mut self.u[m_old..], &mut self.v[m_old..]);
+            tree.eval_core(delta, &self.x[m_old..], &self.y[m_old..], nu, nv);
+        }
+        // The sources outside the tree: vortices shed since it was built, and the bound vortices.
+        let mut sx = self.x[m_old..].to_vec();
+        let mut sy = self.y[m_old..].to_vec();
+        let mut sg = self.gamma[m_old..].to_vec();
+        sx.extend_from_slice(bx);
+        sy.extend_from_slice(by);
+        sg.extend_from_slice(bg);
+        if !sx.is_empty() {
+            let (mut ub, mut vb) = (vec![0.0; m], vec![0.0; m]);
+            kernel::induced_velocity(&self.x, &self.y, &sx, &sy, &sg, delta, &mut ub, &mut vb);
+            for i in 0..m {
+                self.u[i] += ub[i];
+                self.v[i] += vb[i];
+            }
+        }
+        for i in 0..m {
+            self.x[i] += (self.u[i] + u_inf) * dt;
+            self.y[i] += self.v[i] * dt;
+        }
+    }
+
     /// Explicit-Euler convection over `dt` (MODEL.md, eq. 16): every velocity is computed at the old
     /// positions before any vortex moves.
     pub fn convect(&mut self, dt: f64, u_inf: f64, bx: &[f64], by: &[f64], bg: &[f64], delta: f64) {

@@ -126,14 +126,47 @@ def test_self_induction_within_tolerance(kind, n, seed, tol, delta):
     m=st.integers(1, 400),
     seed=st.integers(0, 2**32 - 1),
     tol=st.sampled_from(TOLS),
+    delta=st.sampled_from([0.0, 1e-3]),
 )
-def test_distinct_targets_within_tolerance(kind, n, m, seed, tol):
+def test_distinct_targets_within_tolerance(kind, n, m, seed, tol, delta):
     rng = np.random.default_rng(seed)
     p, g = CLOUDS[kind](rng, n)
     lo, hi = p.min(axis=0), p.max(axis=0)
     t = lo + (hi - lo) * rng.random((m, 2))
-    ref = ah.induced_velocity(t, p, g, method="direct")
-    got = ah.induced_velocity(t, p, g, method="fmm", tol=tol)
+    ref = ah.induced_velocity(t, p, g, delta, method="direct")
+    got = ah.induced_velocity(t, p, g, delta, method="fmm", tol=tol)
+    assert rel_error(got, ref) <= tol
+
+
+def simulator_wake(rng: np.random.Generator, n: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """One wake sheet as the simulator sheds it: a vortex every `spacing` along x, rolling up into
+    tight clusters every 200 spacings (points crowd to a few spacings of each centre), with a
+    sinusoidal circulation."""
+    s = np.arange(n) * spacing
+    period = 200 * spacing
+    phase = np.mod(s / period, 1.0)
+    centre = (np.floor(s / period) + 0.5) * period
+    r = 20 * spacing * phase**2 + 0.3 * spacing * rng.random(n)
+    a = 30.0 * phase + rng.uniform(0, 2 * np.pi)
+    p = np.column_stack([centre + r * np.cos(a), r * np.sin(a) + 0.1 * np.sin(s)])
+    return p, 0.01 * np.sin(2 * np.pi * phase) + 1e-3 * rng.standard_normal(n)
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(2000, 8000),
+    seed=st.integers(0, 2**32 - 1),
+    tol=st.sampled_from(TOLS),
+    core=st.sampled_from([0.3, 1.0, 3.0]),
+)
+def test_core_correction_within_tolerance(n, seed, tol, core):
+    """The Krasny core of the simulator (δ = spacing, and 0.3× and 3× it) carried into the far field by
+    the core correction: still within tol of the direct sum."""
+    spacing = 0.25 / 30
+    p, g = simulator_wake(np.random.default_rng(seed), n, spacing)
+    delta = core * spacing
+    ref = ah.self_induced_velocity(p, g, delta, method="direct")
+    got = ah.self_induced_velocity(p, g, delta, method="fmm", tol=tol)
     assert rel_error(got, ref) <= tol
 
 
@@ -246,9 +279,15 @@ def test_auto_is_direct_below_crossover_and_fmm_above():
     a = ah.self_induced_velocity(p, g, tol=1e-8)
     assert np.array_equal(a, ah.self_induced_velocity(p, g, method="fmm", tol=1e-8))
     assert rel_error(a, ah.self_induced_velocity(p, g, method="direct")) <= 1e-8
-    # A core too large for any far pair at this tol: auto stays direct.
+    # A core that matters across the cloud: the core correction raises the crossover, so auto
+    # stays direct below FMM_AUTO_CROSSOVER_CORE and takes the FMM above it.
+    assert _core.FMM_AUTO_CROSSOVER_CORE > 4 * _core.FMM_AUTO_CROSSOVER
     b = ah.self_induced_velocity(p, g, 0.1, tol=1e-10)
     assert np.array_equal(b, ah.self_induced_velocity(p, g, 0.1, method="direct"))
+    p, g = simulator_wake(rng, 2 * _core.FMM_AUTO_CROSSOVER_CORE, 0.25 / 30)
+    c = ah.self_induced_velocity(p, g, 0.25 / 30, tol=1e-10)
+    assert np.array_equal(c, ah.self_induced_velocity(p, g, 0.25 / 30, method="fmm", tol=1e-10))
+    assert rel_error(c, ah.self_induced_velocity(p, g, 0.25 / 30, method="direct")) <= 1e-10
 
 
 @pytest.mark.parametrize(

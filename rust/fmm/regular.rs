@@ -24,7 +24,7 @@
 use super::{over, ratio, Cell, BLOCK, C64};
 
 /// Largest order Q (total degree + 1) of the correction expansions.
-pub const Q_MAX: usize = 20;
+pub const Q_MAX: usize = 16;
 
 /// Most terms of the δ² series.
 pub const M_MAX: usize = 4;
@@ -33,6 +33,12 @@ pub const M_MAX: usize = 4;
 pub(super) struct Tables {
     multi: Vec<Vec<f64>>,
     binom: Vec<f64>,
+}
+
+/// The tables, computed once per process.
+pub(super) fn tables() -> &'static Tables {
+    static TABLES: std::sync::OnceLock<Tables> = std::sync::OnceLock::new();
+    TABLES.get_or_init(Tables::new)
 }
 
 impl Tables {
