@@ -1,6 +1,6 @@
 //! FMM against direct wake self-induction on a wake-like cloud (two rolled-up sheets), N = 1e3 … 1e6
-//! (direct up to 1e5), tol 1e-10, δ = 0; and the simulator's plate case: 120 targets against a
-//! prebuilt 30,000-vortex source tree.
+//! (direct up to 1e5), tol 1e-10, δ = 0; the FMM with the simulator's Krasny core (δ = Δx) up to
+//! 1e5; and the simulator's plate case: 120 targets against a prebuilt 30,000-vortex source tree.
 //!
 //! `cargo bench --bench fmm` (everything; the direct N = 1e5 point alone takes minutes), or e.g.
 //! `cargo bench --bench fmm -- 'fmm_self/'`.
@@ -62,6 +62,25 @@ fn bench_self(c: &mut Criterion) {
     group.finish();
 }
 
+/// With the Krasny core of the simulator (δ = Δx = 0.25/30 m): the FMM carries it into the far field
+/// with its core correction. The cloud is the same 100 m sheet, so δ is 0.4–40 spacings.
+fn bench_self_core(c: &mut Criterion) {
+    const DELTA: f64 = 0.25 / 30.0;
+    let mut group = c.benchmark_group("fmm_self_core");
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(500));
+    for &n in &[1_000usize, 10_000, 100_000] {
+        let (x, y, g) = wake(n);
+        let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| self_induced_velocity_fmm(black_box(&x), &y, &g, DELTA, TOL, &mut u, &mut v))
+        });
+    }
+    group.finish();
+}
+
 fn bench_plate_targets(c: &mut Criterion) {
     let (x, y, g) = wake(30_000);
     let tx: Vec<f64> = (0..120)
@@ -86,5 +105,5 @@ fn bench_plate_targets(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_self, bench_plate_targets);
+criterion_group!(benches, bench_self, bench_self_core, bench_plate_targets);
 criterion_main!(benches);

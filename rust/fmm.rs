@@ -51,9 +51,9 @@ use crate::kernel::{self, INV_TWO_PI};
 use rayon::prelude::*;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
-/// Below this many sources, `method="auto"` uses the direct sum (measured with benches/fmm.rs and
-/// scripts/bench_fmm.py on the wake-like cloud at tol 1e-10; see BENCHMARKS.md).
-pub const AUTO_CROSSOVER: usize = 1000;
+/// Below this many sources, `method="auto"` uses the direct sum (measured with scripts/bench_fmm.py
+/// on the wake-like cloud at tol 1e-10, δ = 0, against the SIMD direct sum; see BENCHMARKS.md).
+pub const AUTO_CROSSOVER: usize = 2000;
 
 /// As [`AUTO_CROSSOVER`], when the Krasny core matters across the cloud (the far field needs the
 /// core correction); measured on simulator wakes, δ = spacing (scripts/bench_fmm.py, BENCHMARKS.md).

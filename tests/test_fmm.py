@@ -281,7 +281,8 @@ def test_auto_is_direct_below_crossover_and_fmm_above():
     assert rel_error(a, ah.self_induced_velocity(p, g, method="direct")) <= 1e-8
     # A core that matters across the cloud: the core correction raises the crossover, so auto
     # stays direct below FMM_AUTO_CROSSOVER_CORE and takes the FMM above it.
-    assert _core.FMM_AUTO_CROSSOVER_CORE > 4 * _core.FMM_AUTO_CROSSOVER
+    assert _core.FMM_AUTO_CROSSOVER_CORE > _core.FMM_AUTO_CROSSOVER
+    p, g = wake(rng, _core.FMM_AUTO_CROSSOVER_CORE - 2)
     b = ah.self_induced_velocity(p, g, 0.1, tol=1e-10)
     assert np.array_equal(b, ah.self_induced_velocity(p, g, 0.1, method="direct"))
     p, g = simulator_wake(rng, 2 * _core.FMM_AUTO_CROSSOVER_CORE, 0.25 / 30)
