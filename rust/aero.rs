@@ -330,11 +330,13 @@ impl AeroSystem {
         Ok(self.last.as_ref().unwrap())
     }
 
-    /// Sources that act on the plates: the wake, then the far vortices (if a cutoff is set).
-    fn wake_sources(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-        let mut x = self.wake.x.clone();
-        let mut y = self.wake.y.clone();
-        let mut g = self.wake.gamma.clone();
+    /// The frozen wake of a step as an FMM source tree: the first `m` wake vortices, then the far
+    /// vortices (if a cutoff is set), with leaves sized for the wake's core (the convection at the
+    /// end of the step evaluates it with δ_wake). Deterministic: the same state gives the same tree.
+    fn frozen_tree(&self, m: usize) -> SourceTree {
+        let mut x = self.wake.x[..m].to_vec();
+        let mut y = self.wake.y[..m].to_vec();
+        let mut g = self.wake.gamma[..m].to_vec();
         if self.flow.cutoff.is_some() {
             for &(fx, fy, fg) in &self.far {
                 x.push(fx);
@@ -342,7 +344,15 @@ impl AeroSystem {
                 g.push(fg);
             }
         }
-        (x, y, g)
+        let params = fmm::FmmParams {
+            leaf_size: if self.flow.delta_wake != 0.0 {
+                fmm::DEFAULT_LEAF_SIZE_CORE
+            } else {
+                fmm::DEFAULT_LEAF_SIZE
+            },
+            ..fmm::FmmParams::default()
+        };
+        SourceTree::with_params(&x, &y, &g, self.flow.delta_plate, self.flow.tol, params)
     }
 
     /// Velocity of the frozen wake at plate points (core δ_plate). With the FMM, the source tree is
@@ -367,19 +377,8 @@ impl AeroSystem {
                 _ => self.flow.use_fmm(tx.len(), n, d, ext),
             };
             if fmm {
-                let (x, y, g) = self.wake_sources();
-                // The convection at the end of the step reuses the tree with core δ_wake, so its
-                // leaves are sized for that core.
-                let params = fmm::FmmParams {
-                    leaf_size: if self.flow.delta_wake != 0.0 {
-                        fmm::DEFAULT_LEAF_SIZE_CORE
-                    } else {
-                        fmm::DEFAULT_LEAF_SIZE
-                    },
-                    ..fmm::FmmParams::default()
-                };
-                let tree = SourceTree::with_params(&x, &y, &g, d, self.flow.tol, params);
-                self.frozen = Some((tree, self.wake.len()));
+                let m = self.wake.len();
+                self.frozen = Some((self.frozen_tree(m), m));
             }
         }
         match &self.frozen {
@@ -469,35 +468,48 @@ impl AeroSystem {
         let (mut bx, mut by, mut bg) = self.bound_vortices();
         let m = self.wake.len();
         let ext = fmm::extent(&[&self.wake.x], &[&self.wake.y]);
-        let (u, d, tol) = (self.flow.u_inf, self.flow.delta_wake, self.flow.tol);
+        let (u, d) = (self.flow.u_inf, self.flow.delta_wake);
         let n_far = if self.flow.cutoff.is_some() {
             self.far.len()
         } else {
             0
         };
-        if let Some((tree, m_old)) = frozen {
-            // The step's plate tree holds the wake before this step's shedding and the far
-            // vortices: one self-evaluation with δ_wake instead of a new tree.
-            if tree.len() == m_old + n_far && self.flow.use_fmm(m, m + n_far + bx.len(), d, ext) {
-                self.wake
-                    .convect_with_tree(dt, u, &tree, m_old, &bx, &by, &bg, d);
-                self.apply_cutoff();
-                return;
-            }
-        }
-        if self.flow.cutoff.is_some() {
-            for &(fx, fy, fg) in &self.far {
-                bx.push(fx);
-                by.push(fy);
-                bg.push(fg);
-            }
-        }
-        if self.flow.use_fmm(m, m + bx.len(), d, ext) {
-            self.wake.convect_fmm(dt, u, &bx, &by, &bg, d, tol);
+        if self.flow.use_fmm(m, m + n_far + bx.len(), d, ext) {
+            // The tree of the wake before this step's shedding (and the far vortices): the one the
+            // plate evaluations built, or the same tree rebuilt (after a restore, or when they
+            // summed directly), so the result depends only on the state.
+            let shed = self
+                .wake
+                .step
+                .iter()
+                .rev()
+                .take_while(|&&s| s == self.step)
+                .count();
+            let m_old = m - shed;
+            let tree = match frozen {
+                Some((tree, mo)) if mo == m_old && tree.len() == m_old + n_far => tree,
+                _ => self.frozen_tree(m_old),
+            };
+            self.wake
+                .convect_with_tree(dt, u, &tree, m_old, &bx, &by, &bg, d);
         } else {
+            if self.flow.cutoff.is_some() {
+                for &(fx, fy, fg) in &self.far {
+                    bx.push(fx);
+                    by.push(fy);
+                    bg.push(fg);
+                }
+            }
             self.wake.convect(dt, u, &bx, &by, &bg, d);
         }
         self.apply_cutoff();
+    }
+
+    /// The far vortices' circulations were changed from outside (restarts): no tree may keep the
+    /// old ones.
+    pub fn far_changed(&mut self) {
+        self.frozen = None;
+        self.frozen_for_convect = None;
     }
 
     /// Replace the committed state (for restarts): the wake, bound circulations, poses and step count.
@@ -648,5 +660,46 @@ mod tests {
         }
         let (ga, gb) = (a.bound_circulation()[0], b.bound_circulation()[0]);
         assert!((ga - gb).abs() <= 1e-10 * ga.abs(), "{ga} vs {gb}");
+    }
+
+    #[test]
+    fn fmm_convection_depends_only_on_the_state() {
+        // A restart between commit and convect must convect exactly as the uninterrupted run, which
+        // reuses the step's plate tree: the restored system rebuilds the same tree. A huge dt turns
+        // any difference in the velocities' last bits into a difference of positions.
+        for cutoff in [None, Some(3.0)] {
+            let mut a = one_plate_with(10, 0.05, WakeSolver::Fmm, cutoff);
+            let dt = a.plates[0].dx;
+            // Enough vortices (≈ 3 leaves of 256) for far pairs and the core correction.
+            for _ in 0..800 {
+                a.convect(dt);
+                let poses = a.poses_prev.clone();
+                a.evaluate(&poses, dt).unwrap();
+                a.commit().unwrap();
+            }
+            let mut b = one_plate_with(10, 0.05, WakeSolver::Fmm, cutoff);
+            b.restore(
+                a.wake.clone(),
+                a.gamma_prev.clone(),
+                a.poses_prev.clone(),
+                a.step,
+            )
+            .unwrap();
+            b.far = a.far.clone();
+            b.far_changed();
+            assert!(a.frozen_for_convect.is_some() && b.frozen_for_convect.is_none());
+            a.convect(1e6);
+            b.convect(1e6);
+            let bits =
+                |w: &Wake| -> Vec<u64> { w.x.iter().chain(&w.y).map(|v| v.to_bits()).collect() };
+            let (ba, bb) = (bits(&a.wake), bits(&b.wake));
+            let differ = ba.iter().zip(&bb).filter(|(p, q)| p != q).count();
+            assert_eq!(
+                differ,
+                0,
+                "cutoff {cutoff:?}: {differ} of {} differ",
+                ba.len()
+            );
+        }
     }
 }

@@ -427,6 +427,7 @@ impl AeroCore {
         for (f, gi) in self.sys.far.iter_mut().zip(g) {
             f.2 = gi;
         }
+        self.sys.far_changed();
         Ok(())
     }
 

@@ -515,7 +515,8 @@ struct CorrLocals {
 impl SourceTree {
     /// Build the tree and moments of point vortices (sx, sy) of circulation `gamma` (clockwise
     /// positive, m²/s), Krasny core `delta` (m), for relative tolerance `tol` (1e-13 … 1e-6 intended;
-    /// clamped to [1e-15, 1e-2]). Panics only on mismatched lengths.
+    /// clamped to [1e-15, 1e-2]); leaves of [`DEFAULT_LEAF_SIZE`], or [`DEFAULT_LEAF_SIZE_CORE`]
+    /// with a core. Panics only on mismatched lengths.
     pub fn new(sx: &[f64], sy: &[f64], gamma: &[f64], delta: f64, tol: f64) -> SourceTree {
         let mut params = FmmParams::default();
         if delta != 0.0 {

@@ -104,40 +104,11 @@ impl Wake {
         (&self.u, &self.v)
     }
 
-    /// As [`Wake::convect`], with the velocities by the FMM (wake and bound vortices in one tree).
-    #[allow(clippy::too_many_arguments)]
-    pub fn convect_fmm(
-        &mut self,
-        dt: f64,
-        u_inf: f64,
-        bx: &[f64],
-        by: &[f64],
-        bg: &[f64],
-        delta: f64,
-        tol: f64,
-    ) {
-        let m = self.len();
-        let mut sx = self.x.clone();
-        let mut sy = self.y.clone();
-        let mut sg = self.gamma.clone();
-        sx.extend_from_slice(bx);
-        sy.extend_from_slice(by);
-        sg.extend_from_slice(bg);
-        let tree = SourceTree::new(&sx, &sy, &sg, delta, tol);
-        self.u.resize(m, 0.0);
-        self.v.resize(m, 0.0);
-        tree.eval(&self.x, &self.y, &mut self.u, &mut self.v);
-        for i in 0..m {
-            self.x[i] += (self.u[i] + u_inf) * dt;
-            self.y[i] += self.v[i] * dt;
-        }
-    }
-
-    /// As [`Wake::convect_fmm`], reusing `tree`, a source tree of the first `m_old` wake vortices
-    /// followed by `extra_in_tree` further sources (the far vortices), built for this step's plate
-    /// evaluations. Its velocities at those vortices come from one self-evaluation with core `delta`;
-    /// the vortices shed since (m_old.., few) are its targets too, and the sources not in it (those
-    /// shed since, and the bound vortices bx, by, bg) are summed directly.
+    /// As [`Wake::convect`], with the velocities by the FMM: `tree` is a source tree of the first
+    /// `m_old` wake vortices followed by any further sources (the far vortices), as built for the
+    /// step's plate evaluations. Its velocities at those vortices come from one self-evaluation with
+    /// core `delta`; the vortices shed since (m_old.., a few) are its targets too, and the sources not
+    /// in it (those shed since, and the bound vortices bx, by, bg) are summed directly.
     #[allow(clippy::too_many_arguments)]
     pub fn convect_with_tree(
         &mut self,

@@ -137,6 +137,11 @@ pub(super) fn plan(t: f64, b: f64, budget: f64) -> Option<Orders> {
             return None;
         }
     }
+    // The translations keep moments and local coefficients to the first term's order, so no later
+    // term may ask for more (a higher term's C(2m+N, N) can): raising an order only lowers its error.
+    for m in (1..terms).rev() {
+        orders[m - 1] = orders[m - 1].max(orders[m]);
+    }
     Some(orders)
 }
 
@@ -370,6 +375,10 @@ pub(super) fn m2l(
     out: &mut Poly,
 ) {
     let q = orders[0] as usize;
+    debug_assert!(
+        orders.windows(2).all(|w| w[1] <= w[0]),
+        "orders must not increase"
+    );
     let Scratch {
         a: nt,
         b: acc,
@@ -378,7 +387,9 @@ pub(super) fn m2l(
     let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
     let b = inv_d.scale(sc.radius);
     let neg_a = -inv_d.scale(tc.radius);
-    let inv_d2 = inv_d.re * inv_d.re + inv_d.im * inv_d.im;
+    // δ²/|D|², as (δ/|D|)² so that a tiny |D| with a tiny δ neither overflows nor gives ∞·0.
+    let rel_core = delta2.sqrt() * inv_d.re.hypot(inv_d.im);
+    let rel_core2 = rel_core * rel_core;
     // Ñ_pr = B^p B̄^r N_pr, p + r < q.
     let (bre, bim) = powers(b, q);
     for p in 0..q {
@@ -400,7 +411,7 @@ pub(super) fn m2l(
         if qm == 0 {
             break;
         }
-        fm *= -delta2 * inv_d2;
+        fm *= -rel_core2;
         let cl = &tb.multi[m - 1];
         let cj = &tb.multi[m];
         for p in 0..qm {
