@@ -71,10 +71,10 @@ pub const DEFAULT_LEAF_SIZE_CORE: usize = 256;
 pub const DEFAULT_THETA: f64 = 0.5;
 
 /// Far pairs need δ² ≤ DELTA_SAFETY · tol · r_min² to use the singular kernel alone; otherwise the
-/// Krasny-core correction of [`regular`] is added, with an error budget of DELTA_SAFETY · tol.
+/// Krasny-core correction of fmm/regular.rs is added, with an error budget of DELTA_SAFETY · tol.
 pub const DELTA_SAFETY: f64 = 0.1;
 
-/// A far pair takes the core correction (cost ≈ Σ_m Q_m³/3 multiply–adds, [`regular::cost`])
+/// A far pair takes the core correction (cost ≈ Σ_m Q_m³/3 multiply–adds, `regular::cost`)
 /// instead of being split or summed directly (cost n_t·n_s) when CORR_COST·cost ≤ n_t·n_s.
 pub const CORR_COST: f64 = 1.0;
 
@@ -669,24 +669,17 @@ impl SourceTree {
     /// Velocities at arbitrary targets (targets may differ from sources). Writes `u`, `v` (m/s).
     /// Panics only on mismatched lengths.
     pub fn eval(&self, tx: &[f64], ty: &[f64], u: &mut [f64], v: &mut [f64]) {
-        let m = tx.len();
-        assert!(ty.len() == m && u.len() == m && v.len() == m);
-        if m == 0 {
-            return;
-        }
-        if self.is_empty() {
-            u.fill(0.0);
-            v.fill(0.0);
-            return;
-        }
-        let targets = Tree::build(tx, ty, self.leaf_size);
-        self.evaluate(&targets, self.delta2, u, v);
+        self.eval_targets(tx, ty, self.delta2, u, v);
     }
 
     /// As [`SourceTree::eval`], with Krasny core `delta` (m) instead of the one the tree was built
     /// with: the moments do not depend on δ, so one tree serves several cores (the simulator's
     /// singular plate points and regularised wake points).
     pub fn eval_core(&self, delta: f64, tx: &[f64], ty: &[f64], u: &mut [f64], v: &mut [f64]) {
+        self.eval_targets(tx, ty, delta * delta, u, v);
+    }
+
+    fn eval_targets(&self, tx: &[f64], ty: &[f64], delta2: f64, u: &mut [f64], v: &mut [f64]) {
         let m = tx.len();
         assert!(ty.len() == m && u.len() == m && v.len() == m);
         if m == 0 {
@@ -698,7 +691,7 @@ impl SourceTree {
             return;
         }
         let targets = Tree::build(tx, ty, self.leaf_size);
-        self.evaluate(&targets, delta * delta, u, v);
+        self.evaluate(&targets, delta2, u, v);
     }
 
     /// As [`SourceTree::eval_self`], with Krasny core `delta` (see [`SourceTree::eval_core`]).
