@@ -1,7 +1,8 @@
 """Wake self-induction with the Krasny core on simulator wakes: the FMM (with its core correction)
 against the direct sum, at several tolerances.
 
-    python scripts/bench_fmm_core.py                  # writes docs/fmm_core.{md,json}, ~6 min
+    python scripts/bench_fmm_core.py                  # writes docs/fmm_core.{md,json,png}, ~6 min
+    python scripts/bench_fmm_core.py --replot         # only the figure, from docs/fmm_core.json
 
 The wakes are those of the default paper case (N = 30, U∞ = 8.7 m/s, Δt = Δx/U∞, δ = Δx): one
 harvester from h(0) = 20 mm, and two at d/b = 1 from ±20 mm, stored as snapshots at the given steps
@@ -49,6 +50,31 @@ def timed(f, repeats: int) -> tuple[float, np.ndarray]:
     return 1e3 * statistics.median(ts), out
 
 
+def plot(rows: list[dict], tols: list[float], path: Path) -> None:
+    """Log-log time against N: the direct sum and the FMM at each tol, for both wake families."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
+    for k, marker in ((1, "o"), (2, "s")):
+        sel = [r for r in rows if r["harvesters"] == k]
+        n = [r["N"] for r in sel]
+        ax.loglog(n, [r["direct_ms"] for r in sel], marker=marker, color="k", ls="-",
+                  label=f"direct, {k} harvester{'s' if k > 1 else ''}")
+        for tol, color in zip(tols, ("C0", "C1", "C2")):
+            ax.loglog(n, [r[f"fmm_ms_{tol:g}"] for r in sel], marker=marker, color=color,
+                      ls="-" if k == 1 else "--", label=f"FMM tol {tol:g}, {k} harvester{'s' if k > 1 else ''}")
+    ax.set_xlabel("wake vortices N")
+    ax.set_ylabel("one wake self-induction (ms)")
+    ax.set_title("Simulator wakes, Krasny core δ = Δx (2 cores)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--one", type=int, nargs="+", default=[1000, 2000, 3000, 4000, 6000, 9000, 13700])
@@ -57,7 +83,13 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default="docs/fmm_core")
     ap.add_argument("--dump", default=None, help="directory for the wakes as (x, y, Γ) float64 rows")
+    ap.add_argument("--replot", action="store_true", help="only redraw the figure from OUT.json")
     a = ap.parse_args()
+    if a.replot:
+        data = json.loads(Path(a.out + ".json").read_text())
+        tols = sorted({float(k[len("fmm_ms_"):]) for k in data["rows"][0] if k.startswith("fmm_ms_")})[::-1]
+        plot(data["rows"], tols, Path(a.out + ".png"))
+        return
     delta = 0.25 / 30  # Δx of the Erturk plate (chord 0.25 m) at N = 30: MODEL.md's δ = Δx
     rows = []
     for k, steps in ((1, a.one), (2, a.two)):
@@ -88,6 +120,7 @@ def main() -> None:
     note = (f"\n{meta['date']}, {meta['threads']} threads, SIMD {meta['simd']}, δ = {delta:.6g} m; "
             "`python scripts/bench_fmm_core.py`\n")
     Path(a.out + ".md").write_text("\n".join(lines) + "\n" + note)
+    plot(rows, sorted(a.tols, reverse=True), Path(a.out + ".png"))
     print("\n".join(lines) + note)
 
 
