@@ -110,3 +110,30 @@ def test_full_run_bit_identical_for_one_and_two_threads(tmp_path):
         out[n] = ah.Result.load(path)
     assert_identical(out[1], out[2])
     assert np.abs(out[1]["h"].values).max() > 0
+
+
+def test_resume_is_bit_identical_with_the_fmm(tmp_path, monkeypatch):
+    # The FMM's convection reuses the step's plate tree; after a restart it must rebuild the very
+    # same tree, or the last bits (and, in this amplifying flow, soon more) would differ.
+    kw = dict(CASE, wake_solver="fmm", wake_tol=1e-10, snapshots=[700])
+    full = ah.simulate(layout(), 9.0, 700, **kw)
+    ck = tmp_path / "ck.nc"
+    from aeroharvest import aero
+
+    calls = {"n": 0}
+    orig = aero.Aerodynamics.convect
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > 360:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
+    with pytest.raises(KeyboardInterrupt):
+        ah.simulate(layout(), 9.0, 700, checkpoint=ck, checkpoint_every=350, **kw)
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    assert load_checkpoint(ck).step == 350
+    again = ah.resume(ck)
+    assert again.completed
+    assert_identical(full, again)
