@@ -730,27 +730,20 @@ impl SourceTree {
             .par_iter()
             .map(|&t| {
                 let cell = &tt.cells[t];
-                // Direct-sum cells: this leaf's and its ancestors' (δ-limited far pairs), root first.
-                let mut chain = Vec::new();
-                let mut a = t;
-                while a != NO_PARENT {
-                    chain.push(a);
-                    a = tt.cells[a].parent;
-                }
-                chain.reverse();
-                let local = locals.as_ref().and_then(|(loc, deg)| {
-                    if deg[t] > 0 {
-                        Some(&loc[t * p..t * p + deg[t]])
+                let local = locals.as_ref().and_then(|(loc, has)| {
+                    if has[t] {
+                        Some(&loc[t * p..(t + 1) * p])
                     } else {
                         None
                     }
                 });
                 let mut out = Vec::with_capacity(cell.count());
                 let (b0, nt) = (cell.begin, cell.count());
-                // Near field: raw sums over this leaf's and its ancestors' direct-sum cells.
+                // Near field: raw sums over this leaf's direct-sum cells (the traversal only pairs
+                // leaves for direct sums).
                 let (mut un, mut vn) = (vec![0.0; nt], vec![0.0; nt]);
                 let near = || {
-                    chain.iter().flat_map(|&a| &lists.near[a]).map(|&s| {
+                    lists.near[t].iter().map(|&s| {
                         let sc = &st.cells[s as usize];
                         sc.begin..sc.end
                     })
@@ -1033,8 +1026,8 @@ impl SourceTree {
     }
 
     /// M2L and L2L, level by level from the root. Returns None if no cell has a far field, else the
-    /// local coefficients and how many of each cell's to evaluate (0: none).
-    fn downward(&self, tt: &Tree, lists: &Lists) -> Option<(Vec<C64>, Vec<usize>)> {
+    /// local coefficients and which cells have any.
+    fn downward(&self, tt: &Tree, lists: &Lists) -> Option<(Vec<C64>, Vec<bool>)> {
         let p = self.p;
         let nt = tt.cells.len();
         let mut has = vec![false; nt];
@@ -1073,8 +1066,7 @@ impl SourceTree {
                     }
                 });
         }
-        let deg = has.iter().map(|&h| if h { p } else { 0 }).collect();
-        Some((loc, deg))
+        Some((loc, has))
     }
 
     /// Add the local expansion about target cell `tc` of source cell `s`'s multipole.

@@ -247,9 +247,20 @@ fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], de
 
 /// Targets per call of [`accumulate_tile`].
 pub(crate) const ACC_TILE: usize = 32;
+#[cfg(target_arch = "x86_64")]
+const _: () = assert!(ACC_TILE == x86::AVX512_TILE);
 
-/// The path for raw near-field sums over these points: AVX-512 (reciprocal when
-/// [`reciprocal_safe`] holds for them, else exact division) or None (the caller's own loop).
+/// The AVX-512 path of [`accumulate_tile`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum NearPath {
+    /// Reciprocal estimate refined to full precision (only where [`reciprocal_safe`] holds).
+    Reciprocal,
+    /// Exact division.
+    Division,
+}
+
+/// The path for raw near-field sums over these points, or None without AVX-512 (the caller then
+/// uses its own loop): the reciprocal one when [`reciprocal_safe`] holds for them, else division.
 pub(crate) fn accumulate_path(
     tx: &[f64],
     ty: &[f64],
@@ -257,10 +268,10 @@ pub(crate) fn accumulate_path(
     sy: &[f64],
     g: &[f64],
     delta: f64,
-) -> Option<Simd> {
+) -> Option<NearPath> {
     match active() {
-        Simd::Avx512 if reciprocal_safe(tx, ty, sx, sy, g, delta) => Some(Simd::Avx512),
-        Simd::Avx512 | Simd::Avx512Div => Some(Simd::Avx512Div),
+        Simd::Avx512 if reciprocal_safe(tx, ty, sx, sy, g, delta) => Some(NearPath::Reciprocal),
+        Simd::Avx512 | Simd::Avx512Div => Some(NearPath::Division),
         _ => None,
     }
 }
@@ -270,7 +281,7 @@ pub(crate) fn accumulate_path(
 /// source order, so splitting the sources over calls changes nothing.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn accumulate_tile(
-    simd: Simd,
+    path: NearPath,
     tx: &[f64],
     ty: &[f64],
     sx: &[f64],
@@ -283,27 +294,17 @@ pub(crate) fn accumulate_tile(
     assert!(tx.len() <= ACC_TILE && !tx.is_empty());
     assert!(ty.len() == tx.len() && u.len() == tx.len() && v.len() == tx.len());
     assert!(sy.len() == sx.len() && g.len() == sx.len());
-    match simd {
-        // SAFETY: `accumulate_path` only returns AVX-512 paths that `active` found on this CPU, and
-        // the lengths were checked above (ACC_TILE = AVX512_TILE).
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => unsafe { x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v) },
-        #[cfg(target_arch = "x86_64")]
-        Simd::Avx512Div => unsafe {
-            x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v)
-        },
-        _ => {
-            for i in 0..tx.len() {
-                for k in 0..sx.len() {
-                    let (dx, dy) = (tx[i] - sx[k], ty[i] - sy[k]);
-                    let r2 = dx * dx + dy * dy + delta2;
-                    let w = if r2 > 0.0 { g[k] / r2 } else { 0.0 };
-                    u[i] += w * dy;
-                    v[i] -= w * dx;
-                }
-            }
+    // SAFETY: `accumulate_path` only returns a path when `active` found AVX-512F on this CPU, and
+    // the lengths were checked above (ACC_TILE = AVX512_TILE).
+    #[cfg(target_arch = "x86_64")]
+    unsafe {
+        match path {
+            NearPath::Reciprocal => x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v),
+            NearPath::Division => x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v),
         }
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("accumulate_path returns no path off x86-64: {path:?}");
 }
 
 /// One tile of targets (at most `simd.tile()`) against all sources.

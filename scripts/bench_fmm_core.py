@@ -27,7 +27,7 @@ import aeroharvest as ah
 from aeroharvest import _core
 
 
-def wakes(harvesters: int, steps: list[int]) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+def wakes(harvesters: int, steps: list[int]) -> list[tuple[int, np.ndarray, np.ndarray]]:
     h = ah.Harvester.erturk2010()
     lay = ah.single(h) if harvesters == 1 else ah.vertical(h, harvesters, h.b)
     q0 = [[0.02 * (-1) ** i, 0, 0] for i in range(harvesters)]
@@ -37,7 +37,7 @@ def wakes(harvesters: int, steps: list[int]) -> list[tuple[int, np.ndarray, np.n
     for i, s in enumerate(r["snapshot_step"].values):
         x, y, g = (r[k].values[i] for k in ("wake_x", "wake_y", "wake_gamma"))
         keep = np.isfinite(x)
-        out.append((int(s), np.column_stack([x[keep], y[keep]]), g[keep], None))
+        out.append((int(s), np.column_stack([x[keep], y[keep]]), g[keep]))
     return out
 
 
@@ -93,7 +93,7 @@ def main() -> None:
     delta = 0.25 / 30  # Δx of the Erturk plate (chord 0.25 m) at N = 30: MODEL.md's δ = Δx
     rows = []
     for k, steps in ((1, a.one), (2, a.two)):
-        for s, p, g, _ in wakes(k, steps):
+        for s, p, g in wakes(k, steps):
             if a.dump:
                 Path(a.dump).mkdir(parents=True, exist_ok=True)
                 np.column_stack([p, g]).astype("<f8").tofile(Path(a.dump) / f"wake_{k}_{s}.bin")

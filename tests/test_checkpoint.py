@@ -16,6 +16,25 @@ VARS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound
         "wake_circulation", "iterations", "wake_x", "wake_y", "wake_gamma", "wake_plate")
 
 
+def crash_after_convections(monkeypatch, n, run):
+    """Call `run` with the (n+1)-th wake convection raising KeyboardInterrupt, as a crash would."""
+    from aeroharvest import aero
+
+    calls = {"n": 0}
+    orig = aero.Aerodynamics.convect
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > n:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run()
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+
+
 @pytest.mark.parametrize("crash_after,every", [(3, 2), (37, 5)])
 def test_resume_with_exact_circuit_and_far_wake_cutoff(tmp_path, monkeypatch, crash_after, every):
     # Exercises the far vortices, the exact-circuit path and a crash inside the RK4 start.
@@ -24,21 +43,9 @@ def test_resume_with_exact_circuit_and_far_wake_cutoff(tmp_path, monkeypatch, cr
     full = ah.simulate(lay, 9.0, 80, **kw)
     assert full.case["circuit_exact"] == [True, True]
     ck = tmp_path / "ck.nc"
-    from aeroharvest import aero
-
-    calls = {"n": 0}
-    orig = aero.Aerodynamics.convect
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > crash_after:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    with pytest.raises(KeyboardInterrupt):
-        ah.simulate(lay, 9.0, 80, checkpoint=ck, checkpoint_every=every, **kw)
-    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    crash_after_convections(
+        monkeypatch, crash_after, lambda: ah.simulate(lay, 9.0, 80, checkpoint=ck, checkpoint_every=every, **kw)
+    )
     again = ah.resume(ck)
     assert_identical(full, again)
     assert np.abs(full["wake_circulation"].values[-1]).max() > 0
@@ -57,21 +64,9 @@ def test_resumed_run_is_bit_identical(tmp_path, monkeypatch):
     full = ah.simulate(layout(), 9.0, 240, **CASE)
     ck = tmp_path / "ck.nc"
     # Interrupt after step 130 by making the 131st convection raise, as a crash would.
-    from aeroharvest import aero
-
-    calls = {"n": 0}
-    orig = aero.Aerodynamics.convect
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > 130:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    with pytest.raises(KeyboardInterrupt):
-        ah.simulate(layout(), 9.0, 240, checkpoint=ck, checkpoint_every=25, **CASE)
-    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    crash_after_convections(
+        monkeypatch, 130, lambda: ah.simulate(layout(), 9.0, 240, checkpoint=ck, checkpoint_every=25, **CASE)
+    )
     assert load_checkpoint(ck).step == 125
     again = ah.resume(ck)
     assert again.completed
@@ -118,21 +113,9 @@ def test_resume_is_bit_identical_with_the_fmm(tmp_path, monkeypatch):
     kw = dict(CASE, wake_solver="fmm", wake_tol=1e-10, snapshots=[700])
     full = ah.simulate(layout(), 9.0, 700, **kw)
     ck = tmp_path / "ck.nc"
-    from aeroharvest import aero
-
-    calls = {"n": 0}
-    orig = aero.Aerodynamics.convect
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > 360:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    with pytest.raises(KeyboardInterrupt):
-        ah.simulate(layout(), 9.0, 700, checkpoint=ck, checkpoint_every=350, **kw)
-    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    crash_after_convections(
+        monkeypatch, 360, lambda: ah.simulate(layout(), 9.0, 700, checkpoint=ck, checkpoint_every=350, **kw)
+    )
     assert load_checkpoint(ck).step == 350
     again = ah.resume(ck)
     assert again.completed

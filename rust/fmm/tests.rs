@@ -274,7 +274,7 @@ fn order_follows_tolerance() {
 }
 
 #[test]
-fn far_field_is_used_and_core_limits_it() {
+fn far_field_is_used_with_and_without_core() {
     // The accuracy tests above mean something only if the expansions carry part of the field.
     let c = wake(20000, 100.0);
     let st = SourceTree::new(&c.0, &c.1, &c.2, 0.0, 1e-10);
@@ -290,7 +290,7 @@ fn far_field_is_used_and_core_limits_it() {
         "{m2l} {m2p} {direct}"
     );
     assert!(self_err(&c, 0.01, 1e-10, FmmParams::default()) <= 1e-10);
-    // At tol 1e-6 and δ = 1e-4 m the far field starts beyond 0.1 m·√10 ≈ 0.3 m: mostly far again.
+    // A small core at a loose tol: mostly far pairs with the singular expansions alone.
     let st = SourceTree::new(&c.0, &c.1, &c.2, 1e-4, 1e-6);
     let (_, m2l, m2p, direct) = st.self_work();
     assert!(
