@@ -2,7 +2,7 @@
 //!
 //! `cargo run --release --example fmm_probe -- N TOL LEAF THETA DELTA LENGTH [check]`
 //! (two rolled-up sheets of N/2 vortices over LENGTH m, Krasny core DELTA m; "check" also runs the
-//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|). LENGTH may instead be `file:PATH`,
+//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|; REPS=k sets the repeats, 5 by default). LENGTH may instead be `file:PATH`,
 //! a little-endian f64 file of (x, y, Γ) rows (e.g. a simulator wake); N is then ignored.
 use aeroharvest::fmm::{FmmParams, SourceTree};
 use aeroharvest::kernel::self_induced_velocity;
@@ -62,7 +62,12 @@ fn main() {
     let mut times = Vec::new();
     let mut builds = Vec::new();
     let mut work = (0, 0, 0, 0);
-    for _ in 0..5 {
+    let reps: usize = std::env::var("REPS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(5)
+        .max(1);
+    for _ in 0..reps {
         let t0 = Instant::now();
         let st = SourceTree::with_params(&x, &y, &g, delta, tol, params);
         builds.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -75,10 +80,10 @@ fn main() {
     let (cells, m2l, m2p, direct) = work;
     print!(
         "N {n} tol {tol:e} leaf {leaf} theta {theta} delta {delta} length {length}: {:.2} ms \
-         (median of 5; tree and moments {:.2} ms); cells {cells}, M2L {m2l}, M2P {m2p}, \
+         (median of {reps}; tree and moments {:.2} ms); cells {cells}, M2L {m2l}, M2P {m2p}, \
          direct pairs/N^2 {:.4}",
-        times[2],
-        builds[2],
+        times[reps / 2],
+        builds[reps / 2],
         direct as f64 / (n as f64 * n as f64)
     );
     if check {

@@ -495,6 +495,56 @@ pub struct SourceTree {
     gabs: Vec<f64>,
 }
 
+/// A unit of near-field work (cells are leaf indices of the target tree and the source tree).
+#[derive(Clone, Copy)]
+enum NearTask {
+    /// Target leaf t on source leaf s, one direction.
+    One(usize, usize),
+    /// Leaves t and s of a self-evaluation on each other, both directions.
+    Mutual(usize, usize),
+    /// A leaf of a self-evaluation on itself, each pair of points once.
+    Within(usize),
+}
+
+impl NearTask {
+    /// Points of the target leaf.
+    fn target_count(&self, tt: &Tree) -> usize {
+        match *self {
+            NearTask::One(t, _) | NearTask::Mutual(t, _) | NearTask::Within(t) => {
+                tt.cells[t].count()
+            }
+        }
+    }
+}
+
+/// The near field's partial raw sums: `entry[t][k]` names the task (and whether its source-leaf
+/// half) that serves entry k of leaf t's near list; task i's sums start at `offset[i]` of `buf`,
+/// `size[i]` points at its target leaf.
+struct NearSums {
+    entry: Vec<Vec<(u32, bool)>>,
+    offset: Vec<usize>,
+    buf: Vec<f64>,
+    size: Vec<usize>,
+}
+
+impl NearSums {
+    /// The raw near-field sums (u, v) at the `n` points of leaf `t`: its entries' partial sums,
+    /// added in list order.
+    fn sums(&self, t: usize, n: usize) -> (Vec<f64>, Vec<f64>) {
+        let (mut un, mut vn) = (vec![0.0; n], vec![0.0; n]);
+        for &(id, back) in &self.entry[t] {
+            let id = id as usize;
+            let start = self.offset[id] + if back { 2 * self.size[id] } else { 0 };
+            let (pu, pv) = self.buf[start..start + 2 * n].split_at(n);
+            for i in 0..n {
+                un[i] += pu[i];
+                vn[i] += pv[i];
+            }
+        }
+        (un, vn)
+    }
+}
+
 /// Interaction lists per target cell, in traversal order.
 struct Lists {
     /// Far pairs by M2L and by M2P: (source cell, expansion order for the pair).
@@ -724,6 +774,7 @@ impl SourceTree {
         let st = &self.tree;
         let near_path =
             kernel::accumulate_path(&tt.x, &tt.y, &st.x, &st.y, &self.gamma, delta2.sqrt());
+        let near = self.near_field(tt, &lists, delta2, near_path);
         // Leaves, in parallel; each returns its targets' velocities in tree order.
         let results: Vec<Vec<(f64, f64)>> = tt
             .leaves
@@ -739,57 +790,7 @@ impl SourceTree {
                 });
                 let mut out = Vec::with_capacity(cell.count());
                 let (b0, nt) = (cell.begin, cell.count());
-                // Near field: raw sums over this leaf's direct-sum cells (the traversal only pairs
-                // leaves for direct sums).
-                let (mut un, mut vn) = (vec![0.0; nt], vec![0.0; nt]);
-                let near = || {
-                    lists.near[t].iter().map(|&s| {
-                        let sc = &st.cells[s as usize];
-                        sc.begin..sc.end
-                    })
-                };
-                match near_path {
-                    Some(path) => {
-                        for i0 in (0..nt).step_by(kernel::ACC_TILE) {
-                            let i1 = (i0 + kernel::ACC_TILE).min(nt);
-                            let (tx, ty) = (&tt.x[b0 + i0..b0 + i1], &tt.y[b0 + i0..b0 + i1]);
-                            for r in near() {
-                                kernel::accumulate_tile(
-                                    path,
-                                    tx,
-                                    ty,
-                                    &st.x[r.clone()],
-                                    &st.y[r.clone()],
-                                    &self.gamma[r],
-                                    delta2,
-                                    &mut un[i0..i1],
-                                    &mut vn[i0..i1],
-                                );
-                            }
-                        }
-                    }
-                    None => {
-                        for i0 in (0..nt).step_by(BLOCK) {
-                            let (bx, by) = padded_block(&tt.x, &tt.y, b0 + i0, cell.end);
-                            let (mut ub, mut vb) = ([0.0; BLOCK], [0.0; BLOCK]);
-                            for r in near() {
-                                p2p_block(
-                                    &bx,
-                                    &by,
-                                    &st.x[r.clone()],
-                                    &st.y[r.clone()],
-                                    &self.gamma[r],
-                                    delta2,
-                                    &mut ub,
-                                    &mut vb,
-                                );
-                            }
-                            let nb = BLOCK.min(nt - i0);
-                            un[i0..i0 + nb].copy_from_slice(&ub[..nb]);
-                            vn[i0..i0 + nb].copy_from_slice(&vb[..nb]);
-                        }
-                    }
-                }
+                let (un, vn) = near.sums(t, nt);
                 for i0 in (0..nt).step_by(BLOCK) {
                     let nb = BLOCK.min(nt - i0);
                     let (bx, by) = padded_block(&tt.x, &tt.y, b0 + i0, cell.end);
@@ -821,6 +822,180 @@ impl SourceTree {
                 let k = tt.perm[j];
                 u[k] = a;
                 v[k] = b;
+            }
+        }
+    }
+
+    /// The near field of the leaves of `tt`: one partial raw sum per entry of each leaf's near
+    /// list. In a self-evaluation on the AVX-512 path, a pair of leaves that list each other is
+    /// summed once for both ([`kernel::mutual_tile`]), and a leaf on itself once per pair of points.
+    /// The partial sums are computed in parallel into one buffer and a leaf adds its own in list
+    /// order ([`NearSums::sums`]), so no result depends on the threads.
+    fn near_field(
+        &self,
+        tt: &Tree,
+        lists: &Lists,
+        delta2: f64,
+        path: Option<kernel::NearPath>,
+    ) -> NearSums {
+        let st = &self.tree;
+        // Both directions only when the targets are the sources themselves (same cells).
+        let mutual = path.is_some() && std::ptr::eq(tt, st);
+        // entry[t][k]: the task (and which of its two sums) that serves entry k of near[t].
+        const UNSET: (u32, bool) = (u32::MAX, false);
+        let mut entry: Vec<Vec<(u32, bool)>> =
+            lists.near.iter().map(|l| vec![UNSET; l.len()]).collect();
+        let mut tasks = Vec::new();
+        for &t in &tt.leaves {
+            for k in 0..lists.near[t].len() {
+                if entry[t][k] != UNSET {
+                    continue;
+                }
+                let s = lists.near[t][k] as usize;
+                let id = tasks.len() as u32;
+                entry[t][k] = (id, false);
+                let back = if mutual && s != t {
+                    lists.near[s].iter().position(|&c| c as usize == t)
+                } else {
+                    None
+                };
+                match back {
+                    Some(kb) if entry[s][kb] == UNSET => {
+                        entry[s][kb] = (id, true);
+                        tasks.push(NearTask::Mutual(t, s));
+                    }
+                    _ if mutual && s == t => tasks.push(NearTask::Within(t)),
+                    _ => tasks.push(NearTask::One(t, s)),
+                }
+            }
+        }
+        // Each task's slice of the buffer: (u, v) at its target leaf, then (u, v) at its source
+        // leaf if mutual.
+        let (mut offset, mut len) = (Vec::with_capacity(tasks.len() + 1), 0);
+        for task in &tasks {
+            offset.push(len);
+            len += match *task {
+                NearTask::One(t, _) | NearTask::Within(t) => 2 * tt.cells[t].count(),
+                NearTask::Mutual(t, s) => 2 * (st.cells[t].count() + st.cells[s].count()),
+            };
+        }
+        offset.push(len);
+        let mut buf = vec![0.0; len];
+        let mut slices = Vec::with_capacity(tasks.len());
+        let mut rest: &mut [f64] = &mut buf;
+        for w in offset.windows(2) {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(w[1] - w[0]);
+            slices.push(head);
+            rest = tail;
+        }
+        tasks
+            .par_iter()
+            .zip(slices)
+            .for_each_init(Vec::new, |lanes, (&task, out)| {
+                self.near_task(tt, task, delta2, path, out, lanes)
+            });
+        NearSums {
+            entry,
+            offset,
+            buf,
+            size: tasks.iter().map(|t| t.target_count(tt)).collect(),
+        }
+    }
+
+    /// One near-field task, adding its raw sums into its zeroed slice `out` of the buffer;
+    /// `lanes` is work space for the two-way tasks' per-lane sums at their sources.
+    fn near_task(
+        &self,
+        tt: &Tree,
+        task: NearTask,
+        delta2: f64,
+        path: Option<kernel::NearPath>,
+        out: &mut [f64],
+        lanes: &mut Vec<f64>,
+    ) {
+        let st = &self.tree;
+        let g = &self.gamma;
+        let tile = kernel::ACC_TILE;
+        match (task, path) {
+            (NearTask::Within(t), Some(path)) => {
+                let c = &st.cells[t];
+                let (b, n) = (c.begin, c.count());
+                let (u, v) = out.split_at_mut(n);
+                let w = kernel::LANES;
+                lanes.clear();
+                lanes.resize(2 * w * n, 0.0);
+                let (lu, lv) = lanes.split_at_mut(w * n);
+                for i0 in (0..n).step_by(tile) {
+                    let i1 = (i0 + tile).min(n);
+                    let (x, y) = (&st.x[b + i0..b + i1], &st.y[b + i0..b + i1]);
+                    let gt = &g[b + i0..b + i1];
+                    let (ui, vi) = (&mut u[i0..i1], &mut v[i0..i1]);
+                    // The tile on itself (its own term is 0: zero numerator, or masked), then the
+                    // tile and the rest of the leaf on each other.
+                    kernel::accumulate_tile(path, x, y, x, y, gt, delta2, ui, vi);
+                    if i1 < n {
+                        let r = b + i1..b + n;
+                        let (sx, sy) = (&st.x[r.clone()], &st.y[r.clone()]);
+                        let (lur, lvr) = (&mut lu[w * i1..], &mut lv[w * i1..]);
+                        kernel::mutual_tile(
+                            path, x, y, gt, sx, sy, &g[r], delta2, ui, vi, lur, lvr,
+                        );
+                    }
+                }
+                kernel::add_lanes(lu, u);
+                kernel::add_lanes(lv, v);
+            }
+            (NearTask::Mutual(t, s), Some(path)) => {
+                let (ct, cs) = (&st.cells[t], &st.cells[s]);
+                let (nt, ns) = (ct.count(), cs.count());
+                let (front, back) = out.split_at_mut(2 * nt);
+                let (u, v) = front.split_at_mut(nt);
+                let (us, vs) = back.split_at_mut(ns);
+                let r = cs.begin..cs.end;
+                let (sx, sy, sg) = (&st.x[r.clone()], &st.y[r.clone()], &g[r]);
+                let w = kernel::LANES;
+                lanes.clear();
+                lanes.resize(2 * w * ns, 0.0);
+                let (lu, lv) = lanes.split_at_mut(w * ns);
+                for i0 in (0..nt).step_by(tile) {
+                    let i1 = (i0 + tile).min(nt);
+                    let q = ct.begin + i0..ct.begin + i1;
+                    let (tx, ty, tg) = (&st.x[q.clone()], &st.y[q.clone()], &g[q]);
+                    let (ui, vi) = (&mut u[i0..i1], &mut v[i0..i1]);
+                    kernel::mutual_tile(path, tx, ty, tg, sx, sy, sg, delta2, ui, vi, lu, lv);
+                }
+                kernel::add_lanes(lu, us);
+                kernel::add_lanes(lv, vs);
+            }
+            (NearTask::One(t, s), _) => {
+                let c = &tt.cells[t];
+                let (b0, nt) = (c.begin, c.count());
+                let r = st.cells[s].begin..st.cells[s].end;
+                let (sx, sy, sg) = (&st.x[r.clone()], &st.y[r.clone()], &g[r]);
+                let (u, v) = out.split_at_mut(nt);
+                match path {
+                    Some(path) => {
+                        for i0 in (0..nt).step_by(tile) {
+                            let i1 = (i0 + tile).min(nt);
+                            let (tx, ty) = (&tt.x[b0 + i0..b0 + i1], &tt.y[b0 + i0..b0 + i1]);
+                            let (ui, vi) = (&mut u[i0..i1], &mut v[i0..i1]);
+                            kernel::accumulate_tile(path, tx, ty, sx, sy, sg, delta2, ui, vi);
+                        }
+                    }
+                    None => {
+                        for i0 in (0..nt).step_by(BLOCK) {
+                            let (bx, by) = padded_block(&tt.x, &tt.y, b0 + i0, c.end);
+                            let (mut ub, mut vb) = ([0.0; BLOCK], [0.0; BLOCK]);
+                            p2p_block(&bx, &by, sx, sy, sg, delta2, &mut ub, &mut vb);
+                            let nb = BLOCK.min(nt - i0);
+                            u[i0..i0 + nb].copy_from_slice(&ub[..nb]);
+                            v[i0..i0 + nb].copy_from_slice(&vb[..nb]);
+                        }
+                    }
+                }
+            }
+            (NearTask::Within(_) | NearTask::Mutual(..), None) => {
+                unreachable!("two-way tasks are only made on the AVX-512 path")
             }
         }
     }

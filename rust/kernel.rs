@@ -307,6 +307,58 @@ pub(crate) fn accumulate_tile(
     unreachable!("accumulate_path returns no path off x86-64: {path:?}");
 }
 
+/// Partial sums per source of [`mutual_tile`].
+pub(crate) const LANES: usize = 8;
+
+/// Add each source's [`LANES`] partial sums (source k at LANES·k …) to `out[k]`, in a fixed order.
+pub(crate) fn add_lanes(lanes: &[f64], out: &mut [f64]) {
+    assert!(lanes.len() == LANES * out.len());
+    for (o, l) in out.iter_mut().zip(lanes.chunks_exact(LANES)) {
+        *o += ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+    }
+}
+
+/// The near field of two disjoint point sets on each other, each pair once (see
+/// `x86::mutual_avx512`): adds to the raw sums `u`, `v` of at most [`ACC_TILE`] targets (of
+/// circulation `tg`) as [`accumulate_tile`] does, and the targets' own sums at the sources to
+/// `us`, `vs` as [`LANES`] partial sums per source (add them up with [`add_lanes`]). On a path
+/// from [`accumulate_path`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn mutual_tile(
+    path: NearPath,
+    tx: &[f64],
+    ty: &[f64],
+    tg: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    sg: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+    us: &mut [f64],
+    vs: &mut [f64],
+) {
+    assert!(tx.len() <= ACC_TILE && !tx.is_empty());
+    assert!(ty.len() == tx.len() && tg.len() == tx.len());
+    assert!(u.len() == tx.len() && v.len() == tx.len());
+    assert!(sy.len() == sx.len() && sg.len() == sx.len());
+    assert!(us.len() == LANES * sx.len() && vs.len() == LANES * sx.len());
+    // SAFETY: as for `accumulate_tile`; the lengths were checked above.
+    #[cfg(target_arch = "x86_64")]
+    unsafe {
+        match path {
+            NearPath::Reciprocal => {
+                x86::mutual_avx512::<true>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+            }
+            NearPath::Division => {
+                x86::mutual_avx512::<false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("accumulate_path returns no path off x86-64: {path:?}");
+}
+
 /// One tile of targets (at most `simd.tile()`) against all sources.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -572,6 +624,56 @@ mod tests {
                 &mut v,
             );
             assert_eq!((u, v), ([0.0, 0.0], [0.0, 0.0]));
+        }
+    }
+
+    /// Plain raw sums at (x, y): Σ Γ Δy/(r² + δ²), −Σ Γ Δx/(r² + δ²) (0 where r² + δ² = 0).
+    fn raw(x: f64, y: f64, sx: &[f64], sy: &[f64], g: &[f64], d2: f64) -> (f64, f64) {
+        let (mut u, mut v) = (0.0, 0.0);
+        for k in 0..sx.len() {
+            let (dx, dy) = (x - sx[k], y - sy[k]);
+            let r2 = dx * dx + dy * dy + d2;
+            if r2 > 0.0 {
+                u += g[k] * dy / r2;
+                v -= g[k] * dx / r2;
+            }
+        }
+        (u, v)
+    }
+
+    #[test]
+    fn mutual_tile_gives_both_directions_of_the_plain_sums() {
+        let Some(path) = accumulate_path(&[0.0], &[0.0], &[0.0], &[0.0], &[1.0], 0.1) else {
+            return; // no AVX-512 here
+        };
+        let (ax, ay, ag) = cloud(ACC_TILE, 5);
+        let (mut bx, mut by, bg) = cloud(37, 6);
+        // A source on a target: the singular kernel must give it (and it) nothing.
+        (bx[3], by[3]) = (ax[2], ay[2]);
+        for &d2 in &[0.0, 0.05] {
+            for m in [1, 7, 8, 9, 31, ACC_TILE] {
+                let (tx, ty, tg) = (&ax[..m], &ay[..m], &ag[..m]);
+                let (mut u, mut v) = (vec![0.5; m], vec![-0.25; m]);
+                let n = bx.len();
+                let (mut lu, mut lv) = (vec![0.0; LANES * n], vec![0.0; LANES * n]);
+                mutual_tile(
+                    path, tx, ty, tg, &bx, &by, &bg, d2, &mut u, &mut v, &mut lu, &mut lv,
+                );
+                let (mut us, mut vs) = (vec![1.0; n], vec![2.0; n]);
+                add_lanes(&lu, &mut us);
+                add_lanes(&lv, &mut vs);
+                let scale = 1.0 + 1.0 / d2.max(1e-3);
+                for i in 0..m {
+                    let (a, b) = raw(tx[i], ty[i], &bx, &by, &bg, d2);
+                    assert!((u[i] - 0.5 - a).abs() <= 1e-13 * scale, "{d2} {m} {i}");
+                    assert!((v[i] + 0.25 - b).abs() <= 1e-13 * scale, "{d2} {m} {i}");
+                }
+                for k in 0..n {
+                    let (a, b) = raw(bx[k], by[k], tx, ty, tg, d2);
+                    assert!((us[k] - 1.0 - a).abs() <= 1e-13 * scale, "{d2} {m} {k}");
+                    assert!((vs[k] - 2.0 - b).abs() <= 1e-13 * scale, "{d2} {m} {k}");
+                }
+            }
         }
     }
 }

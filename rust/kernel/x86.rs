@@ -192,6 +192,139 @@ unsafe fn tile_avx512_core<const RCP: bool, const MASK: bool, const ACC: bool, c
     v.copy_from_slice(&ov[..m]);
 }
 
+/// 1/r² for 8 lanes to about 1 ulp, without a division: the 14-bit estimate and two Newton steps
+/// (relative error ≲ 2⁻⁵⁶ before the final rounding). Lanes outside `nonzero` give 0. Range as for
+/// [`quotient_rcp`].
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn reciprocal_rcp(r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m512d {
+    let x0 = _mm512_rcp14_pd(r2);
+    let x1 = _mm512_fmadd_pd(x0, _mm512_fnmadd_pd(r2, x0, one), x0);
+    _mm512_maskz_fmadd_pd(nonzero, x1, _mm512_fnmadd_pd(r2, x1, one), x1)
+}
+
+/// The near field of two point sets on each other, each pair once: the kernel is odd, so a pair's
+/// two directions share one r² and one reciprocal. Adds to the targets' raw sums `u`, `v` as
+/// [`accumulate_avx512`] does (Σ Γ_s Δy/r², −Σ Γ_s Δx/r², Δ = target − source), and the
+/// targets' own sums at each source (−Σ Γ_t Δy/r², +Σ Γ_t Δx/r²) lane by lane to `us`, `vs`:
+/// 8 partial sums per source (source k at 8k … 8k+7), which the caller adds up once all its tiles
+/// are done. The targets are a tile (1 ..= AVX512_TILE) of circulations `tg`; padding lanes act
+/// with Γ = 0.
+///
+/// # Safety
+/// The CPU must support AVX-512F. `ty`, `tg`, `u`, `v` must be as long as `tx`
+/// (1 ..= AVX512_TILE), `sy`, `sg` as long as `sx`, and `us`, `vs` 8 times as long.
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn mutual_avx512<const RCP: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    tg: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    sg: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+    us: &mut [f64],
+    vs: &mut [f64],
+) {
+    macro_rules! go {
+        ($mask:expr) => {
+            match tx.len().div_ceil(8) {
+                1 => mutual_core::<RCP, $mask, 1>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs),
+                2 => mutual_core::<RCP, $mask, 2>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs),
+                3 => mutual_core::<RCP, $mask, 3>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs),
+                _ => mutual_core::<RCP, $mask, AVX512_VECS>(
+                    tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs,
+                ),
+            }
+        };
+    }
+    if delta2 > 0.0 {
+        go!(false)
+    } else {
+        go!(true)
+    }
+}
+
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn mutual_core<const RCP: bool, const MASK: bool, const V: usize>(
+    tx: &[f64],
+    ty: &[f64],
+    tg: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    sg: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+    us: &mut [f64],
+    vs: &mut [f64],
+) {
+    let m = tx.len();
+    debug_assert!(m >= 1 && m <= 8 * V && ty.len() == m && tg.len() == m);
+    debug_assert!(u.len() == m && v.len() == m);
+    debug_assert!(sy.len() == sx.len() && sg.len() == sx.len());
+    debug_assert!(us.len() == 8 * sx.len() && vs.len() == 8 * sx.len());
+    let px = padded::<AVX512_TILE>(tx);
+    let py = padded::<AVX512_TILE>(ty);
+    let mut pg = [0.0; AVX512_TILE];
+    pg[..m].copy_from_slice(tg);
+    let (pu, pv) = (padded::<AVX512_TILE>(u), padded::<AVX512_TILE>(v));
+    let zero = _mm512_setzero_pd();
+    let one = _mm512_set1_pd(1.0);
+    let d2 = _mm512_set1_pd(delta2);
+    let (mut x, mut y, mut g) = ([zero; V], [zero; V], [zero; V]);
+    let (mut au, mut av) = ([zero; V], [zero; V]);
+    for j in 0..V {
+        x[j] = _mm512_loadu_pd(px.as_ptr().add(8 * j));
+        y[j] = _mm512_loadu_pd(py.as_ptr().add(8 * j));
+        g[j] = _mm512_loadu_pd(pg.as_ptr().add(8 * j));
+        au[j] = _mm512_loadu_pd(pu.as_ptr().add(8 * j));
+        av[j] = _mm512_loadu_pd(pv.as_ptr().add(8 * j));
+    }
+    let lanes = us.chunks_exact_mut(8).zip(vs.chunks_exact_mut(8));
+    for (((&a, &b), &c), (ou, ov)) in sx.iter().zip(sy).zip(sg).zip(lanes) {
+        let (bx, by, bg) = (_mm512_set1_pd(a), _mm512_set1_pd(b), _mm512_set1_pd(c));
+        let mut su = _mm512_loadu_pd(ou.as_ptr());
+        let mut sv = _mm512_loadu_pd(ov.as_ptr());
+        for j in 0..V {
+            let dx = _mm512_sub_pd(x[j], bx);
+            let dy = _mm512_sub_pd(y[j], by);
+            let r2 = _mm512_fmadd_pd(dx, dx, _mm512_fmadd_pd(dy, dy, d2));
+            // 0/0 (coincident points, singular kernel) is defined as no contribution.
+            let nonzero = if MASK {
+                _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero)
+            } else {
+                0xff
+            };
+            let inv = if RCP {
+                reciprocal_rcp(r2, one, nonzero)
+            } else {
+                _mm512_maskz_div_pd(nonzero, one, r2)
+            };
+            let wt = _mm512_mul_pd(bg, inv);
+            au[j] = _mm512_fmadd_pd(wt, dy, au[j]);
+            av[j] = _mm512_fnmadd_pd(wt, dx, av[j]);
+            let ws = _mm512_mul_pd(g[j], inv);
+            su = _mm512_fnmadd_pd(ws, dy, su);
+            sv = _mm512_fmadd_pd(ws, dx, sv);
+        }
+        _mm512_storeu_pd(ou.as_mut_ptr(), su);
+        _mm512_storeu_pd(ov.as_mut_ptr(), sv);
+    }
+    let (mut ou, mut ov) = ([0.0; AVX512_TILE], [0.0; AVX512_TILE]);
+    for j in 0..V {
+        _mm512_storeu_pd(ou.as_mut_ptr().add(8 * j), au[j]);
+        _mm512_storeu_pd(ov.as_mut_ptr().add(8 * j), av[j]);
+    }
+    u.copy_from_slice(&ou[..m]);
+    v.copy_from_slice(&ov[..m]);
+}
+
 /// One tile (at most [`AVX2_TILE`] targets) against all sources, with exact division.
 ///
 /// # Safety
