@@ -51,6 +51,40 @@ use crate::kernel::{self, INV_TWO_PI};
 use rayon::prelude::*;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
+/// Define `$name` as `$imp` (an `#[inline(always)]` function) compiled for AVX-512 and for AVX2 as
+/// well as for the baseline, the version picked at run time by [`kernel::active`]. Rust never
+/// contracts a·b + c nor reorders a sum, so every version gives the same bits.
+macro_rules! wide {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($a:ident: $t:ty),* $(,)?) => $imp:ident) => {
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name($($a: $t),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f")]
+                #[allow(clippy::too_many_arguments)]
+                fn v512($($a: $t),*) {
+                    $imp($($a),*)
+                }
+                #[target_feature(enable = "avx2")]
+                #[allow(clippy::too_many_arguments)]
+                fn v256($($a: $t),*) {
+                    $imp($($a),*)
+                }
+                match crate::kernel::active() {
+                    // SAFETY: `active` only names a path this CPU has.
+                    crate::kernel::Simd::Avx512 | crate::kernel::Simd::Avx512Div => {
+                        return unsafe { v512($($a),*) };
+                    }
+                    crate::kernel::Simd::Avx2 => return unsafe { v256($($a),*) },
+                    crate::kernel::Simd::Scalar => {}
+                }
+            }
+            $imp($($a),*)
+        }
+    };
+}
+
 /// Below this many sources, `method="auto"` uses the direct sum (measured with scripts/bench_fmm.py
 /// on the wake-like cloud at tol 1e-10, δ = 0, against the SIMD direct sum; see BENCHMARKS.md).
 pub const AUTO_CROSSOVER: usize = 2000;
@@ -1247,60 +1281,87 @@ impl SourceTree {
     /// Add the local expansion about target cell `tc` of source cell `s`'s multipole.
     fn m2l_into(&self, s: usize, tc: &Cell, pp: usize, out: &mut [C64]) {
         let p = self.p;
-        let sc = &self.tree.cells[s];
         let alpha = &self.moments[s * p..(s + 1) * p];
-        // z − c_s = ζ_t + D, D = c_t − c_s:
-        // β_l = (1/D) (−r_t/D)^l Σ_m C(l+m, m) α_m (r_s/D)^m.
-        let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
-        let x = inv_d.scale(sc.radius);
-        let ny = -inv_d.scale(tc.radius);
-        let mut a = [ZERO; P_MAX];
-        let mut xp = ONE;
-        for m in 0..pp {
-            a[m] = alpha[m] * xp;
-            xp = xp * x;
-        }
-        // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
-        let mut b = [ZERO; P_MAX];
-        for (m, &am) in a.iter().enumerate().take(pp) {
-            let col = &self.m2l[m * p..m * p + pp]; // C(m+l, l) = C(l+m, m): symmetric
-            for (bl, &c) in b[..pp].iter_mut().zip(col) {
-                bl.re += c * am.re;
-                bl.im += c * am.im;
-            }
-        }
-        let mut yp = inv_d;
-        for l in 0..pp {
-            out[l] += yp * b[l];
-            yp = yp * ny;
-        }
+        m2l_singular(alpha, &self.tree.cells[s], tc, pp, &self.m2l, p, out);
     }
 
     /// Add f(z) from the multipole of source cell `s` at each lane's z = (bx, by):
     /// (1/t) Σ α_m (r_s/t)^m, t = z − c_s (Horner over the first `pp` moments).
     fn m2p_block(&self, s: usize, bx: &[f64; BLOCK], by: &[f64; BLOCK], pp: usize, f: &mut Lanes) {
-        let p = self.p;
-        let sc = &self.tree.cells[s];
-        let alpha = &self.moments[s * p..s * p + pp];
-        let (mut tr, mut ti, mut xr, mut xi) =
-            ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        let alpha = &self.moments[s * self.p..s * self.p + pp];
+        m2p_lanes(alpha, &self.tree.cells[s], bx, by, f);
+    }
+}
+
+wide! {
+    /// The multipole `alpha` of cell `sc` at each lane's z = (bx, by), added to `f`.
+    fn m2p_lanes(alpha: &[C64], sc: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes)
+        => m2p_lanes_impl
+}
+
+#[inline(always)]
+fn m2p_lanes_impl(alpha: &[C64], sc: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
+    let (mut tr, mut ti, mut xr, mut xi) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+    for i in 0..BLOCK {
+        let inv_t = (C64::new(bx[i], by[i]) - C64::new(sc.cx, sc.cy)).recip();
+        let x = inv_t.scale(sc.radius);
+        (tr[i], ti[i], xr[i], xi[i]) = (inv_t.re, inv_t.im, x.re, x.im);
+    }
+    let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
+    for a in alpha.iter().rev() {
         for i in 0..BLOCK {
-            let inv_t = (C64::new(bx[i], by[i]) - C64::new(sc.cx, sc.cy)).recip();
-            let x = inv_t.scale(sc.radius);
-            (tr[i], ti[i], xr[i], xi[i]) = (inv_t.re, inv_t.im, x.re, x.im);
+            let re = ar[i] * xr[i] - ai[i] * xi[i];
+            let im = ar[i] * xi[i] + ai[i] * xr[i];
+            (ar[i], ai[i]) = (re + a.re, im + a.im);
         }
-        let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
-        for a in alpha.iter().rev() {
-            for i in 0..BLOCK {
-                let re = ar[i] * xr[i] - ai[i] * xi[i];
-                let im = ar[i] * xi[i] + ai[i] * xr[i];
-                (ar[i], ai[i]) = (re + a.re, im + a.im);
-            }
+    }
+    for i in 0..BLOCK {
+        f.re[i] += ar[i] * tr[i] - ai[i] * ti[i];
+        f.im[i] += ar[i] * ti[i] + ai[i] * tr[i];
+    }
+}
+
+wide! {
+    /// Add to `out` the local expansion about target cell `tc` of the first `pp` moments `alpha`
+    /// of source cell `sc`; `m2l[m·p + l]` = C(l+m, m).
+    fn m2l_singular(alpha: &[C64], sc: &Cell, tc: &Cell, pp: usize, m2l: &[f64], p: usize, out: &mut [C64])
+        => m2l_singular_impl
+}
+
+#[inline(always)]
+fn m2l_singular_impl(
+    alpha: &[C64],
+    sc: &Cell,
+    tc: &Cell,
+    pp: usize,
+    m2l: &[f64],
+    p: usize,
+    out: &mut [C64],
+) {
+    // z − c_s = ζ_t + D, D = c_t − c_s:
+    // β_l = (1/D) (−r_t/D)^l Σ_m C(l+m, m) α_m (r_s/D)^m.
+    let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
+    let x = inv_d.scale(sc.radius);
+    let ny = -inv_d.scale(tc.radius);
+    let mut a = [ZERO; P_MAX];
+    let mut xp = ONE;
+    for m in 0..pp {
+        a[m] = alpha[m] * xp;
+        xp = xp * x;
+    }
+    // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
+    let mut b = [ZERO; P_MAX];
+    for (m, &am) in a.iter().enumerate().take(pp) {
+        let col = &m2l[m * p..m * p + pp]; // C(m+l, l) = C(l+m, m): symmetric
+        for (bl, &c) in b[..pp].iter_mut().zip(col) {
+            bl.re += c * am.re;
+            bl.im += c * am.im;
         }
-        for i in 0..BLOCK {
-            f.re[i] += ar[i] * tr[i] - ai[i] * ti[i];
-            f.im[i] += ar[i] * ti[i] + ai[i] * tr[i];
-        }
+    }
+    let mut yp = inv_d;
+    for l in 0..pp {
+        out[l] += yp * b[l];
+        yp = yp * ny;
     }
 }
 
@@ -1395,32 +1456,38 @@ fn p2p_block(
     p2p_block_impl(tx, ty, sx, sy, g, delta2, u, v)
 }
 
-/// α_m = Σ Γ_k ((z_k − c)/r)^m over the leaf's points.
-fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
+wide! {
+    /// α_m = Σ Γ_k ((z_k − c)/r)^m over the leaf's points.
+    fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) => p2m_impl
+}
+
+#[inline(always)]
+fn p2m_impl(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
+    const L: usize = BLOCK;
     let c = C64::new(cell.cx, cell.cy);
-    let w = |j: usize| over(C64::new(tree.x[j], tree.y[j]) - c, cell.radius);
-    let g = |j: usize| C64::new(gamma[j], 0.0);
-    let mut j = cell.begin;
-    // Four points at a time: four independent power chains instead of one long one.
-    while j + 4 <= cell.end {
-        let (w0, w1, w2, w3) = (w(j), w(j + 1), w(j + 2), w(j + 3));
-        let (mut p0, mut p1, mut p2, mut p3) = (g(j), g(j + 1), g(j + 2), g(j + 3));
-        for o in out.iter_mut() {
-            *o += (p0 + p1) + (p2 + p3);
-            p0 = p0 * w0;
-            p1 = p1 * w1;
-            p2 = p2 * w2;
-            p3 = p3 * w3;
+    // Eight points at a time, one per lane: independent power chains that vectorise.
+    let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
+    for b in (cell.begin..cell.end).step_by(L) {
+        let n = L.min(cell.end - b);
+        let (mut wr, mut wi, mut pr, mut pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+        for i in 0..n {
+            let w = over(C64::new(tree.x[b + i], tree.y[b + i]) - c, cell.radius);
+            (wr[i], wi[i], pr[i]) = (w.re, w.im, gamma[b + i]);
         }
-        j += 4;
+        for (ar, ai) in acc_re.iter_mut().zip(acc_im.iter_mut()) {
+            for i in 0..L {
+                ar[i] += pr[i];
+                ai[i] += pi[i];
+                let re = pr[i] * wr[i] - pi[i] * wi[i];
+                pi[i] = pr[i] * wi[i] + pi[i] * wr[i];
+                pr[i] = re;
+            }
+        }
     }
-    for j in j..cell.end {
-        let wj = w(j);
-        let mut pw = g(j);
-        for o in out.iter_mut() {
-            *o += pw;
-            pw = pw * wj;
-        }
+    // The lanes' sums, in a fixed order.
+    let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+    for (o, (ar, ai)) in out.iter_mut().zip(acc_re.iter().zip(&acc_im)) {
+        *o += C64::new(sum(ar), sum(ai));
     }
 }
 
@@ -1471,8 +1538,14 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
     }
 }
 
-/// Add f(z) = Σ β_l ((z − c)/r)^l over the given coefficients at each lane's z (Horner).
-fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
+wide! {
+    /// Add f(z) = Σ β_l ((z − c)/r)^l over the given coefficients at each lane's z (Horner).
+    fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes)
+        => l2p_block_impl
+}
+
+#[inline(always)]
+fn l2p_block_impl(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
     let (mut wr, mut wi) = ([0.0; BLOCK], [0.0; BLOCK]);
     for i in 0..BLOCK {
         let w = over(

@@ -348,3 +348,16 @@ def test_bit_identical_for_one_and_two_threads():
         out[threads] = digest
     assert out["1"] == out["2"]
     assert hashlib.sha256(b"").hexdigest() not in out.values()
+
+
+def test_expansions_give_the_same_bits_on_every_instruction_set():
+    """The expansions are compiled for AVX-512, AVX2 and the baseline (fmm.rs `wide!`), and Rust
+    neither fuses a·b + c nor reorders a sum, so each version must give the same bits. The scalar
+    and AVX2 paths share the near-field loop as well, so the whole result must match."""
+    pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(ah.__file__)))
+    out = {}
+    for simd in ("scalar", "avx2"):
+        env = dict(os.environ, AEROHARVEST_SIMD=simd, PYTHONPATH=pkg_root)
+        res = subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, check=True)
+        out[simd] = res.stdout.split()[1]
+    assert out["scalar"] == out["avx2"]

@@ -240,36 +240,67 @@ fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64])
     }
 }
 
-/// dst[k] += c[k] · a (real row c, complex scalar a).
-#[inline(always)]
-fn axpy_real(dre: &mut [f64], dim: &mut [f64], a: C64, c: &[f64]) {
-    for ((dr, di), &ck) in dre.iter_mut().zip(dim.iter_mut()).zip(c) {
-        *dr += ck * a.re;
-        *di += ck * a.im;
-    }
+wide! {
+    /// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
+    pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) => p2m_impl
 }
 
-/// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
-pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
+/// Points per block of [`p2m`]: each lane accumulates its own points' moments.
+const P2M_LANES: usize = 8;
+
+#[inline(always)]
+fn p2m_impl(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
+    const L: usize = P2M_LANES;
+    let q = q.min(Q_MAX);
+    let half = q.div_ceil(2);
     let c = C64::new(cell.cx, cell.cy);
-    for j in cell.begin..cell.end {
-        let zeta = over(C64::new(x[j], y[j]) - c, cell.radius);
-        let (zr, zi) = powers(zeta, q);
-        // conj(ζ^r), so that the row update is a plain complex axpy.
-        let mut ci = [0.0; Q_MAX];
-        for k in 0..q {
-            ci[k] = -zi[k];
+    // acc[p*Q_MAX + r][lane] for p < ⌈q/2⌉, p ≤ r < q − p.
+    let (mut acc_re, mut acc_im) = (vec![[0.0; L]; half * Q_MAX], vec![[0.0; L]; half * Q_MAX]);
+    for b in (cell.begin..cell.end).step_by(L) {
+        let n = L.min(cell.end - b);
+        // ζ^k per lane (padding lanes: ζ = 0, Γ = 0).
+        let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
+        let (mut er, mut ei, mut g) = ([0.0; L], [0.0; L], [0.0; L]);
+        for i in 0..n {
+            let zeta = over(C64::new(x[b + i], y[b + i]) - c, cell.radius);
+            (er[i], ei[i], g[i]) = (zeta.re, zeta.im, gamma[b + i]);
         }
-        for p in 0..q.div_ceil(2) {
-            let g = C64::new(zr[p] * gamma[j], zi[p] * gamma[j]);
-            let (row, top) = (p * Q_MAX, q - p);
-            axpy(
-                &mut out.re[row + p..row + top],
-                &mut out.im[row + p..row + top],
-                g,
-                &zr[p..top],
-                &ci[p..top],
-            );
+        zr[0] = [1.0; L];
+        for k in 1..q {
+            for i in 0..L {
+                let (pr, pi) = (zr[k - 1][i], zi[k - 1][i]);
+                zr[k][i] = pr * er[i] - pi * ei[i];
+                zi[k][i] = pr * ei[i] + pi * er[i];
+            }
+        }
+        for p in 0..half {
+            let (mut gr, mut gi) = ([0.0; L], [0.0; L]);
+            for i in 0..L {
+                gr[i] = g[i] * zr[p][i];
+                gi[i] = g[i] * zi[p][i];
+            }
+            // Γ ζ^p conj(ζ^r) = (gr + i gi)(zr − i zi).
+            let rows = (p..q - p).map(|r| (&zr[r], &zi[r]));
+            let accs = acc_re[p * Q_MAX + p..]
+                .iter_mut()
+                .zip(&mut acc_im[p * Q_MAX + p..]);
+            for ((ar, ai), (cr, ci)) in accs.zip(rows) {
+                let (mut tr, mut ti) = (*ar, *ai);
+                for i in 0..L {
+                    tr[i] += gr[i] * cr[i] + gi[i] * ci[i];
+                    ti[i] += gi[i] * cr[i] - gr[i] * ci[i];
+                }
+                (*ar, *ai) = (tr, ti);
+            }
+        }
+    }
+    // The lanes' sums, in a fixed order.
+    let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+    for p in 0..half {
+        for r in p..q - p {
+            let k = p * Q_MAX + r;
+            out.re[k] += sum(&acc_re[k]);
+            out.im[k] += sum(&acc_im[k]);
         }
     }
 }
@@ -361,10 +392,25 @@ pub(super) fn m2m(
     }
 }
 
-/// Add to the local coefficients `out` of target cell tc the core correction of source cell sc,
-/// whose double moments are `mom`, with the terms and orders of `orders` ([`plan`]); δ² = `delta2`.
+wide! {
+    /// Add to the local coefficients `out` of target cell tc the core correction of source cell
+    /// sc, whose double moments are `mom`, with the terms and orders of `orders` ([`plan`]);
+    /// δ² = `delta2`.
+    pub(super) fn m2l(
+        mom: &Poly,
+        sc: &Cell,
+        tc: &Cell,
+        delta2: f64,
+        orders: &Orders,
+        tb: &Tables,
+        ws: &mut Scratch,
+        out: &mut Poly,
+    ) => m2l_impl
+}
+
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(super) fn m2l(
+fn m2l_impl(
     mom: &Poly,
     sc: &Cell,
     tc: &Cell,
@@ -402,9 +448,14 @@ pub(super) fn m2l(
             nt.im[k] = v.im;
         }
     }
-    // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr   (j + p + l + r < q_m).
-    zero_simplex(acc, q);
-    // x[p][l], p + l < q_m: zeroed per term below.
+    // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr over j + p < q_m, p + r < q_m,
+    // on whole rows of l (fixed-width rows vectorise; the output keeps j + l < q). That is every
+    // term of total degree j + p + l + r < q_m and some of higher degree: more terms of the same
+    // series, so the truncation error stays within the bound of the terms left out.
+    for j in 0..q {
+        acc.re[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
+        acc.im[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
+    }
     let mut fm = 1.0;
     for (m, &qm) in (1..=M_MAX).zip(orders) {
         let qm = qm as usize;
@@ -414,33 +465,38 @@ pub(super) fn m2l(
         fm *= -rel_core2;
         let cl = &tb.multi[m - 1];
         let cj = &tb.multi[m];
+        // x[p][l] = Σ_{r < q_m − p} Ñ_pr c^(m−1)_rl (c^(m−1) is symmetric).
         for p in 0..qm {
             let row = p * Q_MAX;
-            x.re[row..row + qm - p].fill(0.0);
-            x.im[row..row + qm - p].fill(0.0);
-            // c^(m−1) is symmetric, so its row r holds c^(m−1)_lr for every l (l < q_m − p − r).
+            let (mut xr, mut xi) = ([0.0; Q_MAX], [0.0; Q_MAX]);
             for r in 0..qm - p {
-                let n = C64::new(nt.re[row + r], nt.im[row + r]);
-                let w = qm - p - r;
-                let (xr, xi) = (&mut x.re[row..row + w], &mut x.im[row..row + w]);
-                axpy_real(xr, xi, n, &cl[r * Q_MAX..r * Q_MAX + w]);
+                let (nr, ni) = (nt.re[row + r], nt.im[row + r]);
+                let c: &[f64; Q_MAX] = cl[r * Q_MAX..(r + 1) * Q_MAX].try_into().unwrap();
+                for l in 0..Q_MAX {
+                    xr[l] += nr * c[l];
+                    xi[l] += ni * c[l];
+                }
             }
+            x.re[row..row + Q_MAX].copy_from_slice(&xr);
+            x.im[row..row + Q_MAX].copy_from_slice(&xi);
         }
+        // acc[j][l] += (−δ²/|D|²)^m Σ_{p < q_m − j} c^m_jp x[p][l].
         for j in 0..qm {
             let row = j * Q_MAX;
+            let mut ar: [f64; Q_MAX] = acc.re[row..row + Q_MAX].try_into().unwrap();
+            let mut ai: [f64; Q_MAX] = acc.im[row..row + Q_MAX].try_into().unwrap();
             for p in 0..qm - j {
                 let c = cj[j * Q_MAX + p] * fm;
-                let w = qm - j - p;
-                let (ar, ai) = (&mut acc.re[row..row + w], &mut acc.im[row..row + w]);
                 let src = p * Q_MAX;
-                axpy(
-                    ar,
-                    ai,
-                    C64::new(c, 0.0),
-                    &x.re[src..src + w],
-                    &x.im[src..src + w],
-                );
+                let xr: &[f64; Q_MAX] = x.re[src..src + Q_MAX].try_into().unwrap();
+                let xi: &[f64; Q_MAX] = x.im[src..src + Q_MAX].try_into().unwrap();
+                for l in 0..Q_MAX {
+                    ar[l] += c * xr[l];
+                    ai[l] += c * xi[l];
+                }
             }
+            acc.re[row..row + Q_MAX].copy_from_slice(&ar);
+            acc.im[row..row + Q_MAX].copy_from_slice(&ai);
         }
     }
     // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l], j + l < q.
@@ -533,9 +589,22 @@ pub(super) fn truncate(loc: &Poly, n: usize, eps: f64) -> usize {
     d
 }
 
-/// Add the correction Σ_{j+l<n} L_jl η^j η̄^l, η = (z − c)/r, at each lane's z = (bx, by) to
-/// (fr, fi) (Horner in η̄, then in η; the lanes are independent).
-pub(super) fn l2p_block(
+wide! {
+    /// Add the correction Σ_{j+l<n} L_jl η^j η̄^l, η = (z − c)/r, at each lane's z = (bx, by) to
+    /// (fr, fi) (Horner in η̄, then in η; the lanes are independent).
+    pub(super) fn l2p_block(
+        loc: &Poly,
+        n: usize,
+        cell: &Cell,
+        bx: &[f64; BLOCK],
+        by: &[f64; BLOCK],
+        fr: &mut [f64; BLOCK],
+        fi: &mut [f64; BLOCK],
+    ) => l2p_block_impl
+}
+
+#[inline(always)]
+fn l2p_block_impl(
     loc: &Poly,
     n: usize,
     cell: &Cell,
