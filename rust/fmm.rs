@@ -98,8 +98,10 @@ pub const AUTO_CROSSOVER_CORE: usize = 5000;
 pub const DEFAULT_LEAF_SIZE: usize = 128;
 
 /// Default number of points per leaf with a Krasny core: larger, because the core correction makes
-/// far pairs of small cells dear while the direct sum runs at full SIMD speed.
-pub const DEFAULT_LEAF_SIZE_CORE: usize = 256;
+/// far pairs of small cells dear while the direct sum runs at full SIMD speed (and each pair once).
+/// Scanned on the simulator's two-harvester wakes (N = 12,000 and 27,400, `fmm_probe`): 384 was
+/// best or within noise of it at both; 256 was 3–10 % slower.
+pub const DEFAULT_LEAF_SIZE_CORE: usize = 384;
 
 /// Default separation ratio θ: a pair is far when r_t + r_s ≤ θ |c_t − c_s|.
 pub const DEFAULT_THETA: f64 = 0.5;

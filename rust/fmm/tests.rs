@@ -282,11 +282,12 @@ fn far_field_is_used_with_and_without_core() {
     assert!(m2l + m2p > 1000, "{m2l} {m2p}");
     assert!(direct < 20000 * 20000 / 10, "{direct}");
     // A core of 1 cm at tol 1e-10 would need r_min ≥ 0.01/√(1e-11) ≈ 3 km for the singular far
-    // field alone: the core correction makes most pairs far all the same, within tolerance.
+    // field alone: the core correction makes most pairs far all the same, within tolerance (with
+    // leaves of DEFAULT_LEAF_SIZE_CORE = 384, more than 7/8 of the pairs).
     let st = SourceTree::new(&c.0, &c.1, &c.2, 0.01, 1e-10);
     let (_, m2l, m2p, direct) = st.self_work();
     assert!(
-        m2l + m2p > 500 && direct < 20000 * 20000 / 10,
+        m2l + m2p > 300 && direct < 20000 * 20000 / 8,
         "{m2l} {m2p} {direct}"
     );
     assert!(self_err(&c, 0.01, 1e-10, FmmParams::default()) <= 1e-10);
