@@ -20,8 +20,10 @@ pub enum WakeSolver {
     Auto,
 }
 
-/// Wake size from which "auto" evaluates the wake at the plate points with the FMM.
-pub const PLATE_FMM_FROM: usize = 5000;
+/// Wake size from which "auto" evaluates the wake at the plate points with the FMM: that of the
+/// convection with a core ([`fmm::AUTO_CROSSOVER_CORE`]), so that from there on one tree serves
+/// the whole step.
+pub const PLATE_FMM_FROM: usize = fmm::AUTO_CROSSOVER_CORE;
 
 /// Physical and numerical settings of the flow.
 #[derive(Clone, Copy, Debug)]

@@ -90,8 +90,9 @@ macro_rules! wide {
 pub const AUTO_CROSSOVER: usize = 2000;
 
 /// As [`AUTO_CROSSOVER`], when the Krasny core matters across the cloud (the far field needs the
-/// core correction); measured on simulator wakes, δ = spacing (scripts/bench_fmm.py, BENCHMARKS.md).
-pub const AUTO_CROSSOVER_CORE: usize = 5000;
+/// core correction); measured on simulator wakes, δ = spacing (scripts/bench_fmm_core.py and
+/// `fmm_probe`, BENCHMARKS.md): equal at 3,000, the FMM 1.3× faster at 4,000.
+pub const AUTO_CROSSOVER_CORE: usize = 3000;
 
 /// Default number of points per leaf (measured on simulator wakes and the wake-like cloud,
 /// BENCHMARKS.md).
