@@ -555,12 +555,16 @@ impl NearTask {
 }
 
 /// The near field's partial raw sums: `entry[t][k]` names the task (and whether its source-leaf
-/// half) that serves entry k of leaf t's near list; task i's sums start at `offset[i]` of `buf`,
-/// `size[i]` points at its target leaf.
+/// half) that serves entry k of leaf t's near list; task i's sums start at `offset[i]` of buffer
+/// `group[i]`, `size[i]` points at its target leaf. The tasks a leaf makes share one buffer (tens
+/// of kB: a heap block that is reused, where one buffer for all would be mapped and unmapped by
+/// the OS on every call at large N).
 struct NearSums {
     entry: Vec<Vec<(u32, bool)>>,
+    /// Per task: its group's buffer and its offset there.
+    group: Vec<u32>,
     offset: Vec<usize>,
-    buf: Vec<f64>,
+    bufs: Vec<Vec<f64>>,
     size: Vec<usize>,
 }
 
@@ -572,7 +576,8 @@ impl NearSums {
         for &(id, back) in &self.entry[t] {
             let id = id as usize;
             let start = self.offset[id] + if back { 2 * self.size[id] } else { 0 };
-            let (pu, pv) = self.buf[start..start + 2 * n].split_at(n);
+            let buf = &self.bufs[self.group[id] as usize];
+            let (pu, pv) = buf[start..start + 2 * n].split_at(n);
             for i in 0..n {
                 un[i] += pu[i];
                 vn[i] += pv[i];
@@ -882,8 +887,9 @@ impl SourceTree {
         const UNSET: (u32, bool) = (u32::MAX, false);
         let mut entry: Vec<Vec<(u32, bool)>> =
             lists.near.iter().map(|l| vec![UNSET; l.len()]).collect();
-        let mut tasks = Vec::new();
+        let (mut tasks, mut starts) = (Vec::new(), Vec::with_capacity(tt.leaves.len() + 1));
         for &t in &tt.leaves {
+            starts.push(tasks.len());
             for k in 0..lists.near[t].len() {
                 if entry[t][k] != UNSET {
                     continue;
@@ -906,40 +912,47 @@ impl SourceTree {
                 }
             }
         }
-        // Each task's slice of the buffer: (u, v) at its target leaf, then (u, v) at its source
-        // leaf if mutual.
-        let (mut offset, mut len) = (Vec::with_capacity(tasks.len() + 1), 0);
-        for task in &tasks {
-            offset.push(len);
-            len += match *task {
-                NearTask::One(t, _) | NearTask::Within(t) => 2 * tt.cells[t].count(),
-                NearTask::Mutual(t, s) => 2 * (st.cells[t].count() + st.cells[s].count()),
-            };
+        starts.push(tasks.len());
+        // Each task's slice of its group's buffer: (u, v) at its target leaf, then (u, v) at its
+        // source leaf if mutual.
+        let (mut group, mut offset) = (vec![0u32; tasks.len()], vec![0usize; tasks.len() + 1]);
+        let mut lens = Vec::with_capacity(starts.len());
+        for (gi, w) in starts.windows(2).enumerate() {
+            let mut len = 0;
+            for i in w[0]..w[1] {
+                (group[i], offset[i]) = (gi as u32, len);
+                len += match tasks[i] {
+                    NearTask::One(t, _) | NearTask::Within(t) => 2 * tt.cells[t].count(),
+                    NearTask::Mutual(t, s) => 2 * (st.cells[t].count() + st.cells[s].count()),
+                };
+            }
+            lens.push(len);
         }
-        offset.push(len);
-        let mut buf = vec![0.0; len];
-        let mut slices = Vec::with_capacity(tasks.len());
-        let mut rest: &mut [f64] = &mut buf;
-        for w in offset.windows(2) {
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(w[1] - w[0]);
-            slices.push(head);
-            rest = tail;
-        }
-        tasks
-            .par_iter()
-            .zip(slices)
-            .for_each_init(Vec::new, |lanes, (&task, out)| {
-                self.near_task(tt, task, delta2, path, out, lanes)
-            });
+        let bufs: Vec<Vec<f64>> = starts
+            .windows(2)
+            .zip(&lens)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map_init(Vec::new, |lanes, (w, &len)| {
+                let mut buf = vec![0.0; len];
+                for i in w[0]..w[1] {
+                    let end = if i + 1 < w[1] { offset[i + 1] } else { len };
+                    let out = &mut buf[offset[i]..end];
+                    self.near_task(tt, tasks[i], delta2, path, out, lanes);
+                }
+                buf
+            })
+            .collect();
         NearSums {
             entry,
+            group,
             offset,
-            buf,
+            bufs,
             size: tasks.iter().map(|t| t.target_count(tt)).collect(),
         }
     }
 
-    /// One near-field task, adding its raw sums into its zeroed slice `out` of the buffer;
+    /// One near-field task, adding its raw sums into its zeroed slice `out` of its buffer;
     /// `lanes` is work space for the two-way tasks' per-lane sums at their sources.
     fn near_task(
         &self,
