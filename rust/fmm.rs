@@ -51,25 +51,29 @@ use crate::kernel::{self, INV_TWO_PI};
 use rayon::prelude::*;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
-/// Define `$name` as `$imp` (an `#[inline(always)]` function) compiled for AVX-512 and for AVX2 as
-/// well as for the baseline, the version picked at run time by [`kernel::active`]. Rust never
-/// contracts a·b + c nor reorders a sum, so every version gives the same bits.
+/// Define a function whose body is compiled for AVX-512 and for AVX2 as well as for the baseline,
+/// the version picked at run time by [`kernel::active`]. Rust never contracts a·b + c nor reorders
+/// a sum, so every version gives the same bits (tests/test_fmm.py checks the scalar and AVX2
+/// paths).
 macro_rules! wide {
-    ($(#[$attr:meta])* $vis:vis fn $name:ident($($a:ident: $t:ty),* $(,)?) => $imp:ident) => {
+    ($(#[$attr:meta])* $vis:vis fn $name:ident($($a:ident: $t:ty),* $(,)?) $body:block) => {
         $(#[$attr])*
         #[allow(clippy::too_many_arguments)]
         $vis fn $name($($a: $t),*) {
+            #[inline(always)]
+            #[allow(clippy::too_many_arguments)]
+            fn imp($($a: $t),*) $body
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx512f")]
                 #[allow(clippy::too_many_arguments)]
                 fn v512($($a: $t),*) {
-                    $imp($($a),*)
+                    imp($($a),*)
                 }
                 #[target_feature(enable = "avx2")]
                 #[allow(clippy::too_many_arguments)]
                 fn v256($($a: $t),*) {
-                    $imp($($a),*)
+                    imp($($a),*)
                 }
                 match crate::kernel::active() {
                     // SAFETY: `active` only names a path this CPU has.
@@ -80,7 +84,7 @@ macro_rules! wide {
                     crate::kernel::Simd::Scalar => {}
                 }
             }
-            $imp($($a),*)
+            imp($($a),*)
         }
     };
 }
@@ -870,9 +874,10 @@ impl SourceTree {
 
     /// The near field of the leaves of `tt`: one partial raw sum per entry of each leaf's near
     /// list. In a self-evaluation on the AVX-512 path, a pair of leaves that list each other is
-    /// summed once for both ([`kernel::mutual_tile`]), and a leaf on itself once per pair of points.
-    /// The partial sums are computed in parallel into one buffer and a leaf adds its own in list
-    /// order ([`NearSums::sums`]), so no result depends on the threads.
+    /// summed once for both ([`kernel::mutual_tile`]), and a leaf on itself once per pair of
+    /// points. The partial sums are computed in parallel, into one buffer per leaf that makes the
+    /// tasks, and a leaf adds its own in list order ([`NearSums::sums`]), so no result depends on
+    /// the threads.
     fn near_field(
         &self,
         tt: &Tree,
@@ -1309,75 +1314,75 @@ impl SourceTree {
     }
 }
 
-wide! {
-    /// The multipole `alpha` of cell `sc` at each lane's z = (bx, by), added to `f`.
-    fn m2p_lanes(alpha: &[C64], sc: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes)
-        => m2p_lanes_impl
-}
-
+/// Σ_k c_k w^k at each lane's w = (wr, wi), by Horner (the lanes are independent chains).
 #[inline(always)]
-fn m2p_lanes_impl(alpha: &[C64], sc: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
-    let (mut tr, mut ti, mut xr, mut xi) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
-    for i in 0..BLOCK {
-        let inv_t = (C64::new(bx[i], by[i]) - C64::new(sc.cx, sc.cy)).recip();
-        let x = inv_t.scale(sc.radius);
-        (tr[i], ti[i], xr[i], xi[i]) = (inv_t.re, inv_t.im, x.re, x.im);
-    }
+fn horner_lanes(c: &[C64], wr: &[f64; BLOCK], wi: &[f64; BLOCK]) -> ([f64; BLOCK], [f64; BLOCK]) {
     let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
-    for a in alpha.iter().rev() {
+    for b in c.iter().rev() {
         for i in 0..BLOCK {
-            let re = ar[i] * xr[i] - ai[i] * xi[i];
-            let im = ar[i] * xi[i] + ai[i] * xr[i];
-            (ar[i], ai[i]) = (re + a.re, im + a.im);
+            let re = ar[i] * wr[i] - ai[i] * wi[i];
+            let im = ar[i] * wi[i] + ai[i] * wr[i];
+            (ar[i], ai[i]) = (re + b.re, im + b.im);
         }
     }
-    for i in 0..BLOCK {
-        f.re[i] += ar[i] * tr[i] - ai[i] * ti[i];
-        f.im[i] += ar[i] * ti[i] + ai[i] * tr[i];
+    (ar, ai)
+}
+
+wide! {
+    /// The multipole `alpha` of cell `sc` at each lane's z = (bx, by), added to `f`.
+    fn m2p_lanes(alpha: &[C64], sc: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
+        let (mut tr, mut ti) = ([0.0; BLOCK], [0.0; BLOCK]);
+        let (mut xr, mut xi) = ([0.0; BLOCK], [0.0; BLOCK]);
+        for i in 0..BLOCK {
+            let inv_t = (C64::new(bx[i], by[i]) - C64::new(sc.cx, sc.cy)).recip();
+            let x = inv_t.scale(sc.radius);
+            (tr[i], ti[i], xr[i], xi[i]) = (inv_t.re, inv_t.im, x.re, x.im);
+        }
+        let (ar, ai) = horner_lanes(alpha, &xr, &xi);
+        for i in 0..BLOCK {
+            f.re[i] += ar[i] * tr[i] - ai[i] * ti[i];
+            f.im[i] += ar[i] * ti[i] + ai[i] * tr[i];
+        }
     }
 }
 
 wide! {
     /// Add to `out` the local expansion about target cell `tc` of the first `pp` moments `alpha`
     /// of source cell `sc`; `m2l[m·p + l]` = C(l+m, m).
-    fn m2l_singular(alpha: &[C64], sc: &Cell, tc: &Cell, pp: usize, m2l: &[f64], p: usize, out: &mut [C64])
-        => m2l_singular_impl
-}
-
-#[inline(always)]
-fn m2l_singular_impl(
-    alpha: &[C64],
-    sc: &Cell,
-    tc: &Cell,
-    pp: usize,
-    m2l: &[f64],
-    p: usize,
-    out: &mut [C64],
-) {
-    // z − c_s = ζ_t + D, D = c_t − c_s:
-    // β_l = (1/D) (−r_t/D)^l Σ_m C(l+m, m) α_m (r_s/D)^m.
-    let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
-    let x = inv_d.scale(sc.radius);
-    let ny = -inv_d.scale(tc.radius);
-    let mut a = [ZERO; P_MAX];
-    let mut xp = ONE;
-    for m in 0..pp {
-        a[m] = alpha[m] * xp;
-        xp = xp * x;
-    }
-    // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
-    let mut b = [ZERO; P_MAX];
-    for (m, &am) in a.iter().enumerate().take(pp) {
-        let col = &m2l[m * p..m * p + pp]; // C(m+l, l) = C(l+m, m): symmetric
-        for (bl, &c) in b[..pp].iter_mut().zip(col) {
-            bl.re += c * am.re;
-            bl.im += c * am.im;
+    fn m2l_singular(
+        alpha: &[C64],
+        sc: &Cell,
+        tc: &Cell,
+        pp: usize,
+        m2l: &[f64],
+        p: usize,
+        out: &mut [C64],
+    ) {
+        // z − c_s = ζ_t + D, D = c_t − c_s:
+        // β_l = (1/D) (−r_t/D)^l Σ_m C(l+m, m) α_m (r_s/D)^m.
+        let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
+        let x = inv_d.scale(sc.radius);
+        let ny = -inv_d.scale(tc.radius);
+        let mut a = [ZERO; P_MAX];
+        let mut xp = ONE;
+        for m in 0..pp {
+            a[m] = alpha[m] * xp;
+            xp = xp * x;
         }
-    }
-    let mut yp = inv_d;
-    for l in 0..pp {
-        out[l] += yp * b[l];
-        yp = yp * ny;
+        // b'_l = Σ_m C(l+m, m) a_m, accumulated m-outer so the l-loop vectorises.
+        let mut b = [ZERO; P_MAX];
+        for (m, &am) in a.iter().enumerate().take(pp) {
+            let col = &m2l[m * p..m * p + pp]; // C(m+l, l) = C(l+m, m): symmetric
+            for (bl, &c) in b[..pp].iter_mut().zip(col) {
+                bl.re += c * am.re;
+                bl.im += c * am.im;
+            }
+        }
+        let mut yp = inv_d;
+        for l in 0..pp {
+            out[l] += yp * b[l];
+            yp = yp * ny;
+        }
     }
 }
 
@@ -1474,36 +1479,33 @@ fn p2p_block(
 
 wide! {
     /// α_m = Σ Γ_k ((z_k − c)/r)^m over the leaf's points.
-    fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) => p2m_impl
-}
-
-#[inline(always)]
-fn p2m_impl(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
-    const L: usize = BLOCK;
-    let c = C64::new(cell.cx, cell.cy);
-    // Eight points at a time, one per lane: independent power chains that vectorise.
-    let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
-    for b in (cell.begin..cell.end).step_by(L) {
-        let n = L.min(cell.end - b);
-        let (mut wr, mut wi, mut pr, mut pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
-        for i in 0..n {
-            let w = over(C64::new(tree.x[b + i], tree.y[b + i]) - c, cell.radius);
-            (wr[i], wi[i], pr[i]) = (w.re, w.im, gamma[b + i]);
-        }
-        for (ar, ai) in acc_re.iter_mut().zip(acc_im.iter_mut()) {
-            for i in 0..L {
-                ar[i] += pr[i];
-                ai[i] += pi[i];
-                let re = pr[i] * wr[i] - pi[i] * wi[i];
-                pi[i] = pr[i] * wi[i] + pi[i] * wr[i];
-                pr[i] = re;
+    fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
+        const L: usize = BLOCK;
+        let c = C64::new(cell.cx, cell.cy);
+        // Eight points at a time, one per lane: independent power chains that vectorise.
+        let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
+        for b in (cell.begin..cell.end).step_by(L) {
+            let n = L.min(cell.end - b);
+            let (mut wr, mut wi, mut pr, mut pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+            for i in 0..n {
+                let w = over(C64::new(tree.x[b + i], tree.y[b + i]) - c, cell.radius);
+                (wr[i], wi[i], pr[i]) = (w.re, w.im, gamma[b + i]);
+            }
+            for (ar, ai) in acc_re.iter_mut().zip(acc_im.iter_mut()) {
+                for i in 0..L {
+                    ar[i] += pr[i];
+                    ai[i] += pi[i];
+                    let re = pr[i] * wr[i] - pi[i] * wi[i];
+                    pi[i] = pr[i] * wi[i] + pi[i] * wr[i];
+                    pr[i] = re;
+                }
             }
         }
-    }
-    // The lanes' sums, in a fixed order.
-    let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
-    for (o, (ar, ai)) in out.iter_mut().zip(acc_re.iter().zip(&acc_im)) {
-        *o += C64::new(sum(ar), sum(ai));
+        // The lanes' sums, in a fixed order.
+        let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+        for (o, (ar, ai)) in out.iter_mut().zip(acc_re.iter().zip(&acc_im)) {
+            *o += C64::new(sum(ar), sum(ai));
+        }
     }
 }
 
@@ -1556,31 +1558,20 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
 
 wide! {
     /// Add f(z) = Σ β_l ((z − c)/r)^l over the given coefficients at each lane's z (Horner).
-    fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes)
-        => l2p_block_impl
-}
-
-#[inline(always)]
-fn l2p_block_impl(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
-    let (mut wr, mut wi) = ([0.0; BLOCK], [0.0; BLOCK]);
-    for i in 0..BLOCK {
-        let w = over(
-            C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
-            cell.radius,
-        );
-        (wr[i], wi[i]) = (w.re, w.im);
-    }
-    let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
-    for b in beta.iter().rev() {
+    fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
+        let (mut wr, mut wi) = ([0.0; BLOCK], [0.0; BLOCK]);
         for i in 0..BLOCK {
-            let re = ar[i] * wr[i] - ai[i] * wi[i];
-            let im = ar[i] * wi[i] + ai[i] * wr[i];
-            (ar[i], ai[i]) = (re + b.re, im + b.im);
+            let w = over(
+                C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
+                cell.radius,
+            );
+            (wr[i], wi[i]) = (w.re, w.im);
         }
-    }
-    for i in 0..BLOCK {
-        f.re[i] += ar[i];
-        f.im[i] += ai[i];
+        let (ar, ai) = horner_lanes(beta, &wr, &wi);
+        for i in 0..BLOCK {
+            f.re[i] += ar[i];
+            f.im[i] += ai[i];
+        }
     }
 }
 

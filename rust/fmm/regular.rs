@@ -242,68 +242,65 @@ fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64])
 
 wide! {
     /// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
-    pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) => p2m_impl
+    pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
+        const L: usize = P2M_LANES;
+        let q = q.min(Q_MAX);
+        let half = q.div_ceil(2);
+        let c = C64::new(cell.cx, cell.cy);
+        // acc[p*Q_MAX + r][lane] for p < ⌈q/2⌉, p ≤ r < q − p.
+        let (mut acc_re, mut acc_im) = (vec![[0.0; L]; half * Q_MAX], vec![[0.0; L]; half * Q_MAX]);
+        for b in (cell.begin..cell.end).step_by(L) {
+            let n = L.min(cell.end - b);
+            // ζ^k per lane (padding lanes: ζ = 0, Γ = 0).
+            let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
+            let (mut er, mut ei, mut g) = ([0.0; L], [0.0; L], [0.0; L]);
+            for i in 0..n {
+                let zeta = over(C64::new(x[b + i], y[b + i]) - c, cell.radius);
+                (er[i], ei[i], g[i]) = (zeta.re, zeta.im, gamma[b + i]);
+            }
+            zr[0] = [1.0; L];
+            for k in 1..q {
+                for i in 0..L {
+                    let (pr, pi) = (zr[k - 1][i], zi[k - 1][i]);
+                    zr[k][i] = pr * er[i] - pi * ei[i];
+                    zi[k][i] = pr * ei[i] + pi * er[i];
+                }
+            }
+            for p in 0..half {
+                let (mut gr, mut gi) = ([0.0; L], [0.0; L]);
+                for i in 0..L {
+                    gr[i] = g[i] * zr[p][i];
+                    gi[i] = g[i] * zi[p][i];
+                }
+                // Γ ζ^p conj(ζ^r) = (gr + i gi)(zr − i zi).
+                let rows = (p..q - p).map(|r| (&zr[r], &zi[r]));
+                let accs = acc_re[p * Q_MAX + p..]
+                    .iter_mut()
+                    .zip(&mut acc_im[p * Q_MAX + p..]);
+                for ((ar, ai), (cr, ci)) in accs.zip(rows) {
+                    let (mut tr, mut ti) = (*ar, *ai);
+                    for i in 0..L {
+                        tr[i] += gr[i] * cr[i] + gi[i] * ci[i];
+                        ti[i] += gi[i] * cr[i] - gr[i] * ci[i];
+                    }
+                    (*ar, *ai) = (tr, ti);
+                }
+            }
+        }
+        // The lanes' sums, in a fixed order.
+        let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+        for p in 0..half {
+            for r in p..q - p {
+                let k = p * Q_MAX + r;
+                out.re[k] += sum(&acc_re[k]);
+                out.im[k] += sum(&acc_im[k]);
+            }
+        }
+    }
 }
 
 /// Points per block of [`p2m`]: each lane accumulates its own points' moments.
 const P2M_LANES: usize = 8;
-
-#[inline(always)]
-fn p2m_impl(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
-    const L: usize = P2M_LANES;
-    let q = q.min(Q_MAX);
-    let half = q.div_ceil(2);
-    let c = C64::new(cell.cx, cell.cy);
-    // acc[p*Q_MAX + r][lane] for p < ⌈q/2⌉, p ≤ r < q − p.
-    let (mut acc_re, mut acc_im) = (vec![[0.0; L]; half * Q_MAX], vec![[0.0; L]; half * Q_MAX]);
-    for b in (cell.begin..cell.end).step_by(L) {
-        let n = L.min(cell.end - b);
-        // ζ^k per lane (padding lanes: ζ = 0, Γ = 0).
-        let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
-        let (mut er, mut ei, mut g) = ([0.0; L], [0.0; L], [0.0; L]);
-        for i in 0..n {
-            let zeta = over(C64::new(x[b + i], y[b + i]) - c, cell.radius);
-            (er[i], ei[i], g[i]) = (zeta.re, zeta.im, gamma[b + i]);
-        }
-        zr[0] = [1.0; L];
-        for k in 1..q {
-            for i in 0..L {
-                let (pr, pi) = (zr[k - 1][i], zi[k - 1][i]);
-                zr[k][i] = pr * er[i] - pi * ei[i];
-                zi[k][i] = pr * ei[i] + pi * er[i];
-            }
-        }
-        for p in 0..half {
-            let (mut gr, mut gi) = ([0.0; L], [0.0; L]);
-            for i in 0..L {
-                gr[i] = g[i] * zr[p][i];
-                gi[i] = g[i] * zi[p][i];
-            }
-            // Γ ζ^p conj(ζ^r) = (gr + i gi)(zr − i zi).
-            let rows = (p..q - p).map(|r| (&zr[r], &zi[r]));
-            let accs = acc_re[p * Q_MAX + p..]
-                .iter_mut()
-                .zip(&mut acc_im[p * Q_MAX + p..]);
-            for ((ar, ai), (cr, ci)) in accs.zip(rows) {
-                let (mut tr, mut ti) = (*ar, *ai);
-                for i in 0..L {
-                    tr[i] += gr[i] * cr[i] + gi[i] * ci[i];
-                    ti[i] += gi[i] * cr[i] - gr[i] * ci[i];
-                }
-                (*ar, *ai) = (tr, ti);
-            }
-        }
-    }
-    // The lanes' sums, in a fixed order.
-    let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
-    for p in 0..half {
-        for r in p..q - p {
-            let k = p * Q_MAX + r;
-            out.re[k] += sum(&acc_re[k]);
-            out.im[k] += sum(&acc_im[k]);
-        }
-    }
-}
 
 /// Fill the lower triangle of a Hermitian double series of total degree < q from its upper one
 /// (Γ real: N_rp = conj N_pr).
@@ -405,109 +402,97 @@ wide! {
         tb: &Tables,
         ws: &mut Scratch,
         out: &mut Poly,
-    ) => m2l_impl
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn m2l_impl(
-    mom: &Poly,
-    sc: &Cell,
-    tc: &Cell,
-    delta2: f64,
-    orders: &Orders,
-    tb: &Tables,
-    ws: &mut Scratch,
-    out: &mut Poly,
-) {
-    let q = orders[0] as usize;
-    debug_assert!(
-        orders.windows(2).all(|w| w[1] <= w[0]),
-        "orders must not increase"
-    );
-    let Scratch {
-        a: nt,
-        b: acc,
-        c: x,
-    } = ws;
-    let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
-    let b = inv_d.scale(sc.radius);
-    let neg_a = -inv_d.scale(tc.radius);
-    // δ²/|D|², as (δ/|D|)² so that a tiny |D| with a tiny δ neither overflows nor gives ∞·0.
-    let rel_core = delta2.sqrt() * inv_d.re.hypot(inv_d.im);
-    let rel_core2 = rel_core * rel_core;
-    // Ñ_pr = B^p B̄^r N_pr, p + r < q.
-    let (bre, bim) = powers(b, q);
-    for p in 0..q {
-        let bp = C64::new(bre[p], bim[p]);
-        for r in 0..q - p {
-            let k = p * Q_MAX + r;
-            let br = C64::new(bre[r], -bim[r]);
-            let v = bp * br * C64::new(mom.re[k], mom.im[k]);
-            nt.re[k] = v.re;
-            nt.im[k] = v.im;
-        }
-    }
-    // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr over j + p < q_m, p + r < q_m,
-    // on whole rows of l (fixed-width rows vectorise; the output keeps j + l < q). That is every
-    // term of total degree j + p + l + r < q_m and some of higher degree: more terms of the same
-    // series, so the truncation error stays within the bound of the terms left out.
-    for j in 0..q {
-        acc.re[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
-        acc.im[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
-    }
-    let mut fm = 1.0;
-    for (m, &qm) in (1..=M_MAX).zip(orders) {
-        let qm = qm as usize;
-        if qm == 0 {
-            break;
-        }
-        fm *= -rel_core2;
-        let cl = &tb.multi[m - 1];
-        let cj = &tb.multi[m];
-        // x[p][l] = Σ_{r < q_m − p} Ñ_pr c^(m−1)_rl (c^(m−1) is symmetric).
-        for p in 0..qm {
-            let row = p * Q_MAX;
-            let (mut xr, mut xi) = ([0.0; Q_MAX], [0.0; Q_MAX]);
-            for r in 0..qm - p {
-                let (nr, ni) = (nt.re[row + r], nt.im[row + r]);
-                let c: &[f64; Q_MAX] = cl[r * Q_MAX..(r + 1) * Q_MAX].try_into().unwrap();
-                for l in 0..Q_MAX {
-                    xr[l] += nr * c[l];
-                    xi[l] += ni * c[l];
-                }
+    ) {
+        let q = orders[0] as usize;
+        debug_assert!(
+            orders.windows(2).all(|w| w[1] <= w[0]),
+            "orders must not increase"
+        );
+        let Scratch {
+            a: nt,
+            b: acc,
+            c: x,
+        } = ws;
+        let inv_d = C64::new(tc.cx - sc.cx, tc.cy - sc.cy).recip();
+        let b = inv_d.scale(sc.radius);
+        let neg_a = -inv_d.scale(tc.radius);
+        // δ²/|D|², as (δ/|D|)² so that a tiny |D| with a tiny δ neither overflows nor gives ∞·0.
+        let rel_core = delta2.sqrt() * inv_d.re.hypot(inv_d.im);
+        let rel_core2 = rel_core * rel_core;
+        // Ñ_pr = B^p B̄^r N_pr, p + r < q.
+        let (bre, bim) = powers(b, q);
+        for p in 0..q {
+            let bp = C64::new(bre[p], bim[p]);
+            for r in 0..q - p {
+                let k = p * Q_MAX + r;
+                let br = C64::new(bre[r], -bim[r]);
+                let v = bp * br * C64::new(mom.re[k], mom.im[k]);
+                nt.re[k] = v.re;
+                nt.im[k] = v.im;
             }
-            x.re[row..row + Q_MAX].copy_from_slice(&xr);
-            x.im[row..row + Q_MAX].copy_from_slice(&xi);
         }
-        // acc[j][l] += (−δ²/|D|²)^m Σ_{p < q_m − j} c^m_jp x[p][l].
-        for j in 0..qm {
+        // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr over j + p < q_m and
+        // p + r < q_m, on whole rows of l (fixed-width rows vectorise; the output keeps
+        // j + l < q). That is every term of total degree j + p + l + r < q_m and some of higher
+        // degree: more terms of the same series, so the truncation error stays within the bound of
+        // the terms left out.
+        for j in 0..q {
+            acc.re[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
+            acc.im[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
+        }
+        let mut fm = 1.0;
+        for (m, &qm) in (1..=M_MAX).zip(orders) {
+            let qm = qm as usize;
+            if qm == 0 {
+                break;
+            }
+            fm *= -rel_core2;
+            let cl = &tb.multi[m - 1];
+            let cj = &tb.multi[m];
+            // x[p][l] = Σ_{r < q_m − p} Ñ_pr c^(m−1)_rl (c^(m−1) is symmetric).
+            for p in 0..qm {
+                let row = p * Q_MAX;
+                let (mut xr, mut xi) = ([0.0; Q_MAX], [0.0; Q_MAX]);
+                for r in 0..qm - p {
+                    let (nr, ni) = (nt.re[row + r], nt.im[row + r]);
+                    let c: &[f64; Q_MAX] = cl[r * Q_MAX..(r + 1) * Q_MAX].try_into().unwrap();
+                    for l in 0..Q_MAX {
+                        xr[l] += nr * c[l];
+                        xi[l] += ni * c[l];
+                    }
+                }
+                x.re[row..row + Q_MAX].copy_from_slice(&xr);
+                x.im[row..row + Q_MAX].copy_from_slice(&xi);
+            }
+            // acc[j][l] += (−δ²/|D|²)^m Σ_{p < q_m − j} c^m_jp x[p][l].
+            for j in 0..qm {
+                let row = j * Q_MAX;
+                let mut ar: [f64; Q_MAX] = acc.re[row..row + Q_MAX].try_into().unwrap();
+                let mut ai: [f64; Q_MAX] = acc.im[row..row + Q_MAX].try_into().unwrap();
+                for p in 0..qm - j {
+                    let c = cj[j * Q_MAX + p] * fm;
+                    let src = p * Q_MAX;
+                    let xr: &[f64; Q_MAX] = x.re[src..src + Q_MAX].try_into().unwrap();
+                    let xi: &[f64; Q_MAX] = x.im[src..src + Q_MAX].try_into().unwrap();
+                    for l in 0..Q_MAX {
+                        ar[l] += c * xr[l];
+                        ai[l] += c * xi[l];
+                    }
+                }
+                acc.re[row..row + Q_MAX].copy_from_slice(&ar);
+                acc.im[row..row + Q_MAX].copy_from_slice(&ai);
+            }
+        }
+        // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l], j + l < q.
+        let (are, aim) = powers(neg_a, q);
+        for j in 0..q {
+            let f = inv_d * C64::new(are[j], aim[j]);
             let row = j * Q_MAX;
-            let mut ar: [f64; Q_MAX] = acc.re[row..row + Q_MAX].try_into().unwrap();
-            let mut ai: [f64; Q_MAX] = acc.im[row..row + Q_MAX].try_into().unwrap();
-            for p in 0..qm - j {
-                let c = cj[j * Q_MAX + p] * fm;
-                let src = p * Q_MAX;
-                let xr: &[f64; Q_MAX] = x.re[src..src + Q_MAX].try_into().unwrap();
-                let xi: &[f64; Q_MAX] = x.im[src..src + Q_MAX].try_into().unwrap();
-                for l in 0..Q_MAX {
-                    ar[l] += c * xr[l];
-                    ai[l] += c * xi[l];
-                }
+            for l in 0..q - j {
+                let v = f * C64::new(are[l], -aim[l]) * C64::new(acc.re[row + l], acc.im[row + l]);
+                out.re[row + l] += v.re;
+                out.im[row + l] += v.im;
             }
-            acc.re[row..row + Q_MAX].copy_from_slice(&ar);
-            acc.im[row..row + Q_MAX].copy_from_slice(&ai);
-        }
-    }
-    // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l], j + l < q.
-    let (are, aim) = powers(neg_a, q);
-    for j in 0..q {
-        let f = inv_d * C64::new(are[j], aim[j]);
-        let row = j * Q_MAX;
-        for l in 0..q - j {
-            let v = f * C64::new(are[l], -aim[l]) * C64::new(acc.re[row + l], acc.im[row + l]);
-            out.re[row + l] += v.re;
-            out.im[row + l] += v.im;
         }
     }
 }
@@ -600,47 +585,36 @@ wide! {
         by: &[f64; BLOCK],
         fr: &mut [f64; BLOCK],
         fi: &mut [f64; BLOCK],
-    ) => l2p_block_impl
-}
-
-#[inline(always)]
-fn l2p_block_impl(
-    loc: &Poly,
-    n: usize,
-    cell: &Cell,
-    bx: &[f64; BLOCK],
-    by: &[f64; BLOCK],
-    fr: &mut [f64; BLOCK],
-    fi: &mut [f64; BLOCK],
-) {
-    let (mut er, mut ei) = ([0.0; BLOCK], [0.0; BLOCK]);
-    for i in 0..BLOCK {
-        let eta = over(
-            C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
-            cell.radius,
-        );
-        (er[i], ei[i]) = (eta.re, eta.im);
-    }
-    let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
-    for j in (0..Q_MAX.min(n)).rev() {
-        let (mut sr, mut si) = ([0.0; BLOCK], [0.0; BLOCK]);
-        for l in (0..Q_MAX.min(n - j)).rev() {
-            let (cr, ci) = (loc.re[j * Q_MAX + l], loc.im[j * Q_MAX + l]);
+    ) {
+        let (mut er, mut ei) = ([0.0; BLOCK], [0.0; BLOCK]);
+        for i in 0..BLOCK {
+            let eta = over(
+                C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
+                cell.radius,
+            );
+            (er[i], ei[i]) = (eta.re, eta.im);
+        }
+        let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
+        for j in (0..Q_MAX.min(n)).rev() {
+            let (mut sr, mut si) = ([0.0; BLOCK], [0.0; BLOCK]);
+            for l in (0..Q_MAX.min(n - j)).rev() {
+                let (cr, ci) = (loc.re[j * Q_MAX + l], loc.im[j * Q_MAX + l]);
+                for i in 0..BLOCK {
+                    // s·η̄ + c, with η̄ = (er, −ei).
+                    let re = sr[i] * er[i] + si[i] * ei[i];
+                    let im = si[i] * er[i] - sr[i] * ei[i];
+                    (sr[i], si[i]) = (re + cr, im + ci);
+                }
+            }
             for i in 0..BLOCK {
-                // s·η̄ + c, with η̄ = (er, −ei).
-                let re = sr[i] * er[i] + si[i] * ei[i];
-                let im = si[i] * er[i] - sr[i] * ei[i];
-                (sr[i], si[i]) = (re + cr, im + ci);
+                let re = ar[i] * er[i] - ai[i] * ei[i];
+                let im = ar[i] * ei[i] + ai[i] * er[i];
+                (ar[i], ai[i]) = (re + sr[i], im + si[i]);
             }
         }
         for i in 0..BLOCK {
-            let re = ar[i] * er[i] - ai[i] * ei[i];
-            let im = ar[i] * ei[i] + ai[i] * er[i];
-            (ar[i], ai[i]) = (re + sr[i], im + si[i]);
+            fr[i] += ar[i];
+            fi[i] += ai[i];
         }
-    }
-    for i in 0..BLOCK {
-        fr[i] += ar[i];
-        fi[i] += ai[i];
     }
 }
