@@ -672,8 +672,9 @@ mod tests {
         for cutoff in [None, Some(3.0)] {
             let mut a = one_plate_with(10, 0.05, WakeSolver::Fmm, cutoff);
             let dt = a.plates[0].dx;
-            // Enough vortices (≈ 3 leaves of 256) for far pairs and the core correction.
-            for _ in 0..800 {
+            // Enough vortices (≈ 4 leaves of fmm::DEFAULT_LEAF_SIZE_CORE = 384) for far pairs and
+            // the core correction.
+            for _ in 0..1600 {
                 a.convect(dt);
                 let poses = a.poses_prev.clone();
                 a.evaluate(&poses, dt).unwrap();
