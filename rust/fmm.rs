@@ -977,9 +977,7 @@ impl SourceTree {
                 let (b, n) = (c.begin, c.count());
                 let (u, v) = out.split_at_mut(n);
                 let w = kernel::LANES;
-                lanes.clear();
-                lanes.resize(2 * w * n, 0.0);
-                let (lu, lv) = lanes.split_at_mut(w * n);
+                let (lu, lv) = zeroed_halves(lanes, w * n);
                 for i0 in (0..n).step_by(tile) {
                     let i1 = (i0 + tile).min(n);
                     let (x, y) = (&st.x[b + i0..b + i1], &st.y[b + i0..b + i1]);
@@ -1008,10 +1006,7 @@ impl SourceTree {
                 let (us, vs) = back.split_at_mut(ns);
                 let r = cs.begin..cs.end;
                 let (sx, sy, sg) = (&st.x[r.clone()], &st.y[r.clone()], &g[r]);
-                let w = kernel::LANES;
-                lanes.clear();
-                lanes.resize(2 * w * ns, 0.0);
-                let (lu, lv) = lanes.split_at_mut(w * ns);
+                let (lu, lv) = zeroed_halves(lanes, kernel::LANES * ns);
                 for i0 in (0..nt).step_by(tile) {
                     let i1 = (i0 + tile).min(nt);
                     let q = ct.begin + i0..ct.begin + i1;
@@ -1314,6 +1309,27 @@ impl SourceTree {
     }
 }
 
+/// `buf` resized to two zeroed halves of `n` each.
+fn zeroed_halves(buf: &mut Vec<f64>, n: usize) -> (&mut [f64], &mut [f64]) {
+    buf.clear();
+    buf.resize(2 * n, 0.0);
+    buf.split_at_mut(n)
+}
+
+/// Each lane's (z − c)/r for the cell's centre c and radius r, z = (bx, by).
+#[inline(always)]
+fn local_lanes(cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK]) -> ([f64; BLOCK], [f64; BLOCK]) {
+    let (mut wr, mut wi) = ([0.0; BLOCK], [0.0; BLOCK]);
+    for i in 0..BLOCK {
+        let w = over(
+            C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
+            cell.radius,
+        );
+        (wr[i], wi[i]) = (w.re, w.im);
+    }
+    (wr, wi)
+}
+
 /// Σ_k c_k w^k at each lane's w = (wr, wi), by Horner (the lanes are independent chains).
 #[inline(always)]
 fn horner_lanes(c: &[C64], wr: &[f64; BLOCK], wi: &[f64; BLOCK]) -> ([f64; BLOCK], [f64; BLOCK]) {
@@ -1559,14 +1575,7 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
 wide! {
     /// Add f(z) = Σ β_l ((z − c)/r)^l over the given coefficients at each lane's z (Horner).
     fn l2p_block(beta: &[C64], cell: &Cell, bx: &[f64; BLOCK], by: &[f64; BLOCK], f: &mut Lanes) {
-        let (mut wr, mut wi) = ([0.0; BLOCK], [0.0; BLOCK]);
-        for i in 0..BLOCK {
-            let w = over(
-                C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
-                cell.radius,
-            );
-            (wr[i], wi[i]) = (w.re, w.im);
-        }
+        let (wr, wi) = local_lanes(cell, bx, by);
         let (ar, ai) = horner_lanes(beta, &wr, &wi);
         for i in 0..BLOCK {
             f.re[i] += ar[i];

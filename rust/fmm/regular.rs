@@ -586,14 +586,7 @@ wide! {
         fr: &mut [f64; BLOCK],
         fi: &mut [f64; BLOCK],
     ) {
-        let (mut er, mut ei) = ([0.0; BLOCK], [0.0; BLOCK]);
-        for i in 0..BLOCK {
-            let eta = over(
-                C64::new(bx[i], by[i]) - C64::new(cell.cx, cell.cy),
-                cell.radius,
-            );
-            (er[i], ei[i]) = (eta.re, eta.im);
-        }
+        let (er, ei) = super::local_lanes(cell, bx, by);
         let (mut ar, mut ai) = ([0.0; BLOCK], [0.0; BLOCK]);
         for j in (0..Q_MAX.min(n)).rev() {
             let (mut sr, mut si) = ([0.0; BLOCK], [0.0; BLOCK]);
