@@ -30,7 +30,9 @@ fn main() {
     let arg = |i: usize, d: &str| a.get(i).cloned().unwrap_or_else(|| d.to_string());
     let n: usize = arg(1, "10000").parse().unwrap();
     let tol: f64 = arg(2, "1e-10").parse().unwrap();
-    let leaf: usize = arg(3, "96").parse().unwrap();
+    let leaf: usize = arg(3, &aeroharvest::fmm::DEFAULT_LEAF_SIZE_CORE.to_string())
+        .parse()
+        .unwrap();
     let theta: f64 = arg(4, "0.5").parse().unwrap();
     let delta: f64 = arg(5, "0.008333333333333333").parse().unwrap();
     let source = arg(6, "100");

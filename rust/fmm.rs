@@ -547,29 +547,13 @@ enum NearTask {
     Within(usize),
 }
 
-impl NearTask {
-    /// Points of the target leaf.
-    fn target_count(&self, tt: &Tree) -> usize {
-        match *self {
-            NearTask::One(t, _) | NearTask::Mutual(t, _) | NearTask::Within(t) => {
-                tt.cells[t].count()
-            }
-        }
-    }
-}
-
-/// The near field's partial raw sums: `entry[t][k]` names the task (and whether its source-leaf
-/// half) that serves entry k of leaf t's near list; task i's sums start at `offset[i]` of buffer
-/// `group[i]`, `size[i]` points at its target leaf. The tasks a leaf makes share one buffer (tens
-/// of kB: a heap block that is reused, where one buffer for all would be mapped and unmapped by
-/// the OS on every call at large N).
+/// The near field's partial raw sums: `entry[t][k]` = (buffer, start) of the (u, v) sums that
+/// serve entry k of leaf t's near list. The tasks a leaf makes share one buffer (tens of kB: a heap
+/// block that is reused, where one buffer for all would be mapped and unmapped by the OS on every
+/// call at large N).
 struct NearSums {
-    entry: Vec<Vec<(u32, bool)>>,
-    /// Per task: its group's buffer and its offset there.
-    group: Vec<u32>,
-    offset: Vec<usize>,
+    entry: Vec<Vec<(u32, usize)>>,
     bufs: Vec<Vec<f64>>,
-    size: Vec<usize>,
 }
 
 impl NearSums {
@@ -577,11 +561,8 @@ impl NearSums {
     /// added in list order.
     fn sums(&self, t: usize, n: usize) -> (Vec<f64>, Vec<f64>) {
         let (mut un, mut vn) = (vec![0.0; n], vec![0.0; n]);
-        for &(id, back) in &self.entry[t] {
-            let id = id as usize;
-            let start = self.offset[id] + if back { 2 * self.size[id] } else { 0 };
-            let buf = &self.bufs[self.group[id] as usize];
-            let (pu, pv) = buf[start..start + 2 * n].split_at(n);
+        for &(buf, start) in &self.entry[t] {
+            let (pu, pv) = self.bufs[buf as usize][start..start + 2 * n].split_at(n);
             for i in 0..n {
                 un[i] += pu[i];
                 vn[i] += pv[i];
@@ -918,18 +899,19 @@ impl SourceTree {
             }
         }
         starts.push(tasks.len());
-        // Each task's slice of its group's buffer: (u, v) at its target leaf, then (u, v) at its
+        // Each task's slice of its leaf's buffer: (u, v) at its target leaf, then (u, v) at its
         // source leaf if mutual.
-        let (mut group, mut offset) = (vec![0u32; tasks.len()], vec![0usize; tasks.len() + 1]);
+        let mut at = vec![(0u32, 0usize, 0usize); tasks.len()]; // (buffer, start, length)
         let mut lens = Vec::with_capacity(starts.len());
         for (gi, w) in starts.windows(2).enumerate() {
             let mut len = 0;
             for i in w[0]..w[1] {
-                (group[i], offset[i]) = (gi as u32, len);
-                len += match tasks[i] {
+                let n = match tasks[i] {
                     NearTask::One(t, _) | NearTask::Within(t) => 2 * tt.cells[t].count(),
                     NearTask::Mutual(t, s) => 2 * (st.cells[t].count() + st.cells[s].count()),
                 };
+                at[i] = (gi as u32, len, n);
+                len += n;
             }
             lens.push(len);
         }
@@ -941,20 +923,31 @@ impl SourceTree {
             .map_init(Vec::new, |lanes, (w, &len)| {
                 let mut buf = vec![0.0; len];
                 for i in w[0]..w[1] {
-                    let end = if i + 1 < w[1] { offset[i + 1] } else { len };
-                    let out = &mut buf[offset[i]..end];
+                    let (_, start, n) = at[i];
+                    let out = &mut buf[start..start + n];
                     self.near_task(tt, tasks[i], delta2, path, out, lanes);
                 }
                 buf
             })
             .collect();
-        NearSums {
-            entry,
-            group,
-            offset,
-            bufs,
-            size: tasks.iter().map(|t| t.target_count(tt)).collect(),
-        }
+        // Where each list entry's sums are: a mutual task's source-leaf half follows its target
+        // leaf's 2·n_t values.
+        let entry = entry
+            .iter()
+            .map(|l| {
+                l.iter()
+                    .map(|&(id, back)| {
+                        let (buf, start, _) = at[id as usize];
+                        let skip = match (back, tasks[id as usize]) {
+                            (true, NearTask::Mutual(t, _)) => 2 * st.cells[t].count(),
+                            _ => 0,
+                        };
+                        (buf, start + skip)
+                    })
+                    .collect()
+            })
+            .collect();
+        NearSums { entry, bufs }
     }
 
     /// One near-field task, adding its raw sums into its zeroed slice `out` of its buffer;
@@ -1496,7 +1489,7 @@ fn p2p_block(
 wide! {
     /// α_m = Σ Γ_k ((z_k − c)/r)^m over the leaf's points.
     fn p2m(tree: &Tree, gamma: &[f64], cell: &Cell, out: &mut [C64]) {
-        const L: usize = BLOCK;
+        const L: usize = kernel::LANES;
         let c = C64::new(cell.cx, cell.cy);
         // Eight points at a time, one per lane: independent power chains that vectorise.
         let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
@@ -1518,7 +1511,7 @@ wide! {
             }
         }
         // The lanes' sums, in a fixed order.
-        let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+        let sum = kernel::lane_sum;
         for (o, (ar, ai)) in out.iter_mut().zip(acc_re.iter().zip(&acc_im)) {
             *o += C64::new(sum(ar), sum(ai));
         }

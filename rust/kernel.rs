@@ -310,11 +310,17 @@ pub(crate) fn accumulate_tile(
 /// Partial sums per source of [`mutual_tile`].
 pub(crate) const LANES: usize = 8;
 
+/// The sum of [`LANES`] partial sums, in a fixed order (that of `x86::mutual_avx512`'s halves).
+#[inline(always)]
+pub(crate) fn lane_sum(l: &[f64; LANES]) -> f64 {
+    ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]))
+}
+
 /// Add each source's [`LANES`] partial sums (source k at LANES·k …) to `out[k]`, in a fixed order.
 pub(crate) fn add_lanes(lanes: &[f64], out: &mut [f64]) {
     assert!(lanes.len() == LANES * out.len());
     for (o, l) in out.iter_mut().zip(lanes.chunks_exact(LANES)) {
-        *o += ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+        *o += lane_sum(l.try_into().expect("chunks of LANES"));
     }
 }
 

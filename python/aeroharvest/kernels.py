@@ -13,10 +13,10 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
   ``max_i |u_fmm,i − u_direct,i| ≤ tol · max_i |u_direct,i|`` (both velocity components, maximum over
   all targets); measured errors are typically 100–1000× below. The a-priori bounds behind the
   choice of orders hold per interacting pair of cells, relative to Σ|Γ_s|/|c_t − c_s| (a field with
-  heavy cancellation could in principle sit closer to tol). Far cells use the singular kernel plus, where the Krasny core is not negligible
-  (δ²/r² > 0.1·tol), its far-field correction (the series Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in
-  z and z̄, terms and orders chosen per pair so that it keeps 0.1·tol); pairs too close for that
-  are summed directly.
+  heavy cancellation could in principle sit closer to tol). Far cells use the singular kernel plus,
+  where the Krasny core is not negligible (δ²/r² > 0.1·tol), its far-field correction (the series
+  Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in z and z̄, terms and orders chosen per pair so that it
+  keeps 0.1·tol); pairs too close for that are summed directly.
 - ``"auto"`` (default): the direct sum below the measured crossover (``_core.FMM_AUTO_CROSSOVER``
   sources for self-induction, ``_core.FMM_AUTO_CROSSOVER_CORE`` when the core correction is needed
   across the cloud), the FMM above. Results never differ between the methods by more than ``tol``.

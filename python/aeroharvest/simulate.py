@@ -166,9 +166,10 @@ def simulate(
         it exactly over each step (exponential integrator, ḣ linear in the step); "auto" (default) uses
         "exact" for the harvesters with Δt > 0.5 R C_eq and "hamming" for the others.
     wake_solver : "auto" (default), "direct" or "fmm": how wake-induced velocities are summed. "auto"
-        takes the fast multipole method where it is cheaper (measured): once the wake holds 5,000
-        vortices, both for the plate points (singular kernel) and for the wake's convection (Krasny
-        core, carried into the far field by the FMM's core correction). One tree per step serves both.
+        takes the fast multipole method where it is cheaper (measured): once the wake holds
+        ``_core.FMM_AUTO_CROSSOVER_CORE`` (3,000) vortices, both for the plate points (singular
+        kernel) and for the wake's convection (Krasny core, carried into the far field by the FMM's
+        core correction). One tree per step serves both.
     wake_tol : relative tolerance of the FMM (1e-13 to 1e-6): every FMM velocity is within
         ``wake_tol`` × max |velocity| of the direct sum. 1e-10 is far below any modelling error;
         1e-6 makes whole-wake runs ~1.5× faster (BENCHMARKS.md, "Simulator").

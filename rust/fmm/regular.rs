@@ -243,7 +243,7 @@ fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64])
 wide! {
     /// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
     pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
-        const L: usize = P2M_LANES;
+        const L: usize = crate::kernel::LANES;
         let q = q.min(Q_MAX);
         let half = q.div_ceil(2);
         let c = C64::new(cell.cx, cell.cy);
@@ -288,7 +288,7 @@ wide! {
             }
         }
         // The lanes' sums, in a fixed order.
-        let sum = |l: &[f64; L]| ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+        let sum = crate::kernel::lane_sum;
         for p in 0..half {
             for r in p..q - p {
                 let k = p * Q_MAX + r;
@@ -298,9 +298,6 @@ wide! {
         }
     }
 }
-
-/// Points per block of [`p2m`]: each lane accumulates its own points' moments.
-const P2M_LANES: usize = 8;
 
 /// Fill the lower triangle of a Hermitian double series of total degree < q from its upper one
 /// (Γ real: N_rp = conj N_pr).
