@@ -240,60 +240,91 @@ fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64])
     }
 }
 
+/// acc[k] += w · z[k] lane by lane (one product and one sum per lane, so every path rounds alike).
+/// With AVX-512 (`wide512`) by hand: left to itself the compiler vectorised across k, gathering and
+/// scattering the sums.
+#[inline(always)]
+fn add_rows(wide512: bool, acc: &mut [[f64; 8]], w: &[f64; 8], z: &[[f64; 8]]) {
+    #[cfg(target_arch = "x86_64")]
+    if wide512 {
+        // SAFETY: `wide512` is only set when kernel::active() found AVX-512F.
+        unsafe { add_rows_avx512(acc, w, z) };
+        return;
+    }
+    let _ = wide512;
+    for (a, zk) in acc.iter_mut().zip(z) {
+        for i in 0..8 {
+            a[i] += w[i] * zk[i];
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn add_rows_avx512(acc: &mut [[f64; 8]], w: &[f64; 8], z: &[[f64; 8]]) {
+    use std::arch::x86_64::*;
+    let wv = _mm512_loadu_pd(w.as_ptr());
+    for (a, zk) in acc.iter_mut().zip(z) {
+        let prod = _mm512_mul_pd(wv, _mm512_loadu_pd(zk.as_ptr()));
+        _mm512_storeu_pd(
+            a.as_mut_ptr(),
+            _mm512_add_pd(_mm512_loadu_pd(a.as_ptr()), prod),
+        );
+    }
+}
+
 wide! {
-    /// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r.
+    /// Double moments of a leaf to total degree < q, upper triangle (r ≥ p): N_pr += Σ Γ ζ^p ζ̄^r,
+    /// formed as Σ (Γ |ζ|^2p) ζ̄^(r−p): a real weight times a complex power, half the work of a
+    /// complex product per term. Eight points at a time, one per lane; every row of terms is
+    /// summed to the full width Q_MAX (the terms of degree ≥ q are exact moments too, and unused),
+    /// so the loops have fixed bounds and stay across lanes.
     pub(super) fn p2m(x: &[f64], y: &[f64], gamma: &[f64], cell: &Cell, q: usize, out: &mut Poly) {
         const L: usize = crate::kernel::LANES;
+        const H: usize = Q_MAX.div_ceil(2);
         let q = q.min(Q_MAX);
-        let half = q.div_ceil(2);
         let c = C64::new(cell.cx, cell.cy);
-        // acc[p*Q_MAX + r][lane] for p < ⌈q/2⌉, p ≤ r < q − p.
-        let (mut acc_re, mut acc_im) = (vec![[0.0; L]; half * Q_MAX], vec![[0.0; L]; half * Q_MAX]);
+        // acc[p][k][lane] = Σ Γ |ζ|^2p ζ̄^k for p < ⌈Q_MAX/2⌉, k < Q_MAX − 2p.
+        let mut acc_re = Box::new([[[0.0; L]; Q_MAX]; H]);
+        let mut acc_im = Box::new([[[0.0; L]; Q_MAX]; H]);
+        let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
+        let wide512 = crate::kernel::active() >= crate::kernel::Simd::Avx512Div;
         for b in (cell.begin..cell.end).step_by(L) {
             let n = L.min(cell.end - b);
-            // ζ^k per lane (padding lanes: ζ = 0, Γ = 0).
-            let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
-            let (mut er, mut ei, mut g) = ([0.0; L], [0.0; L], [0.0; L]);
+            let (mut er, mut ei, mut w) = ([0.0; L], [0.0; L], [0.0; L]);
             for i in 0..n {
                 let zeta = over(C64::new(x[b + i], y[b + i]) - c, cell.radius);
-                (er[i], ei[i], g[i]) = (zeta.re, zeta.im, gamma[b + i]);
+                (er[i], ei[i], w[i]) = (zeta.re, -zeta.im, gamma[b + i]);
             }
-            zr[0] = [1.0; L];
-            for k in 1..q {
+            let (mut pr, mut pi) = ([1.0; L], [0.0; L]);
+            (zr[0], zi[0]) = (pr, pi);
+            for k in 1..Q_MAX {
+                let (mut nr, mut ni) = ([0.0; L], [0.0; L]);
                 for i in 0..L {
-                    let (pr, pi) = (zr[k - 1][i], zi[k - 1][i]);
-                    zr[k][i] = pr * er[i] - pi * ei[i];
-                    zi[k][i] = pr * ei[i] + pi * er[i];
+                    nr[i] = pr[i] * er[i] - pi[i] * ei[i];
+                    ni[i] = pr[i] * ei[i] + pi[i] * er[i];
                 }
+                (zr[k], zi[k], pr, pi) = (nr, ni, nr, ni);
             }
-            for p in 0..half {
-                let (mut gr, mut gi) = ([0.0; L], [0.0; L]);
+            let mut rho = [0.0; L];
+            for i in 0..L {
+                rho[i] = er[i] * er[i] + ei[i] * ei[i];
+            }
+            for p in 0..H {
+                let m = Q_MAX - 2 * p;
+                add_rows(wide512, &mut acc_re[p][..m], &w, &zr[..m]);
+                add_rows(wide512, &mut acc_im[p][..m], &w, &zi[..m]);
                 for i in 0..L {
-                    gr[i] = g[i] * zr[p][i];
-                    gi[i] = g[i] * zi[p][i];
-                }
-                // Γ ζ^p conj(ζ^r) = (gr + i gi)(zr − i zi).
-                let rows = (p..q - p).map(|r| (&zr[r], &zi[r]));
-                let accs = acc_re[p * Q_MAX + p..]
-                    .iter_mut()
-                    .zip(&mut acc_im[p * Q_MAX + p..]);
-                for ((ar, ai), (cr, ci)) in accs.zip(rows) {
-                    let (mut tr, mut ti) = (*ar, *ai);
-                    for i in 0..L {
-                        tr[i] += gr[i] * cr[i] + gi[i] * ci[i];
-                        ti[i] += gi[i] * cr[i] - gr[i] * ci[i];
-                    }
-                    (*ar, *ai) = (tr, ti);
+                    w[i] *= rho[i];
                 }
             }
         }
         // The lanes' sums, in a fixed order.
         let sum = crate::kernel::lane_sum;
-        for p in 0..half {
-            for r in p..q - p {
-                let k = p * Q_MAX + r;
-                out.re[k] += sum(&acc_re[k]);
-                out.im[k] += sum(&acc_im[k]);
+        for p in 0..q.div_ceil(2) {
+            for k in 0..q - 2 * p {
+                out.re[p * Q_MAX + p + k] += sum(&acc_re[p][k]);
+                out.im[p * Q_MAX + p + k] += sum(&acc_im[p][k]);
             }
         }
     }
