@@ -756,6 +756,20 @@ impl SourceTree {
         self.eval_targets(tx, ty, delta * delta, u, v);
     }
 
+    /// As [`SourceTree::eval_core`], summed directly over the tree's sources (exact; cheaper than
+    /// a traversal for a handful of targets, e.g. the vortices shed since the tree was built).
+    pub fn eval_direct_core(
+        &self,
+        delta: f64,
+        tx: &[f64],
+        ty: &[f64],
+        u: &mut [f64],
+        v: &mut [f64],
+    ) {
+        let t = &self.tree;
+        kernel::induced_velocity(tx, ty, &t.x, &t.y, &self.gamma, delta, u, v);
+    }
+
     fn eval_targets(&self, tx: &[f64], ty: &[f64], delta2: f64, u: &mut [f64], v: &mut [f64]) {
         let m = tx.len();
         assert!(ty.len() == m && u.len() == m && v.len() == m);

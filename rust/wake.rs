@@ -6,6 +6,11 @@
 use crate::fmm::SourceTree;
 use crate::kernel;
 
+/// Vortices shed since the step's tree was built get their velocity from a direct sum over the
+/// tree's sources up to this many (measured: one new vortex by traversal took 0.2–0.4 ms at 9,000
+/// wake vortices, against microseconds directly).
+const DIRECT_NEW_MAX: usize = 64;
+
 /// Free vortices of all plates' wakes.
 #[derive(Clone, Debug, Default)]
 pub struct Wake {
@@ -133,7 +138,14 @@ impl Wake {
         self.v.resize(m, 0.0);
         if m > m_old {
             let (nu, nv) = (&mut self.u[m_old..], &mut self.v[m_old..]);
-            tree.eval_core(delta, &self.x[m_old..], &self.y[m_old..], nu, nv);
+            let (nx, ny) = (&self.x[m_old..], &self.y[m_old..]);
+            // One vortex per plate and step: a traversal (and the core correction's moments) would
+            // cost far more than summing the tree's sources directly.
+            if m - m_old <= DIRECT_NEW_MAX {
+                tree.eval_direct_core(delta, nx, ny, nu, nv);
+            } else {
+                tree.eval_core(delta, nx, ny, nu, nv);
+            }
         }
         // The sources outside the tree: vortices shed since it was built, and the bound vortices.
         let mut sx = self.x[m_old..].to_vec();
