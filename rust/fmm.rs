@@ -342,6 +342,19 @@ fn make_cell(x: &[f64], y: &[f64], begin: usize, end: usize, parent: usize) -> (
         y0 = y0.min(y[j]);
         y1 = y1.max(y[j]);
     }
+    cell_in_box(x, y, begin, end, parent, [x0, x1, y0, y1])
+}
+
+/// The cell of points begin..end with bounding box `bbox` = [x0, x1, y0, y1].
+fn cell_in_box(
+    x: &[f64],
+    y: &[f64],
+    begin: usize,
+    end: usize,
+    parent: usize,
+    bbox: [f64; 4],
+) -> (Cell, [f64; 4]) {
+    let [x0, x1, y0, y1] = bbox;
     // Halves first: no overflow for coordinates near f64::MAX.
     let cx = 0.5 * x0 + 0.5 * x1;
     let cy = 0.5 * y0 + 0.5 * y1;
@@ -360,7 +373,7 @@ fn make_cell(x: &[f64], y: &[f64], begin: usize, end: usize, parent: usize) -> (
         first_child: 0,
         n_child: 0,
     };
-    (cell, [x0, x1, y0, y1])
+    (cell, bbox)
 }
 
 /// A new cell and its bounding box [x0, x1, y0, y1].
@@ -386,13 +399,21 @@ fn split_cell(
     }
     let (mx, my) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
     let n = x.len();
-    let mut quad = vec![0u8; n];
-    let mut counts = [0usize; 4];
+    let quadrant =
+        |j: usize| (split_x && x[j] >= mx) as usize + 2 * (split_y && y[j] >= my) as usize;
+    // Counts from three sums of flags (vectorises; incrementing counts[q] per point serialised on
+    // the stores).
+    let (mut nx, mut ny, mut nxy) = (0usize, 0usize, 0usize);
     for j in 0..n {
-        let q = (split_x && x[j] >= mx) as u8 + 2 * (split_y && y[j] >= my) as u8;
-        quad[j] = q;
-        counts[q as usize] += 1;
+        let (bx, by) = (
+            (split_x && x[j] >= mx) as usize,
+            (split_y && y[j] >= my) as usize,
+        );
+        nx += bx;
+        ny += by;
+        nxy += bx & by;
     }
+    let counts = [n - nx - ny + nxy, nx - nxy, ny - nxy, nxy];
     if counts.iter().filter(|&&k| k > 0).count() < 2 {
         return Vec::new();
     }
@@ -402,15 +423,26 @@ fn split_cell(
         start[q] = acc;
         acc += counts[q];
     }
+    // Scatter by quadrant, taking each child's bounding box on the way (min and max are exact, so
+    // this is the box a separate pass would find).
     let (mut sx, mut sy, mut sp) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    let mut bb = [[
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ]; 4];
     let mut next = start;
     for j in 0..n {
-        let q = quad[j] as usize;
+        let q = quadrant(j);
         let k = next[q];
         next[q] += 1;
-        sx[k] = x[j];
-        sy[k] = y[j];
+        let (a, b) = (x[j], y[j]);
+        sx[k] = a;
+        sy[k] = b;
         sp[k] = perm[j];
+        let c = &mut bb[q];
+        (c[0], c[1], c[2], c[3]) = (c[0].min(a), c[1].max(a), c[2].min(b), c[3].max(b));
     }
     x.copy_from_slice(&sx);
     y.copy_from_slice(&sy);
@@ -418,7 +450,7 @@ fn split_cell(
     (0..4)
         .filter(|&q| counts[q] > 0)
         .map(|q| {
-            let (mut ch, bb) = make_cell(x, y, start[q], start[q] + counts[q], index);
+            let (mut ch, bb) = cell_in_box(x, y, start[q], start[q] + counts[q], index, bb[q]);
             ch.begin += cell.begin;
             ch.end += cell.begin;
             (ch, bb)
@@ -1507,28 +1539,80 @@ wide! {
         let c = C64::new(cell.cx, cell.cy);
         // Eight points at a time, one per lane: independent power chains that vectorise.
         let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
+        let wide512 = kernel::active() >= kernel::Simd::Avx512Div;
         for b in (cell.begin..cell.end).step_by(L) {
             let n = L.min(cell.end - b);
-            let (mut wr, mut wi, mut pr, mut pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+            let (mut wr, mut wi, mut pr, pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
             for i in 0..n {
                 let w = over(C64::new(tree.x[b + i], tree.y[b + i]) - c, cell.radius);
                 (wr[i], wi[i], pr[i]) = (w.re, w.im, gamma[b + i]);
             }
-            for (ar, ai) in acc_re.iter_mut().zip(acc_im.iter_mut()) {
-                for i in 0..L {
-                    ar[i] += pr[i];
-                    ai[i] += pi[i];
-                    let re = pr[i] * wr[i] - pi[i] * wi[i];
-                    pi[i] = pr[i] * wi[i] + pi[i] * wr[i];
-                    pr[i] = re;
-                }
-            }
+            power_sums(wide512, &mut acc_re, &mut acc_im, pr, pi, wr, wi);
         }
         // The lanes' sums, in a fixed order.
         let sum = kernel::lane_sum;
         for (o, (ar, ai)) in out.iter_mut().zip(acc_re.iter().zip(&acc_im)) {
             *o += C64::new(sum(ar), sum(ai));
         }
+    }
+}
+
+/// acc[m] += (p w^m) lane by lane for every m, from p = (pr, pi) and w = (wr, wi): one complex
+/// product per power, as mul, mul, sub / mul, mul, add, so every path rounds alike. With AVX-512
+/// (`wide512`) by hand: left to itself the compiler kept the sums in memory lane by lane.
+#[inline(always)]
+fn power_sums(
+    wide512: bool,
+    acc_re: &mut [[f64; 8]],
+    acc_im: &mut [[f64; 8]],
+    mut pr: [f64; 8],
+    mut pi: [f64; 8],
+    wr: [f64; 8],
+    wi: [f64; 8],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if wide512 {
+        // SAFETY: `wide512` is only set when kernel::active() found AVX-512F.
+        unsafe { power_sums_avx512(acc_re, acc_im, pr, pi, wr, wi) };
+        return;
+    }
+    let _ = wide512;
+    for (ar, ai) in acc_re.iter_mut().zip(acc_im.iter_mut()) {
+        for i in 0..8 {
+            ar[i] += pr[i];
+            ai[i] += pi[i];
+            let re = pr[i] * wr[i] - pi[i] * wi[i];
+            pi[i] = pr[i] * wi[i] + pi[i] * wr[i];
+            pr[i] = re;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn power_sums_avx512(
+    acc_re: &mut [[f64; 8]],
+    acc_im: &mut [[f64; 8]],
+    pr: [f64; 8],
+    pi: [f64; 8],
+    wr: [f64; 8],
+    wi: [f64; 8],
+) {
+    use std::arch::x86_64::*;
+    let (mut r, mut i) = (_mm512_loadu_pd(pr.as_ptr()), _mm512_loadu_pd(pi.as_ptr()));
+    let (xr, xi) = (_mm512_loadu_pd(wr.as_ptr()), _mm512_loadu_pd(wi.as_ptr()));
+    for (ar, ai) in acc_re.iter_mut().zip(acc_im.iter_mut()) {
+        _mm512_storeu_pd(
+            ar.as_mut_ptr(),
+            _mm512_add_pd(_mm512_loadu_pd(ar.as_ptr()), r),
+        );
+        _mm512_storeu_pd(
+            ai.as_mut_ptr(),
+            _mm512_add_pd(_mm512_loadu_pd(ai.as_ptr()), i),
+        );
+        let re = _mm512_sub_pd(_mm512_mul_pd(r, xr), _mm512_mul_pd(i, xi));
+        i = _mm512_add_pd(_mm512_mul_pd(r, xi), _mm512_mul_pd(i, xr));
+        r = re;
     }
 }
 
@@ -1547,12 +1631,16 @@ fn m2m(child: &[C64], cc: &Cell, pc: &Cell, binom: &[f64], out: &mut [C64]) {
         ap *= a;
         bk = bk * b;
     }
-    for n in 0..p {
-        let mut acc = ZERO;
-        for m in 0..=n {
-            acc += (bp[n - m] * s[m]).scale(binom[n * p + m]);
+    // Each α0_n sums its terms in order of m, as a loop over m inside n would, but the n are
+    // independent chains here (one chain per n left the adds waiting on each other).
+    let mut acc = [ZERO; P_MAX];
+    for m in 0..p {
+        for n in m..p {
+            acc[n] += (bp[n - m] * s[m]).scale(binom[n * p + m]);
         }
-        out[n] += acc;
+    }
+    for (o, a) in out.iter_mut().zip(&acc) {
+        *o += *a;
     }
 }
 
@@ -1560,7 +1648,7 @@ fn m2m(child: &[C64], cc: &Cell, pc: &Cell, binom: &[f64], out: &mut [C64]) {
 /// a = r1/r0, b = (c1 − c0)/r0, so γ_k = a^k Σ_{l≥k} C(l, k) b^(l−k) β_l.
 fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
     let p = out.len();
-    let a = ratio(cc.radius, pc.radius);
+    let a_ratio = ratio(cc.radius, pc.radius);
     let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
     let mut bp = [ZERO; P_MAX];
     let mut bk = ONE;
@@ -1568,14 +1656,18 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
         *item = bk;
         bk = bk * b;
     }
-    let mut ak = 1.0;
-    for k in 0..p {
-        let mut acc = ZERO;
-        for l in k..p {
-            acc += (bp[l - k] * parent[l]).scale(binom[l * p + k]);
+    // Each γ_k sums its terms in order of l, as a loop over l inside k would, with the k as
+    // independent chains.
+    let mut acc = [ZERO; P_MAX];
+    for l in 0..p {
+        for k in 0..=l {
+            acc[k] += (bp[l - k] * parent[l]).scale(binom[l * p + k]);
         }
-        out[k] += acc.scale(ak);
-        ak *= a;
+    }
+    let mut ak = 1.0;
+    for (o, a) in out.iter_mut().zip(&acc) {
+        *o += a.scale(ak);
+        ak *= a_ratio;
     }
 }
 
