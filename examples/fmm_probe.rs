@@ -2,7 +2,8 @@
 //!
 //! `cargo run --release --example fmm_probe -- N TOL LEAF THETA DELTA LENGTH [check]`
 //! (two rolled-up sheets of N/2 vortices over LENGTH m, Krasny core DELTA m; "check" also runs the
-//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|; REPS=k sets the repeats, 5 by default). LENGTH may instead be `file:PATH`,
+//! direct sum and prints max|u_fmm − u_direct| / max|u_direct|; REPS=k sets the repeats, 5 by default; SCOPE=1 runs each on a
+//! rayon worker, as the Python bindings do). LENGTH may instead be `file:PATH`,
 //! a little-endian f64 file of (x, y, Γ) rows (e.g. a simulator wake); N is then ignored.
 use aeroharvest::fmm::{FmmParams, SourceTree};
 use aeroharvest::kernel::self_induced_velocity;
@@ -69,13 +70,22 @@ fn main() {
         .and_then(|r| r.parse().ok())
         .unwrap_or(5)
         .max(1);
+    // SCOPE=1 runs each repeat on a rayon worker, as the Python bindings run every call.
+    let scoped = std::env::var("SCOPE").is_ok_and(|s| s == "1");
     for _ in 0..reps {
-        let t0 = Instant::now();
-        let st = SourceTree::with_params(&x, &y, &g, delta, tol, params);
-        builds.push(t0.elapsed().as_secs_f64() * 1e3);
-        st.eval_self(&mut u, &mut v);
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
-        work = st.self_work();
+        let mut rep = || {
+            let t0 = Instant::now();
+            let st = SourceTree::with_params(&x, &y, &g, delta, tol, params);
+            builds.push(t0.elapsed().as_secs_f64() * 1e3);
+            st.eval_self(&mut u, &mut v);
+            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            work = st.self_work();
+        };
+        if scoped {
+            rayon::scope(|_| rep());
+        } else {
+            rep();
+        }
     }
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     builds.sort_by(|a, b| a.partial_cmp(b).unwrap());
