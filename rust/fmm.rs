@@ -966,6 +966,9 @@ impl SourceTree {
             .zip(&lens)
             .collect::<Vec<_>>()
             .into_par_iter()
+            // One leaf's tasks per piece: their costs differ by an order of magnitude, and larger
+            // pieces left one thread with the tail (measured 6–8 % on a self-induction).
+            .with_max_len(1)
             .map_init(Vec::new, |lanes, (w, &len)| {
                 let mut buf = vec![0.0; len];
                 for i in w[0]..w[1] {
