@@ -235,14 +235,23 @@ fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], de
     const LO: f64 = 3.872_591_914_849_318e-121; // 2^-400
     const HI: f64 = 3.121_748_550_315_992_3e144; // 2^480
     const G_HI: f64 = 1_152_921_504_606_846_976.0; // 2^60
-    let ok = |a: f64| {
-        let a = a.abs();
-        a == 0.0 || (LO..=HI).contains(&a)
+    // Branch-free folds over whole blocks, so the scans vectorise (they run before every direct
+    // and near-field sum, serially); NaN fails every comparison, as it should.
+    let ok = |xs: &[f64]| {
+        xs.chunks(1024).all(|c| {
+            c.iter().fold(true, |ok, &a| {
+                let a = a.abs();
+                ok & ((a == 0.0) | ((a >= LO) & (a <= HI)))
+            })
+        })
     };
     // Γ needs no lower bound: a tiny Γ only makes the quotient tiny, as it does in the plain formula.
-    ok(delta)
-        && tx.iter().chain(ty).chain(sx).chain(sy).all(|&a| ok(a))
-        && g.iter().all(|&a| a.abs() <= G_HI)
+    ok(&[delta])
+        && ok(tx)
+        && ok(ty)
+        && ok(sx)
+        && ok(sy)
+        && g.chunks(1024).all(|c| c.iter().fold(true, |ok, &a| ok & (a.abs() <= G_HI)))
 }
 
 /// Targets per call of [`accumulate_tile`].

@@ -99,6 +99,18 @@ def rel_error(a: np.ndarray, ref: np.ndarray) -> float:
     return float(err / scale) if scale > 0 else float(err)
 
 
+def term_scale(t: np.ndarray, p: np.ndarray, g: np.ndarray, delta: float) -> float:
+    """max over targets of Σ_k |Γ_k| r/(2π(r² + δ²)): the size of the terms of the sum (m/s), which
+    is what the FMM's a-priori bounds are relative to. At a target where the field cancels, |u| can
+    sit far below it, and no summation (the direct one included) is accurate relative to |u|."""
+    d = t[:, None, :] - p[None, :, :]
+    r2 = (d**2).sum(axis=2)
+    r = np.sqrt(r2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        terms = np.where(r2 > 0, np.abs(g)[None, :] * r / (2 * np.pi * (r2 + delta**2)), 0.0)
+    return float(terms.sum(axis=1).max())
+
+
 # ---------------------------------------------------------------------------------------------
 # Accuracy
 
@@ -129,13 +141,32 @@ def test_self_induction_within_tolerance(kind, n, seed, tol, delta):
     delta=st.sampled_from([0.0, 1e-3]),
 )
 def test_distinct_targets_within_tolerance(kind, n, m, seed, tol, delta):
+    """Error ≤ tol relative to the size of the terms (a handful of targets can sit where the
+    field cancels: hypothesis found one target with |u| = 1e-4 under terms of 1, where the error
+    relative to |u| was 2.4e-10 at tol 1e-10); also ≤ tol relative to max|u| once there are
+    enough targets for that to be the field's scale."""
     rng = np.random.default_rng(seed)
     p, g = CLOUDS[kind](rng, n)
     lo, hi = p.min(axis=0), p.max(axis=0)
     t = lo + (hi - lo) * rng.random((m, 2))
     ref = ah.induced_velocity(t, p, g, delta, method="direct")
     got = ah.induced_velocity(t, p, g, delta, method="fmm", tol=tol)
-    assert rel_error(got, ref) <= tol
+    assert np.abs(got - ref).max() <= tol * term_scale(t, p, g, delta)
+    if m >= 100:
+        assert rel_error(got, ref) <= tol
+
+
+def test_a_target_where_the_field_cancels():
+    """The case hypothesis found: within tol of the terms' size, though not of its own tiny |u|."""
+    rng = np.random.default_rng(1386)
+    p, g = wake(rng, 1386)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    t = lo + (hi - lo) * rng.random((1, 2))
+    ref = ah.induced_velocity(t, p, g, method="direct")
+    got = ah.induced_velocity(t, p, g, method="fmm", tol=1e-10)
+    scale = term_scale(t, p, g, 0.0)
+    assert np.abs(ref).max() < 1e-3 * scale  # the terms cancel to 1e-4 of their size
+    assert np.abs(got - ref).max() <= 1e-10 * scale
 
 
 def simulator_wake(rng: np.random.Generator, n: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:

@@ -11,9 +11,12 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
 - ``"fmm"``: the FMM at relative tolerance ``tol``. What it promises (and what the tests measure on
   random, clustered, sheet, spiral, near-duplicate and simulator clouds):
   ``max_i |u_fmm,i − u_direct,i| ≤ tol · max_i |u_direct,i|`` (both velocity components, maximum over
-  all targets); measured errors are typically 100–1000× below. The a-priori bounds behind the
-  choice of orders hold per interacting pair of cells, relative to Σ|Γ_s|/|c_t − c_s| (a field with
-  heavy cancellation could in principle sit closer to tol). Far cells use the singular kernel plus,
+  all targets) for a self-induction or any field sampled where it is strong; measured errors are
+  typically 100–1000× below. The a-priori bounds behind the choice of orders hold per interacting
+  pair of cells, relative to Σ|Γ_s|/|c_t − c_s|, so what is guaranteed in every case is
+  ``tol · max_i Σ_k |Γ_k| r_ik/(2π(r_ik² + δ²))``, the size of the terms: at a few targets where the
+  field cancels (|u| far below its terms) no summation, the direct one included, is accurate
+  relative to |u| itself. Far cells use the singular kernel plus,
   where the Krasny core is not negligible (δ²/r² > 0.1·tol), its far-field correction (the series
   Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in z and z̄, terms and orders chosen per pair so that it
   keeps 0.1·tol); pairs too close for that are summed directly.
