@@ -399,16 +399,18 @@ fn split_cell(
     }
     let (mx, my) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
     let n = x.len();
-    let quadrant =
-        |j: usize| (split_x && x[j] >= mx) as usize + 2 * (split_y && y[j] >= my) as usize;
+    // Whether point j lies on the upper side of each split; its quadrant is bx + 2 by.
+    let sides = |j: usize| {
+        (
+            (split_x && x[j] >= mx) as usize,
+            (split_y && y[j] >= my) as usize,
+        )
+    };
     // Counts from three sums of flags (vectorises; incrementing counts[q] per point serialised on
     // the stores).
     let (mut nx, mut ny, mut nxy) = (0usize, 0usize, 0usize);
     for j in 0..n {
-        let (bx, by) = (
-            (split_x && x[j] >= mx) as usize,
-            (split_y && y[j] >= my) as usize,
-        );
+        let (bx, by) = sides(j);
         nx += bx;
         ny += by;
         nxy += bx & by;
@@ -434,7 +436,8 @@ fn split_cell(
     ]; 4];
     let mut next = start;
     for j in 0..n {
-        let q = quadrant(j);
+        let (bx, by) = sides(j);
+        let q = bx + 2 * by;
         let k = next[q];
         next[q] += 1;
         let (a, b) = (x[j], y[j]);
@@ -1542,7 +1545,7 @@ wide! {
         let c = C64::new(cell.cx, cell.cy);
         // Eight points at a time, one per lane: independent power chains that vectorise.
         let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
-        let wide512 = kernel::active() >= kernel::Simd::Avx512Div;
+        let wide512 = kernel::active().is_avx512();
         for b in (cell.begin..cell.end).step_by(L) {
             let n = L.min(cell.end - b);
             let (mut wr, mut wi, mut pr, pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
@@ -1651,7 +1654,7 @@ fn m2m(child: &[C64], cc: &Cell, pc: &Cell, binom: &[f64], out: &mut [C64]) {
 /// a = r1/r0, b = (c1 − c0)/r0, so γ_k = a^k Σ_{l≥k} C(l, k) b^(l−k) β_l.
 fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
     let p = out.len();
-    let a_ratio = ratio(cc.radius, pc.radius);
+    let a = ratio(cc.radius, pc.radius);
     let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
     let mut bp = [ZERO; P_MAX];
     let mut bk = ONE;
@@ -1668,9 +1671,9 @@ fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
         }
     }
     let mut ak = 1.0;
-    for (o, a) in out.iter_mut().zip(&acc) {
-        *o += a.scale(ak);
-        ak *= a_ratio;
+    for (o, g) in out.iter_mut().zip(&acc) {
+        *o += g.scale(ak);
+        ak *= a;
     }
 }
 

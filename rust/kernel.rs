@@ -54,6 +54,11 @@ impl Simd {
     /// Every path, slowest first.
     pub const ALL: [Simd; 4] = [Simd::Scalar, Simd::Avx2, Simd::Avx512Div, Simd::Avx512];
 
+    /// Whether this path runs on AVX-512F (either division flavour).
+    pub fn is_avx512(self) -> bool {
+        matches!(self, Simd::Avx512Div | Simd::Avx512)
+    }
+
     /// Short name, also accepted by the `AEROHARVEST_SIMD` environment variable.
     pub fn name(self) -> &'static str {
         match self {
@@ -235,23 +240,22 @@ fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], de
     const LO: f64 = 3.872_591_914_849_318e-121; // 2^-400
     const HI: f64 = 3.121_748_550_315_992_3e144; // 2^480
     const G_HI: f64 = 1_152_921_504_606_846_976.0; // 2^60
-    // Branch-free folds over whole blocks, so the scans vectorise (they run before every direct
-    // and near-field sum, serially); NaN fails every comparison, as it should.
-    let ok = |xs: &[f64]| {
-        xs.chunks(1024).all(|c| {
-            c.iter().fold(true, |ok, &a| {
-                let a = a.abs();
-                ok & ((a == 0.0) | ((a >= LO) & (a <= HI)))
-            })
-        })
+
+    // Branch-free folds over blocks, so the scans vectorise (they run serially before every direct
+    // and near-field sum); NaN fails every comparison, as it should.
+    fn all(xs: &[f64], pass: impl Fn(f64) -> bool + Copy) -> bool {
+        xs.chunks(1024)
+            .all(|c| c.iter().fold(true, |ok, &a| ok & pass(a)))
+    }
+    #[allow(clippy::manual_range_contains)] // `&`, not the branching `&&` of `contains`
+    let in_range = |a: f64| {
+        let a = a.abs();
+        (a == 0.0) | ((a >= LO) & (a <= HI))
     };
     // Γ needs no lower bound: a tiny Γ only makes the quotient tiny, as it does in the plain formula.
-    ok(&[delta])
-        && ok(tx)
-        && ok(ty)
-        && ok(sx)
-        && ok(sy)
-        && g.chunks(1024).all(|c| c.iter().fold(true, |ok, &a| ok & (a.abs() <= G_HI)))
+    in_range(delta)
+        && [tx, ty, sx, sy].iter().all(|xs| all(xs, in_range))
+        && all(g, |a| a.abs() <= G_HI)
 }
 
 /// Targets per call of [`accumulate_tile`].

@@ -170,8 +170,8 @@ def simulate(
         ``_core.FMM_AUTO_CROSSOVER_CORE`` (3,000) vortices, both for the plate points (singular
         kernel) and for the wake's convection (Krasny core, carried into the far field by the FMM's
         core correction). One tree per step serves both.
-    wake_tol : relative tolerance of the FMM (1e-13 to 1e-6): every FMM velocity is within
-        ``wake_tol`` × max |velocity| of the direct sum. 1e-10 is far below any modelling error;
+    wake_tol : relative tolerance of the FMM (1e-13 to 1e-6): the wake's FMM velocities are within
+        ``wake_tol`` × max |velocity| of the direct sum (the exact guarantee: ``aeroharvest.kernels``). 1e-10 is far below any modelling error;
         1e-6 makes whole-wake runs ~1.5× faster (BENCHMARKS.md, "Simulator").
     wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside

@@ -288,7 +288,7 @@ wide! {
         let mut acc_re = Box::new([[[0.0; L]; Q_MAX]; H]);
         let mut acc_im = Box::new([[[0.0; L]; Q_MAX]; H]);
         let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
-        let wide512 = crate::kernel::active() >= crate::kernel::Simd::Avx512Div;
+        let wide512 = crate::kernel::active().is_avx512();
         for b in (cell.begin..cell.end).step_by(L) {
             let n = L.min(cell.end - b);
             let (mut er, mut ei, mut w) = ([0.0; L], [0.0; L], [0.0; L]);
