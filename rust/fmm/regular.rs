@@ -23,8 +23,10 @@
 
 use super::{over, ratio, Cell, BLOCK, C64};
 
-/// Largest order Q (total degree + 1) of the correction expansions.
-pub const Q_MAX: usize = 16;
+/// Largest order Q (total degree + 1) of the correction expansions. Scanned 16, 20, 24, 32 on the
+/// simulator's wakes (`fmm_probe`, BENCHMARKS.md): 24 was fastest or even on every one (16 left
+/// near leaf pairs at t ≈ 0.3–0.5 to the direct sum).
+pub const Q_MAX: usize = 24;
 
 /// Most terms of the δ² series.
 pub const M_MAX: usize = 4;
@@ -417,6 +419,74 @@ pub(super) fn m2m(
     }
 }
 
+/// Row chunk of the correction M2L's products (one AVX-512 vector); Q_MAX is a whole number of them.
+const CHUNK: usize = 8;
+const _: () = assert!(Q_MAX.is_multiple_of(CHUNK));
+
+/// `n` rounded up to whole chunks.
+#[inline(always)]
+fn width(n: usize) -> usize {
+    n.div_ceil(CHUNK) * CHUNK
+}
+
+/// x[l] = Σ_r N_r c[r][l] for l < K·CHUNK (N complex, c the real rows of a table), the K chunks'
+/// sums in registers (2K independent chains).
+#[inline(always)]
+fn row_times<const K: usize>(nr: &[f64], ni: &[f64], c: &[f64], xr: &mut [f64], xi: &mut [f64]) {
+    let (mut ar, mut ai) = ([[0.0; CHUNK]; K], [[0.0; CHUNK]; K]);
+    for (r, (&a, &b)) in nr.iter().zip(ni).enumerate() {
+        let row: &[f64] = &c[r * Q_MAX..r * Q_MAX + K * CHUNK];
+        for k in 0..K {
+            for l in 0..CHUNK {
+                ar[k][l] += a * row[k * CHUNK + l];
+                ai[k][l] += b * row[k * CHUNK + l];
+            }
+        }
+    }
+    for k in 0..K {
+        xr[k * CHUNK..(k + 1) * CHUNK].copy_from_slice(&ar[k]);
+        xi[k * CHUNK..(k + 1) * CHUNK].copy_from_slice(&ai[k]);
+    }
+}
+
+/// acc[l] += Σ_p f c[p] x[p][l], where chunk k (l from k·CHUNK) takes the p with
+/// k·CHUNK < n − p, n = c.len(): the terms of degree below n, in whole chunks.
+#[inline(always)]
+fn add_rows_times<const K: usize>(
+    c: &[f64],
+    f: f64,
+    xr: &[f64],
+    xi: &[f64],
+    accr: &mut [f64],
+    acci: &mut [f64],
+) {
+    let n = c.len();
+    let (mut ar, mut ai) = ([[0.0; CHUNK]; K], [[0.0; CHUNK]; K]);
+    for k in 0..K {
+        ar[k].copy_from_slice(&accr[k * CHUNK..(k + 1) * CHUNK]);
+        ai[k].copy_from_slice(&acci[k * CHUNK..(k + 1) * CHUNK]);
+    }
+    for (p, &cp) in c.iter().enumerate() {
+        let w = cp * f;
+        let (sr, si) = (
+            &xr[p * Q_MAX..p * Q_MAX + K * CHUNK],
+            &xi[p * Q_MAX..p * Q_MAX + K * CHUNK],
+        );
+        for k in 0..K {
+            if k * CHUNK < n - p {
+                for l in 0..CHUNK {
+                    ar[k][l] += w * sr[k * CHUNK + l];
+                    ai[k][l] += w * si[k * CHUNK + l];
+                }
+            }
+        }
+    }
+    for k in 0..K {
+        accr[k * CHUNK..(k + 1) * CHUNK].copy_from_slice(&ar[k]);
+        acci[k * CHUNK..(k + 1) * CHUNK].copy_from_slice(&ai[k]);
+    }
+}
+
 wide! {
     /// Add to the local coefficients `out` of target cell tc the core correction of source cell
     /// sc, whose double moments are `mom`, with the terms and orders of `orders` ([`plan`]);
@@ -460,10 +530,10 @@ wide! {
             }
         }
         // acc[j][l] = Σ_m (−δ²/|D|²)^m Σ_p c^m_jp Σ_r c^(m−1)_lr Ñ_pr over j + p < q_m and
-        // p + r < q_m, on whole rows of l (fixed-width rows vectorise; the output keeps
-        // j + l < q). That is every term of total degree j + p + l + r < q_m and some of higher
-        // degree: more terms of the same series, so the truncation error stays within the bound of
-        // the terms left out.
+        // p + r < q_m, on rows of l in whole chunks of CHUNK (each chunk one vector; the output
+        // keeps j + l < q). That is every term of total degree j + p + l + r < q_m and some of
+        // higher degree: more terms of the same series, so the truncation error stays within the
+        // bound of the terms left out.
         for j in 0..q {
             acc.re[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
             acc.im[j * Q_MAX..(j + 1) * Q_MAX].fill(0.0);
@@ -477,38 +547,31 @@ wide! {
             fm *= -rel_core2;
             let cl = &tb.multi[m - 1];
             let cj = &tb.multi[m];
-            // x[p][l] = Σ_{r < q_m − p} Ñ_pr c^(m−1)_rl (c^(m−1) is symmetric).
+            // x[p][l] = Σ_{r < q_m − p} Ñ_pr c^(m−1)_rl (c^(m−1) is symmetric), for l < q_m − p
+            // rounded up to whole chunks (the extra terms are of higher degree).
             for p in 0..qm {
                 let row = p * Q_MAX;
-                let (mut xr, mut xi) = ([0.0; Q_MAX], [0.0; Q_MAX]);
-                for r in 0..qm - p {
-                    let (nr, ni) = (nt.re[row + r], nt.im[row + r]);
-                    let c: &[f64; Q_MAX] = cl[r * Q_MAX..(r + 1) * Q_MAX].try_into().unwrap();
-                    for l in 0..Q_MAX {
-                        xr[l] += nr * c[l];
-                        xi[l] += ni * c[l];
-                    }
+                let (n, xr, xi) = (qm - p, &mut x.re[row..], &mut x.im[row..]);
+                let (nr, ni) = (&nt.re[row..row + n], &nt.im[row..row + n]);
+                match width(n) / CHUNK {
+                    1 => row_times::<1>(nr, ni, cl, xr, xi),
+                    2 => row_times::<2>(nr, ni, cl, xr, xi),
+                    3 => row_times::<3>(nr, ni, cl, xr, xi),
+                    _ => row_times::<{ Q_MAX / CHUNK }>(nr, ni, cl, xr, xi),
                 }
-                x.re[row..row + Q_MAX].copy_from_slice(&xr);
-                x.im[row..row + Q_MAX].copy_from_slice(&xi);
             }
-            // acc[j][l] += (−δ²/|D|²)^m Σ_{p < q_m − j} c^m_jp x[p][l].
+            // acc[j][l] += (−δ²/|D|²)^m Σ_p c^m_jp x[p][l], for l < q_m − j − p rounded up to
+            // whole chunks.
             for j in 0..qm {
                 let row = j * Q_MAX;
-                let mut ar: [f64; Q_MAX] = acc.re[row..row + Q_MAX].try_into().unwrap();
-                let mut ai: [f64; Q_MAX] = acc.im[row..row + Q_MAX].try_into().unwrap();
-                for p in 0..qm - j {
-                    let c = cj[j * Q_MAX + p] * fm;
-                    let src = p * Q_MAX;
-                    let xr: &[f64; Q_MAX] = x.re[src..src + Q_MAX].try_into().unwrap();
-                    let xi: &[f64; Q_MAX] = x.im[src..src + Q_MAX].try_into().unwrap();
-                    for l in 0..Q_MAX {
-                        ar[l] += c * xr[l];
-                        ai[l] += c * xi[l];
-                    }
+                let (n, c) = (qm - j, &cj[row..row + qm - j]);
+                let (ar, ai) = (&mut acc.re[row..], &mut acc.im[row..]);
+                match width(n) / CHUNK {
+                    1 => add_rows_times::<1>(c, fm, &x.re, &x.im, ar, ai),
+                    2 => add_rows_times::<2>(c, fm, &x.re, &x.im, ar, ai),
+                    3 => add_rows_times::<3>(c, fm, &x.re, &x.im, ar, ai),
+                    _ => add_rows_times::<{ Q_MAX / CHUNK }>(c, fm, &x.re, &x.im, ar, ai),
                 }
-                acc.re[row..row + Q_MAX].copy_from_slice(&ar);
-                acc.im[row..row + Q_MAX].copy_from_slice(&ai);
             }
         }
         // out[j][l] += D^−1 (−A)^j conj(−A)^l acc[j][l], j + l < q.
