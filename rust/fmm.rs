@@ -844,13 +844,20 @@ impl SourceTree {
     /// Velocities at the targets of tree `tt` with core δ² = `delta2`.
     fn evaluate(&self, tt: &Tree, delta2: f64, u: &mut [f64], v: &mut [f64]) {
         let lists = self.lists(tt, delta2);
-        let locals = self.downward(tt, &lists);
-        let corr = self.correction(tt, &lists, delta2);
         let p = self.p;
         let st = &self.tree;
         let near_path =
             kernel::accumulate_path(&tt.x, &tt.y, &st.x, &st.y, &self.gamma, delta2.sqrt());
-        let near = self.near_field(tt, &lists, delta2, near_path);
+        // The far field goes level by level, with too few cells at some levels to keep every
+        // thread busy; run beside it, the near field's tasks fill the gaps. Each result depends
+        // only on its inputs, not on which thread computed it.
+        let ((locals, corr), near) = rayon::join(
+            || {
+                let locals = self.downward(tt, &lists);
+                (locals, self.correction(tt, &lists, delta2))
+            },
+            || self.near_field(tt, &lists, delta2, near_path),
+        );
         // Leaves, in parallel; each returns its targets' velocities in tree order.
         let results: Vec<Vec<(f64, f64)>> = tt
             .leaves
