@@ -382,9 +382,8 @@ type Child = (Cell, [f64; 4]);
 /// Partition one cell's points (its own slices) into up to 4 children, stably; no children if the
 /// cell cannot be split (coincident points, or points too close for the midpoint to separate them).
 fn split_cell(
-    x: &mut [f64],
-    y: &mut [f64],
-    perm: &mut [usize],
+    (x, y, perm): (&mut [f64], &mut [f64], &mut [usize]),
+    (sx, sy, sp): (&mut [f64], &mut [f64], &mut [usize]),
     cell: &Cell,
     bbox: [f64; 4],
     index: usize,
@@ -425,9 +424,8 @@ fn split_cell(
         start[q] = acc;
         acc += counts[q];
     }
-    // Scatter by quadrant, taking each child's bounding box on the way (min and max are exact, so
-    // this is the box a separate pass would find).
-    let (mut sx, mut sy, mut sp) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
+    // Scatter by quadrant into the scratch slices (sx, sy, sp), taking each child's bounding box on
+    // the way (min and max are exact, so this is the box a separate pass would find).
     let mut bb = [[
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -447,9 +445,9 @@ fn split_cell(
         let c = &mut bb[q];
         (c[0], c[1], c[2], c[3]) = (c[0].min(a), c[1].max(a), c[2].min(b), c[3].max(b));
     }
-    x.copy_from_slice(&sx);
-    y.copy_from_slice(&sy);
-    perm.copy_from_slice(&sp);
+    x.copy_from_slice(sx);
+    y.copy_from_slice(sy);
+    perm.copy_from_slice(sp);
     (0..4)
         .filter(|&q| counts[q] > 0)
         .map(|q| {
@@ -459,6 +457,14 @@ fn split_cell(
             (ch, bb)
         })
         .collect()
+}
+
+/// The `len` items after the first `skip` of `rest`, leaving `rest` as what follows them.
+fn take_range<'a, T>(rest: &mut &'a mut [T], skip: usize, len: usize) -> &'a mut [T] {
+    let (_, r) = std::mem::take(rest).split_at_mut(skip);
+    let (mine, r) = r.split_at_mut(len);
+    *rest = r;
+    mine
 }
 
 impl Tree {
@@ -481,6 +487,9 @@ impl Tree {
                 leaves: Vec::new(),
             };
         }
+        // Scratch for the splits' scatter, one slice per cell like the points (no allocation, and
+        // no page faults, per split).
+        let (mut sx, mut sy, mut sp) = (vec![0.0; n], vec![0.0; n], vec![0usize; n]);
         let (root, bb) = make_cell(&x, &y, 0, n, NO_PARENT);
         cells.push(root);
         boxes.push(bb);
@@ -495,29 +504,37 @@ impl Tree {
             let mut tasks = Vec::new();
             let (mut xr, mut yr, mut pr): (&mut [f64], &mut [f64], &mut [usize]) =
                 (&mut x, &mut y, &mut perm);
+            let (mut sxr, mut syr, mut spr): (&mut [f64], &mut [f64], &mut [usize]) =
+                (&mut sx, &mut sy, &mut sp);
             let mut pos = 0;
             for (c, cell) in cells.iter().enumerate().take(hi).skip(lo) {
                 if cell.count() <= leaf_size {
                     continue;
                 }
                 let (skip, len) = (cell.begin - pos, cell.count());
-                let (_, r) = std::mem::take(&mut xr).split_at_mut(skip);
-                let (xc, r) = r.split_at_mut(len);
-                xr = r;
-                let (_, r) = std::mem::take(&mut yr).split_at_mut(skip);
-                let (yc, r) = r.split_at_mut(len);
-                yr = r;
-                let (_, r) = std::mem::take(&mut pr).split_at_mut(skip);
-                let (pc, r) = r.split_at_mut(len);
-                pr = r;
+                let points = (
+                    take_range(&mut xr, skip, len),
+                    take_range(&mut yr, skip, len),
+                    take_range(&mut pr, skip, len),
+                );
+                let scratch = (
+                    take_range(&mut sxr, skip, len),
+                    take_range(&mut syr, skip, len),
+                    take_range(&mut spr, skip, len),
+                );
                 pos = cell.end;
-                tasks.push((c, xc, yc, pc));
+                tasks.push((c, points, scratch));
             }
             let cells_ref = &cells;
             let boxes_ref = &boxes;
             let split: Vec<(usize, Vec<Child>)> = tasks
                 .into_par_iter()
-                .map(|(c, xc, yc, pc)| (c, split_cell(xc, yc, pc, &cells_ref[c], boxes_ref[c], c)))
+                .map(|(c, points, scratch)| {
+                    (
+                        c,
+                        split_cell(points, scratch, &cells_ref[c], boxes_ref[c], c),
+                    )
+                })
                 .collect();
             for (c, children) in split {
                 if children.is_empty() {
