@@ -119,6 +119,10 @@ pub const DELTA_SAFETY: f64 = 0.1;
 /// instead of being split or summed directly (cost n_t·n_s) when CORR_COST·cost ≤ n_t·n_s.
 pub const CORR_COST: f64 = 1.0;
 
+/// The near field's two-way sums may use reciprocals accurate to kernel::NEAR_FAST_ERROR (2⁻⁴²)
+/// when that is at most this fraction of tol: each term's error is then ≤ 0.01·tol of its size.
+const NEAR_FAST_SHARE: f64 = 0.01;
+
 /// Each truncation of a core-correction local expansion may drop terms worth this fraction of the
 /// correction's error budget (a cell's expansion is truncated once per level on its way down).
 const CORR_TRUNCATION: f64 = 0.01;
@@ -863,8 +867,9 @@ impl SourceTree {
         let lists = self.lists(tt, delta2);
         let p = self.p;
         let st = &self.tree;
-        let near_path =
-            kernel::accumulate_path(&tt.x, &tt.y, &st.x, &st.y, &self.gamma, delta2.sqrt());
+        let fast = kernel::NEAR_FAST_ERROR <= NEAR_FAST_SHARE * self.tol;
+        let (x, y, g) = (&st.x, &st.y, &self.gamma);
+        let near_path = kernel::accumulate_path(&tt.x, &tt.y, x, y, g, delta2.sqrt(), fast);
         // The far field goes level by level, with too few cells at some levels to keep every
         // thread busy; run beside it, the near field's tasks fill the gaps. Each result depends
         // only on its inputs, not on which thread computed it.

@@ -268,12 +268,21 @@ const _: () = assert!(ACC_TILE == x86::AVX512_TILE);
 pub(crate) enum NearPath {
     /// Reciprocal estimate refined to full precision (only where [`reciprocal_safe`] holds).
     Reciprocal,
+    /// As `Reciprocal`, but the two-way tiles ([`mutual_tile`]) refine it only to a relative
+    /// error of 2⁻⁴² ([`NEAR_FAST_ERROR`]), one operation in fifteen fewer; for callers whose
+    /// tolerance is far above that.
+    ReciprocalFast,
     /// Exact division.
     Division,
 }
 
+/// Relative error bound of each reciprocal on the [`NearPath::ReciprocalFast`] path (the 14-bit
+/// estimate's error cubed), before the final roundings.
+pub(crate) const NEAR_FAST_ERROR: f64 = 2.273_736_754_432_320_6e-13; // 2^-42
+
 /// The path for raw near-field sums over these points, or None without AVX-512 (the caller then
-/// uses its own loop): the reciprocal one when [`reciprocal_safe`] holds for them, else division.
+/// uses its own loop): the reciprocal one when [`reciprocal_safe`] holds for them (its 2⁻⁴² form if
+/// `fast`), else division.
 pub(crate) fn accumulate_path(
     tx: &[f64],
     ty: &[f64],
@@ -281,9 +290,14 @@ pub(crate) fn accumulate_path(
     sy: &[f64],
     g: &[f64],
     delta: f64,
+    fast: bool,
 ) -> Option<NearPath> {
     match active() {
-        Simd::Avx512 if reciprocal_safe(tx, ty, sx, sy, g, delta) => Some(NearPath::Reciprocal),
+        Simd::Avx512 if reciprocal_safe(tx, ty, sx, sy, g, delta) => Some(if fast {
+            NearPath::ReciprocalFast
+        } else {
+            NearPath::Reciprocal
+        }),
         Simd::Avx512 | Simd::Avx512Div => Some(NearPath::Division),
         _ => None,
     }
@@ -312,7 +326,10 @@ pub(crate) fn accumulate_tile(
     #[cfg(target_arch = "x86_64")]
     unsafe {
         match path {
-            NearPath::Reciprocal => x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v),
+            // The one-way tiles keep the full-precision reciprocal on either path.
+            NearPath::Reciprocal | NearPath::ReciprocalFast => {
+                x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v)
+            }
             NearPath::Division => x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v),
         }
     }
@@ -367,10 +384,13 @@ pub(crate) fn mutual_tile(
     unsafe {
         match path {
             NearPath::Reciprocal => {
-                x86::mutual_avx512::<true>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+                x86::mutual_avx512::<true, false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+            }
+            NearPath::ReciprocalFast => {
+                x86::mutual_avx512::<true, true>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
             NearPath::Division => {
-                x86::mutual_avx512::<false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+                x86::mutual_avx512::<false, false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
         }
     }
@@ -662,9 +682,17 @@ mod tests {
 
     #[test]
     fn mutual_tile_gives_both_directions_of_the_plain_sums() {
-        let Some(path) = accumulate_path(&[0.0], &[0.0], &[0.0], &[0.0], &[1.0], 0.1) else {
+        for fast in [false, true] {
+            mutual_tile_check(fast);
+        }
+    }
+
+    fn mutual_tile_check(fast: bool) {
+        let Some(path) = accumulate_path(&[0.0], &[0.0], &[0.0], &[0.0], &[1.0], 0.1, fast) else {
             return; // no AVX-512 here
         };
+        // Each term to 1 ulp, or to 2⁻⁴² on the fast path.
+        let rel = if fast { 4e-12 } else { 1e-13 };
         let (ax, ay, ag) = cloud(ACC_TILE, 5);
         let (mut bx, mut by, bg) = cloud(37, 6);
         // A source on a target: the singular kernel must give it (and it) nothing.
@@ -684,13 +712,13 @@ mod tests {
                 let scale = 1.0 + 1.0 / d2.max(1e-3);
                 for i in 0..m {
                     let (a, b) = raw(tx[i], ty[i], &bx, &by, &bg, d2);
-                    assert!((u[i] - 0.5 - a).abs() <= 1e-13 * scale, "{d2} {m} {i}");
-                    assert!((v[i] + 0.25 - b).abs() <= 1e-13 * scale, "{d2} {m} {i}");
+                    assert!((u[i] - 0.5 - a).abs() <= rel * scale, "{d2} {m} {i}");
+                    assert!((v[i] + 0.25 - b).abs() <= rel * scale, "{d2} {m} {i}");
                 }
                 for k in 0..n {
                     let (a, b) = raw(bx[k], by[k], tx, ty, tg, d2);
-                    assert!((us[k] - 1.0 - a).abs() <= 1e-13 * scale, "{d2} {m} {k}");
-                    assert!((vs[k] - 2.0 - b).abs() <= 1e-13 * scale, "{d2} {m} {k}");
+                    assert!((us[k] - 1.0 - a).abs() <= rel * scale, "{d2} {m} {k}");
+                    assert!((vs[k] - 2.0 - b).abs() <= rel * scale, "{d2} {m} {k}");
                 }
             }
         }

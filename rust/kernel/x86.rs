@@ -203,20 +203,33 @@ fn reciprocal_rcp(r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m512d {
     _mm512_maskz_fmadd_pd(nonzero, x1, _mm512_fnmadd_pd(r2, x1, one), x1)
 }
 
+/// 1/r² for 8 lanes to a relative error of at most 2⁻⁴² (before the final roundings), without a
+/// division: the 14-bit estimate x₀ = (1 − e)/r² and one third-order step x₀(1 + e + e²) =
+/// (1 − e³)/r², three operations against the four of [`reciprocal_rcp`]'s two Newton steps.
+/// Lanes outside `nonzero` give 0. Range as for [`quotient_rcp`].
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn reciprocal_rcp3(r2: __m512d, one: __m512d, nonzero: __mmask8) -> __m512d {
+    let x0 = _mm512_rcp14_pd(r2);
+    let e = _mm512_fnmadd_pd(r2, x0, one);
+    _mm512_maskz_fmadd_pd(nonzero, x0, _mm512_fmadd_pd(e, e, e), x0)
+}
+
 /// The near field of two point sets on each other, each pair once: the kernel is odd, so a pair's
 /// two directions share one r² and one reciprocal. Adds to the targets' raw sums `u`, `v` as
 /// [`accumulate_avx512`] does (Σ Γ_s Δy/r², −Σ Γ_s Δx/r², Δ = target − source), and the
 /// targets' own sums at each source (−Σ Γ_t Δy/r², +Σ Γ_t Δx/r²) lane by lane to `us`, `vs`:
 /// 8 partial sums per source (source k at 8k … 8k+7), which the caller adds up once all its tiles
 /// are done. The targets are a tile (1 ..= AVX512_TILE) of circulations `tg`; padding lanes act
-/// with Γ = 0.
+/// with Γ = 0. `RCP` selects the reciprocal over exact division, and `FAST` (with `RCP`) its
+/// 2⁻⁴²-accurate form [`reciprocal_rcp3`] over the full-precision one.
 ///
 /// # Safety
 /// The CPU must support AVX-512F. `ty`, `tg`, `u`, `v` must be as long as `tx`
 /// (1 ..= AVX512_TILE), `sy`, `sg` as long as `sx`, and `us`, `vs` 8 times as long.
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-pub unsafe fn mutual_avx512<const RCP: bool>(
+pub unsafe fn mutual_avx512<const RCP: bool, const FAST: bool>(
     tx: &[f64],
     ty: &[f64],
     tg: &[f64],
@@ -232,10 +245,16 @@ pub unsafe fn mutual_avx512<const RCP: bool>(
     macro_rules! go {
         ($mask:expr) => {
             match tx.len().div_ceil(8) {
-                1 => mutual_core::<RCP, $mask, 1>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs),
-                2 => mutual_core::<RCP, $mask, 2>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs),
-                3 => mutual_core::<RCP, $mask, 3>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs),
-                _ => mutual_core::<RCP, $mask, AVX512_VECS>(
+                1 => {
+                    mutual_core::<RCP, FAST, $mask, 1>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+                }
+                2 => {
+                    mutual_core::<RCP, FAST, $mask, 2>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+                }
+                3 => {
+                    mutual_core::<RCP, FAST, $mask, 3>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+                }
+                _ => mutual_core::<RCP, FAST, $mask, AVX512_VECS>(
                     tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs,
                 ),
             }
@@ -251,7 +270,7 @@ pub unsafe fn mutual_avx512<const RCP: bool>(
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn mutual_core<const RCP: bool, const MASK: bool, const V: usize>(
+unsafe fn mutual_core<const RCP: bool, const FAST: bool, const MASK: bool, const V: usize>(
     tx: &[f64],
     ty: &[f64],
     tg: &[f64],
@@ -301,7 +320,9 @@ unsafe fn mutual_core<const RCP: bool, const MASK: bool, const V: usize>(
             } else {
                 0xff
             };
-            let inv = if RCP {
+            let inv = if RCP && FAST {
+                reciprocal_rcp3(r2, one, nonzero)
+            } else if RCP {
                 reciprocal_rcp(r2, one, nonzero)
             } else {
                 _mm512_maskz_div_pd(nonzero, one, r2)
