@@ -35,6 +35,8 @@ pub const M_MAX: usize = 4;
 pub(super) struct Tables {
     multi: Vec<Vec<f64>>,
     binom: Vec<f64>,
+    /// ratio[m−1][n] = (2m + n + 1)/(n + 1) = C(2m+n+1, n+1)/C(2m+n, n), for [`plan`]'s tails.
+    ratio: [[f64; Q_MAX]; M_MAX],
 }
 
 /// The tables, computed once per process.
@@ -72,7 +74,17 @@ impl Tables {
             }
             multi.push(t);
         }
-        Tables { multi, binom }
+        let mut ratio = [[0.0; Q_MAX]; M_MAX];
+        for (m, row) in (1..=M_MAX).zip(ratio.iter_mut()) {
+            for (n, r) in row.iter_mut().enumerate() {
+                *r = (2 * m + n + 1) as f64 / (n + 1) as f64;
+            }
+        }
+        Tables {
+            multi,
+            binom,
+            ratio,
+        }
     }
 
     #[inline]
@@ -119,21 +131,23 @@ pub(super) fn plan(t: f64, b: f64, budget: f64) -> Option<Orders> {
     let share = half / terms as f64;
     let mut orders = [0u8; M_MAX];
     let inv = 1.0 / (1.0 - t);
+    let ratios = &tables().ratio;
     let mut bm = 1.0;
     for m in 1..=terms {
         bm *= b;
-        let k = 2.0 * m as f64;
-        // The tail Σ_{N≥Q} C(k+N, N) t^N, from the full sum (1 − t)^−(k+1) less the partial sums.
-        let full = inv.powi(2 * m as i32 + 1);
+        // The tail Σ_{N≥Q} C(k+N, N) t^N (k = 2m) is the full sum (1 − t)^−(k+1) less the partial
+        // sums: b^m·tail ≤ share once the partial sum reaches full − share/b^m. The traversal
+        // plans every far pair, so the loop has no division (the term ratios are tabled).
+        let target = inv.powi(2 * m as i32 + 1) - share / bm;
+        let ratio = &ratios[m - 1];
         let (mut partial, mut c) = (0.0, 1.0);
-        for q in 1..=Q_MAX {
-            let n = (q - 1) as f64;
+        for (q, &r) in (1..=Q_MAX).zip(ratio) {
             partial += c;
-            c *= t * (k + n + 1.0) / (n + 1.0);
-            if bm * (full - partial).max(0.0) <= share {
+            if partial >= target {
                 orders[m - 1] = q as u8;
                 break;
             }
+            c *= t * r;
         }
         if orders[m - 1] == 0 {
             return None;
