@@ -53,8 +53,9 @@ use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// Define a function whose body is compiled for AVX-512 and for AVX2 as well as for the baseline,
 /// the version picked at run time by [`kernel::active`]. Rust never contracts a·b + c nor reorders
-/// a sum, so every version gives the same bits (tests/test_fmm.py checks the scalar and AVX2
-/// paths).
+/// a sum, and an explicit `mul_add` rounds once on every path (an FMA instruction, or libm's fma on
+/// the baseline), so every version gives the same bits (tests/test_fmm.py checks the scalar and
+/// AVX2 paths).
 macro_rules! wide {
     ($(#[$attr:meta])* $vis:vis fn $name:ident($($a:ident: $t:ty),* $(,)?) $body:block) => {
         $(#[$attr])*
@@ -70,7 +71,7 @@ macro_rules! wide {
                 fn v512($($a: $t),*) {
                     imp($($a),*)
                 }
-                #[target_feature(enable = "avx2")]
+                #[target_feature(enable = "avx2,fma")]
                 #[allow(clippy::too_many_arguments)]
                 fn v256($($a: $t),*) {
                     imp($($a),*)

@@ -383,8 +383,9 @@ def test_bit_identical_for_one_and_two_threads():
 
 def test_expansions_give_the_same_bits_on_every_instruction_set():
     """The expansions are compiled for AVX-512, AVX2 and the baseline (fmm.rs `wide!`), and Rust
-    neither fuses a·b + c nor reorders a sum, so each version must give the same bits. The scalar
-    and AVX2 paths share the near-field loop as well, so the whole result must match."""
+    neither fuses a·b + c nor reorders a sum (the core correction's explicit fused multiply-adds
+    round once on every path, in hardware or in libm), so each version must give the same bits.
+    The scalar and AVX2 paths share the near-field loop as well, so the whole result must match."""
     pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(ah.__file__)))
     out = {}
     for simd in ("scalar", "avx2"):

@@ -444,7 +444,8 @@ fn width(n: usize) -> usize {
 }
 
 /// x[l] = Σ_r N_r c[r][l] for l < K·CHUNK (N complex, c the real rows of a table), the K chunks'
-/// sums in registers (2K independent chains).
+/// sums in registers (2K independent chains), by fused multiply-adds (one rounding each, the same
+/// on every path; half the instructions and latency of a product and a sum).
 #[inline(always)]
 fn row_times<const K: usize>(nr: &[f64], ni: &[f64], c: &[f64], xr: &mut [f64], xi: &mut [f64]) {
     let (mut ar, mut ai) = ([[0.0; CHUNK]; K], [[0.0; CHUNK]; K]);
@@ -452,8 +453,8 @@ fn row_times<const K: usize>(nr: &[f64], ni: &[f64], c: &[f64], xr: &mut [f64], 
         let row: &[f64] = &c[r * Q_MAX..r * Q_MAX + K * CHUNK];
         for k in 0..K {
             for l in 0..CHUNK {
-                ar[k][l] += a * row[k * CHUNK + l];
-                ai[k][l] += b * row[k * CHUNK + l];
+                ar[k][l] = a.mul_add(row[k * CHUNK + l], ar[k][l]);
+                ai[k][l] = b.mul_add(row[k * CHUNK + l], ai[k][l]);
             }
         }
     }
@@ -489,8 +490,8 @@ fn add_rows_times<const K: usize>(
         for k in 0..K {
             if k * CHUNK < n - p {
                 for l in 0..CHUNK {
-                    ar[k][l] += w * sr[k * CHUNK + l];
-                    ai[k][l] += w * si[k * CHUNK + l];
+                    ar[k][l] = w.mul_add(sr[k * CHUNK + l], ar[k][l]);
+                    ai[k][l] = w.mul_add(si[k * CHUNK + l], ai[k][l]);
                 }
             }
         }
