@@ -25,7 +25,9 @@
 //!   order with `t^p ≤ tol`, at most that of the worst case t = θ
 //!   (see [`order_for_tol`](crate::fmm::order_for_tol)).
 //! * Near field: the direct sums run on the AVX-512 tiles of kernel.rs where the CPU has them
-//!   (else a blocked loop), one source cell after another into the same per-target sums.
+//!   (else a blocked loop), one source cell after another into the same per-target sums; the
+//!   two-way tiles refine their reciprocals to 2⁻⁴² where that is ≤ 0.01·tol (`NEAR_FAST_SHARE`).
+//!   The near field runs beside the far field (`rayon::join`).
 //!
 //! Determinism: the traversal is serial, every target's sums run in a fixed order, and rayon only
 //! splits the work over cells (upward pass by level, downward pass by level, then target leaves), so

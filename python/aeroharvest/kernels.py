@@ -19,7 +19,8 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
   relative to |u| itself. Far cells use the singular kernel plus,
   where the Krasny core is not negligible (δ²/r² > 0.1·tol), its far-field correction (the series
   Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in z and z̄, terms and orders chosen per pair so that it
-  keeps 0.1·tol); pairs too close for that are summed directly.
+  keeps 0.1·tol); pairs too close for that are summed directly (at tol ≥ 2.3e-11 with reciprocals
+  accurate to 2⁻⁴² ≤ 0.01·tol of each term, below that to full precision).
 - ``"auto"`` (default): the direct sum below the measured crossover (``_core.FMM_AUTO_CROSSOVER``
   sources for self-induction, ``_core.FMM_AUTO_CROSSOVER_CORE`` when the core correction is needed
   across the cloud), the FMM above. Results never differ between the methods by more than ``tol``.
