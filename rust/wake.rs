@@ -128,8 +128,26 @@ impl Wake {
     ) {
         let m = self.len();
         assert!(m_old <= m && tree.len() >= m_old);
+        // The sources outside the tree: vortices shed since it was built, and the bound vortices.
+        // Their direct sum runs beside the tree's self-evaluation, whose serial traversal would
+        // otherwise leave a thread idle; the two results are added afterwards as before.
+        let mut sx = self.x[m_old..].to_vec();
+        let mut sy = self.y[m_old..].to_vec();
+        let mut sg = self.gamma[m_old..].to_vec();
+        sx.extend_from_slice(bx);
+        sy.extend_from_slice(by);
+        sg.extend_from_slice(bg);
         let (mut tu, mut tv) = (vec![0.0; tree.len()], vec![0.0; tree.len()]);
-        tree.eval_self_core(delta, &mut tu, &mut tv);
+        let (mut ub, mut vb) = (vec![0.0; m], vec![0.0; m]);
+        let (x, y) = (&self.x, &self.y);
+        rayon::join(
+            || tree.eval_self_core(delta, &mut tu, &mut tv),
+            || {
+                if !sx.is_empty() {
+                    kernel::induced_velocity(x, y, &sx, &sy, &sg, delta, &mut ub, &mut vb);
+                }
+            },
+        );
         self.u.clear();
         self.v.clear();
         self.u.extend_from_slice(&tu[..m_old]);
@@ -147,16 +165,7 @@ impl Wake {
                 tree.eval_core(delta, nx, ny, nu, nv);
             }
         }
-        // The sources outside the tree: vortices shed since it was built, and the bound vortices.
-        let mut sx = self.x[m_old..].to_vec();
-        let mut sy = self.y[m_old..].to_vec();
-        let mut sg = self.gamma[m_old..].to_vec();
-        sx.extend_from_slice(bx);
-        sy.extend_from_slice(by);
-        sg.extend_from_slice(bg);
         if !sx.is_empty() {
-            let (mut ub, mut vb) = (vec![0.0; m], vec![0.0; m]);
-            kernel::induced_velocity(&self.x, &self.y, &sx, &sy, &sg, delta, &mut ub, &mut vb);
             for i in 0..m {
                 self.u[i] += ub[i];
                 self.v[i] += vb[i];
