@@ -365,11 +365,25 @@ fn cell_in_box(
     // Halves first: no overflow for coordinates near f64::MAX.
     let cx = 0.5 * x0 + 0.5 * x1;
     let cy = 0.5 * y0 + 0.5 * y1;
-    let mut r2 = 0.0f64;
-    for j in begin..end {
-        let (dx, dy) = (x[j] - cx, y[j] - cy);
-        r2 = r2.max(dx * dx + dy * dy);
+    // The largest squared distance, in 8 lanes (one running max chained through every point kept
+    // the loop serial; max is exact, so the lanes give the same value).
+    let mut lanes = [0.0f64; 8];
+    let (xs, ys) = (&x[begin..end], &y[begin..end]);
+    let (xc, yc) = (xs.chunks_exact(8), ys.chunks_exact(8));
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (a, b) in xc.zip(yc) {
+        for i in 0..8 {
+            let (dx, dy) = (a[i] - cx, b[i] - cy);
+            let d = dx * dx + dy * dy;
+            lanes[i] = if d > lanes[i] { d } else { lanes[i] };
+        }
     }
+    for (i, (&a, &b)) in xr.iter().zip(yr).enumerate() {
+        let (dx, dy) = (a - cx, b - cy);
+        let d = dx * dx + dy * dy;
+        lanes[i] = if d > lanes[i] { d } else { lanes[i] };
+    }
+    let r2 = lanes.iter().fold(0.0f64, |m, &l| if l > m { l } else { m });
     let cell = Cell {
         begin,
         end,
@@ -449,8 +463,21 @@ fn split_cell(
         sx[k] = a;
         sy[k] = b;
         sp[k] = perm[j];
+        // Plain comparisons, not f64::min/max (whose NaN handling tripled the work here); a NaN is
+        // ignored either way.
         let c = &mut bb[q];
-        (c[0], c[1], c[2], c[3]) = (c[0].min(a), c[1].max(a), c[2].min(b), c[3].max(b));
+        if a < c[0] {
+            c[0] = a;
+        }
+        if a > c[1] {
+            c[1] = a;
+        }
+        if b < c[2] {
+            c[2] = b;
+        }
+        if b > c[3] {
+            c[3] = b;
+        }
     }
     x.copy_from_slice(sx);
     y.copy_from_slice(sy);
@@ -587,8 +614,9 @@ pub struct SourceTree {
     fixed_order: bool,
     /// Moments α_m of cell c at moments[c*p + m].
     moments: Vec<C64>,
-    /// binom[n*p + k] = C(n, k) for n, k < p.
+    /// binom[n*p + k] = C(n, k) for n, k < p, and its transpose binom_t[k*p + n].
     binom: Vec<f64>,
+    binom_t: Vec<f64>,
     /// m2l[l*p + m] = C(l + m, m).
     m2l: Vec<f64>,
     /// Σ|Γ| of each cell.
@@ -692,6 +720,12 @@ impl SourceTree {
                     binom[(n - 1) * p + k - 1] + if k < n { binom[(n - 1) * p + k] } else { 0.0 };
             }
         }
+        let mut binom_t = vec![0.0; p * p];
+        for n in 0..p {
+            for k in 0..p {
+                binom_t[k * p + n] = binom[n * p + k];
+            }
+        }
         // C(l+m, m) up to l + m = 2p − 2, from a Pascal row recurrence.
         let mut m2l = vec![0.0; p * p];
         for l in 0..p {
@@ -714,6 +748,7 @@ impl SourceTree {
             fixed_order: params.order.is_some(),
             moments: Vec::new(),
             binom,
+            binom_t,
             m2l,
             gabs: Vec::new(),
         };
@@ -767,7 +802,7 @@ impl SourceTree {
         let mut moments = vec![ZERO; nc * p];
         let tree = &self.tree;
         let gamma = &self.gamma;
-        let binom = &self.binom;
+        let binom_t = &self.binom_t;
         for &(lo, hi) in tree.levels.iter().rev() {
             let (head, children) = moments.split_at_mut(hi * p);
             let children: &[C64] = children;
@@ -783,7 +818,7 @@ impl SourceTree {
                         for ch in cell.children() {
                             let cc = &tree.cells[ch];
                             let a = &children[(ch - hi) * p..(ch - hi + 1) * p];
-                            m2m(a, cc, cell, binom, out);
+                            m2m(a, cc, cell, binom_t, out);
                         }
                     }
                 });
@@ -1654,58 +1689,79 @@ unsafe fn power_sums_avx512(
     }
 }
 
-/// Add the child's moments, re-centred on the parent: (z_k − c0)/r0 = a (z_k − c1)/r1 + b,
-/// a = r1/r0, b = (c1 − c0)/r0, so α0_n = Σ_m C(n, m) b^(n−m) a^m α1_m.
-fn m2m(child: &[C64], cc: &Cell, pc: &Cell, binom: &[f64], out: &mut [C64]) {
-    let p = out.len();
-    let a = ratio(cc.radius, pc.radius);
-    let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
-    let mut s = [ZERO; P_MAX];
-    let mut bp = [ZERO; P_MAX];
-    let (mut ap, mut bk) = (1.0, ONE);
-    for m in 0..p {
-        s[m] = child[m].scale(ap);
-        bp[m] = bk;
-        ap *= a;
-        bk = bk * b;
-    }
-    // Each α0_n sums its terms in order of m, as a loop over m inside n would, but the n are
-    // independent chains here (one chain per n left the adds waiting on each other).
-    let mut acc = [ZERO; P_MAX];
-    for m in 0..p {
-        for n in m..p {
-            acc[n] += (bp[n - m] * s[m]).scale(binom[n * p + m]);
+wide! {
+    /// Add the child's moments, re-centred on the parent: (z_k − c0)/r0 = a (z_k − c1)/r1 + b,
+    /// a = r1/r0, b = (c1 − c0)/r0, so α0_n = Σ_m C(n, m) b^(n−m) a^m α1_m.
+    fn m2m(child: &[C64], cc: &Cell, pc: &Cell, binom_t: &[f64], out: &mut [C64]) {
+        let p = out.len();
+        let a = ratio(cc.radius, pc.radius);
+        let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
+        // Real and imaginary parts apart, so the loop over n vectorises (each α0_n still sums its
+        // terms in order of m, with the same operations as the complex form).
+        let (mut sr, mut si) = ([0.0; P_MAX], [0.0; P_MAX]);
+        let (mut br, mut bi) = ([0.0; P_MAX], [0.0; P_MAX]);
+        let (mut ap, mut bk) = (1.0, ONE);
+        for m in 0..p {
+            let sm = child[m].scale(ap);
+            (sr[m], si[m]) = (sm.re, sm.im);
+            (br[m], bi[m]) = (bk.re, bk.im);
+            ap *= a;
+            bk = bk * b;
         }
-    }
-    for (o, a) in out.iter_mut().zip(&acc) {
-        *o += *a;
+        let (mut ar, mut ai) = ([0.0; P_MAX], [0.0; P_MAX]);
+        for m in 0..p {
+            let (s_re, s_im) = (sr[m], si[m]);
+            // C(n, m) for n = m … p − 1, and b^(n−m).
+            let c = &binom_t[m * p + m..(m + 1) * p];
+            let (bre, bim) = (&br[..p - m], &bi[..p - m]);
+            let (are, aim) = (&mut ar[m..p], &mut ai[m..p]);
+            for j in 0..p - m {
+                let re = bre[j] * s_re - bim[j] * s_im;
+                let im = bre[j] * s_im + bim[j] * s_re;
+                are[j] += re * c[j];
+                aim[j] += im * c[j];
+            }
+        }
+        for (o, (&r, &i)) in out.iter_mut().zip(ar.iter().zip(&ai)) {
+            *o += C64::new(r, i);
+        }
     }
 }
 
-/// Re-centre the parent's local expansion on the child: (z − c0)/r0 = a η + b with η = (z − c1)/r1,
-/// a = r1/r0, b = (c1 − c0)/r0, so γ_k = a^k Σ_{l≥k} C(l, k) b^(l−k) β_l.
-fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
-    let p = out.len();
-    let a = ratio(cc.radius, pc.radius);
-    let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
-    let mut bp = [ZERO; P_MAX];
-    let mut bk = ONE;
-    for item in bp.iter_mut().take(p) {
-        *item = bk;
-        bk = bk * b;
-    }
-    // Each γ_k sums its terms in order of l, as a loop over l inside k would, with the k as
-    // independent chains.
-    let mut acc = [ZERO; P_MAX];
-    for l in 0..p {
-        for k in 0..=l {
-            acc[k] += (bp[l - k] * parent[l]).scale(binom[l * p + k]);
+wide! {
+    /// Re-centre the parent's local expansion on the child: (z − c0)/r0 = a η + b with η = (z − c1)/r1,
+    /// a = r1/r0, b = (c1 − c0)/r0, so γ_k = a^k Σ_{l≥k} C(l, k) b^(l−k) β_l.
+    fn l2l(parent: &[C64], pc: &Cell, cc: &Cell, binom: &[f64], out: &mut [C64]) {
+        let p = out.len();
+        let a = ratio(cc.radius, pc.radius);
+        let b = over(C64::new(cc.cx - pc.cx, cc.cy - pc.cy), pc.radius);
+        // b^j stored backwards (rr[p − 1 − j] = Re b^j), so that b^(l−k) runs forwards in k and the
+        // loop over k vectorises; each γ_k still sums its terms in order of l.
+        let (mut rr, mut ri) = ([0.0; P_MAX], [0.0; P_MAX]);
+        let mut bk = ONE;
+        for j in 0..p {
+            (rr[p - 1 - j], ri[p - 1 - j]) = (bk.re, bk.im);
+            bk = bk * b;
         }
-    }
-    let mut ak = 1.0;
-    for (o, g) in out.iter_mut().zip(&acc) {
-        *o += g.scale(ak);
-        ak *= a;
+        let (mut ar, mut ai) = ([0.0; P_MAX], [0.0; P_MAX]);
+        for (l, par) in parent.iter().enumerate().take(p) {
+            let (pr, pi) = (par.re, par.im);
+            let off = p - 1 - l;
+            let (bre, bim) = (&rr[off..off + l + 1], &ri[off..off + l + 1]);
+            let c = &binom[l * p..l * p + l + 1];
+            let (are, aim) = (&mut ar[..l + 1], &mut ai[..l + 1]);
+            for k in 0..=l {
+                let re = bre[k] * pr - bim[k] * pi;
+                let im = bre[k] * pi + bim[k] * pr;
+                are[k] += re * c[k];
+                aim[k] += im * c[k];
+            }
+        }
+        let mut ak = 1.0;
+        for (o, (&r, &i)) in out.iter_mut().zip(ar.iter().zip(&ai)) {
+            *o += C64::new(r, i).scale(ak);
+            ak *= a;
+        }
     }
 }
 
