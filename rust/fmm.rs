@@ -621,6 +621,9 @@ pub struct SourceTree {
     m2l: Vec<f64>,
     /// Σ|Γ| of each cell.
     gabs: Vec<f64>,
+    /// The sources' part of the near field's reciprocal-path range check, done once
+    /// (kernel::sources_in_range).
+    sources_in_range: bool,
 }
 
 /// A unit of near-field work (cells are leaf indices of the target tree and the source tree).
@@ -751,7 +754,9 @@ impl SourceTree {
             binom_t,
             m2l,
             gabs: Vec::new(),
+            sources_in_range: false,
         };
+        st.sources_in_range = kernel::sources_in_range(&st.tree.x, &st.tree.y, &st.gamma);
         st.upward();
         st
     }
@@ -906,8 +911,15 @@ impl SourceTree {
         let p = self.p;
         let st = &self.tree;
         let fast = kernel::NEAR_FAST_ERROR <= NEAR_FAST_SHARE * self.tol;
-        let (x, y, g) = (&st.x, &st.y, &self.gamma);
-        let near_path = kernel::accumulate_path(&tt.x, &tt.y, x, y, g, delta2.sqrt(), fast);
+        // The sources were checked when the tree was built; targets that are the sources need δ
+        // checked only.
+        let (tx, ty): (&[f64], &[f64]) = if std::ptr::eq(tt, st) {
+            (&[], &[])
+        } else {
+            (&tt.x, &tt.y)
+        };
+        let in_range = self.sources_in_range && kernel::points_in_range(tx, ty, delta2.sqrt());
+        let near_path = kernel::accumulate_path(in_range, fast);
         // The far field goes level by level, with too few cells at some levels to keep every
         // thread busy; run beside it, the near field's tasks fill the gaps. Each result depends
         // only on its inputs, not on which thread computed it.

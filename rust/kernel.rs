@@ -237,25 +237,36 @@ pub fn induced_velocity_with(
 /// r² = Δx² + Δy² + δ² lies in [2⁻⁹⁰⁴, 2⁹⁶⁴] (a nonzero difference of such numbers is a multiple
 /// of 2⁻⁴⁵²) and the reciprocal estimate and its refinement neither overflow nor go subnormal.
 fn reciprocal_safe(tx: &[f64], ty: &[f64], sx: &[f64], sy: &[f64], g: &[f64], delta: f64) -> bool {
-    const LO: f64 = 3.872_591_914_849_318e-121; // 2^-400
-    const HI: f64 = 3.121_748_550_315_992_3e144; // 2^480
-    const G_HI: f64 = 1_152_921_504_606_846_976.0; // 2^60
+    points_in_range(tx, ty, delta) && sources_in_range(sx, sy, g)
+}
 
-    // Branch-free folds over blocks, so the scans vectorise (they run serially before every direct
-    // and near-field sum); NaN fails every comparison, as it should.
-    fn all(xs: &[f64], pass: impl Fn(f64) -> bool + Copy) -> bool {
-        xs.chunks(1024)
-            .all(|c| c.iter().fold(true, |ok, &a| ok & pass(a)))
-    }
-    #[allow(clippy::manual_range_contains)] // `&`, not the branching `&&` of `contains`
-    let in_range = |a: f64| {
-        let a = a.abs();
-        (a == 0.0) | ((a >= LO) & (a <= HI))
-    };
-    // Γ needs no lower bound: a tiny Γ only makes the quotient tiny, as it does in the plain formula.
-    in_range(delta)
-        && [tx, ty, sx, sy].iter().all(|xs| all(xs, in_range))
-        && all(g, |a| a.abs() <= G_HI)
+const RANGE_LO: f64 = 3.872_591_914_849_318e-121; // 2^-400
+const RANGE_HI: f64 = 3.121_748_550_315_992_3e144; // 2^480
+const GAMMA_HI: f64 = 1_152_921_504_606_846_976.0; // 2^60
+
+/// Branch-free folds over blocks, so the scans vectorise (they run before every direct and
+/// near-field sum); NaN fails every comparison, as it should.
+fn all_pass(xs: &[f64], pass: impl Fn(f64) -> bool + Copy) -> bool {
+    xs.chunks(1024)
+        .all(|c| c.iter().fold(true, |ok, &a| ok & pass(a)))
+}
+
+#[allow(clippy::manual_range_contains)] // `&`, not the branching `&&` of `contains`
+fn in_range(a: f64) -> bool {
+    let a = a.abs();
+    (a == 0.0) | ((a >= RANGE_LO) & (a <= RANGE_HI))
+}
+
+/// The target half of [`reciprocal_safe`]: coordinates and δ.
+pub(crate) fn points_in_range(x: &[f64], y: &[f64], delta: f64) -> bool {
+    in_range(delta) && all_pass(x, in_range) && all_pass(y, in_range)
+}
+
+/// The source half of [`reciprocal_safe`]: coordinates, and |Γ| ≤ 2⁶⁰ (Γ needs no lower bound: a
+/// tiny Γ only makes the quotient tiny, as it does in the plain formula). A source tree checks its
+/// sources once, when it is built.
+pub(crate) fn sources_in_range(x: &[f64], y: &[f64], g: &[f64]) -> bool {
+    all_pass(x, in_range) && all_pass(y, in_range) && all_pass(g, |a| a.abs() <= GAMMA_HI)
 }
 
 /// Targets per call of [`accumulate_tile`].
@@ -280,20 +291,13 @@ pub(crate) enum NearPath {
 /// estimate's error cubed), before the final roundings.
 pub(crate) const NEAR_FAST_ERROR: f64 = 2.273_736_754_432_320_6e-13; // 2^-42
 
-/// The path for raw near-field sums over these points, or None without AVX-512 (the caller then
-/// uses its own loop): the reciprocal one when [`reciprocal_safe`] holds for them (its 2⁻⁴² form if
-/// `fast`), else division.
-pub(crate) fn accumulate_path(
-    tx: &[f64],
-    ty: &[f64],
-    sx: &[f64],
-    sy: &[f64],
-    g: &[f64],
-    delta: f64,
-    fast: bool,
-) -> Option<NearPath> {
+/// The path for raw near-field sums, or None without AVX-512 (the caller then uses its own loop):
+/// the reciprocal one when [`reciprocal_safe`] holds for the points (`in_range`: the caller's
+/// [`points_in_range`] of the targets and δ and [`sources_in_range`] of the sources; its 2⁻⁴² form
+/// if `fast`), else division.
+pub(crate) fn accumulate_path(in_range: bool, fast: bool) -> Option<NearPath> {
     match active() {
-        Simd::Avx512 if reciprocal_safe(tx, ty, sx, sy, g, delta) => Some(if fast {
+        Simd::Avx512 if in_range => Some(if fast {
             NearPath::ReciprocalFast
         } else {
             NearPath::Reciprocal
@@ -688,7 +692,7 @@ mod tests {
     }
 
     fn mutual_tile_check(fast: bool) {
-        let Some(path) = accumulate_path(&[0.0], &[0.0], &[0.0], &[0.0], &[1.0], 0.1, fast) else {
+        let Some(path) = accumulate_path(true, fast) else {
             return; // no AVX-512 here
         };
         // Each term to 1 ulp, or to 2⁻⁴² on the fast path.
