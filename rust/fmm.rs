@@ -1701,6 +1701,23 @@ unsafe fn power_sums_avx512(
     }
 }
 
+/// acc[j] += (b[j] · s) c[j] for complex b (parts apart), complex s and real c, with the operations
+/// of `(C64 b * C64 s).scale(c)` (so as the complex form rounds); the translations' inner loop.
+#[inline(always)]
+fn add_scaled_products(
+    (br, bi): (&[f64], &[f64]),
+    (sr, si): (f64, f64),
+    c: &[f64],
+    (ar, ai): (&mut [f64], &mut [f64]),
+) {
+    for j in 0..ar.len() {
+        let re = br[j] * sr - bi[j] * si;
+        let im = br[j] * si + bi[j] * sr;
+        ar[j] += re * c[j];
+        ai[j] += im * c[j];
+    }
+}
+
 wide! {
     /// Add the child's moments, re-centred on the parent: (z_k − c0)/r0 = a (z_k − c1)/r1 + b,
     /// a = r1/r0, b = (c1 − c0)/r0, so α0_n = Σ_m C(n, m) b^(n−m) a^m α1_m.
@@ -1726,13 +1743,7 @@ wide! {
             // C(n, m) for n = m … p − 1, and b^(n−m).
             let c = &binom_t[m * p + m..(m + 1) * p];
             let (bre, bim) = (&br[..p - m], &bi[..p - m]);
-            let (are, aim) = (&mut ar[m..p], &mut ai[m..p]);
-            for j in 0..p - m {
-                let re = bre[j] * s_re - bim[j] * s_im;
-                let im = bre[j] * s_im + bim[j] * s_re;
-                are[j] += re * c[j];
-                aim[j] += im * c[j];
-            }
+            add_scaled_products((bre, bim), (s_re, s_im), c, (&mut ar[m..p], &mut ai[m..p]));
         }
         for (o, (&r, &i)) in out.iter_mut().zip(ar.iter().zip(&ai)) {
             *o += C64::new(r, i);
@@ -1761,13 +1772,7 @@ wide! {
             let off = p - 1 - l;
             let (bre, bim) = (&rr[off..off + l + 1], &ri[off..off + l + 1]);
             let c = &binom[l * p..l * p + l + 1];
-            let (are, aim) = (&mut ar[..l + 1], &mut ai[..l + 1]);
-            for k in 0..=l {
-                let re = bre[k] * pr - bim[k] * pi;
-                let im = bre[k] * pi + bim[k] * pr;
-                are[k] += re * c[k];
-                aim[k] += im * c[k];
-            }
+            add_scaled_products((bre, bim), (pr, pi), c, (&mut ar[..l + 1], &mut ai[..l + 1]));
         }
         let mut ak = 1.0;
         for (o, (&r, &i)) in out.iter_mut().zip(ar.iter().zip(&ai)) {

@@ -443,6 +443,14 @@ fn width(n: usize) -> usize {
     n.div_ceil(CHUNK) * CHUNK
 }
 
+/// acc[l] = w·x[l] + acc[l], fused (one rounding).
+#[inline(always)]
+fn fma_chunk(acc: &mut [f64; CHUNK], w: f64, x: &[f64]) {
+    for l in 0..CHUNK {
+        acc[l] = w.mul_add(x[l], acc[l]);
+    }
+}
+
 /// x[l] = Σ_r N_r c[r][l] for l < K·CHUNK (N complex, c the real rows of a table), the K chunks'
 /// sums in registers (2K independent chains), by fused multiply-adds (one rounding each, the same
 /// on every path; half the instructions and latency of a product and a sum).
@@ -452,10 +460,9 @@ fn row_times<const K: usize>(nr: &[f64], ni: &[f64], c: &[f64], xr: &mut [f64], 
     for (r, (&a, &b)) in nr.iter().zip(ni).enumerate() {
         let row: &[f64] = &c[r * Q_MAX..r * Q_MAX + K * CHUNK];
         for k in 0..K {
-            for l in 0..CHUNK {
-                ar[k][l] = a.mul_add(row[k * CHUNK + l], ar[k][l]);
-                ai[k][l] = b.mul_add(row[k * CHUNK + l], ai[k][l]);
-            }
+            let x = &row[k * CHUNK..(k + 1) * CHUNK];
+            fma_chunk(&mut ar[k], a, x);
+            fma_chunk(&mut ai[k], b, x);
         }
     }
     for k in 0..K {
@@ -489,10 +496,8 @@ fn add_rows_times<const K: usize>(
         );
         for k in 0..K {
             if k * CHUNK < n - p {
-                for l in 0..CHUNK {
-                    ar[k][l] = w.mul_add(sr[k * CHUNK + l], ar[k][l]);
-                    ai[k][l] = w.mul_add(si[k * CHUNK + l], ai[k][l]);
-                }
+                fma_chunk(&mut ar[k], w, &sr[k * CHUNK..(k + 1) * CHUNK]);
+                fma_chunk(&mut ai[k], w, &si[k * CHUNK..(k + 1) * CHUNK]);
             }
         }
     }
