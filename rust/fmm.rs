@@ -865,8 +865,8 @@ impl SourceTree {
         u: &mut [f64],
         v: &mut [f64],
     ) {
-        let t = &self.tree;
-        kernel::induced_velocity(tx, ty, &t.x, &t.y, &self.gamma, delta, u, v);
+        let (t, known) = (&self.tree, self.sources_in_range);
+        kernel::induced_velocity_known_sources(known, tx, ty, &t.x, &t.y, &self.gamma, delta, u, v);
     }
 
     fn eval_targets(&self, tx: &[f64], ty: &[f64], delta2: f64, u: &mut [f64], v: &mut [f64]) {

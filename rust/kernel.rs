@@ -191,6 +191,40 @@ pub fn induced_velocity_with(
     u: &mut [f64],
     v: &mut [f64],
 ) {
+    induced_velocity_checked(simd, None, tx, ty, sx, sy, gamma, delta, u, v);
+}
+
+/// [`induced_velocity`] for sources whose half of the range check ([`sources_in_range`]) the
+/// caller already knows (a source tree checks its sources once, when it is built).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn induced_velocity_known_sources(
+    sources_in_range: bool,
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    gamma: &[f64],
+    delta: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    let known = Some(sources_in_range);
+    induced_velocity_checked(active(), known, tx, ty, sx, sy, gamma, delta, u, v);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn induced_velocity_checked(
+    simd: Simd,
+    known_sources: Option<bool>,
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    gamma: &[f64],
+    delta: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
     let m = tx.len();
     assert!(ty.len() == m && u.len() == m && v.len() == m);
     assert!(sy.len() == sx.len() && gamma.len() == sx.len());
@@ -203,7 +237,11 @@ pub fn induced_velocity_with(
         return;
     }
     let mut simd = if simd.available() { simd } else { Simd::Scalar };
-    if simd == Simd::Avx512 && !reciprocal_safe(tx, ty, sx, sy, gamma, delta) {
+    let safe = || match known_sources {
+        Some(sources) => sources && points_in_range(tx, ty, delta),
+        None => reciprocal_safe(tx, ty, sx, sy, gamma, delta),
+    };
+    if simd == Simd::Avx512 && !safe() {
         simd = Simd::Avx512Div;
     }
     let delta2 = delta * delta;
