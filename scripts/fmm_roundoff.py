@@ -1,20 +1,31 @@
 """How far the FMM's two-harvester run drifts from the direct sum's, against round-off.
 
-    python scripts/fmm_roundoff.py [--steps 3000]      # ~40 s
+    python scripts/fmm_roundoff.py [--steps 3000] [--start mirror|one-plate]      # ~60 s
 
-Runs the default case (two harvesters, d/b = 1, 8.7 m/s, N = 30, h(0) = ±20 mm) three times: the
-direct sum, the FMM at tol 1e-10, and the direct sum with h(0) of the first plate changed by 1e-14
-(relative). Prints max |a − direct| / max |direct| of h, θ and V over the whole run and over its
-first half: the flow amplifies any perturbation, so the FMM can only be as close as round-off allows.
+Runs the default case (two harvesters, d/b = 1, 8.7 m/s, N = 30, h(0) = ±20 mm, mirror-symmetric;
+or, with ``--start one-plate``, h(0) = 20 mm on the lower plate only) four times: the direct sum,
+the FMM at tol 1e-10, the direct sum with h(0) of the first plate changed by 1e-14 (relative), and
+the same direct sum on the scalar kernels (``AEROHARVEST_SIMD=scalar``, in a child process: the same
+formula, other instructions, so other round-off). Prints max |a − direct| / max |direct| of h, θ and
+V over the whole run and over its first half, and how far the perturbed run's wake vortices have
+moved from the direct run's (m) every 100 steps: the free wake's point-vortex dynamics amplifies any
+perturbation, whatever the start, so the FMM can only be as close as round-off allows.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 import aeroharvest as ah
+from aeroharvest import _core
 
 
 def rel(a, b, v, n=None) -> float:
@@ -22,21 +33,48 @@ def rel(a, b, v, n=None) -> float:
     return float(np.abs(x - y).max() / np.abs(y).max())
 
 
+def scalar_direct(steps: int, start: str) -> xr.Dataset:
+    """The direct run in a child process on the scalar kernels (the SIMD path is chosen once per process)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "scalar.nc"
+        env = dict(os.environ, AEROHARVEST_SIMD="scalar")
+        subprocess.run([sys.executable, __file__, "--steps", str(steps), "--start", start,
+                        "--direct-only", str(out)], env=env, check=True)
+        return xr.load_dataset(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--start", choices=("mirror", "one-plate"), default="mirror",
+                    help="h(0) = ±20 mm (mirror-symmetric, the default case) or 20 mm on plate 0 only")
+    ap.add_argument("--direct-only", metavar="NC", help=argparse.SUPPRESS)  # the child's job
     a = ap.parse_args()
     h = ah.Harvester.erturk2010()
     lay = ah.vertical(h, 2, h.b)
-    q0 = [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]]
-    d = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0, wake_solver="direct")
+    h1 = -0.02 if a.start == "mirror" else 0.0
+    q0 = [[0.02, 0.0, 0.0], [h1, 0.0, 0.0]]
+    if a.direct_only:
+        r = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0, wake_solver="direct")
+        r.ds[["h", "theta", "V"]].to_netcdf(a.direct_only)
+        return
+    snaps = list(range(100, a.steps + 1, 100))
+    d = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0, wake_solver="direct", snapshots=snaps)
     f = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0, wake_solver="fmm", wake_tol=1e-10)
-    q0p = [[0.02 * (1 + 1e-14), 0.0, 0.0], [-0.02, 0.0, 0.0]]
-    p = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0p, wake_solver="direct")
+    q0p = [[0.02 * (1 + 1e-14), 0.0, 0.0], [h1, 0.0, 0.0]]
+    p = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0p, wake_solver="direct", snapshots=snaps)
+    s = scalar_direct(a.steps, a.start)
+    print(f"kernels: {_core.simd_level()} (direct, FMM, perturbed) and scalar")
+    print(f"start: {a.start}; h(0) of plate 0 perturbed by 1e-14 (relative) = {0.02e-14:.0e} m")
+    moved = [float(np.nanmax(np.hypot(p.ds.wake_x[i] - d.ds.wake_x[i], p.ds.wake_y[i] - d.ds.wake_y[i])))
+             for i in range(len(snaps))]
+    print("wake vortices, max distance between perturbed and direct run (m):")
+    print("  " + "  ".join(f"{s}: {m:.1e}" for s, m in zip(snaps, moved)))
     half = a.steps // 2 + 1
     for v in ("h", "theta", "V"):
         print(f"{v:5s}  FMM − direct {rel(f, d, v):.2e}   h(0)·(1 + 1e-14) − direct {rel(p, d, v):.2e}"
-              f"   | first {half - 1} steps: {rel(f, d, v, half):.2e} vs {rel(p, d, v, half):.2e}")
+              f"   scalar direct − direct {rel(s, d, v):.2e}   | first {half - 1} steps: "
+              f"{rel(f, d, v, half):.2e}, {rel(p, d, v, half):.2e}, {rel(s, d, v, half):.2e}")
 
 
 if __name__ == "__main__":
