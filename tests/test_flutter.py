@@ -243,6 +243,18 @@ def test_cli_flutter_case_file(tmp_path, capsys):
     assert "cuts harvester" in capsys.readouterr().err
 
 
+def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    case = tmp_path / "case.toml"
+    case.write_text('[layout]\nkind = "single"\n[flutter]\npanels = 10\nmethod = "linear"\n'
+                    'speed_range = [8.0, 10.0]\n')
+    assert main(["flutter", str(case), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == "linear"
+    assert main(["flutter", str(case), "--method", "theodorsen", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["method"] == "theodorsen"
+
+
 def test_reproduce_writes_table_and_figure(tmp_path):
     from aeroharvest import reproduce
 

@@ -31,10 +31,15 @@ PAPER_DEFAULT = {
     "initial": {"h": [0.02, -0.02]},
     "output": {"snapshots": [470, 3390, 13700]},
 }
-#: Far-wake cutoff of the default run (chords). It changes the mean power by ~0.1 % or less
-#: (REPRODUCTION.md) and makes the 13,700-step run take seconds instead of minutes; --full-wake keeps
-#: the whole wake of MODEL.md.
+#: Far-wake cutoff of the default run (chords). It changes the mean power by +0.014 % (REPRODUCTION.md)
+#: and makes the 13,700-step run take about half a minute instead of two; --full-wake keeps the whole
+#: wake of MODEL.md.
 DEFAULT_WAKE_CHORDS = 40.0
+
+
+def _checkpoint_of(result: "Path") -> "Path":
+    """The checkpoint beside a result file: ``r.nc`` → ``r.checkpoint.nc`` (as sweeps name theirs)."""
+    return result.with_name(result.stem + ".checkpoint.nc")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -43,17 +48,21 @@ def _run(args: argparse.Namespace) -> int:
     from .case import Case, CaseError, load_case
     from .simulate import SimulationError, resume, simulate
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    ck = out / "checkpoint.nc"
     ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
+    plot = not args.no_plot
     if args.resume:
         if args.case:
             print("error: --resume continues the checkpoint in --out; do not give a case file", file=sys.stderr)
             return 2
-        if not ck.is_file():
-            print(f"error: --resume: no checkpoint at {ck}", file=sys.stderr)
+        out = Path(args.out or ".")
+        found = sorted(out.glob("*.checkpoint.nc"))
+        if len(found) != 1:
+            what = "no checkpoint (*.checkpoint.nc)" if not found else \
+                f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); keep one"
+            print(f"error: --resume: {what} in {out}", file=sys.stderr)
             return 2
+        ck = found[0]
+        path = ck.with_name(ck.name[: -len(".checkpoint.nc")] + ".nc")
     else:
         try:
             if args.case:
@@ -72,11 +81,19 @@ def _run(args: argparse.Namespace) -> int:
         except CaseError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
+        # output.path names the result (relative to the case file); --out DIR puts it in DIR instead.
+        path = case.output_path() if args.out is None else Path(args.out) / case.output_path().name
+        if path.suffix != ".nc":
+            print(f"error: output.path = {str(path)!r} must name a .nc file", file=sys.stderr)
+            return 2
+        plot = plot and bool(case.data["output"]["plot"])
+        ck = _checkpoint_of(path)
         if not args.json:
             cut = kwargs.get("wake_chords")
             print(f"case {case.data.get('name') or args.case}: {layout.n} harvester(s), U = {speed} m/s, "
                   f"N = {kwargs.get('panels', 30)}, {steps} steps"
                   + (f", far wake merged beyond {cut:g} chords (--full-wake to keep it all)" if cut else ", full wake"))
+    path.parent.mkdir(parents=True, exist_ok=True)
     status = 0
     try:
         if args.resume:
@@ -90,12 +107,12 @@ def _run(args: argparse.Namespace) -> int:
         print(f"run stopped: {e}", file=sys.stderr)
     if res.completed:
         ck.unlink(missing_ok=True)
-    path = res.save(out / "result.nc")
+    path = res.save(path)
     png = None
-    if not args.no_plot:
+    if plot:
         from . import plotting
 
-        png = plotting.save(plotting.summary(res.ds), out / "result.png", dpi=110)
+        png = plotting.save(plotting.summary(res.ds), path.with_suffix(".png"), dpi=110)
     from .analysis import mean_power
 
     t = res.ds["time"].values
@@ -149,7 +166,9 @@ def _flutter(args: argparse.Namespace) -> int:
             opts[k] = getattr(args, k)
     if args.speed_range is not None:
         opts["speed_range"] = tuple(args.speed_range)
-    opts.setdefault("method", args.method)
+    if args.method is not None:  # the command line wins over the case file's [flutter] method
+        opts["method"] = args.method
+    opts.setdefault("method", "linear")
     try:
         res = flutter_speed(layout, **opts)
     except ValueError as e:
@@ -291,11 +310,14 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="simulate a case (default: the paper's two harvesters at d/b = 1, 8.7 m/s)")
     run.add_argument("case", nargs="?", help="TOML case file (default: the paper's case)")
     run.add_argument("--steps", type=int, default=None, help="override the number of steps")
-    run.add_argument("--out", default=".", help="output directory for result.nc and result.png")
-    run.add_argument("--no-plot", action="store_true", help="do not write result.png")
+    run.add_argument("--out", default=None, metavar="DIR",
+                     help="directory for the result (default: the case's output.path, result.nc in the current "
+                          "directory), its figure (.png) and its checkpoint (.checkpoint.nc)")
+    run.add_argument("--no-plot", action="store_true", help="do not write the figure (as output.plot = false)")
     run.add_argument("--json", action="store_true", help="print a machine-readable summary")
     run.add_argument("--full-wake", action="store_true", help="keep the whole wake (no far-wake cutoff)")
-    run.add_argument("--resume", action="store_true", help="continue the interrupted run in --out from its checkpoint")
+    run.add_argument("--resume", action="store_true",
+                     help="continue the interrupted run in --out (default: the current directory) from its checkpoint")
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
                      help="save the full state every K steps (default 500)")
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
@@ -303,7 +325,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_run)
     fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: one Erturk harvester, linear UVLM")
     fl.add_argument("case", nargs="?", help="TOML case file with [layout] and [harvester] tables (optional)")
-    fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default="linear")
+    fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default=None,
+                    help="linear (default), time or theodorsen; overrides the case file's [flutter] method")
     fl.add_argument("--n", type=int, default=1, help="number of vertical harvesters without a case file")
     fl.add_argument("--spacing-b", type=float, default=1.0, help="vertical spacing d/b without a case file")
     fl.add_argument("--panels", type=int, default=None, help="elements per plate (default 30)")

@@ -172,7 +172,7 @@ def simulate(
         core correction). One tree per step serves both.
     wake_tol : relative tolerance of the FMM (1e-13 to 1e-6): the wake's FMM velocities are within
         ``wake_tol`` × max |velocity| of the direct sum (the exact guarantee: ``aeroharvest.kernels``). 1e-10 is far below any modelling error;
-        1e-6 makes whole-wake runs ~1.5× faster (BENCHMARKS.md, "Simulator").
+        1e-6 makes whole-wake two-harvester runs 1.2–1.5× faster (BENCHMARKS.md, "Simulator").
     wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
         MODEL.md, off by default; see REPRODUCTION.md for its measured effect.

@@ -501,7 +501,7 @@ def dask_executor(address: str | None = None, workers: int | None = None) -> tup
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise ImportError("dask sweeps need the optional extra: pip install 'aeroharvest[dask]'") from None
+        raise ImportError("dask sweeps need the optional extra: pip install '.[dask]' (from the aeroharvest checkout)") from None
     if address:
         client = Client(address)
         return client.get_executor(), client.close

@@ -1,0 +1,107 @@
+"""`aeroharvest run`: where its files go, what a case file's [output] asks for, and --resume."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from aeroharvest import cli
+from aeroharvest.results import Result
+
+CASE = """
+name = "short"
+[flow]
+speed = 9.6
+[numerics]
+panels = 10
+steps = 60
+[layout]
+kind = "single"
+[initial]
+h = 0.001
+[output]
+{output}
+"""
+
+
+def write_case(tmp_path, output: str):
+    p = tmp_path / "case.toml"
+    p.write_text(CASE.format(output=output))
+    return p
+
+
+def run(argv, capsys):
+    rc = cli.main(["run", *argv, "--json"])
+    return rc, json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def test_default_names_in_out_dir(tmp_path, capsys):
+    rc, s = run(["--steps", "40", "--out", str(tmp_path)], capsys)
+    assert rc == 0 and s["status"] == "completed" and s["steps_completed"] == 40
+    assert s["result"] == str(tmp_path / "result.nc") and s["figure"] == str(tmp_path / "result.png")
+    assert (tmp_path / "result.png").stat().st_size > 0
+    assert not list(tmp_path.glob("*.checkpoint.nc"))  # a finished run leaves no checkpoint
+    ds = Result.load(tmp_path / "result.nc").ds
+    assert ds.sizes["time"] == 41 and ds.sizes["harvester"] == 2
+
+
+def test_case_output_path_is_relative_to_the_case_file_and_plot_false_is_honoured(tmp_path, capsys, monkeypatch):
+    case = write_case(tmp_path, 'path = "runs/r.nc"\nplot = false')
+    monkeypatch.chdir(tmp_path.parent)
+    rc, s = run([str(case)], capsys)
+    assert rc == 0 and s["result"] == str(tmp_path / "runs" / "r.nc") and s["figure"] is None
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["r.nc"]
+    # --out puts the case's file name in another directory; --no-plot is not needed for plot = false
+    rc, s = run([str(case), "--out", str(tmp_path / "elsewhere")], capsys)
+    assert rc == 0 and s["result"] == str(tmp_path / "elsewhere" / "r.nc")
+
+
+def test_case_output_path_must_name_a_netcdf_file(tmp_path, capsys):
+    case = write_case(tmp_path, 'path = "r.csv"')
+    assert cli.main(["run", str(case)]) == 2
+    assert "output.path" in capsys.readouterr().err
+
+
+def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monkeypatch):
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert run([str(case), "--out", str(whole)], capsys)[0] == 0
+    # The same run, crashed (as by Ctrl-C or a killed job) in its 45th step, checkpointed every 20.
+    from aeroharvest import aero
+
+    orig, calls = aero.Aerodynamics.convect, {"n": 0}
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > 44:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
+    with pytest.raises(KeyboardInterrupt):
+        cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20", "--json"])
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    ck = cut / "r.checkpoint.nc"
+    assert ck.is_file() and not (cut / "r.nc").exists()
+    rc, s = run(["--resume", "--out", str(cut)], capsys)
+    assert rc == 0 and s["result"] == str(cut / "r.nc") and s["steps_completed"] == 60
+    assert not ck.exists()
+    a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(cut / "r.nc")
+    for v in ("h", "theta", "V", "power"):
+        assert a[v].values.tobytes() == b[v].values.tobytes(), v
+
+
+@pytest.mark.parametrize("make", [0, 2])
+def test_resume_needs_exactly_one_checkpoint(tmp_path, capsys, make):
+    for i in range(make):
+        (tmp_path / f"r{i}.checkpoint.nc").write_bytes(b"")
+    assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--resume" in err and ("no checkpoint" in err if make == 0 else "2 checkpoints" in err)
+
+
+def test_resume_refuses_a_case_file(tmp_path, capsys):
+    case = write_case(tmp_path, "")
+    assert cli.main(["run", str(case), "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
