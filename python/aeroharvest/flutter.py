@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from . import checks
 from . import flutter_linear as fl
 from .harvester import Harvester
 from .layout import Layout
@@ -32,6 +33,8 @@ MODE_PHASES = (None, "in-phase", "anti-phase")
 DEFAULT_RHO = 1.225  # kg/m³, MODEL.md
 DEFAULT_WAKE_CHORDS = 160.0
 DEFAULT_SPEED_RANGE = (2.0, 20.0)
+MAX_PANELS = 1000  # as simulate
+MAX_WAKE_SLOTS = 50_000  # per plate: the step map's size, and memory, grow with it
 
 #: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.
 _NEUTRAL_TOL = 1e-7
@@ -141,17 +144,30 @@ def flutter_speed(
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if time_options and method != "time":
+        raise TypeError(f"flutter_speed() got unexpected keyword argument(s) {sorted(time_options)} "
+                        f"(options of the time-domain search apply only with method='time')")
+    if mode_phase not in MODE_PHASES:
+        raise ValueError(f"mode_phase must be one of {MODE_PHASES}, got {mode_phase!r}")
+    if mode_phase is not None and method != "linear":
+        raise ValueError(f"mode_phase applies to method='linear' only, got method={method!r}")
     lo, hi = _speed_range(speed_range)
-    if not (isinstance(panels, (int, np.integer)) and panels >= 2):
-        raise ValueError(f"panels must be an integer >= 2, got {panels!r}")
-    if not (math.isfinite(rho) and rho > 0):
-        raise ValueError(f"rho must be a finite number > 0 (kg/m³), got {rho}")
-    if not (math.isfinite(wake_chords) and wake_chords > 0):
-        raise ValueError(f"wake_chords must be a finite number > 0 (chords), got {wake_chords}")
-    if dt is not None and not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be None or a finite number > 0 (s), got {dt}")
-    if int(grid) < 2:
-        raise ValueError(f"grid must be >= 2 speeds, got {grid}")
+    panels = checks.integer("panels", panels, 2, MAX_PANELS)
+    rho = checks.real("rho", rho, 0.0, None, unit="kg/m³", lo_open=True)
+    wake_chords = checks.real("wake_chords", wake_chords, 0.0, None, unit="chords", lo_open=True)
+    if dt is not None:
+        dt = checks.real("dt", dt, 0.0, None, unit="s", lo_open=True)
+    grid = checks.integer("grid", grid, 2, 10_000)
+    xtol = checks.real("xtol", xtol, 0.0, (hi - lo) / (grid - 1), unit="m/s (at most the grid spacing)",
+                       lo_open=True)
+    if method != "theodorsen":
+        # The linearised wake holds wake_chords·c / (U Δt) vortices per plate (twice that for the check).
+        step = lo * dt if dt is not None else min(h.chord for h in layout.harvesters) / panels
+        slots = wake_chords * max(h.chord for h in layout.harvesters) / step
+        if slots > MAX_WAKE_SLOTS:
+            raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and dt = {dt} give {slots:.3g} wake "
+                             f"vortices per plate at {lo:g} m/s; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
+                             f"lengthen dt)")
     if method == "theodorsen":
         from .theodorsen import theodorsen_flutter
 
@@ -160,8 +176,8 @@ def flutter_speed(
         from .flutter_time import time_flutter
 
         return time_flutter(layout, panels=panels, speed_range=(lo, hi), rho=rho, dt=dt, **time_options)
-    return LinearFlutter(layout, int(panels), wake_chords, dt, rho, mode_phase).solve(
-        lo, hi, int(grid), xtol, convergence_check
+    return LinearFlutter(layout, panels, wake_chords, dt, rho, mode_phase).solve(
+        lo, hi, grid, xtol, convergence_check
     )
 
 

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from . import checks
 from .layout import Layout
 
 
@@ -81,6 +82,10 @@ def time_flutter(
     from .flutter import FlutterResult, _no_result, flutter_speed
 
     lo, hi = speed_range
+    if guess is not None:
+        guess = checks.real("guess", guess, lo, hi, unit="m/s (within speed_range)")
+    max_runs = checks.integer("max_runs", max_runs, 2, 1000)
+    rtol = checks.real("rtol", rtol, 0.0, 0.5, lo_open=True)
     if not (0.0 < bracket < 0.5):
         raise ValueError(f"bracket must lie in (0, 0.5) (relative half-width), got {bracket}")
     if not (duration > skip >= 0.0):

@@ -123,6 +123,9 @@ class Harvester:
 
     def lattice(self, panels: int) -> tuple[np.ndarray, np.ndarray]:
         """Chordwise offsets (m, aft of the reference point) of the vortex and control points."""
+        from .checks import integer
+
+        panels = integer("panels", panels, 1, 100_000)
         dx = self.chord / panels
         j = np.arange(panels)
         return self.s_le + (j + 0.25) * dx, self.s_le + (j + 0.75) * dx

@@ -6,17 +6,22 @@ A layout is a list of harvesters (which may differ) and the rest position of eac
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import checks
 from .harvester import Harvester
 
 #: Smallest allowed gap between two plates at rest, as a fraction of the (smaller) chord. Below a tenth
 #: of a chord the plates' interaction is carried by a handful of vortex points (3 element lengths at
 #: N = 30), and the attached, inviscid flow the model assumes between them no longer holds.
 MIN_GAP_CHORDS = 0.1
+#: Most harvesters in one layout: every step couples all plates (dense N·n system), so beyond a few
+#: hundred a run is out of reach anyway.
+MAX_HARVESTERS = 256
 
 
 @dataclass(frozen=True)
@@ -27,11 +32,14 @@ class Layout:
     positions: np.ndarray = field(repr=False)
 
     def __init__(self, harvesters: Sequence[Harvester] | Harvester, positions: np.ndarray | Sequence) -> None:
-        pos = np.asarray(positions, dtype=float)
+        try:
+            pos = np.asarray(positions, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"positions must be an (n, 2) array of numbers (m), got {positions!r}") from None
         if pos.ndim == 1 and pos.size == 2:
             pos = pos.reshape(1, 2)
-        if pos.ndim != 2 or pos.shape[1] != 2 or pos.shape[0] == 0:
-            raise ValueError(f"positions must have shape (n, 2) with n >= 1, got {pos.shape}")
+        if pos.ndim != 2 or pos.shape[1] != 2 or not 1 <= pos.shape[0] <= MAX_HARVESTERS:
+            raise ValueError(f"positions must have shape (n, 2) with 1 <= n <= {MAX_HARVESTERS}, got {pos.shape}")
         if not np.all(np.isfinite(pos)):
             raise ValueError("positions must be finite")
         hs = _harvesters(harvesters, pos.shape[0])
@@ -55,6 +63,27 @@ class Layout:
             out[i, 0] = (x + h.s_le, y)
             out[i, 1] = (x + h.s_te, y)
         return out
+
+    def segments_at(self, q: np.ndarray) -> np.ndarray:
+        """Leading- and trailing-edge positions at plunge q[:, 0] (m, down) and pitch q[:, 1] (rad,
+        nose-up), shape (n, 2, 2) (m): the body frame of MODEL.md, as the core's."""
+        q = np.asarray(q, dtype=float)
+        out = np.empty((self.n, 2, 2))
+        for i, (h, (x, y)) in enumerate(zip(self.harvesters, self.positions)):
+            c, s = math.cos(q[i, 1]), math.sin(q[i, 1])
+            for k, arm in enumerate((h.s_le, h.s_te)):
+                out[i, k] = (x + arm * c, y - q[i, 0] - arm * s)
+        return out
+
+    def closest_pair(self, q: np.ndarray | None = None) -> tuple[float, int, int]:
+        """Smallest plate-to-plate distance (m) at rest, or at states ``q``, with the pair (i, j)."""
+        seg = self.segments() if q is None else self.segments_at(q)
+        best = (math.inf, 0, 0)
+        for i in range(self.n):
+            for j in range(i + 1, self.n):
+                d = _segment_distance(seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1])
+                best = min(best, (d, i, j))
+        return best
 
     def to_dict(self) -> dict:
         return {
@@ -136,12 +165,14 @@ def staggered(
     """A vertical stack whose harvester i is shifted ``i * stagger`` (m) downstream."""
     base = vertical(h, n, spacing)
     pos = base.positions.copy()
-    pos[:, 0] = np.arange(base.n) * float(stagger)
+    pos[:, 0] = np.arange(base.n) * checks.real("stagger", stagger, unit="m")
     return Layout(base.harvesters, pos)
 
 
 def single(h: Harvester | None = None) -> Layout:
-    """One harvester at the origin."""
+    """One harvester at the origin (default: ``Harvester.erturk2010()``)."""
+    if h is not None and not isinstance(h, Harvester):
+        raise TypeError(f"h must be a Harvester or None, got {type(h).__name__}")
     return Layout(h or Harvester.erturk2010(), np.zeros((1, 2)))
 
 
@@ -150,13 +181,8 @@ def _count(h, n) -> int:
         if isinstance(h, Harvester):
             raise ValueError("n (number of harvesters) is required with a single Harvester")
         n = len(h)
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n}")
-    return int(n)
+    return checks.integer("n", n, 1, MAX_HARVESTERS)
 
 
 def _positive(name: str, x: float) -> float:
-    x = float(x)
-    if not np.isfinite(x) or x <= 0:
-        raise ValueError(f"{name} must be a finite number > 0 (m), got {x}")
-    return x
+    return checks.real(name, x, 0.0, None, unit="m", lo_open=True)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import checks
 from ._version import __version__
 from .aero import Aerodynamics, poses
 from .hamming import ConvergenceError, Hamming
@@ -63,13 +64,7 @@ def default_delta(layout: Layout, panels: int) -> float:
 
 
 def _positive(name: str, x, unit: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number > 0 ({unit}), got {x!r}") from None
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be a finite number > 0 ({unit}), got {x!r}")
-    return v
+    return checks.real(name, x, 0.0, None, unit=unit, lo_open=True)
 
 
 def _count(name: str, x, lo: int, hi: int) -> int:
@@ -81,7 +76,10 @@ def _count(name: str, x, lo: int, hi: int) -> int:
 def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> np.ndarray:
     if x is None:
         return np.full((k, cols[0]), default)
-    a = np.asarray(x, dtype=float)
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an array of numbers, one row per harvester, got {x!r}") from None
     if a.ndim == 1 and k == 1:
         a = a.reshape(1, -1)
     if a.ndim != 2 or a.shape[0] != k or a.shape[1] not in cols:
@@ -90,6 +88,20 @@ def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> 
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite")
     return a
+
+
+def _check_initial_state(layout: Layout, q: np.ndarray, max_plunge: float, max_pitch: float, min_gap: float):
+    """The bounds and the contact test of every step hold at step 0 too: say so before it runs."""
+    for i, (h, th) in enumerate(q[:, :2]):
+        if abs(h) > max_plunge:
+            raise ValueError(f"q0[{i}]: plunge |h| = {abs(h):.4g} m exceeds max_plunge = {max_plunge:.4g} m")
+        if abs(th) > max_pitch:
+            raise ValueError(f"q0[{i}]: pitch |theta| = {abs(th):.4g} rad exceeds max_pitch = {max_pitch:.4g} rad")
+    if layout.n > 1:
+        d, i, j = layout.closest_pair(q)
+        if d < min_gap:
+            raise ValueError(f"q0 puts harvesters {i} and {j} {d:.4g} m apart, closer than min_gap = "
+                             f"{min_gap:.4g} m (they would count as touching)")
 
 
 class _StateScale:
@@ -218,9 +230,7 @@ def layout_from_dict(d: dict) -> Layout:
 def _wake_options(solver: str, tol: float, chords: float | None) -> dict:
     if solver not in ("auto", "direct", "fmm"):
         raise ValueError(f"wake_solver must be 'auto', 'direct' or 'fmm', got {solver!r}")
-    tol = float(tol)
-    if not (1e-13 <= tol <= 1e-6):
-        raise ValueError(f"wake_tol must be in [1e-13, 1e-6], got {tol}")
+    tol = checks.real("wake_tol", tol, 1e-13, 1e-6)
     if chords is not None:
         chords = _positive("wake_chords", chords, "chords")
     return {"wake_solver": solver, "wake_tol": tol, "wake_chords": chords}
@@ -259,13 +269,11 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     steps = _count("steps", steps, 1, 10_000_000)
     panels = _count("panels", panels, 1, 1000)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
-    dx = min(h.chord for h in layout.harvesters) / panels
-    delta = dx if delta is None else float(delta)
-    if not math.isfinite(delta) or delta < 0:
-        raise ValueError(f"delta must be a finite number >= 0 (m), got {delta}")
-    delta_plate = float(delta_plate)
-    if not math.isfinite(delta_plate) or delta_plate < 0:
-        raise ValueError(f"delta_plate must be a finite number >= 0 (m), got {delta_plate}")
+    chord = min(h.chord for h in layout.harvesters)
+    dx = chord / panels
+    # Cores wider than the smallest chord would smear a plate's whole bound circulation.
+    delta = dx if delta is None else checks.real("delta", delta, 0.0, chord, unit="m (at most the chord)")
+    delta_plate = checks.real("delta_plate", delta_plate, 0.0, chord, unit="m (at most the chord)")
     rho = _positive("rho", rho, "kg/m^3")
     try:
         tol = float(tol)
@@ -274,14 +282,16 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     if not (0.0 < tol <= 1e-3):
         raise ValueError(f"tol must be in (0, 1e-3], got {tol}")
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
-    chord = min(h.chord for h in layout.harvesters)
     max_plunge = chord if max_plunge is None else _positive("max_plunge", max_plunge, "m")
-    max_pitch = _positive("max_pitch", max_pitch, "rad")
-    min_gap = 0.25 * dx if min_gap is None else float(min_gap)
+    max_pitch = checks.real("max_pitch", max_pitch, 0.0, math.pi / 2, unit="rad", lo_open=True)
+    min_gap = 0.25 * dx if min_gap is None else checks.real("min_gap", min_gap, 0.0, None, unit="m")
+    if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
+        raise ValueError(f"snapshots must be a sequence of steps in [0, {steps}], got {snapshots!r}")
     snaps = sorted({_count("snapshots[i]", s, 0, steps) for s in snapshots})
     k = layout.n
     q = _states("q0", q0, k, (3,))
     qd = _states("qdot0", qdot0, k, (2, 3))[:, :2]
+    _check_initial_state(layout, q, max_plunge, max_pitch, min_gap)
     return {
         "layout": layout.to_dict(),
         "speed": speed,
@@ -328,7 +338,20 @@ class _Checkpointer:
 
     @classmethod
     def make(cls, path, every, seconds) -> "_Checkpointer | None":
-        return None if path is None else cls(path, every, seconds)
+        """The checkpointer for ``path``, every argument checked before step 1 (even without a path)."""
+        ck = cls(path if path is not None else "unused.nc", every, seconds)
+        if path is None:
+            return None
+        # A checkpoint that cannot be written must fail now, not at its first write hours in.
+        p = ck.path
+        if not p.name or p.is_dir():
+            raise ValueError(f"checkpoint must name a file, got {str(path)!r}")
+        parent = p.parent if str(p.parent) else Path(".")
+        if not parent.is_dir():
+            raise ValueError(f"checkpoint: directory {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise ValueError(f"checkpoint: directory {str(parent)!r} is not writable")
+        return ck
 
     def due(self, step: int) -> bool:
         if self.every is not None and step % self.every == 0:

@@ -1,0 +1,50 @@
+"""Argument checks of the public API: every bad value is a ValueError (TypeError for a wrong kind of
+object) that names the argument, the allowed range and its unit."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+def _range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool, unit: str) -> str:
+    left = "-inf" if lo is None else f"{lo:g}"
+    right = "inf" if hi is None else f"{hi:g}"
+    text = f"{'(' if lo_open or lo is None else '['}{left}, {right}{')' if hi_open or hi is None else ']'}"
+    return f"{text} {unit}".rstrip()
+
+
+def real(
+    name: str,
+    x: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    unit: str = "",
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    """``x`` as a float, finite and within the range (open ends where asked); else ValueError."""
+    what = f"{name} must be a finite number in {_range(lo, hi, lo_open, hi_open, unit)}, got {x!r}"
+    if isinstance(x, (bool, np.bool_, str, bytes)):
+        raise ValueError(what)
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ValueError(what) from None
+    if not math.isfinite(v):
+        raise ValueError(what)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise ValueError(what)
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        raise ValueError(what)
+    return v
+
+
+def integer(name: str, x: Any, lo: int, hi: int) -> int:
+    """``x`` as an int in [lo, hi] (an integral number, not a bool); else ValueError."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)) or not lo <= x <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {x!r}")
+    return int(x)

@@ -1,0 +1,92 @@
+"""Bad input to the public API: an error before any work, naming the argument and what it allows."""
+
+import numpy as np
+import pytest
+
+import aeroharvest as ah
+from aeroharvest import checks
+
+H = ah.Harvester.erturk2010()
+PAIR = ah.vertical(H, 2, H.b)
+NAN, INF = float("nan"), float("inf")
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(min_gap=NAN), "min_gap"), (dict(min_gap=-1.0), "min_gap"), (dict(min_gap=INF), "min_gap"),
+    (dict(min_gap="x"), "min_gap"),
+    (dict(checkpoint="/nonexistent-dir/ck.nc"), "does not exist"), (dict(checkpoint=""), "checkpoint"),
+    (dict(checkpoint_every=0), "checkpoint_every"), (dict(checkpoint_seconds=NAN), "checkpoint_seconds"),
+    (dict(q0=[[-0.06, 0, 0], [0.06, 0, 0]]), "q0 puts harvesters 0 and 1"),
+    (dict(q0=[[0.3, 0, 0], [0, 0, 0]]), r"q0\[0\]: plunge"),
+    (dict(q0=[[0, 1.2, 0], [0, 0, 0]]), r"q0\[0\]: pitch"),
+    (dict(q0=[["a", 0, 0], [0, 0, 0]]), "q0"), (dict(q0=[[0, 0, 0], [0, 0]]), "q0"),
+    (dict(delta_plate=1e300), "delta_plate"), (dict(delta=10.0), "delta"), (dict(delta="x"), "delta"),
+    (dict(wake_tol=None), "wake_tol"), (dict(snapshots=2), "snapshots"), (dict(max_pitch=100.0), "max_pitch"),
+])
+def test_simulate_rejects_before_the_first_step(kw, match):
+    with pytest.raises(ValueError, match=match):
+        ah.simulate(PAIR, 8.7, 3, panels=6, **kw)
+
+
+def test_simulate_rejects_a_bool_speed_and_a_directory_checkpoint(tmp_path):
+    with pytest.raises(ValueError, match="speed"):
+        ah.simulate(PAIR, True, 3, panels=6)
+    with pytest.raises(ValueError, match="must name a file"):
+        ah.simulate(PAIR, 8.7, 3, panels=6, checkpoint=tmp_path)
+    assert list(tmp_path.iterdir()) == []  # no stray temporary file
+
+
+@pytest.mark.parametrize("kw,err,match", [
+    (dict(bogus=1), TypeError, "bogus"),
+    (dict(mode_phase="bogus"), ValueError, "mode_phase"),
+    (dict(method="theodorsen", mode_phase="in-phase"), ValueError, "mode_phase"),
+    (dict(xtol=INF), ValueError, "xtol"), (dict(xtol=NAN), ValueError, "xtol"), (dict(xtol=-1.0), ValueError, "xtol"),
+    (dict(panels=5000), ValueError, "panels"), (dict(grid=2.7), ValueError, "grid"), (dict(rho="x"), ValueError, "rho"),
+    (dict(wake_chords=1e7), ValueError, "wake vortices per plate"), (dict(dt=1e-7), ValueError, "wake vortices"),
+    (dict(method="time", guess=100.0), ValueError, "guess"), (dict(method="time", guess=NAN), ValueError, "guess"),
+    (dict(method="time", max_runs=0), ValueError, "max_runs"),
+])
+def test_flutter_speed_rejects_before_solving(kw, err, match):
+    with pytest.raises(err, match=match):
+        ah.flutter_speed(ah.single(H), **kw)
+
+
+@pytest.mark.parametrize("make,match", [
+    (lambda: ah.vertical(H, NAN, H.b), "n must be an integer"), (lambda: ah.vertical(H, True, H.b), "n must be"),
+    (lambda: ah.vertical(H, 10_000, H.b), r"\[1, 256\]"), (lambda: ah.tandem(H, 2, "x"), "gap"),
+    (lambda: ah.staggered(H, 2, H.b, NAN), "stagger"), (lambda: ah.Layout(H, [[0.0, "a"]]), "positions"),
+    (lambda: ah.Layout(H, [[0.0, 0.0], [1.0]]), "positions"), (lambda: H.lattice(0), "panels"),
+    (lambda: H.lattice(2.5), "panels"),
+])
+def test_layouts_and_lattices_reject_bad_sizes(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+def test_single_rejects_what_is_not_a_harvester():
+    for bad in (0, False, 5, "ab"):
+        with pytest.raises(TypeError, match="h must be a Harvester"):
+            ah.single(bad)
+
+
+def test_plate_segments_at_a_state_match_the_core():
+    # The Python contact test at q0 and the core's at every step measure the same distance.
+    lay = ah.staggered(H, 3, 1.2 * H.b, 0.3 * H.b)
+    q = np.array([[0.01, 0.2, 0.0], [-0.02, -0.3, 0.0], [0.03, 0.5, 0.0]])
+    aero = ah.aero.Aerodynamics(lay, 8.7, 8, 1.225, H.chord / 8, 0.0, np.column_stack([q, np.zeros((3, 2))]))
+    d, i, j = lay.closest_pair(q)
+    dc, ic, jc = aero.min_distance(np.column_stack([q, np.zeros((3, 2))]))
+    assert (i, j) == (ic, jc) and d == pytest.approx(dc, rel=1e-12)
+
+
+@pytest.mark.parametrize("x,lo,hi,kw,ok", [
+    (1.0, 0.0, None, dict(lo_open=True), True), (0.0, 0.0, None, dict(lo_open=True), False),
+    (0.0, 0.0, 1.0, {}, True), (1.0, 0.0, 1.0, dict(hi_open=True), False), (np.float32(0.5), 0, 1, {}, True),
+    (True, None, None, {}, False), ("1", None, None, {}, False), (None, None, None, {}, False),
+])
+def test_real_checks_kind_finiteness_and_range(x, lo, hi, kw, ok):
+    if ok:
+        assert checks.real("a", x, lo, hi, **kw) == float(x)
+    else:
+        with pytest.raises(ValueError, match="^a must be a finite number in"):
+            checks.real("a", x, lo, hi, **kw)
