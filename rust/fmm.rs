@@ -24,9 +24,10 @@
 //!   t^p/(1 − t) relative to Σ|Γ_s|/|c_t − c_s| in the worst case, and each pair takes the smallest
 //!   order with `t^p ≤ tol`, at most that of the worst case t = θ
 //!   (see [`order_for_tol`](crate::fmm::order_for_tol)).
-//! * Near field: the direct sums run on the AVX-512 tiles of kernel.rs where the CPU has them
-//!   (else a blocked loop), one source cell after another into the same per-target sums; the
-//!   two-way tiles refine their reciprocals to 2⁻⁴² where that is ≤ 0.01·tol (`NEAR_FAST_SHARE`).
+//! * Near field: the direct sums run on the AVX-512 or AVX2 tiles of kernel.rs where the CPU has
+//!   them (else a blocked loop), one source cell after another into the same per-target sums; the
+//!   AVX-512 two-way tiles refine their reciprocals to 2⁻⁴² where that is ≤ 0.01·tol
+//!   (`NEAR_FAST_SHARE`); the AVX2 tiles divide.
 //!   The near field runs beside the far field (`rayon::join`).
 //!
 //! Determinism: the traversal is serial, every target's sums run in a fixed order, and rayon only
@@ -982,7 +983,7 @@ impl SourceTree {
     }
 
     /// The near field of the leaves of `tt`: one partial raw sum per entry of each leaf's near
-    /// list. In a self-evaluation on the AVX-512 path, a pair of leaves that list each other is
+    /// list. In a self-evaluation on a SIMD path, a pair of leaves that list each other is
     /// summed once for both ([`kernel::mutual_tile`]), and a leaf on itself once per pair of
     /// points. The partial sums are computed in parallel, into one buffer per leaf that makes the
     /// tasks, and a leaf adds its own in list order ([`NearSums::sums`]), so no result depends on
@@ -1169,7 +1170,7 @@ impl SourceTree {
                 }
             }
             (NearTask::Within(_) | NearTask::Mutual(..), None) => {
-                unreachable!("two-way tasks are only made on the AVX-512 path")
+                unreachable!("two-way tasks are only made on a SIMD path")
             }
         }
     }

@@ -312,7 +312,7 @@ pub(crate) const ACC_TILE: usize = 32;
 #[cfg(target_arch = "x86_64")]
 const _: () = assert!(ACC_TILE == x86::AVX512_TILE);
 
-/// The AVX-512 path of [`accumulate_tile`].
+/// The SIMD path of [`accumulate_tile`] and [`mutual_tile`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum NearPath {
     /// Reciprocal estimate refined to full precision (only where [`reciprocal_safe`] holds).
@@ -323,16 +323,18 @@ pub(crate) enum NearPath {
     ReciprocalFast,
     /// Exact division.
     Division,
+    /// AVX2 and FMA, exact division.
+    Avx2Division,
 }
 
 /// Relative error bound of each reciprocal on the [`NearPath::ReciprocalFast`] path (the 14-bit
 /// estimate's error cubed), before the final roundings.
 pub(crate) const NEAR_FAST_ERROR: f64 = 2.273_736_754_432_320_6e-13; // 2^-42
 
-/// The path for raw near-field sums, or None without AVX-512 (the caller then uses its own loop):
-/// the reciprocal one when [`reciprocal_safe`] holds for the points (`in_range`: the caller's
-/// [`points_in_range`] of the targets and δ and [`sources_in_range`] of the sources; its 2⁻⁴² form
-/// if `fast`), else division.
+/// The path for raw near-field sums, or None on the scalar path (the caller then uses its own
+/// loop). On AVX-512: the reciprocal one when [`reciprocal_safe`] holds for the points
+/// (`in_range`: the caller's [`points_in_range`] of the targets and δ and [`sources_in_range`] of
+/// the sources; its 2⁻⁴² form if `fast`), else division. On AVX2: division.
 pub(crate) fn accumulate_path(in_range: bool, fast: bool) -> Option<NearPath> {
     match active() {
         Simd::Avx512 if in_range => Some(if fast {
@@ -341,7 +343,8 @@ pub(crate) fn accumulate_path(in_range: bool, fast: bool) -> Option<NearPath> {
             NearPath::Reciprocal
         }),
         Simd::Avx512 | Simd::Avx512Div => Some(NearPath::Division),
-        _ => None,
+        Simd::Avx2 => Some(NearPath::Avx2Division),
+        Simd::Scalar => None,
     }
 }
 
@@ -363,8 +366,9 @@ pub(crate) fn accumulate_tile(
     assert!(tx.len() <= ACC_TILE && !tx.is_empty());
     assert!(ty.len() == tx.len() && u.len() == tx.len() && v.len() == tx.len());
     assert!(sy.len() == sx.len() && g.len() == sx.len());
-    // SAFETY: `accumulate_path` only returns a path when `active` found AVX-512F on this CPU, and
-    // the lengths were checked above (ACC_TILE = AVX512_TILE).
+    // SAFETY: `accumulate_path` only returns an AVX-512 path when `active` found AVX-512F on this
+    // CPU, and an AVX2 one when it found AVX2 and FMA; the lengths were checked above (ACC_TILE =
+    // AVX512_TILE).
     #[cfg(target_arch = "x86_64")]
     unsafe {
         match path {
@@ -373,6 +377,7 @@ pub(crate) fn accumulate_tile(
                 x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v)
             }
             NearPath::Division => x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v),
+            NearPath::Avx2Division => x86::accumulate_avx2(tx, ty, sx, sy, g, delta2, u, v),
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -433,6 +438,9 @@ pub(crate) fn mutual_tile(
             }
             NearPath::Division => {
                 x86::mutual_avx512::<false, false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
+            }
+            NearPath::Avx2Division => {
+                x86::mutual_avx2(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
         }
     }
@@ -722,19 +730,63 @@ mod tests {
         (u, v)
     }
 
+    /// Every near-field path this CPU runs (whatever `AEROHARVEST_SIMD` says).
+    fn near_paths() -> Vec<NearPath> {
+        let mut out = Vec::new();
+        if Simd::Avx512.available() {
+            out.extend([
+                NearPath::Reciprocal,
+                NearPath::ReciprocalFast,
+                NearPath::Division,
+            ]);
+        }
+        if Simd::Avx2.available() {
+            out.push(NearPath::Avx2Division);
+        }
+        out
+    }
+
     #[test]
     fn mutual_tile_gives_both_directions_of_the_plain_sums() {
-        for fast in [false, true] {
-            mutual_tile_check(fast);
+        for path in near_paths() {
+            mutual_tile_check(path);
         }
     }
 
-    fn mutual_tile_check(fast: bool) {
-        let Some(path) = accumulate_path(true, fast) else {
-            return; // no AVX-512 here
-        };
+    #[test]
+    fn accumulate_tile_continues_the_plain_sums() {
+        let (ax, ay, _) = cloud(ACC_TILE, 15);
+        let (mut bx, mut by, bg) = cloud(29, 16);
+        (bx[4], by[4]) = (ax[9], ay[9]);
+        for path in near_paths() {
+            for &d2 in &[0.0, 0.05] {
+                for m in [1, 5, 8, 13, ACC_TILE] {
+                    let (mut u, mut v) = (vec![0.5; m], vec![-0.25; m]);
+                    accumulate_tile(path, &ax[..m], &ay[..m], &bx, &by, &bg, d2, &mut u, &mut v);
+                    let scale = 1.0 + 1.0 / d2.max(1e-3);
+                    for i in 0..m {
+                        let (a, b) = raw(ax[i], ay[i], &bx, &by, &bg, d2);
+                        assert!(
+                            (u[i] - 0.5 - a).abs() <= 1e-13 * scale,
+                            "{path:?} {d2} {m} {i}"
+                        );
+                        assert!(
+                            (v[i] + 0.25 - b).abs() <= 1e-13 * scale,
+                            "{path:?} {d2} {m} {i}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    fn mutual_tile_check(path: NearPath) {
         // Each term to 1 ulp, or to 2⁻⁴² on the fast path.
-        let rel = if fast { 4e-12 } else { 1e-13 };
+        let rel = if path == NearPath::ReciprocalFast {
+            4e-12
+        } else {
+            1e-13
+        };
         let (ax, ay, ag) = cloud(ACC_TILE, 5);
         let (mut bx, mut by, bg) = cloud(37, 6);
         // A source on a target: the singular kernel must give it (and it) nothing.
@@ -754,13 +806,25 @@ mod tests {
                 let scale = 1.0 + 1.0 / d2.max(1e-3);
                 for i in 0..m {
                     let (a, b) = raw(tx[i], ty[i], &bx, &by, &bg, d2);
-                    assert!((u[i] - 0.5 - a).abs() <= rel * scale, "{d2} {m} {i}");
-                    assert!((v[i] + 0.25 - b).abs() <= rel * scale, "{d2} {m} {i}");
+                    assert!(
+                        (u[i] - 0.5 - a).abs() <= rel * scale,
+                        "{path:?} {d2} {m} {i}"
+                    );
+                    assert!(
+                        (v[i] + 0.25 - b).abs() <= rel * scale,
+                        "{path:?} {d2} {m} {i}"
+                    );
                 }
                 for k in 0..n {
                     let (a, b) = raw(bx[k], by[k], tx, ty, tg, d2);
-                    assert!((us[k] - 1.0 - a).abs() <= rel * scale, "{d2} {m} {k}");
-                    assert!((vs[k] - 2.0 - b).abs() <= rel * scale, "{d2} {m} {k}");
+                    assert!(
+                        (us[k] - 1.0 - a).abs() <= rel * scale,
+                        "{path:?} {d2} {m} {k}"
+                    );
+                    assert!(
+                        (vs[k] - 2.0 - b).abs() <= rel * scale,
+                        "{path:?} {d2} {m} {k}"
+                    );
                 }
             }
         }

@@ -368,28 +368,88 @@ print(_core.thread_count(), hashlib.sha256(a.tobytes() + b.tobytes()).hexdigest(
 """
 
 
-def test_bit_identical_for_one_and_two_threads():
+def _simd_paths():
+    """The instruction-set paths this CPU runs (AEROHARVEST_SIMD caps the choice)."""
+    have = {"scalar"}
+    flags = open("/proc/cpuinfo").read() if os.path.exists("/proc/cpuinfo") else ""
+    if " avx2" in flags and " fma" in flags:
+        have.add("avx2")
+    if " avx512f" in flags:
+        have.update({"avx512-div", "avx512"})
+    return sorted(have)
+
+
+def _run(script, *args, **env_extra):
+    """Run ``script`` in a fresh interpreter (the SIMD path is chosen once per process)."""
     pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(ah.__file__)))
+    env = dict(os.environ, PYTHONPATH=pkg_root, **env_extra)
+    cmd = [sys.executable, "-c", script, *args]
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout
+
+
+@pytest.mark.parametrize("simd", _simd_paths())
+def test_bit_identical_for_one_and_two_threads(simd):
     out = {}
     for threads in ("1", "2"):
-        env = dict(os.environ, RAYON_NUM_THREADS=threads, PYTHONPATH=pkg_root)
-        res = subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, check=True)
-        count, digest = res.stdout.split()
+        count, digest = _run(_SCRIPT, RAYON_NUM_THREADS=threads, AEROHARVEST_SIMD=simd).split()
         assert count == threads
         out[threads] = digest
     assert out["1"] == out["2"]
     assert hashlib.sha256(b"").hexdigest() not in out.values()
 
 
+_FAR_ONLY = """
+import hashlib, numpy as np, aeroharvest as ah
+from aeroharvest import _core
+rng = np.random.default_rng(4)
+p = rng.random((20000, 2)) * [80.0, 0.3]
+g = rng.standard_normal(20000) * 0.01
+t = rng.random((500, 2)) * 10.0 + [2000.0, 3000.0]   # far from every source: expansions only
+a = ah.induced_velocity(t, p, g, 1e-4, method="fmm", tol=1e-8)
+b = ah.induced_velocity(t, p, g, 0.0, method="fmm", tol=1e-12)
+print(_core.simd_level(), hashlib.sha256(a.tobytes() + b.tobytes()).hexdigest())
+"""
+
+
 def test_expansions_give_the_same_bits_on_every_instruction_set():
     """The expansions are compiled for AVX-512, AVX2 and the baseline (fmm.rs `wide!`), and Rust
     neither fuses a·b + c nor reorders a sum (the core correction's explicit fused multiply-adds
-    round once on every path, in hardware or in libm), so each version must give the same bits.
-    The scalar and AVX2 paths share the near-field loop as well, so the whole result must match."""
-    pkg_root = os.path.dirname(os.path.dirname(os.path.abspath(ah.__file__)))
+    round once on every path, in hardware or in libm), so each version must give the same bits on
+    targets that only the expansions reach. (The near field's tiles differ by path: FMA, and
+    reciprocals on some; the next test bounds that.)"""
     out = {}
-    for simd in ("scalar", "avx2"):
-        env = dict(os.environ, AEROHARVEST_SIMD=simd, PYTHONPATH=pkg_root)
-        res = subprocess.run([sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, check=True)
-        out[simd] = res.stdout.split()[1]
-    assert out["scalar"] == out["avx2"]
+    for simd in _simd_paths():
+        level, digest = _run(_FAR_ONLY, AEROHARVEST_SIMD=simd).split()
+        assert level == simd
+        out[simd] = digest
+    assert len(set(out.values())) == 1, out
+
+
+_ALL_PATHS = """
+import sys, numpy as np, aeroharvest as ah
+d = sys.argv[1]
+p, g = np.load(d + "/p.npy"), np.load(d + "/g.npy")
+for tol in (1e-10, 1e-12):
+    np.save(d + f"/{sys.argv[2]}_{tol:g}.npy", ah.self_induced_velocity(p, g, 0.25 / 30, method="fmm", tol=tol))
+"""
+
+
+def test_every_instruction_set_meets_the_tolerance(tmp_path):
+    # Two rolled-up sheets (40,000 vortices) with the simulator's core: the two-way tiles' fast
+    # reciprocals (tol 1e-10) and full precision or division (1e-12), on every path this CPU has.
+    per = 20000
+    s = np.arange(per) / per * 80.0
+    ph = np.mod(s / 0.5, 1.0)
+    c = np.floor(s / 0.5) * 0.5 + 0.25
+    r = 0.06 * np.sqrt(ph)
+    p = np.concatenate([np.column_stack([c + r * np.cos(12 * ph), sg * (0.0625 + r * np.sin(12 * ph))])
+                        for sg in (1, -1)])
+    g = np.concatenate([0.01 * np.sin(6 * ph), -0.01 * np.sin(6 * ph)])
+    np.save(tmp_path / "p.npy", p)
+    np.save(tmp_path / "g.npy", g)
+    ref = ah.self_induced_velocity(p, g, 0.25 / 30, method="direct")
+    for simd in _simd_paths():
+        _run(_ALL_PATHS, str(tmp_path), simd, AEROHARVEST_SIMD=simd)
+        for tol in (1e-10, 1e-12):
+            got = np.load(tmp_path / f"{simd}_{tol:g}.npy")
+            assert rel_error(got, ref) <= tol, (simd, tol)

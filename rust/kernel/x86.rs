@@ -419,3 +419,205 @@ unsafe fn tile_avx2_core<const V: usize>(
     u.copy_from_slice(&ou[..m]);
     v.copy_from_slice(&ov[..m]);
 }
+
+/// Targets per vector group of the AVX2 near-field tiles: 2 vectors of 4 (a tile of
+/// [`AVX512_TILE`] targets goes through in groups, each lane continuing its own sum). One vector
+/// was 5–15 % slower (AMD Zen 3). Vector j of a group writes lanes 4j … 4j + 3 of the 8 partial
+/// sums per source of `mutual_avx2`, so there are at most 2.
+const AVX2_NEAR_VECS: usize = 2;
+const _: () = assert!(AVX2_NEAR_VECS == 1 || AVX2_NEAR_VECS == 2);
+const AVX2_GROUP: usize = 4 * AVX2_NEAR_VECS;
+
+/// As [`accumulate_avx512`] with division, on AVX2 and FMA: adds the raw sums Σ Γ Δy/r² to `u` and
+/// −Σ Γ Δx/r² to `v` for at most [`AVX512_TILE`] targets, in groups of [`AVX2_GROUP`], each lane
+/// continuing its own sum in source order (0/0 gives 0).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA. `ty`, `u`, `v` as long as `tx` (1 ..= AVX512_TILE), `sy`,
+/// `g` as long as `sx`.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn accumulate_avx2(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    debug_assert!(!tx.is_empty() && tx.len() <= AVX512_TILE);
+    for (i0, (ug, vg)) in (0..tx.len())
+        .step_by(AVX2_GROUP)
+        .zip(u.chunks_mut(AVX2_GROUP).zip(v.chunks_mut(AVX2_GROUP)))
+    {
+        let i1 = i0 + ug.len();
+        let (gx, gy) = (&tx[i0..i1], &ty[i0..i1]);
+        if delta2 > 0.0 {
+            accumulate_avx2_group::<false>(gx, gy, sx, sy, g, delta2, ug, vg)
+        } else {
+            accumulate_avx2_group::<true>(gx, gy, sx, sy, g, delta2, ug, vg)
+        }
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn accumulate_avx2_group<const MASK: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    const V: usize = AVX2_NEAR_VECS;
+    let m = tx.len();
+    let (px, py) = (padded::<AVX2_GROUP>(tx), padded::<AVX2_GROUP>(ty));
+    let (pu, pv) = (padded::<AVX2_GROUP>(u), padded::<AVX2_GROUP>(v));
+    let zero = _mm256_setzero_pd();
+    let d2 = _mm256_set1_pd(delta2);
+    let (mut x, mut y, mut au, mut av) = ([zero; V], [zero; V], [zero; V], [zero; V]);
+    for j in 0..V {
+        x[j] = _mm256_loadu_pd(px.as_ptr().add(4 * j));
+        y[j] = _mm256_loadu_pd(py.as_ptr().add(4 * j));
+        au[j] = _mm256_loadu_pd(pu.as_ptr().add(4 * j));
+        av[j] = _mm256_loadu_pd(pv.as_ptr().add(4 * j));
+    }
+    for ((&a, &b), &c) in sx.iter().zip(sy).zip(g) {
+        let (bx, by, bg) = (_mm256_set1_pd(a), _mm256_set1_pd(b), _mm256_set1_pd(c));
+        for j in 0..V {
+            let dx = _mm256_sub_pd(x[j], bx);
+            let dy = _mm256_sub_pd(y[j], by);
+            let r2 = _mm256_fmadd_pd(dx, dx, _mm256_fmadd_pd(dy, dy, d2));
+            let q = _mm256_div_pd(bg, r2);
+            // All-ones where r² > 0; the AND turns 0/0 = NaN into +0.
+            let w = if MASK {
+                _mm256_and_pd(q, _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero))
+            } else {
+                q
+            };
+            au[j] = _mm256_fmadd_pd(w, dy, au[j]);
+            av[j] = _mm256_fnmadd_pd(w, dx, av[j]);
+        }
+    }
+    let (mut ou, mut ov) = ([0.0; AVX2_GROUP], [0.0; AVX2_GROUP]);
+    for j in 0..V {
+        _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), au[j]);
+        _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), av[j]);
+    }
+    u.copy_from_slice(&ou[..m]);
+    v.copy_from_slice(&ov[..m]);
+}
+
+/// As [`mutual_avx512`], on AVX2 and FMA: each pair of a tile (at most [`AVX512_TILE`] targets, in
+/// groups of [`AVX2_GROUP`]) and the sources once for both directions, the sources' sums as 8
+/// partial sums per source, target i of the tile into lane i mod 8 (the lanes of the AVX-512 tile),
+/// with exact division. (A single-precision reciprocal estimate refined to 2⁻⁴⁵ was 1.45× slower
+/// on AMD Zen 3: its four refinement steps load the two FMA pipes, which division leaves free.)
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA; lengths as for [`mutual_avx512`].
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn mutual_avx2(
+    tx: &[f64],
+    ty: &[f64],
+    tg: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    sg: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+    us: &mut [f64],
+    vs: &mut [f64],
+) {
+    debug_assert!(!tx.is_empty() && tx.len() <= AVX512_TILE);
+    debug_assert!(us.len() == 8 * sx.len() && vs.len() == 8 * sx.len());
+    for (i0, (ug, vg)) in (0..tx.len())
+        .step_by(AVX2_GROUP)
+        .zip(u.chunks_mut(AVX2_GROUP).zip(v.chunks_mut(AVX2_GROUP)))
+    {
+        let i1 = i0 + ug.len();
+        let (gx, gy, gg) = (&tx[i0..i1], &ty[i0..i1], &tg[i0..i1]);
+        if delta2 > 0.0 {
+            mutual_avx2_group::<false>(gx, gy, gg, sx, sy, sg, delta2, ug, vg, us, vs)
+        } else {
+            mutual_avx2_group::<true>(gx, gy, gg, sx, sy, sg, delta2, ug, vg, us, vs)
+        }
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn mutual_avx2_group<const MASK: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    tg: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    sg: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+    us: &mut [f64],
+    vs: &mut [f64],
+) {
+    const V: usize = AVX2_NEAR_VECS;
+    let m = tx.len();
+    let (px, py) = (padded::<AVX2_GROUP>(tx), padded::<AVX2_GROUP>(ty));
+    // Padding lanes act with Γ = 0 on the sources.
+    let mut pg = [0.0; AVX2_GROUP];
+    pg[..m].copy_from_slice(tg);
+    let (pu, pv) = (padded::<AVX2_GROUP>(u), padded::<AVX2_GROUP>(v));
+    let zero = _mm256_setzero_pd();
+    let one = _mm256_set1_pd(1.0);
+    let d2 = _mm256_set1_pd(delta2);
+    let (mut x, mut y, mut g) = ([zero; V], [zero; V], [zero; V]);
+    let (mut au, mut av) = ([zero; V], [zero; V]);
+    for j in 0..V {
+        x[j] = _mm256_loadu_pd(px.as_ptr().add(4 * j));
+        y[j] = _mm256_loadu_pd(py.as_ptr().add(4 * j));
+        g[j] = _mm256_loadu_pd(pg.as_ptr().add(4 * j));
+        au[j] = _mm256_loadu_pd(pu.as_ptr().add(4 * j));
+        av[j] = _mm256_loadu_pd(pv.as_ptr().add(4 * j));
+    }
+    let lanes = us.chunks_exact_mut(8).zip(vs.chunks_exact_mut(8));
+    for (((&a, &b), &c), (ou, ov)) in sx.iter().zip(sy).zip(sg).zip(lanes) {
+        let (bx, by, bg) = (_mm256_set1_pd(a), _mm256_set1_pd(b), _mm256_set1_pd(c));
+        for j in 0..V {
+            let dx = _mm256_sub_pd(x[j], bx);
+            let dy = _mm256_sub_pd(y[j], by);
+            let r2 = _mm256_fmadd_pd(dx, dx, _mm256_fmadd_pd(dy, dy, d2));
+            let inv = if MASK {
+                // 0/0 (coincident points, singular kernel) is defined as no contribution.
+                _mm256_and_pd(
+                    _mm256_div_pd(one, r2),
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero),
+                )
+            } else {
+                _mm256_div_pd(one, r2)
+            };
+            let wt = _mm256_mul_pd(bg, inv);
+            au[j] = _mm256_fmadd_pd(wt, dy, au[j]);
+            av[j] = _mm256_fnmadd_pd(wt, dx, av[j]);
+            let ws = _mm256_mul_pd(g[j], inv);
+            let (pu, pv) = (ou.as_mut_ptr().add(4 * j), ov.as_mut_ptr().add(4 * j));
+            _mm256_storeu_pd(pu, _mm256_fnmadd_pd(ws, dy, _mm256_loadu_pd(pu)));
+            _mm256_storeu_pd(pv, _mm256_fmadd_pd(ws, dx, _mm256_loadu_pd(pv)));
+        }
+    }
+    let (mut ou, mut ov) = ([0.0; AVX2_GROUP], [0.0; AVX2_GROUP]);
+    for j in 0..V {
+        _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), au[j]);
+        _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), av[j]);
+    }
+    u.copy_from_slice(&ou[..m]);
+    v.copy_from_slice(&ov[..m]);
+}
