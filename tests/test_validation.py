@@ -90,3 +90,16 @@ def test_real_checks_kind_finiteness_and_range(x, lo, hi, kw, ok):
     else:
         with pytest.raises(ValueError, match="^a must be a finite number in"):
             checks.real("a", x, lo, hi, **kw)
+
+
+def test_analysis_takes_a_result_or_its_dataset_and_checks_var():
+    from aeroharvest import analysis
+
+    r = ah.simulate(PAIR, 8.7, 60, panels=6, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    np.testing.assert_array_equal(analysis.mean_power(r).per_harvester, analysis.mean_power(r.ds).per_harvester)
+    for f in (analysis.mean_power, analysis.steady_window, analysis.lco_summary, analysis.symmetry_defect):
+        for bad in ("nope", "iterations", "wake_x", "time"):
+            with pytest.raises(ValueError, match="var must be a time history per harvester"):
+                f(r, var=bad)
+    with pytest.raises(TypeError, match="ds must be an xarray Dataset or an aeroharvest Result"):
+        analysis.mean_power(5)

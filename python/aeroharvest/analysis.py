@@ -597,6 +597,25 @@ def lco_amplitude(x: Any, xdot: Any) -> float:
 _DOT = {"h": "hdot", "theta": "thetadot"}
 
 
+def _dataset(ds: Any) -> Any:
+    """A result's Dataset: an xarray Dataset as it is, or a :class:`~aeroharvest.Result`'s ``.ds``."""
+    inner = getattr(ds, "ds", None)
+    if inner is not None and hasattr(inner, "data_vars"):
+        ds = inner
+    if not (hasattr(ds, "data_vars") and hasattr(ds, "sizes")):
+        raise TypeError(f"ds must be an xarray Dataset or an aeroharvest Result, got {type(ds).__name__}")
+    if "time" not in ds.sizes or "harvester" not in ds.sizes:
+        raise ValueError("ds must have the dimensions (time, harvester) of a simulation result")
+    return ds
+
+
+def _history_var(ds: Any, var: str) -> None:
+    """``var`` must be a time history per harvester (dimensions (time, harvester))."""
+    names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "harvester")]
+    if var not in names:
+        raise ValueError(f"var must be a time history per harvester, one of {names}, got {var!r}")
+
+
 def _case(ds: Any) -> dict:
     c = ds.attrs.get("case")
     if c is None:
@@ -668,6 +687,8 @@ def steady_window(
     (see :func:`steady_state`), otherwise the last ``fraction`` of the run and ``detected = False``."""
     if not 0.0 < fraction <= 1.0:
         raise ValueError(f"fraction must lie in (0, 1], got {fraction}")
+    ds = _dataset(ds)
+    _history_var(ds, var)
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     w = _steady_time(ds, t, n, var, rtol)
@@ -733,6 +754,8 @@ def mean_power(
     inside the window (between the first and last upward mean-crossings of P), which removes the bias
     of a partial cycle.
     """
+    ds = _dataset(ds)
+    _history_var(ds, var)
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     detected = False
@@ -804,8 +827,8 @@ def lco_summary(
 
     The rate of ``var`` is ``hdot``/``thetadot`` when present, else a finite difference.
     """
-    if var not in ds:
-        raise ValueError(f"var must be a variable of the Dataset (h, theta, V, ...), got {var!r}")
+    ds = _dataset(ds)
+    _history_var(ds, var)
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     steady = False
@@ -913,8 +936,8 @@ def symmetry_defect(
     image, 1 for identical (in-phase) motion. For the middle plate of an odd array (i = j) it is
     rms(x_i) / mean rms of the other plates: 0 while it stays at rest (the paper's Fig. 14).
     """
-    if var not in ds:
-        raise ValueError(f"var must be a variable of the Dataset (h, theta, V), got {var!r}")
+    ds = _dataset(ds)
+    _history_var(ds, var)
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     m = _window_mask(t, window)
