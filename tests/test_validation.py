@@ -103,3 +103,21 @@ def test_analysis_takes_a_result_or_its_dataset_and_checks_var():
                 f(r, var=bad)
     with pytest.raises(TypeError, match="ds must be an xarray Dataset or an aeroharvest Result"):
         analysis.mean_power(5)
+
+
+def test_max_power_speed_stays_within_the_samples_and_takes_the_upper_branch():
+    from aeroharvest import analysis
+
+    u, p = analysis.max_power_speed([1.0, 2.0, 2.0, 3.0], [0.0, 1.0, 2.0, 0.0])
+    assert 1.0 <= u <= 3.0 and p == pytest.approx(2.0)
+    assert analysis.max_power_speed([1.0, 2.0, 3.0], [0.0, 1.0, 0.0]) == pytest.approx((2.0, 1.0))
+    with pytest.raises(ValueError, match="speeds must be > 0"):
+        analysis.max_power_speed([-1.0, 2.0, 3.0], [0.0, 1.0, 0.0])
+
+
+def test_fit_ellipse_on_collinear_points_is_a_value_error():
+    from aeroharvest import analysis
+
+    t = np.linspace(0.0, 1.0, 50)
+    with pytest.raises(ValueError, match="line"):
+        analysis.fit_ellipse(t, 2.0 * t)

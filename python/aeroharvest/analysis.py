@@ -541,7 +541,10 @@ def fit_ellipse(x: Any, y: Any) -> Ellipse:
     D1 = np.column_stack([u * u, u * v, v * v])
     D2 = np.column_stack([u, v, np.ones_like(u)])
     S1, S2, S3 = D1.T @ D1, D1.T @ D2, D2.T @ D2
-    T = -np.linalg.solve(S3, S2.T)
+    try:
+        T = -np.linalg.solve(S3, S2.T)
+    except np.linalg.LinAlgError:
+        raise ValueError("no ellipse fits these points: they lie on a line") from None
     Mr = S1 + S2 @ T
     # premultiply by the inverse of the constraint matrix C1 = [[0,0,2],[0,-1,0],[2,0,0]]
     Mr = np.vstack([Mr[2] / 2.0, -Mr[1], Mr[0] / 2.0])
@@ -1061,7 +1064,8 @@ def hopf_speed(speeds: Any, amplitudes: Any, points: int = 4) -> HopfEstimate:
 
 def max_power_speed(speeds: Any, power: Any) -> tuple[float, float]:
     """Speed (m/s) and value of the maximum of a mean-power curve sampled at ``speeds``, refined by
-    a parabola through the largest sample and its neighbours (the sample itself at an end)."""
+    a parabola through the largest sample and its neighbours (the sample itself at an end, or where
+    the parabola's vertex falls outside them). Several samples at one speed count by their largest."""
     u = np.asarray(speeds, dtype=float).ravel()
     p = np.asarray(power, dtype=float).ravel()
     if u.shape != p.shape or u.size == 0:
@@ -1071,11 +1075,17 @@ def max_power_speed(speeds: Any, power: Any) -> tuple[float, float]:
     u, p = u[ok][order], p[ok][order]
     if u.size == 0:
         raise ValueError("no finite (speed, power) pair")
+    if u[0] <= 0:
+        raise ValueError(f"speeds must be > 0 (m/s), got {np.asarray(speeds).tolist()}")
+    # Several runs at one speed (branches of a hysteresis loop): the curve's upper envelope.
+    u, first = np.unique(u, return_index=True)
+    p = np.maximum.reduceat(p, first)
     i = int(np.argmax(p))
     if 0 < i < u.size - 1:
         c = np.polyfit(u[i - 1 : i + 2], p[i - 1 : i + 2], 2)
-        if c[0] < 0:
-            us = -c[1] / (2 * c[0])
+        us = -c[1] / (2 * c[0]) if c[0] < 0 else None
+        # The vertex of the parabola through three samples lies between their outer two.
+        if us is not None and u[i - 1] <= us <= u[i + 1]:
             return float(us), float(np.polyval(c, us))
     return float(u[i]), float(p[i])
 
