@@ -362,17 +362,64 @@ pub unsafe fn tile_avx2(
     u: &mut [f64],
     v: &mut [f64],
 ) {
-    if tx.len() <= 4 {
-        tile_avx2_core::<1>(tx, ty, sx, sy, g, delta2, u, v)
-    } else {
-        tile_avx2_core::<AVX2_VECS>(tx, ty, sx, sy, g, delta2, u, v)
+    tile_avx2_dispatch::<false>(tx, ty, sx, sy, g, delta2, u, v)
+}
+
+/// As [`accumulate_avx512`] with division, on AVX2 and FMA: adds the raw sums Σ Γ Δy/r² to `u` and
+/// −Σ Γ Δx/r² to `v` for at most [`AVX512_TILE`] targets, in tiles of [`AVX2_TILE`], each lane
+/// continuing its own sum in source order (0/0 gives 0).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA. `ty`, `u`, `v` as long as `tx` (1 ..= AVX512_TILE), `sy`,
+/// `g` as long as `sx`.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn accumulate_avx2(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    debug_assert!(!tx.is_empty() && tx.len() <= AVX512_TILE);
+    for (i0, (ut, vt)) in (0..tx.len())
+        .step_by(AVX2_TILE)
+        .zip(u.chunks_mut(AVX2_TILE).zip(v.chunks_mut(AVX2_TILE)))
+    {
+        let i1 = i0 + ut.len();
+        tile_avx2_dispatch::<true>(&tx[i0..i1], &ty[i0..i1], sx, sy, g, delta2, ut, vt)
     }
 }
 
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
 #[inline]
-unsafe fn tile_avx2_core<const V: usize>(
+unsafe fn tile_avx2_dispatch<const ACC: bool>(
+    tx: &[f64],
+    ty: &[f64],
+    sx: &[f64],
+    sy: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    // With δ² > 0 every r² is positive and the 0/0 mask changes nothing, so it is skipped.
+    match (tx.len() <= 4, delta2 > 0.0) {
+        (true, true) => tile_avx2_core::<false, ACC, 1>(tx, ty, sx, sy, g, delta2, u, v),
+        (true, false) => tile_avx2_core::<true, ACC, 1>(tx, ty, sx, sy, g, delta2, u, v),
+        (false, true) => tile_avx2_core::<false, ACC, AVX2_VECS>(tx, ty, sx, sy, g, delta2, u, v),
+        (false, false) => tile_avx2_core::<true, ACC, AVX2_VECS>(tx, ty, sx, sy, g, delta2, u, v),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+#[inline]
+unsafe fn tile_avx2_core<const MASK: bool, const ACC: bool, const V: usize>(
     tx: &[f64],
     ty: &[f64],
     sx: &[f64],
@@ -396,97 +443,12 @@ unsafe fn tile_avx2_core<const V: usize>(
         x[j] = _mm256_loadu_pd(px.as_ptr().add(4 * j));
         y[j] = _mm256_loadu_pd(py.as_ptr().add(4 * j));
     }
-    for ((&a, &b), &c) in sx.iter().zip(sy).zip(g) {
-        let (bx, by, bg) = (_mm256_set1_pd(a), _mm256_set1_pd(b), _mm256_set1_pd(c));
+    if ACC {
+        let (pu, pv) = (padded::<AVX2_TILE>(u), padded::<AVX2_TILE>(v));
         for j in 0..V {
-            let dx = _mm256_sub_pd(x[j], bx);
-            let dy = _mm256_sub_pd(y[j], by);
-            let r2 = _mm256_fmadd_pd(dx, dx, _mm256_fmadd_pd(dy, dy, d2));
-            // All-ones where r² > 0; the AND turns 0/0 = NaN into +0.
-            let nonzero = _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero);
-            let w = _mm256_and_pd(_mm256_div_pd(bg, r2), nonzero);
-            au[j] = _mm256_fmadd_pd(w, dy, au[j]);
-            av[j] = _mm256_fnmadd_pd(w, dx, av[j]);
+            au[j] = _mm256_loadu_pd(pu.as_ptr().add(4 * j));
+            av[j] = _mm256_loadu_pd(pv.as_ptr().add(4 * j));
         }
-    }
-    let scale = _mm256_set1_pd(INV_TWO_PI);
-    let mut ou = [0.0; AVX2_TILE];
-    let mut ov = [0.0; AVX2_TILE];
-    for j in 0..V {
-        _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), _mm256_mul_pd(au[j], scale));
-        _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), _mm256_mul_pd(av[j], scale));
-    }
-    u.copy_from_slice(&ou[..m]);
-    v.copy_from_slice(&ov[..m]);
-}
-
-/// Targets per vector group of the AVX2 near-field tiles: 2 vectors of 4 (a tile of
-/// [`AVX512_TILE`] targets goes through in groups, each lane continuing its own sum). One vector
-/// was 5–15 % slower (AMD Zen 3). Vector j of a group writes lanes 4j … 4j + 3 of the 8 partial
-/// sums per source of `mutual_avx2`, so there are at most 2.
-const AVX2_NEAR_VECS: usize = 2;
-const _: () = assert!(AVX2_NEAR_VECS == 1 || AVX2_NEAR_VECS == 2);
-const AVX2_GROUP: usize = 4 * AVX2_NEAR_VECS;
-
-/// As [`accumulate_avx512`] with division, on AVX2 and FMA: adds the raw sums Σ Γ Δy/r² to `u` and
-/// −Σ Γ Δx/r² to `v` for at most [`AVX512_TILE`] targets, in groups of [`AVX2_GROUP`], each lane
-/// continuing its own sum in source order (0/0 gives 0).
-///
-/// # Safety
-/// The CPU must support AVX2 and FMA. `ty`, `u`, `v` as long as `tx` (1 ..= AVX512_TILE), `sy`,
-/// `g` as long as `sx`.
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn accumulate_avx2(
-    tx: &[f64],
-    ty: &[f64],
-    sx: &[f64],
-    sy: &[f64],
-    g: &[f64],
-    delta2: f64,
-    u: &mut [f64],
-    v: &mut [f64],
-) {
-    debug_assert!(!tx.is_empty() && tx.len() <= AVX512_TILE);
-    for (i0, (ug, vg)) in (0..tx.len())
-        .step_by(AVX2_GROUP)
-        .zip(u.chunks_mut(AVX2_GROUP).zip(v.chunks_mut(AVX2_GROUP)))
-    {
-        let i1 = i0 + ug.len();
-        let (gx, gy) = (&tx[i0..i1], &ty[i0..i1]);
-        if delta2 > 0.0 {
-            accumulate_avx2_group::<false>(gx, gy, sx, sy, g, delta2, ug, vg)
-        } else {
-            accumulate_avx2_group::<true>(gx, gy, sx, sy, g, delta2, ug, vg)
-        }
-    }
-}
-
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-#[inline]
-unsafe fn accumulate_avx2_group<const MASK: bool>(
-    tx: &[f64],
-    ty: &[f64],
-    sx: &[f64],
-    sy: &[f64],
-    g: &[f64],
-    delta2: f64,
-    u: &mut [f64],
-    v: &mut [f64],
-) {
-    const V: usize = AVX2_NEAR_VECS;
-    let m = tx.len();
-    let (px, py) = (padded::<AVX2_GROUP>(tx), padded::<AVX2_GROUP>(ty));
-    let (pu, pv) = (padded::<AVX2_GROUP>(u), padded::<AVX2_GROUP>(v));
-    let zero = _mm256_setzero_pd();
-    let d2 = _mm256_set1_pd(delta2);
-    let (mut x, mut y, mut au, mut av) = ([zero; V], [zero; V], [zero; V], [zero; V]);
-    for j in 0..V {
-        x[j] = _mm256_loadu_pd(px.as_ptr().add(4 * j));
-        y[j] = _mm256_loadu_pd(py.as_ptr().add(4 * j));
-        au[j] = _mm256_loadu_pd(pu.as_ptr().add(4 * j));
-        av[j] = _mm256_loadu_pd(pv.as_ptr().add(4 * j));
     }
     for ((&a, &b), &c) in sx.iter().zip(sy).zip(g) {
         let (bx, by, bg) = (_mm256_set1_pd(a), _mm256_set1_pd(b), _mm256_set1_pd(c));
@@ -505,14 +467,29 @@ unsafe fn accumulate_avx2_group<const MASK: bool>(
             av[j] = _mm256_fnmadd_pd(w, dx, av[j]);
         }
     }
-    let (mut ou, mut ov) = ([0.0; AVX2_GROUP], [0.0; AVX2_GROUP]);
+    let scale = _mm256_set1_pd(if ACC { 1.0 } else { INV_TWO_PI });
+    let mut ou = [0.0; AVX2_TILE];
+    let mut ov = [0.0; AVX2_TILE];
     for j in 0..V {
-        _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), au[j]);
-        _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), av[j]);
+        let (su, sv) = if ACC {
+            (au[j], av[j])
+        } else {
+            (_mm256_mul_pd(au[j], scale), _mm256_mul_pd(av[j], scale))
+        };
+        _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), su);
+        _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), sv);
     }
     u.copy_from_slice(&ou[..m]);
     v.copy_from_slice(&ov[..m]);
 }
+
+/// Targets per vector group of the AVX2 two-way tiles: 2 vectors of 4 (a tile of [`AVX512_TILE`]
+/// targets goes through in groups, each lane continuing its own sum). One vector was 5–15 % slower
+/// (AMD Zen 3). Vector j of a group writes lanes 4j … 4j + 3 of the 8 partial sums per source of
+/// `mutual_avx2`, so there are at most 2.
+const AVX2_NEAR_VECS: usize = 2;
+const _: () = assert!(AVX2_NEAR_VECS == 1 || AVX2_NEAR_VECS == 2);
+const AVX2_GROUP: usize = 4 * AVX2_NEAR_VECS;
 
 /// As [`mutual_avx512`], on AVX2 and FMA: each pair of a tile (at most [`AVX512_TILE`] targets, in
 /// groups of [`AVX2_GROUP`]) and the sources once for both directions, the sources' sums as 8
