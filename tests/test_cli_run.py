@@ -79,11 +79,11 @@ def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monke
         orig(self, dt)
 
     monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    with pytest.raises(KeyboardInterrupt):
-        cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20", "--json"])
+    assert cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20", "--json"]) == 130
     monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
     ck = cut / "r.checkpoint.nc"
     assert ck.is_file() and not (cut / "r.nc").exists()
+    assert f"aeroharvest run --resume --out {cut}" in capsys.readouterr().err
     rc, s = run(["--resume", "--out", str(cut)], capsys)
     assert rc == 0 and s["result"] == str(cut / "r.nc") and s["steps_completed"] == 60
     assert not ck.exists()

@@ -105,6 +105,13 @@ def _run(args: argparse.Namespace) -> int:
     except SimulationError as e:
         res, status = e.result, 3
         print(f"run stopped: {e}", file=sys.stderr)
+    except KeyboardInterrupt:
+        if ck.is_file():
+            print(f"\ninterrupted: {ck} holds the run up to its last checkpoint; continue it with "
+                  f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
+        else:
+            print("\ninterrupted before the first checkpoint", file=sys.stderr)
+        return 130
     if res.completed:
         ck.unlink(missing_ok=True)
     path = res.save(path)
