@@ -121,3 +121,20 @@ def test_fit_ellipse_on_collinear_points_is_a_value_error():
     t = np.linspace(0.0, 1.0, 50)
     with pytest.raises(ValueError, match="line"):
         analysis.fit_ellipse(t, 2.0 * t)
+
+
+def test_spectral_helpers_name_bad_levels_bands_and_padding():
+    from aeroharvest import analysis
+
+    t = np.linspace(0.0, 10.0, 2001)
+    x = np.sin(2 * np.pi * t)
+    s = analysis.spectrum(x, t)
+    for call, word in ((lambda: analysis.up_crossings(x, t, level=NAN), "level"),
+                       (lambda: analysis.up_crossings(x, t, hysteresis=5.0), "hysteresis"),
+                       (lambda: s.peaks(fmin=5.0, fmax=1.0), "fmax"),
+                       (lambda: s.dominant_frequency(fmin=NAN), "fmin"),
+                       (lambda: s.amplitude_at(INF), "f must"),
+                       (lambda: analysis.spectrum(x, t, pad=10**9), "pad")):
+        with pytest.raises(ValueError, match=word):
+            call()
+    assert len(analysis.up_crossings(x, t)) == 9 and s.dominant_frequency() == pytest.approx(1.0, rel=1e-4)

@@ -247,8 +247,10 @@ def up_crossings(x: Any, t: Any, level: float | None = None, hysteresis: float =
     harmonics) therefore do not count. ``level`` defaults to the mean of the second half of ``x``.
     """
     x, t = _signal(x, t)
-    if level is None:
-        level = float(x[x.size // 2 :].mean())
+    from .checks import real
+
+    level = float(x[x.size // 2 :].mean()) if level is None else real("level", level)
+    hysteresis = real("hysteresis", hysteresis, 0.0, 1.0, hi_open=True)
     y = x - level
     eps = hysteresis * 0.5 * (y.max() - y.min())
     out = []
@@ -346,6 +348,9 @@ class Spectrum:
 
     def amplitude_at(self, f: float) -> float:
         """Amplitude at any frequency f (Hz), from the windowed DTFT (no scalloping loss)."""
+        from .checks import real
+
+        f = real("f", f, 0.0, None, unit="Hz")
         z = np.sum(self._xw * np.exp(-2j * np.pi * f * self._tt))
         scale = 1.0 if f == 0.0 else 2.0
         return float(scale * abs(z) / self._wsum)
@@ -388,6 +393,7 @@ class Spectrum:
         Frequencies below two resolution bins (2/duration) are never peaks."""
         if not 0.0 <= min_rel < 1.0:
             raise ValueError(f"min_rel must lie in [0, 1), got {min_rel}")
+        _band(fmin, fmax)
         a = self.amplitude.copy()
         # below two resolution bins a "peak" is the zero-frequency lobe (a trend in the window)
         sel = self.frequency >= max(fmin, 2.0 * self.resolution)
@@ -405,6 +411,7 @@ class Spectrum:
 
     def dominant_frequency(self, fmin: float = 0.0, fmax: float | None = None) -> float:
         """Frequency (Hz) of the largest peak above 2/duration, to a small fraction of a bin."""
+        _band(fmin, fmax)
         a = self.amplitude.copy()
         sel = self.frequency >= max(fmin, 2.0 * self.resolution)
         if fmax is not None:
@@ -424,6 +431,15 @@ class Spectrum:
             return []
         f0, a0 = pk[0]
         return sorted(((p.frequency / f0, p.amplitude / a0, p) for p in pk[1:]), key=lambda r: r[0])
+
+
+def _band(fmin: Any, fmax: Any) -> None:
+    """A frequency band (Hz): 0 ≤ fmin, and fmin < fmax when fmax is given."""
+    from .checks import real
+
+    lo = real("fmin", fmin, 0.0, None, unit="Hz")
+    if fmax is not None:
+        real("fmax", fmax, lo, None, unit="Hz (above fmin)", lo_open=True)
 
 
 def spectrum(
@@ -450,8 +466,9 @@ def spectrum(
     dt = np.diff(t)
     if np.ptp(dt) > 1e-6 * dt.mean():
         raise ValueError("spectrum needs uniformly sampled t (constant time step)")
-    if int(pad) != pad or pad < 1:
-        raise ValueError(f"pad must be an integer >= 1, got {pad}")
+    from .checks import integer
+
+    pad = integer("pad", pad, 1, 64)
     dt = float(dt.mean())
     n = x.size
     w = scipy.signal.get_window(taper, n, fftbins=False)
