@@ -138,3 +138,19 @@ def test_spectral_helpers_name_bad_levels_bands_and_padding():
         with pytest.raises(ValueError, match=word):
             call()
     assert len(analysis.up_crossings(x, t)) == 9 and s.dominant_frequency() == pytest.approx(1.0, rel=1e-4)
+
+
+def test_plotting_names_bad_steps_variables_and_resolution(tmp_path):
+    from aeroharvest import plotting
+
+    r = ah.simulate(PAIR, 8.7, 20, panels=6, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    assert plotting.plate_segments(r.ds, -1).shape == (2, 2, 2)
+    for step in (21, -100, 2.5):
+        with pytest.raises(ValueError, match="step must be an integer"):
+            plotting.plate_segments(r.ds, step)
+    with pytest.raises(ValueError, match="variable must be one of"):
+        plotting.time_histories(r.ds, ["iterations"])
+    fig = plotting.time_histories(r.ds)
+    with pytest.raises(ValueError, match="dpi"):
+        plotting.save(fig, tmp_path / "x.png", dpi=NAN)
+    assert not (tmp_path / "x.png").exists()

@@ -65,6 +65,9 @@ def _figure(**kw: Any) -> Figure:
 
 def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     """Write ``fig`` to ``path`` (PNG unless the suffix says otherwise) and return the path."""
+    from .checks import integer
+
+    dpi = integer("dpi", dpi, 10, 2400)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
@@ -87,6 +90,10 @@ def plate_segments(ds: Any, step: int) -> np.ndarray:
     A chordwise offset s from the reference point sits at (x_ref, y_ref − h) + s (cos θ, −sin θ); the
     leading edge is at s = −b(1 + a) and the trailing edge a chord 2b behind it (MODEL.md).
     """
+    from .checks import integer
+
+    n = _valid(ds)
+    step = integer("step", step, -n, n - 1)
     pos, b, a = an._geometry(ds)
     h = np.asarray(ds["h"].values[step], dtype=float)
     th = np.asarray(ds["theta"].values[step], dtype=float)
@@ -187,6 +194,8 @@ def time_histories(
 def _variable(ds: Any, var: str, n: int) -> np.ndarray:
     if var == "power" and "power" not in ds:
         return an._power(ds, n)
+    if var not in DISPLAY:
+        raise ValueError(f"variable must be one of {sorted(DISPLAY)}, got {var!r}")
     if var not in ds:
         raise ValueError(f"variable {var!r} is not in the Dataset")
     return np.asarray(ds[var].values[:n], dtype=float)
