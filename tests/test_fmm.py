@@ -369,14 +369,10 @@ print(_core.thread_count(), hashlib.sha256(a.tobytes() + b.tobytes()).hexdigest(
 
 
 def _simd_paths():
-    """The instruction-set paths this CPU runs (AEROHARVEST_SIMD caps the choice)."""
-    have = {"scalar"}
-    flags = open("/proc/cpuinfo").read() if os.path.exists("/proc/cpuinfo") else ""
-    if " avx2" in flags and " fma" in flags:
-        have.add("avx2")
-    if " avx512f" in flags:
-        have.update({"avx512-div", "avx512"})
-    return sorted(have)
+    """The instruction-set paths this process may run: every one up to the core's choice (which the
+    CPU and AEROHARVEST_SIMD set), in the order of kernel.rs's `Simd`."""
+    order = ["scalar", "avx2", "avx512-div", "avx512"]
+    return order[: order.index(_core.simd_level()) + 1]
 
 
 def _run(script, *args, **env_extra):
@@ -437,14 +433,7 @@ for tol in (1e-10, 1e-12):
 def test_every_instruction_set_meets_the_tolerance(tmp_path):
     # Two rolled-up sheets (40,000 vortices) with the simulator's core: the two-way tiles' fast
     # reciprocals (tol 1e-10) and full precision or division (1e-12), on every path this CPU has.
-    per = 20000
-    s = np.arange(per) / per * 80.0
-    ph = np.mod(s / 0.5, 1.0)
-    c = np.floor(s / 0.5) * 0.5 + 0.25
-    r = 0.06 * np.sqrt(ph)
-    p = np.concatenate([np.column_stack([c + r * np.cos(12 * ph), sg * (0.0625 + r * np.sin(12 * ph))])
-                        for sg in (1, -1)])
-    g = np.concatenate([0.01 * np.sin(6 * ph), -0.01 * np.sin(6 * ph)])
+    p, g = wake(np.random.default_rng(9), 40_000, 80.0)
     np.save(tmp_path / "p.npy", p)
     np.save(tmp_path / "g.npy", g)
     ref = ah.self_induced_velocity(p, g, 0.25 / 30, method="direct")

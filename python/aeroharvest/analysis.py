@@ -27,6 +27,8 @@ import scipy.optimize
 import scipy.signal
 import scipy.stats
 
+from .checks import integer, real
+
 __all__ = [
     "Ellipse",
     "GrowthRate",
@@ -247,8 +249,6 @@ def up_crossings(x: Any, t: Any, level: float | None = None, hysteresis: float =
     harmonics) therefore do not count. ``level`` defaults to the mean of the second half of ``x``.
     """
     x, t = _signal(x, t)
-    from .checks import real
-
     level = float(x[x.size // 2 :].mean()) if level is None else real("level", level)
     hysteresis = real("hysteresis", hysteresis, 0.0, 1.0, hi_open=True)
     y = x - level
@@ -348,9 +348,9 @@ class Spectrum:
 
     def amplitude_at(self, f: float) -> float:
         """Amplitude at any frequency f (Hz), from the windowed DTFT (no scalloping loss)."""
-        from .checks import real
+        return self._dtft_amplitude(real("f", f, 0.0, None, unit="Hz"))
 
-        f = real("f", f, 0.0, None, unit="Hz")
+    def _dtft_amplitude(self, f: float) -> float:
         z = np.sum(self._xw * np.exp(-2j * np.pi * f * self._tt))
         scale = 1.0 if f == 0.0 else 2.0
         return float(scale * abs(z) / self._wsum)
@@ -369,13 +369,13 @@ class Spectrum:
         if polish and self._xw.size and f > 0.0:
             # polish: maximise the DTFT modulus within half a padded bin of the parabolic estimate
             res = scipy.optimize.minimize_scalar(
-                lambda ff: -self.amplitude_at(ff),
+                lambda ff: -self._dtft_amplitude(ff),
                 bounds=(max(f - 0.5 * self.df, 0.0), f + 0.5 * self.df),
                 method="bounded",
                 options={"xatol": 1e-5 * self.df},
             )
             f = float(res.x)
-            return Peak(f, self.amplitude_at(f))
+            return Peak(f, self._dtft_amplitude(f))
         # the parabola's vertex on log-amplitude
         if 0 < i < a.size - 1 and p != 0.0:
             y0, y1, y2 = np.log(a[i - 1 : i + 2])
@@ -435,8 +435,6 @@ class Spectrum:
 
 def _band(fmin: Any, fmax: Any) -> None:
     """A frequency band (Hz): 0 ≤ fmin, and fmin < fmax when fmax is given."""
-    from .checks import real
-
     lo = real("fmin", fmin, 0.0, None, unit="Hz")
     if fmax is not None:
         real("fmax", fmax, lo, None, unit="Hz (above fmin)", lo_open=True)
@@ -466,15 +464,13 @@ def spectrum(
     dt = np.diff(t)
     if np.ptp(dt) > 1e-6 * dt.mean():
         raise ValueError("spectrum needs uniformly sampled t (constant time step)")
-    from .checks import integer
-
     pad = integer("pad", pad, 1, 64)
     dt = float(dt.mean())
     n = x.size
     w = scipy.signal.get_window(taper, n, fftbins=False)
     xd = x - x.mean() if detrend else x
     xw = xd * w
-    nfft = scipy.fft.next_fast_len(int(pad) * n, real=True)
+    nfft = scipy.fft.next_fast_len(pad * n, real=True)
     spec = scipy.fft.rfft(xw, nfft)
     freq = scipy.fft.rfftfreq(nfft, dt)
     amp = 2.0 * np.abs(spec) / w.sum()

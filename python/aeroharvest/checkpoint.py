@@ -23,6 +23,8 @@ from .integrity import append_checksum, verified_bytes
 from .results import VARIABLES, ResultFileError
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
+#: A run's checkpoint sits beside its result: ``r.nc`` → ``r.checkpoint.nc``.
+SUFFIX = ".checkpoint.nc"
 _REQUIRED = ("hamming_y", "hamming_f", "wake_x", "wake_y", "wake_gamma", "wake_plate", "wake_step", "gamma", "poses",
              "far_gamma", "state_scale", "iterations")
 
@@ -46,6 +48,16 @@ class RunState:
     far: np.ndarray
     scale: np.ndarray
     snapshots: list = field(default_factory=list)
+
+
+def checkpoint_for(result: Path) -> Path:
+    """The checkpoint beside a result file (``r.nc`` → ``r.checkpoint.nc``)."""
+    return result.with_name(result.stem + SUFFIX)
+
+
+def result_for(checkpoint: Path) -> Path:
+    """The result file a checkpoint belongs to (the inverse of :func:`checkpoint_for`)."""
+    return checkpoint.with_name(checkpoint.name[: -len(SUFFIX)] + ".nc")
 
 
 def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:

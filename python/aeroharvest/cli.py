@@ -37,15 +37,11 @@ PAPER_DEFAULT = {
 DEFAULT_WAKE_CHORDS = 40.0
 
 
-def _checkpoint_of(result: "Path") -> "Path":
-    """The checkpoint beside a result file: ``r.nc`` → ``r.checkpoint.nc`` (as sweeps name theirs)."""
-    return result.with_name(result.stem + ".checkpoint.nc")
-
-
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .case import Case, CaseError, load_case
+    from .checkpoint import SUFFIX, checkpoint_for, result_for
     from .simulate import SimulationError, resume, simulate
 
     ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
@@ -55,14 +51,14 @@ def _run(args: argparse.Namespace) -> int:
             print("error: --resume continues the checkpoint in --out; do not give a case file", file=sys.stderr)
             return 2
         out = Path(args.out or ".")
-        found = sorted(out.glob("*.checkpoint.nc"))
+        found = sorted(out.glob("*" + SUFFIX))
         if len(found) != 1:
-            what = "no checkpoint (*.checkpoint.nc)" if not found else \
+            what = f"no checkpoint (*{SUFFIX})" if not found else \
                 f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); keep one"
             print(f"error: --resume: {what} in {out}", file=sys.stderr)
             return 2
         ck = found[0]
-        path = ck.with_name(ck.name[: -len(".checkpoint.nc")] + ".nc")
+        path = result_for(ck)
     else:
         try:
             if args.case:
@@ -87,7 +83,7 @@ def _run(args: argparse.Namespace) -> int:
             print(f"error: output.path = {str(path)!r} must name a .nc file", file=sys.stderr)
             return 2
         plot = plot and bool(case.data["output"]["plot"])
-        ck = _checkpoint_of(path)
+        ck = checkpoint_for(path)
         if not args.json:
             cut = kwargs.get("wake_chords")
             print(f"case {case.data.get('name') or args.case}: {layout.n} harvester(s), U = {speed} m/s, "

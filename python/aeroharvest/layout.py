@@ -58,11 +58,7 @@ class Layout:
 
     def segments(self) -> np.ndarray:
         """Leading- and trailing-edge positions at rest, shape (n, 2, 2) (m)."""
-        out = np.empty((self.n, 2, 2))
-        for i, (h, (x, y)) in enumerate(zip(self.harvesters, self.positions)):
-            out[i, 0] = (x + h.s_le, y)
-            out[i, 1] = (x + h.s_te, y)
-        return out
+        return self.segments_at(np.zeros((self.n, 2)))
 
     def segments_at(self, q: np.ndarray) -> np.ndarray:
         """Leading- and trailing-edge positions at plunge q[:, 0] (m, down) and pitch q[:, 1] (rad,

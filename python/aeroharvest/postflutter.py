@@ -155,11 +155,12 @@ def _load_cached(path: Path, spec: RunSpec):
 
 def _simulate(spec: RunSpec, path: Path):
     """Run (or continue from the checkpoint) and save the result, faults included."""
+    from .checkpoint import checkpoint_for
     from .simulate import SimulationError, resume, simulate
 
     layout, h = _layout(spec)
     dx = h.chord / spec.panels
-    ck = path.with_name(path.stem + ".checkpoint.nc")
+    ck = checkpoint_for(path)
     try:
         if ck.is_file():
             res = resume(ck, checkpoint_seconds=300.0)

@@ -67,10 +67,7 @@ def _positive(name: str, x, unit: str) -> float:
     return checks.real(name, x, 0.0, None, unit=unit, lo_open=True)
 
 
-def _count(name: str, x, lo: int, hi: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or not lo <= x <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {x!r}")
-    return int(x)
+_count = checks.integer
 
 
 def _states(name: str, x, k: int, cols: Sequence[int], default: float = 0.0) -> np.ndarray:

@@ -14,8 +14,11 @@ use super::INV_TWO_PI;
 const AVX512_VECS: usize = 4;
 pub const AVX512_TILE: usize = 8 * AVX512_VECS;
 
-/// Vectors of 4 targets per AVX2 tile (16 ymm registers only).
+/// Vectors of 4 targets per AVX2 tile (16 ymm registers only). For the two-way tiles one vector was
+/// 5–15 % slower (AMD Zen 3); there, vector j of a tile writes lanes 4j … 4j + 3 of the 8 partial
+/// sums per source of `mutual_avx2`, so there are at most 2.
 const AVX2_VECS: usize = 2;
+const _: () = assert!(AVX2_VECS == 1 || AVX2_VECS == 2);
 pub const AVX2_TILE: usize = 4 * AVX2_VECS;
 
 /// The targets of a tile, padded with copies of the last one (so padding lanes compute a finite,
@@ -483,16 +486,8 @@ unsafe fn tile_avx2_core<const MASK: bool, const ACC: bool, const V: usize>(
     v.copy_from_slice(&ov[..m]);
 }
 
-/// Targets per vector group of the AVX2 two-way tiles: 2 vectors of 4 (a tile of [`AVX512_TILE`]
-/// targets goes through in groups, each lane continuing its own sum). One vector was 5–15 % slower
-/// (AMD Zen 3). Vector j of a group writes lanes 4j … 4j + 3 of the 8 partial sums per source of
-/// `mutual_avx2`, so there are at most 2.
-const AVX2_NEAR_VECS: usize = 2;
-const _: () = assert!(AVX2_NEAR_VECS == 1 || AVX2_NEAR_VECS == 2);
-const AVX2_GROUP: usize = 4 * AVX2_NEAR_VECS;
-
 /// As [`mutual_avx512`], on AVX2 and FMA: each pair of a tile (at most [`AVX512_TILE`] targets, in
-/// groups of [`AVX2_GROUP`]) and the sources once for both directions, the sources' sums as 8
+/// tiles of [`AVX2_TILE`]) and the sources once for both directions, the sources' sums as 8
 /// partial sums per source, target i of the tile into lane i mod 8 (the lanes of the AVX-512 tile),
 /// with exact division. (A single-precision reciprocal estimate refined to 2⁻⁴⁵ was 1.45× slower
 /// on AMD Zen 3: its four refinement steps load the two FMA pipes, which division leaves free.)
@@ -517,8 +512,8 @@ pub unsafe fn mutual_avx2(
     debug_assert!(!tx.is_empty() && tx.len() <= AVX512_TILE);
     debug_assert!(us.len() == 8 * sx.len() && vs.len() == 8 * sx.len());
     for (i0, (ug, vg)) in (0..tx.len())
-        .step_by(AVX2_GROUP)
-        .zip(u.chunks_mut(AVX2_GROUP).zip(v.chunks_mut(AVX2_GROUP)))
+        .step_by(AVX2_TILE)
+        .zip(u.chunks_mut(AVX2_TILE).zip(v.chunks_mut(AVX2_TILE)))
     {
         let i1 = i0 + ug.len();
         let (gx, gy, gg) = (&tx[i0..i1], &ty[i0..i1], &tg[i0..i1]);
@@ -546,13 +541,13 @@ unsafe fn mutual_avx2_group<const MASK: bool>(
     us: &mut [f64],
     vs: &mut [f64],
 ) {
-    const V: usize = AVX2_NEAR_VECS;
+    const V: usize = AVX2_VECS;
     let m = tx.len();
-    let (px, py) = (padded::<AVX2_GROUP>(tx), padded::<AVX2_GROUP>(ty));
+    let (px, py) = (padded::<AVX2_TILE>(tx), padded::<AVX2_TILE>(ty));
     // Padding lanes act with Γ = 0 on the sources.
-    let mut pg = [0.0; AVX2_GROUP];
+    let mut pg = [0.0; AVX2_TILE];
     pg[..m].copy_from_slice(tg);
-    let (pu, pv) = (padded::<AVX2_GROUP>(u), padded::<AVX2_GROUP>(v));
+    let (pu, pv) = (padded::<AVX2_TILE>(u), padded::<AVX2_TILE>(v));
     let zero = _mm256_setzero_pd();
     let one = _mm256_set1_pd(1.0);
     let d2 = _mm256_set1_pd(delta2);
@@ -590,7 +585,7 @@ unsafe fn mutual_avx2_group<const MASK: bool>(
             _mm256_storeu_pd(pv, _mm256_fmadd_pd(ws, dx, _mm256_loadu_pd(pv)));
         }
     }
-    let (mut ou, mut ov) = ([0.0; AVX2_GROUP], [0.0; AVX2_GROUP]);
+    let (mut ou, mut ov) = ([0.0; AVX2_TILE], [0.0; AVX2_TILE]);
     for j in 0..V {
         _mm256_storeu_pd(ou.as_mut_ptr().add(4 * j), au[j]);
         _mm256_storeu_pd(ov.as_mut_ptr().add(4 * j), av[j]);
