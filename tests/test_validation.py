@@ -154,3 +154,20 @@ def test_plotting_names_bad_steps_variables_and_resolution(tmp_path):
     with pytest.raises(ValueError, match="dpi"):
         plotting.save(fig, tmp_path / "x.png", dpi=NAN)
     assert not (tmp_path / "x.png").exists()
+
+
+def test_symmetry_measures_check_the_layout_the_snapshot_and_the_extent():
+    from aeroharvest import analysis
+
+    r = ah.simulate(PAIR, 8.7, 40, panels=6, q0=[[0.02, 0, 0], [-0.02, 0, 0]], snapshots=[40])
+    assert set(analysis.wake_symmetry(r, extent=1.0)) == {(0, 1)}
+    for bad in (0.0, -1.0, NAN, INF, "x"):
+        with pytest.raises(ValueError, match=r"^extent must be a finite number in \(0, inf\) m"):
+            analysis.wake_symmetry(r, extent=bad)
+    for bad in (1.5, 1, -2, "0"):
+        with pytest.raises(ValueError, match=r"^snapshot must be an integer in \[-1, 0\]"):
+            analysis.wake_symmetry(r, snapshot=bad)
+    one = ah.simulate(ah.single(H), 8.7, 40, panels=6, q0=[0.02, 0, 0], snapshots=[40])
+    for f in (analysis.symmetry_defect, analysis.wake_symmetry):
+        with pytest.raises(ValueError, match="at least 2 harvesters; this run has 1"):
+            f(one)

@@ -908,9 +908,7 @@ def _snapshot(ds: Any, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.n
     if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
         raise ValueError("the Dataset holds no wake snapshot (request snapshots when running)")
     ns = ds.sizes["snapshot"]
-    if not -ns <= snapshot < ns:
-        raise ValueError(f"snapshot must lie in [{-ns}, {ns - 1}], got {snapshot}")
-    snapshot %= ns
+    snapshot = integer("snapshot", snapshot, -ns, ns - 1) % ns
     step = int(ds["snapshot_step"].values[snapshot]) if "snapshot_step" in ds else -1
     x = np.asarray(ds["wake_x"].values[snapshot], dtype=float)
     y = np.asarray(ds["wake_y"].values[snapshot], dtype=float)
@@ -928,8 +926,10 @@ def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
     """Pairs (i, j) of harvesters that mirror each other about the array's horizontal midline, and the
     midline's height y_m (m). Harvester i at y_i mirrors j with y_j = 2 y_m − y_i at the same x."""
     pos = _positions(ds)
-    ym = float(0.5 * (pos[:, 1].max() + pos[:, 1].min()))
     k = pos.shape[0]
+    if k < 2:
+        raise ValueError(f"mirror symmetry needs an array of at least 2 harvesters; this run has {k}")
+    ym = float(0.5 * (pos[:, 1].max() + pos[:, 1].min()))
     pairs = []
     tol = 1e-9 * max(1.0, float(np.ptp(pos)))
     for i in range(k):
@@ -998,10 +998,13 @@ def wake_symmetry(ds: Any, snapshot: int = -1, extent: float | None = None) -> d
     """
     from scipy.spatial import cKDTree
 
+    ds = _dataset(ds)
+    if extent is not None:
+        extent = real("extent", extent, 0.0, lo_open=True, unit="m")
     step, x, y, g, plate = _snapshot(ds, snapshot)
     pos, b, _ = _geometry(ds)
     if extent is not None:
-        keep = x <= pos[:, 0].min() + float(extent)
+        keep = x <= pos[:, 0].min() + extent
         x, y, g, plate = x[keep], y[keep], g[keep], plate[keep]
     pairs, ym = _mirror_pairs(ds)
     out = {}
