@@ -65,6 +65,7 @@ fn main() {
     let mut times = Vec::new();
     let mut builds = Vec::new();
     let mut work = (0, 0, 0, 0);
+    let mut separated = 0;
     let reps: usize = std::env::var("REPS")
         .ok()
         .and_then(|r| r.parse().ok())
@@ -80,6 +81,7 @@ fn main() {
             st.eval_self(&mut u, &mut v);
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             work = st.self_work();
+            separated = st.direct_in_separated_pairs();
         };
         if scoped {
             rayon::scope(|_| rep());
@@ -93,10 +95,11 @@ fn main() {
     print!(
         "N {n} tol {tol:e} leaf {leaf} theta {theta} delta {delta} length {length}: {:.2} ms \
          (median of {reps}; tree and moments {:.2} ms); cells {cells}, M2L {m2l}, M2P {m2p}, \
-         direct pairs/N^2 {:.4}",
+         direct pairs/N^2 {:.4} ({:.1} % of them in θ-separated leaf pairs)",
         times[reps / 2],
         builds[reps / 2],
-        direct as f64 / (n as f64 * n as f64)
+        direct as f64 / (n as f64 * n as f64),
+        100.0 * separated as f64 / direct.max(1) as f64
     );
     if check {
         let (mut ud, mut vd) = (vec![0.0; n], vec![0.0; n]);

@@ -801,6 +801,27 @@ impl SourceTree {
         (tt.cells.len(), m2l, m2p, direct)
     }
 
+    /// The direct pair interactions of a self-evaluation that lie in leaf pairs the θ criterion
+    /// separates (they are direct because the core correction could not meet the tolerance within
+    /// Q_MAX, or cost more than the direct sum), as a count out of [`Self::self_work`]'s total.
+    #[doc(hidden)]
+    pub fn direct_in_separated_pairs(&self) -> usize {
+        let tt = &self.tree;
+        let lists = self.lists(tt, self.delta2);
+        let mut n = 0;
+        for (t, near) in lists.near.iter().enumerate() {
+            let tc = &tt.cells[t];
+            for &s in near {
+                let sc = &tt.cells[s as usize];
+                let dist = (tc.cx - sc.cx).hypot(tc.cy - sc.cy);
+                if dist > 0.0 && tc.radius + sc.radius <= self.theta * dist {
+                    n += tc.count() * sc.count();
+                }
+            }
+        }
+        n
+    }
+
     /// P2M at the leaves and M2M upwards, level by level from the deepest.
     fn upward(&mut self) {
         let p = self.p;
