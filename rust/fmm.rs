@@ -813,8 +813,10 @@ impl SourceTree {
             let tc = &tt.cells[t];
             for &s in near {
                 let sc = &tt.cells[s as usize];
-                let dist = (tc.cx - sc.cx).hypot(tc.cy - sc.cy);
-                if dist > 0.0 && tc.radius + sc.radius <= self.theta * dist {
+                // As the traversal's test.
+                let (dx, dy) = (tc.cx - sc.cx, tc.cy - sc.cy);
+                let dist = (dx * dx + dy * dy).sqrt();
+                if dist.is_finite() && dist > 0.0 && tc.radius + sc.radius <= self.theta * dist {
                     n += tc.count() * sc.count();
                 }
             }
