@@ -12,12 +12,12 @@
  *   paired-div  one division per two vectors, 1/(r0 r1), then r1·q and r0·q;
  *   lane-adds   the two vectors' source terms added in registers first, so each source takes one
  *               load-add-store per component instead of two.
- * The clock is measured as in peak_flops.c (a chain of dependent 1-cycle adds); times are thread CPU
- * times, best of 15 trials (the machine is shared). A measuring tool only, not part of the package. */
+ * The clock and the times come from cpu_clock.h (a chain of dependent 1-cycle adds; thread CPU
+ * times), best of 15 trials (the machine is shared). A measuring tool only, not part of the package. */
 #include <immintrin.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <time.h>
+#include "cpu_clock.h"
 
 #define NS 384
 #define NT 32
@@ -26,24 +26,6 @@ static double tx[NT], ty[NT], tg[NT], tu[NT], tv[NT];
 
 enum { TWO_WAY, NO_DIVISION, ONE_WAY, PAIRED_DIV, LANE_ADDS, MODES };
 static const char *names[MODES] = {"two-way", "no-division", "one-way", "paired-div", "lane-adds"};
-
-static double now(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static double clock_hz(void) {
-    const long n = 200000000;
-    long x = 0, one = 1;
-    double t0 = now();
-    for (long i = 0; i < n; i += 10)
-        __asm__ volatile("add %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\t"
-                         "add %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0"
-                         : "+r"(x)
-                         : "r"(one));
-    return n / (now() - t0);
-}
 
 __attribute__((noinline)) static void group(int i0, int mode) {
     const __m256d d2 = _mm256_set1_pd(7e-5), one = _mm256_set1_pd(1.0);

@@ -10,25 +10,7 @@
  * part of the package and is never built for wheels. */
 #include <immintrin.h>
 #include <stdio.h>
-#include <time.h>
-
-static double now(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t); /* CPU time: immune to other processes */
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static double clock_hz(void) {
-    const long n = 200000000;
-    long x = 0, one = 1;
-    double t0 = now();
-    for (long i = 0; i < n; i += 10)
-        __asm__ volatile("add %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\t"
-                         "add %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0\n\tadd %1,%0"
-                         : "+r"(x)
-                         : "r"(one));
-    return n / (now() - t0);
-}
+#include "cpu_clock.h"
 
 static double fma_flops(void) {
     const long n = 20000000;

@@ -26,14 +26,13 @@ from scipy.optimize import brentq
 from . import checks
 from . import flutter_linear as fl
 from .harvester import Harvester
-from .layout import Layout
+from .layout import MAX_PANELS, Layout
 
 METHODS = ("linear", "time", "theodorsen")
 MODE_PHASES = (None, "in-phase", "anti-phase")
 DEFAULT_RHO = 1.225  # kg/m³, MODEL.md
 DEFAULT_WAKE_CHORDS = 160.0
 DEFAULT_SPEED_RANGE = (2.0, 20.0)
-MAX_PANELS = 1000  # as simulate
 MAX_WAKE_SLOTS = 50_000  # per plate: the step map's size, and memory, grow with it
 
 #: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import integer
+
 #: Units of every parameter, for attributes and messages.
 UNITS: dict[str, str] = {
     "m": "kg/m",
@@ -123,8 +125,6 @@ class Harvester:
 
     def lattice(self, panels: int) -> tuple[np.ndarray, np.ndarray]:
         """Chordwise offsets (m, aft of the reference point) of the vortex and control points."""
-        from .checks import integer
-
         panels = integer("panels", panels, 1, 100_000)
         dx = self.chord / panels
         j = np.arange(panels)

@@ -22,6 +22,8 @@ MIN_GAP_CHORDS = 0.1
 #: Most harvesters in one layout: every step couples all plates (dense N·n system), so beyond a few
 #: hundred a run is out of reach anyway.
 MAX_HARVESTERS = 256
+#: Most elements N per plate in a run (simulate, flutter_speed): the same dense system grows as N².
+MAX_PANELS = 1000
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from . import analysis as an
+from .checks import integer
 
 __all__ = [
     "animate_wake",
@@ -65,8 +66,6 @@ def _figure(**kw: Any) -> Figure:
 
 def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     """Write ``fig`` to ``path`` (PNG unless the suffix says otherwise) and return the path."""
-    from .checks import integer
-
     dpi = integer("dpi", dpi, 10, 2400)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -90,8 +89,6 @@ def plate_segments(ds: Any, step: int) -> np.ndarray:
     A chordwise offset s from the reference point sits at (x_ref, y_ref − h) + s (cos θ, −sin θ); the
     leading edge is at s = −b(1 + a) and the trailing edge a chord 2b behind it (MODEL.md).
     """
-    from .checks import integer
-
     n = _valid(ds)
     step = integer("step", step, -n, n - 1)
     pos, b, a = an._geometry(ds)

@@ -25,7 +25,7 @@ from . import checks
 from ._version import __version__
 from .aero import Aerodynamics, poses
 from .hamming import ConvergenceError, Hamming
-from .layout import Layout
+from .layout import MAX_PANELS, Layout
 from .results import VARIABLES, Result, build_dataset
 from .structure import ArrayStructure
 
@@ -264,7 +264,7 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     """Check every input before any step runs; returns the case as plain JSON-able data."""
     speed = _positive("speed", speed, "m/s")
     steps = _count("steps", steps, 1, 10_000_000)
-    panels = _count("panels", panels, 1, 1000)
+    panels = _count("panels", panels, 1, MAX_PANELS)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     chord = min(h.chord for h in layout.harvesters)
     dx = chord / panels
@@ -272,12 +272,7 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     delta = dx if delta is None else checks.real("delta", delta, 0.0, chord, unit="m (at most the chord)")
     delta_plate = checks.real("delta_plate", delta_plate, 0.0, chord, unit="m (at most the chord)")
     rho = _positive("rho", rho, "kg/m^3")
-    try:
-        tol = float(tol)
-    except (TypeError, ValueError):
-        raise ValueError(f"tol must be a number in (0, 1e-3], got {tol!r}") from None
-    if not (0.0 < tol <= 1e-3):
-        raise ValueError(f"tol must be in (0, 1e-3], got {tol}")
+    tol = checks.real("tol", tol, 0.0, 1e-3, lo_open=True)
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
     max_plunge = chord if max_plunge is None else _positive("max_plunge", max_plunge, "m")
     max_pitch = checks.real("max_pitch", max_pitch, 0.0, math.pi / 2, unit="rad", lo_open=True)
@@ -591,7 +586,7 @@ def simulate_motion(
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     speed = _positive("speed", speed, "m/s")
     steps = _count("steps", steps, 1, 10_000_000)
-    panels = _count("panels", panels, 1, 1000)
+    panels = _count("panels", panels, 1, MAX_PANELS)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     delta = default_delta(layout, panels) if delta is None else float(delta)
     for name, value in (("delta", delta), ("delta_plate", float(delta_plate))):

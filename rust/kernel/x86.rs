@@ -470,7 +470,7 @@ unsafe fn tile_avx2_core<const MASK: bool, const ACC: bool, const V: usize>(
             av[j] = _mm256_fnmadd_pd(w, dx, av[j]);
         }
     }
-    let scale = _mm256_set1_pd(if ACC { 1.0 } else { INV_TWO_PI });
+    let scale = _mm256_set1_pd(INV_TWO_PI);
     let mut ou = [0.0; AVX2_TILE];
     let mut ov = [0.0; AVX2_TILE];
     for j in 0..V {
@@ -489,8 +489,9 @@ unsafe fn tile_avx2_core<const MASK: bool, const ACC: bool, const V: usize>(
 /// As [`mutual_avx512`], on AVX2 and FMA: each pair of a tile (at most [`AVX512_TILE`] targets, in
 /// tiles of [`AVX2_TILE`]) and the sources once for both directions, the sources' sums as 8
 /// partial sums per source, target i of the tile into lane i mod 8 (the lanes of the AVX-512 tile),
-/// with exact division. (A single-precision reciprocal estimate refined to 2⁻⁴⁵ was 1.45× slower
-/// on AMD Zen 3: its four refinement steps load the two FMA pipes, which division leaves free.)
+/// with exact division. (A single-precision reciprocal estimate refined to 2⁻⁴⁵ was no faster than
+/// the blocked loop this replaced, on AMD Zen 3: its four refinement steps load the two FMA pipes
+/// that bound the loop; BENCHMARKS.md.)
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA; lengths as for [`mutual_avx512`].
