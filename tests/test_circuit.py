@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.optimize
 
 import aeroharvest as ah
 from aeroharvest.hamming import ConvergenceError, Hamming
@@ -10,24 +11,45 @@ from aeroharvest.simulate import HAMMING_STABLE_DT_OVER_TAU
 H = ah.Harvester.erturk2010()
 
 
-def decays(z, steps=3000):
-    integ = Hamming(lambda t, y: z * y, 0.0, np.array([1.0]), 1.0, tol=1e-13, max_iterations=500)
-    try:
-        for _ in range(steps):
-            integ.step()
-    except ConvergenceError:
-        return False
-    return abs(integ.y_n[0]) < 1.0
+def spectral_radius(z):
+    """Largest root of Hamming's recurrence on y' = (z/Δt) y with the corrector converged, built here
+    from MODEL.md's formulas (not from hamming.py): y_{n+1} = (112 c + 9 p)/121 with
+    p = y_{n−3} + (4z/3)(2y_n − y_{n−1} + 2y_{n−2}) and
+    c = [(9y_n − y_{n−2})/8 + (3z/8)(2y_n − y_{n−1})] / (1 − 3z/8)."""
+    # ascending powers of ζ, with y_{n−3} = 1, y_{n−2} = ζ, y_{n−1} = ζ², y_n = ζ³
+    c = (np.array([0.0, -1 / 8, 0.0, 9 / 8]) + 3 * z / 8 * np.array([0.0, 0.0, -1.0, 2.0])) / (1 - 3 * z / 8)
+    p = np.array([1.0, 0.0, 0.0, 0.0]) + 4 * z / 3 * np.array([0.0, 2.0, -1.0, 2.0])
+    poly = np.concatenate([-(112 * c + 9 * p) / 121, [1.0]])
+    return float(np.max(np.abs(np.roots(poly[::-1]))))
+
+
+def growth_per_step(z, steps=4000):
+    """|y| growth factor per step of the integrator itself on y' = z y, Δt = 1 (late steps)."""
+    integ = Hamming(lambda t, y: z * y, 0.0, np.array([1.0]), 1.0, tol=1e-14, max_iterations=500)
+    logs = []
+    for n in range(steps):
+        integ.step()
+        if n >= steps - 1000:
+            logs.append(np.log(abs(integ.y_n[0])))
+    # over whole periods of the dominant complex pair the log-amplitude slope is log ρ
+    return float(np.exp(np.polyfit(np.arange(len(logs)), logs, 1)[0]))
 
 
 def test_hamming_real_stability_limit_is_the_documented_one():
-    assert decays(-0.99 * HAMMING_STABLE_DT_OVER_TAU)
-    assert not decays(-1.01 * HAMMING_STABLE_DT_OVER_TAU)
+    limit = scipy.optimize.brentq(lambda x: spectral_radius(-x) - 1.0, 1.0, 1.5, xtol=1e-12)
+    assert limit == pytest.approx(1.2939465, abs=1e-6)
+    # The constant is the limit rounded down, never above it.
+    assert limit - 1e-4 < HAMMING_STABLE_DT_OVER_TAU <= limit
+    # The integrator follows the root locus: decay just inside, growth just outside.
+    for x in (0.995 * limit, 1.005 * limit):
+        assert growth_per_step(-x) == pytest.approx(spectral_radius(-x), abs=2e-4)
+    assert growth_per_step(-0.995 * limit) < 1.0 < growth_per_step(-1.005 * limit)
 
 
 def test_stiff_circuit_is_refused_for_hamming_with_the_largest_stable_dt():
     h = H.replace(R=1e3)  # R C_eq = 1.2e-4 s, below the default step ~9.6e-4 s
-    with pytest.raises(ValueError, match=r"harvester 0 stiff .* largest stable dt is 0\.000156 s"):
+    largest = f"{1.2939465 * h.rc_time:.3g}"  # the root-locus limit above, to 3 digits
+    with pytest.raises(ValueError, match=rf"harvester 0 stiff .* largest stable dt is {largest}"):
         ah.simulate(ah.single(h), 8.7, 10, panels=30, circuit="hamming")
 
 

@@ -233,9 +233,10 @@ def _wake_options(solver: str, tol: float, chords: float | None) -> dict:
     return {"wake_solver": solver, "wake_tol": tol, "wake_chords": chords}
 
 
-#: Hamming's method with the corrector converged is stable on y' = −y/τ for Δt/τ < 1.2999 (measured in
-#: tests/test_circuit.py); "auto" hands the circuit to the exact integrator well before that.
-HAMMING_STABLE_DT_OVER_TAU = 1.2999
+#: Hamming's method with the corrector converged is stable on y' = −y/τ for Δt/τ < 1.29394 (the root
+#: locus of its four-step recurrence, checked against the integrator in tests/test_circuit.py; rounded
+#: down); "auto" hands the circuit to the exact integrator well before that.
+HAMMING_STABLE_DT_OVER_TAU = 1.2939
 EXACT_CIRCUIT_ABOVE = 0.5
 
 
