@@ -528,9 +528,16 @@ def test_bifurcation_data_from_summaries():
         V = v0 * np.sin(w * t)[:, None] * np.array([1.0, -1.0])
         ds = synthetic_ds(t, th, V, thetadot=a * w * np.cos(w * t)[:, None] * np.array([1.0, -1.0]), speed=u)
         sums.append(an.lco_summary(ds))
+    # Two runs below flutter, still decaying: not limit cycles, so they stay out of the Hopf fit.
+    for u in (7.0, 7.5):
+        th = 0.05 * np.exp(-0.5 * t)[:, None] * np.sin(w * t)[:, None] * np.array([1.0, -1.0])
+        ds = synthetic_ds(t, th, 10 * th, speed=u)
+        sums.append(an.lco_summary(ds))
+        assert not sums[-1].steady and np.all(sums[-1].amplitude > 0)
     d = an.bifurcation_data(sums)
-    assert list(d["speed"]) == sorted(speeds)
-    assert d["amplitude"].shape == (6, 2)
+    assert list(d["speed"]) == sorted(speeds + [7.0, 7.5])
+    assert d["amplitude"].shape == (8, 2)
+    assert list(d["steady"]) == [False, False] + [True] * 6
     assert d["hopf"].speed == pytest.approx(7.78, abs=2e-3)
     us, pm = d["max_power"]
     assert us == pytest.approx(8.7, abs=0.02)

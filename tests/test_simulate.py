@@ -105,10 +105,19 @@ def test_circuit_energy_balance_and_mean_power_window():
     delivered = -trapezoid(H.lam * hd * v, t) - 0.5 * H.C_eq * (v[-1] ** 2 - v[0] ** 2)
     assert dissipated > 0
     assert dissipated == pytest.approx(delivered, rel=1e-4)
-    mp = r.mean_power((t[100], t[-1]))
-    assert float(mp[0]) == pytest.approx(float(np.mean(v[100:] ** 2) / H.R))
-    with pytest.raises(ValueError, match="window"):
-        r.mean_power((1.0, 0.5))
+    plain = r.mean_power((t[100], t[-1]), whole_cycles=False)
+    assert plain.attrs["units"] == "W"
+    assert float(plain[0]) == pytest.approx(trapezoid(v[100:] ** 2, t[100:]) / H.R / (t[-1] - t[100]), rel=1e-12)
+    # Over whole cycles of P only: between its first and last upward crossings of its mean.
+    p = v[100:] ** 2 / H.R
+    up = np.flatnonzero((p[:-1] < p.mean()) & (p[1:] >= p.mean()))
+    assert up.size > 4
+    whole = float(r.mean_power((t[100], t[-1]))[0])
+    ref = trapezoid(p[up[0] + 1 : up[-1] + 2], t[100:][up[0] + 1 : up[-1] + 2]) / (t[100:][up[-1] + 1] - t[100:][up[0] + 1])
+    assert whole == pytest.approx(ref, rel=2e-3)
+    for bad, what in (((1.0, 0.5), "t0 < t1"), ((-1.0, t[-1]), "within the run"), (100.0, "run's length"), (0.0, "window")):
+        with pytest.raises(ValueError, match=what):
+            r.mean_power(bad)
 
 
 def test_corrupted_result_file_is_a_clear_error(tmp_path):

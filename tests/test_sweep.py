@@ -515,9 +515,6 @@ def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
 
     calls: list = []
     monkeypatch.setattr(aeroharvest, "simulate", _fake_simulate(calls), raising=False)
-    fake_analysis = types.ModuleType("aeroharvest.analysis")
-    fake_analysis.lco_amplitude = lambda x, xdot: (x.max() - x.min()) / 2  # stand-in for the ellipse fit
-    monkeypatch.setitem(sys.modules, "aeroharvest.analysis", fake_analysis)
     sw = Sweep.grid(load_case(ROOT / "cases" / "paper-default.toml"), {"harvester.R": [5e4, 2e5]},
                     outputs=["mean_power", "lco_amplitude"], options={"window": 5.0})
     p = sw.point_params()[1]
@@ -530,6 +527,16 @@ def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
     np.testing.assert_allclose(ds.mean_power, 100 / (2 * 2e5), rtol=2e-3)
     np.testing.assert_allclose(ds.lco_h, [0.01, 0.02], rtol=1e-6)
     np.testing.assert_allclose(ds.lco_theta, [0.02, 0.04], rtol=1e-6)
+    assert (ds.window_start.item(), ds.window_end.item(), ds.steady_detected.item()) == (5.0, 10.0, False)
+    assert ds.window_start.attrs["units"] == "s"
+    # "auto": the detected steady window; the stand-in's 10 cycles hold only 8 between upward
+    # crossings, fewer than steady_state's 10, so it falls back to the last quarter, flagged.
+    auto = run_point(dict(p, options={"window": "auto"}))
+    assert (auto.window_start.item(), auto.window_end.item(), auto.steady_detected.item()) == (7.5, 10.0, False)
+    np.testing.assert_allclose(auto.mean_power, 100 / (2 * 2e5), rtol=2e-3)
+    np.testing.assert_allclose(auto.lco_h, [0.01, 0.02], rtol=1e-6)
+    with pytest.raises(ValueError, match="sweep.window"):
+        run_point(dict(p, options={"window": 20.0}))  # longer than the 10 s run
     assert "h" not in ds  # "result" not asked for: only the outputs are kept
     full = run_point(dict(p, outputs=["result"]))
     assert "h" in full and full.sizes["time"] == 1001
@@ -623,7 +630,7 @@ def test_real_simulate_sweep_on_the_pool(tmp_path):
     # The stored Result equals a run here, bit for bit, and its mean power is Result.mean_power's.
     here = ah.simulate(*sw.cases()[0].simulate_args(), **sw.cases()[0].simulate_kwargs())
     assert slow["h"].values.tobytes() == here.ds["h"].values.tobytes()
-    assert idx.mean_power[0, 0].item() == float(here.mean_power(0.1)[0])
+    assert idx.mean_power[0, 0].item() == float(here.mean_power(0.1)[0])  # whole cycles of the last 0.1 s
     stopped = st.load_point(point_hash(p1))
     assert stopped.attrs["steps_completed"] < 150 and np.all(np.isfinite(stopped["h"].values))
     xr.testing.assert_identical(run_point(p1).drop_attrs(), stopped.drop_attrs())

@@ -1114,7 +1114,11 @@ def bifurcation_data(summaries: Any, hopf_points: int = 4) -> dict[str, Any]:
     ``mean_power`` (n, K) in the summaries' units (rad or m, V, Hz, W); ``total_power`` (n,) W;
     ``steady`` (n,) bool; ``hopf`` (:class:`HopfEstimate` of the mean amplitude over the harvesters,
     or None when it cannot be estimated); ``max_power`` ((speed, W per harvester) of the mean power
-    averaged over the harvesters).
+    averaged over the harvesters, or None without a steady run).
+
+    Only the runs whose window is a detected limit cycle (``steady``) enter ``hopf`` and
+    ``max_power``: a run that still decays (below flutter) or grows has an "amplitude" and a power
+    of its transient, which would drag the Hopf fit away from the branch.
     """
     summaries = list(summaries)
     if not summaries:
@@ -1127,9 +1131,12 @@ def bifurcation_data(summaries: Any, hopf_points: int = 4) -> dict[str, Any]:
         out[name] = np.vstack([np.asarray(getattr(s, name), dtype=float) for s in summaries])
     out["total_power"] = np.array([s.total_power for s in summaries])
     out["steady"] = np.array([s.steady for s in summaries])
+    st = out["steady"]
     try:
-        out["hopf"] = hopf_speed(out["speed"], np.nanmean(out["amplitude"], axis=1), hopf_points)
+        out["hopf"] = hopf_speed(out["speed"][st], np.nanmean(out["amplitude"][st], axis=1), hopf_points)
     except ValueError:
         out["hopf"] = None
-    out["max_power"] = max_power_speed(out["speed"], np.nanmean(out["mean_power"], axis=1))
+    out["max_power"] = (
+        max_power_speed(out["speed"][st], np.nanmean(out["mean_power"][st], axis=1)) if st.any() else None
+    )
     return out

@@ -59,27 +59,44 @@ class Result:
     def completed(self) -> bool:
         return self.ds.attrs.get("status") == "completed"
 
-    def mean_power(self, window: tuple[float, float] | float | None = None) -> xr.DataArray:
-        """Mean electrical power (W) per harvester over a time window.
+    def mean_power(self, window: tuple[float, float] | float | None = None, whole_cycles: bool = True) -> xr.DataArray:
+        """Mean electrical power V²/R (W) per harvester over a time window.
 
         ``window`` is (t0, t1) in seconds, or a float: the last that many seconds; by default the
-        last quarter of the run.
+        last quarter of the run. It must lie within the run. With ``whole_cycles`` (the default) the
+        average is taken over the whole cycles of the power inside the window (between its first and
+        last upward crossings of its mean), which removes the bias of a partial cycle; ``False``
+        gives the plain mean of the samples. For the detected steady window of the limit cycle, use
+        :func:`aeroharvest.analysis.mean_power`.
         """
+        from . import analysis, checks
+
         t = self.ds["time"].values
+        span = float(t[-1] - t[0])
         if window is None:
-            t0, t1 = t[0] + 0.75 * (t[-1] - t[0]), t[-1]
-        elif np.isscalar(window):
-            t0, t1 = t[-1] - float(window), t[-1]
+            t0, t1 = t[0] + 0.75 * span, t[-1]
+        elif np.ndim(window) == 0:
+            w = checks.real("window", window, 0.0, span, unit="s (the run's length)", lo_open=True)
+            t0, t1 = t[-1] - w, t[-1]
         else:
-            t0, t1 = map(float, window)
-        if not t1 > t0:
-            raise ValueError(f"window must have t1 > t0 (s), got ({t0}, {t1})")
-        sel = self.ds["power"].sel(time=slice(t0, t1))
-        if sel.sizes["time"] == 0:
-            raise ValueError(f"window ({t0}, {t1}) s contains no samples (run spans {t[0]}..{t[-1]} s)")
-        out = sel.mean("time")
-        out.attrs = {"units": "W", "long_name": f"mean power over {t0:.4g}..{t1:.4g} s"}
-        return out
+            try:
+                t0, t1 = (float(x) for x in window)
+            except (TypeError, ValueError):
+                raise ValueError(f"window must be a number of seconds or a pair (t0, t1) in s, got {window!r}") from None
+            slack = 1e-9 * max(span, 1e-300)
+            if not (t[0] - slack <= t0 < t1 <= t[-1] + slack):
+                raise ValueError(
+                    f"window must have t0 < t1 within the run ({t[0]:.6g}, {t[-1]:.6g}) s, got ({t0}, {t1})"
+                )
+        mp = analysis.mean_power(self.ds, window=(float(t0), float(t1)), whole_cycles=whole_cycles)
+        how = "whole cycles in" if whole_cycles else "samples in"
+        return xr.DataArray(
+            mp.per_harvester,
+            coords={"harvester": self.ds["harvester"].values},
+            dims=("harvester",),
+            name="mean_power",
+            attrs={"units": "W", "long_name": f"mean power over the {how} {t0:.4g}..{t1:.4g} s"},
+        )
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write NetCDF-4 atomically (temporary file, then rename)."""

@@ -73,6 +73,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from . import checks
 from .integrity import append_checksum
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError
@@ -389,9 +390,12 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
 
     Outputs (``params["outputs"]``):
 
-    - simulate: ``mean_power`` (W, per harvester, over the steady window), ``lco_amplitude`` (plunge m
-      and pitch rad amplitudes per harvester, from the ellipse fit of aeroharvest.analysis),
-      ``result`` (the whole Result Dataset);
+    - simulate: ``mean_power`` (W, per harvester, over whole cycles of the window), ``lco_amplitude``
+      (plunge m and pitch rad amplitudes per harvester, from the ellipse fit of aeroharvest.analysis
+      over the window), ``result`` (the whole Result Dataset). The window is ``options["window"]``:
+      the last that many seconds, or with "auto" (the default) the detected steady window of the
+      limit cycle (:func:`aeroharvest.analysis.steady_window`; the last quarter when none is found);
+      it is stored as ``window_start``, ``window_end`` (s) and ``steady_detected``;
     - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz), with
       the mode's ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and ``power_plunge`` (mW/mm²) per
       harvester when flutter_speed gives them.
@@ -427,22 +431,37 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
             raise
         res, stopped = e.result, str(e)
     full = res.ds
-    window = options.get("window")
-    steady = full if window in (None, "auto") else full.sel(time=slice(float(full.time[-1]) - window, None))
     out = full.copy() if "result" in outputs else xr.Dataset(coords={"harvester": full.harvester})
     out.attrs = dict(full.attrs)
     if stopped is not None:
         out.attrs["status"] = stopped
-    nan = np.full(case.n, np.nan)
-    if "mean_power" in outputs:
-        p = nan if stopped else np.asarray(res.mean_power(None if window in (None, "auto") else window), dtype=float)
-        out["mean_power"] = ("harvester", p, {"units": "W", "long_name": "mean harvested power"})
-    if "lco_amplitude" in outputs:
-        from .analysis import lco_amplitude
+    if not {"mean_power", "lco_amplitude"} & set(outputs):
+        return out
+    from . import analysis
 
+    nan = np.full(case.n, np.nan)
+    window = options.get("window")
+    if stopped:
+        w, detected = (np.nan, np.nan), False
+    elif window in (None, "auto"):
+        # The detected steady window of the limit cycle, else the last quarter (detected = False).
+        w, detected = analysis.steady_window(full)
+    else:
+        t = full["time"].values
+        w = (float(t[-1]) - checks.real("sweep.window", window, 0.0, float(t[-1] - t[0]),
+                                        unit="s (the run's length)", lo_open=True), float(t[-1]))
+        detected = False
+    out["window_start"] = ((), w[0], {"units": "s", "long_name": "start of the averaging window"})
+    out["window_end"] = ((), w[1], {"units": "s", "long_name": "end of the averaging window"})
+    out["steady_detected"] = ((), bool(detected), {"long_name": "the window is a detected steady limit cycle"})
+    if "mean_power" in outputs:
+        p = nan if stopped else analysis.mean_power(full, window=w).per_harvester
+        out["mean_power"] = ("harvester", p, {"units": "W", "long_name": "mean harvested power (whole cycles)"})
+    if "lco_amplitude" in outputs:
+        steady = None if stopped else full.sel(time=slice(*w))
         for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
             amp = nan if stopped else np.array(
-                [float(lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
+                [float(analysis.lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
             )
             out[f"lco_{var}"] = ("harvester", amp, {"units": units, "long_name": f"LCO amplitude of {var}"})
     return out
