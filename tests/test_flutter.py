@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import aeroharvest as ah
@@ -31,10 +31,12 @@ def _step(layout, N, wake_chords, U, rho=1.225):
 def _check_table3(N):
     r = flutter_speed(ah.single(H), panels=N, speed_range=(8.0, 11.0), grid=4)
     U, pitch, volt, power = TABLE3[N]
-    assert r.speed == pytest.approx(U, rel=1e-3)
-    assert r.pitch_plunge[0] == pytest.approx(pitch, rel=1e-3)
-    assert r.voltage_plunge[0] == pytest.approx(volt, rel=1e-3)
-    assert r.power_plunge[0] == pytest.approx(power, rel=1e-3)
+    # MODEL.md: the speeds to within 0.05 %, the ratios to four significant digits (measured at
+    # N = 10/20/30: 1.6e-4, 1.4e-5, 2.1e-5 on the speed, ≤ 1.2e-4 on the ratios).
+    assert r.speed == pytest.approx(U, rel=5e-4)
+    assert r.pitch_plunge[0] == pytest.approx(pitch, rel=3e-4)
+    assert r.voltage_plunge[0] == pytest.approx(volt, rel=3e-4)
+    assert r.power_plunge[0] == pytest.approx(power, rel=3e-4)
     assert 5.0 < r.frequency < 5.3
     # the flat wake is long enough: doubling it moves U_F by < 0.01 %
     assert abs(r.diagnostics["wake_doubling_change"]) < 1e-4
@@ -55,7 +57,7 @@ def test_table3_fine_meshes(N):
 def test_two_vertical_harvesters(db, paper):
     r = flutter_speed(ah.vertical(H, 2, db * H.b), panels=30, speed_range=(7.0, 10.0), grid=4,
                       convergence_check=False)
-    assert r.speed == pytest.approx(paper, rel=2e-3)
+    assert r.speed == pytest.approx(paper, rel=1e-3)  # MODEL.md: within 0.1 % (measured −0.096 %, +0.053 %)
     # identical harvesters in a mirror-symmetric layout flutter in a mirror-symmetric mode:
     # equal amplitudes, plunge in anti-phase
     assert r.pitch_plunge[0] == pytest.approx(r.pitch_plunge[1], rel=1e-6)
@@ -105,8 +107,7 @@ def test_normal_influence_matches_the_rust_kernel(targets, sources):
     t = np.array(targets)
     s = np.array(sources)
     d2 = ((t[:, None, :] - s[None, :, :]) ** 2).sum(-1)
-    if d2.min() < 1e-6:
-        return
+    assume(d2.min() >= 1e-6)  # the kernel's singular point is tested elsewhere
     for j in range(len(s)):
         g = np.zeros(len(s))
         g[j] = 1.0

@@ -31,8 +31,25 @@ def test_observed_order_at_least_four_on_linear_oscillator():
         exact = np.array([np.cos(w * t), -w * np.sin(w * t)])
         errs.append(np.linalg.norm(y - exact))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    assert np.all(orders > 3.9), orders
+    # 4.95–5.19 measured; without the final step (or with it mis-weighted) 3.92–3.99.
+    assert np.all(orders > 4.6), orders
     assert np.all(orders < 5.3), orders
+
+
+def test_one_step_is_modeled_formula_on_a_linear_equation():
+    # y' = λ y from a Hamming state: with the corrector converged, MODEL.md's predictor, corrector
+    # and final step give y_{n+1} = (112 c + 9 p)/121 in closed form (the modifier only seeds the
+    # iteration). Written here from the formulas, not from hamming.py.
+    lam, dt = -2.0, 0.05
+    integ = Hamming(lambda t, y: lam * y, 0.0, np.array([1.0]), dt, tol=1e-15, max_iterations=200)
+    for _ in range(5):
+        integ.step()
+    y3, y2, y1, y0 = (float(v[0]) for v in integ.y)  # y_{n−3}, y_{n−2}, y_{n−1}, y_n
+    z = lam * dt
+    p = y3 + 4 * z / 3 * (2 * y0 - y1 + 2 * y2)
+    c = ((9 * y0 - y2) / 8 + 3 * z / 8 * (2 * y0 - y1)) / (1 - 3 * z / 8)
+    integ.step()
+    assert integ.y_n[0] == pytest.approx((112 * c + 9 * p) / 121, rel=1e-14)
 
 
 def test_exponential_decay_and_time_bookkeeping():

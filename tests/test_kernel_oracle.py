@@ -159,11 +159,11 @@ def _probe(threads: int, simd: str) -> dict:
 
 @pytest.mark.parametrize("simd", PATHS)
 def test_bit_identical_for_one_and_two_threads(simd):
+    if PATHS.index(simd) > PATHS.index(_core.simd_level()):
+        pytest.skip(f"this CPU (or AEROHARVEST_SIMD) runs at most {_core.simd_level()}, not {simd}")
     one, two = _probe(1, simd), _probe(2, simd)
     assert (one["threads"], two["threads"]) == (1, 2)  # the setting took effect
-    if one["simd"] is not None:  # reported once the bindings expose it
-        assert one["simd"] == two["simd"]
-        assert one["simd"] == simd or PATHS.index(one["simd"]) < PATHS.index(simd)
+    assert one["simd"] == two["simd"] == simd  # the path under test is the one that ran
     assert one["hash"] == two["hash"]
     assert max(one["err"], two["err"]) <= 1e-14
 
