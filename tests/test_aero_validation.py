@@ -64,7 +64,7 @@ def harmonic_case(k, kind, cycles=3, load="lift"):
 def test_harmonic_motion_matches_theodorsen(k, amp_tol, kind):
     amp, phase = harmonic_case(k, kind)
     assert abs(amp) < amp_tol, amp
-    assert abs(phase) < 2.0, phase
+    assert abs(phase) < 1.0, phase  # measured 0.2–0.4°
 
 
 @pytest.mark.parametrize("kind,amp_tol,phase_tol", [("pitch", 0.02, 2.0), ("plunge", 0.04, 3.5)])

@@ -65,7 +65,7 @@ def test_exact_circuit_matches_a_resolved_hamming_run():
     v_exact = exact["V"].values[:, 0]
     v_fine = fine["V"].values[::8, 0]
     assert np.abs(v_exact).max() > 0.05
-    assert np.abs(v_exact - v_fine).max() < 0.03 * np.abs(v_fine).max()
+    assert np.abs(v_exact - v_fine).max() < 0.015 * np.abs(v_fine).max()  # measured 0.64 %
 
 
 def test_quasi_static_voltage_when_circuit_is_very_fast():
@@ -73,7 +73,10 @@ def test_quasi_static_voltage_when_circuit_is_very_fast():
     h = H.replace(R=200.0)
     r = ah.simulate(ah.single(h), 8.0, 300, panels=10, q0=[[2e-3, 0.0, 0.0]])
     v, hd = r["V"].values[50:, 0], r["hdot"].values[50:, 0]
-    np.testing.assert_allclose(v, -h.lam * h.R * hd, atol=0.02 * np.abs(v).max())
+    # The first-order lag of the circuit, V = −λRḣ/(1 + iωRC), leaves a deviation of about ωRC
+    # (7.5e-4 here at the ≈ 5 Hz motion; measured 7.8e-4 of max|V|): allow 3 ωRC at 5.5 Hz.
+    omega = 2 * np.pi * 5.5
+    np.testing.assert_allclose(v, -h.lam * h.R * hd, atol=3 * omega * h.rc_time * np.abs(v).max())
 
 
 def test_non_stiff_default_keeps_the_paper_scheme():
