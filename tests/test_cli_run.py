@@ -105,3 +105,10 @@ def test_resume_refuses_a_case_file(tmp_path, capsys):
     case = write_case(tmp_path, "")
     assert cli.main(["run", str(case), "--resume"]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+def test_plot_refuses_an_unknown_variable_before_writing_anything(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["plot", str(tmp_path / "run.nc"), "--var", "hdot", "--out", str(tmp_path)])
+    assert e.value.code == 2 and "--var: invalid choice: 'hdot'" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

@@ -205,6 +205,20 @@ def test_spectrum_plot_from_dataset(ds):
     assert fig.get_axes()[0].get_ylabel() == "amplitude of pitch θ (deg)"
 
 
+def test_figures_take_a_result_and_refuse_bad_indices(ds):
+    from aeroharvest.results import Result
+
+    res = Result(ds)
+    for f in (pl.time_histories, pl.phase_portrait, pl.spectrum_plot, pl.summary):
+        assert_labelled(f(res), "d/b = 1")
+    with pytest.raises(ValueError, match=r"^harvester must be an integer in \[0, 1\], got 5"):
+        pl.spectrum_plot(ds, harvester=5)
+    with pytest.raises(ValueError, match=r"^harvesters\[\] must be an integer in \[0, 1\], got 7"):
+        pl.phase_portrait(ds, harvesters=[7])
+    with pytest.raises(ValueError, match="variable must be one of"):
+        pl.spectrum_plot(ds, var="bound_circulation")
+
+
 def test_flutter_curve_and_bifurcation(tmp_path):
     db = np.arange(1, 11)
     fig = pl.flutter_curve(db, 9.4 - 1.6 / db, reference=9.451, paper={1: 7.78, 2: 9.00},

@@ -161,6 +161,7 @@ def test_symmetry_measures_check_the_layout_the_snapshot_and_the_extent():
 
     r = ah.simulate(PAIR, 8.7, 40, panels=6, q0=[[0.02, 0, 0], [-0.02, 0, 0]], snapshots=[40])
     assert set(analysis.wake_symmetry(r, extent=1.0)) == {(0, 1)}
+    assert set(analysis.symmetry_trend(r, windows=2)[1]) == {(0, 1)}  # a Result, as the others take
     for bad in (0.0, -1.0, NAN, INF, "x"):
         with pytest.raises(ValueError, match=r"^extent must be a finite number in \(0, inf\) m"):
             analysis.wake_symmetry(r, extent=bad)
@@ -171,3 +172,8 @@ def test_symmetry_measures_check_the_layout_the_snapshot_and_the_extent():
     for f in (analysis.symmetry_defect, analysis.wake_symmetry):
         with pytest.raises(ValueError, match="at least 2 harvesters; this run has 1"):
             f(one)
+    # A tandem row: every plate is on the midline, so none mirrors another.
+    row = ah.simulate(ah.tandem(H, n=2, gap=2 * H.b), 8.7, 20, panels=6, q0=[[0.01, 0, 0]] * 2, snapshots=[20])
+    for f in (analysis.symmetry_defect, analysis.wake_symmetry, analysis.symmetry_trend):
+        with pytest.raises(ValueError, match="no two harvesters mirror each other"):
+            f(row)

@@ -939,6 +939,10 @@ def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
             raise ValueError(f"harvester {i} has no mirror image about y = {ym} m: the layout is not mirror-symmetric")
         if i <= j:
             pairs.append((i, j))
+    if all(i == j for i, j in pairs):
+        # e.g. a tandem row: every plate lies on the "midline" and mirrors only itself
+        raise ValueError(f"no two harvesters mirror each other about y = {ym} m: the layout is not a "
+                         "mirror-symmetric array (all reference points at one height?)")
     return pairs, ym
 
 
@@ -980,6 +984,7 @@ def symmetry_trend(
     symmetry shows defects falling towards 0."""
     if int(windows) != windows or windows < 1:
         raise ValueError(f"windows must be an integer >= 1, got {windows}")
+    ds = _dataset(ds)
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     edges = np.linspace(t[0], t[-1], int(windows) + 1)

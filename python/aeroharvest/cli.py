@@ -349,7 +349,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("result", help="result.nc written by `aeroharvest run`")
     plot.add_argument("--out", default=None, help="output directory (default: beside the file)")
     plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (GIF)")
-    plot.add_argument("--var", default="theta", help="variable for the phase portrait and spectrum")
+    plot.add_argument("--var", default="theta", choices=("h", "theta", "V"),
+                      help="variable for the phase portrait and spectrum (default theta)")
     plot.set_defaults(func=_plot)
     _add_sweep_parser(sub)
     return p

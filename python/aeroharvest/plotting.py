@@ -89,6 +89,7 @@ def plate_segments(ds: Any, step: int) -> np.ndarray:
     A chordwise offset s from the reference point sits at (x_ref, y_ref − h) + s (cos θ, −sin θ); the
     leading edge is at s = −b(1 + a) and the trailing edge a chord 2b behind it (MODEL.md).
     """
+    ds = an._dataset(ds)  # a Result or its Dataset
     n = _valid(ds)
     step = integer("step", step, -n, n - 1)
     pos, b, a = an._geometry(ds)
@@ -102,6 +103,7 @@ def plate_segments(ds: Any, step: int) -> np.ndarray:
 
 def case_title(ds: Any) -> str:
     """A short title naming the case: number of harvesters, layout and d/b, U∞ and N."""
+    ds = an._dataset(ds)  # a Result or its Dataset
     case = an._case(ds)
     k = ds.sizes["harvester"]
     parts = [f"{k} harvester" + ("s" if k != 1 else "")]
@@ -153,6 +155,7 @@ def time_histories(
     ``window`` (s) shades a time window (e.g. the steady window used for the mean power). The panels
     fill ``ncols`` columns; ``fig`` may be a (sub)figure to draw into.
     """
+    ds = an._dataset(ds)  # a Result or its Dataset
     n = _valid(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     nrows = -(-len(variables) // ncols)
@@ -207,6 +210,7 @@ def phase_portrait(
 ) -> Figure:
     """Phase portrait (var, var rate) of each harvester: the transient in light colour, the steady
     window (detected when not given, s) in dark, and the ellipse fitted to the window (dashed)."""
+    ds = an._dataset(ds)  # a Result or its Dataset
     if var not in _RATE:
         raise ValueError(f"var must be one of {sorted(_RATE)}, got {var!r}")
     n = _valid(ds)
@@ -220,7 +224,7 @@ def phase_portrait(
     xd = an._rate(ds, var, n, t)
     scale, unit, name = DISPLAY[var]
     k = ds.sizes["harvester"]
-    idx = list(range(k)) if harvesters is None else [int(i) for i in harvesters]
+    idx = list(range(k)) if harvesters is None else [integer("harvesters[]", i, 0, k - 1) for i in harvesters]
     fig = _figure(figsize=(4.2 * len(idx), 4.2), layout="constrained")
     axes = fig.subplots(1, len(idx), squeeze=False)[0]
     for ax, i in zip(axes, idx):
@@ -294,6 +298,7 @@ def wake_snapshot(
     ``extent_chords`` limits the view to the near field: from one chord ahead of the foremost leading
     edge to that many chords behind it (a wake of 13,700 steps is some 100 m long); None shows all.
     """
+    ds = an._dataset(ds)  # a Result or its Dataset
     if ax is None:
         fig = _figure(figsize=(10.0, 4.0), layout="constrained")
         ax = fig.add_subplot()
@@ -328,6 +333,7 @@ def wake_snapshot(
 
 def summary(ds: Any, path: str | Path | None = None) -> Figure:
     """Time histories (h, θ, V, power) above the last wake snapshot, in one figure (for ``run``)."""
+    ds = an._dataset(ds)  # a Result or its Dataset
     fig = _figure(figsize=(14.0, 10.0), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.5, 1.0])
     time_histories(ds, fig=top, ncols=2)
@@ -350,6 +356,7 @@ def animate_wake(
     ``.gif`` is written with Pillow; ``.mp4`` with ffmpeg if it is on PATH, otherwise a GIF is written
     beside it (same name, suffix .gif) with a warning. Returns the path written.
     """
+    ds = an._dataset(ds)  # a Result or its Dataset
     path = Path(path)
     if int(every) != every or every < 1:
         raise ValueError(f"every must be an integer >= 1, got {every}")
@@ -420,13 +427,15 @@ def spectrum_plot(
     window) or of an array ``data`` sampled at ``t`` (s), with the fundamental and the sidebands
     labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2)."""
     if t is None:
-        ds = data
+        ds = an._dataset(data)
         n = _valid(ds)
         tt = np.asarray(ds["time"].values[:n], dtype=float)
+        y = _variable(ds, var, n)
+        harvester = integer("harvester", harvester, 0, y.shape[1] - 1)
         if window is None:
             window, _ = an.steady_window(ds, var)
         scale, unit, name = DISPLAY[var]
-        x = scale * _variable(ds, var, n)[:, harvester]
+        x = scale * y[:, harvester]
         title = title or f"{case_title(ds)}\nspectrum of {name}, harvester {harvester}"
     else:
         x, tt = np.asarray(data, dtype=float), np.asarray(t, dtype=float)
