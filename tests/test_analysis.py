@@ -600,3 +600,23 @@ def test_growth_rates_of_real_runs_bracket_the_paper_flutter_speed():
     assert sig[0] < 0 < sig[1]
     u_f = 8.8 + 0.5 * (-sig[0]) / (sig[1] - sig[0])
     assert u_f == pytest.approx(9.055, rel=5e-3)
+
+
+def test_too_short_windows_are_refused_not_misread():
+    # 1.5 cycles of 5 Hz: the refined peak falls below 2/duration (it read 6.45 Hz, 29 % off).
+    t = np.arange(0.0, 0.3, 1e-3)
+    with pytest.raises(ValueError, match="fewer than two of its cycles"):
+        an.dominant_frequency(np.sin(TWO_PI * 5.0 * t), t)
+    t8 = np.arange(8) * 0.00287
+    with pytest.raises(ValueError, match="fewer than two of its cycles"):
+        an.dominant_frequency(np.sin(31.4 * t8 + 0.3), t8)
+    # 2.25 cycles is enough for the spectrum's floor.
+    t = np.arange(0.0, 0.45, 1e-3)
+    assert an.dominant_frequency(np.sin(TWO_PI * 5.0 * t), t) == pytest.approx(5.0, rel=0.01)
+    # An LCO summary over about one cycle says so, naming the window and the harvester.
+    t = np.arange(0.0, 2.0, 1e-3)
+    th = 0.2 * np.sin(TWO_PI * 5.0 * t)[:, None] * np.array([1.0, -1.0])
+    ds = synthetic_ds(t, th, 100 * th)
+    with pytest.raises(ValueError, match=r"window \(1.75, 2\) s holds fewer than two cycles of theta for harvester 0"):
+        an.lco_summary(ds, window=(1.75, 2.0))
+    assert an.lco_summary(ds, window=(1.0, 2.0)).frequency == pytest.approx([5.0, 5.0], rel=1e-3)

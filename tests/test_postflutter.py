@@ -245,4 +245,7 @@ def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path):
     np.testing.assert_array_equal(a["theta"].values, b["theta"].values)
     np.testing.assert_array_equal(a["V"].values, b["V"].values)
     again = pf.run_point(spec, tmp_path / "runs")
-    assert again["cached"] and again["pitch_amplitude_deg"] == resumed["pitch_amplitude_deg"]
+    assert again["cached"] and again["max_abs_pitch_deg"] == resumed["max_abs_pitch_deg"]
+    # 300 steps hold under two cycles in the last half: too short for an LCO amplitude, either way
+    assert again["classification"] == resumed["classification"] == "short"
+    np.testing.assert_array_equal(again["pitch_amplitude_deg"], resumed["pitch_amplitude_deg"])

@@ -419,7 +419,14 @@ class Spectrum:
         a[~sel] = 0.0
         if not np.any(a > 0.0):
             raise ValueError("the spectrum has no peak above 2/duration (constant signal or window too short?)")
-        return self._refine(int(np.argmax(a))).frequency
+        f = self._refine(int(np.argmax(a))).frequency
+        floor = max(fmin, 2.0 * self.resolution)
+        if f < floor:
+            # the refinement moved the largest bin's peak below the floor: the window holds fewer
+            # than two cycles of it, where the negative-frequency image pulls the estimate
+            raise ValueError(f"the dominant peak ({f:.4g} Hz) lies below max(fmin, 2/duration) = {floor:.4g} Hz: "
+                             "the window holds fewer than two of its cycles; use a longer window")
+        return f
 
     def sidebands(self, min_rel: float = 0.03, fmax: float | None = None) -> list[tuple[float, float, Peak]]:
         """Peaks other than the fundamental as ``(f/f0, A/A0, peak)``, sorted by frequency.
@@ -859,8 +866,11 @@ def lco_summary(
     amp, amp_pk, vamp, freq = (np.full(k, np.nan) for _ in range(4))
     for i in range(k):
         if np.ptp(x[m, i]) > 0:
-            amp[i] = lco_amplitude(x[m, i], xd[m, i])
             _, a = cycle_amplitudes(x[m, i], t[m])
+            if a.size < 4:  # two per cycle
+                raise ValueError(f"window ({window[0]:.4g}, {window[1]:.4g}) s holds fewer than two cycles of "
+                                 f"{var} for harvester {i}: too short for an LCO amplitude and frequency")
+            amp[i] = lco_amplitude(x[m, i], xd[m, i])
             amp_pk[i] = float(a.mean()) if a.size else np.nan
             freq[i] = spectrum(x[m, i], t[m]).dominant_frequency()
         if np.ptp(V[m, i]) > 0:

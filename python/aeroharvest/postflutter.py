@@ -63,7 +63,10 @@ PAPER: dict[str, Any] = {
     "max_power": {1: (8.7, 63.049e-3), 2: (10.5, 320.277e-3)},  # (m/s, W per harvester), by d/b
     "sideband_ratios": (2.0, 1.5),  # Fig. 11(c): sidebands at 2 and 3/2 of the fundamental
     "fig13_steps": (470, 3390, 4570, 5510, 6930, 8220, 9280),
-    "model_md_8p7": {"pitch_amplitude_deg": 17.0, "voltage_amplitude_V": 113.0, "mean_power_W": 62.9e-3},
+    # MODEL.md's independent implementation at d/b = 1, 8.7 m/s, N = 30: peak values |θ| and |V| of
+    # the limit cycle (not ellipse amplitudes: θ swings about a mean of ±4°), and the plain mean power
+    # over the last 8 s.
+    "model_md_8p7": {"pitch_max_abs_deg": 17.0, "voltage_max_abs_V": 113.0, "mean_power_W": 62.9e-3},
 }
 
 FULL_PANELS, FULL_STEPS = 30, 13_700
@@ -208,13 +211,18 @@ def summarise(ds: Any, spec: RunSpec | None = None) -> dict[str, Any]:
         rec["speed"] = an._case(ds).get("speed")
     k = theta.shape[1]
     nan = [float("nan")] * k
-    rec.update(steady=False, window=None, pitch_amplitude_deg=nan, pitch_peak_deg=nan, voltage_amplitude_V=nan,
-               frequency_Hz=nan, mean_power_W=nan, late_growth_rate=float("nan"), landau=None)
+    rec.update(steady=False, window=None, pitch_amplitude_deg=nan, pitch_peak_deg=nan, pitch_max_abs_deg=nan,
+               voltage_amplitude_V=nan, frequency_Hz=nan, mean_power_W=nan, late_growth_rate=float("nan"),
+               landau=None)
     if rec["status"] != "completed":
         rec["classification"] = rec["status"]
         return rec
     try:
-        s = an.lco_summary(ds, "theta")
+        try:
+            s = an.lco_summary(ds, "theta")
+        except ValueError:
+            # no steady window, and the last quarter holds under two cycles (a quick run): the last half
+            s = an.lco_summary(ds, "theta", fraction=0.5)
     except ValueError as e:
         rec["classification"] = "short"
         rec["analysis_error"] = str(e)
@@ -225,6 +233,9 @@ def summarise(ds: Any, spec: RunSpec | None = None) -> dict[str, Any]:
         voltage_amplitude_V=np.asarray(s.voltage_amplitude).tolist(), frequency_Hz=np.asarray(s.frequency).tolist(),
         mean_power_W=np.asarray(s.mean_power).tolist(),
     )
+    # the largest |θ| over the window: what MODEL.md quotes as the pitch amplitude (17°)
+    in_window = (t >= s.window[0]) & (t <= s.window[1])
+    rec["pitch_max_abs_deg"] = np.degrees(np.max(np.abs(theta[in_window]), axis=0)).tolist()
     rec["late_growth_rate"] = _late_growth_rate(theta[:, 0], t)
     try:
         lf = landau_fit(theta[:, 0], t, window=(t[0] + 0.1 * (t[-1] - t[0]), t[-1]))
@@ -1004,7 +1015,8 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
         for r, s in zip(rr, ss):
             rows.append({"study": study, "delta_over_dx": s.delta_over_dx, "panels": s.panels, "steps": s.steps,
                          "status": r["status"], "classification": r["classification"], "steady": r["steady"],
-                         "pitch_amplitude_deg": r["pitch_amplitude_deg"], "voltage_amplitude_V": r["voltage_amplitude_V"],
+                         "pitch_amplitude_deg": r["pitch_amplitude_deg"], "pitch_max_abs_deg": r["pitch_max_abs_deg"],
+                         "voltage_amplitude_V": r["voltage_amplitude_V"],
                          "mean_power_mW": [1e3 * p for p in r["mean_power_W"]], "mean_power_W": r["mean_power_W"],
                          "frequency_Hz": r["frequency_Hz"], "window": r["window"] or [np.nan, np.nan],
                          "wall_s": r["wall_s"], "file": Path(r["path"]).name})
@@ -1019,7 +1031,7 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
         fig = _new_figure(figsize=(11.0, 4.2), layout="constrained")
         ax1, ax2 = fig.subplots(1, 2)
         for ax, col, ylabel in ((ax1, "mean_power_mW", "mean power per harvester (mW)"),
-                                (ax2, "pitch_amplitude_deg", "pitch LCO amplitude (deg)")):
+                                (ax2, "pitch_max_abs_deg", "peak pitch |θ| over the window (deg)")):
             y = np.array([_nanmean(r[col]) for r in sel], dtype=float)
             ax.plot(x, y, "-", color="k", lw=0.8)
             ax.plot(x[steady], y[steady], "o", color="k", label="steady LCO")
@@ -1027,10 +1039,12 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
             if col == "mean_power_mW":
                 ax.axhline(p0, ls="--", color="tab:red", lw=0.9, label=f"paper, {p0:.5g} mW")
             else:
-                ax.axhline(PAPER["model_md_8p7"]["pitch_amplitude_deg"], ls="--", color="tab:green", lw=0.9,
-                           label="MODEL.md reference, 17°")
+                ax.axhline(PAPER["model_md_8p7"]["pitch_max_abs_deg"], ls="--", color="tab:green", lw=0.9,
+                           label="MODEL.md reference, 17° (peak |θ|)")
             if logx:
                 ax.set_xscale("log")
+                # explicit limits: with no analysable run (quick mode) there is no data to autoscale on
+                ax.set_xlim(x.min() / 1.25, x.max() * 1.25)
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)
             ax.grid(True, which="both", lw=0.3)
