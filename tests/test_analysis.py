@@ -620,3 +620,26 @@ def test_too_short_windows_are_refused_not_misread():
     with pytest.raises(ValueError, match=r"window \(1.75, 2\) s holds fewer than two cycles of theta for harvester 0"):
         an.lco_summary(ds, window=(1.75, 2.0))
     assert an.lco_summary(ds, window=(1.0, 2.0)).frequency == pytest.approx([5.0, 5.0], rel=1e-3)
+
+
+def test_window_options_are_checked_by_name():
+    t = np.arange(0.0, 6.0, 1e-3)
+    th = 0.2 * np.sin(TWO_PI * 5.0 * t)[:, None] * np.array([1.0, -1.0])
+    ds = synthetic_ds(t, th, 100 * th)
+    for bad in ("0.5", 0.0, 1.5, float("nan")):
+        with pytest.raises(ValueError, match=r"^fraction must be a finite number in \(0, 1\]"):
+            an.mean_power(ds, fraction=bad)
+    for bad in ("0.01", 0.0, 1.0):
+        with pytest.raises(ValueError, match=r"^rtol must be a finite number in \(0, 1\)"):
+            an.steady_state(th[:, 0], t, rtol=bad)
+
+
+@pytest.mark.parametrize("sigma", [0.01, -0.01, 0.03])
+def test_slow_growth_or_decay_near_onset_is_not_steady(sigma):
+    # MODEL.md: within ±3 % of the flutter speed σ is a few 0.01/s. Over a 2 s tail such a signal
+    # stays within 1 % of its mean amplitude, but its trend gives it away.
+    t = np.arange(0.0, 20.0, 1e-3)
+    assert an.steady_state(np.exp(sigma * t) * np.sin(TWO_PI * 5.0 * t), t) is None
+    # a limit cycle approached from below is steady once the approach has died out
+    w = an.steady_state((1.0 - 0.5 * np.exp(-t)) * np.sin(TWO_PI * 5.0 * t), t)
+    assert w is not None and 2.0 < w[0] < 6.0

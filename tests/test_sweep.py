@@ -621,6 +621,7 @@ def test_real_simulate_sweep_on_the_pool(tmp_path):
     rep = run_sweep(sw, tmp_path, workers=2, progress=False)
     assert (rep.computed, rep.failed) == (2, 0)
     idx = rep.index
+    assert idx["flow.speed"].attrs["units"] == "m/s"  # the swept key carries the schema's units
     assert idx.run_status[0].item() == "completed"
     assert "out of bounds" in idx.run_status[1].item()
     assert np.isfinite(idx.mean_power[0, 0]) and np.isnan(idx.mean_power[1, 0])

@@ -279,12 +279,12 @@ def steady_state(
     block's amplitude is half its peak-to-peak swing. The steady window is the longest tail
     of the signal over which every block amplitude lies within ``rtol`` (relative) of the tail's mean
     amplitude; it must span at least ``cycles`` cycles, and it always ends at the last sample.
-    A still-growing or decaying signal has no such tail and gives None — unless its amplitude changes
-    by less than about 2·rtol over ``cycles`` cycles, which this test cannot tell from steady.
+    A still-growing or decaying signal has no such tail and gives None; nor does a tail whose
+    log-amplitude trend (a straight-line fit) changes it by more than ``rtol`` across the tail, so a
+    slow growth that stays within rtol of its mean over a short tail is not taken for steady.
     """
     x, t = _signal(x, t)
-    if not (0.0 < rtol < 1.0):
-        raise ValueError(f"rtol must lie in (0, 1), got {rtol}")
+    rtol = real("rtol", rtol, 0.0, 1.0, lo_open=True, hi_open=True)
     if int(cycles) != cycles or cycles < 2:
         raise ValueError(f"cycles must be an integer >= 2, got {cycles}")
     if block is None:
@@ -311,6 +311,13 @@ def steady_state(
         if amp.size - k >= need:
             best = k
     if best is None:
+        return None
+    # A slow growth or decay (σ of a few 0.01/s near flutter onset) can keep every block within rtol
+    # of the mean over a short tail; a limit cycle also has no trend: the log-amplitude's fitted
+    # change across the tail must stay within rtol.
+    mid = 0.5 * (t[up[best:-1]] + t[up[best + 1:]])
+    slope = np.polyfit(mid, np.log(amp[best:]), 1)[0]
+    if abs(slope) * (t[up[-1]] - t[up[best]]) > rtol:
         return None
     return float(t[up[best]]), float(t[-1])
 
@@ -708,8 +715,7 @@ def steady_window(
 ) -> tuple[tuple[float, float], bool]:
     """``(window, detected)``: the steady window of ``var`` for all harvesters if one is detected
     (see :func:`steady_state`), otherwise the last ``fraction`` of the run and ``detected = False``."""
-    if not 0.0 < fraction <= 1.0:
-        raise ValueError(f"fraction must lie in (0, 1], got {fraction}")
+    fraction = real("fraction", fraction, 0.0, 1.0, lo_open=True)
     ds = _dataset(ds)
     _history_var(ds, var)
     n = _completed(ds)

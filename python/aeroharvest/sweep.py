@@ -676,6 +676,16 @@ def _scalar_outputs(ds: xr.Dataset) -> dict[str, xr.DataArray]:
     }
 
 
+def _key_attrs(key: str) -> dict[str, str]:
+    """The units of a swept case key ("flow.speed" -> m/s) from the case schema; "1" for a pure
+    number, nothing for a key the schema does not know (e.g. a whole harvester table)."""
+    section, _, name = key.partition(".")
+    spec = SCHEMA.get(section, {}).get(name)
+    if spec is None or spec.kind not in ("float", "int", "auto_float", "float_list", "int_list"):
+        return {}
+    return {"units": spec.units or "1"}
+
+
 def build_index(
     params: Sequence[Mapping[str, Any]], hashes: Sequence[str], outputs: Mapping[str, xr.Dataset], errors: Mapping[str, str]
 ) -> xr.Dataset:
@@ -691,7 +701,7 @@ def build_index(
             arr = np.array(vals, dtype=float if any(isinstance(v, float) for v in vals) else np.int64)
         else:
             arr = np.array([canonical_json(v) for v in vals], dtype=object)
-        coords[key] = ("point", arr)
+        coords[key] = ("point", arr, _key_attrs(key))
     status = [
         "completed" if h in outputs else ("failed" if h in errors else "pending") for h in hashes
     ]
