@@ -289,6 +289,19 @@ def test_time_domain_search_agrees_with_linear_n10():
     _check_time_vs_linear(10, 3.0)
 
 
+def test_simulator_flutter_of_a_close_pair_agrees_with_linear():
+    # d/b = 1, N = 10, anti-phase start: the coupled simulator (plate-to-plate induction through
+    # the wake, both plates' loads) finds the flutter speed where the linear step map puts it.
+    pair = ah.vertical(H, 2, 1.0 * H.b)
+    lin = flutter_speed(pair, panels=10, speed_range=(6.5, 9.5), grid=4, convergence_check=False)
+    r = flutter_speed(pair, panels=10, method="time", q0=[[1e-3, 0, 0], [-1e-3, 0, 0]], guess=lin.speed,
+                      duration=3.0)
+    assert r.found
+    sig = r.diagnostics["growth_rates"]
+    assert min(sig) < 0 < max(sig)
+    assert r.speed == pytest.approx(lin.speed, rel=1e-3)  # measured −1.1e-4 (7.4185 against 7.4193 m/s)
+
+
 @pytest.mark.slow
 def test_time_domain_search_agrees_with_linear_n20():
     _check_time_vs_linear(20, 4.0)
