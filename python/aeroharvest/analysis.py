@@ -315,11 +315,13 @@ def steady_state(
     # A slow growth or decay (σ of a few 0.01/s near flutter onset) can keep every block within rtol
     # of the mean over a short tail; a limit cycle also has no trend: the log-amplitude's fitted
     # change across the tail must stay within rtol.
-    mid = 0.5 * (t[up[best:-1]] + t[up[best + 1:]])
-    slope = np.polyfit(mid, np.log(amp[best:]), 1)[0]
-    if abs(slope) * (t[up[-1]] - t[up[best]]) > rtol:
-        return None
-    return float(t[up[best]]), float(t[-1])
+    # The longest such tail that passes (a limit cycle still settling passes once it has settled).
+    mid = 0.5 * (t[up[:-1]] + t[up[1:]])
+    for k in range(best, amp.size - need + 1):
+        slope = np.polyfit(mid[k:], np.log(amp[k:]), 1)[0]
+        if abs(slope) * (t[up[-1]] - t[up[k]]) <= rtol:
+            return float(t[up[k]]), float(t[-1])
+    return None
 
 
 # --------------------------------------------------------------------------------------------------
