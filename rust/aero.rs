@@ -649,19 +649,31 @@ mod tests {
 
     #[test]
     fn fmm_and_direct_loads_agree() {
+        // Long enough (2,000 wake vortices, five leaves of fmm::DEFAULT_LEAF_SIZE_CORE) that the
+        // FMM's far field and core correction serve both the plate and the convection.
         let mut a = one_plate_with(10, 0.05, WakeSolver::Direct, None);
         let mut b = one_plate_with(10, 0.05, WakeSolver::Fmm, None);
         let dt = a.plates[0].dx;
-        for _ in 0..40 {
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for _ in 0..2000 {
+            let mut loads = Vec::new();
             for s in [&mut a, &mut b] {
                 s.convect(dt);
                 let poses = s.poses_prev.clone();
-                s.evaluate(&poses, dt).unwrap();
+                let ev = s.evaluate(&poses, dt).unwrap();
+                loads.push((ev.lift[0], ev.moment[0]));
                 s.commit().unwrap();
             }
+            let ((la, ma), (lb, mb)) = (loads[0], loads[1]);
+            scale = scale.max(la.abs()).max(ma.abs());
+            worst = worst.max((la - lb).abs()).max((ma - mb).abs());
         }
+        assert!(
+            worst <= 1e-9 * scale,
+            "lift and moment differ by {worst:e} (scale {scale:e})"
+        );
         let (ga, gb) = (a.bound_circulation()[0], b.bound_circulation()[0]);
-        assert!((ga - gb).abs() <= 1e-10 * ga.abs(), "{ga} vs {gb}");
+        assert!((ga - gb).abs() <= 1e-9 * ga.abs(), "{ga} vs {gb}");
     }
 
     #[test]
