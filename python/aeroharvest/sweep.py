@@ -37,7 +37,7 @@ Sweep files are TOML: the case tables (or ``sweep.base``, a case file relative t
     outputs = ["flutter_speed"]           # simulate: "mean_power", "lco_amplitude", "result";
                                           # flutter: "flutter_speed" (frequency included)
     store = "fig8-time.sweep"             # directory, relative to the sweep file
-    window = 8.0                          # simulate: steady window, the last `window` seconds (or "auto")
+    window = 8.0                          # simulate: the last `window` seconds, or "auto" (default): detected steady window
     function = "mypackage.points:f"       # optional: another point function f(params) -> Dataset
     [sweep.flutter]                       # keyword arguments of aeroharvest.flutter_speed
     method = "time"
