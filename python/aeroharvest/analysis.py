@@ -749,7 +749,8 @@ class MeanPower:
     total: float
     """W, the array's sum"""
     window: tuple[float, float]
-    """s"""
+    """s: the window given or detected (its first and last samples); with ``whole_cycles`` each
+    harvester's average runs over the whole power cycles inside it"""
     detected: bool
     """True if the window is a detected steady state (not a fallback or a given window)"""
 
