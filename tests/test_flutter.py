@@ -290,8 +290,10 @@ def test_time_domain_search_agrees_with_linear_n10():
 
 
 def test_simulator_flutter_of_a_close_pair_agrees_with_linear():
-    # d/b = 1, N = 10, anti-phase start: the coupled simulator (plate-to-plate induction through
-    # the wake, both plates' loads) finds the flutter speed where the linear step map puts it.
+    # d/b = 1, N = 10: the coupled simulator (plate-to-plate induction through the wake, both
+    # plates' loads) finds the flutter speed where the linear step map puts it, from an anti-phase
+    # start and from the default start (the linear mode's plunge pattern; a start on one plate
+    # excites the in-phase family too, whose beating gave 7.63 m/s).
     pair = ah.vertical(H, 2, 1.0 * H.b)
     lin = flutter_speed(pair, panels=10, speed_range=(6.5, 9.5), grid=4, convergence_check=False)
     r = flutter_speed(pair, panels=10, method="time", q0=[[1e-3, 0, 0], [-1e-3, 0, 0]], guess=lin.speed,
@@ -300,6 +302,24 @@ def test_simulator_flutter_of_a_close_pair_agrees_with_linear():
     sig = r.diagnostics["growth_rates"]
     assert min(sig) < 0 < max(sig)
     assert r.speed == pytest.approx(lin.speed, rel=1e-3)  # measured −1.1e-4 (7.4185 against 7.4193 m/s)
+    d = flutter_speed(pair, panels=10, method="time", guess=lin.speed, duration=3.0)
+    assert d.diagnostics["start"] == "linear mode"
+    assert d.speed == pytest.approx(lin.speed, rel=1e-3)
+
+
+def test_time_search_refines_after_bracketing_and_reports_an_honest_error():
+    # From a guess 4 % low, bracketing takes three runs; the search must still refine (it had
+    # stopped there and reported ± 3e-5 m/s for an estimate 0.05 m/s off).
+    r = flutter_speed(ah.single(H), panels=10, method="time", guess=8.7, duration=4.0)
+    lin = TABLE3[10][0]
+    assert len(r.diagnostics["runs"]) > 3
+    assert r.speed == pytest.approx(lin, rel=1e-3)
+    assert abs(r.speed - lin) < 10 * r.diagnostics["uncertainty"] + 2e-3  # time vs linear model gap ≈ 2e-3 m/s
+    out = flutter_speed(ah.single(H), panels=10, method="time", guess=7.0, max_runs=2)
+    assert not out.found and "no bracket within max_runs = 2" in out.message
+    for name, bad in (("duration", "6"), ("duration", math.inf), ("skip", -1.0), ("bracket", 0.7)):
+        with pytest.raises(ValueError, match=rf"^{name} must be"):
+            flutter_speed(ah.single(H), panels=10, method="time", guess=9.0, **{name: bad})
 
 
 @pytest.mark.slow

@@ -71,7 +71,8 @@ def time_flutter(
     guess : first estimate of U_F (m/s); default the linear method's speed.
     bracket : relative half-width of the first bracket around ``guess`` (widened until σ changes sign).
     duration, skip : length of each run and of its start transient (s); σ is fitted over (skip, duration).
-    q0 : initial (h, θ, V) per harvester (m, rad, V); default h = 1 mm on harvester 0.
+    q0 : initial (h, θ, V) per harvester (m, rad, V); default h = 1 mm in the critical mode's
+        plunge pattern from the linear method (one harvester: h = 1 mm).
     max_runs : simulator runs allowed.
     rtol : stop when the bracket's relative width or the last correction is below this.
 
@@ -86,20 +87,32 @@ def time_flutter(
         guess = checks.real("guess", guess, lo, hi, unit="m/s (within speed_range)")
     max_runs = checks.integer("max_runs", max_runs, 2, 1000)
     rtol = checks.real("rtol", rtol, 0.0, 0.5, lo_open=True)
-    if not (0.0 < bracket < 0.5):
-        raise ValueError(f"bracket must lie in (0, 0.5) (relative half-width), got {bracket}")
-    if not (duration > skip >= 0.0):
-        raise ValueError(f"need duration > skip >= 0 (s), got duration = {duration}, skip = {skip}")
-    if q0 is None:
-        q0 = np.zeros((layout.n, 3))
-        q0[0, 0] = 1e-3
+    bracket = checks.real("bracket", bracket, 0.0, 0.5, unit="(relative half-width)", lo_open=True, hi_open=True)
+    skip = checks.real("skip", skip, 0.0, 1e4, unit="s")
+    duration = checks.real("duration", duration, skip, 1e4, unit="s (longer than skip)", lo_open=True)
     diag: dict = {"panels": panels, "duration_s": duration, "skip_s": skip, "runs": []}
-    if guess is None:
+    lin = None
+    if guess is None or (q0 is None and layout.n > 1):
         lin = flutter_speed(layout, panels=panels, speed_range=speed_range, rho=rho, dt=dt, convergence_check=False)
         diag["linear_speed"] = lin.speed
-        if not lin.found:
+        if guess is None and not lin.found:
             return _no_result(layout, "time", f"{lin.message} (linear pre-scan; no runs made)", diag)
+    if guess is None:
         guess = lin.speed
+    if q0 is None:
+        q0 = np.zeros((layout.n, 3))
+        if lin is not None and lin.found:
+            # Start in the critical mode's plunge pattern (the linear method's eigenvector): a start
+            # on one plate also excites the array's other mode families, whose beating at a nearby
+            # frequency corrupts the growth-rate fit (d/b = 1: 7.63 instead of 7.42 m/s).
+            amp = np.asarray(lin.diagnostics["plunge_amplitude"], dtype=float)
+            phase = np.radians(np.asarray(lin.diagnostics["plunge_phase_deg"], dtype=float))
+            ref = int(np.argmax(amp))
+            q0[:, 0] = 1e-3 * amp * np.cos(phase - phase[ref])
+            diag["start"] = "linear mode"
+        else:
+            q0[0, 0] = 1e-3
+            diag["start"] = "h = 1 mm on harvester 0"
     runs: list[dict] = diag["runs"]
 
     def sigma(U: float) -> float:
@@ -122,11 +135,12 @@ def time_flutter(
         if fb <= 0:
             return _no_result(layout, "time", f"no flutter below {b:g} m/s", diag)
         side = 0
+        x = None
         correction = b - a
-        x = a - fa * (b - a) / (fb - fa)
         while True:
             x_new = a - fa * (b - a) / (fb - fa)
-            correction = abs(x_new - x) if len(runs) > 2 else b - a
+            # until a refinement run has been made, the estimate is only as good as the bracket
+            correction = b - a if x is None else abs(x_new - x)
             x = x_new
             if (b - a) / x < rtol or correction / x < rtol or len(runs) >= max_runs:
                 break
@@ -147,11 +161,16 @@ def time_flutter(
     meas = sorted(runs, key=lambda r: r["speed"])
     pos = [r for r in meas if r["sigma"] > 0]
     neg = [r for r in meas if r["sigma"] <= 0]
+    if not pos or not neg:
+        side = "growing" if not neg else "decaying"
+        return _no_result(layout, "time", f"no bracket within max_runs = {max_runs} runs: every run was {side} "
+                          f"({', '.join(format(r['speed'], '.4g') for r in meas)} m/s)", diag)
     r0, r1 = neg[-1], pos[0]
     slope = (r1["sigma"] - r0["sigma"]) / (r1["speed"] - r0["speed"])
     U_f = r0["speed"] - r0["sigma"] / slope
     near = min(runs, key=lambda r: abs(r["speed"] - U_f))
-    unc = near["stderr"] / abs(slope) + (correction if len(runs) > 2 else (r1["speed"] - r0["speed"]) / 2)
+    # σ's standard error through dσ/dU, plus the last correction (at most the bracket's width)
+    unc = near["stderr"] / abs(slope) + min(correction, r1["speed"] - r0["speed"])
     diag.update({"uncertainty": unc, "slope_dsigma_dU": slope, "growth_rates": [r["sigma"] for r in runs],
                  "speeds": [r["speed"] for r in runs]})
     pitch = tuple(r[0] for r in near["ratios"])
