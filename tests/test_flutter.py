@@ -67,6 +67,14 @@ def test_two_vertical_harvesters(db, paper):
     assert dphi == pytest.approx(180.0, abs=1e-3)
 
 
+def test_theodorsen_knows_when_the_range_starts_above_flutter():
+    r = flutter_speed(ah.single(H), method="theodorsen", speed_range=(10.0, 20.0))
+    assert not r.found and "already unstable at the lowest speed searched, 10 m/s" in r.message
+    assert "9.6496" in r.message  # where it does flutter (MODEL.md: 9.650 m/s)
+    r = flutter_speed(ah.single(H), method="theodorsen", speed_range=(2.0, 9.6))
+    assert not r.found and r.message.startswith("no flutter below 9.6 m/s")
+
+
 def test_theodorsen_reference():
     r = flutter_speed(ah.single(H), method="theodorsen")
     assert r.speed == pytest.approx(9.650, abs=0.005)

@@ -79,19 +79,26 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
     lo, hi = speed_range
     w_h = math.sqrt(h.k_h / (h.m + h.m_f))
     w_t = math.sqrt(h.k_theta / h.I_p)
+    # Neutral points (U, ω > 0) from 0 up to hi: the lowest is the flutter speed, and one below lo
+    # means the harvester is already unstable there (the range alone would miss it).
     roots = []
-    for U0 in np.linspace(lo, hi, 10):
+    for U0 in np.linspace(min(lo, 0.1 * hi), hi, 20):
         for w0 in (w_h, w_t, 0.5 * (w_h + w_t)):
             sol = root(_residual, [U0, w0], args=(h, rho), method="hybr", options={"xtol": 1e-13})
             if not sol.success:
                 continue
             U, w = sol.x
-            if lo <= U <= hi and w > 0 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
+            if 0.0 < U <= hi and w > 0 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
                 roots.append((float(U), float(w)))
-    diag = {"rho": rho, "roots": sorted(set((round(U, 9), round(w, 9)) for U, w in roots))}
+    diag = {"rho": rho, "roots": sorted(set((round(U, 9), round(w, 9)) for U, w in roots)),
+            "note": "oscillatory flutter only (ω > 0); static divergence is not covered"}
     if not roots:
-        return _no_result(layout, "theodorsen", f"no flutter below {hi:g} m/s", diag)
+        return _no_result(layout, "theodorsen", f"no flutter below {hi:g} m/s (static divergence is not "
+                          "searched; method='linear' covers it)", diag)
     U, w = min(roots)
+    if U < lo:
+        return _no_result(layout, "theodorsen", f"already unstable at the lowest speed searched, {lo:g} m/s: "
+                          f"classical flutter at {U:.6g} m/s, below the range", diag)
     D = flutter_matrix(h, U, w, rho)
     theta_h = -D[0, 0] / D[0, 1]  # θ̂/ĥ from the plunge row
     volt_h = -1j * w * h.lam / (1j * w * h.C_eq + 1.0 / h.R)
