@@ -252,6 +252,20 @@ def test_cli_flutter_case_file(tmp_path, capsys):
     assert "cuts harvester" in capsys.readouterr().err
 
 
+def test_cli_flutter_takes_the_cases_time_step_and_refuses_a_plate_core(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    case = tmp_path / "case.toml"
+    case.write_text('[layout]\nkind = "single"\n[numerics]\npanels = 10\ndt = 1e-3\n')
+    assert main(["flutter", str(case), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)["speed"]
+    want = flutter_speed(ah.single(H), panels=10, dt=1e-3).speed  # 8.848 m/s, not 9.056 at Δt = Δx/U
+    assert got == pytest.approx(want, rel=1e-9) and abs(got / TABLE3[10][0] - 1) > 0.01
+    case.write_text('[layout]\nkind = "single"\n[numerics]\npanels = 10\ndelta_plate = 1e-3\n')
+    assert main(["flutter", str(case)]) == 2
+    assert "numerics.delta_plate" in capsys.readouterr().err
+
+
 def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
     from aeroharvest.cli import main
 

@@ -56,10 +56,24 @@ def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
         Case = None
     if Case is not None:
         case = Case.from_dict(data, source=str(path))
-        opts.setdefault("panels", case.panels)
-        opts.setdefault("rho", case.data["flow"]["rho"])
+        for key, value in case_flutter_options(case, source=str(path)).items():
+            opts.setdefault(key, value)
         return case.layout(), opts
     return _minimal_layout(data), opts
+
+
+def case_flutter_options(case, source: str = "<case>") -> dict:
+    """The flutter_speed options a case's tables fix: panels, flow.rho and numerics.dt (unless
+    "auto"). A plate core (numerics.delta_plate > 0) is refused: the flutter methods have none, and
+    taking the case without it would answer another question."""
+    num = case.data["numerics"]
+    if num.get("delta_plate", 0.0):
+        raise ValueError(f"{source}: numerics.delta_plate = {num['delta_plate']} m: flutter_speed models no plate "
+                         "core; remove it (the default is 0) to compute the flutter speed")
+    opts = {"panels": case.panels, "rho": case.data["flow"]["rho"]}
+    if num.get("dt", "auto") != "auto":
+        opts["dt"] = float(num["dt"])
+    return opts
 
 
 def _minimal_layout(data: dict) -> Layout:

@@ -405,7 +405,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     case = Case.from_dict(params["case"], source="<sweep point>")
     outputs, options = params["outputs"], params.get("options", {})
     if params["kind"] == "flutter":
-        fr = ah.flutter_speed(case.layout(), panels=case.panels, rho=case.data["flow"]["rho"], **options.get("flutter", {}))
+        from .flutter_case import case_flutter_options
+
+        fr = ah.flutter_speed(case.layout(), **{**case_flutter_options(case, "<sweep point>"), **options.get("flutter", {})})
         speed = np.nan if fr.speed is None else float(fr.speed)
         freq = np.nan if getattr(fr, "frequency", None) is None else float(fr.frequency)
         ds = xr.Dataset(
