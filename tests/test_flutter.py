@@ -266,6 +266,30 @@ def test_cli_flutter_takes_the_cases_time_step_and_refuses_a_plate_core(tmp_path
     assert "numerics.delta_plate" in capsys.readouterr().err
 
 
+def test_cli_flutter_errors_are_messages_not_tracebacks(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    case = tmp_path / "case.toml"
+    case.write_text('[layout]\nkind = "single"\n[flutter]\nspeed_range = 5\n')
+    assert main(["flutter", str(case)]) == 2
+    assert "[flutter] speed_range must be a list of two speeds" in capsys.readouterr().err
+    case.write_text("[layout\n")
+    assert main(["flutter", str(case)]) == 2
+    assert f"{case}: not valid TOML" in capsys.readouterr().err
+    # far below any flutter, where the eigen-solver cannot converge: a message and exit status 3
+    assert main(["flutter", "--panels", "10", "--speed-range", "0.001", "0.01"]) == 3
+    assert "flutter_speed failed" in capsys.readouterr().err
+
+
+def test_flutter_json_carries_units(capsys):
+    from aeroharvest.cli import main
+
+    assert main(["flutter", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["units"]["speed"] == "m/s" and d["units"]["pitch_plunge"] == "deg/mm"
+    assert d["units"]["power_plunge"] == "mW/mm^2" and d["units"]["frequency"] == "Hz"
+
+
 def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
     from aeroharvest.cli import main
 

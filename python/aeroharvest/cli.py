@@ -174,9 +174,12 @@ def _flutter(args: argparse.Namespace) -> int:
     opts.setdefault("method", "linear")
     try:
         res = flutter_speed(layout, **opts)
-    except ValueError as e:
+    except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except RuntimeError as e:  # the eigen-solver found no answer at these settings
+        print(f"error: flutter_speed failed: {e}", file=sys.stderr)
+        return 3
     if args.json:
         print(json.dumps(res.to_dict()))
         return 0

@@ -71,9 +71,20 @@ class FlutterResult:
         """True when a flutter speed was found in the searched range."""
         return self.speed is not None
 
+    #: Units of the result's fields and of the common diagnostics, for readers of ``to_dict``.
+    UNITS = {
+        "speed": "m/s", "frequency": "Hz", "pitch_plunge": "deg/mm", "voltage_plunge": "V/mm",
+        "power_plunge": "mW/mm^2", "diagnostics.growth_rates": "1/s", "diagnostics.speeds": "m/s",
+        "diagnostics.uncertainty": "m/s", "diagnostics.linear_speed": "m/s", "diagnostics.wake_chords": "chords",
+        "diagnostics.wake_doubling_change": "1 (relative change of the speed)", "diagnostics.duration_s": "s",
+        "diagnostics.skip_s": "s", "diagnostics.rho": "kg/m^3",
+    }
+
     def to_dict(self) -> dict:
-        """A JSON-serialisable dict (complex numbers as [re, im])."""
-        return _jsonable(dataclasses.asdict(self))
+        """A JSON-serialisable dict (complex numbers as [re, im]), with the ``units`` of its fields."""
+        d = _jsonable(dataclasses.asdict(self))
+        d["units"] = dict(self.UNITS)
+        return d
 
 
 def _jsonable(x):

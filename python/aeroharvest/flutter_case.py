@@ -42,14 +42,21 @@ def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
     case loader (:mod:`aeroharvest.case`: layout, harvesters, numerics.panels, flow.rho), or, without
     it, by the minimal reader of this module.
     """
-    data = tomllib.loads(Path(path).read_text())
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{path}: not valid TOML: {e}") from None
     fl_table = data.pop("flutter", {})
     unknown = set(fl_table) - _FLUTTER_KEYS
     if unknown:
         raise ValueError(f"{path}: [flutter] has unknown keys {sorted(unknown)}; allowed: {sorted(_FLUTTER_KEYS)}")
     opts = dict(fl_table)
     if "speed_range" in opts:
-        opts["speed_range"] = tuple(opts["speed_range"])
+        sr = opts["speed_range"]
+        if not (isinstance(sr, list) and len(sr) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                             for v in sr)):
+            raise ValueError(f"{path}: [flutter] speed_range must be a list of two speeds [lo, hi] in m/s, got {sr!r}")
+        opts["speed_range"] = (float(sr[0]), float(sr[1]))
     try:
         from .case import Case
     except ImportError:
