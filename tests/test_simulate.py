@@ -161,3 +161,44 @@ def test_plates_crossing_inside_a_step_are_reported_as_touching():
     # coupling iteration cross before any accepted state is closer than the gap.
     with pytest.raises(ah.SimulationError, match=r"harvesters 0 and 1 touch at step \d+ .*coupling iteration"):
         ah.simulate(ah.vertical(H, 2, H.b), 9.2, 600, panels=30, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+
+
+def test_a_failure_inside_a_step_keeps_the_run_so_far(monkeypatch):
+    from aeroharvest import aero
+
+    calls = {"n": 0}
+    real = aero.Aerodynamics.commit
+
+    def flaky(self):
+        calls["n"] += 1
+        if calls["n"] == 31:
+            raise RuntimeError("singular system (simulated)")
+        return real(self)
+
+    monkeypatch.setattr(aero.Aerodynamics, "commit", flaky)
+    with pytest.raises(ah.SimulationError, match=r"step 31 .* failed: RuntimeError: singular system") as e:
+        ah.simulate(ah.single(H), 8.7, 50, panels=6, q0=[[1e-3, 0, 0]])
+    res = e.value.result
+    assert res.ds.attrs["steps_completed"] == 30 and res.ds.sizes["time"] == 31
+    assert np.all(np.isfinite(res["h"].values))
+
+
+def test_a_zero_gap_is_refused():
+    # Plates are checked once per step; with min_gap = 0 two that pass through each other within a
+    # step were never caught (at d/b = 1, 9.4 m/s the run ended in "corrector did not converge").
+    with pytest.raises(ValueError, match=r"^min_gap must be a finite number in \(0, inf\) m, got 0.0"):
+        ah.simulate(ah.vertical(H, 2, H.b), 9.4, 10, panels=10, min_gap=0.0)
+
+
+def test_a_checkpoint_that_cannot_be_written_does_not_end_the_run(tmp_path, monkeypatch):
+    import importlib
+
+    sim = importlib.import_module("aeroharvest.simulate")
+
+    def full_disk(self, run, step):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sim._Checkpointer, "write", full_disk)
+    with pytest.warns(RuntimeWarning, match=r"checkpoint not written at step (10|20): .*No space left"):
+        r = ah.simulate(ah.single(H), 8.7, 25, panels=6, checkpoint=tmp_path / "c.checkpoint.nc", checkpoint_every=10)
+    assert r.completed and r.ds.sizes["time"] == 26

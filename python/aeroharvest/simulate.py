@@ -13,6 +13,7 @@ The first three steps are RK4 (the impulsive start from rest, with the starting 
 from __future__ import annotations
 
 import math
+import warnings
 import os
 import time as _time
 from collections.abc import Callable, Sequence
@@ -35,7 +36,9 @@ RHO_AIR = 1.225  # kg/m³ (MODEL.md)
 class SimulationError(RuntimeError):
     """A run that stopped early: divergence, a bound exceeded, plates touching, or no convergence.
 
-    ``result`` holds everything up to the last good step and can be saved.
+    ``result`` holds the run up to the fault and can be saved: up to the last good step after a NaN,
+    a failed convergence or a failure of the core; including the offending step when a bound was
+    exceeded or the plates touched (its state is finite, and shows the violation).
     """
 
     def __init__(self, message: str, result: Result) -> None:
@@ -277,7 +280,9 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
     max_plunge = chord if max_plunge is None else _positive("max_plunge", max_plunge, "m")
     max_pitch = checks.real("max_pitch", max_pitch, 0.0, math.pi / 2, unit="rad", lo_open=True)
-    min_gap = 0.25 * dx if min_gap is None else checks.real("min_gap", min_gap, 0.0, None, unit="m")
+    # > 0: the plates are checked once per step, and two that pass through each other within a step
+    # are never at distance 0 at its end (the corrector fails instead)
+    min_gap = 0.25 * dx if min_gap is None else checks.real("min_gap", min_gap, 0.0, None, unit="m", lo_open=True)
     if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
         raise ValueError(f"snapshots must be a sequence of steps in [0, {steps}], got {snapshots!r}")
     snaps = sorted({_count("snapshots[i]", s, 0, steps) for s in snapshots})
@@ -526,18 +531,21 @@ class _Run:
                 if self.exact.any():
                     y_n = self.integrator.y_n
                     self._v_n, self._hd_n = y_n[self.exact, 2].copy(), y_n[self.exact, 3].copy()
-                c0 = _time.perf_counter()
-                self.aero.convect(self.dt)
-                self.core_time += _time.perf_counter() - c0
                 try:
+                    c0 = _time.perf_counter()
+                    self.aero.convect(self.dt)
+                    self.core_time += _time.perf_counter() - c0
                     info = self.integrator.step()
+                    # The integrator's last evaluation was at the accepted state: shed its vortices.
+                    self.aero.commit()
                 except ConvergenceError as e:
                     raise self._fault(n, self._diagnose(step, str(e))) from None
                 except _NonFinite as e:
                     raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
                                          f"in harvester {e.harvester}") from None
-                # The integrator's last evaluation was at the accepted state: shed its vortices.
-                self.aero.commit()
+                except Exception as e:  # anything else (the core, a singular system): keep the run so far
+                    raise self._fault(n, f"step {step} (t = {step * self.dt:.6g} s) failed: "
+                                         f"{type(e).__name__}: {e}") from e
                 y = self.integrator.y_n
                 if self.exact.any():
                     # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
@@ -550,7 +558,11 @@ class _Run:
                 if step in snapset:
                     self.snapshots.append((step, step * self.dt, self.aero.wake()))
                 if checkpointer is not None and step < self.steps and checkpointer.due(step):
-                    checkpointer.write(self, step)
+                    try:
+                        checkpointer.write(self, step)
+                    except OSError as e:  # a full or vanished disk must not end the run itself
+                        warnings.warn(f"checkpoint not written at step {step}: {e}; the run goes on", RuntimeWarning,
+                                      stacklevel=2)
                 bar.update(1)
                 if step % 100 == 0:
                     bar.set_postfix(wake=self.aero.wake_size, refresh=False)
