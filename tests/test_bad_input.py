@@ -228,3 +228,24 @@ def test_public_functions_raise_only_value_errors(t, s, g, d):
     # (Finite inputs can still overflow, as in the plain formula: points closer than ~1e-154 with
     # δ = 0, or differences beyond ~1e308; the oracle tests cover the values.)
     _check(out, np.shape(t)[0])
+
+
+def test_simulate_motion_checks_like_simulate():
+    import numpy as np
+
+    h = ah.Harvester.erturk2010()
+    still = lambda t: np.zeros((1, 4))  # noqa: E731
+    for kw, what in ((dict(delta=5.0), r"^delta must be a finite number in \[0, 0.25\] m"),
+                     (dict(delta="a"), r"^delta must be a finite number"),
+                     (dict(delta_plate=-1.0), r"^delta_plate must be a finite number")):
+        with pytest.raises(ValueError, match=what):
+            ah.simulate_motion(ah.single(h), 8.7, 5, still, panels=6, **kw)
+    m = np.zeros((6, 1, 4))
+    m[3, 0, 1] = np.nan
+    with pytest.raises(ValueError, match=r"^motion is not finite at step 3 \(t = "):
+        ah.simulate_motion(ah.single(h), 8.7, 5, m, panels=6)
+
+
+def test_staggered_needs_its_spacing():
+    with pytest.raises(ValueError, match="spacing .* is required for a staggered layout"):
+        ah.staggered(ah.Harvester.erturk2010(), 2, stagger=0.5)

@@ -158,9 +158,12 @@ def tandem(h: Harvester | Sequence[Harvester], n: int | None = None, gap: float 
 
 
 def staggered(
-    h: Harvester | Sequence[Harvester], n: int | None = None, spacing: float = 0.0, stagger: float = 0.0
+    h: Harvester | Sequence[Harvester], n: int | None = None, spacing: float | None = None, stagger: float = 0.0
 ) -> Layout:
-    """A vertical stack whose harvester i is shifted ``i * stagger`` (m) downstream."""
+    """A vertical stack (``spacing`` m between reference points, required) whose harvester i is
+    shifted ``i * stagger`` (m) downstream."""
+    if spacing is None:
+        raise ValueError("spacing (m) is required for a staggered layout")
     base = vertical(h, n, spacing)
     pos = base.positions.copy()
     pos[:, 0] = np.arange(base.n) * checks.real("stagger", stagger, unit="m")

@@ -601,10 +601,10 @@ def simulate_motion(
     steps = _count("steps", steps, 1, 10_000_000)
     panels = _count("panels", panels, 1, MAX_PANELS)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
-    delta = default_delta(layout, panels) if delta is None else float(delta)
-    for name, value in (("delta", delta), ("delta_plate", float(delta_plate))):
-        if not math.isfinite(value) or value < 0:
-            raise ValueError(f"{name} must be a finite number >= 0 (m), got {value}")
+    chord = min(h.chord for h in layout.harvesters)
+    delta = default_delta(layout, panels) if delta is None else checks.real(
+        "delta", delta, 0.0, chord, unit="m (at most the chord)")
+    delta_plate = checks.real("delta_plate", delta_plate, 0.0, chord, unit="m (at most the chord)")
     rho = _positive("rho", rho, "kg/m^3")
     snapshots = [_count("snapshots[i]", s_, 0, steps) for s_ in snapshots]
     k = layout.n
@@ -621,6 +621,9 @@ def simulate_motion(
         arr = np.asarray(motion, dtype=float)
         if arr.shape != (steps + 1, k, 4):
             raise ValueError(f"motion array must have shape ({steps + 1}, {k}, 4), got {arr.shape}")
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=(1, 2)))
+        if bad.size:
+            raise ValueError(f"motion is not finite at step {bad[0]} (t = {bad[0] * dt:.6g} s)")
         def pose_at(n):
             return arr[n]
     p0 = pose_at(0)
