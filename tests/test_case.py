@@ -318,3 +318,13 @@ def test_random_tables_raise_only_case_errors(d):
         Case.from_dict(d)
     except CaseError:
         pass
+
+
+@pytest.mark.parametrize("params, key", [({"m": 1.7799, "m_f": -1.0}, "harvester.m_f"), ({"x_theta": 5.0}, "harvester.x_theta"),
+                                         ({"m": -1.0}, "harvester.m")])
+def test_a_bad_harvester_value_names_its_own_key(params, key):
+    from aeroharvest.case import Case, CaseError
+
+    with pytest.raises(CaseError) as e:
+        Case.from_dict({"layout": {"kind": "single"}, "harvester": params})
+    assert e.value.key == key

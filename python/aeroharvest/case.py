@@ -57,6 +57,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -319,9 +320,11 @@ def _harvester(src: str, prefix: str, params: Mapping[str, float], base: Harvest
         return base.replace(**params)
     except (TypeError, ValueError) as e:
         msg = str(e)
-        names = [k for k in params if f"Harvester.{k}" in msg] or [
-            k for k in HARVESTER_UNITS if f"Harvester.{k}" in msg
-        ]
+        # whole names only ("Harvester.m_f" is not "m"): the key the message is about, else a given
+        # key it mentions (the mass-matrix condition names I_p but may be due to x_theta), else any
+        names = ([k for k in params if re.search(rf"Harvester\.{re.escape(k)}\b", msg)]
+                 or [k for k in params if re.search(rf"\b{re.escape(k)}\b", msg)]
+                 or [k for k in HARVESTER_UNITS if re.search(rf"Harvester\.{re.escape(k)}\b", msg)])
         key = f"{prefix}.{names[0]}" if names else prefix
         raise CaseError(src, key, msg) from None
 

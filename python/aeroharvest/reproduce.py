@@ -139,7 +139,7 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
          wake_chords: float = DEFAULT_WAKE_CHORDS, progress: bool = True) -> list[dict]:
     """Figure 8: flutter speed of two vertical harvesters against d/b, with the single-harvester line.
 
-    Writes ``fig8.csv`` and ``fig8.png`` in ``out``. Returns one dict per d/b (harvester 0 is the top one).
+    Writes ``fig8.csv`` and ``fig8.png`` in ``out``. Returns one dict per d/b (harvester 0 is the bottom one).
     The flutter speeds of the anti-phase (mirror-symmetric) and in-phase families of modes are solved
     separately; the array's flutter speed is the lower of the two.
     """
