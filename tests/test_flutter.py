@@ -399,3 +399,33 @@ def test_time_domain_confirms_both_mode_families_at_d6():
         lin = flutter_speed(pair, panels=10, speed_range=(8.0, 11.0), grid=4, convergence_check=False, mode_phase=ph)
         r = flutter_speed(pair, panels=10, method="time", q0=q0, guess=lin.speed, duration=4.0)
         assert r.speed == pytest.approx(lin.speed, rel=3e-3)
+
+
+def test_static_divergence_is_called_so():
+    # Reference point at mid-chord (a = 0), aft of the quarter-chord aerodynamic centre: the pitch
+    # spring diverges statically (0 Hz) before any flutter.
+    r = flutter_speed(ah.single(H.replace(a=0.0)), panels=10)
+    assert r.found and r.frequency == 0.0 and r.message.startswith("static divergence at 5.2")
+
+
+def test_theodorsen_function_steady_limit_and_range():
+    assert theodorsen_c(0.0) == 1.0
+    assert abs(theodorsen_c(1e-9) - 1.0) < 1e-6
+    with pytest.raises(ValueError, match=r"^k must be a finite number in \[0, inf\)"):
+        theodorsen_c(-0.1)
+
+
+def test_cli_flutter_layout_flags(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    case = tmp_path / "case.toml"
+    case.write_text('[layout]\nkind = "single"\n')
+    assert main(["flutter", str(case), "--n", "2"]) == 2
+    assert "--n and --spacing-b describe the layout without a case file" in capsys.readouterr().err
+    assert main(["flutter", "--n", "0"]) == 2
+    assert main(["flutter", "--n", "2", "--spacing-b", "1", "--panels", "10", "--mode-phase", "in-phase",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["diagnostics"]["mode_phase"] == "in-phase"
+    anti = flutter_speed(ah.vertical(H, 2, H.b), panels=10, mode_phase="anti-phase").speed
+    assert d["speed"] > anti  # at d/b = 1 the in-phase family flutters later (10.93 against 7.42 m/s)

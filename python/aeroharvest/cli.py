@@ -149,7 +149,14 @@ def _flutter_layout(args: argparse.Namespace):
     if args.case:
         from .flutter_case import load_flutter_case
 
+        if args.n is not None or args.spacing_b is not None:
+            raise ValueError("--n and --spacing-b describe the layout without a case file; the case file "
+                             f"{args.case} has its own [layout]")
         return load_flutter_case(args.case)
+    args.n = 1 if args.n is None else args.n
+    args.spacing_b = 1.0 if args.spacing_b is None else args.spacing_b
+    if args.n < 1:
+        raise ValueError(f"--n must be an integer >= 1, got {args.n}")
     h = Harvester.erturk2010()
     if args.n == 1:
         return single(h), {}
@@ -164,7 +171,7 @@ def _flutter(args: argparse.Namespace) -> int:
     except (ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    for k in ("panels", "wake_chords", "rho"):
+    for k in ("panels", "wake_chords", "rho", "mode_phase"):
         if getattr(args, k) is not None:
             opts[k] = getattr(args, k)
     if args.speed_range is not None:
@@ -212,7 +219,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             reproduce.table3(out)
             print((out / "table3.md").read_text())
         elif what == "fig8":
-            rows = reproduce.fig8(out, panels=args.panels or 30)
+            rows = reproduce.fig8(out, panels=30 if args.panels is None else args.panels)
             print(f"wrote {out}/fig8.csv and {out}/fig8.png ({len(rows)} spacings)")
         elif what == "postflutter":  # figs 10-14 and the sensitivity study, on one process pool
             postflutter.reproduce_all(out, quick=args.quick)
@@ -333,8 +340,11 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("case", nargs="?", help="TOML case file with [layout] and [harvester] tables (optional)")
     fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default=None,
                     help="linear (default), time or theodorsen; overrides the case file's [flutter] method")
-    fl.add_argument("--n", type=int, default=1, help="number of vertical harvesters without a case file")
-    fl.add_argument("--spacing-b", type=float, default=1.0, help="vertical spacing d/b without a case file")
+    fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file (default 1)")
+    fl.add_argument("--spacing-b", type=float, default=None,
+                    help="vertical spacing d/b without a case file (default 1)")
+    fl.add_argument("--mode-phase", choices=("in-phase", "anti-phase"), default=None,
+                    help="two harvesters, linear method: the flutter of that mode family only")
     fl.add_argument("--panels", type=int, default=None, help="elements per plate (default 30)")
     fl.add_argument("--wake-chords", type=float, default=None, help="linearised wake length in chords")
     fl.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), default 1.225")

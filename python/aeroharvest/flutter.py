@@ -408,7 +408,8 @@ class LinearFlutter:
         )
         return FlutterResult(
             float(speed), float(freq), tuple(pitch), tuple(volt), tuple(power), "linear",
-            f"flutter at {speed:.6g} m/s, {freq:.4g} Hz", diag,
+            # a real eigenvalue crossing 1 (0 Hz) is static divergence, not flutter
+            f"{'static divergence' if abs(freq) < 1e-9 else 'flutter'} at {speed:.6g} m/s, {freq:.4g} Hz", diag,
         )
 
 

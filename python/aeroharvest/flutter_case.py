@@ -22,7 +22,8 @@ from pathlib import Path
 from .harvester import Harvester
 from .layout import Layout, single, staggered, tandem, vertical
 
-_FLUTTER_KEYS = {"panels", "method", "speed_range", "wake_chords", "dt", "rho", "grid", "xtol"}
+_FLUTTER_KEYS = {"panels", "method", "speed_range", "wake_chords", "dt", "rho", "grid", "xtol", "mode_phase",
+                 "convergence_check", "guess", "duration", "skip", "bracket", "max_runs"}
 
 
 def _length(table: dict, name: str, b: float, default: float | None = None) -> float:

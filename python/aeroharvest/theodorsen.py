@@ -15,12 +15,17 @@ import numpy as np
 from scipy.optimize import root
 from scipy.special import hankel2
 
+from . import checks
 from .harvester import Harvester
 from .layout import Layout
 
 
 def theodorsen_c(k: float) -> complex:
-    """Theodorsen's function C(k) = H₁⁽²⁾(k) / (H₁⁽²⁾(k) + i H₀⁽²⁾(k)), reduced frequency k = ωb/U > 0."""
+    """Theodorsen's function C(k) = H₁⁽²⁾(k) / (H₁⁽²⁾(k) + i H₀⁽²⁾(k)), reduced frequency k = ωb/U ≥ 0
+    (C(0) = 1, its steady limit)."""
+    k = checks.real("k", k, 0.0, None)
+    if k == 0.0:
+        return 1.0 + 0.0j
     h1 = hankel2(1, k)
     h0 = hankel2(0, k)
     return complex(h1 / (h1 + 1j * h0))
