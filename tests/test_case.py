@@ -328,3 +328,10 @@ def test_a_bad_harvester_value_names_its_own_key(params, key):
     with pytest.raises(CaseError) as e:
         Case.from_dict({"layout": {"kind": "single"}, "harvester": params})
     assert e.value.key == key
+
+
+def test_output_path_must_be_netcdf():
+    from aeroharvest.case import Case, CaseError
+
+    with pytest.raises(CaseError, match=r"output.path: must name a NetCDF file ending in .nc, got 'x.csv'"):
+        Case.from_dict({"layout": {"kind": "single"}, "output": {"path": "x.csv"}})

@@ -406,6 +406,8 @@ class Case:
             if isinstance(v, list) and len(v) != n:
                 raise CaseError(src, f"initial.{key}", f"has {len(v)} values but the layout has n = {n} harvesters")
         steps = d["numerics"]["steps"]
+        if not d["output"]["path"].endswith(".nc"):
+            raise CaseError(src, "output.path", f"must name a NetCDF file ending in .nc, got {d['output']['path']!r}")
         for i, s in enumerate(d["output"]["snapshots"]):
             if s > steps:
                 raise CaseError(src, "output.snapshots", f"item {i} = {s} must be in [0, {steps}] (numerics.steps)")
