@@ -643,3 +643,16 @@ def test_slow_growth_or_decay_near_onset_is_not_steady(sigma):
     # a limit cycle approached from below is steady once the approach has died out
     w = an.steady_state((1.0 - 0.5 * np.exp(-t)) * np.sin(TWO_PI * 5.0 * t), t)
     assert w is not None and 2.0 < w[0] < 6.0
+
+
+def test_lco_summary_reports_how_well_the_ellipse_fits():
+    t = np.arange(0.0, 6.0, 1e-3)
+    w = TWO_PI * 5.0
+    pure = 0.2 * np.sin(w * t)[:, None] * np.array([1.0, -1.0])
+    s = an.lco_summary(synthetic_ds(t, pure, 100 * pure, thetadot=0.2 * w * np.cos(w * t)[:, None] * np.array([1.0, -1.0])))
+    assert np.all(s.ellipse_residual < 1e-6)
+    # a period-doubled orbit (a subharmonic at f/2): no ellipse fits it well
+    pd = (0.2 * np.sin(w * t) + 0.06 * np.sin(0.5 * w * t))[:, None] * np.array([1.0, -1.0])
+    s = an.lco_summary(synthetic_ds(t, pd, 100 * pd))
+    assert np.all(s.ellipse_residual > 0.05)
+    assert "ellipse_residual_0" in s.to_dict()

@@ -829,13 +829,16 @@ class LCOSummary:
     """True if the window is a detected steady state"""
     speed: float | None = None
     """m/s, from attrs['case'] when present"""
+    ellipse_residual: np.ndarray | None = None
+    """per harvester, the rms relative radial misfit of the ellipse behind ``amplitude`` (0 on it;
+    a period-doubled orbit gives ~0.1–0.2, where ``amplitude_peak`` is the better measure)"""
 
     def to_dict(self) -> dict[str, Any]:
         """Flat dict (one value per key and harvester), e.g. for a CSV row."""
         d: dict[str, Any] = {"var": self.var, "speed": self.speed, "t0": self.window[0], "t1": self.window[1],
                              "steady": self.steady, "total_power": self.total_power}
-        for name in ("amplitude", "amplitude_peak", "voltage_amplitude", "frequency", "mean_power"):
-            for i, v in enumerate(getattr(self, name)):
+        for name in ("amplitude", "amplitude_peak", "voltage_amplitude", "frequency", "mean_power", "ellipse_residual"):
+            for i, v in enumerate(getattr(self, name) if getattr(self, name) is not None else ()):
                 d[f"{name}_{i}"] = float(v)
         return d
 
@@ -872,14 +875,15 @@ def lco_summary(
     V = np.asarray(ds["V"].values[:n], dtype=float)
     Vd = np.gradient(V, t, axis=0)
     k = x.shape[1]
-    amp, amp_pk, vamp, freq = (np.full(k, np.nan) for _ in range(4))
+    amp, amp_pk, vamp, freq, resid = (np.full(k, np.nan) for _ in range(5))
     for i in range(k):
         if np.ptp(x[m, i]) > 0:
             _, a = cycle_amplitudes(x[m, i], t[m])
             if a.size < 4:  # two per cycle
                 raise ValueError(f"window ({window[0]:.4g}, {window[1]:.4g}) s holds fewer than two cycles of "
                                  f"{var} for harvester {i}: too short for an LCO amplitude and frequency")
-            amp[i] = lco_amplitude(x[m, i], xd[m, i])
+            e = fit_ellipse(x[m, i], xd[m, i])
+            amp[i], resid[i] = e.half_width, e.rms_residual
             amp_pk[i] = float(a.mean()) if a.size else np.nan
             freq[i] = spectrum(x[m, i], t[m]).dominant_frequency()
         if np.ptp(V[m, i]) > 0:
@@ -887,7 +891,7 @@ def lco_summary(
     mp = mean_power(ds, window=window)
     speed = _case(ds).get("speed")
     return LCOSummary(var, amp, amp_pk, vamp, freq, mp.per_harvester, mp.total, mp.window, steady,
-                      None if speed is None else float(speed))
+                      None if speed is None else float(speed), resid)
 
 
 # --------------------------------------------------------------------------------------------------
