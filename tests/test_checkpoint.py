@@ -120,3 +120,46 @@ def test_resume_is_bit_identical_with_the_fmm(tmp_path, monkeypatch):
     again = ah.resume(ck)
     assert again.completed
     assert_identical(full, again)
+
+
+def test_a_failed_write_leaves_nothing_behind_and_the_old_file_intact(tmp_path, monkeypatch):
+    import xarray as xr
+
+    from aeroharvest import integrity
+
+    path = tmp_path / "f.nc"
+    integrity.write_netcdf(xr.Dataset({"a": ("x", np.arange(3.0))}), path)
+    before = path.read_bytes()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as open() creates files, not mkstemp's 0600
+
+    def full(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(integrity.os, "replace", full)
+    with pytest.raises(OSError, match="No space left"):
+        integrity.write_netcdf(xr.Dataset({"a": ("x", np.arange(5.0))}), path)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.nc"]  # no temporary file left
+
+
+def test_run_keeps_its_checkpoint_when_the_result_cannot_be_written(tmp_path, monkeypatch, capsys):
+    from aeroharvest import cli
+    from aeroharvest.results import Result
+
+    case = tmp_path / "c.toml"
+    case.write_text('[layout]\nkind = "single"\n[numerics]\npanels = 6\nsteps = 60\n[initial]\nh = 0.001\n'
+                    '[output]\nplot = false\n')
+
+    def full(self, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Result, "save", full)
+    assert cli.main(["run", str(case), "--checkpoint-every", "20"]) == 4
+    err = capsys.readouterr().err
+    assert "could not write" in err and "--resume" in err
+    assert (tmp_path / "result.checkpoint.nc").is_file()
+    monkeypatch.undo()
+    assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "result.nc").is_file() and not (tmp_path / "result.checkpoint.nc").exists()

@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from .aero import WakeSnapshot
-from .integrity import append_checksum, verified_bytes
+from .integrity import write_netcdf, verified_bytes
 from .results import VARIABLES, ResultFileError
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
@@ -88,13 +88,7 @@ def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
         step=int(st.step),
         snapshot_steps=json.dumps([[int(s), float(t)] for s, t, _ in st.snapshots]),
     )
-    tmp = path.with_name(path.name + ".tmp")
-    ds.to_netcdf(tmp, engine="h5netcdf")
-    append_checksum(tmp)
-    with open(tmp, "rb") as fh:
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-    return path
+    return write_netcdf(ds, path)
 
 
 def load_checkpoint(path: str | os.PathLike) -> RunState:

@@ -108,9 +108,15 @@ def _run(args: argparse.Namespace) -> int:
         else:
             print("\ninterrupted before the first checkpoint", file=sys.stderr)
         return 130
-    if res.completed:
+    try:
+        path = res.save(path)
+    except OSError as e:  # a full disk: the checkpoint (if any) still holds the run
+        kept = f"; {ck} holds the run up to its last checkpoint (`aeroharvest run --resume --out {ck.parent}`)" \
+            if ck.is_file() else ""
+        print(f"error: could not write {path}: {e}{kept}", file=sys.stderr)
+        return 4
+    if res.completed:  # only once the result is safely on disk
         ck.unlink(missing_ok=True)
-    path = res.save(path)
     png = None
     if plot:
         from . import plotting

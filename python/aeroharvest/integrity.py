@@ -7,9 +7,13 @@ HDF5 metadata makes the library loop forever instead of failing (found by flippi
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import hashlib
 import os
+import tempfile
 from pathlib import Path
+from typing import Any
 
 from .results import ResultFileError
 
@@ -19,6 +23,57 @@ from .results import ResultFileError
 #: library loop forever instead of failing (found by flipping single bits of a point file).
 _TRAILER_TAG = b"\naeroharvest-sha256:"
 _TRAILER_LEN = len(_TRAILER_TAG) + 64 + 1
+
+
+def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
+    """Write the xarray Dataset ``ds`` to ``path`` as NetCDF-4 with the checksum trailer, atomically.
+
+    The file is serialised in memory where xarray can (no HDF5 handle on disk to fail half-way),
+    written to a unique temporary file beside ``path``, fsynced and renamed into place; the
+    directory is fsynced too. On any failure (a full disk) the temporary file is removed and
+    ``path`` keeps its previous content.
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)  # as open() would create it (mkstemp makes it private)
+    try:
+        try:
+            body = bytes(ds.to_netcdf(engine="h5netcdf", **kw))
+        except ValueError:  # an xarray that writes h5netcdf to files only
+            body = None
+        if body is None:
+            os.close(fd)
+            fd = -1
+            try:
+                ds.to_netcdf(tmp, engine="h5netcdf", **kw)
+            finally:
+                gc.collect()  # close a half-written HDF5 file now, not in a later finaliser
+            append_checksum(tmp)
+            with open(tmp, "rb") as f:
+                os.fsync(f.fileno())
+        else:
+            with os.fdopen(fd, "wb") as f:
+                fd = -1
+                f.write(body)
+                f.write(_TRAILER_TAG + hashlib.sha256(body).hexdigest().encode() + b"\n")
+                f.flush()
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if fd >= 0:
+            os.close(fd)
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    with contextlib.suppress(OSError):  # the rename itself, on filesystems that honour it
+        dfd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+    return path
 
 
 def append_checksum(path: str | os.PathLike) -> None:

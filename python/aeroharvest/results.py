@@ -99,17 +99,11 @@ class Result:
         )
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write NetCDF-4 atomically (temporary file, then rename)."""
-        from .integrity import append_checksum
+        """Write NetCDF-4 atomically (a unique temporary file, then rename; nothing half-written is
+        left on failure) with the sha256 trailer that the readers check."""
+        from .integrity import write_netcdf
 
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        self.ds.to_netcdf(tmp, engine="h5netcdf", invalid_netcdf=False)
-        append_checksum(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-        return path
+        return write_netcdf(self.ds, path, invalid_netcdf=False)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":
