@@ -710,3 +710,32 @@ def test_a_file_that_hangs_hdf5_is_refused_before_hdf5_reads_it(tmp_path):
     with pytest.raises(ResultFileError, match="checksum mismatch"):
         load_result_checked(p, variables=())
     assert time.perf_counter() - t < 5.0
+
+
+def test_a_machinery_failure_is_a_failed_point_not_an_outcome(monkeypatch):
+    import aeroharvest
+    from aeroharvest.results import Result
+    from aeroharvest.sweep import run_point
+
+    ds = xr.Dataset({"h": (("time", "harvester"), np.zeros((3, 1)))},
+                    coords={"time": [0.0, 1.0, 2.0], "harvester": [0]}, attrs={"status": "x"})
+
+    def broken(*a, **k):
+        raise aeroharvest.SimulationError("step 2 failed: MemoryError: ", Result(ds), physical=False)
+
+    monkeypatch.setattr(aeroharvest, "simulate", broken, raising=False)
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    p = Sweep.grid(base, {"flow.speed": [9.0]}, outputs=["mean_power"]).point_params()[0]
+    with pytest.raises(aeroharvest.SimulationError, match="MemoryError"):
+        run_point(p)  # the sweep records it as failed and retries it on the next run
+
+
+def test_pool_workers_die_with_the_sweep():
+    # Linux: a worker asks to be killed when its parent dies (a SIGKILLed sweep left them running).
+    import subprocess
+    import sys
+
+    code = ("import ctypes; from aeroharvest.sweep import _die_with_parent; _die_with_parent(); "
+            "s = ctypes.c_int(); ctypes.CDLL(None).prctl(2, ctypes.byref(s), 0, 0, 0); print(s.value)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "9"  # PR_GET_PDEATHSIG: SIGKILL

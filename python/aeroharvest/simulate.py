@@ -41,9 +41,13 @@ class SimulationError(RuntimeError):
     exceeded or the plates touched (its state is finite, and shows the violation).
     """
 
-    def __init__(self, message: str, result: Result) -> None:
+    def __init__(self, message: str, result: Result, physical: bool = True) -> None:
         super().__init__(message)
         self.result = result
+        #: True when the flow itself stopped the run (divergence, a bound, touching plates, no
+        #: convergence): an outcome of the case. False for a failure of the machinery (out of memory,
+        #: an error in the core), which a sweep treats as a failed point to retry.
+        self.physical = physical
 
 
 @dataclass(frozen=True)
@@ -491,8 +495,8 @@ class _Run:
         ds = build_dataset(time, recs, self.iterations[: last + 1], self.snapshots, self.case, status, __version__)
         return Result(ds)
 
-    def _fault(self, last: int, message: str):
-        return SimulationError(message, self._result(last, message))
+    def _fault(self, last: int, message: str, physical: bool = True):
+        return SimulationError(message, self._result(last, message), physical)
 
     def _check(self, step: int, y: np.ndarray, lift, moment) -> None:
         """Stop at the first non-finite state, bound exceeded, or touching plates."""
@@ -545,7 +549,7 @@ class _Run:
                                          f"in harvester {e.harvester}") from None
                 except Exception as e:  # anything else (the core, a singular system): keep the run so far
                     raise self._fault(n, f"step {step} (t = {step * self.dt:.6g} s) failed: "
-                                         f"{type(e).__name__}: {e}") from e
+                                         f"{type(e).__name__}: {e}", physical=False) from e
                 y = self.integrator.y_n
                 if self.exact.any():
                     # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).

@@ -428,8 +428,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         res = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
     except ah.SimulationError as e:
         # A run that diverged, passed a bound or made the plates touch is an outcome of this point
-        # (a bifurcation diagram needs it), not a fault of the sweep: keep it, with NaN outputs.
-        if getattr(e, "result", None) is None:
+        # (a bifurcation diagram needs it), not a fault of the sweep: keep it, with NaN outputs. A
+        # failure of the machinery (out of memory, the core) is not: the point fails, to be retried.
+        if getattr(e, "result", None) is None or not getattr(e, "physical", True):
             raise
         res, stopped = e.result, str(e)
     full = res.ds
@@ -483,6 +484,24 @@ def available_cores() -> int:
 def _init_worker(threads: int) -> None:
     # Before the first Rust call in this process, so rayon's global pool takes this size.
     os.environ["RAYON_NUM_THREADS"] = str(threads)
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    """Linux: end this worker when the sweep process dies (a SIGKILL of the sweep had left its
+    workers computing points nobody would store, competing with the resumed sweep)."""
+    parent = os.getppid()
+    try:
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(1, int(signal.SIGKILL), 0, 0, 0) != 0:  # PR_SET_PDEATHSIG
+            return
+    except (OSError, AttributeError):  # not Linux
+        return
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
 
 
 def local_executor(workers: int | None = None, threads: int | None = None) -> ProcessPoolExecutor:
