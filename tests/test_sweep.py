@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import os
 import signal
@@ -59,7 +60,8 @@ def small_sweep(n_speeds: int = 3) -> Sweep:
 
 
 def store_files(root: Path) -> list[str]:
-    return sorted(p.name for p in root.iterdir())
+    """The store's files but its lock (``.lock``, held by a running sweep, kept between runs)."""
+    return sorted(p.name for p in root.iterdir() if p.name != ".lock")
 
 
 def assert_same_points(a: Path, b: Path) -> None:
@@ -209,8 +211,9 @@ def test_failed_points_are_recorded_and_the_sweep_goes_on(tmp_path):
     rep3 = run_sweep(sw, tmp_path, func=sweep_points.failing_point, workers=1, progress=False)
     assert (rep3.skipped, rep3.failed) == (2, 2)
     # Once the point function works, the retried points succeed and their error records go away.
+    # (Another function, by name, also recomputes the points the first one stored.)
     rep4 = run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
-    assert rep4.computed == 2 and int(rep4.index.attrs["failed"]) == 0
+    assert rep4.computed == 4 and int(rep4.index.attrs["failed"]) == 0
     assert not list(tmp_path.glob("*.error.json"))
 
 
@@ -739,3 +742,38 @@ def test_pool_workers_die_with_the_sweep():
             "s = ctypes.c_int(); ctypes.CDLL(None).prctl(2, ctypes.byref(s), 0, 0, 0); print(s.value)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "9"  # PR_GET_PDEATHSIG: SIGKILL
+
+
+def test_one_sweep_at_a_time_per_store(tmp_path):
+    from aeroharvest.sweep import SweepStore, StoreError
+
+    held = SweepStore(tmp_path).lock()
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, {"flow.speed": [9.0]}, outputs=["mean_power"])
+    with pytest.raises(StoreError, match="in use by another running sweep"):
+        run_sweep(sw, tmp_path, func=lambda p: xr.Dataset(), progress=False)
+    held.close()
+
+
+def test_a_point_function_given_to_run_sweep_is_part_of_the_hash(tmp_path):
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, {"flow.speed": [9.0, 10.0]}, outputs=["mean_power"])
+    one = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False)
+    two = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_two, progress=False)
+    assert (one.computed, two.computed, two.skipped) == (2, 2, 0)  # not the first function's points
+    np.testing.assert_allclose(two.index["v"].values, [18.0, 20.0])
+
+
+class _Inline(concurrent.futures.Executor):
+    def submit(self, fn, *args, **kwargs):
+        f = concurrent.futures.Future()
+        f.set_result(fn(*args, **kwargs))
+        return f
+
+
+def _speed_times_one(p):
+    return xr.Dataset({"v": ((), float(p["case"]["flow"]["speed"]))})
+
+
+def _speed_times_two(p):
+    return xr.Dataset({"v": ((), 2 * float(p["case"]["flow"]["speed"]))})

@@ -18,12 +18,18 @@ The store is a directory:
 - ``<hash>.error.json``: the error (and traceback) of a point that failed; the sweep goes on without
   it. A run that stops itself (``SimulationError``: divergence, a bound, touching plates) is not a
   failure but an outcome: its point file holds the run up to there, NaN outputs, and the reason in
-  its ``status`` attribute. A worker process that dies takes only its own point down: the pool is
+  its ``status`` attribute (a failure of the machinery inside a run, such as running out of memory,
+  is a failed point). A worker process that dies takes only its own point down: the pool is
   restarted and the points that were in flight are rerun one at a time.
 - ``index.nc``: the scalar (and per-harvester) outputs of every point along a ``point`` dimension, with
   one coordinate per swept parameter, ``status`` (completed / failed / pending), ``error`` and
   ``run_status`` (the point's own status) variables. It is derived from the point files and rewritten
   atomically; the point files are the truth.
+- ``.lock``: locked (``flock``) by the running sweep; a second sweep on the same store stops with an
+  error instead of deleting the first one's temporary files.
+
+A point file also names the point function that computed it (``point_function``); a rerun with
+another function recomputes the point instead of reusing it.
 
 Rerunning a sweep skips the finished points (and recomputes any whose file fails the check), so a sweep
 killed with SIGKILL resumes where it stopped and ends with every point exactly once.
@@ -579,6 +585,22 @@ def _fsync_dir(path: Path) -> None:
 class SweepStore:
     """A directory of point files named by the hash of their parameters (see the module docstring)."""
 
+    def lock(self):
+        """An exclusive lock on the store (``.lock``, released when the returned file is closed or
+        the process ends), or a StoreError when another sweep holds it."""
+        fh = open(self.root / ".lock", "a+")
+        try:
+            import fcntl
+
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # not POSIX: no lock
+            return fh
+        except OSError:
+            fh.close()
+            raise StoreError(f"sweep store {self.root} is in use by another running sweep; wait for it or give "
+                             "another store") from None
+        return fh
+
     def __init__(self, root: str | os.PathLike) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
@@ -635,11 +657,14 @@ class SweepStore:
 
         self._atomic(final, write)
 
-    def write_point(self, h: str, params: Mapping[str, Any], ds: xr.Dataset) -> None:
-        """Write a finished point atomically (and drop any earlier error record of it)."""
+    def write_point(self, h: str, params: Mapping[str, Any], ds: xr.Dataset, function: str | None = None) -> None:
+        """Write a finished point atomically (and drop any earlier error record of it); ``function``
+        names the point function ("module:qualname") that computed it."""
         ds = ds.copy()
         ds.attrs.pop("payload_sha256", None)
         ds.attrs["sweep_point"] = h
+        if function is not None:
+            ds.attrs["point_function"] = function
         ds.attrs["sweep_params"] = canonical_json(params)
         ds.attrs.setdefault("status", "completed")
         from . import __version__
@@ -809,8 +834,13 @@ def run_sweep(
     if root is None:
         raise ValueError("store: give a directory for the sweep's results")
     st = SweepStore(root)
+    lock = st.lock()  # held to the end: a second sweep on this store would delete our temporaries
     st.clean_temporaries()
     params = sweep.point_params()
+    # The point function is part of what a stored point means: one given here (not in the sweep
+    # file, whose `function` is hashed with the options) is recorded with each point, and a stored
+    # point of another function is recomputed, not reused.
+    fname = f"{getattr(func, '__module__', '?')}:{getattr(func, '__qualname__', repr(func))}"
     hashes = [point_hash(p) for p in params]
     unique = dict(zip(hashes, params))  # a grid may name the same point twice; run it once
     hashes, params = list(unique), list(unique.values())
@@ -822,8 +852,10 @@ def run_sweep(
     for h in unique:
         if h in present:
             try:
-                outputs[h] = _index_part(st.load_point(h))
-                continue
+                stored = st.load_point(h)
+                if stored.attrs.get("point_function", fname) == fname:  # older stores did not record it
+                    outputs[h] = _index_part(stored)
+                    continue
             except StoreError as e:
                 warnings.warn(f"{e}; moved aside to {st.quarantine(h).name} and recomputed", stacklevel=2)
                 corrupt += 1
@@ -859,7 +891,7 @@ def run_sweep(
                 raise e
             if not isinstance(ds, xr.Dataset):
                 raise TypeError(f"the point function returned {type(ds).__name__}, not an xarray.Dataset")
-            st.write_point(h, unique[h], ds)
+            st.write_point(h, unique[h], ds, fname)
             outputs[h] = _index_part(ds)
             errors.pop(h, None)
         except Exception as err:  # the point failed: record it and go on
@@ -932,6 +964,7 @@ def run_sweep(
         if own and executor is not None:
             executor.shutdown(wait=True, cancel_futures=True)
     index = write_index()
+    lock.close()
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0)
 
 
