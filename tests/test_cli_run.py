@@ -112,3 +112,10 @@ def test_plot_refuses_an_unknown_variable_before_writing_anything(tmp_path, caps
         cli.main(["plot", str(tmp_path / "run.nc"), "--var", "hdot", "--out", str(tmp_path)])
     assert e.value.code == 2 and "--var: invalid choice: 'hdot'" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_resume_from_a_damaged_checkpoint_is_a_message(tmp_path, capsys):
+    (tmp_path / "result.checkpoint.nc").write_bytes(b"garbage")
+    assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"cannot resume: {tmp_path / 'result.checkpoint.nc'}: no checksum trailer" in err

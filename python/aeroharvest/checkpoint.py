@@ -99,7 +99,9 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
     try:
         body = verified_bytes(path, "required")  # checked before HDF5, which can hang on damage
     except ResultFileError as exc:
-        raise CheckpointError(str(exc).replace("result", "checkpoint")) from None
+        msg = str(exc)
+        head = str(path) if msg.startswith(str(path)) else ""  # the path as it is ("result.checkpoint.nc")
+        raise CheckpointError(head + msg[len(head):].replace("result", "checkpoint")) from None
     try:
         ds = xr.load_dataset(io.BytesIO(body), engine="h5netcdf")
     except Exception as exc:  # damaged HDF5 raises many types

@@ -93,7 +93,13 @@ def _run(args: argparse.Namespace) -> int:
     status = 0
     try:
         if args.resume:
-            res = resume(ck, progress=not args.json, **ck_args)
+            from .checkpoint import CheckpointError
+
+            try:
+                res = resume(ck, progress=not args.json, **ck_args)
+            except CheckpointError as e:
+                print(f"error: cannot resume: {e}", file=sys.stderr)
+                return 2
         else:
             # The summary figure shows the final wake, so always keep that snapshot.
             kwargs["snapshots"] = sorted(set(kwargs.get("snapshots", ())) | {steps})
@@ -280,6 +286,10 @@ def _sweep(args: argparse.Namespace) -> int:
     except (RuntimeError, ImportError, ValueError, OSError) as e:  # no simulator, no dask, bad --workers ...
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted: the finished points are in the store; run the same command again to go on",
+              file=sys.stderr)
+        return 130
     finally:
         if close is not None:
             close()
