@@ -777,3 +777,16 @@ def _speed_times_one(p):
 
 def _speed_times_two(p):
     return xr.Dataset({"v": ((), 2 * float(p["case"]["flow"]["speed"]))})
+
+
+def test_index_coordinates_are_what_each_point_ran_with(tmp_path):
+    # Explicit points that sweep different keys: a point that leaves a key alone ran with the base
+    # case's value, and the index says so (it had said "null", turning the column into strings).
+    base = Case.from_dict({"flow": {"speed": 9.5}, "layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, points=[{"flow.speed": 9.0}, {"numerics.panels": 8}, {"flow.speed": 10.0, "harvester.R": 5e4}])
+    idx = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False).index
+    np.testing.assert_array_equal(idx["flow.speed"].values, [9.0, 9.5, 10.0])
+    np.testing.assert_array_equal(idx["numerics.panels"].values, [6, 8, 6])
+    np.testing.assert_array_equal(idx["harvester.R"].values, [1e5, 1e5, 5e4])  # Table 2's R where not set
+    np.testing.assert_array_equal(idx["v"].values, [9.0, 9.5, 10.0])
+    assert idx["flow.speed"].attrs["units"] == "m/s" and idx["harvester.R"].attrs["units"] == "ohm"

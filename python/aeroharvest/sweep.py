@@ -722,6 +722,25 @@ def _scalar_outputs(ds: xr.Dataset) -> dict[str, xr.DataArray]:
     }
 
 
+def _point_value(p: Mapping[str, Any], key: str) -> Any:
+    """The value of a swept key at a point: its override, else what the point's case ran with (a
+    point that does not sweep the key takes it from the base case, not "null")."""
+    if key in p["overrides"]:
+        return p["overrides"][key]
+    node: Any = p["case"]
+    for part in key.split("."):
+        if not (isinstance(node, Mapping) and part in node):
+            node = None
+            break
+        node = node[part]
+    section, _, name = key.partition(".")
+    if node is None and section == "harvester":  # the case lists only what it changes
+        from .harvester import Harvester
+
+        node = getattr(Harvester.erturk2010(), name, None)
+    return node
+
+
 def _key_attrs(key: str) -> dict[str, str]:
     """The units of a swept case key ("flow.speed" -> m/s) from the case schema; "1" for a pure
     number, nothing for a key the schema does not know (e.g. a whole harvester table)."""
@@ -742,7 +761,7 @@ def build_index(
         keys.update(dict.fromkeys(p["overrides"]))
     coords: dict[str, Any] = {"point": np.arange(n), "point_hash": ("point", np.array(hashes, dtype=object))}
     for key in keys:
-        vals = [p["overrides"].get(key) for p in params]
+        vals = [_point_value(p, key) for p in params]
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
             arr = np.array(vals, dtype=float if any(isinstance(v, float) for v in vals) else np.int64)
         else:
