@@ -243,13 +243,19 @@ def test_cli_flutter_json(capsys):
     assert d["speed"] == pytest.approx(TABLE3[10][0], rel=1e-3)
 
 
-def test_cli_flutter_case_file(tmp_path, capsys):
+def _flutter_case_error(tmp_path, capsys, text: str) -> str:
+    """``aeroharvest flutter`` on a case file with ``text``: its exit status must be 2; its stderr."""
     from aeroharvest.cli import main
 
     case = tmp_path / "case.toml"
-    case.write_text('[layout]\nkind = "tandem"\nn = 2\ngap_b = 2.0\n[flutter]\npanels = 8\n')
+    case.write_text(text)
     assert main(["flutter", str(case)]) == 2
-    assert "cuts harvester" in capsys.readouterr().err
+    return capsys.readouterr().err
+
+
+def test_cli_flutter_case_file(tmp_path, capsys):
+    err = _flutter_case_error(tmp_path, capsys, '[layout]\nkind = "tandem"\nn = 2\ngap_b = 2.0\n[flutter]\npanels = 8\n')
+    assert "cuts harvester" in err
 
 
 def test_cli_flutter_takes_the_cases_time_step_and_refuses_a_plate_core(tmp_path, capsys):
@@ -261,21 +267,16 @@ def test_cli_flutter_takes_the_cases_time_step_and_refuses_a_plate_core(tmp_path
     got = json.loads(capsys.readouterr().out)["speed"]
     want = flutter_speed(ah.single(H), panels=10, dt=1e-3).speed  # 8.848 m/s, not 9.056 at Δt = Δx/U
     assert got == pytest.approx(want, rel=1e-9) and abs(got / TABLE3[10][0] - 1) > 0.01
-    case.write_text('[layout]\nkind = "single"\n[numerics]\npanels = 10\ndelta_plate = 1e-3\n')
-    assert main(["flutter", str(case)]) == 2
-    assert "numerics.delta_plate" in capsys.readouterr().err
+    err = _flutter_case_error(tmp_path, capsys, '[layout]\nkind = "single"\n[numerics]\npanels = 10\ndelta_plate = 1e-3\n')
+    assert "numerics.delta_plate" in err
 
 
 def test_cli_flutter_errors_are_messages_not_tracebacks(tmp_path, capsys):
     from aeroharvest.cli import main
 
-    case = tmp_path / "case.toml"
-    case.write_text('[layout]\nkind = "single"\n[flutter]\nspeed_range = 5\n')
-    assert main(["flutter", str(case)]) == 2
-    assert "[flutter] speed_range must be a list of two speeds" in capsys.readouterr().err
-    case.write_text("[layout\n")
-    assert main(["flutter", str(case)]) == 2
-    assert f"{case}: not valid TOML" in capsys.readouterr().err
+    err = _flutter_case_error(tmp_path, capsys, '[layout]\nkind = "single"\n[flutter]\nspeed_range = 5\n')
+    assert "[flutter] speed_range must be a list of two speeds" in err
+    assert f"{tmp_path / 'case.toml'}: not valid TOML" in _flutter_case_error(tmp_path, capsys, "[layout\n")
     # far below any flutter, where the eigen-solver cannot converge: a message and exit status 3
     assert main(["flutter", "--panels", "10", "--speed-range", "0.001", "0.01"]) == 3
     assert "flutter_speed failed" in capsys.readouterr().err

@@ -422,14 +422,14 @@ class Spectrum:
         """Frequency (Hz) of the largest peak above 2/duration, to a small fraction of a bin."""
         _band(fmin, fmax)
         a = self.amplitude.copy()
-        sel = self.frequency >= max(fmin, 2.0 * self.resolution)
+        floor = max(fmin, 2.0 * self.resolution)
+        sel = self.frequency >= floor
         if fmax is not None:
             sel &= self.frequency <= fmax
         a[~sel] = 0.0
         if not np.any(a > 0.0):
             raise ValueError("the spectrum has no peak above 2/duration (constant signal or window too short?)")
         f = self._refine(int(np.argmax(a))).frequency
-        floor = max(fmin, 2.0 * self.resolution)
         if f < floor:
             # the refinement moved the largest bin's peak below the floor: the window holds fewer
             # than two cycles of it, where the negative-frequency image pulls the estimate
@@ -884,7 +884,7 @@ def lco_summary(
                                  f"{var} for harvester {i}: too short for an LCO amplitude and frequency")
             e = fit_ellipse(x[m, i], xd[m, i])
             amp[i], resid[i] = e.half_width, e.rms_residual
-            amp_pk[i] = float(a.mean()) if a.size else np.nan
+            amp_pk[i] = float(a.mean())
             freq[i] = spectrum(x[m, i], t[m]).dominant_frequency()
         if np.ptp(V[m, i]) > 0:
             vamp[i] = lco_amplitude(V[m, i], Vd[m, i])

@@ -165,14 +165,14 @@ def _flutter_layout(args: argparse.Namespace):
             raise ValueError("--n and --spacing-b describe the layout without a case file; the case file "
                              f"{args.case} has its own [layout]")
         return load_flutter_case(args.case)
-    args.n = 1 if args.n is None else args.n
-    args.spacing_b = 1.0 if args.spacing_b is None else args.spacing_b
-    if args.n < 1:
-        raise ValueError(f"--n must be an integer >= 1, got {args.n}")
+    n = 1 if args.n is None else args.n
+    spacing_b = 1.0 if args.spacing_b is None else args.spacing_b
+    if n < 1:
+        raise ValueError(f"--n must be an integer >= 1, got {n}")
     h = Harvester.erturk2010()
-    if args.n == 1:
+    if n == 1:
         return single(h), {}
-    return vertical(h, args.n, args.spacing_b * h.b), {}
+    return vertical(h, n, spacing_b * h.b), {}
 
 
 def _flutter(args: argparse.Namespace) -> int:

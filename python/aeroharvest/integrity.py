@@ -35,52 +35,51 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
     umask = os.umask(0)
     os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)  # as open() would create it (mkstemp makes it private)
     try:
+        os.chmod(tmp, 0o666 & ~umask)  # as open() would create it (mkstemp makes it private)
         try:
             body = bytes(ds.to_netcdf(engine="h5netcdf", **kw))
         except ValueError:  # an xarray that writes h5netcdf to files only
-            body = None
-        if body is None:
-            os.close(fd)
-            fd = -1
             try:
                 ds.to_netcdf(tmp, engine="h5netcdf", **kw)
             finally:
                 gc.collect()  # close a half-written HDF5 file now, not in a later finaliser
             append_checksum(tmp)
-            with open(tmp, "rb") as f:
-                os.fsync(f.fileno())
         else:
-            with os.fdopen(fd, "wb") as f:
-                fd = -1
-                f.write(body)
-                f.write(_TRAILER_TAG + hashlib.sha256(body).hexdigest().encode() + b"\n")
-                f.flush()
-                os.fsync(f.fileno())
+            with open(tmp, "wb") as f:
+                f.write(body + _trailer(body))
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
-        if fd >= 0:
-            os.close(fd)
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-    with contextlib.suppress(OSError):  # the rename itself, on filesystems that honour it
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
+    fsync_dir(path.parent)
     return path
+
+
+def fsync_dir(path: str | os.PathLike) -> None:
+    """fsync a directory, so that a rename into it survives a crash (where the filesystem allows)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _trailer(body: bytes) -> bytes:
+    return _TRAILER_TAG + hashlib.sha256(body).hexdigest().encode() + b"\n"
 
 
 def append_checksum(path: str | os.PathLike) -> None:
     """Append the checksum trailer to a finished NetCDF file (before it is renamed into place)."""
     with open(path, "rb+") as f:
-        digest = hashlib.sha256(f.read()).hexdigest()
-        f.write(_TRAILER_TAG + digest.encode() + b"\n")
+        f.write(_trailer(f.read()))
 
 
 def verified_bytes(path: Path, checksum: str) -> bytes | None:

@@ -80,7 +80,7 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import append_checksum
+from .integrity import append_checksum, fsync_dir
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError
 
@@ -573,15 +573,6 @@ def dask_executor(address: str | None = None, workers: int | None = None) -> tup
 # --- the store -------------------------------------------------------------------------------------
 
 
-def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
 class SweepStore:
     """A directory of point files named by the hash of their parameters (see the module docstring)."""
 
@@ -641,7 +632,7 @@ class SweepStore:
             with contextlib.suppress(FileNotFoundError):
                 tmp_path.unlink()
             raise
-        _fsync_dir(self.root)
+        fsync_dir(self.root)
 
     def _write_netcdf(self, final: Path, ds: xr.Dataset) -> None:
         def write(tmp: Path) -> None:
