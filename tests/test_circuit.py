@@ -2,7 +2,11 @@
 
 import numpy as np
 import pytest
+import scipy.integrate
+import scipy.linalg
 import scipy.optimize
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import aeroharvest as ah
 from aeroharvest.hamming import ConvergenceError, Hamming
@@ -82,3 +86,54 @@ def test_quasi_static_voltage_when_circuit_is_very_fast():
 def test_non_stiff_default_keeps_the_paper_scheme():
     r = ah.simulate(ah.single(H), 8.7, 5, panels=30)
     assert r.case["circuit_exact"] == [False]
+
+
+def _no_air_voltage_error(h, dt, steps, circuit):
+    """max |V − V_ref| / max |V_ref| with the air almost removed (ρ = 1e-12 kg/m³): the harvester is
+    then the linear system ẏ = A y of MODEL.md's equations, whose solution is expm(A t) y_0."""
+    from aeroharvest.structure import first_order
+
+    q0 = np.array([[1e-3, 0.0, 0.0]])
+    r = ah.simulate(ah.single(h), 8.0, steps, panels=10, dt=dt, q0=q0, rho=1e-12, circuit=circuit)
+    a, _ = first_order(h)
+    y0 = np.array([1e-3, 0.0, 0.0, 0.0, 0.0])
+    ref = np.array([(scipy.linalg.expm(a * n * dt) @ y0)[2] for n in range(steps + 1)])
+    return float(np.abs(r["V"].values[:, 0] - ref).max() / np.abs(ref).max())
+
+
+@pytest.mark.parametrize("dt_over_rc", [0.3, 2.0])
+def test_exact_circuit_is_fourth_order(dt_over_rc):
+    # The exponential integrator with a cubic ḣ: its V error falls as Δt⁴ (the linear ḣ it replaced
+    # gave 4e-4 here at any Δt/RC, second order). Measured: 1.4e-6 → 9.1e-8 (order 3.92) at 0.3;
+    # 4.9e-6 → 4.3e-7 (order 3.50) at 2.0, where the halving also halves Δt/RC.
+    dt = 2.0 * H.chord / 30 / 8.0
+    h = H.replace(R=dt / dt_over_rc / H.C_eq)
+    coarse = _no_air_voltage_error(h, dt, 400, "exact")
+    fine = _no_air_voltage_error(h, dt / 2, 800, "exact")
+    assert coarse < 1e-5
+    assert np.log2(coarse / fine) > 3.3
+
+
+def test_exact_circuit_beats_hamming_where_both_are_stable():
+    dt = 2.0 * H.chord / 30 / 8.0
+    h = H.replace(R=dt / 0.6 / H.C_eq)  # Δt/RC = 0.6, where "auto" already takes the exact integrator
+    exact, hamming = _no_air_voltage_error(h, dt, 400, "exact"), _no_air_voltage_error(h, dt, 400, "hamming")
+    assert exact < 0.1 * hamming  # measured 2.4e-6 against 7.7e-5
+
+
+@given(st.floats(0.0, 60.0))
+@settings(max_examples=60, deadline=None)
+def test_phi_functions_are_their_integrals(x):
+    from aeroharvest.circuit import phi
+
+    p = phi(np.array([x]))[:, 0]
+    for k in range(4):
+        ref = scipy.integrate.quad(lambda s: np.exp(-x * (1.0 - s)) * s**k, 0.0, 1.0, epsabs=0, epsrel=2e-14)[0]
+        assert p[k] == pytest.approx(ref, rel=1e-12)
+
+
+def test_phi_functions_join_at_the_branch_point():
+    from aeroharvest.circuit import _SERIES_BELOW, phi
+
+    np.testing.assert_allclose(phi(np.array([np.nextafter(_SERIES_BELOW, 0.0)]))[:, 0],
+                               phi(np.array([_SERIES_BELOW]))[:, 0], rtol=1e-14)

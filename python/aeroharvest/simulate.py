@@ -25,6 +25,7 @@ import numpy as np
 from . import checks
 from ._version import __version__
 from .aero import Aerodynamics, poses
+from .circuit import voltage as exact_voltage
 from .hamming import ConvergenceError, Hamming
 from .layout import MAX_PANELS, Layout
 from .results import VARIABLES, Result, build_dataset
@@ -178,8 +179,8 @@ def simulate(
     checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
         and/or every ``checkpoint_seconds`` of wall time; :func:`resume` continues from it.
     circuit : how the piezoelectric circuit C_eq V̇ + V/R + λḣ = 0 is integrated. "hamming" keeps it in
-        Hamming's method (the paper's scheme), which is stable only for Δt < 1.30 R C_eq; "exact" solves
-        it exactly over each step (exponential integrator, ḣ linear in the step); "auto" (default) uses
+        Hamming's method (the paper's scheme), which is stable only for Δt < 1.29 R C_eq; "exact" solves
+        it exactly over each step (exponential integrator, ḣ cubic in the step: fourth order); "auto" (default) uses
         "exact" for the harvesters with Δt > 0.5 R C_eq and "hamming" for the others.
     wake_solver : "auto" (default), "direct" or "fmm": how wake-induced velocities are summed. "auto"
         takes the fast multipole method where it is cheaper (measured): once the wake holds
@@ -444,13 +445,10 @@ class _Run:
 
     # -- the step loop ----------------------------------------------------------------------------
     def _v_exact(self, s: float, hdot_end: np.ndarray) -> np.ndarray:
-        """Exact V(t_n + s) of the stiff circuits, with ḣ linear from ḣ_n to ``hdot_end`` over s."""
-        tau, v0, hd0 = self._tau, self._v_n, self._hd_n
-        e = np.exp(-s / tau)
-        one_e = -np.expm1(-s / tau)
-        i0 = tau * one_e
-        i1 = s * i0 - tau * tau * one_e + tau * s * e
-        return e * v0 - self._lam_c * (hd0 * i0 + (hdot_end - hd0) * (i1 / s))
+        """Exact V(t_n + s) of the stiff circuits, with ḣ the cubic through ḣ_{n−1}, ḣ_n, ḧ_n and
+        ``hdot_end`` at t_n + s (:mod:`aeroharvest.circuit`)."""
+        return exact_voltage(s, self._tau, self._lam_c, self._v_n, self._hd_n, self._hdd_n, self._hd_prev,
+                               self.dt, hdot_end)
 
     def _diagnose(self, step: int, message: str) -> str:
         """Why the corrector failed: plates that touched (or crossed) within the step, or the
@@ -533,8 +531,10 @@ class _Run:
                 self.t_level = self.integrator.t
                 self._trials.clear()
                 if self.exact.any():
-                    y_n = self.integrator.y_n
-                    self._v_n, self._hd_n = y_n[self.exact, 2].copy(), y_n[self.exact, 3].copy()
+                    it = self.integrator
+                    self._v_n, self._hd_n = it.y_n[self.exact, 2].copy(), it.y_n[self.exact, 3].copy()
+                    self._hdd_n = it.f_n[self.exact, 3].copy()
+                    self._hd_prev = it.y[-2][self.exact, 3].copy() if len(it.y) > 1 else None
                 try:
                     c0 = _time.perf_counter()
                     self.aero.convect(self.dt)
