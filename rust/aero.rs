@@ -431,11 +431,16 @@ impl AeroSystem {
     /// Make the last evaluation the new time level: shed its vortices and keep its circulations,
     /// poses and trailing edges.
     pub fn commit(&mut self) -> Result<(), AeroError> {
+        // Vortices carry their shedding step as u32: 4.3e9 steps is the most a run can take.
+        let next = self
+            .step
+            .checked_add(1)
+            .ok_or_else(|| AeroError::Shape(format!("a run cannot exceed {} steps", u32::MAX)))?;
         let ev = self
             .last
             .take()
             .ok_or_else(|| AeroError::Shape("commit before any evaluate".into()))?;
-        self.step += 1;
+        self.step = next;
         for p in 0..self.plates.len() {
             self.wake.push(
                 ev.shed_x[p],

@@ -22,6 +22,37 @@ fn detached<T: Send, F: FnOnce() -> T + Send>(py: Python<'_>, f: F) -> PyResult<
         })
 }
 
+/// Run `f` holding the GIL (short calls); a panic becomes RuntimeError instead of crossing into Python.
+fn guarded<T, F: FnOnce() -> PyResult<T>>(f: F) -> PyResult<T> {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        Err(PyRuntimeError::new_err(
+            "internal error in the aeroharvest core (please report)",
+        ))
+    })
+}
+
+/// Largest |coordinate|, length or speed the aerodynamic core takes: squares and products of a few
+/// such numbers stay far inside the double range.
+const MAX_MAGNITUDE: f64 = 1e100;
+
+/// Most panels per plate (as `aeroharvest.layout.MAX_PANELS`), and most bound vortices K(N + 1) in all:
+/// the influence matrix is (K(N + 1))² doubles, 3.2 GB at the limit.
+const MAX_PANELS: usize = 1000;
+const MAX_BOUND: usize = 20_000;
+
+fn within(name: &str, xs: &[f64], lo: f64) -> PyResult<()> {
+    if let Some(i) = xs
+        .iter()
+        .position(|x| !(x.abs() <= MAX_MAGNITUDE && x.abs() >= lo))
+    {
+        return Err(PyValueError::new_err(format!(
+            "{name}: entry {i} = {} is outside the range the core takes (|x| in [{lo:e}, {MAX_MAGNITUDE:e}])",
+            xs[i]
+        )));
+    }
+    Ok(())
+}
+
 fn all_finite(name: &str, xs: &[f64]) -> PyResult<()> {
     if let Some(i) = xs.iter().position(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!(
@@ -221,6 +252,8 @@ fn aero_err(e: AeroError) -> PyErr {
 }
 
 fn poses_from(name: &str, a: &PyReadonlyArray2<'_, f64>, k: usize) -> PyResult<Vec<Pose>> {
+    // Finite only: a diverging coupling iteration passes huge trial poses, whose NaN loads the
+    // simulator diagnoses (touching plates, no convergence).
     let c = columns(name, a, 4)?;
     if c[0].len() != k {
         return Err(PyValueError::new_err(format!(
@@ -281,8 +314,16 @@ impl AeroCore {
                 "b, a, x_ref and y_ref must have one entry per plate (at least one)",
             ));
         }
-        if panels == 0 {
-            return Err(PyValueError::new_err("panels must be >= 1"));
+        if !(1..=MAX_PANELS).contains(&panels) {
+            return Err(PyValueError::new_err(format!(
+                "panels must be in [1, {MAX_PANELS}], got {panels}"
+            )));
+        }
+        if k * (panels + 1) > MAX_BOUND {
+            return Err(PyValueError::new_err(format!(
+                "{k} plates of {panels} panels make {} bound vortices; at most {MAX_BOUND}",
+                k * (panels + 1)
+            )));
         }
         if let Some(i) = b.iter().position(|&x| x <= 0.0) {
             return Err(PyValueError::new_err(format!(
@@ -290,6 +331,14 @@ impl AeroCore {
                 b[i]
             )));
         }
+        within("b", &b, 1.0 / MAX_MAGNITUDE)?;
+        within("a", &a, 0.0)?;
+        within("x_ref", &xr, 0.0)?;
+        within("y_ref", &yr, 0.0)?;
+        within("u_inf", &[u_inf], 0.0)?;
+        within("rho", &[rho], 0.0)?;
+        within("delta_plate", &[delta_plate], 0.0)?;
+        within("delta_wake", &[delta_wake], 0.0)?;
         finite_scalar("u_inf", u_inf)?;
         if u_inf <= 0.0 {
             return Err(PyValueError::new_err(format!(
@@ -337,9 +386,8 @@ impl AeroCore {
             tol: wake_tol,
             cutoff: wake_cutoff,
         };
-        Ok(AeroCore {
-            sys: AeroSystem::new(plates, flow, poses).map_err(aero_err)?,
-        })
+        let sys = guarded(|| AeroSystem::new(plates, flow, poses).map_err(aero_err))?;
+        Ok(AeroCore { sys })
     }
 
     /// Solve circulations and loads at t_n + `tau` for trial `poses`; returns (lift, moment), each (K,),
@@ -366,7 +414,7 @@ impl AeroCore {
 
     /// Make the last evaluation the new time level and shed its vortices.
     fn commit(&mut self) -> PyResult<()> {
-        self.sys.commit().map_err(aero_err)
+        guarded(|| self.sys.commit().map_err(aero_err))
     }
 
     /// Convect the wake over `dt` (s) with the velocities at t_n (explicit Euler).
@@ -501,11 +549,17 @@ impl AeroCore {
                 plate[i]
             )));
         }
+        within("wake_x", &x, 0.0)?;
+        within("wake_y", &y, 0.0)?;
+        within("wake_gamma", &g, 0.0)?;
         let gamma = vector("gamma", &gamma)?;
+        within("gamma", &gamma, 0.0)?;
         let poses = poses_from("poses", &poses, k)?;
-        self.sys
-            .restore(Wake::from_parts(x, y, g, plate, wstep), gamma, poses, step)
-            .map_err(aero_err)
+        let sys = &mut self.sys;
+        guarded(|| {
+            sys.restore(Wake::from_parts(x, y, g, plate, wstep), gamma, poses, step)
+                .map_err(aero_err)
+        })
     }
 
     /// Influence matrix (S, S), S = K(N+1), at trial `poses` and time offset `tau` (for checks).
@@ -516,8 +570,12 @@ impl AeroCore {
         tau: f64,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         finite_scalar("tau", tau)?;
+        if tau <= 0.0 {
+            return Err(PyValueError::new_err(format!("tau must be > 0, got {tau}")));
+        }
         let poses = poses_from("poses", &poses, self.sys.plates.len())?;
-        let (size, a) = self.sys.influence_matrix(&poses, tau);
+        let sys = &self.sys;
+        let (size, a) = detached(py, || sys.influence_matrix(&poses, tau))?;
         a.into_pyarray(py).reshape([size, size])
     }
 
@@ -527,7 +585,7 @@ impl AeroCore {
         poses: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<(f64, usize, usize)> {
         let poses = poses_from("poses", &poses, self.sys.plates.len())?;
-        Ok(self.sys.min_plate_distance(&poses))
+        guarded(|| Ok(self.sys.min_plate_distance(&poses)))
     }
 }
 

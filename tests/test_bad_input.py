@@ -3,6 +3,8 @@ the raw compiled functions never crash, whatever they are given."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -225,8 +227,8 @@ def test_public_functions_raise_only_value_errors(t, s, g, d):
     except ValueError as e:
         assert any(name in str(e) for name in ("targets", "sources", "gamma", "delta")), str(e)
         return
-    # (Finite inputs can still overflow, as in the plain formula: points closer than ~1e-154 with
-    # δ = 0, or differences beyond ~1e308; the oracle tests cover the values.)
+    # (Finite inputs whose velocities overflow raise a ValueError that says so; the oracle tests
+    # cover the values.)
     _check(out, np.shape(t)[0])
 
 
@@ -249,3 +251,106 @@ def test_simulate_motion_checks_like_simulate():
 def test_staggered_needs_its_spacing():
     with pytest.raises(ValueError, match="spacing .* is required for a staggered layout"):
         ah.staggered(ah.Harvester.erturk2010(), 2, stagger=0.5)
+
+
+# --- extreme scales ------------------------------------------------------------------------------
+
+def _cloud(n=600, seed=3):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.0, 1.0, (n, 2)), rng.uniform(-1.0, 1.0, n)
+
+
+@pytest.mark.parametrize("exponent", [-530, -200, 200, 530])
+@pytest.mark.parametrize("method", ["direct", "fmm", "auto"])
+@pytest.mark.parametrize("delta", [0.0, 0.01])
+def test_velocities_do_not_depend_on_the_unit_of_length(exponent, method, delta):
+    # u = Γ/(2π r) is unchanged when lengths and Γ are scaled alike. At 2^±530 the raw squared
+    # distances under- or overflow (all NaN from the FMM's near field before the rescaling).
+    p, g = _cloud()
+    ref = ah.self_induced_velocity(p, g, delta, method="direct")
+    scaled = ah.self_induced_velocity(np.ldexp(p, exponent), np.ldexp(g, exponent), math.ldexp(delta, exponent),
+                                      method=method)
+    np.testing.assert_allclose(scaled, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    t = p[:50] + 0.013
+    ref_t = ah.induced_velocity(t, p, g, delta, method="direct")
+    scaled_t = ah.induced_velocity(np.ldexp(t, exponent), np.ldexp(p, exponent), np.ldexp(g, exponent),
+                                   math.ldexp(delta, exponent), method=method)
+    np.testing.assert_allclose(scaled_t, ref_t, rtol=0, atol=1e-9 * np.abs(ref_t).max())
+
+
+def test_tiny_triangle_gives_its_large_finite_velocities():
+    tiny = np.array([[0.0, 0.0], [1e-160, 0.0], [0.0, 1e-160]])
+    u = ah.self_induced_velocity(tiny, [1.0, 1.0, 1.0])
+    # the same triangle at unit size, scaled back by hand: |u| ~ 1/(2π · 1e-160)
+    np.testing.assert_allclose(u, ah.self_induced_velocity(tiny * 1e160, [1.0, 1.0, 1.0]) * 1e160, rtol=1e-14)
+
+
+def test_overflowing_velocities_are_an_error():
+    with pytest.raises(ValueError, match="overflow"):
+        ah.self_induced_velocity([[0.0, 0.0], [1e-3, 0.0]], [1e306, 1e306])
+    with pytest.raises(ValueError, match="overflow"):
+        ah.self_induced_velocity([[1.0, 0.0], [1.0, 1e-160], [0.0, 0.0]], [1.0, 1.0, 1.0])
+
+
+@pytest.mark.parametrize("bad", [np.float64(1.0), np.array(2.0)])
+def test_zero_dimensional_points_report_their_shape(bad):
+    with pytest.raises(ValueError, match=r"points must have shape \(n, 2\), got \(\)"):
+        ah.self_induced_velocity(bad, G)
+
+
+@pytest.mark.parametrize("name,kwargs", [("delta", {"delta": "0.1"}), ("tol", {"tol": "1e-8"}),
+                                         ("delta", {"delta": b"0"})])
+def test_numbers_as_strings_are_refused(name, kwargs):
+    with pytest.raises(ValueError, match=name):
+        ah.self_induced_velocity(S, G, **kwargs)
+
+
+def test_masked_arrays_are_refused():
+    with pytest.raises(ValueError, match="points is a masked array"):
+        ah.self_induced_velocity(np.ma.masked_array(S, mask=[[1, 0], [0, 0]]), G)
+
+
+# --- the aerodynamic core -----------------------------------------------------------------------
+
+def _core_args(**change):
+    args = dict(b=np.array([0.125]), a=np.array([-0.5]), x_ref=np.array([0.0]), y_ref=np.array([0.0]),
+                panels=10, u_inf=8.0, rho=1.225, delta_plate=0.0, delta_wake=0.025,
+                poses=np.zeros((1, 4)))
+    args.update(change)
+    return args
+
+
+@pytest.mark.parametrize("change,match", [
+    ({"panels": 0}, r"panels must be in \[1, 1000\]"),
+    ({"panels": 50_000}, r"panels must be in \[1, 1000\]"),
+    ({"panels": 2**62}, r"panels must be in \[1, 1000\]"),
+    ({"b": np.full(40, 0.1), "a": np.zeros(40), "x_ref": np.arange(40.0), "y_ref": np.zeros(40),
+      "panels": 1000, "poses": np.zeros((40, 4))}, "bound vortices; at most 20000"),
+    ({"b": np.array([1e308])}, "b: entry 0"),
+    ({"b": np.array([1e-200])}, "b: entry 0"),
+    ({"a": np.array([1e300])}, "a: entry 0"),
+    ({"x_ref": np.array([-1e200])}, "x_ref: entry 0"),
+    ({"u_inf": 1e300}, "u_inf"),
+])
+def test_aero_core_refuses_what_it_cannot_hold(change, match):
+    # 50,000 panels asked for a 20 GB matrix (and aborted the interpreter), 2^62 panicked.
+    with pytest.raises(ValueError, match=match):
+        _core.AeroCore(**_core_args(**change))
+
+
+def test_aero_core_influence_matrix_needs_a_positive_offset():
+    core = _core.AeroCore(**_core_args())
+    with pytest.raises(ValueError, match="tau must be > 0"):
+        core.influence_matrix(np.zeros((1, 4)), 0.0)
+
+
+def test_aero_core_step_count_cannot_wrap():
+    core = _core.AeroCore(**_core_args())
+    core.evaluate(np.zeros((1, 4)), 1e-3)
+    core.commit()
+    w = core.wake()
+    core.restore(*w, core.bound_gamma(), core.poses(), 2**32 - 1)
+    core.evaluate(np.zeros((1, 4)), 1e-3)
+    with pytest.raises(ValueError, match="cannot exceed 4294967295 steps"):
+        core.commit()
+    assert core.step == 2**32 - 1

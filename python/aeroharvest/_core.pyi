@@ -40,6 +40,9 @@ class AeroCore:
         delta_plate: float,
         delta_wake: float,
         poses: npt.NDArray[np.float64],
+        wake_solver: str = "auto",
+        wake_tol: float = 1e-10,
+        wake_cutoff: float | None = None,
     ) -> None: ...
     def evaluate(
         self, poses: npt.NDArray[np.float64], tau: float
@@ -49,6 +52,20 @@ class AeroCore:
     def bound_gamma(self) -> npt.NDArray[np.float64]: ...
     def bound_circulation(self) -> npt.NDArray[np.float64]: ...
     def wake_circulation(self) -> npt.NDArray[np.float64]: ...
+    def far_circulation(self) -> npt.NDArray[np.float64]: ...
+    def set_far_circulation(self, gamma: npt.NDArray[np.float64]) -> None: ...
+    def poses(self) -> npt.NDArray[np.float64]: ...
+    def restore(
+        self,
+        wake_x: npt.NDArray[np.float64],
+        wake_y: npt.NDArray[np.float64],
+        wake_gamma: npt.NDArray[np.float64],
+        wake_plate: npt.NDArray[np.uint32],
+        wake_step: npt.NDArray[np.uint32],
+        gamma: npt.NDArray[np.float64],
+        poses: npt.NDArray[np.float64],
+        step: int,
+    ) -> None: ...
     def wake(
         self,
     ) -> tuple[

@@ -24,16 +24,25 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
 - ``"auto"`` (default): the direct sum below the measured crossover (``_core.FMM_AUTO_CROSSOVER``
   sources for self-induction, ``_core.FMM_AUTO_CROSSOVER_CORE`` when the core correction is needed
   across the cloud), the FMM above. Results never differ between the methods by more than ``tol``.
+
+Any unit of length works: clouds far from metre scale (below 2^−64 or above 2^64 in size) are summed
+in an exact power-of-two unit. Velocities that overflow double precision (huge circulations, or two
+vortices nearer than ~1e-154 of the cloud's size with δ = 0) are a ValueError; a pair whose squared
+distance underflows to zero counts as coincident (no contribution), as the self-term does.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from . import _core
+from . import _core, checks
 
 
 def _array(name: str, a) -> np.ndarray:
+    if isinstance(a, np.ma.MaskedArray):
+        raise ValueError(f"{name} is a masked array; pass the values to use (e.g. {name}.compressed())")
     try:
         return np.asarray(a)
     except (ValueError, TypeError) as exc:  # ragged lists and the like
@@ -44,9 +53,9 @@ def _points(name: str, a) -> np.ndarray:
     arr = _array(name, a)
     if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
         raise ValueError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise ValueError(f"{name} must have shape (n, 2), got {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or inf")
     return arr
@@ -67,15 +76,29 @@ def _gamma(a, n: int, against: str) -> np.ndarray:
 
 
 def _delta(delta) -> float:
-    if isinstance(delta, (bool, np.bool_)):
-        raise ValueError(f"delta must be a real number >= 0 (m), got {delta!r}")
-    try:
-        d = float(delta)
-    except (TypeError, ValueError):
-        raise ValueError(f"delta must be a real number >= 0 (m), got {delta!r}") from None
-    if not np.isfinite(d) or d < 0.0:
-        raise ValueError(f"delta must be a finite number >= 0 (m), got {delta!r}")
-    return d
+    return checks.real("delta", delta, 0.0, unit="m")
+
+
+#: Clouds whose size (largest |coordinate| or δ) lies outside [2^−64, 2^64] m are summed in units of
+#: a power of two, which is exact: squared distances of the raw numbers would underflow or overflow
+#: (at 1e-155 m or 1e154 m). Ordinary clouds are passed through untouched, so they keep their bits.
+_SCALE_EXPONENTS = (-64, 64)
+
+
+def _exponent(*arrays: np.ndarray, delta: float) -> int:
+    """The power of two to divide lengths (and circulations) by, 0 for ordinary clouds."""
+    size = max([delta] + [float(np.abs(a).max()) for a in arrays if a.size])
+    if size == 0.0:
+        return 0
+    e = int(np.frexp(size)[1])
+    return 0 if _SCALE_EXPONENTS[0] <= e <= _SCALE_EXPONENTS[1] else e
+
+
+def _finite(u: np.ndarray) -> np.ndarray:
+    if not np.all(np.isfinite(u)):
+        raise ValueError("the velocities overflow double precision: circulations too large, or (with delta = 0) "
+                         "two vortices closer than about 1e-150 of the cloud's size")
+    return u
 
 
 METHODS = ("auto", "direct", "fmm")
@@ -89,13 +112,7 @@ def _method(method) -> str:
 
 
 def _tol(tol) -> float:
-    try:
-        t = float(tol)
-    except (TypeError, ValueError):
-        raise ValueError(f"tol must be a real number in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}], got {tol!r}") from None
-    if not (TOL_RANGE[0] <= t <= TOL_RANGE[1]):  # also rejects NaN
-        raise ValueError(f"tol must be in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}] (relative), got {tol!r}")
-    return t
+    return checks.real("tol", tol, *TOL_RANGE, unit="(relative)")
 
 
 def induced_velocity(
@@ -124,7 +141,10 @@ def induced_velocity(
     tl = _tol(tol)
     if t.shape[0] == 0:
         return np.zeros((0, 2))
-    return _core.induced_velocity(t, s, g, d, m, tl)
+    e = _exponent(t, s, delta=d)
+    if e:  # u = Γ/(2π r) is unchanged when lengths and Γ are scaled alike
+        t, s, g, d = np.ldexp(t, -e), np.ldexp(s, -e), np.ldexp(g, -e), math.ldexp(d, -e)
+    return _finite(_core.induced_velocity(t, s, g, d, m, tl))
 
 
 def self_induced_velocity(
@@ -142,4 +162,7 @@ def self_induced_velocity(
     tl = _tol(tol)
     if p.shape[0] == 0:
         return np.zeros((0, 2))
-    return _core.self_induced_velocity(p, g, d, m, tl)
+    e = _exponent(p, delta=d)
+    if e:  # as in induced_velocity
+        p, g, d = np.ldexp(p, -e), np.ldexp(g, -e), math.ldexp(d, -e)
+    return _finite(_core.self_induced_velocity(p, g, d, m, tl))
