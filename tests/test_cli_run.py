@@ -87,9 +87,12 @@ def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monke
     rc, s = run(["--resume", "--out", str(cut)], capsys)
     assert rc == 0 and s["result"] == str(cut / "r.nc") and s["steps_completed"] == 60
     assert not ck.exists()
+    # the case's plot = false holds for the resumed run too (it wrote the summary figure before)
+    assert s["figure"] is None and not list(cut.glob("*.png"))
     a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(cut / "r.nc")
     for v in ("h", "theta", "V", "power"):
         assert a[v].values.tobytes() == b[v].values.tobytes(), v
+    assert a.attrs["case_file"] == b.attrs["case_file"] == str(case.resolve())
 
 
 @pytest.mark.parametrize("make", [0, 2])

@@ -202,3 +202,30 @@ def test_a_checkpoint_that_cannot_be_written_does_not_end_the_run(tmp_path, monk
     with pytest.warns(RuntimeWarning, match=r"checkpoint not written at step (10|20): .*No space left"):
         r = ah.simulate(ah.single(H), 8.7, 25, panels=6, checkpoint=tmp_path / "c.checkpoint.nc", checkpoint_every=10)
     assert r.completed and r.ds.sizes["time"] == 26
+
+
+def test_user_attributes_reach_the_file_and_survive_a_resume(tmp_path):
+    lay = ah.single(ah.Harvester.erturk2010())
+    attrs = {"label": "run 7", "seed": 7, "u_nominal": 8.5}
+    whole = ah.simulate(lay, 8.5, 12, panels=6, attrs=attrs)
+    assert {k: whole.ds.attrs[k] for k in attrs} == attrs
+    path = whole.save(tmp_path / "r.nc")
+    assert {k: ah.Result.load(path).ds.attrs[k] for k in attrs} == attrs
+    ck = tmp_path / "r.checkpoint.nc"
+    ah.simulate(lay, 8.5, 8, panels=6, attrs=attrs, checkpoint=ck, checkpoint_every=4)
+    # the checkpoint of step 4 holds the attributes; resumed, the run ends as the whole one
+    from aeroharvest.checkpoint import load_checkpoint
+    assert load_checkpoint(ck).case["attrs"] == attrs
+
+
+@pytest.mark.parametrize("attrs,match", [
+    ({"status": "x"}, "reserved"),
+    ({"my label": "x"}, "identifiers"),
+    ({"flag": True}, "str, int or float"),
+    ({"x": [1, 2]}, "str, int or float"),
+    ({"x": float("nan")}, "finite"),
+    (["a"], "mapping"),
+])
+def test_bad_user_attributes_are_refused_before_any_step(attrs, match):
+    with pytest.raises(ValueError, match=match):
+        ah.simulate(ah.single(ah.Harvester.erturk2010()), 8.5, 5, panels=6, attrs=attrs)

@@ -103,7 +103,11 @@ def _run(args: argparse.Namespace) -> int:
         else:
             # The summary figure shows the final wake, so always keep that snapshot.
             kwargs["snapshots"] = sorted(set(kwargs.get("snapshots", ())) | {steps})
-            res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, **ck_args, **kwargs)
+            # What the CLI decided is kept in the run, so that --resume finishes it the same way.
+            attrs = {"case_file": str(Path(args.case).resolve()) if args.case else "<paper default case>",
+                     "output_plot": int(plot)}
+            res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
+                           **kwargs)
     except SimulationError as e:
         res, status = e.result, 3
         print(f"run stopped: {e}", file=sys.stderr)
@@ -124,6 +128,8 @@ def _run(args: argparse.Namespace) -> int:
     if res.completed:  # only once the result is safely on disk
         ck.unlink(missing_ok=True)
     png = None
+    if args.resume:  # output.plot of the case file the run started from (recorded by this command)
+        plot = plot and bool(res.ds.attrs.get("output_plot", 1))
     if plot:
         from . import plotting
 

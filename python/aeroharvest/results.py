@@ -128,6 +128,13 @@ class Result:
         return cls(ds)
 
 
+#: Global attributes aeroharvest writes itself (results, sweeps, post-flutter), which simulate(attrs=...)
+#: may not set.
+RESERVED_ATTRS = ("format", "case", "status", "steps_completed", "aeroharvest_version", "conventions",
+                  "sweep_point", "point_function", "sweep_params", "payload_sha256", "postflutter_spec",
+                  "postflutter_wall_s")
+
+
 def build_dataset(
     time: np.ndarray,
     records: dict[str, np.ndarray],
@@ -174,4 +181,5 @@ def build_dataset(
             "conventions": "x downstream, y up; h positive down; theta nose-up; circulation clockwise",
         }
     )
+    ds.attrs.update(case.get("attrs", {}))  # the caller's own (simulate(attrs=...)), never one of the above
     return ds

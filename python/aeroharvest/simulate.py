@@ -16,7 +16,7 @@ import math
 import warnings
 import os
 import time as _time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -153,6 +153,7 @@ def simulate(
     wake_solver: str = "auto",
     wake_tol: float = 1e-10,
     wake_chords: float | None = None,
+    attrs: Mapping[str, str | int | float] | None = None,
 ) -> Result:
     """Simulate an array of harvesters in a uniform stream.
 
@@ -193,6 +194,8 @@ def simulate(
     wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
         MODEL.md, off by default; see REPRODUCTION.md for its measured effect.
+    attrs : your own global attributes for the result file (str, int or float values; e.g. a run
+        label), kept through checkpoints and :func:`resume`.
 
     Returns
     -------
@@ -204,6 +207,8 @@ def simulate(
     case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
                            max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
     case.update(_wake_options(wake_solver, wake_tol, wake_chords))
+    if attrs:
+        case["attrs"] = _user_attrs(attrs)
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
@@ -223,6 +228,25 @@ def resume(
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def _user_attrs(attrs) -> dict:
+    from .results import RESERVED_ATTRS
+
+    if not isinstance(attrs, Mapping):
+        raise ValueError(f"attrs must be a mapping of names to str, int or float, got {type(attrs).__name__}")
+    out = {}
+    for k, v in attrs.items():
+        if not isinstance(k, str) or not k.isidentifier():
+            raise ValueError(f"attrs: names must be identifiers (letters, digits, _), got {k!r}")
+        if k in RESERVED_ATTRS:
+            raise ValueError(f"attrs: {k!r} is written by aeroharvest itself; reserved: {', '.join(RESERVED_ATTRS)}")
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (str, int, float, np.integer, np.floating)):
+            raise ValueError(f"attrs[{k!r}] must be a str, int or float (NetCDF attribute), got {v!r}")
+        if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+            raise ValueError(f"attrs[{k!r}] must be finite, got {v!r}")
+        out[k] = v if isinstance(v, str) else (int(v) if isinstance(v, (int, np.integer)) else float(v))
+    return out
 
 
 def layout_from_dict(d: dict) -> Layout:
