@@ -790,3 +790,21 @@ def test_index_coordinates_are_what_each_point_ran_with(tmp_path):
     np.testing.assert_array_equal(idx["harvester.R"].values, [1e5, 1e5, 5e4])  # Table 2's R where not set
     np.testing.assert_array_equal(idx["v"].values, [9.0, 9.5, 10.0])
     assert idx["flow.speed"].attrs["units"] == "m/s" and idx["harvester.R"].attrs["units"] == "ohm"
+
+
+def test_points_of_another_aeroharvest_version_are_recomputed_unless_kept(tmp_path, monkeypatch):
+    import aeroharvest as ah
+
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, {"flow.speed": [9.0, 10.0]}, outputs=["mean_power"])
+    first = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False)
+    assert first.computed == 2
+    monkeypatch.setattr(ah, "__version__", "99.0")  # an upgrade between two runs of the sweep
+    kept = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False,
+                     reuse_other_versions=True)
+    assert (kept.computed, kept.skipped, kept.recomputed_other_version) == (0, 2, 0)
+    with pytest.warns(UserWarning, match=r"another aeroharvest version \(2 by .*this is 99.0\) are recomputed"):
+        redone = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False)
+    assert (redone.computed, redone.skipped, redone.recomputed_other_version) == (2, 0, 2)
+    again = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False)
+    assert (again.computed, again.skipped) == (0, 2)  # now of this version

@@ -288,6 +288,7 @@ def _sweep(args: argparse.Namespace) -> int:
             threads=args.threads,
             retry_failed=not args.skip_failed,
             progress=not args.no_progress,
+            reuse_other_versions=args.reuse_other_versions,
         )
     except (RuntimeError, ImportError, ValueError, OSError) as e:  # no simulator, no dask, bad --workers ...
         print(f"error: {e}", file=sys.stderr)
@@ -307,6 +308,7 @@ def _sweep(args: argparse.Namespace) -> int:
         "computed": report.computed,
         "failed": int(report.index.attrs["failed"]),
         "recomputed_corrupt": report.recomputed_corrupt,
+        "recomputed_other_version": report.recomputed_other_version,
         "seconds": round(report.seconds, 3),
     }
     if args.json:
@@ -330,6 +332,8 @@ def _add_sweep_parser(sub) -> None:
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
     where.add_argument("--dask", action="store_true", help="run on a local dask.distributed cluster")
     sw.add_argument("--skip-failed", action="store_true", help="do not retry points that failed before")
+    sw.add_argument("--reuse-other-versions", action="store_true",
+                    help="keep stored points computed by another aeroharvest version (default: recompute them)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     sw.add_argument("--json", action="store_true", help="machine-readable summary")
     sw.set_defaults(func=_sweep)

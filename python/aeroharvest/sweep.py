@@ -28,8 +28,9 @@ The store is a directory:
 - ``.lock``: locked (``flock``) by the running sweep; a second sweep on the same store stops with an
   error instead of deleting the first one's temporary files.
 
-A point file also names the point function that computed it (``point_function``); a rerun with
-another function recomputes the point instead of reusing it.
+A point file also names the point function that computed it (``point_function``) and the aeroharvest
+version (``aeroharvest_version``); a rerun with another function, or by another version, recomputes
+the point instead of reusing it (``reuse_other_versions`` keeps another version's points).
 
 Rerunning a sweep skips the finished points (and recomputes any whose file fails the check), so a sweep
 killed with SIGKILL resumes where it stopped and ends with every point exactly once.
@@ -810,6 +811,7 @@ class SweepReport:
     failed: int
     recomputed_corrupt: int
     seconds: float
+    recomputed_other_version: int = 0
 
 
 def run_sweep(
@@ -823,6 +825,7 @@ def run_sweep(
     progress: bool = True,
     index_interval: float = 5.0,
     max_pending: int | None = None,
+    reuse_other_versions: bool = False,
 ) -> SweepReport:
     """Run every point of ``sweep`` not already in the store, writing each as it finishes.
 
@@ -834,7 +837,11 @@ def run_sweep(
     on; it is retried on the next run unless ``retry_failed`` is false. At most ``max_pending``
     points are submitted at a time (default: twice the workers of the local pool; all at once on a
     given executor, whose size is unknown here). The index is rewritten every ``index_interval`` s.
+    A stored point computed by another aeroharvest version is recomputed (with a warning), unless
+    ``reuse_other_versions``: results of two versions are not mixed silently.
     """
+    from . import __version__
+
     t0 = time.perf_counter()
     if func is None:
         func = resolve_function(sweep.options["function"]) if "function" in sweep.options else run_point
@@ -857,13 +864,17 @@ def run_sweep(
     outputs: dict[str, xr.Dataset] = {}
     errors: dict[str, str] = {}
     corrupt = 0
+    other_versions: collections.Counter[str] = collections.Counter()
     present = set(st.finished())
     todo: list[str] = []
     for h in unique:
         if h in present:
             try:
                 stored = st.load_point(h)
-                if stored.attrs.get("point_function", fname) == fname:  # older stores did not record it
+                version = str(stored.attrs.get("aeroharvest_version", "unknown"))
+                if version != __version__ and not reuse_other_versions:
+                    other_versions[version] += 1
+                elif stored.attrs.get("point_function", fname) == fname:  # older stores did not record it
                     outputs[h] = _index_part(stored)
                     continue
             except StoreError as e:
@@ -875,6 +886,11 @@ def run_sweep(
             continue
         todo.append(h)
     skipped = len(outputs) + len(errors)
+    if other_versions:
+        found = ", ".join(f"{n} by {v}" for v, n in sorted(other_versions.items()))
+        warnings.warn(f"{st.root}: stored points computed by another aeroharvest version ({found}; this is "
+                      f"{__version__}) are recomputed; reuse_other_versions=True (--reuse-other-versions) "
+                      f"keeps them", stacklevel=2)
 
     def write_index() -> xr.Dataset:
         index = build_index(params, hashes, outputs, errors)
@@ -975,7 +991,8 @@ def run_sweep(
             executor.shutdown(wait=True, cancel_futures=True)
     index = write_index()
     lock.close()
-    return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0)
+    return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
+                       sum(other_versions.values()))
 
 
 def _preflight(kind: str) -> None:
