@@ -627,6 +627,9 @@ def test_real_simulate_sweep_on_the_pool(tmp_path):
     assert idx["flow.speed"].attrs["units"] == "m/s"  # the swept key carries the schema's units
     assert idx.run_status[0].item() == "completed"
     assert "out of bounds" in idx.run_status[1].item()
+    # the index's status tells the stopped run (NaN outputs) from the completed one
+    assert list(idx.status.values) == ["completed", "stopped"]
+    assert (idx.attrs["completed"], idx.attrs["stopped"], idx.attrs["failed"]) == (1, 1, 0)
     assert np.isfinite(idx.mean_power[0, 0]) and np.isnan(idx.mean_power[1, 0])
     st = SweepStore(tmp_path)
     p0, p1 = sw.point_params()
@@ -808,3 +811,20 @@ def test_points_of_another_aeroharvest_version_are_recomputed_unless_kept(tmp_pa
     assert (redone.computed, redone.skipped, redone.recomputed_other_version) == (2, 0, 2)
     again = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False)
     assert (again.computed, again.skipped) == (0, 2)  # now of this version
+
+
+def test_index_as_a_grid_and_the_units_of_indexed_and_relative_keys(tmp_path):
+    from aeroharvest.sweep import as_grid
+
+    base = Case.from_dict({"layout": {"kind": "vertical", "n": 2, "spacing_b": 2.0},
+                           "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, {"flow.speed": [9.0, 10.0, 11.0], "layout.spacing_b": [2.0, 4.0],
+                           "harvesters.1.R": [5e4]}, outputs=["mean_power"])
+    idx = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False).index
+    assert idx["harvesters.1.R"].attrs == {"units": "ohm", "long_name": "swept harvesters.1.R"}
+    assert idx["layout.spacing_b"].attrs["units"] == "1"  # semichords are not a UDUNITS unit
+    assert "semichords" in idx["layout.spacing_b"].attrs["long_name"]
+    g = as_grid(idx)
+    assert g["v"].dims == ("flow.speed", "layout.spacing_b", "harvesters.1.R")
+    assert g["v"].sel({"flow.speed": 10.0, "layout.spacing_b": 4.0}).item() == 10.0
+    assert g["flow.speed"].attrs["units"] == "m/s"

@@ -306,6 +306,7 @@ def _sweep(args: argparse.Namespace) -> int:
         "points": report.total,
         "skipped": report.skipped,
         "computed": report.computed,
+        "stopped": int(report.index.attrs["stopped"]),
         "failed": int(report.index.attrs["failed"]),
         "recomputed_corrupt": report.recomputed_corrupt,
         "recomputed_other_version": report.recomputed_other_version,

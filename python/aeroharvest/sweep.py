@@ -22,7 +22,8 @@ The store is a directory:
   is a failed point). A worker process that dies takes only its own point down: the pool is
   restarted and the points that were in flight are rerun one at a time.
 - ``index.nc``: the scalar (and per-harvester) outputs of every point along a ``point`` dimension, with
-  one coordinate per swept parameter, ``status`` (completed / failed / pending), ``error`` and
+  one coordinate per swept parameter, ``status`` (completed / stopped / failed / pending; stopped: the
+  run ended itself, its outputs are NaN), ``error`` and
   ``run_status`` (the point's own status) variables. It is derived from the point files and rewritten
   atomically; the point files are the truth.
 - ``.lock``: locked (``flock``) by the running sweep; a second sweep on the same store stops with an
@@ -93,6 +94,7 @@ __all__ = [
     "load_sweep",
     "run_sweep",
     "run_point",
+    "as_grid",
     "local_executor",
     "dask_executor",
     "load_result_checked",
@@ -733,14 +735,22 @@ def _point_value(p: Mapping[str, Any], key: str) -> Any:
     return node
 
 
+#: Case units that are not UDUNITS units: the file says "1" and names the length in its long_name.
+_RELATIVE_UNITS = {"semichords": "semichords of harvester 0", "chords": "chords"}
+
+
 def _key_attrs(key: str) -> dict[str, str]:
-    """The units of a swept case key ("flow.speed" -> m/s) from the case schema; "1" for a pure
-    number, nothing for a key the schema does not know (e.g. a whole harvester table)."""
-    section, _, name = key.partition(".")
-    spec = SCHEMA.get(section, {}).get(name)
+    """The attributes of a swept case key's coordinate: its units from the case schema ("flow.speed"
+    -> m/s, "harvesters.1.R" -> ohm; "1" for a pure number) and a long_name; no units for a key the
+    schema does not know (e.g. a whole harvester table)."""
+    parts = key.split(".")
+    section, name = ("harvester", parts[2]) if parts[0] == "harvesters" and len(parts) == 3 else (parts[0], parts[-1])
+    spec = SCHEMA.get(section, {}).get(name) if len(parts) <= 3 else None
     if spec is None or spec.kind not in ("float", "int", "auto_float", "float_list", "int_list"):
-        return {}
-    return {"units": spec.units or "1"}
+        return {"long_name": f"swept {key}"}
+    if spec.units in _RELATIVE_UNITS:
+        return {"units": "1", "long_name": f"swept {key}, in {_RELATIVE_UNITS[spec.units]}"}
+    return {"units": spec.units or "1", "long_name": f"swept {key}"}
 
 
 def build_index(
@@ -759,14 +769,15 @@ def build_index(
         else:
             arr = np.array([canonical_json(v) for v in vals], dtype=object)
         coords[key] = ("point", arr, _key_attrs(key))
-    status = [
-        "completed" if h in outputs else ("failed" if h in errors else "pending") for h in hashes
-    ]
+    status = [_index_status(outputs[h]) if h in outputs else ("failed" if h in errors else "pending") for h in hashes]
     data: dict[str, Any] = {
-        "status": ("point", np.array(status, dtype=object)),
-        "error": ("point", np.array([errors.get(h, "") for h in hashes], dtype=object)),
+        "status": ("point", np.array(status, dtype=object),
+                   {"long_name": "point status: completed, stopped (the run ended itself), failed or pending"}),
+        "error": ("point", np.array([errors.get(h, "") for h in hashes], dtype=object),
+                  {"long_name": "error of a failed point"}),
         # The point's own status: "completed", or why its run stopped (diverged, plates touched ...).
-        "run_status": ("point", np.array([outputs[h].attrs.get("status", "") if h in outputs else "" for h in hashes], dtype=object)),
+        "run_status": ("point", np.array([outputs[h].attrs.get("status", "") if h in outputs else "" for h in hashes], dtype=object),
+                       {"long_name": "the run's own status: completed, or why it stopped"}),
     }
     names: dict[str, xr.DataArray] = {}
     k_max = 0
@@ -791,9 +802,36 @@ def build_index(
     index = xr.Dataset(data, coords=coords)
     index.attrs["swept"] = canonical_json(list(keys))
     index.attrs["points"] = n
-    index.attrs["completed"] = sum(s == "completed" for s in status)
-    index.attrs["failed"] = sum(s == "failed" for s in status)
+    for what in ("completed", "stopped", "failed", "pending"):
+        index.attrs[what] = sum(s == what for s in status)
+    from . import __version__
+
+    index.attrs["aeroharvest_version"] = __version__
     return index
+
+
+def as_grid(index: xr.Dataset) -> xr.Dataset:
+    """The index with its swept parameters as dimensions (``index.set_index(...).unstack``), for
+    ``.sel(...)`` by value and ``.plot()``; combinations that were not swept are NaN.
+
+    Example: ``as_grid(report.index).mean_power.sel(harvester=0).plot(x="flow.speed", hue="harvester.R")``.
+    """
+    keys = json.loads(index.attrs["swept"])
+    if not keys:
+        return index
+    attrs = {k: dict(index[k].attrs) for k in keys}
+    grid = index.set_index(point=keys).unstack("point")
+    for k in keys:
+        grid[k].attrs.update(attrs[k])
+    return grid
+
+
+def _index_status(part: xr.Dataset) -> str:
+    """A stored point's entry in the index: "completed", or "stopped" for a simulate run that ended
+    itself (diverged, a bound, touching plates; its outputs are NaN and ``run_status`` says why). A
+    flutter point without flutter is completed: "no flutter" is its answer."""
+    run = str(part.attrs.get("status", "completed"))
+    return "completed" if run == "completed" or run.startswith("no flutter") else "stopped"
 
 
 # --- running -------------------------------------------------------------------------------------
