@@ -122,3 +122,15 @@ def test_resume_from_a_damaged_checkpoint_is_a_message(tmp_path, capsys):
     assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert f"cannot resume: {tmp_path / 'result.checkpoint.nc'}: no checksum trailer" in err
+
+
+def test_a_stopped_run_says_its_power_is_a_transient_and_draws_its_last_wake(tmp_path, capsys):
+    case = tmp_path / "case.toml"
+    case.write_text(CASE.format(output='path = "r.nc"').replace("speed = 9.6", "speed = 14.0")
+                    .replace("steps = 60", "steps = 150") + "[limits]\nmax_plunge = 0.0015\n")
+    assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 3
+    out = capsys.readouterr()
+    assert "run stopped" in out.err and "a transient, not a steady yield" in out.out
+    ds = xr.load_dataset(tmp_path / "r.nc")
+    assert ds.snapshot_step.values.tolist() == [int(ds.attrs["steps_completed"])]
+    assert (tmp_path / "r.png").stat().st_size > 0

@@ -237,7 +237,25 @@ def test_flutter_curve_and_bifurcation(tmp_path):
     assert any("paper maximum, 63.049" in lab for lab in labels)
     assert any("maximum mean power, 8.7" in lab for lab in labels)
     with pytest.raises(ValueError, match="one row per speed"):
-        pl.bifurcation(u, amp[:-1])
+        pl.bifurcation(u, amp[:-1], ylabel="pitch LCO amplitude (deg)")
+    with pytest.raises(TypeError, match="ylabel"):  # SI amplitudes must not be drawn under a deg label
+        pl.bifurcation(u, amp)
+
+
+def test_every_harvester_of_a_large_array_has_its_own_line():
+    # 12 harvesters: the colour cycle has 10 entries, so colour and dash pattern together must differ
+    import matplotlib.colors as mc
+
+    t = np.arange(50) * 1e-3
+    k = 12
+    ds = xr.Dataset({v: (("time", "harvester"), np.outer(np.sin(40 * t), np.arange(1, k + 1)), {"units": u})
+                     for v, u in (("h", "m"), ("theta", "rad"), ("V", "V"), ("power", "W"))},
+                    coords={"time": t, "harvester": np.arange(k)}, attrs={"case": "{}", "status": "completed"})
+    fig = pl.time_histories(ds, variables=("h",))
+    lines = [ln for ln in fig.get_axes()[0].get_lines() if ln.get_label().startswith("harvester")]
+    looks = {(mc.to_hex(ln.get_color()), str(ln.get_linestyle()), str(ln.get_dashes() if hasattr(ln, "get_dashes") else ""))
+             for ln in lines}
+    assert len(lines) == k and len({(c, s) for c, s, _ in looks}) == k
 
 
 def test_plot_result_from_a_saved_file(ds, tmp_path):

@@ -229,3 +229,32 @@ def test_user_attributes_reach_the_file_and_survive_a_resume(tmp_path):
 def test_bad_user_attributes_are_refused_before_any_step(attrs, match):
     with pytest.raises(ValueError, match=match):
         ah.simulate(ah.single(ah.Harvester.erturk2010()), 8.5, 5, panels=6, attrs=attrs)
+
+
+def test_result_file_reads_in_plain_xarray_with_units_and_positions(tmp_path):
+    import xarray as xr
+
+    lay = ah.vertical(ah.Harvester.erturk2010(), 2, spacing=0.25)
+    r = ah.simulate(lay, 8.5, 6, panels=6, snapshots=[6])
+    ds = xr.open_dataset(r.save(tmp_path / "r.nc"), engine="h5netcdf")
+    for name, v in {**ds.data_vars, **ds.coords}.items():
+        assert "long_name" in v.attrs, name
+        if name != "harvester":
+            assert "units" in v.attrs, name
+        if name in ds.coords:
+            assert "_FillValue" not in v.encoding, name  # CF: coordinates have no fill value
+    np.testing.assert_array_equal(np.column_stack([ds.x_ref, ds.y_ref]), lay.positions)
+    assert "sign_conventions" in ds.attrs and "conventions" not in ds.attrs
+    ds.close()
+
+
+def test_a_stopped_run_keeps_the_wake_where_it_stopped():
+    # 14 m/s grows past a 1.5 mm bound (as in the sweep tests); the final-step snapshot asked for
+    # is never reached, so the wake of the stopping step is kept instead
+    lay = ah.single(ah.Harvester.erturk2010())
+    with pytest.raises(ah.SimulationError) as e:
+        ah.simulate(lay, 14.0, 150, panels=8, q0=[[1e-3, 0.0, 0.0]], max_plunge=1.5e-3, snapshots=[150])
+    ds = e.value.result.ds
+    stop = int(ds.attrs["steps_completed"])
+    assert stop < 150 and ds.snapshot_step.values.tolist() == [stop]
+    assert np.isfinite(ds.wake_x.values).sum() == stop  # one vortex shed per step

@@ -154,6 +154,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"wrote {path}" + (f" and {png}" if png else ""))
         if mp is not None:
             how = "steady limit cycle" if mp.detected else "no steady state detected; last quarter"
+            if not res.completed:  # the run stopped itself: what it had is a transient, not a yield
+                how = f"the run stopped at step {int(res.ds.attrs['steps_completed'])}: a transient, not a steady yield"
             t0, t1 = mp.window
             for i, p in enumerate(mp.per_harvester):
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how})")

@@ -34,6 +34,13 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     ``path`` keeps its previous content.
     """
     path = Path(path)
+    # Coordinates have no fill value (CF forbids one; xarray would give float ones NaN).
+    enc = dict(kw.pop("encoding", None) or {})
+    for name, c in ds.coords.items():
+        if c.dtype.kind == "f" and "_FillValue" not in c.encoding:
+            enc.setdefault(name, {}).setdefault("_FillValue", None)
+    if enc:
+        kw["encoding"] = enc
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     umask = os.umask(0)

@@ -171,8 +171,8 @@ def time_histories(
         y = _variable(ds, var, n)
         scale = DISPLAY[var][0]
         for i in range(k):
-            # dashed odd harvesters: mirror-image plates have equal power, and must stay visible
-            ax.plot(t, scale * y[:, i], lw=0.8, ls="-" if i % 2 == 0 else "--", label=f"harvester {i}")
+            # mirror-image plates have equal curves, and the one drawn first must stay visible
+            ax.plot(t, scale * y[:, i], lw=0.8, ls=_line_style(i), label=f"harvester {i}")
         ax.set_ylabel(_label(var))
         ax.grid(True, lw=0.3)
         if window is not None:
@@ -183,12 +183,23 @@ def time_histories(
             col[-1].set_xlabel("time t (s)")
             col[-1].xaxis.set_tick_params(labelbottom=True)
     if k > 1:
-        axes[0].legend(loc="upper left", fontsize="small", ncol=min(k, 4))
+        # above the axes, not on the curves
+        axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize="small", ncol=min(k, 6), frameon=False)
     if ncols == 1:
         axes[0].set_title(case_title(ds))
     else:
         fig.suptitle(case_title(ds))
     return _maybe_save(fig, path)
+
+
+_STYLES = ("-", "--", ":", "-.")
+
+
+def _line_style(i: int) -> str | tuple:
+    """Line style of harvester i: four patterns in turn, so that a curve drawn over an equal one
+    (mirror-image plates) leaves it visible, and with the ten colours no two of the first 20
+    harvesters look alike; beyond, dash patterns of their own."""
+    return _STYLES[i % 4] if i < 20 else (0, (1 + i % 7, 1 + (i // 7) % 5))
 
 
 def _variable(ds: Any, var: str, n: int) -> np.ndarray:
@@ -240,8 +251,8 @@ def phase_portrait(
                 pass
         ax.set_xlabel(f"{name} ({unit})")
         ax.set_ylabel(f"{name} rate ({unit}/s)")
-        ax.set_title(f"harvester {i}, {what} {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
-        ax.legend(fontsize="x-small", loc="upper right")
+        ax.set_title(f"harvester {i}, {what}\n{window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
+        ax.legend(fontsize="x-small", loc="best")
         ax.grid(True, lw=0.3)
     fig.suptitle(case_title(ds))
     return _maybe_save(fig, path)
@@ -272,6 +283,10 @@ def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
     for i, seg in enumerate(plate_segments(ds, ti)):
         (line,) = ax.plot(seg[:, 0], seg[:, 1], "-", color="k", lw=2.5, solid_capstyle="round", zorder=3)
         artists.append(line)
+        # the harvester's index (as in the time histories' legend), left of its leading edge
+        lead = seg[np.argmin(seg[:, 0])]
+        artists.append(ax.annotate(str(i), lead, xytext=(-4, 0), textcoords="offset points", ha="right",
+                                   va="center", fontsize="x-small", zorder=3))
     return artists
 
 
@@ -281,7 +296,9 @@ def _wake_legend(ax: Axes) -> None:
         Line2D([], [], ls="", marker="o", color=_NEG_COLOUR, label="Γ < 0 (counter-clockwise)"),
         Line2D([], [], color="k", lw=2.5, label="plates"),
     ]
-    ax.legend(handles=handles, fontsize="x-small", loc="upper right")
+    # below the axes: a wake fills its axes, and a legend inside hides plates or vortices
+    ax.legend(handles=handles, fontsize="x-small", loc="upper right", bbox_to_anchor=(1.0, -0.12), ncol=3,
+              frameon=False)
 
 
 def wake_snapshot(
@@ -506,13 +523,15 @@ def bifurcation(
     hopf: float | None = None,
     max_power: float | tuple[float, float] | None = None,
     paper: Any = None,
-    ylabel: str = "pitch LCO amplitude (deg)",
+    *,
+    ylabel: str,
     title: str = "Bifurcation diagram",
     labels: Sequence[str] | None = None,
     path: str | Path | None = None,
 ) -> Figure:
-    """A bifurcation diagram: ``amplitudes`` (already in display units, shape (n,) or (n, K) for K
-    harvesters) against free-stream speed (m/s).
+    """A bifurcation diagram: ``amplitudes`` (in the units ``ylabel`` names, shape (n,) or (n, K) for
+    K harvesters) against free-stream speed (m/s). ``ylabel`` is required because the amplitudes the
+    analysis returns are in SI units (rad, m, W): convert them (e.g. ``np.degrees``) and say so.
 
     ``hopf``: the Hopf speed (m/s), drawn as a vertical line and a point at zero amplitude.
     ``max_power``: the speed (m/s) of maximum mean power, or (speed, value), drawn as a dotted line.

@@ -130,7 +130,7 @@ class Result:
 
 #: Global attributes aeroharvest writes itself (results, sweeps, post-flutter), which simulate(attrs=...)
 #: may not set.
-RESERVED_ATTRS = ("format", "case", "status", "steps_completed", "aeroharvest_version", "conventions",
+RESERVED_ATTRS = ("format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
                   "sweep_point", "point_function", "sweep_params", "payload_sha256", "postflutter_spec",
                   "postflutter_wall_s")
 
@@ -151,9 +151,13 @@ def build_dataset(
         for name, (u, ln) in VARIABLES.items()
     }
     data["iterations"] = (("time",), iterations, {"units": "1", "long_name": "coupling iterations of the step"})
+    pos = np.asarray(case["layout"]["positions"], dtype=float).reshape(k, 2)
     coords = {
         "time": ("time", time, {"units": "s", "long_name": "time"}),
-        "harvester": ("harvester", np.arange(k)),
+        "harvester": ("harvester", np.arange(k), {"long_name": "harvester index (the case's layout order)"}),
+        # which harvester is where: the rest position of each plate's reference point (elastic axis)
+        "x_ref": ("harvester", pos[:, 0], {"units": "m", "long_name": "rest x of the reference point (downstream)"}),
+        "y_ref": ("harvester", pos[:, 1], {"units": "m", "long_name": "rest y of the reference point (up)"}),
     }
     if snapshots:
         size = max(len(s[2].x) for s in snapshots)
@@ -168,8 +172,10 @@ def build_dataset(
         data["wake_y"] = (("snapshot", "vortex"), wy, {"units": "m", "long_name": "wake vortex y"})
         data["wake_gamma"] = (("snapshot", "vortex"), wg, {"units": "m^2/s", "long_name": "wake circulation"})
         data["wake_plate"] = (("snapshot", "vortex"), wp, {"units": "1", "long_name": "shedding plate (-1: none)"})
-        coords["snapshot_step"] = ("snapshot", np.array([s[0] for s in snapshots]), {"units": "1"})
-        coords["snapshot_time"] = ("snapshot", np.array([s[1] for s in snapshots]), {"units": "s"})
+        coords["snapshot_step"] = ("snapshot", np.array([s[0] for s in snapshots]),
+                                   {"units": "1", "long_name": "time step of the wake snapshot"})
+        coords["snapshot_time"] = ("snapshot", np.array([s[1] for s in snapshots]),
+                                   {"units": "s", "long_name": "time of the wake snapshot"})
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update(
         {
@@ -178,7 +184,8 @@ def build_dataset(
             "status": status,
             "steps_completed": int(len(time) - 1),
             "aeroharvest_version": version,
-            "conventions": "x downstream, y up; h positive down; theta nose-up; circulation clockwise",
+            # not CF's "Conventions": the signs of the model (MODEL.md)
+            "sign_conventions": "x downstream, y up; h positive down; theta nose-up; circulation clockwise",
         }
     )
     ds.attrs.update(case.get("attrs", {}))  # the caller's own (simulate(attrs=...)), never one of the above

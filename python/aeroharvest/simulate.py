@@ -172,7 +172,8 @@ def simulate(
         is first order), in (m/s, rad/s); default 0.
     tol : relative tolerance of the coupling iteration.
     max_iterations : coupling iterations allowed per step.
-    snapshots : steps at which to store the wake.
+    snapshots : steps at which to store the wake; a run that stops at a bound or with touching plates
+        before the last of them also keeps the wake of the step where it stopped.
     max_plunge : |h| bound (m) that stops the run; default one chord.
     max_pitch : |θ| bound (rad) that stops the run; default 60°.
     min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
@@ -520,6 +521,12 @@ class _Run:
     def _fault(self, last: int, message: str, physical: bool = True):
         return SimulationError(message, self._result(last, message), physical)
 
+    def _stop_snapshot(self, step: int) -> None:
+        """A run stopped (bound, touching plates) at a committed ``step`` before a snapshot it was asked
+        for: keep the wake as it stopped, the one a figure of the run would want."""
+        if any(s >= step for s in self.case["snapshots"]) and not (self.snapshots and self.snapshots[-1][0] == step):
+            self.snapshots.append((step, step * self.dt, self.aero.wake()))
+
     def _check(self, step: int, y: np.ndarray, lift, moment) -> None:
         """Stop at the first non-finite state, bound exceeded, or touching plates."""
         c, t = self.case, step * self.dt
@@ -533,10 +540,12 @@ class _Run:
             what = (f"plunge |h| = {abs(y[i, 0]):.4g} m exceeds {c['max_plunge']:.4g} m" if over_h.size
                     else f"pitch |theta| = {math.degrees(abs(y[i, 1])):.4g} deg exceeds "
                          f"{math.degrees(c['max_pitch']):.4g} deg")
+            self._stop_snapshot(step)
             raise self._fault(step, f"harvester {i} out of bounds at step {step} (t = {t:.6g} s): {what}")
         if self.layout.n > 1:
             d, i, j = self.aero.min_distance(y)
             if d < c["min_gap"]:
+                self._stop_snapshot(step)
                 raise self._fault(step, f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): "
                                         f"gap {d:.4g} m < {c['min_gap']:.4g} m")
 
