@@ -16,7 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shlex
 import statistics
+import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -118,7 +120,7 @@ def main() -> None:
         cells.append(f"{r['direct_ms'] / r[f'fmm_ms_{a.tols[0]:g}']:.2f}×")
         lines.append("| " + " | ".join(cells) + " |")
     note = (f"\n{meta['date']}, {meta['threads']} threads, SIMD {meta['simd']}, δ = {delta:.6g} m; "
-            "`python scripts/bench_fmm_core.py`\n")
+            f"`{shlex.join(['python', 'scripts/bench_fmm_core.py', *sys.argv[1:]])}`\n")
     Path(a.out + ".md").write_text("\n".join(lines) + "\n" + note)
     plot(rows, sorted(a.tols, reverse=True), Path(a.out + ".png"))
     print("\n".join(lines) + note)

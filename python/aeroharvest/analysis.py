@@ -742,7 +742,8 @@ def _whole_cycles(p: np.ndarray, t: np.ndarray) -> slice:
 
 @dataclass(frozen=True)
 class MeanPower:
-    """Mean harvested power over a window."""
+    """Mean harvested power over a window: per harvester and in total (W), the window (s) and whether
+    it is a detected steady state."""
 
     per_harvester: np.ndarray
     """W, one per harvester"""

@@ -390,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot = sub.add_parser("plot", help="figures of a saved result (time histories, phase portrait, spectrum, wake)")
     plot.add_argument("result", help="result.nc written by `aeroharvest run`")
     plot.add_argument("--out", default=None, help="output directory (default: beside the file)")
-    plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (GIF)")
+    plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (MP4 if ffmpeg is installed, else GIF)")
     plot.add_argument("--var", default="theta", choices=("h", "theta", "V"),
                       help="variable for the phase portrait and spectrum (default theta)")
     plot.set_defaults(func=_plot)

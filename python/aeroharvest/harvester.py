@@ -106,6 +106,7 @@ class Harvester:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, float]:
+        """Every parameter by name, in SI units (as the constructor takes them)."""
         return dataclasses.asdict(self)
 
     @property

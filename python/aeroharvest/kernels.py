@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _core, checks
 
@@ -116,7 +117,8 @@ def _tol(tol) -> float:
 
 
 def induced_velocity(
-    targets, sources, gamma, delta: float = 0.0, method: str = "auto", tol: float = 1e-10
+    targets: ArrayLike, sources: ArrayLike, gamma: ArrayLike, delta: float = 0.0, method: str = "auto",
+    tol: float = 1e-10,
 ) -> np.ndarray:
     """Velocity (m/s) induced at ``targets`` by point vortices.
 
@@ -148,7 +150,7 @@ def induced_velocity(
 
 
 def self_induced_velocity(
-    points, gamma, delta: float = 0.0, method: str = "auto", tol: float = 1e-10
+    points: ArrayLike, gamma: ArrayLike, delta: float = 0.0, method: str = "auto", tol: float = 1e-10
 ) -> np.ndarray:
     """Velocity (m/s) that a set of point vortices induces on itself, without the self-term.
 

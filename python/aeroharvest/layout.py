@@ -84,6 +84,7 @@ class Layout:
         return best
 
     def to_dict(self) -> dict:
+        """The positions (m) and each harvester's parameters, as plain JSON-able data."""
         return {
             "positions": self.positions.tolist(),
             "harvesters": [h.to_dict() for h in self.harvesters],

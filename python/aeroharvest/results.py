@@ -35,7 +35,14 @@ class ResultFileError(ValueError):
 
 
 class Result:
-    """The outcome of a simulation, backed by an :class:`xarray.Dataset` (``.ds``)."""
+    """The outcome of a simulation, backed by an :class:`xarray.Dataset` (``.ds``).
+
+    ``ds`` has the time histories h (m), theta (rad), V (V), hdot (m/s), thetadot (rad/s), lift (N/m),
+    moment (N m/m), power (W), bound_circulation and wake_circulation (m²/s) on (time (s), harvester),
+    each with ``units`` and ``long_name``; the wake snapshots asked for (wake_x, wake_y (m), wake_gamma
+    (m²/s) on (snapshot, vortex)); and every input in ``attrs["case"]`` (:attr:`case`). ``Result["h"]``
+    is ``ds["h"]``.
+    """
 
     def __init__(self, ds: xr.Dataset) -> None:
         self.ds = ds
@@ -57,6 +64,8 @@ class Result:
 
     @property
     def completed(self) -> bool:
+        """True when the run reached its last step; a run that stopped itself (diverged, a bound,
+        touching plates) says why in ``ds.attrs["status"]``."""
         return self.ds.attrs.get("status") == "completed"
 
     def mean_power(self, window: tuple[float, float] | float | None = None, whole_cycles: bool = True) -> xr.DataArray:

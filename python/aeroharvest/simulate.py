@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import checks
 from ._version import __version__
@@ -137,8 +138,8 @@ def simulate(
     delta: float | None = None,
     delta_plate: float = 0.0,
     rho: float = RHO_AIR,
-    q0=None,
-    qdot0=None,
+    q0: ArrayLike | None = None,
+    qdot0: ArrayLike | None = None,
     tol: float = 1e-10,
     max_iterations: int = 20,
     snapshots: Sequence[int] = (),
