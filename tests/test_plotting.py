@@ -302,3 +302,16 @@ def test_summary_without_wake_and_truncated_run(ds):
     fig = pl.time_histories(d)
     assert "stopped at step 1200" in fig.get_axes()[0].get_title()
     assert fig.get_axes()[0].get_lines()[0].get_xdata().size == 1201
+
+
+def test_summary_shades_and_names_the_mean_power_window(ds):
+    from aeroharvest.analysis import mean_power
+
+    fig = pl.summary(ds)
+    ax = fig.get_axes()[0]
+    spans = [p for p in ax.patches if p.get_label() == "mean-power window"]
+    assert len(spans) == 1
+    span = spans[0]  # a Rectangle (matplotlib >= 3.9) or a Polygon, in data x and axes y
+    x = [span.get_x(), span.get_x() + span.get_width()] if hasattr(span, "get_width") else np.asarray(span.get_xy())[:, 0]
+    np.testing.assert_allclose([min(x), max(x)], mean_power(ds).window)
+    assert "mean-power window" in [t.get_text() for t in ax.get_legend().get_texts()]

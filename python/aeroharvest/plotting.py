@@ -149,11 +149,13 @@ def time_histories(
     path: str | Path | None = None,
     fig: Figure | None = None,
     ncols: int = 1,
+    window_label: str = "window",
 ) -> Figure:
     """Plunge (mm), pitch (deg), voltage (V) and power (mW) of every harvester against time (s).
 
-    ``window`` (s) shades a time window (e.g. the steady window used for the mean power). The panels
-    fill ``ncols`` columns; ``fig`` may be a (sub)figure to draw into.
+    ``window`` (s) shades a time window (e.g. the steady window used for the mean power), named
+    ``window_label`` in the legend. The panels fill ``ncols`` columns; ``fig`` may be a (sub)figure
+    to draw into.
     """
     ds = an._dataset(ds)  # a Result or its Dataset
     n = _valid(ds)
@@ -176,15 +178,15 @@ def time_histories(
         ax.set_ylabel(_label(var))
         ax.grid(True, lw=0.3)
         if window is not None:
-            ax.axvspan(*window, color="0.85", zorder=0)
+            ax.axvspan(*window, color="0.85", zorder=0, label=window_label if ax is axes[0] else None)
     for c in range(ncols):
         col = [ax for j, ax in enumerate(axes) if j % ncols == c]
         if col:
             col[-1].set_xlabel("time t (s)")
             col[-1].xaxis.set_tick_params(labelbottom=True)
-    if k > 1:
+    if k > 1 or window is not None:
         # above the axes, not on the curves
-        axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize="small", ncol=min(k, 6), frameon=False)
+        axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize="small", ncol=min(k + 1, 6), frameon=False)
     if ncols == 1:
         axes[0].set_title(case_title(ds))
     else:
@@ -348,12 +350,22 @@ def wake_snapshot(
     return _maybe_save(fig, path)
 
 
-def summary(ds: Any, path: str | Path | None = None) -> Figure:
-    """Time histories (h, θ, V, power) above the last wake snapshot, in one figure (for ``run``)."""
+def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Figure:
+    """Time histories (h, θ, V, power) above the last wake snapshot, in one figure (for ``run``).
+
+    ``window`` (s, a pair) is shaded in the time histories; "auto" (default) shades the window of
+    :func:`aeroharvest.analysis.mean_power`, the one whose mean power ``aeroharvest run`` prints; None
+    shades nothing.
+    """
     ds = an._dataset(ds)  # a Result or its Dataset
+    if isinstance(window, str) and window == "auto":
+        try:
+            window = tuple(an.mean_power(ds).window)
+        except ValueError:  # too short a run for a mean power: nothing to shade
+            window = None
     fig = _figure(figsize=(14.0, 10.0), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.5, 1.0])
-    time_histories(ds, fig=top, ncols=2)
+    time_histories(ds, fig=top, ncols=2, window=window, window_label="mean-power window")
     ax = bottom.add_subplot()
     if "wake_x" in ds and ds.sizes.get("snapshot", 0) > 0:
         wake_snapshot(ds, -1, ax=ax)
