@@ -298,15 +298,17 @@ def test_summary_without_wake_and_truncated_run(ds):
         pl.animate_wake(d, "x.gif")
     # a run stopped by a fault: only the completed steps are drawn, and the title says so
     d = ds.isel(time=slice(0, 1201))
-    d.attrs.update(status="plates 0 and 1 touch at step 1200", steps_completed=1200)
+    # a new attrs dict: isel shares the fixture's, which later tests use whole
+    d.attrs = {**d.attrs, "status": "plates 0 and 1 touch at step 1200", "steps_completed": 1200}
     fig = pl.time_histories(d)
     assert "stopped at step 1200" in fig.get_axes()[0].get_title()
     assert fig.get_axes()[0].get_lines()[0].get_xdata().size == 1201
 
 
-def test_summary_shades_and_names_the_mean_power_window(ds):
+def test_summary_shades_and_names_the_mean_power_window():
     from aeroharvest.analysis import mean_power
 
+    ds = synthetic_result()
     fig = pl.summary(ds)
     ax = fig.get_axes()[0]
     spans = [p for p in ax.patches if p.get_label() == "mean-power window"]
