@@ -35,7 +35,7 @@ fn guarded<T, F: FnOnce() -> PyResult<T>>(f: F) -> PyResult<T> {
 /// such numbers stay far inside the double range.
 const MAX_MAGNITUDE: f64 = 1e100;
 
-/// Most panels per plate (as `aeroharvest.layout.MAX_PANELS`), and most bound vortices K(N + 1) in all:
+/// Most panels per plate (as `aeroharvest.layout.MAX_PANELS`), and most circulations K(N + 1) in all:
 /// the influence matrix is (K(N + 1))² doubles, 3.2 GB at the limit.
 const MAX_PANELS: usize = 1000;
 const MAX_BOUND: usize = 20_000;
@@ -321,7 +321,7 @@ impl AeroCore {
         }
         if k * (panels + 1) > MAX_BOUND {
             return Err(PyValueError::new_err(format!(
-                "{k} plates of {panels} panels make {} bound vortices; at most {MAX_BOUND}",
+                "{k} plates of {panels} panels make {} circulations (bound and shed); at most {MAX_BOUND}",
                 k * (panels + 1)
             )));
         }

@@ -227,7 +227,7 @@ def test_public_functions_raise_only_value_errors(t, s, g, d):
     except ValueError as e:
         assert any(name in str(e) for name in ("targets", "sources", "gamma", "delta")), str(e)
         return
-    # (Finite inputs whose velocities overflow raise a ValueError that says so; the oracle tests
+    # (Finite inputs whose terms overflow raise a ValueError that says so; the oracle tests
     # cover the values.)
     _check(out, np.shape(t)[0])
 
@@ -270,6 +270,8 @@ def test_velocities_do_not_depend_on_the_unit_of_length(exponent, method, delta)
     ref = ah.self_induced_velocity(p, g, delta, method="direct")
     scaled = ah.self_induced_velocity(np.ldexp(p, exponent), np.ldexp(g, exponent), math.ldexp(delta, exponent),
                                       method=method)
+    if method == "direct":  # the unit is a power of two, so the cloud summed is exactly p again
+        assert scaled.tobytes() == ref.tobytes()
     np.testing.assert_allclose(scaled, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
     t = p[:50] + 0.013
     ref_t = ah.induced_velocity(t, p, g, delta, method="direct")
@@ -285,10 +287,11 @@ def test_tiny_triangle_gives_its_large_finite_velocities():
     np.testing.assert_allclose(u, ah.self_induced_velocity(tiny * 1e160, [1.0, 1.0, 1.0]) * 1e160, rtol=1e-14)
 
 
-def test_overflowing_velocities_are_an_error():
-    with pytest.raises(ValueError, match="overflow"):
+def test_terms_beyond_double_precision_are_an_error():
+    # (|v| = 1.59e308 would fit, but its term Γ/r² = 1e312 does not: the message says which)
+    with pytest.raises(ValueError, match="beyond double precision"):
         ah.self_induced_velocity([[0.0, 0.0], [1e-3, 0.0]], [1e306, 1e306])
-    with pytest.raises(ValueError, match="overflow"):
+    with pytest.raises(ValueError, match="beyond double precision"):
         ah.self_induced_velocity([[1.0, 0.0], [1.0, 1e-160], [0.0, 0.0]], [1.0, 1.0, 1.0])
 
 
@@ -299,7 +302,7 @@ def test_zero_dimensional_points_report_their_shape(bad):
 
 
 @pytest.mark.parametrize("name,kwargs", [("delta", {"delta": "0.1"}), ("tol", {"tol": "1e-8"}),
-                                         ("delta", {"delta": b"0"})])
+                                         ("delta", {"delta": b"0"}), ("delta", {"delta": 10**400})])
 def test_numbers_as_strings_are_refused(name, kwargs):
     with pytest.raises(ValueError, match=name):
         ah.self_induced_velocity(S, G, **kwargs)
@@ -325,7 +328,7 @@ def _core_args(**change):
     ({"panels": 50_000}, r"panels must be in \[1, 1000\]"),
     ({"panels": 2**62}, r"panels must be in \[1, 1000\]"),
     ({"b": np.full(40, 0.1), "a": np.zeros(40), "x_ref": np.arange(40.0), "y_ref": np.zeros(40),
-      "panels": 1000, "poses": np.zeros((40, 4))}, "bound vortices; at most 20000"),
+      "panels": 1000, "poses": np.zeros((40, 4))}, "circulations \\(bound and shed\\); at most 20000"),
     ({"b": np.array([1e308])}, "b: entry 0"),
     ({"b": np.array([1e-200])}, "b: entry 0"),
     ({"a": np.array([1e300])}, "a: entry 0"),

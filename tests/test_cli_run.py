@@ -134,3 +134,23 @@ def test_a_stopped_run_says_its_power_is_a_transient_and_draws_its_last_wake(tmp
     ds = xr.load_dataset(tmp_path / "r.nc")
     assert ds.snapshot_step.values.tolist() == [int(ds.attrs["steps_completed"])]
     assert (tmp_path / "r.png").stat().st_size > 0
+
+
+def test_no_plot_holds_for_one_command_and_not_for_its_resume(tmp_path, capsys, monkeypatch):
+    case = write_case(tmp_path, 'path = "r.nc"')  # the case asks for the figure
+    from aeroharvest import aero
+
+    orig, calls = aero.Aerodynamics.convect, {"n": 0}
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > 44:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
+    assert cli.main(["run", str(case), "--out", str(tmp_path), "--checkpoint-every", "20", "--no-plot"]) == 130
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    capsys.readouterr()
+    rc, s = run(["--resume", "--out", str(tmp_path)], capsys)
+    assert rc == 0 and s["figure"] == str(tmp_path / "r.png")

@@ -212,10 +212,13 @@ def test_user_attributes_reach_the_file_and_survive_a_resume(tmp_path):
     path = whole.save(tmp_path / "r.nc")
     assert {k: ah.Result.load(path).ds.attrs[k] for k in attrs} == attrs
     ck = tmp_path / "r.checkpoint.nc"
-    ah.simulate(lay, 8.5, 8, panels=6, attrs=attrs, checkpoint=ck, checkpoint_every=4)
-    # the checkpoint of step 4 holds the attributes; resumed, the run ends as the whole one
+    ah.simulate(lay, 8.5, 12, panels=6, attrs=attrs, checkpoint=ck, checkpoint_every=4)
+    # the last checkpoint (step 8) holds the attributes, and the resumed run's file has them
     from aeroharvest.checkpoint import load_checkpoint
     assert load_checkpoint(ck).case["attrs"] == attrs
+    resumed = ah.resume(ck)
+    assert {k: resumed.ds.attrs[k] for k in attrs} == attrs
+    assert resumed["h"].values.tobytes() == whole["h"].values.tobytes()
 
 
 @pytest.mark.parametrize("attrs,match", [
@@ -225,6 +228,12 @@ def test_user_attributes_reach_the_file_and_survive_a_resume(tmp_path):
     ({"x": [1, 2]}, "str, int or float"),
     ({"x": float("nan")}, "finite"),
     (["a"], "mapping"),
+    ([], "mapping"),
+    ({"_NCProperties": "x"}, "not starting with _"),
+    ({"coordinates": "h"}, "reserved"),  # xarray would make variable h a coordinate on reading
+    ({"CLASS": "x"}, "reserved"),
+    ({"seed": 2**70}, "64-bit"),
+    ({"s": "\ud800"}, "UTF-8"),
 ])
 def test_bad_user_attributes_are_refused_before_any_step(attrs, match):
     with pytest.raises(ValueError, match=match):

@@ -828,3 +828,19 @@ def test_index_as_a_grid_and_the_units_of_indexed_and_relative_keys(tmp_path):
     assert g["v"].dims == ("flow.speed", "layout.spacing_b", "harvesters.1.R")
     assert g["v"].sel({"flow.speed": 10.0, "layout.spacing_b": 4.0}).item() == 10.0
     assert g["flow.speed"].attrs["units"] == "m/s"
+
+
+def test_index_as_a_grid_with_one_swept_key_and_custom_statuses(tmp_path):
+    from aeroharvest.sweep import as_grid
+
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, {"flow.speed": [9.0, 10.0]}, outputs=["mean_power"])
+    idx = run_sweep(sw, tmp_path, executor=_Inline(), func=_own_status, progress=False).index
+    g = as_grid(idx)
+    assert g["v"].dims == ("flow.speed",) and g["v"].sel({"flow.speed": 10.0}).item() == 10.0
+    # a point function's own status is not the simulator's "stopped"
+    assert list(idx.status.values) == ["completed", "completed"] and list(idx.run_status.values) == ["ok", "ok"]
+
+
+def _own_status(p):
+    return xr.Dataset({"v": ((), float(p["case"]["flow"]["speed"]))}, attrs={"status": "ok"})

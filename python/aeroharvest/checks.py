@@ -32,7 +32,7 @@ def real(
         raise ValueError(what)
     try:
         v = float(x)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond the double range
         raise ValueError(what) from None
     if not math.isfinite(v):
         raise ValueError(what)

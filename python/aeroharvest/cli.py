@@ -82,7 +82,8 @@ def _run(args: argparse.Namespace) -> int:
         if path.suffix != ".nc":
             print(f"error: output.path = {str(path)!r} must name a .nc file", file=sys.stderr)
             return 2
-        plot = plot and bool(case.data["output"]["plot"])
+        case_plot = bool(case.data["output"]["plot"])
+        plot = plot and case_plot
         ck = checkpoint_for(path)
         if not args.json:
             cut = kwargs.get("wake_chords")
@@ -105,7 +106,7 @@ def _run(args: argparse.Namespace) -> int:
             kwargs["snapshots"] = sorted(set(kwargs.get("snapshots", ())) | {steps})
             # What the CLI decided is kept in the run, so that --resume finishes it the same way.
             attrs = {"case_file": str(Path(args.case).resolve()) if args.case else "<paper default case>",
-                     "output_plot": int(plot)}
+                     "output_plot": int(case_plot)}  # the case's choice; --no-plot holds for one command
             res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
                            **kwargs)
     except SimulationError as e:

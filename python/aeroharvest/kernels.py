@@ -25,10 +25,13 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
   sources for self-induction, ``_core.FMM_AUTO_CROSSOVER_CORE`` when the core correction is needed
   across the cloud), the FMM above. Results never differ between the methods by more than ``tol``.
 
-Any unit of length works: clouds far from metre scale (below 2^−64 or above 2^64 in size) are summed
-in an exact power-of-two unit. Velocities that overflow double precision (huge circulations, or two
-vortices nearer than ~1e-154 of the cloud's size with δ = 0) are a ValueError; a pair whose squared
-distance underflows to zero counts as coincident (no contribution), as the self-term does.
+Any unit of length works: clouds far from metre scale (largest |coordinate| or δ below 2^−64 or above
+2^64) are summed in an exact power-of-two unit, in which their largest coordinate is about 1. The sum
+forms Γ/(r² + δ²) for each pair, so with δ = 0 two vortices nearer than about 1e-154 in that unit (in
+metres for ordinary clouds) are out of its range: a term beyond the double range (Γ/r² > 1.8e308,
+even where the velocity itself would fit) is a ValueError; a pair whose r² is subnormal loses
+precision, and one whose r² underflows to zero counts as coincident (no contribution), as the
+self-term does.
 """
 
 from __future__ import annotations
@@ -97,8 +100,8 @@ def _exponent(*arrays: np.ndarray, delta: float) -> int:
 
 def _finite(u: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(u)):
-        raise ValueError("the velocities overflow double precision: circulations too large, or (with delta = 0) "
-                         "two vortices closer than about 1e-150 of the cloud's size")
+        raise ValueError("a term Γ/(r² + δ²) of the sum is beyond double precision: circulations too large, or "
+                         "(with delta = 0) two vortices nearer than about 1e-154 m (see aeroharvest.kernels)")
     return u
 
 

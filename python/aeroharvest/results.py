@@ -140,7 +140,7 @@ class Result:
 #: Global attributes aeroharvest writes itself (results, sweeps, post-flutter), which simulate(attrs=...)
 #: may not set.
 RESERVED_ATTRS = ("format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
-                  "sweep_point", "point_function", "sweep_params", "payload_sha256", "postflutter_spec",
+                  "sweep_point", "point_function", "sweep_params", "payload_sha256", "run_stopped", "postflutter_spec",
                   "postflutter_wall_s")
 
 

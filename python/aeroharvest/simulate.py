@@ -209,8 +209,10 @@ def simulate(
     case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
                            max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
     case.update(_wake_options(wake_solver, wake_tol, wake_chords))
-    if attrs:
-        case["attrs"] = _user_attrs(attrs)
+    if attrs is not None:
+        user = _user_attrs(attrs)
+        if user:  # no key at all without them: the case (and a sweep point's hash) stays as it was
+            case["attrs"] = user
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
@@ -232,22 +234,48 @@ def resume(
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
+#: Global attribute names that HDF5, netCDF or xarray give a meaning of their own.
+_FORMAT_ATTRS = ("coordinates", "CLASS", "DIMENSION_LIST", "NAME", "REFERENCE_LIST")
+
+
 def _user_attrs(attrs) -> dict:
+    """``attrs`` checked before any step runs: each one must come back from a NetCDF-4 file as given."""
+    import io
+
+    import xarray as xr
+
     from .results import RESERVED_ATTRS
 
     if not isinstance(attrs, Mapping):
         raise ValueError(f"attrs must be a mapping of names to str, int or float, got {type(attrs).__name__}")
     out = {}
     for k, v in attrs.items():
-        if not isinstance(k, str) or not k.isidentifier():
-            raise ValueError(f"attrs: names must be identifiers (letters, digits, _), got {k!r}")
-        if k in RESERVED_ATTRS:
-            raise ValueError(f"attrs: {k!r} is written by aeroharvest itself; reserved: {', '.join(RESERVED_ATTRS)}")
+        if not isinstance(k, str) or not k.isidentifier() or k.startswith("_"):
+            raise ValueError(f"attrs: names must be identifiers (letters, digits, _) not starting with _, got {k!r}")
+        if k in RESERVED_ATTRS or k in _FORMAT_ATTRS:
+            raise ValueError(f"attrs: {k!r} is reserved (by aeroharvest or by the file format): "
+                             f"{', '.join(RESERVED_ATTRS + _FORMAT_ATTRS)}")
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (str, int, float, np.integer, np.floating)):
             raise ValueError(f"attrs[{k!r}] must be a str, int or float (NetCDF attribute), got {v!r}")
         if isinstance(v, (float, np.floating)) and not math.isfinite(v):
             raise ValueError(f"attrs[{k!r}] must be finite, got {v!r}")
+        if isinstance(v, (int, np.integer)) and not -(2**63) <= int(v) < 2**63:
+            raise ValueError(f"attrs[{k!r}] must fit a 64-bit integer, got {v!r}")
+        if isinstance(v, str):
+            try:
+                v.encode("utf-8")
+            except UnicodeEncodeError:
+                raise ValueError(f"attrs[{k!r}] is not a valid (UTF-8 encodable) string: {v!r}") from None
         out[k] = v if isinstance(v, str) else (int(v) if isinstance(v, (int, np.integer)) else float(v))
+    if out:  # the file must take them: try now, not after the run
+        try:
+            back = xr.load_dataset(io.BytesIO(bytes(xr.Dataset(attrs=out).to_netcdf(engine="h5netcdf"))),
+                                   engine="h5netcdf").attrs
+        except Exception as e:  # noqa: BLE001 - whatever the writer refuses
+            raise ValueError(f"attrs cannot be written to a NetCDF-4 file: {type(e).__name__}: {e}") from None
+        bad = [k for k in out if back.get(k) != out[k]]
+        if bad:
+            raise ValueError(f"attrs: {', '.join(map(repr, bad))} would not read back as given")
     return out
 
 

@@ -447,6 +447,7 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     out.attrs = dict(full.attrs)
     if stopped is not None:
         out.attrs["status"] = stopped
+        out.attrs["run_stopped"] = 1  # the index's "stopped" (a point function's own status is its own)
     if not {"mean_power", "lco_amplitude"} & set(outputs):
         return out
     from . import analysis
@@ -820,7 +821,10 @@ def as_grid(index: xr.Dataset) -> xr.Dataset:
     if not keys:
         return index
     attrs = {k: dict(index[k].attrs) for k in keys}
-    grid = index.set_index(point=keys).unstack("point")
+    if len(keys) == 1:  # one key: a plain index, nothing to unstack
+        grid = index.swap_dims(point=keys[0]).drop_vars("point")
+    else:
+        grid = index.set_index(point=keys).unstack("point")
     for k in keys:
         grid[k].attrs.update(attrs[k])
     return grid
@@ -830,8 +834,7 @@ def _index_status(part: xr.Dataset) -> str:
     """A stored point's entry in the index: "completed", or "stopped" for a simulate run that ended
     itself (diverged, a bound, touching plates; its outputs are NaN and ``run_status`` says why). A
     flutter point without flutter is completed: "no flutter" is its answer."""
-    run = str(part.attrs.get("status", "completed"))
-    return "completed" if run == "completed" or run.startswith("no flutter") else "stopped"
+    return "stopped" if int(part.attrs.get("run_stopped", 0)) else "completed"
 
 
 # --- running -------------------------------------------------------------------------------------
@@ -910,11 +913,11 @@ def run_sweep(
             try:
                 stored = st.load_point(h)
                 version = str(stored.attrs.get("aeroharvest_version", "unknown"))
-                if version != __version__ and not reuse_other_versions:
+                if stored.attrs.get("point_function", fname) == fname:  # older stores did not record it
+                    if version == __version__ or reuse_other_versions:
+                        outputs[h] = _index_part(stored)
+                        continue
                     other_versions[version] += 1
-                elif stored.attrs.get("point_function", fname) == fname:  # older stores did not record it
-                    outputs[h] = _index_part(stored)
-                    continue
             except StoreError as e:
                 warnings.warn(f"{e}; moved aside to {st.quarantine(h).name} and recomputed", stacklevel=2)
                 corrupt += 1
@@ -1046,6 +1049,7 @@ def _index_part(ds: xr.Dataset) -> xr.Dataset:
     """Only the variables the index needs, so a long sweep does not keep every Result in memory."""
     part = xr.Dataset(_scalar_outputs(ds)).load()
     part.attrs["status"] = str(ds.attrs.get("status", "completed"))
+    part.attrs["run_stopped"] = int(ds.attrs.get("run_stopped", 0))
     return part
 
 
