@@ -271,6 +271,9 @@ fn poses_from(name: &str, a: &PyReadonlyArray2<'_, f64>, k: usize) -> PyResult<V
         .collect())
 }
 
+/// (lift, moment) per plate, as returned to Python.
+type Loads<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The aerodynamic state of K plates and their wakes, kept in Rust between steps.
 ///
 /// Poses are arrays (K, 4) of [h (m, down), θ (rad, nose-up), ḣ (m/s), θ̇ (rad/s)].
@@ -397,7 +400,7 @@ impl AeroCore {
         py: Python<'py>,
         poses: PyReadonlyArray2<'py, f64>,
         tau: f64,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<Loads<'py>> {
         finite_scalar("tau", tau)?;
         if tau <= 0.0 {
             return Err(PyValueError::new_err(format!("tau must be > 0, got {tau}")));
