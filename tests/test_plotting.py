@@ -317,3 +317,31 @@ def test_summary_shades_and_names_the_mean_power_window():
     x = [span.get_x(), span.get_x() + span.get_width()] if hasattr(span, "get_width") else np.asarray(span.get_xy())[:, 0]
     np.testing.assert_allclose([min(x), max(x)], mean_power(ds).window)
     assert "mean-power window" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
+    import json as _json
+
+    speeds, spacings = [8.0, 9.0, 10.0], [1.0, 2.0]
+    pts = [(u, d) for u in speeds for d in spacings]
+    power = np.array([[1e-3 * u * d, 2e-3 * u * d] for u, d in pts])  # W, per harvester
+    power[5] = np.nan  # (10, 2): a run that stopped
+    index = xr.Dataset(
+        {"mean_power": (("point", "harvester"), power, {"units": "W", "long_name": "mean power"}),
+         "window_start": ("point", np.zeros(6), {"units": "s"})},
+        coords={"point": np.arange(6), "harvester": [0, 1],
+                "flow.speed": ("point", [u for u, _ in pts], {"units": "m/s", "long_name": "swept flow.speed"}),
+                "layout.spacing_b": ("point", [d for _, d in pts], {"units": "1", "long_name": "swept d/b"})},
+        attrs={"swept": _json.dumps(["flow.speed", "layout.spacing_b"]), "completed": 5, "stopped": 1})
+    fig = pl.sweep_figure(index, path=tmp_path / "s.png")
+    (ax,) = fig.get_axes()  # one numeric output (window_start is bookkeeping)
+    assert ax.get_xlabel() == "swept flow.speed (m/s)" and ax.get_ylabel() == "mean power (mW)"
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    assert len(lines) == 4  # 2 spacings × 2 harvesters
+    y = lines["layout.spacing_b = 2, harvester 1"].get_ydata()
+    np.testing.assert_allclose(y[:2], [2 * 8.0 * 2, 2 * 9.0 * 2])  # in mW
+    assert np.isnan(y[2])  # the stopped point is a gap
+    assert "1 stopped (gaps)" in fig._suptitle.get_text()
+    with pytest.raises(ValueError, match="numeric swept parameter"):
+        pl.sweep_figure(index.assign_coords({"flow.speed": ("point", ["a"] * 6)})
+                        .assign_attrs(swept=_json.dumps(["flow.speed"])))

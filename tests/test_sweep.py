@@ -465,6 +465,7 @@ def test_cli_sweep(tmp_path, capsys):
     assert rc == 1  # one point failed
     assert out["points"] == 2 and out["computed"] == 1 and out["failed"] == 1
     assert Path(out["store"]) == tmp_path / "out"
+    assert out["figure"] == str(tmp_path / "out" / "index.png") and (tmp_path / "out" / "index.png").stat().st_size
     rc = cli.main(["sweep", str(p), "--no-progress", "--skip-failed"])
     assert rc == 1 and "failed point 1" in capsys.readouterr().out
     assert cli.main(["sweep", str(p), "--workers", "999", "--no-progress"]) == 2

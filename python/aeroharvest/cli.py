@@ -303,9 +303,18 @@ def _sweep(args: argparse.Namespace) -> int:
     finally:
         if close is not None:
             close()
+    figure = None
+    if not args.no_plot:
+        from . import plotting
+
+        try:
+            figure = str(plotting.save(plotting.sweep_figure(report.index), report.store / "index.png", dpi=110))
+        except ValueError as e:  # nothing numeric to draw (e.g. only a layout kind swept)
+            print(f"no sweep figure: {e}", file=sys.stderr)
     summary = {
         "store": str(report.store),
         "index": str(report.store / "index.nc"),
+        "figure": figure,
         "points": report.total,
         "skipped": report.skipped,
         "computed": report.computed,
@@ -339,6 +348,8 @@ def _add_sweep_parser(sub) -> None:
     sw.add_argument("--reuse-other-versions", action="store_true",
                     help="keep stored points computed by another aeroharvest version (default: recompute them)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--no-plot", action="store_true",
+                    help="do not write index.png (each output against the swept parameters)")
     sw.add_argument("--json", action="store_true", help="machine-readable summary")
     sw.set_defaults(func=_sweep)
 

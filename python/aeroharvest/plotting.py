@@ -12,6 +12,8 @@ wake in m. The schema's circulation is positive clockwise (MODEL.md); wake vorti
 
 from __future__ import annotations
 
+import itertools
+import json
 import shutil
 import warnings
 from collections.abc import Mapping, Sequence
@@ -627,3 +629,64 @@ def plot_result(
         suffix = ".mp4" if shutil.which("ffmpeg") else ".gif"
         written.append(animate_wake(ds, out / f"{stem}_wake{suffix}"))
     return written
+
+
+# --------------------------------------------------------------------------------------------------
+# sweeps
+
+#: Display scale and unit for the SI units a sweep's outputs carry.
+_SWEEP_UNITS = {"W": (1e3, "mW"), "rad": (180.0 / np.pi, "deg"), "m": (1e3, "mm")}
+#: Index variables that describe a point rather than answer a question.
+_SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected")
+
+
+def sweep_figure(index: Any, path: str | Path | None = None) -> Figure:
+    """Every numeric output of a sweep against its first numeric swept parameter, one panel each,
+    a line per value of the other swept parameters and per harvester (W shown in mW, rad in deg, m in
+    mm). Points that stopped, failed or are pending are gaps; the title counts them.
+
+    ``index`` is the sweep's index Dataset (``run_sweep(...).index`` or ``index.nc``).
+    """
+    from .sweep import as_grid
+
+    keys = json.loads(index.attrs["swept"])
+    numeric = [k for k in keys if np.asarray(index[k].values).dtype.kind in "iuf"]
+    if not numeric:
+        raise ValueError(f"sweep_figure needs a numeric swept parameter; this sweep varies {keys}")
+    grid = as_grid(index)
+    x_key = numeric[0]
+    others = [k for k in keys if k != x_key]
+    names = [n for n, v in index.data_vars.items()
+             if v.dtype.kind == "f" and n not in _SWEEP_BOOKKEEPING and "point" in v.dims]
+    if not names:
+        raise ValueError("the sweep has no numeric outputs to draw")
+    fig = _figure(figsize=(7.0, 2.6 * len(names) + 0.8), layout="constrained")
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    x = np.asarray(grid[x_key].values, dtype=float)
+    combos = list(itertools.product(*[grid[k].values.tolist() for k in others])) if others else [()]
+    for ax, name in zip(axes, names):
+        var = grid[name]
+        scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
+        harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
+        for ci, combo in enumerate(combos):
+            sel = dict(zip(others, combo))
+            for hi, h in enumerate(harvesters):
+                y = var.sel(sel) if sel else var
+                y = y.sel(harvester=h) if h is not None else y
+                label = ", ".join([f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sel.items()]
+                                  + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
+                ax.plot(x, scale * np.asarray(y.transpose(x_key).values, dtype=float), marker="o", ms=3, lw=1.0,
+                        color=f"C{ci % 10}", ls=_line_style(hi), label=label or None)
+        long = var.attrs.get("long_name", name)
+        ax.set_ylabel(f"{long} ({unit})" if unit else long, fontsize="small")
+        ax.grid(True, lw=0.3)
+        if len(combos) * len(harvesters) > 1:
+            ax.legend(fontsize="x-small", loc="best")
+    xl = grid[x_key].attrs.get("long_name", x_key)
+    xu = grid[x_key].attrs.get("units", "")
+    axes[-1].set_xlabel(f"{xl} ({xu})" if xu and xu != "1" else xl)
+    counts = {s: int(index.attrs.get(s, 0)) for s in ("completed", "stopped", "failed", "pending")}
+    gaps = ", ".join(f"{n} {s}" for s, n in counts.items() if s != "completed" and n)
+    fig.suptitle(f"sweep of {len(index.point)} points: {counts['completed']} completed"
+                 + (f", {gaps} (gaps)" if gaps else ""), fontsize="medium")
+    return _maybe_save(fig, path)
