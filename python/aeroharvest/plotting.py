@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import json
 import shutil
+import textwrap
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -678,7 +679,7 @@ def sweep_figure(index: Any, path: str | Path | None = None) -> Figure:
                 ax.plot(x, scale * np.asarray(y.transpose(x_key).values, dtype=float), marker="o", ms=3, lw=1.0,
                         color=f"C{ci % 10}", ls=_line_style(hi), label=label or None)
         long = var.attrs.get("long_name", name)
-        ax.set_ylabel(f"{long} ({unit})" if unit else long, fontsize="small")
+        ax.set_ylabel(textwrap.fill(f"{long} ({unit})" if unit else long, 28), fontsize="small")
         ax.grid(True, lw=0.3)
         if len(combos) * len(harvesters) > 1:
             ax.legend(fontsize="x-small", loc="best")

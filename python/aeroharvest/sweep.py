@@ -426,10 +426,12 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
             }
         )
         # The flutter mode's ratios per harvester (paper Table 3, Fig. 9), when the result has them.
-        for name, units in (("pitch_plunge", "deg/mm"), ("voltage_plunge", "V/mm"), ("power_plunge", "mW/mm^2")):
+        for name, units, what in (("pitch_plunge", "deg/mm", "θ/h"), ("voltage_plunge", "V/mm", "V/h"),
+                                  ("power_plunge", "mW/mm^2", "P/h²")):
             vals = getattr(fr, name, None)
             if vals is not None and len(vals) == case.n:
-                ds[name] = ("harvester", np.asarray(vals, dtype=float), {"units": units, "long_name": f"{name} ratio of the flutter mode"})
+                ds[name] = ("harvester", np.asarray(vals, dtype=float),
+                            {"units": units, "long_name": f"{what} of the flutter mode"})
         ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
         return ds
     stopped = None
