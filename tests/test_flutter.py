@@ -430,3 +430,11 @@ def test_cli_flutter_layout_flags(tmp_path, capsys):
     assert d["diagnostics"]["mode_phase"] == "in-phase"
     anti = flutter_speed(ah.vertical(H, 2, H.b), panels=10, mode_phase="anti-phase").speed
     assert d["speed"] > anti  # at d/b = 1 the in-phase family flutters later (10.93 against 7.42 m/s)
+
+
+def test_time_search_shows_its_runs_in_a_progress_bar(capsys):
+    out = flutter_speed(ah.single(H), panels=6, method="time", guess=7.0, max_runs=2, duration=1.5, skip=0.5,
+                        progress=True)
+    err = capsys.readouterr().err
+    assert "flutter (time)" in err and "2/2" in err and "σ =" in err
+    assert not out.found  # two decaying runs: no bracket, said in the result as before

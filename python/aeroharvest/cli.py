@@ -200,6 +200,8 @@ def _flutter(args: argparse.Namespace) -> int:
     if args.method is not None:  # the command line wins over the case file's [flutter] method
         opts["method"] = args.method
     opts.setdefault("method", "linear")
+    if opts["method"] == "time" and not args.json:
+        opts.setdefault("progress", True)  # a minute or more of coupled runs
     try:
         res = flutter_speed(layout, **opts)
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])

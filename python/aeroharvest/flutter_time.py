@@ -62,6 +62,7 @@ def time_flutter(
     q0=None,
     max_runs: int = 6,
     rtol: float = 2e-4,
+    progress: bool = False,
     **sim_kwargs,
 ):
     """Flutter speed from the nonlinear simulator's growth rates.
@@ -75,12 +76,14 @@ def time_flutter(
         plunge pattern from the linear method (one harvester: h = 1 mm).
     max_runs : simulator runs allowed.
     rtol : stop when the bracket's relative width or the last correction is below this.
+    progress : a progress bar over the runs (each a coupled simulation of ``duration`` s), with the
+        last run's speed and growth rate.
 
     The result's ``diagnostics["runs"]`` lists every (speed, σ, stderr) measured, and
     ``diagnostics["uncertainty"]`` the speed uncertainty (m/s): the σ standard error propagated
     through the slope dσ/dU plus the last regula-falsi correction.
     """
-    from .flutter import FlutterResult, _no_result, flutter_speed
+    from .flutter import _no_result, flutter_speed
 
     lo, hi = speed_range
     if guess is not None:
@@ -114,12 +117,29 @@ def time_flutter(
             q0[0, 0] = 1e-3
             diag["start"] = "h = 1 mm on harvester 0"
     runs: list[dict] = diag["runs"]
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=max_runs, disable=not progress, unit="run", desc="flutter (time)")
 
     def sigma(U: float) -> float:
         if len(runs) >= max_runs:
             raise _OutOfRuns
+        bar.set_postfix_str(f"running U = {U:.5g} m/s")
         runs.append(growth_rate_at(layout, U, panels, duration, skip, q0, dt, rho, **sim_kwargs))
+        bar.update(1)
+        bar.set_postfix_str(f"U = {U:.5g} m/s: σ = {runs[-1]['sigma']:+.3g} 1/s")
         return runs[-1]["sigma"]
+
+    try:
+        return _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag)
+    finally:
+        bar.close()
+
+
+def _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag):
+    """Bracket σ(U) = 0 from ``guess``, refine it by regula falsi (Illinois), and read U_F off the
+    two runs nearest the root."""
+    from .flutter import FlutterResult, _no_result
 
     try:
         a, b = max(lo, guess * (1 - bracket)), min(hi, guess * (1 + bracket))
