@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 from . import checks
 from ._version import __version__
 from .aero import Aerodynamics, poses
+from .circuit import phi
 from .circuit import voltage as exact_voltage
 from .hamming import ConvergenceError, Hamming
 from .layout import MAX_PANELS, Layout
@@ -451,6 +452,7 @@ class _Run:
             hs = [h for h, e in zip(layout.harvesters, self.exact) if e]
             self._tau = np.array([h.rc_time for h in hs])
             self._lam_c = np.array([h.lam / h.C_eq for h in hs])
+            self._phi_s, self._phi = None, None  # φ_k(s/τ) of the last s (aeroharvest.circuit)
         self._record(0, y0, *self.loads, np.zeros(k), np.zeros(k), 0)
         self.snapshots: list = []
         self.start = 0
@@ -501,8 +503,10 @@ class _Run:
     def _v_exact(self, s: float, hdot_end: np.ndarray) -> np.ndarray:
         """Exact V(t_n + s) of the stiff circuits, with ḣ the cubic through ḣ_{n−1}, ḣ_n, ḧ_n and
         ``hdot_end`` at t_n + s (:mod:`aeroharvest.circuit`)."""
+        if s != self._phi_s:  # the corrector's iterations and the accepted state share one s
+            self._phi_s, self._phi = s, phi(s / self._tau)
         return exact_voltage(s, self._tau, self._lam_c, self._v_n, self._hd_n, self._hdd_n, self._hd_prev,
-                               self.dt, hdot_end)
+                             self.dt, hdot_end, self._phi)
 
     def _diagnose(self, step: int, message: str) -> str:
         """Why the corrector failed: plates that touched (or crossed) within the step, or the
