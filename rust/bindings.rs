@@ -338,10 +338,6 @@ impl AeroCore {
         within("a", &a, 0.0)?;
         within("x_ref", &xr, 0.0)?;
         within("y_ref", &yr, 0.0)?;
-        within("u_inf", &[u_inf], 0.0)?;
-        within("rho", &[rho], 0.0)?;
-        within("delta_plate", &[delta_plate], 0.0)?;
-        within("delta_wake", &[delta_wake], 0.0)?;
         finite_scalar("u_inf", u_inf)?;
         if u_inf <= 0.0 {
             return Err(PyValueError::new_err(format!(
@@ -354,6 +350,15 @@ impl AeroCore {
         }
         nonneg("delta_plate", delta_plate)?;
         nonneg("delta_wake", delta_wake)?;
+        // after the checks that name what is wrong with a NaN or a sign
+        for (name, x) in [
+            ("u_inf", u_inf),
+            ("rho", rho),
+            ("delta_plate", delta_plate),
+            ("delta_wake", delta_wake),
+        ] {
+            within(name, &[x], 0.0)?;
+        }
         let poses = poses_from("poses", &poses, k)?;
         let plates = (0..k)
             .map(|i| Plate::new(b[i], a[i], panels, xr[i], yr[i]))

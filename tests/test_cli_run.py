@@ -31,6 +31,23 @@ def write_case(tmp_path, output: str):
     return p
 
 
+def interrupted_in_step_45(monkeypatch, argv):
+    """`aeroharvest run ARGV`, interrupted (as by Ctrl-C) in its 45th step; its exit status."""
+    from aeroharvest import aero
+
+    orig, calls = aero.Aerodynamics.convect, {"n": 0}
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > 44:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    with monkeypatch.context() as m:
+        m.setattr(aero.Aerodynamics, "convect", crash)
+        return cli.main(["run", *argv])
+
+
 def run(argv, capsys):
     rc = cli.main(["run", *argv, "--json"])
     return rc, json.loads(capsys.readouterr().out.strip().splitlines()[-1])
@@ -68,19 +85,7 @@ def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monke
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     assert run([str(case), "--out", str(whole)], capsys)[0] == 0
     # The same run, crashed (as by Ctrl-C or a killed job) in its 45th step, checkpointed every 20.
-    from aeroharvest import aero
-
-    orig, calls = aero.Aerodynamics.convect, {"n": 0}
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > 44:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    assert cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20", "--json"]) == 130
-    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(cut), "--checkpoint-every", "20", "--json"]) == 130
     ck = cut / "r.checkpoint.nc"
     assert ck.is_file() and not (cut / "r.nc").exists()
     assert f"aeroharvest run --resume --out {cut}" in capsys.readouterr().err
@@ -138,19 +143,8 @@ def test_a_stopped_run_says_its_power_is_a_transient_and_draws_its_last_wake(tmp
 
 def test_no_plot_holds_for_one_command_and_not_for_its_resume(tmp_path, capsys, monkeypatch):
     case = write_case(tmp_path, 'path = "r.nc"')  # the case asks for the figure
-    from aeroharvest import aero
-
-    orig, calls = aero.Aerodynamics.convect, {"n": 0}
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > 44:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    assert cli.main(["run", str(case), "--out", str(tmp_path), "--checkpoint-every", "20", "--no-plot"]) == 130
-    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(tmp_path), "--checkpoint-every", "20",
+                                                "--no-plot"]) == 130
     capsys.readouterr()
     rc, s = run(["--resume", "--out", str(tmp_path)], capsys)
     assert rc == 0 and s["figure"] == str(tmp_path / "r.png")

@@ -253,9 +253,8 @@ def test_every_harvester_of_a_large_array_has_its_own_line():
                     coords={"time": t, "harvester": np.arange(k)}, attrs={"case": "{}", "status": "completed"})
     fig = pl.time_histories(ds, variables=("h",))
     lines = [ln for ln in fig.get_axes()[0].get_lines() if ln.get_label().startswith("harvester")]
-    looks = {(mc.to_hex(ln.get_color()), str(ln.get_linestyle()), str(ln.get_dashes() if hasattr(ln, "get_dashes") else ""))
-             for ln in lines}
-    assert len(lines) == k and len({(c, s) for c, s, _ in looks}) == k
+    looks = {(mc.to_hex(ln.get_color()), str(ln.get_linestyle())) for ln in lines}
+    assert len(lines) == k and len(looks) == k
 
 
 def test_plot_result_from_a_saved_file(ds, tmp_path):

@@ -672,8 +672,7 @@ def sweep_figure(index: Any, path: str | Path | None = None) -> Figure:
         for ci, combo in enumerate(combos):
             sel = dict(zip(others, combo))
             for hi, h in enumerate(harvesters):
-                y = var.sel(sel) if sel else var
-                y = y.sel(harvester=h) if h is not None else y
+                y = var.sel(sel if h is None else {**sel, "harvester": h})
                 label = ", ".join([f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sel.items()]
                                   + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
                 ax.plot(x, scale * np.asarray(y.transpose(x_key).values, dtype=float), marker="o", ms=3, lw=1.0,

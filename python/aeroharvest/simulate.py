@@ -73,6 +73,15 @@ def default_delta(layout: Layout, panels: int) -> float:
     return min(h.chord for h in layout.harvesters) / panels
 
 
+def _cores(layout: Layout, panels: int, delta, delta_plate) -> tuple[float, float]:
+    """The wake's and the plates' Krasny cores (m), checked: δ defaults to Δx, and neither may be
+    wider than the smallest chord (it would smear a plate's whole bound circulation)."""
+    chord = min(h.chord for h in layout.harvesters)
+    unit = "m (at most the chord)"
+    delta = default_delta(layout, panels) if delta is None else checks.real("delta", delta, 0.0, chord, unit=unit)
+    return delta, checks.real("delta_plate", delta_plate, 0.0, chord, unit=unit)
+
+
 def _positive(name: str, x, unit: str) -> float:
     return checks.real(name, x, 0.0, None, unit=unit, lo_open=True)
 
@@ -332,9 +341,7 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     chord = min(h.chord for h in layout.harvesters)
     dx = chord / panels
-    # Cores wider than the smallest chord would smear a plate's whole bound circulation.
-    delta = dx if delta is None else checks.real("delta", delta, 0.0, chord, unit="m (at most the chord)")
-    delta_plate = checks.real("delta_plate", delta_plate, 0.0, chord, unit="m (at most the chord)")
+    delta, delta_plate = _cores(layout, panels, delta, delta_plate)
     rho = _positive("rho", rho, "kg/m^3")
     tol = checks.real("tol", tol, 0.0, 1e-3, lo_open=True)
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
@@ -671,10 +678,7 @@ def simulate_motion(
     steps = _count("steps", steps, 1, 10_000_000)
     panels = _count("panels", panels, 1, MAX_PANELS)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
-    chord = min(h.chord for h in layout.harvesters)
-    delta = default_delta(layout, panels) if delta is None else checks.real(
-        "delta", delta, 0.0, chord, unit="m (at most the chord)")
-    delta_plate = checks.real("delta_plate", delta_plate, 0.0, chord, unit="m (at most the chord)")
+    delta, delta_plate = _cores(layout, panels, delta, delta_plate)
     rho = _positive("rho", rho, "kg/m^3")
     snapshots = [_count("snapshots[i]", s_, 0, steps) for s_ in snapshots]
     k = layout.n

@@ -582,6 +582,10 @@ def dask_executor(address: str | None = None, workers: int | None = None) -> tup
 class SweepStore:
     """A directory of point files named by the hash of their parameters (see the module docstring)."""
 
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+
     def lock(self):
         """An exclusive lock on the store (``.lock``, released when the returned file is closed or
         the process ends), or a StoreError when another sweep holds it."""
@@ -597,10 +601,6 @@ class SweepStore:
             raise StoreError(f"sweep store {self.root} is in use by another running sweep; wait for it or give "
                              "another store") from None
         return fh
-
-    def __init__(self, root: str | os.PathLike) -> None:
-        self.root = Path(root)
-        self.root.mkdir(parents=True, exist_ok=True)
 
     def point_path(self, h: str) -> Path:
         return self.root / f"{h}.nc"
