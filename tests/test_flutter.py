@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -12,9 +13,22 @@ from hypothesis import strategies as st
 
 import aeroharvest as ah
 from aeroharvest import flutter_linear as fl
+from aeroharvest import reproduce
 from aeroharvest.flutter import LinearFlutter, flutter_speed
-from aeroharvest.reproduce import TABLE3
 from aeroharvest.theodorsen import theodorsen_c
+
+
+# The paper's Table 3 (Roccia et al. 2020): N -> (U_F m/s, θ̄/h̄ °/mm,
+# V̄/h̄ V/mm, P̄/h̄² mW/mm²), written here, not imported, so that an edit of the code's copy cannot
+# move the test with it.
+TABLE3 = {
+    10: (9.055, 0.565656, 4.682675, 0.219288),
+    20: (9.352, 0.559435, 4.671655, 0.218240),
+    30: (9.451, 0.557263, 4.667887, 0.217876),
+    40: (9.5, 0.556163, 4.666002, 0.217666),
+    50: (9.53, 0.555494, 4.664844, 0.217571),
+    60: (9.55, 0.555044, 4.664059, 0.217509),
+}
 
 H = ah.Harvester.erturk2010()
 
@@ -70,7 +84,10 @@ def test_two_vertical_harvesters(db, paper):
 def test_theodorsen_knows_when_the_range_starts_above_flutter():
     r = flutter_speed(ah.single(H), method="theodorsen", speed_range=(10.0, 20.0))
     assert not r.found and "already unstable at the lowest speed searched, 10 m/s" in r.message
-    assert "9.6496" in r.message  # where it does flutter (MODEL.md: 9.650 m/s)
+    # where it does flutter (MODEL.md: 9.650 m/s)
+    where = re.search(r"flutter at (\d+\.\d+) m/s", r.message)
+    assert where, r.message
+    assert float(where.group(1)) == pytest.approx(9.650, abs=5e-4)
     r = flutter_speed(ah.single(H), method="theodorsen", speed_range=(2.0, 9.6))
     assert not r.found and r.message.startswith("no flutter below 9.6 m/s")
 
@@ -402,11 +419,25 @@ def test_time_domain_confirms_both_mode_families_at_d6():
         assert r.speed == pytest.approx(lin.speed, rel=3e-3)
 
 
-def test_static_divergence_is_called_so():
+def test_static_divergence_is_called_so_and_converges_to_thin_airfoil_theory():
     # Reference point at mid-chord (a = 0), aft of the quarter-chord aerodynamic centre: the pitch
-    # spring diverges statically (0 Hz) before any flutter.
-    r = flutter_speed(ah.single(H.replace(a=0.0)), panels=10)
-    assert r.found and r.frequency == 0.0 and r.message.startswith("static divergence at 5.2")
+    # spring diverges statically (0 Hz) before any flutter. Thin-airfoil theory puts the lift
+    # 2πρU²bθ at the quarter chord, b/2 ahead of the pivot, so k_θ = πρU²b² there (the plunge and the
+    # circuit carry no static moment). The linear model's flat wake ends in a slot that keeps the
+    # starting vortex (Kelvin), L chords behind the plate, which lowers the steady lift by O(c/L):
+    # the speed must approach the analytic one as 1/L.
+    u_d = math.sqrt(H.k_theta / (math.pi * 1.225 * H.b**2))  # 5.2784 m/s
+    speeds = {}
+    for chords in (80.0, 160.0, 320.0):
+        r = flutter_speed(ah.single(H.replace(a=0.0)), panels=10, wake_chords=chords, convergence_check=False)
+        assert r.found and r.frequency == 0.0 and r.message.startswith("static divergence at "), chords
+        speeds[chords] = r.speed
+    err = {c: u / u_d - 1.0 for c, u in speeds.items()}
+    assert 0.0 < err[320.0] < err[160.0] < err[80.0] < 4e-3  # measured 0.078 %, 0.156 %, 0.310 %
+    assert err[160.0] / err[80.0] == pytest.approx(0.5, abs=0.03)
+    assert err[320.0] / err[160.0] == pytest.approx(0.5, abs=0.03)
+    # Richardson extrapolation in 1/L removes the wake's end: thin-airfoil theory to 1e-5
+    assert 2.0 * speeds[320.0] - speeds[160.0] == pytest.approx(u_d, rel=1e-5)
 
 
 def test_theodorsen_function_steady_limit_and_range():
@@ -438,3 +469,7 @@ def test_time_search_shows_its_runs_in_a_progress_bar(capsys):
     err = capsys.readouterr().err
     assert "flutter (time)" in err and "2/2" in err and "σ =" in err
     assert not out.found  # two decaying runs: no bracket, said in the result as before
+
+
+def test_the_reproduction_scripts_quote_the_papers_table3():
+    assert reproduce.TABLE3 == TABLE3

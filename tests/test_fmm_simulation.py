@@ -1,9 +1,13 @@
 """The fast wake inside the simulator: results must not depend on the solver beyond round-off."""
 
+import copy
+
 import numpy as np
 import pytest
 
 import aeroharvest as ah
+from aeroharvest.checkpoint import load_checkpoint
+from aeroharvest.simulate import _Run, layout_from_dict
 
 H = ah.Harvester.erturk2010()
 Q0 = [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0]]
@@ -19,6 +23,44 @@ def test_fmm_matches_direct_before_the_flow_amplifies_round_off():
     fmm = ah.simulate(lay, 8.7, 400, panels=30, q0=Q0, wake_solver="fmm", wake_tol=1e-10)
     for v in ("h", "theta", "V"):
         assert rel(fmm, direct, v) < 1e-12, v
+
+
+def _convection_velocity(st, solver, tol):
+    """Wake velocities (m/s) of one convection from checkpoint state ``st``, with the given solver."""
+    case = copy.deepcopy(st.case)
+    case["wake_solver"], case["wake_tol"] = solver, tol
+    run = _Run(layout_from_dict(case["layout"]), case)
+    run.restore(st)
+    w0 = run.aero.wake()
+    x0, y0 = w0.x.copy(), w0.y.copy()
+    run.aero.convect(case["dt"])
+    w1 = run.aero.wake()
+    return (w1.x - x0) / case["dt"], (w1.y - y0) / case["dt"], w0
+
+
+def test_fmm_convection_keeps_its_tolerance_on_a_simulator_wake(tmp_path):
+    # The 400-step runs above have 800 vortices: too few for the FMM to use any far field in the
+    # convection (its error there is round-off). At 2,000 vortices its expansions and the Krasny-core
+    # correction are in use; each convection velocity must stay within tol of the direct sum,
+    # relative to the largest wake-induced velocity.
+    lay = ah.vertical(H, 2, H.b)
+    ck = tmp_path / "ck.nc"
+    ah.simulate(lay, 8.7, 1001, panels=30, q0=Q0, wake_solver="direct", checkpoint=ck, checkpoint_every=1000)
+    st = load_checkpoint(ck)
+    assert st.step == 1000
+    ud, vd, w = _convection_velocity(st, "direct", 1e-10)
+    assert w.x.size == 2000
+    uw = ah.self_induced_velocity(np.column_stack([w.x, w.y]), w.gamma, delta=st.case["delta"], method="direct")
+    scale = np.abs(uw).max()
+    errors = {}
+    for tol in (1e-6, 1e-8):
+        uf, vf, _ = _convection_velocity(st, "fmm", tol)
+        errors[tol] = np.abs(np.concatenate([uf - ud, vf - vd])).max() / scale
+        assert errors[tol] <= tol, tol
+    # the far field is in use (a reordered direct sum would sit at round-off, ~1e-13 here) ...
+    assert errors[1e-6] > 1e-11
+    # ... and its error falls with the tolerance
+    assert errors[1e-8] < errors[1e-6]
 
 
 @pytest.mark.slow

@@ -202,8 +202,9 @@ def test_self_term_is_zero(delta):
     np.testing.assert_array_equal(ah.self_induced_velocity([[0.2, 0.7]], [3.0], delta), [[0.0, 0.0]])
     vel = ah.self_induced_velocity([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]], [1.0, 2.0, 1.0], delta)
     np.testing.assert_array_equal(vel[0], vel[1])
-    if delta == 0.0:  # the coincident pair adds nothing; only the vortex 1 m to the right counts
-        np.testing.assert_allclose(vel[0], [0.0, INV_TWO_PI], rtol=1e-15)
+    # the coincident pair adds nothing (zero numerator, for any core); only the vortex 1 m to the
+    # right counts, through the Krasny kernel: v = Γ/(2π (1 + δ²))
+    np.testing.assert_allclose(vel[0], [0.0, INV_TWO_PI / (1.0 + delta**2)], rtol=1e-15, atol=1e-300)
 
 
 @SETTINGS

@@ -295,13 +295,21 @@ def test_summary_without_wake_and_truncated_run(ds):
     assert_labelled(fig)
     with pytest.raises(ValueError, match="no wake snapshot"):
         pl.animate_wake(d, "x.gif")
-    # a run stopped by a fault: only the completed steps are drawn, and the title says so
-    d = ds.isel(time=slice(0, 1201))
-    # a new attrs dict: isel shares the fixture's, which later tests use whole
+    # a run stopped by a fault keeps its full-length arrays, NaN after the last completed step: only
+    # the completed steps are drawn, and the title says so
+    assert ds.sizes["time"] > 1201
+    d = ds.copy(deep=True)
+    for var in ("h", "theta", "V", "power"):
+        d[var][1201:] = np.nan
+    # a new attrs dict: copy shares the fixture's, which later tests use whole
     d.attrs = {**d.attrs, "status": "plates 0 and 1 touch at step 1200", "steps_completed": 1200}
     fig = pl.time_histories(d)
     assert "stopped at step 1200" in fig.get_axes()[0].get_title()
-    assert fig.get_axes()[0].get_lines()[0].get_xdata().size == 1201
+    for ax in fig.get_axes():
+        for line in ax.get_lines():
+            assert line.get_xdata().size == 1201
+            assert np.isfinite(line.get_ydata()).all()
+    assert fig.get_axes()[0].get_lines()[0].get_xdata()[-1] == pytest.approx(float(ds["time"][1200]))
 
 
 def test_summary_shades_and_names_the_mean_power_window():

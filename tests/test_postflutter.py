@@ -200,19 +200,33 @@ def test_quick_fig13_snapshots_and_symmetrisation(quick):
     assert [r["step"] for r in f["wake_symmetry"]] == want
     # the paper: from q2 = −1 mm the flow symmetrises; the motion's mirror defect falls
     th = f["motion_symmetry"]["theta"]
-    assert th["last"] < th["first"]
+    assert th["last"] < 0.5 * th["first"]
     assert len(_csv(out / "fig13_symmetry.csv")) == 5
 
 
 def test_quick_fig11_spectrum_and_ellipse(quick):
     out, s = quick
     f = s["fig11"]
-    assert f["pitch_amplitude_deg"] > 0
     spec = _csv(out / "fig11_spectrum.csv")
     fr = np.array([float(r["frequency_Hz"]) for r in spec])
     amp = np.array([float(r["amplitude_deg"]) for r in spec])
     # the pitch oscillates near the coupled flutter frequency (~5 Hz), not at a spurious one
     assert 3.5 < fr[np.argmax(amp)] < 6.5
+    # Checked against the pitch itself (fig11_pitch.csv) over the analysed window, by means that share
+    # no code with the FFT or the fit: the fundamental against the rate of upward zero crossings, and
+    # the fitted ellipse's half-width against √2 × the rms of θ (equal for a sinusoid; the quick run's
+    # oscillation still grows, so a least-squares ellipse gives a mean amplitude, not the last one).
+    rows = _csv(out / "fig11_pitch.csv")
+    t = np.array([float(r["t_s"]) for r in rows])
+    th = np.array([float(r["theta_deg_0"]) for r in rows])
+    m = (t >= f["window"][0]) & (t <= f["window"][1])
+    t, x = t[m], th[m] - th[m].mean()
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    crossings = t[up] - x[up] * (t[up + 1] - t[up]) / (x[up + 1] - x[up])
+    assert crossings.size >= 3
+    f_zero = (crossings.size - 1) / (crossings[-1] - crossings[0])
+    assert f["fundamental_Hz"] == pytest.approx(f_zero, rel=0.01)
+    assert f["pitch_amplitude_deg"] == pytest.approx(np.sqrt(2.0) * x.std(), rel=0.03)
 
 
 def test_quick_sensitivity_rows_and_choice(quick):

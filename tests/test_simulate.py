@@ -27,14 +27,15 @@ def test_single_harvester_flutter_onset_n10(speed, grows):
 
 @pytest.mark.parametrize("panels,layout", [(30, "pair"), (10, "single")])
 def test_coupling_iterations_after_impulsive_start(panels, layout):
-    # The paper reports three to four iterations to 1e-10; a single plate passing through zero
+    # The paper reports three to four iterations to 1e-10, past the first 20 steps of the impulsive
+    # start (which take up to 7; measured 2–3 and 4 after them); a single plate passing through zero
     # plunge or pitch must not inflate the count (the tolerance is relative to the amplitude).
     if layout == "pair":
         r = ah.simulate(ah.vertical(H, 2, H.b), 8.7, 300, panels=panels, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
     else:
         r = ah.simulate(ah.single(H), 9.3, 400, panels=panels, q0=[[1e-3, 0, 0]])
     it = r["iterations"].values
-    assert it[21:].max() <= 5, it[21:].max()
+    assert it[21:].max() <= 4, it[21:].max()
 
 
 def test_two_plates_started_apart_collide_and_stop_with_partial_result(tmp_path):
