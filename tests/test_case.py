@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import aeroharvest as ah
-from aeroharvest.case import Case, CaseError, load_case
+from aeroharvest.case import SCHEMA, Case, CaseError, load_case
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -308,16 +309,38 @@ def test_valid_cases_round_trip(speed, spacing_b, n, panels, R):
     assert c.simulate_kwargs()["q0"].shape == (n, 3)
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.dictionaries(st.sampled_from(["flow", "numerics", "layout", "initial", "output"]),
-                       st.dictionaries(st.text(min_size=1, max_size=8), st.one_of(st.integers(), st.floats(), st.text(max_size=5)), max_size=3),
-                       max_size=3))
+_VALUES = st.one_of(st.integers(), st.floats(), st.text(max_size=5), st.booleans(),
+                   st.lists(st.one_of(st.integers(), st.floats()), max_size=3))
+
+
+@st.composite
+def _case_tables(draw):
+    """Case tables whose keys are mostly the schema's own (so that the type and range checks are
+    reached, not only the unknown-key one), with values of any type."""
+    # half of them start from a valid layout, so that some tables are accepted
+    d = {"layout": {"kind": "single"}} if draw(st.booleans()) else {}
+    for section in draw(st.lists(st.sampled_from(sorted(SCHEMA)), unique=True, max_size=4)):
+        keys = st.one_of(st.sampled_from(sorted(SCHEMA[section])), st.text(min_size=1, max_size=8))
+        d.setdefault(section, {}).update(draw(st.dictionaries(keys, _VALUES, max_size=4)))
+    return d
+
+
+@settings(max_examples=300, deadline=None)
+@given(_case_tables())
 def test_random_tables_raise_only_case_errors(d):
-    """Property: any garbage gives a CaseError (never another exception type)."""
+    """Property: any table gives a valid Case or a CaseError naming a key of the table (never
+    another exception type)."""
     try:
-        Case.from_dict(d)
-    except CaseError:
-        pass
+        c = Case.from_dict(d)
+    except CaseError as e:
+        if e.key:  # a key of the table, or a key of the schema (e.g. a required one left out)
+            section, _, name = e.key.partition(".")
+            name = re.sub(r"\[\d+\]$", "", name)  # an element of a list, e.g. initial.h[1]
+            assert section in SCHEMA or section in d, e.key
+            assert not name or name in SCHEMA.get(section, {}) or name in d.get(section, {}), e.key
+        return
+    # what was accepted survives its own round trip
+    assert Case.from_dict(c.to_dict()) == c
 
 
 @pytest.mark.parametrize("params, key", [({"m": 1.7799, "m_f": -1.0}, "harvester.m_f"), ({"x_theta": 5.0}, "harvester.x_theta"),
