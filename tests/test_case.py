@@ -195,7 +195,7 @@ def test_value_out_of_range(tmp_path):
     expect_error(tmp_path, "[flow]\nspeed = -1.0\n", "flow.speed", "(0, inf)", "-1.0")
     expect_error(tmp_path, "[flow]\nspeed = 0\n", "flow.speed", "(0, inf)")
     expect_error(tmp_path, "[numerics]\npanels = 0\n", "numerics.panels", "[1, 1000]")
-    expect_error(tmp_path, "[numerics]\ntol = 1.5\n", "numerics.tol", "(0, 1)")
+    expect_error(tmp_path, "[numerics]\ntol = 1.5\n", "numerics.tol", "(0, 0.001]")
     expect_error(tmp_path, "[numerics]\nwake_tol = 1e-3\n", "numerics.wake_tol", "[1e-13, 1e-06]")
     expect_error(tmp_path, "[numerics]\nwake_chords = 'auto'\n", "numerics.wake_chords", '"none" or a number in (0, inf) (chords)')
     expect_error(tmp_path, "[numerics]\nwake_solver = 'magic'\n", "numerics.wake_solver", "'direct', 'fmm'")
@@ -358,3 +358,18 @@ def test_output_path_must_be_netcdf():
 
     with pytest.raises(CaseError, match=r"output.path: must name a NetCDF file ending in .nc, got 'x.csv'"):
         Case.from_dict({"layout": {"kind": "single"}, "output": {"path": "x.csv"}})
+
+
+@pytest.mark.parametrize("section, key, value, where, says", [
+    ("numerics", "steps", 50_000_000, "numerics.steps", r"\[1, 1e\+07\]"),
+    ("numerics", "tol", 0.01, "numerics.tol", r"\(0, 0\.001\]"),
+    # limits that depend on other keys: the simulator's own checks, run when the case loads
+    ("numerics", "delta", 1.0, "numerics.delta", r"\[0, 0\.25\] m \(at most the chord\)"),
+    ("numerics", "delta_plate", 0.3, "numerics.delta_plate", r"\[0, 0\.25\] m"),
+    ("initial", "h", 0.3, "initial", r"plunge \|h\| = 0\.3 m exceeds max_plunge = 0\.25 m"),
+])
+def test_a_case_that_loads_is_one_the_simulator_accepts(section, key, value, where, says):
+    # each of these passed the case's checks once and then failed in simulate, with a traceback
+    with pytest.raises(CaseError, match=says) as e:
+        Case.from_dict({"layout": {"kind": "single"}, section: {key: value}})
+    assert e.value.key == where

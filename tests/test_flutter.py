@@ -473,3 +473,17 @@ def test_time_search_shows_its_runs_in_a_progress_bar(capsys):
 
 def test_the_reproduction_scripts_quote_the_papers_table3():
     assert reproduce.TABLE3 == TABLE3
+
+
+def test_flutter_cli_errors_name_the_argument_and_the_file(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    assert main(["flutter", "--n", "2", "--spacing-b", "-1"]) == 2
+    assert "--spacing-b must be a number > 0 (semichords), got -1.0" in capsys.readouterr().err
+    missing = tmp_path / "nope.toml"
+    assert main(["flutter", str(missing)]) == 2
+    assert f"cannot read the case file {missing}: No such file or directory" in capsys.readouterr().err
+    case = tmp_path / "fl.toml"
+    case.write_text('[layout]\nkind = "single"\n[flutter]\nspeed_range = [12, 5]\n')
+    assert main(["flutter", str(case)]) == 2
+    assert f"{case}: [flutter] speed_range must be [lo, hi] with 0 < lo < hi (m/s)" in capsys.readouterr().err

@@ -148,10 +148,10 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     "flow": {"speed": _pos(8.7, "m/s"), "rho": _pos(1.225, "kg/m^3")},
     "numerics": {
         "panels": Spec("int", 30, lo=1, hi=1000),
-        "steps": Spec("int", 13700, lo=1, hi=100_000_000),
+        "steps": Spec("int", 13700, lo=1, hi=10_000_000),
         "dt": Spec("auto_float", "auto", lo=0.0, lo_open=True, units="s"),
         "delta": Spec("auto_float", "auto", lo=0.0, units="m"),
-        "tol": Spec("float", 1e-10, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+        "tol": Spec("float", 1e-10, lo=0.0, hi=1e-3, lo_open=True),
         "max_iterations": Spec("int", 20, lo=1, hi=1000),
         "wake_solver": Spec("choice", "auto", choices=("auto", "direct", "fmm")),
         "wake_tol": Spec("float", 1e-10, lo=1e-13, hi=1e-6),
@@ -204,6 +204,17 @@ _LAYOUT_KEYS = {
     "positions": {"n", "positions"},
 }
 _INITIAL_STATE = ("h", "theta", "V", "hdot", "thetadot")
+#: aeroharvest.simulate's argument names -> the case keys that set them (for its error messages).
+_SIMULATE_KEYS = {
+    "speed": "flow.speed",
+    "rho": "flow.rho",
+    **{k: f"numerics.{k}" for k in ("steps", "panels", "dt", "delta", "delta_plate", "tol", "max_iterations",
+                                    "circuit", "wake_solver", "wake_tol", "wake_chords")},
+    **{k: f"limits.{k}" for k in ("max_plunge", "max_pitch", "min_gap")},
+    "snapshots": "output.snapshots",
+    "q0": "initial",
+    "qdot0": "initial",
+}
 
 
 # --- checking --------------------------------------------------------------------------------------
@@ -415,6 +426,22 @@ class Case:
         # overlap or sit too close) is reported now, naming the key.
         self.harvesters()
         self.layout()
+        self._check_runnable()
+
+    def _check_runnable(self) -> None:
+        """The simulator's own checks, which depend on more than one key (δ at most the chord, the
+        initial plunge within limits.max_plunge, ...): a case that loads must not fail when it runs."""
+        try:
+            from .simulate import check_arguments
+        except ImportError:  # no simulator in this build
+            return
+        layout, speed, steps = self.simulate_args()
+        try:
+            check_arguments(layout, speed, steps, **self.simulate_kwargs())
+        except ValueError as e:
+            name = re.match(r"[A-Za-z_][A-Za-z_0-9]*", str(e))
+            key = _SIMULATE_KEYS.get(name.group(0) if name else "")
+            raise CaseError(self.source, key, f"the simulator refuses it: {e}") from None
 
     # accessors -------------------------------------------------------------------------------------
     @property

@@ -1,4 +1,5 @@
-"""The ``aeroharvest`` command line."""
+"""aeroharvest: flutter onset and harvested power of arrays of piezoelectric flutter harvesters
+(2D unsteady vortex lattice with free wakes). Run the paper's default case with `aeroharvest run`."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ PAPER_DEFAULT = {
     "initial": {"h": [0.02, -0.02]},
     "output": {"snapshots": [470, 3390, 13700]},
 }
-#: Far-wake cutoff of the default run (chords). It changes the mean power by +0.014 % (REPRODUCTION.md)
+#: Far-wake cutoff of the default run (chords). It changes the mean power by +0.008 % (whole cycles, REPRODUCTION.md)
 #: and makes the 13,700-step run take about half a minute instead of two; --full-wake keeps the whole
 #: wake of MODEL.md.
 DEFAULT_WAKE_CHORDS = 40.0
@@ -59,6 +60,14 @@ def _run(args: argparse.Namespace) -> int:
             return 2
         ck = found[0]
         path = result_for(ck)
+        if not args.json:
+            from .checkpoint import CheckpointError, load_checkpoint
+
+            try:
+                st = load_checkpoint(ck)
+                print(f"resuming {ck}: step {st.step} of {st.case['steps']}")
+            except CheckpointError:
+                pass  # resume() below reports what is wrong with it
     else:
         try:
             if args.case:
@@ -87,7 +96,9 @@ def _run(args: argparse.Namespace) -> int:
         ck = checkpoint_for(path)
         if not args.json:
             cut = kwargs.get("wake_chords")
-            print(f"case {case.data.get('name') or args.case}: {layout.n} harvester(s), U = {speed} m/s, "
+            name = case.data.get("name")
+            label = name if name and name != "case" else (args.case or "paper default")  # "case": the unnamed default
+            print(f"case {label}: {layout.n} harvester(s), U = {speed} m/s, "
                   f"N = {kwargs.get('panels', 30)}, {steps} steps"
                   + (f", far wake merged beyond {cut:g} chords (--full-wake to keep it all)" if cut else ", full wake"))
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -178,6 +189,8 @@ def _flutter_layout(args: argparse.Namespace):
     spacing_b = 1.0 if args.spacing_b is None else args.spacing_b
     if n < 1:
         raise ValueError(f"--n must be an integer >= 1, got {n}")
+    if not 0.0 < spacing_b < float("inf"):
+        raise ValueError(f"--spacing-b must be a number > 0 (semichords), got {spacing_b}")
     h = Harvester.erturk2010()
     if n == 1:
         return single(h), {}
@@ -205,7 +218,8 @@ def _flutter(args: argparse.Namespace) -> int:
     try:
         res = flutter_speed(layout, **opts)
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
-        print(f"error: {e}", file=sys.stderr)
+        where = f" (an option of the command line or of [flutter] in {args.case})" if args.case else ""
+        print(f"error: {e}{where}", file=sys.stderr)
         return 2
     except RuntimeError as e:  # the eigen-solver found no answer at these settings
         print(f"error: flutter_speed failed: {e}", file=sys.stderr)

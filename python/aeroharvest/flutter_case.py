@@ -47,6 +47,8 @@ def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
         data = tomllib.loads(Path(path).read_text())
     except tomllib.TOMLDecodeError as e:
         raise ValueError(f"{path}: not valid TOML: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"cannot read the case file {path}: {getattr(e, 'strerror', None) or e}") from None
     fl_table = data.pop("flutter", {})
     unknown = set(fl_table) - _FLUTTER_KEYS
     if unknown:
@@ -57,6 +59,8 @@ def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
         if not (isinstance(sr, list) and len(sr) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                              for v in sr)):
             raise ValueError(f"{path}: [flutter] speed_range must be a list of two speeds [lo, hi] in m/s, got {sr!r}")
+        if not 0.0 < sr[0] < sr[1] < float("inf"):
+            raise ValueError(f"{path}: [flutter] speed_range must be [lo, hi] with 0 < lo < hi (m/s), got {sr!r}")
         opts["speed_range"] = (float(sr[0]), float(sr[1]))
     try:
         from .case import Case

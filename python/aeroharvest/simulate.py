@@ -227,6 +227,25 @@ def simulate(
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
+def check_arguments(layout: Layout, speed: float, steps: int, **kwargs) -> None:
+    """Every check :func:`simulate` makes before its first step, without running anything: raises
+    ValueError (TypeError for a wrong layout or an unknown keyword) naming the argument, as
+    ``simulate(layout, speed, steps, **kwargs)`` would."""
+    import inspect
+
+    a = inspect.signature(simulate).bind(layout, speed, steps, **kwargs)
+    a.apply_defaults()
+    v = a.arguments
+    if not isinstance(layout, Layout):
+        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
+    _validated_case(layout, speed, steps, v["panels"], v["dt"], v["delta"], v["delta_plate"], v["rho"], v["q0"],
+                    v["qdot0"], v["tol"], v["max_iterations"], v["snapshots"], v["max_plunge"], v["max_pitch"],
+                    v["min_gap"], v["circuit"])
+    _wake_options(v["wake_solver"], v["wake_tol"], v["wake_chords"])
+    if v["attrs"] is not None:
+        _user_attrs(v["attrs"])
+
+
 def resume(
     checkpoint: str | os.PathLike,
     *,
