@@ -487,3 +487,18 @@ def test_flutter_cli_errors_name_the_argument_and_the_file(tmp_path, capsys):
     case.write_text('[layout]\nkind = "single"\n[flutter]\nspeed_range = [12, 5]\n')
     assert main(["flutter", str(case)]) == 2
     assert f"{case}: [flutter] speed_range must be [lo, hi] with 0 < lo < hi (m/s)" in capsys.readouterr().err
+
+
+def test_the_critical_mode_family_is_reported():
+    # d/b = 1: the mirror-symmetric (anti-phase) mode flutters first, as the paper's limit cycle; at
+    # d/b = 6 (N = 10) an in-phase mode flutters below the anti-phase one (REPRODUCTION.md, Fig. 8)
+    r1 = flutter_speed(ah.vertical(H, 2, H.b), panels=10, convergence_check=False)
+    assert r1.diagnostics["critical_mode_phase"] == "anti-phase" and r1.message.endswith(", anti-phase mode")
+    dphi = (r1.diagnostics["plunge_phase_deg"][1] - r1.diagnostics["plunge_phase_deg"][0]) % 360.0
+    assert dphi == pytest.approx(180.0, abs=1e-3)
+    pair6 = ah.vertical(H, 2, 6.0 * H.b)
+    r6 = flutter_speed(pair6, panels=10, convergence_check=False)
+    anti = flutter_speed(pair6, panels=10, convergence_check=False, mode_phase="anti-phase")
+    assert r6.diagnostics["critical_mode_phase"] == "in-phase" and r6.message.endswith(", in-phase mode")
+    assert anti.diagnostics["critical_mode_phase"] == "anti-phase" and r6.speed < anti.speed
+    assert flutter_speed(ah.single(H), panels=10).diagnostics["critical_mode_phase"] is None

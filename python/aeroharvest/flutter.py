@@ -393,6 +393,10 @@ class LinearFlutter:
         ref = plunge[np.argmax(np.abs(plunge))]
         rel = plunge / ref
         freq = math.atan2(crit.imag, crit.real) / (2.0 * math.pi * dt)
+        # which family the critical mode belongs to (two harvesters): plunges within 90° of in phase
+        family = None
+        if self.layout.n == 2:
+            family = "in-phase" if (rel[1] * np.conj(rel[0])).real > 0.0 else "anti-phase"
         diag = dict(diag)
         diag.update(
             {
@@ -404,12 +408,14 @@ class LinearFlutter:
                 "frequencies": (np.angle(mu) / (2 * math.pi * dt)).tolist(),  # Hz
                 "plunge_amplitude": np.abs(rel).tolist(),  # |h_p| / max |h|
                 "plunge_phase_deg": np.degrees(np.angle(rel)).tolist(),
+                "critical_mode_phase": family,  # "in-phase" / "anti-phase" (two harvesters), else None
             }
         )
         return FlutterResult(
             float(speed), float(freq), tuple(pitch), tuple(volt), tuple(power), "linear",
             # a real eigenvalue crossing 1 (0 Hz) is static divergence, not flutter
-            f"{'static divergence' if abs(freq) < 1e-9 else 'flutter'} at {speed:.6g} m/s, {freq:.4g} Hz", diag,
+            f"{'static divergence' if abs(freq) < 1e-9 else 'flutter'} at {speed:.6g} m/s, {freq:.4g} Hz"
+            + (f", {family} mode" if family else ""), diag,
         )
 
 
