@@ -502,3 +502,19 @@ def test_the_critical_mode_family_is_reported():
     assert r6.diagnostics["critical_mode_phase"] == "in-phase" and r6.message.endswith(", in-phase mode")
     assert anti.diagnostics["critical_mode_phase"] == "anti-phase" and r6.speed < anti.speed
     assert flutter_speed(ah.single(H), panels=10).diagnostics["critical_mode_phase"] is None
+
+
+def test_mode_vector_at_an_exactly_singular_matrix():
+    # At d/b = 10, N = 30 the anti-phase root's Q(μ) had an exact zero pivot on this host: inverse
+    # iteration gave inf and the sweep point failed ("array must not contain infs or NaNs").
+    from types import SimpleNamespace
+
+    q = np.diag([1.0, 0.0, 2.0]).astype(complex)
+    x = fl.LinearStep.mode(SimpleNamespace(Q=lambda mu: (q, None)), 1.0)
+    assert np.all(np.isfinite(x))
+    np.testing.assert_allclose(np.abs(x), [0.0, 1.0, 0.0], atol=1e-15)
+    # a regular near-singular case keeps inverse iteration: null vector of the rank-one-deficient Q
+    v = np.array([1.0, 2.0, -1.0]) / np.sqrt(6.0)
+    q = np.eye(3) - np.outer(v, v) + 1e-13 * np.eye(3)
+    x = fl.LinearStep.mode(SimpleNamespace(Q=lambda mu: (q.astype(complex), None)), 1.0)
+    assert abs(abs(np.vdot(v, x)) - 1.0) < 1e-12

@@ -412,7 +412,8 @@ class LinearFlutter:
             }
         )
         return FlutterResult(
-            float(speed), float(freq), tuple(pitch), tuple(volt), tuple(power), "linear",
+            float(speed), float(freq), tuple(map(float, pitch)), tuple(map(float, volt)), tuple(map(float, power)),
+            "linear",
             # a real eigenvalue crossing 1 (0 Hz) is static divergence, not flutter
             f"{'static divergence' if abs(freq) < 1e-9 else 'flutter'} at {speed:.6g} m/s, {freq:.4g} Hz"
             + (f", {family} mode" if family else ""), diag,

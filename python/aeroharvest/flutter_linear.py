@@ -24,6 +24,7 @@ seeds; the wake can then be hundreds of chords long at no cost.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -237,12 +238,18 @@ class LinearStep:
     def mode(self, mu: complex) -> np.ndarray:
         """Core eigenvector at eigenvalue ``mu`` (null vector of Q(μ)), by two steps of inverse iteration."""
         Q, _ = self.Q(mu)
-        lu = scipy.linalg.lu_factor(Q)
-        x = np.ones(Q.shape[0], dtype=complex)
-        for _ in range(2):
-            x = scipy.linalg.lu_solve(lu, x)
-            x /= np.linalg.norm(x)
-        return x
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+            lu = scipy.linalg.lu_factor(Q, check_finite=False)
+            x = np.ones(Q.shape[0], dtype=complex)
+            for _ in range(2):
+                x = scipy.linalg.lu_solve(lu, x, check_finite=False)
+                x /= np.linalg.norm(x)
+        if np.all(np.isfinite(x)):
+            return x
+        # μ so close to the root that Q(μ) is singular to the last bit (a zero pivot): its null vector
+        # is then the right singular vector of the smallest singular value
+        return np.linalg.svd(Q)[2][-1].conj()
 
     # --- the full map, for dense checks and seeds ---
     def full(self) -> tuple[np.ndarray, np.ndarray]:
