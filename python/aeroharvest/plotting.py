@@ -397,6 +397,9 @@ def animate_wake(
     if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
         raise ValueError("the Dataset holds no wake snapshot to animate")
     frames = list(range(0, ds.sizes["snapshot"], int(every)))
+    if len(frames) < 10:  # e.g. the default case keeps 3 snapshots, for its figures
+        warnings.warn(f"only {len(frames)} wake snapshot(s) to animate: the animation has as many frames; ask the "
+                      "run for more (simulate(snapshots=...) or the case's output.snapshots)", stacklevel=2)
     if path.suffix.lower() == ".mp4":
         if shutil.which("ffmpeg") and animation.writers.is_available("ffmpeg"):
             writer: animation.AbstractMovieWriter = animation.FFMpegWriter(fps=fps)
