@@ -151,6 +151,58 @@ def test_sweep_file_with_nested_grid_and_base(tmp_path):
     assert len(sw.points) == 4
 
 
+def test_a_window_longer_than_a_points_run_is_refused_before_any_point_runs(tmp_path):
+    from aeroharvest.simulate import default_dt
+
+    # The 50-step point runs 50 Δx/U∞ = 0.21 s, shorter than the 0.5 s window: the sweep file is
+    # refused when read, naming the point, the range and the value (it had simulated every point
+    # and then recorded this one as failed, again on every rerun).
+    p = tmp_path / "s.toml"
+    p.write_text("[layout]\nkind = 'single'\n[numerics]\npanels = 6\n[flow]\nspeed = 9.0\n"
+                 "[sweep]\nwindow = 0.5\nstore = 'out'\n[sweep.grid]\n'numerics.steps' = [400, 50]\n")
+    with pytest.raises(CaseError) as e:
+        load_sweep(p)
+    short = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 50}, "flow": {"speed": 9.0}})
+    dt = default_dt(short.layout(), 9.0, 6)
+    for fragment in ("sweep.window", 'point 1: {"numerics.steps":50}', f"(0, {50 * dt:g}] s", "got 0.5"):
+        assert fragment in str(e.value), str(e.value)
+    assert not (tmp_path / "out").exists()
+    # An explicit Δt counts as given: 100 steps of 1 ms are 0.1 s. A Sweep built directly (not by
+    # Sweep.grid) is refused by run_sweep before any point runs.
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 100, "dt": 1e-3}})
+    with pytest.raises(CaseError, match=r"sweep\.window: must be in \(0, 0\.1\] s .* got 0\.2"):
+        Sweep.grid(base, {"flow.speed": [9.0]}, options={"window": 0.2})
+    direct = Sweep(base, ({"flow.speed": 9.0},), options={"window": 0.2})
+    with pytest.raises(CaseError, match="sweep.window"):
+        run_sweep(direct, tmp_path / "direct", executor=_Inline(), func=_speed_times_one, progress=False)
+    assert not SweepStore(tmp_path / "direct").finished()
+    # The window may be the whole run: the early check and run_point's own agree to the last bit.
+    whole = Sweep.grid(short, {"flow.speed": [9.0]}, options={"window": 50 * dt})
+    from aeroharvest.sweep import run_point
+
+    ds = run_point(whole.point_params()[0])
+    assert ds.window_start.item() == 0.0 and np.isfinite(ds.mean_power).all()
+    # "auto" (the detected steady window) has no fixed length to check.
+    Sweep.grid(base, {"flow.speed": [9.0]}, options={"window": "auto"})
+
+
+def test_swept_steps_drop_the_snapshots_past_the_end_as_run_steps_does():
+    base = load_case(ROOT / "cases" / "paper-default.toml")  # snapshots 470, 3390, 13700
+    sw = Sweep.grid(base, {"numerics.steps": [1500, 3390, 20000], "flow.speed": [8.7]})
+    snaps = [c.data["output"]["snapshots"] for c in sw.cases()]
+    assert snaps == [[470, 1500], [470, 3390], [470, 3390, 13700]]
+    assert sw.cases() == [base.with_overrides({"flow.speed": 8.7}).with_steps(s) for s in (1500, 3390, 20000)]
+    # A point whose snapshots all fit is the case it always was (its stored points keep their hash).
+    assert sw.cases()[2] == base.with_overrides(sw.points[2])
+    # Snapshots the sweep sets itself are checked as given.
+    with pytest.raises(CaseError, match=r"output\.snapshots: item 1 = 3390 must be in \[0, 1500\]"):
+        Sweep.grid(base, {"numerics.steps": [1500]}, points=[{"output.snapshots": [470, 3390]}])
+    with pytest.raises(CaseError, match="output.snapshots"):
+        Sweep.grid(base, {"numerics.steps": [1500], "output.snapshots": [[100, 2000]]})
+    with pytest.raises(CaseError, match="numerics.steps"):  # a bad step count still names itself
+        Sweep.grid(base, {"numerics.steps": [0]})
+
+
 # --- running on the local pool ---------------------------------------------------------------------
 
 
@@ -237,6 +289,31 @@ def test_local_pool_splits_the_cores_between_workers_and_rayon(tmp_path):
         local_executor(workers=cores + 1)
     with pytest.raises(ValueError, match="must not exceed"):
         local_executor(workers=1, threads=cores + 1)
+
+
+def test_zero_workers_or_threads_is_an_error_not_the_default(tmp_path, capsys):
+    # `workers or cores` had made 0 the default, while -3 was an error; None is the default.
+    cores = available_cores()
+    with pytest.raises(ValueError, match=rf"workers must be in \[1, {cores}\].*got 0"):
+        local_executor(workers=0)
+    with pytest.raises(ValueError, match=rf"threads must be in \[1, {cores}\].*got 0"):
+        local_executor(workers=1, threads=0)
+    with pytest.raises(ValueError, match="threads must be in"):
+        local_executor(threads=-2)
+    with pytest.raises(ValueError, match="workers must be in"):  # refused before the store is touched
+        run_sweep(small_sweep(1), tmp_path / "st", func=sweep_points.kernel_point, workers=0, progress=False)
+    assert not (tmp_path / "st").exists()
+    p = tmp_path / "s.toml"
+    p.write_text("[layout]\nspacing_b = 1.0\n[numerics]\npanels = 6\n"
+                 "[sweep]\nfunction = 'sweep_points:kernel_point'\n[sweep.grid]\n'flow.speed' = [8.0]\n")
+    for flag in ("--workers", "--threads"):
+        assert cli.main(["sweep", str(p), flag, "0", "--no-progress", "--no-plot"]) == 2
+        assert f"{flag[2:]} must be in [1, " in capsys.readouterr().err
+    pytest.importorskip("distributed")
+    from aeroharvest.sweep import dask_executor
+
+    with pytest.raises(ValueError, match="workers must be an integer >= 1"):
+        dask_executor(workers=0)
 
 
 def test_pool_uses_spawn():
@@ -631,6 +708,7 @@ def test_real_simulate_sweep_on_the_pool(tmp_path):
     # the index's status tells the stopped run (NaN outputs) from the completed one
     assert list(idx.status.values) == ["completed", "stopped"]
     assert (idx.attrs["completed"], idx.attrs["stopped"], idx.attrs["failed"]) == (1, 1, 0)
+    assert rep.stopped_points == {1: idx.run_status[1].item()}  # why it stopped, in the summary
     assert np.isfinite(idx.mean_power[0, 0]) and np.isnan(idx.mean_power[1, 0])
     st = SweepStore(tmp_path)
     p0, p1 = sw.point_params()
@@ -845,3 +923,21 @@ def test_index_as_a_grid_with_one_swept_key_and_custom_statuses(tmp_path):
 
 def _own_status(p):
     return xr.Dataset({"v": ((), float(p["case"]["flow"]["speed"]))}, attrs={"status": "ok"})
+
+
+def _stops_above_9_5(p):
+    speed = float(p["case"]["flow"]["speed"])
+    if speed <= 9.5:
+        return xr.Dataset({"v": ((), speed)}, attrs={"status": "completed"})
+    return xr.Dataset({"v": ((), np.nan)}, attrs={"status": f"plates touched at step {int(10 * speed)}", "run_stopped": 1})
+
+
+def test_the_report_says_why_each_stopped_point_stopped(tmp_path):
+    # The summary had counted the stopped points ("stopped: 1") without saying why, unlike failures.
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, {"flow.speed": [9.0, 11.4, 9.5, 12.0]}, outputs=["mean_power"])
+    rep = run_sweep(sw, tmp_path, executor=_Inline(), func=_stops_above_9_5, progress=False)
+    assert rep.stopped_points == {1: "plates touched at step 114", 3: "plates touched at step 120"}
+    assert int(rep.index.attrs["stopped"]) == len(rep.stopped_points)
+    again = run_sweep(sw, tmp_path, executor=_Inline(), func=_stops_above_9_5, progress=False)
+    assert (again.skipped, again.stopped_points) == (4, rep.stopped_points)  # stored points say it too

@@ -260,7 +260,7 @@ class Sweep:
         combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
         pts = tuple({**c, **p} for c in combos for p in explicit)
         sweep = cls(base, pts, kind, outputs, dict(options or {}), Path(store) if store else None, source)
-        sweep.cases()  # validate every point now, before anything runs
+        sweep.check_window(sweep.cases())  # validate every point now, before anything runs
         return sweep
 
     def swept_keys(self) -> list[str]:
@@ -270,11 +270,44 @@ class Sweep:
             keys.update(dict.fromkeys(p))
         return list(keys)
 
+    def _point_source(self, i: int) -> str:
+        return f"{self.source} (point {i}: {canonical_json(self.points[i])})"
+
     def cases(self) -> list[Case]:
+        """The case of each point: the base case with the point's overrides. A point that sets
+        ``numerics.steps`` but not ``output.snapshots`` drops the base case's snapshots past its end
+        (and snapshots its last step instead, if it dropped any), as ``aeroharvest run --steps`` does
+        (:meth:`Case.with_steps`); snapshots the point sets itself are checked as given."""
         out = []
         for i, p in enumerate(self.points):
-            out.append(self.base.with_overrides(p, source=f"{self.source} (point {i}: {canonical_json(p)})"))
+            steps = p.get("numerics.steps")
+            if isinstance(steps, int) and not isinstance(steps, bool) and "output.snapshots" not in p:
+                rest = {k: v for k, v in p.items() if k != "numerics.steps"}
+                out.append(self.base.with_overrides(rest, source=self._point_source(i)).with_steps(steps))
+            else:
+                out.append(self.base.with_overrides(p, source=self._point_source(i)))
         return out
+
+    def check_window(self, cases: Sequence[Case] | None = None) -> None:
+        """A CaseError naming ``sweep.window`` and the point when a fixed window (s) of a simulate sweep
+        is longer than some point's run, steps × Δt (Δt = Δx/U∞ when "auto", as the simulator takes
+        it): refused before any point runs, not found after each one has."""
+        window = self.options.get("window")
+        if self.kind != "simulate" or not isinstance(window, (int, float)) or isinstance(window, bool):
+            return  # "auto" (the detected steady window) fits any run; run_point checks anything else
+        try:
+            from .simulate import default_dt
+        except ImportError:  # pragma: no cover - a build without the simulator: no point will run
+            return
+        for i, case in enumerate(self.cases() if cases is None else cases):
+            dt = case.data["numerics"]["dt"]
+            dt = default_dt(case.layout(), case.speed, case.panels) if dt == "auto" else float(dt)
+            duration = case.steps * dt  # the run's t[-1] - t[0], bit for bit (time = step × Δt)
+            if not 0.0 < window <= duration:
+                raise CaseError(
+                    self._point_source(i), "sweep.window",
+                    f"must be in (0, {duration:g}] s (the point's run: {case.steps} steps of Δt = {dt:g} s), got {window!r}",
+                )
 
     def point_params(self) -> list[dict[str, Any]]:
         """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides."""
@@ -516,22 +549,31 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
+def _pool_size(workers: int | None, threads: int | None) -> tuple[int, int]:
+    """The local pool's (workers, threads per worker), checked; None takes the default (one worker
+    per core, the cores split evenly). 0 is an error, not the default."""
+    cores = available_cores()
+    workers = cores if workers is None else workers
+    if workers < 1 or workers > cores:
+        raise ValueError(f"workers must be in [1, {cores}] (the cores available), got {workers}")
+    threads = max(1, cores // workers) if threads is None else threads
+    if threads < 1:
+        raise ValueError(f"threads must be in [1, {cores // workers}] (the {cores} cores over {workers} workers), got {threads}")
+    if workers * threads > cores:
+        raise ValueError(
+            f"workers x threads = {workers} x {threads} must not exceed the {cores} cores available"
+        )
+    return workers, threads
+
+
 def local_executor(workers: int | None = None, threads: int | None = None) -> ProcessPoolExecutor:
     """A process pool started with "spawn" (never fork: rayon's threads do not survive a fork).
 
     ``workers`` × ``threads`` (RAYON_NUM_THREADS in each worker) must not exceed the cores, so the
-    Rust threads and the workers share the machine without oversubscribing it. By default there is one
-    worker per core and the cores are split evenly.
+    Rust threads and the workers share the machine without oversubscribing it. By default (None) there
+    is one worker per core and the cores are split evenly; 0 is an error like a negative count.
     """
-    cores = available_cores()
-    workers = workers or cores
-    if workers < 1 or workers > cores:
-        raise ValueError(f"workers must be in [1, {cores}] (the cores available), got {workers}")
-    threads = threads or max(1, cores // workers)
-    if threads < 1 or workers * threads > cores:
-        raise ValueError(
-            f"workers x threads = {workers} x {threads} must not exceed the {cores} cores available"
-        )
+    workers, threads = _pool_size(workers, threads)
     # One BLAS/OpenMP thread per worker, as dask's workers have: LAPACK's results (the flutter mode
     # shapes) depend on its thread count in the last bits, and a sweep must agree bit for bit whichever
     # executor runs it. Spawned workers inherit the environment; this process's BLAS is already loaded,
@@ -558,7 +600,9 @@ def dask_executor(address: str | None = None, workers: int | None = None) -> tup
         client = Client(address)
         return client.get_executor(), client.close
     cores = available_cores()
-    workers = workers or cores
+    workers = cores if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers must be an integer >= 1 (local dask worker processes), got {workers}")
     threads = max(1, cores // workers)
     cluster = LocalCluster(
         n_workers=workers,
@@ -844,7 +888,9 @@ def _index_status(part: xr.Dataset) -> str:
 
 @dataclass
 class SweepReport:
-    """What a run of :func:`run_sweep` did; ``index`` is the index Dataset."""
+    """What a run of :func:`run_sweep` did; ``index`` is the index Dataset. ``stopped_points`` says why
+    each stopped point's run ended (point number -> its ``run_status``, e.g. the plates touching), as
+    the index's ``error`` says why each failed point failed."""
 
     index: xr.Dataset
     store: Path
@@ -855,6 +901,7 @@ class SweepReport:
     recomputed_corrupt: int
     seconds: float
     recomputed_other_version: int = 0
+    stopped_points: dict[int, str] = field(default_factory=dict)
 
 
 def run_sweep(
@@ -890,6 +937,9 @@ def run_sweep(
         func = resolve_function(sweep.options["function"]) if "function" in sweep.options else run_point
     if func is run_point:
         _preflight(sweep.kind)
+    sweep.check_window()  # a Sweep built without Sweep.grid: still before any point runs
+    if executor is None:
+        workers, threads = _pool_size(workers, threads)  # a bad --workers is an error even with nothing to do
     root = Path(store) if store is not None else sweep.store
     if root is None:
         raise ValueError("store: give a directory for the sweep's results")
@@ -976,7 +1026,7 @@ def run_sweep(
     try:
         # A bounded number of points in flight: finished results are dropped as soon as they are
         # written (a Result can be large), and an interrupted sweep has little work to cancel.
-        limit = max_pending or (2 * (workers or available_cores()) if own else len(todo))
+        limit = max_pending or (2 * workers if own else len(todo))
         last = time.monotonic()
         suspects: collections.deque[str] = collections.deque()  # in flight when a worker died
         alone: set[str] = set()  # suspects run one at a time, so a second death names the culprit
@@ -1034,8 +1084,9 @@ def run_sweep(
             executor.shutdown(wait=True, cancel_futures=True)
     index = write_index()
     lock.close()
+    stopped = {i: str(index.run_status[i].item()) for i in range(len(hashes)) if index.status[i].item() == "stopped"}
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
-                       sum(other_versions.values()))
+                       sum(other_versions.values()), stopped)
 
 
 def _preflight(kind: str) -> None:
