@@ -218,6 +218,12 @@ def main() -> None:
     print(out.with_suffix(".md").read_text())
 
 
+#: Heading of the .md table (BENCHMARKS.md, "Fast wake (FMM)", explains it).
+SCALING_TITLE = ("# Wake self-induction: our FMM, our direct sum and fmm2d (fmm2dpy)\n\n"
+                 "The wake-like cloud of scripts/bench_fmm.py (two rolled-up sheets), singular kernel; times in ms "
+                 "(medians), the measured error against the direct sum (max |Δu| / max |u|) in brackets.")
+
+
 def ms(x):
     return f"{1e3 * x:.1f}" if x is not None else "–"
 
@@ -226,7 +232,7 @@ def write_table(path: Path, rows, meta) -> None:
     hdr = (f"| N | direct (ms) | ours tol {meta['tol']:g} (ms) [err] | fmm2d eps {meta['tol']:g} (ms) [err] "
            f"| ours tol {meta['matched_tol']:g} (ms) [err] | fmm2d eps {meta['matched_eps']} (ms) [err] "
            "| direct/ours | fmm2d/ours (matched) |")
-    lines = [hdr, "|" + "---|" * 8]
+    lines = [SCALING_TITLE, "", hdr, "|" + "---|" * 8]
     for r in rows:
         g = r.get
 

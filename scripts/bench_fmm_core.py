@@ -29,6 +29,13 @@ import aeroharvest as ah
 from aeroharvest import _core
 
 
+
+#: Heading of the .md table (BENCHMARKS.md, "With the Krasny core: simulator wakes", explains it).
+CORE_TITLE = ("# FMM with the Krasny core on the simulator's own wakes\n\n"
+              "One wake self-induction (δ = Δx) of the default case's wakes (one harvester, and two at d/b = 1) "
+              "stored at the given steps: the direct sum against the FMM at the tolerances of the columns, times in ms "
+              "(medians), the FMM's error against the direct sum in brackets.")
+
 def wakes(harvesters: int, steps: list[int]) -> list[tuple[int, np.ndarray, np.ndarray]]:
     h = ah.Harvester.erturk2010()
     lay = ah.single(h) if harvesters == 1 else ah.vertical(h, harvesters, h.b)
@@ -113,7 +120,7 @@ def main() -> None:
     Path(a.out + ".json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     head = "| harvesters | step | N | direct (ms) | " + " | ".join(
         f"FMM {t:g} (ms) [err]" for t in a.tols) + " | direct / FMM at " + f"{a.tols[0]:g} |"
-    lines = [head, "|" + "---|" * (5 + len(a.tols))]
+    lines = [CORE_TITLE, "", head, "|" + "---|" * (5 + len(a.tols))]
     for r in rows:
         cells = [str(r["harvesters"]), f"{r['step']:,}", f"{r['N']:,}", f"{r['direct_ms']:.2f}"]
         cells += [f"{r[f'fmm_ms_{t:g}']:.2f} [{r[f'err_{t:g}']:.1e}]" for t in a.tols]

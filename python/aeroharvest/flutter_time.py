@@ -133,6 +133,8 @@ def time_flutter(
     try:
         return _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag)
     finally:
+        bar.total = bar.n  # max_runs is a budget: a search that needed fewer runs is complete
+        bar.refresh()
         bar.close()
 
 

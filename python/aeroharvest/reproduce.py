@@ -175,8 +175,11 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
             "seconds": time.perf_counter() - t0,
         })
         if progress:
-            print(f"d/b = {db:g}: {r.speed} m/s, anti-phase {fam['anti-phase'].speed}, in-phase "
-                  f"{fam['in-phase'].speed} ({rows[-1]['seconds']:.1f} s)", flush=True)
+            def ms(u):
+                return "none" if u is None else f"{u:.5f} m/s"
+
+            print(f"d/b = {db:g}: {ms(r.speed)}, anti-phase {ms(fam['anti-phase'].speed)}, in-phase "
+                  f"{ms(fam['in-phase'].speed)} ({rows[-1]['seconds']:.1f} s)", flush=True)
     _write_csv(out / "fig8.csv", rows)
     _fig8_plot(rows, ref.speed, panels, out / "fig8.png")
     return rows
