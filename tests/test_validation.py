@@ -177,3 +177,15 @@ def test_symmetry_measures_check_the_layout_the_snapshot_and_the_extent():
     for f in (analysis.symmetry_defect, analysis.wake_symmetry, analysis.symmetry_trend):
         with pytest.raises(ValueError, match="no two harvesters mirror each other"):
             f(row)
+
+
+def test_a_time_step_far_above_the_element_transit_time_is_warned_about():
+    import warnings as _w
+
+    h = ah.Harvester.erturk2010()
+    with pytest.warns(UserWarning, match=r"dt = 0\.01 s is 10\.4 x the element transit time"):
+        ah.simulate(ah.single(h), 8.7, 3, panels=30, dt=0.01)
+    with _w.catch_warnings():
+        _w.simplefilter("error")  # the default Δt = Δx/U∞, and up to twice it, stay quiet
+        ah.simulate(ah.single(h), 8.7, 3, panels=30)
+        ah.simulate(ah.single(h), 8.7, 3, panels=30, dt=1.9 * h.chord / 30 / 8.7)

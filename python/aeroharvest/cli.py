@@ -339,15 +339,19 @@ def _sweep(args: argparse.Namespace) -> int:
         "recomputed_corrupt": report.recomputed_corrupt,
         "recomputed_other_version": report.recomputed_other_version,
         "seconds": round(report.seconds, 3),
+        "stopped_points": {str(i): m for i, m in report.stopped_points.items()},
     }
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            print(f"{k}: {v}")
+            if k != "stopped_points":  # listed one per line below
+                print(f"{k}: {v}")
         for i in range(report.total):
             if str(report.index.status[i].values) == "failed":
                 print(f"failed point {i} ({report.index.point_hash[i].values}): {report.index.error[i].values}")
+            elif str(report.index.status[i].values) == "stopped":
+                print(f"stopped point {i} ({report.index.point_hash[i].values}): {report.stopped_points[i]}")
     return 1 if summary["failed"] else 0
 
 

@@ -360,6 +360,10 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     chord = min(h.chord for h in layout.harvesters)
     dx = chord / panels
+    if dt > 2.0 * dx / speed:  # allowed, but far from the scheme of MODEL.md: say so
+        warnings.warn(f"dt = {dt:.4g} s is {dt * speed / dx:.3g} x the element transit time dx/U = {dx / speed:.4g} s: "
+                      "the wake is shed that many elements apart and the results are not converged in time "
+                      "(MODEL.md takes dt = dx/U, the default)", stacklevel=3)
     delta, delta_plate = _cores(layout, panels, delta, delta_plate)
     rho = _positive("rho", rho, "kg/m^3")
     tol = checks.real("tol", tol, 0.0, 1e-3, lo_open=True)
