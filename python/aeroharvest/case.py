@@ -68,7 +68,7 @@ import numpy as np
 
 from .harvester import UNITS as HARVESTER_UNITS
 from .harvester import Harvester
-from .layout import Layout, single, staggered, tandem, vertical
+from .layout import MAX_HARVESTERS, Layout, single, staggered, tandem, vertical
 
 __all__ = ["Case", "CaseError", "load_case", "SCHEMA"]
 
@@ -166,7 +166,7 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     },
     "layout": {
         "kind": Spec("choice", "vertical", choices=("vertical", "tandem", "staggered", "single", "positions")),
-        "n": Spec("int", None, lo=1, hi=100),
+        "n": Spec("int", None, lo=1, hi=MAX_HARVESTERS),
         "spacing": _pos(None, "m"),
         "spacing_b": _pos(None, "semichords"),
         "gap": _pos(None, "m"),
