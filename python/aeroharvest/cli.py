@@ -248,6 +248,17 @@ def _reproduce(args: argparse.Namespace) -> int:
     from . import postflutter, reproduce
 
     out = Path(args.out)
+    if args.replot:  # redraw from the files of an earlier run: no simulation
+        if args.what not in ("fig10", "fig12"):
+            print("error: --replot redraws fig10 or fig12 from their CSV and summary files", file=sys.stderr)
+            return 2
+        try:
+            files = postflutter.replot(out, args.what)
+        except (ValueError, OSError, KeyError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        print("wrote " + ", ".join(str(f) for f in files))
+        return 0
     todo = ("table3", "fig8", "postflutter") if args.what == "all" else (args.what,)
     t_all = time.perf_counter()
     for what in todo:
@@ -418,6 +429,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="short, coarse post-flutter runs (N = 10, 600 steps) to check the pipeline")
     rep.add_argument("--out", default="out", help="output directory (default out/)")
     rep.add_argument("--panels", type=int, default=None, help="elements per plate for fig8 (default 30)")
+    rep.add_argument("--replot", action="store_true",
+                     help="fig10, fig12: redraw the figures from the CSV and summary files in --out (no runs)")
     rep.set_defaults(func=_reproduce)
     plot = sub.add_parser("plot", help="figures of a saved result (time histories, phase portrait, spectrum, wake)")
     plot.add_argument("result", help="result.nc written by `aeroharvest run`")

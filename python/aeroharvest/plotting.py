@@ -562,12 +562,14 @@ def bifurcation(
         amp = amp[:, None]
     if amp.shape[0] != u.size:
         raise ValueError(f"amplitudes must have one row per speed ({u.size}), got shape {amp.shape}")
-    fig = _figure(figsize=(7.0, 4.5), layout="constrained")
+    fig = _figure(figsize=(9.0, 4.5), layout="constrained")  # room for the legend beside the axes
     ax = fig.add_subplot()
     order = np.argsort(u)
     for i in range(amp.shape[1]):
         lab = labels[i] if labels is not None else (f"harvester {i}" if amp.shape[1] > 1 else "aeroharvest")
-        ax.plot(u[order], amp[order, i], "o-", ms=4, lw=1.0, label=lab)
+        # mirror-image plates have equal curves: line patterns and shrinking markers keep each visible
+        ax.plot(u[order], amp[order, i], marker="o", ls=_line_style(i), ms=max(3.0, 6.0 - 1.5 * i), lw=1.0,
+                label=lab)
     if hopf is not None:
         ax.axvline(float(hopf), ls="--", color="tab:green", lw=1.0, label=f"Hopf, {float(hopf):.4g} m/s")
         ax.plot([float(hopf)], [0.0], "D", color="tab:green", ms=6)
@@ -595,8 +597,13 @@ def bifurcation(
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize="medium")
     ax.grid(True, lw=0.3)
-    ax.legend(fontsize="small")
+    _legend_outside(ax, "small")
     return _maybe_save(fig, path)
+
+
+def _legend_outside(ax: Axes, fontsize: str) -> None:
+    """The legend to the right of the axes, never over the data (constrained layout makes room)."""
+    ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
 
 
 def plot_result(

@@ -592,7 +592,7 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
             yb = [0.0] * len(bad)
             lab = "stopped: plates touch / fault (no LCO value)"
         ax.plot(ub, yb, "x", color="tab:red", ms=8, mew=2, label=lab)
-    ax.legend(fontsize="x-small")
+    pl._legend_outside(ax, "x-small")
     return fig
 
 
@@ -614,6 +614,63 @@ def _records_rows(recs):
     return rows
 
 
+def _fig10_figures(recs, d, nums, quick, out: Path) -> list[Path]:
+    from . import plotting as pl
+
+    fig = _diagram(recs, d, quick, "pitch_amplitude_deg", 1.0, "pitch LCO amplitude (deg)",
+                   "Fig. 10: pitch LCO amplitude (ellipse fit)", paper={"hopf": PAPER["flutter_speed"][d]},
+                   hopf=nums["hopf_speed"], max_power=nums.get("max_power_speed"))
+    return [pl.save(fig, out / f"fig10_db{d}.png")]
+
+
+def _fig12_figures(recs, d, nums, quick, out: Path) -> list[Path]:
+    from . import plotting as pl
+
+    hopf = nums["hopf_speed"]
+    mp = (nums["max_power_speed"], nums["max_power_mW"]) if "max_power_speed" in nums else None
+    fig = _diagram(recs, d, quick, "voltage_amplitude_V", 1.0, "voltage LCO amplitude (V)",
+                   "Fig. 12(a): voltage LCO amplitude", paper={"hopf": PAPER["flutter_speed"][d]}, hopf=hopf,
+                   max_power=None if mp is None else mp[0])
+    files = [pl.save(fig, out / f"fig12_db{d}_voltage.png")]
+    pu, pp = PAPER["max_power"][d]
+    fig = _diagram(recs, d, quick, "mean_power_W", 1e3, "mean power per harvester (mW)",
+                   "Fig. 12(b): mean harvested power", paper={"hopf": PAPER["flutter_speed"][d], "max": (pu, 1e3 * pp)},
+                   hopf=hopf, max_power=mp)
+    return files + [pl.save(fig, out / f"fig12_db{d}_power.png")]
+
+
+def _records_from_csv(path: Path) -> list[dict[str, Any]]:
+    """What :func:`_diagram` draws of each run, read back from a study's CSV (:func:`_records_rows`)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+
+    def pair(r, k):
+        return [float(r[f"{k}_0"]), float(r[f"{k}_1"])]
+
+    return [{"speed": float(r["speed"]), "classification": r["classification"], "status": r["status"],
+             "pitch_amplitude_deg": pair(r, "pitch_amplitude_deg"), "voltage_amplitude_V": pair(r, "voltage_amplitude_V"),
+             "mean_power_W": [1e-3 * p for p in pair(r, "mean_power_mW")],
+             "max_abs_pitch_deg": pair(r, "max_abs_pitch_deg")} for r in rows]
+
+
+def replot(out: str | os.PathLike, what: str) -> list[Path]:
+    """Redraw Fig. 10 or Fig. 12 from the CSV and summary files a run of it wrote into ``out``
+    (``aeroharvest reproduce fig10 --replot``): no simulation; the CSV and JSON files are left as they are."""
+    draw = {"fig10": _fig10_figures, "fig12": _fig12_figures}
+    if what not in draw:
+        raise ValueError(f"replot draws fig10 or fig12, got {what!r}")
+    out = Path(out)
+    summary_path = out / f"{what}_summary.json"
+    if not summary_path.is_file():
+        raise ValueError(f"--replot: no {summary_path.name} in {out}; run `aeroharvest reproduce {what}` first")
+    summary = json.loads(summary_path.read_text())
+    files = []
+    for d in (1, 2):
+        recs = _records_from_csv(out / f"{what}_db{d}.csv")
+        files += draw[what](recs, d, summary["cases"][f"d/b={d}"], bool(summary["quick"]), out)
+    return files
+
+
 def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
     """Fig. 10: pitch LCO amplitude against U∞ for d/b = 1 and 2, with the Hopf speed (zero of the growth
     rate; the A² fit is in the summary) and the paper's flutter speeds. Writes ``fig10_db{1,2}.png/.csv`` and ``fig10_summary.json``."""
@@ -622,15 +679,9 @@ def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Execu
     out.mkdir(parents=True, exist_ok=True)
     study = _bifurcation_study(out, quick, executor)
     files, cases = [], {}
-    from . import plotting as pl
-
     for d, recs in study.items():
         nums = _bifurcation_numbers(recs, d, _settings(quick)[0])
-        fig = _diagram(recs, d, quick, "pitch_amplitude_deg", 1.0, "pitch LCO amplitude (deg)",
-                       "Fig. 10: pitch LCO amplitude (ellipse fit)", paper={"hopf": PAPER["flutter_speed"][d]},
-                       hopf=nums["hopf_speed"],
-                       max_power=nums.get("max_power_speed"))
-        files.append(pl.save(fig, out / f"fig10_db{d}.png"))
+        files += _fig10_figures(recs, d, nums, quick, out)
         files.append(_write_csv(out / f"fig10_db{d}.csv", _records_rows(recs)))
         cases[f"d/b={d}"] = nums
     summary = _header("fig10", quick, t0, files, cases=cases)
@@ -642,8 +693,6 @@ def reproduce_fig12(out: str | os.PathLike, quick: bool = False, executor: Execu
     """Fig. 12: voltage LCO amplitude and mean power per harvester against U∞ for d/b = 1 and 2, with
     the speed of maximum power and the paper's maximum marked. Writes ``fig12_db{1,2}_{voltage,power}.png``,
     ``fig12_db{1,2}.csv`` and ``fig12_summary.json``."""
-    from . import plotting as pl
-
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -651,17 +700,7 @@ def reproduce_fig12(out: str | os.PathLike, quick: bool = False, executor: Execu
     files, cases = [], {}
     for d, recs in study.items():
         nums = _bifurcation_numbers(recs, d, _settings(quick)[0])
-        hopf = nums["hopf_speed"]
-        mp = (nums["max_power_speed"], nums["max_power_mW"]) if "max_power_speed" in nums else None
-        fig = _diagram(recs, d, quick, "voltage_amplitude_V", 1.0, "voltage LCO amplitude (V)",
-                       "Fig. 12(a): voltage LCO amplitude", paper={"hopf": PAPER["flutter_speed"][d]}, hopf=hopf,
-                       max_power=None if mp is None else mp[0])
-        files.append(pl.save(fig, out / f"fig12_db{d}_voltage.png"))
-        pu, pp = PAPER["max_power"][d]
-        fig = _diagram(recs, d, quick, "mean_power_W", 1e3, "mean power per harvester (mW)",
-                       "Fig. 12(b): mean harvested power", paper={"hopf": PAPER["flutter_speed"][d], "max": (pu, 1e3 * pp)},
-                       hopf=hopf, max_power=mp)
-        files.append(pl.save(fig, out / f"fig12_db{d}_power.png"))
+        files += _fig12_figures(recs, d, nums, quick, out)
         files.append(_write_csv(out / f"fig12_db{d}.csv", _records_rows(recs)))
         cases[f"d/b={d}"] = nums
     summary = _header("fig12", quick, t0, files, cases=cases)
