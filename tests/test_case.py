@@ -366,10 +366,30 @@ def test_output_path_must_be_netcdf():
     # limits that depend on other keys: the simulator's own checks, run when the case loads
     ("numerics", "delta", 1.0, "numerics.delta", r"\[0, 0\.25\] m \(at most the chord\)"),
     ("numerics", "delta_plate", 0.3, "numerics.delta_plate", r"\[0, 0\.25\] m"),
-    ("initial", "h", 0.3, "initial", r"plunge \|h\| = 0\.3 m exceeds max_plunge = 0\.25 m"),
+    ("initial", "h", 0.3, "initial.h", r"plunge \|h\| = 0\.3 m exceeds max_plunge = 0\.25 m \(limits\.max_plunge\)"),
+    ("initial", "theta", 1.2, "initial.theta", r"pitch \|theta\| = 1\.2 rad exceeds max_pitch"),
 ])
 def test_a_case_that_loads_is_one_the_simulator_accepts(section, key, value, where, says):
     # each of these passed the case's checks once and then failed in simulate, with a traceback
     with pytest.raises(CaseError, match=says) as e:
         Case.from_dict({"layout": {"kind": "single"}, section: {key: value}})
     assert e.value.key == where
+
+
+def test_plates_too_close_for_min_gap_name_it():
+    with pytest.raises(CaseError, match=r"closer than min_gap = 0\.2 m.*limits\.min_gap") as e:
+        Case.from_dict({"layout": {"kind": "vertical", "spacing_b": 1.0}, "limits": {"min_gap": 0.2}})
+    assert e.value.key == "limits.min_gap"
+
+
+def test_a_flutter_case_is_not_held_to_the_simulators_checks(tmp_path):
+    # the flutter search takes the layout and a few numerics; an initial plunge beyond the run's
+    # limits does not concern it
+    from aeroharvest.flutter_case import load_flutter_case
+
+    f = tmp_path / "fl.toml"
+    f.write_text('[layout]\nkind = "single"\n[initial]\nh = 0.3\n')
+    layout, _ = load_flutter_case(f)
+    assert layout.n == 1
+    with pytest.raises(CaseError, match="initial.h"):
+        load_case(f)  # the same file as a simulation case

@@ -282,7 +282,7 @@ def test_figures_of_a_real_short_run(tmp_path):
     h = ah.Harvester.erturk2010()
     res = ah.simulate(ah.vertical(h, n=2, spacing=h.b), speed=8.7, steps=240, panels=10,
                       q0=[[0.02, 0, 0], [-0.02, 0, 0]], snapshots=[120, 240])
-    with pytest.warns(UserWarning, match="only 2 wake snapshot"):  # 2 frames: the run kept 2 snapshots
+    with pytest.warns(UserWarning, match="only 2 frame.*kept 2 wake snapshot"):  # the run kept 2 snapshots
         written = pl.plot_result(res, out=tmp_path, animate=True)
     assert len(written) == 4
     seg = pl.plate_segments(res.ds, 240)

@@ -189,3 +189,53 @@ def test_a_time_step_far_above_the_element_transit_time_is_warned_about():
         _w.simplefilter("error")  # the default Δt = Δx/U∞, and up to twice it, stay quiet
         ah.simulate(ah.single(h), 8.7, 3, panels=30)
         ah.simulate(ah.single(h), 8.7, 3, panels=30, dt=1.9 * h.chord / 30 / 8.7)
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(steps=0), dict(panels=0), dict(tol=0.01), dict(delta=1.0), dict(delta_plate=-1.0), dict(rho=0.0),
+    dict(q0=[[0.3, 0.0, 0.0]]), dict(q0=[[0.0, 2.0, 0.0]]), dict(max_iterations=0), dict(snapshots=[99]),
+    dict(circuit="rk4"), dict(wake_solver="tree"), dict(wake_tol=1e-3), dict(wake_chords=-1.0),
+    dict(attrs={"status": "x"}), dict(dt=-1.0), dict(speed=-1.0),
+])
+def test_check_arguments_refuses_what_simulate_refuses_with_the_same_message(kwargs):
+    from aeroharvest.simulate import check_arguments
+
+    h = ah.Harvester.erturk2010()
+    args = dict(layout=ah.single(h), speed=8.7, steps=10, panels=10)
+    args.update(kwargs)
+    layout, speed, steps = args.pop("layout"), args.pop("speed"), args.pop("steps")
+    with pytest.raises(ValueError) as mine:
+        check_arguments(layout, speed, steps, **args)
+    with pytest.raises(ValueError) as theirs:
+        ah.simulate(layout, speed, steps, **args)
+    assert str(mine.value) == str(theirs.value)
+
+
+def test_check_arguments_accepts_a_valid_run_quietly():
+    import warnings as _w
+
+    from aeroharvest.simulate import check_arguments
+
+    h = ah.Harvester.erturk2010()
+    with _w.catch_warnings():
+        _w.simplefilter("error")  # a coarse dt warns when a run starts, not when it is checked
+        check_arguments(ah.vertical(h, 2, h.b), 8.7, 100, panels=10, dt=0.05, q0=[[0.01, 0, 0], [-0.01, 0, 0]])
+
+
+def test_all_pair_plate_distances_match_the_pairwise_formula():
+    # the layout checks and closest_pair take every pair at once; each distance must be the
+    # pairwise segment distance (crossing segments: 0)
+    from aeroharvest import layout as L
+
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 5, 9):
+        seg = rng.normal(size=(n, 2, 2))
+        seg[1] = [[-1.0, 0.0], [1.0, 0.0]]
+        seg[0] = [[0.0, -1.0], [0.0, 1.0]]  # crosses plate 1
+        d, i, j = L._pair_distances(seg)
+        assert len(d) == n * (n - 1) // 2 and d[0] == 0.0
+        for k in range(len(d)):
+            ref = L._segment_distance(seg[i[k], 0], seg[i[k], 1], seg[j[k], 0], seg[j[k], 1])
+            assert d[k] == pytest.approx(ref, rel=1e-14, abs=1e-300)
+    h = ah.Harvester.erturk2010()
+    assert ah.vertical(h, 4, h.b).closest_pair() == (pytest.approx(h.b), 0, 1)

@@ -353,10 +353,14 @@ class Case:
 
     data: dict
     source: str = "<dict>"
+    #: The case is for aeroharvest.simulate, whose own checks it must pass when built (False for a
+    #: flutter case: the flutter search takes the layout and a few numerics, not the initial state
+    #: or the limits).
+    for_simulation: bool = True
 
     # construction --------------------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>") -> "Case":
+    def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>", for_simulation: bool = True) -> "Case":
         """Validate a case dictionary (the TOML structure) and fill in the defaults."""
         src = str(source)
         if not isinstance(d, Mapping):
@@ -382,7 +386,7 @@ class Case:
         data["harvesters"] = [
             _check_section(src, "harvesters", t, _HARVESTER_SPECS, prefix=f"harvesters.{i}") for i, t in enumerate(hs)
         ]
-        case = cls(data, src)
+        case = cls(data, src, bool(for_simulation))
         case._check_consistency()
         return case
 
@@ -426,7 +430,8 @@ class Case:
         # overlap or sit too close) is reported now, naming the key.
         self.harvesters()
         self.layout()
-        self._check_runnable()
+        if self.for_simulation:
+            self._check_runnable()
 
     def _check_runnable(self) -> None:
         """The simulator's own checks, which depend on more than one key (δ at most the chord, the
@@ -439,9 +444,17 @@ class Case:
         try:
             check_arguments(layout, speed, steps, **self.simulate_kwargs())
         except ValueError as e:
-            name = re.match(r"[A-Za-z_][A-Za-z_0-9]*", str(e))
+            msg = str(e)
+            name = re.match(r"[A-Za-z_][A-Za-z_0-9]*", msg)
             key = _SIMULATE_KEYS.get(name.group(0) if name else "")
-            raise CaseError(self.source, key, f"the simulator refuses it: {e}") from None
+            # the initial state's checks, in the case's terms
+            if re.match(r"q0\[\d+\]: plunge", msg):
+                key, msg = "initial.h", f"{msg} (limits.max_plunge)"
+            elif re.match(r"q0\[\d+\]: pitch", msg):
+                key, msg = "initial.theta", f"{msg} (limits.max_pitch)"
+            elif msg.startswith("q0 puts harvesters"):
+                key, msg = "limits.min_gap", f"{msg}: the initial state (initial.h, initial.theta) or limits.min_gap"
+            raise CaseError(self.source, key, f"the simulator refuses it: {msg}") from None
 
     # accessors -------------------------------------------------------------------------------------
     @property
@@ -632,7 +645,7 @@ class Case:
             d[section][key] = value
             if section == "layout" and key in ALTERNATIVES:
                 d[section].pop(ALTERNATIVES[key], None)
-        return Case.from_dict(d, source=source or self.source)
+        return Case.from_dict(d, source=source or self.source, for_simulation=self.for_simulation)
 
 
 def _simulate_parameters() -> set[str] | None:
@@ -646,8 +659,9 @@ def _simulate_parameters() -> set[str] | None:
     return set(inspect.signature(simulate).parameters)
 
 
-def load_case(path: str | os.PathLike) -> Case:
-    """Read and validate a TOML case file; every fault is a CaseError naming the file (and key or line)."""
+def load_case(path: str | os.PathLike, for_simulation: bool = True) -> Case:
+    """Read and validate a TOML case file; every fault is a CaseError naming the file (and key or line).
+    ``for_simulation``: see :attr:`Case.for_simulation`."""
     path = Path(path)
     try:
         text = path.read_bytes()
@@ -660,4 +674,4 @@ def load_case(path: str | os.PathLike) -> Case:
     except tomllib.TOMLDecodeError as e:
         # tomllib's message ends with "(at line L, column C)".
         raise CaseError(str(path), None, f"invalid TOML: {e}") from None
-    return Case.from_dict(d, source=str(path))
+    return Case.from_dict(d, source=str(path), for_simulation=for_simulation)

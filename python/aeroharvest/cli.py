@@ -291,7 +291,14 @@ def _plot(args: argparse.Namespace) -> int:
     except ResultFileError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    for path in plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:  # said as a note, not as a Python warning
+        warnings.simplefilter("always", UserWarning)
+        written = plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var)
+    for w in caught:
+        print(f"note: {w.message}", file=sys.stderr)
+    for path in written:
         print(f"wrote {path}")
     return 0
 

@@ -67,7 +67,7 @@ def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
     except ImportError:
         Case = None
     if Case is not None:
-        case = Case.from_dict(data, source=str(path))
+        case = Case.from_dict(data, source=str(path), for_simulation=False)
         for key, value in case_flutter_options(case, source=str(path)).items():
             opts.setdefault(key, value)
         return case.layout(), opts

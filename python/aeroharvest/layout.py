@@ -75,13 +75,12 @@ class Layout:
 
     def closest_pair(self, q: np.ndarray | None = None) -> tuple[float, int, int]:
         """Smallest plate-to-plate distance (m) at rest, or at states ``q``, with the pair (i, j)."""
+        if self.n < 2:
+            return (math.inf, 0, 0)
         seg = self.segments() if q is None else self.segments_at(q)
-        best = (math.inf, 0, 0)
-        for i in range(self.n):
-            for j in range(i + 1, self.n):
-                d = _segment_distance(seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1])
-                best = min(best, (d, i, j))
-        return best
+        d, i, j = _pair_distances(seg)
+        k = int(np.argmin(d))  # the first of equal minima, in (i, j) order
+        return (float(d[k]), int(i[k]), int(j[k]))
 
     def to_dict(self) -> dict:
         """The positions (m) and each harvester's parameters, as plain JSON-able data."""
@@ -117,18 +116,40 @@ def _segment_distance(a0, a1, b0, b1) -> float:
     return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
 
 
+def _pair_distances(seg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances (m) of every pair i < j of segments ``seg`` (n, 2, 2), with i and j: the arithmetic of
+    :func:`_segment_distance`, on all pairs at once (a layout of 256 plates has 32,640 pairs)."""
+    i, j = np.triu_indices(seg.shape[0], k=1)
+    a0, a1, b0, b1 = seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1]
+
+    def point_seg(p, s0, s1):
+        d = s1 - s0
+        dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        t = np.clip(np.einsum("ij,ij->i", p - s0, d) / dd, 0.0, 1.0)
+        return np.hypot(*(s0 + t[:, None] * d - p).T)
+
+    def orient(p, q, r):
+        return (q[:, 0] - p[:, 0]) * (r[:, 1] - p[:, 1]) - (q[:, 1] - p[:, 1]) * (r[:, 0] - p[:, 0])
+
+    crossing = (orient(a0, a1, b0) * orient(a0, a1, b1) < 0) & (orient(b0, b1, a0) * orient(b0, b1, a1) < 0)
+    d = np.minimum.reduce([point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1)])
+    return np.where(crossing, 0.0, d), i, j
+
+
 def _check_gaps(layout: Layout) -> None:
-    seg = layout.segments()
-    for i in range(layout.n):
-        for j in range(i + 1, layout.n):
-            d = _segment_distance(seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1])
-            c = min(layout.harvesters[i].chord, layout.harvesters[j].chord)
-            if d < MIN_GAP_CHORDS * c:
-                what = "overlap or touch" if d <= 0.0 else f"are {d:.4g} m apart"
-                raise ValueError(
-                    f"harvesters {i} and {j} {what}: plates must be at least {MIN_GAP_CHORDS} chord "
-                    f"({MIN_GAP_CHORDS * c:.4g} m) apart at rest"
-                )
+    if layout.n < 2:
+        return
+    d, i, j = _pair_distances(layout.segments())
+    chord = np.array([h.chord for h in layout.harvesters])
+    c = np.minimum(chord[i], chord[j])
+    bad = np.flatnonzero(d < MIN_GAP_CHORDS * c)
+    if bad.size:
+        k = bad[0]  # the first pair in (i, j) order, as a loop over the pairs would find
+        what = "overlap or touch" if d[k] <= 0.0 else f"are {d[k]:.4g} m apart"
+        raise ValueError(
+            f"harvesters {i[k]} and {j[k]} {what}: plates must be at least {MIN_GAP_CHORDS} chord "
+            f"({MIN_GAP_CHORDS * c[k]:.4g} m) apart at rest"
+        )
 
 
 def vertical(h: Harvester | Sequence[Harvester], n: int | None = None, spacing: float | None = None) -> Layout:

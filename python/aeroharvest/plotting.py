@@ -398,8 +398,10 @@ def animate_wake(
         raise ValueError("the Dataset holds no wake snapshot to animate")
     frames = list(range(0, ds.sizes["snapshot"], int(every)))
     if len(frames) < 10:  # e.g. the default case keeps 3 snapshots, for its figures
-        warnings.warn(f"only {len(frames)} wake snapshot(s) to animate: the animation has as many frames; ask the "
-                      "run for more (simulate(snapshots=...) or the case's output.snapshots)", stacklevel=2)
+        n_snap = ds.sizes["snapshot"]
+        warnings.warn(f"the animation has only {len(frames)} frame(s): the run kept {n_snap} wake snapshot(s)"
+                      + (f" and every {int(every)}th is drawn" if every > 1 else "")
+                      + "; ask the run for more (simulate(snapshots=...) or the case's output.snapshots)", stacklevel=2)
     if path.suffix.lower() == ".mp4":
         if shutil.which("ffmpeg") and animation.writers.is_available("ffmpeg"):
             writer: animation.AbstractMovieWriter = animation.FFMpegWriter(fps=fps)

@@ -218,6 +218,7 @@ def simulate(
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
                            max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
+    _warn_coarse_dt(layout, case)
     case.update(_wake_options(wake_solver, wake_tol, wake_chords))
     if attrs is not None:
         user = _user_attrs(attrs)
@@ -227,10 +228,21 @@ def simulate(
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
+def _warn_coarse_dt(layout: Layout, case: dict) -> None:
+    """Δt well above Δx/U∞ is allowed, but far from the scheme of MODEL.md: say so when the run starts."""
+    dx = min(h.chord for h in layout.harvesters) / case["panels"]
+    ratio = case["dt"] * case["speed"] / dx
+    if ratio > 2.0:
+        warnings.warn(f"dt = {case['dt']:.4g} s is {ratio:.3g} x the element transit time dx/U = "
+                      f"{dx / case['speed']:.4g} s: the wake is shed that many elements apart and the results are "
+                      "not converged in time (MODEL.md takes dt = dx/U, the default)", stacklevel=3)
+
+
 def check_arguments(layout: Layout, speed: float, steps: int, **kwargs) -> None:
-    """Every check :func:`simulate` makes before its first step, without running anything: raises
-    ValueError (TypeError for a wrong layout or an unknown keyword) naming the argument, as
-    ``simulate(layout, speed, steps, **kwargs)`` would."""
+    """The checks :func:`simulate` makes of its physical and numerical arguments before its first step,
+    without running anything (not those of ``checkpoint*`` and ``progress``, which a case does not
+    set): raises ValueError (TypeError for a wrong layout or an unknown keyword) naming the argument,
+    as ``simulate(layout, speed, steps, **kwargs)`` would. Warns of nothing."""
     import inspect
 
     a = inspect.signature(simulate).bind(layout, speed, steps, **kwargs)
@@ -360,10 +372,6 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     chord = min(h.chord for h in layout.harvesters)
     dx = chord / panels
-    if dt > 2.0 * dx / speed:  # allowed, but far from the scheme of MODEL.md: say so
-        warnings.warn(f"dt = {dt:.4g} s is {dt * speed / dx:.3g} x the element transit time dx/U = {dx / speed:.4g} s: "
-                      "the wake is shed that many elements apart and the results are not converged in time "
-                      "(MODEL.md takes dt = dx/U, the default)", stacklevel=3)
     delta, delta_plate = _cores(layout, panels, delta, delta_plate)
     rho = _positive("rho", rho, "kg/m^3")
     tol = checks.real("tol", tol, 0.0, 1e-3, lo_open=True)

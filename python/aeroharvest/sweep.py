@@ -350,9 +350,9 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
             raise CaseError(src, "sweep.base", "must be the path of a case file (a string)")
         from .case import load_case
 
-        base = load_case(path.parent / spec["base"])
+        base = load_case(path.parent / spec["base"], for_simulation=kind != "flutter")
     else:
-        base = Case.from_dict(d, source=src)
+        base = Case.from_dict(d, source=src, for_simulation=kind != "flutter")
     outputs = spec.get("outputs")
     if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
         raise CaseError(src, "sweep.outputs", "must be a list of strings")
@@ -444,7 +444,7 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     """
     import aeroharvest as ah  # the simulator and flutter modules are imported lazily, in the worker
 
-    case = Case.from_dict(params["case"], source="<sweep point>")
+    case = Case.from_dict(params["case"], source="<sweep point>", for_simulation=params["kind"] != "flutter")
     outputs, options = params["outputs"], params.get("options", {})
     if params["kind"] == "flutter":
         from .flutter_case import case_flutter_options
