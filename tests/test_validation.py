@@ -222,6 +222,20 @@ def test_check_arguments_accepts_a_valid_run_quietly():
         check_arguments(ah.vertical(h, 2, h.b), 8.7, 100, panels=10, dt=0.05, q0=[[0.01, 0, 0], [-0.01, 0, 0]])
 
 
+def _segment_distance(a0, a1, b0, b1) -> float:
+    def point_seg(p, s0, s1):
+        d = s1 - s0
+        t = np.clip(np.dot(p - s0, d) / max(np.dot(d, d), 1e-300), 0.0, 1.0)
+        return float(np.hypot(*(s0 + t * d - p)))
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    if orient(a0, a1, b0) * orient(a0, a1, b1) < 0 and orient(b0, b1, a0) * orient(b0, b1, a1) < 0:
+        return 0.0
+    return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
+
+
 def test_all_pair_plate_distances_match_the_pairwise_formula():
     # the layout checks and closest_pair take every pair at once; each distance must be the
     # pairwise segment distance (crossing segments: 0)
@@ -235,7 +249,7 @@ def test_all_pair_plate_distances_match_the_pairwise_formula():
         d, i, j = L._pair_distances(seg)
         assert len(d) == n * (n - 1) // 2 and d[0] == 0.0
         for k in range(len(d)):
-            ref = L._segment_distance(seg[i[k], 0], seg[i[k], 1], seg[j[k], 0], seg[j[k], 1])
+            ref = _segment_distance(seg[i[k], 0], seg[i[k], 1], seg[j[k], 0], seg[j[k], 1])
             assert d[k] == pytest.approx(ref, rel=1e-14, abs=1e-300)
     h = ah.Harvester.erturk2010()
     assert ah.vertical(h, 4, h.b).closest_pair() == (pytest.approx(h.b), 0, 1)

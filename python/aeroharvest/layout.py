@@ -102,23 +102,10 @@ def _harvesters(h: Sequence[Harvester] | Harvester, n: int) -> tuple[Harvester, 
     return hs
 
 
-def _segment_distance(a0, a1, b0, b1) -> float:
-    def point_seg(p, s0, s1):
-        d = s1 - s0
-        t = np.clip(np.dot(p - s0, d) / max(np.dot(d, d), 1e-300), 0.0, 1.0)
-        return float(np.hypot(*(s0 + t * d - p)))
-
-    def orient(p, q, r):
-        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
-
-    if orient(a0, a1, b0) * orient(a0, a1, b1) < 0 and orient(b0, b1, a0) * orient(b0, b1, a1) < 0:
-        return 0.0
-    return min(point_seg(a0, b0, b1), point_seg(a1, b0, b1), point_seg(b0, a0, a1), point_seg(b1, a0, a1))
-
-
 def _pair_distances(seg: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distances (m) of every pair i < j of segments ``seg`` (n, 2, 2), with i and j: the arithmetic of
-    :func:`_segment_distance`, on all pairs at once (a layout of 256 plates has 32,640 pairs)."""
+    """Distances (m) of every pair i < j of segments ``seg`` (n, 2, 2), with i and j, all pairs at once
+    (a layout of 256 plates has 32,640): 0 if the two cross, else the least distance of an end of one
+    from the other."""
     i, j = np.triu_indices(seg.shape[0], k=1)
     a0, a1, b0, b1 = seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1]
 
