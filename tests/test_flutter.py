@@ -255,7 +255,7 @@ def test_result_to_dict_is_json():
 def test_cli_flutter_json(capsys):
     from aeroharvest.cli import main
 
-    assert main(["flutter", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
+    assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["speed"] == pytest.approx(TABLE3[10][0], rel=1e-3)
 
@@ -302,7 +302,7 @@ def test_cli_flutter_errors_are_messages_not_tracebacks(tmp_path, capsys):
 def test_flutter_json_carries_units(capsys):
     from aeroharvest.cli import main
 
-    assert main(["flutter", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
+    assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["units"]["speed"] == "m/s" and d["units"]["pitch_plunge"] == "deg/mm"
     assert d["units"]["power_plunge"] == "mW/mm^2" and d["units"]["frequency"] == "Hz"
@@ -518,3 +518,15 @@ def test_mode_vector_at_an_exactly_singular_matrix():
     q = np.eye(3) - np.outer(v, v) + 1e-13 * np.eye(3)
     x = fl.LinearStep.mode(SimpleNamespace(Q=lambda mu: (q.astype(complex), None)), 1.0)
     assert abs(abs(np.vdot(v, x)) - 1.0) < 1e-12
+
+
+def test_cli_flutter_defaults_to_the_run_commands_case(capsys):
+    # `aeroharvest run` simulates the paper's default case; `aeroharvest flutter` answers for the same
+    # array: two harvesters at d/b = 1 (the paper: 7.78 m/s), anti-phase
+    from aeroharvest.cli import main
+
+    assert main(["flutter", "--panels", "30", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert len(d["pitch_plunge"]) == 2
+    assert d["speed"] == pytest.approx(7.78, rel=1e-3)  # MODEL.md: within 0.1 %
+    assert d["diagnostics"]["critical_mode_phase"] == "anti-phase"

@@ -175,7 +175,8 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _flutter_layout(args: argparse.Namespace):
-    """The layout for ``aeroharvest flutter``: a case file, or one Erturk harvester / --n vertical ones."""
+    """The layout for ``aeroharvest flutter``: a case file, or --n vertical Erturk harvesters --spacing-b
+    apart; by default the paper's default case's two at d/b = 1, as ``aeroharvest run`` (--n 1: one)."""
     from . import Harvester, single, vertical
 
     if args.case:
@@ -185,8 +186,8 @@ def _flutter_layout(args: argparse.Namespace):
             raise ValueError("--n and --spacing-b describe the layout without a case file; the case file "
                              f"{args.case} has its own [layout]")
         return load_flutter_case(args.case)
-    n = 1 if args.n is None else args.n
-    spacing_b = 1.0 if args.spacing_b is None else args.spacing_b
+    n = int(PAPER_DEFAULT["layout"]["n"]) if args.n is None else args.n
+    spacing_b = float(PAPER_DEFAULT["layout"]["spacing_b"]) if args.spacing_b is None else args.spacing_b
     if n < 1:
         raise ValueError(f"--n must be an integer >= 1, got {n}")
     if not 0.0 < spacing_b < float("inf"):
@@ -415,11 +416,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
                      help="and at least every T seconds of wall time (default 120)")
     run.set_defaults(func=_run)
-    fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: one Erturk harvester, linear UVLM")
+    fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: the paper's default case (two Erturk "
+                                        "harvesters at d/b = 1), linear UVLM")
     fl.add_argument("case", nargs="?", help="TOML case file with [layout] and [harvester] tables (optional)")
     fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default=None,
                     help="linear (default), time or theodorsen; overrides the case file's [flutter] method")
-    fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file (default 1)")
+    fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file (default 2, as the paper's default case)")
     fl.add_argument("--spacing-b", type=float, default=None,
                     help="vertical spacing d/b without a case file (default 1)")
     fl.add_argument("--mode-phase", choices=("in-phase", "anti-phase"), default=None,
