@@ -71,7 +71,9 @@ def full(harvesters, steps, solver, wake_chords=None, tol=None):
             "wake_tol": tol, "wall_s": wall,
             "core_s": r.timing.core, "python_s": wall - r.timing.core,
             "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "mean_power_mW_last_8s": [1e3 * float(x) for x in r.mean_power(8.0).values]}
+            # the last 8 s (whole cycles), or the last half of a shorter run
+            "mean_power_mW_last_8s": [1e3 * float(x) for x in r.mean_power(min(8.0, 0.5 * steps * r.ds.attrs.get(
+                "dt", float(r["time"][1] - r["time"][0])))).values]}
 
 
 def main():
