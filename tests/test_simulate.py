@@ -268,3 +268,23 @@ def test_a_stopped_run_keeps_the_wake_where_it_stopped():
     stop = int(ds.attrs["steps_completed"])
     assert stop < 150 and ds.snapshot_step.values.tolist() == [stop]
     assert np.isfinite(ds.wake_x.values).sum() == stop  # one vortex shed per step
+
+
+def test_result_files_carry_the_main_inputs_with_units(tmp_path):
+    import json
+
+    lay = ah.vertical(H.replace(R=2.5e5), 2, H.b)
+    r = ah.simulate(lay, 8.7, 20, panels=10, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    case = json.loads(r.ds.attrs["case"])
+    back = ah.Result.load(r.save(tmp_path / "r.nc")).ds
+    for name, units in (("speed", "m/s"), ("dt", "s"), ("panels", "1"), ("delta", "m"), ("rho", "kg/m^3")):
+        assert back[name].attrs["units"] == units and back[name].ndim == 0
+        assert back[name].item() == case[name]
+    assert back["speed"].item() == 8.7 and back["panels"].item() == 10
+    assert back["delta"].item() == pytest.approx(H.chord / 10)  # δ = Δx
+    assert back["load_resistance"].attrs["units"] == "ohm"
+    np.testing.assert_array_equal(back["load_resistance"].values, [2.5e5, 2.5e5])
+    # files written before these coordinates existed still load
+    old = r.ds.drop_vars(["speed", "dt", "panels", "delta", "rho", "load_resistance"])
+    ah.Result(old).save(tmp_path / "old.nc")
+    assert "speed" not in ah.Result.load(tmp_path / "old.nc").ds
