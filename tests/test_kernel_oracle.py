@@ -25,7 +25,7 @@ from hypothesis.extra.numpy import arrays
 
 import aeroharvest as ah
 from aeroharvest import _core
-from vortex_oracle import EPS, INV_TWO_PI, abs_scale, velocity
+from vortex_oracle import EPS, INV_TWO_PI, abs_scale, pair_terms, velocity
 
 PATHS = ["scalar", "avx2", "avx512-div", "avx512"]
 
@@ -73,6 +73,10 @@ def test_random_inputs_match_numpy(tg, src, delta, data):
         want = velocity(tg, src, gam, delta)
         scale = abs_scale(tg, src, gam, delta)
     finite = np.isfinite(want).all(axis=1) & np.isfinite(scale)  # pairs closer than ~1e-154 overflow
+    # the plain formula counts a pair whose r² + δ² underflows (|Δ| below ~1e-154) as coincident; the
+    # package sums such clouds in a power-of-two unit and gets them right (tests/test_bad_input.py)
+    dist = pair_terms(tg, src, gam, delta)[2]
+    finite &= ~((dist > 0.0) & (dist * dist + delta * delta < np.finfo(float).tiny)).any(axis=1)
     got = ah.induced_velocity(tg, src, gam, delta, method="direct")
     assert np.all(np.abs(got - want)[finite] <= 1e-14 * scale[finite, None] + 1e-300)
 
