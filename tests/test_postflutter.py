@@ -268,12 +268,14 @@ def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path):
 def test_replot_redraws_fig10_and_fig12_from_their_files(quick):
     out, _ = quick
     before = {f: (out / f).read_bytes() for f in ("fig10_db1.csv", "fig10_summary.json", "fig12_db2.csv")}
-    for f in ("fig10_db1.png", "fig12_db2_power.png"):
+    drawn = {f: (out / f).read_bytes() for f in ("fig10_db1.png", "fig12_db2_power.png")}
+    for f in drawn:
         (out / f).unlink()
     written = pf.replot(out, "fig10") + pf.replot(out, "fig12")
     assert sorted(p.name for p in written) == sorted(
         [f"fig10_db{d}.png" for d in (1, 2)] + [f"fig12_db{d}_{w}.png" for d in (1, 2) for w in ("voltage", "power")])
-    assert all(p.stat().st_size > 10_000 for p in written)
+    # the same figures, to the byte, as the study drew from its runs: the CSV holds all they show
+    assert {f: (out / f).read_bytes() for f in drawn} == drawn
     assert {f: (out / f).read_bytes() for f in before} == before  # the data files are left as they are
     with pytest.raises(ValueError, match="fig10 or fig12"):
         pf.replot(out, "fig11")

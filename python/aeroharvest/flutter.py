@@ -201,6 +201,12 @@ def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
     return lo, hi
 
 
+def _mode_family(c: np.ndarray, core: int) -> str:
+    """The family of a two-harvester mode ``c`` (core states, ``core`` per plate, plunge first):
+    "in-phase" when the two plunges are within 90° of in phase, else "anti-phase"."""
+    return "in-phase" if (c[core] * np.conj(c[0])).real > 0.0 else "anti-phase"
+
+
 class LinearFlutter:
     """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
 
@@ -309,11 +315,8 @@ class LinearFlutter:
     def _family_index(self, mu, step: fl.LinearStep) -> int | None:
         if self.mode_phase is None:
             return 0 if len(mu) else None
-        o = step.core
         for i, m in enumerate(mu):
-            c = step.mode(complex(m))
-            in_phase = (c[o] * np.conj(c[0])).real > 0.0
-            if in_phase == (self.mode_phase == "in-phase"):
+            if _mode_family(step.mode(complex(m)), step.core) == self.mode_phase:
                 return i
         return None
 
@@ -393,10 +396,7 @@ class LinearFlutter:
         ref = plunge[np.argmax(np.abs(plunge))]
         rel = plunge / ref
         freq = math.atan2(crit.imag, crit.real) / (2.0 * math.pi * dt)
-        # which family the critical mode belongs to (two harvesters): plunges within 90° of in phase
-        family = None
-        if self.layout.n == 2:
-            family = "in-phase" if (rel[1] * np.conj(rel[0])).real > 0.0 else "anti-phase"
+        family = _mode_family(c, step.core) if self.layout.n == 2 else None
         diag = dict(diag)
         diag.update(
             {

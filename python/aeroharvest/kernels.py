@@ -98,6 +98,15 @@ def _exponent(*arrays: np.ndarray, delta: float) -> int:
     return 0 if _SCALE_EXPONENTS[0] <= e <= _SCALE_EXPONENTS[1] else e
 
 
+def _in_cloud_unit(points: tuple[np.ndarray, ...], gamma: np.ndarray, delta: float):
+    """``points``, ``gamma`` and ``delta`` in the cloud's power-of-two unit (unchanged for ordinary
+    clouds): u = Γ/(2π r) is the same when lengths and Γ are scaled alike."""
+    e = _exponent(*points, delta=delta)
+    if not e:
+        return points, gamma, delta
+    return tuple(np.ldexp(p, -e) for p in points), np.ldexp(gamma, -e), math.ldexp(delta, -e)
+
+
 def _finite(u: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(u)):
         raise ValueError("a term Γ/(r² + δ²) of the sum is beyond double precision: circulations too large, or "
@@ -146,9 +155,7 @@ def induced_velocity(
     tl = _tol(tol)
     if t.shape[0] == 0:
         return np.zeros((0, 2))
-    e = _exponent(t, s, delta=d)
-    if e:  # u = Γ/(2π r) is unchanged when lengths and Γ are scaled alike
-        t, s, g, d = np.ldexp(t, -e), np.ldexp(s, -e), np.ldexp(g, -e), math.ldexp(d, -e)
+    (t, s), g, d = _in_cloud_unit((t, s), g, d)
     return _finite(_core.induced_velocity(t, s, g, d, m, tl))
 
 
@@ -167,7 +174,5 @@ def self_induced_velocity(
     tl = _tol(tol)
     if p.shape[0] == 0:
         return np.zeros((0, 2))
-    e = _exponent(p, delta=d)
-    if e:  # as in induced_velocity
-        p, g, d = np.ldexp(p, -e), np.ldexp(g, -e), math.ldexp(d, -e)
+    (p,), g, d = _in_cloud_unit((p,), g, d)
     return _finite(_core.self_induced_velocity(p, g, d, m, tl))

@@ -144,18 +144,15 @@ RESERVED_ATTRS = ("format", "case", "status", "steps_completed", "aeroharvest_ve
                   "postflutter_wall_s")
 
 
-def _input_coords(case: dict, k: int) -> dict:
+def _input_coords(case: dict) -> dict:
     """Scalar (and per-harvester) coordinates of a run's main inputs, each with units and long_name."""
-    out = {}
-    for key, units, long_name in (("speed", "m/s", "free-stream speed U_inf"), ("dt", "s", "time step"),
-                                  ("panels", "1", "elements per plate N"),
-                                  ("delta", "m", "Krasny core at wake vortices"), ("rho", "kg/m^3", "air density")):
-        if key in case:
-            out[key] = ((), case[key], {"units": units, "long_name": long_name})
-    hs = case.get("layout", {}).get("harvesters")
-    if hs and len(hs) == k and all("R" in h for h in hs):
-        out["load_resistance"] = ("harvester", np.array([float(h["R"]) for h in hs]),
-                                  {"units": "ohm", "long_name": "load resistance R of each harvester's circuit"})
+    out = {key: ((), case[key], {"units": units, "long_name": long_name})
+           for key, units, long_name in (("speed", "m/s", "free-stream speed U_inf"), ("dt", "s", "time step"),
+                                         ("panels", "1", "elements per plate N"),
+                                         ("delta", "m", "Krasny core at wake vortices"),
+                                         ("rho", "kg/m^3", "air density"))}
+    out["load_resistance"] = ("harvester", np.array([float(h["R"]) for h in case["layout"]["harvesters"]]),
+                              {"units": "ohm", "long_name": "load resistance R of each harvester's circuit"})
     return out
 
 
@@ -184,7 +181,7 @@ def build_dataset(
         "y_ref": ("harvester", pos[:, 1], {"units": "m", "long_name": "rest y of the reference point (up)"}),
         # the main inputs, labelled and with units for any NetCDF tool (the whole case is the `case`
         # attribute, JSON)
-        **_input_coords(case, k),
+        **_input_coords(case),
     }
     if snapshots:
         size = max(len(s[2].x) for s in snapshots)

@@ -214,16 +214,9 @@ def simulate(
     Result, with time histories in SI units. On divergence, a bound, touching plates or no
     convergence, raises :class:`SimulationError` whose ``result`` holds the run up to there.
     """
-    if not isinstance(layout, Layout):
-        raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
-    case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
-                           max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
+    case = _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol, max_iterations,
+                         snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords, attrs)
     _warn_coarse_dt(layout, case)
-    case.update(_wake_options(wake_solver, wake_tol, wake_chords))
-    if attrs is not None:
-        user = _user_attrs(attrs)
-        if user:  # no key at all without them: the case (and a sweep point's hash) stays as it was
-            case["attrs"] = user
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
@@ -247,15 +240,23 @@ def check_arguments(layout: Layout, speed: float, steps: int, **kwargs) -> None:
 
     a = inspect.signature(simulate).bind(layout, speed, steps, **kwargs)
     a.apply_defaults()
-    v = a.arguments
+    _checked_case(*(a.arguments[name] for name in inspect.signature(_checked_case).parameters))
+
+
+def _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol, max_iterations,
+                  snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords,
+                  attrs) -> dict:
+    """Every argument of :func:`simulate` that describes the run, checked: the run's case dictionary."""
     if not isinstance(layout, Layout):
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
-    _validated_case(layout, speed, steps, v["panels"], v["dt"], v["delta"], v["delta_plate"], v["rho"], v["q0"],
-                    v["qdot0"], v["tol"], v["max_iterations"], v["snapshots"], v["max_plunge"], v["max_pitch"],
-                    v["min_gap"], v["circuit"])
-    _wake_options(v["wake_solver"], v["wake_tol"], v["wake_chords"])
-    if v["attrs"] is not None:
-        _user_attrs(v["attrs"])
+    case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
+                           max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
+    case.update(_wake_options(wake_solver, wake_tol, wake_chords))
+    if attrs is not None:
+        user = _user_attrs(attrs)
+        if user:  # no key at all without them: the case (and a sweep point's hash) stays as it was
+            case["attrs"] = user
+    return case
 
 
 def resume(

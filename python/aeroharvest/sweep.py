@@ -288,10 +288,10 @@ class Sweep:
                 out.append(self.base.with_overrides(p, source=self._point_source(i)))
         return out
 
-    def check_window(self, cases: Sequence[Case] | None = None) -> None:
+    def check_window(self, cases: Sequence[Case]) -> None:
         """A CaseError naming ``sweep.window`` and the point when a fixed window (s) of a simulate sweep
-        is longer than some point's run, steps × Δt (Δt = Δx/U∞ when "auto", as the simulator takes
-        it): refused before any point runs, not found after each one has."""
+        is longer than some point's run (``cases``: :meth:`cases`), steps × Δt (Δt = Δx/U∞ when "auto",
+        as the simulator takes it): refused before any point runs, not found after each one has."""
         window = self.options.get("window")
         if self.kind != "simulate" or not isinstance(window, (int, float)) or isinstance(window, bool):
             return  # "auto" (the detected steady window) fits any run; run_point checks anything else
@@ -299,7 +299,7 @@ class Sweep:
             from .simulate import default_dt
         except ImportError:  # pragma: no cover - a build without the simulator: no point will run
             return
-        for i, case in enumerate(self.cases() if cases is None else cases):
+        for i, case in enumerate(cases):
             dt = case.data["numerics"]["dt"]
             dt = default_dt(case.layout(), case.speed, case.panels) if dt == "auto" else float(dt)
             duration = case.steps * dt  # the run's t[-1] - t[0], bit for bit (time = step × Δt)
@@ -309,8 +309,9 @@ class Sweep:
                     f"must be in (0, {duration:g}] s (the point's run: {case.steps} steps of Δt = {dt:g} s), got {window!r}",
                 )
 
-    def point_params(self) -> list[dict[str, Any]]:
-        """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides."""
+    def point_params(self, cases: Sequence[Case] | None = None) -> list[dict[str, Any]]:
+        """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides
+        (``cases``: :meth:`cases`, if the caller has them)."""
         return [
             {
                 "kind": self.kind,
@@ -319,7 +320,7 @@ class Sweep:
                 "case": c.to_dict(),
                 "overrides": p,
             }
-            for c, p in zip(self.cases(), self.points)
+            for c, p in zip(self.cases() if cases is None else cases, self.points)
         ]
 
 
@@ -901,7 +902,12 @@ class SweepReport:
     recomputed_corrupt: int
     seconds: float
     recomputed_other_version: int = 0
-    stopped_points: dict[int, str] = field(default_factory=dict)
+
+    @property
+    def stopped_points(self) -> dict[int, str]:
+        """Point number -> its ``run_status``, for each stopped point (from the index)."""
+        status, why = self.index.status.values, self.index.run_status.values
+        return {i: str(why[i]) for i in range(len(status)) if status[i] == "stopped"}
 
 
 def run_sweep(
@@ -937,7 +943,8 @@ def run_sweep(
         func = resolve_function(sweep.options["function"]) if "function" in sweep.options else run_point
     if func is run_point:
         _preflight(sweep.kind)
-    sweep.check_window()  # a Sweep built without Sweep.grid: still before any point runs
+    cases = sweep.cases()
+    sweep.check_window(cases)  # a Sweep built without Sweep.grid: still before any point runs
     if executor is None:
         workers, threads = _pool_size(workers, threads)  # a bad --workers is an error even with nothing to do
     root = Path(store) if store is not None else sweep.store
@@ -946,7 +953,7 @@ def run_sweep(
     st = SweepStore(root)
     lock = st.lock()  # held to the end: a second sweep on this store would delete our temporaries
     st.clean_temporaries()
-    params = sweep.point_params()
+    params = sweep.point_params(cases)
     # The point function is part of what a stored point means: one given here (not in the sweep
     # file, whose `function` is hashed with the options) is recorded with each point, and a stored
     # point of another function is recomputed, not reused.
@@ -1084,9 +1091,8 @@ def run_sweep(
             executor.shutdown(wait=True, cancel_futures=True)
     index = write_index()
     lock.close()
-    stopped = {i: str(index.run_status[i].item()) for i in range(len(hashes)) if index.status[i].item() == "stopped"}
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
-                       sum(other_versions.values()), stopped)
+                       sum(other_versions.values()))
 
 
 def _preflight(kind: str) -> None:
