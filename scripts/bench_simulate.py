@@ -1,9 +1,9 @@
 """Simulator cost: Python-side vs Rust-side time per step at given wake sizes, and full-run wall time.
 
-    python scripts/bench_simulate.py overhead [--wakes 1000 5000] [--steps 200] [--solver direct]
+    python scripts/bench_simulate.py overhead [--wakes 1000 5000] [--steps 200] [--solver direct] [--harvesters 1]
     python scripts/bench_simulate.py full [--harvesters 1] [--steps 13700] [--solver direct] [--tol 1e-10] [--wake-chords 40]
 
-"overhead" runs one harvester (N = 30, 8.7 m/s) until the wake holds W vortices, checkpoints, then
+"overhead" runs one harvester (or H at d/b = 1; N = 30, 8.7 m/s) until the wake holds W vortices, checkpoints, then
 times `steps` further steps from the checkpoint (median over repeats) and splits each step into time
 inside the Rust core (convection + aerodynamic evaluations) and everything else (Python).
 """
@@ -32,15 +32,18 @@ def cpu() -> str:
         return platform.processor()
 
 
-def overhead(wakes, steps, repeats, solver):
+def overhead(wakes, steps, repeats, solver, harvesters=1):
     h = ah.Harvester.erturk2010()
+    lay = ah.single(h) if harvesters == 1 else ah.vertical(h, harvesters, h.b)
+    q0 = [[1e-3 * (-1) ** i, 0, 0] for i in range(harvesters)]
     rows = []
     with tempfile.TemporaryDirectory() as d:
         for w in wakes:
             ck = Path(d) / f"ck{w}.nc"
             kw = {} if solver is None else {"wake_solver": solver}
-            ah.simulate(ah.single(h), 8.7, w + steps, panels=30, q0=[[1e-3, 0, 0]], checkpoint=ck,
-                        checkpoint_every=w, **kw)
+            # one vortex per plate and step: w // harvesters steps give a wake of w
+            at = max(1, w // harvesters)
+            ah.simulate(lay, 8.7, at + steps, panels=30, q0=q0, checkpoint=ck, checkpoint_every=at, **kw)
             st = load_checkpoint(ck)
             totals, cores = [], []
             for _ in range(repeats):
@@ -50,7 +53,7 @@ def overhead(wakes, steps, repeats, solver):
                 totals.append(run.timing.total / steps)
                 cores.append(run.timing.core / steps)
             t, c = statistics.median(totals), statistics.median(cores)
-            rows.append({"wake": w, "step_ms": 1e3 * t, "core_ms": 1e3 * c, "python_ms": 1e3 * (t - c),
+            rows.append({"harvesters": harvesters, "wake": w, "step_ms": 1e3 * t, "core_ms": 1e3 * c, "python_ms": 1e3 * (t - c),
                          "python_fraction": (t - c) / t})
     return rows
 
@@ -89,7 +92,7 @@ def main():
     a = p.parse_args()
     print(f"# {time.strftime('%Y-%m-%d')} · {cpu()} · threads {ah._core.thread_count()}")
     if a.what == "overhead":
-        for row in overhead(a.wakes, a.steps or 200, a.repeats, a.solver):
+        for row in overhead(a.wakes, a.steps or 200, a.repeats, a.solver, a.harvesters):
             print(json.dumps(row))
     else:
         print(json.dumps(full(a.harvesters, a.steps or 13_700, a.solver, a.wake_chords, a.tol)))

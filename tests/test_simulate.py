@@ -288,3 +288,36 @@ def test_result_files_carry_the_main_inputs_with_units(tmp_path):
     old = r.ds.drop_vars(["speed", "dt", "panels", "delta", "rho", "load_resistance"])
     ah.Result(old).save(tmp_path / "old.nc")
     assert "speed" not in ah.Result.load(tmp_path / "old.nc").ds
+
+
+def test_step_loop_helpers_agree_with_their_plain_formulas():
+    """The per-step fast paths (finite check by a sum, masked divide, take) give the plain answers."""
+    from aeroharvest.aero import poses
+    from aeroharvest.simulate import _first_bad_row, _StateScale
+
+    rng = np.random.default_rng(3)
+    y = rng.standard_normal((3, 5))
+    lift, moment = rng.standard_normal(3), rng.standard_normal(3)
+    assert _first_bad_row(y, lift, moment) is None
+    # finite values whose sum overflows are not a fault
+    assert _first_bad_row(np.full((3, 5), 1e308), lift, moment) is None
+    for arr, row in ((y, 2), (lift, 1), (moment, 0)):
+        bad = arr.copy()
+        bad[row] = np.nan if arr is not lift else -np.inf
+        args = [bad if a is arr else a for a in (y, lift, moment)]
+        assert _first_bad_row(*args) == row
+
+    y0 = np.zeros((2, 5))
+    y0[:, 0] = [1e-3, -2e-3]  # only h is non-zero at the start: θ, V, ḣ, θ̇ have no scale yet
+    s = _StateScale(y0)
+    yt, delta = np.zeros((2, 5)), np.zeros((2, 5))
+    delta[1, 0], delta[0, 2] = 1e-9, 3e-6  # V's scale is 0: its change counts absolutely
+    assert s(delta, yt) == 3e-6
+    yt[0, 2] = 1e-2
+    assert s(delta, yt) == pytest.approx(3e-4, rel=1e-15)
+    delta[0, 2] = 0.0
+    assert s(delta, yt) == pytest.approx(1e-9 / 2e-3, rel=1e-15)
+
+    p = poses(y)
+    assert p.flags.c_contiguous and np.array_equal(p, y[:, [0, 1, 3, 4]])
+    assert np.array_equal(poses(y.tolist()), p)

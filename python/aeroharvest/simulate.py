@@ -129,13 +129,15 @@ class _StateScale:
         self.scale = np.max(np.abs(y0), axis=0)
 
     def update(self, y: np.ndarray) -> None:
-        np.maximum(self.scale, np.max(np.abs(y), axis=0), out=self.scale)
+        np.maximum(self.scale, np.abs(y).max(axis=0), out=self.scale)
 
     def __call__(self, delta: np.ndarray, y: np.ndarray) -> float:
-        scale = np.maximum(self.scale, np.max(np.abs(y), axis=0))
-        err = np.max(np.abs(delta), axis=0)
-        rel = np.where(scale > 0.0, err / np.where(scale > 0.0, scale, 1.0), err)
-        return float(np.max(rel))
+        # Called at every corrector iteration: array methods and one masked divide (the same values
+        # as np.where, in a third of the time).
+        scale = np.maximum(self.scale, np.abs(y).max(axis=0))
+        err = np.abs(delta).max(axis=0)
+        rel = np.divide(err, scale, out=err.copy(), where=scale > 0.0)
+        return float(rel.max())
 
 
 def simulate(
@@ -418,6 +420,10 @@ class _NonFinite(ArithmeticError):
 
 
 def _first_bad_row(*arrays: np.ndarray) -> int | None:
+    # The usual case first: a sum is finite only if every term is (an overflow to inf falls through
+    # to the full test, which then finds no bad row).
+    if math.isfinite(sum(float(a.sum()) for a in arrays)):
+        return None
     ok = np.all(np.isfinite(np.column_stack(arrays)), axis=1)
     return None if ok.all() else int(np.argmin(ok))
 
@@ -487,7 +493,8 @@ class _Run:
         self.iterations = np.zeros(self.steps + 1, dtype=np.int32)
         self.r_load = np.array([h.R for h in layout.harvesters])
         self.exact = np.array(case.get("circuit_exact", [False] * k), dtype=bool)
-        if self.exact.any():
+        self.any_exact = bool(self.exact.any())
+        if self.any_exact:
             hs = [h for h, e in zip(layout.harvesters, self.exact) if e]
             self._tau = np.array([h.rc_time for h in hs])
             self._lam_c = np.array([h.lam / h.C_eq for h in hs])
@@ -565,14 +572,14 @@ class _Run:
         if not np.isfinite(y).all():
             raise _NonFinite(_first_bad_row(y))
         s = t - self.t_level
-        if self.exact.any():
+        if self.any_exact:
             y = y.copy()
             y[self.exact, 2] = self._v_exact(s, y[self.exact, 3])
         c0 = _time.perf_counter()
         self.loads = self.aero.loads(y, s)
         self.core_time += _time.perf_counter() - c0
         out = self.structure.rhs(y, *self.loads)
-        if self.exact.any():
+        if self.any_exact:
             out[self.exact, 2] = 0.0  # V is not integrated by Hamming's method for these harvesters
         return out
 
@@ -635,7 +642,7 @@ class _Run:
                 step = n + 1
                 self.t_level = self.integrator.t
                 self._trials.clear()
-                if self.exact.any():
+                if self.any_exact:
                     it = self.integrator
                     self._v_n, self._hd_n = it.y_n[self.exact, 2].copy(), it.y_n[self.exact, 3].copy()
                     self._hdd_n = it.f_n[self.exact, 3].copy()
@@ -656,7 +663,7 @@ class _Run:
                     raise self._fault(n, f"step {step} (t = {step * self.dt:.6g} s) failed: "
                                          f"{type(e).__name__}: {e}", physical=False) from e
                 y = self.integrator.y_n
-                if self.exact.any():
+                if self.any_exact:
                     # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
                     y[self.exact, 2] = self._v_exact(self.dt, y[self.exact, 3])
                 lift, moment = self.loads

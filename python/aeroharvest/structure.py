@@ -51,8 +51,13 @@ class ArrayStructure:
         self.b = np.zeros((k, 5, 2))
         for i, h in enumerate(self.harvesters):
             self.a[i], self.b[i] = first_order(h)
+        # B's two columns apart: rhs adds B (L, M) without stacking the loads (the same values, and
+        # a third less time in a function the corrector calls several times a step).
+        self._b_lift = np.ascontiguousarray(self.b[:, :, 0])
+        self._b_moment = np.ascontiguousarray(self.b[:, :, 1])
 
     def rhs(self, y: np.ndarray, lift: np.ndarray, moment: np.ndarray) -> np.ndarray:
         """ẏ (K, 5) for states y (K, 5) and loads (N/m, N m/m) per harvester."""
-        loads = np.stack([lift, moment], axis=1)
-        return np.einsum("kij,kj->ki", self.a, y) + np.einsum("kij,kj->ki", self.b, loads)
+        out = np.einsum("kij,kj->ki", self.a, y)
+        out += self._b_lift * np.asarray(lift)[:, None] + self._b_moment * np.asarray(moment)[:, None]
+        return out
