@@ -88,7 +88,12 @@ def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monke
     assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(cut), "--checkpoint-every", "20", "--json"]) == 130
     ck = cut / "r.checkpoint.nc"
     assert ck.is_file() and not (cut / "r.nc").exists()
-    assert f"aeroharvest run --resume --out {cut}" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"aeroharvest run --resume --out {cut}" in err and "up to step 40 of 60" in err
+    # --resume finishes the checkpoint's case: a new step count or wake option would silently not apply
+    for flag in (["--steps", "80"], ["--full-wake"]):
+        assert cli.main(["run", "--resume", "--out", str(cut), *flag]) == 2
+        assert f"{flag[0]} cannot change it" in capsys.readouterr().err
     rc, s = run(["--resume", "--out", str(cut)], capsys)
     assert rc == 0 and s["result"] == str(cut / "r.nc") and s["steps_completed"] == 60
     assert not ck.exists()
@@ -107,6 +112,19 @@ def test_resume_needs_exactly_one_checkpoint(tmp_path, capsys, make):
     assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "--resume" in err and ("no checkpoint" in err if make == 0 else "2 checkpoints" in err)
+
+
+@pytest.mark.parametrize("steps", ["0", "-3", "20000000"])
+def test_a_bad_steps_flag_is_named_as_the_flag(tmp_path, capsys, steps):
+    case = write_case(tmp_path, "")
+    assert cli.main(["run", str(case), "--steps", steps]) == 2
+    err = capsys.readouterr().err
+    assert "--steps must be an integer in [1, 10000000]" in err and "numerics.steps" not in err
+
+
+def test_flutter_refuses_a_spacing_for_one_harvester(capsys):
+    assert cli.main(["flutter", "--n", "1", "--spacing-b", "3"]) == 2
+    assert "--spacing-b" in capsys.readouterr().err
 
 
 def test_resume_refuses_a_case_file(tmp_path, capsys):

@@ -321,3 +321,43 @@ def test_step_loop_helpers_agree_with_their_plain_formulas():
     p = poses(y)
     assert p.flags.c_contiguous and np.array_equal(p, y[:, [0, 1, 3, 4]])
     assert np.array_equal(poses(y.tolist()), p)
+
+
+def test_flags_and_checkpoint_options_are_checked():
+    h = ah.Harvester.erturk2010()
+    with pytest.raises(TypeError, match="progress must be True or False"):
+        ah.simulate(ah.single(h), 9.0, 5, panels=4, progress="yes")
+    with pytest.raises(ValueError, match="checkpoint_every and checkpoint_seconds need checkpoint="):
+        ah.simulate(ah.single(h), 9.0, 5, panels=4, checkpoint_every=2)
+
+
+def test_a_run_too_long_for_the_memory_is_refused_before_it_allocates():
+    h = ah.Harvester.erturk2010()
+    with pytest.raises(ValueError, match=r"steps = 10000000 with 256 harvester\(s\) needs .* GiB"):
+        ah.simulate(ah.tandem(h, 256, 0.2 * h.chord), 9.0, 10_000_000, panels=4)
+
+
+def test_too_few_steps_per_structural_period_warns_and_marks_the_stop():
+    """At 0.3 m/s the default dt = dx/U is 0.083 s, 2.2 steps per period of the fastest mode (0.184 s):
+    the run warns, and the corrector failure that follows says the stop may be numerical; it keeps
+    the wake where it stopped."""
+    from aeroharvest.simulate import shortest_period
+
+    h = ah.Harvester.erturk2010()
+    lay = ah.single(h)
+    m, k = h.M[:2, :2], h.K[:2, :2]
+    w = np.sqrt(np.linalg.eigvals(np.linalg.solve(m, k)).real.max())
+    assert shortest_period(lay) == pytest.approx(2 * np.pi / w, rel=1e-12)
+    assert 0.15 < shortest_period(lay) < 0.25
+    with pytest.warns(UserWarning, match="steps per period of the fastest structural mode"):
+        with pytest.raises(ah.SimulationError, match="the stop may be numerical") as e:
+            ah.simulate(lay, 0.3, 600, panels=10, q0=[[0.01, 0, 0]], snapshots=[600])
+    ds = e.value.result.ds
+    assert "corrector did not converge" in str(e.value)
+    assert ds["snapshot_step"].values.tolist() == [int(ds.attrs["steps_completed"]) + 1]
+    # the same speed with a fine dt neither warns nor stops
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ah.simulate(lay, 0.3, 40, panels=10, q0=[[0.01, 0, 0]], dt=0.005)

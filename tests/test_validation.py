@@ -253,3 +253,17 @@ def test_all_pair_plate_distances_match_the_pairwise_formula():
             assert d[k] == pytest.approx(ref, rel=1e-14, abs=1e-300)
     h = ah.Harvester.erturk2010()
     assert ah.vertical(h, 4, h.b).closest_pair() == (pytest.approx(h.b), 0, 1)
+
+
+def test_layout_states_and_harvesters_are_checked():
+    h = ah.Harvester.erturk2010()
+    lay = ah.Layout([h, h], [[0.0, 0.0], [0.0, 0.3]])
+    for q in (np.zeros((3, 3)), np.zeros((1, 3)), np.zeros(2)):
+        with pytest.raises(ValueError, match=r"q must have shape \(2, 2\) or \(2, 3\)"):
+            lay.closest_pair(q)
+    with pytest.raises(ValueError, match="q must be finite"):
+        lay.segments_at(np.full((2, 2), np.nan))
+    assert lay.closest_pair(np.zeros((2, 3))) == lay.closest_pair()
+    for bad in ("erturk", {"R": 1.0}, 3):
+        with pytest.raises(TypeError, match="must be a Harvester or a sequence of Harvesters"):
+            ah.vertical(bad, 2, 0.2)

@@ -38,6 +38,17 @@ PAPER_DEFAULT = {
 DEFAULT_WAKE_CHORDS = 40.0
 
 
+def _checkpoint_step(ck) -> str:
+    """Where the checkpoint ``ck`` stands, e.g. "step 4000 of 13700", for messages."""
+    from .checkpoint import CheckpointError, load_checkpoint
+
+    try:
+        st = load_checkpoint(ck)
+        return f"step {st.step} of {st.case['steps']}"
+    except (CheckpointError, OSError, KeyError):
+        return "its last checkpoint"
+
+
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -47,9 +58,17 @@ def _run(args: argparse.Namespace) -> int:
 
     ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
     plot = not args.no_plot
+    if args.steps is not None and not 1 <= args.steps <= 10_000_000:
+        print(f"error: --steps must be an integer in [1, 10000000], got {args.steps}", file=sys.stderr)
+        return 2
     if args.resume:
         if args.case:
             print("error: --resume continues the checkpoint in --out; do not give a case file", file=sys.stderr)
+            return 2
+        given = [flag for flag, on in (("--steps", args.steps is not None), ("--full-wake", args.full_wake)) if on]
+        if given:
+            print(f"error: --resume finishes the run as its checkpoint's case describes it; {' and '.join(given)} "
+                  f"cannot change it (start a new run instead)", file=sys.stderr)
             return 2
         out = Path(args.out or ".")
         found = sorted(out.glob("*" + SUFFIX))
@@ -125,7 +144,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"run stopped: {e}", file=sys.stderr)
     except KeyboardInterrupt:
         if ck.is_file():
-            print(f"\ninterrupted: {ck} holds the run up to its last checkpoint; continue it with "
+            print(f"\ninterrupted: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
                   f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
         else:
             print("\ninterrupted before the first checkpoint", file=sys.stderr)
@@ -194,6 +213,8 @@ def _flutter_layout(args: argparse.Namespace):
         raise ValueError(f"--spacing-b must be a number > 0 (semichords), got {spacing_b}")
     h = Harvester.erturk2010()
     if n == 1:
+        if args.spacing_b is not None:
+            raise ValueError("--spacing-b is the distance between harvesters; --n 1 has none")
         return single(h), {}
     return vertical(h, n, spacing_b * h.b), {}
 

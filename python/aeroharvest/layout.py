@@ -65,13 +65,27 @@ class Layout:
     def segments_at(self, q: np.ndarray) -> np.ndarray:
         """Leading- and trailing-edge positions at plunge q[:, 0] (m, down) and pitch q[:, 1] (rad,
         nose-up), shape (n, 2, 2) (m): the body frame of MODEL.md, as the core's."""
-        q = np.asarray(q, dtype=float)
+        q = self._states(q)
         out = np.empty((self.n, 2, 2))
         for i, (h, (x, y)) in enumerate(zip(self.harvesters, self.positions)):
             c, s = math.cos(q[i, 1]), math.sin(q[i, 1])
             for k, arm in enumerate((h.s_le, h.s_te)):
                 out[i, k] = (x + arm * c, y - q[i, 0] - arm * s)
         return out
+
+    def _states(self, q) -> np.ndarray:
+        """``q`` as an (n, ≥2) float array of finite (h, θ, …) rows, or ValueError naming it."""
+        try:
+            a = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"q must be an ({self.n}, 2) or ({self.n}, 3) array of (h, theta[, V]) (m, rad), "
+                             f"got {q!r}") from None
+        if a.ndim != 2 or a.shape[0] != self.n or a.shape[1] not in (2, 3):
+            raise ValueError(f"q must have shape ({self.n}, 2) or ({self.n}, 3): (h, theta[, V]) per harvester "
+                             f"(m, rad), got {a.shape}")
+        if not np.all(np.isfinite(a[:, :2])):
+            raise ValueError("q must be finite")
+        return a
 
     def closest_pair(self, q: np.ndarray | None = None) -> tuple[float, int, int]:
         """Smallest plate-to-plate distance (m) at rest, or at states ``q``, with the pair (i, j)."""
@@ -93,6 +107,9 @@ class Layout:
 def _harvesters(h: Sequence[Harvester] | Harvester, n: int) -> tuple[Harvester, ...]:
     if isinstance(h, Harvester):
         return (h,) * n
+    # a string or a mapping iterates, but into characters or keys, never into harvesters
+    if isinstance(h, (str, bytes, dict)) or not hasattr(h, "__iter__"):
+        raise TypeError(f"the harvesters must be a Harvester or a sequence of Harvesters, got {type(h).__name__}")
     hs = tuple(h)
     if len(hs) != n:
         raise ValueError(f"{len(hs)} harvesters given for {n} positions")

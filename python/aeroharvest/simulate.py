@@ -176,7 +176,9 @@ def simulate(
     speed : free-stream speed U∞ (m/s).
     steps : number of time steps.
     panels : elements N per plate.
-    dt : time step (s); default Δx/U∞.
+    dt : time step (s); default Δx/U∞. The run warns (and its stop messages say so) when Δt exceeds
+        2Δx/U∞, or gives fewer than 20 steps per period of the fastest structural mode, as the default
+        does at low speeds (below about 3 m/s at N = 10 for the paper's harvester).
     delta : Krasny core (m) at wake vortices; default Δx.
     delta_plate : core (m) at points on the plates; default 0 (singular kernel).
     rho : air density (kg/m³).
@@ -185,8 +187,8 @@ def simulate(
         is first order), in (m/s, rad/s); default 0.
     tol : relative tolerance of the coupling iteration.
     max_iterations : coupling iterations allowed per step.
-    snapshots : steps at which to store the wake; a run that stops at a bound or with touching plates
-        before the last of them also keeps the wake of the step where it stopped.
+    snapshots : steps at which to store the wake; a run that stops (a bound, touching plates, no
+        convergence, a NaN) before the last of them also keeps the wake of the step where it stopped.
     max_plunge : |h| bound (m) that stops the run; default one chord.
     max_pitch : |θ| bound (rad) that stops the run; default 60°.
     min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
@@ -218,19 +220,68 @@ def simulate(
     """
     case = _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol, max_iterations,
                          snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords, attrs)
+    _check_flag("progress", progress)
     _warn_coarse_dt(layout, case)
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
-def _warn_coarse_dt(layout: Layout, case: dict) -> None:
-    """Δt well above Δx/U∞ is allowed, but far from the scheme of MODEL.md: say so when the run starts."""
+#: Fewer steps than this per period of the fastest structural mode and the time integration, not
+#: the flow, decides the motion (at U∞ = 1 m/s, N = 10, the default Δt = Δx/U∞ gives 8 steps per
+#: period and a plunge decay rate 1.8× too large; measured against Δt = 0.005 s).
+MIN_STEPS_PER_PERIOD = 20
+
+
+def shortest_period(layout: Layout) -> float:
+    """Period (s) of the fastest in-vacuo plunge–pitch mode of any harvester (short-circuit stiffness)."""
+    w2 = max(float(np.max(np.linalg.eigvals(np.linalg.solve(h.M[:2, :2], h.K[:2, :2])).real))
+             for h in layout.harvesters)
+    return 2.0 * math.pi / math.sqrt(w2)
+
+
+def _coarse_dt(layout: Layout, case: dict) -> str | None:
+    """Why Δt is too coarse for a trustworthy run, or None: Δt well above Δx/U∞ (allowed, but far from
+    the scheme of MODEL.md), or too few steps per structural period (at low speeds, where Δx/U∞ is long)."""
     dx = min(h.chord for h in layout.harvesters) / case["panels"]
     ratio = case["dt"] * case["speed"] / dx
     if ratio > 2.0:
-        warnings.warn(f"dt = {case['dt']:.4g} s is {ratio:.3g} x the element transit time dx/U = "
-                      f"{dx / case['speed']:.4g} s: the wake is shed that many elements apart and the results are "
-                      "not converged in time (MODEL.md takes dt = dx/U, the default)", stacklevel=3)
+        return (f"dt = {case['dt']:.4g} s is {ratio:.3g} x the element transit time dx/U = "
+                f"{dx / case['speed']:.4g} s: the wake is shed that many elements apart and the results are "
+                "not converged in time (MODEL.md takes dt = dx/U, the default)")
+    period = shortest_period(layout)
+    per = period / case["dt"]
+    if per < MIN_STEPS_PER_PERIOD:
+        return (f"dt = {case['dt']:.4g} s gives only {per:.3g} steps per period of the fastest structural mode "
+                f"({period:.4g} s; at least {MIN_STEPS_PER_PERIOD} are needed): the time integration, not the flow, "
+                f"decides the motion; pass dt <= {period / MIN_STEPS_PER_PERIOD:.3g} s (the default dx/U is long "
+                "at low speeds)")
+    return None
+
+
+def _check_flag(name: str, x) -> None:
+    if not isinstance(x, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {x!r}")
+
+
+def _check_memory(steps: int, k: int) -> None:
+    """Refuse a run whose time histories (allocated before step 1) would not fit in memory."""
+    need = 8 * len(RECORDS) * (steps + 1) * k
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not every platform says
+        return
+    if need > 0.4 * have:
+        raise ValueError(
+            f"steps = {steps} with {k} harvester(s) needs {need / 2**30:.3g} GiB for the time histories alone, "
+            f"more than 40 % of this machine's {have / 2**30:.3g} GiB: run fewer steps (a long run can go on "
+            f"from its checkpoint in a new run with the final state as q0), or on a larger machine")
+
+
+def _warn_coarse_dt(layout: Layout, case: dict) -> None:
+    """Say when the run starts that Δt is too coarse (see :func:`_coarse_dt`)."""
+    why = _coarse_dt(layout, case)
+    if why:
+        warnings.warn(why, stacklevel=3)
 
 
 def check_arguments(layout: Layout, speed: float, steps: int, **kwargs) -> None:
@@ -272,6 +323,7 @@ def resume(
     an uninterrupted run. The checkpoint keeps being updated at the given intervals."""
     from .checkpoint import load_checkpoint
 
+    _check_flag("progress", progress)
     state = load_checkpoint(checkpoint)
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)
@@ -444,6 +496,8 @@ class _Checkpointer:
         """The checkpointer for ``path``, every argument checked before step 1 (even without a path)."""
         ck = cls(path if path is not None else "unused.nc", every, seconds)
         if path is None:
+            if every is not None or seconds is not None:
+                raise ValueError("checkpoint_every and checkpoint_seconds need checkpoint=, the file to write")
             return None
         # A checkpoint that cannot be written must fail now, not at its first write hours in.
         p = ck.path
@@ -475,6 +529,8 @@ class _Run:
         self.layout, self.case = layout, case
         self.steps, self.dt = case["steps"], case["dt"]
         k = layout.n
+        _check_memory(self.steps, k)
+        self.coarse_dt = _coarse_dt(layout, case)  # said in every stop message: the stop may be numerical
         y0 = np.column_stack([np.array(case["q0"], dtype=float), np.array(case["qdot0"], dtype=float)])
         self.structure = ArrayStructure(layout.harvesters)
         chords = case.get("wake_chords")
@@ -598,11 +654,15 @@ class _Run:
         return Result(ds)
 
     def _fault(self, last: int, message: str, physical: bool = True):
+        if self.coarse_dt:
+            message += f" [the time step is coarse, so the stop may be numerical: {self.coarse_dt}]"
         return SimulationError(message, self._result(last, message), physical)
 
     def _stop_snapshot(self, step: int) -> None:
-        """A run stopped (bound, touching plates) at a committed ``step`` before a snapshot it was asked
-        for: keep the wake as it stopped, the one a figure of the run would want."""
+        """A run stopped at ``step`` before a snapshot it was asked for: keep the wake as it stopped,
+        the one a figure of the run would want. After a bound or touching plates ``step`` is committed;
+        when the corrector fails within it, the free vortices have already moved to t_step (the
+        wake is convected first), only the vortex that step would shed is missing."""
         if any(s >= step for s in self.case["snapshots"]) and not (self.snapshots and self.snapshots[-1][0] == step):
             self.snapshots.append((step, step * self.dt, self.aero.wake()))
 
@@ -655,8 +715,10 @@ class _Run:
                     # The integrator's last evaluation was at the accepted state: shed its vortices.
                     self.aero.commit()
                 except ConvergenceError as e:
+                    self._stop_snapshot(step)
                     raise self._fault(n, self._diagnose(step, str(e))) from None
                 except _NonFinite as e:
+                    self._stop_snapshot(step)
                     raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
                                          f"in harvester {e.harvester}") from None
                 except Exception as e:  # anything else (the core, a singular system): keep the run so far
