@@ -1125,7 +1125,7 @@ impl SourceTree {
                 let (b, n) = (c.begin, c.count());
                 let (u, v) = out.split_at_mut(n);
                 let w = kernel::LANES;
-                let (lu, lv) = zeroed_halves(lanes, w * n);
+                let (lu, lv) = kernel::zeroed_halves(lanes, w * n);
                 for i0 in (0..n).step_by(tile) {
                     let i1 = (i0 + tile).min(n);
                     let (x, y) = (&st.x[b + i0..b + i1], &st.y[b + i0..b + i1]);
@@ -1154,7 +1154,7 @@ impl SourceTree {
                 let (us, vs) = back.split_at_mut(ns);
                 let r = cs.begin..cs.end;
                 let (sx, sy, sg) = (&st.x[r.clone()], &st.y[r.clone()], &g[r]);
-                let (lu, lv) = zeroed_halves(lanes, kernel::LANES * ns);
+                let (lu, lv) = kernel::zeroed_halves(lanes, kernel::LANES * ns);
                 for i0 in (0..nt).step_by(tile) {
                     let i1 = (i0 + tile).min(nt);
                     let q = ct.begin + i0..ct.begin + i1;
@@ -1455,13 +1455,6 @@ impl SourceTree {
         let alpha = &self.moments[s * self.p..s * self.p + pp];
         m2p_lanes(alpha, &self.tree.cells[s], bx, by, f);
     }
-}
-
-/// `buf` resized to two zeroed halves of `n` each.
-fn zeroed_halves(buf: &mut Vec<f64>, n: usize) -> (&mut [f64], &mut [f64]) {
-    buf.clear();
-    buf.resize(2 * n, 0.0);
-    buf.split_at_mut(n)
 }
 
 /// Each lane's (z − c)/r for the cell's centre c and radius r, z = (bx, by).

@@ -162,6 +162,13 @@ pub fn induced_velocity(
 }
 
 /// Self-induced velocity of a set of point vortices (the self-term is 0).
+///
+/// From [`MUTUAL_MIN`] to [`MUTUAL_MAX`] points, on a SIMD path, each pair is summed once for both
+/// directions (the two-way tiles of the FMM's near field, [`mutual_tile`]): half the divisions of
+/// [`induced_velocity`] with the targets as sources. The points are cut into blocks of
+/// [`MUTUAL_BLOCK`] in their given order, every pair of blocks is one task with its own buffer, and
+/// each point's partial sums are added in block order, so the result does not depend on the
+/// threads. It differs from the one-way sum's only by round-off (another order of summation).
 pub fn self_induced_velocity(
     x: &[f64],
     y: &[f64],
@@ -170,7 +177,140 @@ pub fn self_induced_velocity(
     u: &mut [f64],
     v: &mut [f64],
 ) {
+    let n = x.len();
+    if (MUTUAL_MIN..=MUTUAL_MAX).contains(&n) {
+        assert!(y.len() == n && gamma.len() == n && u.len() == n && v.len() == n);
+        let in_range = reciprocal_safe(x, y, x, y, gamma, delta);
+        if let Some(path) = accumulate_path(in_range, false) {
+            self_induced_mutual(path, x, y, gamma, delta * delta, u, v);
+            return;
+        }
+    }
     induced_velocity(x, y, x, y, gamma, delta, u, v);
+}
+
+/// Points per block of the two-way self-sum (a multiple of [`ACC_TILE`]); measured (examples/
+/// direct_probe.rs, two threads): 256 gave 1.08–1.13× over the one-way sum, 384 1.02–1.27×, 512
+/// 1.18–1.25× for N = 1,000–10,000.
+pub(crate) const MUTUAL_BLOCK: usize = 512;
+const _: () = assert!(MUTUAL_BLOCK.is_multiple_of(ACC_TILE));
+
+/// Fewest points for the two-way self-sum: two blocks, so that both threads of a two-core machine
+/// have a task (one block alone is one serial task, slower than the one-way sum on two threads).
+pub(crate) const MUTUAL_MIN: usize = 768;
+
+/// Most points for the two-way self-sum: its block pairs' buffers hold about 2N²/[`MUTUAL_BLOCK`]
+/// values (8.4 MB at this N); above it the one-way sum, which needs none. (The simulator and
+/// method="auto" take the FMM from 3,000 points on; this is for method="direct".)
+pub(crate) const MUTUAL_MAX: usize = 16_384;
+
+/// The two-way self-sum of [`self_induced_velocity`] on `path`.
+fn self_induced_mutual(
+    path: NearPath,
+    x: &[f64],
+    y: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+) {
+    let n = x.len();
+    let nb = n.div_ceil(MUTUAL_BLOCK);
+    let block = |i: usize| i * MUTUAL_BLOCK..((i + 1) * MUTUAL_BLOCK).min(n);
+    // Task (i, j), i ≤ j, row by row; its buffer holds (u, v) at block i, then (u, v) at block j
+    // if j > i.
+    let task = |i: usize, j: usize| i * nb - i * (i + 1) / 2 + j;
+    let pairs: Vec<(usize, usize)> = (0..nb).flat_map(|i| (i..nb).map(move |j| (i, j))).collect();
+    let bufs: Vec<Vec<f64>> = pairs
+        .par_iter()
+        .with_max_len(1)
+        .map_init(Vec::new, |lanes, &(i, j)| {
+            let (bi, bj) = (block(i), block(j));
+            let (ni, nj) = (bi.len(), bj.len());
+            let mut out = vec![0.0; 2 * ni + if j > i { 2 * nj } else { 0 }];
+            let (front, back) = out.split_at_mut(2 * ni);
+            let (ui, vi) = front.split_at_mut(ni);
+            let (xi, yi, gi) = (&x[bi.clone()], &y[bi.clone()], &g[bi]);
+            if i == j {
+                within_block(path, xi, yi, gi, delta2, ui, vi, lanes);
+            } else {
+                let (uj, vj) = back.split_at_mut(nj);
+                let (xj, yj, gj) = (&x[bj.clone()], &y[bj.clone()], &g[bj]);
+                let (lu, lv) = zeroed_halves(lanes, LANES * nj);
+                for i0 in (0..ni).step_by(ACC_TILE) {
+                    let i1 = (i0 + ACC_TILE).min(ni);
+                    let (tx, ty, tg) = (&xi[i0..i1], &yi[i0..i1], &gi[i0..i1]);
+                    let (ut, vt) = (&mut ui[i0..i1], &mut vi[i0..i1]);
+                    mutual_tile(path, tx, ty, tg, xj, yj, gj, delta2, ut, vt, lu, lv);
+                }
+                add_lanes(lu, uj);
+                add_lanes(lv, vj);
+            }
+            out
+        })
+        .collect();
+    // Each block's sums from every task that holds it, in block order.
+    u.par_chunks_mut(MUTUAL_BLOCK)
+        .zip(v.par_chunks_mut(MUTUAL_BLOCK))
+        .enumerate()
+        .for_each(|(k, (uk, vk))| {
+            let nk = uk.len();
+            uk.fill(0.0);
+            vk.fill(0.0);
+            for j in 0..nb {
+                let (buf, at) = if k <= j {
+                    (&bufs[task(k, j)], 0)
+                } else {
+                    (&bufs[task(j, k)], 2 * block(j).len())
+                };
+                let (pu, pv) = (&buf[at..at + nk], &buf[at + nk..at + 2 * nk]);
+                for i in 0..nk {
+                    uk[i] += pu[i];
+                    vk[i] += pv[i];
+                }
+            }
+            for i in 0..nk {
+                uk[i] *= INV_TWO_PI;
+                vk[i] *= INV_TWO_PI;
+            }
+        });
+}
+
+/// The raw sums of one block on itself, each pair once (as the FMM's leaf on itself): every tile
+/// on itself (its own term is 0), then the tile and the rest of the block on each other.
+#[allow(clippy::too_many_arguments)]
+fn within_block(
+    path: NearPath,
+    x: &[f64],
+    y: &[f64],
+    g: &[f64],
+    delta2: f64,
+    u: &mut [f64],
+    v: &mut [f64],
+    lanes: &mut Vec<f64>,
+) {
+    let n = x.len();
+    let (lu, lv) = zeroed_halves(lanes, LANES * n);
+    for i0 in (0..n).step_by(ACC_TILE) {
+        let i1 = (i0 + ACC_TILE).min(n);
+        let (tx, ty, tg) = (&x[i0..i1], &y[i0..i1], &g[i0..i1]);
+        let (ut, vt) = (&mut u[i0..i1], &mut v[i0..i1]);
+        accumulate_tile(path, tx, ty, tx, ty, tg, delta2, ut, vt);
+        if i1 < n {
+            let (lur, lvr) = (&mut lu[LANES * i1..], &mut lv[LANES * i1..]);
+            let (sx, sy, sg) = (&x[i1..], &y[i1..], &g[i1..]);
+            mutual_tile(path, tx, ty, tg, sx, sy, sg, delta2, ut, vt, lur, lvr);
+        }
+    }
+    add_lanes(lu, u);
+    add_lanes(lv, v);
+}
+
+/// Two zeroed halves of `buf`, `n` values each (work space of the two-way tiles' lane sums).
+pub(crate) fn zeroed_halves(buf: &mut Vec<f64>, n: usize) -> (&mut [f64], &mut [f64]) {
+    buf.clear();
+    buf.resize(2 * n, 0.0);
+    buf.split_at_mut(n)
 }
 
 /// [`induced_velocity`] on a chosen path (falls back to scalar if the CPU lacks it).
@@ -649,6 +789,69 @@ mod tests {
                 for j in 0..len {
                     assert_eq!(u[j].to_bits(), u1[a + j].to_bits(), "{p:?} {}", a + j);
                     assert_eq!(v[j].to_bits(), v1[a + j].to_bits(), "{p:?} {}", a + j);
+                }
+            }
+        }
+    }
+
+    /// The two-way self-sum on one path, on `threads` threads.
+    fn self_mutual(
+        path: NearPath,
+        threads: usize,
+        x: &[f64],
+        y: &[f64],
+        g: &[f64],
+        delta: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let n = x.len();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+        pool.install(|| self_induced_mutual(path, x, y, g, delta * delta, &mut u, &mut v));
+        (u, v)
+    }
+
+    #[test]
+    fn two_way_self_sum_matches_the_plain_formula() {
+        for path in near_paths() {
+            for (n, delta) in [(512, 0.01), (513, 0.0), (1000, 0.3), (2049, 0.01)] {
+                let (mut x, mut y, g) = cloud(n, 7 + n as u64);
+                // coincident points (0/0 with the singular kernel counts as nothing)
+                x[n - 1] = x[3];
+                y[n - 1] = y[3];
+                let (u, v) = self_mutual(path, 2, &x, &y, &g, delta);
+                let plain: Vec<(f64, f64)> = (0..n)
+                    .map(|i| velocity_at(x[i], y[i], &x, &y, &g, delta * delta))
+                    .collect();
+                let scale = plain
+                    .iter()
+                    .map(|p| p.0.abs().max(p.1.abs()))
+                    .fold(0.0, f64::max);
+                for i in 0..n {
+                    assert!(u[i].is_finite() && v[i].is_finite(), "{path:?} {n} {i}");
+                    let e = (u[i] - plain[i].0).abs().max((v[i] - plain[i].1).abs());
+                    assert!(
+                        e <= 1e-13 * scale,
+                        "{path:?} n={n} δ={delta} i={i}: {e:e} of {scale:e}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn two_way_self_sum_does_not_depend_on_threads() {
+        let n = 2600; // blocks of 256 and a short last one
+        let (x, y, g) = cloud(n, 11);
+        for path in near_paths() {
+            let (u1, v1) = self_mutual(path, 1, &x, &y, &g, 0.01);
+            for threads in [2, 3] {
+                let (u, v) = self_mutual(path, threads, &x, &y, &g, 0.01);
+                for i in 0..n {
+                    assert_eq!(u[i].to_bits(), u1[i].to_bits(), "{path:?} {threads} {i}");
+                    assert_eq!(v[i].to_bits(), v1[i].to_bits(), "{path:?} {threads} {i}");
                 }
             }
         }
