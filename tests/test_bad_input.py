@@ -357,3 +357,11 @@ def test_aero_core_step_count_cannot_wrap():
     with pytest.raises(ValueError, match="cannot exceed 4294967295 steps"):
         core.commit()
     assert core.step == 2**32 - 1
+
+
+def test_empty_lists_are_empty_point_sets():
+    u = ah.induced_velocity([[0.0, 1.0]], [], [])
+    assert u.shape == (1, 2) and not u.any()
+    assert ah.self_induced_velocity([], []).shape == (0, 2)
+    with pytest.raises(ValueError, match=r"sources must have shape \(n, 2\)"):
+        ah.induced_velocity([[0.0, 1.0]], [1.0, 2.0], [1.0])

@@ -166,3 +166,27 @@ def test_no_plot_holds_for_one_command_and_not_for_its_resume(tmp_path, capsys, 
     capsys.readouterr()
     rc, s = run(["--resume", "--out", str(tmp_path)], capsys)
     assert rc == 0 and s["figure"] == str(tmp_path / "r.png")
+
+
+@pytest.mark.parametrize("initial, expect", [("h = 0.001", "the motion decays (plunge growth rate -"),
+                                             ("", "nothing moved: the harvesters start at rest")])
+def test_a_run_without_a_limit_cycle_says_why(tmp_path, capsys, initial, expect):
+    case = tmp_path / "below.toml"
+    case.write_text(f"""
+[flow]
+speed = 6.0
+[numerics]
+panels = 10
+steps = 700
+wake_chords = 20
+[layout]
+kind = "single"
+[initial]
+{initial}
+[output]
+path = "b.nc"
+plot = false
+""")
+    assert cli.main(["run", str(case)]) == 0
+    out = capsys.readouterr().out
+    assert "no steady state detected" in out and expect in out

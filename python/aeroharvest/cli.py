@@ -7,6 +7,8 @@ import argparse
 import json
 import sys
 
+import numpy as np
+
 from . import __version__, _core
 
 
@@ -189,8 +191,29 @@ def _run(args: argparse.Namespace) -> int:
                 how = f"the run stopped at step {int(res.ds.attrs['steps_completed'])}: a transient, not a steady yield"
             t0, t1 = mp.window
             for i, p in enumerate(mp.per_harvester):
-                print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how})")
+                trend = "" if mp.detected or not res.completed else _trend(res.ds, i, mp.window)
+                print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
     return status
+
+
+def _trend(ds, i: int, window: tuple[float, float]) -> str:
+    """What a run without a steady state did, for its power line: no motion, decay, growth."""
+    from .analysis import growth_rate
+
+    h, t = ds["h"].values[:, i], ds["time"].values
+    if not np.any(h):
+        return ("; nothing moved: the harvesters start at rest in a uniform stream, which exerts no load; "
+                "give an initial plunge (initial.h)")
+    try:
+        g = growth_rate(h, t, window)
+    except ValueError:  # too few cycles in the window to tell
+        return ""
+    if g.sigma + 3.0 * g.stderr < 0.0:
+        return (f"; the motion decays (plunge growth rate {g.sigma:.3g} 1/s): below flutter at this speed, "
+                f"this is a transient; `aeroharvest flutter` gives the cut-in speed")
+    if g.sigma - 3.0 * g.stderr > 0.0:
+        return f"; the motion still grows (plunge growth rate {g.sigma:.3g} 1/s): run longer to reach the limit cycle"
+    return ""
 
 
 def _flutter_layout(args: argparse.Namespace):

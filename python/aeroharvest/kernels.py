@@ -57,6 +57,8 @@ def _points(name: str, a) -> np.ndarray:
     arr = _array(name, a)
     if arr.dtype.kind not in "fiu" or arr.dtype == np.bool_:
         raise ValueError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
+    if arr.ndim == 1 and arr.size == 0:  # an empty list: no points
+        arr = arr.reshape(0, 2)
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise ValueError(f"{name} must have shape (n, 2), got {arr.shape}")
     arr = np.ascontiguousarray(arr, dtype=np.float64)
@@ -141,7 +143,8 @@ def induced_velocity(
     gamma : (N,) circulations (m²/s, clockwise positive).
     delta : Krasny core (m), >= 0; 0 is the singular kernel.
     method : "auto", "direct" or "fmm" (see the module docstring).
-    tol : relative tolerance of the FMM, in [1e-13, 1e-6]; ignored by "direct".
+    tol : relative tolerance of the FMM, in [1e-13, 1e-6]; checked for every method, used by "fmm" and
+        "auto" (when it takes the FMM).
 
     Returns
     -------
