@@ -18,7 +18,7 @@ T = np.array([[0.0, 1.0], [2.0, -1.0], [0.5, 0.25]])
 S = np.array([[0.1, 0.0], [-1.0, 0.5]])
 G = np.array([1.0, -0.5])
 
-BAD_SHAPES = [np.zeros(3), np.zeros((3, 3)), np.zeros((2, 1)), np.zeros((2, 2, 2)), 1.0, np.zeros((0,))]
+BAD_SHAPES = [np.zeros(3), np.zeros((3, 3)), np.zeros((2, 1)), np.zeros((2, 2, 2)), 1.0, np.zeros((0, 3))]
 BAD_VALUES = [np.nan, np.inf, -np.inf]
 BAD_DTYPES = [
     np.array([[True, False]]),
@@ -363,5 +363,6 @@ def test_empty_lists_are_empty_point_sets():
     u = ah.induced_velocity([[0.0, 1.0]], [], [])
     assert u.shape == (1, 2) and not u.any()
     assert ah.self_induced_velocity([], []).shape == (0, 2)
+    assert ah.induced_velocity(np.zeros(0), [[0.0, 0.0]], [1.0]).shape == (0, 2)
     with pytest.raises(ValueError, match=r"sources must have shape \(n, 2\)"):
         ah.induced_velocity([[0.0, 1.0]], [1.0, 2.0], [1.0])
