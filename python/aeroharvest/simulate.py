@@ -175,7 +175,7 @@ def simulate(
     layout : harvesters and their rest positions (see :func:`aeroharvest.vertical`).
     speed : free-stream speed U∞ (m/s).
     steps : number of time steps.
-    panels : elements N per plate.
+    panels : elements N per plate, 2 to 1000 (one element, a lumped vortex, does not converge at the default tol).
     dt : time step (s); default Δx/U∞. The run warns (and its stop messages say so) when Δt exceeds
         2Δx/U∞, or gives fewer than 20 steps per period of the fastest structural mode, as the default
         does at low speeds (below about 3 m/s at N = 10 for the paper's harvester).
@@ -423,7 +423,8 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     """Check every input before any step runs; returns the case as plain JSON-able data."""
     speed = _positive("speed", speed, "m/s")
     steps = _count("steps", steps, 1, 10_000_000)
-    panels = _count("panels", panels, 1, MAX_PANELS)
+    # one element (a lumped vortex) does not converge at the default tol; the flutter search needs 2 too
+    panels = _count("panels", panels, 2, MAX_PANELS)
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     chord = min(h.chord for h in layout.harvesters)
     dx = chord / panels
@@ -777,7 +778,7 @@ def simulate_motion(
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     speed = _positive("speed", speed, "m/s")
     steps = _count("steps", steps, 1, 10_000_000)
-    panels = _count("panels", panels, 1, MAX_PANELS)
+    panels = _count("panels", panels, 1, MAX_PANELS)  # a prescribed motion has no corrector to converge
     dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
     delta, delta_plate = _cores(layout, panels, delta, delta_plate)
     rho = _positive("rho", rho, "kg/m^3")
