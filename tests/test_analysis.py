@@ -656,3 +656,102 @@ def test_lco_summary_reports_how_well_the_ellipse_fits():
     s = an.lco_summary(synthetic_ds(t, pd, 100 * pd))
     assert np.all(s.ellipse_residual > 0.05)
     assert "ellipse_residual_0" in s.to_dict()
+
+
+# ------------------------------------------------------------------------------------------------
+# walkthrough findings: honest labels, arguments named, errors naming what the caller gave
+
+
+def _five_hz(duration=4.0):
+    t = np.arange(0.0, duration, 1e-3)
+    w = TWO_PI * 5.0
+    V = 100.0 * np.sin(w * t[:, None] + np.array([0.0, np.pi]))  # P = V²/R at 10 Hz
+    return synthetic_ds(t, 0.2 * np.sin(w * t[:, None] + np.array([0.0, np.pi])), V)
+
+
+def test_mean_power_over_less_than_a_whole_cycle_says_so():
+    import warnings
+
+    ds = _five_hz()
+    # 0.08 s holds less than one 0.1 s power cycle: the plain mean, with a warning naming the harvesters
+    with pytest.warns(UserWarning, match=r"less than one whole power cycle of harvesters 0, 1.*plain mean"):
+        mp = an.mean_power(ds, window=(3.0, 3.08))
+    assert mp.partial.tolist() == [True, True] and mp.cycles.tolist() == [0, 0]
+    # asked for whole cycles explicitly: refused, not silently replaced
+    with pytest.raises(ValueError, match=r"holds less than one whole power cycle.*whole_cycles=False"):
+        an.mean_power(ds, window=(3.0, 3.08), whole_cycles=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a plain mean asked for, or whole cycles found: no warning
+        plain = an.mean_power(ds, window=(3.0, 3.08), whole_cycles=False)
+        whole = an.mean_power(ds, window=(3.0, 3.5), whole_cycles=True)
+    assert plain.per_harvester == pytest.approx(mp.per_harvester) and not plain.partial.any()
+    assert whole.cycles.tolist() == [4, 4] and not whole.partial.any()
+    for bad in ("no", 1, "False"):
+        with pytest.raises(TypeError, match=r"^whole_cycles must be True, False or None, got"):
+            an.mean_power(ds, whole_cycles=bad)
+
+
+def test_result_mean_power_labels_a_plain_mean_as_one():
+    from aeroharvest.results import Result
+
+    r = Result(_five_hz())
+    with pytest.warns(UserWarning, match="plain mean") as rec:
+        short = r.mean_power(0.08)
+    assert rec[0].filename == __file__  # the warning points at the caller's line
+    assert short.attrs["long_name"] == ("mean power, plain mean of the samples in 3.919..3.999 s: less than one "
+                                        "whole power cycle in it")
+    assert short.power_cycles.values.tolist() == [0, 0]
+    whole = r.mean_power(1.0)
+    assert whole.attrs["long_name"] == "mean power over the whole cycles in 2.999..3.999 s"
+    assert whole.power_cycles.values.tolist() == [9, 9]
+    assert r.mean_power(1.0, whole_cycles=False).attrs["long_name"].startswith("mean power, plain mean of the samples")
+    with pytest.raises(ValueError, match="less than one whole power cycle"):
+        r.mean_power(0.08, whole_cycles=True)
+    with pytest.raises(TypeError, match=r"^whole_cycles must be True, False or None, got 'no'"):
+        r.mean_power(1.0, whole_cycles="no")
+
+
+def test_result_save_names_the_path_given_when_its_directory_is_missing(tmp_path):
+    from aeroharvest.results import Result
+
+    r = Result(_five_hz(0.1))
+    target = tmp_path / "missing" / "x.nc"
+    with pytest.raises(FileNotFoundError) as e:
+        r.save(target)
+    assert e.value.filename == str(target) and ".tmp" not in str(e.value)
+    assert "directory" in str(e.value) and "does not exist" in str(e.value)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(NotADirectoryError) as e:
+        r.save(tmp_path / "file" / "x.nc")
+    assert e.value.filename == str(tmp_path / "file" / "x.nc") and ".tmp" not in str(e.value)
+    assert not list(tmp_path.glob("**/*.tmp"))
+
+
+def test_spectrum_names_its_taper_argument_and_checks_flags():
+    t = np.arange(0.0, 2.0, 1e-3)
+    x = np.sin(TWO_PI * 5.0 * t)
+    with pytest.raises(ValueError, match=r"^taper must be a scipy.signal window name .* got 'nope'$") as e:
+        an.spectrum(x, t, taper="nope")
+    assert "window=" not in str(e.value)  # scipy calls it window, which is spectrum's time window
+    with pytest.raises(ValueError, match=r"^taper must be"):
+        an.spectrum(x, t, taper=3)
+    assert an.spectrum(x, t, taper=("kaiser", 8.0)).dominant_frequency() == pytest.approx(5.0, rel=1e-3)
+    with pytest.raises(TypeError, match=r"^detrend must be True or False, got 'no'"):
+        an.spectrum(x, t, detrend="no")
+    with pytest.raises(TypeError, match=r"^polish must be True or False"):
+        an.spectrum(x, t).peaks(polish="yes")
+
+
+def test_public_names_and_array_annotations():
+    import typing
+
+    from numpy.typing import ArrayLike
+
+    assert "steady_window" in an.__all__
+    assert all(hasattr(an, name) for name in an.__all__)
+    for f in (an.extrema, an.cycle_amplitudes, an.envelope, an.growth_rate, an.up_crossings, an.steady_state,
+              an.spectrum, an.dominant_frequency, an.sidebands, an.departure_time):
+        hints = typing.get_type_hints(f)
+        assert hints["x"] == ArrayLike and hints["t"] == ArrayLike, f.__name__
+    assert typing.get_type_hints(an.fit_ellipse)["y"] == ArrayLike
+    assert typing.get_type_hints(an.hopf_speed)["speeds"] == ArrayLike

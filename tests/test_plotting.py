@@ -319,12 +319,18 @@ def test_summary_shades_and_names_the_mean_power_window():
     ds = synthetic_result()
     fig = pl.summary(ds)
     ax = fig.get_axes()[0]
-    spans = [p for p in ax.patches if p.get_label() == "mean-power window"]
+    mp = mean_power(ds)
+    w = mp.window
+    assert not mp.detected  # 2 s of a 0.5 s tanh rise: the last quarter, and the legend says so
+    name = f"mean-power window {w[0]:.2f}–{w[1]:.2f} s, last quarter (not steady)"  # which window, its bounds
+    spans = [p for p in ax.patches if p.get_label() == name]
     assert len(spans) == 1
     span = spans[0]  # a Rectangle (matplotlib >= 3.9) or a Polygon, in data x and axes y
     x = [span.get_x(), span.get_x() + span.get_width()] if hasattr(span, "get_width") else np.asarray(span.get_xy())[:, 0]
-    np.testing.assert_allclose([min(x), max(x)], mean_power(ds).window)
-    assert "mean-power window" in [t.get_text() for t in ax.get_legend().get_texts()]
+    np.testing.assert_allclose([min(x), max(x)], w)
+    # the window's long name above the second column, the harvesters above the first
+    assert [t.get_text() for t in fig.get_axes()[1].get_legend().get_texts()] == [name]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["harvester 0", "harvester 1"]
 
 
 def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
@@ -336,7 +342,8 @@ def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
     power[5] = np.nan  # (10, 2): a run that stopped
     index = xr.Dataset(
         {"mean_power": (("point", "harvester"), power, {"units": "W", "long_name": "mean power"}),
-         "window_start": ("point", np.zeros(6), {"units": "s"})},
+         "window_start": ("point", np.zeros(6), {"units": "s"}),
+         "status": ("point", np.array(["completed"] * 5 + ["stopped"], dtype=object))},
         coords={"point": np.arange(6), "harvester": [0, 1],
                 "flow.speed": ("point", [u for u, _ in pts], {"units": "m/s", "long_name": "swept flow.speed"}),
                 "layout.spacing_b": ("point", [d for _, d in pts], {"units": "1", "long_name": "swept d/b"})},
@@ -344,12 +351,219 @@ def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
     fig = pl.sweep_figure(index, path=tmp_path / "s.png")
     (ax,) = fig.get_axes()  # one numeric output (window_start is bookkeeping)
     assert ax.get_xlabel() == "swept flow.speed (m/s)" and ax.get_ylabel() == "mean power (mW)"
-    lines = {ln.get_label(): ln for ln in ax.get_lines()}
-    assert len(lines) == 4  # 2 spacings × 2 harvesters
+    lines = {ln.get_label(): ln for ln in ax.get_lines() if not ln.get_label().startswith("_")}
+    assert len(lines) == 5  # 2 spacings × 2 harvesters, and the marked stopped point
     y = lines["layout.spacing_b = 2, harvester 1"].get_ydata()
     np.testing.assert_allclose(y[:2], [2 * 8.0 * 2, 2 * 9.0 * 2])  # in mW
     assert np.isnan(y[2])  # the stopped point is a gap
-    assert "1 stopped (gaps)" in fig._suptitle.get_text()
+    assert "1 stopped (gaps, marked along the bottom)" in fig._suptitle.get_text()
     with pytest.raises(ValueError, match="numeric swept parameter"):
         pl.sweep_figure(index.assign_coords({"flow.speed": ("point", ["a"] * 6)})
                         .assign_attrs(swept=_json.dumps(["flow.speed"])))
+
+
+# ------------------------------------------------------------------------------------------------
+# walkthrough findings: say what a figure leaves out, and label each run and sweep fully
+
+
+def _wake_axes(fig):
+    return [ax for ax in fig.get_axes() if ax.get_xlabel() == "x (m), downstream"][0]
+
+
+def test_wake_panel_says_how_far_the_wake_extends_beyond_the_view(ds):
+    # the synthetic wake reaches 0.19 + 8.7 × 1.999 s = 17.6 m; the near field shows ~5 m of it
+    fig = pl.wake_snapshot(ds, -1)
+    title = fig.get_axes()[0].get_title()
+    x1 = fig.get_axes()[0].get_xlim()[1]
+    assert f"x ≤ {x1:.3g} m" in title and "the wake extends to x = 17.6 m" in title, title
+    assert "vortices beyond the view" in title
+    assert "near field" not in pl.wake_snapshot(ds, -1, extent_chords=None).get_axes()[0].get_title()
+    assert "the wake extends to x = 17.6 m" in _wake_axes(pl.summary(ds)).get_title()
+    # a wake inside the view needs no note
+    assert "extends" not in pl.wake_snapshot(ds, 0).get_axes()[0].get_title()
+
+
+def _stopped(ds, step, snapshots):
+    """``ds`` stopped at ``step``: NaN after it, the given snapshots (steps) kept."""
+    d = ds.isel(snapshot=[list(ds.snapshot_step.values).index(s) for s in snapshots if s in ds.snapshot_step.values])
+    for var in ("h", "theta", "V", "power"):
+        d[var] = d[var].where(d["time"] <= float(ds["time"][step]))
+    d.attrs = {**ds.attrs, "status": f"harvesters 0 and 1 touch at step {step}", "steps_completed": step}
+    return d
+
+
+def test_summary_of_a_stopped_run_shows_its_last_snapshot_and_where_it_stopped():
+    ds = synthetic_result(snapshots=(200, 1000, 1200, 1201))
+    # a stop snapshot at the last completed step: drawn, and said to be where the run stopped
+    d = _stopped(ds, 1200, (200, 1000, 1200))
+    title = _wake_axes(pl.summary(d)).get_title()
+    assert "wake at step 1200, t = 1.200 s (the last snapshot; the run stopped at step 1200, t = 1.200 s)" in title
+    # an older snapshot is the last one: its step and where the run stopped, later
+    d = _stopped(ds, 1200, (200, 1000))
+    title = _wake_axes(pl.summary(d)).get_title()
+    assert "wake at step 1000, t = 1.000 s (the last snapshot; the run stopped at step 1200" in title
+    # a snapshot stored at the step that failed (after the last completed one): the plates are drawn
+    # where the run stopped, not refused
+    d = _stopped(ds, 1200, (200, 1201))
+    title = _wake_axes(pl.summary(d)).get_title()
+    assert "wake at step 1201" in title and "the run stopped at step 1200" in title
+    # no snapshot at all: the plates at their last pose, and why there is no wake
+    d = _stopped(ds, 1200, ()).drop_vars(["wake_x", "wake_y", "wake_gamma", "wake_plate", "snapshot_step",
+                                           "snapshot_time"])
+    case = json.loads(d.attrs["case"])
+    d.attrs["case"] = json.dumps({**case, "snapshots": [1500]})
+    ax = _wake_axes(pl.summary(d))
+    texts = " ".join(t.get_text() for t in ax.texts)
+    assert "the run stopped at step 1200 (t = 1.200 s), before its first requested snapshot (step 1500)" in \
+        texts.replace("\n", " ")
+    assert len(ax.get_lines()) == 2  # the two plates
+
+
+def _layout_ds(positions):
+    d = synthetic_result(steps=200, k=3, snapshots=(200,))
+    case = json.loads(d.attrs["case"])
+    case["layout"]["positions"] = positions
+    return d.assign_attrs(case=json.dumps(case))
+
+
+def test_case_title_names_the_gap_of_a_tandem_and_the_stagger_of_a_staggered_layout():
+    # tandem, gap 2b from each trailing edge to the next leading edge (b = 0.125 m, chord 0.25 m)
+    assert "tandem, gap/b = 2," in pl.case_title(_layout_ds([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0]]))
+    # staggered: d/b = 2 between rows, each 3b downstream of the one below
+    title = pl.case_title(_layout_ds([[0.0, -0.25], [0.375, 0.0], [0.75, 0.25]]))
+    assert "staggered, d/b = 2, stagger/b = 3," in title
+    # uneven spacings: the kind alone
+    assert "tandem, U∞" in pl.case_title(_layout_ds([[0.0, 0.0], [0.5, 0.0], [1.2, 0.0]]))
+    assert "staggered, U∞" in pl.case_title(_layout_ds([[0.0, -0.25], [0.375, 0.0], [0.5, 0.3]]))
+
+
+def test_phase_portrait_fits_no_ellipse_to_less_than_one_cycle():
+    # stopped at 0.12 s: its last quarter (0.09-0.12 s) holds a sixth of a 5 Hz cycle
+    d = _stopped(synthetic_result(), 120, ())
+    fig = pl.phase_portrait(d, "theta")
+    labels = [ln.get_label() for ax in fig.get_axes() for ln in ax.get_lines()]
+    assert not [lab for lab in labels if lab.startswith("fitted ellipse")], labels
+    assert labels.count("no ellipse: less than one cycle in the window") == 2
+
+
+def test_every_figure_of_a_run_uses_the_mean_power_window_and_names_it():
+    from aeroharvest.analysis import mean_power, steady_window
+
+    ds = synthetic_result(steps=6000)
+    ds["h"] = ds["h"] * np.tanh(ds["time"] / 1.0)  # plunge settles later than pitch
+    ds["hdot"] = ds["h"].differentiate("time")
+    mp = mean_power(ds)
+    w = mp.window  # the steady window of θ
+    assert mp.detected and steady_window(ds, "h")[0][0] > w[0] + 0.5  # h alone would give another window
+    bounds = f"{w[0]:.2f}–{w[1]:.2f} s"
+    for ax in pl.phase_portrait(ds, "h").get_axes():
+        assert ax.get_title().endswith(f"steady window of θ\n{bounds}")
+    title = pl.spectrum_plot(ds, var="h").get_axes()[0].get_title()
+    assert title.endswith(f"harvester 0, steady window of θ {bounds}")
+    labels = [p.get_label() for p in pl.summary(ds).get_axes()[0].patches]
+    assert f"mean-power window {bounds}, steady θ" in labels
+
+
+def _sweep_index(x_key, xs, values, status=None, units="1", run_status=None, per_harvester=True, **attrs):
+    """A sweep index over one key: ``values`` (points, harvesters) in W."""
+    values = np.asarray(values, dtype=float)
+    n = len(xs)
+    status = status or ["completed"] * n
+    data = {"status": ("point", np.array(status, dtype=object)),
+            "run_status": ("point", np.array(run_status or ["completed"] * n, dtype=object)),
+            "error": ("point", np.array([""] * n, dtype=object))}
+    data["mean_power"] = ((("point", "harvester"), values, {"units": "W", "long_name": "mean power"})
+                          if per_harvester else (("point",), values, {"units": "W", "long_name": "mean power"}))
+    counts = {s: sum(st == s for st in status) for s in ("completed", "stopped", "failed", "pending")}
+    coords = {"point": np.arange(n), x_key: ("point", np.asarray(xs), {"units": units, "long_name": f"swept {x_key}"})}
+    if per_harvester:
+        coords["harvester"] = np.arange(values.shape[1])
+    return xr.Dataset(data, coords=coords, attrs={"swept": json.dumps([x_key]), "points": n, **counts, **attrs})
+
+
+def test_sweep_figure_gives_each_harvester_its_own_look():
+    import matplotlib.colors as mc
+
+    index = _sweep_index("layout.n", [4, 5], np.ones((2, 5)) * np.arange(1, 6))
+    ax = pl.sweep_figure(index).get_axes()[0]
+    lines = [ln for ln in ax.get_lines() if ln.get_label().startswith("harvester")]
+    assert len(lines) == 5
+    looks = [(mc.to_hex(ln.get_color()), str(ln.get_linestyle()), ln.get_marker()) for ln in lines]
+    assert len({c for c, _, _ in looks}) == 5  # one colour each (one line per harvester)
+    assert len(set(looks)) == 5 and looks[3][1:] != looks[0][1:]  # harvester 3 no longer draws like 0
+    # with another swept parameter the colour is its value's: pattern and marker still tell harvesters apart
+    two = xr.Dataset(
+        {"mean_power": (("point", "harvester"), np.ones((4, 5)), {"units": "W", "long_name": "mean power"}),
+         "status": ("point", np.array(["completed"] * 4, dtype=object))},
+        coords={"point": np.arange(4), "harvester": np.arange(5),
+                "flow.speed": ("point", [8.0, 8.0, 9.0, 9.0], {"units": "m/s"}),
+                "harvester.R": ("point", [1e4, 1e5, 1e4, 1e5], {"units": "ohm"})},
+        attrs={"swept": json.dumps(["flow.speed", "harvester.R"]), "completed": 4})
+    ax = pl.sweep_figure(two).get_axes()[0]
+    looks = {(str(ln.get_linestyle()), ln.get_marker()) for ln in ax.get_lines() if "harvester" in ln.get_label()}
+    assert len(looks) == 5
+
+
+def test_sweep_figure_marks_stopped_points_and_spans_every_swept_value():
+    # /tmp/walkA/dsweep: three spacings stopped (plates touched), one completed
+    xs = [0.3, 0.6, 1.0, 4.0]
+    power = np.array([[np.nan, np.nan]] * 3 + [[0.042, 0.042]])
+    why = ["harvesters 0 and 1 touch at step 20 (t = 0.05 s): gap 0.005 m < 0.006 m"] * 3 + ["completed"]
+    index = _sweep_index("layout.spacing_b", xs, power, status=["stopped"] * 3 + ["completed"], run_status=why)
+    ax = pl.sweep_figure(index).get_axes()[0]
+    marks = [ln for ln in ax.get_lines() if ln.get_marker() == "X"]
+    assert sorted(float(m.get_xdata()[0]) for m in marks) == xs[:3]
+    assert "stopped: harvesters 0 and 1 touch" in [t.get_text() for t in ax.get_legend().get_texts()]
+    lo, hi = ax.get_xlim()
+    assert lo < 0.3 and hi > 4.0  # every swept value in view, not only the one with a value
+
+
+def test_sweep_figure_uses_a_log_axis_over_more_than_a_decade():
+    r = _sweep_index("harvester.R", [2e4, 5e4, 1e5, 3e5], np.ones((4, 2)), units="ohm")
+    ax = pl.sweep_figure(r).get_axes()[0]
+    assert ax.get_xscale() == "log"
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["20000", "50000", "100000", "300000"]
+    n = _sweep_index("layout.n", [1, 2, 3, 4], np.ones((4, 2)))
+    assert pl.sweep_figure(n).get_axes()[0].get_xscale() == "linear"
+    neg = _sweep_index("initial.theta", [-1.0, 0.01, 1.0], np.ones((3, 2)))  # not all positive
+    assert pl.sweep_figure(neg).get_axes()[0].get_xscale() == "linear"
+
+
+def test_sweep_figure_title_names_the_case_and_the_speed():
+    index = _sweep_index("harvester.R", [2e4, 5e4], np.ones((2, 2)), units="ohm")
+    case = {"name": "R-sweep d/b=1", "flow": {"speed": 8.0},
+            "layout": {"kind": "vertical", "n": 2, "spacing_b": 1.0}}
+    title = pl.sweep_figure(index, case=case)._suptitle.get_text()
+    assert title.startswith("R-sweep d/b=1: 2 harvesters, vertical, d/b = 1, U∞ = 8 m/s\n2 points: 2 completed"), title
+    # a Sweep (or a Case) gives the same, and the kind; a flutter sweep searches for the speed: none named
+    from types import SimpleNamespace
+
+    sweep = SimpleNamespace(kind="flutter", base=SimpleNamespace(data=case))
+    title = pl.sweep_figure(index, case=sweep)._suptitle.get_text()
+    assert title.startswith("R-sweep d/b=1 (flutter): 2 harvesters, vertical, d/b = 1\n"), title
+    # without a case, what the index says
+    title = pl.sweep_figure(index.assign_attrs(case_name="from the index", speed=9.0))._suptitle.get_text()
+    assert title.startswith("from the index: U∞ = 9 m/s\n"), title
+    # a swept speed is the x axis, not a title
+    u = _sweep_index("flow.speed", [8.0, 9.0], np.ones((2, 2)), units="m/s")
+    assert "U∞" not in pl.sweep_figure(u, case=case)._suptitle.get_text()
+    with pytest.raises(TypeError, match="case must be"):
+        pl.sweep_figure(index, case=3)
+
+
+def test_sweep_figure_without_any_value_says_why_on_the_swept_axis():
+    # /tmp/walkA/tandem.sweep: one flutter point, gap_b = 2, no flutter found
+    why = "no flutter: no bracket within max_runs = 5 runs: every run was growing (7.31, 7.65 m/s)"
+    index = _sweep_index("layout.gap_b", [2.0], [np.nan], run_status=[why], per_harvester=False)
+    fig = pl.sweep_figure(index, path=None)
+    (ax,) = fig.get_axes()  # one panel, not one empty panel per output
+    lo, hi = ax.get_xlim()
+    assert lo < 2.0 < hi and hi - lo >= 0.5  # around the swept value, not -0.04..0.04
+    text = " ".join(t.get_text() for t in ax.texts).replace("\n", " ")
+    assert "no point has a value of mean_power" in text and "1 point: no flutter: no bracket" in text
+    assert "no flutter" in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_plot_result_refuses_a_non_boolean_animate(ds, tmp_path):
+    with pytest.raises(TypeError, match="^animate must be True or False, got 'no'"):
+        pl.plot_result(ds, out=tmp_path, animate="no")

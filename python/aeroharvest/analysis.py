@@ -18,6 +18,7 @@ harmonics and noise do not confuse.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -26,6 +27,7 @@ import scipy.fft
 import scipy.optimize
 import scipy.signal
 import scipy.stats
+from numpy.typing import ArrayLike
 
 from .checks import integer, real
 
@@ -53,6 +55,7 @@ __all__ = [
     "sidebands",
     "spectrum",
     "steady_state",
+    "steady_window",
     "symmetry_defect",
     "symmetry_trend",
     "up_crossings",
@@ -64,7 +67,7 @@ __all__ = [
 # input checks
 
 
-def _signal(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
+def _signal(x: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=float)
     t = np.asarray(t, dtype=float)
     if x.ndim != 1:
@@ -78,6 +81,17 @@ def _signal(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
     if np.any(np.diff(t) <= 0.0):
         raise ValueError("t must be strictly increasing (s)")
     return x, t
+
+
+def _flag(name: str, value: Any, allow_none: bool = False) -> bool | None:
+    """``value`` as a bool: True or False (numpy's too), or None where allowed; else TypeError naming
+    the argument (a string such as "no" is truthy and would silently mean True)."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    allowed = "True, False or None" if allow_none else "True or False"
+    raise TypeError(f"{name} must be {allowed}, got {value!r} ({type(value).__name__})")
 
 
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = "window") -> np.ndarray:
@@ -101,7 +115,7 @@ def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = 
 # extrema, cycle amplitudes, envelope and growth rate
 
 
-def extrema(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
+def extrema(x: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Alternating local maxima and minima of a sampled signal, refined by parabolic interpolation.
 
     Returns ``(t_ext, x_ext)``: times (s) and values of the extrema, in time order, alternating
@@ -149,7 +163,9 @@ def extrema(x: Any, t: Any) -> tuple[np.ndarray, np.ndarray]:
     return te, xe
 
 
-def cycle_amplitudes(x: Any, t: Any, window: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def cycle_amplitudes(
+    x: ArrayLike, t: ArrayLike, window: tuple[float, float] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Half peak-to-peak amplitudes between consecutive extrema.
 
     Returns ``(t_mid, amplitude)``: the midpoint times (s) of each pair of consecutive extrema and half
@@ -163,7 +179,7 @@ def cycle_amplitudes(x: Any, t: Any, window: tuple[float, float] | None = None) 
     return 0.5 * (te[1:] + te[:-1]), 0.5 * np.abs(np.diff(xe))
 
 
-def envelope(x: Any, t: Any, method: str = "hilbert") -> np.ndarray:
+def envelope(x: ArrayLike, t: ArrayLike, method: str = "hilbert") -> np.ndarray:
     """The response envelope of ``x`` at every sample time ``t`` (units of ``x``).
 
     ``method="hilbert"``: modulus of the analytic signal of ``x − mean(x)`` (scipy.signal.hilbert);
@@ -198,7 +214,7 @@ class GrowthRate(NamedTuple):
 
 
 def growth_rate(
-    x: Any, t: Any, window: tuple[float, float] | None = None, method: str = "peaks"
+    x: ArrayLike, t: ArrayLike, window: tuple[float, float] | None = None, method: str = "peaks"
 ) -> GrowthRate:
     """Growth rate σ (1/s) of the envelope of ``x`` within ``window`` = (t0, t1) in s.
 
@@ -243,7 +259,7 @@ def growth_rate(
 # steady state
 
 
-def up_crossings(x: Any, t: Any, level: float | None = None, hysteresis: float = 0.05) -> np.ndarray:
+def up_crossings(x: ArrayLike, t: ArrayLike, level: float | None = None, hysteresis: float = 0.05) -> np.ndarray:
     """Sample indices where ``x`` crosses ``level`` upwards, after having been below
     ``level − hysteresis × (half the swing of x about level)``; small wiggles near the level (noise,
     harmonics) therefore do not count. ``level`` defaults to the mean of the second half of ``x``.
@@ -265,8 +281,8 @@ def up_crossings(x: Any, t: Any, level: float | None = None, hysteresis: float =
 
 
 def steady_state(
-    x: Any,
-    t: Any,
+    x: ArrayLike,
+    t: ArrayLike,
     rtol: float = 0.01,
     cycles: int = 10,
     block: int | None = None,
@@ -402,6 +418,7 @@ class Spectrum:
         Frequencies below two resolution bins (2/duration) are never peaks."""
         if not 0.0 <= min_rel < 1.0:
             raise ValueError(f"min_rel must lie in [0, 1), got {min_rel}")
+        polish = _flag("polish", polish)
         _band(fmin, fmax)
         a = self.amplitude.copy()
         # below two resolution bins a "peak" is the zero-frequency lobe (a trend in the window)
@@ -457,18 +474,20 @@ def _band(fmin: Any, fmax: Any) -> None:
 
 
 def spectrum(
-    x: Any,
-    t: Any,
+    x: ArrayLike,
+    t: ArrayLike,
     window: tuple[float, float] | None = None,
-    taper: str = "hann",
+    taper: str | tuple = "hann",
     pad: int = 4,
     detrend: bool = True,
 ) -> Spectrum:
     """One-sided FFT amplitude spectrum of ``x`` (sampled uniformly at ``t``, s) within ``window``.
 
-    ``taper`` is any scipy.signal window name ("hann" by default, "boxcar" for none); ``pad`` is the
-    zero-padding factor (FFT length = pad × samples, rounded up to a fast length); ``detrend`` removes
-    the mean first so the zero bin does not leak into low frequencies.
+    ``taper`` is any scipy.signal window name ("hann" by default, "boxcar" for none), or a tuple
+    such as ``("kaiser", 8.0)`` for a window with parameters (a bad one is a ValueError naming
+    ``taper``; ``window`` is the time window); ``pad`` is the zero-padding factor (FFT length = pad ×
+    samples, rounded up to a fast length); ``detrend`` (True or False) removes the mean first so the
+    zero bin does not leak into low frequencies.
 
     With the Hann window and the default polishing, a lone sinusoid's frequency comes out within
     1 % of a bin and its amplitude within 0.1 % once the window holds about 8 cycles or more; with
@@ -481,9 +500,10 @@ def spectrum(
     if np.ptp(dt) > 1e-6 * dt.mean():
         raise ValueError("spectrum needs uniformly sampled t (constant time step)")
     pad = integer("pad", pad, 1, 64)
+    detrend = _flag("detrend", detrend)
     dt = float(dt.mean())
     n = x.size
-    w = scipy.signal.get_window(taper, n, fftbins=False)
+    w = _taper(taper, n)
     xd = x - x.mean() if detrend else x
     xw = xd * w
     nfft = scipy.fft.next_fast_len(pad * n, real=True)
@@ -496,13 +516,30 @@ def spectrum(
     return Spectrum(freq, amp, float(freq[1]), 1.0 / (n * dt), taper, xw, t - t[0], float(w.sum()))
 
 
-def dominant_frequency(x: Any, t: Any, window: tuple[float, float] | None = None, **kw: Any) -> float:
+def _taper(taper: Any, n: int) -> np.ndarray:
+    """The taper (scipy.signal window) of ``n`` samples; a bad name is a ValueError naming ``taper``,
+    not scipy's message, which calls it ``window`` (spectrum's time window)."""
+    if not (isinstance(taper, str) or (isinstance(taper, tuple) and taper and isinstance(taper[0], str))):
+        raise ValueError(f"taper must be a scipy.signal window name such as 'hann' or 'boxcar', or a tuple "
+                         f"(name, parameter, ...), got {taper!r}")
+    try:
+        w = scipy.signal.get_window(taper, n, fftbins=False)
+    except (ValueError, TypeError):  # scipy: "Invalid window name ... in parameter window=..."
+        raise ValueError(f"taper must be a scipy.signal window name such as 'hann' or 'boxcar', or a tuple "
+                         f"(name, parameter, ...), got {taper!r}") from None
+    w = np.asarray(w, dtype=float)
+    if not (np.all(np.isfinite(w)) and w.sum() > 0.0):
+        raise ValueError(f"taper {taper!r} gives no usable window of {n} samples (its sum is not > 0)")
+    return w
+
+
+def dominant_frequency(x: ArrayLike, t: ArrayLike, window: tuple[float, float] | None = None, **kw: Any) -> float:
     """Dominant frequency (Hz) of ``x`` within ``window``; see :func:`spectrum`."""
     return spectrum(x, t, window, **kw).dominant_frequency()
 
 
 def sidebands(
-    x: Any, t: Any, window: tuple[float, float] | None = None, min_rel: float = 0.03, **kw: Any
+    x: ArrayLike, t: ArrayLike, window: tuple[float, float] | None = None, min_rel: float = 0.03, **kw: Any
 ) -> list[tuple[float, float, Peak]]:
     """Sidebands ``(f/f0, A/A0, peak)`` of ``x`` within ``window``; see :meth:`Spectrum.sidebands`."""
     return spectrum(x, t, window, **kw).sidebands(min_rel)
@@ -547,7 +584,7 @@ class Ellipse:
         return np.asarray(self.centre) + (self.shape @ np.vstack([np.cos(s), np.sin(s)])).T
 
 
-def fit_ellipse(x: Any, y: Any) -> Ellipse:
+def fit_ellipse(x: ArrayLike, y: ArrayLike) -> Ellipse:
     """Direct least-squares ellipse fit (Fitzgibbon et al. 1999, numerically stable form of
     Halíř & Flusser 1998). Always returns an ellipse (never a hyperbola) for ≥ 6 points.
 
@@ -616,7 +653,7 @@ def fit_ellipse(x: Any, y: Any) -> Ellipse:
     return Ellipse(centre, (float(sig[0]), float(sig[1])), angle, shape_xy, conic, float(np.sqrt(np.mean(r**2)) / 2))
 
 
-def lco_amplitude(x: Any, xdot: Any) -> float:
+def lco_amplitude(x: ArrayLike, xdot: ArrayLike) -> float:
     """LCO amplitude of ``x``: the half-width along x of the ellipse fitted to the phase portrait
     (x, ẋ) (units of x). Pass the steady window only."""
     return fit_ellipse(x, xdot).half_width
@@ -728,16 +765,17 @@ def steady_window(
     return (float(t[-1] - fraction * (t[-1] - t[0])), float(t[-1])), False
 
 
-def _whole_cycles(p: np.ndarray, t: np.ndarray) -> slice:
+def _whole_cycles(p: np.ndarray, t: np.ndarray) -> tuple[slice, int]:
     """Slice of the samples of a power signal between its first and last (hysteretic) upward
-    crossings of its mean: whole cycles of P, so whole half-cycles of V. Mirror-image harvesters
-    (V_j = −V_i) get the same slice."""
+    crossings of its mean, and the number of whole cycles of P it holds (whole half-cycles of V).
+    Mirror-image harvesters (V_j = −V_i) get the same slice. Fewer than two crossings (less than one
+    whole cycle) give all samples and 0 cycles; so does a constant power (whose plain mean is exact)."""
     if np.ptp(p) == 0.0:
-        return slice(0, p.size)
+        return slice(0, p.size), 0
     up = up_crossings(p, t, level=float(p.mean()))
     if up.size < 2:
-        return slice(0, p.size)
-    return slice(int(up[0]), int(up[-1]) + 1)
+        return slice(0, p.size), 0
+    return slice(int(up[0]), int(up[-1]) + 1), int(up.size - 1)
 
 
 @dataclass(frozen=True)
@@ -754,6 +792,14 @@ class MeanPower:
     harvester's average runs over the whole power cycles inside it"""
     detected: bool
     """True if the window is a detected steady state (not a fallback or a given window)"""
+    cycles: np.ndarray | None = None
+    """per harvester, the number of whole power cycles its average runs over; 0 where it is the plain
+    mean of the window's samples (asked for with ``whole_cycles=False``, a constant power, or a window
+    holding less than one whole cycle)"""
+    partial: np.ndarray | None = None
+    """per harvester, True where whole cycles were wanted but the window holds less than one whole
+    cycle of an oscillating power, so the value is the plain mean of its samples, biased by the
+    partial cycle"""
 
 
 def _power(ds: Any, n: int) -> np.ndarray:
@@ -778,15 +824,21 @@ def mean_power(
     fraction: float = 0.25,
     var: str = "theta",
     rtol: float = 0.01,
-    whole_cycles: bool = True,
+    whole_cycles: bool | None = None,
 ) -> MeanPower:
     """Mean of V²/R (W) per harvester and for the array over ``window`` = (t0, t1) in s.
 
     Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
-    last ``fraction`` of the run. With ``whole_cycles`` the average is taken over whole voltage cycles
-    inside the window (between the first and last upward mean-crossings of P), which removes the bias
-    of a partial cycle.
+    last ``fraction`` of the run. The average is taken over whole voltage cycles inside the window
+    (between the first and last upward mean-crossings of P), which removes the bias of a partial
+    cycle; ``MeanPower.cycles`` says over how many.
+
+    ``whole_cycles``: None (default) takes whole cycles where the window holds at least one, and
+    elsewhere the plain mean of the window's samples, with a warning naming the harvesters (their
+    ``cycles`` are 0); True insists on whole cycles: a window that holds less than one whole power
+    cycle of an oscillating harvester is a ValueError; False gives the plain mean of the samples.
     """
+    whole_cycles = _flag("whole_cycles", whole_cycles, allow_none=True)
     ds = _dataset(ds)
     _history_var(ds, var)
     n = _completed(ds)
@@ -797,14 +849,29 @@ def mean_power(
     m = _window_mask(t, window)
     P = _power(ds, n)
     out = np.empty(P.shape[1])
+    cycles = np.zeros(P.shape[1], dtype=int)
+    short = []  # oscillating harvesters whose window holds less than one whole power cycle
     for i in range(P.shape[1]):
         tw, pw = t[m], P[m, i]
-        if whole_cycles:
-            s = _whole_cycles(pw, tw)
+        if whole_cycles is not False:
+            s, cycles[i] = _whole_cycles(pw, tw)
+            if cycles[i] == 0 and np.ptp(pw) > 0.0:
+                short.append(i)
             tw, pw = tw[s], pw[s]
         out[i] = np.trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
     w = (float(t[m][0]), float(t[m][-1]))
-    return MeanPower(out, float(out.sum()), w, detected)
+    if short:
+        what = (f"the window {w[0]:.4g}..{w[1]:.4g} s holds less than one whole power cycle of harvester"
+                f"{'s' if len(short) > 1 else ''} {', '.join(map(str, short))}")
+        if whole_cycles:
+            raise ValueError(f"{what}: no whole-cycle mean power; widen the window, or pass whole_cycles=False "
+                             "(or None) for the plain mean of its samples")
+        warnings.warn(f"{what}: {'their values are' if len(short) > 1 else 'its value is'} the plain mean of the "
+                      "window's samples, biased by the partial cycle (widen the window for a whole-cycle mean)",
+                      UserWarning, stacklevel=2)
+    partial = np.zeros(P.shape[1], dtype=bool)
+    partial[short] = True
+    return MeanPower(out, float(out.sum()), w, detected, cycles, partial)
 
 
 @dataclass(frozen=True)
@@ -1054,7 +1121,7 @@ def wake_symmetry(ds: Any, snapshot: int = -1, extent: float | None = None) -> d
     return out
 
 
-def departure_time(x: Any, t: Any, threshold: float) -> float | None:
+def departure_time(x: ArrayLike, t: ArrayLike, threshold: float) -> float | None:
     """First time (s) at which |x − x(0)| exceeds ``threshold`` (units of x), or None if it never does:
     how long a plate started at rest stays at rest."""
     x, t = _signal(x, t)
@@ -1077,7 +1144,7 @@ class HopfEstimate(NamedTuple):
     """d(A²)/dU of the fit (amplitude units² per m/s)"""
 
 
-def hopf_speed(speeds: Any, amplitudes: Any, points: int = 4) -> HopfEstimate:
+def hopf_speed(speeds: ArrayLike, amplitudes: ArrayLike, points: int = 4) -> HopfEstimate:
     """Hopf speed from LCO amplitudes just above it: near a supercritical Hopf bifurcation
     A² ∝ (U − U_H), so a straight-line fit of A² against U over the ``points`` lowest speeds with a
     non-zero amplitude gives U_H where it crosses zero. Speeds in m/s; amplitudes in any unit."""
@@ -1107,7 +1174,7 @@ def hopf_speed(speeds: Any, amplitudes: Any, points: int = 4) -> HopfEstimate:
     return HopfEstimate(float(uh), float(np.sqrt(max(var, 0.0))), float(fit.slope))
 
 
-def max_power_speed(speeds: Any, power: Any) -> tuple[float, float]:
+def max_power_speed(speeds: ArrayLike, power: ArrayLike) -> tuple[float, float]:
     """Speed (m/s) and value of the maximum of a mean-power curve sampled at ``speeds``, refined by
     a parabola through the largest sample and its neighbours (the sample itself at an end, or where
     the parabola's vertex falls outside them). Several samples at one speed count by their largest."""

@@ -27,6 +27,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import NullFormatter
 
 from . import analysis as an
 from .checks import integer
@@ -105,23 +106,19 @@ def plate_segments(ds: Any, step: int) -> np.ndarray:
 
 
 def case_title(ds: Any) -> str:
-    """A short title naming the case: number of harvesters, layout and d/b, U∞ and N."""
+    """A short title naming the case: number of harvesters, layout with its spacing (vertical d/b;
+    tandem gap/b, trailing edge to the next leading edge; staggered d/b and stagger/b), U∞ and N, and
+    where a run that did not complete stopped."""
     ds = an._dataset(ds)  # a Result or its Dataset
     case = an._case(ds)
     k = ds.sizes["harvester"]
     parts = [f"{k} harvester" + ("s" if k != 1 else "")]
     try:
-        pos, b, _ = an._geometry(ds)
+        pos, b, a = an._geometry(ds)
     except ValueError:
         pos = None
     if pos is not None and k >= 2:
-        if np.allclose(pos[:, 0], pos[0, 0]):
-            d = np.abs(np.diff(pos[:, 1]))
-            parts.append(f"vertical, d/b = {d.mean() / b[0]:.3g}" if np.allclose(d, d[0]) else "vertical")
-        elif np.allclose(pos[:, 1], pos[0, 1]):
-            parts.append("tandem")
-        else:
-            parts.append("staggered")
+        parts.append(_layout_text(pos, b, a))
     if case.get("speed") is not None:
         parts.append(f"U∞ = {float(case['speed']):.4g} m/s")
     if case.get("panels") is not None:
@@ -130,6 +127,27 @@ def case_title(ds: Any) -> str:
     if status not in (None, "completed"):
         parts.append(f"stopped at step {ds.attrs.get('steps_completed', '?')}")
     return ", ".join(parts)
+
+
+def _layout_text(pos: np.ndarray, b: np.ndarray, a: np.ndarray) -> str:
+    """The layout of two or more plates and its spacing in semichords b of harvester 0, as the case
+    file gives it: "vertical, d/b = 1", "tandem, gap/b = 2", "staggered, d/b = 2, stagger/b = 3"."""
+    def uniform(v: np.ndarray) -> bool:
+        return bool(np.allclose(v, v[0], rtol=1e-6, atol=1e-9 * b[0]))
+
+    b0 = float(b[0])
+    if np.allclose(pos[:, 0], pos[0, 0]):
+        d = np.abs(np.diff(pos[:, 1]))
+        return f"vertical, d/b = {d.mean() / b0:.3g}" if uniform(d) else "vertical"
+    if np.allclose(pos[:, 1], pos[0, 1]):
+        order = np.argsort(pos[:, 0], kind="stable")
+        le = pos[order, 0] - b[order] * (1.0 + a[order])  # leading edges at rest
+        gap = le[1:] - (le[:-1] + 2.0 * b[order][:-1])  # trailing edge to the next leading edge
+        return f"tandem, gap/b = {gap.mean() / b0:.3g}" if uniform(gap) else "tandem"
+    dx, dy = np.diff(pos[:, 0]), np.diff(pos[:, 1])
+    if uniform(dx) and uniform(np.abs(dy)):
+        return f"staggered, d/b = {abs(dy[0]) / b0:.3g}, stagger/b = {dx[0] / b0:.3g}"
+    return "staggered"
 
 
 def _valid(ds: Any) -> int:
@@ -189,7 +207,17 @@ def time_histories(
             col[-1].xaxis.set_tick_params(labelbottom=True)
     if k > 1 or window is not None:
         # above the axes, not on the curves
-        axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize="small", ncol=min(k + 1, 6), frameon=False)
+        handles, labels = axes[0].get_legend_handles_labels()
+        if ncols == 1 or window is None or len(axes) < 2:
+            axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize="small", ncol=min(k + 1, 6),
+                           frameon=False)
+        else:
+            # the harvesters above the first column, the window (a long name, which would widen the
+            # first column's legend and squeeze that column) above the second
+            axes[0].legend(handles[:-1], labels[:-1], loc="lower left", bbox_to_anchor=(0.0, 1.0), fontsize="small",
+                           ncol=min(k, 6), frameon=False)
+            axes[1].legend(handles[-1:], labels[-1:], loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize="small",
+                           frameon=False)
     if ncols == 1:
         axes[0].set_title(case_title(ds))
     else:
@@ -217,6 +245,33 @@ def _variable(ds: Any, var: str, n: int) -> np.ndarray:
     return np.asarray(ds[var].values[:n], dtype=float)
 
 
+def _run_window(ds: Any) -> tuple[tuple[float, float], bool] | None:
+    """``(window, detected)``: the one window every figure of a run uses, the window of
+    :func:`aeroharvest.analysis.mean_power` (the steady window of θ, else the last quarter), as its
+    first and last samples; None when the run is too short for one."""
+    n = _valid(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    try:
+        w, detected = an.steady_window(ds, "theta")
+        m = an._window_mask(t, w)
+    except ValueError:
+        return None
+    return (float(t[m][0]), float(t[m][-1])), bool(detected)
+
+
+def _window_name(detected: bool | None) -> str:
+    """What a window is: the run's steady window of θ, its fallback, or one given."""
+    return {None: "window", True: "steady window of θ", False: "last quarter (not steady)"}[detected]
+
+
+def _one_cycle(x: np.ndarray, t: np.ndarray) -> bool:
+    """The samples hold at least one whole oscillation (three alternating extrema)."""
+    if x.size < 6 or np.ptp(x) == 0:
+        return False
+    _, a = an.cycle_amplitudes(x, t)
+    return a.size >= 2
+
+
 def phase_portrait(
     ds: Any,
     var: str = "theta",
@@ -224,8 +279,12 @@ def phase_portrait(
     harvesters: Sequence[int] | None = None,
     path: str | Path | None = None,
 ) -> Figure:
-    """Phase portrait (var, var rate) of each harvester: the transient in light colour, the steady
-    window (detected when not given, s) in dark, and the ellipse fitted to the window (dashed)."""
+    """Phase portrait (var, var rate) of each harvester: the transient in light colour, the window in
+    dark, and the ellipse fitted to the window (dashed) where it holds at least one whole cycle.
+
+    The window (s) defaults to the run's: the steady window of θ, else the last quarter, the one the
+    mean power and a sweep's LCO amplitudes use (for h too, so that every number of a run comes from
+    one window); each panel names it."""
     ds = an._dataset(ds)  # a Result or its Dataset
     if var not in _RATE:
         raise ValueError(f"var must be one of {sorted(_RATE)}, got {var!r}")
@@ -233,8 +292,11 @@ def phase_portrait(
     t = np.asarray(ds["time"].values[:n], dtype=float)
     detected = None
     if window is None:
-        window, detected = an.steady_window(ds, var)
-    what = {None: "window", True: "steady window", False: "last quarter (not steady)"}[detected]
+        rw = _run_window(ds)
+        if rw is None:
+            raise ValueError(f"the run ({n} samples) is too short for a phase portrait's window")
+        window, detected = rw
+    what = _window_name(detected)
     m = an._window_mask(t, window)
     x = _variable(ds, var, n)
     xd = an._rate(ds, var, n, t)
@@ -246,7 +308,11 @@ def phase_portrait(
     for ax, i in zip(axes, idx):
         ax.plot(scale * x[:, i], scale * xd[:, i], lw=0.4, color="tab:blue", alpha=0.4, label="transient")
         ax.plot(scale * x[m, i], scale * xd[m, i], lw=0.6, color="k", label=what)
-        if np.ptp(x[m, i]) > 0 and np.ptp(xd[m, i]) > 0:
+        if not _one_cycle(x[m, i], t[m]):
+            # an "amplitude" of part of a cycle (a run that stopped early) would be a guess
+            if np.ptp(x[m, i]) > 0:
+                ax.plot([], [], ls="", label="no ellipse: less than one cycle in the window")
+        elif np.ptp(xd[m, i]) > 0:
             try:
                 e = an.fit_ellipse(x[m, i], xd[m, i])
                 p = e.points()
@@ -268,14 +334,39 @@ def phase_portrait(
 
 
 def _time_index(ds: Any, snapshot: int, step: int) -> int:
-    """Time index of a snapshot: the sample at its snapshot_time, else its step."""
-    t = np.asarray(ds["time"].values, dtype=float)
+    """Time index of a snapshot: the sample at its snapshot_time, else its step; never past the last
+    completed sample (a stopped run's plates are drawn where it stopped)."""
+    n = _valid(ds)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
     if "snapshot_time" in ds:
         ts = float(ds["snapshot_time"].values[snapshot])
         return int(np.argmin(np.abs(t - ts)))
     if step < 0:
-        return _valid(ds) - 1
-    return min(step, _valid(ds) - 1)
+        return n - 1
+    return min(step, n - 1)
+
+
+def _stopped(ds: Any) -> tuple[int, float] | None:
+    """(last completed step, its time in s) of a run that did not complete, else None."""
+    if ds.attrs.get("status") in (None, "completed"):
+        return None
+    n = _valid(ds)
+    return n - 1, float(ds["time"].values[n - 1])
+
+
+def _snapshot_line(ds: Any, snapshot: int) -> str:
+    """The wake panel's second title line: the snapshot's step and time, and for a run that did not
+    complete, that this is its last snapshot and where the run stopped."""
+    s = snapshot % ds.sizes["snapshot"]
+    step, *_ = an._snapshot(ds, s)
+    ts = (float(ds["snapshot_time"].values[s]) if "snapshot_time" in ds
+          else float(ds["time"].values[_time_index(ds, s, step)]))
+    line = f"wake at step {step}, t = {ts:.3f} s"
+    stop = _stopped(ds)
+    if stop is not None:
+        last = s == ds.sizes["snapshot"] - 1
+        line += f" ({'the last snapshot; ' if last else ''}the run stopped at step {stop[0]}, t = {stop[1]:.3f} s)"
+    return line
 
 
 def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
@@ -329,6 +420,7 @@ def wake_snapshot(
     step, *_ = an._snapshot(ds, snapshot)
     ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
     _draw_wake(ax, ds, snapshot, size)
+    note = ""
     if extent_chords is not None:
         if not extent_chords > 0:
             raise ValueError(f"extent_chords must be > 0 or None, got {extent_chords}")
@@ -342,12 +434,18 @@ def wake_snapshot(
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
         ax.set_aspect("equal", adjustable="box")
+        out = (wx < x0) | (wx > x1)
+        if out.any():
+            # a zoom on the plates: say so, and how far the wake goes
+            note = (f"\nnear field shown (x ≤ {x1:.3g} m, {extent_chords:g} chords); the wake extends to "
+                    f"x = {wx.max():.3g} m ({int(out.sum())} of {wx.size} vortices beyond the view)")
+            if wx.min() < x0:
+                note += f", and back to x = {wx.min():.3g} m"
     else:
         ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m), downstream")
     ax.set_ylabel("y (m)")
-    t = float(ds["time"].values[ti])
-    ax.set_title(f"{case_title(ds)}\nwake at step {step}, t = {t:.3f} s", fontsize="medium")
+    ax.set_title(f"{case_title(ds)}\n{_snapshot_line(ds, snapshot)}{note}", fontsize="medium")
     ax.grid(True, lw=0.3)
     _wake_legend(ax)
     return _maybe_save(fig, path)
@@ -357,27 +455,67 @@ def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Fi
     """Time histories (h, θ, V, power) above the last wake snapshot, in one figure (for ``run``).
 
     ``window`` (s, a pair) is shaded in the time histories; "auto" (default) shades the window of
-    :func:`aeroharvest.analysis.mean_power`, the one whose mean power ``aeroharvest run`` prints; None
-    shades nothing.
+    :func:`aeroharvest.analysis.mean_power`, the one whose mean power ``aeroharvest run`` prints (the
+    steady window of θ, else the last quarter; the legend says which, and its bounds); None shades
+    nothing. The wake panel shows the last snapshot stored, whatever its step, and for a run that
+    stopped says where; it zooms on the plates and says how far the wake extends beyond the view.
     """
     ds = an._dataset(ds)  # a Result or its Dataset
+    label = "window"
     if isinstance(window, str) and window == "auto":
-        try:
-            window = tuple(an.mean_power(ds).window)
-        except ValueError:  # too short a run for a mean power: nothing to shade
-            window = None
+        rw = _run_window(ds)
+        window = None if rw is None else rw[0]  # too short a run for a mean power: nothing to shade
+        if rw is not None:
+            label = (f"mean-power window {window[0]:.2f}–{window[1]:.2f} s, "
+                     + ("steady θ" if rw[1] else "last quarter (not steady)"))
+    elif window is not None:
+        w = tuple(float(v) for v in window)
+        label = f"window {w[0]:.2f}–{w[1]:.2f} s"
     fig = _figure(figsize=(14.0, 10.0), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.5, 1.0])
-    time_histories(ds, fig=top, ncols=2, window=window, window_label="mean-power window")
+    time_histories(ds, fig=top, ncols=2, window=window, window_label=label)
     ax = bottom.add_subplot()
     if "wake_x" in ds and ds.sizes.get("snapshot", 0) > 0:
         wake_snapshot(ds, -1, ax=ax)
     else:
-        ax.text(0.5, 0.5, "no wake snapshot in this result", ha="center", va="center", transform=ax.transAxes)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title("wake")
+        _no_wake(ax, ds)
     return _maybe_save(fig, path)
+
+
+def _no_wake(ax: Axes, ds: Any) -> None:
+    """The wake panel of a result without a snapshot: the plates at their last pose, and why."""
+    n = _valid(ds)
+    stop = _stopped(ds)
+    asked = an._case(ds).get("snapshots")
+    why = "no wake snapshot in this result"
+    if stop is not None and asked:
+        why += (f": the run stopped at step {stop[0]} (t = {stop[1]:.3f} s), before its first requested snapshot "
+                f"(step {min(asked)})")
+    elif asked == []:
+        why += " (none was requested: simulate(snapshots=...) or the case's output.snapshots)"
+    try:
+        seg = plate_segments(ds, n - 1)
+    except ValueError:  # no geometry in the case
+        seg = None
+    if seg is not None:
+        for i, sg in enumerate(seg):
+            ax.plot(sg[:, 0], sg[:, 1], "-", color="k", lw=2.5, solid_capstyle="round")
+            lead = sg[np.argmin(sg[:, 0])]
+            ax.annotate(str(i), lead, xytext=(-4, 0), textcoords="offset points", ha="right", va="center",
+                        fontsize="x-small")
+        c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
+        # room around the plates (the aspect adjusts the limits, so no fixed ones)
+        ax.update_datalim([(float(seg[..., 0].min()) - c, float(seg[..., 1].min()) - c),
+                           (float(seg[..., 0].max()) + 4.0 * c, float(seg[..., 1].max()) + c)])
+        ax.autoscale_view()
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, lw=0.3)
+    ax.text(0.5, 0.9, textwrap.fill(why, 110), ha="center", va="top", transform=ax.transAxes,
+            bbox={"fc": "white", "ec": "0.7", "alpha": 0.9})
+    ax.set_xlabel("x (m), downstream")
+    ax.set_ylabel("y (m)")
+    t = float(ds["time"].values[n - 1])
+    ax.set_title(f"{case_title(ds)}\nplates at step {n - 1}, t = {t:.3f} s (no wake snapshot)", fontsize="medium")
 
 
 def animate_wake(
@@ -460,8 +598,9 @@ def spectrum_plot(
     units: str | None = None,
     path: str | Path | None = None,
 ) -> Figure:
-    """Amplitude spectrum of ``var`` of one harvester (from a Dataset, over ``window`` or the steady
-    window) or of an array ``data`` sampled at ``t`` (s), with the fundamental and the sidebands
+    """Amplitude spectrum of ``var`` of one harvester (from a Dataset, over ``window`` or the run's
+    window: the steady window of θ, else the last quarter, as for the mean power; the title names
+    it) or of an array ``data`` sampled at ``t`` (s), with the fundamental and the sidebands
     labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2)."""
     if t is None:
         ds = an._dataset(data)
@@ -469,11 +608,16 @@ def spectrum_plot(
         tt = np.asarray(ds["time"].values[:n], dtype=float)
         y = _variable(ds, var, n)
         harvester = integer("harvester", harvester, 0, y.shape[1] - 1)
+        detected = None
         if window is None:
-            window, _ = an.steady_window(ds, var)
+            rw = _run_window(ds)
+            if rw is None:
+                raise ValueError(f"the run ({n} samples) is too short for a spectrum's window")
+            window, detected = rw
         scale, unit, name = DISPLAY[var]
         x = scale * y[:, harvester]
-        title = title or f"{case_title(ds)}\nspectrum of {name}, harvester {harvester}"
+        title = title or (f"{case_title(ds)}\nspectrum of {name}, harvester {harvester}, "
+                          f"{_window_name(detected)} {window[0]:.2f}–{window[1]:.2f} s")
     else:
         x, tt = np.asarray(data, dtype=float), np.asarray(t, dtype=float)
         unit, name = units or "–", "signal"
@@ -618,7 +762,10 @@ def plot_result(
     last wake), ``<stem>_phase.png`` (phase portraits of ``var`` with the fitted ellipses),
     ``<stem>_spectrum.png`` (spectrum of ``var`` of harvester 0 over the steady window) and, with
     ``animate``, ``<stem>_wake.gif`` (or .mp4 when ffmpeg exists). Returns the paths written.
+    Every figure uses one window, the run's (the steady window of θ, else the last quarter: the one
+    of the mean power), and names it.
     """
+    animate = an._flag("animate", animate)
     stem, base = "result", Path.cwd()
     if isinstance(result, (str, Path)):
         from .results import Result
@@ -633,11 +780,11 @@ def plot_result(
     written = [save(summary(ds), out / f"{stem}_summary.png")]
     n = _valid(ds)
     if n >= 8 and np.ptp(np.asarray(ds[var].values[:n], dtype=float)) > 0:
-        written.append(save(phase_portrait(ds, var), out / f"{stem}_phase.png"))
-        try:
-            written.append(save(spectrum_plot(ds, var=var), out / f"{stem}_spectrum.png"))
-        except ValueError as e:  # a window too short to hold a peak
-            warnings.warn(f"no spectrum figure: {e}", stacklevel=2)
+        for what, make in (("phase", lambda: phase_portrait(ds, var)), ("spectrum", lambda: spectrum_plot(ds, var=var))):
+            try:
+                written.append(save(make(), out / f"{stem}_{what}.png"))
+            except ValueError as e:  # a window too short for a portrait, or to hold a peak
+                warnings.warn(f"no {what} figure: {e}", stacklevel=2)
     if animate:
         suffix = ".mp4" if shutil.which("ffmpeg") else ".gif"
         written.append(animate_wake(ds, out / f"{stem}_wake{suffix}"))
@@ -653,12 +800,19 @@ _SWEEP_UNITS = {"W": (1e3, "mW"), "rad": (180.0 / np.pi, "deg"), "m": (1e3, "mm"
 _SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected")
 
 
-def sweep_figure(index: Any, path: str | Path | None = None) -> Figure:
+def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -> Figure:
     """Every numeric output of a sweep against its first numeric swept parameter, one panel each,
     a line per value of the other swept parameters and per harvester (W shown in mW, rad in deg, m in
-    mm). Points that stopped, failed or are pending are gaps; the title counts them.
+    mm). A swept parameter that is positive and spans more than a decade (a load resistance) has a
+    log axis. Points without a value (stopped, failed, pending, or a completed point whose answer is
+    no number, e.g. no flutter) are gaps in the lines, marked along the bottom of each panel; the
+    title names the case (and U∞, for a sweep that does not vary it or search for it) and counts
+    the points. When no point has a value the figure says why instead of drawing empty panels.
 
-    ``index`` is the sweep's index Dataset (``run_sweep(...).index`` or ``index.nc``).
+    ``index`` is the sweep's index Dataset (``run_sweep(...).index`` or ``index.nc``); ``case`` the
+    sweep (:class:`~aeroharvest.sweep.Sweep`), its base case (a :class:`~aeroharvest.case.Case`) or
+    the case's dict, for the title (else the index's attributes ``case_name``, ``speed`` and
+    ``kind``, where present).
     """
     from .sweep import as_grid
 
@@ -673,32 +827,190 @@ def sweep_figure(index: Any, path: str | Path | None = None) -> Figure:
              if v.dtype.kind == "f" and n not in _SWEEP_BOOKKEEPING and "point" in v.dims]
     if not names:
         raise ValueError("the sweep has no numeric outputs to draw")
-    fig = _figure(figsize=(7.0, 2.6 * len(names) + 0.8), layout="constrained")
-    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     x = np.asarray(grid[x_key].values, dtype=float)
     combos = list(itertools.product(*[grid[k].values.tolist() for k in others])) if others else [()]
-    for ax, name in zip(axes, names):
-        var = grid[name]
-        scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
-        harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
-        for ci, combo in enumerate(combos):
-            sel = dict(zip(others, combo))
-            for hi, h in enumerate(harvesters):
-                y = var.sel(sel if h is None else {**sel, "harvester": h})
-                label = ", ".join([f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sel.items()]
-                                  + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
-                ax.plot(x, scale * np.asarray(y.transpose(x_key).values, dtype=float), marker="o", ms=3, lw=1.0,
-                        color=f"C{ci % 10}", ls=_line_style(hi), label=label or None)
-        long = var.attrs.get("long_name", name)
-        ax.set_ylabel(textwrap.fill(f"{long} ({unit})" if unit else long, 28), fontsize="small")
-        ax.grid(True, lw=0.3)
-        if len(combos) * len(harvesters) > 1:
-            ax.legend(fontsize="x-small", loc="best")
+    drawn = [n for n in names if np.isfinite(np.asarray(index[n].values, dtype=float)).any()]
+    title = _sweep_title(index, case, keys)
     xl = grid[x_key].attrs.get("long_name", x_key)
     xu = grid[x_key].attrs.get("units", "")
+    if not drawn:
+        fig = _figure(figsize=(7.0, 3.4), layout="constrained")
+        ax = fig.add_subplot()
+        _mark_missing(ax, grid, x, x_key, others, combos, None)
+        ax.set_yticks([])
+        ax.text(0.5, 0.62, _no_output_text(index, names), ha="center", va="center", transform=ax.transAxes,
+                fontsize="small")
+        axes = [ax]
+    else:
+        fig = _figure(figsize=(7.0, 2.6 * len(drawn) + 0.9), layout="constrained")
+        axes = list(fig.subplots(len(drawn), 1, sharex=True, squeeze=False)[:, 0])
+        for ax, name in zip(axes, drawn):
+            var = grid[name]
+            scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
+            harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
+            for ci, combo in enumerate(combos):
+                sel = dict(zip(others, combo))
+                for hi, h in enumerate(harvesters):
+                    y = np.asarray(var.sel(sel if h is None else {**sel, "harvester": h}).transpose(x_key).values,
+                                   dtype=float)
+                    if not np.isfinite(y).any():
+                        continue  # e.g. a harvester only the larger arrays have, at a point that failed
+                    label = ", ".join([f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sel.items()]
+                                      + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
+                    colour, ls, marker = _sweep_style(ci, hi, len(combos))
+                    # mirror-image plates have equal values: shrinking markers keep the first visible
+                    ax.plot(x, scale * y, marker=marker, ms=max(3.0, 6.5 - 1.2 * hi), lw=1.0, color=colour, ls=ls,
+                            label=label or None)
+            _mark_missing(ax, grid, x, x_key, others, combos, name)
+            long = var.attrs.get("long_name", name)
+            ax.set_ylabel(textwrap.fill(f"{long} ({unit})" if unit else long, 28), fontsize="small")
+            ax.grid(True, lw=0.3)
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:  # the lines (when more than one) and the marked gaps
+            ax.legend(fontsize="x-small", loc="best")
+    _sweep_x_axis(axes, x)
     axes[-1].set_xlabel(f"{xl} ({xu})" if xu and xu != "1" else xl)
+    fig.suptitle(title, fontsize="medium")
+    return _maybe_save(fig, path)
+
+
+#: Markers of harvesters 0, 1, ... in a sweep figure; with the four line patterns, no two of the
+#: first 20 harvesters look alike even when a colour stands for another swept parameter.
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*")
+#: How a point without a value is marked along the bottom of a sweep's panels.
+_MISSING = {"stopped": ("X", "tab:red", "stopped"), "failed": ("x", "k", "failed"),
+            "pending": ("o", "0.5", "pending")}
+
+
+def _sweep_style(ci: int, hi: int, ncombos: int) -> tuple[str, str | tuple, str]:
+    """(colour, line style, marker) of the line of combination ``ci`` of the other swept parameters
+    and harvester ``hi``: with one combination each harvester has a colour of its own; with several,
+    the colour is the combination's, and the harvester's line pattern and marker tell them apart."""
+    colour = f"C{(hi if ncombos == 1 else ci) % 10}"
+    return colour, _line_style(hi), _MARKERS[hi % len(_MARKERS)]
+
+
+def _grid_strings(grid: Any, name: str, sel: dict, x_key: str) -> list[str]:
+    """The strings of index variable ``name`` along the swept x for one combination of the others
+    ("" where that combination was not swept); an index without it counts its points completed."""
+    if name not in grid:
+        return ["completed" if name == "status" else ""] * grid.sizes[x_key]
+    v = grid[name].sel(sel) if sel else grid[name]
+    return ["" if not isinstance(s, str) else s for s in np.asarray(v.transpose(x_key).values, dtype=object).tolist()]
+
+
+def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, combos: list,
+                  name: str | None) -> None:
+    """Mark along the bottom of ``ax`` every point of the grid without a value of output ``name``
+    (None: of any), by why: stopped, failed, pending, or a completed point's own answer (its
+    run_status before any colon, e.g. "no flutter")."""
+    handles: dict[str, Line2D] = {}
+    for ci, combo in enumerate(combos):
+        sel = dict(zip(others, combo))
+        status = _grid_strings(grid, "status", sel, x_key)
+        run_status = _grid_strings(grid, "run_status", sel, x_key)
+        if name is not None:
+            v = (grid[name].sel(sel) if sel else grid[name]).transpose(x_key, ...)
+            has = np.isfinite(np.asarray(v.values, dtype=float).reshape(x.size, -1)).any(axis=1)
+        else:
+            has = np.zeros(x.size, dtype=bool)
+        for j in np.flatnonzero(~has):
+            st = status[j]
+            if not st:  # a combination that was not swept
+                continue
+            # the reason, short: "harvesters 0 and 1 touch at step 20 (t = ...): gap ..." -> "harvesters 0 and 1 touch"
+            why = run_status[j].split(":")[0].split(" at step")[0].strip() if j < len(run_status) else ""
+            why = "" if why == "completed" else why
+            if st in _MISSING:
+                marker, colour, label = _MISSING[st]
+                if st == "stopped" and why:
+                    label = f"stopped: {why}"
+            else:
+                marker, colour, label = "v", "tab:purple", why or "no value"
+            yv = 0.05 + 0.06 * ci
+            (ln,) = ax.plot([x[j]], [yv], ls="", marker=marker, color=colour, mfc="none" if marker in "ov" else colour,
+                            ms=7, mew=1.5, transform=ax.get_xaxis_transform(), clip_on=False, zorder=4)
+            handles.setdefault(label, ln)
+    for label, ln in handles.items():
+        ln.set_label(label)  # once per reason, in the legend
+
+
+def _sweep_x_axis(axes: list, x: np.ndarray) -> None:
+    """Limits covering every swept value (also those without a value), a log scale for a positive
+    parameter spanning more than a decade, and a tick at each value when there are few."""
+    ax = axes[-1]
+    xs = np.unique(x[np.isfinite(x)])
+    if xs.size == 0:
+        return
+    log = bool(xs[0] > 0 and xs[-1] / xs[0] > 10.0)
+    if log:
+        for a in axes:
+            a.set_xscale("log")
+    lo, hi = float(xs[0]), float(xs[-1])
+    if log:
+        pad = (hi / lo) ** 0.05
+        ax.set_xlim(lo / pad, hi * pad)
+    else:
+        pad = 0.05 * (hi - lo) if hi > lo else max(0.1 * abs(lo), 0.5)
+        ax.set_xlim(lo - pad, hi + pad)
+    if xs.size <= 10:
+        ax.set_xticks(xs)
+        ax.set_xticklabels([f"{v:g}" for v in xs])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+
+
+def _no_output_text(index: Any, names: list) -> str:
+    """Why a sweep has nothing to draw: its outputs and the points' reasons."""
+    why: dict[str, int] = {}
+
+    def column(name: str, default: str) -> list:
+        return index[name].values.tolist() if name in index else [default] * index.sizes["point"]
+
+    for st, rs, err in zip(column("status", "completed"), column("run_status", ""), column("error", "")):
+        text = str(err) if st == "failed" and err else (str(rs) if rs and rs != "completed" else str(st))
+        why[text] = why.get(text, 0) + 1
+    lines = [f"no point has a value of {', '.join(names)}"]
+    for text, count in list(why.items())[:4]:
+        lines.append(textwrap.fill(textwrap.shorten(f"{count} point{'s' if count != 1 else ''}: {text}", 240,
+                                                    placeholder=" …"), 90))
+    if len(why) > 4:
+        lines.append(f"… and {len(why) - 4} other reasons (the index's run_status and error)")
+    return "\n".join(lines)
+
+
+def _sweep_title(index: Any, case: Any, keys: list) -> str:
+    """Two lines: the case (name; layout and U∞ where not swept) and the points' counts."""
+    data: dict = {}
+    kind = index.attrs.get("kind")
+    if hasattr(case, "base") and hasattr(case, "kind"):  # a Sweep
+        kind, case = case.kind, case.base
+    if hasattr(case, "data") and isinstance(case.data, Mapping):  # a Case
+        data = dict(case.data)
+    elif isinstance(case, Mapping):
+        data = dict(case)
+    elif case is not None:
+        raise TypeError(f"case must be a Sweep, a Case or a case dict, got {type(case).__name__}")
+    if kind is None:
+        kind = "flutter" if "flutter_speed" in index else None
+    name = data.get("name") or index.attrs.get("case_name")
+    flow = data.get("flow") if isinstance(data.get("flow"), Mapping) else {}
+    speed = flow.get("speed", data.get("speed", index.attrs.get("speed")))
+    layout = data.get("layout") if isinstance(data.get("layout"), Mapping) else {}
+    parts = []
+    if layout.get("kind"):
+        lay = str(layout["kind"])
+        if layout.get("n") is not None and "layout.n" not in keys:
+            lay = f"{int(layout['n'])} harvesters, {lay}"
+        for key, what in (("spacing_b", "d/b"), ("gap_b", "gap/b"), ("stagger_b", "stagger/b")):
+            if layout.get(key) is not None and f"layout.{key}" not in keys:
+                lay += f", {what} = {float(layout[key]):g}"
+        parts.append(lay)
+    if speed is not None and kind != "flutter" and "flow.speed" not in keys:
+        parts.append(f"U∞ = {float(speed):.4g} m/s")
+    head = (f"{name}" if name else "sweep") + (f" ({kind})" if kind else "") + (": " + ", ".join(parts) if parts else "")
     counts = {s: int(index.attrs.get(s, 0)) for s in ("completed", "stopped", "failed", "pending")}
     gaps = ", ".join(f"{n} {s}" for s, n in counts.items() if s != "completed" and n)
-    fig.suptitle(f"sweep of {len(index.point)} points: {counts['completed']} completed"
-                 + (f", {gaps} (gaps)" if gaps else ""), fontsize="medium")
-    return _maybe_save(fig, path)
+    n_points = index.sizes.get("point", len(index.point))
+    tail = (f"{n_points} point{'s' if n_points != 1 else ''}: {counts['completed']} completed"
+            + (f", {gaps} (gaps, marked along the bottom)" if gaps else ""))
+    return f"{head}\n{tail}"

@@ -6,6 +6,7 @@ case, and a ``status`` attribute that says whether the run completed or why it s
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 from pathlib import Path
@@ -68,18 +69,29 @@ class Result:
         touching plates) says why in ``ds.attrs["status"]``."""
         return self.ds.attrs.get("status") == "completed"
 
-    def mean_power(self, window: tuple[float, float] | float | None = None, whole_cycles: bool = True) -> xr.DataArray:
+    def mean_power(
+        self, window: tuple[float, float] | float | None = None, whole_cycles: bool | None = None
+    ) -> xr.DataArray:
         """Mean electrical power V²/R (W) per harvester over a time window.
 
         ``window`` is (t0, t1) in seconds, or a float: the last that many seconds; by default the
-        last quarter of the run. It must lie within the run. With ``whole_cycles`` (the default) the
-        average is taken over the whole cycles of the power inside the window (between its first and
-        last upward crossings of its mean), which removes the bias of a partial cycle; ``False``
-        gives the plain mean of the samples. For the detected steady window of the limit cycle, use
-        :func:`aeroharvest.analysis.mean_power`.
+        last quarter of the run. It must lie within the run. The average is taken over the whole
+        cycles of the power inside the window (between its first and last upward crossings of its
+        mean), which removes the bias of a partial cycle; for the detected steady window of the
+        limit cycle, use :func:`aeroharvest.analysis.mean_power`.
+
+        ``whole_cycles``: None (default) takes whole cycles where the window holds at least one and
+        otherwise the plain mean of its samples, with a UserWarning; True insists on whole cycles (a
+        window holding less than one whole power cycle of an oscillating harvester is a
+        ValueError); False gives the plain mean of the samples. Anything else is a TypeError. The
+        result's ``long_name`` says which mean each value is, and its coordinate ``power_cycles``
+        counts the whole cycles averaged per harvester (0: the plain mean, exact for a constant power).
         """
+        import warnings
+
         from . import analysis, checks
 
+        whole_cycles = analysis._flag("whole_cycles", whole_cycles, allow_none=True)
         t = self.ds["time"].values
         span = float(t[-1] - t[0])
         if window is None:
@@ -97,22 +109,56 @@ class Result:
                 raise ValueError(
                     f"window must have t0 < t1 within the run ({t[0]:.6g}, {t[-1]:.6g}) s, got ({t0}, {t1})"
                 )
-        mp = analysis.mean_power(self.ds, window=(float(t0), float(t1)), whole_cycles=whole_cycles)
-        how = "whole cycles in" if whole_cycles else "samples in"
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            mp = analysis.mean_power(self.ds, window=(float(t0), float(t1)), whole_cycles=whole_cycles)
+        for w_ in caught:  # the fallback to a plain mean, said where the caller asked for it
+            warnings.warn(w_.message, w_.category, stacklevel=2)
+        plain = np.asarray(mp.partial, dtype=bool)
+        span_s = f"{t0:.4g}..{t1:.4g} s"
+        if whole_cycles is False:
+            long_name = f"mean power, plain mean of the samples in {span_s}"
+        elif plain.all() or (plain.any() and (mp.cycles[~plain] == 0).all()):
+            long_name = f"mean power, plain mean of the samples in {span_s}: less than one whole power cycle in it"
+        elif plain.any():
+            idx = ", ".join(str(int(h)) for h in self.ds["harvester"].values[plain])
+            long_name = (f"mean power over the whole cycles in {span_s}; for harvester(s) {idx} the plain mean of "
+                         "the samples (less than one whole cycle in it)")
+        else:
+            long_name = f"mean power over the whole cycles in {span_s}"
         return xr.DataArray(
             mp.per_harvester,
-            coords={"harvester": self.ds["harvester"].values},
+            coords={"harvester": self.ds["harvester"].values,
+                    "power_cycles": ("harvester", np.asarray(mp.cycles, dtype=np.int64),
+                                     {"units": "1", "long_name": "whole power cycles averaged (0: the plain mean)"})},
             dims=("harvester",),
             name="mean_power",
-            attrs={"units": "W", "long_name": f"mean power over the {how} {t0:.4g}..{t1:.4g} s"},
+            attrs={"units": "W", "long_name": long_name},
         )
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write NetCDF-4 atomically (a unique temporary file, then rename; nothing half-written is
-        left on failure) with the sha256 trailer that the readers check."""
+        left on failure) with the sha256 trailer that the readers check.
+
+        A directory that does not exist (or is not a directory) is an error naming ``path``, as is
+        any failure to create the temporary file beside it."""
         from .integrity import write_netcdf
 
-        return write_netcdf(self.ds, path, invalid_netcdf=False)
+        path = Path(path)
+        parent = path.parent
+        if not parent.is_dir():
+            what = "does not exist" if not parent.exists() else "is not a directory"
+            cls = FileNotFoundError if not parent.exists() else NotADirectoryError
+            raise cls(errno.ENOENT if cls is FileNotFoundError else errno.ENOTDIR,
+                      f"cannot save the result: its directory {str(parent)!r} {what}", str(path))
+        try:
+            return write_netcdf(self.ds, path, invalid_netcdf=False)
+        except OSError as e:
+            # the temporary file beside path ('.name.XXXX.tmp') is an implementation detail: name path
+            tmp = Path(e.filename).name if isinstance(e.filename, (str, os.PathLike)) else ""
+            if tmp.startswith(f".{path.name}.") and tmp.endswith(".tmp") and e.errno is not None:
+                raise type(e)(e.errno, f"cannot save the result to {str(path)!r}: {e.strerror}", str(path)) from None
+            raise
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":
