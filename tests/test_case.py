@@ -184,7 +184,7 @@ def test_unknown_key(tmp_path):
 
 def test_wrong_type(tmp_path):
     expect_error(tmp_path, '[flow]\nspeed = "fast"\n', "flow.speed", "a number in (0, inf) (m/s)", "'fast'")
-    expect_error(tmp_path, "[numerics]\npanels = 30.5\n", "numerics.panels", "an integer in [1, 1000]")
+    expect_error(tmp_path, "[numerics]\npanels = 30.5\n", "numerics.panels", "an integer in [2, 1000]")
     expect_error(tmp_path, "[numerics]\npanels = true\n", "numerics.panels", "an integer")
     expect_error(tmp_path, '[numerics]\ndt = "small"\n', "numerics.dt", '"auto" or a number in (0, inf) (s)')
     expect_error(tmp_path, "[output]\nplot = 1\n", "output.plot", "true or false")
@@ -194,7 +194,7 @@ def test_wrong_type(tmp_path):
 def test_value_out_of_range(tmp_path):
     expect_error(tmp_path, "[flow]\nspeed = -1.0\n", "flow.speed", "(0, inf)", "-1.0")
     expect_error(tmp_path, "[flow]\nspeed = 0\n", "flow.speed", "(0, inf)")
-    expect_error(tmp_path, "[numerics]\npanels = 0\n", "numerics.panels", "[1, 1000]")
+    expect_error(tmp_path, "[numerics]\npanels = 1\n", "numerics.panels", "[2, 1000]")
     expect_error(tmp_path, "[numerics]\ntol = 1.5\n", "numerics.tol", "(0, 0.001]")
     expect_error(tmp_path, "[numerics]\nwake_tol = 1e-3\n", "numerics.wake_tol", "[1e-13, 1e-06]")
     expect_error(tmp_path, "[numerics]\nwake_chords = 'auto'\n", "numerics.wake_chords", '"none" or a number in (0, inf) (chords)')
@@ -290,7 +290,7 @@ def test_missing_file_is_a_case_error(tmp_path):
     speed=st.floats(0.1, 50.0),
     spacing_b=st.floats(1.0, 20.0),
     n=st.integers(1, 4),
-    panels=st.integers(1, 60),
+    panels=st.integers(2, 60),
     R=st.floats(1e2, 1e7),
 )
 def test_valid_cases_round_trip(speed, spacing_b, n, panels, R):
@@ -393,3 +393,45 @@ def test_a_flutter_case_is_not_held_to_the_simulators_checks(tmp_path):
     assert layout.n == 1
     with pytest.raises(CaseError, match="initial.h"):
         load_case(f)  # the same file as a simulation case
+
+
+def test_harvester_override_sets_every_harvester_over_the_per_harvester_tables():
+    # A sweep over harvester.R of a case with [[harvesters]] R had run every point with the tables'
+    # R = [1e5, 2e5] (they win over [harvester]) while the index labelled it 5e4 or 3e5.
+    c = Case.from_dict({"layout": {"spacing_b": 1.0}, "harvesters": [{"R": 1e5, "k_h": 5000.0}, {"R": 2e5}]})
+    assert [h.R for h in c.harvesters()] == [1e5, 2e5]
+    every = c.with_overrides({"harvester.R": 5e4})
+    assert [h.R for h in every.harvesters()] == [5e4, 5e4]
+    assert every.harvesters()[0].k_h == 5000.0  # the tables' other keys stay
+    assert every.data["harvesters"] == [{"k_h": 5000.0}, {}]
+    # harvesters.I.X is applied after harvester.X, whatever the order of the keys
+    for overrides in ({"harvester.R": 5e4, "harvesters.1.R": 7e4}, {"harvesters.1.R": 7e4, "harvester.R": 5e4}):
+        assert [h.R for h in c.with_overrides(overrides).harvesters()] == [5e4, 7e4]
+    # no per-harvester key left: the case without [[harvesters]]; None: Table 2's value everywhere
+    plain = Case.from_dict({"layout": {"spacing_b": 1.0}, "harvesters": [{"R": 1e5}, {"R": 2e5}]})
+    assert plain.with_overrides({"harvester.R": 3e5}).data["harvesters"] == []
+    assert plain.with_overrides({"harvester.R": 3e5}) == Case.from_dict({"layout": {"spacing_b": 1.0}, "harvester": {"R": 3e5}})
+    assert [h.R for h in plain.with_overrides({"harvester.R": None}).harvesters()] == [ah.Harvester.erturk2010().R] * 2
+    assert c.data["harvesters"] == [{"R": 1e5, "k_h": 5000.0}, {"R": 2e5}]  # the original is unchanged
+
+
+def test_a_flutter_case_or_a_sweep_file_is_named_as_such_with_its_command(tmp_path):
+    # `aeroharvest run` on them had said "flutter: unknown key; allowed top-level keys: ..."
+    layout = '[layout]\nspacing_b = 1.0\n'
+    e = expect_error(tmp_path, layout + '[flutter]\nmethod = "linear"\n', "flutter: this is a flutter case",
+                     "[flutter] table", f"aeroharvest flutter {tmp_path / 'case.toml'}")
+    assert e.key == "flutter"
+    e = expect_error(tmp_path, layout + "[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n", "sweep: this is a sweep file",
+                     f"aeroharvest sweep {tmp_path / 'case.toml'}")
+    assert e.key == "sweep"
+    with pytest.raises(CaseError, match=r"<dict>: flutter: this is a flutter case .* `aeroharvest flutter FILE`"):
+        Case.from_dict({"layout": {"spacing_b": 1.0}, "flutter": {}})
+    expect_error(tmp_path, layout + "[flutterr]\n", "flutterr: unknown key")  # other keys as before
+    # each file still loads with its own command's loader
+    from aeroharvest.flutter_case import load_flutter_case
+    from aeroharvest.sweep import load_sweep
+
+    f = write(tmp_path, layout + '[flutter]\nmethod = "linear"\n', "f.toml")
+    assert load_flutter_case(f)[1]["method"] == "linear"
+    s = write(tmp_path, layout + "[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n", "s.toml")
+    assert len(load_sweep(s).points) == 2

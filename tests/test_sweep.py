@@ -941,3 +941,245 @@ def test_the_report_says_why_each_stopped_point_stopped(tmp_path):
     assert int(rep.index.attrs["stopped"]) == len(rep.stopped_points)
     again = run_sweep(sw, tmp_path, executor=_Inline(), func=_stops_above_9_5, progress=False)
     assert (again.skipped, again.stopped_points) == (4, rep.stopped_points)  # stored points say it too
+
+
+# --- walkthrough fixes: harvester keys, options checked up front, the index of failed points, guards ---
+
+
+def _harvester_R(p):
+    """The load resistance each harvester of the point's case runs with (what simulate would get)."""
+    return xr.Dataset({"R": ("harvester", [h.R for h in Case.from_dict(p["case"]).harvesters()])})
+
+
+def test_a_harvester_sweep_sets_every_harvester_and_the_index_says_what_ran(tmp_path):
+    # The base case's [[harvesters]] R = [1e5, 2e5] had won over the swept harvester.R: both points
+    # ran with [1e5, 2e5] and the index labelled them 5e4 and 3e5.
+    p = tmp_path / "hr.toml"
+    p.write_text("[numerics]\npanels = 10\nsteps = 50\n[layout]\nkind = 'vertical'\nspacing_b = 1.0\n"
+                 "[initial]\nh = [0.02, -0.02]\n[[harvesters]]\nR = 1e5\n[[harvesters]]\nR = 2e5\n"
+                 "[sweep]\noutputs = ['mean_power']\n[sweep.grid]\n'harvester.R' = [5e4, 3e5]\n")
+    sw = load_sweep(p)
+    assert [[h.R for h in c.harvesters()] for c in sw.cases()] == [[5e4, 5e4], [3e5, 3e5]]
+    idx = run_sweep(sw, tmp_path / "st", executor=_Inline(), func=_harvester_R, progress=False).index
+    np.testing.assert_array_equal(idx["harvester.R"].values, [5e4, 3e5])
+    np.testing.assert_array_equal(idx["R"].values, [[5e4, 5e4], [3e5, 3e5]])
+    # A point that leaves the key alone is labelled with what its harvesters ran with: here they
+    # differ, so the list of them; harvesters.I.R likewise from the per-harvester tables.
+    base = sw.base
+    mixed = Sweep.grid(base, points=[{"harvester.R": 5e4}, {"flow.speed": 9.0}, {"harvesters.0.R": 4e4}])
+    idx = run_sweep(mixed, tmp_path / "mixed", executor=_Inline(), func=_harvester_R, progress=False).index
+    assert [json.loads(v) for v in idx["harvester.R"].values] == [5e4, [1e5, 2e5], [4e4, 2e5]]
+    np.testing.assert_array_equal(idx["harvesters.0.R"].values, [5e4, 1e5, 4e4])
+    np.testing.assert_array_equal(idx["R"].values, [[5e4, 5e4], [1e5, 2e5], [4e4, 2e5]])
+
+
+def test_sweep_flutter_options_are_checked_when_the_file_loads(tmp_path):
+    # They had failed every point at run time (a TypeError, or max_runs refused by each point).
+    def bad(table: str, *fragments: str) -> None:
+        p = tmp_path / "sf.toml"
+        p.write_text("[numerics]\npanels = 10\n[layout]\nkind = 'vertical'\nspacing_b = 1.0\n"
+                     f"[sweep]\nkind = 'flutter'\nstore = 'out'\n[sweep.flutter]\n{table}\n"
+                     "[sweep.grid]\n'layout.spacing_b' = [4.0]\n")
+        with pytest.raises(CaseError) as e:
+            load_sweep(p)
+        for f in (str(p), *fragments):
+            assert f in str(e.value), str(e.value)
+        assert not (tmp_path / "out").exists()
+
+    bad("mode_phse = 'anti-phase'", "sweep.flutter.mode_phse", "unknown option", "mode_phase")
+    bad("method = 'time'\nbogus_key = 3", "sweep.flutter.bogus_key", "unknown option", "max_runs")
+    bad("method = 'time'\nmax_runs = 1", "sweep.flutter.max_runs", "an integer in [2, 1000]", "got 1")
+    bad("method = 'time'\nmax_runs = 3.0", "sweep.flutter.max_runs", "an integer")
+    bad("method = 'lin'", "sweep.flutter.method", "'linear', 'time', 'theodorsen'")
+    bad("mode_phase = 'anti'", "sweep.flutter.mode_phase", "'in-phase', 'anti-phase'")
+    bad("method = 'time'\nmode_phase = 'anti-phase'", "sweep.flutter.mode_phase", "method = 'linear' only")
+    bad("max_runs = 4", "sweep.flutter.max_runs", "method = 'time' only", "method = 'linear'")
+    bad("method = 'time'\ngrid = 10", "sweep.flutter.grid", "method = 'linear' only")
+    bad("method = 'theodorsen'\npanels = 10", "sweep.flutter.panels", "'linear' or 'time' only")
+    bad("speed_range = [9.0, 3.0]", "sweep.flutter.speed_range", "0 < lo < hi")
+    bad("rho = 0", "sweep.flutter.rho", "(0, inf)")
+    bad("convergence_check = 1", "sweep.flutter.convergence_check", "true or false")
+    bad("grid = 5\nxtol = 5.0", "sweep.flutter.xtol", "at most the grid spacing")
+    bad("method = 'time'\nguess = 25.0", "sweep.flutter.guess", "within speed_range [2, 20]")
+    bad("method = 'time'\nduration = 0.5", "sweep.flutter.duration", "longer than skip = 1 s")
+    bad("method = 'time'\nq0 = [[0.001, 0.0]]", "sweep.flutter.q0", "[h (m), theta (rad), V (V)]")
+    # and against each point's case
+    bad("method = 'time'\nq0 = [[0.001, 0.0, 0.0]]", "point 0", "sweep.flutter.q0", "n = 2")
+    bad("method = 'theodorsen'", "point 0", "one harvester", "n = 2")
+    p = tmp_path / "sf.toml"
+    p.write_text("[layout]\nkind = 'vertical'\nspacing_b = 1.0\n[sweep]\nkind = 'flutter'\n[sweep.flutter]\npanels = 8\n"
+                 "[sweep.grid]\n'numerics.panels' = [10, 20]\n")
+    with pytest.raises(CaseError, match=r"point 0.*sweep\.flutter\.panels: is set, and so is the swept numerics\.panels"):
+        load_sweep(p)  # the option would have won: every point labelled with a panel count it did not run
+    p.write_text("[layout]\nkind = 'single'\n[sweep]\nwindow = 2.0\nkind = 'flutter'\n[sweep.grid]\n'flow.rho' = [1.2]\n")
+    with pytest.raises(CaseError, match=r"sweep\.window: .* for kind = 'simulate' only"):
+        load_sweep(p)
+    p.write_text("[layout]\nspacing_b = 1.0\n[flutter]\nmethod = 'time'\n[sweep]\nkind = 'flutter'\n"
+                 "[sweep.grid]\n'layout.spacing_b' = [1.0]\n")
+    with pytest.raises(CaseError, match=r"flutter: a sweep file takes flutter_speed options in \[sweep\.flutter\]"):
+        load_sweep(p)
+    p.write_text("[layout]\nspacing_b = 1.0\n[flutter]\nmethod = 'time'\n")
+    with pytest.raises(CaseError, match="this is a flutter case .* `aeroharvest flutter "):
+        load_sweep(p)
+    # Good tables load (the shipped fig8 files: tests/test_case.py), with None for a default from Python.
+    base = Case.from_dict({"layout": {"kind": "vertical", "spacing_b": 1.0}, "numerics": {"panels": 10}}, for_simulation=False)
+    sw = Sweep.grid(base, {"layout.spacing_b": [1.0, 2.0]}, kind="flutter",
+                    options={"flutter": {"method": "time", "max_runs": 4, "duration": 3.0, "skip": 0.5, "guess": 8.0,
+                                         "q0": [[0.001, 0.0, 0.0], [-0.001, 0.0, 0.0]], "rho": 1.2}})
+    assert sw.options["flutter"]["max_runs"] == 4
+    Sweep.grid(base, {"layout.spacing_b": [1.0]}, kind="flutter", options={"flutter": {"mode_phase": None, "dt": None}})
+
+
+def test_every_sweep_flutter_option_is_one_flutter_speed_takes():
+    # The table of [sweep.flutter] keys against flutter_speed's and time_flutter's own signatures.
+    import inspect
+
+    from aeroharvest.flutter import flutter_speed
+    from aeroharvest.flutter_time import time_flutter
+    from aeroharvest.sweep import _FLUTTER_OPTIONS
+
+    linear = set(inspect.signature(flutter_speed).parameters) - {"layout", "time_options"}
+    time_ = linear | set(inspect.signature(time_flutter).parameters) - {"layout", "sim_kwargs", "progress"}
+    for key, (_, methods) in _FLUTTER_OPTIONS.items():
+        assert key in (time_ if methods == ("time",) else linear), key
+
+
+def test_options_given_in_python_are_checked_like_the_files(tmp_path):
+    # Sweep.grid had taken window = "last" (every point ran, then failed) and a misspelt "windw"
+    # (silently ignored); the same keys in a sweep file were refused.
+    base = base_case()
+    for options, fragments in (
+        ({"window": "last"}, ("sweep.window", '"auto"', "seconds > 0", "'last'")),
+        ({"window": -1.0}, ("sweep.window", "got -1.0")),
+        ({"windw": 0.1}, ("sweep.windw", "unknown option", "window, function")),
+        ({"flutter": {"method": "time"}}, ("sweep.flutter", "kind = 'flutter' only")),
+        ({"function": "nope:f"}, ("sweep.function", "module:name")),
+    ):
+        with pytest.raises(ValueError) as e:
+            Sweep.grid(base, grid={"flow.speed": [8.0]}, options=options)
+        for f in fragments:
+            assert f in str(e.value), str(e.value)
+    with pytest.raises(CaseError, match=r"sweep\.flutter\.max_runs: must be an integer in \[2, 1000\]"):
+        Sweep.grid(base, {"flow.speed": [8.0]}, kind="flutter", options={"flutter": {"method": "time", "max_runs": 1}})
+    # A Sweep built directly is refused by run_sweep before the store is touched.
+    direct = Sweep(base, ({"flow.speed": 8.0},), options={"window": "last"})
+    with pytest.raises(CaseError, match="sweep.window"):
+        run_sweep(direct, tmp_path / "st", executor=_Inline(), func=_speed_times_one, progress=False)
+    assert not (tmp_path / "st").exists()
+    assert Sweep.grid(base, {"flow.speed": [8.0]}, options={"window": np.float64(0.01)}).options == {"window": 0.01}
+
+
+class _InlineCatching(concurrent.futures.Executor):
+    """Runs each point at once in this process; a point's exception goes into its future, as a pool's."""
+
+    def submit(self, fn, *args, **kwargs):
+        f = concurrent.futures.Future()
+        try:
+            f.set_result(fn(*args, **kwargs))
+        except Exception as e:
+            f.set_exception(e)
+        return f
+
+
+def _pretend_simulate(monkeypatch):
+    """aeroharvest.simulate: completes at 8 m/s, stops itself (a bound) at 9, fails (not a run's own
+    stop) at 10; the stand-in's run lasts 10 s."""
+    import aeroharvest as ah
+    from aeroharvest.results import Result
+
+    complete = _fake_simulate([])
+
+    def simulate(layout, speed, steps, **kw):
+        res = complete(layout, speed, steps, **kw)
+        if speed == 9.0:
+            raise ah.SimulationError("out of bounds at step 3", Result(res.ds.isel(time=slice(0, 4))))
+        if speed == 10.0:
+            raise RuntimeError("the core failed")
+        return res
+
+    monkeypatch.setattr(ah, "simulate", simulate, raising=False)
+
+
+def test_the_index_has_its_outputs_when_every_point_failed(tmp_path, monkeypatch):
+    # index.nc had no output variable at all, and report.index.window_start an AttributeError.
+    _pretend_simulate(monkeypatch)
+    base = load_case(ROOT / "cases" / "paper-default.toml")
+    sw = Sweep.grid(base, {"flow.speed": [10.0]}, points=[{"layout.n": 2}, {"layout.n": 3, "initial.h": 0.01}],
+                    outputs=["mean_power", "lco_amplitude"], options={"window": 5.0})
+    rep = run_sweep(sw, tmp_path, executor=_InlineCatching(), progress=False)
+    assert rep.failed == 2 and list(rep.index.status.values) == ["failed", "failed"]
+    on_disk = xr.open_dataset(tmp_path / "index.nc", engine="h5netcdf").load()
+    for idx in (rep.index, on_disk):
+        assert np.isnan(idx.window_start.values).all() and np.isnan(idx.window_end.values).all()
+        assert idx.mean_power.dims == ("point", "harvester") and idx.mean_power.shape == (2, 3)  # the most harvesters
+        assert np.isnan(idx.mean_power.values).all() and np.isnan(idx.lco_h.values).all()
+        assert idx.mean_power.attrs["units"] == "W" and idx.lco_theta.attrs["units"] == "rad"
+        assert idx.steady_detected.dtype == np.int8 and list(idx.steady_detected.values) == [-1, -1]
+    fl = Sweep.grid(Case.from_dict(base.to_dict(), for_simulation=False), {"flow.speed": [10.0]}, kind="flutter")
+    import aeroharvest as ah
+
+    monkeypatch.setattr(ah, "flutter_speed", lambda *a, **k: 1 / 0, raising=False)
+    idx = run_sweep(fl, tmp_path / "fl", executor=_InlineCatching(), progress=False).index
+    assert np.isnan(idx.flutter_speed.item(0)) and idx.flutter_frequency.attrs["units"] == "Hz"
+
+
+def test_steady_detected_is_a_flag_with_no_value_for_stopped_and_failed_points(tmp_path, monkeypatch):
+    # It had been float64 0.0 in index.nc for a stopped point (no window at all), like a point whose
+    # window was not detected.
+    _pretend_simulate(monkeypatch)
+    base = load_case(ROOT / "cases" / "paper-default.toml")
+    sw = Sweep.grid(base, {"flow.speed": [8.0, 9.0, 10.0]}, outputs=["mean_power"], options={"window": 5.0})
+    rep = run_sweep(sw, tmp_path, executor=_InlineCatching(), progress=False)
+    assert list(rep.index.status.values) == ["completed", "stopped", "failed"]
+    on_disk = xr.open_dataset(tmp_path / "index.nc", engine="h5netcdf").load()
+    for idx in (rep.index, on_disk):
+        flag = idx.steady_detected
+        assert flag.dtype == np.int8 and list(flag.values) == [0, -1, -1]  # a fixed window: not detected
+        assert list(flag.attrs["flag_values"]) == [-1, 0, 1]
+        assert flag.attrs["flag_meanings"] == "no_window not_detected detected"
+        assert "stopped" in flag.attrs["comment"]
+        assert np.isfinite(idx.window_start[0]) and np.isnan(idx.window_start[1:]).all()
+    # the point files keep their bool
+    st = SweepStore(tmp_path)
+    stored = st.load_point(point_hash(sw.point_params()[1]))
+    assert stored.steady_detected.dtype == bool and not stored.steady_detected.item()
+    assert stored.attrs["run_stopped"] == 1
+
+
+UNGUARDED_SWEEP = textwrap.dedent(
+    """
+    import sys
+    from aeroharvest.case import Case
+    from aeroharvest.sweep import Sweep, run_sweep
+    import sweep_points
+
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 20}})
+    sw = Sweep.grid(base, {"flow.speed": [8.0, 9.0, 10.0]})
+    report = run_sweep(sw, sys.argv[1], func=sweep_points.kernel_point, workers=1, progress=False)
+    print("statuses", list(report.index.status.values))
+    """
+)
+
+
+def test_a_script_without_a_main_guard_is_told_so_instead_of_failing_every_point(tmp_path):
+    # Each spawned worker re-ran the script (and its sweep) and died: every point had been recorded
+    # as "BrokenProcessPool: the worker process died" after ~25 s of restarting the pool.
+    script = tmp_path / "unguarded.py"
+    script.write_text(UNGUARDED_SWEEP)
+    store = tmp_path / "store"
+    t = time.perf_counter()
+    out = subprocess.run([sys.executable, str(script), str(store)], capture_output=True, text=True, timeout=300)
+    assert out.returncode != 0 and "statuses" not in out.stdout, out.stdout + out.stderr
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("RuntimeError: the sweep's worker processes died before running any point"), last
+    assert f"{script}:9 calls run_sweep" in last and 'if __name__ == "__main__":' in last
+    assert "nothing was recorded as failed" in last
+    assert not list(store.glob("*.error.json")) and not list(store.glob("*.nc"))
+    # each worker says it too, in its own traceback
+    assert "run_sweep was called while this process, a worker of a sweep's process pool, imports the main" in out.stderr
+    assert time.perf_counter() - t < 120
+    # with the guard the same script runs
+    script.write_text(UNGUARDED_SWEEP.replace("report = run_sweep", 'if __name__ == "__main__":\n    report = run_sweep')
+                      .replace('print("statuses"', '    print("statuses"'))
+    out = subprocess.run([sys.executable, str(script), str(store)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and "statuses ['completed', 'completed', 'completed']" in out.stdout, out.stderr

@@ -11,7 +11,7 @@ default shown. Any other key, a value of the wrong type or a value out of range 
     speed = 8.7                   # free-stream speed U∞ (m/s), > 0
     rho = 1.225                   # air density (kg/m^3), > 0
     [numerics]
-    panels = 30                   # elements per plate N, 1 ... 1000
+    panels = 30                   # elements per plate N, 2 ... 1000
     steps = 13700                 # time steps, 1 ... 10^8
     dt = "auto"                   # "auto" (Δt = Δx/U∞) or seconds > 0
     delta = "auto"                # Krasny core δ at wake vortices: "auto" (= Δx) or metres >= 0
@@ -47,7 +47,11 @@ default shown. Any other key, a value of the wrong type or a value out of range 
 
 ``spacing_b``, ``gap_b`` and ``stagger_b`` are in semichords of harvester 0. Lengths in semichords and in
 metres are alternatives: give one of each pair. :meth:`Case.with_overrides` (used by sweeps) replaces
-the other member of a pair when it sets one.
+the other member of a pair when it sets one, and its ``harvester.X`` sets X for every harvester,
+per-harvester ``[[harvesters]]`` values included (``harvesters.I.X`` sets harvester I alone).
+
+A file with a ``[flutter]`` table (a flutter case) or a ``[sweep]`` table (a sweep file) is not a case
+to simulate: the error says so and names the command that takes it.
 """
 
 from __future__ import annotations
@@ -147,7 +151,7 @@ _HARVESTER_SPECS = {f.name: Spec("float", None, units=HARVESTER_UNITS[f.name]) f
 SCHEMA: dict[str, dict[str, Spec]] = {
     "flow": {"speed": _pos(8.7, "m/s"), "rho": _pos(1.225, "kg/m^3")},
     "numerics": {
-        "panels": Spec("int", 30, lo=1, hi=1000),
+        "panels": Spec("int", 30, lo=2, hi=1000),  # simulate and flutter_speed need 2
         "steps": Spec("int", 13700, lo=1, hi=10_000_000),
         "dt": Spec("auto_float", "auto", lo=0.0, lo_open=True, units="s"),
         "delta": Spec("auto_float", "auto", lo=0.0, units="m"),
@@ -204,6 +208,9 @@ _LAYOUT_KEYS = {
     "positions": {"n", "positions"},
 }
 _INITIAL_STATE = ("h", "theta", "V", "hdot", "thetadot")
+#: Top-level tables of the files of other commands -> (what the file is, the command that takes it).
+#: (flutter_case.load_flutter_case and sweep.load_sweep take their table out before they read the case.)
+_OTHER_FILE_KINDS = {"flutter": ("a flutter case", "flutter"), "sweep": ("a sweep file", "sweep")}
 #: aeroharvest.simulate's argument names -> the case keys that set them (for its error messages).
 _SIMULATE_KEYS = {
     "speed": "flow.speed",
@@ -367,6 +374,11 @@ class Case:
             raise CaseError(src, None, f"a case must be a table, got {type(d).__name__}")
         allowed = {"name", "harvesters", *SCHEMA}
         for key in d:
+            if key in _OTHER_FILE_KINDS:  # a file of another command: say which, not "unknown key"
+                what, command = _OTHER_FILE_KINDS[key]
+                target = src if os.path.isfile(src) else "FILE"
+                raise CaseError(src, key, f"this is {what} (it has a [{key}] table), not a case to simulate: "
+                                          f"run it with `aeroharvest {command} {target}`")
             if key not in allowed:
                 raise CaseError(src, key, f"unknown key; allowed top-level keys: {', '.join(sorted(allowed))}")
         data: dict[str, Any] = {"name": _check_value(src, "name", Spec("str"), d.get("name", "case"))}
@@ -616,9 +628,17 @@ class Case:
         Keys are ``section.key`` (``flow.speed``, ``layout.spacing_b``, ``harvester.R``), ``name``, or
         ``harvesters.I.key`` for harvester I. Setting one of a metres/semichords pair (``spacing`` and
         ``spacing_b``) removes the other; a value of None removes the key.
+
+        ``harvester.key`` sets that parameter of *every* harvester: it also removes the key from the
+        per-harvester ``[[harvesters]]`` tables, which would otherwise win over it (a sweep over
+        ``harvester.R`` of a case with per-harvester R had run every point with the case's own R).
+        ``harvesters.I.key`` is applied after it, so it sets harvester I whatever the order of the keys;
+        ``harvester.key = None`` returns every harvester to Harvester.erturk2010()'s value.
         """
         d = self.to_dict()
-        for dotted, value in overrides.items():
+        # [harvester] keys first: a per-harvester key given with them is the more specific one.
+        ordered = sorted(overrides.items(), key=lambda kv: str(kv[0]).split(".")[0] == "harvesters")
+        for dotted, value in ordered:
             parts = str(dotted).split(".")
             if parts == ["name"]:
                 d["name"] = value
@@ -639,6 +659,11 @@ class Case:
                     source or self.source, dotted, f"unknown key; use section.key with a section in {', '.join(SCHEMA)}"
                 )
             section, key = parts
+            if section == "harvester":  # every harvester: the per-harvester tables give this key up
+                for table in d["harvesters"]:
+                    table.pop(key, None)
+                if d["harvesters"] and not any(d["harvesters"]):
+                    d["harvesters"] = []  # no per-harvester parameters left: the case without the tables
             if value is None:  # None removes a key (e.g. layout.spacing when switching to tandem)
                 d[section].pop(key, None)
                 continue

@@ -24,8 +24,12 @@ The store is a directory:
 - ``index.nc``: the scalar (and per-harvester) outputs of every point along a ``point`` dimension, with
   one coordinate per swept parameter, ``status`` (completed / stopped / failed / pending; stopped: the
   run ended itself, its outputs are NaN), ``error`` and
-  ``run_status`` (the point's own status) variables. It is derived from the point files and rewritten
-  atomically; the point files are the truth.
+  ``run_status`` (the point's own status) variables. An output is NaN where a point has no value
+  (failed or pending); :func:`run_point`'s outputs are there even when no point has finished. A
+  boolean output (``steady_detected``) is an int8 flag: 1, 0, or -1 where the point stopped, failed or
+  is pending (its ``flag_values`` and ``flag_meanings`` say so). A swept key's coordinate is what each
+  point ran with (a ``harvester.X`` a point leaves alone: its harvesters' values, a list when they
+  differ). It is derived from the point files and rewritten atomically; the point files are the truth.
 - ``.lock``: locked (``flock``) by the running sweep; a second sweep on the same store stops with an
   error instead of deleting the first one's temporary files.
 
@@ -35,6 +39,20 @@ the point instead of reusing it (``reuse_other_versions`` keeps another version'
 
 Rerunning a sweep skips the finished points (and recomputes any whose file fails the check), so a sweep
 killed with SIGKILL resumes where it stopped and ends with every point exactly once.
+
+A point's override ``harvester.X`` sets X for every harvester, over the base case's per-harvester
+``[[harvesters]]`` values (:meth:`Case.with_overrides`); ``harvesters.I.X`` sets harvester I alone.
+
+Everything is checked before any point runs, in a sweep file and in :meth:`Sweep.grid` alike
+(:func:`check_options`): the options (``window``, ``flutter``, ``function``; an unknown one is an
+error), and ``[sweep.flutter]``, whose keys are flutter_speed's, each for the methods that use it --
+all methods: ``method``, ``speed_range``, ``rho``; "linear" and "time": ``panels``, ``dt``; "linear":
+``wake_chords``, ``grid``, ``xtol``, ``convergence_check``, ``mode_phase``; "time": ``guess``,
+``bracket``, ``duration``, ``skip``, ``max_runs``, ``rtol``, ``q0``.
+
+The local pool starts its workers with "spawn", which imports the main module in each: a script that
+calls :func:`run_sweep` must do so under ``if __name__ == "__main__":`` (without it every worker dies
+running the script again, and run_sweep says so instead of recording the points as failed).
 
 Sweep files are TOML: the case tables (or ``sweep.base``, a case file relative to the sweep file) plus
 
@@ -84,7 +102,7 @@ import xarray as xr
 from . import checks
 from .integrity import append_checksum, fsync_dir
 from .integrity import verified_bytes as _verified_bytes
-from .case import SCHEMA, Case, CaseError
+from .case import SCHEMA, Case, CaseError, Spec
 
 __all__ = [
     "Sweep",
@@ -252,6 +270,7 @@ class Sweep:
                 )
         from .case import _plain
 
+        options = check_options(kind, options, source)
         grid = {k: _plain(v) for k, v in (grid or {}).items()}
         for key, values in grid.items():
             if not isinstance(values, (list, tuple)) or not values:
@@ -259,9 +278,18 @@ class Sweep:
         explicit = [{k: _plain(v) for k, v in p.items()} for p in (points or [{}])]
         combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
         pts = tuple({**c, **p} for c in combos for p in explicit)
-        sweep = cls(base, pts, kind, outputs, dict(options or {}), Path(store) if store else None, source)
-        sweep.check_window(sweep.cases())  # validate every point now, before anything runs
+        sweep = cls(base, pts, kind, outputs, options, Path(store) if store else None, source)
+        sweep.check(sweep.cases())  # validate every point now, before anything runs
         return sweep
+
+    def check(self, cases: Sequence[Case]) -> None:
+        """Everything that can be checked before a point runs (``cases``: :meth:`cases`): the options
+        (:func:`check_options`), a fixed window against each point's run (:meth:`check_window`) and
+        the flutter options against each point's case (:meth:`check_flutter`); a CaseError naming
+        the key (and the point) otherwise."""
+        check_options(self.kind, self.options, self.source)
+        self.check_window(cases)
+        self.check_flutter(cases)
 
     def swept_keys(self) -> list[str]:
         """The dotted keys that some point overrides, in first-seen order."""
@@ -309,6 +337,43 @@ class Sweep:
                     f"must be in (0, {duration:g}] s (the point's run: {case.steps} steps of Δt = {dt:g} s), got {window!r}",
                 )
 
+    def check_flutter(self, cases: Sequence[Case]) -> None:
+        """The ``[sweep.flutter]`` options of a flutter sweep against each point's case: the method's
+        number of harvesters (theodorsen: one; mode_phase: two), ``q0``'s rows, no plate core
+        (numerics.delta_plate), and no option that a point's swept
+        key also sets (``panels`` and ``numerics.panels``: the option would win, and the index would
+        label the point with a value it did not run with)."""
+        if self.kind != "flutter":
+            return
+        fl = self.options.get("flutter", {})
+        method = fl.get("method", "linear")
+        try:
+            from .flutter_case import case_flutter_options
+        except ImportError:  # pragma: no cover - a build without flutter: no point will run
+            return
+        for i, (case, point) in enumerate(zip(cases, self.points)):
+            src = self._point_source(i)
+            for opt, key in _FLUTTER_CASE_KEYS.items():
+                if fl.get(opt) is not None and key in point:
+                    raise CaseError(src, f"sweep.flutter.{opt}",
+                                    f"is set, and so is the swept {key}: the option would win at every point (and "
+                                    f"the index would label the points with {key} values they did not run with); "
+                                    f"give one of the two")
+            try:
+                case_flutter_options(case, src)
+            except ValueError as e:  # a plate core: flutter_speed has none
+                raise CaseError(src, "numerics.delta_plate", str(e).removeprefix(f"{src}: ")) from None
+            n = case.n
+            if method == "theodorsen" and n != 1:
+                raise CaseError(src, "sweep.flutter.method",
+                                f"'theodorsen' takes one harvester; the point's layout has n = {n} (use 'linear' for arrays)")
+            if fl.get("mode_phase") is not None and n != 2:
+                raise CaseError(src, "sweep.flutter.mode_phase", f"applies to two harvesters; the point's layout has n = {n}")
+            q0 = fl.get("q0")
+            if q0 is not None and len(q0) != n:
+                raise CaseError(src, "sweep.flutter.q0",
+                                f"has {len(q0)} rows [h, theta, V] but the point's layout has n = {n} harvesters")
+
     def point_params(self, cases: Sequence[Case] | None = None) -> list[dict[str, Any]]:
         """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides
         (``cases``: :meth:`cases`, if the caller has them)."""
@@ -335,8 +400,13 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise CaseError(src, None, f"invalid TOML: {e}") from None
     spec = d.pop("sweep", None)
+    if spec is None and "flutter" in d:
+        raise CaseError(src, "sweep", "this is a flutter case (it has a [flutter] table and no [sweep] table), not a "
+                                      f"sweep file: run it with `aeroharvest flutter {src}`")
     if not isinstance(spec, dict):
-        raise CaseError(src, "sweep", "a sweep file needs a [sweep] table")
+        raise CaseError(src, "sweep", "a sweep file needs a [sweep] table (a case without one: `aeroharvest run FILE`)")
+    if "flutter" in d:
+        raise CaseError(src, "flutter", "a sweep file takes flutter_speed options in [sweep.flutter], not in [flutter]")
     allowed = {"kind", "outputs", "store", "window", "base", "grid", "points", "flutter", "function"}
     for k in spec:
         if k not in allowed:
@@ -357,16 +427,9 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
     outputs = spec.get("outputs")
     if outputs is not None and (not isinstance(outputs, list) or not all(isinstance(o, str) for o in outputs)):
         raise CaseError(src, "sweep.outputs", "must be a list of strings")
-    options: dict[str, Any] = {}
-    if "window" in spec:
-        w = spec["window"]
-        if w != "auto" and (not isinstance(w, (int, float)) or isinstance(w, bool) or not w > 0 or not math.isfinite(w)):
-            raise CaseError(src, "sweep.window", f'must be "auto" or a number of seconds > 0, got {w!r}')
-        options["window"] = w
-    if "flutter" in spec:
-        if kind != "flutter" or not isinstance(spec["flutter"], dict):
-            raise CaseError(src, "sweep.flutter", "is a table of flutter_speed options, for kind = 'flutter' only")
-        options["flutter"] = spec["flutter"]
+    # window, flutter and function: checked (names, types, ranges, the kind and method each applies
+    # to) by check_options, as Sweep.grid checks them for a sweep built in Python.
+    options = check_options(kind, {k: spec[k] for k in OPTIONS if k in spec}, src)
     grid = spec.get("grid", {})
     if not isinstance(grid, dict):
         raise CaseError(src, "sweep.grid", "must be a table of dotted key = [values]")
@@ -380,12 +443,6 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
     for i, p in enumerate(points or []):
         for key in _flatten(p):
             _check_dotted(src, f"sweep.points.{i}.{key}", key)
-    if "function" in spec:
-        try:
-            resolve_function(spec["function"])
-        except (TypeError, ValueError, ImportError, AttributeError) as e:
-            raise CaseError(src, "sweep.function", f'must name a point function as "module:name": {e}') from None
-        options["function"] = spec["function"]
     store = spec.get("store", f"{path.stem}.sweep")
     if not isinstance(store, str):
         raise CaseError(src, "sweep.store", "must be a directory path (a string)")
@@ -399,6 +456,148 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         store=Path(os.path.normpath(path.parent / store)),
         source=src,
     )
+
+
+#: The options of a sweep ([sweep] keys other than its definition; ``Sweep.grid(options=...)``) and
+#: the kinds each applies to.
+OPTIONS = {"window": ("simulate",), "flutter": ("flutter",), "function": KINDS}
+
+_ALL_METHODS = ("linear", "time", "theodorsen")
+#: [sweep.flutter]: the keyword arguments of aeroharvest.flutter_speed a sweep may set -> (their
+#: check: a case Spec, or the name of a special check; the methods that use them). A key outside its
+#: methods is an error, not silently ignored (flutter_speed itself passes method="time"'s options on
+#: to the simulator and ignores the linear method's grid, xtol, ... under the other methods).
+_FLUTTER_OPTIONS: dict[str, tuple[Any, tuple[str, ...]]] = {
+    "method": (Spec("choice", choices=_ALL_METHODS), _ALL_METHODS),
+    "speed_range": ("speed_range", _ALL_METHODS),
+    "rho": (Spec("float", lo=0.0, lo_open=True, units="kg/m^3"), _ALL_METHODS),
+    "panels": (Spec("int", lo=2, hi=1000), ("linear", "time")),
+    "dt": (Spec("float", lo=0.0, lo_open=True, units="s"), ("linear", "time")),
+    "wake_chords": (Spec("float", lo=0.0, lo_open=True, units="chords"), ("linear",)),
+    "grid": (Spec("int", lo=2, hi=10_000), ("linear",)),
+    "xtol": (Spec("float", lo=0.0, lo_open=True, units="m/s"), ("linear",)),
+    "convergence_check": (Spec("bool"), ("linear",)),
+    "mode_phase": (Spec("choice", choices=("in-phase", "anti-phase")), ("linear",)),
+    "guess": (Spec("float", lo=0.0, lo_open=True, units="m/s"), ("time",)),
+    "bracket": (Spec("float", lo=0.0, hi=0.5, lo_open=True, hi_open=True, units="relative half-width"), ("time",)),
+    "duration": (Spec("float", lo=0.0, hi=1e4, lo_open=True, units="s"), ("time",)),
+    "skip": (Spec("float", lo=0.0, hi=1e4, units="s"), ("time",)),
+    "max_runs": (Spec("int", lo=2, hi=1000), ("time",)),
+    "rtol": (Spec("float", lo=0.0, hi=0.5, lo_open=True), ("time",)),
+    "q0": ("q0", ("time",)),
+}
+#: Options that flutter_speed takes as None for its default (a Python sweep may pass None).
+_FLUTTER_NONE_OK = {"dt", "mode_phase", "guess", "q0"}
+#: [sweep.flutter] options that replace a case key at every point (run_point passes them over the case's).
+_FLUTTER_CASE_KEYS = {"panels": "numerics.panels", "rho": "flow.rho", "dt": "numerics.dt"}
+
+
+def _flutter_default(name: str, method: str) -> Any:
+    """The default of a flutter_speed (or, for method="time", time_flutter) keyword argument."""
+    import inspect
+
+    try:
+        if method == "time" and name in ("duration", "skip", "guess"):
+            from .flutter_time import time_flutter as f
+        else:
+            from .flutter import flutter_speed as f
+        return inspect.signature(f).parameters[name].default
+    except (ImportError, KeyError):  # pragma: no cover - a build without flutter
+        return {"speed_range": (2.0, 20.0), "grid": 25, "duration": 6.0, "skip": 1.0}.get(name)
+
+
+def check_options(kind: str, options: Mapping[str, Any] | None, source: str = "<sweep>") -> dict[str, Any]:
+    """A sweep's options (``window``, ``flutter``, ``function``) checked as the sweep file's [sweep]
+    keys are, before anything runs: names, types, ranges, the kind each applies to, and for
+    ``flutter`` (the keyword arguments of aeroharvest.flutter_speed) the method each applies to.
+    Returns them with numpy values as Python numbers; raises CaseError (a ValueError) naming the
+    source, the key (``sweep.window``, ``sweep.flutter.max_runs``) and what is allowed."""
+    from .case import _plain
+
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise CaseError(source, "sweep options", f"must be a mapping of option -> value, got {type(options).__name__}")
+    options = {str(k): _plain(v) if not isinstance(v, Mapping) else v for k, v in options.items()}
+    allowed = [k for k, kinds in OPTIONS.items() if kind in kinds]
+    for key in options:
+        if key not in OPTIONS:
+            raise CaseError(source, f"sweep.{key}", f"unknown option; allowed options of kind = {kind!r}: {', '.join(allowed)}")
+        if kind not in OPTIONS[key]:
+            what = {"window": "the averaging window of simulated runs", "flutter": "flutter_speed's options"}[key]
+            raise CaseError(source, f"sweep.{key}", f"({what}) is for kind = {OPTIONS[key][0]!r} only; this sweep is "
+                                                   f"kind = {kind!r}, whose options are {', '.join(allowed)}")
+    if "window" in options:
+        w = options["window"]
+        if w != "auto" and (not isinstance(w, (int, float)) or isinstance(w, bool) or not w > 0 or not math.isfinite(w)):
+            raise CaseError(source, "sweep.window",
+                            f'must be "auto" (the detected steady window) or a number of seconds > 0, got {w!r}')
+    if "function" in options:
+        try:
+            resolve_function(options["function"])
+        except (TypeError, ValueError, ImportError, AttributeError) as e:
+            raise CaseError(source, "sweep.function", f'must name a point function as "module:name": {e}') from None
+    if "flutter" in options:
+        options["flutter"] = _check_flutter_options(options["flutter"], source)
+    return options
+
+
+def _check_flutter_options(table: Any, source: str) -> dict[str, Any]:
+    """[sweep.flutter], checked: see :data:`_FLUTTER_OPTIONS`. The values are kept as given (they are
+    part of each point's hash)."""
+    from .case import _check_value, _plain
+
+    if not isinstance(table, Mapping):
+        raise CaseError(source, "sweep.flutter", f"must be a table of flutter_speed options, got {table!r}")
+    table = {str(k): _plain(v) for k, v in table.items()}
+    method = table.get("method", "linear")
+    _check_value(source, "sweep.flutter.method", _FLUTTER_OPTIONS["method"][0], method)
+    for key, value in table.items():
+        where = f"sweep.flutter.{key}"
+        if key not in _FLUTTER_OPTIONS:
+            mine = [k for k, (_, methods) in _FLUTTER_OPTIONS.items() if method in methods]
+            raise CaseError(source, where, f"unknown option of flutter_speed; allowed with method = {method!r}: "
+                                           f"{', '.join(mine)}")
+        check, methods = _FLUTTER_OPTIONS[key]
+        if method not in methods:
+            raise CaseError(source, where, f"applies to method = {' or '.join(map(repr, methods))} only, not to "
+                                           f"method = {method!r} (it would be ignored or refused at every point)")
+        if value is None and key in _FLUTTER_NONE_OK:
+            continue
+        if check == "speed_range":
+            if (not isinstance(value, (list, tuple)) or len(value) != 2
+                    or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+                    or not (0.0 < value[0] < value[1] < math.inf)):
+                raise CaseError(source, where, f"must be [lo, hi], two speeds with 0 < lo < hi (m/s), got {value!r}")
+        elif check == "q0":
+            if (not isinstance(value, (list, tuple)) or not value
+                    or not all(isinstance(r, (list, tuple)) and len(r) == 3
+                               and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                       for v in r) for r in value)):
+                raise CaseError(source, where, "must be a list of one [h (m), theta (rad), V (V)] row of finite numbers "
+                                               f"per harvester, got {value!r}")
+        else:
+            if check.kind == "int" and not (isinstance(value, int) and not isinstance(value, bool)):
+                raise CaseError(source, where, f"must be {check.describe()}, got {value!r}")
+            _check_value(source, where, check, value)
+    # checks that involve two options (or an option and a default)
+    lo, hi = table.get("speed_range") or _flutter_default("speed_range", method)
+    guess = table.get("guess")
+    if guess is not None and not lo <= guess <= hi:
+        raise CaseError(source, "sweep.flutter.guess", f"must be within speed_range [{lo:g}, {hi:g}] m/s, got {guess!r}")
+    if method == "time":
+        skip = table.get("skip", _flutter_default("skip", method))
+        duration = table.get("duration", _flutter_default("duration", method))
+        if duration <= skip:
+            raise CaseError(source, "sweep.flutter.duration",
+                            f"must be longer than skip = {skip:g} s (the start transient left out), got {duration!r}")
+    if method == "linear" and "xtol" in table:
+        grid = table.get("grid", _flutter_default("grid", method))
+        spacing = (hi - lo) / (grid - 1)
+        if table["xtol"] > spacing:
+            raise CaseError(source, "sweep.flutter.xtol",
+                            f"must be at most the grid spacing (hi - lo)/(grid - 1) = {spacing:g} m/s, got {table['xtol']!r}")
+    return table
 
 
 def _check_dotted(src: str, where: str, key: str) -> None:
@@ -455,8 +654,8 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         freq = np.nan if getattr(fr, "frequency", None) is None else float(fr.frequency)
         ds = xr.Dataset(
             {
-                "flutter_speed": ((), speed, {"units": "m/s", "long_name": "flutter speed"}),
-                "flutter_frequency": ((), freq, {"units": "Hz", "long_name": "flutter frequency"}),
+                "flutter_speed": ((), speed, dict(_POINT_VARIABLES["flutter_speed"][2])),
+                "flutter_frequency": ((), freq, dict(_POINT_VARIABLES["flutter_frequency"][2])),
             }
         )
         # The flutter mode's ratios per harvester (paper Table 3, Fig. 9), when the result has them.
@@ -500,19 +699,54 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         w = (float(t[-1]) - checks.real("sweep.window", window, 0.0, float(t[-1] - t[0]),
                                         unit="s (the run's length)", lo_open=True), float(t[-1]))
         detected = False
-    out["window_start"] = ((), w[0], {"units": "s", "long_name": "start of the averaging window"})
-    out["window_end"] = ((), w[1], {"units": "s", "long_name": "end of the averaging window"})
-    out["steady_detected"] = ((), bool(detected), {"long_name": "the window is a detected steady limit cycle"})
+    out["window_start"] = ((), w[0], dict(_POINT_VARIABLES["window_start"][2]))
+    out["window_end"] = ((), w[1], dict(_POINT_VARIABLES["window_end"][2]))
+    out["steady_detected"] = ((), bool(detected), dict(_POINT_VARIABLES["steady_detected"][2]))
     if "mean_power" in outputs:
         p = nan if stopped else analysis.mean_power(full, window=w).per_harvester
-        out["mean_power"] = ("harvester", p, {"units": "W", "long_name": "mean harvested power (whole cycles)"})
+        out["mean_power"] = ("harvester", p, dict(_POINT_VARIABLES["mean_power"][2]))
     if "lco_amplitude" in outputs:
         steady = None if stopped else full.sel(time=slice(*w))
         for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
             amp = nan if stopped else np.array(
                 [float(analysis.lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
             )
-            out[f"lco_{var}"] = ("harvester", amp, {"units": units, "long_name": f"LCO amplitude of {var}"})
+            out[f"lco_{var}"] = ("harvester", amp, dict(_POINT_VARIABLES[f"lco_{var}"][2]))
+    return out
+
+
+#: The scalar and per-harvester variables of run_point's Datasets: name -> (per harvester, dtype, attrs).
+_POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
+    "window_start": (False, "f8", {"units": "s", "long_name": "start of the averaging window"}),
+    "window_end": (False, "f8", {"units": "s", "long_name": "end of the averaging window"}),
+    "steady_detected": (False, "bool", {"long_name": "the window is a detected steady limit cycle"}),
+    "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power (whole cycles)"}),
+    "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h"}),
+    "lco_theta": (True, "f8", {"units": "rad", "long_name": "LCO amplitude of theta"}),
+    "flutter_speed": (False, "f8", {"units": "m/s", "long_name": "flutter speed"}),
+    "flutter_frequency": (False, "f8", {"units": "Hz", "long_name": "flutter frequency"}),
+}
+
+
+def point_variables(kind: str, outputs: Sequence[str]) -> dict[str, xr.DataArray]:
+    """The index variables every :func:`run_point` of this kind and outputs returns (the flutter
+    mode's ratios only when flutter_speed gives them, so not here), as empty prototypes (dims, dtype
+    and attributes): the index carries them even when no point has finished (every one failed)."""
+    if kind == "flutter":
+        names = ["flutter_speed", "flutter_frequency"]
+    else:
+        names = []
+        if {"mean_power", "lco_amplitude"} & set(outputs):
+            names += ["window_start", "window_end", "steady_detected"]
+        if "mean_power" in outputs:
+            names.append("mean_power")
+        if "lco_amplitude" in outputs:
+            names += ["lco_h", "lco_theta"]
+    out = {}
+    for name in names:
+        per_k, dtype, attrs = _POINT_VARIABLES[name]
+        out[name] = xr.DataArray(np.zeros((0,) if per_k else (), dtype=dtype), dims=("harvester",) if per_k else (),
+                                 attrs=dict(attrs))
     return out
 
 
@@ -769,17 +1003,26 @@ def _point_value(p: Mapping[str, Any], key: str) -> Any:
     point that does not sweep the key takes it from the base case, not "null")."""
     if key in p["overrides"]:
         return p["overrides"][key]
-    node: Any = p["case"]
-    for part in key.split("."):
-        if not (isinstance(node, Mapping) and part in node):
-            node = None
-            break
-        node = node[part]
-    section, _, name = key.partition(".")
-    if node is None and section == "harvester":  # the case lists only what it changes
+    case = p["case"]
+    parts = key.split(".")
+    if parts[0] in ("harvester", "harvesters") and len(parts) == (2 if parts[0] == "harvester" else 3):
+        # What the harvesters ran with: [[harvesters]] over [harvester] over Table 2 (the case lists
+        # only what it changes); harvester.X of a case whose harvesters differ in X: the list of them.
         from .harvester import Harvester
 
-        node = getattr(Harvester.erturk2010(), name, None)
+        name = parts[-1]
+        default = case.get("harvester", {}).get(name, getattr(Harvester.erturk2010(), name, None))
+        tables = case.get("harvesters") or []
+        if parts[0] == "harvesters":
+            i = int(parts[1]) if parts[1].isdigit() else -1
+            return tables[i].get(name, default) if 0 <= i < len(tables) else default
+        values = [t.get(name, default) for t in tables]
+        return values if len(set(values)) > 1 else (values[0] if values else default)
+    node: Any = case
+    for part in parts:
+        if not (isinstance(node, Mapping) and part in node):
+            return None
+        node = node[part]
     return node
 
 
@@ -801,10 +1044,28 @@ def _key_attrs(key: str) -> dict[str, str]:
     return {"units": spec.units or "1", "long_name": f"swept {key}"}
 
 
+#: Flags (boolean outputs) in the index: name -> (flag_meanings of -1, 0, 1; comment). Others: the default.
+_INDEX_FLAGS = {
+    "steady_detected": ("no_window not_detected detected",
+                        "1: the averaging window is a detected steady limit cycle; 0: it is not (a fixed sweep.window, "
+                        "or the last quarter of the run when no steady state was found); -1: no window (the run "
+                        "stopped, or the point failed or is pending)"),
+}
+_DEFAULT_FLAG = ("no_value false true", "1: true, 0: false, -1: no value (the point stopped, failed or is pending)")
+
+
 def build_index(
-    params: Sequence[Mapping[str, Any]], hashes: Sequence[str], outputs: Mapping[str, xr.Dataset], errors: Mapping[str, str]
+    params: Sequence[Mapping[str, Any]], hashes: Sequence[str], outputs: Mapping[str, xr.Dataset], errors: Mapping[str, str],
+    expected: Mapping[str, xr.DataArray] | None = None, harvesters: int = 0,
 ) -> xr.Dataset:
-    """The index Dataset: one entry per point, the swept parameters as coordinates along ``point``."""
+    """The index Dataset: one entry per point, the swept parameters as coordinates along ``point``.
+
+    Each scalar or per-harvester output is a variable along ``point`` (and ``harvester``): NaN where a
+    point has no value (failed, pending; a stopped run's outputs are NaN already). A boolean output
+    (``steady_detected``) is an int8 flag, 1 / 0, and -1 where the point has none or stopped, as its
+    ``flag_values`` and ``flag_meanings`` say. ``expected`` are the variables every point would have
+    (prototypes, :func:`point_variables`), there even when no point has finished; ``harvesters`` the
+    most harvesters of any point, the width of the per-harvester ``expected`` variables."""
     n = len(hashes)
     keys: dict[str, None] = {}
     for p in params:
@@ -827,8 +1088,8 @@ def build_index(
         "run_status": ("point", np.array([outputs[h].attrs.get("status", "") if h in outputs else "" for h in hashes], dtype=object),
                        {"long_name": "the run's own status: completed, or why it stopped"}),
     }
-    names: dict[str, xr.DataArray] = {}
-    k_max = 0
+    names: dict[str, xr.DataArray] = dict(expected or {})
+    k_max = harvesters if any("harvester" in v.dims for v in names.values()) else 0
     for ds in outputs.values():
         for name, v in _scalar_outputs(ds).items():
             names.setdefault(name, v)
@@ -836,15 +1097,22 @@ def build_index(
                 k_max = max(k_max, v.sizes["harvester"])
     for name, proto in names.items():
         per_k = "harvester" in proto.dims
-        arr = np.full((n, k_max) if per_k else (n,), np.nan)
+        flag = proto.dtype.kind == "b"
+        attrs = dict(proto.attrs)
+        if flag:  # 1 / 0, -1 for none: a stopped run's False (no window) is not a "not detected"
+            arr = np.full((n, k_max) if per_k else (n,), -1, dtype=np.int8)
+            meanings, comment = _INDEX_FLAGS.get(name, _DEFAULT_FLAG)
+            attrs.update(flag_values=np.array([-1, 0, 1], dtype=np.int8), flag_meanings=meanings, comment=comment)
+        else:
+            arr = np.full((n, k_max) if per_k else (n,), np.nan)
         for i, h in enumerate(hashes):
-            if h in outputs and name in outputs[h]:
-                v = np.asarray(outputs[h][name].values, dtype=float)
+            if h in outputs and name in outputs[h] and not (flag and status[i] == "stopped"):
+                v = np.asarray(outputs[h][name].values, dtype=arr.dtype)
                 if per_k:
                     arr[i, : v.shape[0]] = v
                 else:
                     arr[i] = v
-        data[name] = (("point", "harvester") if per_k else ("point",), arr, dict(proto.attrs))
+        data[name] = (("point", "harvester") if per_k else ("point",), arr, attrs)
     if k_max:
         coords["harvester"] = np.arange(k_max)
     index = xr.Dataset(data, coords=coords)
@@ -938,13 +1206,18 @@ def run_sweep(
     """
     from . import __version__
 
+    if _bootstrapping():
+        # A spawned worker importing a main module that runs this sweep at its top level: say so in
+        # the worker's traceback (the sweep process below reports it too), do not start a sweep here.
+        raise RuntimeError(_GUARD_HINT_WORKER)
+    unguarded = _unguarded_main_call() if executor is None else None
     t0 = time.perf_counter()
     if func is None:
         func = resolve_function(sweep.options["function"]) if "function" in sweep.options else run_point
     if func is run_point:
         _preflight(sweep.kind)
     cases = sweep.cases()
-    sweep.check_window(cases)  # a Sweep built without Sweep.grid: still before any point runs
+    sweep.check(cases)  # a Sweep built without Sweep.grid: still before any point runs
     if executor is None:
         workers, threads = _pool_size(workers, threads)  # a bad --workers is an error even with nothing to do
     root = Path(store) if store is not None else sweep.store
@@ -992,8 +1265,12 @@ def run_sweep(
                       f"{__version__}) are recomputed; reuse_other_versions=True (--reuse-other-versions) "
                       f"keeps them", stacklevel=2)
 
+    # run_point's variables are in the index even before (or when none) of its points finish
+    expected = point_variables(sweep.kind, sweep.outputs) if func is run_point else None
+    most = max((c.n for c in cases), default=0)
+
     def write_index() -> xr.Dataset:
-        index = build_index(params, hashes, outputs, errors)
+        index = build_index(params, hashes, outputs, errors, expected, most)
         st.write_index(index)
         return index
 
@@ -1007,6 +1284,7 @@ def run_sweep(
         bar = tqdm(total=len(unique), initial=skipped, unit="point", desc="sweep", dynamic_ncols=True)
         bar.set_postfix(done=len(outputs), failed=len(errors), left=len(todo))
     failed = 0
+    pool_finished = 0  # points the local pool returned (a value or an exception of the point's own)
     queue: collections.deque[str] = collections.deque(todo)
     pending: dict[Future, str] = {}
 
@@ -1068,7 +1346,13 @@ def run_sweep(
                 if own and isinstance(e, BrokenProcessPool):
                     broken.append(h)
                 else:
+                    pool_finished += 1
                     record(h, None if e else fut.result(), e)
+            if (broken or pool_broke) and not pool_finished and unguarded:
+                # Every worker died before running a point, and the script calls run_sweep outside an
+                # `if __name__ == "__main__":` guard: each spawned worker re-ran the script instead of
+                # the points. Not the points' fault: record nothing, say what to change.
+                raise RuntimeError(_GUARD_HINT.format(where=unguarded))
             if broken or pool_broke:
                 # A worker died (killed, out of memory, a crash in native code) and every point in
                 # flight failed with it. Start a new pool and rerun those points one at a time: the
@@ -1084,6 +1368,9 @@ def run_sweep(
             if time.monotonic() - last > index_interval:
                 write_index()
                 last = time.monotonic()
+    except BaseException:
+        lock.close()  # not held by a traceback kept alive (an interactive session's): a rerun may go on
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -1093,6 +1380,80 @@ def run_sweep(
     lock.close()
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
                        sum(other_versions.values()))
+
+
+_GUARD_HINT = (
+    "the sweep's worker processes died before running any point: {where} calls run_sweep at its top "
+    "level, outside an `if __name__ == \"__main__\":` block. The local pool starts its workers with "
+    "\"spawn\", which imports the main module in every worker, so each worker ran the script (and this "
+    "sweep) again instead of its points. Put the run_sweep call (and any other code that should run "
+    "once) under `if __name__ == \"__main__\":`, as the multiprocessing documentation asks; nothing "
+    "was recorded as failed"
+)
+
+
+_GUARD_HINT_WORKER = (
+    "run_sweep was called while this process, a worker of a sweep's process pool, imports the main "
+    "module: the script calls run_sweep at its top level, outside an `if __name__ == \"__main__\":` "
+    "block (the \"spawn\" start method imports the main module in every worker). Put the call under "
+    "`if __name__ == \"__main__\":`"
+)
+
+
+def _bootstrapping() -> bool:
+    """True in a spawned child process while it imports its parent's main module (multiprocessing
+    sets ``_inheriting`` on the current process for that time; its own check of starting a process
+    then is the same)."""
+    return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
+
+
+def _unguarded_main_call() -> str | None:
+    """"FILE:LINE" when the caller of run_sweep is the top-level code of a main module that the spawn
+    start method runs again in every worker (a script, or ``python -m module``), outside any ``if``
+    on ``__name__``; None otherwise (also when the source cannot be read: no false alarms)."""
+    import ast
+    import linecache
+    import sys
+
+    main = sys.modules.get("__main__")
+    if main is None:
+        return None
+    name = getattr(getattr(main, "__spec__", None), "name", None)
+    if name is not None and (name == "__main__" or name.endswith(".__main__")):
+        return None  # spawn does not run a package's __main__ again
+    if name is None and not getattr(main, "__file__", None):
+        return None  # interactive, -c, stdin: nothing is imported again
+    frame, top = sys._getframe(1), None
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals is vars(main):
+            top = frame
+        frame = frame.f_back
+    if top is None:
+        return None
+    filename, line = top.f_code.co_filename, top.f_lineno
+    try:
+        tree = ast.parse("".join(linecache.getlines(filename)) or Path(filename).read_text())
+    except (OSError, SyntaxError, ValueError):
+        return None
+
+    def guarded(body: list[ast.stmt]) -> bool | None:
+        """Whether the statement of ``body`` holding ``line`` is under an ``if`` on __name__ (None:
+        no statement holds it)."""
+        for node in body:
+            if not node.lineno <= line <= (node.end_lineno or node.lineno):
+                continue
+            if isinstance(node, ast.If) and any(isinstance(n, ast.Name) and n.id == "__name__" for n in ast.walk(node.test)):
+                return True
+            inner = [getattr(node, f, []) for f in ("body", "orelse", "finalbody", "handlers")]
+            for part in inner:
+                found = guarded([s for s in part if isinstance(s, ast.stmt)] + [
+                    s for h in part if isinstance(h, ast.ExceptHandler) for s in h.body])
+                if found is not None:
+                    return found
+            return False
+        return None
+
+    return None if guarded(tree.body) in (True, None) else f"{filename}:{line}"
 
 
 def _preflight(kind: str) -> None:
