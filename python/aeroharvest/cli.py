@@ -170,7 +170,11 @@ def _run(args: argparse.Namespace) -> int:
     from .analysis import mean_power
 
     t = res.ds["time"].values
-    mp = mean_power(res.ds) if len(t) > 8 else None
+    import warnings
+
+    with warnings.catch_warnings():  # a window of less than one power cycle is said in the lines below
+        warnings.simplefilter("ignore", UserWarning)
+        mp = mean_power(res.ds) if len(t) > 8 else None
     summary = {
         "status": res.ds.attrs["status"],
         "steps_completed": int(res.ds.attrs["steps_completed"]),
@@ -178,6 +182,7 @@ def _run(args: argparse.Namespace) -> int:
         "mean_power_W": None if mp is None else [float(x) for x in mp.per_harvester],
         "mean_power_window_s": None if mp is None else list(map(float, mp.window)),
         "steady_state_detected": None if mp is None else bool(mp.detected),
+        "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
         "result": str(path),
         "figure": None if png is None else str(png),
     }
@@ -192,6 +197,8 @@ def _run(args: argparse.Namespace) -> int:
             t0, t1 = mp.window
             for i, p in enumerate(mp.per_harvester):
                 trend = "" if mp.detected or not res.completed else _trend(res.ds, i, mp.window)
+                if mp.partial is not None and mp.partial[i]:
+                    trend += "; less than one power cycle in the window: a plain mean of its samples"
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
     return status
 
@@ -387,7 +394,7 @@ def _sweep(args: argparse.Namespace) -> int:
         from . import plotting
 
         try:
-            figure = str(plotting.save(plotting.sweep_figure(report.index), report.store / "index.png", dpi=110))
+            figure = str(plotting.save(plotting.sweep_figure(report.index, case=sweep), report.store / "index.png", dpi=110))
         except ValueError as e:  # nothing numeric to draw (e.g. only a layout kind swept)
             print(f"no sweep figure: {e}", file=sys.stderr)
     summary = {
