@@ -312,8 +312,9 @@ def test_zero_workers_or_threads_is_an_error_not_the_default(tmp_path, capsys):
     pytest.importorskip("distributed")
     from aeroharvest.sweep import dask_executor
 
-    with pytest.raises(ValueError, match="workers must be an integer >= 1"):
-        dask_executor(workers=0)
+    for bad in (0, "2", 1.5):
+        with pytest.raises(ValueError, match=r"workers \(local dask worker processes\) must be an integer in \[1, 1024\]"):
+            dask_executor(workers=bad)
 
 
 def test_pool_uses_spawn():
@@ -1183,3 +1184,18 @@ def test_a_script_without_a_main_guard_is_told_so_instead_of_failing_every_point
                       .replace('print("statuses"', '    print("statuses"'))
     out = subprocess.run([sys.executable, str(script), str(store)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and "statuses ['completed', 'completed', 'completed']" in out.stdout, out.stderr
+
+
+def test_lco_amplitude_of_a_window_without_a_whole_cycle_is_nan():
+    import xarray as xr
+
+    from aeroharvest import analysis
+    from aeroharvest.sweep import _lco
+
+    def window(t):
+        w = 2 * np.pi * 5.0
+        h = 0.02 * np.sin(w * t)[:, None]
+        return xr.Dataset({"h": (("time", "harvester"), h), "hdot": (("time", "harvester"), 0.02 * w * np.cos(w * t)[:, None])},
+                          coords={"time": t})
+    assert np.isnan(_lco(analysis, window(np.linspace(0.0, 0.15, 300)), "h", "hdot", 0))  # 3/4 of a cycle
+    assert _lco(analysis, window(np.linspace(0.0, 1.0, 2000)), "h", "hdot", 0) == pytest.approx(0.02, rel=1e-3)

@@ -708,11 +708,18 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     if "lco_amplitude" in outputs:
         steady = None if stopped else full.sel(time=slice(*w))
         for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
-            amp = nan if stopped else np.array(
-                [float(analysis.lco_amplitude(steady[var][:, k].values, steady[rate][:, k].values)) for k in range(case.n)]
-            )
+            amp = nan if stopped else np.array([_lco(analysis, steady, var, rate, k) for k in range(case.n)])
             out[f"lco_{var}"] = ("harvester", amp, dict(_POINT_VARIABLES[f"lco_{var}"][2]))
     return out
+
+
+def _lco(analysis, steady: xr.Dataset, var: str, rate: str, k: int) -> float:
+    """LCO amplitude of ``var`` of harvester k in the window ``steady``; NaN when the window holds less
+    than one cycle (an ellipse fitted to an arc says nothing of the cycle)."""
+    x, t = steady[var][:, k].values, steady["time"].values
+    if len(analysis.up_crossings(x, t)) < 2:
+        return float("nan")
+    return float(analysis.lco_amplitude(x, steady[rate][:, k].values))
 
 
 #: The scalar and per-harvester variables of run_point's Datasets: name -> (per harvester, dtype, attrs).
@@ -720,7 +727,8 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
     "window_start": (False, "f8", {"units": "s", "long_name": "start of the averaging window"}),
     "window_end": (False, "f8", {"units": "s", "long_name": "end of the averaging window"}),
     "steady_detected": (False, "bool", {"long_name": "the window is a detected steady limit cycle"}),
-    "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power (whole cycles)"}),
+    "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power (whole power cycles of the "
+                                "window; the plain mean of its samples where it holds less than one)"}),
     "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h"}),
     "lco_theta": (True, "f8", {"units": "rad", "long_name": "LCO amplitude of theta"}),
     "flutter_speed": (False, "f8", {"units": "m/s", "long_name": "flutter speed"}),
@@ -835,9 +843,7 @@ def dask_executor(address: str | None = None, workers: int | None = None) -> tup
         client = Client(address)
         return client.get_executor(), client.close
     cores = available_cores()
-    workers = cores if workers is None else workers
-    if workers < 1:
-        raise ValueError(f"workers must be an integer >= 1 (local dask worker processes), got {workers}")
+    workers = cores if workers is None else checks.integer("workers (local dask worker processes)", workers, 1, 1024)
     threads = max(1, cores // workers)
     cluster = LocalCluster(
         n_workers=workers,
