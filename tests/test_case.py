@@ -200,7 +200,7 @@ def test_value_out_of_range(tmp_path):
     expect_error(tmp_path, "[numerics]\nwake_chords = 'auto'\n", "numerics.wake_chords", '"none" or a number in (0, inf) (chords)')
     expect_error(tmp_path, "[numerics]\nwake_solver = 'magic'\n", "numerics.wake_solver", "'direct', 'fmm'")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[numerics]\nsteps = 100\n[output]\nsnapshots = [50, 200]\n", "output.snapshots", "[0, 100]")
-    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\nh = [0.02, nan]\n", "initial.h", "[-1, 1] (m)", "item 1")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\nh = [0.02, nan]\n", "initial.h", "[-1, 1] (m), and within limits.max_plunge", "item 1")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\ntheta = [0, 0, 0]\n", "initial.theta", "n = 2")
 
 

@@ -101,6 +101,7 @@ class Spec:
     hi_open: bool = False
     choices: tuple[str, ...] = ()
     units: str = ""
+    note: str = ""  # a further limit that another key sets, said with the range
 
     def describe(self) -> str:
         """The allowed values, for error messages."""
@@ -120,7 +121,8 @@ class Spec:
             "float_list": "a number or a list of one number per harvester",
             "int_list": "a list of integers",
         }[self.kind]
-        return base + (f" in {rng}" if rng else "") + (f" ({self.units})" if self.units else "")
+        return (base + (f" in {rng}" if rng else "") + (f" ({self.units})" if self.units else "")
+                + (f", {self.note}" if self.note else ""))
 
     def _range(self) -> str:
         if self.lo is None and self.hi is None:
@@ -181,8 +183,10 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     },
     "harvester": _HARVESTER_SPECS,
     "initial": {
-        "h": Spec("float_list", 0.0, lo=-1.0, hi=1.0, units="m"),
-        "theta": Spec("float_list", 0.0, lo=-math.pi / 2, hi=math.pi / 2, units="rad"),
+        "h": Spec("float_list", 0.0, lo=-1.0, hi=1.0, units="m",
+                  note="and within limits.max_plunge (one chord by default)"),
+        "theta": Spec("float_list", 0.0, lo=-math.pi / 2, hi=math.pi / 2, units="rad",
+                      note="and within limits.max_pitch (60 deg by default)"),
         "V": Spec("float_list", 0.0, lo=-1e6, hi=1e6, units="V"),
         "hdot": Spec("float_list", 0.0, lo=-1e3, hi=1e3, units="m/s"),
         "thetadot": Spec("float_list", 0.0, lo=-1e4, hi=1e4, units="rad/s"),
