@@ -294,8 +294,20 @@ def test_cli_flutter_errors_are_messages_not_tracebacks(tmp_path, capsys):
     err = _flutter_case_error(tmp_path, capsys, '[layout]\nkind = "single"\n[flutter]\nspeed_range = 5\n')
     assert "[flutter] speed_range must be a list of two speeds" in err
     assert f"{tmp_path / 'case.toml'}: not valid TOML" in _flutter_case_error(tmp_path, capsys, "[layout\n")
-    # far below any flutter, where the eigen-solver cannot converge: a message and exit status 3
-    assert main(["flutter", "--panels", "10", "--speed-range", "0.001", "0.01"]) == 3
+    # far below any flutter the eigen-solver now converges (dense seeds where tracked ones fail)
+    assert main(["flutter", "--panels", "10", "--speed-range", "0.001", "0.01"]) == 0
+    assert "no flutter below 0.01 m/s" in capsys.readouterr().out
+
+
+def test_cli_flutter_solver_failure_is_a_message(capsys, monkeypatch):
+    # an eigen-solver that finds no answer at the flutter point: a message and exit status 3
+    from aeroharvest.cli import main
+
+    def fail(self, *a, **k):
+        raise RuntimeError("no eigenvalue of the linear step map converged at 9 m/s")
+
+    monkeypatch.setattr(LinearFlutter, "result_at", fail)
+    assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "8", "10"]) == 3
     assert "flutter_speed failed" in capsys.readouterr().err
 
 
@@ -530,3 +542,251 @@ def test_cli_flutter_defaults_to_the_run_commands_case(capsys):
     assert len(d["pitch_plunge"]) == 2
     assert d["speed"] == pytest.approx(7.78, rel=1e-3)  # MODEL.md: within 0.1 %
     assert d["diagnostics"]["critical_mode_phase"] == "anti-phase"
+
+
+# ---------------------------------------------------------------- walkthrough fixes (tandem rows, stops, ±, low speeds)
+
+from aeroharvest import flutter_time as ft  # noqa: E402
+
+TANDEM3 = ah.tandem(H, 3, 2.0 * H.b)  # /tmp/walkA/tandem3.toml: three in a row, gap_b = 2
+
+
+def test_linear_method_says_the_layout_rules_it_out():
+    with pytest.raises(ah.flutter.UnsupportedLayoutError) as e:
+        flutter_speed(TANDEM3, panels=10)
+    msg = str(e.value)
+    assert isinstance(e.value, ValueError)  # callers that catch bad input keep working
+    assert msg.startswith("the layout, not an option, rules out the linear method: the flat wake of harvester 0")
+    assert "cuts harvester 1" in msg and "use method='time'" in msg
+
+
+def test_time_method_does_a_tandem_row_without_the_linear_method():
+    # it used to run the linear method first (for the guess or the start) and fail with its error
+    pair = ah.tandem(H, 2, 2.0 * H.b)
+    core = 0.05 * H.chord / 6
+    for kw in ({"guess": 8.0}, {}):
+        r = flutter_speed(pair, panels=6, method="time", duration=2.0, skip=0.5, max_runs=2, delta_plate=core, **kw)
+        assert r.method == "time" and len(r.diagnostics["runs"]) == 2
+        assert r.diagnostics["linear"].startswith("not applicable")
+        assert r.diagnostics["start"] == "h = 0.1 mm on harvester 0"
+    # without a guess: the single harvester's linear speed, with a wider first bracket
+    single = flutter_speed(ah.single(H), panels=6, convergence_check=False).speed
+    assert r.diagnostics["guess_from"].startswith("lowest single-harvester linear flutter speed")
+    assert r.diagnostics["guess"] == pytest.approx(single, rel=1e-9)
+    assert r.diagnostics["speeds"][0] == pytest.approx(0.9 * single, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_time_method_finds_the_flutter_speed_of_a_tandem_row():
+    # three plates 2b apart, N = 10 (~60 s): from the single-harvester guess (9.06 m/s) down to 6.82 m/s;
+    # the ± brackets the simulator's own root (one run on each side of it)
+    kw = {"panels": 10, "duration": 4.0, "delta_plate": 1e-3}
+    r = flutter_speed(TANDEM3, method="time", **kw)
+    assert r.found and 6.7 < r.speed < 6.95, r.message
+    unc = r.diagnostics["uncertainty"]
+    assert unc < 0.01
+    q0 = np.zeros((3, 3))
+    q0[0, 0] = ft.DEFAULT_START
+    lo = ft.growth_rate_at(TANDEM3, r.speed - unc, 10, 4.0, 1.0, q0, None, 1.225, delta_plate=1e-3)
+    hi = ft.growth_rate_at(TANDEM3, r.speed + unc, 10, 4.0, 1.0, q0, None, 1.225, delta_plate=1e-3)
+    assert lo["sigma"] < 0 < hi["sigma"]
+
+
+def test_modal_fit_is_not_fooled_by_energy_passed_down_a_tandem_row():
+    # Started on the first plate, the downstream plates of a tandem row grow for seconds while every
+    # mode decays: the envelope of the plate that moves most grew at +0.43 1/s at 5.5 m/s (1-4 s), and the
+    # search took it for flutter. The modal fit finds the least stable mode, decaying at ~0.2 1/s.
+    q0 = np.zeros((3, 3))
+    q0[0, 0] = 1e-3
+    r = ft.growth_rate_at(TANDEM3, 5.5, 10, 4.0, 1.0, q0, None, 1.225, delta_plate=1e-3)
+    assert -0.3 < r["sigma"] < -0.15
+    assert abs(r["sigma"] - r["sigma_half"]) < 0.02
+
+
+def test_a_run_that_stops_early_reports_why_and_where():
+    # the corrector diverges as the first plate's wake reaches the second (N = 10, 8.5 m/s, step 122):
+    # it was "ValueError: window must have t0 < t1 (s), got (1.0, 0.36)"
+    q0 = [[1e-3, 0, 0], [0, 0, 0], [0, 0, 0]]
+    with pytest.raises(ft.TimeRunError, match=r"run at 8\.5 m/s stopped at t = 0\.3\d* s") as e:
+        ft.growth_rate_at(TANDEM3, 8.5, 10, 4.0, 1.0, q0, None, 1.225)
+    assert "corrector did not converge" in str(e.value) and "delta_plate" in str(e.value)
+    assert isinstance(e.value, RuntimeError) and e.value.speed == 8.5
+
+
+def test_the_search_passes_on_a_stop_reason(monkeypatch, capsys):
+    import sys
+
+    from aeroharvest.cli import main
+
+    sim = sys.modules["aeroharvest.simulate"]  # the module (the package's name `simulate` is the function)
+    real = sim.simulate
+
+    def stops(layout, speed, steps, **kw):
+        res = real(layout, speed, 40, **kw)
+        raise sim.SimulationError("corrector did not converge at step 41: residual 3.8e-03 (t = 0.1 s)", res)
+
+    monkeypatch.setattr(sim, "simulate", stops)
+    with pytest.raises(ft.TimeRunError, match=r"run at 8\.33 m/s stopped at .*: corrector did not converge at step 41"):
+        flutter_speed(ah.single(H), panels=6, method="time", guess=8.5)
+    assert main(["flutter", "--n", "1", "--panels", "6", "--method", "time", "--json"]) == 3
+    assert "flutter_speed failed: the time-domain run at" in capsys.readouterr().err
+
+
+def _synthetic_runs(monkeypatch, u0):
+    """Replace the runs by σ(U) = 0.1 (U − u0) 1/s (a flutter speed u0), measured exactly."""
+
+    def fake(layout, speed, *a, **k):
+        s = 0.1 * (speed - u0)
+        return {"speed": float(speed), "sigma": s, "sigma_half": s, "sigma_window": 0.0, "frequency": 5.0,
+                "ratios": [(0.5, 4.6)], "status": "completed", "modes": [[s, 5.0, 1.0]], "t_end": 6.0, "steps": 1}
+
+    monkeypatch.setattr(ft, "growth_rate_at", fake)
+
+
+def test_every_run_growing_means_flutter_below_them(monkeypatch):
+    _synthetic_runs(monkeypatch, 5.0)
+    r = flutter_speed(ah.single(H), panels=6, method="time", guess=9.0, max_runs=3)
+    assert not r.found
+    assert r.message.startswith("flutter speed below 8.1 m/s: every run grew (no bracket within max_runs = 3")
+    assert r.diagnostics["speed_upper_bound"] == pytest.approx(8.1)
+    # at the bottom of speed_range
+    _synthetic_runs(monkeypatch, 1.0)
+    r = flutter_speed(ah.single(H), panels=6, method="time", guess=3.0, speed_range=(2.5, 12.0))
+    assert r.message.startswith("flutter speed below 2.5 m/s, the lowest speed searched")
+
+
+def test_every_run_decaying_means_no_flutter_up_to_them(monkeypatch):
+    _synthetic_runs(monkeypatch, 15.0)
+    r = flutter_speed(ah.single(H), panels=6, method="time", guess=9.0, max_runs=3)
+    assert not r.found
+    assert r.message.startswith("no flutter up to 9.9 m/s: every run decayed (no bracket within max_runs = 3")
+    assert r.diagnostics["speed_lower_bound"] == pytest.approx(9.9)
+    r = flutter_speed(ah.single(H), panels=6, method="time", guess=11.0, speed_range=(2.0, 12.0))
+    assert r.message.startswith("no flutter below 12 m/s: every run decayed, up to the top of speed_range")
+
+
+def test_the_bracket_widens_by_doubling_steps(monkeypatch):
+    # a guess 24 % high (a tandem row from the single-harvester speed): bracketed and refined in 6 runs
+    _synthetic_runs(monkeypatch, 7.3)
+    r = flutter_speed(ah.single(H), panels=6, method="time", guess=9.05, bracket=0.1, max_runs=6)
+    assert r.found and abs(r.speed - 7.3) <= r.diagnostics["uncertainty"] + 1e-9
+    assert r.speed == pytest.approx(7.3, abs=1e-6)
+
+
+def test_time_uncertainty_is_the_simulators_and_says_of_what():
+    # N = 10: the ± is the measurement's (root finding + the fit's window dependence), and the
+    # simulator's own root lies within it: a run on each side of U_F ± u decays / grows.
+    lin = flutter_speed(ah.single(H), panels=10, speed_range=(8.0, 11.0), grid=4, convergence_check=False)
+    r = flutter_speed(ah.single(H), panels=10, method="time", guess=lin.speed, duration=3.0)
+    unc = r.diagnostics["uncertainty"]
+    parts = r.diagnostics["uncertainty_parts"]
+    assert unc == pytest.approx(parts["root_finding"] + parts["growth_rate_fit"])
+    assert all(run["sigma_window"] >= 0 for run in r.diagnostics["runs"])
+    q0 = [[ft.DEFAULT_START, 0, 0]]
+    below = ft.growth_rate_at(ah.single(H), r.speed - unc, 10, 3.0, 1.0, q0, None, 1.225)
+    above = ft.growth_rate_at(ah.single(H), r.speed + unc, 10, 3.0, 1.0, q0, None, 1.225)
+    assert below["sigma"] < 0 < above["sigma"]
+    # the message gives the frequency, as the linear method's does
+    assert r.message.endswith(f"{r.frequency:.4g} Hz ({len(r.diagnostics['runs'])} runs)")
+    assert r.frequency == pytest.approx(lin.frequency, rel=2e-3)
+    # The linear answer is 2e-3 m/s higher (9.0564 against 9.0543), ~10 times the ±: not an error of the
+    # measurement but a difference of schemes, which the ± does not claim to cover (next test).
+    assert 1e-3 < lin.speed - r.speed < 3e-3
+    # every diagnostic with a number has a unit
+    units = r.to_dict()["units"]
+    words = {"runs", "start", "guess_from", "linear", "bracket_speeds"}
+    assert {f"diagnostics.{k}" for k in r.diagnostics if k not in words} <= set(units)
+    per_run = ("speed", "sigma", "sigma_half", "sigma_window", "frequency")
+    assert {f"diagnostics.runs[].{k}" for k in per_run} <= set(units)
+
+
+def test_time_and_linear_differ_by_the_linear_maps_trapezoidal_step():
+    # The linear step map advances the structure by the trapezoidal rule, the simulator by Hamming's
+    # 4th-order predictor-corrector: their growth rates at the same speed differ by O(Δt²) (a quarter at
+    # half the step), which is the 2e-3 m/s between their flutter speeds at N = 10.
+    U, N = 9.04, 10
+    gaps = []
+    for f in (1.0, 0.5):
+        dt = H.chord / N / U * f
+        s, k = LinearFlutter(ah.single(H), N, 160.0, dt, 1.225).exponents(U)
+        sim = ft.growth_rate_at(ah.single(H), U, N, 3.0, 1.0, [[ft.DEFAULT_START, 0, 0]], dt, 1.225)
+        gaps.append(sim["sigma"] - float(s[k].real))
+    assert 2e-4 < gaps[0] < 4e-4  # 1/s; measured 2.8e-4
+    assert 3.0 < gaps[0] / gaps[1] < 5.0  # measured 3.7
+
+
+def test_low_speeds_do_not_kill_the_linear_search(monkeypatch):
+    # the tracked seeds from the previous grid speed failed at long Δt and ended the search:
+    # "no eigenvalue of the linear step map converged at 2.75 m/s"
+    r = flutter_speed(ah.single(H), panels=2, convergence_check=False)
+    ref = flutter_speed(ah.single(H), panels=2, speed_range=(5.0, 15.0), convergence_check=False)
+    assert r.found and r.speed == pytest.approx(ref.speed, rel=1e-8)
+    for sr in ((0.2, 20.0), (0.5, 20.0)):
+        assert flutter_speed(ah.single(H), panels=10, speed_range=sr, convergence_check=False).speed == pytest.approx(
+            TABLE3[10][0], rel=5e-4)
+    # speeds where no eigenvalue converges are left out, and said so
+    real = LinearFlutter.exponents
+    limit = [3.0]
+
+    def fails_below(self, speed, *a, **k):
+        if speed < limit[0]:
+            raise RuntimeError("no eigenvalue of the linear step map converged")
+        return real(self, speed, *a, **k)
+
+    monkeypatch.setattr(LinearFlutter, "exponents", fails_below)
+    r = flutter_speed(ah.single(H), panels=10, speed_range=(1.0, 11.0), grid=11, convergence_check=False)
+    assert r.speed == pytest.approx(TABLE3[10][0], rel=5e-4)
+    assert r.diagnostics["unsolved_speeds"] == [1.0, 2.0]
+    # four times as dense air flutters at 4.2 m/s, below the first speed solved (5 m/s)
+    limit[0] = 5.0
+    r = flutter_speed(ah.single(H), panels=10, speed_range=(1.0, 9.0), grid=9, convergence_check=False, rho=4.9)
+    assert not r.found and r.message.startswith("already unstable at 5 m/s, the lowest speed searched at which the "
+                                                "step map could be solved (4 grid speeds below it")
+
+    def never(self, speed, *a, **k):
+        raise RuntimeError("no eigenvalue of the linear step map converged")
+
+    monkeypatch.setattr(LinearFlutter, "exponents", never)
+    with pytest.raises(ValueError, match=r"^speed_range = \(1, 2\) m/s: no eigenvalue"):
+        flutter_speed(ah.single(H), panels=10, speed_range=(1.0, 2.0), convergence_check=False)
+
+
+def test_unknown_time_options_name_flutter_speed():
+    with pytest.raises(TypeError, match=r"^flutter_speed\(\) got an unexpected keyword argument 'foo'"):
+        flutter_speed(ah.single(H), method="time", foo=1)
+    with pytest.raises(TypeError, match=r"^time_flutter\(\) got an unexpected keyword argument 'foo'"):
+        ft.time_flutter(ah.single(H), foo=1)
+    import inspect
+
+    from aeroharvest.simulate import simulate
+
+    assert set(ft.TIME_SIM_OPTIONS) <= set(inspect.signature(simulate).parameters)
+    assert set(ft.TIME_OPTIONS) <= set(inspect.signature(ft.time_flutter).parameters)
+
+
+def test_theodorsen_ignores_the_lattice_options():
+    r = flutter_speed(ah.single(H), method="theodorsen", panels=1)
+    assert r.speed == pytest.approx(9.650, abs=0.005)
+
+
+def test_boolean_flags_must_be_booleans():
+    with pytest.raises(TypeError, match=r"^convergence_check must be True or False, got 'no'"):
+        flutter_speed(ah.single(H), panels=10, convergence_check="no")
+    with pytest.raises(TypeError, match=r"^progress must be True or False, got 1"):
+        flutter_speed(ah.single(H), panels=10, method="time", guess=9.0, progress=1)
+
+
+def test_units_cover_the_diagnostics():
+    units = ah.flutter.FlutterResult.UNITS
+    for key in ("grid_growth_rates", "grid_speeds", "frequencies", "dt", "speed_wake_doubled", "plunge_phase_deg"):
+        assert f"diagnostics.{key}" in units, key
+    words = {"mode_phase", "critical_mode_phase", "note"}
+    for r in (flutter_speed(ah.single(H), panels=10, speed_range=(8.0, 10.0), grid=3),
+              flutter_speed(ah.single(H), method="theodorsen")):
+        missing = {f"diagnostics.{k}" for k in r.diagnostics if k not in words} - set(units)
+        assert not missing, (r.method, missing)
+
+
+def test_time_flutter_is_annotated():
+    ann = ft.time_flutter.__annotations__
+    assert "q0" in ann and "ArrayLike" in str(ann["q0"]) and "FlutterResult" in str(ann["return"])

@@ -5,7 +5,9 @@
   out the neutral circulation modes, crosses 1.
 - ``method="theodorsen"``: classical frequency-domain flutter of one harvester with the piezoelectric
   circuit and the exact C(k) (:mod:`aeroharvest.theodorsen`).
-- ``method="time"``: growth rates of the nonlinear simulator's response, bracketed and refined.
+- ``method="time"``: growth rates of the nonlinear simulator's response (a modal fit of every plate's
+  motion), bracketed and refined (:mod:`aeroharvest.flutter_time`); it needs no linear analysis, so it
+  also does layouts the linear method cannot, such as tandem rows.
 
 >>> import aeroharvest as ah
 >>> res = ah.flutter_speed(ah.single(), panels=10)
@@ -25,8 +27,11 @@ from scipy.optimize import brentq
 
 from . import checks
 from . import flutter_linear as fl
+from .flutter_linear import UnsupportedLayoutError
 from .harvester import Harvester
 from .layout import MAX_PANELS, Layout
+
+__all__ = ["FlutterResult", "LinearFlutter", "UnsupportedLayoutError", "flutter_speed", "mode_ratios"]
 
 METHODS = ("linear", "time", "theodorsen")
 MODE_PHASES = (None, "in-phase", "anti-phase")
@@ -71,13 +76,33 @@ class FlutterResult:
         """True when a flutter speed was found in the searched range."""
         return self.speed is not None
 
-    #: Units of the result's fields and of the common diagnostics, for readers of ``to_dict``.
+    #: Units of the result's fields and of the diagnostics of every method, for readers of ``to_dict``
+    #: (keys of the time method's per-run records as "diagnostics.runs[].key").
     UNITS = {
         "speed": "m/s", "frequency": "Hz", "pitch_plunge": "deg/mm", "voltage_plunge": "V/mm",
-        "power_plunge": "mW/mm^2", "diagnostics.growth_rates": "1/s", "diagnostics.speeds": "m/s",
-        "diagnostics.uncertainty": "m/s", "diagnostics.linear_speed": "m/s", "diagnostics.wake_chords": "chords",
-        "diagnostics.wake_doubling_change": "1 (relative change of the speed)", "diagnostics.duration_s": "s",
-        "diagnostics.skip_s": "s", "diagnostics.rho": "kg/m^3",
+        "power_plunge": "mW/mm^2",
+        # common
+        "diagnostics.rho": "kg/m^3", "diagnostics.panels": "1 (elements per plate)", "diagnostics.dt": "s",
+        # linear
+        "diagnostics.wake_chords": "chords", "diagnostics.wake_slots": "1 (vortices per plate)",
+        "diagnostics.grid_speeds": "m/s", "diagnostics.grid_growth_rates": "1/s",
+        "diagnostics.unsolved_speeds": "m/s",
+        "diagnostics.eigenvalues": "1 (eigenvalues of the step map, per step; complex as [re, im])",
+        "diagnostics.growth_rates": "1/s", "diagnostics.frequencies": "Hz",
+        "diagnostics.plunge_amplitude": "1 (relative to the largest plunge)", "diagnostics.plunge_phase_deg": "deg",
+        "diagnostics.speed_wake_doubled": "m/s", "diagnostics.wake_doubling_change": "1 (relative change of the speed)",
+        # time
+        "diagnostics.speeds": "m/s", "diagnostics.uncertainty": "m/s", "diagnostics.uncertainty_parts": "m/s",
+        "diagnostics.linear_speed": "m/s", "diagnostics.guess": "m/s", "diagnostics.duration_s": "s",
+        "diagnostics.skip_s": "s", "diagnostics.slope_dsigma_dU": "1/m (growth rate per speed: (1/s)/(m/s))",
+        "diagnostics.speed_upper_bound": "m/s", "diagnostics.speed_lower_bound": "m/s",
+        "diagnostics.runs[].speed": "m/s", "diagnostics.runs[].sigma": "1/s", "diagnostics.runs[].sigma_half": "1/s",
+        "diagnostics.runs[].sigma_window": "1/s", "diagnostics.runs[].frequency": "Hz", "diagnostics.runs[].t_end": "s",
+        "diagnostics.runs[].modes": "[1/s, Hz, 1] (growth rate, frequency, relative amplitude at the window's end)",
+        "diagnostics.runs[].ratios": "[deg/mm, V/mm] per harvester",
+        # theodorsen
+        "diagnostics.roots": "[m/s, rad/s]", "diagnostics.reduced_frequency": "1 (omega b / U)",
+        "diagnostics.C(k)": "1 (complex as [re, im])",
     }
 
     def to_dict(self) -> dict:
@@ -101,6 +126,13 @@ def _jsonable(x):
     if isinstance(x, np.integer):
         return int(x)
     return x
+
+
+def _flag(name: str, x) -> bool:
+    """A boolean argument: True or False only (a string such as "no" would count as true)."""
+    if not isinstance(x, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {x!r}")
+    return bool(x)
 
 
 def mode_ratios(h: Harvester, plunge: complex, pitch: complex, voltage: complex) -> tuple[float, float, float]:
@@ -131,24 +163,31 @@ def flutter_speed(
     Parameters
     ----------
     layout : the harvesters and their rest positions (m).
-    panels : elements per plate, N ≥ 2 (linear and time methods).
+    panels : elements per plate, N ≥ 2 (linear and time methods; theodorsen ignores it).
     method : "linear" (exact linearised UVLM, default), "time" (nonlinear simulator) or "theodorsen"
-        (one harvester, exact C(k)).
+        (one harvester, exact C(k)). A layout in which a wake passes through another plate (a tandem
+        row) rules out "linear" (UnsupportedLayoutError, a ValueError); "time" handles it.
     speed_range : (lo, hi) free-stream speeds searched (m/s), 0 < lo < hi.
-    wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0).
+    wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0; linear).
     dt : time step (s); default Δx/U∞ at every speed, so shed vortices are one element apart.
     rho : air density (kg/m³), > 0.
-    grid : number of speeds of the coarse bracketing grid (≥ 2).
-    xtol : absolute tolerance (m/s) of the root finder.
-    convergence_check : also solve with the wake twice as long and report the change (linear).
+    grid : number of speeds of the coarse bracketing grid (≥ 2; linear).
+    xtol : absolute tolerance (m/s) of the root finder (linear).
+    convergence_check : also solve with the wake twice as long and report the change (linear); True or False.
     mode_phase : two harvesters only (linear): None (default) for the least stable mode of any kind,
         or "in-phase" / "anti-phase" for the flutter speed of that family of modes (plunges within 90°
         of in phase / of anti-phase; anti-phase is the mirror-symmetric motion of a vertical pair).
-    time_options : passed to the time-domain search (method="time").
+    time_options : method="time" only: the options of :func:`aeroharvest.flutter_time.time_flutter`
+        (guess, bracket, duration, skip, q0, max_runs, rtol, progress) and the simulator's options it
+        passes on (``TIME_SIM_OPTIONS``: delta, delta_plate, tol, max_iterations, ...).
 
     Returns
     -------
     FlutterResult; its ``speed`` is None, with a message saying so, when there is no flutter in the range.
+
+    At low speeds Δt = Δx/U∞ is long and the step map's eigenproblem hard: a grid speed at which no
+    eigenvalue converges is left out (``diagnostics["unsolved_speeds"]``); a range in which none does
+    is a ValueError naming ``speed_range``.
     """
     if not isinstance(layout, Layout):
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
@@ -157,35 +196,46 @@ def flutter_speed(
     if time_options and method != "time":
         raise TypeError(f"flutter_speed() got unexpected keyword argument(s) {sorted(time_options)} "
                         f"(options of the time-domain search apply only with method='time')")
+    if method == "time":
+        from .flutter_time import TIME_OPTIONS, TIME_SIM_OPTIONS
+
+        unknown = sorted(set(time_options) - set(TIME_OPTIONS) - set(TIME_SIM_OPTIONS))
+        if unknown:
+            raise TypeError(
+                f"flutter_speed() got an unexpected keyword argument {unknown[0]!r}"
+                + (f" (and {unknown[1:]})" if len(unknown) > 1 else "")
+                + f"; with method='time' it takes {', '.join(TIME_OPTIONS)} and the simulator's options "
+                f"{', '.join(TIME_SIM_OPTIONS)}"
+            )
     if mode_phase not in MODE_PHASES:
         raise ValueError(f"mode_phase must be one of {MODE_PHASES}, got {mode_phase!r}")
     if mode_phase is not None and method != "linear":
         raise ValueError(f"mode_phase applies to method='linear' only, got method={method!r}")
+    convergence_check = _flag("convergence_check", convergence_check)
     lo, hi = _speed_range(speed_range)
-    panels = checks.integer("panels", panels, 2, MAX_PANELS)
     rho = checks.real("rho", rho, 0.0, None, unit="kg/m³", lo_open=True)
-    wake_chords = checks.real("wake_chords", wake_chords, 0.0, None, unit="chords", lo_open=True)
-    if dt is not None:
-        dt = checks.real("dt", dt, 0.0, None, unit="s", lo_open=True)
-    grid = checks.integer("grid", grid, 2, 10_000)
-    xtol = checks.real("xtol", xtol, 0.0, (hi - lo) / (grid - 1), unit="m/s (at most the grid spacing)",
-                       lo_open=True)
-    if method != "theodorsen":
-        # The linearised wake holds wake_chords·c / (U Δt) vortices per plate (twice that for the check).
-        step = lo * dt if dt is not None else min(h.chord for h in layout.harvesters) / panels
-        slots = wake_chords * max(h.chord for h in layout.harvesters) / step
-        if slots > MAX_WAKE_SLOTS:
-            raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and dt = {dt} give {slots:.3g} wake "
-                             f"vortices per plate at {lo:g} m/s; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
-                             f"lengthen dt)")
-    if method == "theodorsen":
+    if method == "theodorsen":  # panels, wake_chords, dt, grid and xtol are the lattice's: not used
         from .theodorsen import theodorsen_flutter
 
         return theodorsen_flutter(layout, rho=rho, speed_range=(lo, hi))
+    panels = checks.integer("panels", panels, 2, MAX_PANELS)
+    if dt is not None:
+        dt = checks.real("dt", dt, 0.0, None, unit="s", lo_open=True)
     if method == "time":
         from .flutter_time import time_flutter
 
         return time_flutter(layout, panels=panels, speed_range=(lo, hi), rho=rho, dt=dt, **time_options)
+    wake_chords = checks.real("wake_chords", wake_chords, 0.0, None, unit="chords", lo_open=True)
+    grid = checks.integer("grid", grid, 2, 10_000)
+    xtol = checks.real("xtol", xtol, 0.0, (hi - lo) / (grid - 1), unit="m/s (at most the grid spacing)",
+                       lo_open=True)
+    # The linearised wake holds wake_chords·c / (U Δt) vortices per plate (twice that for the check).
+    step = lo * dt if dt is not None else min(h.chord for h in layout.harvesters) / panels
+    slots = wake_chords * max(h.chord for h in layout.harvesters) / step
+    if slots > MAX_WAKE_SLOTS:
+        raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and dt = {dt} give {slots:.3g} wake "
+                         f"vortices per plate at {lo:g} m/s; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
+                         f"lengthen dt)")
     return LinearFlutter(layout, panels, wake_chords, dt, rho, mode_phase).solve(
         lo, hi, grid, xtol, convergence_check
     )
@@ -236,7 +286,8 @@ class LinearFlutter:
 
     def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
         dt = self.time_step(speed)
-        step_length = speed * dt
+        # Δt = Δx/U: a shed vortex travels exactly Δx per step (U·Δt may miss it in the last bit)
+        step_length = speed * dt if self.dt is not None else min(h.chord for h in self.layout.harvesters) / self.panels
         slots = fl.wake_slots_for(self.layout, self.panels, wake_chords, step_length)
         geo = fl.geometry(self.layout, self.panels, slots, step_length)
         return fl.step(self.layout, geo, speed, dt, self.rho)
@@ -251,15 +302,18 @@ class LinearFlutter:
         starting points, each continued to the full wake length by doubling it; seeds are tried in
         order of decreasing |μ| until the 2 structural oscillatory modes per harvester are found
         (the others are truncated-wake modes, which do not converge). ``seeds`` are instead the
-        continuous-time exponents s (1/s) of modes tracked from a nearby speed, refined from exp(s Δt).
+        continuous-time exponents s (1/s) of modes tracked from a nearby speed, refined from exp(s Δt);
+        when none of them converges (a long Δt at low speed moves the modes far between speeds), the
+        dense seeds are used instead. RuntimeError when no eigenvalue converges at all.
         """
         wc = self.wake_chords if wake_chords is None else wake_chords
         full = self._build(speed, wc)
         wanted = 2 * self.layout.n
+        found = []
         if seeds is not None:
             mu0 = np.exp(np.asarray(seeds, dtype=complex) * full.dt)
             found = self._continue(mu0, [full], min(wanted, len(mu0)))
-        else:
+        if not found:
             # short seed wakes are cheap but may miss a mode: lengthen the seed wake if they do
             found = []
             for seed_chords in _SEED_WAKE_CHORDS:
@@ -331,30 +385,59 @@ class LinearFlutter:
         mu, step = self.eigenvalues(speed, wake_chords, seeds)
         return np.log(mu) / step.dt, self.critical(mu, step)
 
+    def _grid_exponents(self, U: float, previous: np.ndarray | None) -> tuple[np.ndarray, int]:
+        """Exponents at grid speed ``U``, tracked from the previous grid speed's modes; dense seeds if a
+        mode is lost. RuntimeError when no eigenvalue converges."""
+        if previous is not None:
+            s, k = self.exponents(U, seeds=previous)
+            if len(s) >= len(previous):
+                return s, k
+        return self.exponents(U)
+
     def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
         speeds = np.linspace(lo, hi, grid)
         modes: list[np.ndarray] = []
         growth: list[float] = []
+        solved: list[float] = []
+        unsolved: list[float] = []
         for U in speeds:
-            s = None
-            if modes:  # track the modes from the previous grid speed; dense seeds if one is lost
-                s, k = self.exponents(U, seeds=modes[-1])
-                if len(s) < len(modes[-1]):
-                    s = None
-            if s is None:
-                s, k = self.exponents(U)
+            try:
+                s, k = self._grid_exponents(float(U), modes[-1] if modes else None)
+            except RuntimeError:
+                # At low speed Δt = Δx/U is long and Newton may find no root: leave the speed out
+                unsolved.append(float(U))
+                continue
             modes.append(s)
             growth.append(float(s[k].real))
+            solved.append(float(U))
             if growth[-1] > 0.0:
                 break
         diag = {
             "panels": self.panels,
             "wake_chords": self.wake_chords,
             "rho": self.rho,
-            "grid_speeds": speeds[: len(modes)].tolist(),
+            "grid_speeds": solved,
             "grid_growth_rates": growth,  # 1/s, of the least stable mode
         }
+        if unsolved:
+            diag["unsolved_speeds"] = unsolved  # grid speeds where no eigenvalue of the step map converged
+        if not modes:
+            workable = self._lowest_workable_speed(hi)
+            raise ValueError(
+                f"speed_range = ({lo:g}, {hi:g}) m/s: no eigenvalue of the linear step map converged at any of its "
+                f"{grid} grid speeds (at low speeds the time step Δt = Δx/U is long and the eigenproblem hard); "
+                + (f"the lowest workable speed found above it is {workable:.4g} m/s: raise speed_range"
+                   if workable is not None else "no speed up to 4 × its upper end worked either")
+            )
+        below = (f" ({len(unsolved)} grid speeds below it, from {unsolved[0]:g} m/s, left out: no eigenvalue of "
+                 f"the step map converged there)" if unsolved and unsolved[0] < solved[0] else "")
         if growth[0] > 0.0:
+            if below:
+                return _no_result(
+                    self.layout, "linear",
+                    f"already unstable at {solved[0]:.4g} m/s, the lowest speed searched at which the step map could "
+                    f"be solved{below}: flutter below {solved[0]:.4g} m/s", diag,
+                )
             return _no_result(
                 self.layout, "linear",
                 f"already unstable at the lowest speed searched, {lo:g} m/s: flutter below {lo:g} m/s", diag,
@@ -365,7 +448,7 @@ class LinearFlutter:
         # track every structural mode from both ends of the bracket, so that a switch of the
         # least stable mode inside it is seen
         seeds = np.concatenate([modes[k - 1], modes[k]])
-        U_f = brentq(lambda U: self.radius(U, seeds=seeds), speeds[k - 1], speeds[k], xtol=xtol, rtol=1e-12)
+        U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
         res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
@@ -377,6 +460,16 @@ class LinearFlutter:
             except ValueError:
                 res.diagnostics["wake_doubling_change"] = "root left ±1 % of the speed when the wake was doubled"
         return res
+
+    def _lowest_workable_speed(self, hi: float) -> float | None:
+        """The lowest of a few speeds above ``hi`` (up to 4 hi) at which the eigenproblem is solved."""
+        for U in hi * np.geomspace(1.25, 4.0, 6):
+            try:
+                self.exponents(float(U))
+                return float(U)
+            except RuntimeError:
+                continue
+        return None
 
     def result_at(self, speed: float, diag: dict, seeds=None) -> FlutterResult:
         """The flutter result at a speed where the least stable mode is neutral."""

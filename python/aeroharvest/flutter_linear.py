@@ -66,13 +66,16 @@ class LinearGeometry:
 def wake_slots_for(layout: Layout, panels: int, wake_chords: float, step_length: float) -> int:
     """Number of wake slots that spans ``wake_chords`` chords of the longest plate (at least 2)."""
     chord = max(h.chord for h in layout.harvesters)
-    return max(2, int(math.ceil(wake_chords * chord / step_length)))
+    # a relative slack, so that a step length U·(Δx/U) that misses Δx in the last bit does not add a slot
+    # at some speeds and not at others (that made the spectral radius jump by ~1e-7 between speeds)
+    return max(2, int(math.ceil(wake_chords * chord / step_length * (1.0 - 1e-12))))
 
 
-def geometry(layout: Layout, panels: int, wake_slots: int, step_length: float) -> LinearGeometry:
+def geometry(layout: Layout, panels: int, wake_slots: int, step_length: float, check: bool = True) -> LinearGeometry:
     """Rest geometry; ``step_length`` = U∞Δt (m), the distance a shed vortex travels per step.
 
-    Raises ValueError when a flat wake would pass through another plate (e.g. a tandem row).
+    Raises UnsupportedLayoutError (a ValueError) when a flat wake would pass through another plate
+    (e.g. a tandem row), unless ``check`` is False.
     """
     x_vp, x_cp, s_vp, s_cp, x_w, dxs = [], [], [], [], [], []
     for h, (x0, _) in zip(layout.harvesters, layout.positions):
@@ -87,12 +90,19 @@ def geometry(layout: Layout, panels: int, wake_slots: int, step_length: float) -
         panels, wake_slots, tuple(x_vp), tuple(x_cp), tuple(s_vp), tuple(s_cp), tuple(x_w),
         layout.positions[:, 1].copy(), np.array(dxs),
     )
-    _check_wakes(layout, geo)
+    if check:
+        _check_wakes(layout, geo)
     return geo
 
 
-def _check_wakes(layout: Layout, geo: LinearGeometry) -> None:
-    """A flat wake must pass no other plate: the linearisation assumes it is force-free and apart."""
+class UnsupportedLayoutError(ValueError):
+    """The layout itself, not an option, rules out the linear method: a flat wake passes through another
+    plate (a tandem row). A ValueError, so that callers that catch bad input keep working."""
+
+
+def wake_cuts(layout: Layout, geo: LinearGeometry) -> tuple[int, int] | None:
+    """The first (p, q) such that the flat wake of plate p passes within MIN_GAP_CHORDS chord of plate q,
+    or None."""
     for p in range(geo.n):
         w0, w1 = geo.x_wake[p][0], geo.x_wake[p][-1]
         for q in range(geo.n):
@@ -103,12 +113,26 @@ def _check_wakes(layout: Layout, geo: LinearGeometry) -> None:
             le, te = xq + hq.s_le, xq + hq.s_te
             gap = MIN_GAP_CHORDS * min(hq.chord, layout.harvesters[p].chord)
             if abs(geo.y[q] - geo.y[p]) < gap and te >= w0 and le <= w1:
-                raise ValueError(
-                    f"the flat wake of harvester {p} (y = {geo.y[p]:.4g} m, x from {w0:.4g} to {w1:.4g} m) "
-                    f"cuts harvester {q} (y = {geo.y[q]:.4g} m, x from {le:.4g} to {te:.4g} m): the linear "
-                    f"flutter analysis needs every wake to pass at least {MIN_GAP_CHORDS} chord from other "
-                    f"plates (tandem rows are not supported; use method='time')"
-                )
+                return p, q
+    return None
+
+
+def _check_wakes(layout: Layout, geo: LinearGeometry) -> None:
+    """A flat wake must pass no other plate: the linearisation assumes it is force-free and apart."""
+    cut = wake_cuts(layout, geo)
+    if cut is None:
+        return
+    p, q = cut
+    w0, w1 = geo.x_wake[p][0], geo.x_wake[p][-1]
+    hq = layout.harvesters[q]
+    xq = layout.positions[q, 0]
+    raise UnsupportedLayoutError(
+        f"the layout, not an option, rules out the linear method: the flat wake of harvester {p} "
+        f"(y = {geo.y[p]:.4g} m, x from {w0:.4g} to {w1:.4g} m) cuts harvester {q} (y = {geo.y[q]:.4g} m, x from "
+        f"{xq + hq.s_le:.4g} to {xq + hq.s_te:.4g} m), and the linear flutter analysis needs every wake to pass at "
+        f"least {MIN_GAP_CHORDS} chord from the other plates, which a tandem row cannot; use method='time' "
+        f"(the simulator's growth rates), which handles such layouts without the linear method"
+    )
 
 
 def normal_influence(x_t: np.ndarray, y_t: float, x_s: np.ndarray, y_s: float) -> np.ndarray:
