@@ -292,7 +292,7 @@ def test_cli_flutter_errors_are_messages_not_tracebacks(tmp_path, capsys):
     from aeroharvest.cli import main
 
     err = _flutter_case_error(tmp_path, capsys, '[layout]\nkind = "single"\n[flutter]\nspeed_range = 5\n')
-    assert "[flutter] speed_range must be a list of two speeds" in err
+    assert "case.toml: flutter.speed_range: must be [lo, hi], two speeds with 0 < lo < hi (m/s), got 5" in err
     assert f"{tmp_path / 'case.toml'}: not valid TOML" in _flutter_case_error(tmp_path, capsys, "[layout\n")
     # far below any flutter the eigen-solver now converges (dense seeds where tracked ones fail)
     assert main(["flutter", "--panels", "10", "--speed-range", "0.001", "0.01"]) == 0
@@ -328,7 +328,8 @@ def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
                     'speed_range = [8.0, 10.0]\n')
     assert main(["flutter", str(case), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["method"] == "linear"
-    assert main(["flutter", str(case), "--method", "theodorsen", "--json"]) == 0
+    with pytest.warns(UserWarning, match=r"\[flutter\] panels do not apply to method = 'theodorsen'"):
+        assert main(["flutter", str(case), "--method", "theodorsen", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["method"] == "theodorsen"
 
 
@@ -498,7 +499,21 @@ def test_flutter_cli_errors_name_the_argument_and_the_file(tmp_path, capsys):
     case = tmp_path / "fl.toml"
     case.write_text('[layout]\nkind = "single"\n[flutter]\nspeed_range = [12, 5]\n')
     assert main(["flutter", str(case)]) == 2
-    assert f"{case}: [flutter] speed_range must be [lo, hi] with 0 < lo < hi (m/s)" in capsys.readouterr().err
+    assert f"{case}: flutter.speed_range: must be [lo, hi], two speeds with 0 < lo < hi (m/s)" in capsys.readouterr().err
+    # the same checks as a sweep's [sweep.flutter]: names, and the method each option applies to
+    case.write_text('[layout]\nkind = "single"\n[flutter]\nmode_phse = "anti-phase"\n')
+    assert main(["flutter", str(case)]) == 2
+    assert f"{case}: flutter.mode_phse: unknown option of flutter_speed" in capsys.readouterr().err
+    case.write_text('[layout]\nkind = "single"\n[flutter]\nguess = 9.0\n')
+    assert main(["flutter", str(case)]) == 2
+    assert "flutter.guess: applies to method = 'time' only" in capsys.readouterr().err
+    # a plate core is the time method's (its runs are the simulator's), refused for the linear one
+    case.write_text('[layout]\nkind = "single"\n[numerics]\npanels = 10\ndelta_plate = 1e-3\n')
+    from aeroharvest.flutter_case import load_flutter_case
+
+    assert load_flutter_case(case, method="time")[1]["delta_plate"] == 1e-3
+    with pytest.raises(ValueError, match="models no plate core"):
+        load_flutter_case(case)
 
 
 def test_the_critical_mode_family_is_reported():

@@ -1036,11 +1036,12 @@ def test_every_sweep_flutter_option_is_one_flutter_speed_takes():
     import inspect
 
     from aeroharvest.flutter import flutter_speed
-    from aeroharvest.flutter_time import time_flutter
+    from aeroharvest.flutter_time import TIME_SIM_OPTIONS, time_flutter
     from aeroharvest.sweep import _FLUTTER_OPTIONS
 
     linear = set(inspect.signature(flutter_speed).parameters) - {"layout", "time_options"}
-    time_ = linear | set(inspect.signature(time_flutter).parameters) - {"layout", "sim_kwargs", "progress"}
+    time_ = (linear | set(inspect.signature(time_flutter).parameters) - {"layout", "sim_kwargs", "progress"}
+             | set(TIME_SIM_OPTIONS))  # the simulator's options that the time method passes on
     for key, (_, methods) in _FLUTTER_OPTIONS.items():
         assert key in (time_ if methods == ("time",) else linear), key
 

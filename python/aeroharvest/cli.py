@@ -234,7 +234,7 @@ def _flutter_layout(args: argparse.Namespace):
         if args.n is not None or args.spacing_b is not None:
             raise ValueError("--n and --spacing-b describe the layout without a case file; the case file "
                              f"{args.case} has its own [layout]")
-        return load_flutter_case(args.case)
+        return load_flutter_case(args.case, method=args.method)
     n = int(PAPER_DEFAULT["layout"]["n"]) if args.n is None else args.n
     spacing_b = float(PAPER_DEFAULT["layout"]["spacing_b"]) if args.spacing_b is None else args.spacing_b
     if n < 1:
@@ -250,7 +250,7 @@ def _flutter_layout(args: argparse.Namespace):
 
 
 def _flutter(args: argparse.Namespace) -> int:
-    from .flutter import flutter_speed
+    from .flutter import UnsupportedLayoutError, flutter_speed
 
     try:
         layout, opts = _flutter_layout(args)
@@ -269,6 +269,9 @@ def _flutter(args: argparse.Namespace) -> int:
         opts.setdefault("progress", True)  # a minute or more of coupled runs
     try:
         res = flutter_speed(layout, **opts)
+    except UnsupportedLayoutError as e:  # the layout rules the method out: no option is to blame
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
         where = f" (an option of the command line or of [flutter] in {args.case})" if args.case else ""
         print(f"error: {e}{where}", file=sys.stderr)

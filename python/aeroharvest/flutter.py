@@ -1,8 +1,10 @@
 """Flutter onset of a harvester array: the cut-in wind speed, three ways.
 
-- ``method="linear"`` (default): the exact linearisation of the UVLM time-stepping scheme about rest
-  (:mod:`aeroharvest.flutter_linear`); flutter is where the spectral radius of the step map, leaving
-  out the neutral circulation modes, crosses 1.
+- ``method="linear"`` (default): the exact linearisation of the UVLM lattice and wake about rest, as a
+  step map with the structure advanced by the trapezoidal rule (:mod:`aeroharvest.flutter_linear`);
+  flutter is where the spectral radius of the step map, leaving out the neutral circulation modes,
+  crosses 1. The simulator steps the structure with Hamming's method instead, which moves the flutter
+  speed by O(Δt²) (−2.3e-4 relative at N = 10, measured by the time method).
 - ``method="theodorsen"``: classical frequency-domain flutter of one harvester with the piezoelectric
   circuit and the exact C(k) (:mod:`aeroharvest.theodorsen`).
 - ``method="time"``: growth rates of the nonlinear simulator's response (a modal fit of every plate's

@@ -22,9 +22,6 @@ from pathlib import Path
 from .harvester import Harvester
 from .layout import Layout, single, staggered, tandem, vertical
 
-_FLUTTER_KEYS = {"panels", "method", "speed_range", "wake_chords", "dt", "rho", "grid", "xtol", "mode_phase",
-                 "convergence_check", "guess", "duration", "skip", "bracket", "max_runs"}
-
 
 def _length(table: dict, name: str, b: float, default: float | None = None) -> float:
     if name in table:
@@ -36,8 +33,9 @@ def _length(table: dict, name: str, b: float, default: float | None = None) -> f
     return default
 
 
-def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
-    """(layout, flutter_speed keyword arguments) from a TOML case file.
+def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layout, dict]:
+    """(layout, flutter_speed keyword arguments) from a TOML case file; ``method`` (e.g. the command
+    line's) replaces its [flutter] method before the options are checked against it.
 
     An optional [flutter] table holds flutter_speed options. The rest of the file is read by the full
     case loader (:mod:`aeroharvest.case`: layout, harvesters, numerics.panels, flow.rho), or, without
@@ -50,39 +48,49 @@ def load_flutter_case(path: str | Path) -> tuple[Layout, dict]:
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"cannot read the case file {path}: {getattr(e, 'strerror', None) or e}") from None
     fl_table = data.pop("flutter", {})
-    unknown = set(fl_table) - _FLUTTER_KEYS
-    if unknown:
-        raise ValueError(f"{path}: [flutter] has unknown keys {sorted(unknown)}; allowed: {sorted(_FLUTTER_KEYS)}")
-    opts = dict(fl_table)
+    if method is not None and isinstance(fl_table, dict):
+        from .sweep import _FLUTTER_OPTIONS
+
+        # the file's options of its own method that the given one does not take: said, then left out
+        other = sorted(k for k in fl_table if k in _FLUTTER_OPTIONS and method not in _FLUTTER_OPTIONS[k][1])
+        if other:
+            import warnings
+
+            warnings.warn(f"{path}: [flutter] {', '.join(other)} do not apply to method = {method!r}; left out",
+                          stacklevel=2)
+        fl_table = {**{k: v for k, v in fl_table.items() if k not in other}, "method": method}
+    # The same checks as a sweep's [sweep.flutter]: names, types, ranges, the method each applies to.
+    from .sweep import _check_flutter_options
+
+    opts = dict(_check_flutter_options(fl_table, str(path), prefix="flutter"))
     if "speed_range" in opts:
-        sr = opts["speed_range"]
-        if not (isinstance(sr, list) and len(sr) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                             for v in sr)):
-            raise ValueError(f"{path}: [flutter] speed_range must be a list of two speeds [lo, hi] in m/s, got {sr!r}")
-        if not 0.0 < sr[0] < sr[1] < float("inf"):
-            raise ValueError(f"{path}: [flutter] speed_range must be [lo, hi] with 0 < lo < hi (m/s), got {sr!r}")
-        opts["speed_range"] = (float(sr[0]), float(sr[1]))
+        opts["speed_range"] = (float(opts["speed_range"][0]), float(opts["speed_range"][1]))
+    method = opts.get("method", "linear")
     try:
         from .case import Case
     except ImportError:
         Case = None
     if Case is not None:
         case = Case.from_dict(data, source=str(path), for_simulation=False)
-        for key, value in case_flutter_options(case, source=str(path)).items():
+        for key, value in case_flutter_options(case, source=str(path), method=method).items():
             opts.setdefault(key, value)
         return case.layout(), opts
     return _minimal_layout(data), opts
 
 
-def case_flutter_options(case, source: str = "<case>") -> dict:
+def case_flutter_options(case, source: str = "<case>", method: str = "linear") -> dict:
     """The flutter_speed options a case's tables fix: panels, flow.rho and numerics.dt (unless
-    "auto"). A plate core (numerics.delta_plate > 0) is refused: the flutter methods have none, and
-    taking the case without it would answer another question."""
+    "auto"), and for ``method="time"`` (whose runs are the simulator's) numerics.delta_plate. A plate
+    core is refused for the other methods: they model none, and taking the case without it would
+    answer another question."""
     num = case.data["numerics"]
-    if num.get("delta_plate", 0.0):
-        raise ValueError(f"{source}: numerics.delta_plate = {num['delta_plate']} m: flutter_speed models no plate "
-                         "core; remove it (the default is 0) to compute the flutter speed")
     opts = {"panels": case.panels, "rho": case.data["flow"]["rho"]}
+    if num.get("delta_plate", 0.0):
+        if method != "time":
+            raise ValueError(f"{source}: numerics.delta_plate = {num['delta_plate']} m: the {method} flutter method "
+                             "models no plate core; remove it (the default is 0), or use method = \"time\", whose "
+                             "simulated runs take it")
+        opts["delta_plate"] = float(num["delta_plate"])
     if num.get("dt", "auto") != "auto":
         opts["dt"] = float(num["dt"])
     return opts

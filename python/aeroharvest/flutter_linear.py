@@ -1,4 +1,4 @@
-"""Exact linearisation, about rest, of the UVLM time-stepping scheme (MODEL.md) as a discrete map.
+"""Exact linearisation, about rest, of the UVLM lattice and wake (MODEL.md) as a discrete step map.
 
 At rest every circulation is zero, so the free wake is a flat force-free sheet; a change of a wake
 vortex's position changes velocities only at second order. To first order, then, the wake of plate p
@@ -13,7 +13,9 @@ One step n → n+1 is the linear system E z(n+1) = H z(n), with, per plate p, th
 (plunge m, pitch rad, voltage V, their rates; bound circulations m²/s from the leading edge; wake
 slots m²/s, w_0 shed this step; aerodynamic lift N/m and moment N about the reference point).
 The structure is advanced with the trapezoidal rule (A-stable, second order), with the loads at n+1
-computed implicitly from the circulations at n+1, as the strong coupling of the simulator does.
+computed implicitly from the circulations at n+1, as the strong coupling of the simulator does. (The
+simulator steps it with Hamming's fourth-order method; the two differ by O(Δt²) in the growth rate,
+2.3e-4 relative in the flutter speed at N = 10: tests/test_flutter.py measures it.)
 
 The wake slots form a shift register, so on an eigenvector w_j = μ^{−j} w_0 (the last slot
 w_L = μ^{−(L−1)} w_0/(μ − 1)). Eliminating them exactly leaves a small nonlinear eigenproblem

@@ -360,8 +360,8 @@ class Sweep:
                                     f"the index would label the points with {key} values they did not run with); "
                                     f"give one of the two")
             try:
-                case_flutter_options(case, src)
-            except ValueError as e:  # a plate core: flutter_speed has none
+                case_flutter_options(case, src, method)
+            except ValueError as e:  # a plate core: only the time method's runs have one
                 raise CaseError(src, "numerics.delta_plate", str(e).removeprefix(f"{src}: ")) from None
             n = case.n
             if method == "theodorsen" and n != 1:
@@ -485,6 +485,9 @@ _FLUTTER_OPTIONS: dict[str, tuple[Any, tuple[str, ...]]] = {
     "max_runs": (Spec("int", lo=2, hi=1000), ("time",)),
     "rtol": (Spec("float", lo=0.0, hi=0.5, lo_open=True), ("time",)),
     "q0": ("q0", ("time",)),
+    # the simulator's options that the time method's runs need where a plain run fails (tandem rows)
+    "delta_plate": (Spec("float", lo=0.0, units="m"), ("time",)),
+    "max_iterations": (Spec("int", lo=1, hi=1000), ("time",)),
 }
 #: Options that flutter_speed takes as None for its default (a Python sweep may pass None).
 _FLUTTER_NONE_OK = {"dt", "mode_phase", "guess", "q0"}
@@ -542,18 +545,18 @@ def check_options(kind: str, options: Mapping[str, Any] | None, source: str = "<
     return options
 
 
-def _check_flutter_options(table: Any, source: str) -> dict[str, Any]:
-    """[sweep.flutter], checked: see :data:`_FLUTTER_OPTIONS`. The values are kept as given (they are
-    part of each point's hash)."""
+def _check_flutter_options(table: Any, source: str, prefix: str = "sweep.flutter") -> dict[str, Any]:
+    """[sweep.flutter] (or a flutter case's [flutter], ``prefix="flutter"``), checked: see
+    :data:`_FLUTTER_OPTIONS`. The values are kept as given (they are part of each point's hash)."""
     from .case import _check_value, _plain
 
     if not isinstance(table, Mapping):
-        raise CaseError(source, "sweep.flutter", f"must be a table of flutter_speed options, got {table!r}")
+        raise CaseError(source, prefix, f"must be a table of flutter_speed options, got {table!r}")
     table = {str(k): _plain(v) for k, v in table.items()}
     method = table.get("method", "linear")
-    _check_value(source, "sweep.flutter.method", _FLUTTER_OPTIONS["method"][0], method)
+    _check_value(source, f"{prefix}.method", _FLUTTER_OPTIONS["method"][0], method)
     for key, value in table.items():
-        where = f"sweep.flutter.{key}"
+        where = f"{prefix}.{key}"
         if key not in _FLUTTER_OPTIONS:
             mine = [k for k, (_, methods) in _FLUTTER_OPTIONS.items() if method in methods]
             raise CaseError(source, where, f"unknown option of flutter_speed; allowed with method = {method!r}: "
@@ -584,18 +587,18 @@ def _check_flutter_options(table: Any, source: str) -> dict[str, Any]:
     lo, hi = table.get("speed_range") or _flutter_default("speed_range", method)
     guess = table.get("guess")
     if guess is not None and not lo <= guess <= hi:
-        raise CaseError(source, "sweep.flutter.guess", f"must be within speed_range [{lo:g}, {hi:g}] m/s, got {guess!r}")
+        raise CaseError(source, f"{prefix}.guess", f"must be within speed_range [{lo:g}, {hi:g}] m/s, got {guess!r}")
     if method == "time":
         skip = table.get("skip", _flutter_default("skip", method))
         duration = table.get("duration", _flutter_default("duration", method))
         if duration <= skip:
-            raise CaseError(source, "sweep.flutter.duration",
+            raise CaseError(source, f"{prefix}.duration",
                             f"must be longer than skip = {skip:g} s (the start transient left out), got {duration!r}")
     if method == "linear" and "xtol" in table:
         grid = table.get("grid", _flutter_default("grid", method))
         spacing = (hi - lo) / (grid - 1)
         if table["xtol"] > spacing:
-            raise CaseError(source, "sweep.flutter.xtol",
+            raise CaseError(source, f"{prefix}.xtol",
                             f"must be at most the grid spacing (hi - lo)/(grid - 1) = {spacing:g} m/s, got {table['xtol']!r}")
     return table
 
@@ -649,7 +652,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     if params["kind"] == "flutter":
         from .flutter_case import case_flutter_options
 
-        fr = ah.flutter_speed(case.layout(), **{**case_flutter_options(case, "<sweep point>"), **options.get("flutter", {})})
+        fl = options.get("flutter", {})
+        fr = ah.flutter_speed(case.layout(), **{**case_flutter_options(case, "<sweep point>", fl.get("method", "linear")),
+                                                **fl})
         speed = np.nan if fr.speed is None else float(fr.speed)
         freq = np.nan if getattr(fr, "frequency", None) is None else float(fr.frequency)
         ds = xr.Dataset(
