@@ -83,7 +83,12 @@ def assert_labelled(fig: Figure, title_has: str | None = None):
             # shared x axes label only the bottom panel
             if lab or not ax.get_shared_x_axes().get_siblings(ax)[1:]:
                 assert unit.search(lab), f"axis label without units: {lab!r}"
-    titles = [ax.get_title() for ax in axes] + [getattr(fig, "_suptitle", None) and fig._suptitle.get_text()]
+    def suptitles(f):  # the figure's and its subfigures' own titles
+        yield getattr(f, "_suptitle", None) and f._suptitle.get_text()
+        for sub in getattr(f, "subfigs", []):
+            yield from suptitles(sub)
+
+    titles = [ax.get_title() for ax in axes] + list(suptitles(fig))
     text = " ".join(t for t in titles if t)
     assert text
     if title_has:
@@ -165,6 +170,10 @@ def test_wake_snapshot_and_summary(ds, tmp_path):
     fig = pl.summary(ds, path=tmp_path / "summary.png")
     assert_labelled(fig)
     assert (tmp_path / "summary.png").stat().st_size > 1000
+    # the case is named once, in the figure's title, not again over its wake panel
+    wake_ax = [a for a in fig.get_axes() if a.get_xlabel().startswith("x (m)")][0]
+    assert pl.case_title(ds) not in wake_ax.get_title() and "step 1999" in wake_ax.get_title()
+    assert pl.case_title(ds) in pl.wake_snapshot(ds, -1).get_axes()[0].get_title()
     with pytest.raises(ValueError, match="snapshot"):
         pl.wake_snapshot(ds, 5)
 

@@ -404,9 +404,11 @@ def wake_snapshot(
     path: str | Path | None = None,
     size: float = 4.0,
     extent_chords: float | None = 20.0,
+    name_case: bool = True,
 ) -> Figure:
     """The wake vortices of one snapshot, coloured by the sign of Γ, and the plates at their pose at
-    that step (x and y in m, equal aspect). Draws into ``ax`` when given.
+    that step (x and y in m, equal aspect). Draws into ``ax`` when given; ``name_case=False`` leaves
+    the case out of the title (for a figure whose own title names it).
 
     ``extent_chords`` limits the view to the near field: from one chord ahead of the foremost leading
     edge to that many chords behind it (a wake of 13,700 steps is some 100 m long); None shows all.
@@ -445,7 +447,8 @@ def wake_snapshot(
         ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m), downstream")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{case_title(ds)}\n{_snapshot_line(ds, snapshot)}{note}", fontsize="medium")
+    head = f"{case_title(ds)}\n" if name_case else ""
+    ax.set_title(f"{head}{_snapshot_line(ds, snapshot)}{note}", fontsize="medium")
     ax.grid(True, lw=0.3)
     _wake_legend(ax)
     return _maybe_save(fig, path)
@@ -476,7 +479,7 @@ def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Fi
     time_histories(ds, fig=top, ncols=2, window=window, window_label=label)
     ax = bottom.add_subplot()
     if "wake_x" in ds and ds.sizes.get("snapshot", 0) > 0:
-        wake_snapshot(ds, -1, ax=ax)
+        wake_snapshot(ds, -1, ax=ax, name_case=False)  # the figure's title names the case
     else:
         _no_wake(ax, ds)
     return _maybe_save(fig, path)
