@@ -361,3 +361,9 @@ def test_too_few_steps_per_structural_period_warns_and_marks_the_stop():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ah.simulate(lay, 0.3, 40, panels=10, q0=[[0.01, 0, 0]], dt=0.005)
+
+
+def test_a_speed_beyond_the_incompressible_model_warns():
+    h = ah.Harvester.erturk2010()
+    with pytest.warns(UserWarning, match=r"speed = 150 m/s is beyond Mach 0.3"):
+        ah.simulate(ah.single(h), 150.0, 3, panels=4, q0=[[1e-4, 0, 0]])

@@ -173,7 +173,7 @@ def simulate(
     Parameters
     ----------
     layout : harvesters and their rest positions (see :func:`aeroharvest.vertical`).
-    speed : free-stream speed U∞ (m/s).
+    speed : free-stream speed U∞ (m/s); beyond Mach 0.3 (102 m/s) the run warns: the model is incompressible.
     steps : number of time steps.
     panels : elements N per plate, 2 to 1000 (one element, a lumped vortex, does not converge at the default tol).
     dt : time step (s); default Δx/U∞. The run warns (and its stop messages say so) when Δt exceeds
@@ -277,11 +277,19 @@ def _check_memory(steps: int, k: int) -> None:
             f"from its checkpoint in a new run with the final state as q0), or on a larger machine")
 
 
+#: The flow model is incompressible (MODEL.md): beyond Mach 0.3 in air at 15 °C (340 m/s) it is not.
+MAX_INCOMPRESSIBLE_SPEED = 0.3 * 340.0
+
+
 def _warn_coarse_dt(layout: Layout, case: dict) -> None:
-    """Say when the run starts that Δt is too coarse (see :func:`_coarse_dt`)."""
+    """Say when the run starts that Δt is too coarse (see :func:`_coarse_dt`), or that the speed is
+    beyond the incompressible model (often a unit slip: km/h, mm/s)."""
     why = _coarse_dt(layout, case)
     if why:
         warnings.warn(why, stacklevel=3)
+    if case["speed"] > MAX_INCOMPRESSIBLE_SPEED:
+        warnings.warn(f"speed = {case['speed']:g} m/s is beyond Mach 0.3 ({MAX_INCOMPRESSIBLE_SPEED:g} m/s in air), "
+                      "where the incompressible flow model does not hold (is the speed in m/s?)", stacklevel=3)
 
 
 def check_arguments(layout: Layout, speed: float, steps: int, **kwargs) -> None:
