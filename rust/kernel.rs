@@ -842,8 +842,33 @@ mod tests {
     }
 
     #[test]
+    fn self_induction_takes_the_two_way_sum_from_mutual_min_to_mutual_max() {
+        for n in [MUTUAL_MIN - 1, MUTUAL_MIN, MUTUAL_MAX, MUTUAL_MAX + 1] {
+            let (x, y, g) = cloud(n, 5);
+            let (mut u, mut v) = (vec![0.0; n], vec![0.0; n]);
+            self_induced_velocity(&x, &y, &g, 0.01, &mut u, &mut v);
+            let (mut u1, mut v1) = (vec![0.0; n], vec![0.0; n]);
+            induced_velocity(&x, &y, &x, &y, &g, 0.01, &mut u1, &mut v1);
+            let path = accumulate_path(reciprocal_safe(&x, &y, &x, &y, &g, 0.01), false);
+            let two_way = (MUTUAL_MIN..=MUTUAL_MAX).contains(&n) && path.is_some();
+            let (eu, ev) = match (two_way, path) {
+                (true, Some(p)) => self_mutual(p, 2, &x, &y, &g, 0.01),
+                _ => (u1.clone(), v1.clone()),
+            };
+            for i in 0..n {
+                assert_eq!(u[i].to_bits(), eu[i].to_bits(), "n={n} {i}");
+                assert_eq!(v[i].to_bits(), ev[i].to_bits(), "n={n} {i}");
+            }
+            if two_way {
+                // another order of summation: the one-way sum differs, by round-off only
+                assert!(u.iter().zip(&u1).any(|(a, b)| a != b), "n={n}");
+            }
+        }
+    }
+
+    #[test]
     fn two_way_self_sum_does_not_depend_on_threads() {
-        let n = 2600; // blocks of 256 and a short last one
+        let n = 2600; // blocks of 512 and a short last one
         let (x, y, g) = cloud(n, 11);
         for path in near_paths() {
             let (u1, v1) = self_mutual(path, 1, &x, &y, &g, 0.01);

@@ -734,8 +734,12 @@ def test_spectrum_names_its_taper_argument_and_checks_flags():
         an.spectrum(x, t, taper="nope")
     assert "window=" not in str(e.value)  # scipy calls it window, which is spectrum's time window
     with pytest.raises(ValueError, match=r"^taper must be"):
-        an.spectrum(x, t, taper=3)
+        an.spectrum(x, t, taper=[1, 2])
+    with pytest.raises(ValueError, match=r"^taper must be"):
+        an.spectrum(x, t, taper=True)
     assert an.spectrum(x, t, taper=("kaiser", 8.0)).dominant_frequency() == pytest.approx(5.0, rel=1e-3)
+    # a plain number is scipy's Kaiser beta, as it was before the taper was checked
+    np.testing.assert_array_equal(an.spectrum(x, t, taper=8.0).amplitude, an.spectrum(x, t, taper=("kaiser", 8.0)).amplitude)
     with pytest.raises(TypeError, match=r"^detrend must be True or False, got 'no'"):
         an.spectrum(x, t, detrend="no")
     with pytest.raises(TypeError, match=r"^polish must be True or False"):

@@ -805,3 +805,20 @@ def test_units_cover_the_diagnostics():
 def test_time_flutter_is_annotated():
     ann = ft.time_flutter.__annotations__
     assert "q0" in ann and "ArrayLike" in str(ann["q0"]) and "FlutterResult" in str(ann["return"])
+
+
+def test_theodorsen_on_an_array_is_a_layout_error_and_the_case_numerics_reach_the_time_method(tmp_path):
+    from aeroharvest.case import Case
+    from aeroharvest.flutter import UnsupportedLayoutError
+    from aeroharvest.flutter_case import case_flutter_options
+
+    with pytest.raises(UnsupportedLayoutError, match="one isolated harvester"):
+        flutter_speed(ah.vertical(H, 2, H.b), method="theodorsen")
+    case = Case.from_dict({"layout": {"kind": "tandem", "n": 3, "gap_b": 2.0},
+                           "numerics": {"panels": 6, "max_iterations": 60, "tol": 1e-8, "delta_plate": 1e-3}},
+                          for_simulation=False)
+    # the time method's runs are the simulator's: the case's own numerics go with them (defaults stay out)
+    assert case_flutter_options(case, method="time") == {"panels": 6, "rho": 1.225, "delta_plate": 1e-3,
+                                                         "tol": 1e-8, "max_iterations": 60}
+    with pytest.raises(ValueError, match="models no plate core"):
+        case_flutter_options(case)

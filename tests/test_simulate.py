@@ -367,3 +367,11 @@ def test_a_speed_beyond_the_incompressible_model_warns():
     h = ah.Harvester.erturk2010()
     with pytest.warns(UserWarning, match=r"speed = 150 m/s is beyond Mach 0.3"):
         ah.simulate(ah.single(h), 150.0, 3, panels=4, q0=[[1e-4, 0, 0]])
+
+
+def test_check_arguments_refuses_a_run_too_long_for_the_memory():
+    from aeroharvest.simulate import check_arguments
+
+    h = ah.Harvester.erturk2010()
+    with pytest.raises(ValueError, match="GiB for the time histories"):
+        check_arguments(ah.tandem(h, 256, 0.2 * h.chord), 9.0, 10_000_000, panels=4)

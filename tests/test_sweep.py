@@ -1200,3 +1200,18 @@ def test_lco_amplitude_of_a_window_without_a_whole_cycle_is_nan():
                           coords={"time": t})
     assert np.isnan(_lco(analysis, window(np.linspace(0.0, 0.15, 300)), "h", "hdot", 0))  # 3/4 of a cycle
     assert _lco(analysis, window(np.linspace(0.0, 1.0, 2000)), "h", "hdot", 0) == pytest.approx(0.02, rel=1e-3)
+
+
+def test_time_flutter_sweeps_take_the_simulators_options_and_refuse_a_clash_with_the_grid():
+    from aeroharvest.case import Case
+    from aeroharvest.sweep import check_options
+
+    ok = check_options("flutter", {"flutter": {"method": "time", "tol": 1e-9, "max_iterations": 40,
+                                               "max_runs": None, "wake_solver": "direct"}})
+    assert ok["flutter"]["tol"] == 1e-9
+    with pytest.raises(CaseError, match="sweep.flutter.tol: applies to method = 'time' only"):
+        check_options("flutter", {"flutter": {"method": "linear", "tol": 1e-9}})
+    base = Case.from_dict({"layout": {"kind": "tandem", "n": 2, "gap_b": 2.0}}, for_simulation=False)
+    with pytest.raises(CaseError, match="sweep.flutter.max_iterations: is set, and so is the swept numerics.max_iterations"):
+        Sweep.grid(base, {"numerics.max_iterations": [30, 40]}, kind="flutter",
+                   options={"flutter": {"method": "time", "max_iterations": 50}})

@@ -258,9 +258,11 @@ def test_all_pair_plate_distances_match_the_pairwise_formula():
 def test_layout_states_and_harvesters_are_checked():
     h = ah.Harvester.erturk2010()
     lay = ah.Layout([h, h], [[0.0, 0.0], [0.0, 0.3]])
-    for q in (np.zeros((3, 3)), np.zeros((1, 3)), np.zeros(2)):
-        with pytest.raises(ValueError, match=r"q must have shape \(2, 2\) or \(2, 3\)"):
+    for q in (np.zeros((3, 3)), np.zeros((1, 3)), np.zeros(2), np.zeros((2, 1))):
+        with pytest.raises(ValueError, match=r"q must have shape \(2, k\) with k >= 2"):
             lay.closest_pair(q)
+    # full states (h, θ, V, ḣ, θ̇) work as before
+    assert lay.closest_pair(np.zeros((2, 5))) == lay.closest_pair()
     with pytest.raises(ValueError, match="q must be finite"):
         lay.segments_at(np.full((2, 2), np.nan))
     assert lay.closest_pair(np.zeros((2, 3))) == lay.closest_pair()

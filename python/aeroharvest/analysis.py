@@ -29,6 +29,7 @@ import scipy.signal
 import scipy.stats
 from numpy.typing import ArrayLike
 
+from . import checks
 from .checks import integer, real
 
 __all__ = [
@@ -83,15 +84,7 @@ def _signal(x: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     return x, t
 
 
-def _flag(name: str, value: Any, allow_none: bool = False) -> bool | None:
-    """``value`` as a bool: True or False (numpy's too), or None where allowed; else TypeError naming
-    the argument (a string such as "no" is truthy and would silently mean True)."""
-    if value is None and allow_none:
-        return None
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    allowed = "True, False or None" if allow_none else "True or False"
-    raise TypeError(f"{name} must be {allowed}, got {value!r} ({type(value).__name__})")
+_flag = checks.flag  # the package's one boolean check
 
 
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = "window") -> np.ndarray:
@@ -519,14 +512,16 @@ def spectrum(
 def _taper(taper: Any, n: int) -> np.ndarray:
     """The taper (scipy.signal window) of ``n`` samples; a bad name is a ValueError naming ``taper``,
     not scipy's message, which calls it ``window`` (spectrum's time window)."""
-    if not (isinstance(taper, str) or (isinstance(taper, tuple) and taper and isinstance(taper[0], str))):
-        raise ValueError(f"taper must be a scipy.signal window name such as 'hann' or 'boxcar', or a tuple "
-                         f"(name, parameter, ...), got {taper!r}")
+    # a plain number is scipy's Kaiser window of that beta
+    number = isinstance(taper, (int, float, np.floating, np.integer)) and not isinstance(taper, (bool, np.bool_))
+    if not (number or isinstance(taper, str) or (isinstance(taper, tuple) and taper and isinstance(taper[0], str))):
+        raise ValueError(f"taper must be a scipy.signal window name such as 'hann' or 'boxcar', a tuple "
+                         f"(name, parameter, ...) or a number (a Kaiser beta), got {taper!r}")
     try:
         w = scipy.signal.get_window(taper, n, fftbins=False)
     except (ValueError, TypeError):  # scipy: "Invalid window name ... in parameter window=..."
-        raise ValueError(f"taper must be a scipy.signal window name such as 'hann' or 'boxcar', or a tuple "
-                         f"(name, parameter, ...), got {taper!r}") from None
+        raise ValueError(f"taper must be a scipy.signal window name such as 'hann' or 'boxcar', a tuple "
+                         f"(name, parameter, ...) or a number (a Kaiser beta), got {taper!r}") from None
     w = np.asarray(w, dtype=float)
     if not (np.all(np.isfinite(w)) and w.sum() > 0.0):
         raise ValueError(f"taper {taper!r} gives no usable window of {n} samples (its sum is not > 0)")

@@ -48,3 +48,14 @@ def integer(name: str, x: Any, lo: int, hi: int) -> int:
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)) or not lo <= x <= hi:
         raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {x!r}")
     return int(x)
+
+
+def flag(name: str, value: Any, allow_none: bool = False) -> bool | None:
+    """``value`` as a bool: True or False (numpy's too), or None where allowed; else TypeError naming
+    the argument (a string such as "no" is truthy and would silently mean True)."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    allowed = "True, False or None" if allow_none else "True or False"
+    raise TypeError(f"{name} must be {allowed}, got {value!r} ({type(value).__name__})")

@@ -130,13 +130,6 @@ def _jsonable(x):
     return x
 
 
-def _flag(name: str, x) -> bool:
-    """A boolean argument: True or False only (a string such as "no" would count as true)."""
-    if not isinstance(x, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {x!r}")
-    return bool(x)
-
-
 def mode_ratios(h: Harvester, plunge: complex, pitch: complex, voltage: complex) -> tuple[float, float, float]:
     """Table 3's normalised amplitudes: (|θ|/|h| in °/mm, |V|/|h| in V/mm, (V/h)²/R in mW/mm²)."""
     ah = abs(plunge) * 1e3  # mm
@@ -213,7 +206,7 @@ def flutter_speed(
         raise ValueError(f"mode_phase must be one of {MODE_PHASES}, got {mode_phase!r}")
     if mode_phase is not None and method != "linear":
         raise ValueError(f"mode_phase applies to method='linear' only, got method={method!r}")
-    convergence_check = _flag("convergence_check", convergence_check)
+    convergence_check = checks.flag("convergence_check", convergence_check)
     lo, hi = _speed_range(speed_range)
     rho = checks.real("rho", rho, 0.0, None, unit="kg/m³", lo_open=True)
     if method == "theodorsen":  # panels, wake_chords, dt, grid and xtol are the lattice's: not used

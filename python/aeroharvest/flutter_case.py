@@ -80,19 +80,29 @@ def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layo
 
 def case_flutter_options(case, source: str = "<case>", method: str = "linear") -> dict:
     """The flutter_speed options a case's tables fix: panels, flow.rho and numerics.dt (unless
-    "auto"), and for ``method="time"`` (whose runs are the simulator's) numerics.delta_plate. A plate
-    core is refused for the other methods: they model none, and taking the case without it would
-    answer another question."""
+    "auto"), and for ``method="time"``, whose runs are the simulator's, the simulator's own numerics
+    and limits that the case sets (numerics.delta, delta_plate, tol, max_iterations, circuit,
+    wake_solver, wake_tol; limits.*: the time method's ``TIME_SIM_OPTIONS``). A plate core is refused
+    for the other methods: they model none, and taking the case without it would answer another
+    question."""
     num = case.data["numerics"]
     opts = {"panels": case.panels, "rho": case.data["flow"]["rho"]}
-    if num.get("delta_plate", 0.0):
-        if method != "time":
-            raise ValueError(f"{source}: numerics.delta_plate = {num['delta_plate']} m: the {method} flutter method "
-                             "models no plate core; remove it (the default is 0), or use method = \"time\", whose "
-                             "simulated runs take it")
-        opts["delta_plate"] = float(num["delta_plate"])
+    if num.get("delta_plate", 0.0) and method != "time":
+        raise ValueError(f"{source}: numerics.delta_plate = {num['delta_plate']} m: the {method} flutter method "
+                         "models no plate core; remove it (the default is 0), or use method = \"time\", whose "
+                         "simulated runs take it")
     if num.get("dt", "auto") != "auto":
         opts["dt"] = float(num["dt"])
+    if method == "time":
+        from .case import SCHEMA
+        from .flutter_time import TIME_SIM_OPTIONS
+
+        sim = case.simulate_kwargs()
+        # what the case sets away from the defaults (the initial state is the time method's own q0)
+        for k in TIME_SIM_OPTIONS:
+            section = "limits" if k in SCHEMA["limits"] else "numerics"
+            if k != "qdot0" and k in SCHEMA[section] and case.data[section].get(k) != SCHEMA[section][k].default:
+                opts[k] = sim[k]
     return opts
 
 

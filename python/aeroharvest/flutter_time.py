@@ -334,14 +334,14 @@ def time_flutter(
     its window is covered raises :class:`TimeRunError` (a RuntimeError) with the simulator's stop reason
     and the speed.
     """
-    from .flutter import _flag, _no_result, flutter_speed
+    from .flutter import _no_result, flutter_speed
     from .flutter_linear import UnsupportedLayoutError
 
     unknown = sorted(set(sim_kwargs) - set(TIME_SIM_OPTIONS))
     if unknown:
         raise TypeError(f"time_flutter() got an unexpected keyword argument {unknown[0]!r}; it takes "
                         f"{', '.join(TIME_OPTIONS)} and the simulator's options {', '.join(TIME_SIM_OPTIONS)}")
-    progress = _flag("progress", progress)
+    progress = checks.flag("progress", progress)
     lo, hi = speed_range
     if guess is not None:
         guess = checks.real("guess", guess, lo, hi, unit="m/s (within speed_range)")
@@ -369,7 +369,7 @@ def time_flutter(
             lin = flutter_speed(layout, panels=panels, speed_range=speed_range, rho=rho, dt=dt, convergence_check=False)
         except UnsupportedLayoutError:
             diag["linear"] = "not applicable: a wake passes another plate (no linear pre-scan)"
-        except RuntimeError as e:
+        except (RuntimeError, ValueError) as e:  # e.g. no eigenvalue converged anywhere in speed_range
             diag["linear"] = f"failed: {e}"
         else:
             diag["linear_speed"] = lin.speed

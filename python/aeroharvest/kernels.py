@@ -7,7 +7,9 @@ nothing, so the self-term is 0.
 Both functions sum either directly (O(M·N)) or with the fast multipole method of rust/fmm.rs
 (O(M + N)), chosen by ``method``:
 
-- ``"direct"``: the exact sum, in source order.
+- ``"direct"``: the exact sum: in source order for each target, except a self-induction of 768 to
+  16,384 points on a SIMD path, which sums each pair once for both directions in blocks of 512
+  (another order of summation: round-off apart, ~1e-14 of max|u|; the same for any thread count).
 - ``"fmm"``: the FMM at relative tolerance ``tol``. What it promises (and what the tests measure on
   random, clustered, sheet, spiral, near-duplicate and simulator clouds):
   ``max_i |u_fmm,i − u_direct,i| ≤ tol · max_i |u_direct,i|`` (both velocity components, maximum over

@@ -78,10 +78,10 @@ class Layout:
         try:
             a = np.asarray(q, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"q must be an ({self.n}, 2) or ({self.n}, 3) array of (h, theta[, V]) (m, rad), "
+            raise ValueError(f"q must be an ({self.n}, k) array, k >= 2, of (h, theta, ...) rows (m, rad), "
                              f"got {q!r}") from None
-        if a.ndim != 2 or a.shape[0] != self.n or a.shape[1] not in (2, 3):
-            raise ValueError(f"q must have shape ({self.n}, 2) or ({self.n}, 3): (h, theta[, V]) per harvester "
+        if a.ndim != 2 or a.shape[0] != self.n or a.shape[1] < 2:
+            raise ValueError(f"q must have shape ({self.n}, k) with k >= 2: (h, theta, ...) per harvester "
                              f"(m, rad), got {a.shape}")
         if not np.all(np.isfinite(a[:, :2])):
             raise ValueError("q must be finite")

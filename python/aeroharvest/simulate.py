@@ -220,7 +220,7 @@ def simulate(
     """
     case = _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol, max_iterations,
                          snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords, attrs)
-    _check_flag("progress", progress)
+    checks.flag("progress", progress)
     _warn_coarse_dt(layout, case)
     run = _Run(layout, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
@@ -256,11 +256,6 @@ def _coarse_dt(layout: Layout, case: dict) -> str | None:
                 f"decides the motion; pass dt <= {period / MIN_STEPS_PER_PERIOD:.3g} s (the default dx/U is long "
                 "at low speeds)")
     return None
-
-
-def _check_flag(name: str, x) -> None:
-    if not isinstance(x, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {x!r}")
 
 
 def _check_memory(steps: int, k: int) -> None:
@@ -312,6 +307,7 @@ def _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0,
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
     case = _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
                            max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit)
+    _check_memory(case["steps"], layout.n)  # here too, so that a case or sweep point that loads can run
     case.update(_wake_options(wake_solver, wake_tol, wake_chords))
     if attrs is not None:
         user = _user_attrs(attrs)
@@ -331,7 +327,7 @@ def resume(
     an uninterrupted run. The checkpoint keeps being updated at the given intervals."""
     from .checkpoint import load_checkpoint
 
-    _check_flag("progress", progress)
+    checks.flag("progress", progress)
     state = load_checkpoint(checkpoint)
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)

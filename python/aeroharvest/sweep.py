@@ -48,7 +48,9 @@ Everything is checked before any point runs, in a sweep file and in :meth:`Sweep
 error), and ``[sweep.flutter]``, whose keys are flutter_speed's, each for the methods that use it --
 all methods: ``method``, ``speed_range``, ``rho``; "linear" and "time": ``panels``, ``dt``; "linear":
 ``wake_chords``, ``grid``, ``xtol``, ``convergence_check``, ``mode_phase``; "time": ``guess``,
-``bracket``, ``duration``, ``skip``, ``max_runs``, ``rtol``, ``q0``.
+``bracket``, ``duration``, ``skip``, ``max_runs``, ``rtol``, ``q0``, and the simulator's options its
+runs take (``delta``, ``delta_plate``, ``tol``, ``max_iterations``, ``max_plunge``, ``max_pitch``,
+``min_gap``, ``circuit``, ``wake_solver``, ``wake_tol``; the point's case gives them otherwise).
 
 The local pool starts its workers with "spawn", which imports the main module in each: a script that
 calls :func:`run_sweep` must do so under ``if __name__ == "__main__":`` (without it every worker dies
@@ -485,14 +487,27 @@ _FLUTTER_OPTIONS: dict[str, tuple[Any, tuple[str, ...]]] = {
     "max_runs": (Spec("int", lo=2, hi=1000), ("time",)),
     "rtol": (Spec("float", lo=0.0, hi=0.5, lo_open=True), ("time",)),
     "q0": ("q0", ("time",)),
-    # the simulator's options that the time method's runs need where a plain run fails (tandem rows)
+    # the simulator's options that the time method passes on to its runs (flutter_time.TIME_SIM_OPTIONS
+    # but qdot0, the start being q0's), with the ranges simulate takes; a case's numerics and limits
+    # give them too (flutter_case.case_flutter_options)
+    "delta": (Spec("float", lo=0.0, units="m"), ("time",)),
     "delta_plate": (Spec("float", lo=0.0, units="m"), ("time",)),
+    "tol": (Spec("float", lo=0.0, hi=1e-3, lo_open=True), ("time",)),
     "max_iterations": (Spec("int", lo=1, hi=1000), ("time",)),
+    "max_plunge": (Spec("float", lo=0.0, lo_open=True, units="m"), ("time",)),
+    "max_pitch": (Spec("float", lo=0.0, hi=math.pi / 2, lo_open=True, units="rad"), ("time",)),
+    "min_gap": (Spec("float", lo=0.0, lo_open=True, units="m"), ("time",)),
+    "circuit": (Spec("choice", choices=("auto", "exact", "hamming")), ("time",)),
+    "wake_solver": (Spec("choice", choices=("auto", "direct", "fmm")), ("time",)),
+    "wake_tol": (Spec("float", lo=1e-13, hi=1e-6), ("time",)),
 }
 #: Options that flutter_speed takes as None for its default (a Python sweep may pass None).
-_FLUTTER_NONE_OK = {"dt", "mode_phase", "guess", "q0"}
+_FLUTTER_NONE_OK = {"dt", "mode_phase", "guess", "q0", "bracket", "max_runs", "delta", "max_plunge", "min_gap"}
 #: [sweep.flutter] options that replace a case key at every point (run_point passes them over the case's).
-_FLUTTER_CASE_KEYS = {"panels": "numerics.panels", "rho": "flow.rho", "dt": "numerics.dt"}
+_FLUTTER_CASE_KEYS = {"panels": "numerics.panels", "rho": "flow.rho", "dt": "numerics.dt",
+                      **{k: f"numerics.{k}" for k in ("delta", "delta_plate", "tol", "max_iterations", "circuit",
+                                                      "wake_solver", "wake_tol")},
+                      **{k: f"limits.{k}" for k in ("max_plunge", "max_pitch", "min_gap")}}
 
 
 def _flutter_default(name: str, method: str) -> Any:

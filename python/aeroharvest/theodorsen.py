@@ -76,7 +76,9 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
     from .flutter import FlutterResult, _no_result, mode_ratios
 
     if layout.n != 1:
-        raise ValueError(
+        from .flutter_linear import UnsupportedLayoutError  # the layout, not an option, rules it out
+
+        raise UnsupportedLayoutError(
             f"method='theodorsen' is the classical flutter of one isolated harvester; the layout has "
             f"{layout.n}. Use method='linear' for arrays."
         )
