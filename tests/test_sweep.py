@@ -1037,7 +1037,7 @@ def test_every_sweep_flutter_option_is_one_flutter_speed_takes():
 
     from aeroharvest.flutter import flutter_speed
     from aeroharvest.flutter_time import TIME_SIM_OPTIONS, time_flutter
-    from aeroharvest.sweep import _FLUTTER_OPTIONS
+    from aeroharvest.flutter_case import FLUTTER_OPTIONS as _FLUTTER_OPTIONS
 
     linear = set(inspect.signature(flutter_speed).parameters) - {"layout", "time_options"}
     time_ = (linear | set(inspect.signature(time_flutter).parameters) - {"layout", "sim_kwargs", "progress"}

@@ -1,9 +1,7 @@
-"""Case files for ``aeroharvest flutter CASE.toml``: the full case loader plus a [flutter] table.
+"""Case files for ``aeroharvest flutter CASE.toml``: the case loader's tables plus a [flutter] table of
+``flutter_speed`` options, and that table's checks (:data:`FLUTTER_OPTIONS`), which a sweep's
+[sweep.flutter] shares.
 
-Without ``aeroharvest.case`` a minimal reader takes the [harvester] and [layout] tables below.
-
-    [harvester]          # optional overrides of Harvester.erturk2010() (SI units)
-    R = 1e5
     [layout]
     kind = "vertical"    # "single" | "vertical" | "tandem" | "staggered"
     n = 2
@@ -19,18 +17,124 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from .harvester import Harvester
-from .layout import Layout, single, staggered, tandem, vertical
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from .case import Case, CaseError, Spec
+from .layout import Layout
 
 
-def _length(table: dict, name: str, b: float, default: float | None = None) -> float:
-    if name in table:
-        return float(table[name])
-    if f"{name}_b" in table:
-        return float(table[f"{name}_b"]) * b
-    if default is None:
-        raise ValueError(f"[layout] needs '{name}' (m) or '{name}_b' (in semichords)")
-    return default
+_ALL_METHODS = ("linear", "time", "theodorsen")
+#: [flutter] and [sweep.flutter]: the keyword arguments of aeroharvest.flutter_speed a file may set -> (their
+#: check: a case Spec, or the name of a special check; the methods that use them). A key outside its
+#: methods is an error, not silently ignored (flutter_speed itself passes method="time"'s options on
+#: to the simulator and ignores the linear method's grid, xtol, ... under the other methods).
+FLUTTER_OPTIONS: dict[str, tuple[Any, tuple[str, ...]]] = {
+    "method": (Spec("choice", choices=_ALL_METHODS), _ALL_METHODS),
+    "speed_range": ("speed_range", _ALL_METHODS),
+    "rho": (Spec("float", lo=0.0, lo_open=True, units="kg/m^3"), _ALL_METHODS),
+    "panels": (Spec("int", lo=2, hi=1000), ("linear", "time")),
+    "dt": (Spec("float", lo=0.0, lo_open=True, units="s"), ("linear", "time")),
+    "wake_chords": (Spec("float", lo=0.0, lo_open=True, units="chords"), ("linear",)),
+    "grid": (Spec("int", lo=2, hi=10_000), ("linear",)),
+    "xtol": (Spec("float", lo=0.0, lo_open=True, units="m/s"), ("linear",)),
+    "convergence_check": (Spec("bool"), ("linear",)),
+    "mode_phase": (Spec("choice", choices=("in-phase", "anti-phase")), ("linear",)),
+    "guess": (Spec("float", lo=0.0, lo_open=True, units="m/s"), ("time",)),
+    "bracket": (Spec("float", lo=0.0, hi=0.5, lo_open=True, hi_open=True, units="relative half-width"), ("time",)),
+    "duration": (Spec("float", lo=0.0, hi=1e4, lo_open=True, units="s"), ("time",)),
+    "skip": (Spec("float", lo=0.0, hi=1e4, units="s"), ("time",)),
+    "max_runs": (Spec("int", lo=2, hi=1000), ("time",)),
+    "rtol": (Spec("float", lo=0.0, hi=0.5, lo_open=True), ("time",)),
+    "q0": ("q0", ("time",)),
+    # the simulator's options that the time method passes on to its runs (flutter_time.TIME_SIM_OPTIONS
+    # but qdot0, the start being q0's), with the ranges simulate takes; a case's numerics and limits
+    # give them too (flutter_case.case_flutter_options)
+    "delta": (Spec("float", lo=0.0, units="m"), ("time",)),
+    "delta_plate": (Spec("float", lo=0.0, units="m"), ("time",)),
+    "tol": (Spec("float", lo=0.0, hi=1e-3, lo_open=True), ("time",)),
+    "max_iterations": (Spec("int", lo=1, hi=1000), ("time",)),
+    "max_plunge": (Spec("float", lo=0.0, lo_open=True, units="m"), ("time",)),
+    "max_pitch": (Spec("float", lo=0.0, hi=math.pi / 2, lo_open=True, units="rad"), ("time",)),
+    "min_gap": (Spec("float", lo=0.0, lo_open=True, units="m"), ("time",)),
+    "circuit": (Spec("choice", choices=("auto", "exact", "hamming")), ("time",)),
+    "wake_solver": (Spec("choice", choices=("auto", "direct", "fmm")), ("time",)),
+    "wake_tol": (Spec("float", lo=1e-13, hi=1e-6), ("time",)),
+}
+#: Options that flutter_speed takes as None for its default (a Python sweep may pass None).
+FLUTTER_NONE_OK = {"dt", "mode_phase", "guess", "q0", "bracket", "max_runs", "delta", "max_plunge", "min_gap"}
+
+def _flutter_default(name: str, method: str) -> Any:
+    """The default of a flutter_speed (or, for method="time", time_flutter) keyword argument."""
+    import inspect
+
+    try:
+        if method == "time" and name in ("duration", "skip", "guess"):
+            from .flutter_time import time_flutter as f
+        else:
+            from .flutter import flutter_speed as f
+        return inspect.signature(f).parameters[name].default
+    except (ImportError, KeyError):  # pragma: no cover - a build without flutter
+        return {"speed_range": (2.0, 20.0), "grid": 25, "duration": 6.0, "skip": 1.0}.get(name)
+
+
+def check_flutter_options(table: Any, source: str, prefix: str = "sweep.flutter") -> dict[str, Any]:
+    """[sweep.flutter] (or a flutter case's [flutter], ``prefix="flutter"``), checked: see
+    :data:`FLUTTER_OPTIONS`. The values are kept as given (they are part of each point's hash)."""
+    from .case import _check_value, _plain
+
+    if not isinstance(table, Mapping):
+        raise CaseError(source, prefix, f"must be a table of flutter_speed options, got {table!r}")
+    table = {str(k): _plain(v) for k, v in table.items()}
+    method = table.get("method", "linear")
+    _check_value(source, f"{prefix}.method", FLUTTER_OPTIONS["method"][0], method)
+    for key, value in table.items():
+        where = f"{prefix}.{key}"
+        if key not in FLUTTER_OPTIONS:
+            mine = [k for k, (_, methods) in FLUTTER_OPTIONS.items() if method in methods]
+            raise CaseError(source, where, f"unknown option of flutter_speed; allowed with method = {method!r}: "
+                                           f"{', '.join(mine)}")
+        check, methods = FLUTTER_OPTIONS[key]
+        if method not in methods:
+            raise CaseError(source, where, f"applies to method = {' or '.join(map(repr, methods))} only, not to "
+                                           f"method = {method!r} (it would be ignored or refused at every point)")
+        if value is None and key in FLUTTER_NONE_OK:
+            continue
+        if check == "speed_range":
+            if (not isinstance(value, (list, tuple)) or len(value) != 2
+                    or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+                    or not (0.0 < value[0] < value[1] < math.inf)):
+                raise CaseError(source, where, f"must be [lo, hi], two speeds with 0 < lo < hi (m/s), got {value!r}")
+        elif check == "q0":
+            if (not isinstance(value, (list, tuple)) or not value
+                    or not all(isinstance(r, (list, tuple)) and len(r) == 3
+                               and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                       for v in r) for r in value)):
+                raise CaseError(source, where, "must be a list of one [h (m), theta (rad), V (V)] row of finite numbers "
+                                               f"per harvester, got {value!r}")
+        else:
+            if check.kind == "int" and not (isinstance(value, int) and not isinstance(value, bool)):
+                raise CaseError(source, where, f"must be {check.describe()}, got {value!r}")
+            _check_value(source, where, check, value)
+    # checks that involve two options (or an option and a default)
+    lo, hi = table.get("speed_range") or _flutter_default("speed_range", method)
+    guess = table.get("guess")
+    if guess is not None and not lo <= guess <= hi:
+        raise CaseError(source, f"{prefix}.guess", f"must be within speed_range [{lo:g}, {hi:g}] m/s, got {guess!r}")
+    if method == "time":
+        skip = table.get("skip", _flutter_default("skip", method))
+        duration = table.get("duration", _flutter_default("duration", method))
+        if duration <= skip:
+            raise CaseError(source, f"{prefix}.duration",
+                            f"must be longer than skip = {skip:g} s (the start transient left out), got {duration!r}")
+    if method == "linear" and "xtol" in table:
+        grid = table.get("grid", _flutter_default("grid", method))
+        spacing = (hi - lo) / (grid - 1)
+        if table["xtol"] > spacing:
+            raise CaseError(source, f"{prefix}.xtol",
+                            f"must be at most the grid spacing (hi - lo)/(grid - 1) = {spacing:g} m/s, got {table['xtol']!r}")
+    return table
 
 
 def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layout, dict]:
@@ -49,10 +153,8 @@ def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layo
         raise ValueError(f"cannot read the case file {path}: {getattr(e, 'strerror', None) or e}") from None
     fl_table = data.pop("flutter", {})
     if method is not None and isinstance(fl_table, dict):
-        from .sweep import _FLUTTER_OPTIONS
-
         # the file's options of its own method that the given one does not take: said, then left out
-        other = sorted(k for k in fl_table if k in _FLUTTER_OPTIONS and method not in _FLUTTER_OPTIONS[k][1])
+        other = sorted(k for k in fl_table if k in FLUTTER_OPTIONS and method not in FLUTTER_OPTIONS[k][1])
         if other:
             import warnings
 
@@ -60,22 +162,14 @@ def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layo
                           stacklevel=2)
         fl_table = {**{k: v for k, v in fl_table.items() if k not in other}, "method": method}
     # The same checks as a sweep's [sweep.flutter]: names, types, ranges, the method each applies to.
-    from .sweep import _check_flutter_options
-
-    opts = dict(_check_flutter_options(fl_table, str(path), prefix="flutter"))
+    opts = dict(check_flutter_options(fl_table, str(path), prefix="flutter"))
     if "speed_range" in opts:
         opts["speed_range"] = (float(opts["speed_range"][0]), float(opts["speed_range"][1]))
     method = opts.get("method", "linear")
-    try:
-        from .case import Case
-    except ImportError:
-        Case = None
-    if Case is not None:
-        case = Case.from_dict(data, source=str(path), for_simulation=False)
-        for key, value in case_flutter_options(case, source=str(path), method=method).items():
-            opts.setdefault(key, value)
-        return case.layout(), opts
-    return _minimal_layout(data), opts
+    case = Case.from_dict(data, source=str(path), for_simulation=False)
+    for key, value in case_flutter_options(case, source=str(path), method=method).items():
+        opts.setdefault(key, value)
+    return case.layout(), opts
 
 
 def case_flutter_options(case, source: str = "<case>", method: str = "linear") -> dict:
@@ -104,19 +198,3 @@ def case_flutter_options(case, source: str = "<case>", method: str = "linear") -
             if k != "qdot0" and k in SCHEMA[section] and case.data[section].get(k) != SCHEMA[section][k].default:
                 opts[k] = sim[k]
     return opts
-
-
-def _minimal_layout(data: dict) -> Layout:
-    h = Harvester.erturk2010().replace(**data.get("harvester", {}))
-    lay = data.get("layout", {})
-    kind = lay.get("kind", "single")
-    n = int(lay.get("n", 1))
-    if kind == "single":
-        return single(h)
-    if kind == "vertical":
-        return vertical(h, n, _length(lay, "spacing", h.b))
-    if kind == "tandem":
-        return tandem(h, n, _length(lay, "gap", h.b))
-    if kind == "staggered":
-        return staggered(h, n, _length(lay, "spacing", h.b), _length(lay, "stagger", h.b, 0.0))
-    raise ValueError(f"[layout] kind must be 'single', 'vertical', 'tandem' or 'staggered', got {kind!r}")
