@@ -822,3 +822,10 @@ def test_theodorsen_on_an_array_is_a_layout_error_and_the_case_numerics_reach_th
                                                          "tol": 1e-8, "max_iterations": 60}
     with pytest.raises(ValueError, match="models no plate core"):
         case_flutter_options(case)
+
+
+@pytest.mark.parametrize("kw", [{"grid": 10}, {"wake_chords": 40.0}, {"xtol": 1e-4}, {"convergence_check": False}])
+def test_the_linear_methods_options_are_refused_for_the_other_methods(kw):
+    for method in ("time", "theodorsen"):
+        with pytest.raises(ValueError, match=f"{next(iter(kw))} applies to method='linear' only"):
+            flutter_speed(ah.single(H), method=method, **kw)

@@ -206,6 +206,13 @@ def flutter_speed(
         raise ValueError(f"mode_phase must be one of {MODE_PHASES}, got {mode_phase!r}")
     if mode_phase is not None and method != "linear":
         raise ValueError(f"mode_phase applies to method='linear' only, got method={method!r}")
+    # the linear method's own options, set away from their defaults for another method: refused, as a
+    # file's [flutter] refuses them (they would be ignored)
+    linear_only = {"wake_chords": (wake_chords, DEFAULT_WAKE_CHORDS), "grid": (grid, 25), "xtol": (xtol, 1e-6),
+                   "convergence_check": (convergence_check, True)}
+    given = [k for k, (v, d) in linear_only.items() if method != "linear" and v != d]
+    if given:
+        raise ValueError(f"{', '.join(given)} applies to method='linear' only, got method={method!r}")
     convergence_check = checks.flag("convergence_check", convergence_check)
     lo, hi = _speed_range(speed_range)
     rho = checks.real("rho", rho, 0.0, None, unit="kg/m³", lo_open=True)
