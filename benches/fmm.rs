@@ -10,25 +10,16 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use std::hint::black_box;
 use std::time::Duration;
 
-/// Two rolled-up wake sheets, 100 m long, 0.25 m apart at the plates, a spiral every 0.5 m
-/// (the same cloud as scripts/bench_fmm.py and tests/test_fmm.py).
+#[path = "../examples/common/wake_cloud.rs"]
+mod wake_cloud;
+
+/// The FMM probe's wake-like cloud over 100 m.
 fn wake(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let (mut x, mut y, mut g) = (Vec::new(), Vec::new(), Vec::new());
-    let per = n / 2;
-    for sign in [1.0, -1.0] {
-        for k in 0..per {
-            let s = k as f64 / per as f64 * 100.0;
-            let phase = (s / 0.5).fract();
-            let centre = (s / 0.5).floor() * 0.5 + 0.25;
-            let (ang, rad) = (12.0 * phase, 0.06 * phase.sqrt());
-            x.push(centre + rad * ang.cos());
-            y.push(sign * (0.0625 + rad * ang.sin()));
-            g.push(sign * 0.01 * (6.0 * phase).sin());
-        }
-    }
-    (x, y, g)
+    wake_cloud::wake(n, 100.0)
 }
 
+/// Two rolled-up wake sheets, 100 m long, 0.25 m apart at the plates, a spiral every 0.5 m
+/// (the same cloud as scripts/bench_fmm.py and tests/test_fmm.py).
 const TOL: f64 = 1e-10;
 
 fn bench_self(c: &mut Criterion) {

@@ -8,21 +8,9 @@
 use aeroharvest::kernel::{induced_velocity, self_induced_velocity};
 use std::time::Instant;
 
-fn cloud(n: usize, length: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    // two rolled-up sheets, as fmm_probe's wake-like cloud
-    let (mut x, mut y, mut g) = (Vec::new(), Vec::new(), Vec::new());
-    for k in 0..n {
-        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-        let s = (k / 2) as f64 / (n / 2).max(1) as f64 * length;
-        let phase = (s / 0.5).fract();
-        let centre = (s / 0.5).floor() * 0.5 + 0.25;
-        let (ang, rad) = (12.0 * phase, 0.06 * phase.sqrt());
-        x.push(centre + rad * ang.cos());
-        y.push(sign * (0.0625 + rad * ang.sin()));
-        g.push(sign * 0.01 * (6.0 * phase).sin());
-    }
-    (x, y, g)
-}
+#[path = "common/wake_cloud.rs"]
+mod wake_cloud;
+use wake_cloud::wake;
 
 fn median(mut t: Vec<f64>) -> f64 {
     t.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -44,7 +32,7 @@ fn main() {
         .skip(1)
         .map(|a| a.parse::<usize>().expect("N"))
     {
-        let (x, y, g) = cloud(n, length);
+        let (x, y, g) = wake(n, length);
         let (mut u1, mut v1, mut u2, mut v2) =
             (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let (mut t_two, mut t_one) = (Vec::new(), Vec::new());

@@ -1122,48 +1122,20 @@ impl SourceTree {
         match (task, path) {
             (NearTask::Within(t), Some(path)) => {
                 let c = &st.cells[t];
-                let (b, n) = (c.begin, c.count());
-                let (u, v) = out.split_at_mut(n);
-                let w = kernel::LANES;
-                let (lu, lv) = kernel::zeroed_halves(lanes, w * n);
-                for i0 in (0..n).step_by(tile) {
-                    let i1 = (i0 + tile).min(n);
-                    let (x, y) = (&st.x[b + i0..b + i1], &st.y[b + i0..b + i1]);
-                    let gt = &g[b + i0..b + i1];
-                    let (ui, vi) = (&mut u[i0..i1], &mut v[i0..i1]);
-                    // The tile on itself (its own term is 0: zero numerator, or masked), then the
-                    // tile and the rest of the leaf on each other.
-                    kernel::accumulate_tile(path, x, y, x, y, gt, delta2, ui, vi);
-                    if i1 < n {
-                        let r = b + i1..b + n;
-                        let (sx, sy) = (&st.x[r.clone()], &st.y[r.clone()]);
-                        let (lur, lvr) = (&mut lu[w * i1..], &mut lv[w * i1..]);
-                        kernel::mutual_tile(
-                            path, x, y, gt, sx, sy, &g[r], delta2, ui, vi, lur, lvr,
-                        );
-                    }
-                }
-                kernel::add_lanes(lu, u);
-                kernel::add_lanes(lv, v);
+                let r = c.begin..c.end;
+                let (u, v) = out.split_at_mut(c.count());
+                let (x, y) = (&st.x[r.clone()], &st.y[r.clone()]);
+                kernel::within_block(path, x, y, &g[r], delta2, u, v, lanes);
             }
             (NearTask::Mutual(t, s), Some(path)) => {
                 let (ct, cs) = (&st.cells[t], &st.cells[s]);
                 let (nt, ns) = (ct.count(), cs.count());
                 let (front, back) = out.split_at_mut(2 * nt);
-                let (u, v) = front.split_at_mut(nt);
-                let (us, vs) = back.split_at_mut(ns);
-                let r = cs.begin..cs.end;
-                let (sx, sy, sg) = (&st.x[r.clone()], &st.y[r.clone()], &g[r]);
-                let (lu, lv) = kernel::zeroed_halves(lanes, kernel::LANES * ns);
-                for i0 in (0..nt).step_by(tile) {
-                    let i1 = (i0 + tile).min(nt);
-                    let q = ct.begin + i0..ct.begin + i1;
-                    let (tx, ty, tg) = (&st.x[q.clone()], &st.y[q.clone()], &g[q]);
-                    let (ui, vi) = (&mut u[i0..i1], &mut v[i0..i1]);
-                    kernel::mutual_tile(path, tx, ty, tg, sx, sy, sg, delta2, ui, vi, lu, lv);
-                }
-                kernel::add_lanes(lu, us);
-                kernel::add_lanes(lv, vs);
+                let (rt, rs) = (ct.begin..ct.end, cs.begin..cs.end);
+                let a = (&st.x[rt.clone()], &st.y[rt.clone()], &g[rt]);
+                let b = (&st.x[rs.clone()], &st.y[rs.clone()], &g[rs]);
+                let (ta, tb) = (front.split_at_mut(nt), back.split_at_mut(ns));
+                kernel::between_blocks(path, a, b, delta2, ta, tb, lanes);
             }
             (NearTask::One(t, s), _) => {
                 let c = &tt.cells[t];

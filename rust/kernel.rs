@@ -236,15 +236,8 @@ fn self_induced_mutual(
             } else {
                 let (uj, vj) = back.split_at_mut(nj);
                 let (xj, yj, gj) = (&x[bj.clone()], &y[bj.clone()], &g[bj]);
-                let (lu, lv) = zeroed_halves(lanes, LANES * nj);
-                for i0 in (0..ni).step_by(ACC_TILE) {
-                    let i1 = (i0 + ACC_TILE).min(ni);
-                    let (tx, ty, tg) = (&xi[i0..i1], &yi[i0..i1], &gi[i0..i1]);
-                    let (ut, vt) = (&mut ui[i0..i1], &mut vi[i0..i1]);
-                    mutual_tile(path, tx, ty, tg, xj, yj, gj, delta2, ut, vt, lu, lv);
-                }
-                add_lanes(lu, uj);
-                add_lanes(lv, vj);
+                let (ti, tj) = ((xi, yi, gi), (xj, yj, gj));
+                between_blocks(path, ti, tj, delta2, (ui, vi), (uj, vj), lanes);
             }
             out
         })
@@ -276,10 +269,40 @@ fn self_induced_mutual(
         });
 }
 
-/// The raw sums of one block on itself, each pair once (as the FMM's leaf on itself): every tile
+/// Points (x, y, Γ) of one block.
+pub(crate) type Points<'a> = (&'a [f64], &'a [f64], &'a [f64]);
+/// Raw sums (u, v) at the points of one block.
+pub(crate) type Sums<'a> = (&'a mut [f64], &'a mut [f64]);
+
+/// The raw sums of two disjoint blocks on each other, each pair once: added to the zeroed sums
+/// `si` at block `a`'s points and `sj` at block `b`'s (also the FMM's two leaves on each other);
+/// `lanes` is work space for the per-lane sums at `b`.
+pub(crate) fn between_blocks(
+    path: NearPath,
+    a: Points,
+    b: Points,
+    delta2: f64,
+    si: Sums,
+    sj: Sums,
+    lanes: &mut Vec<f64>,
+) {
+    let ((xi, yi, gi), (xj, yj, gj)) = (a, b);
+    let ((ui, vi), (uj, vj)) = (si, sj);
+    let (lu, lv) = zeroed_halves(lanes, LANES * xj.len());
+    for i0 in (0..xi.len()).step_by(ACC_TILE) {
+        let i1 = (i0 + ACC_TILE).min(xi.len());
+        let (tx, ty, tg) = (&xi[i0..i1], &yi[i0..i1], &gi[i0..i1]);
+        let (ut, vt) = (&mut ui[i0..i1], &mut vi[i0..i1]);
+        mutual_tile(path, tx, ty, tg, xj, yj, gj, delta2, ut, vt, lu, lv);
+    }
+    add_lanes(lu, uj);
+    add_lanes(lv, vj);
+}
+
+/// The raw sums of one block on itself, each pair once (also the FMM's leaf on itself): every tile
 /// on itself (its own term is 0), then the tile and the rest of the block on each other.
 #[allow(clippy::too_many_arguments)]
-fn within_block(
+pub(crate) fn within_block(
     path: NearPath,
     x: &[f64],
     y: &[f64],
