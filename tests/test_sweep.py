@@ -1190,7 +1190,6 @@ def test_a_script_without_a_main_guard_is_told_so_instead_of_failing_every_point
 def test_lco_amplitude_of_a_window_without_a_whole_cycle_is_nan():
     import xarray as xr
 
-    from aeroharvest import analysis
     from aeroharvest.sweep import _lco
 
     def window(t):
@@ -1198,8 +1197,8 @@ def test_lco_amplitude_of_a_window_without_a_whole_cycle_is_nan():
         h = 0.02 * np.sin(w * t)[:, None]
         return xr.Dataset({"h": (("time", "harvester"), h), "hdot": (("time", "harvester"), 0.02 * w * np.cos(w * t)[:, None])},
                           coords={"time": t})
-    assert np.isnan(_lco(analysis, window(np.linspace(0.0, 0.15, 300)), "h", "hdot", 0))  # 3/4 of a cycle
-    assert _lco(analysis, window(np.linspace(0.0, 1.0, 2000)), "h", "hdot", 0) == pytest.approx(0.02, rel=1e-3)
+    assert np.isnan(_lco(window(np.linspace(0.0, 0.15, 300)), "h", "hdot", 0))  # 3/4 of a cycle
+    assert _lco(window(np.linspace(0.0, 1.0, 2000)), "h", "hdot", 0) == pytest.approx(0.02, rel=1e-3)
 
 
 def test_time_flutter_sweeps_take_the_simulators_options_and_refuse_a_clash_with_the_grid():

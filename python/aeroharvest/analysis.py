@@ -84,9 +84,6 @@ def _signal(x: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     return x, t
 
 
-_flag = checks.flag  # the package's one boolean check
-
-
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = "window") -> np.ndarray:
     if window is None:
         return np.ones(t.shape, dtype=bool)
@@ -411,7 +408,7 @@ class Spectrum:
         Frequencies below two resolution bins (2/duration) are never peaks."""
         if not 0.0 <= min_rel < 1.0:
             raise ValueError(f"min_rel must lie in [0, 1), got {min_rel}")
-        polish = _flag("polish", polish)
+        polish = checks.flag("polish", polish)
         _band(fmin, fmax)
         a = self.amplitude.copy()
         # below two resolution bins a "peak" is the zero-frequency lobe (a trend in the window)
@@ -493,7 +490,7 @@ def spectrum(
     if np.ptp(dt) > 1e-6 * dt.mean():
         raise ValueError("spectrum needs uniformly sampled t (constant time step)")
     pad = integer("pad", pad, 1, 64)
-    detrend = _flag("detrend", detrend)
+    detrend = checks.flag("detrend", detrend)
     dt = float(dt.mean())
     n = x.size
     w = _taper(taper, n)
@@ -833,7 +830,7 @@ def mean_power(
     ``cycles`` are 0); True insists on whole cycles: a window that holds less than one whole power
     cycle of an oscillating harvester is a ValueError; False gives the plain mean of the samples.
     """
-    whole_cycles = _flag("whole_cycles", whole_cycles, allow_none=True)
+    whole_cycles = checks.flag("whole_cycles", whole_cycles, allow_none=True)
     ds = _dataset(ds)
     _history_var(ds, var)
     n = _completed(ds)

@@ -30,7 +30,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
 
 from . import analysis as an
-from .checks import integer
+from .checks import flag, integer
 
 __all__ = [
     "animate_wake",
@@ -768,7 +768,7 @@ def plot_result(
     Every figure uses one window, the run's (the steady window of θ, else the last quarter: the one
     of the mean power), and names it.
     """
-    animate = an._flag("animate", animate)
+    animate = flag("animate", animate)
     stem, base = "result", Path.cwd()
     if isinstance(result, (str, Path)):
         from .results import Result

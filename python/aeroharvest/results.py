@@ -91,7 +91,7 @@ class Result:
 
         from . import analysis, checks
 
-        whole_cycles = analysis._flag("whole_cycles", whole_cycles, allow_none=True)
+        whole_cycles = checks.flag("whole_cycles", whole_cycles, allow_none=True)
         t = self.ds["time"].values
         span = float(t[-1] - t[0])
         if window is None:

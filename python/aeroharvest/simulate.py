@@ -221,8 +221,8 @@ def simulate(
     case = _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol, max_iterations,
                          snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords, attrs)
     checks.flag("progress", progress)
-    _warn_coarse_dt(layout, case)
     run = _Run(layout, case)
+    _warn_at_start(run.coarse_dt, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
@@ -276,10 +276,9 @@ def _check_memory(steps: int, k: int) -> None:
 MAX_INCOMPRESSIBLE_SPEED = 0.3 * 340.0
 
 
-def _warn_coarse_dt(layout: Layout, case: dict) -> None:
-    """Say when the run starts that Δt is too coarse (see :func:`_coarse_dt`), or that the speed is
-    beyond the incompressible model (often a unit slip: km/h, mm/s)."""
-    why = _coarse_dt(layout, case)
+def _warn_at_start(why: str | None, case: dict) -> None:
+    """Say when the run starts that Δt is too coarse (``why``, from :func:`_coarse_dt`), or that the
+    speed is beyond the incompressible model (often a unit slip: km/h, mm/s)."""
     if why:
         warnings.warn(why, stacklevel=3)
     if case["speed"] > MAX_INCOMPRESSIBLE_SPEED:
@@ -329,6 +328,7 @@ def resume(
 
     checks.flag("progress", progress)
     state = load_checkpoint(checkpoint)
+    _check_memory(state.case["steps"], len(state.case["layout"]["positions"]))
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
@@ -534,7 +534,6 @@ class _Run:
         self.layout, self.case = layout, case
         self.steps, self.dt = case["steps"], case["dt"]
         k = layout.n
-        _check_memory(self.steps, k)
         self.coarse_dt = _coarse_dt(layout, case)  # said in every stop message: the stop may be numerical
         y0 = np.column_stack([np.array(case["q0"], dtype=float), np.array(case["qdot0"], dtype=float)])
         self.structure = ArrayStructure(layout.harvesters)

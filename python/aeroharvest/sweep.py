@@ -620,14 +620,16 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     if "lco_amplitude" in outputs:
         steady = None if stopped else full.sel(time=slice(*w))
         for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
-            amp = nan if stopped else np.array([_lco(analysis, steady, var, rate, k) for k in range(case.n)])
+            amp = nan if stopped else np.array([_lco(steady, var, rate, k) for k in range(case.n)])
             out[f"lco_{var}"] = ("harvester", amp, dict(_POINT_VARIABLES[f"lco_{var}"][2]))
     return out
 
 
-def _lco(analysis, steady: xr.Dataset, var: str, rate: str, k: int) -> float:
+def _lco(steady: xr.Dataset, var: str, rate: str, k: int) -> float:
     """LCO amplitude of ``var`` of harvester k in the window ``steady``; NaN when the window holds less
     than one cycle (an ellipse fitted to an arc says nothing of the cycle)."""
+    from . import analysis
+
     x, t = steady[var][:, k].values, steady["time"].values
     if len(analysis.up_crossings(x, t)) < 2:
         return float("nan")
