@@ -11,7 +11,9 @@
  *   one-way     targets only (the direct sum's tile): the divider's own bound for 2 divisions;
  *   paired-div  one division per two vectors, 1/(r0 r1), then r1·q and r0·q;
  *   lane-adds   the two vectors' source terms added in registers first, so each source takes one
- *               load-add-store per component instead of two.
+ *               load-add-store per component instead of two;
+ *   half-rcp    one vector divides, the other takes a single-precision estimate (vrcpps) and two
+ *               Newton steps (≈ 2⁻⁴⁶), so that the divider and the multiply–add pipes share the work.
  * The clock and the times come from cpu_clock.h (a chain of dependent 1-cycle adds; thread CPU
  * times), best of 15 trials (the machine is shared). A measuring tool only, not part of the package. */
 #include <immintrin.h>
@@ -24,8 +26,8 @@
 static double sx[NS], sy[NS], sg[NS], us[8 * NS], vs[8 * NS];
 static double tx[NT], ty[NT], tg[NT], tu[NT], tv[NT];
 
-enum { TWO_WAY, NO_DIVISION, ONE_WAY, PAIRED_DIV, LANE_ADDS, MODES };
-static const char *names[MODES] = {"two-way", "no-division", "one-way", "paired-div", "lane-adds"};
+enum { TWO_WAY, NO_DIVISION, ONE_WAY, PAIRED_DIV, LANE_ADDS, HALF_RCP, MODES };
+static const char *names[MODES] = {"two-way", "no-division", "one-way", "paired-div", "lane-adds", "half-rcp"};
 
 __attribute__((noinline)) static void group(int i0, int mode) {
     const __m256d d2 = _mm256_set1_pd(7e-5), one = _mm256_set1_pd(1.0);
@@ -47,6 +49,11 @@ __attribute__((noinline)) static void group(int i0, int mode) {
             __m256d q = _mm256_div_pd(one, _mm256_mul_pd(r0, r1));
             q0 = _mm256_mul_pd(r1, q);
             q1 = _mm256_mul_pd(r0, q);
+        } else if (mode == HALF_RCP) {
+            q0 = _mm256_div_pd(one, r0);
+            __m256d x = _mm256_cvtps_pd(_mm_rcp_ps(_mm256_cvtpd_ps(r1)));
+            x = _mm256_fmadd_pd(x, _mm256_fnmadd_pd(r1, x, one), x);
+            q1 = _mm256_fmadd_pd(x, _mm256_fnmadd_pd(r1, x, one), x);
         } else {
             q0 = _mm256_div_pd(one, r0);
             q1 = _mm256_div_pd(one, r1);
