@@ -453,6 +453,33 @@ def test_static_divergence_is_called_so_and_converges_to_thin_airfoil_theory():
     assert 2.0 * speeds[320.0] - speeds[160.0] == pytest.approx(u_d, rel=1e-5)
 
 
+def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
+    # Two harvesters far apart (d/b = 8) with the pivot aft of the quarter chord diverge near the
+    # speed of one alone. The grid had tracked only the damped complex pair that splits into two real
+    # modes there, missed the divergence and reported a flutter at 11.4 m/s.
+    h = H.replace(a=-0.3)
+    one = flutter_speed(ah.single(h), panels=10, convergence_check=False)
+    pair = flutter_speed(ah.vertical(h, 2, 8.0 * h.b), panels=10, convergence_check=False)
+    assert one.message.startswith("static divergence at ") and pair.message.startswith("static divergence at ")
+    assert pair.frequency == 0.0
+    assert pair.speed == pytest.approx(one.speed, rel=5e-3)  # measured 8.3634 against 8.3589 m/s
+
+
+def test_theodorsen_reports_static_divergence_when_it_comes_first():
+    # The same matrix at ω → 0 gives k_θ = 2πρU²b²(a + ½): for a = −0.3 that is below the classical
+    # flutter speed, which the result then only mentions; the UVLM's divergence agrees to O(c/L).
+    h = H.replace(a=-0.3)
+    u_d = math.sqrt(h.k_theta / (2.0 * math.pi * 1.225 * h.b**2 * 0.2))
+    r = flutter_speed(ah.single(h), method="theodorsen")
+    assert r.found and r.frequency == 0.0 and r.speed == pytest.approx(u_d, rel=1e-12)
+    assert r.message.startswith("static divergence at ") and "classical flutter would follow at" in r.message
+    lin = flutter_speed(ah.single(h), panels=20, convergence_check=False)
+    assert lin.speed == pytest.approx(u_d, rel=3e-3)  # measured 0.16 % (the 20-chord wake's end)
+    # the paper's harvester (pivot at the quarter chord, a = −½) cannot diverge: flutter as before
+    r = flutter_speed(ah.single(H), method="theodorsen")
+    assert r.message.startswith("flutter at ") and r.diagnostics["divergence_speed"] is None
+
+
 def test_theodorsen_function_steady_limit_and_range():
     assert theodorsen_c(0.0) == 1.0
     assert abs(theodorsen_c(1e-9) - 1.0) < 1e-6

@@ -103,7 +103,8 @@ class FlutterResult:
         "diagnostics.runs[].modes": "[1/s, Hz, 1] (growth rate, frequency, relative amplitude at the window's end)",
         "diagnostics.runs[].ratios": "[deg/mm, V/mm] per harvester",
         # theodorsen
-        "diagnostics.roots": "[m/s, rad/s]", "diagnostics.reduced_frequency": "1 (omega b / U)",
+        "diagnostics.roots": "[m/s, rad/s]", "diagnostics.divergence_speed": "m/s",
+        "diagnostics.reduced_frequency": "1 (omega b / U)",
         "diagnostics.C(k)": "1 (complex as [re, im])",
     }
 
@@ -388,13 +389,31 @@ class LinearFlutter:
         return np.log(mu) / step.dt, self.critical(mu, step)
 
     def _grid_exponents(self, U: float, previous: np.ndarray | None) -> tuple[np.ndarray, int]:
-        """Exponents at grid speed ``U``, tracked from the previous grid speed's modes; dense seeds if a
-        mode is lost. RuntimeError when no eigenvalue converges."""
+        """Exponents at grid speed ``U`` and the index of the critical one: the modes found from dense
+        seeds, with those tracked from the previous grid speed's modes. Both, because a damped pair of
+        modes that meets on the real axis splits into two real ones, and the one that then crosses 0
+        (static divergence) is followed by no tracked seed (two harvesters at d/b = 8 with a = -0.3
+        had their divergence at 8.4 m/s missed and a flutter at 11.4 m/s reported). RuntimeError when
+        no eigenvalue converges."""
+        try:
+            dense = self.exponents(U)
+        except RuntimeError:
+            dense = None
+        tracked = None
         if previous is not None:
-            s, k = self.exponents(U, seeds=previous)
-            if len(s) >= len(previous):
-                return s, k
-        return self.exponents(U)
+            try:
+                tracked = self.exponents(U, seeds=previous)
+            except RuntimeError:
+                pass
+        if dense is None or tracked is None:
+            if dense is None and tracked is None:
+                raise RuntimeError(f"no eigenvalue of the linear step map converged at {U} m/s")
+            return dense if tracked is None else tracked
+        (s, k), (st, kt) = dense, tracked
+        crit = s[k] if s[k].real >= st[kt].real else st[kt]  # the less stable critical mode of the two
+        new = [z for z in st if np.all(np.abs(s - z) > 1e-9 * abs(z))]
+        merged = np.array(sorted([*s, *new], key=lambda z: -z.real))  # as μ: by decreasing |μ|
+        return merged, int(np.argmin(np.abs(merged - crit)))
 
     def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
         speeds = np.linspace(lo, hi, grid)
@@ -491,6 +510,8 @@ class LinearFlutter:
         ref = plunge[np.argmax(np.abs(plunge))]
         rel = plunge / ref
         freq = math.atan2(crit.imag, crit.real) / (2.0 * math.pi * dt)
+        if abs(freq) < 1e-9:  # a real eigenvalue (static divergence); its Im is round-off
+            freq = 0.0
         family = _mode_family(c, step.core) if self.layout.n == 2 else None
         diag = dict(diag)
         diag.update(

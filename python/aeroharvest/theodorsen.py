@@ -97,12 +97,25 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
             U, w = sol.x
             if 0.0 < U <= hi and w > 0 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
                 roots.append((float(U), float(w)))
+    # Static divergence: the same matrix at ω → 0 (C = 1), where det D = k_h (k_θ − 2πρU²b²(a + ½))
+    # vanishes; only an elastic axis behind the quarter chord (a > −½) can diverge.
+    u_div = math.sqrt(h.k_theta / (2.0 * math.pi * rho * h.b**2 * (h.a + 0.5))) if h.a > -0.5 else None
     diag = {"rho": rho, "roots": sorted(set((round(U, 9), round(w, 9)) for U, w in roots)),
-            "note": "oscillatory flutter only (ω > 0); static divergence is not covered"}
+            "divergence_speed": u_div,  # m/s, the steady (ω → 0) limit; None: the harvester cannot diverge
+            "note": "classical flutter (ω > 0) and static divergence (ω → 0, steady thin-aerofoil loads)"}
+    U, w = min(roots) if roots else (math.inf, 0.0)
+    if u_div is not None and u_div < U and u_div <= hi:
+        if u_div < lo:
+            return _no_result(layout, "theodorsen", f"already unstable at the lowest speed searched, {lo:g} m/s: "
+                              f"static divergence at {u_div:.6g} m/s, below the range", diag)
+        D = flutter_matrix(h, u_div, 0.0, rho)
+        theta_h = -D[0, 0] / D[0, 1]  # θ̂/ĥ of the static mode (plunge row; V = 0 at ω = 0)
+        r = mode_ratios(h, 1.0, complex(theta_h), 0.0)
+        after = f"; classical flutter would follow at {U:.6g} m/s" if roots else ""
+        return FlutterResult(u_div, 0.0, (r[0],), (r[1],), (r[2],), "theodorsen",
+                             f"static divergence at {u_div:.6g} m/s, 0 Hz{after}", diag)
     if not roots:
-        return _no_result(layout, "theodorsen", f"no flutter below {hi:g} m/s (static divergence is not "
-                          "searched; method='linear' covers it)", diag)
-    U, w = min(roots)
+        return _no_result(layout, "theodorsen", f"no flutter below {hi:g} m/s (and no static divergence)", diag)
     if U < lo:
         return _no_result(layout, "theodorsen", f"already unstable at the lowest speed searched, {lo:g} m/s: "
                           f"classical flutter at {U:.6g} m/s, below the range", diag)
