@@ -711,6 +711,16 @@ def test_result_mean_power_labels_a_plain_mean_as_one():
         r.mean_power(1.0, whole_cycles="no")
 
 
+def test_result_mean_power_of_a_constant_power_is_labelled_a_plain_mean():
+    import aeroharvest as ah
+
+    # a run that never moved: P is constant (0), 0 cycles, and the label must not claim whole cycles
+    r = ah.simulate(ah.vertical(ah.Harvester.erturk2010(), 2, 0.125), 8.7, 40, panels=6)
+    mp = r.mean_power()
+    assert mp.power_cycles.values.tolist() == [0, 0] and mp.values.tolist() == [0.0, 0.0]
+    assert mp.attrs["long_name"].endswith(": a constant power") and "whole cycles" not in mp.attrs["long_name"]
+
+
 def test_result_save_names_the_path_given_when_its_directory_is_missing(tmp_path):
     from aeroharvest.results import Result
 

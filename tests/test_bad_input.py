@@ -366,3 +366,38 @@ def test_empty_lists_are_empty_point_sets():
     assert ah.induced_velocity(np.zeros(0), [[0.0, 0.0]], [1.0]).shape == (0, 2)
     with pytest.raises(ValueError, match=r"sources must have shape \(n, 2\)"):
         ah.induced_velocity([[0.0, 1.0]], [1.0, 2.0], [1.0])
+
+
+def test_a_staggered_layout_is_checked_as_staggered_not_as_its_vertical_stack():
+    # 0.01 m between the reference points, 0.35 m of stagger: the plates are 0.1 m apart (0.4 chord),
+    # which the stack without its stagger (0.01 m) had refused
+    h = ah.Harvester.erturk2010()
+    lay = ah.staggered(h, 2, spacing=0.01, stagger=0.35)
+    assert lay == ah.Layout(h, [[0.0, -0.005], [0.35, 0.005]])
+    assert lay.closest_pair()[0] == pytest.approx(0.1005, rel=1e-3)
+    with pytest.raises(ValueError, match="are 0.01 m apart"):
+        ah.staggered(h, 2, spacing=0.01, stagger=0.0)
+
+
+def test_layouts_compare_and_hash_by_value():
+    h = ah.Harvester.erturk2010()
+    a, b = ah.vertical(h, 2, h.b), ah.vertical(h, 2, h.b)
+    assert a == b and hash(a) == hash(b) and {a: 1}[b] == 1
+    assert a != ah.vertical(h, 2, 2 * h.b) and a != ah.vertical(h.replace(R=1e4), 2, h.b) and a != "layout"
+    assert a in [ah.single(h), b]
+
+
+def test_a_prescribed_motion_of_the_wrong_shape_is_refused_not_reshaped():
+    lay = ah.vertical(ah.Harvester.erturk2010(), 2, 0.5)
+    transposed = np.array([[0, 0], [0.05, -0.05], [0, 0], [0, 0]])  # (4, K): would scramble h, θ, ḣ, θ̇
+    with pytest.raises(ValueError, match=r"motion\(t\) must return shape \(2, 4\).*got shape \(4, 2\)"):
+        ah.simulate_motion(lay, 8.7, 5, lambda t: transposed, panels=6)
+    one = ah.simulate_motion(ah.single(), 8.7, 5, lambda t: np.array([0.01, 0, 0, 0]), panels=6)  # (4,) for one
+    assert np.all(one.ds["h"].values == 0.01)
+
+
+def test_a_prescribed_motion_keeps_a_snapshot_at_step_0_as_simulate_does():
+    lay = ah.vertical(ah.Harvester.erturk2010(), 2, 0.5)
+    r = ah.simulate_motion(lay, 8.7, 10, lambda t: np.zeros((2, 4)), panels=6, snapshots=[0, 5])
+    s = ah.simulate(lay, 8.7, 10, panels=6, snapshots=[0, 5])
+    assert list(r.ds["snapshot_step"].values) == list(s.ds["snapshot_step"].values) == [0, 5]

@@ -163,3 +163,35 @@ def test_run_keeps_its_checkpoint_when_the_result_cannot_be_written(tmp_path, mo
     monkeypatch.undo()
     assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "result.nc").is_file() and not (tmp_path / "result.checkpoint.nc").exists()
+
+
+def test_a_checkpoint_records_its_version_and_another_version_is_warned_on_resume(tmp_path, monkeypatch):
+    import warnings
+
+    from aeroharvest import checkpoint as ckm
+
+    ck = tmp_path / "r.checkpoint.nc"
+    lay = ah.single(ah.Harvester.erturk2010())
+    ah.simulate(lay, 9.6, 30, panels=6, checkpoint=ck, checkpoint_every=10, q0=[[0.001, 0, 0]])
+    # a completed run keeps its last checkpoint when called from Python: resume it as if cut short
+    st = ckm.load_checkpoint(ck)
+    assert st.version == ah.__version__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the same version: no warning
+        ah.resume(ck)
+    st.version = "0.0.1"
+    monkeypatch.setattr(ckm, "__version__", "0.0.1")
+    ckm.save_checkpoint(ck, st)
+    monkeypatch.undo()
+    with pytest.warns(UserWarning, match=r"written by aeroharvest 0\.0\.1, and is resumed by .*need not be bit-identical"):
+        ah.resume(ck)
+
+
+def test_a_checkpoint_loaded_as_a_result_says_what_it_is(tmp_path):
+    from aeroharvest.results import Result, ResultFileError
+
+    ck = tmp_path / "r.checkpoint.nc"
+    ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.6, 12, panels=6, checkpoint=ck, checkpoint_every=5)
+    with pytest.raises(ResultFileError, match=r"a checkpoint of an unfinished run, not a result; finish the run with "
+                                              r"`aeroharvest run --resume"):
+        Result.load(ck)

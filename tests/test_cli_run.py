@@ -190,3 +190,39 @@ plot = false
     assert cli.main(["run", str(case)]) == 0
     out = capsys.readouterr().out
     assert "no steady state detected" in out and expect in out
+
+
+@pytest.mark.parametrize("flag, value, what", [
+    ("--checkpoint-every", "0", "--checkpoint-every must be an integer in [1, 10000000]"),
+    ("--checkpoint-seconds", "-1", "--checkpoint-seconds must be a finite number > 0"),
+    ("--checkpoint-seconds", "nan", "--checkpoint-seconds must be a finite number > 0"),
+])
+def test_bad_checkpoint_flags_are_messages_not_tracebacks(tmp_path, capsys, flag, value, what):
+    case = write_case(tmp_path, "plot = false")
+    assert cli.main(["run", str(case), flag, value]) == 2
+    assert what in capsys.readouterr().err
+
+
+def test_an_out_that_cannot_be_a_directory_is_a_message(tmp_path, capsys):
+    case = write_case(tmp_path, "plot = false")
+    assert cli.main(["run", str(case), "--out", str(case)]) == 2  # a file, not a directory
+    assert f"error: --out: cannot make the directory {case}" in capsys.readouterr().err
+
+
+def test_a_new_run_says_it_replaces_an_unfinished_one_and_clears_stale_temporaries(tmp_path, capsys, monkeypatch):
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    out = tmp_path / "o"
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(out), "--checkpoint-every", "20"]) == 130
+    capsys.readouterr()
+    # what a writer killed mid-write leaves beside its file (integrity.write_netcdf's temporaries)
+    stale = [out / ".r.checkpoint.nc.k1ll3d.tmp", out / ".r.nc.x0x0x0.tmp"]
+    other = out / ".other.nc.abcdef.tmp"
+    for f in (*stale, other):
+        f.write_bytes(b"")
+    assert cli.main(["run", str(case), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert f"note: {out / 'r.checkpoint.nc'} held an unfinished run (step 40 of 60); this run replaces it" in err
+    assert not any(f.exists() for f in stale) and other.exists()  # only this run's own
+    # nothing left to resume: the directory's finished result is named
+    assert cli.main(["run", "--resume", "--out", str(out)]) == 2
+    assert "r.nc is a finished result" in capsys.readouterr().err

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from ._version import __version__
 from .aero import WakeSnapshot
 from .integrity import write_netcdf, verified_bytes
 from .results import VARIABLES, ResultFileError
@@ -48,6 +49,8 @@ class RunState:
     far: np.ndarray
     scale: np.ndarray
     snapshots: list = field(default_factory=list)
+    #: the aeroharvest version that wrote the checkpoint ("" for checkpoints written before 0.2.1)
+    version: str = ""
 
 
 def checkpoint_for(result: Path) -> Path:
@@ -87,6 +90,7 @@ def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
         case=json.dumps(st.case),
         step=int(st.step),
         snapshot_steps=json.dumps([[int(s), float(t)] for s, t, _ in st.snapshots]),
+        aeroharvest_version=__version__,
     )
     return write_netcdf(ds, path)
 
@@ -139,4 +143,5 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
         far=np.ascontiguousarray(ds["far_gamma"].values),
         scale=ds["state_scale"].values,
         snapshots=snapshots,
+        version=str(ds.attrs.get("aeroharvest_version", "")),
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
@@ -51,6 +52,18 @@ def _checkpoint_step(ck) -> str:
         return "its last checkpoint"
 
 
+def _remove_stale_temporaries(*paths) -> None:
+    """Remove the temporary files ('.name.XXXX.tmp') that a killed writer of these files left beside
+    them: only a writer of this run's own result or checkpoint makes them, and it is not running."""
+    for path in paths:
+        try:
+            for f in path.parent.iterdir():
+                if f.name.startswith(f".{path.name}.") and f.name.endswith(".tmp") and f.is_file():
+                    f.unlink(missing_ok=True)
+        except OSError:
+            pass  # a directory we cannot list or clean: the run itself says what is wrong with it
+
+
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -62,6 +75,14 @@ def _run(args: argparse.Namespace) -> int:
     plot = not args.no_plot
     if args.steps is not None and not 1 <= args.steps <= 10_000_000:
         print(f"error: --steps must be an integer in [1, 10000000], got {args.steps}", file=sys.stderr)
+        return 2
+    if not 1 <= args.checkpoint_every <= 10_000_000:
+        print(f"error: --checkpoint-every must be an integer in [1, 10000000] (steps), got {args.checkpoint_every}",
+              file=sys.stderr)
+        return 2
+    if not (math.isfinite(args.checkpoint_seconds) and args.checkpoint_seconds > 0):
+        print(f"error: --checkpoint-seconds must be a finite number > 0 (s), got {args.checkpoint_seconds}",
+              file=sys.stderr)
         return 2
     if args.resume:
         if args.case:
@@ -77,7 +98,11 @@ def _run(args: argparse.Namespace) -> int:
         if len(found) != 1:
             what = f"no checkpoint (*{SUFFIX})" if not found else \
                 f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); keep one"
-            print(f"error: --resume: {what} in {out}", file=sys.stderr)
+            done = sorted(f.name for f in out.glob("*.nc") if not f.name.endswith(SUFFIX)) if not found else []
+            # a finished run deletes its checkpoint once its result is written
+            after = f"; {', '.join(done)} {'is a finished result' if len(done) == 1 else 'are finished results'}" \
+                if done else ""
+            print(f"error: --resume: {what} in {out}{after}", file=sys.stderr)
             return 2
         ck = found[0]
         path = result_for(ck)
@@ -122,7 +147,15 @@ def _run(args: argparse.Namespace) -> int:
             print(f"case {label}: {layout.n} harvester(s), U = {speed} m/s, "
                   f"N = {kwargs.get('panels', 30)}, {steps} steps"
                   + (f", far wake merged beyond {cut:g} chords (--full-wake to keep it all)" if cut else ", full wake"))
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        print(f"error: --out: cannot make the directory {path.parent}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    _remove_stale_temporaries(path, ck)
+    if not args.resume and ck.is_file() and not args.json:
+        print(f"note: {ck} held an unfinished run ({_checkpoint_step(ck)}); this run replaces it "
+              f"(`aeroharvest run --resume --out {ck.parent}` would have continued it)", file=sys.stderr)
     status = 0
     try:
         if args.resume:

@@ -95,7 +95,7 @@ def verified_bytes(path: Path, checksum: str) -> bytes | None:
     tail = data[-_TRAILER_LEN:]
     if len(data) < _TRAILER_LEN or not tail.startswith(_TRAILER_TAG):
         if checksum == "required":
-            raise ResultFileError(f"{path}: no checksum trailer; the file is truncated or was not written by the store")
+            raise ResultFileError(f"{path}: no checksum trailer; the file is truncated or was not written by aeroharvest")
         return None
     body, digest = data[:-_TRAILER_LEN], tail[len(_TRAILER_TAG) : -1]
     if hashlib.sha256(body).hexdigest().encode() != digest or not tail.endswith(b"\n"):

@@ -26,9 +26,12 @@ MAX_HARVESTERS = 256
 MAX_PANELS = 1000
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Layout:
-    """Harvesters and the rest positions (m) of their reference points."""
+    """Harvesters and the rest positions (m) of their reference points.
+
+    Two layouts are equal when their harvesters and positions are; a layout can be a dict key.
+    """
 
     harvesters: tuple[Harvester, ...]
     positions: np.ndarray = field(repr=False)
@@ -49,6 +52,14 @@ class Layout:
         object.__setattr__(self, "positions", pos.copy())
         self.positions.setflags(write=False)
         _check_gaps(self)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Layout):
+            return NotImplemented
+        return self.harvesters == other.harvesters and np.array_equal(self.positions, other.positions)
+
+    def __hash__(self) -> int:
+        return hash((self.harvesters, self.positions.tobytes()))
 
     @property
     def n(self) -> int:
@@ -162,12 +173,17 @@ def vertical(h: Harvester | Sequence[Harvester], n: int | None = None, spacing: 
     Harvester 0 is at the bottom and y grows with the index. ``spacing`` is the paper's d (d/b = 1
     means ``spacing = h.b``).
     """
+    return Layout(h, _stack(h, n, spacing, "vertical"))
+
+
+def _stack(h, n, spacing, kind: str) -> np.ndarray:
+    """Positions (m) of ``n`` reference points ``spacing`` apart in y, centred on y = 0."""
     n = _count(h, n)
     if spacing is None:
-        raise ValueError("spacing (m) is required for a vertical layout")
+        raise ValueError(f"spacing (m) is required for a {kind} layout")
     spacing = _positive("spacing", spacing)
     y = (np.arange(n) - (n - 1) / 2.0) * spacing
-    return Layout(h, np.column_stack([np.zeros(n), y]))
+    return np.column_stack([np.zeros(n), y])
 
 
 def tandem(h: Harvester | Sequence[Harvester], n: int | None = None, gap: float | None = None) -> Layout:
@@ -188,12 +204,10 @@ def staggered(
 ) -> Layout:
     """A vertical stack (``spacing`` m between reference points, required) whose harvester i is
     shifted ``i * stagger`` (m) downstream."""
-    if spacing is None:
-        raise ValueError("spacing (m) is required for a staggered layout")
-    base = vertical(h, n, spacing)
-    pos = base.positions.copy()
-    pos[:, 0] = np.arange(base.n) * checks.real("stagger", stagger, unit="m")
-    return Layout(base.harvesters, pos)
+    pos = _stack(h, n, spacing, "staggered")
+    # The gaps are checked on the staggered plates only: a small spacing with a large stagger is valid.
+    pos[:, 0] = np.arange(len(pos)) * checks.real("stagger", stagger, unit="m")
+    return Layout(h, pos)
 
 
 def single(h: Harvester | None = None) -> Layout:

@@ -114,16 +114,18 @@ class Result:
             mp = analysis.mean_power(self.ds, window=(float(t0), float(t1)), whole_cycles=whole_cycles)
         for w_ in caught:  # the fallback to a plain mean, said where the caller asked for it
             warnings.warn(w_.message, w_.category, stacklevel=2)
-        plain = np.asarray(mp.partial, dtype=bool)
+        # 0 cycles: the plain mean, of a partial cycle or of a constant power (exact then)
+        plain = np.asarray(mp.cycles, dtype=np.int64) == 0
         span_s = f"{t0:.4g}..{t1:.4g} s"
         if whole_cycles is False:
             long_name = f"mean power, plain mean of the samples in {span_s}"
-        elif plain.all() or (plain.any() and (mp.cycles[~plain] == 0).all()):
-            long_name = f"mean power, plain mean of the samples in {span_s}: less than one whole power cycle in it"
+        elif plain.all():
+            why = "less than one whole power cycle in it" if np.any(mp.partial) else "a constant power"
+            long_name = f"mean power, plain mean of the samples in {span_s}: {why}"
         elif plain.any():
             idx = ", ".join(str(int(h)) for h in self.ds["harvester"].values[plain])
             long_name = (f"mean power over the whole cycles in {span_s}; for harvester(s) {idx} the plain mean of "
-                         "the samples (less than one whole cycle in it)")
+                         "the samples (less than one whole cycle in it, or a constant power)")
         else:
             long_name = f"mean power over the whole cycles in {span_s}"
         return xr.DataArray(
@@ -175,6 +177,9 @@ class Result:
             ds = xr.load_dataset(io.BytesIO(body) if body is not None else path, engine="h5netcdf")
         except Exception as exc:  # h5py/h5netcdf raise many types for damaged files
             raise ResultFileError(f"{path}: not a readable NetCDF-4 file ({type(exc).__name__}: {exc})") from None
+        if str(ds.attrs.get("format", "")).startswith("aeroharvest-checkpoint"):
+            raise ResultFileError(f"{path}: a checkpoint of an unfinished run, not a result; finish the run with "
+                                  f"`aeroharvest run --resume --out {path.parent}` (or aeroharvest.resume)")
         if ds.attrs.get("format") != FORMAT_MARK:
             raise ResultFileError(f"{path}: not an aeroharvest result (format attribute missing)")
         missing = [v for v in REQUIRED if v not in ds]

@@ -328,6 +328,12 @@ def resume(
 
     checks.flag("progress", progress)
     state = load_checkpoint(checkpoint)
+    if state.version != __version__:
+        import warnings
+
+        warnings.warn(f"{checkpoint} was written by aeroharvest {state.version or '< 0.2.1'}, and is resumed by "
+                      f"{__version__}: the result need not be bit-identical to an uninterrupted run of either",
+                      UserWarning, stacklevel=2)
     _check_memory(state.case["steps"], len(state.case["layout"]["positions"]))
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)
@@ -790,8 +796,10 @@ def simulate_motion(
     if callable(motion):
         def pose_at(n):
             p = np.asarray(motion(n * dt), dtype=float)
-            if p.size != 4 * k:
-                raise ValueError(f"motion(t) must return {k} rows of (h, theta, hdot, thetadot), got shape {p.shape}")
+            # (4,) for one harvester; a (4, K) array is refused, not reshaped into a scrambled motion
+            if p.shape != (k, 4) and not (k == 1 and p.shape == (4,)):
+                raise ValueError(f"motion(t) must return shape ({k}, 4): one row of (h, theta, hdot, thetadot) "
+                                 f"per harvester (m, rad, m/s, rad/s), got shape {p.shape}")
             p = p.reshape(k, 4)
             if not np.all(np.isfinite(p)):
                 raise ValueError(f"motion(t) is not finite at step {n} (t = {n * dt:.6g} s)")
@@ -813,6 +821,8 @@ def simulate_motion(
     rec = {nm: np.zeros((steps + 1, k)) for nm in RECORDS}
     rec["h"][0], rec["theta"][0], rec["hdot"][0], rec["thetadot"][0] = p0.T
     snapset, snaps = set(snapshots), []
+    if 0 in snapset:
+        snaps.append((0, 0.0, aero.wake()))
     for n in range(steps):
         aero.convect(dt)
         p = pose_at(n + 1)
