@@ -462,7 +462,13 @@ def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
     pair = flutter_speed(ah.vertical(h, 2, 8.0 * h.b), panels=10, convergence_check=False)
     assert one.message.startswith("static divergence at ") and pair.message.startswith("static divergence at ")
     assert pair.frequency == 0.0
-    assert pair.speed == pytest.approx(one.speed, rel=5e-3)  # measured 8.3634 against 8.3589 m/s
+    assert pair.speed == pytest.approx(one.speed, rel=5e-3)  # measured 8.3606 against 8.3589 m/s
+    # at the root the critical mode is neutral by the dense-seeded search too (a seeded Newton step
+    # had fallen onto a wake mode beside μ = 1 and put the root 4e-3 m/s high, where σ = 0.014 /s)
+    lf = LinearFlutter(ah.vertical(h, 2, 8.0 * h.b), 10, pair.diagnostics["wake_chords"], None, 1.225)
+    for du, sign in ((-2e-3, -1.0), (2e-3, 1.0)):
+        s, k = lf.exponents(pair.speed + du)
+        assert sign * s[k].real > 0.0 and abs(s[k].imag) < 1e-6 and abs(s[k].real) < 0.02
 
 
 def test_theodorsen_reports_static_divergence_when_it_comes_first():

@@ -389,31 +389,50 @@ class LinearFlutter:
         return np.log(mu) / step.dt, self.critical(mu, step)
 
     def _grid_exponents(self, U: float, previous: np.ndarray | None) -> tuple[np.ndarray, int]:
-        """Exponents at grid speed ``U`` and the index of the critical one: the modes found from dense
-        seeds, with those tracked from the previous grid speed's modes. Both, because a damped pair of
-        modes that meets on the real axis splits into two real ones, and the one that then crosses 0
-        (static divergence) is followed by no tracked seed (two harvesters at d/b = 8 with a = -0.3
-        had their divergence at 8.4 m/s missed and a flutter at 11.4 m/s reported). RuntimeError when
-        no eigenvalue converges."""
-        try:
-            dense = self.exponents(U)
-        except RuntimeError:
-            dense = None
+        """Exponents at grid speed ``U`` and the index of the critical one, tracked from the previous
+        grid speed's modes. The modes found from dense seeds are taken too (merged with the tracked
+        ones) when a mode was lost, and when the short seed wake's spectrum has a real mode less
+        stable than the critical tracked one that no tracked real mode matches: a damped pair that
+        meets on the real axis splits into two real modes, and the one that then crosses 0 (static
+        divergence) is followed by no tracked seed (two harvesters at d/b = 8 with a = -0.3 had their
+        divergence at 8.4 m/s missed and a flutter at 11.4 m/s reported). RuntimeError when no
+        eigenvalue converges."""
         tracked = None
         if previous is not None:
             try:
                 tracked = self.exponents(U, seeds=previous)
             except RuntimeError:
                 pass
-        if dense is None or tracked is None:
-            if dense is None and tracked is None:
-                raise RuntimeError(f"no eigenvalue of the linear step map converged at {U} m/s")
-            return dense if tracked is None else tracked
+            if tracked is not None and len(tracked[0]) >= len(previous) and not self._untracked_real_mode(U, *tracked):
+                return tracked
+        try:
+            dense = self.exponents(U)
+        except RuntimeError:
+            if tracked is None:
+                raise
+            return tracked
+        if tracked is None:
+            return dense
         (s, k), (st, kt) = dense, tracked
         crit = s[k] if s[k].real >= st[kt].real else st[kt]  # the less stable critical mode of the two
         new = [z for z in st if np.all(np.abs(s - z) > 1e-9 * abs(z))]
         merged = np.array(sorted([*s, *new], key=lambda z: -z.real))  # as μ: by decreasing |μ|
         return merged, int(np.argmin(np.abs(merged - crit)))
+
+    def _untracked_real_mode(self, U: float, s: np.ndarray, k: int) -> bool:
+        """Whether the short seed wake's map has a real mode nearly as unstable as the critical tracked
+        mode ``s[k]`` (within 1/s: the short wake's smaller steady lift puts a divergence's real mode
+        ≈ 0.7 /s lower than the full wake does) and not within 20 % of a tracked real mode (one dense
+        eigenvalue solve)."""
+        short = self._build(U, min(self.wake_chords, _SEED_WAKE_CHORDS[0]))
+        mu = np.linalg.eigvals(short.transition())
+        mu = mu[(np.abs(mu.imag) <= 1e-9 * np.abs(mu)) & (np.abs(mu - 1.0) > _NEUTRAL_TOL) & (mu.real > 0)]
+        sr = np.log(mu.real) / short.dt
+        tracked_real = s.real[np.abs(s.imag) <= 1e-6 * np.maximum(np.abs(s), 1e-300)]
+        for r in sr[sr > s[k].real - 1.0]:
+            if not np.any(np.abs(tracked_real - r) <= 0.2 * max(abs(r), 1e-3)):
+                return True
+        return False
 
     def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
         speeds = np.linspace(lo, hi, grid)
@@ -469,8 +488,20 @@ class LinearFlutter:
         # track every structural mode from both ends of the bracket, so that a switch of the
         # least stable mode inside it is seen
         seeds = np.concatenate([modes[k - 1], modes[k]])
+        # least stable first: a seed set is continued only until it yields 2 modes per harvester, and
+        # a mode that appears inside the bracket (a divergence's real mode) is only in modes[k]
+        seeds = seeds[np.argsort(-seeds.real, kind="stable")]
         U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
         res = self.result_at(U_f, diag, seeds)
+        if res.frequency == 0.0:
+            # A real mode near μ = 1 has the wake's own real modes beside it, onto which a seeded Newton
+            # step can fall (two harvesters at d/b = 8: a root 4e-3 m/s off); the dense-seeded modes, each
+            # continued through wake doublings, are the physical ones, so a divergence is located with them.
+            try:
+                U_f = brentq(lambda U: self.radius(U), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
+                res, seeds = self.result_at(U_f, diag), None
+            except (ValueError, RuntimeError):
+                pass  # keep the seeded root
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
             f2 = lambda U: self.radius(U, 2 * self.wake_chords, seeds)  # noqa: E731
