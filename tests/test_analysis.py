@@ -669,6 +669,23 @@ def _five_hz(duration=4.0):
     return synthetic_ds(t, 0.2 * np.sin(w * t[:, None] + np.array([0.0, np.pi])), V)
 
 
+def test_the_steady_window_needs_a_steady_voltage_too():
+    # θ settled, V still growing 3 % across the run: no steady state for the power (the pitch alone had
+    # declared one, and the mean power was a few per cent low); V steady too: the same window as θ's
+    t = np.arange(0.0, 4.0, 1e-3)
+    w = TWO_PI * 5.0
+    theta = 0.2 * np.sin(w * t[:, None] + np.array([0.0, np.pi]))
+    steady_v = 100.0 * np.sin(w * t[:, None] + np.array([0.0, np.pi]))
+    growing_v = steady_v * (1.0 + 0.0075 * t[:, None])
+    window, detected = an.steady_window(synthetic_ds(t, theta, steady_v))
+    assert detected and window[1] == t[-1]
+    (t0, t1), detected = an.steady_window(synthetic_ds(t, theta, growing_v))
+    assert not detected and t1 == t[-1] and t0 == pytest.approx(0.75 * t[-1])  # the last quarter instead
+    assert not an.mean_power(synthetic_ds(t, theta, growing_v)).detected
+    # a run without a voltage swing (λ = 0, or a prescribed motion) is judged by θ alone
+    assert an.steady_window(synthetic_ds(t, theta, 0.0 * steady_v)) == (window, True)
+
+
 def test_mean_power_over_less_than_a_whole_cycle_says_so():
     import warnings
 

@@ -745,13 +745,20 @@ def steady_window(
     ds: Any, var: str = "theta", rtol: float = 0.01, fraction: float = 0.25
 ) -> tuple[tuple[float, float], bool]:
     """``(window, detected)``: the steady window of ``var`` for all harvesters if one is detected
-    (see :func:`steady_state`), otherwise the last ``fraction`` of the run and ``detected = False``."""
+    (see :func:`steady_state`), otherwise the last ``fraction`` of the run and ``detected = False``.
+
+    Where the run has a voltage that swings, V must be steady too (the window starts where both are):
+    the power is V²/R, and a pitch can settle while the voltage still drifts by a few per cent (two
+    harvesters at 8 m/s, N = 10: "steady" at 1,200 steps gave a power 3 % low)."""
     fraction = real("fraction", fraction, 0.0, 1.0, lo_open=True)
     ds = _dataset(ds)
     _history_var(ds, var)
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     w = _steady_time(ds, t, n, var, rtol)
+    if w is not None and var != "V" and "V" in ds and np.any(np.ptp(np.asarray(ds["V"].values[:n]), axis=0) > 0):
+        wv = _steady_time(ds, t, n, "V", rtol)
+        w = None if wv is None else (max(w[0], wv[0]), w[1])
     if w is not None:
         return w, True
     return (float(t[-1] - fraction * (t[-1] - t[0])), float(t[-1])), False

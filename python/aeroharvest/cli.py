@@ -249,8 +249,11 @@ def _trend(ds, i: int, window: tuple[float, float]) -> str:
     except ValueError:  # too few cycles in the window to tell
         return ""
     if g.sigma + 3.0 * g.stderr < 0.0:
-        return (f"; the motion decays (plunge growth rate {g.sigma:.3g} 1/s): below flutter at this speed, "
-                f"this is a transient; `aeroharvest flutter` gives the cut-in speed")
+        # a decay is either the run being below flutter or, above it, a large start settling onto a smaller
+        # limit cycle: only the cut-in speed tells which
+        return (f"; the motion decays (plunge growth rate {g.sigma:.3g} 1/s), so this is a transient: below "
+                f"flutter it decays to rest, above it onto a smaller limit cycle (run longer); "
+                f"`aeroharvest flutter` gives the cut-in speed")
     if g.sigma - 3.0 * g.stderr > 0.0:
         return f"; the motion still grows (plunge growth rate {g.sigma:.3g} 1/s): run longer to reach the limit cycle"
     return ""
