@@ -527,6 +527,21 @@ def test_sweep_figure_marks_stopped_points_and_spans_every_swept_value():
     assert lo < 0.3 and hi > 4.0  # every swept value in view, not only the one with a value
 
 
+def test_sweep_figure_draws_transient_points_hollow_and_keeps_axis_labels_short():
+    # points whose run found no steady limit cycle (steady_detected = 0) are a transient's numbers:
+    # hollow markers, said once in the legend; a long long_name keeps its explanation out of the axis
+    index = _sweep_index("flow.speed", [8.0, 9.0, 10.0], np.array([[0.01, 0.01], [0.02, 0.02], [0.03, 0.03]]))
+    index["steady_detected"] = ("point", np.array([0, 1, -1], dtype=np.int8))
+    index["mean_power"].attrs["long_name"] = ("mean harvested power (whole power cycles of the window; the plain "
+                                              "mean of its samples where it holds less than one)")
+    ax = pl.sweep_figure(index).get_axes()[0]
+    hollow = [ln for ln in ax.get_lines() if ln.get_markerfacecolor() == "white"]
+    assert len(hollow) == 2 and all(ln.get_xdata().tolist() == [8.0] for ln in hollow)  # per harvester, x = 8 only
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert texts.count("hollow: no steady state (a transient)") == 1
+    assert ax.get_ylabel() == "mean harvested power (mW)"
+
+
 def test_sweep_figure_uses_a_log_axis_over_more_than_a_decade():
     r = _sweep_index("harvester.R", [2e4, 5e4, 1e5, 3e5], np.ones((4, 2)), units="ohm")
     ax = pl.sweep_figure(r).get_axes()[0]

@@ -849,6 +849,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
         axes = list(fig.subplots(len(drawn), 1, sharex=True, squeeze=False)[:, 0])
         for ax, name in zip(axes, drawn):
             var = grid[name]
+            hollow = [False]  # the panel's legend has said what a hollow marker means
             scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
             harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
             for ci, combo in enumerate(combos):
@@ -862,10 +863,17 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                                       + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
                     colour, ls, marker = _sweep_style(ci, hi, len(combos))
                     # mirror-image plates have equal values: shrinking markers keep the first visible
-                    ax.plot(x, scale * y, marker=marker, ms=max(3.0, 6.5 - 1.2 * hi), lw=1.0, color=colour, ls=ls,
-                            label=label or None)
+                    ms = max(3.0, 6.5 - 1.2 * hi)
+                    ax.plot(x, scale * y, marker=marker, ms=ms, lw=1.0, color=colour, ls=ls, label=label or None)
+                    transient = _not_steady(grid, sel, x_key) & np.isfinite(y)
+                    if transient.any():  # a transient's "amplitude" or power is not the limit cycle's
+                        ax.plot(x[transient], scale * y[transient], ls="none", marker=marker, ms=ms, mfc="white",
+                                mec=colour, label=None if hollow[0] else "hollow: no steady state (a transient)")
+                        hollow[0] = True
             _mark_missing(ax, grid, x, x_key, others, combos, name)
             long = var.attrs.get("long_name", name)
+            if len(long) > 40 and " (" in long:  # a long_name's explanation belongs in the file, not the axis
+                long = long.split(" (")[0]
             ax.set_ylabel(textwrap.fill(f"{long} ({unit})" if unit else long, 28), fontsize="small")
             ax.grid(True, lw=0.3)
     for ax in axes:
@@ -891,6 +899,15 @@ def _sweep_style(ci: int, hi: int, ncombos: int) -> tuple[str, str | tuple, str]
     the colour is the combination's, and the harvester's line pattern and marker tell them apart."""
     colour = f"C{(hi if ncombos == 1 else ci) % 10}"
     return colour, _line_style(hi), _MARKERS[hi % len(_MARKERS)]
+
+
+def _not_steady(grid: Any, sel: dict, x_key: str) -> np.ndarray:
+    """Along the swept x for one combination of the others: True where a completed simulation point
+    found no steady limit cycle (``steady_detected`` = 0); all False for an index without the flag."""
+    if "steady_detected" not in grid:
+        return np.zeros(grid.sizes[x_key], dtype=bool)
+    v = grid["steady_detected"].sel(sel) if sel else grid["steady_detected"]
+    return np.asarray(v.transpose(x_key).values) == 0
 
 
 def _grid_strings(grid: Any, name: str, sel: dict, x_key: str) -> list[str]:
