@@ -328,9 +328,10 @@ def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
                     'speed_range = [8.0, 10.0]\n')
     assert main(["flutter", str(case), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["method"] == "linear"
-    with pytest.warns(UserWarning, match=r"\[flutter\] panels do not apply to method = 'theodorsen'"):
-        assert main(["flutter", str(case), "--method", "theodorsen", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["method"] == "theodorsen"
+    assert main(["flutter", str(case), "--method", "theodorsen", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["method"] == "theodorsen"
+    assert "note: " in err and "[flutter] panels do not apply to method = 'theodorsen'" in err
 
 
 def test_reproduce_writes_table_and_figure(tmp_path):
@@ -862,3 +863,37 @@ def test_the_linear_methods_options_are_refused_for_the_other_methods(kw):
     for method in ("time", "theodorsen"):
         with pytest.raises(ValueError, match=f"{next(iter(kw))} applies to method='linear' only"):
             flutter_speed(ah.single(H), method=method, **kw)
+
+
+def test_a_tandem_rows_time_runs_are_told_the_plate_core_is_what_lets_them_through():
+    from aeroharvest.flutter_time import _wake_hint
+
+    hint = _wake_hint(ah.tandem(H, 2, gap=2 * H.b), 10)
+    assert "The wake of harvester 0 passes harvester 1" in hint and "delta_plate, e.g. 0.00125 m = 0.05 Δx" in hint
+    assert "did not" in hint  # more iterations are not offered as the cure
+    assert _wake_hint(ah.vertical(H, 2, H.b), 10) == ""
+
+
+def test_cli_flutter_prints_the_modes_shape_across_the_array(capsys):
+    from aeroharvest.cli import main
+
+    assert main(["flutter", "--panels", "10"]) == 0
+    out = capsys.readouterr().out
+    # the paper's pair flutters anti-phase, the plates mirror images: equal plunges, 180° apart
+    assert "harvester 0: pitch/plunge" in out and "plunge 1 of the largest at -180 deg" in out
+    assert "harvester 1:" in out and "plunge 1 of the largest at +0 deg" in out
+    assert main(["flutter", "--n", "1", "--panels", "10"]) == 0
+    assert "of the largest" not in capsys.readouterr().out  # one harvester: no shape to give
+
+
+def test_cli_flutter_refuses_panels_for_theodorsen_and_notes_left_out_options(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    assert main(["flutter", "--n", "1", "--method", "theodorsen", "--panels", "10"]) == 2
+    assert "--panels is the lattice's" in capsys.readouterr().err
+    case = tmp_path / "f.toml"
+    case.write_text('[layout]\nkind = "single"\n[flutter]\nmethod = "linear"\ngrid = 5\n')
+    assert main(["flutter", str(case), "--method", "theodorsen"]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("note: ") and "grid do not apply to method = 'theodorsen'; left out" in err
+    assert "UserWarning" not in err and "warnings.warn" not in err

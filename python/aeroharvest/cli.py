@@ -288,10 +288,19 @@ def _flutter_layout(args: argparse.Namespace):
 def _flutter(args: argparse.Namespace) -> int:
     from .flutter import UnsupportedLayoutError, flutter_speed
 
+    import warnings
+
     try:
-        layout, opts = _flutter_layout(args)
+        with warnings.catch_warnings(record=True) as caught:  # said as a note, not as Python's warning line
+            warnings.simplefilter("always")
+            layout, opts = _flutter_layout(args)
     except (ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    for w in caught:
+        print(f"note: {w.message}", file=sys.stderr)
+    if (args.method or opts.get("method")) == "theodorsen" and args.panels is not None:
+        print("error: --panels is the lattice's (methods linear and time); method theodorsen has none", file=sys.stderr)
         return 2
     for k in ("panels", "wake_chords", "rho", "mode_phase"):
         if getattr(args, k) is not None:
@@ -320,9 +329,14 @@ def _flutter(args: argparse.Namespace) -> int:
         return 0
     print(f"{res.method}: {res.message}")
     if res.found:
+        amp, phase = res.diagnostics.get("plunge_amplitude"), res.diagnostics.get("plunge_phase_deg")
         for i in range(layout.n):
+            # the mode's shape across the array: the ratios per mm of a plate's own plunge hide that one
+            # plate may move (and harvest) far less than another
+            shape = (f"; plunge {amp[i]:.3g} of the largest at {round(phase[i]) + 0:+d} deg"
+                     if layout.n > 1 and amp is not None and phase is not None else "")
             print(f"harvester {i}: pitch/plunge {res.pitch_plunge[i]:.6f} deg/mm, voltage/plunge "
-                  f"{res.voltage_plunge[i]:.6f} V/mm, P/h^2 {res.power_plunge[i]:.6f} mW/mm^2")
+                  f"{res.voltage_plunge[i]:.6f} V/mm, P/h^2 {res.power_plunge[i]:.6f} mW/mm^2{shape}")
         ch = res.diagnostics.get("wake_doubling_change")
         if isinstance(ch, float):
             print(f"wake {res.diagnostics['wake_chords']:g} chords; doubling it changes U_F by {100 * ch:+.2e} %")

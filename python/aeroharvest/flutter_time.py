@@ -169,8 +169,9 @@ def _wake_hint(layout: Layout, panels: int) -> str:
         return ""
     return (f". The wake of harvester {cut[0]} passes harvester {cut[1]}: its vortices go by the control points, "
             f"where the plate kernel is singular, and the coupling can diverge; a small plate core "
-            f"(delta_plate, e.g. {0.05 * dx:.3g} m = 0.05 Δx; it moves the flutter speed a little) or more coupling "
-            f"iterations (max_iterations, e.g. 60) let such runs through")
+            f"(delta_plate, e.g. {0.05 * dx:.3g} m = 0.05 Δx; it moves the flutter speed a little) lets such runs "
+            f"through (more coupling iterations, max_iterations, did not: a tandem row at a gap of 2 semichords, "
+            f"N = 10, failed at 60 as at 30)")
 
 
 def growth_rate_at(
