@@ -365,6 +365,11 @@ def _reproduce(args: argparse.Namespace) -> int:
         print("wrote " + ", ".join(str(f) for f in files))
         return 0
     todo = ("table3", "fig8", "postflutter") if args.what == "all" else (args.what,)
+    if args.quick and args.what in ("table3", "fig8"):  # seconds already: nothing to shorten
+        print(f"note: --quick shortens the post-flutter runs only; {args.what} runs as always", file=sys.stderr)
+    if args.panels is not None and args.what not in ("fig8", "all"):
+        print("error: --panels sets fig8's elements per plate; it does not apply to " + args.what, file=sys.stderr)
+        return 2
     t_all = time.perf_counter()
     for what in todo:
         t0 = time.perf_counter()
