@@ -335,6 +335,23 @@ def finished_store(tmp_path):
     return sw, SweepStore(tmp_path)
 
 
+def test_store_files_get_the_modes_open_would_give(finished_store):
+    # mkstemp makes private (0600) files; the store's points and index are the user's like any output
+    sw, st = finished_store
+    umask = os.umask(0)
+    os.umask(umask)
+    for path in (st.point_path(st.finished()[0]), st.index_path):
+        assert path.stat().st_mode & 0o777 == 0o666 & ~umask, path
+
+
+def test_a_point_file_read_as_a_result_says_what_it_is(finished_store):
+    from aeroharvest.results import Result, ResultFileError
+
+    sw, st = finished_store
+    with pytest.raises(ResultFileError, match=r"a sweep point file holding the sweep's outputs.*index\.nc"):
+        Result.load(st.point_path(st.finished()[0]))
+
+
 def test_truncated_point_file_is_an_error_and_is_recomputed(finished_store):
     sw, st = finished_store
     h = st.finished()[0]

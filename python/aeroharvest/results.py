@@ -180,9 +180,14 @@ class Result:
         if str(ds.attrs.get("format", "")).startswith("aeroharvest-checkpoint"):
             raise ResultFileError(f"{path}: a checkpoint of an unfinished run, not a result; finish the run with "
                                   f"`aeroharvest run --resume --out {path.parent}` (or aeroharvest.resume)")
+        point = "sweep_point" in ds.attrs  # a sweep's point file: its outputs, a whole result only if asked
+        missing = [v for v in REQUIRED if v not in ds]
+        if point and (ds.attrs.get("format") != FORMAT_MARK or missing):
+            raise ResultFileError(f"{path}: a sweep point file holding the sweep's outputs, not a whole simulation "
+                                  "result; list \"result\" in the sweep's outputs to keep whole results (simulation "
+                                  "sweeps), or read the sweep's index.nc")
         if ds.attrs.get("format") != FORMAT_MARK:
             raise ResultFileError(f"{path}: not an aeroharvest result (format attribute missing)")
-        missing = [v for v in REQUIRED if v not in ds]
         if missing:
             raise ResultFileError(f"{path}: incomplete result, missing variables {missing}")
         return cls(ds)

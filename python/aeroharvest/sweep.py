@@ -829,6 +829,9 @@ class SweepStore:
         os.close(fd)
         tmp_path = Path(tmp)
         try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp_path, 0o666 & ~umask)  # as open() would create it (mkstemp makes it private)
             write(tmp_path)
             with open(tmp_path, "rb+") as f:
                 os.fsync(f.fileno())
