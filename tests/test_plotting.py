@@ -190,6 +190,28 @@ def test_animate_wake_gif(ds, tmp_path):
         pl.animate_wake(ds, tmp_path / "wake.avi")
 
 
+def test_animate_wake_shows_the_near_field_by_default(ds, tmp_path, monkeypatch):
+    # a long run's whole wake left the plates a few pixels wide: frames show 20 chords, as the summary
+    made = []
+    real = pl._figure
+
+    def keep(*a, **k):
+        made.append(real(*a, **k))
+        return made[-1]
+
+    monkeypatch.setattr(pl, "_figure", keep)
+    pl.animate_wake(ds, tmp_path / "near.gif")
+    seg = pl.plate_segments(ds, -1)
+    c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
+    x0, x1 = made[-1].get_axes()[0].get_xlim()
+    assert x1 - x0 == pytest.approx(21.0 * c, rel=1e-6) and "near field (20 chords)" in made[-1].get_axes()[0].get_title()
+    pl.animate_wake(ds, tmp_path / "all.gif", extent_chords=None)
+    _, wx, _, _, _ = pl.an._snapshot(ds, -1)
+    assert made[-1].get_axes()[0].get_xlim()[1] >= wx.max()
+    with pytest.raises(ValueError, match="extent_chords must be > 0 or None"):
+        pl.animate_wake(ds, tmp_path / "bad.gif", extent_chords=0)
+
+
 class _nothing:
     def __enter__(self):
         return self

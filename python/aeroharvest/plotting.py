@@ -522,13 +522,20 @@ def _no_wake(ax: Axes, ds: Any) -> None:
 
 
 def animate_wake(
-    ds: Any, path: str | Path, fps: int = 10, every: int = 1, dpi: int = 100, size: float = 3.0
+    ds: Any, path: str | Path, fps: int = 10, every: int = 1, dpi: int = 100, size: float = 3.0,
+    extent_chords: float | None = 20.0,
 ) -> Path:
     """An animation of the wake snapshots (every ``every``-th) with the plates, written to ``path``.
 
     ``.gif`` is written with Pillow; ``.mp4`` with ffmpeg if it is on PATH, otherwise a GIF is written
     beside it (same name, suffix .gif) with a warning. Returns the path written.
+
+    ``extent_chords`` fixes the view on the near field, as :func:`wake_snapshot`'s: from one chord
+    ahead of the foremost leading edge to that many chords behind it, over every frame (a long run's
+    whole wake would leave the plates a few pixels wide); None shows all of every frame's wake.
     """
+    if extent_chords is not None and not (isinstance(extent_chords, (int, float)) and extent_chords > 0):
+        raise ValueError(f"extent_chords must be > 0 or None, got {extent_chords!r}")
     ds = an._dataset(ds)  # a Result or its Dataset
     path = Path(path)
     if int(every) != every or every < 1:
@@ -555,15 +562,26 @@ def animate_wake(
     else:
         raise ValueError(f"path must end in .gif or .mp4, got {path.name!r}")
     # fixed limits over all frames, so the view does not jump
-    xs, ys = [], []
+    wakes, plates = [], []
     for s in frames:
         _, x, y, _, _ = an._snapshot(ds, s)
         ti = _time_index(ds, s, int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else -1)
-        seg = plate_segments(ds, ti)
-        xs += [x, seg[..., 0].ravel()]
-        ys += [y, seg[..., 1].ravel()]
-    xa, ya = np.concatenate(xs), np.concatenate(ys)
-    pad = 0.05 * max(np.ptp(xa), np.ptp(ya), 1e-3)
+        wakes.append((x, y))
+        plates.append(plate_segments(ds, ti))
+    seg = np.concatenate(plates)
+    if extent_chords is None:
+        xa = np.concatenate([w[0] for w in wakes] + [seg[..., 0].ravel()])
+        ya = np.concatenate([w[1] for w in wakes] + [seg[..., 1].ravel()])
+        pad = 0.05 * max(np.ptp(xa), np.ptp(ya), 1e-3)
+        xlim, ylim = (xa.min() - pad, xa.max() + pad), (ya.min() - pad, ya.max() + pad)
+        note = ""
+    else:
+        c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
+        x0 = float(seg[..., 0].min()) - c
+        x1 = x0 + (extent_chords + 1.0) * c
+        ya = np.concatenate([seg[..., 1].ravel()] + [y[(x >= x0) & (x <= x1)] for x, y in wakes])
+        xlim, ylim = (x0, x1), (float(ya.min()) - 0.5 * c, float(ya.max()) + 0.5 * c)
+        note = f"; near field ({extent_chords:g} chords)"
     fig = _figure(figsize=(10.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -572,14 +590,14 @@ def animate_wake(
         for s in frames:
             ax.clear()
             _draw_wake(ax, ds, s, size)
-            ax.set_xlim(xa.min() - pad, xa.max() + pad)
-            ax.set_ylim(ya.min() - pad, ya.max() + pad)
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
             ax.set_aspect("equal", adjustable="box")
             ax.set_xlabel("x (m), downstream")
             ax.set_ylabel("y (m)")
             step = int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else s
             t = float(ds["snapshot_time"].values[s]) if "snapshot_time" in ds else float("nan")
-            ax.set_title(f"{title}\nwake at step {step}, t = {t:.3f} s", fontsize="medium")
+            ax.set_title(f"{title}\nwake at step {step}, t = {t:.3f} s{note}", fontsize="medium")
             _wake_legend(ax)
             writer.grab_frame()
     return path
