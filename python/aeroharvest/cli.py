@@ -511,7 +511,9 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_info)
     run = sub.add_parser("run", help="simulate a case (default: the paper's two harvesters at d/b = 1, 8.7 m/s)")
     run.add_argument("case", nargs="?", help="TOML case file (default: the paper's case)")
-    run.add_argument("--steps", type=int, default=None, help="override the number of steps")
+    run.add_argument("--steps", type=int, default=None,
+                     help="override the number of steps (the case's wake snapshots past it are dropped, and the "
+                          "last step is snapshotted instead)")
     run.add_argument("--out", default=None, metavar="DIR",
                      help="directory for the result (default: the case's output.path, result.nc in the current "
                           "directory), its figure (.png) and its checkpoint (.checkpoint.nc)")
