@@ -226,3 +226,34 @@ def test_a_new_run_says_it_replaces_an_unfinished_one_and_clears_stale_temporari
     # nothing left to resume: the directory's finished result is named
     assert cli.main(["run", "--resume", "--out", str(out)]) == 2
     assert "r.nc is a finished result" in capsys.readouterr().err
+
+
+def test_ctrl_c_finishes_the_step_and_checkpoints_it(tmp_path, capsys, monkeypatch):
+    # a real SIGINT in the 45th step: the step is finished and checkpointed (not the one at 40 only),
+    # and the resumed run is bit-identical to an uninterrupted one
+    import os
+    import signal
+
+    from aeroharvest import aero
+
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert run([str(case), "--out", str(whole)], capsys)[0] == 0
+    orig, calls = aero.Aerodynamics.convect, {"n": 0}
+
+    def ctrl_c(self, dt):
+        calls["n"] += 1
+        if calls["n"] == 45:
+            os.kill(os.getpid(), signal.SIGINT)
+        orig(self, dt)
+
+    with monkeypatch.context() as m:
+        m.setattr(aero.Aerodynamics, "convect", ctrl_c)
+        assert cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20"]) == 130
+    assert "holds the run up to step 45 of 60" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    rc, s = run(["--resume", "--out", str(cut)], capsys)
+    assert rc == 0 and s["steps_completed"] == 60
+    a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(cut / "r.nc")
+    for v in ("h", "theta", "V", "power"):
+        assert a[v].values.tobytes() == b[v].values.tobytes(), v

@@ -491,6 +491,33 @@ def _first_bad_row(*arrays: np.ndarray) -> int | None:
     return None if ok.all() else int(np.argmin(ok))
 
 
+class _DeferredInterrupt:
+    """While a checkpointed run steps (in the main thread): the first SIGINT (Ctrl-C) is held until the
+    step in progress is done, so that the run can checkpoint that step before it stops; a second one
+    interrupts at once."""
+
+    def __init__(self) -> None:
+        import signal
+        import threading
+
+        self.asked, self._old = False, None
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._old = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame) -> None:
+        if self.asked:
+            raise KeyboardInterrupt
+        self.asked = True
+
+    def restore(self) -> None:
+        import signal
+
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
 class _Checkpointer:
     """Decides when to write a checkpoint: every K steps and/or every T seconds of wall time."""
 
@@ -707,6 +734,7 @@ class _Run:
         wall0 = _time.perf_counter()
         bar = tqdm(total=self.steps, initial=self.start, disable=not progress, unit="step", desc="simulate",
                    mininterval=0.5)
+        interrupt = _DeferredInterrupt() if checkpointer is not None else None
         try:
             for n in range(self.start, self.steps):
                 step = n + 1
@@ -754,8 +782,14 @@ class _Run:
                 bar.update(1)
                 if step % 100 == 0:
                     bar.set_postfix(wake=self.aero.wake_size, refresh=False)
+                if interrupt is not None and interrupt.asked and step < self.steps:
+                    # Ctrl-C during the step: it was finished first, so the checkpoint loses nothing
+                    checkpointer.write(self, step)
+                    raise KeyboardInterrupt
         finally:
             bar.close()
+            if interrupt is not None:
+                interrupt.restore()
         self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps - self.start)
         res = self._result(self.steps, "completed")
         res.timing = self.timing
