@@ -194,7 +194,9 @@ def simulate(
     min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
     progress : show a progress bar (steps/s and wake size).
     checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
-        and/or every ``checkpoint_seconds`` of wall time; :func:`resume` continues from it.
+        and/or every ``checkpoint_seconds`` of wall time, and at Ctrl-C (SIGINT, in the main thread:
+        the step in progress is finished and saved, then KeyboardInterrupt is raised; a second
+        Ctrl-C stops at once); :func:`resume` continues from it.
     circuit : how the piezoelectric circuit C_eq V̇ + V/R + λḣ = 0 is integrated. "hamming" keeps it in
         Hamming's method (the paper's scheme), which is stable only for Δt < 1.29 R C_eq; "exact" solves
         it exactly over each step (exponential integrator, ḣ cubic in the step: fourth order); "auto" (default) uses
