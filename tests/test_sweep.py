@@ -671,6 +671,20 @@ def test_run_point_flutter(monkeypatch):
     assert np.isnan(ds.flutter_speed.item()) and ds.attrs["status"].startswith("no flutter")
 
 
+def test_a_flutter_point_keeps_the_modes_shape():
+    # the paper's pair flutters anti-phase with equal plunges: the index can tell the mode family
+    from aeroharvest.sweep import run_point
+
+    sw = load_sweep(ROOT / "cases" / "fig8-time.toml")
+    base = sw.base.with_overrides({"numerics.panels": 10})
+    p = Sweep.grid(base, {"layout.spacing_b": [1.0]}, kind="flutter").point_params()[0]
+    ds = run_point(dict(p, options={"flutter": {"method": "linear"}}))
+    assert ds.flutter_speed.item() == pytest.approx(7.419, abs=1e-3)
+    np.testing.assert_allclose(ds.plunge_amplitude, [1.0, 1.0], rtol=1e-9)
+    assert sorted(abs(ds.plunge_phase.values).round(6).tolist()) == [0.0, 180.0]
+    assert ds.plunge_phase.attrs["units"] == "deg" and ds.plunge_amplitude.attrs["units"] == "1"
+
+
 def test_missing_simulator_fails_before_any_point(tmp_path, monkeypatch):
     import aeroharvest
 

@@ -548,9 +548,10 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
       the last that many seconds, or with "auto" (the default) the detected steady window of the
       limit cycle (:func:`aeroharvest.analysis.steady_window`; the last quarter when none is found);
       it is stored as ``window_start``, ``window_end`` (s) and ``steady_detected``;
-    - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz), with
-      the mode's ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and ``power_plunge`` (mW/mm²) per
-      harvester when flutter_speed gives them.
+    - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz, 0 for a
+      static divergence), with the mode's ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and
+      ``power_plunge`` (mW/mm²) per harvester when flutter_speed gives them, and (linear method) its
+      shape: ``plunge_amplitude`` (each plate's |h| relative to the largest) and ``plunge_phase`` (deg).
     """
     import aeroharvest as ah  # the simulator and flutter modules are imported lazily, in the worker
 
@@ -577,6 +578,14 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
             if vals is not None and len(vals) == case.n:
                 ds[name] = ("harvester", np.asarray(vals, dtype=float),
                             {"units": units, "long_name": f"{what} of the flutter mode"})
+        # and its shape across the array (linear method): which plates move, in or out of phase
+        diag = getattr(fr, "diagnostics", None) or {}
+        for name, key, units, what in (("plunge_amplitude", "plunge_amplitude", "1", "|h| relative to the largest"),
+                                       ("plunge_phase", "plunge_phase_deg", "deg", "phase of h from the largest")):
+            vals = diag.get(key)
+            if fr.speed is not None and vals is not None and len(vals) == case.n:
+                ds[name] = ("harvester", np.asarray(vals, dtype=float),
+                            {"units": units, "long_name": f"{what}, flutter mode"})
         ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
         return ds
     stopped = None
