@@ -279,3 +279,14 @@ def test_replot_redraws_fig10_and_fig12_from_their_files(quick):
     assert {f: (out / f).read_bytes() for f in before} == before  # the data files are left as they are
     with pytest.raises(ValueError, match="fig10 or fig12"):
         pf.replot(out, "fig11")
+
+
+def test_a_quick_diagram_marks_its_hopf_line_a_placeholder():
+    from aeroharvest import postflutter as pf
+
+    recs = [{"classification": "lco", "speed": u, "status": "completed", "pitch_amplitude_deg": [a, a]}
+            for u, a in ((8.0, 5.0), (9.0, 8.0))]
+    for quick, tail in ((True, " (quick: a placeholder)"), (False, "")):
+        ax = pf._diagram(recs, 1, quick, "pitch_amplitude_deg", 1.0, "pitch (deg)", "Fig. 10", hopf=7.72).axes[0]
+        labels = [ln.get_label() for ln in ax.get_lines() if ln.get_label().startswith("Hopf,")]
+        assert labels == [f"Hopf, 7.72 m/s{tail}"]

@@ -592,6 +592,11 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
             yb = [0.0] * len(bad)
             lab = "stopped: plates touch / fault (no LCO value)"
         ax.plot(ub, yb, "x", color="tab:red", ms=8, mew=2, label=lab)
+    if quick:  # a Hopf speed fitted to a few short, coarse runs is a check of the pipeline, not a result
+        for ln in ax.get_lines():
+            if ln.get_label().startswith("Hopf,"):
+                ln.set_label(f"{ln.get_label()} (quick: a placeholder)")
+                ln.set_alpha(0.45)
     pl._legend_outside(ax, "x-small")
     return fig
 
