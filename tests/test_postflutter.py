@@ -290,3 +290,25 @@ def test_a_quick_diagram_marks_its_hopf_line_a_placeholder():
         ax = pf._diagram(recs, 1, quick, "pitch_amplitude_deg", 1.0, "pitch (deg)", "Fig. 10", hopf=7.72).axes[0]
         labels = [ln.get_label() for ln in ax.get_lines() if ln.get_label().startswith("Hopf,")]
         assert labels == [f"Hopf, 7.72 m/s{tail}"]
+
+
+def test_quick_sensitivity_figure_marks_its_stopped_runs(quick, monkeypatch):
+    # a run that stopped (plates touched) has no value to draw: it is marked along the bottom, not dropped
+    out, s = quick
+    stopped = [r for r in s["sensitivity"]["rows"] if r["status"] != "completed"]
+    assert stopped, "the quick study has a run that stops (N = 8 collides)"
+    figs = []
+    real = pf._new_figure
+
+    def keep(*a, **k):
+        figs.append(real(*a, **k))
+        return figs[-1]
+
+    monkeypatch.setattr(pf, "_new_figure", keep)
+    pf.sensitivity(out, quick=True)  # the runs are in out already: only the figures are drawn again
+    marks = [ln for f in figs for ax in f.axes for ln in ax.get_lines()
+             if ln.get_label() == "stopped (plates touched / fault): no value"]
+    studies = {r["study"] for r in stopped}
+    assert len(marks) == 2 * len(studies)  # both panels of each study with a stopped run
+    xs = sorted(float(x) for ln in marks[::2] for x in ln.get_xdata())
+    assert xs == sorted(float(r["delta_over_dx"] if r["study"] == "delta" else r["panels"]) for r in stopped)

@@ -1080,6 +1080,13 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
             ax.plot(x, y, "-", color="k", lw=0.8)
             ax.plot(x[steady], y[steady], "o", color="k", label="steady LCO")
             ax.plot(x[~steady], y[~steady], "o", mfc="none", color="0.4", label="not steady / stopped")
+            stopped = np.array([r["status"] != "completed" for r in sel]) & ~np.isfinite(y)
+            if stopped.any():  # no value to draw: marked along the bottom, at their x
+                from matplotlib.transforms import blended_transform_factory
+
+                ax.plot(x[stopped], np.full(int(stopped.sum()), 0.03), "x", color="tab:red", ms=8, mew=2,
+                        transform=blended_transform_factory(ax.transData, ax.transAxes),
+                        label="stopped (plates touched / fault): no value")
             if col == "mean_power_mW":
                 ax.axhline(p0, ls="--", color="tab:red", lw=0.9, label=f"paper, {p0:.5g} mW")
             else:
