@@ -257,3 +257,19 @@ def test_ctrl_c_finishes_the_step_and_checkpoints_it(tmp_path, capsys, monkeypat
     a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(cut / "r.nc")
     for v in ("h", "theta", "V", "power"):
         assert a[v].values.tobytes() == b[v].values.tobytes(), v
+
+
+def test_resume_takes_one_named_checkpoint_among_several(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "o"
+    for name in ("a", "b"):
+        case = tmp_path / f"{name}.toml"
+        case.write_text(CASE.format(output=f'path = "{name}.nc"\nplot = false'))
+        assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(out), "--checkpoint-every", "20"]) == 130
+    capsys.readouterr()
+    assert cli.main(["run", "--resume", "--out", str(out)]) == 2
+    assert f"name one (`aeroharvest run --resume {out / 'a.checkpoint.nc'}`)" in capsys.readouterr().err
+    rc, s = run(["--resume", str(out / "b.checkpoint.nc")], capsys)
+    assert rc == 0 and s["result"] == str(out / "b.nc") and s["steps_completed"] == 60
+    assert (out / "a.checkpoint.nc").is_file() and not (out / "b.checkpoint.nc").exists()
+    assert cli.main(["run", "--resume", str(out / "c.checkpoint.nc")]) == 2
+    assert "no checkpoint" in capsys.readouterr().err

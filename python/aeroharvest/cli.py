@@ -85,19 +85,25 @@ def _run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     if args.resume:
-        if args.case:
-            print("error: --resume continues the checkpoint in --out; do not give a case file", file=sys.stderr)
+        named = args.case is not None and args.case.endswith(SUFFIX)  # one checkpoint among several, by name
+        if args.case and not named:
+            print(f"error: --resume continues the checkpoint in --out (or the *{SUFFIX} file given); do not give "
+                  f"a case file", file=sys.stderr)
             return 2
         given = [flag for flag, on in (("--steps", args.steps is not None), ("--full-wake", args.full_wake)) if on]
         if given:
             print(f"error: --resume finishes the run as its checkpoint's case describes it; {' and '.join(given)} "
                   f"cannot change it (start a new run instead)", file=sys.stderr)
             return 2
-        out = Path(args.out or ".")
-        found = sorted(out.glob("*" + SUFFIX))
+        out = Path(args.case).parent if named else Path(args.out or ".")
+        found = [Path(args.case)] if named and Path(args.case).is_file() else sorted(out.glob("*" + SUFFIX))
+        if named and not Path(args.case).is_file():
+            print(f"error: --resume: no checkpoint {args.case}", file=sys.stderr)
+            return 2
         if len(found) != 1:
             what = f"no checkpoint (*{SUFFIX})" if not found else \
-                f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); keep one"
+                f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); name one (`aeroharvest run " \
+                f"--resume {found[0]}`)"
             done = sorted(f.name for f in out.glob("*.nc") if not f.name.endswith(SUFFIX)) if not found else []
             # a finished run deletes its checkpoint once its result is written
             after = f"; {', '.join(done)} {'is a finished result' if len(done) == 1 else 'are finished results'}" \
@@ -521,7 +527,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print a machine-readable summary")
     run.add_argument("--full-wake", action="store_true", help="keep the whole wake (no far-wake cutoff)")
     run.add_argument("--resume", action="store_true",
-                     help="continue the interrupted run in --out (default: the current directory) from its checkpoint")
+                     help="continue the interrupted run in --out (default: the current directory) from its checkpoint "
+                          "(or name the checkpoint in place of the case: run --resume DIR/r.checkpoint.nc)")
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
                      help="save the full state every K steps (default 500)")
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
