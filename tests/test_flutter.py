@@ -472,6 +472,19 @@ def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
         assert sign * s[k].real > 0.0 and abs(s[k].imag) < 1e-6 and abs(s[k].real) < 0.02
 
 
+def test_a_mode_family_search_finds_that_familys_divergence():
+    # mode_phase = "in-phase" at d/b = 1 had reported a flutter at 9.03 m/s while the in-phase real
+    # mode grows from 8.67 m/s (its short-wake seed lies 3.5 /s below, behind the leading seeds)
+    h = H.replace(a=-0.3)
+    pair = ah.vertical(h, 2, h.b)
+    r = flutter_speed(pair, panels=10, convergence_check=False, mode_phase="in-phase")
+    assert r.message.startswith("static divergence at ") and r.diagnostics["critical_mode_phase"] == "in-phase"
+    lf = LinearFlutter(pair, 10, r.diagnostics["wake_chords"], None, 1.225, mode_phase="in-phase")
+    for du, sign in ((-5e-3, -1.0), (5e-3, 1.0)):
+        s, k = lf.exponents(r.speed + du)
+        assert sign * s[k].real > 0.0
+
+
 def test_theodorsen_reports_static_divergence_when_it_comes_first():
     # The same matrix at ω → 0 gives k_θ = 2πρU²b²(a + ½): for a = −0.3 that is below the classical
     # flutter speed, which the result then only mentions; the UVLM's divergence agrees to O(c/L).

@@ -325,9 +325,19 @@ class LinearFlutter:
                     stages.append(min(wc, 2 * stages[-1]))
                 mu0 = np.linalg.eigvals(self._build(speed, stages[0]).transition())
                 mu0 = mu0[(np.abs(mu0 - 1.0) > _NEUTRAL_TOL) & (mu0.imag >= -1e-12)]
-                mu0 = mu0[np.argsort(-np.abs(mu0))][: 4 * self.layout.n + 4]
+                mu0 = mu0[np.argsort(-np.abs(mu0))]
+                # the short wake's real modes too (up to 2 per harvester): a static divergence's real
+                # mode can sit several 1/s below its full-wake value there, behind the leading seeds
+                real = mu0[(np.abs(mu0.imag) <= 1e-9 * np.abs(mu0)) & (mu0.real > 0)][:wanted]
+                mu0 = mu0[: 4 * self.layout.n + 4]
                 steps = [self._build(speed, w) for w in stages[1:-1]] + [full]
                 f = self._continue(mu0, steps, wanted)
+                # each continued on its own, without deflation: the leading seeds stop at 2 modes per
+                # harvester, and two real modes of a pair lie close (deflating one lost the other)
+                for m0 in real:
+                    for m in self._continue(np.array([m0]), steps, 1):
+                        if all(abs(m - z) > 1e-9 * abs(m) for z in f):
+                            f.append(m)
                 if len(f) > len(found):
                     found = f
                 # a missing damped mode is normal at low speed; only an empty set, or a missing
@@ -341,6 +351,11 @@ class LinearFlutter:
     @staticmethod
     def _continue(mu0: np.ndarray, steps: list[fl.LinearStep], wanted: int) -> list[complex]:
         """Refine seeds ``mu0`` through the maps ``steps`` (wakes of growing length), with deflation."""
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a diverging Newton step is rejected
+            return LinearFlutter._continue_quiet(mu0, steps, wanted)
+
+    @staticmethod
+    def _continue_quiet(mu0: np.ndarray, steps: list[fl.LinearStep], wanted: int) -> list[complex]:
         found: list[list[complex]] = [[] for _ in steps]
         for m0 in mu0:
             m = complex(m0)
@@ -403,7 +418,8 @@ class LinearFlutter:
                 tracked = self.exponents(U, seeds=previous)
             except RuntimeError:
                 pass
-            if tracked is not None and len(tracked[0]) >= len(previous) and not self._untracked_real_mode(U, *tracked):
+            complete = tracked is not None and len(tracked[0]) >= min(len(previous), 2 * self.layout.n)
+            if complete and not self._untracked_real_mode(U, *tracked):
                 return tracked
         try:
             dense = self.exponents(U)
@@ -415,21 +431,25 @@ class LinearFlutter:
             return dense
         (s, k), (st, kt) = dense, tracked
         crit = s[k] if s[k].real >= st[kt].real else st[kt]  # the less stable critical mode of the two
+        # tracked modes the dense set lacks (a seeded step can also land on a wake mode, so the dense
+        # set, each mode continued through wake doublings, comes first)
         new = [z for z in st if np.all(np.abs(s - z) > 1e-9 * abs(z))]
         merged = np.array(sorted([*s, *new], key=lambda z: -z.real))  # as μ: by decreasing |μ|
         return merged, int(np.argmin(np.abs(merged - crit)))
 
     def _untracked_real_mode(self, U: float, s: np.ndarray, k: int) -> bool:
         """Whether the short seed wake's map has a real mode nearly as unstable as the critical tracked
-        mode ``s[k]`` (within 1/s: the short wake's smaller steady lift puts a divergence's real mode
-        ≈ 0.7 /s lower than the full wake does) and not within 20 % of a tracked real mode (one dense
-        eigenvalue solve)."""
+        mode ``s[k]`` and not within 20 % of a tracked real mode (one dense eigenvalue solve). "Nearly":
+        within 0.1 U/b (6.7 /s for the Erturk plate at 8.4 m/s), because the short wake's smaller
+        steady lift puts a divergence's real mode lower than the full wake does: by 0.7 /s (one plate),
+        1.6 /s (a stiffer pair) and 3.5 /s (the in-phase pair at d/b = 8) where it was measured."""
         short = self._build(U, min(self.wake_chords, _SEED_WAKE_CHORDS[0]))
         mu = np.linalg.eigvals(short.transition())
         mu = mu[(np.abs(mu.imag) <= 1e-9 * np.abs(mu)) & (np.abs(mu - 1.0) > _NEUTRAL_TOL) & (mu.real > 0)]
         sr = np.log(mu.real) / short.dt
         tracked_real = s.real[np.abs(s.imag) <= 1e-6 * np.maximum(np.abs(s), 1e-300)]
-        for r in sr[sr > s[k].real - 1.0]:
+        margin = 0.1 * U / min(h.b for h in self.layout.harvesters)
+        for r in sr[sr > s[k].real - margin]:
             if not np.any(np.abs(tracked_real - r) <= 0.2 * max(abs(r), 1e-3)):
                 return True
         return False
@@ -437,6 +457,7 @@ class LinearFlutter:
     def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
         speeds = np.linspace(lo, hi, grid)
         modes: list[np.ndarray] = []
+        critical: list[complex] = []
         growth: list[float] = []
         solved: list[float] = []
         unsolved: list[float] = []
@@ -449,6 +470,7 @@ class LinearFlutter:
                 continue
             modes.append(s)
             growth.append(float(s[k].real))
+            critical.append(complex(s[k]))
             solved.append(float(U))
             if growth[-1] > 0.0:
                 break
@@ -491,17 +513,24 @@ class LinearFlutter:
         # least stable first: a seed set is continued only until it yields 2 modes per harvester, and
         # a mode that appears inside the bracket (a divergence's real mode) is only in modes[k]
         seeds = seeds[np.argsort(-seeds.real, kind="stable")]
-        U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
-        res = self.result_at(U_f, diag, seeds)
-        if res.frequency == 0.0:
-            # A real mode near μ = 1 has the wake's own real modes beside it, onto which a seeded Newton
-            # step can fall (two harvesters at d/b = 8: a root 4e-3 m/s off); the dense-seeded modes, each
-            # continued through wake doublings, are the physical ones, so a divergence is located with them.
+        real_hi = abs(critical[k].imag) <= 1e-6 * abs(critical[k])  # the unstable mode at the bracket's top
+        res = None
+        if real_hi:
+            # A static divergence. A real mode near μ = 1 has the wake's own real modes beside it, onto
+            # which a seeded Newton step can fall (two harvesters at d/b = 8: a root 4e-3 m/s off, or a
+            # complex mode's); the dense-seeded modes, each continued through wake doublings, are the
+            # physical ones, so the divergence is located with them, and kept only if it is one: real,
+            # and neutral at the root (a jump of the dense set would give a root where σ is not 0).
             try:
-                U_f = brentq(lambda U: self.radius(U), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
-                res, seeds = self.result_at(U_f, diag), None
+                U_d = brentq(lambda U: self.radius(U), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
+                r_d = self.result_at(U_d, diag)
+                if r_d.frequency == 0.0 and abs(self.radius(U_d)) / r_d.diagnostics["dt"] < 1e-2:
+                    U_f, res, seeds = U_d, r_d, None
             except (ValueError, RuntimeError):
-                pass  # keep the seeded root
+                pass  # the seeded search below
+        if res is None:
+            U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
+            res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
             f2 = lambda U: self.radius(U, 2 * self.wake_chords, seeds)  # noqa: E731
