@@ -385,6 +385,10 @@ def test_layouts_compare_and_hash_by_value():
     assert a == b and hash(a) == hash(b) and {a: 1}[b] == 1
     assert a != ah.vertical(h, 2, 2 * h.b) and a != ah.vertical(h.replace(R=1e4), 2, h.b) and a != "layout"
     assert a in [ah.single(h), b]
+    # -0.0 == 0.0, so they must hash alike (a stagger of -0.3 puts the first plate at x = -0.0)
+    c = ah.staggered(h, 2, spacing=0.5, stagger=-0.3)
+    d = ah.Layout(h, np.abs(c.positions) * np.sign(c.positions + 0.0))
+    assert c == d and hash(c) == hash(d) and len({c, d}) == 1
 
 
 def test_a_prescribed_motion_of_the_wrong_shape_is_refused_not_reshaped():

@@ -562,6 +562,10 @@ def test_sweep_figure_draws_transient_points_hollow_and_keeps_axis_labels_short(
     texts = [t.get_text() for t in ax.get_legend().get_texts()]
     assert texts.count("hollow: no steady state (a transient)") == 1
     assert ax.get_ylabel() == "mean harvested power (mW)"
+    # a fixed averaging window is never "detected": that says nothing of the runs, so nothing is hollow
+    index.attrs["window"] = "the last 1 s"
+    ax = pl.sweep_figure(index).get_axes()[0]
+    assert not [ln for ln in ax.get_lines() if ln.get_markerfacecolor() == "white"]
 
 
 def test_sweep_figure_uses_a_log_axis_over_more_than_a_decade():

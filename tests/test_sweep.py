@@ -335,6 +335,16 @@ def finished_store(tmp_path):
     return sw, SweepStore(tmp_path)
 
 
+def test_the_index_says_which_window_its_steady_flag_reads(tmp_path):
+    sw = small_sweep(1)
+    rep = run_sweep(sw, tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert rep.index.attrs["window"] == "auto"
+    from aeroharvest.sweep import build_index
+
+    p = dict(sw.point_params()[0], options={"window": 2.5})
+    assert build_index([p], ["h"], {}, {}).attrs["window"] == "the last 2.5 s"
+
+
 def test_store_files_get_the_modes_open_would_give(finished_store):
     # mkstemp makes private (0600) files; the store's points and index are the user's like any output
     sw, st = finished_store

@@ -49,7 +49,7 @@ class Layout:
             raise ValueError("positions must be finite")
         hs = _harvesters(harvesters, pos.shape[0])
         object.__setattr__(self, "harvesters", hs)
-        object.__setattr__(self, "positions", pos.copy())
+        object.__setattr__(self, "positions", pos + 0.0)  # a copy, with -0.0 as 0.0 (equal, so hashed alike)
         self.positions.setflags(write=False)
         _check_gaps(self)
 

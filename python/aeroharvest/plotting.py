@@ -825,7 +825,8 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     """Every numeric output of a sweep against its first numeric swept parameter, one panel each,
     a line per value of the other swept parameters and per harvester (W shown in mW, rad in deg, m in
     mm). A swept parameter that is positive and spans more than a decade (a load resistance) has a
-    log axis. Points without a value (stopped, failed, pending, or a completed point whose answer is
+    log axis. Points whose run found no steady limit cycle (``steady_detected`` = 0 with the
+    automatic window) are drawn hollow: a transient's numbers. Points without a value (stopped, failed, pending, or a completed point whose answer is
     no number, e.g. no flutter) are gaps in the lines, marked along the bottom of each panel; the
     title names the case (and U∞, for a sweep that does not vary it or search for it) and counts
     the points. When no point has a value the figure says why instead of drawing empty panels.
@@ -868,6 +869,8 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
         for ax, name in zip(axes, drawn):
             var = grid[name]
             hollow = [False]  # the panel's legend has said what a hollow marker means
+            # a fixed averaging window never counts as detected: only an "auto" one tells a transient
+            searched = index.attrs.get("window", "auto") == "auto"
             scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
             harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
             for ci, combo in enumerate(combos):
@@ -883,7 +886,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                     # mirror-image plates have equal values: shrinking markers keep the first visible
                     ms = max(3.0, 6.5 - 1.2 * hi)
                     ax.plot(x, scale * y, marker=marker, ms=ms, lw=1.0, color=colour, ls=ls, label=label or None)
-                    transient = _not_steady(grid, sel, x_key) & np.isfinite(y)
+                    transient = _not_steady(grid, sel, x_key) & np.isfinite(y) & searched
                     if transient.any():  # a transient's "amplitude" or power is not the limit cycle's
                         ax.plot(x[transient], scale * y[transient], ls="none", marker=marker, ms=ms, mfc="white",
                                 mec=colour, label=None if hollow[0] else "hollow: no steady state (a transient)")

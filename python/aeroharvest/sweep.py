@@ -1050,6 +1050,9 @@ def build_index(
     index = xr.Dataset(data, coords=coords)
     index.attrs["swept"] = canonical_json(list(keys))
     index.attrs["points"] = n
+    window = params[0].get("options", {}).get("window") if params else None
+    # how steady_detected reads: a fixed window is never "detected", which says nothing of the run
+    index.attrs["window"] = "auto" if window in (None, "auto") else f"the last {float(window):g} s"
     for what in ("completed", "stopped", "failed", "pending"):
         index.attrs[what] = sum(s == what for s in status)
     from . import __version__
