@@ -1,6 +1,7 @@
 """`aeroharvest run`: where its files go, what a case file's [output] asks for, and --resume."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -219,13 +220,18 @@ def test_a_new_run_says_it_replaces_an_unfinished_one_and_clears_stale_temporari
     other = out / ".other.nc.abcdef.tmp"
     for f in (*stale, other):
         f.write_bytes(b"")
+        os.utime(f, (1e9, 1e9))  # long ago: a leftover, not a live writer's
+    live = out / ".r.nc.l1v3ly.tmp"
+    live.write_bytes(b"")  # just made: another run may be writing it
+    (out / "data.nc").write_bytes(b"not HDF5")  # not a result of ours
     assert cli.main(["run", str(case), "--out", str(out)]) == 0
     err = capsys.readouterr().err
     assert f"note: {out / 'r.checkpoint.nc'} held an unfinished run (step 40 of 60); this run replaces it" in err
-    assert not any(f.exists() for f in stale) and other.exists()  # only this run's own
+    assert not any(f.exists() for f in stale) and other.exists() and live.exists()  # only this run's, only old
     # nothing left to resume: the directory's finished result is named
     assert cli.main(["run", "--resume", "--out", str(out)]) == 2
-    assert "r.nc is a finished result" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "r.nc is a finished result" in err and "data.nc" not in err
 
 
 def test_ctrl_c_finishes_the_step_and_checkpoints_it(tmp_path, capsys, monkeypatch):

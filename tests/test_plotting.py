@@ -208,8 +208,10 @@ def test_animate_wake_shows_the_near_field_by_default(ds, tmp_path, monkeypatch)
     pl.animate_wake(ds, tmp_path / "all.gif", extent_chords=None)
     _, wx, _, _, _ = pl.an._snapshot(ds, -1)
     assert made[-1].get_axes()[0].get_xlim()[1] >= wx.max()
-    with pytest.raises(ValueError, match="extent_chords must be > 0 or None"):
-        pl.animate_wake(ds, tmp_path / "bad.gif", extent_chords=0)
+    for bad in (0, True, float("inf")):
+        with pytest.raises(ValueError, match=r"extent_chords must be a finite number in \(0, inf\)"):
+            pl.animate_wake(ds, tmp_path / "bad.gif", extent_chords=bad)
+    pl.animate_wake(ds, tmp_path / "np.gif", extent_chords=np.int64(20))
 
 
 class _nothing:

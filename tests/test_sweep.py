@@ -345,13 +345,20 @@ def test_the_index_says_which_window_its_steady_flag_reads(tmp_path):
     assert build_index([p], ["h"], {}, {}).attrs["window"] == "the last 2.5 s"
 
 
-def test_store_files_get_the_modes_open_would_give(finished_store):
+def test_store_files_get_the_modes_open_would_give(tmp_path, monkeypatch):
     # mkstemp makes private (0600) files; the store's points and index are the user's like any output
-    sw, st = finished_store
-    umask = os.umask(0)
+    # (the mode is the umask's, read once at import; 0o644 here so that 0600 cannot pass)
+    from aeroharvest import integrity
+    from aeroharvest import sweep as sweep_module
+
+    umask = os.umask(0o022)
     os.umask(umask)
+    assert integrity.FILE_MODE == 0o666 & ~umask
+    monkeypatch.setattr(sweep_module, "FILE_MODE", 0o644)
+    run_sweep(small_sweep(1), tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
+    st = SweepStore(tmp_path)
     for path in (st.point_path(st.finished()[0]), st.index_path):
-        assert path.stat().st_mode & 0o777 == 0o666 & ~umask, path
+        assert path.stat().st_mode & 0o777 == 0o644, path
 
 
 def test_a_point_file_read_as_a_result_says_what_it_is(finished_store):

@@ -52,16 +52,35 @@ def _checkpoint_step(ck) -> str:
         return "its last checkpoint"
 
 
-def _remove_stale_temporaries(*paths) -> None:
+def _remove_stale_temporaries(*paths, age: float = 600.0) -> None:
     """Remove the temporary files ('.name.XXXX.tmp') that a killed writer of these files left beside
-    them: only a writer of this run's own result or checkpoint makes them, and it is not running."""
+    them, once they are ``age`` s old: a live writer (another run on the same --out) finishes its file
+    in seconds, so a temporary that old is a leftover."""
+    import time
+
+    now = time.time()
     for path in paths:
         try:
             for f in path.parent.iterdir():
-                if f.name.startswith(f".{path.name}.") and f.name.endswith(".tmp") and f.is_file():
+                if f.name.startswith(f".{path.name}.") and f.name.endswith(".tmp") and f.is_file() \
+                        and now - f.stat().st_mtime >= age:
                     f.unlink(missing_ok=True)
         except OSError:
             pass  # a directory we cannot list or clean: the run itself says what is wrong with it
+
+
+def _is_result(path) -> bool:
+    """Whether ``path`` is an aeroharvest result file (its format attribute; no data is read)."""
+    from .results import FORMAT_MARK
+
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            mark = f.attrs.get("format")
+        return (mark.decode() if isinstance(mark, bytes) else str(mark)) == FORMAT_MARK
+    except Exception:  # not HDF5, unreadable: not a result of ours
+        return False
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -104,7 +123,8 @@ def _run(args: argparse.Namespace) -> int:
             what = f"no checkpoint (*{SUFFIX})" if not found else \
                 f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); name one (`aeroharvest run " \
                 f"--resume {found[0]}`)"
-            done = sorted(f.name for f in out.glob("*.nc") if not f.name.endswith(SUFFIX)) if not found else []
+            done = sorted(f.name for f in out.glob("*.nc") if not f.name.endswith(SUFFIX) and _is_result(f)) \
+                if not found else []
             # a finished run deletes its checkpoint once its result is written
             after = f"; {', '.join(done)} {'is a finished result' if len(done) == 1 else 'are finished results'}" \
                 if done else ""
@@ -168,7 +188,13 @@ def _run(args: argparse.Namespace) -> int:
             from .checkpoint import CheckpointError
 
             try:
-                res = resume(ck, progress=not args.json, **ck_args)
+                import warnings
+
+                with warnings.catch_warnings(record=True) as caught:  # a version note, said as one
+                    warnings.simplefilter("always", UserWarning)
+                    res = resume(ck, progress=not args.json, **ck_args)
+                for w in caught:
+                    print(f"note: {w.message}", file=sys.stderr)
             except CheckpointError as e:
                 print(f"error: cannot resume: {e}", file=sys.stderr)
                 return 2
@@ -360,6 +386,9 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     if args.replot:  # redraw from the files of an earlier run: no simulation
+        if args.quick or args.panels is not None:
+            print("note: --replot redraws from the files as they are; --quick and --panels do not apply",
+                  file=sys.stderr)
         if args.what not in ("fig10", "fig12"):
             print("error: --replot redraws fig10 or fig12 from their CSV and summary files", file=sys.stderr)
             return 2

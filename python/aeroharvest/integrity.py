@@ -17,7 +17,19 @@ from typing import Any
 
 from .results import ResultFileError
 
-#: Every file the store writes ends with this tag and the sha256 (hex) of the bytes before it. HDF5
+
+def _file_mode() -> int:
+    """0o666 less the process's umask, read once at import: reading it means setting it, which is not
+    safe while other threads create files."""
+    umask = os.umask(0o022)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+#: The mode open() gives a new file here; the atomic writers' temporaries (private, from mkstemp) get it.
+FILE_MODE = _file_mode()
+
+#: Every file aeroharvest writes atomically ends with this tag and the sha256 (hex) of the bytes before it. HDF5
 #: ignores bytes past its end-of-file address, so the file stays an ordinary NetCDF-4 file; the reader
 #: checks the digest *before* HDF5 parses anything, because some damaged HDF5 metadata makes the
 #: library loop forever instead of failing (found by flipping single bits of a point file).
@@ -43,10 +55,8 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
         kw["encoding"] = enc
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
     try:
-        os.chmod(tmp, 0o666 & ~umask)  # as open() would create it (mkstemp makes it private)
+        os.chmod(tmp, FILE_MODE)  # as open() would create it (mkstemp makes it private)
         try:
             body = bytes(ds.to_netcdf(engine="h5netcdf", **kw))
         except ValueError:  # an xarray that writes h5netcdf to files only

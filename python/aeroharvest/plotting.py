@@ -30,6 +30,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import NullFormatter
 
 from . import analysis as an
+from . import checks
 from .checks import flag, integer
 
 __all__ = [
@@ -534,8 +535,8 @@ def animate_wake(
     ahead of the foremost leading edge to that many chords behind it, over every frame (a long run's
     whole wake would leave the plates a few pixels wide); None shows all of every frame's wake.
     """
-    if extent_chords is not None and not (isinstance(extent_chords, (int, float)) and extent_chords > 0):
-        raise ValueError(f"extent_chords must be > 0 or None, got {extent_chords!r}")
+    if extent_chords is not None:
+        extent_chords = checks.real("extent_chords", extent_chords, 0.0, None, unit="chords (or None)", lo_open=True)
     ds = an._dataset(ds)  # a Result or its Dataset
     path = Path(path)
     if int(every) != every or every < 1:

@@ -194,9 +194,10 @@ def simulate(
     min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
     progress : show a progress bar (steps/s and wake size).
     checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
-        and/or every ``checkpoint_seconds`` of wall time, and at Ctrl-C (SIGINT, in the main thread:
-        the step in progress is finished and saved, then KeyboardInterrupt is raised; a second
-        Ctrl-C stops at once); :func:`resume` continues from it.
+        and/or every ``checkpoint_seconds`` of wall time, and at Ctrl-C (SIGINT, in the main thread,
+        while Python's default handler is installed: the step in progress is finished and saved, then
+        KeyboardInterrupt is raised; a second Ctrl-C stops at once; one during the last step lets the
+        run complete, and a fault in that step stops it as usual); :func:`resume` continues from it.
     circuit : how the piezoelectric circuit C_eq V̇ + V/R + λḣ = 0 is integrated. "hamming" keeps it in
         Hamming's method (the paper's scheme), which is stable only for Δt < 1.29 R C_eq; "exact" solves
         it exactly over each step (exponential integrator, ḣ cubic in the step: fourth order); "auto" (default) uses
@@ -786,7 +787,10 @@ class _Run:
                     bar.set_postfix(wake=self.aero.wake_size, refresh=False)
                 if interrupt is not None and interrupt.asked and step < self.steps:
                     # Ctrl-C during the step: it was finished first, so the checkpoint loses nothing
-                    checkpointer.write(self, step)
+                    try:
+                        checkpointer.write(self, step)
+                    except OSError as e:  # the interrupt still stops the run; the last checkpoint stands
+                        warnings.warn(f"checkpoint not written at step {step}: {e}", RuntimeWarning, stacklevel=2)
                     raise KeyboardInterrupt
         finally:
             bar.close()

@@ -102,7 +102,7 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import append_checksum, fsync_dir
+from .integrity import FILE_MODE, append_checksum, fsync_dir
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
@@ -838,9 +838,7 @@ class SweepStore:
         os.close(fd)
         tmp_path = Path(tmp)
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp_path, 0o666 & ~umask)  # as open() would create it (mkstemp makes it private)
+            os.chmod(tmp_path, FILE_MODE)  # as open() would create it (mkstemp makes it private)
             write(tmp_path)
             with open(tmp_path, "rb+") as f:
                 os.fsync(f.fileno())

@@ -5,6 +5,8 @@ Typical section about the reference point at x = a b from mid-chord (a = −0.5 
 plunge h positive down, pitch θ positive nose-up, harmonic motion ~ e^{iωt}. The circuit equation
 C_eq V̇ + V/R + λ ḣ = 0 gives V̂ = −iωλ ĥ / (iωC_eq + 1/R), which is eliminated, leaving a 2×2 complex
 flutter determinant in (U∞, ω). Its real roots are found with a 2-D Newton solve (scipy.optimize.root).
+Static divergence is the same determinant at ω → 0 (C = 1): k_θ = 2πρU²b²(a + ½), possible only for a
+reference point aft of the quarter chord (a > −½); it is reported when it comes before flutter.
 """
 
 from __future__ import annotations
@@ -72,7 +74,8 @@ def _residual(x: np.ndarray, h: Harvester, rho: float) -> np.ndarray:
 
 
 def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[float, float] = (2.0, 20.0)):
-    """Flutter speed (m/s), frequency (Hz) and mode ratios of a single harvester by Theodorsen's theory."""
+    """Flutter speed (m/s), frequency (Hz) and mode ratios of a single harvester by Theodorsen's theory,
+    or its static divergence speed (0 Hz, the static mode's ratios) when that is lower."""
     from .flutter import FlutterResult, _no_result, mode_ratios
 
     if layout.n != 1:
