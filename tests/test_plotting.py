@@ -494,7 +494,7 @@ def test_every_figure_of_a_run_uses_the_mean_power_window_and_names_it():
     title = pl.spectrum_plot(ds, var="h").get_axes()[0].get_title()
     assert title.endswith(f"harvester 0, steady window of θ {bounds}")
     labels = [p.get_label() for p in pl.summary(ds).get_axes()[0].patches]
-    assert f"mean-power window {bounds}, steady θ" in labels
+    assert f"mean-power window {bounds}, steady limit cycle" in labels
 
 
 def _sweep_index(x_key, xs, values, status=None, units="1", run_status=None, per_harvester=True, **attrs):

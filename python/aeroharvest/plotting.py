@@ -471,7 +471,7 @@ def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Fi
         window = None if rw is None else rw[0]  # too short a run for a mean power: nothing to shade
         if rw is not None:
             label = (f"mean-power window {window[0]:.2f}–{window[1]:.2f} s, "
-                     + ("steady θ" if rw[1] else "last quarter (not steady)"))
+                     + ("steady limit cycle" if rw[1] else "last quarter (not steady)"))
     elif window is not None:
         w = tuple(float(v) for v in window)
         label = f"window {w[0]:.2f}–{w[1]:.2f} s"
