@@ -405,3 +405,11 @@ def test_a_prescribed_motion_keeps_a_snapshot_at_step_0_as_simulate_does():
     r = ah.simulate_motion(lay, 8.7, 10, lambda t: np.zeros((2, 4)), panels=6, snapshots=[0, 5])
     s = ah.simulate(lay, 8.7, 10, panels=6, snapshots=[0, 5])
     assert list(r.ds["snapshot_step"].values) == list(s.ds["snapshot_step"].values) == [0, 5]
+
+
+def test_positions_beyond_a_million_chords_are_refused():
+    # at 1e16 m double precision no longer resolves a panel: a plate's plunge came out 3e-5 m off
+    h = ah.Harvester.erturk2010()
+    with pytest.raises(ValueError, match=r"positions must lie within 1e\+06 chords \(2\.5e\+05 m\) of the origin"):
+        ah.Layout(h, [[0.0, 0.0], [0.0, 1e16]])
+    assert ah.Layout(h, [[0.0, 0.0], [2e5, 0.0]]).n == 2  # far, but resolved

@@ -22,6 +22,10 @@ MIN_GAP_CHORDS = 0.1
 #: Most harvesters in one layout: every step couples all plates (dense N·n system), so beyond a few
 #: hundred a run is out of reach anyway.
 MAX_HARVESTERS = 256
+#: Farthest a reference point may lie from the origin, in chords: there double precision still
+#: resolves an element of a 1000-element plate to ~2e-7 of its length (1e16 m, far beyond, did not).
+MAX_POSITION_CHORDS = 1e6
+
 #: Most elements N per plate in a run (simulate, flutter_speed): the same dense system grows as N².
 MAX_PANELS = 1000
 
@@ -48,6 +52,11 @@ class Layout:
         if not np.all(np.isfinite(pos)):
             raise ValueError("positions must be finite")
         hs = _harvesters(harvesters, pos.shape[0])
+        chord = min(h.chord for h in hs)
+        if np.max(np.abs(pos)) > MAX_POSITION_CHORDS * chord:
+            # beyond this, double precision no longer resolves the panels' Δx (1e16 m: a plunge 3e-5 m off)
+            raise ValueError(f"positions must lie within {MAX_POSITION_CHORDS:.0e} chords ({MAX_POSITION_CHORDS * chord:.4g} "
+                             f"m) of the origin, got {np.max(np.abs(pos)):.4g} m (a unit slip?)")
         object.__setattr__(self, "harvesters", hs)
         object.__setattr__(self, "positions", pos + 0.0)  # a copy, with -0.0 as 0.0 (equal, so hashed alike)
         self.positions.setflags(write=False)
