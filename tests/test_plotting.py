@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from aeroharvest import plotting as pl
+from figures import kept_figures
 
 TWO_PI = 2.0 * np.pi
 B = 0.125
@@ -192,14 +193,7 @@ def test_animate_wake_gif(ds, tmp_path):
 
 def test_animate_wake_shows_the_near_field_by_default(ds, tmp_path, monkeypatch):
     # a long run's whole wake left the plates a few pixels wide: frames show 20 chords, as the summary
-    made = []
-    real = pl._figure
-
-    def keep(*a, **k):
-        made.append(real(*a, **k))
-        return made[-1]
-
-    monkeypatch.setattr(pl, "_figure", keep)
+    made = kept_figures(monkeypatch, pl, "_figure")
     pl.animate_wake(ds, tmp_path / "near.gif")
     seg = pl.plate_segments(ds, -1)
     c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))

@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aeroharvest import postflutter as pf
+from figures import kept_figures
 
 TWO_PI = 2.0 * np.pi
 
@@ -297,14 +298,7 @@ def test_quick_sensitivity_figure_marks_its_stopped_runs(quick, monkeypatch):
     out, s = quick
     stopped = [r for r in s["sensitivity"]["rows"] if r["status"] != "completed"]
     assert stopped, "the quick study has a run that stops (N = 8 collides)"
-    figs = []
-    real = pf._new_figure
-
-    def keep(*a, **k):
-        figs.append(real(*a, **k))
-        return figs[-1]
-
-    monkeypatch.setattr(pf, "_new_figure", keep)
+    figs = kept_figures(monkeypatch, pf, "_new_figure")
     pf.sensitivity(out, quick=True)  # the runs are in out already: only the figures are drawn again
     marks = [ln for f in figs for ax in f.axes for ln in ax.get_lines()
              if ln.get_label() == "stopped (plates touched / fault): no value"]

@@ -696,7 +696,10 @@ def test_a_flutter_point_keeps_the_modes_shape():
     base = sw.base.with_overrides({"numerics.panels": 10})
     p = Sweep.grid(base, {"layout.spacing_b": [1.0]}, kind="flutter").point_params()[0]
     ds = run_point(dict(p, options={"flutter": {"method": "linear"}}))
-    assert ds.flutter_speed.item() == pytest.approx(7.419, abs=1e-3)
+    import aeroharvest
+
+    direct = aeroharvest.flutter_speed(base.layout(), panels=10)
+    assert ds.flutter_speed.item() == direct.speed  # the point is flutter_speed's own answer
     np.testing.assert_allclose(ds.plunge_amplitude, [1.0, 1.0], rtol=1e-9)
     assert sorted(abs(ds.plunge_phase.values).round(6).tolist()) == [0.0, 180.0]
     assert ds.plunge_phase.attrs["units"] == "deg" and ds.plunge_amplitude.attrs["units"] == "1"

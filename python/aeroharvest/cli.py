@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -52,21 +53,19 @@ def _checkpoint_step(ck) -> str:
         return "its last checkpoint"
 
 
-def _remove_stale_temporaries(*paths, age: float = 600.0) -> None:
-    """Remove the temporary files ('.name.XXXX.tmp') that a killed writer of these files left beside
-    them, once they are ``age`` s old: a live writer (another run on the same --out) finishes its file
-    in seconds, so a temporary that old is a leftover."""
-    import time
+@contextlib.contextmanager
+def _warnings_as_notes():
+    """Warnings raised inside print as ``note:`` lines on stderr, the CLI's style, not as Python's
+    warning line with its source."""
+    import warnings
 
-    now = time.time()
-    for path in paths:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
         try:
-            for f in path.parent.iterdir():
-                if f.name.startswith(f".{path.name}.") and f.name.endswith(".tmp") and f.is_file() \
-                        and now - f.stat().st_mtime >= age:
-                    f.unlink(missing_ok=True)
-        except OSError:
-            pass  # a directory we cannot list or clean: the run itself says what is wrong with it
+            yield
+        finally:
+            for w in caught:
+                print(f"note: {w.message}", file=sys.stderr)
 
 
 def _is_result(path) -> bool:
@@ -88,6 +87,7 @@ def _run(args: argparse.Namespace) -> int:
 
     from .case import Case, CaseError, load_case
     from .checkpoint import SUFFIX, checkpoint_for, result_for
+    from .integrity import remove_stale_temporaries
     from .simulate import SimulationError, resume, simulate
 
     ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
@@ -114,11 +114,11 @@ def _run(args: argparse.Namespace) -> int:
             print(f"error: --resume finishes the run as its checkpoint's case describes it; {' and '.join(given)} "
                   f"cannot change it (start a new run instead)", file=sys.stderr)
             return 2
-        out = Path(args.case).parent if named else Path(args.out or ".")
-        found = [Path(args.case)] if named and Path(args.case).is_file() else sorted(out.glob("*" + SUFFIX))
         if named and not Path(args.case).is_file():
             print(f"error: --resume: no checkpoint {args.case}", file=sys.stderr)
             return 2
+        out = Path(args.case).parent if named else Path(args.out or ".")
+        found = [Path(args.case)] if named else sorted(out.glob("*" + SUFFIX))
         if len(found) != 1:
             what = f"no checkpoint (*{SUFFIX})" if not found else \
                 f"{len(found)} checkpoints ({', '.join(f.name for f in found)}); name one (`aeroharvest run " \
@@ -178,7 +178,8 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as e:
         print(f"error: --out: cannot make the directory {path.parent}: {e.strerror or e}", file=sys.stderr)
         return 2
-    _remove_stale_temporaries(path, ck)
+    for f in (path, ck):
+        remove_stale_temporaries(f)
     if not args.resume and ck.is_file() and not args.json:
         print(f"note: {ck} held an unfinished run ({_checkpoint_step(ck)}); this run replaces it "
               f"(`aeroharvest run --resume --out {ck.parent}` would have continued it)", file=sys.stderr)
@@ -188,13 +189,8 @@ def _run(args: argparse.Namespace) -> int:
             from .checkpoint import CheckpointError
 
             try:
-                import warnings
-
-                with warnings.catch_warnings(record=True) as caught:  # a version note, said as one
-                    warnings.simplefilter("always", UserWarning)
+                with _warnings_as_notes():  # another version's checkpoint
                     res = resume(ck, progress=not args.json, **ck_args)
-                for w in caught:
-                    print(f"note: {w.message}", file=sys.stderr)
             except CheckpointError as e:
                 print(f"error: cannot resume: {e}", file=sys.stderr)
                 return 2
@@ -320,17 +316,12 @@ def _flutter_layout(args: argparse.Namespace):
 def _flutter(args: argparse.Namespace) -> int:
     from .flutter import UnsupportedLayoutError, flutter_speed
 
-    import warnings
-
     try:
-        with warnings.catch_warnings(record=True) as caught:  # said as a note, not as Python's warning line
-            warnings.simplefilter("always")
+        with _warnings_as_notes():  # a case file's [flutter] options left out
             layout, opts = _flutter_layout(args)
     except (ValueError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    for w in caught:
-        print(f"note: {w.message}", file=sys.stderr)
     if (args.method or opts.get("method")) == "theodorsen" and args.panels is not None:
         print("error: --panels is the lattice's (methods linear and time); method theodorsen has none", file=sys.stderr)
         return 2
@@ -436,13 +427,8 @@ def _plot(args: argparse.Namespace) -> int:
     except ResultFileError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    import warnings
-
-    with warnings.catch_warnings(record=True) as caught:  # said as a note, not as a Python warning
-        warnings.simplefilter("always", UserWarning)
+    with _warnings_as_notes():
         written = plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var)
-    for w in caught:
-        print(f"note: {w.message}", file=sys.stderr)
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -277,6 +277,8 @@ class LinearFlutter:
         self.wake_chords = wake_chords
         self.dt = dt
         self.rho = rho
+        self._spectrum_key: tuple | None = None  # speed and wake of the kept short-wake spectrum
+        self._spectrum: tuple[np.ndarray, float] | None = None
         # check once that no flat wake cuts a plate (the wake spans wake_chords at every speed)
         dx = min(h.chord for h in layout.harvesters) / panels
         fl.geometry(layout, panels, fl.wake_slots_for(layout, panels, 2 * wake_chords, dx), dx)
@@ -323,7 +325,7 @@ class LinearFlutter:
                 stages = [min(wc, seed_chords)]
                 while stages[-1] < wc:
                     stages.append(min(wc, 2 * stages[-1]))
-                mu0 = np.linalg.eigvals(self._build(speed, stages[0]).transition())
+                mu0 = self._short_spectrum(speed, stages[0])[0]
                 mu0 = mu0[(np.abs(mu0 - 1.0) > _NEUTRAL_TOL) & (mu0.imag >= -1e-12)]
                 mu0 = mu0[np.argsort(-np.abs(mu0))]
                 # the short wake's real modes too (up to 2 per harvester): a static divergence's real
@@ -351,19 +353,16 @@ class LinearFlutter:
     @staticmethod
     def _continue(mu0: np.ndarray, steps: list[fl.LinearStep], wanted: int) -> list[complex]:
         """Refine seeds ``mu0`` through the maps ``steps`` (wakes of growing length), with deflation."""
-        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a diverging Newton step is rejected
-            return LinearFlutter._continue_quiet(mu0, steps, wanted)
-
-    @staticmethod
-    def _continue_quiet(mu0: np.ndarray, steps: list[fl.LinearStep], wanted: int) -> list[complex]:
         found: list[list[complex]] = [[] for _ in steps]
         for m0 in mu0:
             m = complex(m0)
             try:
                 path = []
-                for st, f in zip(steps, found):
-                    m = st.refine(m, tuple(f))
-                    path.append(m)
+                # a diverging Newton step overflows on its way to being rejected: no warning for it
+                with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                    for st, f in zip(steps, found):
+                        m = st.refine(m, tuple(f))
+                        path.append(m)
             except RuntimeError:
                 continue
             if abs(m - 1.0) > _NEUTRAL_TOL and np.isfinite(m):
@@ -437,16 +436,25 @@ class LinearFlutter:
         merged = np.array(sorted([*s, *new], key=lambda z: -z.real))  # as μ: by decreasing |μ|
         return merged, int(np.argmin(np.abs(merged - crit)))
 
+    def _short_spectrum(self, speed: float, chords: float) -> tuple[np.ndarray, float]:
+        """All eigenvalues of the step map with a ``chords``-long wake at ``speed``, and its Δt (s): the
+        seeds of the dense search. The last one is kept, since the grid's check for an untracked real
+        mode and the dense search that it may call for at the same speed both need it."""
+        key = (speed, chords)
+        if self._spectrum_key != key or self._spectrum is None:
+            short = self._build(speed, chords)
+            self._spectrum_key, self._spectrum = key, (np.linalg.eigvals(short.transition()), short.dt)
+        return self._spectrum
+
     def _untracked_real_mode(self, U: float, s: np.ndarray, k: int) -> bool:
         """Whether the short seed wake's map has a real mode nearly as unstable as the critical tracked
         mode ``s[k]`` and not within 20 % of a tracked real mode (one dense eigenvalue solve). "Nearly":
         within 0.1 U/b (6.7 /s for the Erturk plate at 8.4 m/s), because the short wake's smaller
         steady lift puts a divergence's real mode lower than the full wake does: by 0.7 /s (one plate),
         1.6 /s (a stiffer pair) and 3.5 /s (the in-phase pair at d/b = 8) where it was measured."""
-        short = self._build(U, min(self.wake_chords, _SEED_WAKE_CHORDS[0]))
-        mu = np.linalg.eigvals(short.transition())
+        mu, dt = self._short_spectrum(U, min(self.wake_chords, _SEED_WAKE_CHORDS[0]))
         mu = mu[(np.abs(mu.imag) <= 1e-9 * np.abs(mu)) & (np.abs(mu - 1.0) > _NEUTRAL_TOL) & (mu.real > 0)]
-        sr = np.log(mu.real) / short.dt
+        sr = np.log(mu.real) / dt
         tracked_real = s.real[np.abs(s.imag) <= 1e-6 * np.maximum(np.abs(s), 1e-300)]
         margin = 0.1 * U / min(h.b for h in self.layout.harvesters)
         for r in sr[sr > s[k].real - margin]:

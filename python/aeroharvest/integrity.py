@@ -37,6 +37,28 @@ _TRAILER_TAG = b"\naeroharvest-sha256:"
 _TRAILER_LEN = len(_TRAILER_TAG) + 64 + 1
 
 
+def _temporary_prefix(path: Path) -> str:
+    """How :func:`write_netcdf`'s temporaries beside ``path`` begin ('.name.XXXX.tmp')."""
+    return f".{path.name}."
+
+
+def remove_stale_temporaries(path: str | os.PathLike, age: float = 600.0) -> None:
+    """Remove the temporaries a killed :func:`write_netcdf` of ``path`` left beside it, once they are
+    ``age`` s old: a live writer (another run on the same file) finishes in seconds, so a temporary
+    that old is a leftover. A directory that cannot be listed is left alone."""
+    import time
+
+    path = Path(path)
+    now, prefix = time.time(), _temporary_prefix(path)
+    try:
+        for f in path.parent.iterdir():
+            if f.name.startswith(prefix) and f.name.endswith(".tmp") and f.is_file() \
+                    and now - f.stat().st_mtime >= age:
+                f.unlink(missing_ok=True)
+    except OSError:
+        pass  # the write itself says what is wrong with the directory
+
+
 def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     """Write the xarray Dataset ``ds`` to ``path`` as NetCDF-4 with the checksum trailer, atomically.
 
@@ -53,7 +75,7 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
             enc.setdefault(name, {}).setdefault("_FillValue", None)
     if enc:
         kw["encoding"] = enc
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path), suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
         os.chmod(tmp, FILE_MODE)  # as open() would create it (mkstemp makes it private)

@@ -427,15 +427,10 @@ def wake_snapshot(
     if extent_chords is not None:
         if not extent_chords > 0:
             raise ValueError(f"extent_chords must be > 0 or None, got {extent_chords}")
-        seg = plate_segments(ds, ti)
-        c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
-        x0 = float(seg[..., 0].min()) - c
-        x1 = x0 + (extent_chords + 1.0) * c
         _, wx, wy, _, _ = an._snapshot(ds, snapshot)
-        ys = np.concatenate([seg[..., 1].ravel(), wy[(wx >= x0) & (wx <= x1)]])
-        y0, y1 = float(ys.min()) - 0.5 * c, float(ys.max()) + 0.5 * c
+        (x0, x1), ylim = _near_field_view(plate_segments(ds, ti), [(wx, wy)], extent_chords)
         ax.set_xlim(x0, x1)
-        ax.set_ylim(y0, y1)
+        ax.set_ylim(*ylim)
         ax.set_aspect("equal", adjustable="box")
         out = (wx < x0) | (wx > x1)
         if out.any():
@@ -453,6 +448,17 @@ def wake_snapshot(
     ax.grid(True, lw=0.3)
     _wake_legend(ax)
     return _maybe_save(fig, path)
+
+
+def _near_field_view(seg: np.ndarray, wakes: list, extent_chords: float) -> tuple[tuple, tuple]:
+    """x and y limits (m) of a view on the near field of plates ``seg`` (…, 2, 2) and wakes [(x, y), …]:
+    from one chord ahead of the foremost leading edge to ``extent_chords`` chords behind it, and in y
+    the plates and the wake inside that span, half a chord either side."""
+    c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
+    x0 = float(seg[..., 0].min()) - c
+    x1 = x0 + (extent_chords + 1.0) * c
+    ys = np.concatenate([seg[..., 1].ravel()] + [y[(x >= x0) & (x <= x1)] for x, y in wakes])
+    return (x0, x1), (float(ys.min()) - 0.5 * c, float(ys.max()) + 0.5 * c)
 
 
 def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Figure:
@@ -577,11 +583,7 @@ def animate_wake(
         xlim, ylim = (xa.min() - pad, xa.max() + pad), (ya.min() - pad, ya.max() + pad)
         note = ""
     else:
-        c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
-        x0 = float(seg[..., 0].min()) - c
-        x1 = x0 + (extent_chords + 1.0) * c
-        ya = np.concatenate([seg[..., 1].ravel()] + [y[(x >= x0) & (x <= x1)] for x, y in wakes])
-        xlim, ylim = (x0, x1), (float(ya.min()) - 0.5 * c, float(ya.max()) + 0.5 * c)
+        xlim, ylim = _near_field_view(seg, wakes, extent_chords)
         note = f"; near field ({extent_chords:g} chords)"
     fig = _figure(figsize=(10.0, 4.0), layout="constrained")
     ax = fig.add_subplot()

@@ -177,7 +177,9 @@ class Result:
             ds = xr.load_dataset(io.BytesIO(body) if body is not None else path, engine="h5netcdf")
         except Exception as exc:  # h5py/h5netcdf raise many types for damaged files
             raise ResultFileError(f"{path}: not a readable NetCDF-4 file ({type(exc).__name__}: {exc})") from None
-        if str(ds.attrs.get("format", "")).startswith("aeroharvest-checkpoint"):
+        from .checkpoint import FORMAT_MARK as CHECKPOINT_MARK  # here: checkpoint imports this module
+
+        if ds.attrs.get("format") == CHECKPOINT_MARK:
             raise ResultFileError(f"{path}: a checkpoint of an unfinished run, not a result; finish the run with "
                                   f"`aeroharvest run --resume --out {path.parent}` (or aeroharvest.resume)")
         point = "sweep_point" in ds.attrs  # a sweep's point file: its outputs, a whole result only if asked

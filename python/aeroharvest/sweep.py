@@ -571,21 +571,18 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
                 "flutter_frequency": ((), freq, dict(_POINT_VARIABLES["flutter_frequency"][2])),
             }
         )
-        # The flutter mode's ratios per harvester (paper Table 3, Fig. 9), when the result has them.
-        for name, units, what in (("pitch_plunge", "deg/mm", "θ/h"), ("voltage_plunge", "V/mm", "V/h"),
-                                  ("power_plunge", "mW/mm^2", "P/h²")):
-            vals = getattr(fr, name, None)
+        # The flutter mode per harvester, when the result has it: its ratios (paper Table 3, Fig. 9) and
+        # (linear method) its shape across the array, which plates move, in or out of phase.
+        diag = (getattr(fr, "diagnostics", None) or {}) if fr.speed is not None else {}
+        per_harvester = (("pitch_plunge", getattr(fr, "pitch_plunge", None), "deg/mm", "θ/h of the flutter mode"),
+                         ("voltage_plunge", getattr(fr, "voltage_plunge", None), "V/mm", "V/h of the flutter mode"),
+                         ("power_plunge", getattr(fr, "power_plunge", None), "mW/mm^2", "P/h² of the flutter mode"),
+                         ("plunge_amplitude", diag.get("plunge_amplitude"), "1",
+                          "|h| relative to the largest, flutter mode"),
+                         ("plunge_phase", diag.get("plunge_phase_deg"), "deg", "phase of h from the largest, flutter mode"))
+        for name, vals, units, long_name in per_harvester:
             if vals is not None and len(vals) == case.n:
-                ds[name] = ("harvester", np.asarray(vals, dtype=float),
-                            {"units": units, "long_name": f"{what} of the flutter mode"})
-        # and its shape across the array (linear method): which plates move, in or out of phase
-        diag = getattr(fr, "diagnostics", None) or {}
-        for name, key, units, what in (("plunge_amplitude", "plunge_amplitude", "1", "|h| relative to the largest"),
-                                       ("plunge_phase", "plunge_phase_deg", "deg", "phase of h from the largest")):
-            vals = diag.get(key)
-            if fr.speed is not None and vals is not None and len(vals) == case.n:
-                ds[name] = ("harvester", np.asarray(vals, dtype=float),
-                            {"units": units, "long_name": f"{what}, flutter mode"})
+                ds[name] = ("harvester", np.asarray(vals, dtype=float), {"units": units, "long_name": long_name})
         ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
         return ds
     stopped = None
