@@ -1,6 +1,7 @@
 """The coupled simulator: flutter onset in the time domain, coupling iterations, faults, results."""
 
 import json
+import warnings
 
 import numpy as np
 from scipy.integrate import trapezoid
@@ -159,9 +160,13 @@ def test_bad_input_is_rejected_before_any_step(kwargs, match):
 
 def test_plates_crossing_inside_a_step_are_reported_as_touching():
     # At 9.2 m/s the plates meet at their leading edges with 44° of pitch; the trial states of the
-    # coupling iteration cross before any accepted state is closer than the gap.
-    with pytest.raises(ah.SimulationError, match=r"harvesters 0 and 1 touch at step \d+ .*coupling iteration"):
-        ah.simulate(ah.vertical(H, 2, H.b), 9.2, 600, panels=30, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    # coupling iteration cross before any accepted state is closer than the gap. Their overlapping
+    # plates give infinite loads, which the diagnosis covers: no numpy warning besides it.
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        with pytest.raises(ah.SimulationError, match=r"harvesters 0 and 1 touch at step \d+ .*coupling iteration"):
+            ah.simulate(ah.vertical(H, 2, H.b), 9.2, 600, panels=30, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    assert not [str(w.message) for w in seen]
 
 
 def test_a_failure_inside_a_step_keeps_the_run_so_far(monkeypatch):

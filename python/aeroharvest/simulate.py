@@ -739,59 +739,62 @@ class _Run:
                    mininterval=0.5)
         interrupt = _DeferredInterrupt() if checkpointer is not None else None
         try:
-            for n in range(self.start, self.steps):
-                step = n + 1
-                self.t_level = self.integrator.t
-                self._trials.clear()
-                if self.any_exact:
-                    it = self.integrator
-                    self._v_n, self._hd_n = it.y_n[self.exact, 2].copy(), it.y_n[self.exact, 3].copy()
-                    self._hdd_n = it.f_n[self.exact, 3].copy()
-                    self._hd_prev = it.y[-2][self.exact, 3].copy() if len(it.y) > 1 else None
-                try:
-                    c0 = _time.perf_counter()
-                    self.aero.convect(self.dt)
-                    self.core_time += _time.perf_counter() - c0
-                    info = self.integrator.step()
-                    # The integrator's last evaluation was at the accepted state: shed its vortices.
-                    self.aero.commit()
-                except ConvergenceError as e:
-                    self._stop_snapshot(step)
-                    raise self._fault(n, self._diagnose(step, str(e))) from None
-                except _NonFinite as e:
-                    self._stop_snapshot(step)
-                    raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
-                                         f"in harvester {e.harvester}") from None
-                except Exception as e:  # anything else (the core, a singular system): keep the run so far
-                    raise self._fault(n, f"step {step} (t = {step * self.dt:.6g} s) failed: "
-                                         f"{type(e).__name__}: {e}", physical=False) from e
-                y = self.integrator.y_n
-                if self.any_exact:
-                    # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
-                    y[self.exact, 2] = self._v_exact(self.dt, y[self.exact, 3])
-                lift, moment = self.loads
-                self.state_scale.update(y)
-                bound, wake = self.aero.circulation()
-                self._record(step, y, lift, moment, bound, wake, info.iterations)
-                self._check(step, y, lift, moment)
-                if step in snapset:
-                    self.snapshots.append((step, step * self.dt, self.aero.wake()))
-                if checkpointer is not None and step < self.steps and checkpointer.due(step):
+            # A failing step's trial states may overflow (plates that overlap): every trial state is
+            # checked for NaN and inf and every failure diagnosed, so numpy's warnings would only repeat it.
+            with np.errstate(over="ignore", invalid="ignore"):
+                for n in range(self.start, self.steps):
+                    step = n + 1
+                    self.t_level = self.integrator.t
+                    self._trials.clear()
+                    if self.any_exact:
+                        it = self.integrator
+                        self._v_n, self._hd_n = it.y_n[self.exact, 2].copy(), it.y_n[self.exact, 3].copy()
+                        self._hdd_n = it.f_n[self.exact, 3].copy()
+                        self._hd_prev = it.y[-2][self.exact, 3].copy() if len(it.y) > 1 else None
                     try:
-                        checkpointer.write(self, step)
-                    except OSError as e:  # a full or vanished disk must not end the run itself
-                        warnings.warn(f"checkpoint not written at step {step}: {e}; the run goes on", RuntimeWarning,
-                                      stacklevel=2)
-                bar.update(1)
-                if step % 100 == 0:
-                    bar.set_postfix(wake=self.aero.wake_size, refresh=False)
-                if interrupt is not None and interrupt.asked and step < self.steps:
-                    # Ctrl-C during the step: it was finished first, so the checkpoint loses nothing
-                    try:
-                        checkpointer.write(self, step)
-                    except OSError as e:  # the interrupt still stops the run; the last checkpoint stands
-                        warnings.warn(f"checkpoint not written at step {step}: {e}", RuntimeWarning, stacklevel=2)
-                    raise KeyboardInterrupt
+                        c0 = _time.perf_counter()
+                        self.aero.convect(self.dt)
+                        self.core_time += _time.perf_counter() - c0
+                        info = self.integrator.step()
+                        # The integrator's last evaluation was at the accepted state: shed its vortices.
+                        self.aero.commit()
+                    except ConvergenceError as e:
+                        self._stop_snapshot(step)
+                        raise self._fault(n, self._diagnose(step, str(e))) from None
+                    except _NonFinite as e:
+                        self._stop_snapshot(step)
+                        raise self._fault(n, f"state became NaN or inf at step {step} (t = {step * self.dt:.6g} s) "
+                                             f"in harvester {e.harvester}") from None
+                    except Exception as e:  # anything else (the core, a singular system): keep the run so far
+                        raise self._fault(n, f"step {step} (t = {step * self.dt:.6g} s) failed: "
+                                             f"{type(e).__name__}: {e}", physical=False) from e
+                    y = self.integrator.y_n
+                    if self.any_exact:
+                        # The accepted state carries the exact voltage (f_{n+1} was evaluated with it).
+                        y[self.exact, 2] = self._v_exact(self.dt, y[self.exact, 3])
+                    lift, moment = self.loads
+                    self.state_scale.update(y)
+                    bound, wake = self.aero.circulation()
+                    self._record(step, y, lift, moment, bound, wake, info.iterations)
+                    self._check(step, y, lift, moment)
+                    if step in snapset:
+                        self.snapshots.append((step, step * self.dt, self.aero.wake()))
+                    if checkpointer is not None and step < self.steps and checkpointer.due(step):
+                        try:
+                            checkpointer.write(self, step)
+                        except OSError as e:  # a full or vanished disk must not end the run itself
+                            warnings.warn(f"checkpoint not written at step {step}: {e}; the run goes on",
+                                          RuntimeWarning, stacklevel=2)
+                    bar.update(1)
+                    if step % 100 == 0:
+                        bar.set_postfix(wake=self.aero.wake_size, refresh=False)
+                    if interrupt is not None and interrupt.asked and step < self.steps:
+                        # Ctrl-C during the step: it was finished first, so the checkpoint loses nothing
+                        try:
+                            checkpointer.write(self, step)
+                        except OSError as e:  # the interrupt still stops the run; the last checkpoint stands
+                            warnings.warn(f"checkpoint not written at step {step}: {e}", RuntimeWarning, stacklevel=2)
+                        raise KeyboardInterrupt
         finally:
             bar.close()
             if interrupt is not None:
