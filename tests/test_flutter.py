@@ -456,20 +456,77 @@ def test_static_divergence_is_called_so_and_converges_to_thin_airfoil_theory():
 
 def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
     # Two harvesters far apart (d/b = 8) with the pivot aft of the quarter chord diverge near the
-    # speed of one alone. The grid had tracked only the damped complex pair that splits into two real
-    # modes there, missed the divergence and reported a flutter at 11.4 m/s.
+    # speed of one alone, in phase just below it and in anti-phase just above. The grid had tracked
+    # only the damped complex pair that splits into two real modes there and reported a flutter at
+    # 11.4 m/s; then the seeded search found the anti-phase divergence (8.36057 m/s) and missed the
+    # in-phase one 3e-3 m/s below, which the pencil of the map's fixed points finds without seeds.
     h = H.replace(a=-0.3)
     one = flutter_speed(ah.single(h), panels=10, convergence_check=False)
     pair = flutter_speed(ah.vertical(h, 2, 8.0 * h.b), panels=10, convergence_check=False)
+    anti = flutter_speed(ah.vertical(h, 2, 8.0 * h.b), panels=10, convergence_check=False, mode_phase="anti-phase")
     assert one.message.startswith("static divergence at ") and pair.message.startswith("static divergence at ")
-    assert pair.frequency == 0.0
-    assert pair.speed == pytest.approx(one.speed, rel=5e-3)  # measured 8.3606 against 8.3589 m/s
-    # at the root the critical mode is neutral by the dense-seeded search too (a seeded Newton step
-    # had fallen onto a wake mode beside μ = 1 and put the root 4e-3 m/s high, where σ = 0.014 /s)
-    lf = LinearFlutter(ah.vertical(h, 2, 8.0 * h.b), 10, pair.diagnostics["wake_chords"], None, 1.225)
-    for du, sign in ((-2e-3, -1.0), (2e-3, 1.0)):
-        s, k = lf.exponents(pair.speed + du)
-        assert sign * s[k].real > 0.0 and abs(s[k].imag) < 1e-6 and abs(s[k].real) < 0.02
+    assert pair.frequency == 0.0 and pair.voltage_plunge == (0.0, 0.0)  # static: no current through the load
+    assert pair.diagnostics["critical_mode_phase"] == "in-phase" and anti.diagnostics["critical_mode_phase"] == "anti-phase"
+    assert pair.speed < one.speed < anti.speed  # measured 8.35783 < 8.35893 < 8.36056 m/s
+    assert pair.speed == pytest.approx(one.speed, rel=5e-4) and anti.speed == pytest.approx(one.speed, rel=5e-4)
+    assert pair.diagnostics["divergence_speeds"][:2] == [pair.speed, anti.speed]
+    # in-phase plunges and pitches alike, anti-phase mirror images
+    assert pair.diagnostics["plunge_phase_deg"] == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert anti.diagnostics["plunge_amplitude"] == pytest.approx([1.0, 1.0], rel=1e-9)
+
+
+def _outside_unit_circle(lf: LinearFlutter, speed: float, chords: float) -> np.ndarray:
+    """Eigenvalues of the dense step map with |μ| > 1, the conserved circulations (μ = 1) left out."""
+    mu = np.linalg.eigvals(lf._build(speed, chords).transition())
+    mu = mu[np.abs(mu - 1.0) > 1e-9]
+    return mu[np.abs(mu) > 1.0]
+
+
+@pytest.mark.parametrize("case", ["one", "pair d/b = 8", "three d/b = 2", "one, fixed dt"])
+def test_divergence_speed_is_where_a_real_eigenvalue_of_the_step_map_crosses_one(case):
+    # The pencil of the map's fixed points (no seeds, no Newton) against the dense spectrum of the
+    # same map (a 20-chord wake keeps it small): 1e-7 below the speed no eigenvalue lies outside the
+    # unit circle, 1e-7 above exactly one does, real, just above 1. (The seeded search's roots were
+    # 1e-6 high: a real μ within 1e-7 of 1 is left out as neutral, which moves the sign change.)
+    h = H.replace(a=-0.3)
+    layout = {"one": ah.single(h), "pair d/b = 8": ah.vertical(h, 2, 8.0 * h.b),
+              "three d/b = 2": ah.vertical(h, 3, 2.0 * h.b), "one, fixed dt": ah.single(h)}[case]
+    dt = 3e-3 if case == "one, fixed dt" else None
+    r = flutter_speed(layout, panels=10, wake_chords=20.0, dt=dt, convergence_check=False)
+    assert r.message.startswith("static divergence at ") and r.frequency == 0.0
+    lf = LinearFlutter(layout, 10, 20.0, dt, 1.225)
+    assert _outside_unit_circle(lf, r.speed * (1.0 - 1e-7), 20.0).size == 0
+    out = _outside_unit_circle(lf, r.speed * (1.0 + 1e-7), 20.0)
+    assert out.size == 1 and out[0].imag == 0.0 and 0.0 < out[0].real - 1.0 < 1e-6
+
+
+@settings(max_examples=12, deadline=None)
+@given(a=st.floats(-0.45, 0.3), rho=st.floats(0.3, 3.0), stiff=st.floats(0.25, 4.0), k_h=st.floats(0.25, 4.0),
+       n=st.integers(1, 2))
+def test_divergence_speeds_scale_as_the_square_root_of_pitch_stiffness_over_density(a, rho, stiff, k_h, n):
+    # Steady loads are ρU∞² times the pitch (no-penetration holds U∞θ; h carries no angle of attack),
+    # and only the pitch spring resists their moment: every divergence speed is sqrt(k_θ/ρ) times a
+    # number of the geometry, whatever the plunge spring, the mass or the circuit.
+    h = H.replace(a=a)
+    lay = ah.single(h) if n == 1 else ah.vertical(h, 2, 3.0 * h.b)
+    ref = [u for u, _ in LinearFlutter(lay, 8, 40.0, None, 1.225).divergence(0.0)]
+    h2 = h.replace(k_theta=stiff * h.k_theta, k_h=k_h * h.k_h, m=2.0 * h.m)
+    lay2 = ah.single(h2) if n == 1 else ah.vertical(h2, 2, 3.0 * h2.b)
+    got = [u for u, _ in LinearFlutter(lay2, 8, 40.0, None, rho).divergence(0.0)]
+    assert len(got) == len(ref) >= 1  # every a > −½ diverges: the lattice's centre of lift is ahead of it
+    assert got == pytest.approx([u * math.sqrt(stiff * 1.225 / rho) for u in ref], rel=1e-9)
+
+
+def test_a_divergence_below_or_above_the_range_is_said_so():
+    # mid-chord pivot: divergence at 5.2867 m/s (N = 10)
+    one = ah.single(H.replace(a=0.0))
+    r = flutter_speed(one, panels=10, speed_range=(6.0, 10.0), convergence_check=False)
+    assert not r.found and r.message == ("already unstable at the lowest speed searched, 6 m/s: static divergence "
+                                         "at 5.28667 m/s, below the range")
+    r = flutter_speed(one, panels=10, speed_range=(3.0, 5.0), convergence_check=False)
+    assert not r.found and r.message == "no flutter below 5 m/s" and r.diagnostics["divergence_speeds"] == []
+    r = flutter_speed(one, panels=10, speed_range=(3.0, 5.3), convergence_check=False)
+    assert r.speed == pytest.approx(5.28667, abs=1e-5) and r.diagnostics["grid_speeds"][-1] == r.speed
 
 
 def test_a_mode_family_search_finds_that_familys_divergence():

@@ -3,8 +3,10 @@
 - ``method="linear"`` (default): the exact linearisation of the UVLM lattice and wake about rest, as a
   step map with the structure advanced by the trapezoidal rule (:mod:`aeroharvest.flutter_linear`);
   flutter is where the spectral radius of the step map, leaving out the neutral circulation modes,
-  crosses 1. The simulator steps the structure with Hamming's method instead, which moves the flutter
-  speed by O(Δt²) (−2.3e-4 relative at N = 10, measured by the time method).
+  crosses 1. Static divergence, a real eigenvalue crossing 1, comes from the map's fixed points
+  without seeds (a linear pencil in U∞), and the search for flutter stops at the first one. The
+  simulator steps the structure with Hamming's method instead, which moves the flutter speed by
+  O(Δt²) (−2.3e-4 relative at N = 10, measured by the time method).
 - ``method="theodorsen"``: classical frequency-domain flutter of one harvester with the piezoelectric
   circuit and the exact C(k) (:mod:`aeroharvest.theodorsen`).
 - ``method="time"``: growth rates of the nonlinear simulator's response (a modal fit of every plate's
@@ -104,6 +106,7 @@ class FlutterResult:
         "diagnostics.runs[].ratios": "[deg/mm, V/mm] per harvester",
         # theodorsen
         "diagnostics.roots": "[m/s, rad/s]", "diagnostics.divergence_speed": "m/s",
+        "diagnostics.divergence_speeds": "m/s",
         "diagnostics.reduced_frequency": "1 (omega b / U)",
         "diagnostics.C(k)": "1 (complex as [re, im])",
     }
@@ -180,6 +183,8 @@ def flutter_speed(
     Returns
     -------
     FlutterResult; its ``speed`` is None, with a message saying so, when there is no flutter in the range.
+    A static divergence that comes first is the result instead (``frequency`` 0, "static divergence"
+    in the message; linear: every divergence speed of the family in ``diagnostics["divergence_speeds"]``).
 
     At low speeds Δt = Δx/U∞ is long and the step map's eigenproblem hard: a grid speed at which no
     eigenvalue converges is left out (``diagnostics["unsolved_speeds"]``); a range in which none does
@@ -277,8 +282,6 @@ class LinearFlutter:
         self.wake_chords = wake_chords
         self.dt = dt
         self.rho = rho
-        self._spectrum_key: tuple | None = None  # speed and wake of the kept short-wake spectrum
-        self._spectrum: tuple[np.ndarray, float] | None = None
         # check once that no flat wake cuts a plate (the wake spans wake_chords at every speed)
         dx = min(h.chord for h in layout.harvesters) / panels
         fl.geometry(layout, panels, fl.wake_slots_for(layout, panels, 2 * wake_chords, dx), dx)
@@ -289,13 +292,42 @@ class LinearFlutter:
             return self.dt
         return min(h.chord for h in self.layout.harvesters) / self.panels / speed
 
-    def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
-        dt = self.time_step(speed)
+    def _geometry(self, speed: float, wake_chords: float) -> fl.LinearGeometry:
         # Δt = Δx/U: a shed vortex travels exactly Δx per step (U·Δt may miss it in the last bit)
-        step_length = speed * dt if self.dt is not None else min(h.chord for h in self.layout.harvesters) / self.panels
+        step_length = speed * self.dt if self.dt is not None else min(h.chord for h in self.layout.harvesters) / self.panels
         slots = fl.wake_slots_for(self.layout, self.panels, wake_chords, step_length)
-        geo = fl.geometry(self.layout, self.panels, slots, step_length)
-        return fl.step(self.layout, geo, speed, dt, self.rho)
+        return fl.geometry(self.layout, self.panels, slots, step_length)
+
+    def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
+        return fl.step(self.layout, self._geometry(speed, wake_chords), speed, self.time_step(speed), self.rho)
+
+    def divergence(self, lo: float, wake_chords: float | None = None) -> list[tuple[float, np.ndarray]]:
+        """Static divergence speeds (m/s, ascending) of the wanted mode family, with their core states:
+        where a real eigenvalue of the step map crosses μ = 1 (:func:`flutter_linear.divergence_speeds`).
+
+        With Δt = Δx/U∞ (``dt`` None) the wake's geometry is the same at every speed and one pencil
+        gives them all exactly. With a fixed ``dt`` the wake's step U∞Δt moves with U∞: each root from
+        ``lo`` up is iterated to the geometry of its own speed (a root below ``lo`` is kept as found).
+        """
+        wc = self.wake_chords if wake_chords is None else wake_chords
+        geo = self._geometry(max(lo, 1.0), wc)
+        speeds, vectors = fl.divergence_speeds(self.layout, geo, self.rho)
+        roots = []
+        for i, u in enumerate(speeds):
+            v = vectors[:, i]
+            if self.dt is not None and u >= lo:
+                for _ in range(30):
+                    us, vs = fl.divergence_speeds(self.layout, self._geometry(u, wc), self.rho)
+                    if not us.size:
+                        break
+                    j = int(np.argmin(np.abs(us - u)))
+                    done = abs(us[j] - u) <= 1e-13 * u
+                    u, v = float(us[j]), vs[:, j]
+                    if done:
+                        break
+            if self.mode_phase is None or _mode_family(v, fl.core_size(self.panels)) == self.mode_phase:
+                roots.append((float(u), v))
+        return sorted(roots, key=lambda r: r[0])
 
     def eigenvalues(
         self, speed: float, wake_chords: float | None = None, seeds: Sequence[complex] | None = None
@@ -325,11 +357,12 @@ class LinearFlutter:
                 stages = [min(wc, seed_chords)]
                 while stages[-1] < wc:
                     stages.append(min(wc, 2 * stages[-1]))
-                mu0 = self._short_spectrum(speed, stages[0])[0]
+                mu0 = self._short_spectrum(speed, stages[0])
                 mu0 = mu0[(np.abs(mu0 - 1.0) > _NEUTRAL_TOL) & (mu0.imag >= -1e-12)]
                 mu0 = mu0[np.argsort(-np.abs(mu0))]
-                # the short wake's real modes too (up to 2 per harvester): a static divergence's real
-                # mode can sit several 1/s below its full-wake value there, behind the leading seeds
+                # the short wake's real modes too (up to 2 per harvester), so that the spectrum shows a
+                # static divergence's real mode, which can sit several 1/s below its full-wake value
+                # there, behind the leading seeds
                 real = mu0[(np.abs(mu0.imag) <= 1e-9 * np.abs(mu0)) & (mu0.real > 0)][:wanted]
                 mu0 = mu0[: 4 * self.layout.n + 4]
                 steps = [self._build(speed, w) for w in stages[1:-1]] + [full]
@@ -404,21 +437,16 @@ class LinearFlutter:
 
     def _grid_exponents(self, U: float, previous: np.ndarray | None) -> tuple[np.ndarray, int]:
         """Exponents at grid speed ``U`` and the index of the critical one, tracked from the previous
-        grid speed's modes. The modes found from dense seeds are taken too (merged with the tracked
-        ones) when a mode was lost, and when the short seed wake's spectrum has a real mode less
-        stable than the critical tracked one that no tracked real mode matches: a damped pair that
-        meets on the real axis splits into two real modes, and the one that then crosses 0 (static
-        divergence) is followed by no tracked seed (two harvesters at d/b = 8 with a = -0.3 had their
-        divergence at 8.4 m/s missed and a flutter at 11.4 m/s reported). RuntimeError when no
-        eigenvalue converges."""
+        grid speed's modes; when a mode was lost, the modes found from dense seeds are taken too
+        (merged with the tracked ones). RuntimeError when no eigenvalue converges. (Static divergence
+        is not looked for here: :meth:`divergence` finds it without seeds.)"""
         tracked = None
         if previous is not None:
             try:
                 tracked = self.exponents(U, seeds=previous)
             except RuntimeError:
                 pass
-            complete = tracked is not None and len(tracked[0]) >= min(len(previous), 2 * self.layout.n)
-            if complete and not self._untracked_real_mode(U, *tracked):
+            if tracked is not None and len(tracked[0]) >= min(len(previous), 2 * self.layout.n):
                 return tracked
         try:
             dense = self.exponents(U)
@@ -436,36 +464,21 @@ class LinearFlutter:
         merged = np.array(sorted([*s, *new], key=lambda z: -z.real))  # as μ: by decreasing |μ|
         return merged, int(np.argmin(np.abs(merged - crit)))
 
-    def _short_spectrum(self, speed: float, chords: float) -> tuple[np.ndarray, float]:
-        """All eigenvalues of the step map with a ``chords``-long wake at ``speed``, and its Δt (s): the
-        seeds of the dense search. The last one is kept, since the grid's check for an untracked real
-        mode and the dense search that it may call for at the same speed both need it."""
-        key = (speed, chords)
-        if self._spectrum_key != key or self._spectrum is None:
-            short = self._build(speed, chords)
-            self._spectrum_key, self._spectrum = key, (np.linalg.eigvals(short.transition()), short.dt)
-        return self._spectrum
-
-    def _untracked_real_mode(self, U: float, s: np.ndarray, k: int) -> bool:
-        """Whether the short seed wake's map has a real mode nearly as unstable as the critical tracked
-        mode ``s[k]`` and not within 20 % of a tracked real mode (one dense eigenvalue solve). "Nearly":
-        within 0.1 U/b (6.7 /s for the Erturk plate at 8.4 m/s), because the short wake's smaller
-        steady lift puts a divergence's real mode lower than the full wake does: by 0.7 /s (one plate),
-        1.6 /s (a stiffer pair) and 3.5 /s (the in-phase pair at d/b = 8) where it was measured."""
-        mu, dt = self._short_spectrum(U, min(self.wake_chords, _SEED_WAKE_CHORDS[0]))
-        mu = mu[(np.abs(mu.imag) <= 1e-9 * np.abs(mu)) & (np.abs(mu - 1.0) > _NEUTRAL_TOL) & (mu.real > 0)]
-        sr = np.log(mu.real) / dt
-        tracked_real = s.real[np.abs(s.imag) <= 1e-6 * np.maximum(np.abs(s), 1e-300)]
-        margin = 0.1 * U / min(h.b for h in self.layout.harvesters)
-        for r in sr[sr > s[k].real - margin]:
-            if not np.any(np.abs(tracked_real - r) <= 0.2 * max(abs(r), 1e-3)):
-                return True
-        return False
+    def _short_spectrum(self, speed: float, chords: float) -> np.ndarray:
+        """All eigenvalues of the step map with a ``chords``-long wake at ``speed``: the dense search's seeds."""
+        return np.linalg.eigvals(self._build(speed, chords).transition())
 
     def solve(self, lo: float, hi: float, grid: int, xtol: float, convergence_check: bool) -> FlutterResult:
+        # Static divergence first, without seeds; the grid then looks for flutter below it only (a
+        # real mode cannot lose stability below the first divergence, save through μ = −1).
+        roots = self.divergence(lo)
+        below = [u for u, _ in roots if u <= lo]
+        ahead = [(u, v) for u, v in roots if lo < u <= hi]
+        U_d, v_d = ahead[0] if ahead else (None, None)
         speeds = np.linspace(lo, hi, grid)
+        if U_d is not None:
+            speeds = np.append(speeds[speeds < U_d], U_d)
         modes: list[np.ndarray] = []
-        critical: list[complex] = []
         growth: list[float] = []
         solved: list[float] = []
         unsolved: list[float] = []
@@ -478,7 +491,6 @@ class LinearFlutter:
                 continue
             modes.append(s)
             growth.append(float(s[k].real))
-            critical.append(complex(s[k]))
             solved.append(float(U))
             if growth[-1] > 0.0:
                 break
@@ -487,11 +499,15 @@ class LinearFlutter:
             "wake_chords": self.wake_chords,
             "rho": self.rho,
             "grid_speeds": solved,
-            "grid_growth_rates": growth,  # 1/s, of the least stable mode
+            "grid_growth_rates": growth,  # 1/s, of the least stable mode (the divergence's own left out)
+            "divergence_speeds": [u for u, _ in roots if u <= hi],  # m/s, up to the range's top, of the family asked for
         }
         if unsolved:
             diag["unsolved_speeds"] = unsolved  # grid speeds where no eigenvalue of the step map converged
-        if not modes:
+        if len(below) % 2 == 1:  # an odd number of real eigenvalues crossed μ = 1 below the range
+            return _no_result(self.layout, "linear", f"already unstable at the lowest speed searched, {lo:g} m/s: "
+                              f"static divergence at {below[0]:.6g} m/s, below the range", diag)
+        if not modes and U_d is None:
             workable = self._lowest_workable_speed(hi)
             raise ValueError(
                 f"speed_range = ({lo:g}, {hi:g}) m/s: no eigenvalue of the linear step map converged at any of its "
@@ -499,46 +515,42 @@ class LinearFlutter:
                 + (f"the lowest workable speed found above it is {workable:.4g} m/s: raise speed_range"
                    if workable is not None else "no speed up to 4 × its upper end worked either")
             )
-        below = (f" ({len(unsolved)} grid speeds below it, from {unsolved[0]:g} m/s, left out: no eigenvalue of "
-                 f"the step map converged there)" if unsolved and unsolved[0] < solved[0] else "")
-        if growth[0] > 0.0:
-            if below:
+        if modes and growth[0] > 0.0:
+            if unsolved and unsolved[0] < solved[0]:
                 return _no_result(
                     self.layout, "linear",
                     f"already unstable at {solved[0]:.4g} m/s, the lowest speed searched at which the step map could "
-                    f"be solved{below}: flutter below {solved[0]:.4g} m/s", diag,
+                    f"be solved ({len(unsolved)} grid speeds below it, from {unsolved[0]:g} m/s, left out: no "
+                    f"eigenvalue of the step map converged there): flutter below {solved[0]:.4g} m/s", diag,
                 )
             return _no_result(
                 self.layout, "linear",
                 f"already unstable at the lowest speed searched, {lo:g} m/s: flutter below {lo:g} m/s", diag,
             )
-        if growth[-1] <= 0.0:
-            return _no_result(self.layout, "linear", f"no flutter below {hi:g} m/s", diag)
+        if not modes or growth[-1] <= 0.0:
+            if U_d is None:
+                return _no_result(self.layout, "linear", f"no flutter below {hi:g} m/s", diag)
+            # no mode but the divergence's lost stability up to U_d (its own is neutral there)
+            res = self._divergence_result(U_d, v_d, diag, modes[-1] if modes else None)
+            if convergence_check:
+                # the same mode with the longer wake: the root within 1 % whose fixed point is most alike
+                # (two distant plates have two close roots, whose order a longer wake may swap)
+                near = [(u, v) for u, v in self.divergence(lo, 2 * self.wake_chords) if abs(u / U_d - 1.0) <= 0.01]
+                if near:
+                    U_2 = max(near, key=lambda r: abs(r[1] @ v_d) / np.linalg.norm(r[1]))[0]
+                    res.diagnostics["speed_wake_doubled"] = U_2
+                    res.diagnostics["wake_doubling_change"] = (U_2 - U_d) / U_d
+                else:
+                    res.diagnostics["wake_doubling_change"] = "root left ±1 % of the speed when the wake was doubled"
+            return res
         k = len(modes) - 1
         # track every structural mode from both ends of the bracket, so that a switch of the
-        # least stable mode inside it is seen
+        # least stable mode inside it is seen; least stable first, since a seed set is continued
+        # only until it yields 2 modes per harvester
         seeds = np.concatenate([modes[k - 1], modes[k]])
-        # least stable first: a seed set is continued only until it yields 2 modes per harvester, and
-        # a mode that appears inside the bracket (a divergence's real mode) is only in modes[k]
         seeds = seeds[np.argsort(-seeds.real, kind="stable")]
-        real_hi = abs(critical[k].imag) <= 1e-6 * abs(critical[k])  # the unstable mode at the bracket's top
-        res = None
-        if real_hi:
-            # A static divergence. A real mode near μ = 1 has the wake's own real modes beside it, onto
-            # which a seeded Newton step can fall (two harvesters at d/b = 8: a root 4e-3 m/s off, or a
-            # complex mode's); the dense-seeded modes, each continued through wake doublings, are the
-            # physical ones, so the divergence is located with them, and kept only if it is one: real,
-            # and neutral at the root (a jump of the dense set would give a root where σ is not 0).
-            try:
-                U_d = brentq(lambda U: self.radius(U), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
-                r_d = self.result_at(U_d, diag)
-                if r_d.frequency == 0.0 and abs(self.radius(U_d)) / r_d.diagnostics["dt"] < 1e-2:
-                    U_f, res, seeds = U_d, r_d, None
-            except (ValueError, RuntimeError):
-                pass  # the seeded search below
-        if res is None:
-            U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
-            res = self.result_at(U_f, diag, seeds)
+        U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
+        res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
             f2 = lambda U: self.radius(U, 2 * self.wake_chords, seeds)  # noqa: E731
@@ -564,8 +576,21 @@ class LinearFlutter:
         """The flutter result at a speed where the least stable mode is neutral."""
         mu, step = self.eigenvalues(speed, seeds=seeds)
         crit = complex(mu[self.critical(mu, step)])
+        freq = math.atan2(crit.imag, crit.real) / (2.0 * math.pi * step.dt)
+        return self._result(speed, freq, step.mode(crit), mu, step, diag)
+
+    def _divergence_result(self, speed: float, c: np.ndarray, diag: dict, seeds=None) -> FlutterResult:
+        """The result at a static divergence speed, with the pencil's fixed point ``c`` as the mode (V = 0)
+        and μ = 1 first among the step map's leading eigenvalues (the others for the diagnostics)."""
+        try:
+            mu, step = self.eigenvalues(speed, seeds=seeds)
+        except RuntimeError:
+            mu, step = np.zeros(0, dtype=complex), self._build(speed, self.wake_chords)
+        return self._result(speed, 0.0, c, np.concatenate([[1.0 + 0.0j], mu]), step, diag)
+
+    def _result(self, speed: float, freq: float, c: np.ndarray, mu: np.ndarray, step: fl.LinearStep,
+                diag: dict) -> FlutterResult:
         dt = step.dt
-        c = step.mode(crit)
         pitch, volt, power, plunge = [], [], [], []
         for p, h in enumerate(self.layout.harvesters):
             o = p * step.core
@@ -577,7 +602,6 @@ class LinearFlutter:
         plunge = np.array(plunge)
         ref = plunge[np.argmax(np.abs(plunge))]
         rel = plunge / ref
-        freq = math.atan2(crit.imag, crit.real) / (2.0 * math.pi * dt)
         if abs(freq) < 1e-9:  # a real eigenvalue (static divergence); its Im is round-off
             freq = 0.0
         family = _mode_family(c, step.core) if self.layout.n == 2 else None
@@ -599,7 +623,7 @@ class LinearFlutter:
             float(speed), float(freq), tuple(map(float, pitch)), tuple(map(float, volt)), tuple(map(float, power)),
             "linear",
             # a real eigenvalue crossing 1 (0 Hz) is static divergence, not flutter
-            f"{'static divergence' if abs(freq) < 1e-9 else 'flutter'} at {speed:.6g} m/s, {freq:.4g} Hz"
+            f"{'static divergence' if freq == 0.0 else 'flutter'} at {speed:.6g} m/s, {freq:.4g} Hz"
             + (f", {family} mode" if family else ""), diag,
         )
 

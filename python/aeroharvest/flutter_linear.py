@@ -21,6 +21,13 @@ The wake slots form a shift register, so on an eigenvector w_j = μ^{−j} w_0 (
 w_L = μ^{−(L−1)} w_0/(μ − 1)). Eliminating them exactly leaves a small nonlinear eigenproblem
 Q(μ) c = 0 of size 8 + N per plate (:meth:`LinearStep.Q`), whose roots Newton's method finds from
 seeds; the wake can then be hundreds of chords long at no cost.
+
+Static divergence is a real eigenvalue crossing μ = 1, where Q(μ) is singular on its own (the last
+slot's 1/(μ − 1)). It is found without seeds instead: at the crossing the map has a fixed point with no
+net circulation per plate (the eigenvector of a μ ≠ 1 is orthogonal to the conserved circulations),
+which is a steady state with the starting vortex in the last slot. With Δt = Δx/U∞ the wake's
+geometry does not depend on U∞, and the fixed-point equations are affine in it, (S_0 + U∞ S_1) c = 0:
+the divergence speeds are the real eigenvalues of that pencil (:func:`divergence_speeds`).
 """
 
 from __future__ import annotations
@@ -170,6 +177,11 @@ def structural_ode(h: Harvester) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
+def core_size(panels: int) -> int:
+    """Core states per plate: h, θ, V, ḣ, θ̇, the N circulations, the shed w_0, L and M."""
+    return N_STRUCT + panels + 1 + N_LOAD
+
+
 @dataclass(frozen=True)
 class LinearStep:
     """The linear step split into a small core and the wake shift register.
@@ -188,7 +200,7 @@ class LinearStep:
 
     @property
     def core(self) -> int:
-        return N_STRUCT + self.geo.panels + 1 + N_LOAD
+        return core_size(self.geo.panels)
 
     def cp_rows(self, p: int) -> slice:
         o = p * self.core + N_STRUCT
@@ -309,10 +321,60 @@ class LinearStep:
         return scipy.linalg.solve(E, H)
 
 
+#: Time step (s) of the maps whose fixed points are taken: any Δt has the same fixed points; a long one
+#: keeps the load rows' (Φ(n+1) − Φ(n))/Δt terms, which cancel there, far below the round-off of ρU∞Γ.
+_FIXED_POINT_DT = 1e3
+
+
+def fixed_point_pencil(layout: Layout, geo: LinearGeometry, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """(S_0, S_1), square of the core's size: the step map's fixed points with no net circulation per
+    plate (Σ Γ + the wake's slots = 0: the starting vortex −Σ Γ in the last slot, every other slot empty)
+    are the null vectors of S_0 + U∞ S_1 at free-stream speed U∞ (m/s), on the geometry ``geo``.
+
+    The rows are the core's equations at a fixed point: the structure's A y + B F = 0 (statics: no
+    rates, and V = 0 through the load resistor), the no-penetration conditions with the starting
+    vortex's velocity, Kelvin (w_0 = 0), and the steady loads L = ρU∞ Σ Γ, M = −ρU∞ Σ s Γ. Only the
+    U∞ θ of no-penetration and the ρU∞ of the loads depend on U∞, so two speeds give the pencil exactly.
+    """
+    mats = []
+    for speed in (1.0, 2.0):
+        st = step(layout, geo, speed, _FIXED_POINT_DT, rho)
+        S = st.E_c - st.H_c
+        for p, h in enumerate(layout.harvesters):
+            o = p * st.core
+            A, B = structural_ode(h)
+            ys = slice(o, o + N_STRUCT)
+            S[ys] = 0.0
+            S[ys, ys] = A
+            S[ys, o + st.core - N_LOAD: o + st.core] = B
+            for q in range(layout.n):
+                g = slice(q * st.core + N_STRUCT, q * st.core + N_STRUCT + geo.panels)
+                S[st.cp_rows(p), g] -= st.W[(p, q)][:, -1:]  # last slot w_L = −Σ Γ_q
+        mats.append(S)
+    return 2.0 * mats[0] - mats[1], mats[1] - mats[0]
+
+
+def divergence_speeds(layout: Layout, geo: LinearGeometry, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """Speeds U∞ (m/s, ascending) at which the step map on ``geo`` has a fixed point with no net
+    circulation per plate, the real eigenvalues of the pencil of :func:`fixed_point_pencil`, and their
+    core states (columns, real, the largest entry 1). With Δt = Δx/U∞ (``geo`` the same at every speed)
+    these are exactly the speeds where a real eigenvalue of the step map crosses μ = 1: static divergence.
+    """
+    S0, S1 = fixed_point_pencil(layout, geo, rho)
+    with np.errstate(all="ignore"):
+        U, v = scipy.linalg.eig(S0, -S1)  # S_1 has low rank: most eigenvalues are infinite
+    keep = np.isfinite(U) & (np.abs(U) < 1e12) & (np.abs(U.imag) <= 1e-8 * np.abs(U)) & (U.real > 0.0)
+    U, v = U[keep].real, v[:, keep]
+    order = np.argsort(U)
+    U, v = U[order], v[:, order]
+    v = v / v[np.argmax(np.abs(v), axis=0), np.arange(v.shape[1])]
+    return U, v.real
+
+
 def step(layout: Layout, geo: LinearGeometry, speed: float, dt: float, rho: float) -> LinearStep:
     """The linear step at free-stream ``speed`` (m/s), time step ``dt`` (s) and air density ``rho`` (kg/m³)."""
     n, N = geo.n, geo.panels
-    nc = N_STRUCT + N + 1 + N_LOAD
+    nc = core_size(N)
     iY, iG, iS, iF = 0, N_STRUCT, N_STRUCT + N, N_STRUCT + N + 1
     E = np.zeros((n * nc, n * nc))
     H = np.zeros((n * nc, n * nc))
