@@ -230,6 +230,25 @@ def test_quick_fig11_spectrum_and_ellipse(quick):
     assert f["pitch_amplitude_deg"] == pytest.approx(np.sqrt(2.0) * x.std(), rel=0.03)
 
 
+def test_fig11_of_a_run_that_stopped_leaves_out_its_approach_to_contact(quick, tmp_path, monkeypatch):
+    # The Fig. 11 run at 9.4 m/s may end with the plates touching (round-off decides which way that
+    # chaotic run goes; REPRODUCTION.md): the spectrum and the ellipse then end a margin before the
+    # stop instead of taking in the approach to contact.
+    out, _ = quick
+    real = pf._run_specs
+
+    def stopped(specs, _out, executor):
+        return [dict(r, status="collided") for r in real(specs, out, executor)]  # the quick run, from its cache
+
+    monkeypatch.setattr(pf, "_run_specs", stopped)
+    f = pf.reproduce_fig11(tmp_path, quick=True)
+    t_stop = f["run"]["time_s"]
+    assert f["analysis_end_s"] == pytest.approx(t_stop - min(pf.STOP_MARGIN_S, 0.1 * t_stop), rel=1e-12)
+    assert f["analysis_end_s"] - 0.01 < f["window"][1] <= f["analysis_end_s"]
+    completed = json.loads((out / "fig11_summary.json").read_text())
+    assert completed["analysis_end_s"] is None and completed["window"][1] == pytest.approx(t_stop, rel=1e-12)
+
+
 def test_quick_sensitivity_rows_and_choice(quick):
     _, s = quick
     r = s["sensitivity"]

@@ -731,20 +731,33 @@ def _load(rec: dict[str, Any]):
     return Result.load(rec["path"]).ds
 
 
+#: A run that stopped (plates touching) is analysed up to this long before the stop (s; at most a tenth
+#: of the run): its approach to contact is no limit cycle, and it would smear the spectrum and the ellipse.
+STOP_MARGIN_S = 1.0
+
+
 def _fig11_figure(ds, window, detected, quick):
-    """(a) transient, (b) steady, (c) FFT, (d) phase portrait, (e) fitted ellipse — pitch, harvester 0."""
+    """(a) transient, (b) steady, (c) FFT, (d) phase portrait, (e) fitted ellipse — pitch, harvester 0.
+    Samples after the window (a stopped run's approach to contact) are drawn grey in (b) and (d)."""
     n = an._completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     th = np.degrees(np.asarray(ds["theta"].values[:n, 0], dtype=float))
     thd = np.degrees(np.asarray(ds["thetadot"].values[:n, 0], dtype=float))
     m = an._window_mask(t, window)
     tr = t < window[0]
+    late = t > window[1]
     fig = _new_figure(figsize=(15.0, 8.5), layout="constrained")
     axs = fig.subplots(2, 3)
     what = "steady window" if detected else "last half (NOT steady)"
+    if late.any() and not detected:
+        what = f"last half to {t[-1] - window[1]:.2g} s before the stop (NOT steady)"
+    g = slice(max(int(np.argmax(late)) - 1, 0), n)  # after the window, from its last sample (the lines join)
     axs[0, 0].plot(t[tr], th[tr], lw=0.6, color="tab:blue")
     axs[0, 0].set_title("(a) transient", fontsize="medium")
     axs[0, 1].plot(t[m], th[m], lw=0.6, color="k")
+    if late.any():
+        axs[0, 1].plot(t[g], th[g], lw=0.6, color="0.65", label="approach to contact (left out)")
+        axs[0, 1].legend(fontsize="x-small", loc="upper left")
     axs[0, 1].set_title(f"(b) {what}, {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
     for ax in axs[0, :2]:
         ax.set_xlabel("time t (s)")
@@ -777,6 +790,8 @@ def _fig11_figure(ds, window, detected, quick):
     ax = axs[1, 0]
     ax.plot(th[tr], thd[tr], lw=0.4, color="tab:blue", label="transient")
     ax.plot(th[m], thd[m], lw=0.6, color="k", label=what)
+    if late.any():
+        ax.plot(th[g], thd[g], lw=0.4, color="0.65", label="approach to contact (left out)")
     ax.set_title("(d) phase portrait", fontsize="medium")
     ax = axs[1, 1]
     ax.plot(th[m], thd[m], lw=0.6, color="k", label=what)
@@ -811,8 +826,11 @@ def reproduce_fig11(out: str | os.PathLike, quick: bool = False, executor: Execu
     ds = _load(rec)
     n = an._completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
-    # not steady: analyse the last half (more cycles for the FFT than the default last quarter)
-    window, detected = an.steady_window(ds, "theta", fraction=0.5)
+    # not steady: analyse the last half (more cycles for the FFT than the default last quarter); a run
+    # that stopped, up to STOP_MARGIN_S before the stop
+    end = float(t[-1]) - min(STOP_MARGIN_S, 0.1 * t[-1]) if rec["status"] != "completed" else None
+    upto = ds if end is None else ds.isel(time=slice(0, int(np.searchsorted(t, end, side="right"))))
+    window, detected = an.steady_window(upto, "theta", fraction=0.5)
     fig, s, e = _fig11_figure(ds, window, detected, quick)
     files = [pl.save(fig, out / "fig11.png")]
     th = np.asarray(ds["theta"].values[:n], dtype=float)
@@ -829,6 +847,7 @@ def reproduce_fig11(out: str | os.PathLike, quick: bool = False, executor: Execu
         case=_case_text(1.0, quick, "paper's Fig. 13 start q1 = 0, q2 = (−1 mm, 0, 0)").replace("\n", " ") + ", U∞ = 9.4 m/s",
         run=_small(rec),
         window=list(window), steady=bool(detected),
+        analysis_end_s=end,  # a stopped run: the analysis ends before the stop (STOP_MARGIN_S; else None)
         fundamental_Hz=f0,
         sidebands=[{"ratio": q, "relative_amplitude": a, "frequency_Hz": p.frequency} for q, a, p in sb],
         paper_sideband_ratios=list(PAPER["sideband_ratios"]),
