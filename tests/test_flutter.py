@@ -542,6 +542,22 @@ def test_a_mode_family_search_finds_that_familys_divergence():
         assert sign * s[k].real > 0.0
 
 
+def test_time_method_finds_static_divergence():
+    # The modal fit took only oscillatory modes, so a plate that diverges (a = −0.3) was reported to
+    # flutter at 8.79 ± 0.18 m/s, 5.14 Hz, while its static mode grew from 8.36 m/s. The simulator's
+    # wake grows with the run, and a static mode growing at σ sheds its start vortex some U/σ behind:
+    # its divergence lies between the thin-aerofoil speed (Theodorsen at ω → 0: an endless wake; the
+    # lattice's steady lift is exact at any N) and the linear method's with its 160-chord wake.
+    h = H.replace(a=-0.3)
+    lin = flutter_speed(ah.single(h), panels=6, convergence_check=False)
+    thin = flutter_speed(ah.single(h), method="theodorsen")
+    r = flutter_speed(ah.single(h), panels=6, method="time")
+    assert r.message.startswith("static divergence at ") and r.frequency == 0.0
+    assert thin.speed < r.speed < lin.speed  # measured 8.34596 < 8.35093 < 8.35893 m/s
+    assert r.pitch_plunge == pytest.approx(lin.pitch_plunge, rel=2e-3)  # the static mode's shape
+    assert any(run["static"] and run["sigma"] > 0.0 for run in r.diagnostics["runs"])
+
+
 def test_theodorsen_reports_static_divergence_when_it_comes_first():
     # The same matrix at ω → 0 gives k_θ = 2πρU²b²(a + ½): for a = −0.3 that is below the classical
     # flutter speed, which the result then only mentions; the UVLM's divergence agrees to O(c/L).

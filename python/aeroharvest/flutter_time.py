@@ -2,9 +2,10 @@
 
 From a small perturbation (default a plunge of 0.1 mm, in the linear method's critical mode where that
 method applies, else on harvester 0), each run's response is a sum of the array's modes. σ(U), the
-growth rate of the least stable oscillatory mode, is read off by a modal fit (:func:`modal_fit`, a
-matrix pencil: the shift invariance of the block-Hankel matrix of every plate's h, θ and V over the
-window (skip, end of the run)). Unlike an envelope fit of one plate it separates modes that beat, and
+growth rate of the least stable mode, is read off by a modal fit (:func:`modal_fit`, a matrix pencil:
+the shift invariance of the block-Hankel matrix of every plate's h, θ and V over the window (skip, end
+of the run)). The mode is an oscillatory one (flutter) or a non-oscillatory one of at least a tenth of
+the largest mode's size (static divergence, reported at 0 Hz). Unlike an envelope fit of one plate it separates modes that beat, and
 it is not fooled by energy handed on from plate to plate: started on its first plate, a tandem row's
 downstream plates grow for seconds while every mode decays (three plates 2b apart at N = 10 and
 5.5 m/s: the plunge envelope of the plate that moves most grows at +0.43 1/s over 1–4 s, while the
@@ -87,20 +88,32 @@ class ModalFit:
         """Size of each pole at the window's end (norm over the channels)."""
         return np.linalg.norm(self.shapes, axis=1)
 
-    def modes(self, min_cycles: float = 2.0, min_amplitude: float = MIN_MODE_AMPLITUDE) -> np.ndarray:
+    def modes(self, min_cycles: float = 2.0, min_amplitude: float = MIN_MODE_AMPLITUDE,
+              static: bool = False) -> np.ndarray:
         """Indices of the oscillatory modes (ω > 0) with at least ``min_cycles`` cycles in the window and
-        below half the Nyquist frequency, whose amplitude at the window's end is at least
-        ``min_amplitude`` of the largest such mode's; sorted by decreasing σ (least stable first)."""
+        below half the Nyquist frequency, and with ``static`` also of the non-oscillatory ones (a
+        real positive pole, or less than half a cycle in the window: a static divergence's), whose
+        amplitude at the window's end is at least ``min_amplitude`` of the largest such mode's; sorted
+        by decreasing σ (least stable first)."""
         s = self.exponents
         f = s.imag / (2.0 * math.pi)
         length = self.window[1] - self.window[0]
         ok = (f >= min_cycles / length) & (f <= 0.25 / self.sample) & np.isfinite(s)
+        if static:
+            ok |= self.is_static(np.arange(s.size))
         if not np.any(ok):
             return np.array([], dtype=int)
         a = np.where(ok, self.amplitudes, 0.0)
         ok &= a >= min_amplitude * a.max()
         idx = np.flatnonzero(ok)
         return idx[np.argsort(-s.real[idx])]
+
+    def is_static(self, idx: np.ndarray) -> np.ndarray:
+        """Whether the poles ``idx`` are non-oscillatory: less than half a cycle in the window (one of
+        a conjugate pair; a real negative pole is the Nyquist frequency's, not static)."""
+        s = self.exponents[idx]
+        f = s.imag / (2.0 * math.pi)
+        return np.isfinite(s) & (f >= 0.0) & (f < 0.5 / (self.window[1] - self.window[0]))
 
 
 def modal_fit(
@@ -178,8 +191,9 @@ def growth_rate_at(
     layout: Layout, speed: float, panels: int, duration: float, skip: float, q0: ArrayLike, dt: float | None,
     rho: float, **sim_kwargs
 ) -> dict:
-    """σ (1/s) of the least stable oscillatory mode of a run at ``speed`` (m/s), by a modal fit over t in
-    (skip, duration) s; also σ over the window's second half, the mode's frequency and its ratios.
+    """σ (1/s) of the least stable mode of a run at ``speed`` (m/s), by a modal fit over t in (skip,
+    duration) s: an oscillatory one (flutter), or a static one (divergence; its frequency is 0, and
+    ``static`` is True); also σ over the window's second half, the mode's frequency and its ratios.
 
     A run that stops early is fitted over what it has when at least half its window is left, and counted
     as growing when it grew out of bounds (100 times its start); otherwise TimeRunError with the
@@ -207,7 +221,8 @@ def growth_rate_at(
         if a0 > 0.0 and a1 >= 100.0 * a0 and t_end > 0.0:
             # it grew out of bounds: unstable, at least at the mean rate of its growth
             g = math.log(a1 / a0) / t_end
-            rec.update({"sigma": g, "sigma_half": g, "sigma_window": g, "frequency": math.nan, "modes": [],
+            rec.update({"sigma": g, "sigma_half": g, "sigma_window": g, "frequency": math.nan, "static": None,
+                        "modes": [],
                         "ratios": [(math.nan, math.nan)] * n, "note": "grew out of bounds; σ is its mean growth"})
             return rec
         raise TimeRunError(
@@ -221,7 +236,7 @@ def growth_rate_at(
 
     def critical(window):
         fit = modal_fit(t, Y, window)
-        idx = fit.modes()
+        idx = fit.modes(static=True)
         return fit, idx
 
     try:
@@ -229,7 +244,7 @@ def growth_rate_at(
     except ValueError as e:
         idx, why = np.array([], dtype=int), str(e)
     else:
-        why = "no oscillatory mode with two cycles in the window"
+        why = "no static mode and no oscillatory mode with two cycles in the window"
     if idx.size == 0:
         msg = (f"the time-domain run at {speed:.5g} m/s: {why} ({skip:g} to {t_end:.4g} s), so its growth rate cannot "
                f"be measured")
@@ -238,6 +253,7 @@ def growth_rate_at(
         raise ValueError(f"{msg}: lengthen duration (now {duration:g} s) or shorten skip (now {skip:g} s)")
     c = int(idx[0])
     sc = fit.exponents[c]
+    static = bool(fit.is_static(np.array([c]))[0])
     try:
         fit2, idx2 = critical((0.5 * (skip + t_end), t_end))
         sigma_half = float(fit2.exponents[idx2[0]].real) if idx2.size else math.nan
@@ -255,7 +271,8 @@ def growth_rate_at(
         # the fit's systematic error: σ over the second half of the window against the whole
         # (unknown, hence all of |σ|, when the half window shows no mode)
         "sigma_window": abs(float(sc.real) - sigma_half) if math.isfinite(sigma_half) else abs(float(sc.real)),
-        "frequency": float(sc.imag / (2.0 * math.pi)),
+        "frequency": 0.0 if static else float(sc.imag / (2.0 * math.pi)),
+        "static": static,
         "harvester": int(np.argmax(np.abs(shape[:n]))),  # the plate that moves most in the mode
         "modes": [[float(fit.exponents[j].real), float(fit.exponents[j].imag / (2 * math.pi)),
                    float(amps[j] / amps[idx].max())] for j in idx[:4]],
@@ -509,6 +526,8 @@ def _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag):
     near = min((r0, r1), key=lambda r: abs(r["speed"] - U_f))
     if not math.isfinite(near["frequency"]):
         near = r0
+    if r1.get("static"):  # the mode that grows is static: a divergence, whose ratios are r1's
+        near = r1
     diag.update({"uncertainty": unc, "uncertainty_parts": {"root_finding": root_err, "growth_rate_fit": fit_err},
                  "slope_dsigma_dU": slope, "bracket_speeds": [r0["speed"], r1["speed"]]})
     above = [r["speed"] for r in meas if r["speed"] > r1["speed"] and r["sigma"] <= 0]
@@ -521,9 +540,10 @@ def _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag):
     volt = tuple(r[1] for r in near["ratios"])
     power = tuple(v**2 / h.R * 1e3 for v, h in zip(volt, layout.harvesters))
     freq = float(near["frequency"])
+    what = "static divergence" if near.get("static") else "flutter"
     return FlutterResult(
         float(U_f), freq, pitch, volt, power, "time",
-        f"flutter at {U_f:.5g} ± {unc:.2g} m/s, {freq:.4g} Hz ({len(runs)} runs){note}", diag,
+        f"{what} at {U_f:.5g} ± {unc:.2g} m/s, {freq:.4g} Hz ({len(runs)} runs){note}", diag,
     )
 
 
