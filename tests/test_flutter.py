@@ -433,33 +433,36 @@ def test_time_domain_confirms_both_mode_families_at_d6():
         assert r.speed == pytest.approx(lin.speed, rel=3e-3)
 
 
-def test_static_divergence_is_called_so_and_converges_to_thin_airfoil_theory():
+def test_static_divergence_is_thin_airfoil_theorys_and_the_maps_converges_to_it():
     # Reference point at mid-chord (a = 0), aft of the quarter-chord aerodynamic centre: the pitch
     # spring diverges statically (0 Hz) before any flutter. Thin-airfoil theory puts the lift
     # 2πρU²bθ at the quarter chord, b/2 ahead of the pivot, so k_θ = πρU²b² there (the plunge and the
-    # circuit carry no static moment). The linear model's flat wake ends in a slot that keeps the
-    # starting vortex (Kelvin), L chords behind the plate, which lowers the steady lift by O(c/L):
-    # the speed must approach the analytic one as 1/L.
+    # circuit carry no static moment). The lattice's steady lift and moment are exact at any N, and a
+    # steady state's starting vortex is infinitely far: the result is the analytic speed to round-off,
+    # whatever the wake. The step map's own flat wake ends in a slot that keeps the starting vortex, L
+    # chords behind the plate, which lowers the steady lift by O(c/L): its crossing must approach the
+    # analytic speed as 1/L.
     u_d = math.sqrt(H.k_theta / (math.pi * 1.225 * H.b**2))  # 5.2784 m/s
-    speeds = {}
-    for chords in (80.0, 160.0, 320.0):
-        r = flutter_speed(ah.single(H.replace(a=0.0)), panels=10, wake_chords=chords, convergence_check=False)
+    maps = {}
+    for chords, panels in ((80.0, 10), (160.0, 4), (320.0, 10)):
+        r = flutter_speed(ah.single(H.replace(a=0.0)), panels=panels, wake_chords=chords)
         assert r.found and r.frequency == 0.0 and r.message.startswith("static divergence at "), chords
-        speeds[chords] = r.speed
-    err = {c: u / u_d - 1.0 for c, u in speeds.items()}
+        assert r.speed == pytest.approx(u_d, rel=1e-13) and r.diagnostics["wake_doubling_change"] == 0.0
+        maps[chords] = r.diagnostics["map_divergence_speed"]
+    err = {c: u / u_d - 1.0 for c, u in maps.items()}
     assert 0.0 < err[320.0] < err[160.0] < err[80.0] < 4e-3  # measured 0.078 %, 0.156 %, 0.310 %
     assert err[160.0] / err[80.0] == pytest.approx(0.5, abs=0.03)
     assert err[320.0] / err[160.0] == pytest.approx(0.5, abs=0.03)
     # Richardson extrapolation in 1/L removes the wake's end: thin-airfoil theory to 1e-5
-    assert 2.0 * speeds[320.0] - speeds[160.0] == pytest.approx(u_d, rel=1e-5)
+    assert 2.0 * maps[320.0] - maps[160.0] == pytest.approx(u_d, rel=1e-5)
 
 
 def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
     # Two harvesters far apart (d/b = 8) with the pivot aft of the quarter chord diverge near the
     # speed of one alone, in phase just below it and in anti-phase just above. The grid had tracked
     # only the damped complex pair that splits into two real modes there and reported a flutter at
-    # 11.4 m/s; then the seeded search found the anti-phase divergence (8.36057 m/s) and missed the
-    # in-phase one 3e-3 m/s below, which the pencil of the map's fixed points finds without seeds.
+    # 11.4 m/s; then the seeded search found the anti-phase divergence (8.36057 m/s, of the map with
+    # its 160-chord wake) and missed the in-phase one below, which the steady states give without seeds.
     h = H.replace(a=-0.3)
     one = flutter_speed(ah.single(h), panels=10, convergence_check=False)
     pair = flutter_speed(ah.vertical(h, 2, 8.0 * h.b), panels=10, convergence_check=False)
@@ -467,8 +470,8 @@ def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
     assert one.message.startswith("static divergence at ") and pair.message.startswith("static divergence at ")
     assert pair.frequency == 0.0 and pair.voltage_plunge == (0.0, 0.0)  # static: no current through the load
     assert pair.diagnostics["critical_mode_phase"] == "in-phase" and anti.diagnostics["critical_mode_phase"] == "anti-phase"
-    assert pair.speed < one.speed < anti.speed  # measured 8.35783 < 8.35893 < 8.36056 m/s
-    assert pair.speed == pytest.approx(one.speed, rel=5e-4) and anti.speed == pytest.approx(one.speed, rel=5e-4)
+    assert pair.speed < one.speed < anti.speed  # measured 8.33236 < 8.34596 < 8.36055 m/s
+    assert pair.speed == pytest.approx(one.speed, rel=3e-3) and anti.speed == pytest.approx(one.speed, rel=3e-3)
     assert pair.diagnostics["divergence_speeds"][:2] == [pair.speed, anti.speed]
     # in-phase plunges and pitches alike, anti-phase mirror images
     assert pair.diagnostics["plunge_phase_deg"] == pytest.approx([0.0, 0.0], abs=1e-9)
@@ -485,9 +488,10 @@ def _outside_unit_circle(lf: LinearFlutter, speed: float, chords: float) -> np.n
 @pytest.mark.parametrize("case", ["one", "pair d/b = 8", "three d/b = 2", "one, fixed dt"])
 def test_divergence_speed_is_where_a_real_eigenvalue_of_the_step_map_crosses_one(case):
     # The pencil of the map's fixed points (no seeds, no Newton) against the dense spectrum of the
-    # same map (a 20-chord wake keeps it small): 1e-7 below the speed no eigenvalue lies outside the
+    # same map (a 20-chord wake keeps it small): 1e-7 below its speed no eigenvalue lies outside the
     # unit circle, 1e-7 above exactly one does, real, just above 1. (The seeded search's roots were
-    # 1e-6 high: a real μ within 1e-7 of 1 is left out as neutral, which moves the sign change.)
+    # 1e-6 high: a real μ within 1e-7 of 1 is left out as neutral, which moves the sign change.) The
+    # steady state's speed, the result, lies below, where the map is still stable.
     h = H.replace(a=-0.3)
     layout = {"one": ah.single(h), "pair d/b = 8": ah.vertical(h, 2, 8.0 * h.b),
               "three d/b = 2": ah.vertical(h, 3, 2.0 * h.b), "one, fixed dt": ah.single(h)}[case]
@@ -495,8 +499,11 @@ def test_divergence_speed_is_where_a_real_eigenvalue_of_the_step_map_crosses_one
     r = flutter_speed(layout, panels=10, wake_chords=20.0, dt=dt, convergence_check=False)
     assert r.message.startswith("static divergence at ") and r.frequency == 0.0
     lf = LinearFlutter(layout, 10, 20.0, dt, 1.225)
-    assert _outside_unit_circle(lf, r.speed * (1.0 - 1e-7), 20.0).size == 0
-    out = _outside_unit_circle(lf, r.speed * (1.0 + 1e-7), 20.0)
+    u_map = lf.divergence(0.0, start_vortex=True)[0][0]  # the map's first crossing (of any mode)
+    assert r.speed < u_map <= r.diagnostics["map_divergence_speed"]
+    assert _outside_unit_circle(lf, r.speed, 20.0).size == 0
+    assert _outside_unit_circle(lf, u_map * (1.0 - 1e-7), 20.0).size == 0
+    out = _outside_unit_circle(lf, u_map * (1.0 + 1e-7), 20.0)
     assert out.size == 1 and out[0].imag == 0.0 and 0.0 < out[0].real - 1.0 < 1e-6
 
 
@@ -518,15 +525,15 @@ def test_divergence_speeds_scale_as_the_square_root_of_pitch_stiffness_over_dens
 
 
 def test_a_divergence_below_or_above_the_range_is_said_so():
-    # mid-chord pivot: divergence at 5.2867 m/s (N = 10)
+    # mid-chord pivot: divergence at 5.27845 m/s
     one = ah.single(H.replace(a=0.0))
     r = flutter_speed(one, panels=10, speed_range=(6.0, 10.0), convergence_check=False)
     assert not r.found and r.message == ("already unstable at the lowest speed searched, 6 m/s: static divergence "
-                                         "at 5.28667 m/s, below the range")
+                                         "at 5.27845 m/s, below the range")
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.0), convergence_check=False)
     assert not r.found and r.message == "no flutter below 5 m/s" and r.diagnostics["divergence_speeds"] == []
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.3), convergence_check=False)
-    assert r.speed == pytest.approx(5.28667, abs=1e-5) and r.diagnostics["grid_speeds"][-1] == r.speed
+    assert r.speed == pytest.approx(5.27845, abs=1e-5) and r.diagnostics["grid_speeds"][-1] == r.speed
 
 
 def test_a_mode_family_search_finds_that_familys_divergence():
@@ -537,8 +544,8 @@ def test_a_mode_family_search_finds_that_familys_divergence():
     r = flutter_speed(pair, panels=10, convergence_check=False, mode_phase="in-phase")
     assert r.message.startswith("static divergence at ") and r.diagnostics["critical_mode_phase"] == "in-phase"
     lf = LinearFlutter(pair, 10, r.diagnostics["wake_chords"], None, 1.225, mode_phase="in-phase")
-    for du, sign in ((-5e-3, -1.0), (5e-3, 1.0)):
-        s, k = lf.exponents(r.speed + du)
+    for du, sign in ((-5e-3, -1.0), (5e-3, 1.0)):  # about the map's own crossing (its 160-chord wake)
+        s, k = lf.exponents(r.diagnostics["map_divergence_speed"] + du)
         assert sign * s[k].real > 0.0
 
 
@@ -546,14 +553,15 @@ def test_time_method_finds_static_divergence():
     # The modal fit took only oscillatory modes, so a plate that diverges (a = −0.3) was reported to
     # flutter at 8.79 ± 0.18 m/s, 5.14 Hz, while its static mode grew from 8.36 m/s. The simulator's
     # wake grows with the run, and a static mode growing at σ sheds its start vortex some U/σ behind:
-    # its divergence lies between the thin-aerofoil speed (Theodorsen at ω → 0: an endless wake; the
-    # lattice's steady lift is exact at any N) and the linear method's with its 160-chord wake.
+    # its divergence lies between the steady one (thin-aerofoil theory's, the linear result) and the
+    # step map's with its 160-chord wake.
     h = H.replace(a=-0.3)
     lin = flutter_speed(ah.single(h), panels=6, convergence_check=False)
     thin = flutter_speed(ah.single(h), method="theodorsen")
     r = flutter_speed(ah.single(h), panels=6, method="time")
     assert r.message.startswith("static divergence at ") and r.frequency == 0.0
-    assert thin.speed < r.speed < lin.speed  # measured 8.34596 < 8.35093 < 8.35893 m/s
+    assert thin.speed == pytest.approx(lin.speed, rel=1e-13)
+    assert lin.speed < r.speed < lin.diagnostics["map_divergence_speed"]  # measured 8.34596 < 8.35093 < 8.35893 m/s
     assert r.pitch_plunge == pytest.approx(lin.pitch_plunge, rel=2e-3)  # the static mode's shape
     assert any(run["static"] and run["sigma"] > 0.0 for run in r.diagnostics["runs"])
 
@@ -567,7 +575,7 @@ def test_theodorsen_reports_static_divergence_when_it_comes_first():
     assert r.found and r.frequency == 0.0 and r.speed == pytest.approx(u_d, rel=1e-12)
     assert r.message.startswith("static divergence at ") and "classical flutter would follow at" in r.message
     lin = flutter_speed(ah.single(h), panels=20, convergence_check=False)
-    assert lin.speed == pytest.approx(u_d, rel=3e-3)  # measured 0.16 % (the 20-chord wake's end)
+    assert lin.speed == pytest.approx(u_d, rel=1e-13)  # a steady state: the lattice is exact there
     # the paper's harvester (pivot at the quarter chord, a = −½) cannot diverge: flutter as before
     r = flutter_speed(ah.single(H), method="theodorsen")
     assert r.message.startswith("flutter at ") and r.diagnostics["divergence_speed"] is None

@@ -25,9 +25,12 @@ seeds; the wake can then be hundreds of chords long at no cost.
 Static divergence is a real eigenvalue crossing μ = 1, where Q(μ) is singular on its own (the last
 slot's 1/(μ − 1)). It is found without seeds instead: at the crossing the map has a fixed point with no
 net circulation per plate (the eigenvector of a μ ≠ 1 is orthogonal to the conserved circulations),
-which is a steady state with the starting vortex in the last slot. With Δt = Δx/U∞ the wake's
-geometry does not depend on U∞, and the fixed-point equations are affine in it, (S_0 + U∞ S_1) c = 0:
-the divergence speeds are the real eigenvalues of that pencil (:func:`divergence_speeds`).
+a steady state with the starting vortex in the last slot. Its equations are affine in U∞,
+(S_0 + U∞ S_1) c = 0, so the divergence speeds are the real eigenvalues of that pencil
+(:func:`divergence_speeds`). A steady state proper has its starting vortex infinitely far, and its
+speeds do not depend on the wake at all: for one plate they are thin-aerofoil theory's exactly (the
+lattice's steady lift and moment are exact), where the L-chord wake's last slot lowers the lift by
+O(c/L) (+0.16 % on the speed at 160 chords).
 """
 
 from __future__ import annotations
@@ -326,15 +329,18 @@ class LinearStep:
 _FIXED_POINT_DT = 1e3
 
 
-def fixed_point_pencil(layout: Layout, geo: LinearGeometry, rho: float) -> tuple[np.ndarray, np.ndarray]:
-    """(S_0, S_1), square of the core's size: the step map's fixed points with no net circulation per
-    plate (Σ Γ + the wake's slots = 0: the starting vortex −Σ Γ in the last slot, every other slot empty)
-    are the null vectors of S_0 + U∞ S_1 at free-stream speed U∞ (m/s), on the geometry ``geo``.
+def fixed_point_pencil(
+    layout: Layout, geo: LinearGeometry, rho: float, start_vortex: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """(S_0, S_1), square of the core's size: the steady states with no net circulation per plate are
+    the null vectors of S_0 + U∞ S_1 at free-stream speed U∞ (m/s).
 
     The rows are the core's equations at a fixed point: the structure's A y + B F = 0 (statics: no
-    rates, and V = 0 through the load resistor), the no-penetration conditions with the starting
-    vortex's velocity, Kelvin (w_0 = 0), and the steady loads L = ρU∞ Σ Γ, M = −ρU∞ Σ s Γ. Only the
-    U∞ θ of no-penetration and the ρU∞ of the loads depend on U∞, so two speeds give the pencil exactly.
+    rates, and V = 0 through the load resistor), the no-penetration conditions, Kelvin (w_0 = 0), and
+    the steady loads L = ρU∞ Σ Γ, M = −ρU∞ Σ s Γ. Only the U∞ θ of no-penetration and the ρU∞ of the
+    loads depend on U∞, so two speeds give the pencil exactly. The starting vortex −Σ Γ of each plate is
+    infinitely far (default: steady flow proper), or with ``start_vortex`` in the last slot of the wake
+    ``geo``, every other slot empty: the step map's own fixed points.
     """
     mats = []
     for speed in (1.0, 2.0):
@@ -347,20 +353,22 @@ def fixed_point_pencil(layout: Layout, geo: LinearGeometry, rho: float) -> tuple
             S[ys] = 0.0
             S[ys, ys] = A
             S[ys, o + st.core - N_LOAD: o + st.core] = B
-            for q in range(layout.n):
+            for q in range(layout.n if start_vortex else 0):
                 g = slice(q * st.core + N_STRUCT, q * st.core + N_STRUCT + geo.panels)
                 S[st.cp_rows(p), g] -= st.W[(p, q)][:, -1:]  # last slot w_L = −Σ Γ_q
         mats.append(S)
     return 2.0 * mats[0] - mats[1], mats[1] - mats[0]
 
 
-def divergence_speeds(layout: Layout, geo: LinearGeometry, rho: float) -> tuple[np.ndarray, np.ndarray]:
-    """Speeds U∞ (m/s, ascending) at which the step map on ``geo`` has a fixed point with no net
-    circulation per plate, the real eigenvalues of the pencil of :func:`fixed_point_pencil`, and their
-    core states (columns, real, the largest entry 1). With Δt = Δx/U∞ (``geo`` the same at every speed)
-    these are exactly the speeds where a real eigenvalue of the step map crosses μ = 1: static divergence.
+def divergence_speeds(
+    layout: Layout, geo: LinearGeometry, rho: float, start_vortex: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Static divergence speeds U∞ (m/s, ascending): the real eigenvalues of the pencil of
+    :func:`fixed_point_pencil`, with their core states (columns, real, the largest entry 1). With
+    ``start_vortex`` and Δt = Δx/U∞ (``geo`` the same at every speed) they are exactly the speeds
+    where a real eigenvalue of the step map on ``geo`` crosses μ = 1.
     """
-    S0, S1 = fixed_point_pencil(layout, geo, rho)
+    S0, S1 = fixed_point_pencil(layout, geo, rho, start_vortex)
     with np.errstate(all="ignore"):
         U, v = scipy.linalg.eig(S0, -S1)  # S_1 has low rank: most eigenvalues are infinite
     keep = np.isfinite(U) & (np.abs(U) < 1e12) & (np.abs(U.imag) <= 1e-8 * np.abs(U)) & (U.real > 0.0)
