@@ -28,6 +28,7 @@ from aeroharvest.sweep import (
     available_cores,
     load_result_checked,
     load_sweep,
+    open_sweep,
     local_executor,
     point_hash,
     run_sweep,
@@ -132,6 +133,21 @@ def test_sweep_file_errors_name_file_and_key(tmp_path):
     bad(layout + "[sweep.grid]\n'flow.speed' = 3\n", "sweep.grid.flow.speed", "non-empty list")
     bad(layout + "[sweep.grid]\n'flow.speed' = [8.0, -1.0]\n", "point 1", "flow.speed", "(0, inf)")
     bad(layout + "[sweep.grid]\n'layout.spacing_b' = [1.0, 0.1]\n", "point 1", "harvesters 0 and 1")
+    # NaN and inf are named by the value check (they had crashed the message's JSON)
+    bad(layout + "[sweep.grid]\n'flow.speed' = [inf]\n", "point 0", "flow.speed", "(0, inf)", "got inf")
+    bad(layout + "[sweep.grid]\n'flow.rho' = [nan]\n", "point 0", "flow.rho", "got nan")
+    # both halves of a metres/semichords pair: in one point, and across points
+    bad(layout + "[sweep.grid]\n'layout.spacing_b' = [2.0]\n'layout.spacing' = [0.3]\n", "layout.spacing_b",
+        "give layout.spacing (m) or layout.spacing_b (semichords), not both")
+    bad(layout + "[[sweep.points]]\n'layout.spacing_b' = 3.0\n[[sweep.points]]\n'layout.spacing' = 0.5\n",
+        "some points set layout.spacing (m) and some layout.spacing_b")
+    # a flutter sweep over a key the flutter search does not read
+    bad(layout + "[sweep]\nkind = 'flutter'\n[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n", "point 0", "flow.speed",
+        "the linear flutter search does not read it")
+    bad(layout + "[sweep]\nkind = 'flutter'\n[sweep.grid]\n'numerics.steps' = [100, 200]\n", "numerics.steps",
+        "does not read it")
+    bad("[layout]\nkind = 'single'\n[sweep]\nkind = 'flutter'\n[sweep.flutter]\nmethod = 'theodorsen'\n"
+        "[sweep.grid]\n'numerics.panels' = [10, 20]\n", "numerics.panels", "theodorsen flutter search does not read it")
     bad(layout + "[sweep]\nwindow = -2\n", "sweep.window")
     bad(layout + "[sweep]\nfunction = 'nope:f'\n", "sweep.function")
     bad(layout + "[sweep\n", "invalid TOML", "line 3")
@@ -913,6 +929,32 @@ def _speed_times_two(p):
     return xr.Dataset({"v": ((), 2 * float(p["case"]["flow"]["speed"]))})
 
 
+_CTRL_C = {"at": 9.0}
+
+
+def _speed_until_nine(p):
+    if p["case"]["flow"]["speed"] >= _CTRL_C["at"]:
+        raise KeyboardInterrupt  # Ctrl-C while this point runs
+    return _speed_times_one(p)
+
+
+def test_an_interrupted_sweep_leaves_an_index_of_what_it_finished(tmp_path):
+    # Ctrl-C had left no index.nc (or the one of 5 s before), so open_sweep showed nothing or a stale
+    # picture of a store that held the finished points.
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0, 9.5]})
+    _CTRL_C["at"] = 9.0
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_until_nine, progress=False, index_interval=1e9,
+                  max_pending=1)
+    idx, _ = open_sweep(tmp_path)
+    assert list(idx.status.values) == ["completed", "completed", "pending", "pending"]
+    assert idx.v.values[:2].tolist() == [8.0, 8.5]
+    # and a rerun goes on from the store
+    _CTRL_C["at"] = np.inf
+    rep = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_until_nine, progress=False)
+    assert rep.skipped == 2 and list(rep.index.status.values) == ["completed"] * 4
+
+
 def test_index_coordinates_are_what_each_point_ran_with(tmp_path):
     # Explicit points that sweep different keys: a point that leaves a key alone ran with the base
     # case's value, and the index says so (it had said "null", turning the column into strings).
@@ -1168,7 +1210,7 @@ def test_the_index_has_its_outputs_when_every_point_failed(tmp_path, monkeypatch
         assert np.isnan(idx.mean_power.values).all() and np.isnan(idx.lco_h.values).all()
         assert idx.mean_power.attrs["units"] == "W" and idx.lco_theta.attrs["units"] == "rad"
         assert idx.steady_detected.dtype == np.int8 and list(idx.steady_detected.values) == [-1, -1]
-    fl = Sweep.grid(Case.from_dict(base.to_dict(), for_simulation=False), {"flow.speed": [10.0]}, kind="flutter")
+    fl = Sweep.grid(Case.from_dict(base.to_dict(), for_simulation=False), {"flow.rho": [1.225]}, kind="flutter")
     import aeroharvest as ah
 
     monkeypatch.setattr(ah, "flutter_speed", lambda *a, **k: 1 / 0, raising=False)
@@ -1227,7 +1269,8 @@ def test_a_script_without_a_main_guard_is_told_so_instead_of_failing_every_point
     assert last.startswith("RuntimeError: the sweep's worker processes died before running any point"), last
     assert f"{script}:9 calls run_sweep" in last and 'if __name__ == "__main__":' in last
     assert "nothing was recorded as failed" in last
-    assert not list(store.glob("*.error.json")) and not list(store.glob("*.nc"))
+    # nothing recorded but the index of the points, every one pending
+    assert not list(store.glob("*.error.json")) and [p.name for p in store.glob("*.nc")] == ["index.nc"]
     # each worker says it too, in its own traceback
     assert "run_sweep was called while this process, a worker of a sweep's process pool, imports the main" in out.stderr
     assert time.perf_counter() - t < 120

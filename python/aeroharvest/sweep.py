@@ -292,8 +292,25 @@ class Sweep:
         the flutter options against each point's case (:meth:`check_flutter`); a CaseError naming
         the key (and the point) otherwise."""
         check_options(self.kind, self.options, self.source)
+        self.check_pairs()
         self.check_window(cases)
         self.check_flutter(cases)
+
+    def check_pairs(self) -> None:
+        """A CaseError when the points set both keys of a metres/semichords pair (layout.spacing and
+        layout.spacing_b, ...), in one point or across points: one of the two would be dropped where
+        both are set, and the index would label points with a value they did not run with, or hold a
+        coordinate for each key with the other's points missing."""
+        from .case import ALTERNATIVES
+
+        for a, b in ALTERNATIVES.items():
+            ka, kb = f"layout.{a}", f"layout.{b}"
+            for i, p in enumerate(self.points):
+                if p.get(ka) is not None and p.get(kb) is not None:
+                    raise CaseError(self._point_source(i), kb, f"give {ka} (m) or {kb} (semichords), not both")
+            if any(ka in p for p in self.points) and any(kb in p for p in self.points):
+                raise CaseError(self.source, kb, f"some points set {ka} (m) and some {kb} (semichords): sweep one of the "
+                                f"two, so that the index has one coordinate that every point ran with")
 
     def swept_keys(self) -> list[str]:
         """The dotted keys that some point overrides, in first-seen order."""
@@ -303,7 +320,8 @@ class Sweep:
         return list(keys)
 
     def _point_source(self, i: int) -> str:
-        return f"{self.source} (point {i}: {canonical_json(self.points[i])})"
+        # for messages only: a NaN or inf in a point is reported by the value check it fails, by name
+        return f"{self.source} (point {i}: {json.dumps(self.points[i], sort_keys=True, separators=(',', ':'))})"
 
     def cases(self) -> list[Case]:
         """The case of each point: the base case with the point's overrides. A point that sets
@@ -377,6 +395,11 @@ class Sweep:
             if q0 is not None and len(q0) != n:
                 raise CaseError(src, "sweep.flutter.q0",
                                 f"has {len(q0)} rows [h, theta, V] but the point's layout has n = {n} harvesters")
+            for key in point:
+                if not _flutter_reads(key, method):
+                    raise CaseError(src, key, f"is swept, but the {method} flutter search does not read it: every point "
+                                    f"would give the same answer, labelled with a value it did not use (it reads "
+                                    f"{_FLUTTER_READS[method]})")
 
     def point_params(self, cases: Sequence[Case] | None = None) -> list[dict[str, Any]]:
         """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides
@@ -391,6 +414,31 @@ class Sweep:
             }
             for c, p in zip(self.cases() if cases is None else cases, self.points)
         ]
+
+
+#: What each flutter method reads of a case, in words (for the message refusing a swept key it ignores).
+_FLUTTER_READS = {
+    "linear": "the layout, the harvesters, flow.rho, numerics.panels and numerics.dt",
+    "theodorsen": "the harvester and flow.rho",
+    "time": "the layout, the harvesters, flow.rho, numerics.panels, numerics.dt, the simulator's numerics and "
+            "the limits",
+}
+
+
+def _flutter_reads(key: str, method: str) -> bool:
+    """Whether the ``method`` flutter search depends on the dotted case key ``key`` (flow.speed is its
+    answer, not an input; steps, the initial state and the output are the simulator's)."""
+    from .flutter_time import TIME_SIM_OPTIONS
+
+    section = key.split(".")[0]
+    if section in ("harvester", "harvesters", "name") or key == "flow.rho":
+        return True
+    if method == "theodorsen":
+        return False
+    if section == "layout" or key in ("numerics.panels", "numerics.dt"):
+        return True
+    return method == "time" and (section == "limits" or key.split(".", 1)[-1] in TIME_SIM_OPTIONS
+                                 and section == "numerics")
 
 
 def load_sweep(path: str | os.PathLike) -> Sweep:
@@ -1299,6 +1347,12 @@ def run_sweep(
                 write_index()
                 last = time.monotonic()
     except BaseException:
+        # Ctrl-C (or a failure of the sweep itself): the index of what is done so far, so that
+        # open_sweep shows the finished points; a rerun goes on from the store either way
+        try:
+            write_index()
+        except Exception as err:  # the store is what counts; the index is rebuilt by a rerun
+            warnings.warn(f"the sweep's index was not written: {err}", RuntimeWarning, stacklevel=2)
         lock.close()  # not held by a traceback kept alive (an interactive session's): a rerun may go on
         raise
     finally:
