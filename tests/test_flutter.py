@@ -968,14 +968,24 @@ def test_a_tandem_rows_time_runs_are_told_the_plate_core_is_what_lets_them_throu
     assert _wake_hint(ah.vertical(H, 2, H.b), 10) == ""
 
 
+def test_a_mirror_pairs_mode_shape_is_the_same_at_every_spacing():
+    # Equal plunges: round-off had picked the reference plate, so a sweep's plunge_phase swapped
+    # between [-180, 0] and [0, -180] from point to point, and amplitudes read 1 - 6e-13.
+    for d in (1.0, 2.0, 3.0):
+        r = flutter_speed(ah.vertical(H, 2, d * H.b), panels=8, convergence_check=False)
+        assert r.diagnostics["plunge_amplitude"] == [1.0, 1.0] and r.diagnostics["plunge_phase_deg"] == [0.0, 180.0]
+
+
 def test_cli_flutter_prints_the_modes_shape_across_the_array(capsys):
     from aeroharvest.cli import main
 
     assert main(["flutter", "--panels", "10"]) == 0
     out = capsys.readouterr().out
-    # the paper's pair flutters anti-phase, the plates mirror images: equal plunges, 180° apart
-    assert "harvester 0: pitch/plunge" in out and "plunge 1 of the largest at -180 deg" in out
-    assert "harvester 1:" in out and "plunge 1 of the largest at +0 deg" in out
+    # the paper's pair flutters anti-phase, the plates mirror images: equal plunges, 180° apart, from
+    # harvester 0 (the first of equal plunges is the reference: round-off had picked one)
+    line = {ln.split(":")[0]: ln for ln in out.splitlines() if ln.startswith("harvester ")}
+    assert line["harvester 0"].endswith("plunge 1 of the largest at +0 deg")
+    assert line["harvester 1"].endswith("plunge 1 of the largest at +180 deg")
     assert main(["flutter", "--n", "1", "--panels", "10"]) == 0
     assert "of the largest" not in capsys.readouterr().out  # one harvester: no shape to give
 

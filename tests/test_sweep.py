@@ -1216,6 +1216,11 @@ def test_the_index_has_its_outputs_when_every_point_failed(tmp_path, monkeypatch
     monkeypatch.setattr(ah, "flutter_speed", lambda *a, **k: 1 / 0, raising=False)
     idx = run_sweep(fl, tmp_path / "fl", executor=_InlineCatching(), progress=False).index
     assert np.isnan(idx.flutter_speed.item(0)) and idx.flutter_frequency.attrs["units"] == "Hz"
+    # the index says what kind of sweep it is; a flutter sweep has no window (it had said "auto")
+    assert idx.attrs["sweep_kind"] == "flutter" and "window" not in idx.attrs
+    assert rep.index.attrs["sweep_kind"] == "simulate" and rep.index.attrs["window"] == "the last 5 s"
+    with pytest.raises(CaseError, match=r"sweep\.outputs: must name at least one output"):
+        Sweep.grid(base, {"flow.speed": [10.0]}, outputs=[])  # it had meant the default, silently
 
 
 def test_steady_detected_is_a_flag_with_no_value_for_stopped_and_failed_points(tmp_path, monkeypatch):

@@ -494,7 +494,7 @@ def _sweep(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            if k != "stopped_points":  # listed one per line below
+            if k != "stopped_points" and not (k == "figure" and v is None):  # listed one per line below; no figure
                 print(f"{k}: {v}")
         for i in range(report.total):
             if str(report.index.status[i].values) == "failed":

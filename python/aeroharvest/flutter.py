@@ -613,8 +613,16 @@ class LinearFlutter:
             power.append(r[2])
             plunge.append(c[o])
         plunge = np.array(plunge)
-        ref = plunge[np.argmax(np.abs(plunge))]
-        rel = plunge / ref
+        # the first plate whose plunge is the largest to round-off: equal plunges (a mirror-symmetric
+        # pair) then give the same reference and phases at every speed of a sweep
+        mag = np.abs(plunge)
+        i_ref = int(np.flatnonzero(mag >= (1.0 - 1e-9) * mag.max())[0])
+        rel = plunge / plunge[i_ref]
+        rel_mag = np.abs(rel)
+        rel_mag[np.abs(rel_mag - 1.0) <= 1e-9] = 1.0  # equal to round-off: equal
+        phase = np.degrees(np.angle(rel))
+        phase[i_ref] = 0.0
+        phase[np.abs(np.abs(phase) - 180.0) <= 1e-6] = 180.0  # anti-phase, not ±179.99…
         if abs(freq) < 1e-9:  # a real eigenvalue (static divergence); its Im is round-off
             freq = 0.0
         family = _mode_family(c, step.core) if self.layout.n == 2 else None
@@ -627,8 +635,8 @@ class LinearFlutter:
                 "eigenvalues": mu.tolist(),  # leading eigenvalues of the step map at U_F
                 "growth_rates": (np.log(np.abs(mu)) / dt).tolist(),  # 1/s
                 "frequencies": (np.angle(mu) / (2 * math.pi * dt)).tolist(),  # Hz
-                "plunge_amplitude": np.abs(rel).tolist(),  # |h_p| / max |h|
-                "plunge_phase_deg": np.degrees(np.angle(rel)).tolist(),
+                "plunge_amplitude": rel_mag.tolist(),  # |h_p| / max |h|
+                "plunge_phase_deg": phase.tolist(),
                 "critical_mode_phase": family,  # "in-phase" / "anti-phase" (two harvesters), else None
             }
         )

@@ -266,6 +266,9 @@ class Sweep:
         """The cartesian product of ``grid`` (dotted key -> values), times each explicit point."""
         if kind not in KINDS:
             raise CaseError(source, "sweep.kind", f"must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
+        if outputs is not None and not len(outputs):
+            raise CaseError(source, "sweep.outputs", f"must name at least one output of kind = {kind!r} (leave it out "
+                            f"for the default, {list(DEFAULT_OUTPUTS[kind])}); allowed: {', '.join(OUTPUTS[kind])}")
         outputs = tuple(outputs or DEFAULT_OUTPUTS[kind])
         for o in outputs:
             if o not in OUTPUTS[kind]:
@@ -1093,9 +1096,13 @@ def build_index(
     index = xr.Dataset(data, coords=coords)
     index.attrs["swept"] = canonical_json(list(keys))
     index.attrs["points"] = n
-    window = params[0].get("options", {}).get("window") if params else None
-    # how steady_detected reads: a fixed window is never "detected", which says nothing of the run
-    index.attrs["window"] = "auto" if window in (None, "auto") else f"the last {float(window):g} s"
+    kind = params[0].get("kind") if params else None
+    if kind is not None:
+        index.attrs["sweep_kind"] = kind
+    if kind == "simulate":  # a flutter sweep or a point function has no window
+        window = params[0].get("options", {}).get("window")
+        # how steady_detected reads: a fixed window is never "detected", which says nothing of the run
+        index.attrs["window"] = "auto" if window in (None, "auto") else f"the last {float(window):g} s"
     for what in ("completed", "stopped", "failed", "pending"):
         index.attrs[what] = sum(s == what for s in status)
     from . import __version__
