@@ -990,6 +990,19 @@ def test_cli_flutter_prints_the_modes_shape_across_the_array(capsys):
     assert "of the largest" not in capsys.readouterr().out  # one harvester: no shape to give
 
 
+def test_cli_flutter_says_a_divergence_is_a_steady_state(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    case = tmp_path / "div.toml"
+    case.write_text('[layout]\nkind = "single"\n[harvester]\na = 0.0\n[flutter]\npanels = 10\n')
+    assert main(["flutter", str(case)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("linear: static divergence at 5.27845 m/s, 0 Hz")
+    assert "a steady state, whose starting vortex is infinitely far: no wake length changes it (the step map " \
+           "with its 160-chord wake crosses at 5.28667 m/s, +0.156 %)" in out
+    assert "doubling it" not in out
+
+
 def test_cli_flutter_refuses_panels_for_theodorsen_and_notes_left_out_options(tmp_path, capsys):
     from aeroharvest.cli import main
 

@@ -361,7 +361,12 @@ def _flutter(args: argparse.Namespace) -> int:
             print(f"harvester {i}: pitch/plunge {res.pitch_plunge[i]:.6f} deg/mm, voltage/plunge "
                   f"{res.voltage_plunge[i]:.6f} V/mm, P/h^2 {res.power_plunge[i]:.6f} mW/mm^2{shape}")
         ch = res.diagnostics.get("wake_doubling_change")
-        if isinstance(ch, float):
+        u_map = res.diagnostics.get("map_divergence_speed")
+        if res.frequency == 0.0 and res.method == "linear":
+            print("a steady state, whose starting vortex is infinitely far: no wake length changes it"
+                  + (f" (the step map with its {res.diagnostics['wake_chords']:g}-chord wake crosses at {u_map:.6g} m/s, "
+                     f"{100 * (u_map / res.speed - 1):+.3g} %)" if u_map else ""))
+        elif isinstance(ch, float):
             print(f"wake {res.diagnostics['wake_chords']:g} chords; doubling it changes U_F by {100 * ch:+.2e} %")
     return 0
 
