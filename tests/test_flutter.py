@@ -534,6 +534,16 @@ def test_a_divergence_below_or_above_the_range_is_said_so():
     assert not r.found and r.message == "no flutter below 5 m/s" and r.diagnostics["divergence_speeds"] == []
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.3), convergence_check=False)
     assert r.speed == pytest.approx(5.27845, abs=1e-5) and r.diagnostics["grid_speeds"][-1] == r.speed
+    # a range that starts at the divergence speed finds it (it had been "below the range")
+    at = flutter_speed(one, panels=10, speed_range=(r.speed, 10.0), convergence_check=False)
+    assert at.speed == r.speed and at.message.startswith("static divergence at ")
+    # two diverged modes below the range (a pair's in-phase and anti-phase ones) are said so too
+    # (an odd-count rule had let the grid call it "flutter below 8.5 m/s")
+    pair = ah.vertical(H.replace(a=-0.3), 2, 8.0 * H.b)
+    r = flutter_speed(pair, panels=10, speed_range=(8.5, 12.0), convergence_check=False)
+    assert r.message == ("already unstable at the lowest speed searched, 8.5 m/s: static divergence at 8.33236 m/s, "
+                         "below the range")
+    assert len(r.diagnostics["divergence_speeds"]) == 2
 
 
 def test_a_mode_family_search_finds_that_familys_divergence():
@@ -564,6 +574,17 @@ def test_time_method_finds_static_divergence():
     assert lin.speed < r.speed < lin.diagnostics["map_divergence_speed"]  # measured 8.34596 < 8.35093 < 8.35893 m/s
     assert r.pitch_plunge == pytest.approx(lin.pitch_plunge, rel=2e-3)  # the static mode's shape
     assert any(run["static"] and run["sigma"] > 0.0 for run in r.diagnostics["runs"])
+
+
+def test_time_method_takes_no_pole_of_the_circuit_alone_for_a_divergence():
+    # With a large load resistance the circuit's real pole −1/RC (RC = 120 s here) decays more slowly
+    # than the flutter mode just below U_F: it had been taken as the critical "static" mode there.
+    from aeroharvest.flutter_time import growth_rate_at
+
+    h = H.replace(R=1e9)
+    lin = flutter_speed(ah.single(h), panels=6, convergence_check=False)
+    rec = growth_rate_at(ah.single(h), 0.98 * lin.speed, 6, 6.0, 1.0, [[1e-4, 0.0, 0.0]], None, 1.225)
+    assert not rec["static"] and rec["frequency"] == pytest.approx(lin.frequency, rel=0.02) and rec["sigma"] < 0
 
 
 def test_theodorsen_reports_static_divergence_when_it_comes_first():

@@ -481,11 +481,16 @@ class LinearFlutter:
         # the lift). The grid then looks for flutter below the first of them only (a real mode cannot
         # lose stability below the map's first divergence, save through μ = −1).
         roots = self.divergence(lo)
+        below = [u for u, _ in roots if u < lo]
+        if below:  # each root is a mode that diverged (a stiffness that U∞² overcame): unstable at lo
+            return _no_result(self.layout, "linear", f"already unstable at the lowest speed searched, {lo:g} m/s: "
+                              f"static divergence at {below[0]:.6g} m/s, below the range",
+                              {"panels": self.panels, "wake_chords": self.wake_chords, "rho": self.rho,
+                               "divergence_speeds": [u for u, _ in roots if u <= hi]})
         mapped = self.divergence(lo, start_vortex=True)
-        below = [u for u, _ in roots if u <= lo]
-        ahead = [(u, v) for u, v in roots if lo < u <= hi]
+        ahead = [(u, v) for u, v in roots if lo <= u <= hi]
         U_d, v_d = ahead[0] if ahead else (None, None)
-        firsts = [u for u, _ in mapped if lo < u <= hi][:1] + ([U_d] if U_d is not None else [])
+        firsts = [u for u, _ in mapped if lo <= u <= hi][:1] + ([U_d] if U_d is not None else [])
         U_stop = min(firsts) if firsts else None
         speeds = np.linspace(lo, hi, grid)
         if U_stop is not None:
@@ -511,14 +516,11 @@ class LinearFlutter:
             "wake_chords": self.wake_chords,
             "rho": self.rho,
             "grid_speeds": solved,
-            "grid_growth_rates": growth,  # 1/s, of the least stable mode (the divergence's own left out)
+            "grid_growth_rates": growth,  # 1/s, of the least stable mode of the step map
             "divergence_speeds": [u for u, _ in roots if u <= hi],  # m/s, up to the range's top, of the family asked for
         }
         if unsolved:
             diag["unsolved_speeds"] = unsolved  # grid speeds where no eigenvalue of the step map converged
-        if len(below) % 2 == 1:  # an odd number of real eigenvalues crossed μ = 1 below the range
-            return _no_result(self.layout, "linear", f"already unstable at the lowest speed searched, {lo:g} m/s: "
-                              f"static divergence at {below[0]:.6g} m/s, below the range", diag)
         if not modes and U_stop is None:
             workable = self._lowest_workable_speed(hi)
             raise ValueError(
@@ -593,13 +595,14 @@ class LinearFlutter:
         return self._result(speed, freq, step.mode(crit), mu, step, diag)
 
     def _divergence_result(self, speed: float, c: np.ndarray, diag: dict, seeds=None) -> FlutterResult:
-        """The result at a static divergence speed, with the pencil's fixed point ``c`` as the mode (V = 0)
-        and μ = 1 first among the step map's leading eigenvalues (the others for the diagnostics)."""
+        """The result at a static divergence speed, with the steady state ``c`` as the mode (V = 0); the
+        diagnostics' eigenvalues are the step map's there (its finite wake keeps the divergence's real
+        mode just inside the unit circle until ``map_divergence_speed``)."""
         try:
             mu, step = self.eigenvalues(speed, seeds=seeds)
         except RuntimeError:
             mu, step = np.zeros(0, dtype=complex), self._build(speed, self.wake_chords)
-        return self._result(speed, 0.0, c, np.concatenate([[1.0 + 0.0j], mu]), step, diag)
+        return self._result(speed, 0.0, c, mu, step, diag)
 
     def _result(self, speed: float, freq: float, c: np.ndarray, mu: np.ndarray, step: fl.LinearStep,
                 diag: dict) -> FlutterResult:

@@ -56,6 +56,9 @@ DEFAULT_START = 1e-4
 #: at least this fraction of the largest mode's (smaller ones are spurious poles of the fit or modes the
 #: start hardly excites).
 MIN_MODE_AMPLITUDE = 0.1
+#: A non-oscillatory pole counts as a mode (static divergence) when at least this fraction of its size
+#: lies in the plates' h and θ (not the voltage alone, whose circuit has a real pole −1/RC).
+MIN_STATIC_SHARE = 0.5
 #: A run that stopped early still gives σ when at least this fraction of its window is left.
 MIN_WINDOW_FRACTION = 0.5
 
@@ -89,18 +92,21 @@ class ModalFit:
         return np.linalg.norm(self.shapes, axis=1)
 
     def modes(self, min_cycles: float = 2.0, min_amplitude: float = MIN_MODE_AMPLITUDE,
-              static: bool = False) -> np.ndarray:
+              static: np.ndarray | None = None) -> np.ndarray:
         """Indices of the oscillatory modes (ω > 0) with at least ``min_cycles`` cycles in the window and
-        below half the Nyquist frequency, and with ``static`` also of the non-oscillatory ones (a
-        real positive pole, or less than half a cycle in the window: a static divergence's), whose
-        amplitude at the window's end is at least ``min_amplitude`` of the largest such mode's; sorted
-        by decreasing σ (least stable first)."""
+        below half the Nyquist frequency, and with ``static`` (indices of channels) also of the
+        non-oscillatory ones (a real positive pole, or less than half a cycle in the window: a static
+        divergence's) that live mostly in those channels, whose amplitude at the window's end is at
+        least ``min_amplitude`` of the largest such mode's; sorted by decreasing σ (least stable first)."""
         s = self.exponents
         f = s.imag / (2.0 * math.pi)
         length = self.window[1] - self.window[0]
         ok = (f >= min_cycles / length) & (f <= 0.25 / self.sample) & np.isfinite(s)
-        if static:
-            ok |= self.is_static(np.arange(s.size))
+        if static is not None:
+            # a divergence bends the plates; a pole of the voltage alone (the circuit's −1/RC, which a
+            # large load resistance makes slower than a mode near flutter) is no instability
+            share = np.linalg.norm(self.shapes[:, static], axis=1) / np.maximum(self.amplitudes, 1e-300)
+            ok |= self.is_static(np.arange(s.size)) & (share >= MIN_STATIC_SHARE)
         if not np.any(ok):
             return np.array([], dtype=int)
         a = np.where(ok, self.amplitudes, 0.0)
@@ -236,7 +242,7 @@ def growth_rate_at(
 
     def critical(window):
         fit = modal_fit(t, Y, window)
-        idx = fit.modes(static=True)
+        idx = fit.modes(static=np.arange(2 * n))  # the h and θ channels
         return fit, idx
 
     try:
@@ -526,7 +532,7 @@ def _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag):
     near = min((r0, r1), key=lambda r: abs(r["speed"] - U_f))
     if not math.isfinite(near["frequency"]):
         near = r0
-    if r1.get("static"):  # the mode that grows is static: a divergence, whose ratios are r1's
+    if r1.get("static") or near.get("static"):  # the kind of instability is the growing run's
         near = r1
     diag.update({"uncertainty": unc, "uncertainty_parts": {"root_finding": root_err, "growth_rate_fit": fit_err},
                  "slope_dsigma_dU": slope, "bracket_speeds": [r0["speed"], r1["speed"]]})

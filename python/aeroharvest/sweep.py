@@ -434,7 +434,7 @@ def _flutter_reads(key: str, method: str) -> bool:
     from .flutter_time import TIME_SIM_OPTIONS
 
     section = key.split(".")[0]
-    if section in ("harvester", "harvesters", "name") or key == "flow.rho":
+    if section in ("harvester", "harvesters") or key == "flow.rho":
         return True
     if method == "theodorsen":
         return False
@@ -1099,7 +1099,7 @@ def build_index(
     kind = params[0].get("kind") if params else None
     if kind is not None:
         index.attrs["sweep_kind"] = kind
-    if kind == "simulate":  # a flutter sweep or a point function has no window
+    if kind == "simulate":  # a flutter sweep has no window (a point function's sweep is of kind simulate)
         window = params[0].get("options", {}).get("window")
         # how steady_detected reads: a fixed window is never "detected", which says nothing of the run
         index.attrs["window"] = "auto" if window in (None, "auto") else f"the last {float(window):g} s"
