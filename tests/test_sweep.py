@@ -592,6 +592,7 @@ def test_cli_sweep(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert rc == 1  # one point failed
     assert out["points"] == 2 and out["computed"] == 1 and out["failed"] == 1
+    assert list(out["failed_points"]) == ["1"] and out["failed_points"]["1"]  # why, as the text output says
     assert Path(out["store"]) == tmp_path / "out"
     assert out["figure"] == str(tmp_path / "out" / "index.png") and (tmp_path / "out" / "index.png").stat().st_size
     rc = cli.main(["sweep", str(p), "--no-progress", "--skip-failed"])
@@ -1013,6 +1014,27 @@ def test_index_as_a_grid_with_one_swept_key_and_custom_statuses(tmp_path):
     assert g["v"].dims == ("flow.speed",) and g["v"].sel({"flow.speed": 10.0}).item() == 10.0
     # a point function's own status is not the simulator's "stopped"
     assert list(idx.status.values) == ["completed", "completed"] and list(idx.run_status.values) == ["ok", "ok"]
+
+
+def test_as_grid_of_explicit_points_keeps_flags_and_text():
+    # combinations not swept had turned the int8 steady_detected into float NaN (breaking its
+    # flag_values) and status into NaN objects
+    from aeroharvest.sweep import as_grid, build_index
+
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
+    sw = Sweep.grid(base, points=[{"flow.speed": 8.0, "harvester.R": 1e4}, {"flow.speed": 9.0, "harvester.R": 1e5}],
+                    outputs=["mean_power"])
+    params = sw.point_params()
+    hashes = [point_hash(p) for p in params]
+    part = xr.Dataset({"steady_detected": ((), True), "mean_power": (("harvester",), [1.0])}, coords={"harvester": [0]})
+    idx = build_index(params, hashes, {hashes[0]: part}, {}, None, 1)
+    g = as_grid(idx)
+    assert g.steady_detected.dtype == np.int8
+    assert g.steady_detected.sel({"flow.speed": 8.0, "harvester.R": 1e4}).item() == 1
+    assert g.steady_detected.sel({"flow.speed": 8.0, "harvester.R": 1e5}).item() == -1  # not swept
+    assert g.status.sel({"flow.speed": 9.0, "harvester.R": 1e5}).item() == "pending"
+    assert g.status.sel({"flow.speed": 9.0, "harvester.R": 1e4}).item() == ""
+    assert np.isnan(g.mean_power.sel({"flow.speed": 9.0, "harvester.R": 1e4}).values).all()
 
 
 def _own_status(p):

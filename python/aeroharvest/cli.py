@@ -494,12 +494,14 @@ def _sweep(args: argparse.Namespace) -> int:
         "recomputed_other_version": report.recomputed_other_version,
         "seconds": round(report.seconds, 3),
         "stopped_points": {str(i): m for i, m in report.stopped_points.items()},
+        "failed_points": {str(i): str(report.index.error[i].values) for i in range(report.total)
+                          if str(report.index.status[i].values) == "failed"},
     }
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            if k != "stopped_points" and not (k == "figure" and v is None):  # listed one per line below; no figure
+            if k not in ("stopped_points", "failed_points") and not (k == "figure" and v is None):  # listed below
                 print(f"{k}: {v}")
         for i in range(report.total):
             if str(report.index.status[i].values) == "failed":

@@ -700,8 +700,9 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
     "steady_detected": (False, "bool", {"long_name": "the window is a detected steady limit cycle"}),
     "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power (whole power cycles of the "
                                 "window; the plain mean of its samples where it holds less than one)"}),
-    "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h"}),
-    "lco_theta": (True, "f8", {"units": "rad", "long_name": "LCO amplitude of theta"}),
+    "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h (NaN: fewer than two cycles in the window)"}),
+    "lco_theta": (True, "f8", {"units": "rad",
+                               "long_name": "LCO amplitude of theta (NaN: fewer than two cycles in the window)"}),
     "flutter_speed": (False, "f8", {"units": "m/s", "long_name": "flutter speed"}),
     "flutter_frequency": (False, "f8", {"units": "Hz", "long_name": "flutter frequency"}),
 }
@@ -1124,7 +1125,11 @@ def as_grid(index: xr.Dataset) -> xr.Dataset:
     if len(keys) == 1:  # one key: a plain index, nothing to unstack
         grid = index.swap_dims(point=keys[0]).drop_vars("point")
     else:
-        grid = index.set_index(point=keys).unstack("point")
+        # combinations not swept: a flag's "none" (-1) keeps it an int8 flag, text is empty, numbers NaN
+        fill = {name: (-1 if "flag_values" in v.attrs and v.dtype.kind in "iu" else "")
+                for name, v in index.data_vars.items()
+                if ("flag_values" in v.attrs and v.dtype.kind in "iu") or v.dtype.kind in "OUS"}
+        grid = index.set_index(point=keys).unstack("point", **({"fill_value": fill} if fill else {}))
     for k in keys:
         grid[k].attrs.update(attrs[k])
     return grid
