@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -323,7 +324,8 @@ class LinearFlutter:
         for i, u in enumerate(speeds):
             v = vectors[:, i]
             if start_vortex and self.dt is not None and u >= lo:
-                for _ in range(30):
+                done = False
+                for _ in range(30):  # 6-7 iterations wherever tried
                     us, vs = fl.divergence_speeds(self.layout, self._geometry(u, wc), self.rho, True)
                     if not us.size:
                         break
@@ -332,6 +334,10 @@ class LinearFlutter:
                     u, v = float(us[j]), vs[:, j]
                     if done:
                         break
+                if not done:
+                    warnings.warn(f"the step map's divergence speed near {u:.6g} m/s did not settle on its own wake "
+                                  f"geometry (dt = {self.dt:g} s fixed); map_divergence_speed is approximate",
+                                  RuntimeWarning, stacklevel=2)
             if self.mode_phase is None or _mode_family(v, fl.core_size(self.panels)) == self.mode_phase:
                 roots.append((float(u), v))
         return sorted(roots, key=lambda r: r[0])
