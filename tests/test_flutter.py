@@ -237,6 +237,7 @@ def test_theodorsen_needs_one_harvester():
         flutter_speed(ah.vertical(H, 2, H.b), method="theodorsen")
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # a far-off map root with a fixed dt had warned
 def test_explicit_time_step_agrees_with_the_default():
     # dt = Δx/U_F given explicitly reproduces the default (Δt = Δx/U at every speed) at U_F
     r = flutter_speed(ah.single(H), panels=10, speed_range=(8.0, 10.0), grid=3, convergence_check=False)

@@ -306,16 +306,17 @@ class LinearFlutter:
     def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
         return fl.step(self.layout, self._geometry(speed, wake_chords), speed, self.time_step(speed), self.rho)
 
-    def divergence(self, lo: float, wake_chords: float | None = None,
-                   start_vortex: bool = False) -> list[tuple[float, np.ndarray]]:
+    def divergence(self, lo: float, wake_chords: float | None = None, start_vortex: bool = False,
+                   hi: float = math.inf) -> list[tuple[float, np.ndarray]]:
         """Static divergence speeds (m/s, ascending) of the wanted mode family, with their core states
         (:func:`flutter_linear.divergence_speeds`): of steady flow proper, whose starting vortices are
         infinitely far (default; no dependence on the wake), or with ``start_vortex`` where a real
         eigenvalue of the step map itself, with its ``wake_chords``-long wake, crosses μ = 1.
 
         With Δt = Δx/U∞ (``dt`` None) the map's wake is the same at every speed and one pencil gives
-        its speeds exactly. With a fixed ``dt`` its step U∞Δt moves with U∞: each root from ``lo`` up
-        is iterated to the geometry of its own speed (a root below ``lo`` is kept as found).
+        its speeds exactly. With a fixed ``dt`` its step U∞Δt moves with U∞: each root from ``lo`` to
+        1.5 ``hi`` is iterated to the geometry of its own speed (the others are kept as found: far above
+        the range a wake of a few slots need not settle).
         """
         wc = self.wake_chords if wake_chords is None else wake_chords
         geo = self._geometry(max(lo, 1.0), wc)
@@ -323,7 +324,7 @@ class LinearFlutter:
         roots = []
         for i, u in enumerate(speeds):
             v = vectors[:, i]
-            if start_vortex and self.dt is not None and u >= lo:
+            if start_vortex and self.dt is not None and lo <= u <= 1.5 * hi:
                 done = False
                 for _ in range(30):  # 6-7 iterations wherever tried
                     us, vs = fl.divergence_speeds(self.layout, self._geometry(u, wc), self.rho, True)
@@ -493,7 +494,7 @@ class LinearFlutter:
                               f"static divergence at {below[0]:.6g} m/s, below the range",
                               {"panels": self.panels, "wake_chords": self.wake_chords, "rho": self.rho,
                                "divergence_speeds": [u for u, _ in roots if u <= hi]})
-        mapped = self.divergence(lo, start_vortex=True)
+        mapped = self.divergence(lo, start_vortex=True, hi=hi)
         ahead = [(u, v) for u, v in roots if lo <= u <= hi]
         U_d, v_d = ahead[0] if ahead else (None, None)
         firsts = [u for u, _ in mapped if lo <= u <= hi][:1] + ([U_d] if U_d is not None else [])
