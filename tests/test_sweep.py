@@ -1240,6 +1240,9 @@ def test_the_index_has_its_outputs_when_every_point_failed(tmp_path, monkeypatch
     assert np.isnan(idx.flutter_speed.item(0)) and idx.flutter_frequency.attrs["units"] == "Hz"
     # the index says what kind of sweep it is; a flutter sweep has no window (it had said "auto")
     assert idx.attrs["sweep_kind"] == "flutter" and "window" not in idx.attrs
+    # and what every point ran with: the base case, the outputs and the options
+    assert Case.from_dict(json.loads(idx.attrs["base_case"]), for_simulation=False) == fl.base
+    assert json.loads(idx.attrs["outputs"]) == ["flutter_speed"] and json.loads(idx.attrs["options"]) == fl.options
     assert rep.index.attrs["sweep_kind"] == "simulate" and rep.index.attrs["window"] == "the last 5 s"
     with pytest.raises(CaseError, match=r"sweep\.outputs: must name at least one output"):
         Sweep.grid(base, {"flow.speed": [10.0]}, outputs=[])  # it had meant the default, silently

@@ -1035,7 +1035,7 @@ _DEFAULT_FLAG = ("no_value false true", "1: true, 0: false, -1: no value (the po
 
 def build_index(
     params: Sequence[Mapping[str, Any]], hashes: Sequence[str], outputs: Mapping[str, xr.Dataset], errors: Mapping[str, str],
-    expected: Mapping[str, xr.DataArray] | None = None, harvesters: int = 0,
+    expected: Mapping[str, xr.DataArray] | None = None, harvesters: int = 0, base: Case | None = None,
 ) -> xr.Dataset:
     """The index Dataset: one entry per point, the swept parameters as coordinates along ``point``.
 
@@ -1044,7 +1044,9 @@ def build_index(
     (``steady_detected``) is an int8 flag, 1 / 0, and -1 where the point has none or stopped, as its
     ``flag_values`` and ``flag_meanings`` say. ``expected`` are the variables every point would have
     (prototypes, :func:`point_variables`), there even when no point has finished; ``harvesters`` the
-    most harvesters of any point, the width of the per-harvester ``expected`` variables."""
+    most harvesters of any point, the width of the per-harvester ``expected`` variables. Its attributes
+    say the sweep: the swept keys, ``sweep_kind``, ``outputs``, ``options`` and (``base``) the base case
+    (JSON), so that the index alone tells what every point ran with."""
     n = len(hashes)
     keys: dict[str, None] = {}
     for p in params:
@@ -1100,6 +1102,10 @@ def build_index(
     kind = params[0].get("kind") if params else None
     if kind is not None:
         index.attrs["sweep_kind"] = kind
+        index.attrs["outputs"] = canonical_json(list(params[0].get("outputs", [])))
+        index.attrs["options"] = canonical_json(params[0].get("options", {}))
+    if base is not None:
+        index.attrs["base_case"] = canonical_json(base.to_dict())
     if kind == "simulate":  # a flutter sweep has no window (a point function's sweep is of kind simulate)
         window = params[0].get("options", {}).get("window")
         # how steady_detected reads: a fixed window is never "detected", which says nothing of the run
@@ -1260,7 +1266,7 @@ def run_sweep(
     most = max((c.n for c in cases), default=0)
 
     def write_index() -> xr.Dataset:
-        index = build_index(params, hashes, outputs, errors, expected, most)
+        index = build_index(params, hashes, outputs, errors, expected, most, sweep.base)
         st.write_index(index)
         return index
 
