@@ -526,25 +526,29 @@ def test_divergence_speeds_scale_as_the_square_root_of_pitch_stiffness_over_dens
 
 
 def test_a_divergence_below_or_above_the_range_is_said_so():
-    # mid-chord pivot: divergence at 5.27845 m/s
+    # mid-chord pivot: thin-aerofoil divergence at sqrt(k_θ/(πρb²)) = 5.27845 m/s
+    u_d = math.sqrt(H.k_theta / (math.pi * 1.225 * H.b**2))
     one = ah.single(H.replace(a=0.0))
     r = flutter_speed(one, panels=10, speed_range=(6.0, 10.0), convergence_check=False)
     assert not r.found and r.message == ("already unstable at the lowest speed searched, 6 m/s: static divergence "
-                                         "at 5.27845 m/s, below the range")
+                                         f"at {u_d:.6g} m/s, below the range")
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.0), convergence_check=False)
     assert not r.found and r.message == "no flutter below 5 m/s" and r.diagnostics["divergence_speeds"] == []
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.3), convergence_check=False)
-    assert r.speed == pytest.approx(5.27845, abs=1e-5) and r.diagnostics["grid_speeds"][-1] == r.speed
+    assert r.speed == pytest.approx(u_d, rel=1e-13) and r.diagnostics["grid_speeds"][-1] == r.speed
     # a range that starts at the divergence speed finds it (it had been "below the range")
     at = flutter_speed(one, panels=10, speed_range=(r.speed, 10.0), convergence_check=False)
     assert at.speed == r.speed and at.message.startswith("static divergence at ")
     # two diverged modes below the range (a pair's in-phase and anti-phase ones) are said so too
     # (an odd-count rule had let the grid call it "flutter below 8.5 m/s")
     pair = ah.vertical(H.replace(a=-0.3), 2, 8.0 * H.b)
+    first = flutter_speed(pair, panels=10, convergence_check=False)  # the default range holds both
+    assert first.message.startswith("static divergence") and len(first.diagnostics["divergence_speeds"]) == 2
+    assert max(first.diagnostics["divergence_speeds"]) < 8.5
     r = flutter_speed(pair, panels=10, speed_range=(8.5, 12.0), convergence_check=False)
-    assert r.message == ("already unstable at the lowest speed searched, 8.5 m/s: static divergence at 8.33236 m/s, "
-                         "below the range")
-    assert len(r.diagnostics["divergence_speeds"]) == 2
+    assert r.message == (f"already unstable at the lowest speed searched, 8.5 m/s: static divergence at "
+                         f"{first.speed:.6g} m/s, below the range")
+    assert r.diagnostics["divergence_speeds"] == first.diagnostics["divergence_speeds"]
 
 
 def test_a_mode_family_search_finds_that_familys_divergence():
@@ -1019,10 +1023,12 @@ def test_cli_flutter_says_a_divergence_is_a_steady_state(tmp_path, capsys):
     case.write_text('[layout]\nkind = "single"\n[harvester]\na = 0.0\n[flutter]\npanels = 10\n')
     assert main(["flutter", str(case)]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("linear: static divergence at 5.27845 m/s, 0 Hz")
-    assert "a steady state, whose starting vortex is infinitely far: no wake length changes it (the step map " \
-           "with its 160-chord wake crosses at 5.28667 m/s, +0.156 %)" in out
-    assert "doubling it" not in out
+    u_d = math.sqrt(H.k_theta / (math.pi * 1.225 * H.b**2))  # thin-aerofoil theory's, for a = 0
+    u_map = flutter_speed(ah.single(H.replace(a=0.0)), panels=10).diagnostics["map_divergence_speed"]
+    assert out.startswith(f"linear: static divergence at {u_d:.6g} m/s, 0 Hz")
+    assert ("a steady state, whose starting vortex is infinitely far: no wake length changes it (the step map "
+            f"with its 160-chord wake crosses at {u_map:.6g} m/s, {100 * (u_map / u_d - 1):+.3g} %)") in out
+    assert 0.0 < u_map / u_d - 1.0 < 3e-3 and "doubling it" not in out
 
 
 def test_cli_flutter_refuses_panels_for_theodorsen_and_notes_left_out_options(tmp_path, capsys):

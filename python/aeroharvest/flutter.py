@@ -5,9 +5,8 @@
   flutter is where the spectral radius of the step map, leaving out the neutral circulation modes,
   crosses 1. Static divergence comes from the lattice's steady states without seeds (a linear pencil
   in U∞; thin-aerofoil theory's speed exactly for one plate), and the search for flutter stops at the
-  first one. The
-  simulator steps the structure with Hamming's method instead, which moves the flutter speed by
-  O(Δt²) (−2.3e-4 relative at N = 10, measured by the time method).
+  first one. The simulator steps the structure with Hamming's method instead, which moves the flutter
+  speed by O(Δt²) (−2.3e-4 relative at N = 10, measured by the time method).
 - ``method="theodorsen"``: classical frequency-domain flutter of one harvester with the piezoelectric
   circuit and the exact C(k) (:mod:`aeroharvest.theodorsen`).
 - ``method="time"``: growth rates of the nonlinear simulator's response (a modal fit of every plate's

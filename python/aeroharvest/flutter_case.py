@@ -198,3 +198,30 @@ def case_flutter_options(case, source: str = "<case>", method: str = "linear") -
             if k != "qdot0" and k in SCHEMA[section] and case.data[section].get(k) != SCHEMA[section][k].default:
                 opts[k] = sim[k]
     return opts
+
+
+#: What each flutter method reads of a case, in words (for a message refusing a swept key it ignores).
+CASE_KEYS_READ = {
+    "linear": "the layout, the harvesters, flow.rho, numerics.panels and numerics.dt",
+    "theodorsen": "the harvester and flow.rho",
+    "time": "the layout, the harvesters, flow.rho, numerics.panels, numerics.dt, and the simulator's numerics "
+            "and limits that case_flutter_options passes on",
+}
+
+
+def reads_case_key(key: str, method: str = "linear") -> bool:
+    """Whether the ``method`` flutter search depends on the dotted case key ``key``: the layout and the
+    harvesters, and what :func:`case_flutter_options` takes (flow.speed is its answer, not an input;
+    steps, the initial state and the output are the simulator's; theodorsen reads one harvester)."""
+    from .case import SCHEMA
+    from .flutter_time import TIME_SIM_OPTIONS
+
+    section = key.split(".")[0]
+    if section in ("harvester", "harvesters") or key == "flow.rho":
+        return True
+    if method == "theodorsen":
+        return False
+    if section == "layout" or key in ("numerics.panels", "numerics.dt"):
+        return True
+    sim = {f"{'limits' if k in SCHEMA['limits'] else 'numerics'}.{k}" for k in TIME_SIM_OPTIONS}
+    return method == "time" and key in sim

@@ -4,8 +4,9 @@ From a small perturbation (default a plunge of 0.1 mm, in the linear method's cr
 method applies, else on harvester 0), each run's response is a sum of the array's modes. σ(U), the
 growth rate of the least stable mode, is read off by a modal fit (:func:`modal_fit`, a matrix pencil:
 the shift invariance of the block-Hankel matrix of every plate's h, θ and V over the window (skip, end
-of the run)). The mode is an oscillatory one (flutter) or a non-oscillatory one of at least a tenth of
-the largest mode's size (static divergence, reported at 0 Hz). Unlike an envelope fit of one plate it separates modes that beat, and
+of the run)). The mode is an oscillatory one (flutter) or a non-oscillatory one, of at least a tenth
+of the largest mode's size and mostly in h and θ (static divergence, reported at 0 Hz). Unlike an
+envelope fit of one plate it separates modes that beat, and
 it is not fooled by energy handed on from plate to plate: started on its first plate, a tandem row's
 downstream plates grow for seconds while every mode decays (three plates 2b apart at N = 10 and
 5.5 m/s: the plunge envelope of the plate that moves most grows at +0.43 1/s over 1–4 s, while the

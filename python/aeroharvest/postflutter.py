@@ -746,16 +746,17 @@ def _fig11_figure(ds, window, detected, quick):
     m = an._window_mask(t, window)
     tr = t < window[0]
     late = t > window[1]
+    # after the window (a stopped run's approach to contact), from its last sample so the lines join
+    g = slice(max(int(np.argmax(late)) - 1, 0), n) if late.any() else None
     fig = _new_figure(figsize=(15.0, 8.5), layout="constrained")
     axs = fig.subplots(2, 3)
     what = "steady window" if detected else "last half (NOT steady)"
-    if late.any() and not detected:
+    if g is not None and not detected:
         what = f"last half to {t[-1] - window[1]:.2g} s before the stop (NOT steady)"
-    g = slice(max(int(np.argmax(late)) - 1, 0), n)  # after the window, from its last sample (the lines join)
     axs[0, 0].plot(t[tr], th[tr], lw=0.6, color="tab:blue")
     axs[0, 0].set_title("(a) transient", fontsize="medium")
     axs[0, 1].plot(t[m], th[m], lw=0.6, color="k")
-    if late.any():
+    if g is not None:
         axs[0, 1].plot(t[g], th[g], lw=0.6, color="0.65", label="approach to contact (left out)")
         axs[0, 1].legend(fontsize="x-small", loc="upper left")
     axs[0, 1].set_title(f"(b) {what}, {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
@@ -790,7 +791,7 @@ def _fig11_figure(ds, window, detected, quick):
     ax = axs[1, 0]
     ax.plot(th[tr], thd[tr], lw=0.4, color="tab:blue", label="transient")
     ax.plot(th[m], thd[m], lw=0.6, color="k", label=what)
-    if late.any():
+    if g is not None:
         ax.plot(th[g], thd[g], lw=0.4, color="0.65", label="approach to contact (left out)")
     ax.set_title("(d) phase portrait", fontsize="medium")
     ax = axs[1, 1]

@@ -149,9 +149,10 @@ class StoreError(ResultFileError):
 # --- canonical parameters and hashing ---------------------------------------------------------------
 
 
-def canonical_json(obj: Any) -> str:
-    """JSON with sorted keys and no spaces; floats as Python's shortest round-trip repr."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+def canonical_json(obj: Any, strict: bool = True) -> str:
+    """JSON with sorted keys and no spaces; floats as Python's shortest round-trip repr. ``strict``
+    (hashes, stored parameters) refuses NaN and inf; messages take them as JavaScript writes them."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=not strict)
 
 
 def point_hash(params: Mapping[str, Any]) -> str:
@@ -324,7 +325,7 @@ class Sweep:
 
     def _point_source(self, i: int) -> str:
         # for messages only: a NaN or inf in a point is reported by the value check it fails, by name
-        return f"{self.source} (point {i}: {json.dumps(self.points[i], sort_keys=True, separators=(',', ':'))})"
+        return f"{self.source} (point {i}: {canonical_json(self.points[i], strict=False)})"
 
     def cases(self) -> list[Case]:
         """The case of each point: the base case with the point's overrides. A point that sets
@@ -373,7 +374,7 @@ class Sweep:
         fl = self.options.get("flutter", {})
         method = fl.get("method", "linear")
         try:
-            from .flutter_case import case_flutter_options
+            from .flutter_case import CASE_KEYS_READ, case_flutter_options, reads_case_key
         except ImportError:  # pragma: no cover - a build without flutter: no point will run
             return
         for i, (case, point) in enumerate(zip(cases, self.points)):
@@ -399,10 +400,10 @@ class Sweep:
                 raise CaseError(src, "sweep.flutter.q0",
                                 f"has {len(q0)} rows [h, theta, V] but the point's layout has n = {n} harvesters")
             for key in point:
-                if not _flutter_reads(key, method):
+                if not reads_case_key(key, method):
                     raise CaseError(src, key, f"is swept, but the {method} flutter search does not read it: every point "
                                     f"would give the same answer, labelled with a value it did not use (it reads "
-                                    f"{_FLUTTER_READS[method]})")
+                                    f"{CASE_KEYS_READ[method]})")
 
     def point_params(self, cases: Sequence[Case] | None = None) -> list[dict[str, Any]]:
         """The full parameters of every point: case, kind, outputs, options and (not hashed) overrides
@@ -417,31 +418,6 @@ class Sweep:
             }
             for c, p in zip(self.cases() if cases is None else cases, self.points)
         ]
-
-
-#: What each flutter method reads of a case, in words (for the message refusing a swept key it ignores).
-_FLUTTER_READS = {
-    "linear": "the layout, the harvesters, flow.rho, numerics.panels and numerics.dt",
-    "theodorsen": "the harvester and flow.rho",
-    "time": "the layout, the harvesters, flow.rho, numerics.panels, numerics.dt, the simulator's numerics and "
-            "the limits",
-}
-
-
-def _flutter_reads(key: str, method: str) -> bool:
-    """Whether the ``method`` flutter search depends on the dotted case key ``key`` (flow.speed is its
-    answer, not an input; steps, the initial state and the output are the simulator's)."""
-    from .flutter_time import TIME_SIM_OPTIONS
-
-    section = key.split(".")[0]
-    if section in ("harvester", "harvesters") or key == "flow.rho":
-        return True
-    if method == "theodorsen":
-        return False
-    if section == "layout" or key in ("numerics.panels", "numerics.dt"):
-        return True
-    return method == "time" and (section == "limits" or key.split(".", 1)[-1] in TIME_SIM_OPTIONS
-                                 and section == "numerics")
 
 
 def load_sweep(path: str | os.PathLike) -> Sweep:
@@ -1132,9 +1108,12 @@ def as_grid(index: xr.Dataset) -> xr.Dataset:
         grid = index.swap_dims(point=keys[0]).drop_vars("point")
     else:
         # combinations not swept: a flag's "none" (-1) keeps it an int8 flag, text is empty, numbers NaN
-        fill = {name: (-1 if "flag_values" in v.attrs and v.dtype.kind in "iu" else "")
-                for name, v in index.data_vars.items()
-                if ("flag_values" in v.attrs and v.dtype.kind in "iu") or v.dtype.kind in "OUS"}
+        fill = {}
+        for name, v in index.data_vars.items():
+            if "flag_values" in v.attrs and v.dtype.kind in "iu":
+                fill[name] = -1
+            elif v.dtype.kind in "OUS":
+                fill[name] = ""
         grid = index.set_index(point=keys).unstack("point", **({"fill_value": fill} if fill else {}))
     for k in keys:
         grid[k].attrs.update(attrs[k])
