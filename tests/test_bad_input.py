@@ -217,6 +217,20 @@ def test_raw_self_induced_velocity_raises_or_returns(p, g, d):
         return
     _check(out, np.shape(p)[0])
 
+@pytest.mark.parametrize("call,name", [
+    (lambda: _core.induced_velocity(np.zeros((3, 2), dtype=int), S, G), "targets"),
+    (lambda: _core.induced_velocity(S, S, G.astype(np.float32)), "gamma"),
+    (lambda: _core.self_induced_velocity(S, G, "0.1"), "delta"),
+    (lambda: _core.AeroCore(**_core_args(poses=np.zeros(4))), "poses"),
+    (lambda: _core.AeroCore(**_core_args(panels=-1)), "panels"),
+])
+def test_raw_type_errors_name_the_argument(call, name):
+    # pyo3 (0.30) leaves a conversion's message as it is and names the argument in a note
+    # (PEP 678), which the traceback prints under the message.
+    with pytest.raises((TypeError, OverflowError)) as info:
+        call()
+    assert f"while processing '{name}'" in getattr(info.value, "__notes__", []), info.value
+
 
 @settings(max_examples=100, deadline=None)
 @given(t=anything(ndim=2), s=anything(ndim=2), g=anything(ndim=1), d=_delta)
