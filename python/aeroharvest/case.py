@@ -1,21 +1,22 @@
 """TOML case files: one simulation described completely, validated before anything runs.
 
-A case is a TOML file (read with :mod:`tomllib`) with these tables; every key is optional and takes the
-default shown. Any other key, a value of the wrong type or a value out of range raises
-:class:`CaseError`, whose message names the file, the dotted key (``layout.spacing``) and what is allowed.
+A case is a TOML file (read with :mod:`tomllib`) with these tables; every key is optional except the
+layout's spacing (or gap) and takes the default shown (the layout's and harvesters' values are
+examples). Any other key, a value of the wrong type or a value out of range raises :class:`CaseError`,
+whose message names the file, the dotted key (``layout.spacing``) and what is allowed.
 
 .. code-block:: toml
 
-    name = "paper-default"        # free text
+    name = "case"                 # free text
     [flow]
     speed = 8.7                   # free-stream speed U∞ (m/s), > 0
     rho = 1.225                   # air density (kg/m^3), > 0
     [numerics]
     panels = 30                   # elements per plate N, 2 ... 1000
-    steps = 13700                 # time steps, 1 ... 10^8
+    steps = 13700                 # time steps, 1 ... 10^7
     dt = "auto"                   # "auto" (Δt = Δx/U∞) or seconds > 0
     delta = "auto"                # Krasny core δ at wake vortices: "auto" (= Δx) or metres >= 0
-    tol = 1e-10                   # relative tolerance of the coupling iteration, (0, 1)
+    tol = 1e-10                   # relative tolerance of the coupling iteration, (0, 1e-3]
     max_iterations = 20           # coupling iterations per step, 1 ... 1000
     wake_solver = "auto"          # "auto" | "direct" | "fmm"
     wake_tol = 1e-10              # relative tolerance of the fast wake summation, [1e-13, 1e-6]
@@ -28,7 +29,7 @@ default shown. Any other key, a value of the wrong type or a value out of range 
     min_gap = "auto"              # plates closer than this touch: "auto" (Δx/4) or metres > 0
     [layout]
     kind = "vertical"             # "vertical" | "tandem" | "staggered" | "single" | "positions"
-    n = 2                         # number of harvesters, 1 ... 100 (positions: len(positions))
+    n = 2                         # number of harvesters, 1 ... 256 (positions: len(positions))
     spacing = 0.125               # vertical distance d between reference points (m), > 0 ...
     spacing_b = 1.0               # ... or the same in semichords, d/b (give one of the two)
     gap = 0.125                   # tandem: trailing edge to next leading edge (m), > 0; or gap_b
@@ -38,12 +39,12 @@ default shown. Any other key, a value of the wrong type or a value out of range 
     R = 100e3                     #   (keys are the Harvester fields: m, m_f, I_p, b, a, ..., R)
     [[harvesters]]                # optional: one table per harvester, overriding [harvester]
     [initial]                     # initial state, a number (all harvesters) or a list of n numbers
-    h = [0.02, -0.02]             #   plunge (m, down);  theta (rad), V (V), hdot (m/s), thetadot (rad/s)
+    h = 0.0                       #   plunge (m, down), e.g. [0.02, -0.02]; theta (rad), V (V), hdot (m/s), thetadot (rad/s)
     antiphase = false             #   negate the initial state of every odd harvester
     [output]
     path = "result.nc"            # where `aeroharvest run` writes the Result (relative to the case file)
     plot = true                   # also write a PNG of time histories and the final wake
-    snapshots = [470, 3390]       # steps at which the wake is kept, 0 ... steps
+    snapshots = []                # steps at which the wake is kept, 0 ... steps, e.g. [470, 3390]
 
 ``spacing_b``, ``gap_b`` and ``stagger_b`` are in semichords of harvester 0. Lengths in semichords and in
 metres are alternatives: give one of each pair. :meth:`Case.with_overrides` (used by sweeps) replaces
