@@ -62,6 +62,7 @@ def test_default_names_in_out_dir(tmp_path, capsys):
     assert not list(tmp_path.glob("*.checkpoint.nc"))  # a finished run leaves no checkpoint
     ds = Result.load(tmp_path / "result.nc").ds
     assert ds.sizes["time"] == 41 and ds.sizes["harvester"] == 2
+    assert ds.attrs["title"] == "aeroharvest simulation: paper-default"  # the default case's name
 
 
 def test_case_output_path_is_relative_to_the_case_file_and_plot_false_is_honoured(tmp_path, capsys, monkeypatch):
@@ -70,6 +71,7 @@ def test_case_output_path_is_relative_to_the_case_file_and_plot_false_is_honoure
     rc, s = run([str(case)], capsys)
     assert rc == 0 and s["result"] == str(tmp_path / "runs" / "r.nc") and s["figure"] is None
     assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == ["r.nc"]
+    assert Result.load(tmp_path / "runs" / "r.nc").ds.attrs["title"] == "aeroharvest simulation: short"
     # --out puts the case's file name in another directory; --no-plot is not needed for plot = false
     rc, s = run([str(case), "--out", str(tmp_path / "elsewhere")], capsys)
     assert rc == 0 and s["result"] == str(tmp_path / "elsewhere" / "r.nc")

@@ -317,7 +317,7 @@ def test_flutter_json_carries_units(capsys):
 
     assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "8", "10", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["units"]["speed"] == "m/s" and d["units"]["pitch_plunge"] == "deg/mm"
+    assert d["units"]["speed"] == "m/s" and d["units"]["pitch_plunge"] == "degree/mm"
     assert d["units"]["power_plunge"] == "mW/mm^2" and d["units"]["frequency"] == "Hz"
 
 

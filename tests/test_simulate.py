@@ -227,6 +227,18 @@ def test_user_attributes_reach_the_file_and_survive_a_resume(tmp_path):
     assert resumed["h"].values.tobytes() == whole["h"].values.tobytes()
 
 
+def test_result_files_describe_themselves_for_netcdf_tools():
+    # The CF global attributes (a claim cfchecker's CF-1.8 rules accept for these files); the caller's
+    # own title replaces the generic one.
+    lay = ah.single(ah.Harvester.erturk2010())
+    r = ah.simulate(lay, 8.5, 3, panels=6)
+    assert r.ds.attrs["Conventions"] == "CF-1.8" and r.ds.attrs["title"] == "aeroharvest simulation"
+    assert r.ds.attrs["source"].startswith(f"aeroharvest {ah.__version__}: 2D unsteady vortex-lattice")
+    assert "doi:10.1177/1045389X20930093" in r.ds.attrs["references"]
+    assert "history" not in r.ds.attrs  # no timestamp: equal runs write equal files
+    assert ah.simulate(lay, 8.5, 3, panels=6, attrs={"title": "gust study"}).ds.attrs["title"] == "gust study"
+
+
 @pytest.mark.parametrize("attrs,match", [
     ({"status": "x"}, "reserved"),
     ({"my label": "x"}, "identifiers"),
@@ -237,6 +249,7 @@ def test_user_attributes_reach_the_file_and_survive_a_resume(tmp_path):
     ([], "mapping"),
     ({"_NCProperties": "x"}, "not starting with _"),
     ({"coordinates": "h"}, "reserved"),  # xarray would make variable h a coordinate on reading
+    ({"Conventions": "CF-1.11"}, "reserved"),
     ({"CLASS": "x"}, "reserved"),
     ({"seed": 2**70}, "64-bit"),
     ({"s": "\ud800"}, "UTF-8"),
@@ -253,9 +266,7 @@ def test_result_file_reads_in_plain_xarray_with_units_and_positions(tmp_path):
     r = ah.simulate(lay, 8.5, 6, panels=6, snapshots=[6])
     ds = xr.open_dataset(r.save(tmp_path / "r.nc"), engine="h5netcdf")
     for name, v in {**ds.data_vars, **ds.coords}.items():
-        assert "long_name" in v.attrs, name
-        if name != "harvester":
-            assert "units" in v.attrs, name
+        assert "long_name" in v.attrs and "units" in v.attrs, name
         if name in ds.coords:
             assert "_FillValue" not in v.encoding, name  # CF: coordinates have no fill value
     np.testing.assert_array_equal(np.column_stack([ds.x_ref, ds.y_ref]), lay.positions)

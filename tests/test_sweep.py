@@ -402,6 +402,35 @@ def test_truncated_point_file_is_an_error_and_is_recomputed(finished_store):
     assert (st.root / f"{h}.nc.corrupt").exists()
 
 
+def test_a_point_file_annotated_by_another_tool_says_so_and_is_recomputed(finished_store):
+    # HDF5 opened for writing (h5py, netCDF4 in "a" mode) cuts the file at its own end: the trailer
+    # goes, and the message says who did it rather than "truncated".
+    import h5py
+
+    sw, st = finished_store
+    h = st.finished()[0]
+    with h5py.File(st.point_path(h), "a") as f:
+        f.attrs["comment"] = "my note"
+    with pytest.raises(StoreError, match="rewritten by another tool .*annotate a copy instead"):
+        st.load_point(h)
+    with pytest.warns(UserWarning, match="rewritten by another tool"):
+        rep = run_sweep(sw, st.root, func=sweep_points.kernel_point, workers=1, progress=False)
+    assert (rep.recomputed_corrupt, rep.computed) == (1, 1)
+
+
+def test_store_coordinates_have_no_fill_value(finished_store):
+    # CF allows no missing values in coordinates; the store's writer follows write_netcdf's rule.
+    import h5py
+
+    sw, st = finished_store
+    for path in (st.index_path, *map(st.point_path, st.finished())):
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            floats = [n for n, c in ds.coords.items() if c.dtype.kind == "f"]
+        assert floats or path != st.index_path  # the index's swept parameters
+        with h5py.File(path, "r") as f:
+            assert all("_FillValue" not in f[n].attrs for n in floats), (path, floats)
+
+
 def test_flipped_bytes_in_the_data_are_detected(finished_store):
     """A bit flip inside a value array leaves a readable HDF5 file: the checksums catch it."""
     _, st = finished_store
@@ -719,7 +748,7 @@ def test_a_flutter_point_keeps_the_modes_shape():
     assert ds.flutter_speed.item() == direct.speed  # the point is flutter_speed's own answer
     np.testing.assert_allclose(ds.plunge_amplitude, [1.0, 1.0], rtol=1e-9)
     assert sorted(abs(ds.plunge_phase.values).round(6).tolist()) == [0.0, 180.0]
-    assert ds.plunge_phase.attrs["units"] == "deg" and ds.plunge_amplitude.attrs["units"] == "1"
+    assert ds.plunge_phase.attrs["units"] == "degree" and ds.plunge_amplitude.attrs["units"] == "1"
 
 
 def test_missing_simulator_fails_before_any_point(tmp_path, monkeypatch):

@@ -200,6 +200,8 @@ def _run(args: argparse.Namespace) -> int:
             # What the CLI decided is kept in the run, so that --resume finishes it the same way.
             attrs = {"case_file": str(Path(args.case).resolve()) if args.case else "<paper default case>",
                      "output_plot": int(case_plot)}  # the case's choice; --no-plot holds for one command
+            if case.data.get("name", "case") != "case":  # "case": the unnamed default
+                attrs["title"] = f"aeroharvest simulation: {case.data['name']}"
             res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
                            **kwargs)
     except SimulationError as e:

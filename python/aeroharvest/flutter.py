@@ -84,7 +84,7 @@ class FlutterResult:
     #: Units of the result's fields and of the diagnostics of every method, for readers of ``to_dict``
     #: (keys of the time method's per-run records as "diagnostics.runs[].key").
     UNITS = {
-        "speed": "m/s", "frequency": "Hz", "pitch_plunge": "deg/mm", "voltage_plunge": "V/mm",
+        "speed": "m/s", "frequency": "Hz", "pitch_plunge": "degree/mm", "voltage_plunge": "V/mm",
         "power_plunge": "mW/mm^2",
         # common
         "diagnostics.rho": "kg/m^3", "diagnostics.panels": "1 (elements per plate)", "diagnostics.dt": "s",
@@ -94,7 +94,7 @@ class FlutterResult:
         "diagnostics.unsolved_speeds": "m/s",
         "diagnostics.eigenvalues": "1 (eigenvalues of the step map, per step; complex as [re, im])",
         "diagnostics.growth_rates": "1/s", "diagnostics.frequencies": "Hz",
-        "diagnostics.plunge_amplitude": "1 (relative to the largest plunge)", "diagnostics.plunge_phase_deg": "deg",
+        "diagnostics.plunge_amplitude": "1 (relative to the largest plunge)", "diagnostics.plunge_phase_deg": "degree",
         "diagnostics.speed_wake_doubled": "m/s", "diagnostics.wake_doubling_change": "1 (relative change of the speed)",
         # time
         "diagnostics.speeds": "m/s", "diagnostics.uncertainty": "m/s", "diagnostics.uncertainty_parts": "m/s",
@@ -104,7 +104,7 @@ class FlutterResult:
         "diagnostics.runs[].speed": "m/s", "diagnostics.runs[].sigma": "1/s", "diagnostics.runs[].sigma_half": "1/s",
         "diagnostics.runs[].sigma_window": "1/s", "diagnostics.runs[].frequency": "Hz", "diagnostics.runs[].t_end": "s",
         "diagnostics.runs[].modes": "[1/s, Hz, 1] (growth rate, frequency, relative amplitude at the window's end)",
-        "diagnostics.runs[].ratios": "[deg/mm, V/mm] per harvester",
+        "diagnostics.runs[].ratios": "[degree/mm, V/mm] per harvester",
         # theodorsen
         "diagnostics.roots": "[m/s, rad/s]", "diagnostics.divergence_speed": "m/s",
         "diagnostics.divergence_speeds": "m/s", "diagnostics.map_divergence_speed": "m/s",

@@ -59,6 +59,16 @@ def remove_stale_temporaries(path: str | os.PathLike, age: float = 600.0) -> Non
         pass  # the write itself says what is wrong with the directory
 
 
+def coordinate_encoding(ds: Any, encoding: dict | None = None) -> dict:
+    """``encoding`` (per variable, as ``to_netcdf`` takes it) with no fill value for float coordinates:
+    CF forbids missing values in coordinates, and xarray would give them a NaN ``_FillValue``."""
+    enc = {k: dict(v) for k, v in (encoding or {}).items()}
+    for name, c in ds.coords.items():
+        if c.dtype.kind == "f" and "_FillValue" not in c.encoding:
+            enc.setdefault(name, {}).setdefault("_FillValue", None)
+    return enc
+
+
 def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     """Write the xarray Dataset ``ds`` to ``path`` as NetCDF-4 with the checksum trailer, atomically.
 
@@ -68,11 +78,7 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     ``path`` keeps its previous content.
     """
     path = Path(path)
-    # Coordinates have no fill value (CF forbids one; xarray would give float ones NaN).
-    enc = dict(kw.pop("encoding", None) or {})
-    for name, c in ds.coords.items():
-        if c.dtype.kind == "f" and "_FillValue" not in c.encoding:
-            enc.setdefault(name, {}).setdefault("_FillValue", None)
+    enc = coordinate_encoding(ds, kw.pop("encoding", None))
     if enc:
         kw["encoding"] = enc
     fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path), suffix=".tmp", dir=path.parent)
@@ -115,6 +121,31 @@ def _trailer(body: bytes) -> bytes:
     return _TRAILER_TAG + hashlib.sha256(body).hexdigest().encode() + b"\n"
 
 
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _is_whole_hdf5(data: bytes) -> bool:
+    """True when ``data`` is an HDF5 file (superblock version 0-3 at offset 0) exactly as long as its
+    superblock says: a file another tool rewrote, as opposed to one cut short."""
+    if not data.startswith(_HDF5_SIGNATURE) or len(data) < 48:
+        return False
+    version = data[8]
+    if version in (2, 3):  # signature, versions, sizes, flags, then base, extension, EOF addresses
+        size = data[9]
+        if size != 8:
+            return False
+        eof = int.from_bytes(data[12 + 2 * size : 12 + 3 * size], "little")
+    elif version in (0, 1):  # base, free-space, EOF addresses follow 16 (version 1: 20) bytes of header
+        size = data[13]
+        start = 24 if version == 0 else 28
+        if size != 8 or len(data) < start + 4 * size:
+            return False
+        eof = int.from_bytes(data[start + 2 * size : start + 3 * size], "little")
+    else:
+        return False
+    return eof == len(data)
+
+
 def append_checksum(path: str | os.PathLike) -> None:
     """Append the checksum trailer to a finished NetCDF file (before it is renamed into place)."""
     with open(path, "rb+") as f:
@@ -127,6 +158,10 @@ def verified_bytes(path: Path, checksum: str) -> bytes | None:
     tail = data[-_TRAILER_LEN:]
     if len(data) < _TRAILER_LEN or not tail.startswith(_TRAILER_TAG):
         if checksum == "required":
+            if _is_whole_hdf5(data):
+                raise ResultFileError(f"{path}: no checksum trailer, though the file is whole HDF5: it was rewritten by "
+                                      "another tool (netCDF4 or h5py opened it for writing, which drops the trailer), so "
+                                      "aeroharvest cannot vouch for it; annotate a copy instead")
             raise ResultFileError(f"{path}: no checksum trailer; the file is truncated or was not written by aeroharvest")
         return None
     body, digest = data[:-_TRAILER_LEN], tail[len(_TRAILER_TAG) : -1]

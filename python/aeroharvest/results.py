@@ -197,7 +197,7 @@ class Result:
 
 #: Global attributes aeroharvest writes itself (results, sweeps, post-flutter), which simulate(attrs=...)
 #: may not set.
-RESERVED_ATTRS = ("format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
+RESERVED_ATTRS = ("Conventions", "source", "format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
                   "sweep_point", "point_function", "sweep_params", "payload_sha256", "run_stopped", "postflutter_spec",
                   "postflutter_wall_s")
 
@@ -233,7 +233,7 @@ def build_dataset(
     pos = np.asarray(case["layout"]["positions"], dtype=float).reshape(k, 2)
     coords = {
         "time": ("time", time, {"units": "s", "long_name": "time"}),
-        "harvester": ("harvester", np.arange(k), {"long_name": "harvester index (the case's layout order)"}),
+        "harvester": ("harvester", np.arange(k), {"units": "1", "long_name": "harvester index (the case's layout order)"}),
         # which harvester is where: the rest position of each plate's reference point (elastic axis)
         "x_ref": ("harvester", pos[:, 0], {"units": "m", "long_name": "rest x of the reference point (downstream)"}),
         "y_ref": ("harvester", pos[:, 1], {"units": "m", "long_name": "rest y of the reference point (up)"}),
@@ -261,6 +261,14 @@ def build_dataset(
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update(
         {
+            # CF-1.8 as cfchecker 4.1 reads it (no errors); no "history": a timestamp would make the
+            # files of equal runs differ
+            "Conventions": "CF-1.8",
+            "title": "aeroharvest simulation",  # simulate(attrs={"title": ...}) names it
+            "source": f"aeroharvest {version}: 2D unsteady vortex-lattice method with free wakes, rigid plates "
+                      "on plunge and pitch springs with a piezoelectric circuit",
+            "references": "Roccia et al. 2020, J. Intell. Mater. Syst. Struct., doi:10.1177/1045389X20930093; "
+                          "the model's conventions: docs/MODEL.md",
             "format": FORMAT_MARK,
             "case": json.dumps(case),
             "status": status,

@@ -102,7 +102,7 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import FILE_MODE, append_checksum, fsync_dir
+from .integrity import FILE_MODE, append_checksum, coordinate_encoding, fsync_dir
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
@@ -601,12 +601,12 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         # The flutter mode per harvester, when the result has it: its ratios (paper Table 3, Fig. 9) and
         # (linear method) its shape across the array, which plates move, in or out of phase.
         diag = (getattr(fr, "diagnostics", None) or {}) if fr.speed is not None else {}
-        per_harvester = (("pitch_plunge", getattr(fr, "pitch_plunge", None), "deg/mm", "θ/h of the flutter mode"),
+        per_harvester = (("pitch_plunge", getattr(fr, "pitch_plunge", None), "degree/mm", "θ/h of the flutter mode"),
                          ("voltage_plunge", getattr(fr, "voltage_plunge", None), "V/mm", "V/h of the flutter mode"),
                          ("power_plunge", getattr(fr, "power_plunge", None), "mW/mm^2", "P/h² of the flutter mode"),
                          ("plunge_amplitude", diag.get("plunge_amplitude"), "1",
                           "|h| relative to the largest, flutter mode"),
-                         ("plunge_phase", diag.get("plunge_phase_deg"), "deg", "phase of h from the largest, flutter mode"))
+                         ("plunge_phase", diag.get("plunge_phase_deg"), "degree", "phase of h from the largest, flutter mode"))
         for name, vals, units, long_name in per_harvester:
             if vals is not None and len(vals) == case.n:
                 ds[name] = ("harvester", np.asarray(vals, dtype=float), {"units": units, "long_name": long_name})
@@ -876,7 +876,7 @@ class SweepStore:
 
     def _write_netcdf(self, final: Path, ds: xr.Dataset) -> None:
         def write(tmp: Path) -> None:
-            ds.to_netcdf(tmp, engine="h5netcdf")
+            ds.to_netcdf(tmp, engine="h5netcdf", encoding=coordinate_encoding(ds))
             # The digest is taken of what a reader decodes, so writer and reader agree exactly.
             with xr.open_dataset(tmp, engine="h5netcdf") as back:
                 digest = _payload_digest(back.load())
