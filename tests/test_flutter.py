@@ -987,11 +987,14 @@ def test_the_linear_methods_options_are_refused_for_the_other_methods(kw):
 
 def test_a_tandem_rows_time_runs_are_told_the_plate_core_is_what_lets_them_through():
     from aeroharvest.flutter_time import _wake_hint
+    from aeroharvest.simulate import wake_passing_hint
 
-    hint = _wake_hint(ah.tandem(H, 2, gap=2 * H.b), 10)
+    hint = wake_passing_hint(ah.tandem(H, 2, gap=2 * H.b), 10)
     assert "The wake of harvester 0 passes harvester 1" in hint and "delta_plate, e.g. 0.00125 m = 0.05 Δx" in hint
     assert "did not" in hint  # more iterations are not offered as the cure
-    assert _wake_hint(ah.vertical(H, 2, H.b), 10) == ""
+    assert wake_passing_hint(ah.vertical(H, 2, H.b), 10) == ""
+    # said once: the simulator's stop message has it already
+    assert _wake_hint(ah.tandem(H, 2, gap=2 * H.b), 10, "corrector did not converge" + hint) == ""
 
 
 def test_a_mirror_pairs_mode_shape_is_the_same_at_every_spacing():

@@ -391,3 +391,17 @@ def test_check_arguments_refuses_a_run_too_long_for_the_memory():
     h = ah.Harvester.erturk2010()
     with pytest.raises(ValueError, match="GiB for the time histories"):
         check_arguments(ah.tandem(h, 256, 0.2 * h.chord), 9.0, 10_000_000, panels=4)
+
+
+def test_a_tandem_rows_failed_coupling_names_the_wake_and_the_plate_core():
+    # A run that stopped at "corrector did not converge" in a tandem row said nothing of why; the
+    # time flutter method's hint (a wake passing a plate; delta_plate) was only in its own messages.
+    h = ah.Harvester.erturk2010()
+    lay = ah.tandem(h, 2, gap=2 * h.b)
+    for delta_plate, hinted in ((0.0, True), (1e-3, False)):  # a core given already: no hint
+        with pytest.raises(ah.SimulationError, match="corrector did not converge") as e:
+            ah.simulate(lay, 9.0, 10, panels=6, max_iterations=1, delta_plate=delta_plate, q0=[[0.01, 0, 0]] * 2)
+        assert ("The wake of harvester 0 passes harvester 1" in str(e.value)) is hinted, str(e.value)
+    with pytest.raises(ah.SimulationError) as e:  # side by side: no wake passes a plate
+        ah.simulate(ah.vertical(h, 2, spacing=h.b), 9.0, 10, panels=6, max_iterations=1, q0=[[0.01, 0, 0]] * 2)
+    assert "did not converge" in str(e.value) and "passes harvester" not in str(e.value)

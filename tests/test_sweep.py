@@ -715,6 +715,7 @@ def test_run_point_flutter(monkeypatch):
         speed: float | None
         frequency: float | None
         pitch_plunge: tuple = (0.55, 0.56)
+        diagnostics: dict = dataclasses.field(default_factory=lambda: {"uncertainty": 0.043})
 
     seen = {}
 
@@ -727,11 +728,18 @@ def test_run_point_flutter(monkeypatch):
     ds = run_point(sw.point_params()[0])
     assert seen == {"n": 2, "panels": 30, "rho": 1.225, "method": "time"}
     assert ds.flutter_speed.item() == 7.78 and ds.flutter_frequency.item() == 5.0
+    # the time method's ± is kept (a walkthrough found it only in `aeroharvest flutter`'s output)
+    assert ds.flutter_speed_uncertainty.item() == 0.043 and ds.flutter_speed_uncertainty.attrs["units"] == "m/s"
+    from aeroharvest.sweep import point_variables
+
+    assert "flutter_speed_uncertainty" in point_variables("flutter", [], "time")
+    assert "flutter_speed_uncertainty" not in point_variables("flutter", [], "linear")
     np.testing.assert_array_equal(ds.pitch_plunge, [0.55, 0.56])
     assert "voltage_plunge" not in ds
-    far = Sweep.grid(sw.base, {"layout.spacing_b": [20.0]}, kind="flutter").point_params()[0]
+    far = Sweep.grid(sw.base, {"layout.spacing_b": [20.0]}, kind="flutter", options=sw.options).point_params()[0]
     ds = run_point(far)
     assert np.isnan(ds.flutter_speed.item()) and ds.attrs["status"].startswith("no flutter")
+    assert np.isnan(ds.flutter_speed_uncertainty.item())
 
 
 def test_a_flutter_point_keeps_the_modes_shape():

@@ -256,7 +256,7 @@ def _run(args: argparse.Namespace) -> int:
         if mp is not None:
             how = "steady limit cycle" if mp.detected else "no steady state detected; last quarter"
             if not res.completed:  # the run stopped itself: what it had is a transient, not a yield
-                how = f"the run stopped at step {int(res.ds.attrs['steps_completed'])}: a transient, not a steady yield"
+                how = f"the run stopped after step {int(res.ds.attrs['steps_completed'])}: a transient, not a steady yield"
             t0, t1 = mp.window
             for i, p in enumerate(mp.per_harvester):
                 trend = "" if mp.detected or not res.completed else _trend(res.ds, i, mp.window)

@@ -175,23 +175,12 @@ def modal_fit(
     return ModalFit(s, shapes, (float(ts[0]), float(ts[-1])), d)
 
 
-def _wake_hint(layout: Layout, panels: int) -> str:
-    """A hint for runs that stop when a wake passes another plate (a tandem row), else ""."""
-    from . import flutter_linear as fl
+def _wake_hint(layout: Layout, panels: int, stop: str) -> str:
+    """The simulator's hint for a wake passing a plate, unless its stop message has it already."""
+    from .simulate import wake_passing_hint
 
-    if layout.n < 2:
-        return ""
-    dx = min(h.chord for h in layout.harvesters) / panels
-    extent = float(np.ptp(layout.positions[:, 0])) + 2 * max(h.chord for h in layout.harvesters)
-    geo = fl.geometry(layout, panels, max(2, math.ceil(extent / dx)), dx, check=False)
-    cut = fl.wake_cuts(layout, geo)
-    if cut is None:
-        return ""
-    return (f". The wake of harvester {cut[0]} passes harvester {cut[1]}: its vortices go by the control points, "
-            f"where the plate kernel is singular, and the coupling can diverge; a small plate core "
-            f"(delta_plate, e.g. {0.05 * dx:.3g} m = 0.05 Δx; it moves the flutter speed a little) lets such runs "
-            f"through (more coupling iterations, max_iterations, did not: a tandem row at a gap of 2 semichords, "
-            f"N = 10, failed at 60 as at 30)")
+    hint = wake_passing_hint(layout, panels)
+    return "" if hint in stop else hint
 
 
 def growth_rate_at(
@@ -236,7 +225,7 @@ def growth_rate_at(
             f"the time-domain run at {speed:.5g} m/s stopped at t = {t_end:.4g} s (step "
             f"{int(round(t_end / step))} of {steps}), before half of its growth-rate window ({skip:g} to "
             f"{duration:g} s) was covered, so its growth rate cannot be measured: {stop}"
-            + _wake_hint(layout, panels), speed, stop, t_end,
+            + _wake_hint(layout, panels, stop), speed, stop, t_end,
         )
     scales = [max(float(np.max(np.abs(x[t >= skip]))), 1e-300) for x in (h, th, volt)]
     Y = np.concatenate([h / scales[0], th / scales[1], volt / scales[2]], axis=1)
@@ -256,7 +245,8 @@ def growth_rate_at(
         msg = (f"the time-domain run at {speed:.5g} m/s: {why} ({skip:g} to {t_end:.4g} s), so its growth rate cannot "
                f"be measured")
         if stop is not None:
-            raise TimeRunError(f"{msg}; the run stopped early: {stop}" + _wake_hint(layout, panels), speed, stop, t_end)
+            raise TimeRunError(f"{msg}; the run stopped early: {stop}" + _wake_hint(layout, panels, stop), speed, stop,
+                               t_end)
         raise ValueError(f"{msg}: lengthen duration (now {duration:g} s) or shorten skip (now {skip:g} s)")
     c = int(idx[0])
     sc = fit.exponents[c]

@@ -36,6 +36,25 @@ from .structure import ArrayStructure
 RHO_AIR = 1.225  # kg/m³ (MODEL.md)
 
 
+def wake_passing_hint(layout: Layout, panels: int) -> str:
+    """A hint for runs whose coupling fails when a wake passes another plate (a tandem row), else ""."""
+    from . import flutter_linear as fl  # its rest geometry and flat wakes (only when a run has failed)
+
+    if layout.n < 2:
+        return ""
+    dx = min(h.chord for h in layout.harvesters) / panels
+    extent = float(np.ptp(layout.positions[:, 0])) + 2 * max(h.chord for h in layout.harvesters)
+    geo = fl.geometry(layout, panels, max(2, math.ceil(extent / dx)), dx, check=False)
+    cut = fl.wake_cuts(layout, geo)
+    if cut is None:
+        return ""
+    return (f". The wake of harvester {cut[0]} passes harvester {cut[1]}: its vortices go by the control points, "
+            f"where the plate kernel is singular, and the coupling can diverge; a small plate core "
+            f"(delta_plate, e.g. {0.05 * dx:.3g} m = 0.05 Δx; it moves the flutter speed a little) lets such runs "
+            f"through (more coupling iterations, max_iterations, did not: a tandem row at a gap of 2 semichords, "
+            f"N = 10, failed at 60 as at 30)")
+
+
 class SimulationError(RuntimeError):
     """A run that stopped early: divergence, a bound exceeded, plates touching, or no convergence.
 
@@ -661,7 +680,8 @@ class _Run:
                 if d < self.case["min_gap"]:
                     return (f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): gap {d:.4g} m < "
                             f"{self.case['min_gap']:.4g} m in the coupling iteration, which then failed: {message}")
-        return f"{message} (t = {t:.6g} s)"
+        hint = wake_passing_hint(self.layout, self.case["panels"]) if self.case["delta_plate"] == 0.0 else ""
+        return f"{message} (t = {t:.6g} s){hint}"
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         self._trials.append(y)

@@ -576,7 +576,8 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
       limit cycle (:func:`aeroharvest.analysis.steady_window`; the last quarter when none is found);
       it is stored as ``window_start``, ``window_end`` (s) and ``steady_detected``;
     - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz, 0 for a
-      static divergence), with the mode's ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and
+      static divergence), ``flutter_speed_uncertainty`` (m/s, the time method's ±), with the mode's
+      ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and
       ``power_plunge`` (mW/mm²) per harvester when flutter_speed gives them, and (linear method) its
       shape: ``plunge_amplitude`` (each plate's |h| relative to the largest) and ``plunge_phase`` (deg).
     """
@@ -598,6 +599,10 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
                 "flutter_frequency": ((), freq, dict(_POINT_VARIABLES["flutter_frequency"][2])),
             }
         )
+        if fl.get("method", "linear") == "time":  # its speed is a fit's, with an error bar
+            du = (getattr(fr, "diagnostics", None) or {}).get("uncertainty") if fr.speed is not None else None
+            ds["flutter_speed_uncertainty"] = ((), np.nan if du is None else float(du),
+                                               dict(_POINT_VARIABLES["flutter_speed_uncertainty"][2]))
         # The flutter mode per harvester, when the result has it: its ratios (paper Table 3, Fig. 9) and
         # (linear method) its shape across the array, which plates move, in or out of phase.
         diag = (getattr(fr, "diagnostics", None) or {}) if fr.speed is not None else {}
@@ -674,22 +679,28 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
     "window_start": (False, "f8", {"units": "s", "long_name": "start of the averaging window"}),
     "window_end": (False, "f8", {"units": "s", "long_name": "end of the averaging window"}),
     "steady_detected": (False, "bool", {"long_name": "the window is a detected steady limit cycle"}),
-    "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power (whole power cycles of the "
-                                "window; the plain mean of its samples where it holds less than one)"}),
-    "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h (NaN: fewer than two cycles in the window)"}),
-    "lco_theta": (True, "f8", {"units": "rad",
-                               "long_name": "LCO amplitude of theta (NaN: fewer than two cycles in the window)"}),
+    # long_names short enough for a plot's axis label; the details in "comment"
+    "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power",
+                                "comment": "over whole power cycles of the window; the plain mean of its samples "
+                                           "where it holds less than one"}),
+    "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h",
+                           "comment": "NaN: fewer than two cycles in the window"}),
+    "lco_theta": (True, "f8", {"units": "rad", "long_name": "LCO amplitude of theta",
+                               "comment": "NaN: fewer than two cycles in the window"}),
     "flutter_speed": (False, "f8", {"units": "m/s", "long_name": "flutter speed"}),
+    "flutter_speed_uncertainty": (False, "f8", {"units": "m/s", "long_name": "uncertainty of the flutter speed",
+                                                "comment": "the time method's measurement uncertainty: its root finding and growth-rate fits"}),
     "flutter_frequency": (False, "f8", {"units": "Hz", "long_name": "flutter frequency"}),
 }
 
 
-def point_variables(kind: str, outputs: Sequence[str]) -> dict[str, xr.DataArray]:
-    """The index variables every :func:`run_point` of this kind and outputs returns (the flutter
-    mode's ratios only when flutter_speed gives them, so not here), as empty prototypes (dims, dtype
-    and attributes): the index carries them even when no point has finished (every one failed)."""
+def point_variables(kind: str, outputs: Sequence[str], method: str = "linear") -> dict[str, xr.DataArray]:
+    """The index variables every :func:`run_point` of this kind and outputs (and flutter ``method``)
+    returns (the flutter mode's ratios only when flutter_speed gives them, so not here), as empty
+    prototypes (dims, dtype and attributes): the index carries them even when no point has finished
+    (every one failed)."""
     if kind == "flutter":
-        names = ["flutter_speed", "flutter_frequency"]
+        names = ["flutter_speed", "flutter_frequency"] + (["flutter_speed_uncertainty"] if method == "time" else [])
     else:
         names = []
         if {"mean_power", "lco_amplitude"} & set(outputs):
@@ -1241,7 +1252,8 @@ def run_sweep(
                       f"keeps them", stacklevel=2)
 
     # run_point's variables are in the index even before (or when none) of its points finish
-    expected = point_variables(sweep.kind, sweep.outputs) if func is run_point else None
+    expected = (point_variables(sweep.kind, sweep.outputs, sweep.options.get("flutter", {}).get("method", "linear"))
+                if func is run_point else None)
     most = max((c.n for c in cases), default=0)
 
     def write_index() -> xr.Dataset:
