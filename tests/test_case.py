@@ -205,7 +205,7 @@ def test_value_out_of_range(tmp_path):
 
 
 def test_harvester_errors_name_the_key(tmp_path):
-    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[harvester]\nR = -5.0\n", "harvester.R", "> 0 ohm")
+    expect_error(tmp_path, "[layout]\nspacing_b = 1\n[harvester]\nR = -5.0\n", "harvester.R", "in (0, inf) (ohm)")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[harvester]\na = 2.0\n", "harvester.a", "[-1, 1]")
     expect_error(
         tmp_path, "[layout]\nspacing_b = 1\n[[harvesters]]\n[[harvesters]]\nI_p = 1e-6\n", "harvesters.1.I_p", "positive-definite"
@@ -220,6 +220,23 @@ def test_layout_inconsistencies(tmp_path):
     expect_error(tmp_path, "[layout]\nkind = 'single'\nn = 2\n", "layout.n", "must be 1")
     expect_error(tmp_path, "[layout]\nkind = 'positions'\n", "layout.positions", "required")
     expect_error(tmp_path, "[layout]\nkind = 'positions'\npositions = [[0, 0], [1]]\n", "layout.positions", "item 1")
+
+
+@pytest.mark.parametrize("key,value,allowed", [
+    ("k_h", "nan", "a number in (0, inf) (N/m^2)"), ("k_h", "0.0", "a number in (0, inf) (N/m^2)"),
+    ("d_h", "-1.0", "a number in [0, inf)"), ("a", "nan", "a number in [-1, 1] (1)"),
+    ("x_theta", "nan", "a finite number (1)"),
+])
+def test_a_harvester_value_out_of_range_gets_the_range(tmp_path, key, value, allowed):
+    # NaN had "must be a number (N/m^2)", without the range that Harvester then checks
+    expect_error(tmp_path, f"[layout]\nspacing_b = 1\n[harvester]\n{key} = {value}\n", f"harvester.{key}", allowed)
+
+
+def test_a_staggered_row_too_far_downstream_names_the_stagger(tmp_path):
+    text = "[layout]\nkind = 'staggered'\nspacing_b = 1\nstagger_b = 1e9\n"
+    expect_error(tmp_path, text, "layout.stagger_b", "positions must lie within")
+    expect_error(tmp_path, text.replace("1e9", "1").replace("spacing_b = 1", "spacing_b = 1e9"), "layout.spacing_b",
+                 "positions must lie within")
 
 
 def test_overlapping_plates_name_the_pair(tmp_path):

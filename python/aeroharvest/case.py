@@ -71,6 +71,8 @@ from typing import Any
 
 import numpy as np
 
+from .harvester import NON_NEGATIVE_FIELDS as HARVESTER_NON_NEGATIVE
+from .harvester import POSITIVE_FIELDS as HARVESTER_POSITIVE
 from .harvester import UNITS as HARVESTER_UNITS
 from .harvester import Harvester
 from .layout import MAX_HARVESTERS, Layout, single, staggered, tandem, vertical
@@ -116,7 +118,7 @@ class Spec:
             return "a list of [x, y] pairs of finite numbers (m)"
         rng = self._range()
         base = {
-            "float": "a number",
+            "float": "a number" if rng else "a finite number",
             "int": "an integer",
             "auto_float": f'"{self.default if self.default in ("auto", "none") else "auto"}" or a number',
             "float_list": "a number or a list of one number per harvester",
@@ -148,7 +150,19 @@ def _pos(default, units, **kw) -> Spec:
     return Spec("float", default, lo=0.0, lo_open=True, units=units, **kw)
 
 
-_HARVESTER_SPECS = {f.name: Spec("float", None, units=HARVESTER_UNITS[f.name]) for f in dataclasses.fields(Harvester)}
+def _harvester_spec(name: str) -> Spec:
+    """A Harvester field's key, with the range Harvester checks (I_p's bound, which depends on the
+    others, is Harvester's own message)."""
+    if name in HARVESTER_POSITIVE:
+        return Spec("float", None, lo=0.0, lo_open=True, units=HARVESTER_UNITS[name])
+    if name in HARVESTER_NON_NEGATIVE:
+        return Spec("float", None, lo=0.0, units=HARVESTER_UNITS[name])
+    if name == "a":
+        return Spec("float", None, lo=-1.0, hi=1.0, units=HARVESTER_UNITS[name])
+    return Spec("float", None, units=HARVESTER_UNITS[name])
+
+
+_HARVESTER_SPECS = {f.name: _harvester_spec(f.name) for f in dataclasses.fields(Harvester)}
 
 #: Every section and key of a case, with its type, range and default (None: absent unless given).
 SCHEMA: dict[str, dict[str, Spec]] = {
@@ -532,6 +546,9 @@ class Case:
             return Layout(list(hs), np.array(lay["positions"], dtype=float))
         except ValueError as e:
             key = {"vertical": "spacing", "staggered": "spacing", "tandem": "gap"}.get(kind, "positions")
+            if kind == "staggered" and "positions must lie within" in str(e) \
+                    and abs(length("stagger", 0.0)) > abs(length("spacing")):
+                key = "stagger"  # the row runs too far downstream, not too far up
             if key != "positions" and key not in lay and f"{key}_b" in lay:
                 key = f"{key}_b"
             raise CaseError(self.source, f"layout.{key}", str(e)) from None

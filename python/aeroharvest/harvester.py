@@ -33,8 +33,9 @@ UNITS: dict[str, str] = {
     "R": "ohm",
 }
 
-_POSITIVE = ("m", "I_p", "b", "span", "k_h", "k_theta", "C_eq", "R")
-_NON_NEGATIVE = ("m_f", "d_h", "d_theta", "lam")
+#: Fields that must be > 0, and >= 0 (case files check the same ranges).
+POSITIVE_FIELDS = ("m", "I_p", "b", "span", "k_h", "k_theta", "C_eq", "R")
+NON_NEGATIVE_FIELDS = ("m_f", "d_h", "d_theta", "lam")
 
 
 @dataclass(frozen=True)
@@ -80,10 +81,10 @@ class Harvester:
             if not math.isfinite(value):
                 raise ValueError(f"Harvester.{f.name} must be finite, got {value}")
             object.__setattr__(self, f.name, float(value))
-        for name in _POSITIVE:
+        for name in POSITIVE_FIELDS:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"Harvester.{name} must be > 0 {UNITS[name]}, got {getattr(self, name)}")
-        for name in _NON_NEGATIVE:
+        for name in NON_NEGATIVE_FIELDS:
             if getattr(self, name) < 0.0:
                 raise ValueError(f"Harvester.{name} must be >= 0 {UNITS[name]}, got {getattr(self, name)}")
         if not -1.0 <= self.a <= 1.0:
