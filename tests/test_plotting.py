@@ -613,3 +613,90 @@ def test_sweep_figure_without_any_value_says_why_on_the_swept_axis():
 def test_plot_result_refuses_a_non_boolean_animate(ds, tmp_path):
     with pytest.raises(TypeError, match="^animate must be True or False, got 'no'"):
         pl.plot_result(ds, out=tmp_path, animate="no")
+
+
+# ------------------------------------------------------------------------------------------------
+# walkthrough findings: sweep panels read as their values; spectra label only resolved peaks
+
+
+def test_sweep_figure_shows_a_nearly_flat_output_at_its_magnitude():
+    # 88.8868 and 88.8869 mW: not "0.0068 … 0.0080" under a small "+8.886e1", nor round-off filling the axis
+    power = np.array([[0.0888868] * 2, [0.0888869] * 2, [0.0888868] * 2])  # W
+    fig = pl.sweep_figure(_sweep_index("flow.speed", [8.0, 9.0, 10.0], power, units="m/s"))
+    fig.canvas.draw()
+    ax = fig.get_axes()[0]
+    assert ax.yaxis.get_offset_text().get_text() == ""
+    labels = [float(t.get_text().replace("−", "-")) for t in ax.get_yticklabels() if t.get_text()]
+    lo, hi = ax.get_ylim()
+    assert labels and all(88.0 < v < 90.0 for v in labels), labels
+    assert hi - lo == pytest.approx(1e-3 * 88.8869, rel=1e-3) and (lo + hi) / 2 == pytest.approx(88.88685)
+    # nor on a swept axis with too many values to label each (its values nearly equal, as here)
+    xs = 1000.0 + 1e-3 * np.arange(12)
+    fig = pl.sweep_figure(_sweep_index("harvester.C", xs, np.outer(np.arange(1, 13), [1e-3, 2e-3])))
+    fig.canvas.draw()
+    ax = fig.get_axes()[0]
+    assert ax.xaxis.get_offset_text().get_text() == ""
+    assert all(999.0 < float(t.get_text().replace("−", "-")) < 1001.0 for t in ax.get_xticklabels() if t.get_text())
+    # a panel that varies keeps matplotlib's own limits
+    ax = pl.sweep_figure(_sweep_index("flow.speed", [8.0, 9.0], [[0.01, 0.01], [0.02, 0.02]])).get_axes()[0]
+    assert ax.get_ylim()[1] - ax.get_ylim()[0] > 10.0
+
+
+def test_sweep_figure_legend_writes_each_parameter_in_one_format_with_its_units():
+    r, db = [5e3, 1e5, 1e6], [1.0, 2.5]
+    pts = [(u, R, d) for u in (8.0, 9.0) for R in r for d in db]
+    index = xr.Dataset(
+        {"mean_power": (("point",), np.ones(len(pts)), {"units": "W", "long_name": "mean power"}),
+         "status": ("point", np.array(["completed"] * len(pts), dtype=object))},
+        coords={"point": np.arange(len(pts)),
+                "flow.speed": ("point", [p[0] for p in pts], {"units": "m/s"}),
+                "harvester.R": ("point", [p[1] for p in pts], {"units": "ohm"}),
+                "layout.spacing_b": ("point", [p[2] for p in pts], {"units": "1"})},
+        attrs={"swept": json.dumps(["flow.speed", "harvester.R", "layout.spacing_b"]), "completed": len(pts)})
+    ax = pl.sweep_figure(index).get_axes()[0]
+    labels = [ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    # not "harvester.R = 5000" beside "harvester.R = 1e+06"; d/b is dimensionless: no unit
+    assert labels == [f"harvester.R = {R} ohm, layout.spacing_b = {d}"
+                      for R in ("5e+03", "1e+05", "1e+06") for d in ("1", "2.5")], labels
+
+
+def test_sweep_figure_without_a_case_titles_it_from_the_stored_base_case():
+    from types import SimpleNamespace
+
+    from aeroharvest.case import Case
+
+    case = Case.from_dict({"name": "R-sweep", "flow": {"speed": 9.0},
+                           "layout": {"kind": "vertical", "n": 2, "spacing_b": 1.0}})
+    index = _sweep_index("harvester.R", [2e4, 5e4], np.ones((2, 2)), units="ohm",
+                         base_case=json.dumps(case.to_dict()), sweep_kind="simulate")
+    title = pl.sweep_figure(index)._suptitle.get_text()
+    assert title.startswith("R-sweep (simulate): 2 harvesters, vertical, d/b = 1, U∞ = 9 m/s\n"), title
+    # the title the CLI draws, from the Sweep it passes
+    cli = pl.sweep_figure(index, case=SimpleNamespace(kind="simulate", base=case))._suptitle.get_text()
+    assert title == cli
+    # an index without a (readable) base case: as before
+    for attrs in ({"sweep_kind": "simulate"}, {"base_case": "not json"}):
+        bare = _sweep_index("harvester.R", [2e4, 5e4], np.ones((2, 2)), units="ohm", **attrs)
+        assert pl.sweep_figure(bare)._suptitle.get_text().startswith("sweep")
+
+
+def _spectrum_labels(x, t):
+    return [tx.get_text() for tx in pl.spectrum_plot(x, t).get_axes()[0].texts]
+
+
+def test_spectrum_plot_labels_no_sidelobe_of_a_short_window_as_a_sideband():
+    # 0.72 s of a 4.9 Hz sine (resolution 1/0.72 s = 1.39 Hz): with a little noise the taper's first
+    # sidelobe, 2.4 bins (3.3 Hz) above f₀, reached the 3 % threshold and was labelled "1.67 f₀"
+    t = np.arange(0.0, 0.72, 1e-3)
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        texts = _spectrum_labels(np.sin(TWO_PI * 4.9 * t + 1.0) + 0.05 * rng.standard_normal(t.size), t)
+        assert len(texts) == 1 and float(texts[0].split()[2]) == pytest.approx(4.9, abs=0.02), (seed, texts)
+    # a genuine second tone, well separated over a long window (10 s: 0.1 Hz bins), is still labelled
+    t = np.arange(0.0, 10.0, 1e-3)
+    noise = 0.05 * np.random.default_rng(0).standard_normal(t.size)
+    x = np.sin(TWO_PI * 5.0 * t) + 0.1 * np.sin(TWO_PI * 6.5 * t) + noise
+    assert _spectrum_labels(x, t) == ["f₀ = 5.000 Hz", "1.3 f₀"]
+    # but not one 2.5 bins from a stronger labelled peak: it cannot be told from that peak's sidelobe
+    x = x + 0.05 * np.sin(TWO_PI * 6.75 * t)
+    assert _spectrum_labels(x, t) == ["f₀ = 5.000 Hz", "1.3 f₀"]

@@ -17,7 +17,7 @@ import json
 import shutil
 import textwrap
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.ticker import NullFormatter
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from . import analysis as an
 from . import checks
@@ -625,7 +625,8 @@ def spectrum_plot(
     """Amplitude spectrum of ``var`` of one harvester (from a Dataset, over ``window`` or the run's
     window: the steady window of θ, else the last quarter, as for the mean power; the title names
     it) or of an array ``data`` sampled at ``t`` (s), with the fundamental and the sidebands
-    labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2)."""
+    labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2); a peak closer than 3
+    resolution bins (3/duration of the window, Hz) to a stronger one is not labelled."""
     if t is None:
         ds = an._dataset(data)
         n = _valid(ds)
@@ -650,21 +651,40 @@ def spectrum_plot(
     fig = _figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
     ax.plot(s.frequency, s.amplitude, lw=0.9, color="k")
-    pk = s.peaks(min_rel, fmax=fmax)
+    pk = _labelled_peaks(s, min_rel, fmax)
     if pk:
         f0, a0 = pk[0]
         ax.plot([f0], [a0], "o", color="tab:red", ms=5)
         ax.annotate(f"f₀ = {f0:.3f} Hz", (f0, a0), textcoords="offset points", xytext=(6, 0), fontsize="small")
-        for r, _, p in s.sidebands(min_rel, fmax=fmax):
+        for p in sorted(pk[1:], key=lambda q: q.frequency):
             ax.plot([p.frequency], [p.amplitude], "s", color="tab:blue", ms=4)
-            ax.annotate(f"{r:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points", xytext=(5, 3),
-                        fontsize="small")
+            ax.annotate(f"{p.frequency / f0:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points",
+                        xytext=(5, 3), fontsize="small")
     ax.set_xlim(0.0, fmax if fmax is not None else min(s.frequency[-1], 5.0 * (pk[0][0] if pk else 10.0)))
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(f"amplitude of {name} ({unit})")
     ax.set_title(title, fontsize="medium")
     ax.grid(True, lw=0.3)
     return _maybe_save(fig, path)
+
+
+#: Least distance between two labelled peaks of a spectrum, in resolution bins (1/duration of the
+#: analysed window). The Hann main lobe reaches 2 bins either side of a tone and its first sidelobe
+#: (−31.5 dB, 2.7 % of the tone: at the default 3 % threshold once noise adds a little) peaks 2.3–2.6
+#: bins out, where a short window's pure sine showed a "1.67 f₀" sideband; 3 bins clears both.
+_PEAK_SEPARATION_BINS = 3.0
+
+
+def _labelled_peaks(s: an.Spectrum, min_rel: float, fmax: float | None) -> list[an.Peak]:
+    """The spectrum's peaks worth a label, strongest (f₀) first: each at least
+    ``_PEAK_SEPARATION_BINS`` × ``s.resolution`` (Hz) from every stronger one kept, so that a
+    lobe or sidelobe of a stronger peak is not labelled as a sideband of its own."""
+    gap = _PEAK_SEPARATION_BINS * s.resolution
+    kept: list[an.Peak] = []
+    for p in s.peaks(min_rel, fmax=fmax):  # by decreasing amplitude
+        if all(abs(p.frequency - q.frequency) >= gap for q in kept):
+            kept.append(p)
+    return kept
 
 
 def _pair(p: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -833,11 +853,13 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     no number, e.g. no flutter) are gaps in the lines, marked along the bottom of each panel; the
     title names the case (and U∞, for a sweep that does not vary it or search for it) and counts
     the points. When no point has a value the figure says why instead of drawing empty panels.
+    Tick labels read as the values (no offset), a nearly flat panel spans at least 1e-3 of its
+    values' magnitude, and the legend writes the other parameters' values in one format, with units.
 
     ``index`` is the sweep's index Dataset (``run_sweep(...).index`` or ``index.nc``); ``case`` the
     sweep (:class:`~aeroharvest.sweep.Sweep`), its base case (a :class:`~aeroharvest.case.Case`) or
-    the case's dict, for the title (else the index's attributes ``case_name``, ``speed`` and
-    ``kind``, where present).
+    the case's dict, for the title (else the base case the index stores in ``base_case``, and its
+    ``sweep_kind``; else its attributes ``case_name``, ``speed`` and ``kind``, where present).
     """
     from .sweep import as_grid
 
@@ -856,6 +878,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     combos = list(itertools.product(*[grid[k].values.tolist() for k in others])) if others else [()]
     drawn = [n for n in names if np.isfinite(np.asarray(index[n].values, dtype=float)).any()]
     title = _sweep_title(index, case, keys)
+    value_text = {k: _value_text(grid[k]) for k in others}
     xl = grid[x_key].attrs.get("long_name", x_key)
     xu = grid[x_key].attrs.get("units", "")
     if not drawn:
@@ -876,6 +899,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
             searched = index.attrs.get("window", "auto") == "auto"
             scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
             harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
+            shown = []  # the panel's values as drawn, for its y-span
             for ci, combo in enumerate(combos):
                 sel = dict(zip(others, combo))
                 for hi, h in enumerate(harvesters):
@@ -883,12 +907,13 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                                    dtype=float)
                     if not np.isfinite(y).any():
                         continue  # e.g. a harvester only the larger arrays have, at a point that failed
-                    label = ", ".join([f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in sel.items()]
+                    label = ", ".join([f"{k} = {value_text[k](v)}" for k, v in sel.items()]
                                       + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
                     colour, ls, marker = _sweep_style(ci, hi, len(combos))
                     # mirror-image plates have equal values: shrinking markers keep the first visible
                     ms = max(3.0, 6.5 - 1.2 * hi)
                     ax.plot(x, scale * y, marker=marker, ms=ms, lw=1.0, color=colour, ls=ls, label=label or None)
+                    shown.append(scale * y)
                     transient = _not_steady(grid, sel, x_key) & np.isfinite(y) & searched
                     if transient.any():  # a transient's "amplitude" or power is not the limit cycle's
                         ax.plot(x[transient], scale * y[transient], ls="none", marker=marker, ms=ms, mfc="white",
@@ -900,10 +925,13 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                 long = long.split(" (")[0]
             ax.set_ylabel(textwrap.fill(f"{long} ({unit})" if unit else long, 28), fontsize="small")
             ax.grid(True, lw=0.3)
+            _least_y_span(ax, np.concatenate(shown) if shown else np.empty(0))
     for ax in axes:
         if ax.get_legend_handles_labels()[0]:  # the lines (when more than one) and the marked gaps
             ax.legend(fontsize="x-small", loc="best")
     _sweep_x_axis(axes, x)
+    for ax in axes:
+        _no_tick_offset(ax)
     axes[-1].set_xlabel(f"{xl} ({xu})" if xu and xu != "1" else xl)
     fig.suptitle(title, fontsize="medium")
     return _maybe_save(fig, path)
@@ -915,6 +943,50 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*")
 #: How a point without a value is marked along the bottom of a sweep's panels.
 _MISSING = {"stopped": ("X", "tab:red", "stopped"), "failed": ("x", "k", "failed"),
             "pending": ("o", "0.5", "pending")}
+
+
+def _value_text(coord: Any) -> Callable[[Any], str]:
+    """A function writing one value of swept parameter ``coord`` for a legend, in one format for all
+    its values (%.4g, or scientific for all when %.4g would write any of them so: never "100000" beside
+    "1e+06") and with its units unless dimensionless ("1")."""
+    values = np.asarray(coord.values)
+    units = str(coord.attrs.get("units", ""))
+    suffix = f" {units}" if units and units != "1" else ""
+    if values.dtype.kind in "iu":
+        return lambda v: f"{v}{suffix}"
+    if values.dtype.kind != "f":  # strings, booleans: as they are
+        return lambda v: f"{v}"
+    finite = np.abs(values[np.isfinite(values) & (values != 0.0)])
+    sci = bool(finite.size and ((finite < 1e-4) | (finite >= 9999.5)).any())  # where %.4g turns scientific
+
+    def text(v: float) -> str:
+        if not sci or v == 0.0 or not np.isfinite(v):
+            return f"{v:.4g}{suffix}"
+        mantissa, exponent = f"{v:.3e}".split("e")
+        return f"{mantissa.rstrip('0').rstrip('.')}e{exponent}{suffix}"
+
+    return text
+
+
+def _least_y_span(ax: Axes, y: np.ndarray, rel: float = 1e-3) -> None:
+    """Widen a nearly flat panel's y range (display units) to ``rel`` × the values' magnitude, centred
+    on them: round-off differences (88.8868 against 88.8869 mW) must not fill the axis."""
+    y = y[np.isfinite(y)]
+    if y.size == 0 or ax.get_yscale() != "linear":
+        return
+    lo, hi = float(y.min()), float(y.max())
+    span = rel * max(abs(lo), abs(hi))
+    if span > 0.0 and hi - lo < span:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - 0.5 * span, mid + 0.5 * span)
+
+
+def _no_tick_offset(ax: Axes) -> None:
+    """Tick labels that read as the values: no "+8.886e1" offset over "0.0068 … 0.0080". Only a
+    ScalarFormatter has an offset (log axes and fixed swept-value labels are left as they are)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        if isinstance(axis.get_major_formatter(), ScalarFormatter):
+            axis.get_major_formatter().set_useOffset(False)
 
 
 def _sweep_style(ci: int, hi: int, ncombos: int) -> tuple[str, str | tuple, str]:
@@ -1022,10 +1094,21 @@ def _no_output_text(index: Any, names: list) -> str:
     return "\n".join(lines)
 
 
+def _stored_base_case(index: Any) -> dict | None:
+    """The base case dict in the index's ``base_case`` attribute (JSON), or None without a readable one."""
+    try:
+        data = json.loads(index.attrs["base_case"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return data if isinstance(data, Mapping) else None
+
+
 def _sweep_title(index: Any, case: Any, keys: list) -> str:
     """Two lines: the case (name; layout and U∞ where not swept) and the points' counts."""
     data: dict = {}
-    kind = index.attrs.get("kind")
+    kind = index.attrs.get("kind", index.attrs.get("sweep_kind"))  # aeroharvest.sweep writes sweep_kind
+    if case is None:  # the base case the sweep stored, as the CLI's title (which passes the Sweep) has it
+        case = _stored_base_case(index)
     if hasattr(case, "base") and hasattr(case, "kind"):  # a Sweep
         kind, case = case.kind, case.base
     if hasattr(case, "data") and isinstance(case.data, Mapping):  # a Case
