@@ -63,6 +63,12 @@ def test_default_names_in_out_dir(tmp_path, capsys):
     ds = Result.load(tmp_path / "result.nc").ds
     assert ds.sizes["time"] == 41 and ds.sizes["harvester"] == 2
     assert ds.attrs["title"] == "aeroharvest simulation: paper-default"  # the default case's name
+    assert s["mean_power_total_W"] == pytest.approx(sum(s["mean_power_W"]), rel=1e-12)
+    rc = cli.main(["run", "--steps", "40", "--out", str(tmp_path), "--no-plot"])
+    lines = capsys.readouterr().out.splitlines()
+    per = [float(x.split("mean power ")[1].split(" mW")[0]) for x in lines if x.startswith("harvester ")]
+    total = [float(x.split("mean power ")[1].split(" mW")[0]) for x in lines if x.startswith("array: ")]
+    assert rc == 0 and len(per) == 2 and total == [pytest.approx(sum(per), abs=2e-3)]
 
 
 def test_case_output_path_is_relative_to_the_case_file_and_plot_false_is_honoured(tmp_path, capsys, monkeypatch):
@@ -128,6 +134,18 @@ def test_a_bad_steps_flag_is_named_as_the_flag(tmp_path, capsys, steps):
 def test_flutter_refuses_a_spacing_for_one_harvester(capsys):
     assert cli.main(["flutter", "--n", "1", "--spacing-b", "3"]) == 2
     assert "--spacing-b" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,said", [
+    (["--spacing-b", "0.1"], "--spacing-b 0.1 (semichords): harvesters 0 and 1 are 0.0125 m apart"),
+    (["--method", "time", "--mode-phase", "in-phase"], "(from --method, --mode-phase)"),
+    (["--method", "theodorsen", "--wake-chords", "100"], "(from --method, --wake-chords)"),
+    (["--rho", "-1"], "(from --rho)"),
+])
+def test_flutter_errors_name_the_flags_given(argv, said, capsys):
+    # they had named the Python arguments (mode_phase, wake_chords) and metres for a flag in semichords
+    assert cli.main(["flutter", *argv]) == 2
+    assert said in capsys.readouterr().err
 
 
 def test_resume_refuses_a_case_file(tmp_path, capsys):
@@ -281,3 +299,18 @@ def test_resume_takes_one_named_checkpoint_among_several(tmp_path, capsys, monke
     assert (out / "a.checkpoint.nc").is_file() and not (out / "b.checkpoint.nc").exists()
     assert cli.main(["run", "--resume", str(out / "c.checkpoint.nc")]) == 2
     assert "no checkpoint" in capsys.readouterr().err
+
+
+def test_help_lists_the_exit_statuses_the_commands_return(capsys):
+    # the statuses tested above (0, 2, 3, 130) and the sweep's 1 and the write failure's 4, each listed
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    out = capsys.readouterr().out
+    listed = [int(line.split()[0]) for line in out.split("exit status:")[1].splitlines() if line[:4].strip().isdigit()]
+    assert listed == [0, 1, 2, 3, 4, 130]
+    import inspect
+    import re
+
+    # every status the module can return: `return N ...` and the run's `status = N`
+    returned = {int(m) for m in re.findall(r"(?:return|status =) (\d+)\b", inspect.getsource(cli))}
+    assert returned == set(listed), returned

@@ -1375,3 +1375,22 @@ def test_time_flutter_sweeps_take_the_simulators_options_and_refuse_a_clash_with
     with pytest.raises(CaseError, match="sweep.flutter.max_iterations: is set, and so is the swept numerics.max_iterations"):
         Sweep.grid(base, {"numerics.max_iterations": [30, 40]}, kind="flutter",
                    options={"flutter": {"method": "time", "max_iterations": 50}})
+
+
+def test_a_sweep_whose_points_start_at_rest_says_so_once(tmp_path):
+    # A walkthrough's sweep from the default (zero) initial state gave 0 W at every point, above
+    # flutter too, and said nothing; a run from rest now warns, and a sweep says it once for all points.
+    import warnings
+
+    base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 20}})
+    for initial, expected in (({}, 1), ({"initial.h": 0.01}, 0)):
+        sw = Sweep.grid(base.with_overrides(initial) if initial else base, {"flow.speed": [8.0, 9.0]},
+                        outputs=["mean_power"])
+        with warnings.catch_warnings(record=True) as got:
+            warnings.simplefilter("always")
+            run_sweep(sw, tmp_path / f"st{expected}", executor=_Inline(), progress=False)
+        said = [str(w.message) for w in got if "at rest" in str(w.message) or "qdot0 are zero" in str(w.message)]
+        assert len(said) == expected, said
+        assert all(s.startswith("2 of 2 points start at rest") for s in said)
+    with pytest.warns(UserWarning, match=r"q0 and qdot0 are zero: .*nothing will move at any speed \(0 W\)"):
+        aeroharvest.simulate(base.layout(), 9.0, 2, panels=6)

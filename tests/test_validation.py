@@ -269,3 +269,11 @@ def test_layout_states_and_harvesters_are_checked():
     for bad in ("erturk", {"R": 1.0}, 3):
         with pytest.raises(TypeError, match="must be a Harvester or a sequence of Harvesters"):
             ah.vertical(bad, 2, 0.2)
+
+
+def test_a_layouts_repr_shows_where_the_plates_are():
+    # the positions had repr=False: print(layout) showed two Harvester(...) and nothing of the layout
+    h = ah.Harvester.erturk2010()
+    assert repr(ah.tandem(h, 2, gap=h.b)) == f"Layout(positions=[[0, 0], [0.375, 0]] (m), harvesters=2 × {h!r})"
+    other = h.replace(R=1e4)
+    assert repr(ah.vertical([h, other], spacing=0.25)).endswith(f"(m), harvesters=({h!r}, {other!r}))")

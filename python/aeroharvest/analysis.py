@@ -828,7 +828,7 @@ def mean_power(
     """Mean of V²/R (W) per harvester and for the array over ``window`` = (t0, t1) in s.
 
     Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
-    last ``fraction`` of the run. The average is taken over whole voltage cycles inside the window
+    last ``fraction`` of the run. The average is taken over whole power cycles inside the window
     (between the first and last upward mean-crossings of P), which removes the bias of a partial
     cycle; ``MeanPower.cycles`` says over how many.
 

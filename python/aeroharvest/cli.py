@@ -12,6 +12,7 @@ import sys
 import numpy as np
 
 from . import __version__, _core
+from .flutter import DEFAULT_SPEED_RANGE, DEFAULT_WAKE_CHORDS
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -55,17 +56,17 @@ def _checkpoint_step(ck) -> str:
 
 @contextlib.contextmanager
 def _warnings_as_notes():
-    """Warnings raised inside print as ``note:`` lines on stderr, the CLI's style, not as Python's
-    warning line with its source."""
+    """Warnings raised inside print as ``note:`` lines on stderr as they come (a run's start warnings
+    before its progress bar), the CLI's style, not as Python's warning line with its source."""
     import warnings
 
-    with warnings.catch_warnings(record=True) as caught:
+    def note(message, category, filename, lineno, file=None, line=None):
+        print(f"note: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():  # restores showwarning too
         warnings.simplefilter("always", UserWarning)
-        try:
-            yield
-        finally:
-            for w in caught:
-                print(f"note: {w.message}", file=sys.stderr)
+        warnings.showwarning = note
+        yield
 
 
 def _is_result(path) -> bool:
@@ -202,8 +203,9 @@ def _run(args: argparse.Namespace) -> int:
                      "output_plot": int(case_plot)}  # the case's choice; --no-plot holds for one command
             if case.data.get("name", "case") != "case":  # "case": the unnamed default
                 attrs["title"] = f"aeroharvest simulation: {case.data['name']}"
-            res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
-                           **kwargs)
+            with _warnings_as_notes():  # a start at rest, a coarse Δt, a speed beyond Mach 0.3
+                res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
+                               **kwargs)
     except SimulationError as e:
         res, status = e.result, 3
         print(f"run stopped: {e}", file=sys.stderr)
@@ -243,6 +245,7 @@ def _run(args: argparse.Namespace) -> int:
         "steps_completed": int(res.ds.attrs["steps_completed"]),
         "time_s": float(t[-1]),
         "mean_power_W": None if mp is None else [float(x) for x in mp.per_harvester],
+        "mean_power_total_W": None if mp is None else float(mp.total),
         "mean_power_window_s": None if mp is None else list(map(float, mp.window)),
         "steady_state_detected": None if mp is None else bool(mp.detected),
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
@@ -263,6 +266,8 @@ def _run(args: argparse.Namespace) -> int:
                 if mp.partial is not None and mp.partial[i]:
                     trend += "; less than one power cycle in the window: a plain mean of its samples"
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
+            if len(mp.per_harvester) > 1:
+                print(f"array: mean power {1e3 * mp.total:.3f} mW in all")
     return status
 
 
@@ -312,7 +317,10 @@ def _flutter_layout(args: argparse.Namespace):
         if args.spacing_b is not None:
             raise ValueError("--spacing-b is the distance between harvesters; --n 1 has none")
         return single(h), {}
-    return vertical(h, n, spacing_b * h.b), {}
+    try:
+        return vertical(h, n, spacing_b * h.b), {}
+    except ValueError as e:  # plates too close: in the flag's own unit
+        raise ValueError(f"--spacing-b {spacing_b:g} (semichords): {e}; 0.1 chord is 0.2 semichords") from None
 
 
 def _flutter(args: argparse.Namespace) -> int:
@@ -343,7 +351,15 @@ def _flutter(args: argparse.Namespace) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
-        where = f" (an option of the command line or of [flutter] in {args.case})" if args.case else ""
+        import re
+
+        # the options the message names that came from flags, as the flags
+        flags = [f"--{k.replace('_', '-')}" for k in ("method", "panels", "wake_chords", "rho", "mode_phase",
+                                                       "speed_range")
+                 if getattr(args, k) is not None and re.search(rf"\b{k}\b", str(e))]
+        where = f" (from {', '.join(flags)})" if flags else ""
+        if args.case and not flags:
+            where = f" (an option of the command line or of [flutter] in {args.case})"
         print(f"error: {e}{where}", file=sys.stderr)
         return 2
     except RuntimeError as e:  # the eigen-solver found no answer at these settings
@@ -532,8 +548,20 @@ def _add_sweep_parser(sub) -> None:
     sw.set_defaults(func=_sweep)
 
 
+#: What the commands' exit status means (``aeroharvest --help`` and the README say it).
+EXIT_CODES = """exit status:
+  0    done
+  1    sweep: some points failed (their errors in the store and in --json's failed_points)
+  2    bad input: a case, sweep or result file, or an argument (the message names it)
+  3    run: the run stopped (diverged, passed a bound, plates touched, no convergence); what it
+       had is written
+  4    run: the result could not be written (the checkpoint, if any, still holds the run)
+  130  interrupted (Ctrl-C); run: continue with --resume"""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="aeroharvest", description=__doc__)
+    p = argparse.ArgumentParser(prog="aeroharvest", description=__doc__, epilog=EXIT_CODES,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"aeroharvest {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="version, core build and thread count")
@@ -569,9 +597,11 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--mode-phase", choices=("in-phase", "anti-phase"), default=None,
                     help="two harvesters, linear method: the flutter of that mode family only")
     fl.add_argument("--panels", type=int, default=None, help="elements per plate (default 30)")
-    fl.add_argument("--wake-chords", type=float, default=None, help="linearised wake length in chords")
+    fl.add_argument("--wake-chords", type=float, default=None,
+                    help=f"linearised wake length in chords (linear method; default {DEFAULT_WAKE_CHORDS:g})")
     fl.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), default 1.225")
-    fl.add_argument("--speed-range", type=float, nargs=2, metavar=("LO", "HI"), help="speeds searched (m/s)")
+    fl.add_argument("--speed-range", type=float, nargs=2, metavar=("LO", "HI"),
+                    help="speeds searched (m/s; default {:g} {:g})".format(*DEFAULT_SPEED_RANGE))
     fl.add_argument("--json", action="store_true", help="print the result as JSON")
     fl.set_defaults(func=_flutter)
     rep = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (paper beside ours)")

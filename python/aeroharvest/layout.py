@@ -70,6 +70,14 @@ class Layout:
     def __hash__(self) -> int:
         return hash((self.harvesters, self.positions.tobytes()))
 
+    def __repr__(self) -> str:
+        # where the plates are is what defines a layout: the positions first, equal harvesters once
+        pos = "[" + ", ".join(f"[{x:.6g}, {y:.6g}]" for x, y in self.positions) + "]"
+        first = self.harvesters[0]
+        hs = (f"{self.n} × {first!r}" if all(h == first for h in self.harvesters)
+              else "(" + ", ".join(map(repr, self.harvesters)) + ")")
+        return f"Layout(positions={pos} (m), harvesters={hs})"
+
     @property
     def n(self) -> int:
         """Number of harvesters."""

@@ -298,11 +298,20 @@ def _check_memory(steps: int, k: int) -> None:
 MAX_INCOMPRESSIBLE_SPEED = 0.3 * 340.0
 
 
+#: How the warning of a run that starts at rest begins (sweeps filter it per point and say it once).
+AT_REST_WARNING = "q0 and qdot0 are zero"
+
+
 def _warn_at_start(why: str | None, case: dict) -> None:
-    """Say when the run starts that Δt is too coarse (``why``, from :func:`_coarse_dt`), or that the
-    speed is beyond the incompressible model (often a unit slip: km/h, mm/s)."""
+    """Say when the run starts that Δt is too coarse (``why``, from :func:`_coarse_dt`), that the
+    speed is beyond the incompressible model (often a unit slip: km/h, mm/s), or that nothing will
+    move (a start at rest: the mean power of any speed is then 0 W)."""
     if why:
         warnings.warn(why, stacklevel=3)
+    if not np.any(case["q0"]) and not np.any(case["qdot0"]):
+        warnings.warn(AT_REST_WARNING + ": flat plates at rest in a uniform stream feel no load, so nothing will "
+                      "move at any speed (0 W); give an initial perturbation, e.g. q0=[[0.01, 0, 0]] * n (1 cm of "
+                      "plunge; in a case file, initial.h)", stacklevel=3)
     if case["speed"] > MAX_INCOMPRESSIBLE_SPEED:
         warnings.warn(f"speed = {case['speed']:g} m/s is beyond Mach 0.3 ({MAX_INCOMPRESSIBLE_SPEED:g} m/s in air), "
                       "where the incompressible flow model does not hold (is the speed in m/s?)", stacklevel=3)

@@ -619,7 +619,11 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         return ds
     stopped = None
     try:
-        res = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
+        from .simulate import AT_REST_WARNING
+
+        with warnings.catch_warnings():  # run_sweep said it once for the whole sweep
+            warnings.filterwarnings("ignore", message=AT_REST_WARNING)
+            res = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
     except ah.SimulationError as e:
         # A run that diverged, passed a bound or made the plates touch is an outcome of this point
         # (a bifurcation diagram needs it), not a fault of the sweep: keep it, with NaN outputs. A
@@ -1251,6 +1255,12 @@ def run_sweep(
                       f"{__version__}) are recomputed; reuse_other_versions=True (--reuse-other-versions) "
                       f"keeps them", stacklevel=2)
 
+    if func is run_point and sweep.kind == "simulate":
+        at_rest = sum(not any(np.any(a) for a in c.initial_state()) for c in cases)
+        if at_rest:
+            warnings.warn(f"{at_rest} of {len(cases)} points start at rest (initial.* all zero): flat plates in a "
+                          f"uniform stream feel no load, so nothing moves in them (0 W at any speed); set initial.h "
+                          f"(e.g. 0.01 m) in the sweep's case", stacklevel=2)
     # run_point's variables are in the index even before (or when none) of its points finish
     expected = (point_variables(sweep.kind, sweep.outputs, sweep.options.get("flutter", {}).get("method", "linear"))
                 if func is run_point else None)
