@@ -187,8 +187,8 @@ def test_a_time_step_far_above_the_element_transit_time_is_warned_about():
         ah.simulate(ah.single(h), 8.7, 3, panels=30, dt=0.01)
     with _w.catch_warnings():
         _w.simplefilter("error")  # the default Δt = Δx/U∞, and up to twice it, stay quiet
-        ah.simulate(ah.single(h), 8.7, 3, panels=30)
-        ah.simulate(ah.single(h), 8.7, 3, panels=30, dt=1.9 * h.chord / 30 / 8.7)
+        ah.simulate(ah.single(h), 8.7, 3, panels=30, q0=[[0.01, 0, 0]])
+        ah.simulate(ah.single(h), 8.7, 3, panels=30, dt=1.9 * h.chord / 30 / 8.7, q0=[[0.01, 0, 0]])
 
 
 @pytest.mark.parametrize("kwargs", [
