@@ -301,6 +301,24 @@ def test_resume_takes_one_named_checkpoint_among_several(tmp_path, capsys, monke
     assert "no checkpoint" in capsys.readouterr().err
 
 
+def test_a_case_name_a_file_cannot_hold_is_left_out_of_the_title(tmp_path, capsys):
+    # TOML allows a NUL in a string, a NetCDF attribute does not: the run had crashed (status 1)
+    case = write_case(tmp_path, "")
+    case.write_text(case.read_text().replace('name = "short"', 'name = "a\\u0000b"'))
+    assert cli.main(["run", str(case), "--out", str(tmp_path), "--no-plot", "--steps", "3"]) == 0
+    assert Result.load(tmp_path / "result.nc").ds.attrs["title"] == "aeroharvest simulation"
+
+
+def test_flutter_help_gives_the_flutter_methods_defaults(capsys):
+    from aeroharvest.flutter import DEFAULT_SPEED_RANGE, DEFAULT_WAKE_CHORDS
+
+    with pytest.raises(SystemExit):
+        cli.main(["flutter", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert f"linear method; default {DEFAULT_WAKE_CHORDS:g})" in out  # 160, not the run command's 40
+    assert "default {:g} {:g})".format(*DEFAULT_SPEED_RANGE) in out
+
+
 def test_help_lists_the_exit_statuses_the_commands_return(capsys):
     # the statuses tested above (0, 2, 3, 130) and the sweep's 1 and the write failure's 4, each listed
     with pytest.raises(SystemExit):

@@ -995,6 +995,8 @@ def test_a_tandem_rows_time_runs_are_told_the_plate_core_is_what_lets_them_throu
     assert wake_passing_hint(ah.vertical(H, 2, H.b), 10) == ""
     # said once: the simulator's stop message has it already
     assert _wake_hint(ah.tandem(H, 2, gap=2 * H.b), 10, "corrector did not converge" + hint) == ""
+    assert _wake_hint(ah.tandem(H, 2, gap=2 * H.b), 10, "x", {"delta_plate": 1e-3}) == ""  # a core given already
+    assert _wake_hint(ah.tandem(H, 2, gap=2 * H.b), 10, "x", {"delta_plate": 0.0}) == hint
 
 
 def test_a_mirror_pairs_mode_shape_is_the_same_at_every_spacing():

@@ -658,6 +658,11 @@ def test_sweep_figure_legend_writes_each_parameter_in_one_format_with_its_units(
     # not "harvester.R = 5000" beside "harvester.R = 1e+06"; d/b is dimensionless: no unit
     assert labels == [f"harvester.R = {R} ohm, layout.spacing_b = {d}"
                       for R in ("5e+03", "1e+05", "1e+06") for d in ("1", "2.5")], labels
+    # values that four digits would write alike get the digits that tell them apart
+    text = pl._value_text(xr.DataArray(np.array([123456.0, 123457.0, 1e6]), attrs={"units": "ohm"}))
+    assert [text(v) for v in (123456.0, 123457.0, 1e6)] == ["1.23456e+05 ohm", "1.23457e+05 ohm", "1e+06 ohm"]
+    assert [pl._value_text(xr.DataArray(np.array([1.00001, 1.00002])))(v) for v in (1.00001, 1.00002)] == \
+        ["1.00001", "1.00002"]
 
 
 def test_sweep_figure_without_a_case_titles_it_from_the_stored_base_case():

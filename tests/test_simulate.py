@@ -236,7 +236,8 @@ def test_result_files_describe_themselves_for_netcdf_tools():
     assert r.ds.attrs["source"].startswith(f"aeroharvest {ah.__version__}: 2D unsteady vortex-lattice")
     assert "doi:10.1177/1045389X20930093" in r.ds.attrs["references"]
     assert "history" not in r.ds.attrs  # no timestamp: equal runs write equal files
-    assert ah.simulate(lay, 8.5, 3, panels=6, attrs={"title": "gust study"}).ds.attrs["title"] == "gust study"
+    mine = ah.simulate(lay, 8.5, 3, panels=6, attrs={"title": "gust study", "source": "lab 3"}).ds.attrs
+    assert (mine["title"], mine["source"]) == ("gust study", "lab 3")
 
 
 @pytest.mark.parametrize("attrs,match", [

@@ -444,16 +444,36 @@ class Spectrum:
                              "the window holds fewer than two of its cycles; use a longer window")
         return f
 
+    def distinct_peaks(self, min_rel: float = 0.03, fmax: float | None = None) -> list[Peak]:
+        """:meth:`peaks`, strongest first, less those within ``PEAK_SEPARATION_BINS`` resolution bins
+        (``PEAK_SEPARATION_BINS / duration``, Hz) of a stronger one kept: a lobe or sidelobe of a
+        stronger peak is not a tone of its own."""
+        gap = PEAK_SEPARATION_BINS * self.resolution
+        kept: list[Peak] = []
+        for p in self.peaks(min_rel, 0.0, fmax):  # by decreasing amplitude
+            if all(abs(p.frequency - q.frequency) >= gap for q in kept):
+                kept.append(p)
+        return kept
+
     def sidebands(self, min_rel: float = 0.03, fmax: float | None = None) -> list[tuple[float, float, Peak]]:
-        """Peaks other than the fundamental as ``(f/f0, A/A0, peak)``, sorted by frequency.
+        """Peaks other than the fundamental as ``(f/f0, A/A0, peak)``, sorted by frequency
+        (:meth:`distinct_peaks`: none within three resolution bins of a stronger one).
 
         The fundamental is the largest peak. The paper's Fig. 11 shows sidebands at f/f0 = 2 and 3/2.
         """
-        pk = self.peaks(min_rel, 0.0, fmax)
+        pk = self.distinct_peaks(min_rel, fmax)
         if not pk:
             return []
         f0, a0 = pk[0]
         return sorted(((p.frequency / f0, p.amplitude / a0, p) for p in pk[1:]), key=lambda r: r[0])
+
+
+#: Least distance between two distinct spectral peaks, in resolution bins (1/duration of the analysed
+#: window). The Hann main lobe reaches 2 bins either side of a tone and its first sidelobe (−31.5 dB,
+#: 2.7 % of the tone: over the default 3 % threshold once noise adds a little) peaks 2.3–2.6 bins out,
+#: where a short window's pure sine showed a "1.67 f₀" sideband; 3 bins clears both. A window of
+#: fewer than about six cycles therefore cannot show a 3/2 f₀ sideband.
+PEAK_SEPARATION_BINS = 3.0
 
 
 def _band(fmin: Any, fmax: Any) -> None:

@@ -12,7 +12,8 @@ import sys
 import numpy as np
 
 from . import __version__, _core
-from .flutter import DEFAULT_SPEED_RANGE, DEFAULT_WAKE_CHORDS
+from .flutter import DEFAULT_SPEED_RANGE
+from .flutter import DEFAULT_WAKE_CHORDS as FLUTTER_WAKE_CHORDS
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -60,8 +61,10 @@ def _warnings_as_notes():
     before its progress bar), the CLI's style, not as Python's warning line with its source."""
     import warnings
 
+    from tqdm import tqdm
+
     def note(message, category, filename, lineno, file=None, line=None):
-        print(f"note: {message}", file=sys.stderr)
+        tqdm.write(f"note: {message}", file=sys.stderr)  # above a running progress bar, not across it
 
     with warnings.catch_warnings():  # restores showwarning too
         warnings.simplefilter("always", UserWarning)
@@ -201,8 +204,9 @@ def _run(args: argparse.Namespace) -> int:
             # What the CLI decided is kept in the run, so that --resume finishes it the same way.
             attrs = {"case_file": str(Path(args.case).resolve()) if args.case else "<paper default case>",
                      "output_plot": int(case_plot)}  # the case's choice; --no-plot holds for one command
-            if case.data.get("name", "case") != "case":  # "case": the unnamed default
-                attrs["title"] = f"aeroharvest simulation: {case.data['name']}"
+            name = case.data.get("name", "case")
+            if name != "case" and name.isprintable():  # "case": the unnamed default; a NUL cannot be stored
+                attrs["title"] = f"aeroharvest simulation: {name}"
             with _warnings_as_notes():  # a start at rest, a coarse Δt, a speed beyond Mach 0.3
                 res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
                                **kwargs)
@@ -320,7 +324,8 @@ def _flutter_layout(args: argparse.Namespace):
     try:
         return vertical(h, n, spacing_b * h.b), {}
     except ValueError as e:  # plates too close: in the flag's own unit
-        raise ValueError(f"--spacing-b {spacing_b:g} (semichords): {e}; 0.1 chord is 0.2 semichords") from None
+        why = f"{e}; 0.1 chord is 0.2 semichords" if "apart at rest" in str(e) else str(e)
+        raise ValueError(f"--spacing-b {spacing_b:g} (semichords): {why}") from None
 
 
 def _flutter(args: argparse.Namespace) -> int:
@@ -551,10 +556,12 @@ def _add_sweep_parser(sub) -> None:
 #: What the commands' exit status means (``aeroharvest --help`` and the README say it).
 EXIT_CODES = """exit status:
   0    done
-  1    sweep: some points failed (their errors in the store and in --json's failed_points)
-  2    bad input: a case, sweep or result file, or an argument (the message names it)
+  1    sweep: some points failed (their errors in the store and in --json's failed_points);
+       also Python's status for an internal error (a traceback: please report it)
+  2    bad input: a case, sweep or result file, or an argument (the message names it); sweep:
+       an optional dependency missing (dask)
   3    run: the run stopped (diverged, passed a bound, plates touched, no convergence); what it
-       had is written
+       had is written. flutter: the eigen-solver found no answer at these settings
   4    run: the result could not be written (the checkpoint, if any, still holds the run)
   130  interrupted (Ctrl-C); run: continue with --resume"""
 
@@ -598,7 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="two harvesters, linear method: the flutter of that mode family only")
     fl.add_argument("--panels", type=int, default=None, help="elements per plate (default 30)")
     fl.add_argument("--wake-chords", type=float, default=None,
-                    help=f"linearised wake length in chords (linear method; default {DEFAULT_WAKE_CHORDS:g})")
+                    help=f"linearised wake length in chords (linear method; default {FLUTTER_WAKE_CHORDS:g})")
     fl.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), default 1.225")
     fl.add_argument("--speed-range", type=float, nargs=2, metavar=("LO", "HI"),
                     help="speeds searched (m/s; default {:g} {:g})".format(*DEFAULT_SPEED_RANGE))

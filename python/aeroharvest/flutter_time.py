@@ -175,10 +175,13 @@ def modal_fit(
     return ModalFit(s, shapes, (float(ts[0]), float(ts[-1])), d)
 
 
-def _wake_hint(layout: Layout, panels: int, stop: str) -> str:
-    """The simulator's hint for a wake passing a plate, unless its stop message has it already."""
+def _wake_hint(layout: Layout, panels: int, stop: str, sim_kwargs: dict | None = None) -> str:
+    """The simulator's hint for a wake passing a plate, unless its stop message has it already or the
+    runs have a plate core already (``sim_kwargs["delta_plate"]``)."""
     from .simulate import wake_passing_hint
 
+    if (sim_kwargs or {}).get("delta_plate", 0.0):
+        return ""
     hint = wake_passing_hint(layout, panels)
     return "" if hint in stop else hint
 
@@ -225,7 +228,7 @@ def growth_rate_at(
             f"the time-domain run at {speed:.5g} m/s stopped at t = {t_end:.4g} s (step "
             f"{int(round(t_end / step))} of {steps}), before half of its growth-rate window ({skip:g} to "
             f"{duration:g} s) was covered, so its growth rate cannot be measured: {stop}"
-            + _wake_hint(layout, panels, stop), speed, stop, t_end,
+            + _wake_hint(layout, panels, stop, sim_kwargs), speed, stop, t_end,
         )
     scales = [max(float(np.max(np.abs(x[t >= skip]))), 1e-300) for x in (h, th, volt)]
     Y = np.concatenate([h / scales[0], th / scales[1], volt / scales[2]], axis=1)
@@ -245,7 +248,7 @@ def growth_rate_at(
         msg = (f"the time-domain run at {speed:.5g} m/s: {why} ({skip:g} to {t_end:.4g} s), so its growth rate cannot "
                f"be measured")
         if stop is not None:
-            raise TimeRunError(f"{msg}; the run stopped early: {stop}" + _wake_hint(layout, panels, stop), speed, stop,
+            raise TimeRunError(f"{msg}; the run stopped early: {stop}" + _wake_hint(layout, panels, stop, sim_kwargs), speed, stop,
                                t_end)
         raise ValueError(f"{msg}: lengthen duration (now {duration:g} s) or shorten skip (now {skip:g} s)")
     c = int(idx[0])

@@ -160,7 +160,8 @@ def verified_bytes(path: Path, checksum: str) -> bytes | None:
         if checksum == "required":
             if _is_whole_hdf5(data):
                 raise ResultFileError(f"{path}: no checksum trailer, though the file is whole HDF5: it was rewritten by "
-                                      "another tool (netCDF4 or h5py opened it for writing, which drops the trailer), so "
+                                      "another tool (netCDF4 or h5py opened it for writing, which drops the trailer) or "
+                                      "written by an early aeroharvest, before its files kept checksums, so "
                                       "aeroharvest cannot vouch for it; annotate a copy instead")
             raise ResultFileError(f"{path}: no checksum trailer; the file is truncated or was not written by aeroharvest")
         return None

@@ -651,7 +651,7 @@ def spectrum_plot(
     fig = _figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
     ax.plot(s.frequency, s.amplitude, lw=0.9, color="k")
-    pk = _labelled_peaks(s, min_rel, fmax)
+    pk = s.distinct_peaks(min_rel, fmax=fmax)
     if pk:
         f0, a0 = pk[0]
         ax.plot([f0], [a0], "o", color="tab:red", ms=5)
@@ -666,25 +666,6 @@ def spectrum_plot(
     ax.set_title(title, fontsize="medium")
     ax.grid(True, lw=0.3)
     return _maybe_save(fig, path)
-
-
-#: Least distance between two labelled peaks of a spectrum, in resolution bins (1/duration of the
-#: analysed window). The Hann main lobe reaches 2 bins either side of a tone and its first sidelobe
-#: (−31.5 dB, 2.7 % of the tone: at the default 3 % threshold once noise adds a little) peaks 2.3–2.6
-#: bins out, where a short window's pure sine showed a "1.67 f₀" sideband; 3 bins clears both.
-_PEAK_SEPARATION_BINS = 3.0
-
-
-def _labelled_peaks(s: an.Spectrum, min_rel: float, fmax: float | None) -> list[an.Peak]:
-    """The spectrum's peaks worth a label, strongest (f₀) first: each at least
-    ``_PEAK_SEPARATION_BINS`` × ``s.resolution`` (Hz) from every stronger one kept, so that a
-    lobe or sidelobe of a stronger peak is not labelled as a sideband of its own."""
-    gap = _PEAK_SEPARATION_BINS * s.resolution
-    kept: list[an.Peak] = []
-    for p in s.peaks(min_rel, fmax=fmax):  # by decreasing amplitude
-        if all(abs(p.frequency - q.frequency) >= gap for q in kept):
-            kept.append(p)
-    return kept
 
 
 def _pair(p: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -947,8 +928,9 @@ _MISSING = {"stopped": ("X", "tab:red", "stopped"), "failed": ("x", "k", "failed
 
 def _value_text(coord: Any) -> Callable[[Any], str]:
     """A function writing one value of swept parameter ``coord`` for a legend, in one format for all
-    its values (%.4g, or scientific for all when %.4g would write any of them so: never "100000" beside
-    "1e+06") and with its units unless dimensionless ("1")."""
+    its values (%.4g, more digits where that would write two of them alike, scientific for all when
+    %g would write any of them so: never "100000" beside "1e+06") and with its units unless
+    dimensionless ("1")."""
     values = np.asarray(coord.values)
     units = str(coord.attrs.get("units", ""))
     suffix = f" {units}" if units and units != "1" else ""
@@ -956,14 +938,24 @@ def _value_text(coord: Any) -> Callable[[Any], str]:
         return lambda v: f"{v}{suffix}"
     if values.dtype.kind != "f":  # strings, booleans: as they are
         return lambda v: f"{v}"
-    finite = np.abs(values[np.isfinite(values) & (values != 0.0)])
-    sci = bool(finite.size and ((finite < 1e-4) | (finite >= 9999.5)).any())  # where %.4g turns scientific
+    finite = values[np.isfinite(values)]
+    for digits in range(4, 13):
+        text = _number_format(finite, digits)
+        if len({text(v) for v in finite}) == len(set(finite.tolist())):
+            break
+    return lambda v: f"{text(v)}{suffix}"
+
+
+def _number_format(values: np.ndarray, digits: int) -> Callable[[float], str]:
+    """%.{digits}g for ``values``, or scientific for all of them where %g would turn any one so."""
+    nonzero = np.abs(values[values != 0.0])
+    sci = bool(nonzero.size and ((nonzero < 1e-4) | (nonzero >= 10.0**digits - 0.5)).any())
 
     def text(v: float) -> str:
         if not sci or v == 0.0 or not np.isfinite(v):
-            return f"{v:.4g}{suffix}"
-        mantissa, exponent = f"{v:.3e}".split("e")
-        return f"{mantissa.rstrip('0').rstrip('.')}e{exponent}{suffix}"
+            return f"{v:.{digits}g}"
+        mantissa, exponent = f"{v:.{digits - 1}e}".split("e")
+        return f"{mantissa.rstrip('0').rstrip('.')}e{exponent}"
 
     return text
 
@@ -977,6 +969,7 @@ def _least_y_span(ax: Axes, y: np.ndarray, rel: float = 1e-3) -> None:
     lo, hi = float(y.min()), float(y.max())
     span = rel * max(abs(lo), abs(hi))
     if span > 0.0 and hi - lo < span:
+        span = max(span, 1.1 * (hi - lo))  # a margin, so that no marker sits on the frame
         mid = 0.5 * (lo + hi)
         ax.set_ylim(mid - 0.5 * span, mid + 0.5 * span)
 
@@ -1127,7 +1120,7 @@ def _sweep_title(index: Any, case: Any, keys: list) -> str:
     if layout.get("kind"):
         lay = str(layout["kind"])
         if layout.get("n") is not None and "layout.n" not in keys:
-            lay = f"{int(layout['n'])} harvesters, {lay}"
+            lay = f"{int(layout['n'])} harvester{'s' if int(layout['n']) != 1 else ''}, {lay}"
         for key, what in (("spacing_b", "d/b"), ("gap_b", "gap/b"), ("stagger_b", "stagger/b")):
             if layout.get(key) is not None and f"layout.{key}" not in keys:
                 lay += f", {what} = {float(layout[key]):g}"

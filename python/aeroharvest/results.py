@@ -197,7 +197,7 @@ class Result:
 
 #: Global attributes aeroharvest writes itself (results, sweeps, post-flutter), which simulate(attrs=...)
 #: may not set.
-RESERVED_ATTRS = ("Conventions", "source", "format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
+RESERVED_ATTRS = ("Conventions", "format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
                   "sweep_point", "point_function", "sweep_params", "payload_sha256", "run_stopped", "postflutter_spec",
                   "postflutter_wall_s")
 
@@ -264,7 +264,7 @@ def build_dataset(
             # CF-1.8 as cfchecker 4.1 reads it (no errors); no "history": a timestamp would make the
             # files of equal runs differ
             "Conventions": "CF-1.8",
-            "title": "aeroharvest simulation",  # simulate(attrs={"title": ...}) names it
+            "title": "aeroharvest simulation",  # simulate(attrs={"title": ...}) names it (source too)
             "source": f"aeroharvest {version}: 2D unsteady vortex-lattice method with free wakes, rigid plates "
                       "on plunge and pitch springs with a piezoelectric circuit",
             "references": "Roccia et al. 2020, J. Intell. Mater. Syst. Struct., doi:10.1177/1045389X20930093; "

@@ -44,7 +44,10 @@ def wake_passing_hint(layout: Layout, panels: int) -> str:
         return ""
     dx = min(h.chord for h in layout.harvesters) / panels
     extent = float(np.ptp(layout.positions[:, 0])) + 2 * max(h.chord for h in layout.harvesters)
-    geo = fl.geometry(layout, panels, max(2, math.ceil(extent / dx)), dx, check=False)
+    slots = max(2, math.ceil(extent / dx))
+    if slots > 100_000:  # a row too long to lay out a flat wake for a message (it would take gigabytes)
+        return ""
+    geo = fl.geometry(layout, panels, slots, dx, check=False)
     cut = fl.wake_cuts(layout, geo)
     if cut is None:
         return ""

@@ -693,7 +693,9 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
                                "comment": "NaN: fewer than two cycles in the window"}),
     "flutter_speed": (False, "f8", {"units": "m/s", "long_name": "flutter speed"}),
     "flutter_speed_uncertainty": (False, "f8", {"units": "m/s", "long_name": "uncertainty of the flutter speed",
-                                                "comment": "the time method's measurement uncertainty: its root finding and growth-rate fits"}),
+                                                "comment": "the time method's measurement uncertainty (its root "
+                                                           "finding and growth-rate fits); NaN where no flutter "
+                                                           "was found"}),
     "flutter_frequency": (False, "f8", {"units": "Hz", "long_name": "flutter frequency"}),
 }
 
