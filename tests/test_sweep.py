@@ -1392,5 +1392,15 @@ def test_a_sweep_whose_points_start_at_rest_says_so_once(tmp_path):
         said = [str(w.message) for w in got if "at rest" in str(w.message) or "qdot0 are zero" in str(w.message)]
         assert len(said) == expected, said
         assert all(s.startswith("2 of 2 points start at rest") for s in said)
+    # counted among the points a call computes: a point named twice once, a finished sweep's resume never
+    twice = Sweep.grid(base, points=[{"flow.speed": 8.0}, {"flow.speed": 8.0}, {"flow.speed": 8.5}],
+                       outputs=["mean_power"])
+    for store, expected in ((tmp_path / "st1", ["1 of 1 points"]), (tmp_path / "st2", ["2 of 2 points"]),
+                            (tmp_path / "st2", [])):
+        with warnings.catch_warnings(record=True) as got:
+            warnings.simplefilter("always")
+            run_sweep(twice, store, executor=_Inline(), progress=False)
+        said = [str(w.message)[:13] for w in got if "start at rest" in str(w.message)]
+        assert said == expected, said
     with pytest.warns(UserWarning, match=r"q0 and qdot0 are zero: .*nothing will move at any speed \(0 W\)"):
         aeroharvest.simulate(base.layout(), 9.0, 2, panels=6)

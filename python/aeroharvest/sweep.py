@@ -1224,6 +1224,7 @@ def run_sweep(
     # point of another function is recomputed, not reused.
     fname = f"{getattr(func, '__module__', '?')}:{getattr(func, '__qualname__', repr(func))}"
     hashes = [point_hash(p) for p in params]
+    case_of = dict(zip(hashes, cases))
     unique = dict(zip(hashes, params))  # a grid may name the same point twice; run it once
     hashes, params = list(unique), list(unique.values())
     outputs: dict[str, xr.Dataset] = {}
@@ -1257,10 +1258,10 @@ def run_sweep(
                       f"{__version__}) are recomputed; reuse_other_versions=True (--reuse-other-versions) "
                       f"keeps them", stacklevel=2)
 
-    if func is run_point and sweep.kind == "simulate":
-        at_rest = sum(not any(np.any(a) for a in c.initial_state()) for c in cases)
+    if func is run_point and sweep.kind == "simulate":  # of the points this call computes
+        at_rest = sum(not any(np.any(a) for a in case_of[h].initial_state()) for h in todo)
         if at_rest:
-            warnings.warn(f"{at_rest} of {len(cases)} points start at rest (initial.* all zero): flat plates in a "
+            warnings.warn(f"{at_rest} of {len(todo)} points start at rest (initial.* all zero): flat plates in a "
                           f"uniform stream feel no load, so nothing moves in them (0 W at any speed); set initial.h "
                           f"(e.g. 0.01 m) in the sweep's case", stacklevel=2)
     # run_point's variables are in the index even before (or when none) of its points finish
