@@ -56,6 +56,14 @@ def slow_point(params: dict) -> xr.Dataset:
     return kernel_point(params)
 
 
+def slow_above_nine(params: dict) -> xr.Dataset:
+    """kernel_point at once below 9 m/s, after 30 s from 9 m/s on: a sweep interrupted with points
+    finished and points in flight."""
+    if params["case"]["flow"]["speed"] >= 9.0:
+        time.sleep(30.0)
+    return kernel_point(params)
+
+
 def failing_point(params: dict) -> xr.Dataset:
     """Fails for speeds above 9 m/s, like a diverging run; works otherwise."""
     case = Case.from_dict(params["case"])

@@ -1404,3 +1404,27 @@ def test_a_sweep_whose_points_start_at_rest_says_so_once(tmp_path):
         assert said == expected, said
     with pytest.warns(UserWarning, match=r"q0 and qdot0 are zero: .*nothing will move at any speed \(0 W\)"):
         aeroharvest.simulate(base.layout(), 9.0, 2, panels=6)
+
+
+def test_ctrl_c_stops_the_local_pool_at_once_and_keeps_what_finished(tmp_path):
+    # Ctrl-C had waited for every point handed to the pool (48-91 s in a walkthrough), computing them
+    # for nobody, and a second Ctrl-C hung at exit. Now the workers stop at once.
+    import signal
+    import threading
+
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0, 9.5, 10.0, 10.5]})
+    # a real SIGINT (it wakes the wait for the pool), after the spawned workers have started
+    timer = threading.Timer(8.0, os.kill, (os.getpid(), signal.SIGINT))
+    t0 = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(sw, tmp_path, func=sweep_points.slow_above_nine, workers=2, threads=1, progress=False)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - t0 < 25.0  # not the 30 s of a point in flight, let alone 90
+    idx, _ = open_sweep(tmp_path)
+    assert list(idx.status.values) == ["completed"] * 2 + ["pending"] * 4
+    import multiprocessing
+
+    assert not multiprocessing.active_children()

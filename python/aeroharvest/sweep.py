@@ -1368,9 +1368,18 @@ def run_sweep(
             if time.monotonic() - last > index_interval:
                 write_index()
                 last = time.monotonic()
-    except BaseException:
-        # Ctrl-C (or a failure of the sweep itself): the index of what is done so far, so that
-        # open_sweep shows the finished points; a rerun goes on from the store either way
+    except BaseException as stop:
+        # Ctrl-C (or a failure of the sweep itself): keep the points that finished meanwhile, stop
+        # our pool's workers at once (a shutdown would wait for every point handed to the pool, and
+        # drop them), then the index of what is done, so that open_sweep shows the finished points; a
+        # rerun goes on from the store either way
+        for fut, h in list(pending.items()):
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                with contextlib.suppress(Exception):
+                    record(h, fut.result(), None)
+        if own and executor is not None and isinstance(stop, KeyboardInterrupt):
+            _stop_pool(executor)
+            executor = None
         try:
             write_index()
         except Exception as err:  # the store is what counts; the index is rebuilt by a rerun
@@ -1386,6 +1395,20 @@ def run_sweep(
     lock.close()
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
                        sum(other_versions.values()))
+
+
+def _stop_pool(executor: ProcessPoolExecutor) -> None:
+    """End a local pool now: its queued points are cancelled and its workers terminated mid-point
+    (after the terminal's Ctrl-C, which reaches them too, they would take the points already in the
+    pool's call queue, which no cancel reaches, and compute them for nobody)."""
+    procs = list((getattr(executor, "_processes", None) or {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.join(timeout=10.0)
 
 
 _GUARD_HINT = (
