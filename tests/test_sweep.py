@@ -328,9 +328,20 @@ def test_zero_workers_or_threads_is_an_error_not_the_default(tmp_path, capsys):
     pytest.importorskip("distributed")
     from aeroharvest.sweep import dask_executor
 
-    for bad in (0, "2", 1.5):
-        with pytest.raises(ValueError, match=r"workers \(local dask worker processes\) must be an integer in \[1, 1024\]"):
+    for bad in (0, "2", 1.5, 10_000):
+        with pytest.raises(ValueError, match=r"workers \(local dask worker processes\) must be an integer in \[1, "):
             dask_executor(workers=bad)
+    # the local pool's rule (a walkthrough's --dask --threads 100 had run), and a scheduler's workers
+    # are sized where they start: --workers/--threads with --scheduler, or an empty address, are errors
+    with pytest.raises(ValueError, match=r"must not exceed the|threads \(Rust threads per local dask worker\)"):
+        dask_executor(workers=available_cores(), threads=2)
+    for kw, said in (({"address": ""}, "scheduler: give an address"),
+                     ({"address": "tcp://127.0.0.1:1", "workers": 1}, "a scheduler's workers are sized where"),
+                     ({"address": "tcp://127.0.0.1:1", "threads": 1}, "a scheduler's workers are sized where")):
+        with pytest.raises(ValueError, match=said):
+            dask_executor(**kw)
+    assert cli.main(["sweep", str(p), "--scheduler", "", "--no-progress", "--no-plot"]) == 2
+    assert "scheduler: give an address" in capsys.readouterr().err
 
 
 def test_pool_uses_spawn():

@@ -474,8 +474,8 @@ def _sweep(args: argparse.Namespace) -> int:
         return 2
     executor, close = None, None
     try:
-        if args.scheduler or args.dask:
-            executor, close = dask_executor(args.scheduler, workers=args.workers)
+        if args.scheduler is not None or args.dask:  # an empty --scheduler is an error, not the local pool
+            executor, close = dask_executor(args.scheduler, workers=args.workers, threads=args.threads)
         report = run_sweep(
             sweep,
             store=args.store,

@@ -793,23 +793,35 @@ def local_executor(workers: int | None = None, threads: int | None = None) -> Pr
     )
 
 
-def dask_executor(address: str | None = None, workers: int | None = None) -> tuple[Executor, Callable[[], None]]:
+def dask_executor(address: str | None = None, workers: int | None = None,
+                  threads: int | None = None) -> tuple[Executor, Callable[[], None]]:
     """An Executor on dask.distributed and a function that closes what was opened.
 
     With ``address`` it connects to that scheduler (``tcp://host:8786``); the cluster's workers must
     have aeroharvest installed and should run with ``--nthreads 1`` and RAYON_NUM_THREADS set to the
-    cores per worker process. Without it, a LocalCluster of ``workers`` processes (one thread each).
+    cores per worker process (so ``workers`` and ``threads`` are theirs to set, not ours: giving them
+    is an error). Without it, a LocalCluster of ``workers`` processes (one Python thread each, and
+    ``threads`` Rust threads), checked against the cores as the local pool's.
     """
+    if address is not None:
+        if not isinstance(address, str) or not address.strip():
+            raise ValueError(f"scheduler: give an address such as tcp://host:8786, got {address!r}")
+        if workers is not None or threads is not None:
+            raise ValueError("workers and threads size a local pool or a local dask cluster; a scheduler's workers "
+                             "are sized where they are started (dask worker --nthreads 1, RAYON_NUM_THREADS)")
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise ImportError("dask sweeps need the optional extra: pip install '.[dask]' (from the aeroharvest checkout)") from None
-    if address:
+    if address is not None:
         client = Client(address)
         return client.get_executor(), client.close
     cores = available_cores()
-    workers = cores if workers is None else checks.integer("workers (local dask worker processes)", workers, 1, 1024)
-    threads = max(1, cores // workers)
+    if workers is not None:
+        workers = checks.integer("workers (local dask worker processes)", workers, 1, cores)
+    if threads is not None:
+        threads = checks.integer("threads (Rust threads per local dask worker)", threads, 1, cores)
+    workers, threads = _pool_size(workers, threads)  # workers x threads within the cores, as the local pool's
     cluster = LocalCluster(
         n_workers=workers,
         threads_per_worker=1,
