@@ -474,6 +474,8 @@ def _sweep(args: argparse.Namespace) -> int:
         return 2
     executor, close = None, None
     try:
+        if args.scheduler and not args.json:  # a scheduler that does not answer takes dask's 30 s to say so
+            print(f"connecting to the dask scheduler at {args.scheduler} ...", file=sys.stderr)
         if args.scheduler is not None or args.dask:  # an empty --scheduler is an error, not the local pool
             executor, close = dask_executor(args.scheduler, workers=args.workers, threads=args.threads)
         report = run_sweep(
