@@ -585,11 +585,22 @@ def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
     distributed = pytest.importorskip("distributed")
     sw = small_sweep(3)
     run_sweep(sw, tmp_path / "pool", func=sweep_points.kernel_point, workers=2, progress=False)
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, env={"RAYON_NUM_THREADS": "1"}
-    ) as cluster, distributed.Client(cluster) as client:
-        rep = run_sweep(sw, tmp_path / "dask", executor=client.get_executor(), func=sweep_points.kernel_point, progress=False)
-        pids = set(client.run(os.getpid).values())
+    import signal
+
+    from aeroharvest.sweep import dask_executor
+
+    handler = signal.getsignal(signal.SIGINT)
+    executor, close = dask_executor(workers=2, threads=1)  # the --dask cluster
+    try:
+        assert signal.getsignal(signal.SIGINT) is handler  # ours is back
+        rep = run_sweep(sw, tmp_path / "dask", executor=executor, func=sweep_points.kernel_point, progress=False)
+        pids = set(executor._client.run(os.getpid).values())
+        if Path("/proc/self/status").exists():  # Linux: the workers ignore SIGINT (the sweep handles Ctrl-C)
+            for pid in pids:
+                ign = next(ln for ln in open(f"/proc/{pid}/status") if ln.startswith("SigIgn"))
+                assert int(ign.split()[1], 16) >> (signal.SIGINT - 1) & 1, pid
+    finally:
+        close()
     assert rep.computed == 6 and rep.failed == 0
     assert os.getpid() not in pids and len(pids) == 2  # the points really ran in 2 worker processes
     assert_same_points(tmp_path / "pool", tmp_path / "dask")

@@ -793,6 +793,25 @@ def local_executor(workers: int | None = None, threads: int | None = None) -> Pr
     )
 
 
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while worker processes start, so that they inherit it (Python keeps an ignored
+    SIGINT ignored): a terminal's Ctrl-C, which reaches the whole process group, then stops the sweep,
+    which closes the cluster, instead of also dumping each worker's KeyboardInterrupt traceback. Only
+    the main thread may set handlers; elsewhere nothing changes."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def dask_executor(address: str | None = None, workers: int | None = None,
                   threads: int | None = None) -> tuple[Executor, Callable[[], None]]:
     """An Executor on dask.distributed and a function that closes what was opened.
@@ -822,13 +841,14 @@ def dask_executor(address: str | None = None, workers: int | None = None,
     if threads is not None:
         threads = checks.integer("threads (Rust threads per local dask worker)", threads, 1, cores)
     workers, threads = _pool_size(workers, threads)  # workers x threads within the cores, as the local pool's
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        env={"RAYON_NUM_THREADS": str(threads)},
-    )
+    with _sigint_ignored():  # inherited by the workers: the terminal's Ctrl-C is the sweep's to handle
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            env={"RAYON_NUM_THREADS": str(threads)},
+        )
     client = Client(cluster)
 
     def close() -> None:
