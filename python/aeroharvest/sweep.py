@@ -793,6 +793,13 @@ def local_executor(workers: int | None = None, threads: int | None = None) -> Pr
     )
 
 
+def _quiet_worker_logs() -> None:
+    """In a dask worker: only errors from distributed's loggers (a closing sweep cancels its points)."""
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+
+
 @contextlib.contextmanager
 def _sigint_ignored():
     """SIGINT ignored while worker processes start, so that they inherit it (Python keeps an ignored
@@ -852,6 +859,8 @@ def dask_executor(address: str | None = None, workers: int | None = None,
     client = Client(cluster)
 
     def close() -> None:
+        with contextlib.suppress(Exception):  # the cancelled points' warnings are the sweep's to say
+            client.run(_quiet_worker_logs)
         client.close()
         cluster.close()
 
