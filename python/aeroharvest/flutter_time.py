@@ -176,13 +176,11 @@ def modal_fit(
 
 
 def _wake_hint(layout: Layout, panels: int, stop: str, sim_kwargs: dict | None = None) -> str:
-    """The simulator's hint for a wake passing a plate, unless its stop message has it already or the
-    runs have a plate core already (``sim_kwargs["delta_plate"]``)."""
+    """The simulator's hint for a wake passing a plate (none with a plate core,
+    ``sim_kwargs["delta_plate"]``), unless its stop message has it already."""
     from .simulate import wake_passing_hint
 
-    if (sim_kwargs or {}).get("delta_plate", 0.0):
-        return ""
-    hint = wake_passing_hint(layout, panels)
+    hint = wake_passing_hint(layout, panels, (sim_kwargs or {}).get("delta_plate", 0.0))
     return "" if hint in stop else hint
 
 

@@ -656,10 +656,10 @@ def spectrum_plot(
         f0, a0 = pk[0]
         ax.plot([f0], [a0], "o", color="tab:red", ms=5)
         ax.annotate(f"f₀ = {f0:.3f} Hz", (f0, a0), textcoords="offset points", xytext=(6, 0), fontsize="small")
-        for p in sorted(pk[1:], key=lambda q: q.frequency):
+        for r, _, p in s.sidebands(min_rel, fmax=fmax):
             ax.plot([p.frequency], [p.amplitude], "s", color="tab:blue", ms=4)
-            ax.annotate(f"{p.frequency / f0:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points",
-                        xytext=(5, 3), fontsize="small")
+            ax.annotate(f"{r:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points", xytext=(5, 3),
+                        fontsize="small")
     ax.set_xlim(0.0, fmax if fmax is not None else min(s.frequency[-1], 5.0 * (pk[0][0] if pk else 10.0)))
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(f"amplitude of {name} ({unit})")

@@ -36,11 +36,12 @@ from .structure import ArrayStructure
 RHO_AIR = 1.225  # kg/m³ (MODEL.md)
 
 
-def wake_passing_hint(layout: Layout, panels: int) -> str:
-    """A hint for runs whose coupling fails when a wake passes another plate (a tandem row), else ""."""
+def wake_passing_hint(layout: Layout, panels: int, delta_plate: float = 0.0) -> str:
+    """A hint for runs whose coupling fails when a wake passes another plate (a tandem row) and that
+    have no plate core (``delta_plate``, m) yet, else ""."""
     from . import flutter_linear as fl  # its rest geometry and flat wakes (only when a run has failed)
 
-    if layout.n < 2:
+    if layout.n < 2 or delta_plate:
         return ""
     dx = min(h.chord for h in layout.harvesters) / panels
     extent = float(np.ptp(layout.positions[:, 0])) + 2 * max(h.chord for h in layout.harvesters)
@@ -301,8 +302,14 @@ def _check_memory(steps: int, k: int) -> None:
 MAX_INCOMPRESSIBLE_SPEED = 0.3 * 340.0
 
 
-#: How the warning of a run that starts at rest begins (sweeps filter it per point and say it once).
-AT_REST_WARNING = "q0 and qdot0 are zero"
+class AtRestWarning(UserWarning):
+    """A run starts at rest, so nothing will move (sweeps filter it per point and say it once)."""
+
+
+def starts_at_rest(q0: ArrayLike, qdot0: ArrayLike) -> bool:
+    """True when every initial (h, θ, V) and (ḣ, θ̇) is zero: flat plates at rest in a uniform stream
+    feel no load, so nothing moves."""
+    return not np.any(q0) and not np.any(qdot0)
 
 
 def _warn_at_start(why: str | None, case: dict) -> None:
@@ -311,10 +318,10 @@ def _warn_at_start(why: str | None, case: dict) -> None:
     move (a start at rest: the mean power of any speed is then 0 W)."""
     if why:
         warnings.warn(why, stacklevel=3)
-    if not np.any(case["q0"]) and not np.any(case["qdot0"]):
-        warnings.warn(AT_REST_WARNING + ": flat plates at rest in a uniform stream feel no load, so nothing will "
+    if starts_at_rest(case["q0"], case["qdot0"]):
+        warnings.warn("q0 and qdot0 are zero: flat plates at rest in a uniform stream feel no load, so nothing will "
                       "move at any speed (0 W); give an initial perturbation, e.g. q0=[[0.01, 0, 0]] * n (1 cm of "
-                      "plunge; in a case file, initial.h)", stacklevel=3)
+                      "plunge; in a case file, initial.h)", AtRestWarning, stacklevel=3)
     if case["speed"] > MAX_INCOMPRESSIBLE_SPEED:
         warnings.warn(f"speed = {case['speed']:g} m/s is beyond Mach 0.3 ({MAX_INCOMPRESSIBLE_SPEED:g} m/s in air), "
                       "where the incompressible flow model does not hold (is the speed in m/s?)", stacklevel=3)
@@ -692,7 +699,7 @@ class _Run:
                 if d < self.case["min_gap"]:
                     return (f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): gap {d:.4g} m < "
                             f"{self.case['min_gap']:.4g} m in the coupling iteration, which then failed: {message}")
-        hint = wake_passing_hint(self.layout, self.case["panels"]) if self.case["delta_plate"] == 0.0 else ""
+        hint = wake_passing_hint(self.layout, self.case["panels"], self.case["delta_plate"])
         return f"{message} (t = {t:.6g} s){hint}"
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:

@@ -619,10 +619,10 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         return ds
     stopped = None
     try:
-        from .simulate import AT_REST_WARNING
+        from .simulate import AtRestWarning
 
         with warnings.catch_warnings():  # run_sweep said it once for the whole sweep
-            warnings.filterwarnings("ignore", message=AT_REST_WARNING)
+            warnings.simplefilter("ignore", AtRestWarning)
             res = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
     except ah.SimulationError as e:
         # A run that diverged, passed a bound or made the plates touch is an outcome of this point
@@ -1300,7 +1300,9 @@ def run_sweep(
                       f"keeps them", stacklevel=2)
 
     if func is run_point and sweep.kind == "simulate":  # of the points this call computes
-        at_rest = sum(not any(np.any(a) for a in case_of[h].initial_state()) for h in todo)
+        from .simulate import starts_at_rest
+
+        at_rest = sum(starts_at_rest(*case_of[h].initial_state()) for h in todo)
         if at_rest:
             warnings.warn(f"{at_rest} of {len(todo)} points start at rest (initial.* all zero): flat plates in a "
                           f"uniform stream feel no load, so nothing moves in them (0 W at any speed); set initial.h "
