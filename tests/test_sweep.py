@@ -965,6 +965,25 @@ def test_one_sweep_at_a_time_per_store(tmp_path):
     held.close()
 
 
+def test_a_locked_store_is_refused_before_a_dask_cluster_starts(tmp_path, monkeypatch, capsys):
+    # A second --dask sweep on a store in use had started its cluster before run_sweep refused it.
+    from aeroharvest import sweep as sweep_mod
+    from aeroharvest.sweep import SweepStore
+
+    started = []
+    monkeypatch.setattr(sweep_mod, "dask_executor", lambda *a, **k: started.append(a) or (None, None))
+    p = tmp_path / "s.toml"
+    p.write_text("[layout]\nspacing_b = 1.0\n[numerics]\npanels = 6\n"
+                 "[sweep]\nfunction = 'sweep_points:kernel_point'\n[sweep.grid]\n'flow.speed' = [8.0]\n")
+    held = SweepStore(tmp_path / "st").lock()
+    try:
+        rc = cli.main(["sweep", str(p), "--store", str(tmp_path / "st"), "--dask", "--no-progress", "--no-plot"])
+    finally:
+        held.close()
+    assert rc == 2 and started == []
+    assert "in use by another running sweep" in capsys.readouterr().err
+
+
 def test_a_point_function_given_to_run_sweep_is_part_of_the_hash(tmp_path):
     base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
     sw = Sweep.grid(base, {"flow.speed": [9.0, 10.0]}, outputs=["mean_power"])

@@ -462,6 +462,14 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_store_free(store) -> None:
+    """Raise the store's StoreError if another sweep holds its lock (no store given: run_sweep says so)."""
+    from .sweep import SweepStore
+
+    if store is not None:
+        SweepStore(store).lock().close()
+
+
 def _sweep(args: argparse.Namespace) -> int:
     """`aeroharvest sweep SWEEP.toml`: run (or resume) a sweep; see aeroharvest.sweep."""
     from .case import CaseError
@@ -477,6 +485,9 @@ def _sweep(args: argparse.Namespace) -> int:
         if args.scheduler and not args.json:  # a scheduler that does not answer takes dask's 30 s to say so
             print(f"connecting to the dask scheduler at {args.scheduler} ...", file=sys.stderr)
         if args.scheduler is not None or args.dask:  # an empty --scheduler is an error, not the local pool
+            # A store another sweep holds is refused before a cluster starts (run_sweep takes the lock
+            # for the run itself).
+            _check_store_free(args.store if args.store is not None else sweep.store)
             executor, close = dask_executor(args.scheduler, workers=args.workers, threads=args.threads)
         report = run_sweep(
             sweep,
