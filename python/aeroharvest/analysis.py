@@ -32,6 +32,9 @@ from numpy.typing import ArrayLike
 from . import checks
 from .checks import integer, real
 
+# numpy < 2 has it as trapz (the pinned minimum is 1.26)
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz
+
 __all__ = [
     "Ellipse",
     "GrowthRate",
@@ -201,6 +204,7 @@ class GrowthRate(NamedTuple):
     window: tuple[float, float]
     """time window (s) actually fitted"""
     method: str
+    """"peaks" or "hilbert", as asked"""
 
 
 def growth_rate(
@@ -335,6 +339,8 @@ def steady_state(
 
 
 class Peak(NamedTuple):
+    """A spectral peak: its frequency (Hz) and one-sided amplitude (units of the signal)."""
+
     frequency: float
     """Hz"""
     amplitude: float
@@ -598,7 +604,8 @@ class Ellipse:
 
 def fit_ellipse(x: ArrayLike, y: ArrayLike) -> Ellipse:
     """Direct least-squares ellipse fit (Fitzgibbon et al. 1999, numerically stable form of
-    Halíř & Flusser 1998). Always returns an ellipse (never a hyperbola) for ≥ 6 points.
+    Halíř & Flusser 1998). Returns an ellipse (never a hyperbola) for ≥ 6 points that do not lie on
+    a line; raises ValueError otherwise, or for points that fit no ellipse.
 
     The data are centred and scaled per axis before the fit so that, e.g., θ (rad) against θ̇ (rad/s)
     is as well conditioned as two coordinates of equal size; the result is mapped back.
@@ -769,7 +776,9 @@ def steady_window(
 
     Where the run has a voltage that swings, V must be steady too (the window starts where both are):
     the power is V²/R, and a pitch can settle while the voltage still drifts by a few per cent (two
-    harvesters at 8 m/s, N = 10: "steady" at 1,200 steps gave a power 3 % low)."""
+    harvesters at 8 m/s, N = 10: "steady" at 1,200 steps gave a power 3 % low). ``rtol`` bounds the
+    drift of the amplitudes (relative), not of the power, which goes as V² and so may still drift by
+    up to about 2·rtol within the window."""
     fraction = real("fraction", fraction, 0.0, 1.0, lo_open=True)
     ds = _dataset(ds)
     _history_var(ds, var)
@@ -877,7 +886,7 @@ def mean_power(
             if cycles[i] == 0 and np.ptp(pw) > 0.0:
                 short.append(i)
             tw, pw = tw[s], pw[s]
-        out[i] = np.trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
+        out[i] = _trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
     w = (float(t[m][0]), float(t[m][-1]))
     if short:
         what = (f"the window {w[0]:.4g}..{w[1]:.4g} s holds less than one whole power cycle of harvester"
@@ -898,6 +907,7 @@ class LCOSummary:
     """The numbers a bifurcation diagram needs from one run (arrays are per harvester)."""
 
     var: str
+    """the time history summarised, e.g. "theta" (rad) or "h" (m)"""
     amplitude: np.ndarray
     """LCO amplitude of ``var`` from the ellipse fit (units of var: m for h, rad for theta)"""
     amplitude_peak: np.ndarray
@@ -1155,6 +1165,9 @@ def departure_time(x: ArrayLike, t: ArrayLike, threshold: float) -> float | None
 
 
 class HopfEstimate(NamedTuple):
+    """Hopf speed (m/s) from a straight-line fit of A² against U, its standard error (m/s) and the
+    fit's slope (amplitude units² per m/s)."""
+
     speed: float
     """m/s, where the fitted A² reaches zero"""
     stderr: float

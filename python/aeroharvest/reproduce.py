@@ -186,16 +186,14 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
 
 
 def _fig8_plot(rows: list[dict], single_speed: float, panels: int, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .plotting import _figure  # the Agg canvas, without pyplot (a caller's backend is left alone)
 
     def col(name):
         return np.array([np.nan if r[name] is None else r[name] for r in rows])
 
     d = col("d_over_b")
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig = _figure(figsize=(7.5, 4.8))
+    ax = fig.add_subplot()
     ax.plot(d, col("speed"), "o-", color="C0", lw=2, label=f"two harvesters, linear UVLM (N = {panels})")
     ax.plot(d, col("speed_anti_phase"), "^--", color="C1", ms=4, lw=1, label="anti-phase (mirror-symmetric) modes")
     ax.plot(d, col("speed_in_phase"), "v--", color="C2", ms=4, lw=1, label="in-phase modes")
@@ -212,4 +210,3 @@ def _fig8_plot(rows: list[dict], single_speed: float, panels: int, path: Path) -
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)

@@ -197,30 +197,34 @@ def simulate(
     ----------
     layout : harvesters and their rest positions (see :func:`aeroharvest.vertical`).
     speed : free-stream speed U∞ (m/s); beyond Mach 0.3 (102 m/s) the run warns: the model is incompressible.
-    steps : number of time steps.
+    steps : number of time steps, 1 to 10,000,000.
     panels : elements N per plate, 2 to 1000 (one element, a lumped vortex, does not converge at the default tol).
     dt : time step (s); default Δx/U∞. The run warns (and its stop messages say so) when Δt exceeds
         2Δx/U∞, or gives fewer than 20 steps per period of the fastest structural mode, as the default
         does at low speeds (below about 3 m/s at N = 10 for the paper's harvester).
     delta : Krasny core (m) at wake vortices; default Δx.
     delta_plate : core (m) at points on the plates; default 0 (singular kernel).
-    rho : air density (kg/m³).
+    rho : air density (kg/m³), > 0.
     q0 : initial (h, θ, V) per harvester, shape (K, 3), in (m, rad, V); default 0.
     qdot0 : initial (ḣ, θ̇) per harvester, shape (K, 2) or (K, 3) (a V̇ column is ignored: the circuit
         is first order), in (m/s, rad/s); default 0.
-    tol : relative tolerance of the coupling iteration.
-    max_iterations : coupling iterations allowed per step.
-    snapshots : steps at which to store the wake; a run that stops (a bound, touching plates, no
+    tol : relative tolerance of the coupling iteration, in (0, 1e-3].
+    max_iterations : coupling iterations allowed per step, 1 to 1000.
+    snapshots : steps (each in [0, ``steps``]) at which to store the wake; a run that stops (a bound, touching plates, no
         convergence, a NaN) before the last of them also keeps the wake of the step where it stopped.
     max_plunge : |h| bound (m) that stops the run; default one chord.
-    max_pitch : |θ| bound (rad) that stops the run; default 60°.
-    min_gap : plate-to-plate distance (m) that counts as touching; default Δx/4.
+    max_pitch : |θ| bound (rad) that stops the run, in (0, π/2]; default 60°.
+    min_gap : plate-to-plate distance (m, > 0) that counts as touching; default Δx/4.
     progress : show a progress bar (steps/s and wake size).
     checkpoint : file to which the full state is saved (atomically) every ``checkpoint_every`` steps
         and/or every ``checkpoint_seconds`` of wall time, and at Ctrl-C (SIGINT, in the main thread,
         while Python's default handler is installed: the step in progress is finished and saved, then
         KeyboardInterrupt is raised; a second Ctrl-C stops at once; one during the last step lets the
         run complete, and a fault in that step stops it as usual); :func:`resume` continues from it.
+        Its directory must exist and be writable (checked before step 1).
+    checkpoint_every : write the checkpoint every this many steps (1 to 10,000,000).
+    checkpoint_seconds : write the checkpoint every this many seconds of wall time (> 0). With
+        neither given, a checkpoint is written every 1000 steps; both need ``checkpoint``.
     circuit : how the piezoelectric circuit C_eq V̇ + V/R + λḣ = 0 is integrated. "hamming" keeps it in
         Hamming's method (the paper's scheme), which is stable only for Δt < 1.29 R C_eq; "exact" solves
         it exactly over each step (exponential integrator, ḣ cubic in the step: fourth order); "auto" (default) uses
@@ -235,14 +239,31 @@ def simulate(
         1e-6 makes whole-wake two-harvester runs 1.2–1.5× faster (BENCHMARKS.md, "Simulator").
     wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
-        MODEL.md, off by default; see REPRODUCTION.md for its measured effect.
+        MODEL.md, off by default; see REPRODUCTION.md for its measured effect. > 0.
     attrs : your own global attributes for the result file (str, int or float values; e.g. a run
         label), kept through checkpoints and :func:`resume`.
 
     Returns
     -------
-    Result, with time histories in SI units. On divergence, a bound, touching plates or no
-    convergence, raises :class:`SimulationError` whose ``result`` holds the run up to there.
+    Result, with time histories in SI units.
+
+    Raises
+    ------
+    ValueError
+        an argument out of its range (the message names it and the range), checked before step 1;
+        TypeError for a ``layout`` that is not a :class:`~aeroharvest.Layout`.
+    SimulationError
+        on divergence, a bound, touching plates or no convergence; its ``result`` holds the run up
+        to there.
+    KeyboardInterrupt
+        at Ctrl-C, after the checkpoint (if any) is written.
+
+    Warns
+    -----
+    AtRestWarning
+        a start at rest (``q0`` and ``qdot0`` zero) in a uniform stream: nothing will move.
+    UserWarning
+        a coarse Δt (see ``dt``), or a speed beyond Mach 0.3.
     """
     case = _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol, max_iterations,
                          snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords, attrs)
@@ -364,7 +385,34 @@ def resume(
     checkpoint_seconds: float | None = None,
 ) -> Result:
     """Continue a run from a checkpoint written by :func:`simulate`; the result is bit-identical to
-    an uninterrupted run. The checkpoint keeps being updated at the given intervals."""
+    an uninterrupted run (of the same aeroharvest version).
+
+    Parameters
+    ----------
+    checkpoint : the checkpoint file; it keeps being updated as the run goes on (and at Ctrl-C), as
+        in :func:`simulate`.
+    progress : show a progress bar, from the checkpoint's step.
+    checkpoint_every, checkpoint_seconds : when to update it, in steps (1 to 10,000,000) and seconds of
+        wall time (> 0), as in :func:`simulate`; with neither, every 1000 steps (the intervals of
+        the first run are not kept).
+
+    Returns
+    -------
+    Result of the whole run, from step 0.
+
+    Raises
+    ------
+    CheckpointError (a ValueError)
+        a missing, damaged, incomplete or foreign file (the message says which).
+    SimulationError, KeyboardInterrupt
+        as :func:`simulate`.
+
+    Warns
+    -----
+    UserWarning
+        a checkpoint written by another aeroharvest version (the result may then differ in its
+        last bits from an uninterrupted run of either).
+    """
     from .checkpoint import load_checkpoint
 
     checks.flag("progress", progress)
@@ -864,6 +912,10 @@ def simulate_motion(
 
     ``motion`` is a function t (s) -> (K, 4) array of (h, θ, ḣ, θ̇) in (m, rad, m/s, rad/s), or an
     array of shape (steps + 1, K, 4) sampled at t = n Δt. The circuit is not simulated (V = 0).
+    The other parameters are :func:`simulate`'s (speed in m/s, dt in s, delta and delta_plate in m,
+    rho in kg/m³), except that ``panels`` may be 1 to 1000 (a prescribed motion has no coupling
+    iteration to converge). Returns a Result with the loads (lift in N/m, moment in N·m/m); raises
+    ValueError naming a bad argument or a motion of the wrong shape or not finite.
     """
     if not isinstance(layout, Layout):
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")

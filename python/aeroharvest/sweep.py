@@ -128,7 +128,7 @@ __all__ = [
 KINDS = ("simulate", "flutter")
 OUTPUTS = {"simulate": ("mean_power", "lco_amplitude", "result"), "flutter": ("flutter_speed",)}
 DEFAULT_OUTPUTS = {"simulate": ("mean_power",), "flutter": ("flutter_speed",)}
-#: Variables every Result file has (schema.md); load_result_checked's default.
+#: Variables every Result file has (results.VARIABLES); load_result_checked's default.
 RESULT_VARIABLES = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power")
 _INDEX = "index.nc"
 _TMP_PREFIX = ".tmp-"
