@@ -172,12 +172,44 @@ def test_a_stopped_run_says_its_power_is_a_transient_and_draws_its_last_wake(tmp
     case = tmp_path / "case.toml"
     case.write_text(CASE.format(output='path = "r.nc"').replace("speed = 9.6", "speed = 14.0")
                     .replace("steps = 60", "steps = 150") + "[limits]\nmax_plunge = 0.0015\n")
-    assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 3
+    assert cli.main(["run", str(case), "--out", str(tmp_path), "--checkpoint-every", "10"]) == 3
     out = capsys.readouterr()
     assert "run stopped" in out.err and "a transient, not a steady yield" in out.out
     ds = xr.load_dataset(tmp_path / "r.nc")
     assert ds.snapshot_step.values.tolist() == [int(ds.attrs["steps_completed"])]
     assert (tmp_path / "r.png").stat().st_size > 0
+    # its checkpoint would only replay the same stop, and a later run would call it unfinished
+    assert not (tmp_path / "r.checkpoint.nc").exists()
+    assert out.out.index("harvester 0: mean power") < out.out.index("wrote " + str(tmp_path / "r.png"))
+
+
+def test_an_output_directory_that_cannot_be_written_is_bad_input(tmp_path, capsys, monkeypatch):
+    # (as root every directory is writable: the check is what is tested)
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    monkeypatch.setattr(cli.os, "access", lambda p, mode: False)
+    assert cli.main(["run", str(case), "--out", str(tmp_path / "ro")]) == 2
+    assert f"error: --out: the directory {tmp_path / 'ro'} is not writable" in capsys.readouterr().err
+
+
+def test_a_second_run_into_the_same_output_is_refused_while_the_first_runs(tmp_path, capsys):
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    held = cli._lock_run(tmp_path / "r.nc")  # as another process's run would hold it
+    try:
+        assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 2
+    finally:
+        cli._unlock_run(held)
+    assert f"error: another aeroharvest run is writing {tmp_path / 'r.nc'}" in capsys.readouterr().err
+    assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 0 and not (tmp_path / ".r.nc.lock").exists()
+
+
+def test_a_figure_that_cannot_be_written_keeps_the_result_and_the_numbers(tmp_path, capsys):
+    case = write_case(tmp_path, 'path = "r.nc"')
+    (tmp_path / "r.png").mkdir()  # not a file the figure can replace
+    assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 4
+    out = capsys.readouterr()
+    assert "harvester 0: mean power" in out.out and Result.load(tmp_path / "r.nc").completed
+    assert f"error: could not write {tmp_path / 'r.png'}" in out.err and "aeroharvest plot" in out.err
+    assert not list(tmp_path.glob(".r.png.*.tmp"))  # the atomic write left no temporary
 
 
 def test_no_plot_holds_for_one_command_and_not_for_its_resume(tmp_path, capsys, monkeypatch):
@@ -230,7 +262,7 @@ def test_an_out_that_cannot_be_a_directory_is_a_message(tmp_path, capsys):
     assert f"error: --out: cannot make the directory {case}" in capsys.readouterr().err
 
 
-def test_a_new_run_says_it_replaces_an_unfinished_one_and_clears_stale_temporaries(tmp_path, capsys, monkeypatch):
+def test_a_new_run_over_an_unfinished_one_needs_restart_and_clears_stale_temporaries(tmp_path, capsys, monkeypatch):
     case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
     out = tmp_path / "o"
     assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(out), "--checkpoint-every", "20"]) == 130
@@ -244,9 +276,19 @@ def test_a_new_run_says_it_replaces_an_unfinished_one_and_clears_stale_temporari
     live = out / ".r.nc.l1v3ly.tmp"
     live.write_bytes(b"")  # just made: another run may be writing it
     (out / "data.nc").write_bytes(b"not HDF5")  # not a result of ours
-    assert cli.main(["run", str(case), "--out", str(out)]) == 0
+    # a forgotten --resume must not throw the unfinished run away (its first checkpoint would)
+    before = (out / "r.checkpoint.nc").read_bytes()
+    assert cli.main(["run", str(case), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert f"note: {out / 'r.checkpoint.nc'} held an unfinished run (step 40 of 60); this run replaces it" in err
+    assert (f"error: {out / 'r.checkpoint.nc'} holds an unfinished run (step 40 of 60): continue it with "
+            f"`aeroharvest run --resume --out {out}`, or give --restart to replace it") in err
+    assert (out / "r.checkpoint.nc").read_bytes() == before
+    assert cli.main(["run", str(case), "--out", str(out), "--restart", "--resume"]) == 2
+    assert "give one" in capsys.readouterr().err
+    assert cli.main(["run", str(case), "--out", str(out), "--restart"]) == 0
+    err = capsys.readouterr().err
+    assert f"note: {out / 'r.checkpoint.nc'} held an unfinished run (step 40 of 60); --restart replaces it" in err
+    assert not (out / ".r.nc.lock").exists()  # the run's lock is gone with it
     assert not any(f.exists() for f in stale) and other.exists() and live.exists()  # only this run's, only old
     # nothing left to resume: the directory's finished result is named
     assert cli.main(["run", "--resume", "--out", str(out)]) == 2
@@ -254,13 +296,21 @@ def test_a_new_run_says_it_replaces_an_unfinished_one_and_clears_stale_temporari
     assert "r.nc is a finished result" in err and "data.nc" not in err
 
 
-def test_ctrl_c_finishes_the_step_and_checkpoints_it(tmp_path, capsys, monkeypatch):
-    # a real SIGINT in the 45th step: the step is finished and checkpointed (not the one at 40 only),
-    # and the resumed run is bit-identical to an uninterrupted one
+@pytest.mark.parametrize("name, status, said", [("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "terminated (SIGTERM)"),
+                                                ("SIGHUP", 129, "terminated (SIGHUP)")])
+def test_ctrl_c_or_sigterm_finishes_the_step_and_checkpoints_it(tmp_path, capsys, monkeypatch, name, status, said):
+    # a real signal in the 45th step: the step is finished and checkpointed (not the one at 40 only),
+    # and the resumed run is bit-identical to an uninterrupted one. SIGTERM (a batch scheduler's time
+    # limit, kill) and SIGHUP (a closed terminal) had ended the run at its last periodic checkpoint.
     import os
     import signal
 
     from aeroharvest import aero
+
+    sig = getattr(signal, name)
+    before = signal.getsignal(sig)
+    if name != "SIGINT" and before is not signal.SIG_DFL:
+        pytest.skip(f"{name} has a handler of its own here; the run leaves such handlers alone")
 
     case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
     whole, cut = tmp_path / "whole", tmp_path / "cut"
@@ -270,14 +320,15 @@ def test_ctrl_c_finishes_the_step_and_checkpoints_it(tmp_path, capsys, monkeypat
     def ctrl_c(self, dt):
         calls["n"] += 1
         if calls["n"] == 45:
-            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), sig)
         orig(self, dt)
 
     with monkeypatch.context() as m:
         m.setattr(aero.Aerodynamics, "convect", ctrl_c)
-        assert cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20"]) == 130
-    assert "holds the run up to step 45 of 60" in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+        assert cli.main(["run", str(case), "--out", str(cut), "--checkpoint-every", "20"]) == status
+    err = capsys.readouterr().err
+    assert f"{said}: {cut / 'r.checkpoint.nc'} holds the run up to step 45 of 60" in err
+    assert signal.getsignal(sig) is before  # put back
     rc, s = run(["--resume", "--out", str(cut)], capsys)
     assert rc == 0 and s["steps_completed"] == 60
     a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(cut / "r.nc")
@@ -325,10 +376,16 @@ def test_help_lists_the_exit_statuses_the_commands_return(capsys):
         cli.main(["--help"])
     out = capsys.readouterr().out
     listed = [int(line.split()[0]) for line in out.split("exit status:")[1].splitlines() if line[:4].strip().isdigit()]
-    assert listed == [0, 1, 2, 3, 4, 130]
+    assert listed == [0, 1, 2, 3, 4, 129, 130, 143]
     import inspect
     import re
 
     # every status the module can return: `return N ...` and the run's `status = N`
     returned = {int(m) for m in re.findall(r"(?:return|status =) (\d+)\b", inspect.getsource(cli))}
+    import signal
+
+    from aeroharvest.simulate import RunTerminated
+
+    # and the run's 128 + signal of a SIGTERM or SIGHUP (RunTerminated's status)
+    returned |= {RunTerminated(sig, "ck").code for sig in (signal.SIGTERM, signal.SIGHUP)}
     assert returned == set(listed), returned

@@ -7,6 +7,7 @@ import argparse
 import contextlib
 import json
 import math
+import os
 import sys
 
 import numpy as np
@@ -87,12 +88,22 @@ def _is_result(path) -> bool:
 
 
 def _run(args: argparse.Namespace) -> int:
+    """`aeroharvest run`; the output's lock (if taken) is released on return."""
+    held: list = []
+    try:
+        return _run_command(args, held)
+    finally:
+        for fh in held:
+            _unlock_run(fh)
+
+
+def _run_command(args: argparse.Namespace, held: list) -> int:
     from pathlib import Path
 
     from .case import Case, CaseError, load_case
     from .checkpoint import SUFFIX, checkpoint_for, result_for
     from .integrity import remove_stale_temporaries
-    from .simulate import SimulationError, resume, simulate
+    from .simulate import RunTerminated, SimulationError, resume, simulate
 
     ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
     plot = not args.no_plot
@@ -106,6 +117,9 @@ def _run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.checkpoint_seconds) and args.checkpoint_seconds > 0):
         print(f"error: --checkpoint-seconds must be a finite number > 0 (s), got {args.checkpoint_seconds}",
               file=sys.stderr)
+        return 2
+    if args.restart and args.resume:
+        print("error: --restart starts the case afresh; --resume continues its checkpoint: give one", file=sys.stderr)
         return 2
     if args.resume:
         named = args.case is not None and args.case.endswith(SUFFIX)  # one checkpoint among several, by name
@@ -182,12 +196,28 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as e:
         print(f"error: --out: cannot make the directory {path.parent}: {e.strerror or e}", file=sys.stderr)
         return 2
+    if not os.access(path.parent, os.W_OK):
+        print(f"error: --out: the directory {path.parent} is not writable (the result and its checkpoint go there)",
+              file=sys.stderr)
+        return 2
+    lock = _lock_run(path)
+    if lock is not None:
+        held.append(lock)
+    else:
+        print(f"error: another aeroharvest run is writing {path} (it holds {_lock_path(path)}); wait for it, "
+              f"or give another --out", file=sys.stderr)
+        return 2
     for f in (path, ck):
         remove_stale_temporaries(f)
-    if not args.resume and ck.is_file() and not args.json:
-        print(f"note: {ck} held an unfinished run ({_checkpoint_step(ck)}); this run replaces it "
-              f"(`aeroharvest run --resume --out {ck.parent}` would have continued it)", file=sys.stderr)
-    status = 0
+    if not args.resume and ck.is_file():
+        if not args.restart:
+            print(f"error: {ck} holds an unfinished run ({_checkpoint_step(ck)}): continue it with "
+                  f"`aeroharvest run --resume --out {ck.parent}`, or give --restart to replace it", file=sys.stderr)
+            return 2
+        if not args.json:
+            print(f"note: {ck} held an unfinished run ({_checkpoint_step(ck)}); --restart replaces it",
+                  file=sys.stderr)
+    status, replays = 0, False
     try:
         if args.resume:
             from .checkpoint import CheckpointError
@@ -211,31 +241,36 @@ def _run(args: argparse.Namespace) -> int:
                 res = simulate(layout, speed, steps, progress=not args.json, checkpoint=ck, attrs=attrs, **ck_args,
                                **kwargs)
     except SimulationError as e:
-        res, status = e.result, 3
+        res, status, replays = e.result, 3, e.physical
         print(f"run stopped: {e}", file=sys.stderr)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, RunTerminated) as e:
+        what = "interrupted" if isinstance(e, KeyboardInterrupt) else f"terminated ({_signal_name(e.signal)})"
         if ck.is_file():
-            print(f"\ninterrupted: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
+            print(f"\n{what}: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
                   f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
         else:
-            print("\ninterrupted before the first checkpoint", file=sys.stderr)
-        return 130
+            print(f"\n{what} before the first checkpoint", file=sys.stderr)
+        return 130 if isinstance(e, KeyboardInterrupt) else int(e.code)
+    except ValueError as e:  # an argument the case could not check (the checkpoint's directory)
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     try:
         path = res.save(path)
     except OSError as e:  # a full disk: the checkpoint (if any) still holds the run
-        kept = f"; {ck} holds the run up to its last checkpoint (`aeroharvest run --resume --out {ck.parent}`)" \
+        kept = f"; {ck} holds the run up to {_checkpoint_step(ck)} (`aeroharvest run --resume --out {ck.parent}`)" \
             if ck.is_file() else ""
         print(f"error: could not write {path}: {e}{kept}", file=sys.stderr)
         return 4
-    if res.completed:  # only once the result is safely on disk
+    except KeyboardInterrupt:  # the result's write is atomic: the file is whole or absent
+        kept = f"; {ck} holds the run up to {_checkpoint_step(ck)}" if ck.is_file() else ""
+        print(f"\ninterrupted while writing {path}{kept}", file=sys.stderr)
+        return 130
+    # Only once the result is safely on disk. A run the flow stopped (a bound, touching plates ...)
+    # would replay the same stop from its checkpoint; one the machinery stopped may be retried.
+    if res.completed or (status == 3 and replays):
         ck.unlink(missing_ok=True)
-    png = None
     if args.resume:  # output.plot of the case file the run started from (recorded by this command)
         plot = plot and bool(res.ds.attrs.get("output_plot", 1))
-    if plot:
-        from . import plotting
-
-        png = plotting.save(plotting.summary(res.ds), path.with_suffix(".png"), dpi=110)
     from .analysis import mean_power
 
     t = res.ds["time"].values
@@ -254,12 +289,14 @@ def _run(args: argparse.Namespace) -> int:
         "steady_state_detected": None if mp is None else bool(mp.detected),
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
         "result": str(path),
-        "figure": None if png is None else str(png),
+        "figure": None,
     }
     if args.json:
+        png, failed = _draw_summary(res, path, plot)  # the figure's path is part of the summary
+        summary["figure"] = None if png is None else str(png)
         print(json.dumps(summary))
     else:
-        print(f"wrote {path}" + (f" and {png}" if png else ""))
+        print(f"wrote {path}")
         if mp is not None:
             how = "steady limit cycle" if mp.detected else "no steady state detected; last quarter"
             if not res.completed:  # the run stopped itself: what it had is a transient, not a yield
@@ -272,7 +309,29 @@ def _run(args: argparse.Namespace) -> int:
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
             if len(mp.per_harvester) > 1:
                 print(f"array: mean power {1e3 * mp.total:.3f} mW in all")
-    return status
+        png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
+        if png is not None:
+            print(f"wrote {png}")
+    return status if failed is None else failed
+
+
+def _draw_summary(res, path, plot: bool):
+    """The run's summary figure beside its result: (its path or None, None or the exit status of a
+    failure, which is said here)."""
+    if not plot:
+        return None, None
+    from . import plotting
+
+    png = path.with_suffix(".png")
+    then = f"the result {path} is written (`aeroharvest plot {path}` draws the figure)"
+    try:
+        return plotting.save(plotting.summary(res.ds), png, dpi=110), None
+    except OSError as e:
+        print(f"error: could not write {png}: {e.strerror or e}; {then}", file=sys.stderr)
+        return None, 4
+    except KeyboardInterrupt:
+        print(f"\ninterrupted while drawing {png}; {then}", file=sys.stderr)
+        return None, 130
 
 
 def _trend(ds, i: int, window: tuple[float, float]) -> str:
@@ -462,6 +521,52 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _lock_path(result):
+    return result.with_name(f".{result.name}.lock")
+
+
+def _lock_run(result):
+    """An exclusive lock on a run's output (a hidden ``.NAME.lock`` beside it, held until
+    :func:`_unlock_run` or the process ends), or None when another run holds it: two runs into one
+    --out would overwrite each other's checkpoint."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        return open(os.devnull)
+    where = _lock_path(result)
+    for _ in range(3):
+        fh = open(where, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            return None
+        try:  # the lock file a finishing run unlinked after we opened it is no lock: take the new one
+            if os.stat(where).st_ino == os.fstat(fh.fileno()).st_ino:
+                return fh
+        except FileNotFoundError:
+            pass
+        fh.close()
+    return None
+
+
+def _unlock_run(fh) -> None:
+    """Remove the lock file (while still holding it) and release it."""
+    if fh.name != os.devnull:
+        with contextlib.suppress(OSError):
+            os.unlink(fh.name)
+    fh.close()
+
+
+def _signal_name(signum: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
 def _check_store_free(store) -> None:
     """Raise the store's StoreError if another sweep holds its lock (no store given: run_sweep says so)."""
     from .sweep import SweepStore
@@ -575,8 +680,12 @@ EXIT_CODES = """exit status:
        an optional dependency missing (dask)
   3    run: the run stopped (diverged, passed a bound, plates touched, no convergence); what it
        had is written. flutter: the eigen-solver found no answer at these settings
-  4    run: the result could not be written (the checkpoint, if any, still holds the run)
-  130  interrupted (Ctrl-C); run: continue with --resume"""
+  4    run: the result or its figure could not be written (the checkpoint, if any, still holds
+       the run; a figure's failure comes after the result is written)
+  129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume
+  130  interrupted (Ctrl-C); run: continue with --resume
+  143  run: SIGTERM (a scheduler's time limit, kill), after checkpointing the step; continue with
+       --resume"""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -601,6 +710,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="continue the interrupted run in --out (default: the current directory) from its checkpoint "
                           "(or name the checkpoint in place of the case: run --resume DIR/r.checkpoint.nc)")
+    run.add_argument("--restart", action="store_true",
+                     help="start the case afresh even though --out holds an unfinished run's checkpoint (which "
+                          "it replaces); without it such a run is refused, so that a forgotten --resume loses nothing")
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
                      help="save the full state every K steps (default 500)")
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",

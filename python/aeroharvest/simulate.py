@@ -220,7 +220,9 @@ def simulate(
         and/or every ``checkpoint_seconds`` of wall time, and at Ctrl-C (SIGINT, in the main thread,
         while Python's default handler is installed: the step in progress is finished and saved, then
         KeyboardInterrupt is raised; a second Ctrl-C stops at once; one during the last step lets the
-        run complete, and a fault in that step stops it as usual); :func:`resume` continues from it.
+        run complete, and a fault in that step stops it as usual); likewise at SIGTERM or SIGHUP
+        (while their handlers are the default), which then raise :class:`RunTerminated`, a
+        SystemExit of status 143 or 129; :func:`resume` continues from it.
         Its directory must exist and be writable (checked before step 1).
     checkpoint_every : write the checkpoint every this many steps (1 to 10,000,000).
     checkpoint_seconds : write the checkpoint every this many seconds of wall time (> 0). With
@@ -257,6 +259,8 @@ def simulate(
         to there.
     KeyboardInterrupt
         at Ctrl-C, after the checkpoint (if any) is written.
+    RunTerminated
+        at SIGTERM or SIGHUP in a run with a checkpoint, after writing it.
 
     Warns
     -----
@@ -404,7 +408,7 @@ def resume(
     ------
     CheckpointError (a ValueError)
         a missing, damaged, incomplete or foreign file (the message says which).
-    SimulationError, KeyboardInterrupt
+    SimulationError, KeyboardInterrupt, RunTerminated
         as :func:`simulate`.
 
     Warns
@@ -580,31 +584,63 @@ def _first_bad_row(*arrays: np.ndarray) -> int | None:
     return None if ok.all() else int(np.argmin(ok))
 
 
-class _DeferredInterrupt:
-    """While a checkpointed run steps (in the main thread): the first SIGINT (Ctrl-C) is held until the
-    step in progress is done, so that the run can checkpoint that step before it stops; a second one
-    interrupts at once."""
+class RunTerminated(SystemExit):
+    """A checkpointed run stopped by SIGTERM (a batch scheduler's time limit, ``kill``, ``docker
+    stop``) or SIGHUP (a closed terminal) after writing its checkpoint: a SystemExit with status
+    128 + the signal's number (143, 129), so that the process ends as the signal would have ended
+    it, the checkpoint written. ``signal`` is the signal's number, ``checkpoint`` the file."""
 
-    def __init__(self) -> None:
+    def __init__(self, signum: int, checkpoint: str) -> None:
+        super().__init__(128 + signum)
+        self.signal = signum
+        self.checkpoint = checkpoint
+
+
+def _termination_signals() -> tuple:
+    import signal
+
+    return tuple(getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+
+class _DeferredInterrupt:
+    """While a checkpointed run steps (in the main thread): the first SIGINT (Ctrl-C), SIGTERM or
+    SIGHUP is held until the step in progress is done, so that the run can checkpoint that step
+    before it stops; a second one stops it at once (at the last checkpoint). Only signals whose
+    handler is Python's default are taken over (a program's own handlers are left alone)."""
+
+    def __init__(self, checkpoint: str) -> None:
         import signal
         import threading
 
-        self.asked, self._old = False, None
-        if threading.current_thread() is threading.main_thread() and \
-                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            self._old = signal.signal(signal.SIGINT, self._handle)
+        self.checkpoint = checkpoint
+        self.asked: int | None = None  # the signal received
+        self._old: dict = {}
+        if threading.current_thread() is not threading.main_thread():
+            return
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._old[signal.SIGINT] = signal.signal(signal.SIGINT, self._handle)
+        for sig in _termination_signals():
+            if signal.getsignal(sig) is signal.SIG_DFL:
+                self._old[sig] = signal.signal(sig, self._handle)
 
     def _handle(self, signum, frame) -> None:
-        if self.asked:
+        if self.asked is not None:
+            self.stop(signum)  # at once: the last checkpoint stands
+        self.asked = signum
+
+    def stop(self, signum: int):
+        import signal
+
+        if signum == signal.SIGINT:
             raise KeyboardInterrupt
-        self.asked = True
+        raise RunTerminated(signum, self.checkpoint)
 
     def restore(self) -> None:
         import signal
 
-        if self._old is not None:
-            signal.signal(signal.SIGINT, self._old)
-            self._old = None
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
 
 
 class _Checkpointer:
@@ -824,7 +860,7 @@ class _Run:
         wall0 = _time.perf_counter()
         bar = tqdm(total=self.steps, initial=self.start, disable=not progress, unit="step", desc="simulate",
                    mininterval=0.5)
-        interrupt = _DeferredInterrupt() if checkpointer is not None else None
+        interrupt = _DeferredInterrupt(str(checkpointer.path)) if checkpointer is not None else None
         try:
             # A failing step's trial states may overflow (plates that overlap): every trial state is
             # checked for NaN and inf and every failure diagnosed, so numpy's warnings would only repeat it.
@@ -875,13 +911,14 @@ class _Run:
                     bar.update(1)
                     if step % 100 == 0:
                         bar.set_postfix(wake=self.aero.wake_size, refresh=False)
-                    if interrupt is not None and interrupt.asked and step < self.steps:
-                        # Ctrl-C during the step: it was finished first, so the checkpoint loses nothing
+                    if interrupt is not None and interrupt.asked is not None and step < self.steps:
+                        # Ctrl-C (or SIGTERM, SIGHUP) during the step: it was finished first, so the
+                        # checkpoint loses nothing
                         try:
                             checkpointer.write(self, step)
                         except OSError as e:  # the interrupt still stops the run; the last checkpoint stands
                             warnings.warn(f"checkpoint not written at step {step}: {e}", RuntimeWarning, stacklevel=2)
-                        raise KeyboardInterrupt
+                        interrupt.stop(interrupt.asked)
         finally:
             bar.close()
             if interrupt is not None:
@@ -975,4 +1012,4 @@ def simulate_motion(
     return Result(ds)
 
 
-__all__ = ["SimulationError", "simulate", "resume", "simulate_motion", "layout_from_dict", "default_dt", "default_delta", "poses"]
+__all__ = ["SimulationError", "RunTerminated", "AtRestWarning", "simulate", "resume", "simulate_motion", "layout_from_dict", "default_dt", "default_delta", "poses"]
