@@ -77,8 +77,21 @@ def test_random_inputs_match_numpy(tg, src, delta, data):
     # package sums such clouds in a power-of-two unit and gets them right (tests/test_bad_input.py)
     dist = pair_terms(tg, src, gam, delta)[2]
     finite &= ~((dist > 0.0) & (dist * dist + delta * delta < np.finfo(float).tiny)).any(axis=1)
-    got = ah.induced_velocity(tg, src, gam, delta, method="direct")
+    try:
+        got = ah.induced_velocity(tg, src, gam, delta, method="direct")
+    except ValueError as e:  # a term Γ/r² beyond double precision (a pair 2.5e-154 m apart, Γ = 12)
+        assert "beyond double precision" in str(e) and not np.isfinite(want).all()
+        return
     assert np.all(np.abs(got - want)[finite] <= 1e-14 * scale[finite, None] + 1e-300)
+
+
+def test_a_term_beyond_double_precision_is_an_error_not_inf():
+    # found by the test above: Γ/r² = 12/(2.5e-154)² overflows though Γ Δx/r² would not
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert not np.isfinite(velocity(np.zeros((1, 2)), np.array([[2.48719248e-154, 0.0]]), np.array([12.0]),
+                                        0.0)).all()
+    with pytest.raises(ValueError, match="beyond double precision"):
+        ah.induced_velocity(np.zeros((1, 2)), [[1.0, 0.0], [2.48719248e-154, 0.0]], [12.0, 12.0], method="direct")
 
 
 # --- one pair against exact rational arithmetic ---------------------------------------------------

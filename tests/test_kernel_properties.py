@@ -10,11 +10,12 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import aeroharvest as ah
+from aeroharvest.kernels import BEYOND_DOUBLE
 from vortex_oracle import EPS, INV_TWO_PI, abs_scale, perturbation_scale
 
 SETTINGS = settings(max_examples=60, deadline=None)
@@ -41,11 +42,21 @@ def vortex_sets(draw, min_size: int = 2, max_size: int = 40):
 
 @SETTINGS
 @given(a=arrays(float, 2, elements=anyfloat), b=arrays(float, 2, elements=anyfloat), g=circ, delta=deltas)
+@example(a=np.zeros(2), b=np.full(2, 5e-324), g=9.5367431640625e-07, delta=0.0)  # found under hypothesis 6.100
 def test_pair_interaction_is_antisymmetric(a, b, g, delta):
     # The velocity that b induces at a is minus the one a induces at b, for equal circulations:
-    # K(−Δ) = −K(Δ). Float subtraction is sign-symmetric, so this holds bit for bit (even for pairs so
-    # close that the velocity overflows: assert_array_equal treats NaN as equal to NaN).
-    uab = ah.induced_velocity(a[None], b[None], [g], delta)
+    # K(−Δ) = −K(Δ). Float subtraction is sign-symmetric, so this holds bit for bit. A pair so close
+    # that the velocity overflows is an error both ways (a subnormal pair had blamed gamma as "not
+    # finite": its circulation in the pair's unit overflowed).
+    try:
+        uab = ah.induced_velocity(a[None], b[None], [g], delta)
+    except ValueError as e:
+        assert str(e) == BEYOND_DOUBLE
+        for call in (lambda: ah.induced_velocity(b[None], a[None], [g], delta),
+                     lambda: ah.self_induced_velocity(np.stack([a, b]), [g, g], delta)):
+            with pytest.raises(ValueError, match="beyond double precision"):
+                call()
+        return
     uba = ah.induced_velocity(b[None], a[None], [g], delta)
     np.testing.assert_array_equal(uab, -uba)
     # ... and the pair is the self-induction of the set {a, b}.

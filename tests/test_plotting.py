@@ -256,13 +256,13 @@ def test_flutter_curve_and_bifurcation(tmp_path):
     u = np.linspace(7.8, 9.6, 10)
     amp = np.column_stack([20 * np.sqrt(u - 7.78), 20 * np.sqrt(u - 7.78)])
     fig = pl.bifurcation(u, amp, hopf=7.78, max_power=(8.7, 63.0),
-                         paper={"hopf": 7.78, "max": (8.7, 63.049)}, ylabel="mean power per harvester (mW)",
+                         paper={"hopf": 7.78, "max": (8.7, 63.049), "unit": " mW"}, ylabel="mean power per harvester (mW)",
                          title="Fig. 12(b): d/b = 1", path=tmp_path / "bif.png")
     assert_labelled(fig, "d/b = 1")
     labels = [ln.get_label() for ln in fig.get_axes()[0].get_lines()]
     assert any("Hopf, 7.78" in lab for lab in labels)
-    assert any("paper maximum, 63.049" in lab for lab in labels)
-    assert any("maximum mean power, 8.7" in lab for lab in labels)
+    assert any("paper maximum, 63.049 mW at 8.7 m/s" in lab for lab in labels)
+    assert any("maximum mean power, 63 mW at 8.7 m/s" in lab for lab in labels)  # the value with its unit
     with pytest.raises(ValueError, match="one row per speed"):
         pl.bifurcation(u, amp[:-1], ylabel="pitch LCO amplitude (deg)")
     with pytest.raises(TypeError, match="ylabel"):  # SI amplitudes must not be drawn under a deg label
@@ -332,7 +332,7 @@ def test_summary_without_wake_and_truncated_run(ds):
     # a new attrs dict: copy shares the fixture's, which later tests use whole
     d.attrs = {**d.attrs, "status": "plates 0 and 1 touch at step 1200", "steps_completed": 1200}
     fig = pl.time_histories(d)
-    assert "stopped at step 1200" in fig.get_axes()[0].get_title()
+    assert "stopped at step 1200" in fig._suptitle.get_text()  # above the harvesters' legend
     for ax in fig.get_axes():
         for line in ax.get_lines():
             assert line.get_xdata().size == 1201
@@ -705,3 +705,18 @@ def test_spectrum_plot_labels_no_sidelobe_of_a_short_window_as_a_sideband():
     # but not one 2.5 bins from a stronger labelled peak: it cannot be told from that peak's sidelobe
     x = x + 0.05 * np.sin(TWO_PI * 6.75 * t)
     assert _spectrum_labels(x, t) == ["f₀ = 5.000 Hz", "1.3 f₀"]
+
+
+def test_a_plate_whose_wake_is_round_off_is_drawn_grey(ds):
+    # Fig. 14's middle plate at rest sheds |Γ| ~ 1e-10 of its neighbours': its round-off's sign had been
+    # drawn red and blue, as strong-looking as a real wake
+    d = ds.copy(deep=True)
+    one = d["wake_plate"].values == 1
+    d["wake_gamma"].values[one] *= 1e-12
+    ax = pl.wake_snapshot(d, -1, extent_chords=None).get_axes()[0]
+    grey = [c for c in ax.collections if tuple(np.round(c.get_facecolor()[0], 3)) == (0.7, 0.7, 0.7, 1.0)]
+    assert len(grey) == 1 and grey[0].get_offsets().shape[0] == int((one[-1] & np.isfinite(d["wake_x"].values[-1])).sum())
+    assert any("below 1e-06 of the largest" in t.get_text() for t in ax.get_legend().get_texts())
+    # a real wake, whose Γ passes through zero, keeps its colours and its legend
+    ax = pl.wake_snapshot(ds, -1, extent_chords=None).get_axes()[0]
+    assert len(ax.get_legend().get_texts()) == 3

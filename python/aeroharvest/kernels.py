@@ -108,14 +108,22 @@ def _in_cloud_unit(points: tuple[np.ndarray, ...], gamma: np.ndarray, delta: flo
     e = _exponent(*points, delta=delta)
     if not e:
         return points, gamma, delta
-    return tuple(np.ldexp(p, -e) for p in points), np.ldexp(gamma, -e), math.ldexp(delta, -e)
+    with np.errstate(over="ignore"):
+        g = np.ldexp(gamma, -e)
+    # Γ in units of a cloud smaller than ~1e-300 m can overflow: then so does every velocity Γ/(2πr)
+    # of the cloud's scale (it is Γ/size to a factor of order one)
+    return tuple(np.ldexp(p, -e) for p in points), _finite(g), math.ldexp(delta, -e)
 
 
 def _finite(u: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(u)):
-        raise ValueError("a term Γ/(r² + δ²) of the sum is beyond double precision: circulations too large, or "
-                         "(with delta = 0) two vortices nearer than about 1e-154 m (see aeroharvest.kernels)")
+        raise ValueError(BEYOND_DOUBLE)
     return u
+
+
+#: The message of a sum whose result would not be a finite double.
+BEYOND_DOUBLE = ("a term Γ/(r² + δ²) of the sum is beyond double precision: circulations too large, or "
+                 "(with delta = 0) two vortices nearer than about 1e-154 m (see aeroharvest.kernels)")
 
 
 METHODS = ("auto", "direct", "fmm")

@@ -233,9 +233,9 @@ def time_histories(
                            ncol=min(k, 6), frameon=False)
             axes[1].legend(handles[-1:], labels[-1:], loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize="small",
                            frameon=False)
-    if ncols == 1:
+    if ncols == 1 and not (k > 1 or window is not None):
         axes[0].set_title(case_title(ds))
-    else:
+    else:  # above the legend that sits on the first axes (an axes title ran into it)
         fig.suptitle(case_title(ds))
     return _maybe_save(fig, path)
 
@@ -384,12 +384,36 @@ def _snapshot_line(ds: Any, snapshot: int) -> str:
     return line
 
 
+#: The wake of a plate whose strongest vortex is weaker than this fraction of the snapshot's strongest
+#: is drawn grey, as Γ ≈ 0: the sign of round-off (a plate at rest beside moving ones sheds |Γ| ~ 1e-10
+#: of theirs) is not a wake. (Single weak vortices of a real wake, where its Γ changes sign, keep
+#: their colour.)
+WEAK_CIRCULATION = 1e-6
+_WEAK_COLOUR = "0.7"
+
+
+def _weak(g: np.ndarray, plate: np.ndarray) -> np.ndarray:
+    """Mask of the vortices of plates whose whole wake is weak (see WEAK_CIRCULATION)."""
+    weak = np.zeros(g.size, bool)
+    if not g.size:
+        return weak
+    top = np.abs(g).max()
+    for p in np.unique(plate):
+        mine = plate == p
+        if np.abs(g[mine]).max() < WEAK_CIRCULATION * top:
+            weak |= mine
+    return weak
+
+
 def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
-    step, x, y, g, _ = an._snapshot(ds, snapshot)
+    step, x, y, g, plate = an._snapshot(ds, snapshot)
     ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
     artists = []
+    weak = _weak(g, plate)
+    if weak.any():
+        artists.append(ax.scatter(x[weak], y[weak], s=size, c=_WEAK_COLOUR, linewidths=0, zorder=1))
     for sign, colour in ((1.0, _POS_COLOUR), (-1.0, _NEG_COLOUR)):
-        sel = np.sign(g) == sign
+        sel = (np.sign(g) == sign) & ~weak
         artists.append(ax.scatter(x[sel], y[sel], s=size, c=colour, linewidths=0, zorder=2))
     for i, seg in enumerate(plate_segments(ds, ti)):
         (line,) = ax.plot(seg[:, 0], seg[:, 1], "-", color="k", lw=2.5, solid_capstyle="round", zorder=3)
@@ -401,15 +425,18 @@ def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
     return artists
 
 
-def _wake_legend(ax: Axes) -> None:
+def _wake_legend(ax: Axes, weak: bool = False) -> None:
     handles = [
         Line2D([], [], ls="", marker="o", color=_POS_COLOUR, label="Γ > 0 (clockwise)"),
         Line2D([], [], ls="", marker="o", color=_NEG_COLOUR, label="Γ < 0 (counter-clockwise)"),
-        Line2D([], [], color="k", lw=2.5, label="plates"),
     ]
-    # below the axes: a wake fills its axes, and a legend inside hides plates or vortices
-    ax.legend(handles=handles, fontsize="x-small", loc="upper right", bbox_to_anchor=(1.0, -0.12), ncol=3,
-              frameon=False)
+    if weak:
+        handles.append(Line2D([], [], ls="", marker="o", color=_WEAK_COLOUR,
+                              label=f"a plate's wake below {WEAK_CIRCULATION:g} of the largest |Γ| (≈ 0)"))
+    handles.append(Line2D([], [], color="k", lw=2.5, label="plates"))
+    # right of the axes: a wake fills its axes, and a legend inside hides plates or vortices (below,
+    # it ran into the x label)
+    ax.legend(handles=handles, fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
 
 
 def wake_snapshot(
@@ -460,7 +487,7 @@ def wake_snapshot(
     head = f"{case_title(ds)}\n" if name_case else ""
     ax.set_title(f"{head}{_snapshot_line(ds, snapshot)}{note}", fontsize="medium")
     ax.grid(True, lw=0.3)
-    _wake_legend(ax)
+    _wake_legend(ax, bool(_weak(*an._snapshot(ds, snapshot)[3:]).any()))
     return _maybe_save(fig, path)
 
 
@@ -615,7 +642,7 @@ def animate_wake(
             step = int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else s
             t = float(ds["snapshot_time"].values[s]) if "snapshot_time" in ds else float("nan")
             ax.set_title(f"{title}\nwake at step {step}, t = {t:.3f} s{note}", fontsize="medium")
-            _wake_legend(ax)
+            _wake_legend(ax, bool(_weak(*an._snapshot(ds, s)[3:]).any()))
             writer.grab_frame()
     return path
 
@@ -739,7 +766,8 @@ def bifurcation(
     ``hopf``: the Hopf speed (m/s), drawn as a vertical line and a point at zero amplitude.
     ``max_power``: the speed (m/s) of maximum mean power, or (speed, value), drawn as a dotted line.
     ``paper``: the paper's values: a pair (speeds, values) of points, or a mapping with any of
-    ``"hopf"`` (m/s), ``"max"`` ((speed, value) or speed) and ``"points"`` ((speeds, values)).
+    ``"hopf"`` (m/s), ``"max"`` ((speed, value) or speed), ``"points"`` ((speeds, values)) and
+    ``"unit"`` (of the values, e.g. " mW", for the legend).
     """
     u = np.atleast_1d(np.asarray(speeds, dtype=float))
     amp = np.asarray(amplitudes, dtype=float)
@@ -760,7 +788,9 @@ def bifurcation(
         ax.plot([float(hopf)], [0.0], "D", color="tab:green", ms=6)
     if max_power is not None:
         mp = np.atleast_1d(np.asarray(max_power, dtype=float))
-        ax.axvline(mp[0], ls=":", color="tab:purple", lw=1.2, label=f"maximum mean power, {mp[0]:.4g} m/s")
+        unit = dict(paper).get("unit", "") if isinstance(paper, Mapping) else ""
+        value = f"{mp[1]:.4g}{unit} at " if mp.size > 1 else ""
+        ax.axvline(mp[0], ls=":", color="tab:purple", lw=1.2, label=f"maximum mean power, {value}{mp[0]:.4g} m/s")
         if mp.size > 1:
             ax.plot([mp[0]], [mp[1]], "*", color="tab:purple", ms=10)
     if paper is not None:
@@ -775,9 +805,9 @@ def bifurcation(
             m = np.atleast_1d(np.asarray(pd["max"], dtype=float))
             if m.size > 1:
                 ax.plot([m[0]], [m[1]], "*", mfc="none", color="tab:red", ms=12,
-                        label=f"paper maximum, {m[1]:.5g} at {m[0]:.3g} m/s")
+                        label=f"paper maximum, {m[1]:.5g}{pd.get('unit', '')} at {m[0]:.3g} m/s")
             else:
-                ax.axvline(m[0], ls=":", color="tab:red", lw=0.8, label=f"paper maximum, {m[0]:.3g} m/s")
+                ax.axvline(m[0], ls=":", color="tab:red", lw=0.8, label=f"paper maximum power at {m[0]:.3g} m/s")
     ax.set_xlabel("free-stream speed U∞ (m/s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize="medium")

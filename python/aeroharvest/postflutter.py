@@ -584,14 +584,16 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
         ax.plot(uu, yy, "o", mfc="none", color="0.4", ms=6, label="not settled (last quarter of run)")
     bad = [r for r in recs if r["status"] != "completed"]
     if bad:
+        from matplotlib.transforms import blended_transform_factory
+
+        # along the bottom of the axes, not at a value: a run that stopped has no LCO (its peak |θ|
+        # before the contact, 25–44°, had squeezed the branch into a third of the axes)
         ub = [r["speed"] for r in bad]
+        lab = "stopped: plates touch / fault (no LCO value)"
         if key == "pitch_amplitude_deg":
-            yb = [max(r["max_abs_pitch_deg"]) for r in bad]
-            lab = "stopped: plates touch / fault (peak |θ| before the stop)"
-        else:
-            yb = [0.0] * len(bad)
-            lab = "stopped: plates touch / fault (no LCO value)"
-        ax.plot(ub, yb, "x", color="tab:red", ms=8, mew=2, label=lab)
+            lab += "; peak |θ| before the stop " + ", ".join(f"{max(r['max_abs_pitch_deg']):.0f}°" for r in bad)
+        ax.plot(ub, [0.03] * len(ub), "x", color="tab:red", ms=8, mew=2, label=lab, clip_on=False,
+                transform=blended_transform_factory(ax.transData, ax.transAxes))
     if quick:  # a Hopf speed fitted to a few short, coarse runs is a check of the pipeline, not a result
         for ln in ax.get_lines():
             if ln.get_label().startswith("Hopf,"):
@@ -623,7 +625,8 @@ def _fig10_figures(recs, d, nums, quick, out: Path) -> list[Path]:
     from . import plotting as pl
 
     fig = _diagram(recs, d, quick, "pitch_amplitude_deg", 1.0, "pitch LCO amplitude (deg)",
-                   "Fig. 10: pitch LCO amplitude (ellipse fit)", paper={"hopf": PAPER["flutter_speed"][d]},
+                   "Fig. 10: pitch LCO amplitude (ellipse fit)",
+                   paper={"hopf": PAPER["flutter_speed"][d], "max": PAPER["max_power"][d][0]},
                    hopf=nums["hopf_speed"], max_power=nums.get("max_power_speed"))
     return [pl.save(fig, out / f"fig10_db{d}.png")]
 
@@ -633,13 +636,14 @@ def _fig12_figures(recs, d, nums, quick, out: Path) -> list[Path]:
 
     hopf = nums["hopf_speed"]
     mp = (nums["max_power_speed"], nums["max_power_mW"]) if "max_power_speed" in nums else None
+    pu, pp = PAPER["max_power"][d]
     fig = _diagram(recs, d, quick, "voltage_amplitude_V", 1.0, "voltage LCO amplitude (V)",
-                   "Fig. 12(a): voltage LCO amplitude", paper={"hopf": PAPER["flutter_speed"][d]}, hopf=hopf,
+                   "Fig. 12(a): voltage LCO amplitude", paper={"hopf": PAPER["flutter_speed"][d], "max": pu}, hopf=hopf,
                    max_power=None if mp is None else mp[0])
     files = [pl.save(fig, out / f"fig12_db{d}_voltage.png")]
-    pu, pp = PAPER["max_power"][d]
     fig = _diagram(recs, d, quick, "mean_power_W", 1e3, "mean power per harvester (mW)",
-                   "Fig. 12(b): mean harvested power", paper={"hopf": PAPER["flutter_speed"][d], "max": (pu, 1e3 * pp)},
+                   "Fig. 12(b): mean harvested power",
+                   paper={"hopf": PAPER["flutter_speed"][d], "max": (pu, 1e3 * pp), "unit": " mW"},
                    hopf=hopf, max_power=mp)
     return files + [pl.save(fig, out / f"fig12_db{d}_power.png")]
 
@@ -981,7 +985,10 @@ def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Execu
         if amp.size and amp[-1] > 0:
             t_visible = float(t[-1] + max(0.0, math.log(math.radians(0.1) / amp[-1])) / sigma_mid)
     rest = all(v is None for v in list(dep_h.values())[-1:] + list(dep_t.values())[-1:])
-    files = [pl.save(pl.time_histories(ds, ("h", "theta", "V")), out / "fig14_histories.png")]
+    hist = pl.time_histories(ds, ("h", "theta", "V"))
+    hist.suptitle(f"Fig. 14: start q1 = (0, θ0, 0), q2 = 0, q3 = (0, −θ0, 0), θ0 = {math.degrees(FIG14_THETA0):g}°\n"
+                  f"{pl.case_title(ds)}" + (" [QUICK]" if quick else ""))
+    files = [pl.save(hist, out / "fig14_histories.png")]
     fig = _new_figure(figsize=(8.0, 4.5), layout="constrained")
     ax = fig.add_subplot()
     ax.semilogy(t, np.maximum(np.abs(np.degrees(th1)), 1e-20), lw=0.8, label="|θ₁| middle plate (deg)")
@@ -1113,9 +1120,16 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
                 ax.axhline(PAPER["model_md_8p7"]["pitch_max_abs_deg"], ls="--", color="tab:green", lw=0.9,
                            label="MODEL.md reference, 17° (peak |θ|)")
             if logx:
+                from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+
                 ax.set_xscale("log")
                 # explicit limits: with no analysable run (quick mode) there is no data to autoscale on
                 ax.set_xlim(x.min() / 1.25, x.max() * 1.25)
+                # ticks at the δ values run, written plainly (log minor labels ran together: "3×10⁰4×10⁰")
+                ax.xaxis.set_major_locator(FixedLocator(sorted(set(x.tolist()))))
+                ax.xaxis.set_major_formatter(lambda v, _: f"{v:g}")
+                ax.xaxis.set_minor_locator(NullLocator())
+                ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)
             ax.grid(True, which="both", lw=0.3)

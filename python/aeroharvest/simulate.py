@@ -437,10 +437,25 @@ def resume(
 _FORMAT_ATTRS = ("coordinates", "CLASS", "DIMENSION_LIST", "NAME", "REFERENCE_LIST")
 
 
+def _netcdf4_round_trip(ds):
+    """``ds`` written as NetCDF-4 (h5netcdf) and read back: in memory, or through a temporary file
+    with an xarray (before 2025.07) that writes h5netcdf to files only."""
+    import io
+    import tempfile
+
+    import xarray as xr
+
+    try:
+        body = bytes(ds.to_netcdf(engine="h5netcdf"))
+    except ValueError:
+        with tempfile.TemporaryDirectory() as d:
+            ds.to_netcdf(Path(d) / "attrs.nc", engine="h5netcdf")
+            return xr.load_dataset(Path(d) / "attrs.nc", engine="h5netcdf")
+    return xr.load_dataset(io.BytesIO(body), engine="h5netcdf")
+
+
 def _user_attrs(attrs) -> dict:
     """``attrs`` checked before any step runs: each one must come back from a NetCDF-4 file as given."""
-    import io
-
     import xarray as xr
 
     from .results import RESERVED_ATTRS
@@ -468,8 +483,7 @@ def _user_attrs(attrs) -> dict:
         out[k] = v if isinstance(v, str) else (int(v) if isinstance(v, (int, np.integer)) else float(v))
     if out:  # the file must take them: try now, not after the run
         try:
-            back = xr.load_dataset(io.BytesIO(bytes(xr.Dataset(attrs=out).to_netcdf(engine="h5netcdf"))),
-                                   engine="h5netcdf").attrs
+            back = _netcdf4_round_trip(xr.Dataset(attrs=out)).attrs
         except Exception as e:  # noqa: BLE001 - whatever the writer refuses
             raise ValueError(f"attrs cannot be written to a NetCDF-4 file: {type(e).__name__}: {e}") from None
         bad = [k for k in out if back.get(k) != out[k]]
