@@ -195,3 +195,39 @@ def test_a_checkpoint_loaded_as_a_result_says_what_it_is(tmp_path):
     with pytest.raises(ResultFileError, match=r"a checkpoint of an unfinished run, not a result; finish the run with "
                                               r"`aeroharvest run --resume"):
         Result.load(ck)
+
+
+@pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
+def test_a_signal_in_a_python_run_checkpoints_the_step_and_says_where(tmp_path, monkeypatch, name):
+    # simulate() from Python: Ctrl-C raises KeyboardInterrupt naming the checkpoint and its step (it had
+    # no message); SIGTERM raises RunTerminated, a SystemExit of status 143; resume is bit-identical
+    import signal
+
+    from aeroharvest import aero
+    from aeroharvest.simulate import RunTerminated
+
+    sig = getattr(signal, name)
+    if name != "SIGINT" and signal.getsignal(sig) is not signal.SIG_DFL:
+        pytest.skip(f"{name} has a handler of its own here")
+    kw = {**CASE, "snapshots": [0, 50]}
+    full = ah.simulate(layout(), 9.0, 60, **kw)
+    ck = tmp_path / "ck.nc"
+    calls, orig = {"n": 0}, aero.Aerodynamics.convect
+
+    def signalled(self, dt):
+        calls["n"] += 1
+        if calls["n"] == 45:
+            os.kill(os.getpid(), sig)
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", signalled)
+    expected = KeyboardInterrupt if name == "SIGINT" else RunTerminated
+    with pytest.raises(expected) as info:
+        ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **kw)
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    if name == "SIGINT":
+        assert str(info.value) == f"{ck} holds the run up to step 45; aeroharvest.resume() continues it"
+    else:
+        assert info.value.code == 143 and info.value.checkpoint == str(ck) and isinstance(info.value, SystemExit)
+    assert load_checkpoint(ck).step == 45
+    assert_identical(full, ah.resume(ck))

@@ -294,6 +294,8 @@ def test_a_new_run_over_an_unfinished_one_needs_restart_and_clears_stale_tempora
     assert cli.main(["run", "--resume", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "r.nc is a finished result" in err and "data.nc" not in err
+    assert cli.main(["run", "--resume", str(out / "r.nc")]) == 2  # a result named in place of a checkpoint
+    assert f"{out / 'r.nc'} is a result (a finished run has no checkpoint)" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("name, status, said", [("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "terminated (SIGTERM)"),

@@ -124,8 +124,11 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     if args.resume:
         named = args.case is not None and args.case.endswith(SUFFIX)  # one checkpoint among several, by name
         if args.case and not named:
-            print(f"error: --resume continues the checkpoint in --out (or the *{SUFFIX} file given); do not give "
-                  f"a case file", file=sys.stderr)
+            what = (f"{args.case} is a result (a finished run has no checkpoint)"
+                    if args.case.endswith(".nc") and Path(args.case).is_file() and _is_result(Path(args.case))
+                    else "do not give a case file")
+            print(f"error: --resume continues the checkpoint in --out (or the *{SUFFIX} file given); {what}",
+                  file=sys.stderr)
             return 2
         given = [flag for flag, on in (("--steps", args.steps is not None), ("--full-wake", args.full_wake)) if on]
         if given:

@@ -642,11 +642,12 @@ class _DeferredInterrupt:
             self.stop(signum)  # at once: the last checkpoint stands
         self.asked = signum
 
-    def stop(self, signum: int):
+    def stop(self, signum: int, step: int | None = None):
         import signal
 
         if signum == signal.SIGINT:
-            raise KeyboardInterrupt
+            at = f"up to step {step}" if step is not None else "up to its last checkpoint"
+            raise KeyboardInterrupt(f"{self.checkpoint} holds the run {at}; aeroharvest.resume() continues it")
         raise RunTerminated(signum, self.checkpoint)
 
     def restore(self) -> None:
@@ -928,11 +929,13 @@ class _Run:
                     if interrupt is not None and interrupt.asked is not None and step < self.steps:
                         # Ctrl-C (or SIGTERM, SIGHUP) during the step: it was finished first, so the
                         # checkpoint loses nothing
+                        saved: int | None = step
                         try:
                             checkpointer.write(self, step)
                         except OSError as e:  # the interrupt still stops the run; the last checkpoint stands
                             warnings.warn(f"checkpoint not written at step {step}: {e}", RuntimeWarning, stacklevel=2)
-                        interrupt.stop(interrupt.asked)
+                            saved = None
+                        interrupt.stop(interrupt.asked, saved)
         finally:
             bar.close()
             if interrupt is not None:
