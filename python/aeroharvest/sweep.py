@@ -1166,13 +1166,21 @@ def as_grid(index: xr.Dataset) -> xr.Dataset:
         grid = index.swap_dims(point=keys[0]).drop_vars("point")
     else:
         # combinations not swept: a flag's "none" (-1) keeps it an int8 flag, text is empty, numbers NaN
+        try:  # xarray's own default: promote the dtype and fill with its missing value
+            from xarray.core.dtypes import NA
+        except ImportError:  # pragma: no cover - moved in some future xarray
+            NA = np.nan
         fill = {}
-        for name, v in index.data_vars.items():
+        for name, v in index.variables.items():  # data and coordinates: every one unstack fills
+            if name in keys or name == "point" or "point" not in v.dims:
+                continue
             if "flag_values" in v.attrs and v.dtype.kind in "iu":
                 fill[name] = -1
             elif v.dtype.kind in "OUS":
                 fill[name] = ""
-        grid = index.set_index(point=keys).unstack("point", **({"fill_value": fill} if fill else {}))
+            else:  # every name: before 2025.9 xarray took a missing one as a KeyError
+                fill[name] = NA
+        grid = index.set_index(point=keys).unstack("point", fill_value=fill)
     for k in keys:
         grid[k].attrs.update(attrs[k])
     return grid
