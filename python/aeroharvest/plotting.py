@@ -476,7 +476,7 @@ def wake_snapshot(
         out = (wx < x0) | (wx > x1)
         if out.any():
             # a zoom on the plates: say so, and how far the wake goes
-            note = (f"\nnear field shown (x ≤ {x1:.3g} m, {extent_chords:g} chords); the wake extends to "
+            note = (f"\nnear field shown (x ≤ {x1:.3g} m, {extent_chords:g} chords);\nthe wake extends to "
                     f"x = {wx.max():.3g} m ({int(out.sum())} of {wx.size} vortices beyond the view)")
             if wx.min() < x0:
                 note += f", and back to x = {wx.min():.3g} m"
