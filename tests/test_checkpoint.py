@@ -207,8 +207,8 @@ def test_a_signal_in_a_python_run_checkpoints_the_step_and_says_where(tmp_path, 
     from aeroharvest.simulate import RunTerminated
 
     sig = getattr(signal, name)
-    if name != "SIGINT" and signal.getsignal(sig) is not signal.SIG_DFL:
-        pytest.skip(f"{name} has a handler of its own here")
+    if signal.getsignal(sig) is not (signal.default_int_handler if name == "SIGINT" else signal.SIG_DFL):
+        pytest.skip(f"{name} has a handler of its own here, or is ignored (a process started in the background)")
     kw = {**CASE, "snapshots": [0, 50]}
     full = ah.simulate(layout(), 9.0, 60, **kw)
     ck = tmp_path / "ck.nc"

@@ -311,8 +311,9 @@ def test_ctrl_c_or_sigterm_finishes_the_step_and_checkpoints_it(tmp_path, capsys
 
     sig = getattr(signal, name)
     before = signal.getsignal(sig)
-    if name != "SIGINT" and before is not signal.SIG_DFL:
-        pytest.skip(f"{name} has a handler of its own here; the run leaves such handlers alone")
+    if before is not (signal.default_int_handler if name == "SIGINT" else signal.SIG_DFL):
+        pytest.skip(f"{name} has a handler of its own here, or is ignored (a process started in the background); "
+                    "the run leaves such handlers alone")
 
     case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
     whole, cut = tmp_path / "whole", tmp_path / "cut"

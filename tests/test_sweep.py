@@ -1453,6 +1453,8 @@ def test_ctrl_c_stops_the_local_pool_at_once_and_keeps_what_finished(tmp_path):
     import signal
     import threading
 
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        pytest.skip("Ctrl-C is ignored in this process (started in the background) or handled by another")
     sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0, 9.5, 10.0, 10.5]})
     # a real SIGINT (it wakes the wait for the pool), after the spawned workers have started
     timer = threading.Timer(8.0, os.kill, (os.getpid(), signal.SIGINT))
