@@ -1,6 +1,6 @@
 """d/b = 2, 10.5 m/s: sensitivity of the mean power to δ, N and the averaging window (the gap to the paper's 320.277 mW).
 
-    python scripts/sensitivity_db2.py OUT   # writes OUT/db2_sensitivity.json (5 runs, cached in OUT/runs)
+    python scripts/sensitivity_db2.py OUT   # writes OUT/db2_sensitivity.json (6 runs, cached in OUT/runs)
 """
 import json, sys, time
 from pathlib import Path

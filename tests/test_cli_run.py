@@ -288,6 +288,7 @@ def test_a_new_run_over_an_unfinished_one_needs_restart_and_clears_stale_tempora
     assert cli.main(["run", str(case), "--out", str(out), "--restart"]) == 0
     err = capsys.readouterr().err
     assert f"note: {out / 'r.checkpoint.nc'} held an unfinished run (step 40 of 60); --restart replaces it" in err
+    assert not (out / "r.checkpoint.nc").exists()  # replaced, and this run finished: no checkpoint left
     assert not (out / ".r.nc.lock").exists()  # the run's lock is gone with it
     assert not any(f.exists() for f in stale) and other.exists() and live.exists()  # only this run's, only old
     # nothing left to resume: the directory's finished result is named
@@ -384,7 +385,10 @@ def test_help_lists_the_exit_statuses_the_commands_return(capsys):
     import re
 
     # every status the module can return: `return N ...` and the run's `status = N`
-    returned = {int(m) for m in re.findall(r"(?:return|status =) (\d+)\b", inspect.getsource(cli))}
+    # `return N`, `return None, N` (the figure's), `status = N` and the stop's tuple `..., status, ... = ..., N, ...`
+    src = inspect.getsource(cli)
+    returned = {int(m) for m in re.findall(r"(?:return|return None,|status =) (\d+)\b", src)}
+    returned |= {int(m) for m in re.findall(r"res, status, replays = e\.result, (\d+),", src)}
     import signal
 
     from aeroharvest.simulate import RunTerminated
@@ -392,3 +396,40 @@ def test_help_lists_the_exit_statuses_the_commands_return(capsys):
     # and the run's 128 + signal of a SIGTERM or SIGHUP (RunTerminated's status)
     returned |= {RunTerminated(sig, "ck").code for sig in (signal.SIGTERM, signal.SIGHUP)}
     assert returned == set(listed), returned
+
+
+def test_a_run_the_machinery_stopped_keeps_its_checkpoint_and_says_so(tmp_path, capsys, monkeypatch):
+    # out of memory (or a core failure) is no outcome of the flow: the checkpoint stays for a retry
+    from aeroharvest import aero
+
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    calls, orig = {"n": 0}, aero.Aerodynamics.convect
+
+    def no_memory(self, dt):
+        calls["n"] += 1
+        if calls["n"] == 45:
+            raise MemoryError
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", no_memory)
+    assert cli.main(["run", str(case), "--out", str(tmp_path), "--checkpoint-every", "20"]) == 3
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'r.checkpoint.nc'} holds the run up to step 40 of 60; retry it with" in err
+    rc, s = run(["--resume", "--out", str(tmp_path)], capsys)
+    assert rc == 0 and s["steps_completed"] == 60
+
+
+def test_a_file_system_without_locks_runs_unlocked_with_a_warning(tmp_path, monkeypatch):
+    # only a lock held by another run refuses one (ENOSYS, as on Lustre without -o flock, had read so)
+    import errno
+    import fcntl
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOSYS, "Function not implemented")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    with pytest.warns(RuntimeWarning, match="cannot lock"):
+        fh = cli._lock_run(tmp_path / "r.nc")
+    assert fh is not None
+    cli._unlock_run(fh)

@@ -15,7 +15,7 @@ from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
 from .results import Result
-from .simulate import SimulationError, resume, simulate, simulate_motion
+from .simulate import RunTerminated, SimulationError, resume, simulate, simulate_motion
 
 __all__ = [
     "FlutterResult",
@@ -24,6 +24,7 @@ __all__ = [
     "flutter_speed",
     "analysis",
     "Result",
+    "RunTerminated",
     "SimulationError",
     "induced_velocity",
     "plotting",

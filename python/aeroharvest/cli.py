@@ -210,7 +210,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         print(f"error: another aeroharvest run is writing {path} (it holds {_lock_path(path)}); wait for it, "
               f"or give another --out", file=sys.stderr)
         return 2
-    for f in (path, ck):
+    for f in (path, ck, path.with_suffix(".png")):
         remove_stale_temporaries(f)
     if not args.resume and ck.is_file():
         if not args.restart:
@@ -220,6 +220,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         if not args.json:
             print(f"note: {ck} held an unfinished run ({_checkpoint_step(ck)}); --restart replaces it",
                   file=sys.stderr)
+        ck.unlink()  # asked for: an interrupt before this run's first checkpoint must not point back to it
     status, replays = 0, False
     try:
         if args.resume:
@@ -246,13 +247,17 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     except SimulationError as e:
         res, status, replays = e.result, 3, e.physical
         print(f"run stopped: {e}", file=sys.stderr)
+        if not replays and ck.is_file():  # the machinery failed (memory, the core), not the flow: retry
+            print(f"{ck} holds the run up to {_checkpoint_step(ck)}; retry it with "
+                  f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
     except (KeyboardInterrupt, RunTerminated) as e:
         what = "interrupted" if isinstance(e, KeyboardInterrupt) else f"terminated ({_signal_name(e.signal)})"
-        if ck.is_file():
-            print(f"\n{what}: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
-                  f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
-        else:
-            print(f"\n{what} before the first checkpoint", file=sys.stderr)
+        with contextlib.suppress(OSError):  # a closed terminal (SIGHUP) cannot take the message
+            if ck.is_file():
+                print(f"\n{what}: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
+                      f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
+            else:
+                print(f"\n{what} before the first checkpoint", file=sys.stderr)
         return 130 if isinstance(e, KeyboardInterrupt) else int(e.code)
     except ValueError as e:  # an argument the case could not check (the checkpoint's directory)
         print(f"error: {e}", file=sys.stderr)
@@ -315,7 +320,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
         if png is not None:
             print(f"wrote {png}")
-    return status if failed is None else failed
+    return status if failed is None or status else failed  # a stop (3) says more than a figure's failure
 
 
 def _draw_summary(res, path, plot: bool):
@@ -541,9 +546,15 @@ def _lock_run(result):
         fh = open(where, "a+")
         try:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        except BlockingIOError:  # held by another run
             fh.close()
             return None
+        except OSError as e:  # a file system without locks (Lustre without -o flock: ENOSYS): run unlocked
+            import warnings
+
+            warnings.warn(f"cannot lock {where} ({e.strerror or e}); two runs into it would not be stopped",
+                          RuntimeWarning, stacklevel=2)
+            return fh
         try:  # the lock file a finishing run unlinked after we opened it is no lock: take the new one
             if os.stat(where).st_ino == os.fstat(fh.fileno()).st_ino:
                 return fh

@@ -439,7 +439,8 @@ _FORMAT_ATTRS = ("coordinates", "CLASS", "DIMENSION_LIST", "NAME", "REFERENCE_LI
 
 def _netcdf4_round_trip(ds):
     """``ds`` written as NetCDF-4 (h5netcdf) and read back: in memory, or through a temporary file
-    with an xarray (before 2025.07) that writes h5netcdf to files only."""
+    with an xarray that writes h5netcdf to files only (before 2025.8, below the pinned minimum;
+    kept for environments that pin an older one regardless)."""
     import io
     import tempfile
 
@@ -601,8 +602,9 @@ def _first_bad_row(*arrays: np.ndarray) -> int | None:
 class RunTerminated(SystemExit):
     """A checkpointed run stopped by SIGTERM (a batch scheduler's time limit, ``kill``, ``docker
     stop``) or SIGHUP (a closed terminal) after writing its checkpoint: a SystemExit with status
-    128 + the signal's number (143, 129), so that the process ends as the signal would have ended
-    it, the checkpoint written. ``signal`` is the signal's number, ``checkpoint`` the file."""
+    128 + the signal's number (143, 129), the status a shell reports for a process the signal killed
+    (an exit, not a death by the signal), so that an uncaught one ends the program with the
+    checkpoint written. ``signal`` is the signal's number, ``checkpoint`` the file."""
 
     def __init__(self, signum: int, checkpoint: str) -> None:
         super().__init__(128 + signum)

@@ -887,10 +887,13 @@ class SweepStore:
             fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except ImportError:  # not POSIX: no lock
             return fh
-        except OSError:
+        except BlockingIOError:
             fh.close()
             raise StoreError(f"sweep store {self.root} is in use by another running sweep; wait for it or give "
                              "another store") from None
+        except OSError as e:  # a file system without locks (Lustre without -o flock): go on unlocked
+            warnings.warn(f"cannot lock the sweep store {self.root} ({e.strerror or e}); a second sweep on it "
+                          "would not be stopped", RuntimeWarning, stacklevel=2)
         return fh
 
     def point_path(self, h: str) -> Path:
