@@ -180,6 +180,13 @@ def test_quick_fig12_and_fig10_share_runs(quick):
     # is a bifurcation run and counts in both of its studies
     assert n_runs == 5 + 1 + 1 + (4 - 1) + (3 - 1)
     assert not list((out / "runs").glob("*checkpoint*"))
+    # each figure's cold cost is its runs' own compute times, and the total counts a shared run once
+    assert s["fig10"]["runs"] == s["fig12"]["runs"] == 5 and s["fig12"]["runs_from_cache"] == 5
+    assert s["fig10"]["runs_compute_s"] > 0
+    assert s["fig12"]["runs_compute_s"] == pytest.approx(s["fig10"]["runs_compute_s"])
+    assert s["distinct_runs"] == n_runs
+    assert s["distinct_runs_compute_s"] < sum(s[f]["runs_compute_s"] for f in
+                                              ("fig10", "fig12", "fig11", "fig13", "fig14", "sensitivity"))
 
 
 def test_quick_fig14_middle_plate_stays_at_rest_by_mirror_symmetry(quick):

@@ -432,8 +432,13 @@ def _settings(quick: bool) -> tuple[int, int]:
     return (QUICK_PANELS, QUICK_STEPS) if quick else (FULL_PANELS, FULL_STEPS)
 
 
-def _header(name: str, quick: bool, t0: float, files: list[Path], **kw: Any) -> dict[str, Any]:
+def _header(name: str, quick: bool, t0: float, files: list[Path], recs: Sequence[dict[str, Any]] = (),
+            **kw: Any) -> dict[str, Any]:
+    """The summary's common part. ``wall_s`` is this call's time (seconds when the runs come from the
+    cache); ``runs_compute_s`` the runs' own wall time when they were computed (each run file records
+    it), so the figure's cold cost whether or not this call ran them."""
     panels, steps = _settings(quick)
+    own = [float(r.get("wall_s", float("nan"))) for r in recs]
     return {
         "figure": name,
         "quick": quick,
@@ -442,6 +447,10 @@ def _header(name: str, quick: bool, t0: float, files: list[Path], **kw: Any) -> 
                 "full run",
         "command": f"aeroharvest reproduce {name}" + (" --quick" if quick else ""),
         "wall_s": time.perf_counter() - t0,
+        "runs": len(recs),
+        "runs_from_cache": sum(bool(r.get("cached")) for r in recs),
+        "runs_compute_s": float(np.nansum(own)) if own else 0.0,
+        "run_compute_s": {Path(r["path"]).name: w for r, w in zip(recs, own) if "path" in r},
         "panels": panels,
         "steps": steps,
         "files": [str(p.name) for p in files],
@@ -693,7 +702,7 @@ def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Execu
         files += _fig10_figures(recs, d, nums, quick, out)
         files.append(_write_csv(out / f"fig10_db{d}.csv", _records_rows(recs)))
         cases[f"d/b={d}"] = nums
-    summary = _header("fig10", quick, t0, files, cases=cases)
+    summary = _header("fig10", quick, t0, files, [r for rr in study.values() for r in rr], cases=cases)
     _write_summary(out, "fig10", summary)
     return summary
 
@@ -712,7 +721,7 @@ def reproduce_fig12(out: str | os.PathLike, quick: bool = False, executor: Execu
         files += _fig12_figures(recs, d, nums, quick, out)
         files.append(_write_csv(out / f"fig12_db{d}.csv", _records_rows(recs)))
         cases[f"d/b={d}"] = nums
-    summary = _header("fig12", quick, t0, files, cases=cases)
+    summary = _header("fig12", quick, t0, files, [r for rr in study.values() for r in rr], cases=cases)
     _write_summary(out, "fig12", summary)
     return summary
 
@@ -848,7 +857,7 @@ def reproduce_fig11(out: str | os.PathLike, quick: bool = False, executor: Execu
     sb = s.sidebands(0.03)
     found = {str(r): any(abs(q / r - 1.0) < 0.03 for q, _, _ in sb) for r in PAPER["sideband_ratios"]}
     summary = _header(
-        "fig11", quick, t0, files,
+        "fig11", quick, t0, files, [rec],
         case=_case_text(1.0, quick, "paper's Fig. 13 start q1 = 0, q2 = (−1 mm, 0, 0)").replace("\n", " ") + ", U∞ = 9.4 m/s",
         run=_small(rec),
         window=list(window), steady=bool(detected),
@@ -930,7 +939,7 @@ def reproduce_fig13(out: str | os.PathLike, quick: bool = False, executor: Execu
     ax.legend(fontsize="small")
     files.append(pl.save(fig, out / "fig13_symmetry.png"))
     files.append(_write_csv(out / "fig13_symmetry.csv", rows or []))
-    summary = _header("fig13", quick, t0, files, run=_small(rec), snapshot_steps=list(spec.snapshots),
+    summary = _header("fig13", quick, t0, files, [rec], run=_small(rec), snapshot_steps=list(spec.snapshots),
                       paper_snapshot_steps=list(PAPER["fig13_steps"]), motion_symmetry=trends,
                       wake_symmetry=wake_rows, paper="the flow is symmetrised as time increases",
                       tends_to_symmetry=bool(trends["h"]["tends_to_symmetry"] and trends["theta"]["tends_to_symmetry"]))
@@ -1009,7 +1018,7 @@ def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Execu
     files.append(_write_csv(out / "fig14_middle.csv", [{"t_s": a, "h1_m": b, "theta1_rad": c}
                                                        for a, b, c in zip(t, h1, th1)]))
     summary = _header(
-        "fig14", quick, t0, files, run=_small(rec), theta0_deg=math.degrees(FIG14_THETA0),
+        "fig14", quick, t0, files, [rec], run=_small(rec), theta0_deg=math.degrees(FIG14_THETA0),
         departure_time_h_s=dep_h, departure_time_theta_s=dep_t,
         middle_max_abs_h_m=float(np.max(np.abs(h1))), middle_max_abs_theta_deg=float(np.degrees(np.max(np.abs(th1)))),
         symmetry_defect_theta={f"{i},{j}": v for (i, j), v in defect.items()},
@@ -1139,7 +1148,7 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
                      f"U∞ = {SENSITIVITY_SPEED} m/s, {fixed}, ±20 mm start{q}")
         files.append(pl.save(fig, out / f"sensitivity_{study}.png"))
     choice = choose_delta([r for r in rows if r["study"] == "delta"])
-    summary = _header("sensitivity", quick, t0, files, speed=SENSITIVITY_SPEED, d_over_b=1.0,
+    summary = _header("sensitivity", quick, t0, files, recs, speed=SENSITIVITY_SPEED, d_over_b=1.0,
                       rows=[{k: v for k, v in r.items()} for r in rows], chosen_delta=choice,
                       paper_mean_power_mW=p0, model_md_reference=PAPER["model_md_8p7"])
     _write_summary(out, "sensitivity", summary)
@@ -1231,7 +1240,12 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
         if own:
             executor.shutdown()
     s["total_wall_s"] = time.perf_counter() - t0
-    s["command"] = "aeroharvest reproduce all" + (" --quick" if quick else "")
+    # the cold cost: each distinct run's own compute time once (Figs 10 and 12, 11 and 13 share runs)
+    runs = {k: v for f in s.values() if isinstance(f, dict) for k, v in f.get("run_compute_s", {}).items()}
+    s["distinct_runs"] = len(runs)
+    s["distinct_runs_compute_s"] = float(np.nansum(list(runs.values()))) if runs else 0.0
+    # what this summary times: the post-flutter part of `reproduce all` (Table 3 and Fig. 8 write their own CSVs)
+    s["command"] = "aeroharvest reproduce all" + (" --quick" if quick else "") + ": figs 10-14 and sensitivity"
     (out / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
     (out / "reproduction_table.md").write_text(reproduction_table(s))
     return s
