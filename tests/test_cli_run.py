@@ -433,3 +433,32 @@ def test_a_file_system_without_locks_runs_unlocked_with_a_warning(tmp_path, monk
         fh = cli._lock_run(tmp_path / "r.nc")
     assert fh is not None
     cli._unlock_run(fh)
+
+
+def test_resume_says_when_the_case_file_was_edited_since_the_run_started(tmp_path, capsys, monkeypatch):
+    # the resumed run is the checkpoint's case; an edit of the file had passed in silence
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(tmp_path), "--checkpoint-every", "20"]) == 130
+    capsys.readouterr()
+    case.write_text(case.read_text().replace("speed = 9.6", "speed = 9.5"))
+    assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert f"note: {case.resolve()} has changed since this run started; --resume finishes the run as it started" in err
+    assert Result.load(tmp_path / "r.nc").case["speed"] == 9.6  # as it started
+
+
+def test_resume_of_an_unedited_case_says_nothing_of_it(tmp_path, capsys, monkeypatch):
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(tmp_path), "--checkpoint-every", "20"]) == 130
+    capsys.readouterr()
+    assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 0
+    assert "has changed" not in capsys.readouterr().err
+
+
+def test_an_interrupted_json_run_says_where_it_stands_on_stdout(tmp_path, capsys, monkeypatch):
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(tmp_path), "--checkpoint-every", "20",
+                                                "--json"]) == 130
+    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert s == {"status": "interrupted", "checkpoint": str(tmp_path / "r.checkpoint.nc"),
+                 "checkpoint_at": "step 40 of 60"}

@@ -9,6 +9,7 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -159,6 +160,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             try:
                 st = load_checkpoint(ck)
                 print(f"resuming {ck}: step {st.step} of {st.case['steps']}")
+                _say_if_case_file_changed(st.case.get("attrs", {}))
             except CheckpointError:
                 pass  # resume() below reports what is wrong with it
     else:
@@ -238,6 +240,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             # What the CLI decided is kept in the run, so that --resume finishes it the same way.
             attrs = {"case_file": str(Path(args.case).resolve()) if args.case else "<paper default case>",
                      "output_plot": int(case_plot)}  # the case's choice; --no-plot holds for one command
+            if args.case:  # so that --resume can tell an edited case file
+                attrs["case_file_sha256"] = _file_sha256(Path(args.case))
             name = case.data.get("name", "case")
             if name != "case" and name.isprintable():  # "case": the unnamed default; a NUL cannot be stored
                 attrs["title"] = f"aeroharvest simulation: {name}"
@@ -253,6 +257,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     except (KeyboardInterrupt, RunTerminated) as e:
         what = "interrupted" if isinstance(e, KeyboardInterrupt) else f"terminated ({_signal_name(e.signal)})"
         with contextlib.suppress(OSError):  # a closed terminal (SIGHUP) cannot take the message
+            if args.json:  # a script reading stdout learns where the run stands
+                print(json.dumps({"status": what, "checkpoint": str(ck) if ck.is_file() else None,
+                                  "checkpoint_at": _checkpoint_step(ck) if ck.is_file() else None}))
             if ck.is_file():
                 print(f"\n{what}: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
                       f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
@@ -527,6 +534,28 @@ def _plot(args: argparse.Namespace) -> int:
     for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def _file_sha256(path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _say_if_case_file_changed(attrs: dict) -> None:
+    """A note when the case file a run started from was edited since: --resume finishes the run as
+    it started (the checkpoint holds its case), not as the file now says."""
+    f, digest = attrs.get("case_file"), attrs.get("case_file_sha256")
+    if not (f and digest) or not Path(f).is_file():
+        return
+    try:
+        now = _file_sha256(f)
+    except OSError:
+        return
+    if now != digest:
+        print(f"note: {f} has changed since this run started; --resume finishes the run as it started (its "
+              f"checkpoint holds the case), so the edits do not apply (`--restart` runs the edited case afresh)",
+              file=sys.stderr)
 
 
 def _lock_path(result):
