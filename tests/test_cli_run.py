@@ -462,3 +462,12 @@ def test_an_interrupted_json_run_says_where_it_stands_on_stdout(tmp_path, capsys
     s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert s == {"status": "interrupted", "checkpoint": str(tmp_path / "r.checkpoint.nc"),
                  "checkpoint_at": "step 40 of 60"}
+
+
+def test_ctrl_c_in_any_command_is_status_130_without_a_traceback(capsys, monkeypatch):
+    def interrupted(args):
+        raise KeyboardInterrupt  # as Ctrl-C while a command imports its modules
+
+    monkeypatch.setattr(cli, "_info", interrupted)
+    assert cli.main(["info"]) == 130
+    assert capsys.readouterr().err.strip() == "interrupted"

@@ -801,7 +801,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:  # one the commands do not handle themselves (e.g. while they import)
+        with contextlib.suppress(OSError):
+            print("\ninterrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
