@@ -786,3 +786,24 @@ def test_public_names_and_array_annotations():
         assert hints["x"] == ArrayLike and hints["t"] == ArrayLike, f.__name__
     assert typing.get_type_hints(an.fit_ellipse)["y"] == ArrayLike
     assert typing.get_type_hints(an.hopf_speed)["speeds"] == ArrayLike
+
+
+def test_hopf_from_growth_rates_is_the_zero_of_sigma_and_its_error_is_calibrated():
+    u = np.array([7.6, 7.7, 7.8, 7.9, 8.0, 8.1, 8.4, 9.0])
+    exact = an.hopf_from_growth_rates(u, 0.8 * (u - 7.75))
+    assert exact.speed == pytest.approx(7.75, abs=1e-12) and exact.slope == pytest.approx(0.8)
+    assert exact.stderr < 1e-10
+    # only the `points` lowest speeds: a rate that bends far above onset does not move it
+    bent = 0.8 * (u - 7.75) + np.where(u > 8.2, 5.0, 0.0)
+    assert an.hopf_from_growth_rates(u, bent, points=6).speed == pytest.approx(7.75, abs=1e-12)
+    # noisy rates: the standard error matches the scatter of the estimates over many draws
+    rng = np.random.default_rng(3)
+    est = [an.hopf_from_growth_rates(u, 0.8 * (u - 7.75) + rng.normal(0, 0.02, u.size)) for _ in range(400)]
+    speeds = np.array([e.speed for e in est])
+    assert abs(speeds.mean() - 7.75) < 4 * speeds.std() / np.sqrt(speeds.size)
+    assert np.median([e.stderr for e in est]) == pytest.approx(speeds.std(), rel=0.25)
+    with pytest.raises(ValueError, match="does not rise"):
+        an.hopf_from_growth_rates(u, -0.8 * (u - 7.75))
+    with pytest.raises(ValueError, match="same length"):
+        an.hopf_from_growth_rates(u, u[:-1])
+    assert np.isnan(an.hopf_from_growth_rates([7.0, 8.0], [-0.1, 0.1]).stderr)

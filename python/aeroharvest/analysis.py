@@ -51,6 +51,7 @@ __all__ = [
     "extrema",
     "fit_ellipse",
     "growth_rate",
+    "hopf_from_growth_rates",
     "hopf_speed",
     "lco_amplitude",
     "lco_summary",
@@ -1191,19 +1192,46 @@ def hopf_speed(speeds: ArrayLike, amplitudes: ArrayLike, points: int = 4) -> Hop
     uu, aa = u[ok][order][: int(points)], a[ok][order][: int(points)]
     if uu.size < 2 or np.ptp(uu) == 0:
         raise ValueError("hopf_speed needs at least two distinct speeds with a non-zero amplitude")
+    return _rising_line_root(uu, aa**2, "the amplitude does not grow with speed: no supercritical Hopf branch here")
+
+
+def _rising_line_root(uu: np.ndarray, yy: np.ndarray, falling: str) -> HopfEstimate:
+    """Where the least-squares line through (uu, yy) crosses zero, its standard error (propagated from
+    the fit's, with the slope–intercept covariance; nan for two points) and the slope; ValueError
+    ``falling`` when the line does not rise."""
     if uu.size == 2:
-        slope = (aa[1] ** 2 - aa[0] ** 2) / (uu[1] - uu[0])
+        slope = (yy[1] - yy[0]) / (uu[1] - uu[0])
         if slope <= 0:
-            raise ValueError("the amplitude does not grow with speed: no supercritical Hopf branch here")
-        return HopfEstimate(float(uu[0] - aa[0] ** 2 / slope), float("nan"), float(slope))
-    fit = scipy.stats.linregress(uu, aa**2)
+            raise ValueError(falling)
+        return HopfEstimate(float(uu[0] - yy[0] / slope), float("nan"), float(slope))
+    fit = scipy.stats.linregress(uu, yy)
     if fit.slope <= 0:
-        raise ValueError("the amplitude does not grow with speed: no supercritical Hopf branch here")
+        raise ValueError(falling)
     uh = -fit.intercept / fit.slope
     # error propagation for the root of intercept + slope·U (covariance of slope and intercept)
     cov = -np.mean(uu) * fit.stderr**2
     var = (fit.intercept_stderr**2 + uh**2 * fit.stderr**2 + 2 * uh * cov) / fit.slope**2
     return HopfEstimate(float(uh), float(np.sqrt(max(var, 0.0))), float(fit.slope))
+
+
+def hopf_from_growth_rates(speeds: ArrayLike, rates: ArrayLike, points: int = 6) -> HopfEstimate:
+    """Hopf speed as the zero of the linear growth rate σ(U) (1/s) of small motions, from a
+    straight-line fit over the ``points`` lowest speeds (m/s): the onset itself, free of the
+    A² ∝ (U − U_H) branch shape that :func:`hopf_speed` assumes. ``rates`` are e.g. the σ of
+    :func:`aeroharvest.postflutter.landau_fit` or of :func:`growth_rate` on each run's transient.
+    Returns the speed (m/s), its standard error (m/s; nan with two points) and dσ/dU (1/s per m/s)."""
+    u = np.asarray(speeds, dtype=float).ravel()
+    r = np.asarray(rates, dtype=float).ravel()
+    if u.shape != r.shape:
+        raise ValueError(f"speeds and rates must have the same length, got {u.size} and {r.size}")
+    if int(points) != points or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points}")
+    ok = np.isfinite(u) & np.isfinite(r)
+    order = np.argsort(u[ok], kind="stable")
+    uu, rr = u[ok][order][: int(points)], r[ok][order][: int(points)]
+    if uu.size < 2 or np.ptp(uu) == 0:
+        raise ValueError("hopf_from_growth_rates needs at least two distinct speeds with a finite rate")
+    return _rising_line_root(uu, rr, "the growth rate does not rise with speed: no Hopf onset in these runs")
 
 
 def max_power_speed(speeds: ArrayLike, power: ArrayLike) -> tuple[float, float]:

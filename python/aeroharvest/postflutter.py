@@ -522,13 +522,14 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int, panels: 
         except ValueError:
             pass
     # independent estimate: where the Landau fits' linear growth rate σ(U) crosses zero
-    out["landau_hopf_speed"] = None
+    out["landau_hopf_speed"] = out["landau_hopf_stderr"] = None
     lf = [(r["speed"], r["landau"]["sigma"]) for r in completed if r.get("landau")]
-    lf.sort()
     if len(lf) >= 2:
-        u, s = np.array(lf[:6]).T
-        fit = scipy.stats.linregress(u, s)
-        out["landau_hopf_speed"] = float(-fit.intercept / fit.slope) if fit.slope > 0 else None
+        try:
+            est = an.hopf_from_growth_rates(*zip(*lf), points=6)
+            out["landau_hopf_speed"], out["landau_hopf_stderr"] = est.speed, est.stderr
+        except ValueError:
+            pass
     # The Hopf speed proper is where small motions stop decaying: the zero of the growth rate σ(U).
     # The A² ∝ (U − U_H) fit is kept as a second estimate; it assumes the parabolic branch of a
     # weakly nonlinear Hopf, which the d/b = 1 branch leaves within a few tenths of a m/s of onset.
@@ -537,7 +538,7 @@ def _bifurcation_numbers(recs: Sequence[dict[str, Any]], d_over_b: int, panels: 
     out.pop("hopf_within_0p5pct", None)
     out["hopf_speed"] = out["landau_hopf_speed"] if out["landau_hopf_speed"] is not None else out["hopf_speed_a2"]
     out["hopf_method"] = "growth rate σ(U) = 0" if out["landau_hopf_speed"] is not None else "A² fit"
-    out["hopf_stderr"] = None if out["landau_hopf_speed"] is not None else out["hopf_stderr_a2"]
+    out["hopf_stderr"] = out["landau_hopf_stderr"] if out["landau_hopf_speed"] is not None else out["hopf_stderr_a2"]
     if out["hopf_speed"] is not None:
         out["hopf_rel_diff"] = out["hopf_speed"] / uf - 1.0
         lin = _linear_flutter(d_over_b, panels)
