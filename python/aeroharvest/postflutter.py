@@ -588,10 +588,14 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
                          labels=[f"harvester {i} (steady LCO)" for i in range(k)])
     ax = fig.axes[0]
     unsettled = [r for r in recs if r["classification"] in ("decaying", "growing")]
-    if unsettled:
-        uu = [r["speed"] for r in unsettled]
-        yy = scale * np.nanmean(np.array([r[key] for r in unsettled], dtype=float), axis=1)
-        ax.plot(uu, yy, "o", mfc="none", color="0.4", ms=6, label="not settled (last quarter of run)")
+    # below the Hopf speed a run only decays towards rest (no branch there): drawn apart
+    below = [r for r in unsettled if hopf is not None and r["speed"] < hopf and r["classification"] == "decaying"]
+    for group, marker, label in (([r for r in unsettled if r not in below], "o", "not settled (last quarter of run)"),
+                                 (below, "v", "decaying to rest, below the Hopf speed (last quarter of run)")):
+        if group:
+            uu = [r["speed"] for r in group]
+            yy = scale * np.nanmean(np.array([r[key] for r in group], dtype=float), axis=1)
+            ax.plot(uu, yy, marker, mfc="none", color="0.4", ms=6, label=label)
     bad = [r for r in recs if r["status"] != "completed"]
     if bad:
         from matplotlib.transforms import blended_transform_factory
