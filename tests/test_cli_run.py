@@ -461,7 +461,7 @@ def test_an_interrupted_json_run_says_where_it_stands_on_stdout(tmp_path, capsys
                                                 "--json"]) == 130
     s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert s == {"status": "interrupted", "checkpoint": str(tmp_path / "r.checkpoint.nc"),
-                 "checkpoint_at": "step 40 of 60"}
+                 "checkpoint_at": "step 40 of 60", "checkpoint_step": 40}
 
 
 def test_ctrl_c_in_any_command_is_status_130_without_a_traceback(capsys, monkeypatch):
@@ -471,3 +471,20 @@ def test_ctrl_c_in_any_command_is_status_130_without_a_traceback(capsys, monkeyp
     monkeypatch.setattr(cli, "_info", interrupted)
     assert cli.main(["info"]) == 130
     assert capsys.readouterr().err.strip() == "interrupted"
+
+
+def test_the_command_line_process_ends_by_sigint_after_its_ctrl_c(tmp_path):
+    # a shell loop (`for c in *.toml; do aeroharvest flutter $c; done`) stops at one Ctrl-C only for a
+    # child that SIGINT ended; its status, as the shell reports it, is still 130
+    import signal
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom aeroharvest import cli\n"
+            "def interrupted(args):\n    raise KeyboardInterrupt\n"
+            "cli._info = interrupted\nsys.argv = ['aeroharvest', 'info']\nsys.exit(cli.main())\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == -signal.SIGINT and p.stderr.strip() == "interrupted"
+    p = subprocess.run(["bash", "-c", f"{sys.executable} -c \"$0\"; echo status $?", code], capture_output=True,
+                       text=True, timeout=60)
+    assert "status 130" in p.stdout

@@ -185,6 +185,9 @@ def test_quick_fig12_and_fig10_share_runs(quick):
     assert s["fig10"]["runs_compute_s"] > 0
     assert s["fig12"]["runs_compute_s"] == pytest.approx(s["fig10"]["runs_compute_s"])
     assert s["distinct_runs"] == n_runs
+    # the sensitivity study's baseline (the middle of its δ and N series) counts once
+    assert s["sensitivity"]["runs"] == len(s["sensitivity"]["run_compute_s"]) == (4 - 1) + 3
+    assert s["sensitivity"]["runs_without_time"] == 0
     assert s["distinct_runs_compute_s"] < sum(s[f]["runs_compute_s"] for f in
                                               ("fig10", "fig12", "fig11", "fig13", "fig14", "sensitivity"))
 

@@ -1166,15 +1166,16 @@ def departure_time(x: ArrayLike, t: ArrayLike, threshold: float) -> float | None
 
 
 class HopfEstimate(NamedTuple):
-    """Hopf speed (m/s) from a straight-line fit of A² against U, its standard error (m/s) and the
-    fit's slope (amplitude units² per m/s)."""
+    """Hopf speed (m/s) where a straight line fitted against U crosses zero (A² for
+    :func:`hopf_speed`, the growth rate σ for :func:`hopf_from_growth_rates`), its standard error
+    (m/s) and the line's slope. The root may lie outside the speeds fitted (an extrapolation)."""
 
     speed: float
-    """m/s, where the fitted A² reaches zero"""
+    """m/s, where the fitted line reaches zero"""
     stderr: float
     """m/s, standard error from the fit (nan with only two points)"""
     slope: float
-    """d(A²)/dU of the fit (amplitude units² per m/s)"""
+    """the line's slope: d(A²)/dU (amplitude units² per m/s) or dσ/dU (1/s per m/s)"""
 
 
 def hopf_speed(speeds: ArrayLike, amplitudes: ArrayLike, points: int = 4) -> HopfEstimate:

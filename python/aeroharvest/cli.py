@@ -46,6 +46,16 @@ PAPER_DEFAULT = {
 DEFAULT_WAKE_CHORDS = 40.0
 
 
+def _checkpoint_step_number(ck) -> int | None:
+    """The step the checkpoint ``ck`` holds, or None (none, or unreadable)."""
+    from .checkpoint import CheckpointError, load_checkpoint
+
+    try:
+        return int(load_checkpoint(ck).step) if Path(ck).is_file() else None
+    except (CheckpointError, OSError):
+        return None
+
+
 def _checkpoint_step(ck) -> str:
     """Where the checkpoint ``ck`` stands, e.g. "step 4000 of 13700", for messages."""
     from .checkpoint import CheckpointError, load_checkpoint
@@ -154,13 +164,16 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             return 2
         ck = found[0]
         path = result_for(ck)
+        from .checkpoint import CheckpointError as _Damaged, load_checkpoint as _load
+
+        with contextlib.suppress(_Damaged, OSError):  # (stderr, so also with --json)
+            _say_if_case_file_changed(_load(ck).case.get("attrs", {}))
         if not args.json:
             from .checkpoint import CheckpointError, load_checkpoint
 
             try:
                 st = load_checkpoint(ck)
                 print(f"resuming {ck}: step {st.step} of {st.case['steps']}")
-                _say_if_case_file_changed(st.case.get("attrs", {}))
             except CheckpointError:
                 pass  # resume() below reports what is wrong with it
     else:
@@ -241,7 +254,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             attrs = {"case_file": str(Path(args.case).resolve()) if args.case else "<paper default case>",
                      "output_plot": int(case_plot)}  # the case's choice; --no-plot holds for one command
             if args.case:  # so that --resume can tell an edited case file
-                attrs["case_file_sha256"] = _file_sha256(Path(args.case))
+                with contextlib.suppress(OSError):
+                    attrs["case_file_sha256"] = _file_sha256(Path(args.case))
             name = case.data.get("name", "case")
             if name != "case" and name.isprintable():  # "case": the unnamed default; a NUL cannot be stored
                 attrs["title"] = f"aeroharvest simulation: {name}"
@@ -259,7 +273,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         with contextlib.suppress(OSError):  # a closed terminal (SIGHUP) cannot take the message
             if args.json:  # a script reading stdout learns where the run stands
                 print(json.dumps({"status": what, "checkpoint": str(ck) if ck.is_file() else None,
-                                  "checkpoint_at": _checkpoint_step(ck) if ck.is_file() else None}))
+                                  "checkpoint_at": _checkpoint_step(ck) if ck.is_file() else None,
+                                  "checkpoint_step": _checkpoint_step_number(ck)}))
             if ck.is_file():
                 print(f"\n{what}: {ck} holds the run up to {_checkpoint_step(ck)}; continue it with "
                       f"`aeroharvest run --resume --out {ck.parent}`", file=sys.stderr)
@@ -802,11 +817,29 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        status = args.func(args)
     except KeyboardInterrupt:  # one the commands do not handle themselves (e.g. while they import)
         with contextlib.suppress(OSError):
             print("\ninterrupted", file=sys.stderr)
-        return 130
+        status = 130
+    if status == 130 and argv is None:
+        _end_by_sigint()
+    return status
+
+
+def _end_by_sigint() -> None:
+    """End the command-line process by SIGINT itself, once its Ctrl-C is handled (messages, the
+    checkpoint): a shell stops a loop of commands only for a child that SIGINT ended, and it still
+    reports status 130. (Not from ``main(argv)`` in a program of its own, which gets 130 back.)"""
+    import signal
+
+    if not hasattr(signal, "SIGINT") or os.name != "posix":
+        return
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGINT)
 
 
 if __name__ == "__main__":

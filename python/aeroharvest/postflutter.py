@@ -435,10 +435,13 @@ def _settings(quick: bool) -> tuple[int, int]:
 def _header(name: str, quick: bool, t0: float, files: list[Path], recs: Sequence[dict[str, Any]] = (),
             **kw: Any) -> dict[str, Any]:
     """The summary's common part. ``wall_s`` is this call's time (seconds when the runs come from the
-    cache); ``runs_compute_s`` the runs' own wall time when they were computed (each run file records
-    it), so the figure's cold cost whether or not this call ran them."""
+    cache); ``runs_compute_s`` the distinct runs' own wall time when they were computed (each run file
+    records it; a run resumed from a checkpoint records its resumed part only), so the figure's cold
+    cost whether or not this call ran them; ``runs_without_time`` counts runs that record none."""
     panels, steps = _settings(quick)
-    own = [float(r.get("wall_s", float("nan"))) for r in recs]
+    # each run once (the sensitivity study's baseline is the middle of both its δ and its N series)
+    distinct = list({r.get("path", id(r)): r for r in recs}.values())
+    own = [float(r.get("wall_s", float("nan"))) for r in distinct]
     return {
         "figure": name,
         "quick": quick,
@@ -447,10 +450,11 @@ def _header(name: str, quick: bool, t0: float, files: list[Path], recs: Sequence
                 "full run",
         "command": f"aeroharvest reproduce {name}" + (" --quick" if quick else ""),
         "wall_s": time.perf_counter() - t0,
-        "runs": len(recs),
-        "runs_from_cache": sum(bool(r.get("cached")) for r in recs),
+        "runs": len(distinct),
+        "runs_from_cache": sum(bool(r.get("cached")) for r in distinct),
         "runs_compute_s": float(np.nansum(own)) if own else 0.0,
-        "run_compute_s": {Path(r["path"]).name: w for r, w in zip(recs, own) if "path" in r},
+        "runs_without_time": int(np.sum(~np.isfinite(own))) if own else 0,
+        "run_compute_s": {Path(r["path"]).name: w for r, w in zip(distinct, own) if "path" in r},
         "panels": panels,
         "steps": steps,
         "files": [str(p.name) for p in files],
