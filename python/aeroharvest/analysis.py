@@ -1182,18 +1182,28 @@ def hopf_speed(speeds: ArrayLike, amplitudes: ArrayLike, points: int = 4) -> Hop
     """Hopf speed from LCO amplitudes just above it: near a supercritical Hopf bifurcation
     A² ∝ (U − U_H), so a straight-line fit of A² against U over the ``points`` lowest speeds with a
     non-zero amplitude gives U_H where it crosses zero. Speeds in m/s; amplitudes in any unit."""
+    uu, aa = _lowest_speeds(speeds, amplitudes, points, "amplitudes", lambda a: a > 0,
+                            "hopf_speed needs at least two distinct speeds with a non-zero amplitude")
+    return _rising_line_root(uu, aa**2, "the amplitude does not grow with speed: no supercritical Hopf branch here")
+
+
+def _lowest_speeds(speeds: ArrayLike, values: ArrayLike, points: Any, name: str, usable, few: str):
+    """(speeds, values) of the ``points`` lowest speeds whose value is finite and ``usable``, sorted
+    (ties in input order); ValueError naming ``name`` for unequal lengths, ``few`` for fewer than two
+    distinct speeds."""
     u = np.asarray(speeds, dtype=float).ravel()
-    a = np.asarray(amplitudes, dtype=float).ravel()
-    if u.shape != a.shape:
-        raise ValueError(f"speeds and amplitudes must have the same length, got {u.size} and {a.size}")
+    v = np.asarray(values, dtype=float).ravel()
+    if u.shape != v.shape:
+        raise ValueError(f"speeds and {name} must have the same length, got {u.size} and {v.size}")
     if int(points) != points or points < 2:
         raise ValueError(f"points must be an integer >= 2, got {points}")
-    ok = np.isfinite(u) & np.isfinite(a) & (a > 0)
-    order = np.argsort(u[ok])
-    uu, aa = u[ok][order][: int(points)], a[ok][order][: int(points)]
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(u) & np.isfinite(v) & usable(v)
+    order = np.argsort(u[ok], kind="stable")
+    uu, vv = u[ok][order][: int(points)], v[ok][order][: int(points)]
     if uu.size < 2 or np.ptp(uu) == 0:
-        raise ValueError("hopf_speed needs at least two distinct speeds with a non-zero amplitude")
-    return _rising_line_root(uu, aa**2, "the amplitude does not grow with speed: no supercritical Hopf branch here")
+        raise ValueError(few)
+    return uu, vv
 
 
 def _rising_line_root(uu: np.ndarray, yy: np.ndarray, falling: str) -> HopfEstimate:
@@ -1221,17 +1231,8 @@ def hopf_from_growth_rates(speeds: ArrayLike, rates: ArrayLike, points: int = 6)
     A² ∝ (U − U_H) branch shape that :func:`hopf_speed` assumes. ``rates`` are e.g. the σ of
     :func:`aeroharvest.postflutter.landau_fit` or of :func:`growth_rate` on each run's transient.
     Returns the speed (m/s), its standard error (m/s; nan with two points) and dσ/dU (1/s per m/s)."""
-    u = np.asarray(speeds, dtype=float).ravel()
-    r = np.asarray(rates, dtype=float).ravel()
-    if u.shape != r.shape:
-        raise ValueError(f"speeds and rates must have the same length, got {u.size} and {r.size}")
-    if int(points) != points or points < 2:
-        raise ValueError(f"points must be an integer >= 2, got {points}")
-    ok = np.isfinite(u) & np.isfinite(r)
-    order = np.argsort(u[ok], kind="stable")
-    uu, rr = u[ok][order][: int(points)], r[ok][order][: int(points)]
-    if uu.size < 2 or np.ptp(uu) == 0:
-        raise ValueError("hopf_from_growth_rates needs at least two distinct speeds with a finite rate")
+    uu, rr = _lowest_speeds(speeds, rates, points, "rates", lambda r: np.ones(r.shape, bool),
+                            "hopf_from_growth_rates needs at least two distinct speeds with a finite rate")
     return _rising_line_root(uu, rr, "the growth rate does not rise with speed: no Hopf onset in these runs")
 
 

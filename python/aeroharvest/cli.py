@@ -581,24 +581,13 @@ def _lock_run(result):
     """An exclusive lock on a run's output (a hidden ``.NAME.lock`` beside it, held until
     :func:`_unlock_run` or the process ends), or None when another run holds it: two runs into one
     --out would overwrite each other's checkpoint."""
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no lock
-        return open(os.devnull)
+    from .integrity import try_lock
+
     where = _lock_path(result)
     for _ in range(3):
-        fh = open(where, "a+")
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:  # held by another run
-            fh.close()
+        fh = try_lock(where, "the run's output against a second run")
+        if fh is None:  # held by another run
             return None
-        except OSError as e:  # a file system without locks (Lustre without -o flock: ENOSYS): run unlocked
-            import warnings
-
-            warnings.warn(f"cannot lock {where} ({e.strerror or e}); two runs into it would not be stopped",
-                          RuntimeWarning, stacklevel=2)
-            return fh
         try:  # the lock file a finishing run unlinked after we opened it is no lock: take the new one
             if os.stat(where).st_ino == os.fstat(fh.fileno()).st_ino:
                 return fh
@@ -610,9 +599,8 @@ def _lock_run(result):
 
 def _unlock_run(fh) -> None:
     """Remove the lock file (while still holding it) and release it."""
-    if fh.name != os.devnull:
-        with contextlib.suppress(OSError):
-            os.unlink(fh.name)
+    with contextlib.suppress(OSError):
+        os.unlink(fh.name)
     fh.close()
 
 

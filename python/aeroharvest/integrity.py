@@ -12,6 +12,7 @@ import gc
 import hashlib
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -69,6 +70,51 @@ def coordinate_encoding(ds: Any, encoding: dict | None = None) -> dict:
     return enc
 
 
+def write_atomically(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
+    """Have ``write(tmp)`` write a unique temporary file beside ``path`` ('.name.XXXX.tmp', which
+    :func:`remove_stale_temporaries` knows), then fsync it, rename it into place and fsync the
+    directory. On any failure (a full disk, Ctrl-C) the temporary is removed and ``path`` keeps its
+    previous content."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path), suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        os.chmod(tmp, FILE_MODE)  # as open() would create it (mkstemp makes it private)
+        write(tmp)
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    fsync_dir(path.parent)
+    return path
+
+
+def try_lock(path: str | os.PathLike, what: str):
+    """An exclusive ``flock`` on ``path`` (created if missing): the open file, held until it is closed
+    or the process ends; None when another process holds it. Where there is no lock to take (not
+    POSIX; a file system without locks, e.g. Lustre without -o flock: ENOSYS) the file is returned
+    unlocked, with a RuntimeWarning that ``what`` would not be protected."""
+    fh = open(path, "a+")
+    try:
+        import fcntl
+
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except ImportError:  # not POSIX: no lock
+        pass
+    except BlockingIOError:  # held by another process
+        fh.close()
+        return None
+    except OSError as e:
+        import warnings
+
+        warnings.warn(f"cannot lock {path} ({e.strerror or e}); {what} would not be protected", RuntimeWarning,
+                      stacklevel=3)
+    return fh
+
+
 def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     """Write the xarray Dataset ``ds`` to ``path`` as NetCDF-4 with the checksum trailer, atomically.
 
@@ -77,14 +123,11 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     directory is fsynced too. On any failure (a full disk) the temporary file is removed and
     ``path`` keeps its previous content.
     """
-    path = Path(path)
     enc = coordinate_encoding(ds, kw.pop("encoding", None))
     if enc:
         kw["encoding"] = enc
-    fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path), suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        os.chmod(tmp, FILE_MODE)  # as open() would create it (mkstemp makes it private)
+
+    def write(tmp: str) -> None:
         try:
             body = bytes(ds.to_netcdf(engine="h5netcdf", **kw))
         except ValueError:  # an xarray that writes h5netcdf to files only
@@ -96,15 +139,8 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
         else:
             with open(tmp, "wb") as f:
                 f.write(body + _trailer(body))
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    fsync_dir(path.parent)
-    return path
+
+    return write_atomically(path, write)
 
 
 def fsync_dir(path: str | os.PathLike) -> None:

@@ -72,24 +72,12 @@ def _figure(**kw: Any) -> Figure:
 def save(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     """Write ``fig`` to ``path`` (PNG unless the suffix says otherwise) and return the path. The write
     is atomic (a temporary beside it, then renamed): a failed or interrupted one leaves the old file."""
-    import os
-    import tempfile
-
-    from .integrity import FILE_MODE, _temporary_prefix
+    from .integrity import write_atomically
 
     dpi = integer("dpi", dpi, 10, 2400)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path), suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        os.chmod(tmp, FILE_MODE)  # as open() would create it (mkstemp makes it private)
-        fig.savefig(tmp, dpi=dpi, format=path.suffix[1:].lower() or "png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=path.suffix[1:].lower() or "png"))
 
 
 def _maybe_save(fig: Figure, path: str | Path | None) -> Figure:

@@ -102,7 +102,7 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import FILE_MODE, append_checksum, coordinate_encoding, fsync_dir
+from .integrity import FILE_MODE, append_checksum, coordinate_encoding, fsync_dir, try_lock
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
@@ -880,20 +880,10 @@ class SweepStore:
     def lock(self):
         """An exclusive lock on the store (``.lock``, released when the returned file is closed or
         the process ends), or a StoreError when another sweep holds it."""
-        fh = open(self.root / ".lock", "a+")
-        try:
-            import fcntl
-
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except ImportError:  # not POSIX: no lock
-            return fh
-        except BlockingIOError:
-            fh.close()
+        fh = try_lock(self.root / ".lock", "the sweep store against a second sweep")
+        if fh is None:
             raise StoreError(f"sweep store {self.root} is in use by another running sweep; wait for it or give "
-                             "another store") from None
-        except OSError as e:  # a file system without locks (Lustre without -o flock): go on unlocked
-            warnings.warn(f"cannot lock the sweep store {self.root} ({e.strerror or e}); a second sweep on it "
-                          "would not be stopped", RuntimeWarning, stacklevel=2)
+                             "another store")
         return fh
 
     def point_path(self, h: str) -> Path:
