@@ -164,18 +164,16 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             return 2
         ck = found[0]
         path = result_for(ck)
-        from .checkpoint import CheckpointError as _Damaged, load_checkpoint as _load
+        from .checkpoint import CheckpointError, load_checkpoint
 
-        with contextlib.suppress(_Damaged, OSError):  # (stderr, so also with --json)
-            _say_if_case_file_changed(_load(ck).case.get("attrs", {}))
-        if not args.json:
-            from .checkpoint import CheckpointError, load_checkpoint
-
-            try:
-                st = load_checkpoint(ck)
+        try:
+            st = load_checkpoint(ck)
+        except (CheckpointError, OSError):
+            pass  # resume() below reports what is wrong with it
+        else:
+            if not args.json:
                 print(f"resuming {ck}: step {st.step} of {st.case['steps']}")
-            except CheckpointError:
-                pass  # resume() below reports what is wrong with it
+            _say_if_case_file_changed(st.case.get("attrs", {}))  # stderr, so also with --json
     else:
         try:
             if args.case:
