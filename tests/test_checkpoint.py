@@ -73,6 +73,23 @@ def test_resumed_run_is_bit_identical(tmp_path, monkeypatch):
     assert_identical(full, again)
 
 
+def test_a_finished_run_extended_is_bit_identical_to_the_longer_run(tmp_path):
+    full = ah.simulate(layout(), 9.0, 240, **CASE)
+    ck = tmp_path / "ck.nc"
+    short = ah.simulate(layout(), 9.0, 150, checkpoint=ck, checkpoint_every=1000, **dict(CASE, snapshots=[0, 50, 150]))
+    assert short.completed
+    assert load_checkpoint(ck).step == 150  # the last step, not the last periodic write (none here)
+    again = ah.resume(ck)  # nothing left to run: the same result
+    assert_identical(short, again)
+    longer = ah.resume(ck, steps=240)  # the final wake is kept at the new last step, as the case kept it at 150
+    assert longer.completed
+    assert list(longer.ds["snapshot_step"].values) == [0, 50, 150, 240]
+    assert_identical(full, longer)
+    assert load_checkpoint(ck).step == 240
+    with pytest.raises(ValueError, match=r"steps must be .*\[240, 10000000\]"):
+        ah.resume(ck, steps=200)
+
+
 def test_damaged_checkpoint_is_a_clear_error(tmp_path):
     ck = tmp_path / "ck.nc"
     ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **dict(CASE, snapshots=[0, 50]))

@@ -99,10 +99,12 @@ def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monke
     assert ck.is_file() and not (cut / "r.nc").exists()
     err = capsys.readouterr().err
     assert f"aeroharvest run --resume --out {cut}" in err and "up to step 40 of 60" in err
-    # --resume finishes the checkpoint's case: a new step count or wake option would silently not apply
-    for flag in (["--steps", "80"], ["--full-wake"]):
-        assert cli.main(["run", "--resume", "--out", str(cut), *flag]) == 2
-        assert f"{flag[0]} cannot change it" in capsys.readouterr().err
+    # --resume finishes the checkpoint's case: a wake option would silently not apply, and steps done
+    # cannot be undone
+    assert cli.main(["run", "--resume", "--out", str(cut), "--full-wake"]) == 2
+    assert "--full-wake cannot change it" in capsys.readouterr().err
+    assert cli.main(["run", "--resume", "--out", str(cut), "--steps", "30"]) == 2
+    assert "--steps must be at least the checkpoint's step 40" in capsys.readouterr().err
     rc, s = run(["--resume", "--out", str(cut)], capsys)
     assert rc == 0 and s["result"] == str(cut / "r.nc") and s["steps_completed"] == 60
     assert not ck.exists()
@@ -112,6 +114,30 @@ def test_resume_continues_an_interrupted_run_bit_for_bit(tmp_path, capsys, monke
     for v in ("h", "theta", "V", "power"):
         assert a[v].values.tobytes() == b[v].values.tobytes(), v
     assert a.attrs["case_file"] == b.attrs["case_file"] == str(case.resolve())
+
+
+def test_a_kept_checkpoint_extends_a_finished_run_bit_for_bit(tmp_path, capsys):
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    whole, short = tmp_path / "whole", tmp_path / "short"
+    assert run([str(case), "--out", str(whole), "--steps", "90"], capsys)[0] == 0
+    rc, s = run([str(case), "--out", str(short), "--keep-checkpoint"], capsys)
+    ck = short / "r.checkpoint.nc"
+    assert rc == 0 and s["steps_completed"] == 60 and s["checkpoint"] == str(ck) and ck.is_file()
+    # a fresh run over it is refused, as over an unfinished one, and says how to extend it
+    assert cli.main(["run", str(case), "--out", str(short)]) == 2
+    err = capsys.readouterr().err
+    assert "finished run's last state (step 60 of 60)" in err and "--resume --steps N" in err
+    assert cli.main(["run", "--resume", "--out", str(short), "--steps", "90"]) == 0
+    out = capsys.readouterr().out
+    assert "step 60 of 60, run on to step 90" in out
+    assert not ck.exists()  # extended without --keep-checkpoint: deleted as after any finished run
+    a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(short / "r.nc")
+    assert b.attrs["steps_completed"] == 90
+    for v in ("h", "theta", "V", "power"):
+        assert a[v].values.tobytes() == b[v].values.tobytes(), v
+    assert a["snapshot_step"].values.tolist() == [90] and b["snapshot_step"].values.tolist() == [60, 90]
+    for v in ("wake_x", "wake_y", "wake_gamma"):  # the final wake, for the figure
+        assert a[v].isel(snapshot=-1).values.tobytes() == b[v].isel(snapshot=-1).values.tobytes(), v
 
 
 @pytest.mark.parametrize("make", [0, 2])

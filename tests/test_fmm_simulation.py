@@ -45,7 +45,7 @@ def test_fmm_convection_keeps_its_tolerance_on_a_simulator_wake(tmp_path):
     # relative to the largest wake-induced velocity.
     lay = ah.vertical(H, 2, H.b)
     ck = tmp_path / "ck.nc"
-    ah.simulate(lay, 8.7, 1001, panels=30, q0=Q0, wake_solver="direct", checkpoint=ck, checkpoint_every=1000)
+    ah.simulate(lay, 8.7, 1000, panels=30, q0=Q0, wake_solver="direct", checkpoint=ck)  # holds the last step
     st = load_checkpoint(ck)
     assert st.step == 1000
     ud, vd, w = _convection_velocity(st, "direct", 1e-10)

@@ -56,6 +56,17 @@ def _checkpoint_step_number(ck) -> int | None:
         return None
 
 
+def _checkpoint_finished(ck) -> bool:
+    """Whether the checkpoint ``ck`` holds the last step of its case (a run kept by --keep-checkpoint)."""
+    from .checkpoint import CheckpointError, load_checkpoint
+
+    try:
+        st = load_checkpoint(ck)
+        return st.step == st.case["steps"]
+    except (CheckpointError, OSError, KeyError):
+        return False
+
+
 def _checkpoint_step(ck) -> str:
     """Where the checkpoint ``ck`` stands, e.g. "step 4000 of 13700", for messages."""
     from .checkpoint import CheckpointError, load_checkpoint
@@ -141,10 +152,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             print(f"error: --resume continues the checkpoint in --out (or the *{SUFFIX} file given); {what}",
                   file=sys.stderr)
             return 2
-        given = [flag for flag, on in (("--steps", args.steps is not None), ("--full-wake", args.full_wake)) if on]
-        if given:
-            print(f"error: --resume finishes the run as its checkpoint's case describes it; {' and '.join(given)} "
-                  f"cannot change it (start a new run instead)", file=sys.stderr)
+        if args.full_wake:
+            print("error: --resume finishes the run as its checkpoint's case describes it; --full-wake cannot "
+                  "change it (start a new run instead)", file=sys.stderr)
             return 2
         if named and not Path(args.case).is_file():
             print(f"error: --resume: no checkpoint {args.case}", file=sys.stderr)
@@ -157,9 +167,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 f"--resume {found[0]}`)"
             done = sorted(f.name for f in out.glob("*.nc") if not f.name.endswith(SUFFIX) and _is_result(f)) \
                 if not found else []
-            # a finished run deletes its checkpoint once its result is written
-            after = f"; {', '.join(done)} {'is a finished result' if len(done) == 1 else 'are finished results'}" \
-                if done else ""
+            # a finished run deletes its checkpoint once its result is written, unless --keep-checkpoint
+            after = f"; {', '.join(done)} {'is a finished result' if len(done) == 1 else 'are finished results'} " \
+                f"(to extend a run later, run it with --keep-checkpoint)" if done else ""
             print(f"error: --resume: {what} in {out}{after}", file=sys.stderr)
             return 2
         ck = found[0]
@@ -171,8 +181,15 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         except (CheckpointError, OSError):
             pass  # resume() below reports what is wrong with it
         else:
+            if args.steps is not None and args.steps < st.step:
+                print(f"error: --steps must be at least the checkpoint's step {st.step} (it can extend the run or "
+                      f"finish it earlier, not undo steps), got {args.steps}", file=sys.stderr)
+                return 2
             if not args.json:
-                print(f"resuming {ck}: step {st.step} of {st.case['steps']}")
+                to = "" if args.steps in (None, st.case["steps"]) else f", run on to step {args.steps}"
+                done = " (finished: its result is written again; --steps N extends it)" \
+                    if st.step == st.case["steps"] and to == "" else ""
+                print(f"resuming {ck}: step {st.step} of {st.case['steps']}{to}{done}")
             _say_if_case_file_changed(st.case.get("attrs", {}))  # stderr, so also with --json
     else:
         try:
@@ -226,13 +243,15 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     for f in (path, ck, path.with_suffix(".png")):
         remove_stale_temporaries(f)
     if not args.resume and ck.is_file():
+        kind, how = ("a finished run's last state", "extend it with `aeroharvest run --resume --steps N --out "
+                     f"{ck.parent}`") if _checkpoint_finished(ck) else \
+            ("an unfinished run", f"continue it with `aeroharvest run --resume --out {ck.parent}`")
         if not args.restart:
-            print(f"error: {ck} holds an unfinished run ({_checkpoint_step(ck)}): continue it with "
-                  f"`aeroharvest run --resume --out {ck.parent}`, or give --restart to replace it", file=sys.stderr)
+            print(f"error: {ck} holds {kind} ({_checkpoint_step(ck)}): {how}, or give --restart to replace it",
+                  file=sys.stderr)
             return 2
         if not args.json:
-            print(f"note: {ck} held an unfinished run ({_checkpoint_step(ck)}); --restart replaces it",
-                  file=sys.stderr)
+            print(f"note: {ck} held {kind} ({_checkpoint_step(ck)}); --restart replaces it", file=sys.stderr)
         ck.unlink()  # asked for: an interrupt before this run's first checkpoint must not point back to it
     status, replays = 0, False
     try:
@@ -241,7 +260,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
 
             try:
                 with _warnings_as_notes():  # another version's checkpoint
-                    res = resume(ck, progress=not args.json, **ck_args)
+                    res = resume(ck, steps=args.steps, progress=not args.json, **ck_args)
             except CheckpointError as e:
                 print(f"error: cannot resume: {e}", file=sys.stderr)
                 return 2
@@ -295,7 +314,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         return 130
     # Only once the result is safely on disk. A run the flow stopped (a bound, touching plates ...)
     # would replay the same stop from its checkpoint; one the machinery stopped may be retried.
-    if res.completed or (status == 3 and replays):
+    if (res.completed and not args.keep_checkpoint) or (status == 3 and replays):
         ck.unlink(missing_ok=True)
     if args.resume:  # output.plot of the case file the run started from (recorded by this command)
         plot = plot and bool(res.ds.attrs.get("output_plot", 1))
@@ -318,6 +337,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
         "result": str(path),
         "figure": None,
+        "checkpoint": str(ck) if ck.is_file() else None,  # kept by --keep-checkpoint (or a stop to retry)
     }
     if args.json:
         png, failed = _draw_summary(res, path, plot)  # the figure's path is part of the summary
@@ -340,6 +360,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
         if png is not None:
             print(f"wrote {png}")
+        if res.completed and args.keep_checkpoint and ck.is_file():
+            print(f"kept {ck} (step {int(res.ds.attrs['steps_completed'])}): `aeroharvest run --resume --steps N "
+                  f"--out {ck.parent}` extends the run")
     return status if failed is None or status else failed  # a stop (3) says more than a figure's failure
 
 
@@ -744,7 +767,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("case", nargs="?", help="TOML case file (default: the paper's case)")
     run.add_argument("--steps", type=int, default=None,
                      help="override the number of steps (the case's wake snapshots past it are dropped, and the "
-                          "last step is snapshotted instead)")
+                          "last step is snapshotted instead); with --resume, the step to run on to (extends a run "
+                          "kept by --keep-checkpoint)")
     run.add_argument("--out", default=None, metavar="DIR",
                      help="directory for the result (default: the case's output.path, result.nc in the current "
                           "directory), its figure (.png) and its checkpoint (.checkpoint.nc)")
@@ -757,6 +781,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--restart", action="store_true",
                      help="start the case afresh even though --out holds an unfinished run's checkpoint (which "
                           "it replaces); without it such a run is refused, so that a forgotten --resume loses nothing")
+    run.add_argument("--keep-checkpoint", action="store_true",
+                     help="keep the checkpoint when the run completes (it then holds the last step), so that "
+                          "`run --resume --steps N` can extend the run later; by default it is deleted")
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
                      help="save the full state every K steps (default 500)")
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",

@@ -222,7 +222,8 @@ def simulate(
         KeyboardInterrupt is raised; a second Ctrl-C stops at once; one during the last step lets the
         run complete, and a fault in that step stops it as usual); likewise at SIGTERM or SIGHUP
         (while their handlers are the default), which then raise :class:`RunTerminated`, a
-        SystemExit of status 143 or 129; :func:`resume` continues from it.
+        SystemExit of status 143 or 129; :func:`resume` continues from it. A completed run writes its
+        last step there too, so that ``resume(checkpoint, steps=more)`` can extend it.
         Its directory must exist and be writable (checked before step 1).
     checkpoint_every : write the checkpoint every this many steps (1 to 10,000,000).
     checkpoint_seconds : write the checkpoint every this many seconds of wall time (> 0). With
@@ -384,6 +385,7 @@ def _checked_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0,
 def resume(
     checkpoint: str | os.PathLike,
     *,
+    steps: int | None = None,
     progress: bool = False,
     checkpoint_every: int | None = None,
     checkpoint_seconds: float | None = None,
@@ -394,7 +396,12 @@ def resume(
     Parameters
     ----------
     checkpoint : the checkpoint file; it keeps being updated as the run goes on (and at Ctrl-C), as
-        in :func:`simulate`.
+        in :func:`simulate`, and holds the last step once the run is complete.
+    steps : run to this step instead of the case's (an integer from the checkpoint's step to
+        10,000,000): a finished run's checkpoint is extended, e.g. to let a limit cycle settle, and
+        the result is bit-identical to a run of ``steps`` steps from the start. When the case kept
+        the wake at its last step, the new last step's wake is kept too; snapshots past ``steps``
+        are dropped. Default: the case's.
     progress : show a progress bar, from the checkpoint's step.
     checkpoint_every, checkpoint_seconds : when to update it, in steps (1 to 10,000,000) and seconds of
         wall time (> 0), as in :func:`simulate`; with neither, every 1000 steps (the intervals of
@@ -421,6 +428,9 @@ def resume(
 
     checks.flag("progress", progress)
     state = load_checkpoint(checkpoint)
+    if steps is not None:
+        steps = _count("steps", steps, state.step, 10_000_000)
+        state.case = _case_with_steps(state.case, steps)
     if state.version != __version__:
         import warnings
 
@@ -431,6 +441,15 @@ def resume(
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def _case_with_steps(case: dict, steps: int) -> dict:
+    """``case`` run to ``steps`` instead: its snapshots past ``steps`` dropped, and one at ``steps`` when it
+    had one at its last step (as the command line keeps the final wake for its figure)."""
+    snaps = [s for s in case["snapshots"] if s <= steps]
+    if case["steps"] in case["snapshots"] and steps not in snaps:
+        snaps.append(steps)
+    return dict(case, steps=steps, snapshots=sorted(snaps))
 
 
 #: Global attribute names that HDF5, netCDF or xarray give a meaning of their own.
@@ -943,6 +962,13 @@ class _Run:
             if interrupt is not None:
                 interrupt.restore()
         self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps - self.start)
+        if checkpointer is not None and self.start < self.steps:
+            # The final state too, so that resume(checkpoint, steps=more) can extend the finished run.
+            try:
+                checkpointer.write(self, self.steps)
+            except OSError as e:  # the run is complete: its result matters more than its final state
+                warnings.warn(f"checkpoint not written at the last step {self.steps}: {e}", RuntimeWarning,
+                              stacklevel=2)
         res = self._result(self.steps, "completed")
         res.timing = self.timing
         return res
