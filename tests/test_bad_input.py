@@ -217,6 +217,36 @@ def test_raw_self_induced_velocity_raises_or_returns(p, g, d):
         return
     _check(out, np.shape(p)[0])
 
+@st.composite
+def _valid_odd_layout(draw, rows, cols):
+    """A valid float64 array of shape (rows, cols) with a finite value in each entry, laid out as the
+    fuzz tests above lay theirs out (C order, reversed, Fortran order)."""
+    a = draw(arrays(np.float64, (rows, cols) if cols else (rows,), elements=st.floats(-10.0, 10.0)))
+    if draw(st.booleans()):
+        a = a[::-1].copy()[::-1]  # a negative stride over the same values
+    if a.ndim == 2 and draw(st.booleans()):
+        a = np.asfortranarray(a)
+    return a
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data(), m=st.integers(0, 6), n=st.integers(0, 6), d=st.floats(0.0, 0.25))
+def test_the_fuzzed_functions_return_for_valid_input_in_any_layout(data, m, n, d):
+    # The fuzz tests above accept any error; here the same layouts of valid input must give the
+    # velocities (a function that refused everything would pass those, not this).
+    t, s = data.draw(_valid_odd_layout(m, 2)), data.draw(_valid_odd_layout(n, 2))
+    g = data.draw(_valid_odd_layout(n, 0))
+    want = ah.induced_velocity(np.ascontiguousarray(t), np.ascontiguousarray(s), np.ascontiguousarray(g), d,
+                               method="direct")
+    for out in (_core.induced_velocity(t, s, g, d), ah.induced_velocity(t, s, g, d)):
+        _check(out, m)
+        np.testing.assert_array_equal(out, want)
+    own = ah.self_induced_velocity(np.ascontiguousarray(s), np.ascontiguousarray(g), d, method="direct")
+    for out in (_core.self_induced_velocity(s, g, d), ah.self_induced_velocity(s, g, d)):
+        _check(out, n)
+        np.testing.assert_array_equal(out, own)
+
+
 @pytest.mark.parametrize("call,name", [
     (lambda: _core.induced_velocity(np.zeros((3, 2), dtype=int), S, G), "targets"),
     (lambda: _core.induced_velocity(S, S, G.astype(np.float32)), "gamma"),

@@ -345,7 +345,15 @@ def test_reproduce_writes_table_and_figure(tmp_path):
     assert "Theodorsen" in md and "| 10 |" in md
     assert (tmp_path / "table3.csv").read_text().count("\n") == 3
     rows = reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
-    assert len(rows) == 2 and all(r["speed"] for r in rows)
+    assert len(rows) == 2
+    for r in rows:  # the array flutters with the lower of its two mode families, and says which
+        fams = {"anti-phase": r["speed_anti_phase"], "in-phase": r["speed_in_phase"]}
+        assert all(fams.values()) and r["speed"] == min(fams.values())
+        assert fams[r["critical_mode"]] == r["speed"]
+    # at d/b = 1 the pair flutters well below the single harvester (the paper's Fig. 8: 7.78 against
+    # 9.45 m/s); at d/b = 4 it is within a few per cent of it
+    assert rows[0]["speed"] < 0.9 * rows[0]["single_speed"]
+    assert rows[1]["speed"] == pytest.approx(rows[1]["single_speed"], rel=0.05)
     assert (tmp_path / "fig8.png").stat().st_size > 10_000
 
 
