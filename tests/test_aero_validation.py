@@ -38,7 +38,7 @@ def test_step_change_of_angle_follows_wagner():
     assert dev.max() < 0.02, dev.max()
 
 
-def harmonic_case(k, kind, cycles=3, load="lift"):
+def harmonic_case(k, kind, cycles=3, load="lift", h=H):
     w = k * U / B
     period = 2 * np.pi / w
     dt = 2 * B / 30 / U
@@ -49,13 +49,13 @@ def harmonic_case(k, kind, cycles=3, load="lift"):
     def motion(t):
         return np.array([[h0 * np.sin(w * t), th0 * np.sin(w * t), h0 * w * np.cos(w * t), th0 * w * np.cos(w * t)]])
 
-    r = ah.simulate_motion(ah.single(H), U, steps, motion, panels=30, rho=RHO)
+    r = ah.simulate_motion(ah.single(h), U, steps, motion, panels=30, rho=RHO)
     t, values = r["time"].values, r[load].values[:, 0]
     last = t >= t[-1] - period
     got = harmonic_fit(t[last], values[last], w)
     # sin ωt = Re(−i e^{iωt})
     theory = theodorsen_lift if load == "lift" else theodorsen_moment
-    want = theory(k, U, B, RHO, H.a, -1j * h0, -1j * th0)
+    want = theory(k, U, B, RHO, h.a, -1j * h0, -1j * th0)
     return abs(got) / abs(want) - 1.0, np.degrees(np.angle(got / want))
 
 
@@ -75,6 +75,19 @@ def test_harmonic_moment_about_the_quarter_chord_matches_theodorsen(kind, amp_to
     amp, phase = harmonic_case(0.5, kind, load="moment")
     assert abs(amp) < amp_tol, amp
     assert abs(phase) < phase_tol, phase
+
+
+@pytest.mark.parametrize("a,amp_tol", [(0.0, 0.01), (-0.3, 0.05)])
+@pytest.mark.parametrize("kind", ["pitch", "plunge"])
+def test_harmonic_moment_about_other_pivots_matches_theodorsen(a, amp_tol, kind):
+    # Away from the quarter chord the circulatory moment 2πρUb²(a + ½) C(k)(...) enters: this checks
+    # it, and that the pitch axis moves with H.a. Measured (N = 30, k = 0.5): mid-chord pitch −0.4 % /
+    # 1.0°, plunge −0.5 % / 1.2°; a = −0.3 pitch −2.1 % / 0.0°, plunge −3.7 % / 0.5° (the moment there is
+    # a small difference of its two parts, so the lattice's error of first order in 1/N weighs more,
+    # as about the quarter chord).
+    amp, phase = harmonic_case(0.5, kind, load="moment", h=H.replace(a=a))
+    assert abs(amp) < amp_tol, amp
+    assert abs(phase) < 1.5, phase
 
 
 @pytest.mark.slow
