@@ -183,21 +183,21 @@ def test_unknown_key(tmp_path):
 
 
 def test_wrong_type(tmp_path):
-    expect_error(tmp_path, '[flow]\nspeed = "fast"\n', "flow.speed", "a number in (0, inf) (m/s)", "'fast'")
+    expect_error(tmp_path, '[flow]\nspeed = "fast"\n', "flow.speed", "a number in [0.001, 10000] (m/s)", "'fast'")
     expect_error(tmp_path, "[numerics]\npanels = 30.5\n", "numerics.panels", "an integer in [2, 1000]")
     expect_error(tmp_path, "[numerics]\npanels = true\n", "numerics.panels", "an integer")
-    expect_error(tmp_path, '[numerics]\ndt = "small"\n', "numerics.dt", '"auto" or a number in (0, inf) (s)')
+    expect_error(tmp_path, '[numerics]\ndt = "small"\n', "numerics.dt", '"auto" or a number in [1e-09, 1000] (s)')
     expect_error(tmp_path, "[output]\nplot = 1\n", "output.plot", "true or false")
     expect_error(tmp_path, "flow = 3\n", "flow", "must be a table")
 
 
 def test_value_out_of_range(tmp_path):
-    expect_error(tmp_path, "[flow]\nspeed = -1.0\n", "flow.speed", "(0, inf)", "-1.0")
-    expect_error(tmp_path, "[flow]\nspeed = 0\n", "flow.speed", "(0, inf)")
+    expect_error(tmp_path, "[flow]\nspeed = -1.0\n", "flow.speed", "[0.001, 10000]", "-1.0")
+    expect_error(tmp_path, "[flow]\nspeed = 0\n", "flow.speed", "[0.001, 10000]")
     expect_error(tmp_path, "[numerics]\npanels = 1\n", "numerics.panels", "[2, 1000]")
     expect_error(tmp_path, "[numerics]\ntol = 1.5\n", "numerics.tol", "(0, 0.001]")
     expect_error(tmp_path, "[numerics]\nwake_tol = 1e-3\n", "numerics.wake_tol", "[1e-13, 1e-06]")
-    expect_error(tmp_path, "[numerics]\nwake_chords = 'auto'\n", "numerics.wake_chords", '"none" or a number in (0, inf) (chords)')
+    expect_error(tmp_path, "[numerics]\nwake_chords = 'auto'\n", "numerics.wake_chords", '"none" or a number in [1, inf) (chords)')
     expect_error(tmp_path, "[numerics]\nwake_solver = 'magic'\n", "numerics.wake_solver", "'direct', 'fmm'")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[numerics]\nsteps = 100\n[output]\nsnapshots = [50, 200]\n", "output.snapshots", "[0, 100]")
     expect_error(tmp_path, "[layout]\nspacing_b = 1\n[initial]\nh = [0.02, nan]\n", "initial.h", "[-1, 1] (m), and within limits.max_plunge", "item 1")
@@ -256,7 +256,7 @@ def test_overlapping_plates_name_the_pair(tmp_path):
 
 def test_overrides_are_validated():
     c = load_case(CASES / "paper-default.toml")
-    with pytest.raises(CaseError, match=r"flow\.speed.*\(0, inf\)"):
+    with pytest.raises(CaseError, match=r"flow\.speed.*\[0.001, 10000\]"):
         c.with_overrides({"flow.speed": -3.0})
     with pytest.raises(CaseError, match=r"flow\.sped"):
         c.with_overrides({"flow.sped": 3.0})

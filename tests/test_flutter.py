@@ -293,7 +293,7 @@ def test_cli_flutter_errors_are_messages_not_tracebacks(tmp_path, capsys):
     from aeroharvest.cli import main
 
     err = _flutter_case_error(tmp_path, capsys, '[layout]\nkind = "single"\n[flutter]\nspeed_range = 5\n')
-    assert "case.toml: flutter.speed_range: must be [lo, hi], two speeds with 0 < lo < hi (m/s), got 5" in err
+    assert "case.toml: flutter.speed_range: must be [lo, hi], two speeds with 0.001 <= lo < hi <= 10000 (m/s), got 5" in err
     assert f"{tmp_path / 'case.toml'}: not valid TOML" in _flutter_case_error(tmp_path, capsys, "[layout\n")
     # far below any flutter the eigen-solver now converges (dense seeds where tracked ones fail)
     assert main(["flutter", "--panels", "10", "--speed-range", "0.001", "0.01"]) == 0
@@ -661,7 +661,7 @@ def test_flutter_cli_errors_name_the_argument_and_the_file(tmp_path, capsys):
     case = tmp_path / "fl.toml"
     case.write_text('[layout]\nkind = "single"\n[flutter]\nspeed_range = [12, 5]\n')
     assert main(["flutter", str(case)]) == 2
-    assert f"{case}: flutter.speed_range: must be [lo, hi], two speeds with 0 < lo < hi (m/s)" in capsys.readouterr().err
+    assert f"{case}: flutter.speed_range: must be [lo, hi], two speeds with 0.001 <= lo < hi <= 10000 (m/s)" in capsys.readouterr().err
     # the same checks as a sweep's [sweep.flutter]: names, and the method each option applies to
     case.write_text('[layout]\nkind = "single"\n[flutter]\nmode_phse = "anti-phase"\n')
     assert main(["flutter", str(case)]) == 2

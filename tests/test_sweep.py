@@ -131,10 +131,10 @@ def test_sweep_file_errors_name_file_and_key(tmp_path):
     bad(layout + "[sweep]\noutputs = ['flutter_speed']\n", "sweep.outputs", "mean_power")
     bad(layout + "[sweep.grid]\n'flow.sped' = [1, 2]\n", "sweep.grid.flow.sped", "not a case key")
     bad(layout + "[sweep.grid]\n'flow.speed' = 3\n", "sweep.grid.flow.speed", "non-empty list")
-    bad(layout + "[sweep.grid]\n'flow.speed' = [8.0, -1.0]\n", "point 1", "flow.speed", "(0, inf)")
+    bad(layout + "[sweep.grid]\n'flow.speed' = [8.0, -1.0]\n", "point 1", "flow.speed", "[0.001, 10000]")
     bad(layout + "[sweep.grid]\n'layout.spacing_b' = [1.0, 0.1]\n", "point 1", "harvesters 0 and 1")
     # NaN and inf are named by the value check (they had crashed the message's JSON)
-    bad(layout + "[sweep.grid]\n'flow.speed' = [inf]\n", "point 0", "flow.speed", "(0, inf)", "got inf")
+    bad(layout + "[sweep.grid]\n'flow.speed' = [inf]\n", "point 0", "flow.speed", "[0.001, 10000]", "got inf")
     bad(layout + "[sweep.grid]\n'flow.rho' = [nan]\n", "point 0", "flow.rho", "got nan")
     # both halves of a metres/semichords pair: in one point, and across points
     bad(layout + "[sweep.grid]\n'layout.spacing_b' = [2.0]\n'layout.spacing' = [0.3]\n", "layout.spacing_b",
@@ -1190,8 +1190,8 @@ def test_sweep_flutter_options_are_checked_when_the_file_loads(tmp_path):
     bad("max_runs = 4", "sweep.flutter.max_runs", "method = 'time' only", "method = 'linear'")
     bad("method = 'time'\ngrid = 10", "sweep.flutter.grid", "method = 'linear' only")
     bad("method = 'theodorsen'\npanels = 10", "sweep.flutter.panels", "'linear' or 'time' only")
-    bad("speed_range = [9.0, 3.0]", "sweep.flutter.speed_range", "0 < lo < hi")
-    bad("rho = 0", "sweep.flutter.rho", "(0, inf)")
+    bad("speed_range = [9.0, 3.0]", "sweep.flutter.speed_range", "0.001 <= lo < hi")
+    bad("rho = 0", "sweep.flutter.rho", "(0, 100000]")
     bad("convergence_check = 1", "sweep.flutter.convergence_check", "true or false")
     bad("grid = 5\nxtol = 5.0", "sweep.flutter.xtol", "at most the grid spacing")
     bad("method = 'time'\nguess = 25.0", "sweep.flutter.guess", "within speed_range [2, 20]")

@@ -277,3 +277,99 @@ def test_a_layouts_repr_shows_where_the_plates_are():
     assert repr(ah.tandem(h, 2, gap=h.b)) == f"Layout(positions=[[0, 0], [0.375, 0]] (m), harvesters=2 × {h!r})"
     other = h.replace(R=1e4)
     assert repr(ah.vertical([h, other], spacing=0.25)).endswith(f"(m), harvesters=({h!r}, {other!r}))")
+
+
+# --- ranges that keep the core's products finite (a fuzz of the boundary found these passing) ----
+
+@pytest.mark.parametrize("speed,kw,match", [
+    (1e300, {}, r"^speed must be a finite number in \[0.001, 10000\] m/s, got 1e\+300"),
+    (5e-324, {}, r"^speed must be a finite number in \[0.001, 10000\] m/s"),
+    (8.7, dict(dt=5e-324), r"^dt must be a finite number in \[1e-09, 1000\] s"),
+    (8.7, dict(rho=1e300), r"^rho must be a finite number in \(0, 100000\] kg/m\^3"),
+    (8.7, dict(wake_chords=5e-324), r"^wake_chords must be a finite number in \[1, inf\) chords"),
+])
+def test_flow_and_step_ranges_are_checked_before_any_step(speed, kw, match):
+    from aeroharvest.simulate import check_arguments
+
+    for call in (ah.simulate, check_arguments):
+        with pytest.raises(ValueError, match=match):
+            call(PAIR, speed, 3, panels=6, **kw)
+    motion_kw = {k: v for k, v in kw.items() if k != "wake_chords"}
+    if speed != 8.7 or motion_kw:
+        with pytest.raises(ValueError, match=match):
+            ah.simulate_motion(PAIR, speed, 3, np.zeros((4, 2, 4)), panels=6, **motion_kw)
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(method="theodorsen", rho=1e300), r"^rho must be a finite number in \(0, 100000\]"),
+    (dict(speed_range=(1e-300, 1e-299)), r"^speed_range must satisfy 0.001 <= lo < hi <= 10000 \(m/s\)"),
+    (dict(speed_range=(1e300, 1.1e300)), r"^speed_range must satisfy"),
+    (dict(dt=1e-20), r"^dt must be a finite number in \[1e-09, 1000\] s"),
+])
+def test_flutter_ranges_name_the_argument(kw, match):
+    with pytest.raises(ValueError, match=match):
+        ah.flutter_speed(ah.single(H), **kw)
+
+
+def test_a_case_file_checks_the_same_ranges(tmp_path):
+    from aeroharvest.case import CaseError, load_case
+
+    p = tmp_path / "c.toml"
+    p.write_text("[flow]\nspeed = 1e300\n")
+    with pytest.raises(CaseError, match=r"flow.speed.*0.001.*10000"):
+        load_case(p)
+
+
+def _pair_motion(steps=3):
+    return np.zeros((steps + 1, 2, 4))
+
+
+@pytest.mark.parametrize("edit,match", [
+    (lambda m: m[1:, 0, 2].fill(1e300), r"^motion at step 1 \(t = .* s\), harvester 0: \|hdot\| = 1e\+300 m/s exceeds"),
+    (lambda m: m[2:, 1, 3].fill(-1e6), r"^motion at step 2 .*harvester 1: \|thetadot\| = 1e\+06 rad/s exceeds"),
+    (lambda m: m[3:, 0, 1].fill(2.0), r"^motion at step 3 .*\|theta\| = 2 rad exceeds 1.571 rad"),
+    (lambda m: m[1:, 0, 0].fill(-H.b), r"^motion puts harvesters 0 and 1 0 m apart at step 1 .*the plates touch"),
+])
+def test_a_motion_beyond_its_bounds_or_through_another_plate_is_refused(edit, match):
+    # 1e300 m/s of plunge gave NaN loads in a run reported as completed; coincident plates a bare
+    # RuntimeError from the core
+    m = _pair_motion()
+    edit(m)
+    with pytest.raises(ValueError, match=match):
+        ah.simulate_motion(PAIR, 10.0, 3, m, panels=4)
+
+
+@pytest.mark.parametrize("motion,kw,match", [
+    ("abc", {}, r"^motion must be real numbers"),
+    (_pair_motion() + 1j, {}, r"^motion must be real numbers"),  # not cut to the real part
+    (lambda t: np.array([[0.0, 0.0, 2e4, 0.0]] * 2), {}, r"^motion\(t\) at step 0 .*\|hdot\|"),
+    (_pair_motion(), dict(snapshots=None), r"^snapshots must be a sequence of steps in \[0, 3\]"),
+])
+def test_simulate_motion_names_a_motion_of_the_wrong_kind(motion, kw, match):
+    with pytest.raises(ValueError, match=match):
+        ah.simulate_motion(PAIR, 10.0, 3, motion, panels=4, **kw)
+
+
+@pytest.mark.parametrize("edit,match", [
+    (lambda st: st.case.__setitem__("panels", -1), r"its case does not pass simulate's checks .*panels"),
+    (lambda st: st.case.__setitem__("dt", 0.0), r"its case does not pass simulate's checks .*dt"),
+    (lambda st: st.case.__setitem__("steps", 2), r"its state does not fit its case: step 20 \(not in \[0, 2\]\)"),
+    (lambda st: setattr(st, "hamming_f", st.hamming_f[:1]), r"its state does not fit its case: hamming_f"),
+])
+def test_resume_checks_a_rewritten_checkpoint_before_the_core_sees_it(tmp_path, edit, match):
+    # a checkpoint rewritten with save_checkpoint has a valid checksum: its case must still pass the
+    # checks of simulate (it had given OverflowError, ZeroDivisionError, IndexError ...)
+    from aeroharvest.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+
+    ck = tmp_path / "ck.nc"
+    ah.simulate(PAIR, 9.0, 20, panels=6, q0=[[0.01, 0, 0], [0, 0, 0]], checkpoint=ck)
+    st = load_checkpoint(ck)
+    edit(st)
+    save_checkpoint(tmp_path / "edited.nc", st)
+    with pytest.raises(CheckpointError, match=match):
+        ah.resume(tmp_path / "edited.nc")
+
+
+def test_a_harvester_parameter_beyond_the_double_range_is_a_value_error():
+    with pytest.raises(ValueError, match="Harvester.b must be finite, got an integer of 401 digits"):
+        H.replace(b=10**400)

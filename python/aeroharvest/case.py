@@ -9,18 +9,18 @@ whose message names the file, the dotted key (``layout.spacing``) and what is al
 
     name = "case"                 # free text
     [flow]
-    speed = 8.7                   # free-stream speed U∞ (m/s), > 0
-    rho = 1.225                   # air density (kg/m^3), > 0
+    speed = 8.7                   # free-stream speed U∞ (m/s), 0.001 ... 10^4
+    rho = 1.225                   # air density (kg/m^3), (0, 10^5]
     [numerics]
     panels = 30                   # elements per plate N, 2 ... 1000
     steps = 13700                 # time steps, 1 ... 10^7
-    dt = "auto"                   # "auto" (Δt = Δx/U∞) or seconds > 0
+    dt = "auto"                   # "auto" (Δt = Δx/U∞) or seconds, 10^-9 ... 1000
     delta = "auto"                # Krasny core δ at wake vortices: "auto" (= Δx) or metres >= 0
     tol = 1e-10                   # relative tolerance of the coupling iteration, (0, 1e-3]
     max_iterations = 20           # coupling iterations per step, 1 ... 1000
     wake_solver = "auto"          # "auto" | "direct" | "fmm"
     wake_tol = 1e-10              # relative tolerance of the fast wake summation, [1e-13, 1e-6]
-    wake_chords = "none"          # far-wake cutoff: "none" or chords downstream of each plate, > 0
+    wake_chords = "none"          # far-wake cutoff: "none" or chords downstream of each plate, >= 1
     delta_plate = 0.0             # core (m) at points on the plates, >= 0 (MODEL.md: none)
     circuit = "auto"              # "auto" | "hamming" | "exact": integration of the piezo circuit
     [limits]                      # a run stops (its results kept) when a bound is passed
@@ -71,6 +71,7 @@ from typing import Any
 
 import numpy as np
 
+from .checks import DT_RANGE, RHO_MAX, SPEED_RANGE, WAKE_CHORDS_MIN
 from .harvester import NON_NEGATIVE_FIELDS as HARVESTER_NON_NEGATIVE
 from .harvester import POSITIVE_FIELDS as HARVESTER_POSITIVE
 from .harvester import UNITS as HARVESTER_UNITS
@@ -166,17 +167,18 @@ _HARVESTER_SPECS = {f.name: _harvester_spec(f.name) for f in dataclasses.fields(
 
 #: Every section and key of a case, with its type, range and default (None: absent unless given).
 SCHEMA: dict[str, dict[str, Spec]] = {
-    "flow": {"speed": _pos(8.7, "m/s"), "rho": _pos(1.225, "kg/m^3")},
+    "flow": {"speed": Spec("float", 8.7, lo=SPEED_RANGE[0], hi=SPEED_RANGE[1], units="m/s"),
+             "rho": Spec("float", 1.225, lo=0.0, hi=RHO_MAX, lo_open=True, units="kg/m^3")},
     "numerics": {
         "panels": Spec("int", 30, lo=2, hi=1000),  # simulate and flutter_speed need 2
         "steps": Spec("int", 13700, lo=1, hi=10_000_000),
-        "dt": Spec("auto_float", "auto", lo=0.0, lo_open=True, units="s"),
+        "dt": Spec("auto_float", "auto", lo=DT_RANGE[0], hi=DT_RANGE[1], units="s"),
         "delta": Spec("auto_float", "auto", lo=0.0, units="m"),
         "tol": Spec("float", 1e-10, lo=0.0, hi=1e-3, lo_open=True),
         "max_iterations": Spec("int", 20, lo=1, hi=1000),
         "wake_solver": Spec("choice", "auto", choices=("auto", "direct", "fmm")),
         "wake_tol": Spec("float", 1e-10, lo=1e-13, hi=1e-6),
-        "wake_chords": Spec("auto_float", "none", lo=0.0, lo_open=True, units="chords"),
+        "wake_chords": Spec("auto_float", "none", lo=WAKE_CHORDS_MIN, units="chords"),
         "delta_plate": Spec("float", 0.0, lo=0.0, units="m"),
         "circuit": Spec("choice", "auto", choices=("auto", "hamming", "exact")),
     },

@@ -9,6 +9,30 @@ from typing import Any
 import numpy as np
 
 
+#: Ranges of the flow and step arguments of simulate, simulate_motion and a case (far wider than any
+#: harvester's, narrow enough that no product of them overflows in the core, which takes |x| ≤ 1e100).
+SPEED_RANGE = (1e-3, 1e4)  # m/s
+RHO_MAX = 1e5  # kg/m³
+DT_RANGE = (1e-9, 1e3)  # s
+#: a far-wake cutoff nearer than one chord would merge the vortices the plates have just shed
+WAKE_CHORDS_MIN = 1.0
+
+
+def speed(x: Any, name: str = "speed") -> float:
+    """A free-stream speed (m/s) within SPEED_RANGE."""
+    return real(name, x, *SPEED_RANGE, unit="m/s")
+
+
+def density(x: Any, name: str = "rho") -> float:
+    """An air (fluid) density (kg/m³) in (0, RHO_MAX]."""
+    return real(name, x, 0.0, RHO_MAX, unit="kg/m^3", lo_open=True)
+
+
+def time_step(x: Any, name: str = "dt") -> float:
+    """A time step Δt (s) within DT_RANGE."""
+    return real(name, x, *DT_RANGE, unit="s")
+
+
 def _range(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool, unit: str) -> str:
     left = "-inf" if lo is None else f"{lo:g}"
     right = "inf" if hi is None else f"{hi:g}"

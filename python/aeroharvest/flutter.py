@@ -167,7 +167,7 @@ def flutter_speed(
     method : "linear" (exact linearised UVLM, default), "time" (nonlinear simulator) or "theodorsen"
         (one harvester, exact C(k)). A layout in which a wake passes through another plate (a tandem
         row) rules out "linear" (UnsupportedLayoutError, a ValueError); "time" handles it.
-    speed_range : (lo, hi) free-stream speeds searched (m/s), 0 < lo < hi.
+    speed_range : (lo, hi) free-stream speeds searched (m/s), 0.001 <= lo < hi <= 10,000.
     wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0; linear).
     dt : time step (s); default Δx/U∞ at every speed, so shed vortices are one element apart.
     rho : air density (kg/m³), > 0.
@@ -225,14 +225,14 @@ def flutter_speed(
         raise ValueError(f"{', '.join(given)} applies to method='linear' only, got method={method!r}")
     convergence_check = checks.flag("convergence_check", convergence_check)
     lo, hi = _speed_range(speed_range)
-    rho = checks.real("rho", rho, 0.0, None, unit="kg/m³", lo_open=True)
+    rho = checks.density(rho)
     if method == "theodorsen":  # panels, wake_chords, dt, grid and xtol are the lattice's: not used
         from .theodorsen import theodorsen_flutter
 
         return theodorsen_flutter(layout, rho=rho, speed_range=(lo, hi))
     panels = checks.integer("panels", panels, 2, MAX_PANELS)
     if dt is not None:
-        dt = checks.real("dt", dt, 0.0, None, unit="s", lo_open=True)
+        dt = checks.time_step(dt)
     if method == "time":
         from .flutter_time import time_flutter
 
@@ -258,8 +258,9 @@ def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
         lo, hi = (float(v) for v in speed_range)
     except (TypeError, ValueError):
         raise ValueError(f"speed_range must be a pair (lo, hi) of speeds in m/s, got {speed_range!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-        raise ValueError(f"speed_range must satisfy 0 < lo < hi (m/s), got ({lo}, {hi})")
+    a, b = checks.SPEED_RANGE
+    if not (math.isfinite(lo) and math.isfinite(hi) and a <= lo < hi <= b):
+        raise ValueError(f"speed_range must satisfy {a:g} <= lo < hi <= {b:g} (m/s), got ({lo}, {hi})")
     return lo, hi
 
 

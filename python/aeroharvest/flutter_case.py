@@ -21,6 +21,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from .checks import DT_RANGE, RHO_MAX, SPEED_RANGE
 from .case import Case, CaseError, Spec
 from .layout import Layout
 
@@ -33,9 +34,9 @@ _ALL_METHODS = ("linear", "time", "theodorsen")
 FLUTTER_OPTIONS: dict[str, tuple[Any, tuple[str, ...]]] = {
     "method": (Spec("choice", choices=_ALL_METHODS), _ALL_METHODS),
     "speed_range": ("speed_range", _ALL_METHODS),
-    "rho": (Spec("float", lo=0.0, lo_open=True, units="kg/m^3"), _ALL_METHODS),
+    "rho": (Spec("float", lo=0.0, hi=RHO_MAX, lo_open=True, units="kg/m^3"), _ALL_METHODS),
     "panels": (Spec("int", lo=2, hi=1000), ("linear", "time")),
-    "dt": (Spec("float", lo=0.0, lo_open=True, units="s"), ("linear", "time")),
+    "dt": (Spec("float", lo=DT_RANGE[0], hi=DT_RANGE[1], units="s"), ("linear", "time")),
     "wake_chords": (Spec("float", lo=0.0, lo_open=True, units="chords"), ("linear",)),
     "grid": (Spec("int", lo=2, hi=10_000), ("linear",)),
     "xtol": (Spec("float", lo=0.0, lo_open=True, units="m/s"), ("linear",)),
@@ -104,8 +105,9 @@ def check_flutter_options(table: Any, source: str, prefix: str = "sweep.flutter"
         if check == "speed_range":
             if (not isinstance(value, (list, tuple)) or len(value) != 2
                     or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-                    or not (0.0 < value[0] < value[1] < math.inf)):
-                raise CaseError(source, where, f"must be [lo, hi], two speeds with 0 < lo < hi (m/s), got {value!r}")
+                    or not (SPEED_RANGE[0] <= value[0] < value[1] <= SPEED_RANGE[1])):
+                raise CaseError(source, where, f"must be [lo, hi], two speeds with {SPEED_RANGE[0]:g} <= lo < hi <= "
+                                               f"{SPEED_RANGE[1]:g} (m/s), got {value!r}")
         elif check == "q0":
             if (not isinstance(value, (list, tuple)) or not value
                     or not all(isinstance(r, (list, tuple)) and len(r) == 3

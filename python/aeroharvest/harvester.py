@@ -78,9 +78,14 @@ class Harvester:
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
                 raise TypeError(f"Harvester.{f.name} must be a real number, got {value!r}")
+            try:
+                value = float(value)
+            except OverflowError:  # an int beyond the double range
+                raise ValueError(f"Harvester.{f.name} must be finite, got an integer of {len(str(abs(value)))} "
+                                 f"digits") from None
             if not math.isfinite(value):
                 raise ValueError(f"Harvester.{f.name} must be finite, got {value}")
-            object.__setattr__(self, f.name, float(value))
+            object.__setattr__(self, f.name, value)
         for name in POSITIVE_FIELDS:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"Harvester.{name} must be > 0 {UNITS[name]}, got {getattr(self, name)}")

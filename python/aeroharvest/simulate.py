@@ -196,15 +196,16 @@ def simulate(
     Parameters
     ----------
     layout : harvesters and their rest positions (see :func:`aeroharvest.vertical`).
-    speed : free-stream speed U∞ (m/s); beyond Mach 0.3 (102 m/s) the run warns: the model is incompressible.
+    speed : free-stream speed U∞ (m/s), 0.001 to 10⁴; beyond Mach 0.3 (102 m/s) the run warns: the model is
+        incompressible.
     steps : number of time steps, 1 to 10,000,000.
     panels : elements N per plate, 2 to 1000 (one element, a lumped vortex, does not converge at the default tol).
-    dt : time step (s); default Δx/U∞. The run warns (and its stop messages say so) when Δt exceeds
+    dt : time step (s), 1e-9 to 1000; default Δx/U∞. The run warns (and its stop messages say so) when Δt exceeds
         2Δx/U∞, or gives fewer than 20 steps per period of the fastest structural mode, as the default
         does at low speeds (below about 3 m/s at N = 10 for the paper's harvester).
     delta : Krasny core (m) at wake vortices; default Δx.
     delta_plate : core (m) at points on the plates; default 0 (singular kernel).
-    rho : air density (kg/m³), > 0.
+    rho : air density (kg/m³), in (0, 10⁵].
     q0 : initial (h, θ, V) per harvester, shape (K, 3), in (m, rad, V); default 0.
     qdot0 : initial (ḣ, θ̇) per harvester, shape (K, 2) or (K, 3) (a V̇ column is ignored: the circuit
         is first order), in (m/s, rad/s); default 0.
@@ -240,7 +241,7 @@ def simulate(
     wake_tol : relative tolerance of the FMM (1e-13 to 1e-6): the wake's FMM velocities are within
         ``wake_tol`` × max |velocity| of the direct sum (the exact guarantee: ``aeroharvest.kernels``). 1e-10 is far below any modelling error;
         1e-6 makes whole-wake two-harvester runs 1.2–1.5× faster (BENCHMARKS.md, "Simulator").
-    wake_chords : optional far-wake cutoff, in chords downstream of each plate; vortices beyond it are
+    wake_chords : optional far-wake cutoff, in chords (≥ 1) downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
         MODEL.md, off by default; see REPRODUCTION.md for its measured effect. > 0.
     attrs : your own global attributes for the result file (str, int or float values; e.g. a run
@@ -428,6 +429,7 @@ def resume(
 
     checks.flag("progress", progress)
     state = load_checkpoint(checkpoint)
+    _check_restored(state, checkpoint)
     if steps is not None:
         steps = _count("steps", steps, state.step, 10_000_000)
         state.case = _case_with_steps(state.case, steps)
@@ -441,6 +443,39 @@ def resume(
     run = _Run(layout_from_dict(state.case["layout"]), state.case)
     run.restore(state)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
+
+
+def _check_restored(st, path) -> None:
+    """The checkpoint's case passes :func:`simulate`'s checks and its state fits that case, else
+    CheckpointError: a checkpoint rewritten by other means (its checksum then holds) must not reach
+    the core with a negative count or a history of the wrong length."""
+    from .checkpoint import CheckpointError
+
+    c = st.case
+    try:
+        layout = layout_from_dict(c["layout"])
+        _checked_case(layout, c["speed"], c["steps"], c["panels"], c["dt"], c["delta"], c["delta_plate"], c["rho"],
+                      c["q0"], c["qdot0"], c["tol"], c["max_iterations"], c["snapshots"], c["max_plunge"],
+                      c["max_pitch"], c["min_gap"], "auto", c.get("wake_solver", "auto"), c.get("wake_tol", 1e-10),
+                      c.get("wake_chords"), c.get("attrs"))
+        exact = c.get("circuit_exact", [False] * layout.n)
+        if not (isinstance(exact, list) and len(exact) == layout.n and all(isinstance(e, bool) for e in exact)):
+            raise ValueError(f"circuit_exact must be {layout.n} booleans, got {exact!r}")
+    except (KeyError, TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: its case does not pass simulate's checks ({type(e).__name__}: {e})") from None
+    k, n = layout.n, st.step
+    expect = {"hamming_y": (min(n + 1, 4), k, 5), "hamming_f": (min(n + 1, 3), k, 5), "poses": (k, 4),
+              "far": (k,), "gamma": (k * c["panels"],), "scale": (5,)}
+    got = {"hamming_y": st.hamming_y, "hamming_f": st.hamming_f, "poses": st.poses, "far": st.far,
+           "gamma": st.gamma, "scale": st.scale}
+    wrong = [f"{name} {np.shape(got[name])} (not {shape})" for name, shape in expect.items()
+             if np.shape(got[name]) != shape]
+    if not 0 <= n <= c["steps"]:
+        wrong.insert(0, f"step {n} (not in [0, {c['steps']}])")
+    if len({len(a) for a in st.wake}) > 1:
+        wrong.append(f"wake arrays of lengths {[len(a) for a in st.wake]}")
+    if wrong:
+        raise CheckpointError(f"{path}: its state does not fit its case: {', '.join(wrong)}")
 
 
 def _case_with_steps(case: dict, steps: int) -> dict:
@@ -524,7 +559,7 @@ def _wake_options(solver: str, tol: float, chords: float | None) -> dict:
         raise ValueError(f"wake_solver must be 'auto', 'direct' or 'fmm', got {solver!r}")
     tol = checks.real("wake_tol", tol, 1e-13, 1e-6)
     if chords is not None:
-        chords = _positive("wake_chords", chords, "chords")
+        chords = checks.real("wake_chords", chords, checks.WAKE_CHORDS_MIN, None, unit="chords")
     return {"wake_solver": solver, "wake_tol": tol, "wake_chords": chords}
 
 
@@ -558,15 +593,15 @@ def _circuit_mode(layout: Layout, dt: float, circuit: str) -> list[bool]:
 def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q0, qdot0, tol,
                     max_iterations, snapshots, max_plunge, max_pitch, min_gap, circuit="auto") -> dict:
     """Check every input before any step runs; returns the case as plain JSON-able data."""
-    speed = _positive("speed", speed, "m/s")
+    speed = checks.speed(speed)
     steps = _count("steps", steps, 1, 10_000_000)
     # one element (a lumped vortex) does not converge at the default tol; the flutter search needs 2 too
     panels = _count("panels", panels, 2, MAX_PANELS)
-    dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
+    dt = default_dt(layout, speed, panels) if dt is None else checks.time_step(dt)
     chord = min(h.chord for h in layout.harvesters)
     dx = chord / panels
     delta, delta_plate = _cores(layout, panels, delta, delta_plate)
-    rho = _positive("rho", rho, "kg/m^3")
+    rho = checks.density(rho)
     tol = checks.real("tol", tol, 0.0, 1e-3, lo_open=True)
     max_iterations = _count("max_iterations", max_iterations, 1, 1000)
     max_plunge = chord if max_plunge is None else _positive("max_plunge", max_plunge, "m")
@@ -977,6 +1012,39 @@ class _Run:
 RECORDS = tuple(VARIABLES)  # the recorded time histories, as results.py describes them
 
 
+#: A prescribed motion's bounds: |h| (m), |θ| (rad; beyond ±90° the leading edge would trail), |ḣ| (m/s),
+#: |θ̇| (rad/s); far beyond any harvester's, they keep the loads finite in double precision.
+MOTION_BOUNDS = (("h", 1e3, "m"), ("theta", math.pi / 2, "rad"), ("hdot", 1e4, "m/s"), ("thetadot", 1e5, "rad/s"))
+
+
+def _motion_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array, or a ValueError naming ``name`` (complex values are refused, not cut to
+    their real parts)."""
+    try:
+        a = np.asarray(x)
+        if np.iscomplexobj(a):
+            raise ValueError
+        return a.astype(float, copy=False)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be real numbers (h, theta, hdot, thetadot) in (m, rad, m/s, rad/s), got "
+                         f"{x!r:.60}") from None
+
+
+def _check_pose(arr: np.ndarray, first: int, dt: float, name: str) -> None:
+    """Poses (steps, K, 4) from step ``first``: finite and within MOTION_BOUNDS, else a ValueError
+    with the step, the harvester and the bound."""
+    bad = np.flatnonzero(~np.isfinite(arr).all(axis=(1, 2)))
+    if bad.size:
+        n = first + bad[0]
+        raise ValueError(f"{name} is not finite at step {n} (t = {n * dt:.6g} s)")
+    for c, (what, bound, unit) in enumerate(MOTION_BOUNDS):
+        over = np.argwhere(np.abs(arr[:, :, c]) > bound)
+        if over.size:
+            s, i = over[0]
+            raise ValueError(f"{name} at step {first + s} (t = {(first + s) * dt:.6g} s), harvester {i}: |{what}| = "
+                             f"{abs(arr[s, i, c]):.4g} {unit} exceeds {bound:.4g} {unit}")
+
+
 def simulate_motion(
     layout: Layout,
     speed: float,
@@ -997,43 +1065,52 @@ def simulate_motion(
     The other parameters are :func:`simulate`'s (speed in m/s, dt in s, delta and delta_plate in m,
     rho in kg/m³), except that ``panels`` may be 1 to 1000 (a prescribed motion has no coupling
     iteration to converge). Returns a Result with the loads (lift in N/m, moment in N·m/m); raises
-    ValueError naming a bad argument or a motion of the wrong shape or not finite.
+    ValueError naming a bad argument, or a motion of the wrong shape, not finite, beyond
+    ``MOTION_BOUNDS`` (|h| ≤ 1000 m, |θ| ≤ π/2, |ḣ| ≤ 10⁴ m/s, |θ̇| ≤ 10⁵ rad/s) or that makes two
+    plates touch (nearer than Δx/4), with the step.
     """
     if not isinstance(layout, Layout):
         raise TypeError(f"layout must be an aeroharvest.Layout, got {type(layout).__name__}")
-    speed = _positive("speed", speed, "m/s")
+    speed = checks.speed(speed)
     steps = _count("steps", steps, 1, 10_000_000)
     panels = _count("panels", panels, 1, MAX_PANELS)  # a prescribed motion has no corrector to converge
-    dt = default_dt(layout, speed, panels) if dt is None else _positive("dt", dt, "s")
+    dt = default_dt(layout, speed, panels) if dt is None else checks.time_step(dt)
     delta, delta_plate = _cores(layout, panels, delta, delta_plate)
-    rho = _positive("rho", rho, "kg/m^3")
+    rho = checks.density(rho)
+    if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
+        raise ValueError(f"snapshots must be a sequence of steps in [0, {steps}], got {snapshots!r}")
     snapshots = [_count("snapshots[i]", s_, 0, steps) for s_ in snapshots]
     k = layout.n
     if callable(motion):
         def pose_at(n):
-            p = np.asarray(motion(n * dt), dtype=float)
+            p = _motion_array(motion(n * dt), "motion(t)")
             # (4,) for one harvester; a (4, K) array is refused, not reshaped into a scrambled motion
             if p.shape != (k, 4) and not (k == 1 and p.shape == (4,)):
                 raise ValueError(f"motion(t) must return shape ({k}, 4): one row of (h, theta, hdot, thetadot) "
                                  f"per harvester (m, rad, m/s, rad/s), got shape {p.shape}")
             p = p.reshape(k, 4)
-            if not np.all(np.isfinite(p)):
-                raise ValueError(f"motion(t) is not finite at step {n} (t = {n * dt:.6g} s)")
+            _check_pose(p[None], n, dt, "motion(t)")
             return p
     else:
-        arr = np.asarray(motion, dtype=float)
+        arr = _motion_array(motion, "motion")
         if arr.shape != (steps + 1, k, 4):
             raise ValueError(f"motion array must have shape ({steps + 1}, {k}, 4), got {arr.shape}")
-        bad = np.flatnonzero(~np.isfinite(arr).all(axis=(1, 2)))
-        if bad.size:
-            raise ValueError(f"motion is not finite at step {bad[0]} (t = {bad[0] * dt:.6g} s)")
+        _check_pose(arr, 0, dt, "motion")
         def pose_at(n):
             return arr[n]
     p0 = pose_at(0)
-    if not np.all(np.isfinite(p0)):
-        raise ValueError("motion must be finite")
     y_of = lambda p: np.column_stack([p[:, 0], p[:, 1], np.zeros(k), p[:, 2], p[:, 3]])  # noqa: E731
     aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y_of(p0))
+    min_gap = 0.25 * min(h.chord for h in layout.harvesters) / panels  # simulate's default: touching
+
+    def check_gap(p, n):
+        if k > 1:
+            d, i, j = aero.min_distance(y_of(p))
+            if d < min_gap:
+                raise ValueError(f"motion puts harvesters {i} and {j} {d:.4g} m apart at step {n} (t = {n * dt:.6g} "
+                                 f"s), closer than {min_gap:.4g} m (Δx/4): the plates touch")
+
+    check_gap(p0, 0)
     rec = {nm: np.zeros((steps + 1, k)) for nm in RECORDS}
     rec["h"][0], rec["theta"][0], rec["hdot"][0], rec["thetadot"][0] = p0.T
     snapset, snaps = set(snapshots), []
@@ -1042,7 +1119,14 @@ def simulate_motion(
     for n in range(steps):
         aero.convect(dt)
         p = pose_at(n + 1)
-        lift, moment = aero.loads(y_of(p), dt)
+        check_gap(p, n + 1)
+        try:
+            lift, moment = aero.loads(y_of(p), dt)
+        except RuntimeError as e:  # the core's singular influence matrix, say
+            raise ValueError(f"motion at step {n + 1} (t = {(n + 1) * dt:.6g} s): {e}") from None
+        if not (np.all(np.isfinite(lift)) and np.all(np.isfinite(moment))):
+            raise ValueError(f"motion at step {n + 1} (t = {(n + 1) * dt:.6g} s) gives loads that are not finite "
+                             f"(the plates' speeds are too large for double precision)")
         aero.commit()
         b, w = aero.circulation()
         rec["h"][n + 1], rec["theta"][n + 1], rec["hdot"][n + 1], rec["thetadot"][n + 1] = p.T
