@@ -243,7 +243,7 @@ def simulate(
         1e-6 makes whole-wake two-harvester runs 1.2–1.5× faster (BENCHMARKS.md, "Simulator").
     wake_chords : optional far-wake cutoff, in chords (≥ 1) downstream of each plate; vortices beyond it are
         merged into one far vortex per plate (Kelvin's theorem is kept). An approximation outside
-        MODEL.md, off by default; see REPRODUCTION.md for its measured effect. > 0.
+        MODEL.md, off by default; see REPRODUCTION.md for its measured effect.
     attrs : your own global attributes for the result file (str, int or float values; e.g. a run
         label), kept through checkpoints and :func:`resume`.
 
