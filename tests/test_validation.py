@@ -373,3 +373,8 @@ def test_resume_checks_a_rewritten_checkpoint_before_the_core_sees_it(tmp_path, 
 def test_a_harvester_parameter_beyond_the_double_range_is_a_value_error():
     with pytest.raises(ValueError, match="Harvester.b must be finite, got an integer of 401 digits"):
         H.replace(b=10**400)
+
+
+def test_complex_positions_are_refused_not_cut_to_their_real_parts():
+    with pytest.raises(ValueError, match=r"^positions must be an \(n, 2\) array of numbers"):
+        ah.Layout([H, H], np.array([[0.0, 0.0], [0.0, 0.1 + 1j]]))

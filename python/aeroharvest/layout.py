@@ -42,6 +42,8 @@ class Layout:
 
     def __init__(self, harvesters: Sequence[Harvester] | Harvester, positions: np.ndarray | Sequence) -> None:
         try:
+            if np.iscomplexobj(positions):  # not cut to their real parts
+                raise TypeError
             pos = np.asarray(positions, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(f"positions must be an (n, 2) array of numbers (m), got {positions!r}") from None
