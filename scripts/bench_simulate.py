@@ -21,7 +21,7 @@ from pathlib import Path
 
 import aeroharvest as ah
 from aeroharvest.checkpoint import load_checkpoint
-from aeroharvest.simulate import _Run, layout_from_dict
+from aeroharvest.simulate import _case_with_steps, _Run, layout_from_dict
 
 
 def cpu() -> str:
@@ -43,11 +43,12 @@ def overhead(wakes, steps, repeats, solver, harvesters=1):
             kw = {} if solver is None else {"wake_solver": solver}
             # one vortex per plate and step: w // harvesters steps give a wake of w
             at = max(1, w // harvesters)
-            ah.simulate(lay, 8.7, at + steps, panels=30, q0=q0, checkpoint=ck, checkpoint_every=at, **kw)
+            ah.simulate(lay, 8.7, at, panels=30, q0=q0, checkpoint=ck, **kw)  # the checkpoint holds step `at`
             st = load_checkpoint(ck)
+            case = _case_with_steps(st.case, at + steps)  # as resume(ck, steps=at + steps)
             totals, cores = [], []
             for _ in range(repeats):
-                run = _Run(layout_from_dict(st.case["layout"]), st.case)
+                run = _Run(layout_from_dict(case["layout"]), case)
                 run.restore(st)
                 run.execute(False)
                 totals.append(run.timing.total / steps)

@@ -90,6 +90,20 @@ def test_a_finished_run_extended_is_bit_identical_to_the_longer_run(tmp_path):
         ah.resume(ck, steps=200)
 
 
+def test_an_unfinished_run_told_to_stop_at_its_checkpoint_keeps_that_steps_wake(tmp_path, monkeypatch):
+    ck = tmp_path / "ck.nc"
+    kw = dict(CASE, snapshots=[0, 240])
+    crash_after_convections(
+        monkeypatch, 130, lambda: ah.simulate(layout(), 9.0, 240, checkpoint=ck, checkpoint_every=25, **kw)
+    )
+    assert load_checkpoint(ck).step == 125
+    here = ah.resume(ck, steps=125)  # no step to run: the final wake is the checkpoint's own
+    assert here.completed and list(here.ds["snapshot_step"].values) == [0, 125]
+    short = ah.simulate(layout(), 9.0, 125, **dict(CASE, snapshots=[0, 125]))
+    assert_identical(short, here)
+    assert load_checkpoint(ck).case["steps"] == 125  # the checkpoint now says where the run ended
+
+
 def test_damaged_checkpoint_is_a_clear_error(tmp_path):
     ck = tmp_path / "ck.nc"
     ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **dict(CASE, snapshots=[0, 50]))
@@ -178,8 +192,12 @@ def test_run_keeps_its_checkpoint_when_the_result_cannot_be_written(tmp_path, mo
     assert "could not write" in err and "--resume" in err
     assert (tmp_path / "result.checkpoint.nc").is_file()
     monkeypatch.undo()
+    # the completed run had checkpointed its last step: the resume runs nothing, writes the result and
+    # leaves the state as it found it (it cannot tell a failed write's from one kept on purpose)
     assert cli.main(["run", "--resume", "--out", str(tmp_path)]) == 0
-    assert (tmp_path / "result.nc").is_file() and not (tmp_path / "result.checkpoint.nc").exists()
+    assert "nothing to run" in capsys.readouterr().out
+    assert (tmp_path / "result.nc").is_file() and (tmp_path / "result.checkpoint.nc").is_file()
+    assert Result.load(tmp_path / "result.nc").ds.attrs["steps_completed"] == 60
 
 
 def test_a_checkpoint_records_its_version_and_another_version_is_warned_on_resume(tmp_path, monkeypatch):
@@ -190,7 +208,7 @@ def test_a_checkpoint_records_its_version_and_another_version_is_warned_on_resum
     ck = tmp_path / "r.checkpoint.nc"
     lay = ah.single(ah.Harvester.erturk2010())
     ah.simulate(lay, 9.6, 30, panels=6, checkpoint=ck, checkpoint_every=10, q0=[[0.001, 0, 0]])
-    # a completed run keeps its last checkpoint when called from Python: resume it as if cut short
+    # a completed run leaves its last step in the checkpoint: resuming it runs no step, but reads the version
     st = ckm.load_checkpoint(ck)
     assert st.version == ah.__version__
     with warnings.catch_warnings():
@@ -209,6 +227,14 @@ def test_a_checkpoint_loaded_as_a_result_says_what_it_is(tmp_path):
 
     ck = tmp_path / "r.checkpoint.nc"
     ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.6, 12, panels=6, checkpoint=ck, checkpoint_every=5)
+    with pytest.raises(ResultFileError, match=r"the checkpoint of a finished run, not a result \(the result is beside "
+                                              r"it; `aeroharvest run --resume --steps N"):
+        Result.load(ck)
+    from aeroharvest.checkpoint import load_checkpoint, save_checkpoint
+
+    st = load_checkpoint(ck)
+    st.case["steps"] = 20  # as if the 20-step run had stopped at step 12
+    save_checkpoint(ck, st)
     with pytest.raises(ResultFileError, match=r"a checkpoint of an unfinished run, not a result; finish the run with "
                                               r"`aeroharvest run --resume"):
         Result.load(ck)

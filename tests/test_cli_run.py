@@ -123,13 +123,21 @@ def test_a_kept_checkpoint_extends_a_finished_run_bit_for_bit(tmp_path, capsys):
     rc, s = run([str(case), "--out", str(short), "--keep-checkpoint"], capsys)
     ck = short / "r.checkpoint.nc"
     assert rc == 0 and s["steps_completed"] == 60 and s["checkpoint"] == str(ck) and ck.is_file()
+    assert s["checkpoint_step"] == 60
     # a fresh run over it is refused, as over an unfinished one, and says how to extend it
     assert cli.main(["run", str(case), "--out", str(short)]) == 2
     err = capsys.readouterr().err
     assert "finished run's last state (step 60 of 60)" in err and "--resume --steps N" in err
+    # Result.load (and `aeroharvest plot`) on it say what it is
+    with pytest.raises(ValueError, match="the checkpoint of a finished run, not a result"):
+        Result.load(ck)
+    # a --resume with nothing to run writes the result again and leaves the kept state as it was
+    assert cli.main(["run", "--resume", "--out", str(short)]) == 0
+    out = capsys.readouterr().out
+    assert "nothing to run" in out and "kept" in out and ck.is_file()
     assert cli.main(["run", "--resume", "--out", str(short), "--steps", "90"]) == 0
     out = capsys.readouterr().out
-    assert "step 60 of 60, run on to step 90" in out
+    assert "step 60 of 60, run to step 90 instead" in out
     assert not ck.exists()  # extended without --keep-checkpoint: deleted as after any finished run
     a, b = xr.load_dataset(whole / "r.nc"), xr.load_dataset(short / "r.nc")
     assert b.attrs["steps_completed"] == 90

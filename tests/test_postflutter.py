@@ -278,10 +278,26 @@ def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path):
     layout, h = pf._layout(spec)
     ck = tmp_path / "runs" / f"{spec.name}.checkpoint.nc"
     ck.parent.mkdir()
-    # leaves the checkpoint of step 200 behind, as a run killed after it would
-    ah.simulate(layout, spec.speed, spec.steps, panels=spec.panels, delta=h.chord / spec.panels,
-                q0=[list(r) for r in spec.q0], checkpoint=ck, checkpoint_every=200)
-    assert ck.is_file()
+    # killed in step 211, it leaves the checkpoint of step 200 behind
+    from aeroharvest import aero
+    from aeroharvest.checkpoint import load_checkpoint
+
+    orig, calls = aero.Aerodynamics.convect, {"n": 0}
+
+    def crash(self, dt):
+        calls["n"] += 1
+        if calls["n"] > 210:
+            raise KeyboardInterrupt
+        orig(self, dt)
+
+    aero.Aerodynamics.convect = crash
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            ah.simulate(layout, spec.speed, spec.steps, panels=spec.panels, delta=h.chord / spec.panels,
+                        q0=[list(r) for r in spec.q0], checkpoint=ck, checkpoint_every=200)
+    finally:
+        aero.Aerodynamics.convect = orig
+    assert load_checkpoint(ck).step == 200
     resumed = pf.run_point(spec, tmp_path / "runs")
     assert not ck.is_file() and resumed["status"] == "completed" and not resumed["cached"]
     fresh = pf.run_point(spec, tmp_path / "fresh")

@@ -129,6 +129,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
 
     ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
     plot = not args.no_plot
+    finished_as_is = False  # a --resume with no step left to run
     if args.steps is not None and not 1 <= args.steps <= 10_000_000:
         print(f"error: --steps must be an integer in [1, 10000000], got {args.steps}", file=sys.stderr)
         return 2
@@ -185,10 +186,11 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 print(f"error: --steps must be at least the checkpoint's step {st.step} (it can extend the run or "
                       f"finish it earlier, not undo steps), got {args.steps}", file=sys.stderr)
                 return 2
+            finished_as_is = st.step == (st.case["steps"] if args.steps is None else args.steps)
             if not args.json:
-                to = "" if args.steps in (None, st.case["steps"]) else f", run on to step {args.steps}"
-                done = " (finished: its result is written again; --steps N extends it)" \
-                    if st.step == st.case["steps"] and to == "" else ""
+                to = "" if args.steps in (None, st.case["steps"]) else f", run to step {args.steps} instead"
+                done = " (nothing to run: its result is written again; --steps N extends it)" \
+                    if finished_as_is else ""
                 print(f"resuming {ck}: step {st.step} of {st.case['steps']}{to}{done}")
             _say_if_case_file_changed(st.case.get("attrs", {}))  # stderr, so also with --json
     else:
@@ -314,7 +316,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         return 130
     # Only once the result is safely on disk. A run the flow stopped (a bound, touching plates ...)
     # would replay the same stop from its checkpoint; one the machinery stopped may be retried.
-    if (res.completed and not args.keep_checkpoint) or (status == 3 and replays):
+    # --keep-checkpoint keeps it whatever happened, and a resume with nothing to run (a kept finished
+    # run's result written again) leaves it as it found it.
+    if ((res.completed and not finished_as_is) or (status == 3 and replays)) and not args.keep_checkpoint:
         ck.unlink(missing_ok=True)
     if args.resume:  # output.plot of the case file the run started from (recorded by this command)
         plot = plot and bool(res.ds.attrs.get("output_plot", 1))
@@ -338,6 +342,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         "result": str(path),
         "figure": None,
         "checkpoint": str(ck) if ck.is_file() else None,  # kept by --keep-checkpoint (or a stop to retry)
+        "checkpoint_step": _checkpoint_step_number(ck),
     }
     if args.json:
         png, failed = _draw_summary(res, path, plot)  # the figure's path is part of the summary
@@ -360,9 +365,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
         if png is not None:
             print(f"wrote {png}")
-        if res.completed and args.keep_checkpoint and ck.is_file():
-            print(f"kept {ck} (step {int(res.ds.attrs['steps_completed'])}): `aeroharvest run --resume --steps N "
-                  f"--out {ck.parent}` extends the run")
+        if res.completed and ck.is_file() and (args.keep_checkpoint or finished_as_is):
+            print(f"kept {ck} ({_checkpoint_step(ck)}): `aeroharvest run --resume --steps N --out {ck.parent}` "
+                  f"extends the run")
     return status if failed is None or status else failed  # a stop (3) says more than a figure's failure
 
 
@@ -777,10 +782,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--full-wake", action="store_true", help="keep the whole wake (no far-wake cutoff)")
     run.add_argument("--resume", action="store_true",
                      help="continue the interrupted run in --out (default: the current directory) from its checkpoint "
-                          "(or name the checkpoint in place of the case: run --resume DIR/r.checkpoint.nc)")
+                          "(or name the checkpoint in place of the case: run --resume DIR/r.checkpoint.nc); with "
+                          "--steps N, run to step N instead (extends a run kept by --keep-checkpoint)")
     run.add_argument("--restart", action="store_true",
-                     help="start the case afresh even though --out holds an unfinished run's checkpoint (which "
-                          "it replaces); without it such a run is refused, so that a forgotten --resume loses nothing")
+                     help="start the case afresh even though --out holds a run's checkpoint, unfinished or kept "
+                          "by --keep-checkpoint (it replaces it); without it such a run is refused, so that a "
+                          "forgotten --resume loses nothing")
     run.add_argument("--keep-checkpoint", action="store_true",
                      help="keep the checkpoint when the run completes (it then holds the last step), so that "
                           "`run --resume --steps N` can extend the run later; by default it is deleted")

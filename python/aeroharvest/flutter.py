@@ -169,8 +169,8 @@ def flutter_speed(
         row) rules out "linear" (UnsupportedLayoutError, a ValueError); "time" handles it.
     speed_range : (lo, hi) free-stream speeds searched (m/s), 0.001 <= lo < hi <= 10,000.
     wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0; linear).
-    dt : time step (s); default Δx/U∞ at every speed, so shed vortices are one element apart.
-    rho : air density (kg/m³), > 0.
+    dt : time step (s), 1e-9 to 1000; default Δx/U∞ at every speed, so shed vortices are one element apart.
+    rho : air density (kg/m³), in (0, 10⁵].
     grid : number of speeds of the coarse bracketing grid (≥ 2; linear).
     xtol : absolute tolerance (m/s) of the root finder (linear).
     convergence_check : also solve with the wake twice as long and report the change (linear); True or False.

@@ -180,6 +180,14 @@ class Result:
         from .checkpoint import FORMAT_MARK as CHECKPOINT_MARK  # here: checkpoint imports this module
 
         if ds.attrs.get("format") == CHECKPOINT_MARK:
+            try:
+                finished = int(ds.attrs["step"]) == json.loads(ds.attrs["case"])["steps"]
+            except (KeyError, TypeError, ValueError):
+                finished = False
+            if finished:  # kept by --keep-checkpoint
+                raise ResultFileError(f"{path}: the checkpoint of a finished run, not a result (the result is "
+                                      f"beside it; `aeroharvest run --resume --steps N --out {path.parent}` extends "
+                                      f"the run, or aeroharvest.resume)")
             raise ResultFileError(f"{path}: a checkpoint of an unfinished run, not a result; finish the run with "
                                   f"`aeroharvest run --resume --out {path.parent}` (or aeroharvest.resume)")
         point = "sweep_point" in ds.attrs  # a sweep's point file: its outputs, a whole result only if asked

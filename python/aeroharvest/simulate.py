@@ -400,9 +400,9 @@ def resume(
         in :func:`simulate`, and holds the last step once the run is complete.
     steps : run to this step instead of the case's (an integer from the checkpoint's step to
         10,000,000): a finished run's checkpoint is extended, e.g. to let a limit cycle settle, and
-        the result is bit-identical to a run of ``steps`` steps from the start. When the case kept
-        the wake at its last step, the new last step's wake is kept too; snapshots past ``steps``
-        are dropped. Default: the case's.
+        the time histories are bit-identical to those of a run of ``steps`` steps from the start.
+        Wake snapshots: the case's up to ``steps``, and, when the case kept the wake at its last
+        step, the new last step's too (the command line's case always does). Default: the case's.
     progress : show a progress bar, from the checkpoint's step.
     checkpoint_every, checkpoint_seconds : when to update it, in steps (1 to 10,000,000) and seconds of
         wall time (> 0), as in :func:`simulate`; with neither, every 1000 steps (the intervals of
@@ -926,8 +926,10 @@ class _Run:
         from tqdm.auto import tqdm
 
         snapset = set(self.case["snapshots"])
-        if self.start == 0 and 0 in snapset:
-            self.snapshots.append((0, 0.0, self.aero.wake()))
+        if self.start in snapset and not any(snap[0] == self.start for snap in self.snapshots):
+            # step 0, or a resume told to stop at its checkpoint's step (resume(steps=...)): the
+            # restored wake is that step's, bit for bit
+            self.snapshots.append((self.start, self.start * self.dt, self.aero.wake()))
         wall0 = _time.perf_counter()
         bar = tqdm(total=self.steps, initial=self.start, disable=not progress, unit="step", desc="simulate",
                    mininterval=0.5)
@@ -992,18 +994,19 @@ class _Run:
                             warnings.warn(f"checkpoint not written at step {step}: {e}", RuntimeWarning, stacklevel=2)
                             saved = None
                         interrupt.stop(interrupt.asked, saved)
+                if checkpointer is not None:
+                    # The last step too, so that resume(checkpoint, steps=more) can extend the finished
+                    # run; a first signal during it is held and the run completes (as in the last step).
+                    try:
+                        checkpointer.write(self, self.steps)
+                    except OSError as e:  # the run is complete: its result matters more than its state
+                        warnings.warn(f"checkpoint not written at the last step {self.steps}: {e}",
+                                      RuntimeWarning, stacklevel=2)
         finally:
             bar.close()
             if interrupt is not None:
                 interrupt.restore()
         self.timing = Timing(total=_time.perf_counter() - wall0, core=self.core_time, steps=self.steps - self.start)
-        if checkpointer is not None and self.start < self.steps:
-            # The final state too, so that resume(checkpoint, steps=more) can extend the finished run.
-            try:
-                checkpointer.write(self, self.steps)
-            except OSError as e:  # the run is complete: its result matters more than its final state
-                warnings.warn(f"checkpoint not written at the last step {self.steps}: {e}", RuntimeWarning,
-                              stacklevel=2)
         res = self._result(self.steps, "completed")
         res.timing = self.timing
         return res
