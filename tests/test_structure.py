@@ -50,10 +50,14 @@ def test_the_first_order_system_is_modelmds_equations_of_motion(h, y, lift, mome
     a, b = first_order(h)
     ydot = a @ y + b @ np.array([lift, moment])
     np.testing.assert_array_equal(ydot[:2], y[3:])  # ḣ, θ̇ are the state's own
-    scale = np.array([  # the largest term of each equation, for a round-off tolerance
-        max(abs(h.k_h * y[0]), abs(h.lam / h.span * y[2]), abs(h.d_h * y[3]), abs(lift), 1.0),
-        max(abs(h.k_theta * y[1]), abs(h.d_theta * y[4]), abs(moment), 1.0),
-        max(abs(y[2] / h.R), abs(h.lam * y[3]), 1e-12),
+    s = h.m * h.x_theta * h.b
+    hdd, tdd = ydot[3], ydot[4]
+    scale = np.array([  # the largest term of each equation (inertia included: a mass matrix near
+        # singular gives large accelerations), for a round-off tolerance
+        max(abs((h.m + h.m_f) * hdd), abs(s * tdd), abs(h.k_h * y[0]), abs(h.lam / h.span * y[2]),
+            abs(h.d_h * y[3]), abs(lift), 1.0),
+        max(abs(s * hdd), abs(h.I_p * tdd), abs(h.k_theta * y[1]), abs(h.d_theta * y[4]), abs(moment), 1.0),
+        max(abs(h.C_eq * ydot[2]), abs(y[2] / h.R), abs(h.lam * y[3]), 1e-12),
     ])
     assert np.all(np.abs(residuals(h, y, ydot, lift, moment)) <= 1e-12 * scale)
 
