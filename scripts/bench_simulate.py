@@ -71,13 +71,15 @@ def full(harvesters, steps, solver, wake_chords=None, tol=None):
     t0 = time.perf_counter()
     r = ah.simulate(lay, 8.7, steps, panels=30, q0=q0, progress=True, wake_chords=wake_chords, **kw)
     wall = time.perf_counter() - t0
+    # the last 8 s (whole cycles), or the last half of a run shorter than 16 s (13,700 steps at
+    # 8.7 m/s and N = 30 last 13.1 s: their last 6.56 s)
+    window = min(8.0, 0.5 * float(r["time"][-1]))
     return {"harvesters": harvesters, "steps": steps, "wake_chords": wake_chords, "solver": solver,
             "wake_tol": tol, "wall_s": wall,
             "core_s": r.timing.core, "python_s": wall - r.timing.core,
             "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            # the last 8 s (whole cycles), or the last half of a shorter run
-            "mean_power_mW_last_8s": [1e3 * float(x) for x in r.mean_power(min(8.0, 0.5 * steps * r.ds.attrs.get(
-                "dt", float(r["time"][1] - r["time"][0])))).values]}
+            "mean_power_mW": [1e3 * float(x) for x in r.mean_power(window).values],
+            "mean_power_window_s": window}
 
 
 def main():
