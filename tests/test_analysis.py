@@ -807,3 +807,34 @@ def test_hopf_from_growth_rates_is_the_zero_of_sigma_and_its_error_is_calibrated
     with pytest.raises(ValueError, match="same length"):
         an.hopf_from_growth_rates(u, u[:-1])
     assert np.isnan(an.hopf_from_growth_rates([7.0, 8.0], [-0.1, 0.1]).stderr)
+
+
+def test_a_mirror_symmetric_start_is_recognised():
+    # it excites only the anti-phase family (the mirror image of a solution is a solution), which the
+    # run's message says when such a run decays
+    import aeroharvest as ah
+    from aeroharvest.analysis import mirror_symmetric_start
+
+    h = ah.Harvester.erturk2010()
+    pair = ah.vertical(h, 2, 5 * h.b)
+    run = lambda lay, q0: ah.simulate(lay, 9.2, 3, panels=6, q0=q0)  # noqa: E731
+    assert mirror_symmetric_start(run(pair, [[0.02, 0.01, 0], [-0.02, -0.01, 0]]))
+    assert not mirror_symmetric_start(run(pair, [[0.02, 0, 0], [-0.01, 0, 0]]))
+    assert not mirror_symmetric_start(run(pair, [[0.02, 0, 0], [0.02, 0, 0]]))  # in phase: not invariant
+    assert mirror_symmetric_start(run(ah.vertical(h, 3, 2 * h.b), [[0.02, 0, 0], [0, 0, 0], [-0.02, 0, 0]]))
+    assert not mirror_symmetric_start(run(ah.vertical(h, 3, 2 * h.b), [[0.02, 0, 0], [0.01, 0, 0], [-0.02, 0, 0]]))
+    assert not mirror_symmetric_start(run(ah.tandem(h, 2, 4 * h.b), [[0.02, 0, 0], [-0.02, 0, 0]]))
+    unlike = ah.Layout([h, h.replace(R=2e5)], [[0.0, 0.0], [0.0, 5 * h.b]])
+    assert not mirror_symmetric_start(run(unlike, [[0.02, 0, 0], [-0.02, 0, 0]]))
+    assert not mirror_symmetric_start(run(ah.single(h), [[0.02, 0, 0]]))
+
+
+def test_a_mirror_symmetric_start_stays_mirror_symmetric_to_round_off():
+    # the reason for the note: the in-phase part of such a start stays at round-off level
+    import aeroharvest as ah
+
+    h = ah.Harvester.erturk2010()
+    r = ah.simulate(ah.vertical(h, 2, 5 * h.b), 9.2, 400, panels=8, q0=[[0.02, 0, 0], [-0.02, 0, 0]])
+    hh = r["h"].values
+    assert np.abs(hh[:, 0]).max() > 1e-3
+    assert np.abs(hh[:, 0] + hh[:, 1]).max() < 1e-12 * np.abs(hh[:, 0]).max()

@@ -522,3 +522,18 @@ def test_the_command_line_process_ends_by_sigint_after_its_ctrl_c(tmp_path):
     p = subprocess.run(["bash", "-c", f"{sys.executable} -c \"$0\"; echo status $?", code], capture_output=True,
                        text=True, timeout=60)
     assert "status 130" in p.stdout
+
+
+def test_a_decaying_run_from_a_mirror_symmetric_start_says_it_excites_only_anti_phase_modes(tmp_path, capsys):
+    # d/b = 5 at 9.2 m/s is above the in-phase flutter (8.88 m/s at N = 10), but the start h = ±20 mm
+    # excites only the anti-phase modes, which decay there: the run had said only "below flutter it
+    # decays to rest"
+    case = tmp_path / "db5.toml"
+    case.write_text('[flow]\nspeed = 9.2\n[numerics]\npanels = 10\nsteps = 2500\nwake_chords = 40\n[layout]\n'
+                    'kind = "vertical"\nn = 2\nspacing_b = 5\n[initial]\nh = [0.02, -0.02]\n[output]\nplot = false\n')
+    assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "the motion decays" in out and "note: the start is mirror-symmetric" in out
+    case.write_text(case.read_text().replace("h = [0.02, -0.02]", "h = [0.02, -0.019]"))
+    assert cli.main(["run", str(case), "--out", str(tmp_path / "b")]) == 0
+    assert "mirror-symmetric" not in capsys.readouterr().out

@@ -57,6 +57,7 @@ __all__ = [
     "lco_summary",
     "max_power_speed",
     "mean_power",
+    "mirror_symmetric_start",
     "sidebands",
     "spectrum",
     "steady_state",
@@ -1065,6 +1066,29 @@ def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
         raise ValueError(f"no two harvesters mirror each other about y = {ym} m: the layout is not a "
                          "mirror-symmetric array (all reference points at one height?)")
     return pairs, ym
+
+
+def mirror_symmetric_start(ds: Any) -> bool:
+    """Whether a run started exactly mirror-symmetric: a layout of identical mirror pairs (about the
+    array's horizontal midline) whose initial (h, θ, V, ḣ, θ̇) are each other's negatives (and zero
+    for a plate on the midline), as the paper's anti-phase start h = ±20 mm. Such a start excites
+    only the anti-phase (mirror-symmetric) family of modes: an in-phase flutter mode then grows from
+    round-off only, and a run above its speed can still decay. False for one harvester."""
+    ds = _dataset(ds)
+    if ds.sizes["harvester"] < 2:
+        return False
+    try:
+        pairs, _ = _mirror_pairs(ds)
+    except ValueError:
+        return False
+    harvesters = (_case(ds).get("layout") or {}).get("harvesters")
+    start = np.array([ds[v].values[0] for v in ("h", "theta", "V", "hdot", "thetadot")])  # (5, K)
+    for i, j in pairs:
+        if harvesters is not None and harvesters[i] != harvesters[j]:
+            return False
+        if not np.array_equal(start[:, j], -start[:, i]):  # i == j: a plate on the midline, at rest
+            return False
+    return True
 
 
 def symmetry_defect(

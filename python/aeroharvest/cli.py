@@ -355,13 +355,22 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             if not res.completed:  # the run stopped itself: what it had is a transient, not a yield
                 how = f"the run stopped after step {int(res.ds.attrs['steps_completed'])}: a transient, not a steady yield"
             t0, t1 = mp.window
+            decayed = False
             for i, p in enumerate(mp.per_harvester):
                 trend = "" if mp.detected or not res.completed else _trend(res.ds, i, mp.window)
+                decayed = decayed or "the motion decays" in trend
                 if mp.partial is not None and mp.partial[i]:
                     trend += "; less than one power cycle in the window: a plain mean of its samples"
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
             if len(mp.per_harvester) > 1:
                 print(f"array: mean power {1e3 * mp.total:.3f} mW in all")
+            from .analysis import mirror_symmetric_start
+
+            if decayed and mirror_symmetric_start(res.ds):
+                print("note: the start is mirror-symmetric (each harvester starts as its mirror image's negative, "
+                      "as initial.antiphase), which excites only the anti-phase modes: an in-phase flutter mode, "
+                      "the first to flutter at wider spacings (`aeroharvest flutter` says which), then grows from "
+                      "round-off only; break the symmetry to excite it, e.g. initial.h = [0.02, -0.01]")
         png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
         if png is not None:
             print(f"wrote {png}")
