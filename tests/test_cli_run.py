@@ -414,7 +414,7 @@ def test_help_lists_the_exit_statuses_the_commands_return(capsys):
         cli.main(["--help"])
     out = capsys.readouterr().out
     listed = [int(line.split()[0]) for line in out.split("exit status:")[1].splitlines() if line[:4].strip().isdigit()]
-    assert listed == [0, 1, 2, 3, 4, 129, 130, 143]
+    assert listed == [0, 1, 2, 3, 4, 129, 130, 141, 143]
     import inspect
     import re
 
@@ -537,3 +537,16 @@ def test_a_decaying_run_from_a_mirror_symmetric_start_says_it_excites_only_anti_
     case.write_text(case.read_text().replace("h = [0.02, -0.02]", "h = [0.02, -0.019]"))
     assert cli.main(["run", str(case), "--out", str(tmp_path / "b")]) == 0
     assert "mirror-symmetric" not in capsys.readouterr().out
+
+
+def test_a_closed_stdout_ends_quietly_with_status_141(tmp_path):
+    # `aeroharvest flutter | head -1` had ended in a BrokenPipeError traceback
+    import subprocess
+    import sys
+
+    p = subprocess.Popen([sys.executable, "-m", "aeroharvest.cli", "flutter", "--panels", "4", "--n", "1"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()  # the reader is gone before the first line
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141, err
+    assert "Traceback" not in err and "BrokenPipe" not in err

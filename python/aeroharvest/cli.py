@@ -765,6 +765,7 @@ EXIT_CODES = """exit status:
        the run; a figure's failure comes after the result is written)
   129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume
   130  interrupted (Ctrl-C); run: continue with --resume
+  141  the output was closed by its reader (e.g. piped into head); a run's result is written first
   143  run: SIGTERM (a scheduler's time limit, kill), after checkpointing the step; continue with
        --resume"""
 
@@ -851,6 +852,10 @@ def main(argv: list[str] | None = None) -> int:
         with contextlib.suppress(OSError):
             print("\ninterrupted", file=sys.stderr)
         status = 130
+    except BrokenPipeError:  # stdout closed by its reader (`aeroharvest flutter | head -1`): no traceback
+        with contextlib.suppress(OSError, ValueError, AttributeError):  # and none at exit, when Python flushes it
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        status = 141  # as a shell reports a process that SIGPIPE ended
     if status == 130 and argv is None:
         _end_by_sigint()
     return status
