@@ -383,7 +383,19 @@ def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
     y = lines["layout.spacing_b = 2, harvester 1"].get_ydata()
     np.testing.assert_allclose(y[:2], [2 * 8.0 * 2, 2 * 9.0 * 2])  # in mW
     assert np.isnan(y[2])  # the stopped point is a gap
-    assert "1 stopped (gaps, marked along the bottom)" in fig._suptitle.get_text()
+    assert "1 stopped (gaps, marked in the grey band)" in fig._suptitle.get_text()
+    # the stopped point's mark sits in a band below every value, with no tick there: on the values'
+    # scale (34 mW, say) it had read as a value
+    lo = min(np.nanmin(ln.get_ydata()) for ln in lines.values() if not ln.get_label().startswith("stopped"))
+    fig.canvas.draw()
+    band = [p for p in ax.patches if p.get_facecolor()[:3] == pytest.approx((0.93, 0.93, 0.93))]
+    assert len(band) == 1
+    top = band[0].get_extents().transformed(ax.transData.inverted()).y1  # any patch type (mpl 3.8: a Polygon)
+    assert ax.get_ylim()[0] < top <= lo * (1 + 1e-9)
+    assert all(t >= top for t in ax.get_yticks())
+    mark = lines["stopped"]
+    y_mark = ax.transData.inverted().transform(mark.get_transform().transform((mark.get_xdata()[0], 0.05)))[1]
+    assert y_mark < top
     with pytest.raises(ValueError, match="numeric swept parameter"):
         pl.sweep_figure(index.assign_coords({"flow.speed": ("point", ["a"] * 6)})
                         .assign_attrs(swept=_json.dumps(["flow.speed"])))

@@ -863,7 +863,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     mm). A swept parameter that is positive and spans more than a decade (a load resistance) has a
     log axis. Points whose run found no steady limit cycle (``steady_detected`` = 0 with the
     automatic window) are drawn hollow: a transient's numbers. Points without a value (stopped, failed, pending, or a completed point whose answer is
-    no number, e.g. no flutter) are gaps in the lines, marked along the bottom of each panel; the
+    no number, e.g. no flutter) are gaps in the lines, marked in a grey band along the bottom of each panel; the
     title names the case (and U∞, for a sweep that does not vary it or search for it) and counts
     the points. When no point has a value the figure says why instead of drawing empty panels.
     Tick labels read as the values (no offset), a nearly flat panel spans at least 1e-3 of its
@@ -932,13 +932,14 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                         ax.plot(x[transient], scale * y[transient], ls="none", marker=marker, ms=ms, mfc="white",
                                 mec=colour, label=None if hollow[0] else "hollow: no steady state (a transient)")
                         hollow[0] = True
-            _mark_missing(ax, grid, x, x_key, others, combos, name)
+            rows = _mark_missing(ax, grid, x, x_key, others, combos, name)
             long = var.attrs.get("long_name", name)
             if len(long) > 40 and " (" in long:  # a long_name's explanation belongs in the file, not the axis
                 long = long.split(" (")[0]
             ax.set_ylabel(textwrap.fill(f"{long} ({unit})" if unit else long, 28), fontsize="small")
             ax.grid(True, lw=0.3)
             _least_y_span(ax, np.concatenate(shown) if shown else np.empty(0))
+            _band_below(ax, rows)
     for ax in axes:
         if ax.get_legend_handles_labels()[0]:  # the lines (when more than one) and the marked gaps
             ax.legend(fontsize="x-small", loc="best")
@@ -953,7 +954,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
 #: Markers of harvesters 0, 1, ... in a sweep figure; with the four line patterns, no two of the
 #: first 20 harvesters look alike even when a colour stands for another swept parameter.
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*")
-#: How a point without a value is marked along the bottom of a sweep's panels.
+#: How a point without a value is marked, in a grey band along the bottom of a sweep's panels.
 _MISSING = {"stopped": ("X", "tab:red", "stopped"), "failed": ("x", "k", "failed"),
             "pending": ("o", "0.5", "pending")}
 
@@ -1041,11 +1042,12 @@ def _grid_strings(grid: Any, name: str, sel: dict, x_key: str) -> list[str]:
 
 
 def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, combos: list,
-                  name: str | None) -> None:
+                  name: str | None) -> int:
     """Mark along the bottom of ``ax`` every point of the grid without a value of output ``name``
     (None: of any), by why: stopped, failed, pending, or a completed point's own answer (its
-    run_status before any colon, e.g. "no flutter")."""
+    run_status before any colon, e.g. "no flutter"). Returns the rows of marks used (0: none)."""
     handles: dict[str, Line2D] = {}
+    rows = 0
     for ci, combo in enumerate(combos):
         sel = dict(zip(others, combo))
         status = _grid_strings(grid, "status", sel, x_key)
@@ -1069,11 +1071,27 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
             else:
                 marker, colour, label = "v", "tab:purple", why or "no value"
             yv = 0.05 + 0.06 * ci
+            rows = max(rows, ci + 1)
             (ln,) = ax.plot([x[j]], [yv], ls="", marker=marker, color=colour, mfc="none" if marker in "ov" else colour,
                             ms=7, mew=1.5, transform=ax.get_xaxis_transform(), clip_on=False, zorder=4)
             handles.setdefault(label, ln)
     for label, ln in handles.items():
         ln.set_label(label)  # once per reason, in the legend
+    return rows
+
+
+def _band_below(ax: Axes, rows: int) -> None:
+    """Lower the y-limits so that ``rows`` rows of marks of points without a value sit in a grey band
+    of their own, below every drawn value: on the values' own scale they read as values."""
+    if rows == 0 or ax.get_yscale() != "linear":
+        return
+    band = 0.1 + 0.06 * (rows - 1)  # the marks sit at 0.05 + 0.06 i of the axes' height
+    lo, hi = ax.get_ylim()
+    ticks = [t for t in ax.get_yticks() if lo <= t <= hi]  # none in the band: no scale for its marks
+    low = lo - band / (1.0 - band) * (hi - lo)
+    ax.set_ylim(low, hi)
+    ax.set_yticks(ticks)
+    ax.axhspan(low, lo, color="0.93", lw=0, zorder=0)
 
 
 def _sweep_x_axis(axes: list, x: np.ndarray) -> None:
@@ -1164,5 +1182,5 @@ def _sweep_title(index: Any, case: Any, keys: list) -> str:
     gaps = ", ".join(f"{n} {s}" for s, n in counts.items() if s != "completed" and n)
     n_points = index.sizes.get("point", len(index.point))
     tail = (f"{n_points} point{'s' if n_points != 1 else ''}: {counts['completed']} completed"
-            + (f", {gaps} (gaps, marked along the bottom)" if gaps else ""))
+            + (f", {gaps} (gaps, marked in the grey band)" if gaps else ""))
     return f"{head}\n{tail}"
