@@ -713,6 +713,9 @@ def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
     np.testing.assert_allclose(ds.lco_theta, [0.02, 0.04], rtol=1e-6)
     assert (ds.window_start.item(), ds.window_end.item(), ds.steady_detected.item()) == (5.0, 10.0, False)
     assert ds.window_start.attrs["units"] == "s"
+    # the stand-in's amplitudes are constant: a limit cycle's growth rate, 0
+    np.testing.assert_allclose(ds.growth_rate, 0.0, atol=1e-9)
+    assert ds.growth_rate.attrs["units"] == "1/s"
     # "auto": the detected steady window; the stand-in's 10 cycles hold only 8 between upward
     # crossings, fewer than steady_state's 10, so it falls back to the last quarter, flagged.
     auto = run_point(dict(p, options={"window": "auto"}))
@@ -1471,3 +1474,17 @@ def test_ctrl_c_stops_the_local_pool_at_once_and_keeps_what_finished(tmp_path):
     import multiprocessing
 
     assert not multiprocessing.active_children()
+
+
+def test_a_points_growth_rate_tells_a_dying_transient_from_a_growing_one():
+    # a sweep point without a steady limit cycle: below flutter its motion dies out (< 0), above it
+    # a small start still grows (> 0); the index says which (it had only steady_detected = 0)
+    from aeroharvest.sweep import _growth_rate
+
+    t = np.linspace(0.0, 10.0, 4001)
+    for sigma in (-0.3, 0.0, 0.2):
+        h = 0.01 * np.exp(sigma * t) * np.sin(2 * np.pi * 3.0 * t)
+        ds = xr.Dataset({"h": (("time", "harvester"), np.column_stack([h, -h]))}, coords={"time": t})
+        assert _growth_rate(ds, 0, (5.0, 10.0)) == pytest.approx(sigma, abs=1e-3)
+        assert _growth_rate(ds, 1, (5.0, 10.0)) == pytest.approx(sigma, abs=1e-3)
+    assert np.isnan(_growth_rate(ds, 0, (9.9, 10.0)))  # under one cycle: cannot tell

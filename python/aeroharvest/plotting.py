@@ -854,7 +854,7 @@ def plot_result(
 #: Display scale and unit for the SI units a sweep's outputs carry.
 _SWEEP_UNITS = {"W": (1e3, "mW"), "rad": (180.0 / np.pi, "deg"), "m": (1e3, "mm")}
 #: Index variables that describe a point rather than answer a question.
-_SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected")
+_SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected", "growth_rate")
 
 
 def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -> Figure:

@@ -574,7 +574,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
       over the window), ``result`` (the whole Result Dataset). The window is ``options["window"]``:
       the last that many seconds, or with "auto" (the default) the detected steady window of the
       limit cycle (:func:`aeroharvest.analysis.steady_window`; the last quarter when none is found);
-      it is stored as ``window_start``, ``window_end`` (s) and ``steady_detected``;
+      it is stored as ``window_start``, ``window_end`` (s) and ``steady_detected``, with each
+      harvester's ``growth_rate`` (1/s) of its plunge amplitude over the window (about 0 on a limit
+      cycle, < 0 a transient dying out, > 0 one still growing);
     - flutter: ``flutter_speed`` (m/s, NaN when there is none) and ``flutter_frequency`` (Hz, 0 for a
       static divergence), ``flutter_speed_uncertainty`` (m/s, the time method's ±), with the mode's
       ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and
@@ -656,6 +658,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     out["window_start"] = ((), w[0], dict(_POINT_VARIABLES["window_start"][2]))
     out["window_end"] = ((), w[1], dict(_POINT_VARIABLES["window_end"][2]))
     out["steady_detected"] = ((), bool(detected), dict(_POINT_VARIABLES["steady_detected"][2]))
+    # whether a point without a steady limit cycle was dying out (below flutter) or still growing
+    g = nan if stopped else np.array([_growth_rate(full, k, w) for k in range(case.n)])
+    out["growth_rate"] = ("harvester", g, dict(_POINT_VARIABLES["growth_rate"][2]))
     if "mean_power" in outputs:
         p = nan if stopped else analysis.mean_power(full, window=w).per_harvester
         out["mean_power"] = ("harvester", p, dict(_POINT_VARIABLES["mean_power"][2]))
@@ -665,6 +670,17 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
             amp = nan if stopped else np.array([_lco(steady, var, rate, k) for k in range(case.n)])
             out[f"lco_{var}"] = ("harvester", amp, dict(_POINT_VARIABLES[f"lco_{var}"][2]))
     return out
+
+
+def _growth_rate(full: xr.Dataset, k: int, window: tuple[float, float]) -> float:
+    """Growth rate (1/s) of harvester k's plunge amplitude over ``window``; NaN when the window holds
+    too few cycles to tell."""
+    from . import analysis
+
+    try:
+        return float(analysis.growth_rate(full["h"].values[:, k], full["time"].values, window=window).sigma)
+    except ValueError:
+        return float("nan")
 
 
 def _lco(steady: xr.Dataset, var: str, rate: str, k: int) -> float:
@@ -683,6 +699,10 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
     "window_start": (False, "f8", {"units": "s", "long_name": "start of the averaging window"}),
     "window_end": (False, "f8", {"units": "s", "long_name": "end of the averaging window"}),
     "steady_detected": (False, "bool", {"long_name": "the window is a detected steady limit cycle"}),
+    "growth_rate": (True, "f8", {"units": "1/s", "long_name": "growth rate of the plunge amplitude",
+                                 "comment": "over the averaging window: about 0 on a limit cycle; < 0 a decaying "
+                                            "transient (below flutter, or settling onto a smaller cycle); > 0 "
+                                            "still growing; NaN: too few cycles or a stopped run"}),
     # long_names short enough for a plot's axis label; the details in "comment"
     "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power",
                                 "comment": "over whole power cycles of the window; the plain mean of its samples "
@@ -710,7 +730,7 @@ def point_variables(kind: str, outputs: Sequence[str], method: str = "linear") -
     else:
         names = []
         if {"mean_power", "lco_amplitude"} & set(outputs):
-            names += ["window_start", "window_end", "steady_detected"]
+            names += ["window_start", "window_end", "steady_detected", "growth_rate"]
         if "mean_power" in outputs:
             names.append("mean_power")
         if "lco_amplitude" in outputs:
