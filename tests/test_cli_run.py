@@ -534,6 +534,8 @@ def test_a_decaying_run_from_a_mirror_symmetric_start_says_it_excites_only_anti_
     assert cli.main(["run", str(case), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "the motion decays" in out and "note: the start is mirror-symmetric" in out
+    rc, s = run([str(case), "--out", str(tmp_path / "j")], capsys)
+    assert rc == 0 and not s["steady_state_detected"] and all(g < 0 for g in s["growth_rate_per_s"])
     case.write_text(case.read_text().replace("h = [0.02, -0.02]", "h = [0.02, -0.019]"))
     assert cli.main(["run", str(case), "--out", str(tmp_path / "b")]) == 0
     assert "mirror-symmetric" not in capsys.readouterr().out

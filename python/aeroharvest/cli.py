@@ -339,6 +339,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         "mean_power_window_s": None if mp is None else list(map(float, mp.window)),
         "steady_state_detected": None if mp is None else bool(mp.detected),
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
+        # about 0 on a limit cycle, < 0 a transient dying out (below flutter), > 0 one still growing
+        "growth_rate_per_s": None if mp is None else _growth_rates(res.ds, mp.window),
         "result": str(path),
         "figure": None,
         "checkpoint": str(ck) if ck.is_file() else None,  # kept by --keep-checkpoint (or a stop to retry)
@@ -397,6 +399,19 @@ def _draw_summary(res, path, plot: bool):
     except KeyboardInterrupt:
         print(f"\ninterrupted while drawing {png}; {then}", file=sys.stderr)
         return None, 130
+
+
+def _growth_rates(ds, window: tuple[float, float]) -> list:
+    """Each harvester's plunge growth rate (1/s) over ``window``, None where too few cycles tell it."""
+    from .analysis import growth_rate
+
+    out = []
+    for i in range(ds.sizes["harvester"]):
+        try:
+            out.append(float(growth_rate(ds["h"].values[:, i], ds["time"].values, window).sigma))
+        except ValueError:
+            out.append(None)
+    return out
 
 
 def _trend(ds, i: int, window: tuple[float, float]) -> str:
