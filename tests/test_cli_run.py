@@ -552,3 +552,20 @@ def test_a_closed_stdout_ends_quietly_with_status_141(tmp_path):
     err = p.stderr.read().decode()
     assert p.wait(timeout=120) == 141, err
     assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_set_changes_keys_of_the_case_as_a_case_file_would(tmp_path, capsys):
+    # a new user had to write a TOML file for every change of speed or load
+    case = write_case(tmp_path, 'path = "r.nc"\nplot = false')
+    rc, s = run([str(case), "--out", str(tmp_path / "a"), "--set", "flow.speed=9.0", "--set", "harvester.R=2e5",
+                 "--set", "initial.h=[0.002]", "--steps", "30"], capsys)
+    assert rc == 0 and s["steps_completed"] == 30
+    got = Result.load(tmp_path / "a" / "r.nc").case
+    assert got["speed"] == 9.0 and got["layout"]["harvesters"][0]["R"] == 2e5 and got["q0"][0][0] == 0.002
+    for bad, said in ((["--set", "flow.speed=1e9"], "--set: flow.speed: must be a number in [0.001, 10000] (m/s)"),
+                      (["--set", "flow.sped=3"], "--set: flow.sped: unknown key"),
+                      (["--set", "speed"], "--set: speed: must be KEY=VALUE")):
+        assert cli.main(["run", str(case), "--out", str(tmp_path / "b"), *bad]) == 2
+        assert said in capsys.readouterr().err
+    assert cli.main(["run", "--resume", "--out", str(tmp_path / "a"), "--set", "flow.speed=9.5"]) == 2
+    assert "--set cannot change it" in capsys.readouterr().err

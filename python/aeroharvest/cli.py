@@ -153,9 +153,10 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             print(f"error: --resume continues the checkpoint in --out (or the *{SUFFIX} file given); {what}",
                   file=sys.stderr)
             return 2
-        if args.full_wake:
-            print("error: --resume finishes the run as its checkpoint's case describes it; --full-wake cannot "
-                  "change it (start a new run instead)", file=sys.stderr)
+        given = [flag for flag, on in (("--full-wake", args.full_wake), ("--set", bool(args.set))) if on]
+        if given:
+            print(f"error: --resume finishes the run as its checkpoint's case describes it; {' and '.join(given)} "
+                  f"cannot change it (start a new run instead)", file=sys.stderr)
             return 2
         if named and not Path(args.case).is_file():
             print(f"error: --resume: no checkpoint {args.case}", file=sys.stderr)
@@ -204,6 +205,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 case = Case.from_dict(d, source="<paper default case>")
             if args.full_wake:
                 case = case.with_overrides({"numerics.wake_chords": None})
+            if args.set:
+                case = case.with_overrides(_set_overrides(args.set), source="--set")
             if args.steps is not None:
                 case = case.with_steps(args.steps)
             layout, speed, steps = case.simulate_args()
@@ -399,6 +402,26 @@ def _draw_summary(res, path, plot: bool):
     except KeyboardInterrupt:
         print(f"\ninterrupted while drawing {png}; {then}", file=sys.stderr)
         return None, 130
+
+
+def _set_overrides(items: list[str]) -> dict:
+    """``--set KEY=VALUE`` pairs as case overrides: VALUE is read as a TOML value (9.2, 2e5, true,
+    [0.02, -0.01], "auto"), or taken as text when it is none (auto)."""
+    import tomllib
+
+    from .case import CaseError
+
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise CaseError("--set", item, "must be KEY=VALUE, e.g. --set flow.speed=9.2 or --set harvester.R=2e5")
+        try:
+            out[key] = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = text.strip()
+    return out
 
 
 def _growth_rates(ds, window: tuple[float, float]) -> list:
@@ -805,6 +828,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plot", action="store_true", help="do not write the figure (as output.plot = false)")
     run.add_argument("--json", action="store_true", help="print a machine-readable summary")
     run.add_argument("--full-wake", action="store_true", help="keep the whole wake (no far-wake cutoff)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="set a key of the case (repeatable), as in a case file or a sweep: --set flow.speed=9.2 "
+                          "--set harvester.R=2e5 --set layout.spacing_b=2 --set numerics.panels=20 "
+                          "--set 'initial.h=[0.02, -0.01]'")
     run.add_argument("--resume", action="store_true",
                      help="continue the interrupted run in --out (default: the current directory) from its checkpoint "
                           "(or name the checkpoint in place of the case: run --resume DIR/r.checkpoint.nc); with "

@@ -47,6 +47,9 @@ class Result:
 
     def __init__(self, ds: xr.Dataset) -> None:
         self.ds = ds
+        #: wall time (s) of the call that computed it, in all and in the Rust core (``total``,
+        #: ``core``, ``steps``): set by simulate and resume; None for a result loaded from a file
+        self.timing = None
 
     def __repr__(self) -> str:
         a = self.ds.attrs
