@@ -2,7 +2,9 @@
 
 One harvester is a rigid flat plate on plunge and pitch springs with a piezoelectric circuit; its
 generalised coordinates are q = (h, θ, V): plunge of the reference point (m, positive down), pitch
-(rad, nose-up) and the voltage across the load (V). Every quantity is per unit span unless noted.
+(rad, nose-up) and the voltage across the load (V). The structural and aerodynamic quantities are
+per unit span; the circuit's (λ, C_eq, R, the voltage and the power V²/R) are the whole harvester's,
+of span l (MODEL.md's equations of motion).
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ NON_NEGATIVE_FIELDS = ("m_f", "d_h", "d_theta", "lam")
 
 @dataclass(frozen=True)
 class Harvester:
-    """Parameters of one piezoaeroelastic harvester (SI units, per unit span).
+    """Parameters of one piezoaeroelastic harvester (SI units; per unit span but the circuit's λ, C_eq, R).
 
     Attributes
     ----------
