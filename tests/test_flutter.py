@@ -1055,3 +1055,12 @@ def test_cli_flutter_refuses_panels_for_theodorsen_and_notes_left_out_options(tm
     err = capsys.readouterr().err
     assert err.startswith("note: ") and "grid do not apply to method = 'theodorsen'; left out" in err
     assert "UserWarning" not in err and "warnings.warn" not in err
+
+
+def test_the_cli_says_a_layout_error_in_its_own_words(capsys):
+    from aeroharvest import cli
+
+    assert cli.main(["flutter", "--method", "theodorsen"]) == 2
+    err = capsys.readouterr().err
+    assert "--method theodorsen is the classical flutter of one isolated harvester" in err
+    assert "Use --method linear for arrays" in err and "method='" not in err

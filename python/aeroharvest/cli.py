@@ -7,6 +7,7 @@ import argparse
 import contextlib
 import json
 import math
+import re
 import os
 import sys
 from pathlib import Path
@@ -515,11 +516,10 @@ def _flutter(args: argparse.Namespace) -> int:
     try:
         res = flutter_speed(layout, **opts)
     except UnsupportedLayoutError as e:  # the layout rules the method out: no option is to blame
-        print(f"error: {e}", file=sys.stderr)
+        # in the command line's words: --method X, not Python's method='X'
+        print("error: " + re.sub(r"method='(\w+)'", r"--method \1", str(e)), file=sys.stderr)
         return 2
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
-        import re
-
         # the options the message names that came from flags, as the flags
         flags = [f"--{k.replace('_', '-')}" for k in ("method", "panels", "wake_chords", "rho", "mode_phase",
                                                        "speed_range")
