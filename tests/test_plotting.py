@@ -732,3 +732,23 @@ def test_a_plate_whose_wake_is_round_off_is_drawn_grey(ds):
     # a real wake, whose Γ passes through zero, keeps its colours and its legend
     ax = pl.wake_snapshot(ds, -1, extent_chords=None).get_axes()[0]
     assert len(ax.get_legend().get_texts()) == 3
+
+
+def test_a_sweep_output_equal_at_every_point_is_said_in_the_title_not_drawn():
+    # a flat line on an axis magnified to 1e-3 of its value (ticks 0.9996 ... 1.0004) says nothing
+    import json as _json
+
+    index = xr.Dataset(
+        {"flutter_speed": ("point", [7.5, 8.7, 9.2], {"units": "m/s", "long_name": "flutter speed"}),
+         "plunge_amplitude": (("point", "harvester"), np.ones((3, 2)), {"units": "1", "long_name": "|h| relative"}),
+         "status": ("point", np.array(["completed"] * 3, dtype=object))},
+        coords={"point": np.arange(3), "harvester": [0, 1],
+                "layout.spacing_b": ("point", [1.0, 2.0, 3.0], {"units": "1", "long_name": "swept d/b"})},
+        attrs={"swept": _json.dumps(["layout.spacing_b"]), "completed": 3})
+    fig = pl.sweep_figure(index)
+    (ax,) = fig.get_axes()
+    assert ax.get_ylabel() == "flutter speed (m/s)"
+    assert "the same at every point: plunge_amplitude = 1" in fig._suptitle.get_text()
+    varied = index.assign(plunge_amplitude=(("point", "harvester"), [[1, 1], [1, 0.5], [1, 0.7]],
+                                            index.plunge_amplitude.attrs))
+    assert len(pl.sweep_figure(varied).get_axes()) == 2

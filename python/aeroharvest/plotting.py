@@ -890,7 +890,21 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     x = np.asarray(grid[x_key].values, dtype=float)
     combos = list(itertools.product(*[grid[k].values.tolist() for k in others])) if others else [()]
     drawn = [n for n in names if np.isfinite(np.asarray(index[n].values, dtype=float)).any()]
+    # an output equal at every point (the larger plate's relative amplitude, 1) draws a flat line on a
+    # magnified axis: said in the title instead
+    constant = [n for n in drawn if _constant_value(index[n]) is not None]
+    if len(constant) < len(drawn):
+        drawn = [n for n in drawn if n not in constant]
+    else:
+        constant = []
     title = _sweep_title(index, case, keys)
+    if constant:
+        said = []
+        for n in constant:
+            scale, unit = _SWEEP_UNITS.get(index[n].attrs.get("units", ""), (1.0, index[n].attrs.get("units", "")))
+            unit = "" if unit in ("", "1") else f" {unit}"
+            said.append(f"{n} = {scale * _constant_value(index[n]):.6g}{unit}")
+        title += "\n" + textwrap.fill("the same at every point: " + ", ".join(said), 90)
     value_text = {k: _value_text(grid[k]) for k in others}
     xl = grid[x_key].attrs.get("long_name", x_key)
     xu = grid[x_key].attrs.get("units", "")
@@ -1144,6 +1158,17 @@ def _stored_base_case(index: Any) -> dict | None:
     except (KeyError, TypeError, ValueError):
         return None
     return data if isinstance(data, Mapping) else None
+
+
+def _constant_value(v: Any) -> float | None:
+    """The one value of a sweep output that is the same (to 1e-12 of its size) at every point and
+    harvester that has one, among at least two; else None."""
+    x = np.asarray(v.values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 2:
+        return None
+    ref = float(np.max(np.abs(x)))
+    return float(x[0]) if float(np.ptp(x)) <= 1e-12 * max(ref, 1e-300) else None
 
 
 def _sweep_title(index: Any, case: Any, keys: list) -> str:
