@@ -1488,3 +1488,27 @@ def test_a_points_growth_rate_tells_a_dying_transient_from_a_growing_one():
         assert _growth_rate(ds, 0, (5.0, 10.0)) == pytest.approx(sigma, abs=1e-3)
         assert _growth_rate(ds, 1, (5.0, 10.0)) == pytest.approx(sigma, abs=1e-3)
     assert np.isnan(_growth_rate(ds, 0, (9.9, 10.0)))  # under one cycle: cannot tell
+
+
+def test_plot_redraws_a_sweeps_figure_from_its_index(tmp_path, capsys):
+    # `aeroharvest plot STORE/index.nc` had answered "not an aeroharvest result"
+    import json as _json
+
+    from aeroharvest import cli
+    from aeroharvest.sweep import SweepStore
+
+    index = xr.Dataset(
+        {"flutter_speed": ("point", [7.5, 8.7, 9.2], {"units": "m/s", "long_name": "flutter speed"}),
+         "status": ("point", np.array(["completed"] * 3, dtype=object))},
+        coords={"point": np.arange(3),
+                "layout.spacing_b": ("point", [1.0, 2.0, 3.0], {"units": "1", "long_name": "swept d/b"})},
+        attrs={"swept": _json.dumps(["layout.spacing_b"]), "completed": 3})
+    SweepStore(tmp_path / "s").write_index(index)
+    assert cli.main(["plot", str(tmp_path / "s" / "index.nc")]) == 0
+    assert (tmp_path / "s" / "index.png").stat().st_size > 10_000
+    assert f"wrote {tmp_path / 's' / 'index.png'}" in capsys.readouterr().out
+    assert cli.main(["plot", str(tmp_path / "s" / "index.nc"), "--var", "h"]) == 2
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "index.nc").write_bytes(b"not a store's index")
+    assert cli.main(["plot", str(tmp_path / "t" / "index.nc")]) == 2
+    assert "error:" in capsys.readouterr().err

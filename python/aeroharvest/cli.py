@@ -612,6 +612,8 @@ def _plot(args: argparse.Namespace) -> int:
     from . import plotting
     from .results import Result, ResultFileError
 
+    if Path(args.result).name == "index.nc" and Path(args.result).is_file():  # a sweep's: redraw index.png
+        return _plot_sweep_index(Path(args.result), args)
     try:
         Result.load(args.result)
     except ResultFileError as e:
@@ -621,6 +623,33 @@ def _plot(args: argparse.Namespace) -> int:
         written = plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var)
     for path in written:
         print(f"wrote {path}")
+    return 0
+
+
+def _plot_sweep_index(index_path: Path, args: argparse.Namespace) -> int:
+    """`aeroharvest plot STORE/index.nc`: the sweep's figure again (index.png beside it, or in --out)."""
+    from . import plotting
+    from .sweep import StoreError, SweepStore
+
+    try:
+        index = SweepStore(index_path.parent).load_index()
+    except (StoreError, OSError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.animate or args.var != "theta":
+        print("error: --animate and --var draw a simulation result; a sweep's index has one figure", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else index_path.parent
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        png = plotting.save(plotting.sweep_figure(index), out / "index.png", dpi=110)
+    except ValueError as e:  # nothing numeric to draw
+        print(f"error: no sweep figure: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: could not write {out / 'index.png'}: {e.strerror or e}", file=sys.stderr)
+        return 4
+    print(f"wrote {png}")
     return 0
 
 
@@ -875,8 +904,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--replot", action="store_true",
                      help="fig10, fig12: redraw the figures from the CSV and summary files in --out (no runs)")
     rep.set_defaults(func=_reproduce)
-    plot = sub.add_parser("plot", help="figures of a saved result (time histories, phase portrait, spectrum, wake)")
-    plot.add_argument("result", help="result.nc written by `aeroharvest run`")
+    plot = sub.add_parser("plot", help="figures of a saved result (time histories, phase portrait, spectrum, wake), "
+                                       "or a sweep's figure again from its STORE/index.nc")
+    plot.add_argument("result", help="result.nc written by `aeroharvest run`, or a sweep store's index.nc")
     plot.add_argument("--out", default=None, help="output directory (default: beside the file)")
     plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (MP4 if ffmpeg is installed, else GIF)")
     plot.add_argument("--var", default="theta", choices=("h", "theta", "V"),
