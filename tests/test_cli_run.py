@@ -536,22 +536,28 @@ def test_a_decaying_run_from_a_mirror_symmetric_start_says_it_excites_only_anti_
     assert "the motion decays" in out and "note: the start is mirror-symmetric" in out
     rc, s = run([str(case), "--out", str(tmp_path / "j")], capsys)
     assert rc == 0 and not s["steady_state_detected"] and all(g < 0 for g in s["growth_rate_per_s"])
-    case.write_text(case.read_text().replace("h = [0.02, -0.02]", "h = [0.02, -0.019]"))
-    assert cli.main(["run", str(case), "--out", str(tmp_path / "b")]) == 0
-    assert "mirror-symmetric" not in capsys.readouterr().out
+    case.write_text(case.read_text().replace("h = [0.02, -0.02]", "h = [0.02, -0.019]").replace("9.2", "8.0"))
+    assert cli.main(["run", str(case), "--out", str(tmp_path / "b")]) == 0  # below every flutter: it decays
+    out = capsys.readouterr().out
+    assert "the motion decays" in out and "mirror-symmetric" not in out
 
 
 def test_a_closed_stdout_ends_quietly_with_status_141(tmp_path):
-    # `aeroharvest flutter | head -1` had ended in a BrokenPipeError traceback
+    # `aeroharvest flutter | head -1` had ended in a BrokenPipeError traceback, and a run piped into
+    # a reader that left stopped before writing its result (tqdm flushes stdout as it starts)
     import subprocess
     import sys
 
-    p = subprocess.Popen([sys.executable, "-m", "aeroharvest.cli", "flutter", "--panels", "4", "--n", "1"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    p.stdout.close()  # the reader is gone before the first line
-    err = p.stderr.read().decode()
-    assert p.wait(timeout=120) == 141, err
-    assert "Traceback" not in err and "BrokenPipe" not in err
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # a shell's usual buffering
+    case = write_case(tmp_path, "plot = false")
+    for argv in (["flutter", "--panels", "4", "--n", "1"], ["run", str(case), "--out", str(tmp_path / "out")]):
+        p = subprocess.Popen([sys.executable, "-m", "aeroharvest.cli", *argv], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, env=env)
+        p.stdout.close()  # the reader is gone before the first line
+        err = p.stderr.read().decode()
+        assert p.wait(timeout=120) == 141, err
+        assert "Traceback" not in err and "BrokenPipe" not in err and "Exception ignored" not in err
+    assert (tmp_path / "out" / "result.nc").is_file()  # the run did its work
 
 
 def test_set_changes_keys_of_the_case_as_a_case_file_would(tmp_path, capsys):
@@ -569,3 +575,21 @@ def test_set_changes_keys_of_the_case_as_a_case_file_would(tmp_path, capsys):
         assert said in capsys.readouterr().err
     assert cli.main(["run", "--resume", "--out", str(tmp_path / "a"), "--set", "flow.speed=9.5"]) == 2
     assert "--set cannot change it" in capsys.readouterr().err
+    # output.path stays relative to the case file, numerics.steps acts as --steps, an empty value
+    # removes a key, and the result says what was set
+    sub = tmp_path / "cases"
+    sub.mkdir()
+    shipped = sub / "c.toml"
+    shipped.write_text(CASE.format(output='path = "r.nc"\nplot = false\nsnapshots = [60]'))
+    here = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        rc, s = run([str(shipped), "--set", "numerics.steps=20", "--set", "harvester.R=3e5"], capsys)
+    finally:
+        os.chdir(here)
+    assert rc == 0 and s["result"] == str(sub / "r.nc") and s["steps_completed"] == 20
+    assert json.loads(Result.load(sub / "r.nc").ds.attrs["case_overrides"]) == ["numerics.steps=20", "harvester.R=3e5"]
+    rc, s = run([str(case), "--out", str(tmp_path / "c"), "--set", "layout.kind=vertical", "--set", "layout.n=2",
+                 "--set", "layout.spacing_b=2", "--set", "initial.h=", "--steps", "10"], capsys)
+    got = Result.load(tmp_path / "c" / "r.nc").case
+    assert rc == 0 and len(got["layout"]["positions"]) == 2 and got["q0"] == [[0.0, 0.0, 0.0]] * 2

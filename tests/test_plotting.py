@@ -752,3 +752,26 @@ def test_a_sweep_output_equal_at_every_point_is_said_in_the_title_not_drawn():
     varied = index.assign(plunge_amplitude=(("point", "harvester"), [[1, 1], [1, 0.5], [1, 0.7]],
                                             index.plunge_amplitude.attrs))
     assert len(pl.sweep_figure(varied).get_axes()) == 2
+
+
+def test_the_band_of_marks_stays_a_strip_with_many_combinations():
+    # the band's height had grown with the index of the marked combination: at the 17th of 20 the
+    # y-axis was inverted and no value showed
+    import json as _json
+
+    pts = [(x, c) for x in (1.0, 2.0, 3.0) for c in range(20)]
+    y = np.array([[10.0 + x + c] for x, c in pts])
+    status = ["completed"] * len(pts)
+    k = pts.index((2.0, 17))
+    y[k], status[k] = np.nan, "stopped"
+    index = xr.Dataset(
+        {"mean_power": (("point", "harvester"), 1e-3 * y, {"units": "W", "long_name": "mean power"}),
+         "status": ("point", np.array(status, dtype=object))},
+        coords={"point": np.arange(len(pts)), "harvester": [0],
+                "layout.spacing_b": ("point", [p[0] for p in pts], {"units": "1"}),
+                "harvester.R": ("point", [1e5 * (1 + p[1]) for p in pts], {"units": "ohm"})},
+        attrs={"swept": _json.dumps(["layout.spacing_b", "harvester.R"]), "completed": len(pts) - 1, "stopped": 1})
+    (ax,) = pl.sweep_figure(index).get_axes()
+    lo, hi = ax.get_ylim()
+    assert lo < 11.0 < 32.0 < hi  # every value in view
+    assert (11.0 - lo) / (hi - lo) < 0.3  # one row of marks: a strip, not most of the panel

@@ -406,3 +406,10 @@ def test_a_tandem_rows_failed_coupling_names_the_wake_and_the_plate_core():
     with pytest.raises(ah.SimulationError) as e:  # side by side: no wake passes a plate
         ah.simulate(ah.vertical(h, 2, spacing=h.b), 9.0, 10, panels=6, max_iterations=1, q0=[[0.01, 0, 0]] * 2)
     assert "did not converge" in str(e.value) and "passes harvester" not in str(e.value)
+
+
+def test_a_results_timing_is_said_by_the_run_and_none_once_loaded(tmp_path):
+    r = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 5, panels=6, q0=[[0.01, 0, 0]])
+    assert r.timing.steps == 5 and r.timing.total >= r.timing.core > 0
+    r.save(tmp_path / "r.nc")
+    assert ah.Result.load(tmp_path / "r.nc").timing is None  # it had been an AttributeError

@@ -1082,7 +1082,7 @@ def mirror_symmetric_start(ds: Any) -> bool:
     except ValueError:
         return False
     harvesters = (_case(ds).get("layout") or {}).get("harvesters")
-    start = np.array([ds[v].values[0] for v in ("h", "theta", "V", "hdot", "thetadot")])  # (5, K)
+    start = np.array([ds[v].values[0] for v in ("h", "theta", "V", "hdot", "thetadot") if v in ds])  # (≤ 5, K)
     for i, j in pairs:
         if harvesters is not None and harvesters[i] != harvesters[j]:
             return False

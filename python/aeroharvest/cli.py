@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import math
 import re
@@ -206,8 +207,14 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 case = Case.from_dict(d, source="<paper default case>")
             if args.full_wake:
                 case = case.with_overrides({"numerics.wake_chords": None})
-            if args.set:
-                case = case.with_overrides(_set_overrides(args.set), source="--set")
+            overrides = _set_overrides(args.set)
+            set_steps = overrides.pop("numerics.steps", None)
+            if overrides:  # errors say --set; output.path stays relative to the case file
+                case = dataclasses.replace(case.with_overrides(overrides, source="--set"), source=case.source)
+            if set_steps is not None:  # as --steps: the case's snapshots past it dropped
+                if isinstance(set_steps, bool) or not isinstance(set_steps, int) or not 1 <= set_steps <= 10_000_000:
+                    raise CaseError("--set", "numerics.steps", f"must be an integer in [1, 10000000], got {set_steps!r}")
+                case = case.with_steps(set_steps)
             if args.steps is not None:
                 case = case.with_steps(args.steps)
             layout, speed, steps = case.simulate_args()
@@ -279,6 +286,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             if args.case:  # so that --resume can tell an edited case file
                 with contextlib.suppress(OSError):
                     attrs["case_file_sha256"] = _file_sha256(Path(args.case))
+            if args.set:  # the result says the case file was not run as it stands
+                attrs["case_overrides"] = json.dumps(args.set)
             name = case.data.get("name", "case")
             if name != "case" and name.isprintable():  # "case": the unnamed default; a NUL cannot be stored
                 attrs["title"] = f"aeroharvest simulation: {name}"
@@ -373,10 +382,13 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             from .analysis import mirror_symmetric_start
 
             if decayed and mirror_symmetric_start(res.ds):
-                print("note: the start is mirror-symmetric (each harvester starts as its mirror image's negative, "
-                      "as initial.antiphase), which excites only the anti-phase modes: an in-phase flutter mode, "
-                      "the first to flutter at wider spacings (`aeroharvest flutter` says which), then grows from "
-                      "round-off only; break the symmetry to excite it, e.g. initial.h = [0.02, -0.01]")
+                n = len(mp.per_harvester)
+                hint = "initial.h = [0.02, -0.01]" if n == 2 else \
+                    "an initial.h of one harvester that is not its mirror image's negative"
+                print("note: the start is mirror-symmetric (each harvester starts as its mirror image's negative), "
+                      "which excites only the anti-phase modes: if an in-phase mode flutters at this speed (the "
+                      "first to at wider spacings; `aeroharvest flutter` says which), it grows from round-off "
+                      f"only; break the symmetry to excite it, e.g. {hint}")
         png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
         if png is not None:
             print(f"wrote {png}")
@@ -407,7 +419,8 @@ def _draw_summary(res, path, plot: bool):
 
 def _set_overrides(items: list[str]) -> dict:
     """``--set KEY=VALUE`` pairs as case overrides: VALUE is read as a TOML value (9.2, 2e5, true,
-    [0.02, -0.01], "auto"), or taken as text when it is none (auto)."""
+    [0.02, -0.01], "auto"), or taken as text when it is none (auto); an empty VALUE removes the key
+    (``--set layout.spacing_b=`` before ``--set layout.kind=single``)."""
     import tomllib
 
     from .case import CaseError
@@ -418,6 +431,9 @@ def _set_overrides(items: list[str]) -> dict:
         key = key.strip()
         if not sep or not key:
             raise CaseError("--set", item, "must be KEY=VALUE, e.g. --set flow.speed=9.2 or --set harvester.R=2e5")
+        if not text.strip():
+            out[key] = None
+            continue
         try:
             out[key] = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
@@ -517,7 +533,8 @@ def _flutter(args: argparse.Namespace) -> int:
         res = flutter_speed(layout, **opts)
     except UnsupportedLayoutError as e:  # the layout rules the method out: no option is to blame
         # in the command line's words: --method X, not Python's method='X'
-        print("error: " + re.sub(r"method='(\w+)'", r"--method \1", str(e)), file=sys.stderr)
+        msg = str(e) if args.method is None else re.sub(r"method='(\w+)'", r"--method \1", str(e))
+        print(f"error: {msg}", file=sys.stderr)
         return 2
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
         # the options the message names that came from flags, as the flags
@@ -612,8 +629,8 @@ def _plot(args: argparse.Namespace) -> int:
     from . import plotting
     from .results import Result, ResultFileError
 
-    if Path(args.result).name == "index.nc" and Path(args.result).is_file():  # a sweep's: redraw index.png
-        return _plot_sweep_index(Path(args.result), args)
+    if Path(args.result).name == "index.nc" and Path(args.result).is_file() and not _is_result(Path(args.result)):
+        return _plot_sweep_index(Path(args.result), args)  # a sweep's: its figure again
     try:
         Result.load(args.result)
     except ResultFileError as e:
@@ -832,7 +849,8 @@ EXIT_CODES = """exit status:
        the run; a figure's failure comes after the result is written)
   129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume
   130  interrupted (Ctrl-C); run: continue with --resume
-  141  the output was closed by its reader (e.g. piped into head); a run's result is written first
+  141  the output was closed by its reader (e.g. piped into head); the command still did its work
+       (a run wrote its result)
   143  run: SIGTERM (a scheduler's time limit, kill), after checkpointing the step; continue with
        --resume"""
 
@@ -916,18 +934,56 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class _ReaderGone:
+    """The command line's stdout: once its reader has gone (`aeroharvest run | head -1`), what is
+    written to it is dropped, and the command goes on (a run still writes its result) instead of
+    ending in a BrokenPipeError at its next line or flush (tqdm flushes stdout too)."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.gone = inner, False
+
+    def _drop(self) -> None:
+        self.gone = True
+        with contextlib.suppress(OSError, ValueError, AttributeError):  # Python's flush at exit then succeeds
+            os.dup2(os.open(os.devnull, os.O_WRONLY), self.inner.fileno())
+
+    def write(self, text: str) -> int:
+        if not self.gone:
+            try:
+                return self.inner.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.gone:
+            try:
+                self.inner.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def __getattr__(self, name):  # fileno, isatty, encoding ...: the real stream's
+        return getattr(self.inner, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    guard = None
+    if argv is None:  # the command line's own process (a program calling main(argv) keeps its stdout)
+        guard = sys.stdout = _ReaderGone(sys.stdout)
     try:
         status = args.func(args)
+        if guard is not None:
+            guard.flush()  # here, not at exit, where a closed pipe would print "Exception ignored"
     except KeyboardInterrupt:  # one the commands do not handle themselves (e.g. while they import)
         with contextlib.suppress(OSError):
             print("\ninterrupted", file=sys.stderr)
         status = 130
-    except BrokenPipeError:  # stdout closed by its reader (`aeroharvest flutter | head -1`): no traceback
-        with contextlib.suppress(OSError, ValueError, AttributeError):  # and none at exit, when Python flushes it
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        status = 141  # as a shell reports a process that SIGPIPE ended
+    finally:
+        if guard is not None:
+            sys.stdout = guard.inner
+    if guard is not None and guard.gone and status == 0:
+        status = 141  # as a shell reports a process that SIGPIPE ended; the work itself is done
     if status == 130 and argv is None:
         _end_by_sigint()
     return status

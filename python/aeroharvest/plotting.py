@@ -867,7 +867,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     title names the case (and U∞, for a sweep that does not vary it or search for it) and counts
     the points. When no point has a value the figure says why instead of drawing empty panels.
     Tick labels read as the values (no offset), a nearly flat panel spans at least 1e-3 of its
-    values' magnitude, and the legend writes the other parameters' values in one format, with units.
+    values' magnitude, an output equal at every point is said in the title instead of drawn, and the legend writes the other parameters' values in one format, with units.
 
     ``index`` is the sweep's index Dataset (``run_sweep(...).index`` or ``index.nc``); ``case`` the
     sweep (:class:`~aeroharvest.sweep.Sweep`), its base case (a :class:`~aeroharvest.case.Case`) or
@@ -897,7 +897,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
         drawn = [n for n in drawn if n not in constant]
     else:
         constant = []
-    title = _sweep_title(index, case, keys)
+    title = _sweep_title(index, case, keys, band=bool(drawn))
     if constant:
         said = []
         for n in constant:
@@ -1059,9 +1059,9 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
                   name: str | None) -> int:
     """Mark along the bottom of ``ax`` every point of the grid without a value of output ``name``
     (None: of any), by why: stopped, failed, pending, or a completed point's own answer (its
-    run_status before any colon, e.g. "no flutter"). Returns the rows of marks used (0: none)."""
-    handles: dict[str, Line2D] = {}
-    rows = 0
+    run_status before any colon, e.g. "no flutter"); one row per combination of the other swept
+    parameters that has such a point. Returns the rows used (0: none)."""
+    marks = []  # (combination, x index, marker, colour, label)
     for ci, combo in enumerate(combos):
         sel = dict(zip(others, combo))
         status = _grid_strings(grid, "status", sel, x_key)
@@ -1084,14 +1084,20 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
                     label = f"stopped: {why}"
             else:
                 marker, colour, label = "v", "tab:purple", why or "no value"
-            yv = 0.05 + 0.06 * ci
-            rows = max(rows, ci + 1)
-            (ln,) = ax.plot([x[j]], [yv], ls="", marker=marker, color=colour, mfc="none" if marker in "ov" else colour,
-                            ms=7, mew=1.5, transform=ax.get_xaxis_transform(), clip_on=False, zorder=4)
-            handles.setdefault(label, ln)
+            marks.append((ci, j, marker, colour, label))
+    rows = sorted({m[0] for m in marks})
+    row_of = {ci: r for r, ci in enumerate(rows)}
+    step = min(0.06, 0.2 / max(len(rows), 1))  # the band stays under a quarter of the panel
+    handles: dict[str, Line2D] = {}
+    for ci, j, marker, colour, label in marks:
+        yv = 0.05 + step * row_of[ci]
+        (ln,) = ax.plot([x[j]], [yv], ls="", marker=marker, color=colour, mfc="none" if marker in "ov" else colour,
+                        ms=7 if step >= 0.06 else 5, mew=1.5, transform=ax.get_xaxis_transform(), clip_on=False,
+                        zorder=4)
+        handles.setdefault(label, ln)
     for label, ln in handles.items():
         ln.set_label(label)  # once per reason, in the legend
-    return rows
+    return len(rows)
 
 
 def _band_below(ax: Axes, rows: int) -> None:
@@ -1099,8 +1105,11 @@ def _band_below(ax: Axes, rows: int) -> None:
     of their own, below every drawn value: on the values' own scale they read as values."""
     if rows == 0 or ax.get_yscale() != "linear":
         return
-    band = 0.1 + 0.06 * (rows - 1)  # the marks sit at 0.05 + 0.06 i of the axes' height
+    step = min(0.06, 0.2 / rows)
+    band = 0.1 + step * (rows - 1)  # the marks sit at 0.05 + step i of the axes' height: at most 0.3
     lo, hi = ax.get_ylim()
+    if not hi > lo:
+        return
     ticks = [t for t in ax.get_yticks() if lo <= t <= hi]  # none in the band: no scale for its marks
     low = lo - band / (1.0 - band) * (hi - lo)
     ax.set_ylim(low, hi)
@@ -1171,7 +1180,7 @@ def _constant_value(v: Any) -> float | None:
     return float(x[0]) if float(np.ptp(x)) <= 1e-12 * max(ref, 1e-300) else None
 
 
-def _sweep_title(index: Any, case: Any, keys: list) -> str:
+def _sweep_title(index: Any, case: Any, keys: list, band: bool = True) -> str:
     """Two lines: the case (name; layout and U∞ where not swept) and the points' counts."""
     data: dict = {}
     kind = index.attrs.get("kind", index.attrs.get("sweep_kind"))  # aeroharvest.sweep writes sweep_kind
@@ -1207,5 +1216,5 @@ def _sweep_title(index: Any, case: Any, keys: list) -> str:
     gaps = ", ".join(f"{n} {s}" for s, n in counts.items() if s != "completed" and n)
     n_points = index.sizes.get("point", len(index.point))
     tail = (f"{n_points} point{'s' if n_points != 1 else ''}: {counts['completed']} completed"
-            + (f", {gaps} (gaps, marked in the grey band)" if gaps else ""))
+            + (f", {gaps} ({'gaps, marked in the grey band' if band else 'marked'})" if gaps else ""))
     return f"{head}\n{tail}"

@@ -702,7 +702,8 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
     "growth_rate": (True, "f8", {"units": "1/s", "long_name": "growth rate of the plunge amplitude",
                                  "comment": "over the averaging window: about 0 on a limit cycle; < 0 a decaying "
                                             "transient (below flutter, or settling onto a smaller cycle); > 0 "
-                                            "still growing; NaN: too few cycles or a stopped run"}),
+                                            "still growing; NaN: too few cycles, a stopped run, or a point "
+                                            "reused from a version before 0.2.4"}),
     # long_names short enough for a plot's axis label; the details in "comment"
     "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power",
                                 "comment": "over whole power cycles of the window; the plain mean of its samples "
