@@ -1064,3 +1064,23 @@ def test_the_cli_says_a_layout_error_in_its_own_words(capsys):
     err = capsys.readouterr().err
     assert "--method theodorsen is the classical flutter of one isolated harvester" in err
     assert "Use --method linear for arrays" in err and "method='" not in err
+
+
+def test_flutter_set_changes_the_case_files_keys(tmp_path, capsys):
+    from aeroharvest import cli
+
+    from pathlib import Path
+
+    case = Path(__file__).resolve().parents[1] / "cases" / "paper-default.toml"
+    speeds = {}
+    for name, argv in (("plain", []), ("wider", ["--set", "layout.spacing_b=3"]),
+                       ("flag", ["--set", "flutter.panels=6"])):
+        assert cli.main(["flutter", str(case), "--json", *(["--panels", "6"] if name != "flag" else []), *argv]) == 0
+        speeds[name] = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["speed"]
+    assert speeds["flag"] == speeds["plain"]  # --set flutter.panels=6 is --panels 6
+    # the pair's flutter speed rises towards the single harvester's with the spacing (Fig. 8)
+    assert speeds["wider"] > 1.1 * speeds["plain"]
+    assert cli.main(["flutter", "--set", "harvester.R=2e5"]) == 2
+    assert "--set changes keys of a case file" in capsys.readouterr().err
+    assert cli.main(["flutter", str(case), "--set", "harvester.R=-1"]) == 2
+    assert "--set: harvester.R: must be a number in (0, inf) (ohm)" in capsys.readouterr().err

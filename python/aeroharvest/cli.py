@@ -488,7 +488,10 @@ def _flutter_layout(args: argparse.Namespace):
         if args.n is not None or args.spacing_b is not None:
             raise ValueError("--n and --spacing-b describe the layout without a case file; the case file "
                              f"{args.case} has its own [layout]")
-        return load_flutter_case(args.case, method=args.method)
+        return load_flutter_case(args.case, method=args.method, overrides=_set_overrides(args.set))
+    if args.set:
+        raise ValueError("--set changes keys of a case file: give one (e.g. cases/paper-default.toml); without "
+                         "it, --n and --spacing-b set the layout")
     n = int(PAPER_DEFAULT["layout"]["n"]) if args.n is None else args.n
     spacing_b = float(PAPER_DEFAULT["layout"]["spacing_b"]) if args.spacing_b is None else args.spacing_b
     if n < 1:
@@ -898,6 +901,9 @@ def build_parser() -> argparse.ArgumentParser:
     fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: the paper's default case (two Erturk "
                                         "harvesters at d/b = 1), linear UVLM")
     fl.add_argument("case", nargs="?", help="TOML case file with [layout] and [harvester] tables (optional)")
+    fl.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="with a case file: set a key of it (repeatable), e.g. --set harvester.R=2e5 --set "
+                         "layout.spacing_b=3 --set flutter.speed_range=[5,12]")
     fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default=None,
                     help="linear (default), time or theodorsen; overrides the case file's [flutter] method")
     fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file (default 2, as the paper's default case)")

@@ -139,9 +139,12 @@ def check_flutter_options(table: Any, source: str, prefix: str = "sweep.flutter"
     return table
 
 
-def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layout, dict]:
+def load_flutter_case(path: str | Path, method: str | None = None,
+                      overrides: Mapping[str, Any] | None = None) -> tuple[Layout, dict]:
     """(layout, flutter_speed keyword arguments) from a TOML case file; ``method`` (e.g. the command
-    line's) replaces its [flutter] method before the options are checked against it.
+    line's) replaces its [flutter] method before the options are checked against it. ``overrides``
+    (the command line's ``--set``): dotted keys of the case (``harvester.R``, ``layout.spacing_b``)
+    and of its [flutter] table (``flutter.panels``), None removing one, checked as the file is.
 
     An optional [flutter] table holds flutter_speed options. The rest of the file is read by the full
     case loader (:mod:`aeroharvest.case`: layout, harvesters, numerics.panels, flow.rho), or, without
@@ -154,6 +157,18 @@ def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layo
     except (OSError, UnicodeDecodeError) as e:
         raise ValueError(f"cannot read the case file {path}: {getattr(e, 'strerror', None) or e}") from None
     fl_table = data.pop("flutter", {})
+    case_overrides = {}
+    for key, value in (overrides or {}).items():
+        if key.startswith("flutter."):
+            if not isinstance(fl_table, dict):
+                break  # the table's own error below
+            fl_table = dict(fl_table)
+            if value is None:
+                fl_table.pop(key[len("flutter."):], None)
+            else:
+                fl_table[key[len("flutter."):]] = value
+        else:
+            case_overrides[key] = value
     if method is not None and isinstance(fl_table, dict):
         # the file's options of its own method that the given one does not take: said, then left out
         other = sorted(k for k in fl_table if k in FLUTTER_OPTIONS and method not in FLUTTER_OPTIONS[k][1])
@@ -169,6 +184,8 @@ def load_flutter_case(path: str | Path, method: str | None = None) -> tuple[Layo
         opts["speed_range"] = (float(opts["speed_range"][0]), float(opts["speed_range"][1]))
     method = opts.get("method", "linear")
     case = Case.from_dict(data, source=str(path), for_simulation=False)
+    if case_overrides:
+        case = case.with_overrides(case_overrides, source="--set")
     for key, value in case_flutter_options(case, source=str(path), method=method).items():
         opts.setdefault(key, value)
     return case.layout(), opts
