@@ -376,12 +376,11 @@ def test_store_files_get_the_modes_open_would_give(tmp_path, monkeypatch):
     # mkstemp makes private (0600) files; the store's points and index are the user's like any output
     # (the mode is the umask's, read once at import; 0o644 here so that 0600 cannot pass)
     from aeroharvest import integrity
-    from aeroharvest import sweep as sweep_module
 
     umask = os.umask(0o022)
     os.umask(umask)
     assert integrity.FILE_MODE == 0o666 & ~umask
-    monkeypatch.setattr(sweep_module, "FILE_MODE", 0o644)
+    monkeypatch.setattr(integrity, "FILE_MODE", 0o644)  # the one atomic writer the store shares
     run_sweep(small_sweep(1), tmp_path, func=sweep_points.kernel_point, workers=1, progress=False)
     st = SweepStore(tmp_path)
     for path in (st.point_path(st.finished()[0]), st.index_path):

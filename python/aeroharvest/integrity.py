@@ -70,13 +70,15 @@ def coordinate_encoding(ds: Any, encoding: dict | None = None) -> dict:
     return enc
 
 
-def write_atomically(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
+def write_atomically(path: str | os.PathLike, write: Callable[[str], None], prefix: str | None = None,
+                     suffix: str = ".tmp") -> Path:
     """Have ``write(tmp)`` write a unique temporary file beside ``path`` ('.name.XXXX.tmp', which
-    :func:`remove_stale_temporaries` knows), then fsync it, rename it into place and fsync the
-    directory. On any failure (a full disk, Ctrl-C) the temporary is removed and ``path`` keeps its
-    previous content."""
+    :func:`remove_stale_temporaries` knows, unless ``prefix`` and ``suffix`` say otherwise: the sweep
+    store's own), then fsync it, rename it into place and fsync the directory. On any failure (a full
+    disk, Ctrl-C) the temporary is removed and ``path`` keeps its previous content."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path), suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=_temporary_prefix(path) if prefix is None else prefix, suffix=suffix,
+                               dir=path.parent)
     os.close(fd)
     try:
         os.chmod(tmp, FILE_MODE)  # as open() would create it (mkstemp makes it private)

@@ -86,7 +86,6 @@ import json
 import math
 import multiprocessing
 import os
-import tempfile
 import time
 import tomllib
 import traceback
@@ -102,7 +101,7 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import FILE_MODE, append_checksum, coordinate_encoding, fsync_dir, try_lock
+from .integrity import append_checksum, coordinate_encoding, try_lock, write_atomically
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
@@ -931,20 +930,8 @@ class SweepStore:
         return n
 
     def _atomic(self, final: Path, write: Callable[[Path], None]) -> None:
-        fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX, suffix=final.suffix, dir=self.root)
-        os.close(fd)
-        tmp_path = Path(tmp)
-        try:
-            os.chmod(tmp_path, FILE_MODE)  # as open() would create it (mkstemp makes it private)
-            write(tmp_path)
-            with open(tmp_path, "rb+") as f:
-                os.fsync(f.fileno())
-            os.replace(tmp_path, final)
-        except BaseException:
-            with contextlib.suppress(FileNotFoundError):
-                tmp_path.unlink()
-            raise
-        fsync_dir(self.root)
+        # temporaries named as clean_temporaries finds them
+        write_atomically(final, lambda tmp: write(Path(tmp)), prefix=_TMP_PREFIX, suffix=final.suffix)
 
     def _write_netcdf(self, final: Path, ds: xr.Dataset) -> None:
         def write(tmp: Path) -> None:
