@@ -1478,15 +1478,14 @@ def test_ctrl_c_stops_the_local_pool_at_once_and_keeps_what_finished(tmp_path):
 def test_a_points_growth_rate_tells_a_dying_transient_from_a_growing_one():
     # a sweep point without a steady limit cycle: below flutter its motion dies out (< 0), above it
     # a small start still grows (> 0); the index says which (it had only steady_detected = 0)
-    from aeroharvest.sweep import _growth_rate
+    from aeroharvest.analysis import plunge_growth_rates
 
     t = np.linspace(0.0, 10.0, 4001)
     for sigma in (-0.3, 0.0, 0.2):
         h = 0.01 * np.exp(sigma * t) * np.sin(2 * np.pi * 3.0 * t)
         ds = xr.Dataset({"h": (("time", "harvester"), np.column_stack([h, -h]))}, coords={"time": t})
-        assert _growth_rate(ds, 0, (5.0, 10.0)) == pytest.approx(sigma, abs=1e-3)
-        assert _growth_rate(ds, 1, (5.0, 10.0)) == pytest.approx(sigma, abs=1e-3)
-    assert np.isnan(_growth_rate(ds, 0, (9.9, 10.0)))  # under one cycle: cannot tell
+        assert [g.sigma for g in plunge_growth_rates(ds, (5.0, 10.0))] == pytest.approx([sigma, sigma], abs=1e-3)
+    assert plunge_growth_rates(ds, (9.9, 10.0)) == [None, None]  # under one cycle: cannot tell
 
 
 def test_plot_redraws_a_sweeps_figure_from_its_index(tmp_path, capsys):

@@ -58,6 +58,7 @@ __all__ = [
     "max_power_speed",
     "mean_power",
     "mirror_symmetric_start",
+    "plunge_growth_rates",
     "sidebands",
     "spectrum",
     "steady_state",
@@ -1066,6 +1067,21 @@ def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
         raise ValueError(f"no two harvesters mirror each other about y = {ym} m: the layout is not a "
                          "mirror-symmetric array (all reference points at one height?)")
     return pairs, ym
+
+
+def plunge_growth_rates(ds: Any, window: tuple[float, float]) -> list[GrowthRate | None]:
+    """Each harvester's :func:`growth_rate` of its plunge h over ``window`` (s): about 0 on a limit
+    cycle, < 0 a transient dying out, > 0 one still growing; None where the window holds too few
+    cycles to tell."""
+    ds = _dataset(ds)
+    t = ds["time"].values
+    out: list[GrowthRate | None] = []
+    for k in range(ds.sizes["harvester"]):
+        try:
+            out.append(growth_rate(ds["h"].values[:, k], t, window))
+        except ValueError:
+            out.append(None)
+    return out
 
 
 def mirror_symmetric_start(ds: Any) -> bool:

@@ -335,7 +335,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         ck.unlink(missing_ok=True)
     if args.resume:  # output.plot of the case file the run started from (recorded by this command)
         plot = plot and bool(res.ds.attrs.get("output_plot", 1))
-    from .analysis import mean_power
+    from .analysis import mean_power, mirror_symmetric_start, plunge_growth_rates
 
     t = res.ds["time"].values
     import warnings
@@ -343,6 +343,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     with warnings.catch_warnings():  # a window of less than one power cycle is said in the lines below
         warnings.simplefilter("ignore", UserWarning)
         mp = mean_power(res.ds) if len(t) > 8 else None
+    rates = None if mp is None else plunge_growth_rates(res.ds, mp.window)
     summary = {
         "status": res.ds.attrs["status"],
         "steps_completed": int(res.ds.attrs["steps_completed"]),
@@ -353,7 +354,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         "steady_state_detected": None if mp is None else bool(mp.detected),
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
         # about 0 on a limit cycle, < 0 a transient dying out (below flutter), > 0 one still growing
-        "growth_rate_per_s": None if mp is None else _growth_rates(res.ds, mp.window),
+        "growth_rate_per_s": None if rates is None else [None if g is None else float(g.sigma) for g in rates],
         "result": str(path),
         "figure": None,
         "checkpoint": str(ck) if ck.is_file() else None,  # kept by --keep-checkpoint (or a stop to retry)
@@ -372,15 +373,14 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             t0, t1 = mp.window
             decayed = False
             for i, p in enumerate(mp.per_harvester):
-                trend = "" if mp.detected or not res.completed else _trend(res.ds, i, mp.window)
-                decayed = decayed or "the motion decays" in trend
+                unsettled = not mp.detected and res.completed
+                trend = _trend(res.ds, i, rates[i]) if unsettled else ""
+                decayed = decayed or (unsettled and _decays(rates[i]))
                 if mp.partial is not None and mp.partial[i]:
                     trend += "; less than one power cycle in the window: a plain mean of its samples"
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
             if len(mp.per_harvester) > 1:
                 print(f"array: mean power {1e3 * mp.total:.3f} mW in all")
-            from .analysis import mirror_symmetric_start
-
             if decayed and mirror_symmetric_start(res.ds):
                 n = len(mp.per_harvester)
                 hint = "initial.h = [0.02, -0.01]" if n == 2 else \
@@ -441,32 +441,20 @@ def _set_overrides(items: list[str]) -> dict:
     return out
 
 
-def _growth_rates(ds, window: tuple[float, float]) -> list:
-    """Each harvester's plunge growth rate (1/s) over ``window``, None where too few cycles tell it."""
-    from .analysis import growth_rate
-
-    out = []
-    for i in range(ds.sizes["harvester"]):
-        try:
-            out.append(float(growth_rate(ds["h"].values[:, i], ds["time"].values, window).sigma))
-        except ValueError:
-            out.append(None)
-    return out
+def _decays(g) -> bool:
+    """Whether a growth rate (or None: too few cycles) says the motion decays, beyond 3 standard errors."""
+    return g is not None and g.sigma + 3.0 * g.stderr < 0.0
 
 
-def _trend(ds, i: int, window: tuple[float, float]) -> str:
-    """What a run without a steady state did, for its power line: no motion, decay, growth."""
-    from .analysis import growth_rate
-
-    h, t = ds["h"].values[:, i], ds["time"].values
-    if not np.any(h):
+def _trend(ds, i: int, g) -> str:
+    """What a run without a steady state did, for its power line: no motion, decay, growth; ``g`` is
+    harvester i's plunge growth rate over the window (None: too few cycles to tell)."""
+    if not np.any(ds["h"].values[:, i]):
         return ("; nothing moved: the harvesters start at rest in a uniform stream, which exerts no load; "
                 "give an initial plunge (initial.h)")
-    try:
-        g = growth_rate(h, t, window)
-    except ValueError:  # too few cycles in the window to tell
+    if g is None:
         return ""
-    if g.sigma + 3.0 * g.stderr < 0.0:
+    if _decays(g):
         # a decay is either the run being below flutter or, above it, a large start settling onto a smaller
         # limit cycle: only the cut-in speed tells which
         return (f"; the motion decays (plunge growth rate {g.sigma:.3g} 1/s), so this is a transient: below "

@@ -658,7 +658,7 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     out["window_end"] = ((), w[1], dict(_POINT_VARIABLES["window_end"][2]))
     out["steady_detected"] = ((), bool(detected), dict(_POINT_VARIABLES["steady_detected"][2]))
     # whether a point without a steady limit cycle was dying out (below flutter) or still growing
-    g = nan if stopped else np.array([_growth_rate(full, k, w) for k in range(case.n)])
+    g = nan if stopped else np.array([np.nan if r is None else r.sigma for r in analysis.plunge_growth_rates(full, w)])
     out["growth_rate"] = ("harvester", g, dict(_POINT_VARIABLES["growth_rate"][2]))
     if "mean_power" in outputs:
         p = nan if stopped else analysis.mean_power(full, window=w).per_harvester
@@ -669,17 +669,6 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
             amp = nan if stopped else np.array([_lco(steady, var, rate, k) for k in range(case.n)])
             out[f"lco_{var}"] = ("harvester", amp, dict(_POINT_VARIABLES[f"lco_{var}"][2]))
     return out
-
-
-def _growth_rate(full: xr.Dataset, k: int, window: tuple[float, float]) -> float:
-    """Growth rate (1/s) of harvester k's plunge amplitude over ``window``; NaN when the window holds
-    too few cycles to tell."""
-    from . import analysis
-
-    try:
-        return float(analysis.growth_rate(full["h"].values[:, k], full["time"].values, window=window).sigma)
-    except ValueError:
-        return float("nan")
 
 
 def _lco(steady: xr.Dataset, var: str, rate: str, k: int) -> float:
