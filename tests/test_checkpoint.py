@@ -9,30 +9,13 @@ import pytest
 
 import aeroharvest as ah
 from aeroharvest.checkpoint import CheckpointError, load_checkpoint
+from interrupts import crash_after_convections
 
 H = ah.Harvester.erturk2010()
 CASE = dict(panels=12, q0=[[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], snapshots=[0, 50, 150, 240])
 VARS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation",
         "wake_circulation", "iterations", "wake_x", "wake_y", "wake_gamma", "wake_plate")
 
-
-def crash_after_convections(monkeypatch, n, run):
-    """Call `run` with the (n+1)-th wake convection raising KeyboardInterrupt, as a crash would."""
-    from aeroharvest import aero
-
-    calls = {"n": 0}
-    orig = aero.Aerodynamics.convect
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > n:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    monkeypatch.setattr(aero.Aerodynamics, "convect", crash)
-    with pytest.raises(KeyboardInterrupt):
-        run()
-    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
 
 
 @pytest.mark.parametrize("crash_after,every", [(3, 2), (37, 5)])

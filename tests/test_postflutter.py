@@ -270,7 +270,7 @@ def test_quick_sensitivity_rows_and_choice(quick):
     assert r["chosen_delta"]["delta_over_dx"] in pf.DELTAS and r["chosen_delta"]["reason"]
 
 
-def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path):
+def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path, monkeypatch):
     """A study stopped mid-run resumes from the run's checkpoint, bit-identical to a fresh run."""
     import aeroharvest as ah
 
@@ -279,24 +279,13 @@ def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path):
     ck = tmp_path / "runs" / f"{spec.name}.checkpoint.nc"
     ck.parent.mkdir()
     # killed in step 211, it leaves the checkpoint of step 200 behind
-    from aeroharvest import aero
+    from interrupts import crash_after_convections
+
     from aeroharvest.checkpoint import load_checkpoint
 
-    orig, calls = aero.Aerodynamics.convect, {"n": 0}
-
-    def crash(self, dt):
-        calls["n"] += 1
-        if calls["n"] > 210:
-            raise KeyboardInterrupt
-        orig(self, dt)
-
-    aero.Aerodynamics.convect = crash
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            ah.simulate(layout, spec.speed, spec.steps, panels=spec.panels, delta=h.chord / spec.panels,
-                        q0=[list(r) for r in spec.q0], checkpoint=ck, checkpoint_every=200)
-    finally:
-        aero.Aerodynamics.convect = orig
+    crash_after_convections(monkeypatch, 210, lambda: ah.simulate(
+        layout, spec.speed, spec.steps, panels=spec.panels, delta=h.chord / spec.panels,
+        q0=[list(r) for r in spec.q0], checkpoint=ck, checkpoint_every=200))
     assert load_checkpoint(ck).step == 200
     resumed = pf.run_point(spec, tmp_path / "runs")
     assert not ck.is_file() and resumed["status"] == "completed" and not resumed["cached"]
