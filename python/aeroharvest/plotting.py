@@ -1087,7 +1087,7 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
             marks.append((ci, j, marker, colour, label))
     rows = sorted({m[0] for m in marks})
     row_of = {ci: r for r, ci in enumerate(rows)}
-    step = min(0.06, 0.2 / max(len(rows), 1))  # the band stays under a quarter of the panel
+    step = _mark_row_height(len(rows))
     handles: dict[str, Line2D] = {}
     for ci, j, marker, colour, label in marks:
         yv = 0.05 + step * row_of[ci]
@@ -1100,13 +1100,18 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
     return len(rows)
 
 
+def _mark_row_height(rows: int) -> float:
+    """The height (axes fraction) of one row of marks: 0.06, less for many rows, so that the band
+    stays under a third of the panel."""
+    return min(0.06, 0.2 / max(rows, 1))
+
+
 def _band_below(ax: Axes, rows: int) -> None:
     """Lower the y-limits so that ``rows`` rows of marks of points without a value sit in a grey band
     of their own, below every drawn value: on the values' own scale they read as values."""
     if rows == 0 or ax.get_yscale() != "linear":
         return
-    step = min(0.06, 0.2 / rows)
-    band = 0.1 + step * (rows - 1)  # the marks sit at 0.05 + step i of the axes' height: at most 0.3
+    band = 0.1 + _mark_row_height(rows) * (rows - 1)  # the marks sit at 0.05 + step i: at most 0.3
     lo, hi = ax.get_ylim()
     if not hi > lo:
         return

@@ -429,7 +429,7 @@ def resume(
 
     checks.flag("progress", progress)
     state = load_checkpoint(checkpoint)
-    _check_restored(state, checkpoint)
+    layout = _check_restored(state, checkpoint)
     if steps is not None:
         steps = _count("steps", steps, state.step, 10_000_000)
         state.case = _case_with_steps(state.case, steps)
@@ -439,16 +439,16 @@ def resume(
         warnings.warn(f"{checkpoint} was written by aeroharvest {state.version or '< 0.2.1'}, and is resumed by "
                       f"{__version__}: the result need not be bit-identical to an uninterrupted run of either",
                       UserWarning, stacklevel=2)
-    _check_memory(state.case["steps"], len(state.case["layout"]["positions"]))
-    run = _Run(layout_from_dict(state.case["layout"]), state.case)
+    _check_memory(state.case["steps"], layout.n)
+    run = _Run(layout, state.case)
     run.restore(state)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
-def _check_restored(st, path) -> None:
+def _check_restored(st, path) -> Layout:
     """The checkpoint's case passes :func:`simulate`'s checks and its state fits that case, else
     CheckpointError: a checkpoint rewritten by other means (its checksum then holds) must not reach
-    the core with a negative count or a history of the wrong length."""
+    the core with a negative count or a history of the wrong length. Returns the case's layout."""
     from .checkpoint import CheckpointError
 
     c = st.case
@@ -476,6 +476,7 @@ def _check_restored(st, path) -> None:
         wrong.append(f"wake arrays of lengths {[len(a) for a in st.wake]}")
     if wrong:
         raise CheckpointError(f"{path}: its state does not fit its case: {', '.join(wrong)}")
+    return layout
 
 
 def _case_with_steps(case: dict, steps: int) -> dict:
