@@ -262,6 +262,13 @@ def test_overrides_are_validated():
         c.with_overrides({"flow.sped": 3.0})
     with pytest.raises(CaseError, match=r"harvesters\.5\.R.*\[0, 1\]"):
         c.with_overrides({"harvesters.5.R": 3.0})
+    # the index counts the harvesters of the layout as overridden, whatever the order of the keys
+    for overrides in ({"layout.n": 3, "harvesters.2.R": 3.0}, {"harvesters.2.R": 3.0, "layout.n": 3}):
+        three = c.with_overrides({**overrides, "initial.h": [0.02, -0.02, 0.01]})
+        assert [h.R for h in three.harvesters()][2] == 3.0
+        assert three.harvesters()[0].R == c.harvesters()[0].R
+    with pytest.raises(CaseError, match=r"harvesters\.3\.R.*\[0, 2\]"):
+        c.with_overrides({"layout.n": 3, "harvesters.3.R": 3.0, "initial.h": [0.0, 0.0, 0.0]})
 
 
 def test_simulate_kwargs_fit_the_simulator():

@@ -497,10 +497,7 @@ class Case:
     @property
     def n(self) -> int:
         """Number of harvesters."""
-        lay = self.data["layout"]
-        if lay["kind"] == "positions" and "positions" in lay:
-            return len(lay["positions"])
-        return lay.get("n", 2)
+        return _harvester_count(self.data["layout"])
 
     @property
     def speed(self) -> float:
@@ -672,7 +669,9 @@ class Case:
                     i = int(parts[1])
                 except ValueError:
                     raise CaseError(source or self.source, dotted, "harvester index must be an integer") from None
-                hs = d["harvesters"] or [{} for _ in range(self.n)]
+                # The layout as overridden so far ([layout] keys come first): `--set layout.n=3
+                # --set harvesters.2.R=…` names the third of three harvesters, not of the case's two.
+                hs = d["harvesters"] or [{} for _ in range(_harvester_count(d["layout"]))]
                 if not 0 <= i < len(hs):
                     raise CaseError(source or self.source, dotted, f"harvester index must be in [0, {len(hs) - 1}]")
                 hs[i][parts[2]] = value
@@ -695,6 +694,13 @@ class Case:
             if section == "layout" and key in ALTERNATIVES:
                 d[section].pop(ALTERNATIVES[key], None)
         return Case.from_dict(d, source=source or self.source, for_simulation=self.for_simulation)
+
+
+def _harvester_count(layout: Mapping[str, Any]) -> int:
+    """Number of harvesters of a [layout] table."""
+    if layout["kind"] == "positions" and "positions" in layout:
+        return len(layout["positions"])
+    return layout.get("n", 2)
 
 
 def _simulate_parameters() -> set[str] | None:
