@@ -31,6 +31,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from . import checks
+from ._json import jsonable
 from . import flutter_linear as fl
 from .flutter_linear import UnsupportedLayoutError
 from .harvester import Harvester
@@ -114,25 +115,9 @@ class FlutterResult:
 
     def to_dict(self) -> dict:
         """A JSON-serialisable dict (complex numbers as [re, im]), with the ``units`` of its fields."""
-        d = _jsonable(dataclasses.asdict(self))
+        d = jsonable(dataclasses.asdict(self))
         d["units"] = dict(self.UNITS)
         return d
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (complex, np.complexfloating)):
-        return [float(x.real), float(x.imag)]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
 
 
 def mode_ratios(h: Harvester, plunge: complex, pitch: complex, voltage: complex) -> tuple[float, float, float]:

@@ -37,6 +37,7 @@ import numpy as np
 import scipy.stats
 
 from . import analysis as an
+from ._json import jsonable
 
 __all__ = [
     "PAPER",
@@ -400,27 +401,9 @@ def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> Path:
     return path
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        return None if not math.isfinite(float(x)) else float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    if isinstance(x, Path):
-        return str(x)
-    return x
-
-
 def _write_summary(out: Path, name: str, summary: dict[str, Any]) -> Path:
     path = out / f"{name}_summary.json"
-    path.write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=False) + "\n")
+    path.write_text(json.dumps(jsonable(summary), indent=2, sort_keys=False) + "\n")
     return path
 
 
@@ -1255,6 +1238,6 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
     s["distinct_runs_compute_s"] = float(np.nansum(list(runs.values()))) if runs else 0.0
     # what this summary times: the post-flutter part of `reproduce all` (Table 3 and Fig. 8 write their own CSVs)
     s["command"] = "aeroharvest reproduce all" + (" --quick" if quick else "") + ": figs 10-14 and sensitivity"
-    (out / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
+    (out / "summary.json").write_text(json.dumps(jsonable(s), indent=2) + "\n")
     (out / "reproduction_table.md").write_text(reproduction_table(s))
     return s
