@@ -681,9 +681,10 @@ def replot(out: str | os.PathLike, what: str) -> list[Path]:
     return files
 
 
-def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
-    """Fig. 10: pitch LCO amplitude against U∞ for d/b = 1 and 2, with the Hopf speed (zero of the growth
-    rate; the A² fit is in the summary) and the paper's flutter speeds. Writes ``fig10_db{1,2}.png/.csv`` and ``fig10_summary.json``."""
+def _bifurcation_reproduction(what: str, figures: Callable[..., list[Path]], out: str | os.PathLike, quick: bool,
+                              executor: Executor | None) -> dict[str, Any]:
+    """Figs 10 and 12: the bifurcation study's runs (shared by both), ``figures(recs, d, nums, quick,
+    out)`` for d/b = 1 and 2, a CSV of each and ``{what}_summary.json``."""
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -691,31 +692,25 @@ def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Execu
     files, cases = [], {}
     for d, recs in study.items():
         nums = _bifurcation_numbers(recs, d, _settings(quick)[0])
-        files += _fig10_figures(recs, d, nums, quick, out)
-        files.append(_write_csv(out / f"fig10_db{d}.csv", _records_rows(recs)))
+        files += figures(recs, d, nums, quick, out)
+        files.append(_write_csv(out / f"{what}_db{d}.csv", _records_rows(recs)))
         cases[f"d/b={d}"] = nums
-    summary = _header("fig10", quick, t0, files, [r for rr in study.values() for r in rr], cases=cases)
-    _write_summary(out, "fig10", summary)
+    summary = _header(what, quick, t0, files, [r for rr in study.values() for r in rr], cases=cases)
+    _write_summary(out, what, summary)
     return summary
+
+
+def reproduce_fig10(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
+    """Fig. 10: pitch LCO amplitude against U∞ for d/b = 1 and 2, with the Hopf speed (zero of the growth
+    rate; the A² fit is in the summary) and the paper's flutter speeds. Writes ``fig10_db{1,2}.png/.csv`` and ``fig10_summary.json``."""
+    return _bifurcation_reproduction("fig10", _fig10_figures, out, quick, executor)
 
 
 def reproduce_fig12(out: str | os.PathLike, quick: bool = False, executor: Executor | None = None) -> dict[str, Any]:
     """Fig. 12: voltage LCO amplitude and mean power per harvester against U∞ for d/b = 1 and 2, with
     the speed of maximum power and the paper's maximum marked. Writes ``fig12_db{1,2}_{voltage,power}.png``,
     ``fig12_db{1,2}.csv`` and ``fig12_summary.json``."""
-    t0 = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    study = _bifurcation_study(out, quick, executor)
-    files, cases = [], {}
-    for d, recs in study.items():
-        nums = _bifurcation_numbers(recs, d, _settings(quick)[0])
-        files += _fig12_figures(recs, d, nums, quick, out)
-        files.append(_write_csv(out / f"fig12_db{d}.csv", _records_rows(recs)))
-        cases[f"d/b={d}"] = nums
-    summary = _header("fig12", quick, t0, files, [r for rr in study.values() for r in rr], cases=cases)
-    _write_summary(out, "fig12", summary)
-    return summary
+    return _bifurcation_reproduction("fig12", _fig12_figures, out, quick, executor)
 
 
 # --------------------------------------------------------------------------------------------------
