@@ -952,7 +952,7 @@ impl SourceTree {
                 let locals = self.downward(tt, &lists);
                 (locals, self.correction(tt, &lists, delta2))
             },
-            || self.near_field(tt, &lists, delta2, near_path),
+            || self.near_field(tt, &lists, delta2, near_path, in_range),
         );
         // Leaves, in parallel; each returns its targets' velocities in tree order.
         let results: Vec<Vec<(f64, f64)>> = tt
@@ -1017,10 +1017,13 @@ impl SourceTree {
         lists: &Lists,
         delta2: f64,
         path: Option<kernel::NearPath>,
+        in_range: bool,
     ) -> NearSums {
         let st = &self.tree;
-        // Both directions only when the targets are the sources themselves (same cells).
-        let mutual = path.is_some() && std::ptr::eq(tt, st);
+        // Both directions only when the targets are the sources themselves (same cells), and
+        // only for points in range (`kernel::reciprocal_safe`): the two-way tiles form
+        // 1/(r² + δ²) before the products with Γ, which overflows where Γ/(r² + δ²) does not.
+        let mutual = path.is_some() && in_range && std::ptr::eq(tt, st);
         // entry[t][k]: the task (and which of its two sums) that serves entry k of near[t].
         const UNSET: (u32, bool) = (u32::MAX, false);
         let mut entry: Vec<Vec<(u32, bool)>> =

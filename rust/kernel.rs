@@ -163,7 +163,8 @@ pub fn induced_velocity(
 
 /// Self-induced velocity of a set of point vortices (the self-term is 0).
 ///
-/// From [`MUTUAL_MIN`] to [`MUTUAL_MAX`] points, on a SIMD path, each pair is summed once for both
+/// From [`MUTUAL_MIN`] to [`MUTUAL_MAX`] points, on a SIMD path, for points in range
+/// ([`reciprocal_safe`]), each pair is summed once for both
 /// directions (the two-way tiles of the FMM's near field, [`mutual_tile`]): half the divisions of
 /// [`induced_velocity`] with the targets as sources. The points are cut into blocks of
 /// [`MUTUAL_BLOCK`] in their given order, every pair of blocks is one task with its own buffer, and
@@ -180,10 +181,13 @@ pub fn self_induced_velocity(
     let n = x.len();
     if (MUTUAL_MIN..=MUTUAL_MAX).contains(&n) {
         assert!(y.len() == n && gamma.len() == n && u.len() == n && v.len() == n);
-        let in_range = reciprocal_safe(x, y, x, y, gamma, delta);
-        if let Some(path) = accumulate_path(in_range, false) {
-            self_induced_mutual(path, x, y, gamma, delta * delta, u, v);
-            return;
+        // The two-way tiles form 1/(r² + δ²) before the products with Γ, which overflows where
+        // the one-way quotient Γ/(r² + δ²) does not: only for points in range.
+        if reciprocal_safe(x, y, x, y, gamma, delta) {
+            if let Some(path) = accumulate_path(true, false) {
+                self_induced_mutual(path, x, y, gamma, delta * delta, u, v);
+                return;
+            }
         }
     }
     induced_velocity(x, y, x, y, gamma, delta, u, v);

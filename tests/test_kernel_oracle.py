@@ -94,6 +94,25 @@ def test_a_term_beyond_double_precision_is_an_error_not_inf():
         ah.induced_velocity(np.zeros((1, 2)), [[1.0, 0.0], [2.48719248e-154, 0.0]], [12.0, 12.0], method="direct")
 
 
+@pytest.mark.parametrize("method", ["direct", "fmm"])
+@pytest.mark.parametrize("n", [700, 1000, 4000])
+def test_the_self_sum_of_a_cloud_beyond_the_reciprocal_range_matches_the_one_way_sum(n, method):
+    # A review found the two-way self-sums (768-16,384 points direct, and the FMM's near field)
+    # forming 1/r² = 1e320 → inf before the product with Γ = 1e-200: NaN at core level, and a
+    # "beyond double precision" error from the package, though every term Γ/r = 1e-40 is finite.
+    x = np.arange(n, dtype=float)
+    x[40] = 1e-160
+    p = np.c_[x, np.zeros(n)]
+    g = np.full(n, 1e-200)
+    got = _core.self_induced_velocity(p, g, 0.0, method, 1e-10)
+    want = _core.induced_velocity(p, p, g, 0.0, "direct", 1e-10)  # one way; the self-term is 0
+    assert np.isfinite(got).all()
+    assert got[0, 1] == pytest.approx(1e-200 / (2 * np.pi * 1e-160), rel=1e-14)
+    assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
+    public = ah.self_induced_velocity(p, g, 0.0, method=method)
+    assert np.abs(public - want).max() <= 1e-13 * np.abs(want).max()
+
+
 # --- one pair against exact rational arithmetic ---------------------------------------------------
 
 def _exact_pair(t, s, g, delta):
