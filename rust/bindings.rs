@@ -46,7 +46,7 @@ fn within(name: &str, xs: &[f64], lo: f64) -> PyResult<()> {
         .position(|x| !(x.abs() <= MAX_MAGNITUDE && x.abs() >= lo))
     {
         return Err(PyValueError::new_err(format!(
-            "{name}: entry {i} = {} is outside the range the core takes (|x| in [{lo:e}, {MAX_MAGNITUDE:e}])",
+            "{name}: entry {i} = {:e} is outside the range the core takes (|x| in [{lo:e}, {MAX_MAGNITUDE:e}])",
             xs[i]
         )));
     }
@@ -151,6 +151,18 @@ fn method_from(method: &str, tol: f64) -> PyResult<Method> {
 const TOL_LO: f64 = 1e-13;
 const TOL_HI: f64 = 1e-6;
 
+/// Coordinates and δ of a kernel call within ±MAX_MAGNITUDE: beyond it squared distances overflow
+/// (±1e308 gave NaN). The public functions (aeroharvest.kernels) pass clouds within 2⁶⁴ m, in a
+/// power-of-two unit when needed.
+fn lengths_in_range(arrays: &[(&str, &[Vec<f64>])], delta: f64) -> PyResult<()> {
+    for (name, cols) in arrays {
+        for (c, col) in cols.iter().enumerate() {
+            within(&format!("{name}[:, {c}]"), col, 0.0)?;
+        }
+    }
+    within("delta", &[delta], 0.0)
+}
+
 /// Velocity (M, 2) induced at `targets` (M, 2) by point vortices at `sources` (N, 2) of circulation
 /// `gamma` (N,), clockwise positive, with Krasny core `delta` (m). `method` is "direct", "fmm" (fast
 /// multipole, max error ≤ tol·max|u|) or "auto" (direct below the measured crossover).
@@ -170,6 +182,7 @@ fn induced_velocity<'py>(
     let t = columns("targets", &targets, 2)?;
     let s = columns("sources", &sources, 2)?;
     let g = vector("gamma", &gamma)?;
+    lengths_in_range(&[("targets", &t), ("sources", &s)], delta)?;
     if g.len() != s[0].len() {
         return Err(PyValueError::new_err(format!(
             "gamma has length {} but sources has {} rows",
@@ -217,6 +230,7 @@ fn self_induced_velocity<'py>(
     let method = method_from(method, tol)?;
     let p = columns("points", &points, 2)?;
     let g = vector("gamma", &gamma)?;
+    lengths_in_range(&[("points", &p)], delta)?;
     if g.len() != p[0].len() {
         return Err(PyValueError::new_err(format!(
             "gamma has length {} but points has {} rows",
@@ -335,7 +349,13 @@ impl AeroCore {
             )));
         }
         within("b", &b, 1.0 / MAX_MAGNITUDE)?;
-        within("a", &a, 0.0)?;
+        // a: the reference point in semichords from mid-chord, on the plate (MODEL.md).
+        if let Some(i) = a.iter().position(|x| !(x.abs() <= 1.0)) {
+            return Err(PyValueError::new_err(format!(
+                "a[{i}] must be in [-1, 1] (semichords from mid-chord), got {}",
+                a[i]
+            )));
+        }
         within("x_ref", &xr, 0.0)?;
         within("y_ref", &yr, 0.0)?;
         finite_scalar("u_inf", u_inf)?;
@@ -373,9 +393,10 @@ impl AeroCore {
                 )))
             }
         };
-        if !(wake_tol.is_finite() && (1e-13..=1e-6).contains(&wake_tol)) {
+        // NaN fails both comparisons and is rejected too.
+        if !(TOL_LO..=TOL_HI).contains(&wake_tol) {
             return Err(PyValueError::new_err(format!(
-                "wake_tol must be in [1e-13, 1e-6], got {wake_tol}"
+                "wake_tol must be in [{TOL_LO:e}, {TOL_HI:e}], got {wake_tol}"
             )));
         }
         if let Some(c) = wake_cutoff {
@@ -482,6 +503,12 @@ impl AeroCore {
                 "gamma must have {} entries",
                 self.sys.far.len()
             )));
+        }
+        within("gamma", &g, 0.0)?; // as restore's circulations
+        if self.sys.flow.cutoff.is_none() && g.iter().any(|&x| x != 0.0) {
+            return Err(PyValueError::new_err(
+                "gamma must be zeros: this core has no far-wake cutoff, so no far vortices",
+            ));
         }
         for (f, gi) in self.sys.far.iter_mut().zip(g) {
             f.2 = gi;

@@ -1600,8 +1600,9 @@ fn p2p_block(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
+        // The capped choice of kernel::active (AEROHARVEST_SIMD=scalar pins the baseline build).
+        if kernel::active() >= kernel::Simd::Avx2 {
+            // SAFETY: active() picks only paths the CPU has (Simd::available): AVX2 here.
             unsafe { p2p_block_avx2(tx, ty, sx, sy, g, delta2, u, v) };
             return;
         }

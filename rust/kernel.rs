@@ -205,7 +205,8 @@ pub(crate) const MUTUAL_MIN: usize = 768;
 
 /// Most points for the two-way self-sum: its block pairs' buffers hold about 2N²/[`MUTUAL_BLOCK`]
 /// values (8.4 MB at this N); above it the one-way sum, which needs none. (The simulator and
-/// method="auto" take the FMM from 3,000 points on; this is for method="direct".)
+/// method="auto" take the FMM above `fmm::AUTO_CROSSOVER` or `fmm::AUTO_CROSSOVER_CORE` points;
+/// this is for method="direct".)
 pub(crate) const MUTUAL_MAX: usize = 16_384;
 
 /// The two-way self-sum of [`self_induced_velocity`] on `path`.
@@ -554,7 +555,7 @@ pub(crate) fn accumulate_tile(
 /// Partial sums per source of [`mutual_tile`].
 pub(crate) const LANES: usize = 8;
 
-/// The sum of [`LANES`] partial sums, in a fixed order (that of `x86::mutual_avx512`'s halves).
+/// The sum of [`LANES`] partial sums, in a fixed order (a pairwise tree, the same on every path).
 #[inline(always)]
 pub(crate) fn lane_sum(l: &[f64; LANES]) -> f64 {
     ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]))
@@ -615,7 +616,7 @@ pub(crate) fn mutual_tile(
     unreachable!("accumulate_path returns no path off x86-64: {path:?}");
 }
 
-/// One tile of targets (at most `simd.tile()`) against all sources.
+/// One tile of targets (at most `simd.tiles()`) against all sources.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn tile_sum(

@@ -375,7 +375,9 @@ def _core_args(**change):
       "panels": 1000, "poses": np.zeros((40, 4))}, "circulations \\(bound and shed\\); at most 20000"),
     ({"b": np.array([1e308])}, "b: entry 0"),
     ({"b": np.array([1e-200])}, "b: entry 0"),
-    ({"a": np.array([1e300])}, "a: entry 0"),
+    ({"a": np.array([1e300])}, r"a\[0\] must be in \[-1, 1\]"),
+    ({"a": np.array([1e17])}, r"a\[0\] must be in \[-1, 1\]"),  # gave NaN loads (0/0), found by a review
+    ({"a": np.array([-1.5])}, r"a\[0\] must be in \[-1, 1\]"),
     ({"x_ref": np.array([-1e200])}, "x_ref: entry 0"),
     ({"u_inf": 1e300}, "u_inf"),
 ])
@@ -383,6 +385,28 @@ def test_aero_core_refuses_what_it_cannot_hold(change, match):
     # 50,000 panels asked for a 20 GB matrix (and aborted the interpreter), 2^62 panicked.
     with pytest.raises(ValueError, match=match):
         _core.AeroCore(**_core_args(**change))
+
+
+def test_far_circulations_are_bounded_and_need_a_cutoff():
+    with_cutoff = _core.AeroCore(**_core_args(wake_cutoff=5.0))
+    with pytest.raises(ValueError, match="gamma: entry 0"):
+        with_cutoff.set_far_circulation(np.array([1e300]))
+    with_cutoff.set_far_circulation(np.array([0.5]))
+    assert with_cutoff.far_circulation().tolist() == [0.5]
+    plain = _core.AeroCore(**_core_args())  # no cutoff: no far vortex, whose Γ the flow would ignore
+    with pytest.raises(ValueError, match="no far-wake cutoff"):
+        plain.set_far_circulation(np.array([5.0]))
+    plain.set_far_circulation(np.array([0.0]))
+
+
+def test_the_core_kernels_refuse_lengths_whose_squares_overflow():
+    p = np.array([[1e308, 0.0], [0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"points\[:, 0\]: entry 0 = 1e308"):
+        _core.self_induced_velocity(p, np.ones(2), 0.0, "direct", 1e-10)
+    with pytest.raises(ValueError, match=r"delta: entry 0"):
+        _core.induced_velocity(p[1:], p[1:], np.ones(1), 1e200, "direct", 1e-10)
+    # the public function sums such a cloud in a power-of-two unit
+    assert np.isfinite(ah.self_induced_velocity(p, np.ones(2))).all()
 
 
 def test_aero_core_influence_matrix_needs_a_positive_offset():
