@@ -350,7 +350,7 @@ impl AeroCore {
         }
         within("b", &b, 1.0 / MAX_MAGNITUDE)?;
         // a: the reference point in semichords from mid-chord, on the plate (MODEL.md).
-        if let Some(i) = a.iter().position(|x| !(x.abs() <= 1.0)) {
+        if let Some(i) = a.iter().position(|x| !(-1.0..=1.0).contains(x)) {
             return Err(PyValueError::new_err(format!(
                 "a[{i}] must be in [-1, 1] (semichords from mid-chord), got {}",
                 a[i]
