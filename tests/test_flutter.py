@@ -113,6 +113,19 @@ def test_uvlm_tends_to_theodorsen():
     assert 2 * u[2] - u[1] == pytest.approx(th, rel=5e-4)
 
 
+@pytest.mark.parametrize("m", [4.1, 4.4, 5.0])
+def test_a_heavier_plate_flutters_a_little_below_theodorsen(m):
+    # The default grid from 2 m/s had found only a real wake mode there and tracked it alone: "no
+    # flutter below 20 m/s" at m = 4.1, 4.4 and 5 kg, though 4.2 and 4.3 kg fluttered (found by a
+    # review). The lattice's speed stays 0.5-1.5 % under Theodorsen's at N = 20, as at m = 1.78 kg.
+    h = H.replace(m=m)
+    th = flutter_speed(ah.single(h), method="theodorsen")
+    r = flutter_speed(ah.single(h), panels=20)
+    assert r.speed is not None, r.message
+    assert 0.985 * th.speed < r.speed < 0.995 * th.speed
+    assert r.frequency == pytest.approx(th.frequency, rel=0.03)
+
+
 # ---------------------------------------------------------------- analytic checks of the pieces
 
 

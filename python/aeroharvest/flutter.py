@@ -255,6 +255,11 @@ def _mode_family(c: np.ndarray, core: int) -> str:
     return "in-phase" if (c[core] * np.conj(c[0])).real > 0.0 else "anti-phase"
 
 
+def _oscillatory(s: np.ndarray) -> int:
+    """Number of oscillatory modes among exponents ``s`` (1/s; one of each conjugate pair kept)."""
+    return int(np.sum(np.abs(np.imag(s)) > 1e-9 * np.abs(s)))
+
+
 class LinearFlutter:
     """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
 
@@ -445,7 +450,11 @@ class LinearFlutter:
                 tracked = self.exponents(U, seeds=previous)
             except RuntimeError:
                 pass
-            if tracked is not None and len(tracked[0]) >= min(len(previous), 2 * self.layout.n):
+            # Enough only when it holds the 2 oscillatory structural modes per harvester: real modes
+            # (the circuit's, a wake's) had filled the count while the pitch mode that flutters was
+            # lost at a low speed and never looked for again (m = 4.5 kg: "no flutter below 20 m/s"
+            # for flutter at 11.9 m/s; found by a review).
+            if tracked is not None and _oscillatory(tracked[0]) >= 2 * self.layout.n:
                 return tracked
         try:
             dense = self.exponents(U)
