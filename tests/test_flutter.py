@@ -126,6 +126,20 @@ def test_a_heavier_plate_flutters_a_little_below_theodorsen(m):
     assert r.frequency == pytest.approx(th.frequency, rel=0.03)
 
 
+@pytest.mark.parametrize("kw", [dict(wake_chords=0.1), dict(rho=1e5)])
+def test_a_divergence_of_the_short_wake_alone_is_not_reported_as_the_harvesters(kw):
+    # With the pivot at the quarter chord steady flow has no divergence (thin-aerofoil theory), but
+    # the step map with a 0.1-chord wake, or at ρ = 1e5 kg/m³ with its 160 chords, crosses μ = 1 at
+    # 7.8 / 8.4 m/s; both had been reported as "static divergence" that "no wake length changes"
+    # (found by a review).
+    r = flutter_speed(ah.single(H), panels=20, **kw)
+    assert r.speed is None and r.diagnostics["divergence_speeds"] == []
+    assert "steady flow does not" in r.message and "artefact" in r.message
+    u_map = r.diagnostics["map_divergence_speed"]
+    assert 7.0 < u_map < 9.0 and r.message.startswith(f"no flutter below {u_map:.6g} m/s")
+    assert "wake_doubling_change" not in r.diagnostics
+
+
 # ---------------------------------------------------------------- analytic checks of the pieces
 
 

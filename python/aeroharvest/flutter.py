@@ -546,8 +546,19 @@ class LinearFlutter:
             if U_stop is None:
                 return _no_result(self.layout, "linear", f"no flutter below {hi:g} m/s", diag)
             # no mode but the divergence's lost stability up to U_stop (its own is neutral there)
-            if U_d is None:  # only the finite-wake map diverges within the range
-                U_d, v_d = next((u, v) for u, v in mapped if u == U_stop)
+            if U_d is None:
+                # Only the finite-wake map diverges: steady flow does not (its root would lie below the
+                # map's), so the crossing is the short wake's, not the harvester's (wake_chords = 0.1
+                # had been reported as a converged static divergence; found by a review). Above it
+                # the map's real mode hides the flutter modes: no answer, and why.
+                diag["map_divergence_speed"] = U_stop
+                return _no_result(
+                    self.layout, "linear",
+                    f"no flutter below {U_stop:.6g} m/s, where the step map with its {self.wake_chords:g}-chord wake "
+                    f"diverges though steady flow does not (no static divergence up to {hi:g} m/s): an artefact of "
+                    f"the wake's length, above which this map cannot be searched; lengthen wake_chords "
+                    f"(default {DEFAULT_WAKE_CHORDS:g})", diag,
+                )
             res = self._divergence_result(U_d, v_d, diag, modes[-1] if modes else None)
             # the map's own crossing of the same mode: the root within 20 % (a 20-chord wake moves it
             # by 1 %) whose fixed point is most alike (two distant plates have two close roots, whose
