@@ -273,6 +273,14 @@ def test_explicit_time_step_agrees_with_the_default():
     assert r2.speed == pytest.approx(r.speed, rel=2e-4)
 
 
+def test_a_fixed_time_step_far_above_the_element_transit_time_is_warned_about():
+    # dt = 0.5 s had aliased the 5.1 Hz flutter to "0.92 Hz at 7.90 m/s" without a word (a review);
+    # the warning is the simulator's (simulate._coarse_dt), at the speed found
+    with pytest.warns(RuntimeWarning, match=r"at 9.1\d* m/s, dt = 0.02 s is 14.\d x the element transit time"):
+        r = flutter_speed(ah.single(H), panels=20, dt=0.02, speed_range=(8.0, 10.0), grid=3)
+    assert 9.0 < r.speed < 9.2
+
+
 def test_result_to_dict_is_json():
     r = flutter_speed(ah.single(H), panels=6, speed_range=(6.0, 11.0), grid=3)
     d = json.loads(json.dumps(r.to_dict(), allow_nan=False))

@@ -155,6 +155,8 @@ def flutter_speed(
     speed_range : (lo, hi) free-stream speeds searched (m/s), 0.001 <= lo < hi <= 10,000.
     wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0; linear).
     dt : time step (s), 1e-9 to 1000; default Δx/U∞ at every speed, so shed vortices are one element apart.
+        A fixed dt above 2 Δx/U∞ at the speed found, or of fewer than 20 steps per period of the fastest
+        structural mode, is warned about (RuntimeWarning): the result is then the time step's, not the flow's.
     rho : air density (kg/m³), in (0, 10⁵].
     grid : number of speeds of the coarse bracketing grid (≥ 2; linear).
     xtol : absolute tolerance (m/s) of the root finder (linear).
@@ -233,9 +235,15 @@ def flutter_speed(
         raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and dt = {dt} give {slots:.3g} wake "
                          f"vortices per plate at {lo:g} m/s; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
                          f"lengthen dt)")
-    return LinearFlutter(layout, panels, wake_chords, dt, rho, mode_phase).solve(
-        lo, hi, grid, xtol, convergence_check
-    )
+    res = LinearFlutter(layout, panels, wake_chords, dt, rho, mode_phase).solve(lo, hi, grid, xtol, convergence_check)
+    if dt is not None:  # a fixed Δt: at the speed found (or the range's top) it may be far too coarse
+        from .simulate import _coarse_dt
+
+        at = res.speed if res.speed is not None else hi
+        why = _coarse_dt(layout, {"dt": dt, "speed": at, "panels": panels})
+        if why:  # dt = 0.5 s had aliased 5.1 Hz flutter to "0.92 Hz at 7.90 m/s", unwarned
+            warnings.warn(f"at {at:.4g} m/s, {why}", RuntimeWarning, stacklevel=2)
+    return res
 
 
 def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
