@@ -523,8 +523,9 @@ def _flutter(args: argparse.Namespace) -> int:
     try:
         res = flutter_speed(layout, **opts)
     except UnsupportedLayoutError as e:  # the layout rules the method out: no option is to blame
-        # in the command line's words: --method X, not Python's method='X'
-        msg = str(e) if args.method is None else re.sub(r"method='(\w+)'", r"--method \1", str(e))
+        # in the command line's words: --method X, not Python's method='X' (also when the case's
+        # [flutter] chose the method: the flag is what the user would type next)
+        msg = re.sub(r"method='(\w+)'", r"--method \1", str(e))
         print(f"error: {msg}", file=sys.stderr)
         return 2
     except (ValueError, TypeError) as e:  # a bad option (from the command line or the case's [flutter])
@@ -835,7 +836,8 @@ EXIT_CODES = """exit status:
   2    bad input: a case, sweep or result file, or an argument (the message names it); sweep:
        an optional dependency missing (dask)
   3    run: the run stopped (diverged, passed a bound, plates touched, no convergence); what it
-       had is written. flutter: the eigen-solver found no answer at these settings
+       had is written. flutter: the eigen-solver found no answer at these settings, or a run of
+       --method time stopped (the message says why)
   4    run: the result or its figure could not be written (the checkpoint, if any, still holds
        the run; a figure's failure comes after the result is written)
   129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume
