@@ -281,6 +281,13 @@ def test_a_fixed_time_step_far_above_the_element_transit_time_is_warned_about():
     assert 9.0 < r.speed < 9.2
 
 
+def test_a_wake_too_short_to_double_says_so_beside_a_number():
+    # "wake_doubling_change" had been a float or an English sentence (a review): now NaN and a note
+    r = flutter_speed(ah.single(H), panels=10, wake_chords=2.0, speed_range=(8.0, 10.0), grid=3)
+    assert math.isnan(r.diagnostics["wake_doubling_change"]) and "±1 %" in r.diagnostics["note"]
+    assert json.loads(json.dumps(r.to_dict(), allow_nan=False))["diagnostics"]["wake_doubling_change"] is None
+
+
 def test_result_to_dict_is_json():
     r = flutter_speed(ah.single(H), panels=6, speed_range=(6.0, 11.0), grid=3)
     d = json.loads(json.dumps(r.to_dict(), allow_nan=False))

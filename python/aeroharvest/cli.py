@@ -560,8 +560,10 @@ def _flutter(args: argparse.Namespace) -> int:
             print("a steady state, whose starting vortex is infinitely far: no wake length changes it"
                   + (f" (the step map with its {res.diagnostics['wake_chords']:g}-chord wake crosses at {u_map:.6g} m/s, "
                      f"{100 * (u_map / res.speed - 1):+.3g} %)" if u_map else ""))
-        elif isinstance(ch, float):
+        elif isinstance(ch, float) and math.isfinite(ch):
             print(f"wake {res.diagnostics['wake_chords']:g} chords; doubling it changes U_F by {100 * ch:+.2e} %")
+        elif isinstance(ch, float):
+            print(f"wake {res.diagnostics['wake_chords']:g} chords: {res.diagnostics.get('note', 'not converged')}")
     return 0
 
 

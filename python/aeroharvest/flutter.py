@@ -96,7 +96,7 @@ class FlutterResult:
         "diagnostics.eigenvalues": "1 (eigenvalues of the step map, per step; complex as [re, im])",
         "diagnostics.growth_rates": "1/s", "diagnostics.frequencies": "Hz",
         "diagnostics.plunge_amplitude": "1 (relative to the largest plunge)", "diagnostics.plunge_phase_deg": "degree",
-        "diagnostics.speed_wake_doubled": "m/s", "diagnostics.wake_doubling_change": "1 (relative change of the speed)",
+        "diagnostics.speed_wake_doubled": "m/s", "diagnostics.wake_doubling_change": "1 (relative change of the speed; NaN, with a note, if the doubled wake's root left ±1 %)",
         # time
         "diagnostics.speeds": "m/s", "diagnostics.uncertainty": "m/s", "diagnostics.uncertainty_parts": "m/s",
         "diagnostics.linear_speed": "m/s", "diagnostics.guess": "m/s", "diagnostics.duration_s": "s",
@@ -594,7 +594,9 @@ class LinearFlutter:
                 res.diagnostics["speed_wake_doubled"] = U_2
                 res.diagnostics["wake_doubling_change"] = (U_2 - U_f) / U_f
             except ValueError:
-                res.diagnostics["wake_doubling_change"] = "root left ±1 % of the speed when the wake was doubled"
+                # a number always (None in JSON), the reason beside it
+                res.diagnostics["wake_doubling_change"] = math.nan
+                res.diagnostics["note"] = "the root left ±1 % of the speed when the wake was doubled"
         return res
 
     def _lowest_workable_speed(self, hi: float) -> float | None:
