@@ -525,7 +525,7 @@ def test_static_divergence_of_a_pair_is_found_as_of_one_harvester():
     assert pair.speed == pytest.approx(one.speed, rel=3e-3) and anti.speed == pytest.approx(one.speed, rel=3e-3)
     assert pair.diagnostics["divergence_speeds"][:2] == [pair.speed, anti.speed]
     # in-phase plunges and pitches alike, anti-phase mirror images
-    assert pair.diagnostics["plunge_phase_deg"] == pytest.approx([0.0, 0.0], abs=1e-9)
+    assert pair.diagnostics["plunge_phase_deg"] == [0.0, 0.0]  # exactly, as anti-phase is exactly 180
     assert anti.diagnostics["plunge_amplitude"] == pytest.approx([1.0, 1.0], rel=1e-9)
 
 

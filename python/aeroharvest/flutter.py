@@ -648,6 +648,7 @@ class LinearFlutter:
         phase = np.degrees(np.angle(rel))
         phase[i_ref] = 0.0
         phase[np.abs(np.abs(phase) - 180.0) <= 1e-6] = 180.0  # anti-phase, not ±179.99…
+        phase[np.abs(phase) <= 1e-6] = 0.0  # in phase, not 1e-9 deg
         if abs(freq) < 1e-9:  # a real eigenvalue (static divergence); its Im is round-off
             freq = 0.0
         family = _mode_family(c, step.core) if self.layout.n == 2 else None
