@@ -1510,3 +1510,19 @@ def test_plot_redraws_a_sweeps_figure_from_its_index(tmp_path, capsys):
     (tmp_path / "t" / "index.nc").write_bytes(b"not a store's index")
     assert cli.main(["plot", str(tmp_path / "t" / "index.nc")]) == 2
     assert "error:" in capsys.readouterr().err
+
+
+def test_lco_amplitudes_of_a_mirror_pair_are_alike_on_a_short_window():
+    # A window of 1.6 cycles holds two up-crossings of h for one plate of a mirror pair and one for the
+    # other (two of its down-crossings): the sweep's lco_h had been NaN for one plate only (a review).
+    from aeroharvest.sweep import _lco
+
+    t = np.linspace(0.0, 1.6, 801)
+    x = 0.02 * np.sin(2 * np.pi * t + 0.5 * np.pi)  # starts at its top: down-crossing first
+    xd = np.gradient(x, t)
+    ds = xr.Dataset({"h": (("time", "harvester"), np.c_[x, -x]), "hdot": (("time", "harvester"), np.c_[xd, -xd])},
+                    coords={"time": t})
+    a0, a1 = _lco(ds, "h", "hdot", 0), _lco(ds, "h", "hdot", 1)
+    assert a0 == pytest.approx(0.02, rel=1e-3) and a1 == pytest.approx(a0, rel=1e-12)
+    short = ds.isel(time=slice(0, 300))  # 0.6 cycle: no whole cycle for either
+    assert np.isnan(_lco(short, "h", "hdot", 0)) and np.isnan(_lco(short, "h", "hdot", 1))

@@ -677,7 +677,9 @@ def _lco(steady: xr.Dataset, var: str, rate: str, k: int) -> float:
     from . import analysis
 
     x, t = steady[var][:, k].values, steady["time"].values
-    if len(analysis.up_crossings(x, t)) < 2:
+    # a whole cycle between two up-crossings or between two down-crossings: a mirror pair (x, −x)
+    # has the one where the other has the other, and had got NaN for one plate only (a review)
+    if max(len(analysis.up_crossings(x, t)), len(analysis.up_crossings(-x, t))) < 2:
         return float("nan")
     return float(analysis.lco_amplitude(x, steady[rate][:, k].values))
 
@@ -697,9 +699,9 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
                                 "comment": "over whole power cycles of the window; the plain mean of its samples "
                                            "where it holds less than one"}),
     "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h",
-                           "comment": "NaN: fewer than two cycles in the window"}),
+                           "comment": "NaN: less than one whole cycle in the window"}),
     "lco_theta": (True, "f8", {"units": "rad", "long_name": "LCO amplitude of theta",
-                               "comment": "NaN: fewer than two cycles in the window"}),
+                               "comment": "NaN: less than one whole cycle in the window"}),
     "flutter_speed": (False, "f8", {"units": "m/s", "long_name": "flutter speed"}),
     "flutter_speed_uncertainty": (False, "f8", {"units": "m/s", "long_name": "uncertainty of the flutter speed",
                                                 "comment": "the time method's measurement uncertainty (its root "
