@@ -340,3 +340,31 @@ def test_quick_sensitivity_figure_marks_its_stopped_runs(quick, monkeypatch):
     assert len(marks) == 2 * len(studies)  # both panels of each study with a stopped run
     xs = sorted(float(x) for ln in marks[::2] for x in ln.get_xdata())
     assert xs == sorted(float(r["delta_over_dx"] if r["study"] == "delta" else r["panels"]) for r in stopped)
+    # in a grey band below every value and tick, not on the bottom edge among them (where it had sat
+    # on the 17° reference line, a review found); and no legend entry for a series with no point
+    for ln in marks:
+        ax = ln.axes
+        lo, _ = ax.get_ylim()
+        drawn = [y for other in ax.get_lines() if other is not ln for y in np.ravel(other.get_ydata())
+                 if np.isfinite(y)]
+        assert all(y > lo + 0.05 * np.ptp(ax.get_ylim()) for y in drawn if y > lo)
+        assert min(t for t in ax.get_yticks()) > lo + 0.06 * np.ptp(ax.get_ylim())
+        assert any(p.get_facecolor()[:3] == pytest.approx((0.93, 0.93, 0.93)) for p in ax.patches)
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        for other in ax.get_lines():
+            if other.get_label() in labels:
+                assert np.isfinite(np.asarray(other.get_ydata(), dtype=float)).any(), other.get_label()
+    panels = [f for f in figs if "Sensitivity to N" in f._suptitle.get_text()]
+    for ax in panels[0].axes:  # N is an integer: ticks at the N run only
+        assert [float(t) for t in ax.get_xticks()] == sorted({float(r["panels"]) for r in s["sensitivity"]["rows"]
+                                                              if r["study"] == "panels"})
+
+
+def test_a_diagram_without_a_steady_lco_has_no_legend_entries_for_its_empty_branches():
+    recs = [{"classification": "decaying", "speed": 8.0, "status": "completed", "pitch_amplitude_deg": [1.0, 1.0]},
+            {"classification": "collided", "speed": 9.4, "status": "plates touch", "pitch_amplitude_deg": [np.nan] * 2,
+             "max_abs_pitch_deg": [30.0, 30.0]}]
+    ax = pf._diagram(recs, 1, True, "pitch_amplitude_deg", 1.0, "pitch (deg)", "Fig. 10").axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert not any("steady LCO" in lab for lab in labels), labels
+    assert any(lab.startswith("stopped: plates touch") for lab in labels)

@@ -570,9 +570,10 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
         y = scale * np.array([r[key] for r in lco], dtype=float)
     else:
         u, y = [np.nan], np.full((1, k), np.nan)
+    # no steady LCO: no legend entries for the empty branches (matplotlib leaves "_" labels out)
     fig = pl.bifurcation(u, y, hopf=hopf, max_power=max_power, paper=paper, ylabel=ylabel,
                          title=f"{what}\n{_case_text(d_over_b, quick)}",
-                         labels=[f"harvester {i} (steady LCO)" for i in range(k)])
+                         labels=[f"{'' if lco else '_'}harvester {i} (steady LCO)" for i in range(k)])
     ax = fig.axes[0]
     unsettled = [r for r in recs if r["classification"] in ("decaying", "growing")]
     # below the Hopf speed a run only decays towards rest (no branch there): drawn apart
@@ -585,16 +586,12 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
             ax.plot(uu, yy, marker, mfc="none", color="0.4", ms=6, label=label)
     bad = [r for r in recs if r["status"] != "completed"]
     if bad:
-        from matplotlib.transforms import blended_transform_factory
-
-        # along the bottom of the axes, not at a value: a run that stopped has no LCO (its peak |θ|
+        # in a band below the values, not at a value: a run that stopped has no LCO (its peak |θ|
         # before the contact, 25–44°, had squeezed the branch into a third of the axes)
-        ub = [r["speed"] for r in bad]
         lab = "stopped: plates touch / fault (no LCO value)"
         if key == "pitch_amplitude_deg":
             lab += "; peak |θ| before the stop " + ", ".join(f"{max(r['max_abs_pitch_deg']):.0f}°" for r in bad)
-        ax.plot(ub, [0.03] * len(ub), "x", color="tab:red", ms=8, mew=2, label=lab, clip_on=False,
-                transform=blended_transform_factory(ax.transData, ax.transAxes))
+        _mark_without_value(ax, [r["speed"] for r in bad], lab)
     if quick:  # a Hopf speed fitted to a few short, coarse runs is a check of the pipeline, not a result
         for ln in ax.get_lines():
             if ln.get_label().startswith("Hopf,"):
@@ -602,6 +599,19 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
                 ln.set_alpha(0.45)
     pl._legend_outside(ax, "x-small")
     return fig
+
+
+def _mark_without_value(ax, x, label: str) -> None:
+    """Red crosses at ``x`` for runs without a value, in a grey band of their own below the values
+    (plotting's sweep figures do the same): along the bare bottom edge a cross had read as a value,
+    e.g. −1 mW of power or the 17° reference line's pitch."""
+    from matplotlib.transforms import blended_transform_factory
+
+    from . import plotting as pl
+
+    pl._band_below(ax, 1)
+    ax.plot(x, [0.05] * len(x), "x", color="tab:red", ms=8, mew=2, label=label, clip_on=False,
+            transform=blended_transform_factory(ax.transData, ax.transAxes))
 
 
 def _records_rows(recs):
@@ -1101,15 +1111,12 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
                                 (ax2, "pitch_max_abs_deg", "peak pitch |θ| over the window (deg)")):
             y = np.array([_nanmean(r[col]) for r in sel], dtype=float)
             ax.plot(x, y, "-", color="k", lw=0.8)
-            ax.plot(x[steady], y[steady], "o", color="k", label="steady LCO")
-            ax.plot(x[~steady], y[~steady], "o", mfc="none", color="0.4", label="not steady / stopped")
+            # a legend entry only for what is drawn (an empty "steady LCO" had one in quick mode)
+            for which, style, label in ((steady, dict(color="k"), "steady LCO"),
+                                        (~steady, dict(mfc="none", color="0.4"), "not steady (last quarter of run)")):
+                if np.isfinite(y[which]).any():
+                    ax.plot(x[which], y[which], "o", label=label, **style)
             stopped = np.array([r["status"] != "completed" for r in sel]) & ~np.isfinite(y)
-            if stopped.any():  # no value to draw: marked along the bottom, at their x
-                from matplotlib.transforms import blended_transform_factory
-
-                ax.plot(x[stopped], np.full(int(stopped.sum()), 0.03), "x", color="tab:red", ms=8, mew=2,
-                        transform=blended_transform_factory(ax.transData, ax.transAxes),
-                        label="stopped (plates touched / fault): no value")
             if col == "mean_power_mW":
                 ax.axhline(p0, ls="--", color="tab:red", lw=0.9, label=f"paper, {p0:.5g} mW")
             else:
@@ -1126,6 +1133,13 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
                 ax.xaxis.set_major_formatter(lambda v, _: f"{v:g}")
                 ax.xaxis.set_minor_locator(NullLocator())
                 ax.xaxis.set_minor_formatter(NullFormatter())
+            else:  # N is an integer: a tick at each N run, none between
+                from matplotlib.ticker import FixedLocator
+
+                ax.xaxis.set_major_locator(FixedLocator(sorted(set(x.tolist()))))
+                ax.xaxis.set_major_formatter(lambda v, _: f"{v:g}")
+            if stopped.any():  # no value to draw: in a grey band below the values, at their x
+                _mark_without_value(ax, x[stopped], "stopped (plates touched / fault): no value")
             ax.set_xlabel(xlabel)
             ax.set_ylabel(ylabel)
             ax.grid(True, which="both", lw=0.3)
