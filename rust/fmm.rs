@@ -1617,7 +1617,7 @@ wide! {
         let c = C64::new(cell.cx, cell.cy);
         // Eight points at a time, one per lane: independent power chains that vectorise.
         let (mut acc_re, mut acc_im) = (vec![[0.0; L]; out.len()], vec![[0.0; L]; out.len()]);
-        let wide512 = kernel::active().is_avx512();
+        let wide512 = kernel::avx512();
         for b in (cell.begin..cell.end).step_by(L) {
             let n = L.min(cell.end - b);
             let (mut wr, mut wi, mut pr, pi) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
@@ -1640,7 +1640,7 @@ wide! {
 /// (`wide512`) by hand: left to itself the compiler kept the sums in memory lane by lane.
 #[inline(always)]
 fn power_sums(
-    wide512: bool,
+    wide512: Option<kernel::Avx512>,
     acc_re: &mut [[f64; 8]],
     acc_im: &mut [[f64; 8]],
     mut pr: [f64; 8],
@@ -1649,8 +1649,8 @@ fn power_sums(
     wi: [f64; 8],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if wide512 {
-        // SAFETY: `wide512` is only set when kernel::active() found AVX-512F.
+    if wide512.is_some() {
+        // SAFETY: only kernel::avx512() makes the token, when kernel::active() found AVX-512F.
         unsafe { power_sums_avx512(acc_re, acc_im, pr, pi, wr, wi) };
         return;
     }

@@ -480,9 +480,14 @@ pub(crate) const ACC_TILE: usize = 32;
 #[cfg(target_arch = "x86_64")]
 const _: () = assert!(ACC_TILE == x86::AVX512_TILE);
 
-/// The SIMD path of [`accumulate_tile`] and [`mutual_tile`].
+/// The SIMD path of [`accumulate_tile`] and [`mutual_tile`]. Only [`accumulate_path`] makes one
+/// outside this module (its field is private), so safe code elsewhere cannot send a CPU without
+/// AVX-512 down an AVX-512 path.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum NearPath {
+pub(crate) struct NearPath(Near);
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Near {
     /// Reciprocal estimate refined to full precision (only where [`reciprocal_safe`] holds).
     Reciprocal,
     /// As `Reciprocal`, but the two-way tiles ([`mutual_tile`]) refine it only to a relative
@@ -495,7 +500,17 @@ pub(crate) enum NearPath {
     Avx2Division,
 }
 
-/// Relative error bound of each reciprocal on the [`NearPath::ReciprocalFast`] path (the 14-bit
+/// Proof that [`active`] chose an AVX-512 path: only [`avx512`] makes one (its field is private),
+/// so the FMM's safe helpers that take it cannot run AVX-512 code on a CPU without it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Avx512(());
+
+/// An [`Avx512`] token when the active path is AVX-512, else None.
+pub(crate) fn avx512() -> Option<Avx512> {
+    active().is_avx512().then_some(Avx512(()))
+}
+
+/// Relative error bound of each reciprocal on the `Near::ReciprocalFast` path (the 14-bit
 /// estimate's error cubed), before the final roundings.
 pub(crate) const NEAR_FAST_ERROR: f64 = 2.273_736_754_432_320_6e-13; // 2^-42
 
@@ -506,12 +521,12 @@ pub(crate) const NEAR_FAST_ERROR: f64 = 2.273_736_754_432_320_6e-13; // 2^-42
 pub(crate) fn accumulate_path(in_range: bool, fast: bool) -> Option<NearPath> {
     match active() {
         Simd::Avx512 if in_range => Some(if fast {
-            NearPath::ReciprocalFast
+            NearPath(Near::ReciprocalFast)
         } else {
-            NearPath::Reciprocal
+            NearPath(Near::Reciprocal)
         }),
-        Simd::Avx512 | Simd::Avx512Div => Some(NearPath::Division),
-        Simd::Avx2 => Some(NearPath::Avx2Division),
+        Simd::Avx512 | Simd::Avx512Div => Some(NearPath(Near::Division)),
+        Simd::Avx2 => Some(NearPath(Near::Avx2Division)),
         Simd::Scalar => None,
     }
 }
@@ -541,11 +556,11 @@ pub(crate) fn accumulate_tile(
     unsafe {
         match path {
             // The one-way tiles keep the full-precision reciprocal on either path.
-            NearPath::Reciprocal | NearPath::ReciprocalFast => {
+            NearPath(Near::Reciprocal) | NearPath(Near::ReciprocalFast) => {
                 x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v)
             }
-            NearPath::Division => x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v),
-            NearPath::Avx2Division => x86::accumulate_avx2(tx, ty, sx, sy, g, delta2, u, v),
+            NearPath(Near::Division) => x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v),
+            NearPath(Near::Avx2Division) => x86::accumulate_avx2(tx, ty, sx, sy, g, delta2, u, v),
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -598,16 +613,16 @@ pub(crate) fn mutual_tile(
     #[cfg(target_arch = "x86_64")]
     unsafe {
         match path {
-            NearPath::Reciprocal => {
+            NearPath(Near::Reciprocal) => {
                 x86::mutual_avx512::<true, false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
-            NearPath::ReciprocalFast => {
+            NearPath(Near::ReciprocalFast) => {
                 x86::mutual_avx512::<true, true>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
-            NearPath::Division => {
+            NearPath(Near::Division) => {
                 x86::mutual_avx512::<false, false>(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
-            NearPath::Avx2Division => {
+            NearPath(Near::Avx2Division) => {
                 x86::mutual_avx2(tx, ty, tg, sx, sy, sg, delta2, u, v, us, vs)
             }
         }
@@ -991,13 +1006,13 @@ mod tests {
         let mut out = Vec::new();
         if Simd::Avx512.available() {
             out.extend([
-                NearPath::Reciprocal,
-                NearPath::ReciprocalFast,
-                NearPath::Division,
+                NearPath(Near::Reciprocal),
+                NearPath(Near::ReciprocalFast),
+                NearPath(Near::Division),
             ]);
         }
         if Simd::Avx2.available() {
-            out.push(NearPath::Avx2Division);
+            out.push(NearPath(Near::Avx2Division));
         }
         out
     }
@@ -1038,7 +1053,7 @@ mod tests {
 
     fn mutual_tile_check(path: NearPath) {
         // Each term to 1 ulp, or to 2⁻⁴² on the fast path.
-        let rel = if path == NearPath::ReciprocalFast {
+        let rel = if path == NearPath(Near::ReciprocalFast) {
             4e-12
         } else {
             1e-13

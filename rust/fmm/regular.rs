@@ -260,10 +260,10 @@ fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64])
 /// With AVX-512 (`wide512`) by hand: left to itself the compiler vectorised across k, gathering and
 /// scattering the sums.
 #[inline(always)]
-fn add_rows(wide512: bool, acc: &mut [[f64; 8]], w: &[f64; 8], z: &[[f64; 8]]) {
+fn add_rows(wide512: Option<crate::kernel::Avx512>, acc: &mut [[f64; 8]], w: &[f64; 8], z: &[[f64; 8]]) {
     #[cfg(target_arch = "x86_64")]
-    if wide512 {
-        // SAFETY: `wide512` is only set when kernel::active() found AVX-512F.
+    if wide512.is_some() {
+        // SAFETY: only kernel::avx512() makes the token, when kernel::active() found AVX-512F.
         unsafe { add_rows_avx512(acc, w, z) };
         return;
     }
@@ -304,7 +304,7 @@ wide! {
         let mut acc_re = Box::new([[[0.0; L]; Q_MAX]; H]);
         let mut acc_im = Box::new([[[0.0; L]; Q_MAX]; H]);
         let (mut zr, mut zi) = ([[0.0; L]; Q_MAX], [[0.0; L]; Q_MAX]);
-        let wide512 = crate::kernel::active().is_avx512();
+        let wide512 = crate::kernel::avx512();
         for b in (cell.begin..cell.end).step_by(L) {
             let n = L.min(cell.end - b);
             let (mut er, mut ei, mut w) = ([0.0; L], [0.0; L], [0.0; L]);
