@@ -36,7 +36,8 @@ fn guarded<T, F: FnOnce() -> PyResult<T>>(f: F) -> PyResult<T> {
 const MAX_MAGNITUDE: f64 = 1e100;
 
 /// Most panels per plate (as `aeroharvest.layout.MAX_PANELS`), and most circulations K(N + 1) in all:
-/// the influence matrix is (K(N + 1))² doubles, 3.2 GB at the limit.
+/// the influence matrix is (K(N + 1))² doubles, 3.2 GB at the limit (6.4 GB at the peak of an
+/// evaluation, which copies it into the LU solver's column-major matrix).
 const MAX_PANELS: usize = 1000;
 const MAX_BOUND: usize = 20_000;
 
