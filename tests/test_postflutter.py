@@ -325,6 +325,11 @@ def test_a_quick_diagram_marks_its_hopf_line_a_placeholder():
         ax = pf._diagram(recs, 1, quick, "pitch_amplitude_deg", 1.0, "pitch (deg)", "Fig. 10", hopf=7.72).axes[0]
         labels = [ln.get_label() for ln in ax.get_lines() if ln.get_label().startswith("Hopf,")]
         assert labels == [f"Hopf, 7.72 m/s{tail}"]
+        # the maximum too (a review: quick mode's came from unsettled runs, unflagged)
+        ax = pf._diagram(recs, 1, quick, "pitch_amplitude_deg", 1.0, "pitch (deg)", "Fig. 12",
+                         max_power=(9.0, 8.0)).axes[0]
+        labels = [ln.get_label() for ln in ax.get_lines() if ln.get_label().startswith("maximum mean power")]
+        assert len(labels) == 1 and labels[0].endswith(tail)
 
 
 def test_quick_sensitivity_figure_marks_its_stopped_runs(quick, monkeypatch):

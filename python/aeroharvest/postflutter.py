@@ -592,9 +592,9 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
         if key == "pitch_amplitude_deg":
             lab += "; peak |θ| before the stop " + ", ".join(f"{max(r['max_abs_pitch_deg']):.0f}°" for r in bad)
         _mark_without_value(ax, [r["speed"] for r in bad], lab)
-    if quick:  # a Hopf speed fitted to a few short, coarse runs is a check of the pipeline, not a result
+    if quick:  # a Hopf speed or maximum from a few short, coarse runs is a check of the pipeline, not a result
         for ln in ax.get_lines():
-            if ln.get_label().startswith("Hopf,"):
+            if ln.get_label().startswith(("Hopf,", "maximum mean power")):
                 ln.set_label(f"{ln.get_label()} (quick: a placeholder)")
                 ln.set_alpha(0.45)
     pl._legend_outside(ax, "x-small")
