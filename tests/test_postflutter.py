@@ -215,6 +215,24 @@ def test_quick_fig13_snapshots_and_symmetrisation(quick):
     assert len(_csv(out / "fig13_symmetry.csv")) == 5
 
 
+def test_quick_fig13_wake_panels_line_up_under_one_legend_and_fig14s_wake_is_titled(quick, monkeypatch):
+    # a review: seven alike legends and panels of seven widths (equal aspect, y ranges of their own);
+    # fig14_wake.png had no "Fig. 14" title, unlike the other Fig. 14 figures
+    from aeroharvest import plotting as pl
+
+    out, _ = quick
+    figs = kept_figures(monkeypatch, pf, "_new_figure")
+    pf.reproduce_fig13(out, quick=True)  # its run is in out already: only the figures are drawn again
+    wake = next(f for f in figs if f._suptitle is not None and "wake evolution" in f._suptitle.get_text())
+    axes = wake.axes
+    assert len(axes) == 7 and sum(ax.get_legend() is not None for ax in axes) == 1
+    assert len({ax.get_ylim() for ax in axes}) == 1 and len({ax.get_xlim() for ax in axes}) == 1
+    made = kept_figures(monkeypatch, pl, "_figure")
+    pf.reproduce_fig14(out, quick=True)
+    titles = [f._suptitle.get_text() for f in made if f._suptitle is not None]
+    assert any(t.startswith("Fig. 14: the wake at the last snapshot") and t.endswith("[QUICK]") for t in titles)
+
+
 def test_quick_fig11_spectrum_and_ellipse(quick):
     out, s = quick
     f = s["fig11"]

@@ -911,6 +911,17 @@ def reproduce_fig13(out: str | os.PathLike, quick: bool = False, executor: Execu
             ws = an.wake_symmetry(ds, i, extent=20 * 0.25)
             wake_rows.append({"step": int(ds["snapshot_step"].values[i]), "t_s": float(ds["snapshot_time"].values[i]),
                               "distance_chords": ws[(0, 1)]["distance"], "circulation_defect": ws[(0, 1)]["circulation"]})
+        # one y range (with equal aspect, the panels then line up) and one legend (the fullest), not
+        # seven alike (a review)
+        lo, hi = min(ax.get_ylim()[0] for ax in axs), max(ax.get_ylim()[1] for ax in axs)
+        x0, x1 = min(ax.get_xlim()[0] for ax in axs), max(ax.get_xlim()[1] for ax in axs)
+        legends = [ax.get_legend() for ax in axs]
+        keep = max(range(ns), key=lambda i: len(legends[i].get_texts()) if legends[i] else -1)
+        for i, ax in enumerate(axs):
+            ax.set_ylim(lo, hi)
+            ax.set_xlim(x0, x1)
+            if legends[i] is not None and i != keep:
+                legends[i].remove()
         fig.suptitle(f"Fig. 13: wake evolution, {pl.case_title(ds)},\nstart q1 = 0, q2 = (−1 mm, 0, 0); red Γ > 0 "
                      "(clockwise), blue Γ < 0" + (" [QUICK placeholder]" if quick else ""))
         files.append(pl.save(fig, out / "fig13_wake.png", dpi=110))
@@ -1011,7 +1022,10 @@ def reproduce_fig14(out: str | os.PathLike, quick: bool = False, executor: Execu
     ax.legend(fontsize="x-small")
     files.append(pl.save(fig, out / "fig14_middle.png"))
     if ds.sizes.get("snapshot", 0):
-        files.append(pl.save(pl.wake_snapshot(ds, -1), out / "fig14_wake.png"))
+        wake = pl.wake_snapshot(ds, -1, extent_chords=8.0)  # as Fig. 13: the near field fills the figure
+        wake.suptitle(f"Fig. 14: the wake at the last snapshot, θ0 = {math.degrees(FIG14_THETA0):g}°"
+                      + (" [QUICK]" if quick else ""))  # as the other Fig. 14 figures (a review)
+        files.append(pl.save(wake, out / "fig14_wake.png"))
     files.append(_write_csv(out / "fig14_middle.csv", [{"t_s": a, "h1_m": b, "theta1_rad": c}
                                                        for a, b, c in zip(t, h1, th1)]))
     summary = _header(
