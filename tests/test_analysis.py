@@ -690,19 +690,19 @@ def test_mean_power_over_less_than_a_whole_cycle_says_so():
     import warnings
 
     ds = _five_hz()
-    # 0.08 s holds less than one 0.1 s power cycle: the plain mean, with a warning naming the harvesters
-    with pytest.warns(UserWarning, match=r"less than one whole power cycle of harvesters 0, 1.*plain mean"):
+    # 0.08 s holds less than one 0.2 s voltage cycle (two 0.1 s power cycles): the plain mean, with a warning naming the harvesters
+    with pytest.warns(UserWarning, match=r"less than one whole voltage cycle of harvesters 0, 1.*plain mean"):
         mp = an.mean_power(ds, window=(3.0, 3.08))
     assert mp.partial.tolist() == [True, True] and mp.cycles.tolist() == [0, 0]
     # asked for whole cycles explicitly: refused, not silently replaced
-    with pytest.raises(ValueError, match=r"holds less than one whole power cycle.*whole_cycles=False"):
+    with pytest.raises(ValueError, match=r"holds less than one whole voltage cycle.*whole_cycles=False"):
         an.mean_power(ds, window=(3.0, 3.08), whole_cycles=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a plain mean asked for, or whole cycles found: no warning
         plain = an.mean_power(ds, window=(3.0, 3.08), whole_cycles=False)
         whole = an.mean_power(ds, window=(3.0, 3.5), whole_cycles=True)
     assert plain.per_harvester == pytest.approx(mp.per_harvester) and not plain.partial.any()
-    assert whole.cycles.tolist() == [4, 4] and not whole.partial.any()
+    assert whole.cycles.tolist() == [2, 2] and not whole.partial.any()
     for bad in ("no", 1, "False"):
         with pytest.raises(TypeError, match=r"^whole_cycles must be True, False or None, got"):
             an.mean_power(ds, whole_cycles=bad)
@@ -716,13 +716,13 @@ def test_result_mean_power_labels_a_plain_mean_as_one():
         short = r.mean_power(0.08)
     assert rec[0].filename == __file__  # the warning points at the caller's line
     assert short.attrs["long_name"] == ("mean power, plain mean of the samples in 3.919..3.999 s: less than one "
-                                        "whole power cycle in it")
+                                        "whole voltage cycle in it")
     assert short.power_cycles.values.tolist() == [0, 0]
     whole = r.mean_power(1.0)
     assert whole.attrs["long_name"] == "mean power over the whole cycles in 2.999..3.999 s"
-    assert whole.power_cycles.values.tolist() == [9, 9]
+    assert whole.power_cycles.values.tolist() == [4, 4]  # whole cycles of the 5 Hz voltage
     assert r.mean_power(1.0, whole_cycles=False).attrs["long_name"].startswith("mean power, plain mean of the samples")
-    with pytest.raises(ValueError, match="less than one whole power cycle"):
+    with pytest.raises(ValueError, match="less than one whole voltage cycle"):
         r.mean_power(0.08, whole_cycles=True)
     with pytest.raises(TypeError, match=r"^whole_cycles must be True, False or None, got 'no'"):
         r.mean_power(1.0, whole_cycles="no")
@@ -838,3 +838,46 @@ def test_a_mirror_symmetric_start_stays_mirror_symmetric_to_round_off():
     hh = r["h"].values
     assert np.abs(hh[:, 0]).max() > 1e-3
     assert np.abs(hh[:, 0] + hh[:, 1]).max() < 1e-12 * np.abs(hh[:, 0]).max()
+
+
+@pytest.mark.parametrize("phase", np.linspace(0.0, 1.0, 7, endpoint=False))
+@pytest.mark.parametrize("kind", ["second harmonic", "period two"])
+def test_mean_power_is_exact_over_whole_voltage_cycles_without_half_wave_symmetry(kind, phase):
+    # P's own mean-crossings split whole cycles of P only for V(t + T/2) = −V(t); an even harmonic or
+    # a period-2 orbit left a part cycle in: 1.2 % and 3.8 % off over 10.25 cycles (a review). Whole
+    # cycles of V are exact for the harmonic (under 2e-4 here, from the sampling).
+    f = 5.0
+    t = np.arange(0.0, 10.25 / f, 1e-4) + phase / f
+    w = TWO_PI * f * t
+    if kind == "second harmonic":  # <V²> = (1 + 0.2²)/2
+        V, exact = np.sin(w) + 0.2 * np.sin(2 * w + 0.7), 0.52
+    else:  # a subharmonic at f/2 of 0.3: the period is 2/f
+        V, exact = np.sin(w) + 0.3 * np.sin(0.5 * w + 0.4), 0.545
+    if kind == "period two":
+        t = np.arange(0.0, 20.5 / f, 1e-4) + phase / f  # about ten whole periods of 2/f
+        w = TWO_PI * f * t
+        V = np.sin(w) + 0.3 * np.sin(0.5 * w + 0.4)
+    VV = 100.0 * np.c_[V, -V]  # a mirror pair
+    ds = synthetic_ds(t, 0.2 * np.c_[np.sin(w), -np.sin(w)], VV)
+    mp = an.mean_power(ds, window=(t[0], t[-1]), whole_cycles=True)
+    P_exact = 1e4 * exact / 100e3
+    # a period-2 orbit crosses its mean once per short cycle, so an odd number of them can stay: a
+    # bias of order 1/cycles remains there (1.3 % over 20 short cycles), the old 3.8 % over ten
+    assert mp.per_harvester[0] == pytest.approx(P_exact, rel=1.5e-2 if kind == "period two" else 2e-4)
+    assert mp.per_harvester[1] == mp.per_harvester[0]  # the mirror image, to the bit
+
+
+def test_plunge_growth_rates_of_a_stopped_run_use_its_completed_steps():
+    # NaN past the stop had turned every harvester's rate into None ("too few cycles"), though the
+    # window lay well inside the completed part (a review)
+    t = np.arange(0.0, 10.0, 1e-3)
+    w = TWO_PI * 5.0
+    h = 0.01 * np.exp(0.2 * t)[:, None] * np.sin(w * t[:, None] + np.array([0.0, np.pi]))
+    ds = synthetic_ds(t, 0.1 * h, 100.0 * h, h=h)
+    stop = 9000
+    ds["h"][stop:] = np.nan
+    ds.attrs["steps_completed"] = stop - 1
+    rates = an.plunge_growth_rates(ds, (2.0, 8.0))
+    assert [r.sigma for r in rates] == pytest.approx([0.2, 0.2], rel=1e-4)
+    with pytest.raises(ValueError, match="outside"):  # the caller's window, not "too few cycles"
+        an.plunge_growth_rates(ds, (20.0, 30.0))

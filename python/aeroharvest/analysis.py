@@ -217,12 +217,17 @@ def growth_rate(
 
     ``method="peaks"`` (default) fits log of the half peak-to-peak cycle amplitudes against their
     times, which is unbiased for an exponential envelope and insensitive to offsets; it assumes a nearly
-    sinusoidal signal (one maximum and one minimum per cycle, as near flutter onset). Its standard
-    error comes from the residuals (consecutive amplitudes share an extremum, so with noise it is
-    somewhat optimistic). ``method="hilbert"`` fits log of the Hilbert
-    envelope at every sample of the window (the envelope is computed on the whole signal, so keep the
-    window one period away from the signal's ends); its samples are correlated, so its standard error
-    is optimistic.
+    sinusoidal, smooth signal (one maximum and one minimum per cycle, as near flutter onset, and as
+    the simulator's histories are). Noise beyond about (π/samples per cycle)² of the amplitude makes
+    spurious extrema near each peak, whose tiny amplitudes bias σ badly (measured: σ = 0.05 1/s read
+    as 0.19 under 0.1 % noise at 195 samples per cycle): smooth measured data first. Its standard
+    error comes from the residuals (consecutive amplitudes share an extremum, so it is somewhat
+    optimistic). ``method="hilbert"`` fits log of the Hilbert envelope at every sample of the window
+    (the envelope is computed on the whole signal by FFT, which wraps it around: keep the window one
+    period away from the signal's ends; the wrapped end biases σ towards 0 as the envelope's range over
+    the signal grows: measured 2 % low for a factor e⁵, and σ = 5 1/s over 2 s, a factor e¹⁰, read as
+    1.9); its samples are correlated, so its standard error is optimistic. For growth over a wide
+    range, use "peaks".
 
     Skip the start transient by choosing ``t0``. Resolving σ of a few 0.01/s needs a window of several
     seconds (tens of cycles).
@@ -798,15 +803,48 @@ def steady_window(
 
 def _whole_cycles(p: np.ndarray, t: np.ndarray) -> tuple[slice, int]:
     """Slice of the samples of a power signal between its first and last (hysteretic) upward
-    crossings of its mean, and the number of whole cycles of P it holds (whole half-cycles of V).
-    Mirror-image harvesters (V_j = −V_i) get the same slice. Fewer than two crossings (less than one
-    whole cycle) give all samples and 0 cycles; so does a constant power (whose plain mean is exact)."""
+    crossings of its mean, and the number of whole cycles of P it holds. For a power given without
+    its voltage only (whole cycles of P are those of V only for a half-wave-symmetric V). Fewer than
+    two crossings (less than one whole cycle) give all samples and 0 cycles; so does a constant power
+    (whose plain mean is exact)."""
     if np.ptp(p) == 0.0:
         return slice(0, p.size), 0
     up = up_crossings(p, t, level=float(p.mean()))
     if up.size < 2:
         return slice(0, p.size), 0
     return slice(int(up[0]), int(up[-1]) + 1), int(up.size - 1)
+
+
+def _mean_over(p: np.ndarray, t: np.ndarray, s: slice) -> float:
+    tw, pw = t[s], p[s]
+    return _trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
+
+
+def _whole_voltage_cycles_mean(p: np.ndarray, v: np.ndarray, t: np.ndarray) -> tuple[float, int]:
+    """Mean of the power ``p`` over whole cycles of its voltage ``v``, and their number (0, with the
+    plain mean, when the window holds less than one, or v is constant).
+
+    Whole cycles of V are whole cycles of P = V²/R for any periodic V; P's own mean-crossings are that
+    only for a half-wave-symmetric V, and left a part cycle for an even harmonic or a period-2 orbit
+    (a review measured 1.2-3.8 % over 10 cycles). The cycles run between the first and last
+    (hysteretic) upward crossings of V's mean, or between its downward ones, whichever span more
+    cycles (the mean of both when they span as many), so a mirror image (−V) gets the same value to
+    the bit. A period-2 orbit crosses its mean once per short cycle, so its bias is only reduced, to
+    order 1/cycles."""
+    if np.ptp(v) == 0.0:
+        return _mean_over(p, t, slice(0, p.size)), 0
+    means, counts = [], []
+    for x in (v, -v):  # the up-crossings of −V are the down-crossings of V
+        c = up_crossings(x, t, level=float(x.mean()))
+        if c.size >= 2:
+            means.append(_mean_over(p, t, slice(int(c[0]), int(c[-1]) + 1)))
+            counts.append(int(c.size - 1))
+    if not means:
+        return _mean_over(p, t, slice(0, p.size)), 0
+    if len(means) == 2 and counts[0] == counts[1]:
+        return 0.5 * (means[0] + means[1]), counts[0]
+    k = int(np.argmax(counts))  # the direction with more whole cycles (of a mirror image: the same span)
+    return means[k], counts[k]
 
 
 @dataclass(frozen=True)
@@ -820,11 +858,11 @@ class MeanPower:
     """W, the array's sum"""
     window: tuple[float, float]
     """s: the window given or detected (its first and last samples); with ``whole_cycles`` each
-    harvester's average runs over the whole power cycles inside it"""
+    harvester's average runs over the whole voltage cycles inside it"""
     detected: bool
     """True if the window is a detected steady state (not a fallback or a given window)"""
     cycles: np.ndarray | None = None
-    """per harvester, the number of whole power cycles its average runs over; 0 where it is the plain
+    """per harvester, the number of whole cycles of V (or, without V, of P) its average runs over; 0 where it is the plain
     mean of the window's samples (asked for with ``whole_cycles=False``, a constant power, or a window
     holding less than one whole cycle)"""
     partial: np.ndarray | None = None
@@ -860,9 +898,11 @@ def mean_power(
     """Mean of V²/R (W) per harvester and for the array over ``window`` = (t0, t1) in s.
 
     Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
-    last ``fraction`` of the run. The average is taken over whole power cycles inside the window
-    (between the first and last upward mean-crossings of P), which removes the bias of a partial
-    cycle; ``MeanPower.cycles`` says over how many.
+    last ``fraction`` of the run. The average is taken over whole cycles of the voltage V inside the
+    window (between the first and last upward crossings of V's mean, or its downward ones, whichever
+    span more cycles, so that mirror-image harvesters get the same value), which removes the bias
+    of a partial cycle for any periodic V; ``MeanPower.cycles`` says over how many. (A Dataset with
+    a ``power`` variable but no V: whole cycles of P.)
 
     ``whole_cycles``: None (default) takes whole cycles where the window holds at least one, and
     elsewhere the plain mean of the window's samples, with a warning naming the harvesters (their
@@ -881,18 +921,23 @@ def mean_power(
     P = _power(ds, n)
     out = np.empty(P.shape[1])
     cycles = np.zeros(P.shape[1], dtype=int)
-    short = []  # oscillating harvesters whose window holds less than one whole power cycle
+    short = []  # oscillating harvesters whose window holds less than one whole voltage cycle
+    V = np.asarray(ds["V"].values[:n], dtype=float) if "V" in ds else None
     for i in range(P.shape[1]):
         tw, pw = t[m], P[m, i]
-        if whole_cycles is not False:
-            s, cycles[i] = _whole_cycles(pw, tw)
-            if cycles[i] == 0 and np.ptp(pw) > 0.0:
-                short.append(i)
-            tw, pw = tw[s], pw[s]
-        out[i] = _trapezoid(pw, tw) / (tw[-1] - tw[0]) if tw.size > 1 else float(pw.mean())
+        if whole_cycles is False:
+            out[i] = _mean_over(pw, tw, slice(0, pw.size))
+            continue
+        if V is not None:
+            out[i], cycles[i] = _whole_voltage_cycles_mean(pw, V[m, i], tw)
+        else:  # a power without its voltage: whole cycles of P
+            s_, cycles[i] = _whole_cycles(pw, tw)
+            out[i] = _mean_over(pw, tw, s_)
+        if cycles[i] == 0 and np.ptp(pw) > 0.0:
+            short.append(i)
     w = (float(t[m][0]), float(t[m][-1]))
     if short:
-        what = (f"the window {w[0]:.4g}..{w[1]:.4g} s holds less than one whole power cycle of harvester"
+        what = (f"the window {w[0]:.4g}..{w[1]:.4g} s holds less than one whole voltage cycle of harvester"
                 f"{'s' if len(short) > 1 else ''} {', '.join(map(str, short))}")
         if whole_cycles:
             raise ValueError(f"{what}: no whole-cycle mean power; widen the window, or pass whole_cycles=False "
@@ -1074,12 +1119,14 @@ def plunge_growth_rates(ds: Any, window: tuple[float, float]) -> list[GrowthRate
     cycle, < 0 a transient dying out, > 0 one still growing; None where the window holds too few
     cycles to tell."""
     ds = _dataset(ds)
-    t = ds["time"].values
+    n = _completed(ds)  # a stopped run's records past its last step are NaN (it had given None everywhere)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    _window_mask(t, window)  # a window outside the run is the caller's error, not "too few cycles"
     out: list[GrowthRate | None] = []
     for k in range(ds.sizes["harvester"]):
         try:
-            out.append(growth_rate(ds["h"].values[:, k], t, window))
-        except ValueError:
+            out.append(growth_rate(ds["h"].values[:n, k], t, window))
+        except ValueError:  # fewer than two cycles in the window
             out.append(None)
     return out
 

@@ -340,7 +340,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     t = res.ds["time"].values
     import warnings
 
-    with warnings.catch_warnings():  # a window of less than one power cycle is said in the lines below
+    with warnings.catch_warnings():  # a window of less than one voltage cycle is said in the lines below
         warnings.simplefilter("ignore", UserWarning)
         mp = mean_power(res.ds) if len(t) > 8 else None
     rates = None if mp is None else plunge_growth_rates(res.ds, mp.window)
@@ -377,7 +377,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 trend = _trend(res.ds, i, rates[i]) if unsettled else ""
                 decayed = decayed or (unsettled and _decays(rates[i]))
                 if mp.partial is not None and mp.partial[i]:
-                    trend += "; less than one power cycle in the window: a plain mean of its samples"
+                    trend += "; less than one voltage cycle in the window: a plain mean of its samples"
                 print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
             if len(mp.per_harvester) > 1:
                 print(f"array: mean power {1e3 * mp.total:.3f} mW in all")

@@ -85,7 +85,7 @@ class Result:
 
         ``whole_cycles``: None (default) takes whole cycles where the window holds at least one and
         otherwise the plain mean of its samples, with a UserWarning; True insists on whole cycles (a
-        window holding less than one whole power cycle of an oscillating harvester is a
+        window holding less than one whole voltage cycle of an oscillating harvester is a
         ValueError); False gives the plain mean of the samples. Anything else is a TypeError. The
         result's ``long_name`` says which mean each value is, and its coordinate ``power_cycles``
         counts the whole cycles averaged per harvester (0: the plain mean, exact for a constant power).
@@ -123,7 +123,7 @@ class Result:
         if whole_cycles is False:
             long_name = f"mean power, plain mean of the samples in {span_s}"
         elif plain.all():
-            why = "less than one whole power cycle in it" if np.any(mp.partial) else "a constant power"
+            why = "less than one whole voltage cycle in it" if np.any(mp.partial) else "a constant power"
             long_name = f"mean power, plain mean of the samples in {span_s}: {why}"
         elif plain.any():
             idx = ", ".join(str(int(h)) for h in self.ds["harvester"].values[plain])
@@ -135,7 +135,7 @@ class Result:
             mp.per_harvester,
             coords={"harvester": self.ds["harvester"].values,
                     "power_cycles": ("harvester", np.asarray(mp.cycles, dtype=np.int64),
-                                     {"units": "1", "long_name": "whole power cycles averaged (0: the plain mean)"})},
+                                     {"units": "1", "long_name": "whole voltage cycles averaged (0: the plain mean)"})},
             dims=("harvester",),
             name="mean_power",
             attrs={"units": "W", "long_name": long_name},

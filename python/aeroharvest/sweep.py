@@ -696,7 +696,7 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
                                             "reused from a version before 0.2.4"}),
     # long_names short enough for a plot's axis label; the details in "comment"
     "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power",
-                                "comment": "over whole power cycles of the window; the plain mean of its samples "
+                                "comment": "over whole voltage cycles of the window; the plain mean of its samples "
                                            "where it holds less than one"}),
     "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h",
                            "comment": "NaN: less than one whole cycle in the window"}),
