@@ -881,3 +881,13 @@ def test_plunge_growth_rates_of_a_stopped_run_use_its_completed_steps():
     assert [r.sigma for r in rates] == pytest.approx([0.2, 0.2], rel=1e-4)
     with pytest.raises(ValueError, match="outside"):  # the caller's window, not "too few cycles"
         an.plunge_growth_rates(ds, (20.0, 30.0))
+
+
+def test_distinct_peaks_keep_a_resolved_subharmonic_and_drop_sidelobes():
+    # the fixed 3-bin rule had hidden a 40 % subharmonic 2.6 bins from f0 on a short window (a review)
+    t = np.arange(0.0, 1.05, 1e-3)  # about 5 cycles of f0 = 5 Hz: the subharmonic is 2.6 bins away
+    x = np.sin(TWO_PI * 5.0 * t) + 0.4 * np.sin(TWO_PI * 2.5 * t + 0.3)
+    f = [p.frequency for p in an.spectrum(x, t).distinct_peaks()]
+    assert f[0] == pytest.approx(5.0, rel=0.03) and any(abs(v - 2.5) < 0.15 for v in f[1:]), f
+    pure = np.sin(TWO_PI * 5.0 * np.arange(0.0, 2.0, 1e-3))  # a pure tone: its sidelobes are not tones
+    assert len(an.spectrum(pure, np.arange(0.0, 2.0, 1e-3)).distinct_peaks()) == 1

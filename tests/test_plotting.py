@@ -393,7 +393,7 @@ def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
     top = band[0].get_extents().transformed(ax.transData.inverted()).y1  # any patch type (mpl 3.8: a Polygon)
     assert ax.get_ylim()[0] < top <= lo * (1 + 1e-9)
     assert all(t >= top for t in ax.get_yticks())
-    mark = lines["stopped"]
+    mark = lines["stopped (layout.spacing_b = 2)"]  # which line the gap is in
     y_mark = ax.transData.inverted().transform(mark.get_transform().transform((mark.get_xdata()[0], 0.05)))[1]
     assert y_mark < top
     with pytest.raises(ValueError, match="numeric swept parameter"):
@@ -598,7 +598,7 @@ def test_sweep_figure_title_names_the_case_and_the_speed():
 
     sweep = SimpleNamespace(kind="flutter", base=SimpleNamespace(data=case))
     title = pl.sweep_figure(index, case=sweep)._suptitle.get_text()
-    assert title.startswith("R-sweep d/b=1 (flutter): 2 harvesters, vertical, d/b = 1\n"), title
+    assert title.startswith("R-sweep d/b=1 (flutter, linear method): 2 harvesters, vertical, d/b = 1\n"), title
     # without a case, what the index says
     title = pl.sweep_figure(index.assign_attrs(case_name="from the index", speed=9.0))._suptitle.get_text()
     assert title.startswith("from the index: U∞ = 9 m/s\n"), title
@@ -687,7 +687,9 @@ def test_sweep_figure_without_a_case_titles_it_from_the_stored_base_case():
     index = _sweep_index("harvester.R", [2e4, 5e4], np.ones((2, 2)), units="ohm",
                          base_case=json.dumps(case.to_dict()), sweep_kind="simulate")
     title = pl.sweep_figure(index)._suptitle.get_text()
-    assert title.startswith("R-sweep (simulate): 2 harvesters, vertical, d/b = 1, U∞ = 9 m/s\n"), title
+    # the Case's numerics (its defaults: N = 30, 13,700 steps) say which runs these are
+    assert title.startswith("R-sweep (simulate): 2 harvesters, vertical, d/b = 1, U∞ = 9 m/s, N = 30, 13700 steps\n"), \
+        title
     # the title the CLI draws, from the Sweep it passes
     cli = pl.sweep_figure(index, case=SimpleNamespace(kind="simulate", base=case))._suptitle.get_text()
     assert title == cli
@@ -775,3 +777,203 @@ def test_the_band_of_marks_stays_a_strip_with_many_combinations():
     lo, hi = ax.get_ylim()
     assert lo < 11.0 < 32.0 < hi  # every value in view
     assert (11.0 - lo) / (hi - lo) < 0.3  # one row of marks: a strip, not most of the panel
+
+
+# ------------------------------------------------------------------------------------------------
+# review of the figures: short windows, subharmonics, gaps per harvester, stops and sweeps named fully
+
+
+def test_spectrum_of_a_window_shorter_than_two_cycles_labels_no_f0():
+    # stopped at 0.12 s: its last quarter (0.03 s, 2/T = 67 Hz) holds a sixth of a 5 Hz cycle. The
+    # largest amplitude lies below 2/T; a leakage bump above it had been labelled "f₀ = 63.037 Hz"
+    d = _stopped(synthetic_result(), 120, ())
+    ax = pl.spectrum_plot(d).get_axes()[0]
+    texts = [t.get_text() for t in ax.texts]
+    assert not [t for t in texts if t.startswith("f₀")], texts
+    said = [" ".join(t.replace("\u00a0", " ").split()) for t in texts]
+    assert any(t.startswith("no f₀: the largest amplitude lies below 2/T = ") for t in said), texts
+    band = [p for p in ax.patches if p.get_label().startswith("f < 2/T = ")]
+    assert len(band) == 1 and "unresolved" in band[0].get_label()
+    # a long window keeps its f₀, with the (narrow) unresolved band shaded
+    t = np.arange(0.0, 10.0, 1e-3)
+    ax = pl.spectrum_plot(np.sin(TWO_PI * 4.0 * t), t).get_axes()[0]
+    assert [tx.get_text() for tx in ax.texts] == ["f₀ = 4.000 Hz"]
+    assert [tx.get_text() for tx in ax.get_legend().get_texts()] == ["f < 2/T = 0.2 Hz: unresolved (T = 10 s)"]
+
+
+def test_a_window_of_a_few_samples_gets_no_spectrum_but_a_reason(tmp_path):
+    # a 20-step run: its last quarter holds 6 samples, drawn as a "spectrum" without a word
+    with pytest.raises(ValueError, match="holds 6 samples, too few for a spectrum"):
+        pl.spectrum_plot(np.sin(np.arange(6.0)), np.arange(6.0) * 1e-3)
+    d = synthetic_result(steps=20, snapshots=(20,))
+    with pytest.warns(UserWarning, match="no spectrum figure: the window holds 6 samples"):
+        written = pl.plot_result(d, out=tmp_path)
+    assert "result_spectrum.png" not in [p.name for p in written]
+
+
+def test_spectrum_labels_a_subharmonic_that_a_valley_separates_from_f0():
+    # 1.08 s (0.93 Hz bins): a 2.5 Hz subharmonic at 40 % of f₀ is 2.7 bins from it, with a clear dip
+    # between; the 3-bin rule had hidden it
+    t = np.arange(0.0, 1.08, 1e-3)
+    x = np.sin(TWO_PI * 5.0 * t) + 0.4 * np.sin(TWO_PI * 2.5 * t + 0.3)
+    texts = _spectrum_labels(x, t)
+    assert len(texts) == 2 and float(texts[0].split()[2]) == pytest.approx(5.0, abs=0.02), texts
+    assert float(texts[1].split()[0]) == pytest.approx(0.5, abs=0.02)
+
+
+def test_sweep_log_axis_writes_every_value_in_one_format():
+    r = _sweep_index("harvester.R", [1e4, 1e5, 1e6], np.ones((3, 2)), units="ohm")
+    ax = pl.sweep_figure(r).get_axes()[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1e+04", "1e+05", "1e+06"]  # not "10000 … 1e+06"
+
+
+def _one_point_index():
+    """/tmp/review_figs/one_point.sweep: one point, two equal powers, LCO amplitudes of harvester 1 only."""
+    index = _sweep_index("flow.speed", [8.7], [[0.0548015, 0.0548015]], units="m/s")
+    index["lco_h"] = (("point", "harvester"), [[np.nan, 0.0233]], {"units": "m", "long_name": "LCO amplitude of h"})
+    return index
+
+
+def test_a_one_point_sweep_keeps_its_equal_harvesters_output():
+    # two harvesters of one point are not "the same at every point": the mean power had been dropped
+    fig = pl.sweep_figure(_one_point_index())
+    assert [ax.get_ylabel() for ax in fig.get_axes()] == ["mean power (mW)", "LCO amplitude of h (mm)"]
+    assert "the same at every point" not in fig._suptitle.get_text()
+
+
+def test_sweep_marks_a_harvester_without_a_value_where_another_has_one():
+    fig = pl.sweep_figure(_one_point_index())
+    ax = [a for a in fig.get_axes() if a.get_ylabel() == "LCO amplitude of h (mm)"][0]
+    marks = [ln for ln in ax.get_lines() if ln.get_label() == "harvester 0: no value where another has one"]
+    assert len(marks) == 1 and marks[0].get_marker() == "o" and marks[0].get_xdata().tolist() == [8.7]
+    # at one point of three: marked there only, and only in the panel of the output it lacks
+    values = np.array([[0.01, 0.01], [np.nan, 0.02], [0.03, 0.03]])
+    ax = pl.sweep_figure(_sweep_index("flow.speed", [8.0, 9.0, 10.0], values)).get_axes()[0]
+    marks = [ln for ln in ax.get_lines() if ln.get_label().startswith("harvester 0: no value")]
+    assert len(marks) == 1 and marks[0].get_xdata().tolist() == [9.0]
+    assert not [ln for a in fig.get_axes() if a.get_ylabel() == "mean power (mW)" for ln in a.get_lines()
+                if "no value" in ln.get_label()]
+
+
+def test_a_missing_point_mark_names_its_combination():
+    # demo-sweep: d/b = 1 and 2 at 8.7 and 9.2 m/s; d/b = 1 stopped at 9.2 m/s
+    import matplotlib.colors as mc
+
+    pts = [(8.7, 1.0), (8.7, 2.0), (9.2, 1.0), (9.2, 2.0)]
+    power = np.array([[0.056, 0.056], [0.053, 0.053], [np.nan, np.nan], [0.065, 0.065]])
+    index = xr.Dataset(
+        {"mean_power": (("point", "harvester"), power, {"units": "W", "long_name": "mean power"}),
+         "status": ("point", np.array(["completed", "completed", "stopped", "completed"], dtype=object)),
+         "run_status": ("point", np.array(["completed"] * 2 + ["harvesters 0 and 1 touch at step 40 (t = 0.1 s): gap"]
+                                           + ["completed"], dtype=object))},
+        coords={"point": np.arange(4), "harvester": [0, 1],
+                "flow.speed": ("point", [p[0] for p in pts], {"units": "m/s"}),
+                "layout.spacing_b": ("point", [p[1] for p in pts], {"units": "1"})},
+        attrs={"swept": json.dumps(["flow.speed", "layout.spacing_b"]), "completed": 3, "stopped": 1})
+    ax = pl.sweep_figure(index).get_axes()[0]
+    (mark,) = [ln for ln in ax.get_lines() if ln.get_marker() == "X"]
+    assert mark.get_label() == "stopped: harvesters 0 and 1 touch (layout.spacing_b = 1)"
+    line = [ln for ln in ax.get_lines() if ln.get_label() == "layout.spacing_b = 1, harvester 0"][0]
+    assert mc.to_hex(mark.get_markeredgecolor()) == mc.to_hex(line.get_color())  # the edge in its line's colour
+    # with one combination the mark needs no name
+    one = _sweep_index("flow.speed", [8.7, 9.2], [[0.05, 0.05], [np.nan, np.nan]], status=["completed", "stopped"])
+    assert [ln.get_label() for ln in pl.sweep_figure(one).get_axes()[0].get_lines() if ln.get_marker() == "X"] == \
+        ["stopped"]
+
+
+def test_series_without_a_finite_value_get_no_legend_entry():
+    fig = pl.flutter_curve([1.0], [np.nan], paper={2.0: np.nan})
+    labels = [t.get_text() for t in fig.get_axes()[0].get_legend().get_texts()]
+    assert "aeroharvest" not in labels and not [lab for lab in labels if lab.startswith("paper")], labels
+    amp = np.column_stack([[0.2, 0.25], [np.nan, np.nan]])
+    ax = pl.bifurcation([8.0, 8.5], amp, ylabel="pitch amplitude (deg)").get_axes()[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["harvester 0"]
+    d = synthetic_result(steps=200, snapshots=(200,))
+    d["h"][:, 1] = np.nan
+    ax = pl.time_histories(d, variables=("h",)).get_axes()[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["harvester 0"]
+
+
+def test_flutter_curve_marks_spacings_without_flutter():
+    fig = pl.flutter_curve([1.0], [np.nan], reference=8.9)
+    ax = fig.get_axes()[0]
+    lo, hi = ax.get_xlim()
+    assert lo < 1.0 < hi and hi - lo >= 0.5  # not -0.05 … 0.05
+    (mark,) = [ln for ln in ax.get_lines() if ln.get_label() == "no flutter in range"]
+    assert mark.get_xdata().tolist() == [1.0]
+    assert ax.get_ylabel() == "flutter speed $U_F$ (m/s)"  # mathtext, as Fig. 8
+    # among spacings with a speed, in a band above every drawn one
+    ax = pl.flutter_curve([1.0, 2.0, 4.0], [7.3, np.nan, 8.8]).get_axes()[0]
+    (mark,) = [ln for ln in ax.get_lines() if ln.get_label() == "no flutter in range"]
+    assert mark.get_xdata().tolist() == [2.0]
+    assert ax.get_ylim()[1] > 8.8 and max(ax.get_yticks()) <= ax.get_ylim()[1]
+
+
+def test_case_title_says_why_a_run_stopped(ds):
+    d = ds.copy()
+    d.attrs = {**ds.attrs, "steps_completed": 114,
+               "status": "harvesters 0 and 1 touch at step 114 (t = 0.309783 s): gap 0.005415 m < 0.00625 m"}
+    assert pl.case_title(d).endswith("stopped at step 114 (harvesters 0 and 1 touch)")
+    # the longer title stays inside a two-panel figure (it had run off both sides)
+    fig = pl.phase_portrait(_stopped(ds, 114, ()).assign_attrs(status=d.attrs["status"]))
+    fig.canvas.draw()
+    box = fig._suptitle.get_window_extent()
+    assert "(harvesters 0 and 1 touch)" in fig._suptitle.get_text().replace("\n", " ")
+    assert 0 <= box.x0 and box.x1 <= fig.bbox.width
+    d.attrs["status"] = "corrector did not converge at step 52: residual 1.2e-03 after 20 iterations (tolerance 1e-06)"
+    assert pl.case_title(d).endswith("(corrector did not converge)")
+
+
+def test_plate_labels_of_touching_plates_do_not_overlap(ds):
+    # stopped/result.png: the leading edges met, and the labels "0" and "1" sat on each other
+    d = ds.copy(deep=True)
+    for h, th in (([0.0625, -0.0625], [0.0, 0.0]), ([0.06, -0.06], [0.05, -0.05])):  # coincident; touching
+        d["h"].values[1999] = h  # the last snapshot's step
+        d["theta"].values[1999] = th
+        fig = pl.wake_snapshot(d, -1)
+        fig.canvas.draw()
+        ax = fig.get_axes()[0]
+        boxes = [t.get_window_extent() for t in ax.texts if t.get_text() in ("0", "1")]
+        assert len(boxes) == 2 and not boxes[0].overlaps(boxes[1])
+    # a tandem row keeps both labels beside their edges
+    d = _layout_ds([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0]])
+    ax = pl.wake_snapshot(d, -1).get_axes()[0]
+    assert {t.get_va() for t in ax.texts if t.get_text() in "012"} == {"center"}
+
+
+def test_a_wake_without_circulation_is_drawn_grey(ds):
+    # a plate at rest sheds Γ = 0: np.sign gave neither colour and nothing was drawn
+    d = ds.copy(deep=True)
+    d["wake_gamma"].values[np.isfinite(d["wake_gamma"].values)] = 0.0
+    ax = pl.wake_snapshot(d, -1, extent_chords=None).get_axes()[0]
+    drawn = [c for c in ax.collections if c.get_offsets().shape[0]]
+    assert len(drawn) == 1 and tuple(np.round(drawn[0].get_facecolor()[0], 3)) == (0.7, 0.7, 0.7, 1.0)
+    assert drawn[0].get_offsets().shape[0] == int(np.isfinite(d["wake_x"].values[-1]).sum())
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["Γ = 0", "plates"]
+
+
+def test_sweep_title_names_the_method_n_and_steps():
+    base = {"name": "flutter-time", "layout": {"kind": "vertical", "n": 2, "spacing_b": 1.0},
+            "numerics": {"panels": 6, "steps": 13700}}
+    index = _sweep_index("layout.spacing_b", [1.0, 3.0], np.ones((2, 2)), base_case=json.dumps(base),
+                         sweep_kind="flutter", options=json.dumps({"flutter": {"method": "time"}}))
+    title = pl.sweep_figure(index)._suptitle.get_text()
+    assert title.startswith("flutter-time (flutter, time method): 2 harvesters, vertical, N = 6\n"), title
+    base = {**base, "name": "one-point", "numerics": {"panels": 10, "steps": 400}}
+    index = _sweep_index("flow.speed", [8.7, 9.2], np.ones((2, 2)), base_case=json.dumps(base), sweep_kind="simulate")
+    title = pl.sweep_figure(index)._suptitle.get_text()
+    assert title.startswith("one-point (simulate): 2 harvesters, vertical, d/b = 1, N = 10, 400 steps\n"), title
+    # a swept N is the x axis, not a title
+    index = _sweep_index("numerics.panels", [10, 20], np.ones((2, 2)), base_case=json.dumps(base),
+                         sweep_kind="simulate")
+    assert "N =" not in pl.sweep_figure(index)._suptitle.get_text()
+
+
+def test_a_run_with_nan_samples_is_not_called_too_short(ds):
+    d = ds.copy(deep=True)
+    for var in ("h", "theta", "V"):
+        d[var].values[700:710, 0] = np.nan
+    for f in (pl.phase_portrait, pl.spectrum_plot):
+        with pytest.raises(ValueError, match=r"NaN samples") as e:
+            f(d)
+        assert "too short" not in str(e.value)

@@ -459,19 +459,30 @@ class Spectrum:
         return f
 
     def distinct_peaks(self, min_rel: float = 0.03, fmax: float | None = None) -> list[Peak]:
-        """:meth:`peaks`, strongest first, less those within ``PEAK_SEPARATION_BINS`` resolution bins
-        (``PEAK_SEPARATION_BINS / duration``, Hz) of a stronger one kept: a lobe or sidelobe of a
-        stronger peak is not a tone of its own."""
-        gap = PEAK_SEPARATION_BINS * self.resolution
+        """:meth:`peaks`, strongest first, less each one that no valley (a dip of the spectrum below
+        ``PEAK_VALLEY`` of it) separates from a stronger one kept, and each that may be a stronger
+        one's sidelobe (within ``SIDELOBE_BINS`` resolution bins and below ``SIDELOBE_LEVEL`` of it).
+        (A fixed least distance of 3 bins had hidden a resolved subharmonic 2.6 bins from f₀ while
+        keeping a 6 % shoulder 3.1 bins out; a review of the figures.)"""
         kept: list[Peak] = []
         for p in self.peaks(min_rel, 0.0, fmax):  # by decreasing amplitude
-            if all(abs(p.frequency - q.frequency) >= gap for q in kept):
+            if all(self._apart(p, q) for q in kept):
                 kept.append(p)
         return kept
 
+    def _apart(self, p: Peak, q: Peak) -> bool:
+        """Peak ``p`` is a tone of its own beside the stronger ``q``: a valley between them, and not
+        within reach of q's sidelobes at a sidelobe's height."""
+        if (abs(p.frequency - q.frequency) < SIDELOBE_BINS * self.resolution
+                and p.amplitude < SIDELOBE_LEVEL * q.amplitude):
+            return False
+        lo, hi = sorted((p.frequency, q.frequency))
+        between = self.amplitude[(self.frequency >= lo) & (self.frequency <= hi)]
+        return (float(between.min()) if between.size else 0.0) < PEAK_VALLEY * p.amplitude
+
     def sidebands(self, min_rel: float = 0.03, fmax: float | None = None) -> list[tuple[float, float, Peak]]:
         """Peaks other than the fundamental as ``(f/f0, A/A0, peak)``, sorted by frequency
-        (:meth:`distinct_peaks`: none within three resolution bins of a stronger one).
+        (:meth:`distinct_peaks`: each a tone of its own, not a lobe of a stronger one).
 
         The fundamental is the largest peak. The paper's Fig. 11 shows sidebands at f/f0 = 2 and 3/2.
         """
@@ -482,12 +493,14 @@ class Spectrum:
         return sorted(((p.frequency / f0, p.amplitude / a0, p) for p in pk[1:]), key=lambda r: r[0])
 
 
-#: Least distance between two distinct spectral peaks, in resolution bins (1/duration of the analysed
-#: window). The Hann main lobe reaches 2 bins either side of a tone and its first sidelobe (−31.5 dB,
-#: 2.7 % of the tone: over the default 3 % threshold once noise adds a little) peaks 2.3–2.6 bins out,
-#: where a short window's pure sine showed a "1.67 f₀" sideband; 3 bins clears both. A window of
-#: fewer than about six cycles therefore cannot show a 3/2 f₀ sideband.
-PEAK_SEPARATION_BINS = 3.0
+#: A peak is a tone of its own, not part of a stronger one's lobe, when the spectrum between them dips
+#: below this fraction of the smaller peak: about half (the zero-padded FFT samples the dip a quarter
+#: bin apart, never below its true depth: a subharmonic at 40 % of f₀ dipped to 0.51 of its height).
+PEAK_VALLEY = 0.6
+#: Within this many resolution bins (1/duration of the window) of a stronger peak, a peak below
+#: ``SIDELOBE_LEVEL`` of it may be its sidelobe (the Hann window's first, −31.5 dB or 2.7 % of the
+#: tone, peaks 2.3–2.6 bins out, past a null that is a valley of its own): not a tone, valley or not.
+SIDELOBE_BINS, SIDELOBE_LEVEL = 3.0, 0.06
 
 
 def _band(fmin: Any, fmax: Any) -> None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 import shutil
 import textwrap
 import warnings
@@ -128,8 +129,40 @@ def case_title(ds: Any) -> str:
         parts.append(f"N = {int(case['panels'])}")
     status = ds.attrs.get("status")
     if status not in (None, "completed"):
-        parts.append(f"stopped at step {ds.attrs.get('steps_completed', '?')}")
+        why = _short_reason(str(status))
+        parts.append(f"stopped at step {ds.attrs.get('steps_completed', '?')}" + (f" ({why})" if why else ""))
     return ", ".join(parts)
+
+
+def _fit_title(text: str, fig: Any, size: str | float = "large") -> str:
+    """``text`` with each line broken after a comma where it would be wider than the (sub)figure
+    ``fig`` at font ``size``: a title naming a stopped run and why ran off a two-panel figure."""
+    from matplotlib.font_manager import FontProperties
+
+    width = float(fig.bbox.width / fig.dpi)  # inches, a subfigure's own
+    chars = max(20, int(0.95 * width * 72.0 / (0.6 * FontProperties(size=size).get_size_in_points())))
+    lines = []
+    for line in text.split("\n"):
+        cur = ""
+        for part in line.split(", "):
+            joined = f"{cur}, {part}" if cur else part
+            if cur and len(joined) > chars:
+                lines.append(cur + ",")
+                cur = part
+            else:
+                cur = joined
+        lines.append(cur)
+    return "\n".join(lines)
+
+
+def _short_reason(status: str) -> str:
+    """A stop's reason, short enough for a title or a legend: "harvesters 0 and 1 touch at step 114
+    (t = 0.31 s): gap 0.0054 m < 0.0063 m" -> "harvesters 0 and 1 touch", "corrector did not converge
+    at step 52: residual ..." -> "corrector did not converge"."""
+    why = status.split(":")[0]
+    why = re.sub(r"\s*\(t = [^)]*\)", "", why)  # "step 12 (t = 0.03 s) failed" -> "step 12 failed"
+    why = why.split(" at step")[0].strip()
+    return textwrap.shorten(why, 60, placeholder=" …")
 
 
 def _layout_text(pos: np.ndarray, b: np.ndarray, a: np.ndarray) -> str:
@@ -198,7 +231,7 @@ def time_histories(
         scale = DISPLAY[var][0]
         for i in range(k):
             # mirror-image plates have equal curves, and the one drawn first must stay visible
-            ax.plot(t, scale * y[:, i], lw=0.8, ls=_line_style(i), label=f"harvester {i}")
+            ax.plot(t, scale * y[:, i], lw=0.8, ls=_line_style(i), label=_data_label(f"harvester {i}", y[:, i]))
         ax.set_ylabel(_label(var))
         ax.grid(True, lw=0.3)
         if window is not None:
@@ -222,9 +255,9 @@ def time_histories(
             axes[1].legend(handles[-1:], labels[-1:], loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize="small",
                            frameon=False)
     if ncols == 1 and not (k > 1 or window is not None):
-        axes[0].set_title(case_title(ds))
+        axes[0].set_title(_fit_title(case_title(ds), fig))
     else:  # above the legend that sits on the first axes (an axes title ran into it)
-        fig.suptitle(case_title(ds))
+        fig.suptitle(_fit_title(case_title(ds), fig))
     return _maybe_save(fig, path)
 
 
@@ -262,6 +295,22 @@ def _run_window(ds: Any) -> tuple[tuple[float, float], bool] | None:
     return (float(t[m][0]), float(t[m][-1])), bool(detected)
 
 
+def _no_window_reason(ds: Any, n: int, what: str) -> str:
+    """Why the run has no window for ``what`` ("a spectrum"): NaN samples of θ or V (the variables
+    the window is found from; a run does not stop on them, so a fault inside it, or a damaged file)
+    rather than the run's length, where there are any."""
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    for var in ("theta", "V"):
+        if var not in ds:
+            continue
+        bad = ~np.isfinite(np.asarray(ds[var].values[:n], dtype=float))
+        if bad.any():
+            rows = np.flatnonzero(bad.any(axis=1))
+            return (f"the run's {DISPLAY[var][2]} has {int(bad.sum())} NaN samples (from t = {t[rows[0]]:.4g} s, "
+                    f"harvester {int(np.flatnonzero(bad[rows[0]])[0])}): no window for {what} can be found in it")
+    return f"the run ({n} samples) is too short for {what}'s window"
+
+
 def _window_name(detected: bool | None) -> str:
     """What a window is: the run's steady window of θ, its fallback, or one given."""
     return {None: "window", True: "steady window of θ", False: "last quarter (not steady)"}[detected]
@@ -297,7 +346,7 @@ def phase_portrait(
     if window is None:
         rw = _run_window(ds)
         if rw is None:
-            raise ValueError(f"the run ({n} samples) is too short for a phase portrait's window")
+            raise ValueError(_no_window_reason(ds, n, "a phase portrait"))
         window, detected = rw
     what = _window_name(detected)
     m = an._window_mask(t, window)
@@ -328,7 +377,7 @@ def phase_portrait(
         ax.set_title(f"harvester {i}, {what}\n{window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
         ax.legend(fontsize="x-small", loc="best")
         ax.grid(True, lw=0.3)
-    fig.suptitle(case_title(ds))
+    fig.suptitle(_fit_title(case_title(ds), fig))
     return _maybe_save(fig, path)
 
 
@@ -381,8 +430,10 @@ _WEAK_COLOUR = "0.7"
 
 
 def _weak(g: np.ndarray, plate: np.ndarray) -> np.ndarray:
-    """Mask of the vortices of plates whose whole wake is weak (see WEAK_CIRCULATION)."""
-    weak = np.zeros(g.size, bool)
+    """Mask of the vortices drawn grey: those of plates whose whole wake is weak (see
+    WEAK_CIRCULATION), and every vortex with Γ = 0 exactly, which has no sign to colour it by (a
+    plate at rest sheds only those: its wake had been left undrawn)."""
+    weak = g == 0.0
     if not g.size:
         return weak
     top = np.abs(g).max()
@@ -403,24 +454,46 @@ def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
     for sign, colour in ((1.0, _POS_COLOUR), (-1.0, _NEG_COLOUR)):
         sel = (np.sign(g) == sign) & ~weak
         artists.append(ax.scatter(x[sel], y[sel], s=size, c=colour, linewidths=0, zorder=2))
-    for i, seg in enumerate(plate_segments(ds, ti)):
+    segs = plate_segments(ds, ti)
+    for seg in segs:
         (line,) = ax.plot(seg[:, 0], seg[:, 1], "-", color="k", lw=2.5, solid_capstyle="round", zorder=3)
         artists.append(line)
-        # the harvester's index (as in the time histories' legend), left of its leading edge
-        lead = seg[np.argmin(seg[:, 0])]
-        artists.append(ax.annotate(str(i), lead, xytext=(-4, 0), textcoords="offset points", ha="right",
-                                   va="center", fontsize="x-small", zorder=3))
+    artists += _plate_labels(ax, ds, segs, zorder=3)
     return artists
 
 
-def _wake_legend(ax: Axes, weak: bool = False) -> None:
-    handles = [
-        Line2D([], [], ls="", marker="o", color=_POS_COLOUR, label="Γ > 0 (clockwise)"),
-        Line2D([], [], ls="", marker="o", color=_NEG_COLOUR, label="Γ < 0 (counter-clockwise)"),
-    ]
-    if weak:
-        handles.append(Line2D([], [], ls="", marker="o", color=_WEAK_COLOUR,
-                              label=f"a plate's wake below {WEAK_CIRCULATION:g} of the largest |Γ| (≈ 0)"))
+def _plate_labels(ax: Axes, ds: Any, segs: np.ndarray, **kw: Any) -> list:
+    """Each harvester's index (as in the time histories' legend) left of its leading edge, offset by
+    the edges' height order: the lowest one's below its edge, the highest one's above, any between
+    beside it (the labels of plates that touch had sat on each other). Plates in one row at rest
+    (a tandem, one behind the other) keep every label beside its edge."""
+    lead = segs[np.arange(len(segs)), np.argmin(segs[..., 0], axis=1)]  # (K, 2) leading edges
+    pos = an._geometry(ds)[0]
+    one_row = bool(np.allclose(pos[:, 1], pos[0, 1]))
+    rank = np.argsort(np.argsort(lead[:, 1], kind="stable"), kind="stable")  # ties: by index
+    out = []
+    for i, xy in enumerate(lead):
+        place = "center"
+        if len(segs) > 1 and not one_row:
+            place = "top" if rank[i] == 0 else "bottom" if rank[i] == len(segs) - 1 else "center"
+        dy = {"top": -1, "bottom": 1, "center": 0}[place]
+        out.append(ax.annotate(str(i), xy, xytext=(-4, dy), textcoords="offset points", ha="right", va=place,
+                               fontsize="x-small", **kw))
+    return out
+
+
+def _wake_legend(ax: Axes, g: np.ndarray, plate: np.ndarray) -> None:
+    """The legend of a snapshot with circulations ``g`` shed by ``plate``: only the kinds of vortex
+    it has (a wake at rest has neither red nor blue)."""
+    grey = _weak(g, plate)
+    handles = [Line2D([], [], ls="", marker="o", color=c, label=lab) for s, c, lab in
+               ((1.0, _POS_COLOUR, "Γ > 0 (clockwise)"), (-1.0, _NEG_COLOUR, "Γ < 0 (counter-clockwise)"))
+               if ((np.sign(g) == s) & ~grey).any()]
+    faint = f"a plate's wake below {WEAK_CIRCULATION:g} of the largest |Γ| (≈ 0)"
+    zero, weak = bool((g[grey] == 0.0).any()), bool((g[grey] != 0.0).any())
+    if grey.any():
+        label = f"Γ = 0, or {faint}" if zero and weak else "Γ = 0" if zero else faint
+        handles.append(Line2D([], [], ls="", marker="o", color=_WEAK_COLOUR, label=label))
     handles.append(Line2D([], [], color="k", lw=2.5, label="plates"))
     # right of the axes: a wake fills its axes, and a legend inside hides plates or vortices (below,
     # it ran into the x label)
@@ -473,9 +546,9 @@ def wake_snapshot(
     ax.set_xlabel("x (m), downstream")
     ax.set_ylabel("y (m)")
     head = f"{case_title(ds)}\n" if name_case else ""
-    ax.set_title(f"{head}{_snapshot_line(ds, snapshot)}{note}", fontsize="medium")
+    ax.set_title(_fit_title(f"{head}{_snapshot_line(ds, snapshot)}{note}", fig, "medium"), fontsize="medium")
     ax.grid(True, lw=0.3)
-    _wake_legend(ax, bool(_weak(*an._snapshot(ds, snapshot)[3:]).any()))
+    _wake_legend(ax, *an._snapshot(ds, snapshot)[3:])
     return _maybe_save(fig, path)
 
 
@@ -537,11 +610,9 @@ def _no_wake(ax: Axes, ds: Any) -> None:
     except ValueError:  # no geometry in the case
         seg = None
     if seg is not None:
-        for i, sg in enumerate(seg):
+        for sg in seg:
             ax.plot(sg[:, 0], sg[:, 1], "-", color="k", lw=2.5, solid_capstyle="round")
-            lead = sg[np.argmin(sg[:, 0])]
-            ax.annotate(str(i), lead, xytext=(-4, 0), textcoords="offset points", ha="right", va="center",
-                        fontsize="x-small")
+        _plate_labels(ax, ds, seg)
         c = float(np.max(np.hypot(*(seg[:, 1] - seg[:, 0]).T)))
         # room around the plates (the aspect adjusts the limits, so no fixed ones)
         ax.update_datalim([(float(seg[..., 0].min()) - c, float(seg[..., 1].min()) - c),
@@ -554,7 +625,8 @@ def _no_wake(ax: Axes, ds: Any) -> None:
     ax.set_xlabel("x (m), downstream")
     ax.set_ylabel("y (m)")
     t = float(ds["time"].values[n - 1])
-    ax.set_title(f"{case_title(ds)}\nplates at step {n - 1}, t = {t:.3f} s (no wake snapshot)", fontsize="medium")
+    title = f"{case_title(ds)}\nplates at step {n - 1}, t = {t:.3f} s (no wake snapshot)"
+    ax.set_title(_fit_title(title, ax.get_figure(), "medium"), fontsize="medium")
 
 
 def animate_wake(
@@ -617,7 +689,7 @@ def animate_wake(
     fig = _figure(figsize=(10.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
     path.parent.mkdir(parents=True, exist_ok=True)
-    title = case_title(ds)
+    title = _fit_title(case_title(ds), fig, "medium")
     with writer.saving(fig, str(path), dpi):
         for s in frames:
             ax.clear()
@@ -630,7 +702,7 @@ def animate_wake(
             step = int(ds["snapshot_step"].values[s]) if "snapshot_step" in ds else s
             t = float(ds["snapshot_time"].values[s]) if "snapshot_time" in ds else float("nan")
             ax.set_title(f"{title}\nwake at step {step}, t = {t:.3f} s{note}", fontsize="medium")
-            _wake_legend(ax, bool(_weak(*an._snapshot(ds, s)[3:]).any()))
+            _wake_legend(ax, *an._snapshot(ds, s)[3:])
             writer.grab_frame()
     return path
 
@@ -654,8 +726,14 @@ def spectrum_plot(
     """Amplitude spectrum of ``var`` of one harvester (from a Dataset, over ``window`` or the run's
     window: the steady window of θ, else the last quarter, as for the mean power; the title names
     it) or of an array ``data`` sampled at ``t`` (s), with the fundamental and the sidebands
-    labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2); a peak closer than 3
-    resolution bins (3/duration of the window, Hz) to a stronger one is not labelled."""
+    labelled by their ratio to it (the paper's Fig. 11(c) shows 2 and 3/2); see
+    :meth:`~aeroharvest.analysis.Spectrum.distinct_peaks` for which peaks are labelled.
+
+    Frequencies below 2/T (T the window's duration: fewer than two cycles in it) are shaded as
+    unresolved, and no peak there is labelled. When the spectrum's largest amplitude lies in that
+    band (a window shorter than about two cycles of the motion, e.g. a run that stopped early), no
+    f₀ is labelled at all and the panel says why: the peaks above 2/T are then leakage and noise.
+    A window of fewer than ``MIN_SPECTRUM_SAMPLES`` samples is a ValueError (no figure)."""
     if t is None:
         ds = an._dataset(data)
         n = _valid(ds)
@@ -666,7 +744,7 @@ def spectrum_plot(
         if window is None:
             rw = _run_window(ds)
             if rw is None:
-                raise ValueError(f"the run ({n} samples) is too short for a spectrum's window")
+                raise ValueError(_no_window_reason(ds, n, "a spectrum"))
             window, detected = rw
         scale, unit, name = DISPLAY[var]
         x = scale * y[:, harvester]
@@ -676,27 +754,61 @@ def spectrum_plot(
         x, tt = np.asarray(data, dtype=float), np.asarray(t, dtype=float)
         unit, name = units or "–", "signal"
         title = title or "amplitude spectrum"
-    s = an.spectrum(x, tt, window)
+    if x.ndim == 1 and tt.shape == x.shape and window is not None:
+        # only the window's samples: NaN after a fault outside it must not refuse the spectrum
+        m = an._window_mask(tt, window)
+        x, tt = x[m], tt[m]
+    if x.ndim == 1 and x.size < MIN_SPECTRUM_SAMPLES:
+        raise ValueError(f"the window holds {x.size} samples, too few for a spectrum (at least "
+                         f"{MIN_SPECTRUM_SAMPLES}: no peak could be told from the edges of its few bins)")
+    if x.ndim == 1 and not np.isfinite(x).all():
+        raise ValueError(f"the window holds {int((~np.isfinite(x)).sum())} NaN samples of {name}: no spectrum "
+                         "(a fault in the run; choose a window before it)")
+    s = an.spectrum(x, tt)
     fig = _figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.add_subplot()
     ax.plot(s.frequency, s.amplitude, lw=0.9, color="k")
-    pk = s.distinct_peaks(min_rel, fmax=fmax)
+    floor = 2.0 * s.resolution  # below it the window holds fewer than two cycles: no peak of its own
+    duration = 1.0 / s.resolution
+    ax.axvspan(0.0, floor, color="0.88", lw=0, zorder=0,
+               label=f"f < 2/T = {floor:.3g} Hz: unresolved (T = {duration:.3g} s)")
+    pk = s.distinct_peaks(min_rel, fmax)
+    band = s.frequency < floor
+    low = float(s.amplitude[band].max()) if band.any() else 0.0
+    if pk and low > pk[0].amplitude:
+        # the strongest content is below 2/T: a "peak" above it (63 Hz on a stopped run's 0.08 s)
+        # would be leakage or noise labelled as the fundamental
+        pk = []
+        edge = f"2/T\u00a0=\u00a0{floor:.3g}\u00a0Hz"  # kept on one line
+        ax.text(0.98, 0.6, textwrap.fill(
+            f"no f₀: the largest amplitude lies below {edge}, fewer than two cycles of the motion in the "
+            f"{duration:.3g} s window; a longer (or steady) window resolves it", 44),
+            ha="right", va="center", transform=ax.transAxes, fontsize="small",
+            bbox={"fc": "white", "ec": "0.7", "alpha": 0.9})
+    elif not pk:
+        ax.text(0.98, 0.6, f"no resolved peak above 2/T = {floor:.3g} Hz", ha="right",
+                va="center", transform=ax.transAxes, fontsize="small", bbox={"fc": "white", "ec": "0.7", "alpha": 0.9})
     if pk:
         f0, a0 = pk[0]
         ax.plot([f0], [a0], "o", color="tab:red", ms=5)
         ax.annotate(f"f₀ = {f0:.3f} Hz", (f0, a0), textcoords="offset points", xytext=(6, 0), fontsize="small")
-        for r, _, p in s.sidebands(min_rel, fmax=fmax):
+        for p in sorted(pk[1:], key=lambda p: p.frequency):
             ax.plot([p.frequency], [p.amplitude], "s", color="tab:blue", ms=4)
-            ax.annotate(f"{r:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points", xytext=(5, 3),
-                        fontsize="small")
-    ax.set_xlim(0.0, fmax if fmax is not None else min(s.frequency[-1], 5.0 * (pk[0][0] if pk else 10.0)))
+            ax.annotate(f"{p.frequency / f0:.3g} f₀", (p.frequency, p.amplitude), textcoords="offset points",
+                        xytext=(5, 3), fontsize="small")
+    top = 5.0 * pk[0][0] if pk else max(50.0, 4.0 * floor)
+    ax.set_xlim(0.0, fmax if fmax is not None else min(s.frequency[-1], top))
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(f"amplitude of {name} ({unit})")
-    ax.set_title(title, fontsize="medium")
+    ax.set_title(_fit_title(title, fig, "medium"), fontsize="medium")
     ax.grid(True, lw=0.3)
+    ax.legend(fontsize="x-small", loc="upper right")
     return _maybe_save(fig, path)
 
 
+#: Fewest samples a spectrum is drawn from: fewer leave at most 6 resolution bins between 2/T and the
+#: Nyquist frequency, where no peak (the Hann main lobe is 4 bins wide) can be told from the edges.
+MIN_SPECTRUM_SAMPLES = 16
 def _pair(p: Any) -> tuple[np.ndarray, np.ndarray]:
     x, y = p
     return np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
@@ -713,26 +825,67 @@ def flutter_curve(
 ) -> Figure:
     """Flutter speed U_F (m/s) against spacing d/b, with the single-harvester ``reference`` speed
     (m/s) as a horizontal line and the paper's points ``paper`` = (d/b values, speeds) or a mapping
-    {d/b: speed} marked."""
+    {d/b: speed} marked. A spacing whose speed is NaN (no flutter found in the searched range) is
+    marked in a grey band along the top, "no flutter in range"; the x-axis spans every spacing."""
     x, y = _pair((d_over_b, speed))
     if x.shape != y.shape:
         raise ValueError(f"d_over_b and speed must have the same length, got {x.size} and {y.size}")
     fig = _figure(figsize=(7.0, 4.5), layout="constrained")
     ax = fig.add_subplot()
     order = np.argsort(x)
-    ax.plot(x[order], y[order], "o-", ms=4, color="k", label=label)
+    ax.plot(x[order], y[order], "o-", ms=4, color="k", label=_data_label(label, y))
     if reference is not None:
         ax.axhline(float(reference), ls="--", color="tab:green", lw=1.0,
                    label=f"single harvester, {float(reference):.4g} m/s")
+    xs = [x]
     if paper is not None:
         px, py = _pair((list(paper.keys()), list(paper.values()))) if isinstance(paper, Mapping) else _pair(paper)
-        ax.plot(px, py, "s", mfc="none", color="tab:red", ms=7, label="paper (Roccia et al. 2020)")
+        ax.plot(px, py, "s", mfc="none", color="tab:red", ms=7, label=_data_label("paper (Roccia et al. 2020)", py))
+        xs.append(px)
+    none = np.isfinite(x) & ~np.isfinite(y)
+    if none.any():
+        # a point without a speed draws nothing: marked above the values, on no speed of the scale
+        _band_above(ax)
+        ax.plot(x[none], np.full(int(none.sum()), 0.95), ls="", marker="v", color="0.4", ms=7,
+                transform=ax.get_xaxis_transform(), clip_on=False, label="no flutter in range")
+    _span_x(ax, np.concatenate(xs))
     ax.set_xlabel("spacing d/b (–)")
-    ax.set_ylabel("flutter speed U_F (m/s)")
+    ax.set_ylabel("flutter speed $U_F$ (m/s)")
     ax.set_title(title, fontsize="medium")
     ax.grid(True, lw=0.3)
-    ax.legend(fontsize="small")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize="small")
     return _maybe_save(fig, path)
+
+
+def _data_label(label: str | None, *values: Any) -> str | None:
+    """``label`` for a series with at least one finite value, else None (no legend entry for a
+    line that draws nothing)."""
+    return label if all(np.isfinite(np.asarray(v, dtype=float)).any() for v in values) else None
+
+
+def _span_x(ax: Axes, x: np.ndarray) -> None:
+    """x-limits covering every value of ``x`` (also those drawn without a y), with a margin: one
+    value alone had left matplotlib's default −0.05…0.05 around 0."""
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return
+    lo, hi = float(x.min()), float(x.max())
+    pad = 0.05 * (hi - lo) if hi > lo else max(0.1 * abs(lo), 0.5)
+    ax.set_xlim(lo - pad, hi + pad)
+
+
+def _band_above(ax: Axes, band: float = 0.1) -> None:
+    """Raise the y-limits so that the top ``band`` (axes fraction) holds no value, and shade it: marks
+    of points without a value sit there, off the values' scale."""
+    lo, hi = ax.get_ylim()
+    if not hi > lo:
+        return
+    ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
+    top = hi + band / (1.0 - band) * (hi - lo)
+    ax.set_ylim(lo, top)
+    ax.set_yticks(ticks)
+    ax.axhspan(hi, top, color="0.93", lw=0, zorder=0)
 
 
 def bifurcation(
@@ -770,7 +923,7 @@ def bifurcation(
         lab = labels[i] if labels is not None else (f"harvester {i}" if amp.shape[1] > 1 else "aeroharvest")
         # mirror-image plates have equal curves: line patterns and shrinking markers keep each visible
         ax.plot(u[order], amp[order, i], marker="o", ls=_line_style(i), ms=max(3.0, 6.0 - 1.5 * i), lw=1.0,
-                label=lab)
+                label=_data_label(lab, amp[:, i]))
     if hopf is not None:
         ax.axvline(float(hopf), ls="--", color="tab:green", lw=1.0, label=f"Hopf, {float(hopf):.4g} m/s")
         ax.plot([float(hopf)], [0.0], "D", color="tab:green", ms=6)
@@ -785,7 +938,7 @@ def bifurcation(
         pd = dict(paper) if isinstance(paper, Mapping) else {"points": paper}
         if "points" in pd:
             px, py = _pair(pd["points"])
-            ax.plot(px, py, "s", mfc="none", color="tab:red", ms=7, label="paper")
+            ax.plot(px, py, "s", mfc="none", color="tab:red", ms=7, label=_data_label("paper", py))
         if "hopf" in pd:
             ax.axvline(float(pd["hopf"]), ls="--", color="tab:red", lw=0.8,
                        label=f"paper Hopf, {float(pd['hopf']):.4g} m/s")
@@ -806,6 +959,8 @@ def bifurcation(
 
 def _legend_outside(ax: Axes, fontsize: str) -> None:
     """The legend to the right of the axes, never over the data (constrained layout makes room)."""
+    if not ax.get_legend_handles_labels()[0]:  # nothing drawn has a label: no empty legend box
+        return
     ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
 
 
@@ -820,7 +975,9 @@ def plot_result(
     ``<stem>_spectrum.png`` (spectrum of ``var`` of harvester 0 over the steady window) and, with
     ``animate``, ``<stem>_wake.gif`` (or .mp4 when ffmpeg exists). Returns the paths written.
     Every figure uses one window, the run's (the steady window of θ, else the last quarter: the one
-    of the mean power), and names it.
+    of the mean power), and names it. A figure the run cannot give (a window of fewer than
+    ``MIN_SPECTRUM_SAMPLES`` samples for the spectrum, NaN samples) is left out with a warning
+    saying why.
     """
     animate = flag("animate", animate)
     stem, base = "result", Path.cwd()
@@ -861,13 +1018,18 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     """Every numeric output of a sweep against its first numeric swept parameter, one panel each,
     a line per value of the other swept parameters and per harvester (W shown in mW, rad in deg, m in
     mm). A swept parameter that is positive and spans more than a decade (a load resistance) has a
-    log axis. Points whose run found no steady limit cycle (``steady_detected`` = 0 with the
-    automatic window) are drawn hollow: a transient's numbers. Points without a value (stopped, failed, pending, or a completed point whose answer is
-    no number, e.g. no flutter) are gaps in the lines, marked in a grey band along the bottom of each panel; the
-    title names the case (and U∞, for a sweep that does not vary it or search for it) and counts
+    log axis, its values written in one format. Points whose run found no steady limit cycle
+    (``steady_detected`` = 0 with the automatic window) are drawn hollow: a transient's numbers.
+    Points without a value (stopped, failed, pending, or a completed point whose answer is no
+    number, e.g. no flutter) are gaps in the lines, marked in a grey band along the bottom of each
+    panel, and so is a harvester without a value where another has one; with several lines, each
+    mark names its line. The title names the case (and U∞, for a sweep that does not vary it or
+    search for it; a flutter sweep's method; N and a simulation's steps, where not swept) and counts
     the points. When no point has a value the figure says why instead of drawing empty panels.
     Tick labels read as the values (no offset), a nearly flat panel spans at least 1e-3 of its
-    values' magnitude, an output equal at every point is said in the title instead of drawn, and the legend writes the other parameters' values in one format, with units.
+    values' magnitude, an output equal at two or more points (and every harvester) is said in the
+    title instead of drawn, and the legend writes the other parameters' values in one format, with
+    units.
 
     ``index`` is the sweep's index Dataset (``run_sweep(...).index`` or ``index.nc``); ``case`` the
     sweep (:class:`~aeroharvest.sweep.Sweep`), its base case (a :class:`~aeroharvest.case.Case`) or
@@ -985,12 +1147,20 @@ def _value_text(coord: Any) -> Callable[[Any], str]:
         return lambda v: f"{v}{suffix}"
     if values.dtype.kind != "f":  # strings, booleans: as they are
         return lambda v: f"{v}"
-    finite = values[np.isfinite(values)]
-    for digits in range(4, 13):
-        text = _number_format(finite, digits)
+    text = _distinct_format(values, 4)
+    return lambda v: f"{text(v)}{suffix}"
+
+
+def _distinct_format(values: np.ndarray, digits: int) -> Callable[[float], str]:
+    """:func:`_number_format` of ``values`` with the fewest digits from ``digits`` on (up to 12) that
+    write no two of them alike."""
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    for d in range(digits, 13):
+        text = _number_format(finite, d)
         if len({text(v) for v in finite}) == len(set(finite.tolist())):
             break
-    return lambda v: f"{text(v)}{suffix}"
+    return text
 
 
 def _number_format(values: np.ndarray, digits: int) -> Callable[[float], str]:
@@ -1060,23 +1230,35 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
     """Mark along the bottom of ``ax`` every point of the grid without a value of output ``name``
     (None: of any), by why: stopped, failed, pending, or a completed point's own answer (its
     run_status before any colon, e.g. "no flutter"); one row per combination of the other swept
-    parameters that has such a point. Returns the rows used (0: none)."""
-    marks = []  # (combination, x index, marker, colour, label)
+    parameters that has such a point. With several combinations, a mark's edge has its
+    combination's line colour and its legend entry names the combination. A harvester without a
+    value at a point where another has one is marked too, hollow, in its own marker and colour:
+    its line only skipped the point (or was not drawn at all). Returns the rows used (0: none)."""
+    marks = []  # (combination, x index, marker, colour, edge colour, filled, label)
+    value_text = {k: _value_text(grid[k]) for k in others}
+    several = len(combos) > 1
     for ci, combo in enumerate(combos):
         sel = dict(zip(others, combo))
         status = _grid_strings(grid, "status", sel, x_key)
         run_status = _grid_strings(grid, "run_status", sel, x_key)
+        where = ", ".join(f"{k} = {value_text[k](v)}" for k, v in sel.items())
+        line_colour = _sweep_style(ci, 0, len(combos))[0]
+        harvesters: list = []
         if name is not None:
             v = (grid[name].sel(sel) if sel else grid[name]).transpose(x_key, ...)
-            has = np.isfinite(np.asarray(v.values, dtype=float).reshape(x.size, -1)).any(axis=1)
+            finite = np.isfinite(np.asarray(v.values, dtype=float).reshape(x.size, -1))
+            has = finite.any(axis=1)
+            if "harvester" in v.dims and finite.shape[1] > 1:
+                harvesters = v["harvester"].values.tolist()
         else:
-            has = np.zeros(x.size, dtype=bool)
+            finite = np.zeros((x.size, 1), dtype=bool)
+            has = finite[:, 0]
         for j in np.flatnonzero(~has):
             st = status[j]
             if not st:  # a combination that was not swept
                 continue
             # the reason, short: "harvesters 0 and 1 touch at step 20 (t = ...): gap ..." -> "harvesters 0 and 1 touch"
-            why = run_status[j].split(":")[0].split(" at step")[0].strip() if j < len(run_status) else ""
+            why = _short_reason(run_status[j]) if j < len(run_status) else ""
             why = "" if why == "completed" else why
             if st in _MISSING:
                 marker, colour, label = _MISSING[st]
@@ -1084,14 +1266,22 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
                     label = f"stopped: {why}"
             else:
                 marker, colour, label = "v", "tab:purple", why or "no value"
-            marks.append((ci, j, marker, colour, label))
+            if several:  # which line the gap is in
+                label = f"{label} ({where})"
+            marks.append((ci, j, marker, colour, line_colour if several else colour, marker not in "ov", label))
+        for j in np.flatnonzero(has):
+            for hi in np.flatnonzero(~finite[j]) if harvesters else []:
+                colour, _, marker = _sweep_style(ci, int(hi), len(combos))
+                label = (f"harvester {harvesters[hi]}: no value where another has one"
+                         + (f" ({where})" if several else ""))
+                marks.append((ci, j, marker, colour, colour, False, label))
     rows = sorted({m[0] for m in marks})
     row_of = {ci: r for r, ci in enumerate(rows)}
     step = _mark_row_height(len(rows))
     handles: dict[str, Line2D] = {}
-    for ci, j, marker, colour, label in marks:
+    for ci, j, marker, colour, edge, filled, label in marks:
         yv = 0.05 + step * row_of[ci]
-        (ln,) = ax.plot([x[j]], [yv], ls="", marker=marker, color=colour, mfc="none" if marker in "ov" else colour,
+        (ln,) = ax.plot([x[j]], [yv], ls="", marker=marker, color=colour, mec=edge, mfc=colour if filled else "none",
                         ms=7 if step >= 0.06 else 5, mew=1.5, transform=ax.get_xaxis_transform(), clip_on=False,
                         zorder=4)
         handles.setdefault(label, ln)
@@ -1142,7 +1332,9 @@ def _sweep_x_axis(axes: list, x: np.ndarray) -> None:
         ax.set_xlim(lo - pad, hi + pad)
     if xs.size <= 10:
         ax.set_xticks(xs)
-        ax.set_xticklabels([f"{v:g}" for v in xs])
+        # %g's digits, but one format for all: never "100000" beside "1e+06"
+        text = _distinct_format(xs, 6)
+        ax.set_xticklabels([text(v) for v in xs])
         ax.xaxis.set_minor_formatter(NullFormatter())
 
 
@@ -1167,8 +1359,14 @@ def _no_output_text(index: Any, names: list) -> str:
 
 def _stored_base_case(index: Any) -> dict | None:
     """The base case dict in the index's ``base_case`` attribute (JSON), or None without a readable one."""
+    return _stored_json(index, "base_case")
+
+
+def _stored_json(index: Any, name: str) -> dict | None:
+    """The mapping in the index's JSON attribute ``name`` (``base_case``, ``options``), or None
+    without a readable one."""
     try:
-        data = json.loads(index.attrs["base_case"])
+        data = json.loads(index.attrs[name])
     except (KeyError, TypeError, ValueError):
         return None
     return data if isinstance(data, Mapping) else None
@@ -1176,23 +1374,27 @@ def _stored_base_case(index: Any) -> dict | None:
 
 def _constant_value(v: Any) -> float | None:
     """The one value of a sweep output that is the same (to 1e-12 of its size) at every point and
-    harvester that has one, among at least two; else None."""
-    x = np.asarray(v.values, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size < 2:
+    harvester that has one, at two points or more; else None. (Two harvesters of one point are not
+    two points: a one-point sweep's equal powers had been taken out of its figure.)"""
+    x = np.asarray(v.transpose("point", ...).values, dtype=float).reshape(v.sizes["point"], -1)
+    if int(np.isfinite(x).any(axis=1).sum()) < 2:
         return None
+    x = x[np.isfinite(x)]
     ref = float(np.max(np.abs(x)))
     return float(x[0]) if float(np.ptp(x)) <= 1e-12 * max(ref, 1e-300) else None
 
 
 def _sweep_title(index: Any, case: Any, keys: list, band: bool = True) -> str:
-    """Two lines: the case (name; layout and U∞ where not swept) and the points' counts."""
+    """Two lines: the case (name; kind, and a flutter sweep's method; layout and U∞ where not swept;
+    N, and a simulation's steps, where not swept) and the points' counts."""
     data: dict = {}
     kind = index.attrs.get("kind", index.attrs.get("sweep_kind"))  # aeroharvest.sweep writes sweep_kind
+    options = _stored_json(index, "options")
     if case is None:  # the base case the sweep stored, as the CLI's title (which passes the Sweep) has it
         case = _stored_base_case(index)
     if hasattr(case, "base") and hasattr(case, "kind"):  # a Sweep
-        kind, case = case.kind, case.base
+        kind, options = case.kind, getattr(case, "options", None) or options
+        case = case.base
     if hasattr(case, "data") and isinstance(case.data, Mapping):  # a Case
         data = dict(case.data)
     elif isinstance(case, Mapping):
@@ -1216,7 +1418,18 @@ def _sweep_title(index: Any, case: Any, keys: list, band: bool = True) -> str:
         parts.append(lay)
     if speed is not None and kind != "flutter" and "flow.speed" not in keys:
         parts.append(f"U∞ = {float(speed):.4g} m/s")
-    head = (f"{name}" if name else "sweep") + (f" ({kind})" if kind else "") + (": " + ", ".join(parts) if parts else "")
+    # which numbers these are: the method and resolution (a time-method answer at N = 6 is not the
+    # linear one at N = 30), and for a simulation its length
+    fl = options.get("flutter") if isinstance(options, Mapping) else None
+    method = str((fl if isinstance(fl, Mapping) else {}).get("method", "linear")) if kind == "flutter" else None
+    numerics = data.get("numerics") if isinstance(data.get("numerics"), Mapping) else {}
+    if numerics.get("panels") is not None and "numerics.panels" not in keys and method != "theodorsen":
+        parts.append(f"N = {int(numerics['panels'])}")
+    if kind == "simulate" and numerics.get("steps") is not None and "numerics.steps" not in keys:
+        parts.append(f"{int(numerics['steps'])} steps")
+    what = ", ".join(w for w in (kind, method and f"{method} method") if w)
+    head = ((f"{name}" if name else "sweep") + (f" ({what})" if what else "")
+            + (": " + ", ".join(parts) if parts else ""))
     counts = {s: int(index.attrs.get(s, 0)) for s in ("completed", "stopped", "failed", "pending")}
     gaps = ", ".join(f"{n} {s}" for s, n in counts.items() if s != "completed" and n)
     n_points = index.sizes.get("point", len(index.point))
