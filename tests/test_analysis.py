@@ -891,3 +891,12 @@ def test_distinct_peaks_keep_a_resolved_subharmonic_and_drop_sidelobes():
     assert f[0] == pytest.approx(5.0, rel=0.03) and any(abs(v - 2.5) < 0.15 for v in f[1:]), f
     pure = np.sin(TWO_PI * 5.0 * np.arange(0.0, 2.0, 1e-3))  # a pure tone: its sidelobes are not tones
     assert len(an.spectrum(pure, np.arange(0.0, 2.0, 1e-3)).distinct_peaks()) == 1
+
+
+def test_a_steady_window_over_nan_samples_names_them():
+    t = np.arange(0.0, 4.0, 1e-3)
+    theta = 0.2 * np.sin(TWO_PI * 5.0 * t[:, None] + np.array([0.0, np.pi]))
+    theta[2000:2010, 0] = np.nan
+    ds = synthetic_ds(t, theta, 100.0 * theta)
+    with pytest.raises(ValueError, match=r"theta has 10 non-finite samples .*t = 2 s, harvester 0"):
+        an.steady_window(ds)

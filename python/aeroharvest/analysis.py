@@ -768,6 +768,11 @@ def _steady_time(ds: Any, t: np.ndarray, n: int, var: str, rtol: float) -> tuple
     A harvester that stays (nearly) at rest, e.g. the middle plate of a symmetric three-plate array,
     does not take part: its swing is below 1e-6 of the largest."""
     x = np.asarray(ds[var].values[:n], dtype=float)
+    bad = ~np.isfinite(x)
+    if bad.any():  # NaN had given "max() arg is an empty sequence" (a review)
+        i, j = np.argwhere(bad)[0]
+        raise ValueError(f"{var} has {int(bad.sum())} non-finite samples within the run's completed steps (from "
+                         f"t = {t[i]:.4g} s, harvester {j}): no steady window; give a window that avoids them")
     swing = np.ptp(x, axis=0)
     if not np.any(swing > 0):
         return None
