@@ -16,7 +16,7 @@ if __name__ == "__main__":
     from aeroharvest import analysis as an
 
     def last(rec, seconds):
-        # the same run over a fixed late window, whole power cycles of its last `seconds`: how much the
+        # the same run over a fixed late window, whole voltage cycles of its last `seconds`: how much the
         # detected window's start moves the power (power goes as V^2; the window test bounds amplitudes)
         ds = pf._load(rec)
         t1 = float(ds["time"].values[-1])
