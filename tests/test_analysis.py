@@ -499,7 +499,7 @@ def test_max_power_speed_parabolic():
 
 
 def test_mean_power_equal_for_mirror_image_harvesters():
-    # V_1 = -V_0 with a growing envelope: whole cycles of P are the same for both
+    # V_1 = -V_0 with a growing envelope: one span of whole voltage cycles for both
     t = np.arange(0.0, 5.0, 1e-3)
     v = 100.0 * np.exp(0.3 * t) * np.sin(TWO_PI * 4.9 * t)
     V = np.column_stack([v, -v])
@@ -843,26 +843,24 @@ def test_a_mirror_symmetric_start_stays_mirror_symmetric_to_round_off():
 @pytest.mark.parametrize("phase", np.linspace(0.0, 1.0, 7, endpoint=False))
 @pytest.mark.parametrize("kind", ["second harmonic", "period two"])
 def test_mean_power_is_exact_over_whole_voltage_cycles_without_half_wave_symmetry(kind, phase):
-    # P's own mean-crossings split whole cycles of P only for V(t + T/2) = −V(t); an even harmonic or
-    # a period-2 orbit left a part cycle in: 1.2 % and 3.8 % off over 10.25 cycles (a review). Whole
-    # cycles of V are exact for the harmonic (under 2e-4 here, from the sampling).
+    # P's own mean-crossings split whole cycles of P only for V(t + T/2) = −V(t): an even harmonic left
+    # 1.2 % over 10.25 cycles at 4 of these 7 start phases (a review). Whole cycles of V are exact for
+    # the harmonic (under 2e-4 here, from the sampling).
     f = 5.0
-    t = np.arange(0.0, 10.25 / f, 1e-4) + phase / f
-    w = TWO_PI * f * t
     if kind == "second harmonic":  # <V²> = (1 + 0.2²)/2
-        V, exact = np.sin(w) + 0.2 * np.sin(2 * w + 0.7), 0.52
-    else:  # a subharmonic at f/2 of 0.3: the period is 2/f
-        V, exact = np.sin(w) + 0.3 * np.sin(0.5 * w + 0.4), 0.545
-    if kind == "period two":
-        t = np.arange(0.0, 20.5 / f, 1e-4) + phase / f  # about ten whole periods of 2/f
+        t = np.arange(0.0, 10.25 / f, 1e-4) + phase / f
         w = TWO_PI * f * t
-        V = np.sin(w) + 0.3 * np.sin(0.5 * w + 0.4)
+        V, exact = np.sin(w) + 0.2 * np.sin(2 * w + 0.7), 0.52
+    else:  # a subharmonic of 0.3 at f/2, about ten whole periods of 2/f: <V²> = (1 + 0.3²)/2
+        t = np.arange(0.0, 20.5 / f, 1e-4) + phase / f
+        w = TWO_PI * f * t
+        V, exact = np.sin(w) + 0.3 * np.sin(0.5 * w + 0.4), 0.545
     VV = 100.0 * np.c_[V, -V]  # a mirror pair
     ds = synthetic_ds(t, 0.2 * np.c_[np.sin(w), -np.sin(w)], VV)
     mp = an.mean_power(ds, window=(t[0], t[-1]), whole_cycles=True)
     P_exact = 1e4 * exact / 100e3
     # a period-2 orbit crosses its mean once per short cycle, so an odd number of them can stay: a
-    # bias of order 1/cycles remains there (1.3 % over 20 short cycles), the old 3.8 % over ten
+    # bias of order 1/cycles remains there (at most 1.3 % over 20 short cycles; P's crossings 1.8 %)
     assert mp.per_harvester[0] == pytest.approx(P_exact, rel=1.5e-2 if kind == "period two" else 2e-4)
     assert mp.per_harvester[1] == mp.per_harvester[0]  # the mirror image, to the bit
 

@@ -967,6 +967,11 @@ def test_sweep_title_names_the_method_n_and_steps():
     index = _sweep_index("numerics.panels", [10, 20], np.ones((2, 2)), base_case=json.dumps(base),
                          sweep_kind="simulate")
     assert "N =" not in pl.sweep_figure(index)._suptitle.get_text()
+    # a [sweep.flutter] panels is the N its points ran at, not the case's (the diff review)
+    base = {**base, "name": "flutter-lin", "numerics": {"panels": 30}}
+    index = _sweep_index("layout.spacing_b", [1.0, 3.0], np.ones((2, 2)), base_case=json.dumps(base),
+                         sweep_kind="flutter", options=json.dumps({"flutter": {"panels": 10}}))
+    assert ", N = 10\n" in pl.sweep_figure(index)._suptitle.get_text()
 
 
 def test_a_run_with_nan_samples_is_not_called_too_short(ds):

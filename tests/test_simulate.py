@@ -110,13 +110,21 @@ def test_circuit_energy_balance_and_mean_power_window():
     plain = r.mean_power((t[100], t[-1]), whole_cycles=False)
     assert plain.attrs["units"] == "W"
     assert float(plain[0]) == pytest.approx(trapezoid(v[100:] ** 2, t[100:]) / H.R / (t[-1] - t[100]), rel=1e-12)
-    # Over whole cycles of P only: between its first and last upward crossings of its mean.
-    p = v[100:] ** 2 / H.R
-    up = np.flatnonzero((p[:-1] < p.mean()) & (p[1:] >= p.mean()))
-    assert up.size > 4
+    # Over whole cycles of V only: between its first and last upward (or downward) crossings of its
+    # mean, whichever span more cycles; here the voltage's spans, written out (no hysteresis needed:
+    # the run's V is smooth).
+    p, vw, tw = v[100:] ** 2 / H.R, v[100:], t[100:]
+    spans = []
+    for x in (vw, -vw):
+        c = np.flatnonzero((x[:-1] < x.mean()) & (x[1:] >= x.mean())) + 1
+        spans.append((c.size - 1, c))
+    assert min(n for n, _ in spans) >= 2
+    (na, a), (nb, b) = spans
+    def over(c):
+        return trapezoid(p[c[0] : c[-1] + 1], tw[c[0] : c[-1] + 1]) / (tw[c[-1]] - tw[c[0]])
+    ref = 0.5 * (over(a) + over(b)) if na == nb else over(a if na > nb else b)
     whole = float(r.mean_power((t[100], t[-1]))[0])
-    ref = trapezoid(p[up[0] + 1 : up[-1] + 2], t[100:][up[0] + 1 : up[-1] + 2]) / (t[100:][up[-1] + 1] - t[100:][up[0] + 1])
-    assert whole == pytest.approx(ref, rel=2e-3)
+    assert whole == pytest.approx(ref, rel=1e-12)
     for bad, what in (((1.0, 0.5), "t0 < t1"), ((-1.0, t[-1]), "within the run"), (100.0, "run's length"), (0.0, "window")):
         with pytest.raises(ValueError, match=what):
             r.mean_power(bad)

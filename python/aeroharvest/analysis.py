@@ -772,7 +772,7 @@ def _steady_time(ds: Any, t: np.ndarray, n: int, var: str, rtol: float) -> tuple
     if bad.any():  # NaN had given "max() arg is an empty sequence" (a review)
         i, j = np.argwhere(bad)[0]
         raise ValueError(f"{var} has {int(bad.sum())} non-finite samples within the run's completed steps (from "
-                         f"t = {t[i]:.4g} s, harvester {j}): no steady window; give a window that avoids them")
+                         f"t = {t[i]:.4g} s, harvester {j}): no steady window; pass mean_power(window=(t0, t1)) a window that avoids them")
     swing = np.ptp(x, axis=0)
     if not np.any(swing > 0):
         return None
@@ -847,8 +847,9 @@ def _whole_voltage_cycles_mean(p: np.ndarray, v: np.ndarray, t: np.ndarray) -> t
     (a review measured 1.2-3.8 % over 10 cycles). The cycles run between the first and last
     (hysteretic) upward crossings of V's mean, or between its downward ones, whichever span more
     cycles (the mean of both when they span as many), so a mirror image (−V) gets the same value to
-    the bit. A period-2 orbit crosses its mean once per short cycle, so its bias is only reduced, to
-    order 1/cycles."""
+    the bit. A period-2 orbit crosses its mean once per short cycle, so it keeps a bias of order
+    1/cycles (not always smaller than that of P's crossings: 1.3 % against 1.8 % at worst over 20 short
+    cycles, and 1.3 % where P's happened to be exact)."""
     if np.ptp(v) == 0.0:
         return _mean_over(p, t, slice(0, p.size)), 0
     means, counts = [], []
@@ -924,7 +925,7 @@ def mean_power(
 
     ``whole_cycles``: None (default) takes whole cycles where the window holds at least one, and
     elsewhere the plain mean of the window's samples, with a warning naming the harvesters (their
-    ``cycles`` are 0); True insists on whole cycles: a window that holds less than one whole power
+    ``cycles`` are 0); True insists on whole cycles: a window that holds less than one whole voltage
     cycle of an oscillating harvester is a ValueError; False gives the plain mean of the samples.
     """
     whole_cycles = checks.flag("whole_cycles", whole_cycles, allow_none=True)

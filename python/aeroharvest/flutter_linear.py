@@ -144,7 +144,8 @@ def _check_wakes(layout: Layout, geo: LinearGeometry) -> None:
         f"{xq + hq.s_le:.4g} to {xq + hq.s_te:.4g} m), and the linear flutter analysis needs every wake to pass at "
         f"least {MIN_GAP_CHORDS} chord from the other plates, which a tandem row cannot; use method='time' "
         f"(the simulator's growth rates) with a small plate core, delta_plate (e.g. {0.05 * float(np.min(geo.dx)):.3g} m = "
-        f"0.05 Δx), since a wake vortex passing a plate's control points can make the coupling diverge without one"
+        f"0.05 Δx: flutter_speed(..., delta_plate=...) in Python, numerics.delta_plate in a case file), since a wake "
+        f"vortex passing a plate's control points can make the coupling diverge without one"
     )
 
 

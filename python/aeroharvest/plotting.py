@@ -809,6 +809,8 @@ def spectrum_plot(
 #: Fewest samples a spectrum is drawn from: fewer leave at most 6 resolution bins between 2/T and the
 #: Nyquist frequency, where no peak (the Hann main lobe is 4 bins wide) can be told from the edges.
 MIN_SPECTRUM_SAMPLES = 16
+
+
 def _pair(p: Any) -> tuple[np.ndarray, np.ndarray]:
     x, y = p
     return np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
@@ -1423,8 +1425,10 @@ def _sweep_title(index: Any, case: Any, keys: list, band: bool = True) -> str:
     fl = options.get("flutter") if isinstance(options, Mapping) else None
     method = str((fl if isinstance(fl, Mapping) else {}).get("method", "linear")) if kind == "flutter" else None
     numerics = data.get("numerics") if isinstance(data.get("numerics"), Mapping) else {}
-    if numerics.get("panels") is not None and "numerics.panels" not in keys and method != "theodorsen":
-        parts.append(f"N = {int(numerics['panels'])}")
+    # a [sweep.flutter] panels wins over the case's numerics.panels, as in the sweep's points
+    panels = (fl.get("panels") if isinstance(fl, Mapping) and kind == "flutter" else None) or numerics.get("panels")
+    if panels is not None and "numerics.panels" not in keys and method != "theodorsen":
+        parts.append(f"N = {int(panels)}")
     if kind == "simulate" and numerics.get("steps") is not None and "numerics.steps" not in keys:
         parts.append(f"{int(numerics['steps'])} steps")
     what = ", ".join(w for w in (kind, method and f"{method} method") if w)

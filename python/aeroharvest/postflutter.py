@@ -1127,7 +1127,7 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
             ax.plot(x, y, "-", color="k", lw=0.8)
             # a legend entry only for what is drawn (an empty "steady LCO" had one in quick mode)
             for which, style, label in ((steady, dict(color="k"), "steady LCO"),
-                                        (~steady, dict(mfc="none", color="0.4"), "not steady (last quarter of run)")):
+                                        (~steady, dict(mfc="none", color="0.4"), "not steady / stopped (last quarter of run)")):
                 if np.isfinite(y[which]).any():
                     ax.plot(x[which], y[which], "o", label=label, **style)
             stopped = np.array([r["status"] != "completed" for r in sel]) & ~np.isfinite(y)

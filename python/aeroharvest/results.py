@@ -79,8 +79,9 @@ class Result:
 
         ``window`` is (t0, t1) in seconds, or a float: the last that many seconds; by default the
         last quarter of the run. It must lie within the run. The average is taken over the whole
-        cycles of the power inside the window (between its first and last upward crossings of its
-        mean), which removes the bias of a partial cycle; for the detected steady window of the
+        cycles of the voltage inside the window (between the first and last upward, or downward,
+        crossings of its mean, whichever span more cycles), which removes the bias of a partial
+        cycle for any periodic V; for the detected steady window of the
         limit cycle, use :func:`aeroharvest.analysis.mean_power`.
 
         ``whole_cycles``: None (default) takes whole cycles where the window holds at least one and
