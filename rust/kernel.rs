@@ -559,7 +559,9 @@ pub(crate) fn accumulate_tile(
             NearPath(Near::Reciprocal) | NearPath(Near::ReciprocalFast) => {
                 x86::accumulate_avx512::<true>(tx, ty, sx, sy, g, delta2, u, v)
             }
-            NearPath(Near::Division) => x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v),
+            NearPath(Near::Division) => {
+                x86::accumulate_avx512::<false>(tx, ty, sx, sy, g, delta2, u, v)
+            }
             NearPath(Near::Avx2Division) => x86::accumulate_avx2(tx, ty, sx, sy, g, delta2, u, v),
         }
     }

@@ -260,7 +260,12 @@ fn axpy_conj(dre: &mut [f64], dim: &mut [f64], a: C64, sre: &[f64], sim: &[f64])
 /// With AVX-512 (`wide512`) by hand: left to itself the compiler vectorised across k, gathering and
 /// scattering the sums.
 #[inline(always)]
-fn add_rows(wide512: Option<crate::kernel::Avx512>, acc: &mut [[f64; 8]], w: &[f64; 8], z: &[[f64; 8]]) {
+fn add_rows(
+    wide512: Option<crate::kernel::Avx512>,
+    acc: &mut [[f64; 8]],
+    w: &[f64; 8],
+    z: &[[f64; 8]],
+) {
     #[cfg(target_arch = "x86_64")]
     if wide512.is_some() {
         // SAFETY: only kernel::avx512() makes the token, when kernel::active() found AVX-512F.
