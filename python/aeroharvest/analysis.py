@@ -772,7 +772,8 @@ def _steady_time(ds: Any, t: np.ndarray, n: int, var: str, rtol: float) -> tuple
     if bad.any():  # NaN had given "max() arg is an empty sequence" (a review)
         i, j = np.argwhere(bad)[0]
         raise ValueError(f"{var} has {int(bad.sum())} non-finite samples within the run's completed steps (from "
-                         f"t = {t[i]:.4g} s, harvester {j}): no steady window; pass mean_power(window=(t0, t1)) a window that avoids them")
+                         f"t = {t[i]:.4g} s, harvester {j}): no steady window; pass mean_power(window=(t0, t1)) "
+                         "a window that avoids them")
     swing = np.ptp(x, axis=0)
     if not np.any(swing > 0):
         return None
@@ -821,8 +822,8 @@ def steady_window(
 
 def _whole_cycles(p: np.ndarray, t: np.ndarray) -> tuple[slice, int]:
     """Slice of the samples of a power signal between its first and last (hysteretic) upward
-    crossings of its mean, and the number of whole cycles of P it holds. For a power given without
-    its voltage only (whole cycles of P are those of V only for a half-wave-symmetric V). Fewer than
+    crossings of its mean, and the number of whole cycles of P it holds; used only for a power given
+    without its voltage (whole cycles of P are those of V only for a half-wave-symmetric V). Fewer than
     two crossings (less than one whole cycle) give all samples and 0 cycles; so does a constant power
     (whose plain mean is exact)."""
     if np.ptp(p) == 0.0:

@@ -634,14 +634,15 @@ class Case:
     def __hash__(self) -> int:
         return hash(self.to_json())
 
-    def with_steps(self, steps: int) -> "Case":
+    def with_steps(self, steps: int, source: str | None = None) -> "Case":
         """The case run for ``steps`` steps instead (e.g. ``aeroharvest run --steps``): wake snapshots
-        past the new end are dropped, and the last step is snapshotted instead if any were."""
+        past the new end are dropped, and the last step is snapshotted instead if any were. ``source``
+        names where ``steps`` came from in an error (default: the case's source)."""
         snaps = self.data["output"]["snapshots"]
         keep = [s for s in snaps if s <= steps]
         if len(keep) < len(snaps) and steps not in keep:
             keep.append(steps)
-        return self.with_overrides({"numerics.steps": steps, "output.snapshots": keep})
+        return self.with_overrides({"numerics.steps": steps, "output.snapshots": keep}, source=source)
 
     def with_overrides(self, overrides: Mapping[str, Any], source: str | None = None) -> "Case":
         """A new case with dotted keys replaced, validated again.

@@ -211,10 +211,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             set_steps = overrides.pop("numerics.steps", None)
             if overrides:  # errors say --set; output.path stays relative to the case file
                 case = dataclasses.replace(case.with_overrides(overrides, source="--set"), source=case.source)
-            if set_steps is not None:  # as --steps: the case's snapshots past it dropped
-                if isinstance(set_steps, bool) or not isinstance(set_steps, int) or not 1 <= set_steps <= 10_000_000:
-                    raise CaseError("--set", "numerics.steps", f"must be an integer in [1, 10000000], got {set_steps!r}")
-                case = case.with_steps(set_steps)
+            if set_steps is not None:  # as --steps: the case's snapshots past it dropped (checked by the schema)
+                case = dataclasses.replace(case.with_steps(set_steps, source="--set"), source=case.source)
             if args.steps is not None:
                 case = case.with_steps(args.steps)
             layout, speed, steps = case.simulate_args()

@@ -880,14 +880,21 @@ def _span_x(ax: Axes, x: np.ndarray) -> None:
 def _band_above(ax: Axes, band: float = 0.1) -> None:
     """Raise the y-limits so that the top ``band`` (axes fraction) holds no value, and shade it: marks
     of points without a value sit there, off the values' scale."""
+    _shaded_band(ax, band, below=False)
+
+
+def _shaded_band(ax: Axes, band: float, below: bool) -> None:
+    """Widen the y-limits by a grey band of ``band`` (axes fraction) below or above every drawn value,
+    with no tick in it (no scale for the marks it holds)."""
     lo, hi = ax.get_ylim()
     if not hi > lo:
         return
     ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
-    top = hi + band / (1.0 - band) * (hi - lo)
-    ax.set_ylim(lo, top)
+    extra = band / (1.0 - band) * (hi - lo)
+    span = (lo - extra, lo) if below else (hi, hi + extra)
+    ax.set_ylim(min(span[0], lo), max(span[1], hi))
     ax.set_yticks(ticks)
-    ax.axhspan(hi, top, color="0.93", lw=0, zorder=0)
+    ax.axhspan(*span, color="0.93", lw=0, zorder=0)
 
 
 def bifurcation(
@@ -1303,15 +1310,8 @@ def _band_below(ax: Axes, rows: int) -> None:
     of their own, below every drawn value: on the values' own scale they read as values."""
     if rows == 0 or ax.get_yscale() != "linear":
         return
-    band = 0.1 + _mark_row_height(rows) * (rows - 1)  # the marks sit at 0.05 + step i: at most 0.3
-    lo, hi = ax.get_ylim()
-    if not hi > lo:
-        return
-    ticks = [t for t in ax.get_yticks() if lo <= t <= hi]  # none in the band: no scale for its marks
-    low = lo - band / (1.0 - band) * (hi - lo)
-    ax.set_ylim(low, hi)
-    ax.set_yticks(ticks)
-    ax.axhspan(low, lo, color="0.93", lw=0, zorder=0)
+    # the marks sit at 0.05 + step i: at most 0.3
+    _shaded_band(ax, 0.1 + _mark_row_height(rows) * (rows - 1), below=True)
 
 
 def _sweep_x_axis(axes: list, x: np.ndarray) -> None:

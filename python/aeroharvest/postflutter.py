@@ -570,10 +570,10 @@ def _diagram(recs, d_over_b, quick, key, scale, ylabel, what, paper=None, max_po
         y = scale * np.array([r[key] for r in lco], dtype=float)
     else:
         u, y = [np.nan], np.full((1, k), np.nan)
-    # no steady LCO: no legend entries for the empty branches (matplotlib leaves "_" labels out)
+    # (no steady LCO: bifurcation gives its all-NaN branches no legend entry)
     fig = pl.bifurcation(u, y, hopf=hopf, max_power=max_power, paper=paper, ylabel=ylabel,
                          title=f"{what}\n{_case_text(d_over_b, quick)}",
-                         labels=[f"{'' if lco else '_'}harvester {i} (steady LCO)" for i in range(k)])
+                         labels=[f"harvester {i} (steady LCO)" for i in range(k)])
     ax = fig.axes[0]
     unsettled = [r for r in recs if r["classification"] in ("decaying", "growing")]
     # below the Hopf speed a run only decays towards rest (no branch there): drawn apart
@@ -1126,32 +1126,27 @@ def sensitivity(out: str | os.PathLike, quick: bool = False, executor: Executor 
             y = np.array([_nanmean(r[col]) for r in sel], dtype=float)
             ax.plot(x, y, "-", color="k", lw=0.8)
             # a legend entry only for what is drawn (an empty "steady LCO" had one in quick mode)
-            for which, style, label in ((steady, dict(color="k"), "steady LCO"),
-                                        (~steady, dict(mfc="none", color="0.4"), "not steady / stopped (last quarter of run)")):
-                if np.isfinite(y[which]).any():
-                    ax.plot(x[which], y[which], "o", label=label, **style)
+            ax.plot(x[steady], y[steady], "o", color="k", label=pl._data_label("steady LCO", y[steady]))
+            ax.plot(x[~steady], y[~steady], "o", mfc="none", color="0.4",
+                    label=pl._data_label("not steady / stopped (last quarter of run)", y[~steady]))
             stopped = np.array([r["status"] != "completed" for r in sel]) & ~np.isfinite(y)
             if col == "mean_power_mW":
                 ax.axhline(p0, ls="--", color="tab:red", lw=0.9, label=f"paper, {p0:.5g} mW")
             else:
                 ax.axhline(PAPER["model_md_8p7"]["pitch_max_abs_deg"], ls="--", color="tab:green", lw=0.9,
                            label="MODEL.md reference, 17° (peak |θ|)")
-            if logx:
-                from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
+            from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator
 
+            if logx:
                 ax.set_xscale("log")
                 # explicit limits: with no analysable run (quick mode) there is no data to autoscale on
                 ax.set_xlim(x.min() / 1.25, x.max() * 1.25)
-                # ticks at the δ values run, written plainly (log minor labels ran together: "3×10⁰4×10⁰")
-                ax.xaxis.set_major_locator(FixedLocator(sorted(set(x.tolist()))))
-                ax.xaxis.set_major_formatter(lambda v, _: f"{v:g}")
+                # log minor labels ran together: "3×10⁰4×10⁰"
                 ax.xaxis.set_minor_locator(NullLocator())
                 ax.xaxis.set_minor_formatter(NullFormatter())
-            else:  # N is an integer: a tick at each N run, none between
-                from matplotlib.ticker import FixedLocator
-
-                ax.xaxis.set_major_locator(FixedLocator(sorted(set(x.tolist()))))
-                ax.xaxis.set_major_formatter(lambda v, _: f"{v:g}")
+            # a tick at each δ or N run, written plainly (N is an integer: none between)
+            ax.xaxis.set_major_locator(FixedLocator(sorted(set(x.tolist()))))
+            ax.xaxis.set_major_formatter(lambda v, _: f"{v:g}")
             if stopped.any():  # no value to draw: in a grey band below the values, at their x
                 _mark_without_value(ax, x[stopped], "stopped (plates touched / fault): no value")
             ax.set_xlabel(xlabel)
