@@ -1075,13 +1075,23 @@ def test_index_as_a_grid_and_the_units_of_indexed_and_relative_keys(tmp_path):
     sw = Sweep.grid(base, {"flow.speed": [9.0, 10.0, 11.0], "layout.spacing_b": [2.0, 4.0],
                            "harvesters.1.R": [5e4]}, outputs=["mean_power"])
     idx = run_sweep(sw, tmp_path, executor=_Inline(), func=_speed_times_one, progress=False).index
-    assert idx["harvesters.1.R"].attrs == {"units": "ohm", "long_name": "swept harvesters.1.R"}
+    assert idx["harvesters.1.R"].attrs == {"units": "ohm", "long_name": "load resistance R of harvester 1",
+                                           "symbol": "R of harvester 1", "case_key": "harvesters.1.R"}
+    assert idx["flow.speed"].attrs["long_name"] == "free-stream speed U∞"  # the quantity, not the key
     assert idx["layout.spacing_b"].attrs["units"] == "1"  # semichords are not a UDUNITS unit
     assert "semichords" in idx["layout.spacing_b"].attrs["long_name"]
     g = as_grid(idx)
     assert g["v"].dims == ("flow.speed", "layout.spacing_b", "harvesters.1.R")
     assert g["v"].sel({"flow.speed": 10.0, "layout.spacing_b": 4.0}).item() == 10.0
     assert g["flow.speed"].attrs["units"] == "m/s"
+    # the figure names the quantities, not the keys: the axis by long_name, a legend by symbol
+    from aeroharvest.plotting import sweep_figure
+
+    fig = sweep_figure(idx)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "free-stream speed U∞ (m/s)"
+    labels = ax.get_legend_handles_labels()[1]
+    assert "d/b = 2, R of harvester 1 = 5e+04 ohm" in labels, labels
 
 
 def test_index_as_a_grid_with_one_swept_key_and_custom_statuses(tmp_path):

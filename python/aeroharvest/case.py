@@ -216,6 +216,61 @@ SCHEMA: dict[str, dict[str, Spec]] = {
     },
 }
 
+#: What each numeric case key is, for axis labels and legends: key -> (name, symbol). The name is a
+#: quantity's (no units: they come from the schema); the symbol is short enough for a legend.
+QUANTITIES: dict[str, tuple[str, str]] = {
+    "flow.speed": ("free-stream speed U∞", "U∞"),
+    "flow.rho": ("air density ρ", "ρ"),
+    "numerics.panels": ("elements per plate N", "N"),
+    "numerics.steps": ("time steps", "steps"),
+    "numerics.dt": ("time step Δt", "Δt"),
+    "numerics.delta": ("wake vortex core δ", "δ"),
+    "numerics.tol": ("coupling tolerance", "tol"),
+    "numerics.max_iterations": ("coupling iterations per step", "iterations"),
+    "numerics.wake_tol": ("wake summation tolerance", "wake tol"),
+    "numerics.wake_chords": ("far-wake cutoff", "cutoff"),
+    "numerics.delta_plate": ("plate vortex core", "plate core"),
+    "limits.max_plunge": ("plunge bound", "|h| bound"),
+    "limits.max_pitch": ("pitch bound", "|θ| bound"),
+    "limits.min_gap": ("contact gap", "contact gap"),
+    "layout.n": ("number of harvesters", "n"),
+    "layout.spacing": ("spacing d", "d"),
+    "layout.spacing_b": ("spacing d/b", "d/b"),
+    "layout.gap": ("gap", "gap"),
+    "layout.gap_b": ("gap/b", "gap/b"),
+    "layout.stagger": ("stagger", "stagger"),
+    "layout.stagger_b": ("stagger/b", "stagger/b"),
+    "harvester.m": ("plate mass m", "m"),
+    "harvester.m_f": ("fixture mass m_f", "m_f"),
+    "harvester.I_p": ("pitch inertia I_p", "I_p"),
+    "harvester.b": ("semichord b", "b"),
+    "harvester.a": ("reference point a", "a"),
+    "harvester.x_theta": ("mass-centre offset x_θ", "x_θ"),
+    "harvester.span": ("span l", "l"),
+    "harvester.k_h": ("plunge stiffness k_h", "k_h"),
+    "harvester.k_theta": ("pitch stiffness k_θ", "k_θ"),
+    "harvester.d_h": ("plunge damping d_h", "d_h"),
+    "harvester.d_theta": ("pitch damping d_θ", "d_θ"),
+    "harvester.lam": ("electromechanical coupling λ", "λ"),
+    "harvester.C_eq": ("capacitance C_eq", "C_eq"),
+    "harvester.R": ("load resistance R", "R"),
+    "initial.h": ("initial plunge h", "h₀"),
+    "initial.theta": ("initial pitch θ", "θ₀"),
+    "initial.V": ("initial voltage V", "V₀"),
+    "initial.hdot": ("initial plunge rate ḣ", "ḣ₀"),
+    "initial.thetadot": ("initial pitch rate θ̇", "θ̇₀"),
+}
+
+
+def quantity(key: str) -> tuple[str, str] | None:
+    """(name, symbol) of a dotted case key (``harvesters.I.X`` names harvester I's X), or None."""
+    parts = key.split(".")
+    if len(parts) == 3 and parts[0] == "harvesters" and parts[1].isdigit():
+        q = QUANTITIES.get(f"harvester.{parts[2]}")
+        return None if q is None else (f"{q[0]} of harvester {parts[1]}", f"{q[1]} of harvester {parts[1]}")
+    return QUANTITIES.get(key)
+
+
 #: Members of a pair that give the same length in metres or in semichords: at most one may be set.
 ALTERNATIVES = {"spacing": "spacing_b", "gap": "gap_b", "stagger": "stagger_b"}
 ALTERNATIVES.update({v: k for k, v in ALTERNATIVES.items()})

@@ -1105,7 +1105,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                                    dtype=float)
                     if not np.isfinite(y).any():
                         continue  # e.g. a harvester only the larger arrays have, at a point that failed
-                    label = ", ".join([f"{k} = {value_text[k](v)}" for k, v in sel.items()]
+                    label = ", ".join([f"{_symbol(grid[k], k)} = {value_text[k](v)}" for k, v in sel.items()]
                                       + ([f"harvester {h}"] if h is not None and len(harvesters) > 1 else []))
                     colour, ls, marker = _sweep_style(ci, hi, len(combos))
                     # mirror-image plates have equal values: shrinking markers keep the first visible
@@ -1142,6 +1142,12 @@ _MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*")
 #: How a point without a value is marked, in a grey band along the bottom of a sweep's panels.
 _MISSING = {"stopped": ("X", "tab:red", "stopped"), "failed": ("x", "k", "failed"),
             "pending": ("o", "0.5", "pending")}
+
+
+def _symbol(coord: Any, key: str) -> str:
+    """A swept parameter's short name for a legend: its coordinate's ``symbol`` ("R", "d/b"), else
+    its case key."""
+    return str(coord.attrs.get("symbol", key))
 
 
 def _value_text(coord: Any) -> Callable[[Any], str]:
@@ -1250,7 +1256,7 @@ def _mark_missing(ax: Axes, grid: Any, x: np.ndarray, x_key: str, others: list, 
         sel = dict(zip(others, combo))
         status = _grid_strings(grid, "status", sel, x_key)
         run_status = _grid_strings(grid, "run_status", sel, x_key)
-        where = ", ".join(f"{k} = {value_text[k](v)}" for k, v in sel.items())
+        where = ", ".join(f"{_symbol(grid[k], k)} = {value_text[k](v)}" for k, v in sel.items())
         line_colour = _sweep_style(ci, 0, len(combos))[0]
         harvesters: list = []
         if name is not None:

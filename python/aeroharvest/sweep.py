@@ -103,7 +103,7 @@ import xarray as xr
 from . import checks
 from .integrity import append_checksum, coordinate_encoding, try_lock, write_atomically
 from .integrity import verified_bytes as _verified_bytes
-from .case import SCHEMA, Case, CaseError
+from .case import SCHEMA, Case, CaseError, quantity
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
 from .flutter_case import check_flutter_options as _check_flutter_options
 
@@ -1037,16 +1037,21 @@ _RELATIVE_UNITS = {"semichords": "semichords of harvester 0", "chords": "chords"
 
 def _key_attrs(key: str) -> dict[str, str]:
     """The attributes of a swept case key's coordinate: its units from the case schema ("flow.speed"
-    -> m/s, "harvesters.1.R" -> ohm; "1" for a pure number) and a long_name; no units for a key the
-    schema does not know (e.g. a whole harvester table)."""
+    -> m/s, "harvesters.1.R" -> ohm; "1" for a pure number), a long_name that names the quantity
+    ("free-stream speed U∞"), a short ``symbol`` for legends ("U∞") and the key itself
+    (``case_key``); for a key the schema does not know (e.g. a whole harvester table) only
+    "swept <key>" as long_name."""
     parts = key.split(".")
     section, name = ("harvester", parts[2]) if parts[0] == "harvesters" and len(parts) == 3 else (parts[0], parts[-1])
     spec = SCHEMA.get(section, {}).get(name) if len(parts) <= 3 else None
-    if spec is None or spec.kind not in ("float", "int", "auto_float", "float_list", "int_list"):
+    named = quantity(key)
+    if spec is None or named is None or spec.kind not in ("float", "int", "auto_float", "float_list", "int_list"):
         return {"long_name": f"swept {key}"}
+    long_name, symbol = named
+    attrs = {"units": spec.units or "1", "long_name": long_name, "symbol": symbol, "case_key": key}
     if spec.units in _RELATIVE_UNITS:
-        return {"units": "1", "long_name": f"swept {key}, in {_RELATIVE_UNITS[spec.units]}"}
-    return {"units": spec.units or "1", "long_name": f"swept {key}"}
+        attrs.update(units="1", long_name=f"{long_name}, in {_RELATIVE_UNITS[spec.units]}")
+    return attrs
 
 
 #: Flags (boolean outputs) in the index: name -> (flag_meanings of -1, 0, 1; comment). Others: the default.
