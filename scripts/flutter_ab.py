@@ -4,8 +4,10 @@
     python scripts/flutter_ab.py REV [--repeats 3]
 
 REV's ``python/aeroharvest/flutter.py`` is written beside this one as ``aeroharvest._flutter_ab``
-(removed at exit), so both searches share every other module; it must work with this checkout's
-``flutter_linear``. Prints, per case, the median wall time of each and both speeds (the full repr).
+(removed at exit), so both searches share every other module; with ``--linear`` REV's
+``flutter_linear.py`` too (as ``aeroharvest._flutter_linear_ab``, which the old flutter.py then
+imports), else the old search must work with this checkout's ``flutter_linear``. Prints, per case,
+the median wall time of each and both speeds (the full repr).
 """
 
 from __future__ import annotations
@@ -36,12 +38,22 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("rev", help="git revision whose flutter.py is the baseline")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--linear", action="store_true", help="take REV's flutter_linear.py as well")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     here = Path(ah.__file__).parent
+    def show(name: str) -> str:
+        return subprocess.run(["git", "show", f"{args.rev}:python/aeroharvest/{name}"], check=True,
+                              capture_output=True, text=True).stdout
+
     old_path = here / "_flutter_ab.py"
-    old_path.write_text(subprocess.run(["git", "show", f"{args.rev}:python/aeroharvest/flutter.py"], check=True,
-                                       capture_output=True, text=True).stdout)
+    lin_path = here / "_flutter_linear_ab.py"
+    text = show("flutter.py")
+    if args.linear:
+        lin_path.write_text(show("flutter_linear.py"))
+        text = (text.replace("from . import flutter_linear as fl", "from . import _flutter_linear_ab as fl")
+                .replace("from .flutter_linear import", "from ._flutter_linear_ab import"))
+    old_path.write_text(text)
     try:
         old = importlib.import_module("aeroharvest._flutter_ab")
         new = importlib.import_module("aeroharvest.flutter")
@@ -58,6 +70,7 @@ def main() -> None:
                   f"this checkout {statistics.median(times['new']):.2f} s ({speeds['new']!r})", flush=True)
     finally:
         old_path.unlink(missing_ok=True)
+        lin_path.unlink(missing_ok=True)
 
 
 if __name__ == "__main__":

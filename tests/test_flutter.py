@@ -215,6 +215,26 @@ def test_reduced_eigenproblem_gives_the_dense_spectral_radius(U):
     assert abs(mu[0]) == pytest.approx(np.max(np.abs(dense)), abs=1e-10)
 
 
+@pytest.mark.parametrize("n, N, wc", [(1, 10, 8.0), (2, 8, 8.0), (3, 6, 12.0)])
+def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(n, N, wc):
+    # det Q(μ) = μ^(k−r) det E det T(μ) (the determinant lemma; H and the wake columns have rank
+    # r = 9n), so Newton's tr(Q⁻¹Q') is (k − r)/μ + tr(T⁻¹T'): checked against the k × k problem
+    # on and off the unit circle, and against a finite difference of ln det Q
+    layout = ah.single(H) if n == 1 else ah.vertical(H, n, 2.5 * H.b)
+    st = _step(layout, N, wc, 9.0)
+    m, C, B = st._low_rank
+    k, r = st.E_c.shape[0], C.shape[0]
+    assert (m, r) == (8 * n, 9 * n) and B.shape == (n * r, st.geo.wake_slots)
+    for mu in (0.999 + 0.04j, 1.02 - 0.1j, 0.97 + 0.0j, 1.3 + 0.5j):
+        Q, dQ = st.Q(mu)
+        exact = np.trace(np.linalg.solve(Q, dQ))
+        got = st.log_det_derivative(mu)
+        assert abs(got - exact) <= 1e-9 * abs(exact)
+        h = 1e-6
+        fd = (np.linalg.slogdet(st.Q(mu + h)[0])[1] - np.linalg.slogdet(st.Q(mu - h)[0])[1]) / (2 * h)
+        assert got.real == pytest.approx(fd, rel=1e-5, abs=1e-5 * abs(got))  # d ln|det Q|/dμ along real μ
+
+
 # ---------------------------------------------------------------- behaviour and bad input
 
 

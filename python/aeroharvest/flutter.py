@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 from collections.abc import Sequence
@@ -29,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
+from threadpoolctl import ThreadpoolController
 
 from . import checks
 from ._json import jsonable
@@ -268,6 +270,13 @@ def _oscillatory(s: np.ndarray) -> int:
     return int(np.sum(np.abs(np.imag(s)) > 1e-9 * np.abs(s)))
 
 
+@functools.lru_cache(maxsize=1)
+def _blas() -> ThreadpoolController:
+    """The process's BLAS libraries (numpy's and scipy's OpenBLAS), found once: a fresh search of
+    them reads /proc/self/maps, 2 ms a time."""
+    return ThreadpoolController()
+
+
 class LinearFlutter:
     """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
 
@@ -403,8 +412,11 @@ class LinearFlutter:
             m = complex(m0)
             try:
                 path = []
-                # a diverging Newton step overflows on its way to being rejected: no warning for it
-                with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                # a diverging Newton step overflows on its way to being rejected: no warning for it.
+                # One BLAS thread: the products and solves are small (r × r, r × Nw), and threads only
+                # cost there (the single-harvester point took 0.65 s so, against 0.9–1.4 s with two).
+                with np.errstate(over="ignore", invalid="ignore", divide="ignore"), \
+                        _blas().limit(limits=1, user_api="blas"):
                     for st, f in zip(steps, found):
                         m = st.refine(m, tuple(f))
                         path.append(m)

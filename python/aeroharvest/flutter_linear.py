@@ -35,6 +35,7 @@ O(c/L) (+0.16 % on the speed at 160 chords).
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -187,6 +188,10 @@ def core_size(panels: int) -> int:
     return N_STRUCT + panels + 1 + N_LOAD
 
 
+#: Slots per block of the wake weights' powers (:meth:`LinearStep.wake_series`).
+_POWER_BLOCK = 64
+
+
 @dataclass(frozen=True)
 class LinearStep:
     """The linear step split into a small core and the wake shift register.
@@ -223,7 +228,13 @@ class LinearStep:
         """
         Nw = self.geo.wake_slots
         j = np.arange(Nw, dtype=float)
-        w = np.exp(-j * np.log(complex(mu)))  # μ^{−j}
+        # μ^{−j} = μ^{−64a} μ^{−b} (j = 64a + b): 2 exp per 64 slots instead of 64, each factor an exp
+        # of its own (rounding 4e-15 at j = 4799 for |μ| ≈ 1, as exp(−j ln μ); a product of powers
+        # would round 100× more)
+        lg = np.log(complex(mu))
+        blocks = -(-Nw // _POWER_BLOCK)
+        w = np.multiply.outer(np.exp(-_POWER_BLOCK * np.arange(blocks) * lg),
+                              np.exp(-np.arange(_POWER_BLOCK) * lg)).ravel()[:Nw]
         dw = -j * w / mu
         L = Nw - 1
         base = w[L - 1]
@@ -248,10 +259,61 @@ class LinearStep:
                 dQ[r, c] += g + mu * dg
         return Q, dQ
 
+    @functools.cached_property
+    def _low_rank(self) -> tuple[int, np.ndarray, np.ndarray] | None:
+        """Q(μ) = μE − H + G(μ)Sᵀ with H of low rank: only its structure, Kelvin and load rows are not
+        zero (8 per plate), and the wake enters the n shed columns S. So Q(μ) = μE − F(μ)Rᵀ with
+        R = [H[rows]ᵀ, S] (r = 9n columns) and, by the determinant lemma,
+        det Q(μ) = μ^(k−r) det E det T(μ),  T(μ) = μI_r − Rᵀ E⁻¹ F(μ),
+        exactly, at every μ ≠ 0. Returns (m = len(rows), C = [Rᵀ E⁻¹ U, 0] (r × r), B (n·r × Nw):
+        column block q of Rᵀ E⁻¹ G(μ) is μ B_q ω(μ)); None when E is singular to working precision.
+        """
+        E, H = self.E_c, self.H_c
+        n, k = self.geo.n, E.shape[0]
+        rows = np.flatnonzero(np.any(H != 0.0, axis=1))
+        shed = [self.shed_col(q) for q in range(n)]
+        R = np.concatenate([H[rows].T, np.eye(k)[:, shed]], axis=1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", scipy.linalg.LinAlgWarning)
+            try:
+                RtEi = np.linalg.solve(E.T, R).T  # Rᵀ E⁻¹ (r × k); numpy's LAPACK, as the products below
+            except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
+                return None
+        if not np.all(np.isfinite(RtEi)):
+            return None
+        r, m = R.shape[1], len(rows)
+        C = np.zeros((r, r))
+        C[:, :m] = RtEi[:, rows]  # U = I[:, rows]
+        B = np.concatenate([sum(RtEi[:, self.cp_rows(p)] @ self.W[(p, q)] for p in range(n)) for q in range(n)])
+        return m, C, B
+
+    def log_det_derivative(self, mu: complex) -> complex:
+        """d/dμ ln det Q(μ) = tr(Q⁻¹ Q'), from the r × r matrix T(μ) of :attr:`_low_rank`:
+        (k − r)/μ + tr(T⁻¹ T'), the same number (four times fewer wake products and an r × r solve
+        instead of k × k with k right-hand sides: a third of the cost). Raises LinAlgError where
+        Q(μ) is singular."""
+        red = self._low_rank
+        if red is None:
+            Q, dQ = self.Q(mu)
+            return complex(np.trace(np.linalg.solve(Q, dQ)))
+        m, C, B = red
+        n, r, k = self.geo.n, C.shape[0], self.E_c.shape[0]
+        w, dw = self.wake_series(mu)
+        prod = B @ np.stack([w.real, w.imag, dw.real, dw.imag], axis=1)  # one real product for all
+        g = (prod[:, 0] + 1j * prod[:, 1]).reshape(n, r)  # g[q] = B_q ω
+        dg = (prod[:, 2] + 1j * prod[:, 3]).reshape(n, r)
+        T = mu * np.eye(r) - C
+        dT = np.eye(r, dtype=complex)
+        for q in range(n):
+            T[:, m + q] += mu * g[q]
+            dT[:, m + q] += g[q] + mu * dg[q]
+        return (k - r) / mu + complex(np.trace(np.linalg.solve(T, dT)))
+
     def refine(
         self, mu0: complex, found: tuple[complex, ...] = (), tol: float = 1e-13, maxiter: int = 25
     ) -> complex:
-        """Newton on det Q(μ) = 0 from ``mu0``: μ ← μ − 1 / (tr(Q⁻¹ Q') − Σ_k 1/(μ − μ_k)).
+        """Newton on det Q(μ) = 0 from ``mu0``: μ ← μ − 1 / (tr(Q⁻¹ Q') − Σ_k 1/(μ − μ_k)), with
+        tr(Q⁻¹ Q') from :meth:`log_det_derivative`.
 
         The sum deflates the roots ``found`` already (and their conjugates), so that a seed near a
         nearly degenerate pair (two distant plates) converges to the other root of the pair.
@@ -262,9 +324,8 @@ class LinearStep:
         for it in range(maxiter):
             if any(abs(mu - r) < 1e-12 for r in roots):
                 raise RuntimeError(f"seed μ = {mu0} is a root found already")
-            Q, dQ = self.Q(mu)
             try:
-                d = np.trace(np.linalg.solve(Q, dQ)) - sum(1.0 / (mu - r) for r in roots)
+                d = self.log_det_derivative(mu) - sum(1.0 / (mu - r) for r in roots)
             except np.linalg.LinAlgError:
                 return mu
             if not np.isfinite(d) or d == 0:
@@ -323,7 +384,9 @@ class LinearStep:
     def transition(self) -> np.ndarray:
         """T = E⁻¹ H, dense."""
         E, H = self.full()
-        return scipy.linalg.solve(E, H)
+        # numpy's LAPACK, as the eigvals that takes T: two OpenBLAS libraries (scipy's and numpy's) in
+        # turn keep each other's threads spinning
+        return np.linalg.solve(E, H)
 
 
 #: Time step (s) of the maps whose fixed points are taken: any Δt has the same fixed points; a long one
