@@ -233,6 +233,8 @@ def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(n, N, wc):
         h = 1e-6
         fd = (np.linalg.slogdet(st.Q(mu + h)[0])[1] - np.linalg.slogdet(st.Q(mu - h)[0])[1]) / (2 * h)
         assert got.real == pytest.approx(fd, rel=1e-5, abs=1e-5 * abs(got))  # d ln|det Q|/dμ along real μ
+    st.__dict__["_low_rank"] = None  # as when E is singular: the k × k problem itself
+    assert st.log_det_derivative(0.999 + 0.04j) == np.trace(np.linalg.solve(*st.Q(0.999 + 0.04j)))
 
 
 # ---------------------------------------------------------------- behaviour and bad input

@@ -20,7 +20,9 @@ simulator steps it with Hamming's fourth-order method; the two differ by O(Δt²
 The wake slots form a shift register, so on an eigenvector w_j = μ^{−j} w_0 (the last slot
 w_L = μ^{−(L−1)} w_0/(μ − 1)). Eliminating them exactly leaves a small nonlinear eigenproblem
 Q(μ) c = 0 of size 8 + N per plate (:meth:`LinearStep.Q`), whose roots Newton's method finds from
-seeds; the wake can then be hundreds of chords long at no cost.
+seeds; the wake can then be hundreds of chords long at no cost. Its Newton steps take an even smaller
+problem, of size 9 per plate: H and the wake's columns have low rank, and the determinant lemma gives
+det Q exactly from it (:meth:`LinearStep.log_det_derivative`).
 
 Static divergence is a real eigenvalue crossing μ = 1, where Q(μ) is singular on its own (the last
 slot's 1/(μ − 1)). It is found without seeds instead: at the crossing the map has a fixed point with no
