@@ -668,11 +668,11 @@ def test_sweep_figure_legend_writes_each_parameter_in_one_format_with_its_units(
     ax = pl.sweep_figure(index).get_axes()[0]
     labels = [ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")]
     # not "harvester.R = 5000" beside "harvester.R = 1e+06"; d/b is dimensionless: no unit
-    assert labels == [f"harvester.R = {R} ohm, layout.spacing_b = {d}"
+    assert labels == [f"harvester.R = {R} Ω, layout.spacing_b = {d}"
                       for R in ("5e+03", "1e+05", "1e+06") for d in ("1", "2.5")], labels
     # values that four digits would write alike get the digits that tell them apart
     text = pl._value_text(xr.DataArray(np.array([123456.0, 123457.0, 1e6]), attrs={"units": "ohm"}))
-    assert [text(v) for v in (123456.0, 123457.0, 1e6)] == ["1.23456e+05 ohm", "1.23457e+05 ohm", "1e+06 ohm"]
+    assert [text(v) for v in (123456.0, 123457.0, 1e6)] == ["1.23456e+05 Ω", "1.23457e+05 Ω", "1e+06 Ω"]
     assert [pl._value_text(xr.DataArray(np.array([1.00001, 1.00002])))(v) for v in (1.00001, 1.00002)] == \
         ["1.00001", "1.00002"]
 

@@ -1091,7 +1091,7 @@ def test_index_as_a_grid_and_the_units_of_indexed_and_relative_keys(tmp_path):
     ax = fig.axes[0]
     assert ax.get_xlabel() == "free-stream speed U∞ (m/s)"
     labels = ax.get_legend_handles_labels()[1]
-    assert "d/b = 2, R of harvester 1 = 5e+04 ohm" in labels, labels
+    assert "d/b = 2, R of harvester 1 = 5e+04 Ω" in labels, labels
 
 
 def test_index_as_a_grid_with_one_swept_key_and_custom_statuses(tmp_path):

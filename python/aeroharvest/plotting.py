@@ -1019,6 +1019,8 @@ def plot_result(
 
 #: Display scale and unit for the SI units a sweep's outputs carry.
 _SWEEP_UNITS = {"W": (1e3, "mW"), "rad": (180.0 / np.pi, "deg"), "m": (1e3, "mm")}
+#: How a file's UDUNITS unit strings read on a figure.
+_UNIT_TEXT = {"ohm": "Ω", "kg/m^3": "kg/m³", "N/m^2": "N/m²", "N s/m^2": "N s/m²"}
 #: Index variables that describe a point rather than answer a question.
 _SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected", "growth_rate")
 
@@ -1078,7 +1080,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
         title += "\n" + textwrap.fill("the same at every point: " + ", ".join(said), 90)
     value_text = {k: _value_text(grid[k]) for k in others}
     xl = grid[x_key].attrs.get("long_name", x_key)
-    xu = grid[x_key].attrs.get("units", "")
+    xu = _UNIT_TEXT.get(grid[x_key].attrs.get("units", ""), grid[x_key].attrs.get("units", ""))
     if not drawn:
         fig = _figure(figsize=(7.0, 3.4), layout="constrained")
         ax = fig.add_subplot()
@@ -1157,7 +1159,7 @@ def _value_text(coord: Any) -> Callable[[Any], str]:
     dimensionless ("1")."""
     values = np.asarray(coord.values)
     units = str(coord.attrs.get("units", ""))
-    suffix = f" {units}" if units and units != "1" else ""
+    suffix = f" {_UNIT_TEXT.get(units, units)}" if units and units != "1" else ""
     if values.dtype.kind in "iu":
         return lambda v: f"{v}{suffix}"
     if values.dtype.kind != "f":  # strings, booleans: as they are
