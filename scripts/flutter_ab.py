@@ -51,8 +51,11 @@ def main() -> None:
     text = show("flutter.py")
     if args.linear:
         lin_path.write_text(show("flutter_linear.py"))
-        text = (text.replace("from . import flutter_linear as fl", "from . import _flutter_linear_ab as fl")
-                .replace("from .flutter_linear import", "from ._flutter_linear_ab import"))
+        for a, b in (("from . import flutter_linear as fl", "from . import _flutter_linear_ab as fl"),
+                     ("from .flutter_linear import", "from ._flutter_linear_ab import")):
+            if a not in text:
+                raise SystemExit(f"{args.rev}'s flutter.py has no {a!r}: --linear cannot swap its flutter_linear")
+            text = text.replace(a, b)
     old_path.write_text(text)
     try:
         old = importlib.import_module("aeroharvest._flutter_ab")

@@ -215,16 +215,33 @@ def test_reduced_eigenproblem_gives_the_dense_spectral_radius(U):
     assert abs(mu[0]) == pytest.approx(np.max(np.abs(dense)), abs=1e-10)
 
 
-@pytest.mark.parametrize("n, N, wc", [(1, 10, 8.0), (2, 8, 8.0), (3, 6, 12.0)])
-def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(n, N, wc):
-    # det Q(μ) = μ^(k−r) det E det T(μ) (the determinant lemma; H and the wake columns have rank
-    # r = 9n), so Newton's tr(Q⁻¹Q') is (k − r)/μ + tr(T⁻¹T'): checked against the k × k problem
-    # on and off the unit circle, and against a finite difference of ln det Q
-    layout = ah.single(H) if n == 1 else ah.vertical(H, n, 2.5 * H.b)
-    st = _step(layout, N, wc, 9.0)
+def _low_rank_cases():
+    light = H.replace(m=1.2, k_h=3.0e3)
+    return {
+        "one": (ah.single(H), 10, 8.0, None),
+        "pair": (ah.vertical(H, 2, 2.5 * H.b), 8, 8.0, None),
+        "three": (ah.vertical(H, 3, 2.5 * H.b), 6, 12.0, None),
+        # unlike harvesters, staggered, a fixed Δt
+        "staggered": (ah.staggered([H, light], 2, 3.0 * H.b, 1.5 * H.b), 8, 8.0, 1e-3),
+        # λ = 0 and Δt = 2RC: the voltage row of H is zero, so r = 8 + 1 for this plate
+        "no coupling": (ah.single(H.replace(lam=0.0)), 8, 8.0, 2.0 * H.R * H.C_eq),
+    }
+
+
+@pytest.mark.parametrize("case", list(_low_rank_cases()))
+def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(case):
+    # det Q(μ) = μ^(k−r) det E det T(μ) (the determinant lemma: H has at most 8 non-zero rows per
+    # plate and the wake enters n columns), so Newton's tr(Q⁻¹Q') is (k − r)/μ + tr(T⁻¹T'):
+    # checked against the k × k problem on and off the unit circle, and a finite difference of ln det Q
+    layout, N, wc, dt = _low_rank_cases()[case]
+    n, U = layout.n, 9.0
+    dx = min(h.chord for h in layout.harvesters) / N
+    step_length = U * dt if dt is not None else dx
+    geo = fl.geometry(layout, N, fl.wake_slots_for(layout, N, wc, step_length), step_length)
+    st = fl.step(layout, geo, U, dt if dt is not None else dx / U, 1.225)
     m, C, B = st._low_rank
     k, r = st.E_c.shape[0], C.shape[0]
-    assert (m, r) == (8 * n, 9 * n) and B.shape == (n * r, st.geo.wake_slots)
+    assert r == m + n and m == (7 if case == "no coupling" else 8 * n) and B.shape == (n * r, st.geo.wake_slots)
     for mu in (0.999 + 0.04j, 1.02 - 0.1j, 0.97 + 0.0j, 1.3 + 0.5j):
         Q, dQ = st.Q(mu)
         exact = np.trace(np.linalg.solve(Q, dQ))
@@ -233,8 +250,47 @@ def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(n, N, wc):
         h = 1e-6
         fd = (np.linalg.slogdet(st.Q(mu + h)[0])[1] - np.linalg.slogdet(st.Q(mu - h)[0])[1]) / (2 * h)
         assert got.real == pytest.approx(fd, rel=1e-5, abs=1e-5 * abs(got))  # d ln|det Q|/dμ along real μ
-    st.__dict__["_low_rank"] = None  # as when E is singular: the k × k problem itself
-    assert st.log_det_derivative(0.999 + 0.04j) == np.trace(np.linalg.solve(*st.Q(0.999 + 0.04j)))
+
+
+def test_a_singular_core_matrix_falls_back_to_the_full_reduced_problem():
+    import dataclasses
+
+    st = _step(ah.single(H), 8, 8.0, 9.0)
+    assert st._low_rank is not None
+    E = st.E_c.copy()
+    E[:, 3] = E[:, 2]  # two equal columns: singular (a near copy: nearly)
+    for bad in (E, E + np.where(np.arange(E.shape[1]) == 3, 1e-15, 0.0)):
+        sing = dataclasses.replace(st, E_c=bad)
+        assert sing._low_rank is None
+        mu = 0.999 + 0.04j
+        assert sing.log_det_derivative(mu) == np.trace(np.linalg.solve(*sing.Q(mu)))
+
+
+def test_one_blas_thread_in_the_main_thread_only_and_restored():
+    import threading
+
+    from aeroharvest import flutter as flm
+
+    def counts():
+        return [lib.num_threads for lib in flm._blas().lib_controllers]
+
+    before = counts()
+    with flm._one_blas_thread():
+        assert all(c == 1 for c in counts())
+    assert counts() == before
+    with pytest.raises(KeyError), flm._one_blas_thread():  # restored after an exception too
+        raise KeyError
+    assert counts() == before
+    seen = []
+
+    def worker():  # another thread leaves the process's count alone
+        with flm._one_blas_thread():
+            seen.append(counts())
+
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join(10)
+    assert seen == [before] and counts() == before
 
 
 # ---------------------------------------------------------------- behaviour and bad input

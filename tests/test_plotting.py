@@ -750,7 +750,7 @@ def test_a_sweep_output_equal_at_every_point_is_said_in_the_title_not_drawn():
     fig = pl.sweep_figure(index)
     (ax,) = fig.get_axes()
     assert ax.get_ylabel() == "flutter speed (m/s)"
-    assert "the same at every point: plunge_amplitude = 1" in fig._suptitle.get_text()
+    assert "the same at every point: |h| relative = 1" in fig._suptitle.get_text()
     varied = index.assign(plunge_amplitude=(("point", "harvester"), [[1, 1], [1, 0.5], [1, 0.7]],
                                             index.plunge_amplitude.attrs))
     assert len(pl.sweep_figure(varied).get_axes()) == 2

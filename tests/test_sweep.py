@@ -1079,7 +1079,7 @@ def test_index_as_a_grid_and_the_units_of_indexed_and_relative_keys(tmp_path):
                                            "symbol": "R of harvester 1", "case_key": "harvesters.1.R"}
     assert idx["flow.speed"].attrs["long_name"] == "free-stream speed U∞"  # the quantity, not the key
     assert idx["layout.spacing_b"].attrs["units"] == "1"  # semichords are not a UDUNITS unit
-    assert "semichords" in idx["layout.spacing_b"].attrs["long_name"]
+    assert idx["layout.spacing_b"].attrs["long_name"] == "spacing d/b, b of harvester 0"
     g = as_grid(idx)
     assert g["v"].dims == ("flow.speed", "layout.spacing_b", "harvesters.1.R")
     assert g["v"].sel({"flow.speed": 10.0, "layout.spacing_b": 4.0}).item() == 10.0

@@ -222,7 +222,7 @@ QUANTITIES: dict[str, tuple[str, str]] = {
     "flow.speed": ("free-stream speed U∞", "U∞"),
     "flow.rho": ("air density ρ", "ρ"),
     "numerics.panels": ("elements per plate N", "N"),
-    "numerics.steps": ("time steps", "steps"),
+    "numerics.steps": ("number of time steps", "steps"),
     "numerics.dt": ("time step Δt", "Δt"),
     "numerics.delta": ("wake vortex core δ", "δ"),
     "numerics.tol": ("coupling tolerance", "tol"),

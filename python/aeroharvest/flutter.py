@@ -21,11 +21,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
+import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -277,6 +279,19 @@ def _blas() -> ThreadpoolController:
     return ThreadpoolController()
 
 
+@contextlib.contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """One BLAS thread inside, when called from the main thread; elsewhere no change. The count is
+    the process's: set from two threads in turn, OpenBLAS (0.3.30) kept the first thread's 1 and
+    ignored the second's restore while the first lived (measured), so a threaded Dask worker or a
+    user's pool could be left at one thread for good; their searches run as before instead."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with _blas().limit(limits=1, user_api="blas"):
+        yield
+
+
 class LinearFlutter:
     """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
 
@@ -416,7 +431,7 @@ class LinearFlutter:
                 # One BLAS thread: the products and solves are small (r × r, r × Nw), and threads only
                 # cost there (the single-harvester point took 0.65 s so, against 0.9–1.4 s with two).
                 with np.errstate(over="ignore", invalid="ignore", divide="ignore"), \
-                        _blas().limit(limits=1, user_api="blas"):
+                        _one_blas_thread():
                     for st, f in zip(steps, found):
                         m = st.refine(m, tuple(f))
                         path.append(m)

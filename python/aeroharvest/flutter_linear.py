@@ -190,6 +190,9 @@ def core_size(panels: int) -> int:
     return N_STRUCT + panels + 1 + N_LOAD
 
 
+#: Reciprocal condition number (1-norm) of the scaled E below which Newton works on the k × k problem
+#: itself instead of the low-rank one (typical: 1e-2 to 1e-3).
+_RCOND_MIN = 1e-13
 #: Slots per block of the wake weights' powers (:meth:`LinearStep.wake_series`).
 _POWER_BLOCK = 64
 
@@ -231,8 +234,8 @@ class LinearStep:
         Nw = self.geo.wake_slots
         j = np.arange(Nw, dtype=float)
         # μ^{−j} = μ^{−64a} μ^{−b} (j = 64a + b): 2 exp per 64 slots instead of 64, each factor an exp
-        # of its own (rounding 4e-15 at j = 4799 for |μ| ≈ 1, as exp(−j ln μ); a product of powers
-        # would round 100× more)
+        # of its own. Both this and exp(−j ln μ) carry j times the rounding of ln μ (about 1e-12 at
+        # j = 4800, |μ| ≈ 1); a cumulative product of powers would add 100× more
         lg = np.log(complex(mu))
         blocks = -(-Nw // _POWER_BLOCK)
         w = np.multiply.outer(np.exp(-_POWER_BLOCK * np.arange(blocks) * lg),
@@ -263,24 +266,44 @@ class LinearStep:
 
     @functools.cached_property
     def _low_rank(self) -> tuple[int, np.ndarray, np.ndarray] | None:
-        """Q(μ) = μE − H + G(μ)Sᵀ with H of low rank: only its structure, Kelvin and load rows are not
-        zero (8 per plate), and the wake enters the n shed columns S. So Q(μ) = μE − F(μ)Rᵀ with
-        R = [H[rows]ᵀ, S] (r = 9n columns) and, by the determinant lemma,
+        """Q(μ) = μE − H + G(μ)Sᵀ with H of low rank: only its structure, Kelvin and load rows can be
+        non-zero (at most 8 per plate; the rows taken are those that are), and the wake enters the n
+        shed columns S. So Q(μ) = μE − F(μ)Rᵀ with R = [H[rows]ᵀ, S] (r = len(rows) + n columns) and,
+        by the determinant lemma,
         det Q(μ) = μ^(k−r) det E det T(μ),  T(μ) = μI_r − Rᵀ E⁻¹ F(μ),
         exactly, at every μ ≠ 0. Returns (m = len(rows), C = [Rᵀ E⁻¹ U, 0] (r × r), B (n·r × Nw):
-        column block q of Rᵀ E⁻¹ G(μ) is μ B_q ω(μ)); None when E is singular to working precision.
+        column block q of Rᵀ E⁻¹ G(μ) is μ B_q ω(μ)); None when E is singular or nearly so
+        (scaled, a reciprocal condition number below :data:`_RCOND_MIN`): the k × k problem then.
         """
         E, H = self.E_c, self.H_c
         n, k = self.geo.n, E.shape[0]
         rows = np.flatnonzero(np.any(H != 0.0, axis=1))
         shed = [self.shed_col(q) for q in range(n)]
         R = np.concatenate([H[rows].T, np.eye(k)[:, shed]], axis=1)
+        # E's rows and columns are of other units (loads ~ ρU∞, influences ~ 1/Δx, states in m, rad, V):
+        # scaled by powers of two (exact) to unit largest entries, its condition falls from ~1e5–1e6 to
+        # ~50, and so does the forward error of Rᵀ E⁻¹, which the roots inherit (unscaled, a mirror
+        # pair's plunges differed by 1e-9)
+        big_r = np.max(np.abs(E), axis=1)
+        if not np.all(big_r > 0.0):
+            return None  # a zero row: singular
+        sr = np.exp2(-np.round(np.log2(big_r)))
+        big_c = np.max(np.abs(E * sr[:, None]), axis=0)
+        if not np.all(big_c > 0.0):
+            return None
+        sc = np.exp2(-np.round(np.log2(big_c)))
+        Es = E * sr[:, None] * sc[None, :]  # E = diag(1/sr) Es diag(1/sc)
         with warnings.catch_warnings():
-            warnings.simplefilter("error", scipy.linalg.LinAlgWarning)
+            warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # an exactly zero pivot
             try:
-                RtEi = np.linalg.solve(E.T, R).T  # Rᵀ E⁻¹ (r × k); numpy's LAPACK, as the products below
-            except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
+                lu = scipy.linalg.lu_factor(Es, check_finite=False)
+            except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning, ValueError):
                 return None
+        rcond, info = scipy.linalg.lapack.dgecon(lu[0], np.linalg.norm(Es, 1), norm="1")
+        if info != 0 or not rcond >= _RCOND_MIN:
+            return None
+        # Rᵀ E⁻¹ = Rᵀ diag(sc) Es⁻¹ diag(sr), from Esᵀ Y = diag(sc) R
+        RtEi = (sr[:, None] * scipy.linalg.lu_solve(lu, sc[:, None] * R, trans=1, check_finite=False)).T
         if not np.all(np.isfinite(RtEi)):
             return None
         r, m = R.shape[1], len(rows)
@@ -293,7 +316,8 @@ class LinearStep:
         """d/dμ ln det Q(μ) = tr(Q⁻¹ Q'), from the r × r matrix T(μ) of :attr:`_low_rank`:
         (k − r)/μ + tr(T⁻¹ T'), the same number (four times fewer wake products and an r × r solve
         instead of k × k with k right-hand sides: a third of the cost). Raises LinAlgError where
-        Q(μ) is singular."""
+        Q(μ) is singular, ZeroDivisionError at μ = 0 (no eigenvalue: ``refine`` stays away)."""
+        mu = complex(mu)
         red = self._low_rank
         if red is None:
             Q, dQ = self.Q(mu)
@@ -326,6 +350,8 @@ class LinearStep:
         for it in range(maxiter):
             if any(abs(mu - r) < 1e-12 for r in roots):
                 raise RuntimeError(f"seed μ = {mu0} is a root found already")
+            if mu == 0:
+                break  # no eigenvalue there (the wake weights μ^{−j} have none)
             try:
                 d = self.log_det_derivative(mu) - sum(1.0 / (mu - r) for r in roots)
             except np.linalg.LinAlgError:

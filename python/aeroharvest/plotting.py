@@ -1076,7 +1076,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
         for n in constant:
             scale, unit = _SWEEP_UNITS.get(index[n].attrs.get("units", ""), (1.0, index[n].attrs.get("units", "")))
             unit = "" if unit in ("", "1") else f" {unit}"
-            said.append(f"{n} = {scale * _constant_value(index[n]):.6g}{unit}")
+            said.append(f"{index[n].attrs.get('long_name', n)} = {scale * _constant_value(index[n]):.6g}{unit}")
         title += "\n" + textwrap.fill("the same at every point: " + ", ".join(said), 90)
     value_text = {k: _value_text(grid[k]) for k in others}
     xl = grid[x_key].attrs.get("long_name", x_key)

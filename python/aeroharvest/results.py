@@ -217,7 +217,7 @@ RESERVED_ATTRS = ("Conventions", "format", "case", "status", "steps_completed", 
 def _input_coords(case: dict) -> dict:
     """Scalar (and per-harvester) coordinates of a run's main inputs, each with units and long_name."""
     out = {key: ((), case[key], {"units": units, "long_name": long_name})
-           for key, units, long_name in (("speed", "m/s", "free-stream speed U_inf"), ("dt", "s", "time step"),
+           for key, units, long_name in (("speed", "m/s", "free-stream speed U∞"), ("dt", "s", "time step"),
                                          ("panels", "1", "elements per plate N"),
                                          ("delta", "m", "Krasny core at wake vortices"),
                                          ("rho", "kg/m^3", "air density"))}

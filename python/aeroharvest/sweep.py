@@ -29,7 +29,9 @@ The store is a directory:
   boolean output (``steady_detected``) is an int8 flag: 1, 0, or -1 where the point stopped, failed or
   is pending (its ``flag_values`` and ``flag_meanings`` say so). A swept key's coordinate is what each
   point ran with (a ``harvester.X`` a point leaves alone: its harvesters' values, a list when they
-  differ). It is derived from the point files and rewritten atomically; the point files are the truth.
+  differ), with the schema's units, a ``long_name`` naming the quantity ("load resistance R"), a
+  short ``symbol`` for legends and the dotted ``case_key``. It is derived from the point files and
+  rewritten atomically; the point files are the truth.
 - ``.lock``: locked (``flock``) by the running sweep; a second sweep on the same store stops with an
   error instead of deleting the first one's temporary files.
 
@@ -1032,25 +1034,24 @@ def _point_value(p: Mapping[str, Any], key: str) -> Any:
 
 
 #: Case units that are not UDUNITS units: the file says "1" and names the length in its long_name.
-_RELATIVE_UNITS = {"semichords": "semichords of harvester 0", "chords": "chords"}
+_RELATIVE_UNITS = {"semichords": "b of harvester 0", "chords": "in chords"}
 
 
 def _key_attrs(key: str) -> dict[str, str]:
     """The attributes of a swept case key's coordinate: its units from the case schema ("flow.speed"
     -> m/s, "harvesters.1.R" -> ohm; "1" for a pure number), a long_name that names the quantity
-    ("free-stream speed U∞"), a short ``symbol`` for legends ("U∞") and the key itself
-    (``case_key``); for a key the schema does not know (e.g. a whole harvester table) only
-    "swept <key>" as long_name."""
+    ("free-stream speed U∞"; "swept <key>" for a numeric key without a name), a short ``symbol`` for
+    legends ("U∞") and the key itself (``case_key``); for a key the schema does not know as a number
+    (e.g. a whole harvester table) only "swept <key>" as long_name."""
     parts = key.split(".")
     section, name = ("harvester", parts[2]) if parts[0] == "harvesters" and len(parts) == 3 else (parts[0], parts[-1])
     spec = SCHEMA.get(section, {}).get(name) if len(parts) <= 3 else None
-    named = quantity(key)
-    if spec is None or named is None or spec.kind not in ("float", "int", "auto_float", "float_list", "int_list"):
+    if spec is None or spec.kind not in ("float", "int", "auto_float", "float_list", "int_list"):
         return {"long_name": f"swept {key}"}
-    long_name, symbol = named
+    long_name, symbol = quantity(key) or (f"swept {key}", key)
     attrs = {"units": spec.units or "1", "long_name": long_name, "symbol": symbol, "case_key": key}
     if spec.units in _RELATIVE_UNITS:
-        attrs.update(units="1", long_name=f"{long_name}, in {_RELATIVE_UNITS[spec.units]}")
+        attrs.update(units="1", long_name=f"{long_name}, {_RELATIVE_UNITS[spec.units]}")
     return attrs
 
 
