@@ -1133,6 +1133,11 @@ def test_a_mirror_pairs_mode_shape_is_the_same_at_every_spacing():
     for d in (1.0, 2.0, 3.0):
         r = flutter_speed(ah.vertical(H, 2, d * H.b), panels=8, convergence_check=False)
         assert r.diagnostics["plunge_amplitude"] == [1.0, 1.0] and r.diagnostics["plunge_phase_deg"] == [0.0, 180.0]
+    # distant plates: the two families nearly degenerate, so a root 1e-12 off mixes them by 3e-9
+    # (the low-rank Newton's roots, before they were polished on the k × k problem)
+    for d in (8.0, 20.0):
+        r = flutter_speed(ah.vertical(H, 2, d * H.b), panels=8, convergence_check=False, mode_phase="anti-phase")
+        assert r.diagnostics["plunge_amplitude"] == [1.0, 1.0] and r.diagnostics["plunge_phase_deg"] == [0.0, 180.0]
 
 
 def test_cli_flutter_prints_the_modes_shape_across_the_array(capsys):

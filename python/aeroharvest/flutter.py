@@ -417,6 +417,8 @@ class LinearFlutter:
                     break
         if not found:
             raise RuntimeError(f"no eigenvalue of the linear step map converged at {speed} m/s")
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"), _one_blas_thread():
+            found = [full.polish(m) for m in found]
         return np.array(sorted(found, key=lambda z: -abs(z))), full
 
     @staticmethod

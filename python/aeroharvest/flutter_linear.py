@@ -367,6 +367,30 @@ class LinearStep:
                 break
         raise RuntimeError(f"Newton on the reduced flutter eigenproblem did not converge from μ = {mu0}")
 
+    def polish(self, mu: complex, steps: int = 2) -> complex:
+        """A root ``mu`` of :meth:`refine` polished by Newton on the k × k problem itself (at most
+        ``steps`` steps; unchanged where a step would move it by more than 1e-9 relative). The
+        low-rank steps find the root to about 1e-12; a mode shape read at it then mixes in a nearly
+        degenerate partner mode (a distant mirror pair's other family) by that error over their gap
+        (2e-8 in a pair's plunges at d/b = 15), where the k × k problem's root keeps them 1e-9 alike."""
+        mu = complex(mu)
+        start = mu
+        for _ in range(steps):
+            Q, dQ = self.Q(mu)
+            try:
+                d = complex(np.trace(np.linalg.solve(Q, dQ)))
+            except np.linalg.LinAlgError:
+                break  # singular to the last bit: the root itself
+            if not np.isfinite(d) or d == 0:
+                break
+            step = 1.0 / d
+            if abs(mu - step - start) > 1e-9 * abs(start):
+                return start
+            mu -= step
+            if abs(step) <= 1e-15 * abs(mu):
+                break
+        return mu
+
     def mode(self, mu: complex) -> np.ndarray:
         """Core eigenvector at eigenvalue ``mu`` (null vector of Q(μ)), by two steps of inverse iteration."""
         Q, _ = self.Q(mu)
