@@ -1020,7 +1020,7 @@ def plot_result(
 #: Display scale and unit for the SI units a sweep's outputs carry.
 _SWEEP_UNITS = {"W": (1e3, "mW"), "rad": (180.0 / np.pi, "deg"), "m": (1e3, "mm")}
 #: How a file's UDUNITS unit strings read on a figure.
-_UNIT_TEXT = {"ohm": "Ω", "kg/m^3": "kg/m³", "N/m^2": "N/m²", "N s/m^2": "N s/m²"}
+_UNIT_TEXT = {"ohm": "Ω", "kg/m^3": "kg/m³", "N/m^2": "N/m²", "N s/m^2": "N s/m²", "mW/mm^2": "mW/mm²"}
 #: Index variables that describe a point rather than answer a question.
 _SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected", "growth_rate")
 
@@ -1098,6 +1098,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
             # a fixed averaging window never counts as detected: only an "auto" one tells a transient
             searched = index.attrs.get("window", "auto") == "auto"
             scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
+            unit = _UNIT_TEXT.get(unit, unit)
             harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
             shown = []  # the panel's values as drawn, for its y-span
             for ci, combo in enumerate(combos):
