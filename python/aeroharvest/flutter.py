@@ -418,7 +418,7 @@ class LinearFlutter:
         if not found:
             raise RuntimeError(f"no eigenvalue of the linear step map converged at {speed} m/s")
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"), _one_blas_thread():
-            found = [full.polish(m) for m in found]
+            found = [full.polish(m, tuple(z for j, z in enumerate(found) if j != i)) for i, m in enumerate(found)]
         return np.array(sorted(found, key=lambda z: -abs(z))), full
 
     @staticmethod

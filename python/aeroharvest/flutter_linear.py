@@ -367,18 +367,23 @@ class LinearStep:
                 break
         raise RuntimeError(f"Newton on the reduced flutter eigenproblem did not converge from μ = {mu0}")
 
-    def polish(self, mu: complex, steps: int = 2) -> complex:
+    def polish(self, mu: complex, others: tuple[complex, ...] = (), steps: int = 2) -> complex:
         """A root ``mu`` of :meth:`refine` polished by Newton on the k × k problem itself (at most
-        ``steps`` steps; unchanged where a step would move it by more than 1e-9 relative). The
-        low-rank steps find the root to about 1e-12; a mode shape read at it then mixes in a nearly
-        degenerate partner mode (a distant mirror pair's other family) by that error over their gap
-        (2e-8 in a pair's plunges at d/b = 15), where the k × k problem's root keeps them 1e-9 alike."""
+        ``steps`` steps, deflating the roots ``others`` and their conjugates as :meth:`refine` does, so
+        that a nearly degenerate partner is not taken for it; unchanged where a step would move it by
+        more than 1e-9 relative). The low-rank steps find the root to about 1e-12; a mode shape read
+        at it then mixes in a nearly degenerate partner mode (a distant mirror pair's other family) by
+        that error over their gap (2e-8 in a pair's plunges at d/b = 15), where the k × k problem's
+        root keeps them 1e-9 alike."""
         mu = complex(mu)
         start = mu
+        roots = [complex(r) for r in others] + [complex(r).conjugate() for r in others]
         for _ in range(steps):
+            if any(mu == r for r in roots):
+                return start
             Q, dQ = self.Q(mu)
             try:
-                d = complex(np.trace(np.linalg.solve(Q, dQ)))
+                d = complex(np.trace(np.linalg.solve(Q, dQ))) - sum(1.0 / (mu - r) for r in roots)
             except np.linalg.LinAlgError:
                 break  # singular to the last bit: the root itself
             if not np.isfinite(d) or d == 0:
