@@ -252,6 +252,19 @@ def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(case):
         assert got.real == pytest.approx(fd, rel=1e-5, abs=1e-5 * abs(got))  # d ln|det Q|/dμ along real μ
 
 
+def test_the_rest_geometrys_influences_are_kept_across_speeds_and_equal_fresh_ones():
+    lf = LinearFlutter(ah.vertical(H, 2, 2.0 * H.b), 8, 8.0, None, 1.225)
+    a, b = lf._build(7.0, 8.0), lf._build(9.5, 8.0)
+    assert a.W is b.W  # Δt = Δx/U∞: the same slots at every speed, built once
+    K, W = fl.influences(b.geo)
+    assert all(np.array_equal(W[k], b.W[k]) for k in W)
+    fresh = fl.step(lf.layout, b.geo, 9.5, b.dt, 1.225)
+    assert np.array_equal(fresh.E_c, b.E_c) and np.array_equal(fresh.H_c, b.H_c)
+    fixed = LinearFlutter(ah.single(H), 8, 8.0, 1e-3, 1.225)  # a fixed Δt: other slots at each speed
+    c, d = fixed._build(7.0, 8.0), fixed._build(9.5, 8.0)
+    assert c.geo.wake_slots != d.geo.wake_slots or c.W is not d.W
+
+
 def test_a_singular_core_matrix_falls_back_to_the_full_reduced_problem():
     import dataclasses
 

@@ -272,6 +272,10 @@ def _oscillatory(s: np.ndarray) -> int:
     return int(np.sum(np.abs(np.imag(s)) > 1e-9 * np.abs(s)))
 
 
+#: Wake lengths whose rest geometry and influences a LinearFlutter keeps (a seed ladder has ≤ 7).
+_INFLUENCE_CACHE = 8
+
+
 @functools.lru_cache(maxsize=1)
 def _blas() -> ThreadpoolController:
     """The process's BLAS libraries (numpy's and scipy's OpenBLAS), found once: a fresh search of
@@ -309,6 +313,8 @@ class LinearFlutter:
         self.wake_chords = wake_chords
         self.dt = dt
         self.rho = rho
+        #: (wake slots, step length) -> (rest geometry, its influences), oldest first
+        self._influence_cache: dict[tuple[int, float], tuple[fl.LinearGeometry, tuple[dict, dict]]] = {}
         # check once that no flat wake cuts a plate (the wake spans wake_chords at every speed)
         dx = min(h.chord for h in layout.harvesters) / panels
         fl.geometry(layout, panels, fl.wake_slots_for(layout, panels, 2 * wake_chords, dx), dx)
@@ -326,7 +332,17 @@ class LinearFlutter:
         return fl.geometry(self.layout, self.panels, slots, step_length)
 
     def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
-        return fl.step(self.layout, self._geometry(speed, wake_chords), speed, self.time_step(speed), self.rho)
+        # With Δt = Δx/U∞ the rest geometry, and so its influences, is the same at every speed: kept
+        # per wake length (the few lengths of the seed ladder), not rebuilt for each speed
+        geo = self._geometry(speed, wake_chords)
+        key = (geo.wake_slots, float(geo.x_wake[0][1] - geo.x_wake[0][0]) if geo.wake_slots > 1 else 0.0)
+        cache = self._influence_cache
+        if key not in cache:
+            if len(cache) >= _INFLUENCE_CACHE:
+                cache.pop(next(iter(cache)))
+            cache[key] = (geo, fl.influences(geo))
+        geo, infl = cache[key]
+        return fl.step(self.layout, geo, speed, self.time_step(speed), self.rho, infl)
 
     def divergence(self, lo: float, wake_chords: float | None = None, start_vortex: bool = False,
                    hi: float = math.inf) -> list[tuple[float, np.ndarray]]:

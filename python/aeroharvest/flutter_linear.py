@@ -501,14 +501,29 @@ def divergence_speeds(
     return U, v.real
 
 
-def step(layout: Layout, geo: LinearGeometry, speed: float, dt: float, rho: float) -> LinearStep:
-    """The linear step at free-stream ``speed`` (m/s), time step ``dt`` (s) and air density ``rho`` (kg/m³)."""
+def influences(geo: LinearGeometry) -> tuple[dict[tuple[int, int], np.ndarray], dict[tuple[int, int], np.ndarray]]:
+    """Upward velocity (1/m) at plate p's control points from unit circulations at plate q's vortex
+    points and at its wake slots, keyed (p, q): the rest geometry's alone, so the same at every speed
+    whose wake slots are the same (Δt = Δx/U∞)."""
+    K: dict[tuple[int, int], np.ndarray] = {}
+    W: dict[tuple[int, int], np.ndarray] = {}
+    for p in range(geo.n):
+        for q in range(geo.n):
+            K[(p, q)] = normal_influence(geo.x_cp[p], geo.y[p], geo.x_vp[q], geo.y[q])
+            W[(p, q)] = normal_influence(geo.x_cp[p], geo.y[p], geo.x_wake[q], geo.y[q])
+    return K, W
+
+
+def step(layout: Layout, geo: LinearGeometry, speed: float, dt: float, rho: float,
+         influence: tuple[dict, dict] | None = None) -> LinearStep:
+    """The linear step at free-stream ``speed`` (m/s), time step ``dt`` (s) and air density ``rho`` (kg/m³);
+    ``influence`` is :func:`influences` of ``geo``, when the caller keeps it."""
+    K, W = influences(geo) if influence is None else influence
     n, N = geo.n, geo.panels
     nc = core_size(N)
     iY, iG, iS, iF = 0, N_STRUCT, N_STRUCT + N, N_STRUCT + N + 1
     E = np.zeros((n * nc, n * nc))
     H = np.zeros((n * nc, n * nc))
-    W: dict[tuple[int, int], np.ndarray] = {}
     for p, h in enumerate(layout.harvesters):
         o = p * nc
         A, B = structural_ode(h)
@@ -524,8 +539,7 @@ def step(layout: Layout, geo: LinearGeometry, speed: float, dt: float, rho: floa
         r = slice(o + iG, o + iG + N)
         for q in range(n):
             oq = q * nc
-            E[r, oq + iG: oq + iG + N] = normal_influence(geo.x_cp[p], geo.y[p], geo.x_vp[q], geo.y[q])
-            W[(p, q)] = normal_influence(geo.x_cp[p], geo.y[p], geo.x_wake[q], geo.y[q])
+            E[r, oq + iG: oq + iG + N] = K[(p, q)]
         E[r, o + 1] = speed
         E[r, o + 3] = 1.0
         E[r, o + 4] = geo.s_cp[p]
