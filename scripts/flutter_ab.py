@@ -42,6 +42,7 @@ def main() -> None:
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     here = Path(ah.__file__).parent
+
     def show(name: str) -> str:
         return subprocess.run(["git", "show", f"{args.rev}:python/aeroharvest/{name}"], check=True,
                               capture_output=True, text=True).stdout

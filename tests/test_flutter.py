@@ -260,9 +260,10 @@ def test_the_rest_geometrys_influences_are_kept_across_speeds_and_equal_fresh_on
     assert all(np.array_equal(W[k], b.W[k]) for k in W)
     fresh = fl.step(lf.layout, b.geo, 9.5, b.dt, 1.225)
     assert np.array_equal(fresh.E_c, b.E_c) and np.array_equal(fresh.H_c, b.H_c)
-    fixed = LinearFlutter(ah.single(H), 8, 8.0, 1e-3, 1.225)  # a fixed Δt: other slots at each speed
+    fixed = LinearFlutter(ah.single(H), 8, 8.0, 1e-3, 1.225)  # a fixed Δt: another geometry at each speed
     c, d = fixed._build(7.0, 8.0), fixed._build(9.5, 8.0)
-    assert c.geo.wake_slots != d.geo.wake_slots or c.W is not d.W
+    assert c.W is not d.W and c.geo.x_wake[0][1] - c.geo.x_wake[0][0] == pytest.approx(7.0e-3)
+    assert all(np.array_equal(v, d.W[k]) for k, v in fl.influences(d.geo)[1].items())
 
 
 def test_a_singular_core_matrix_falls_back_to_the_full_reduced_problem():

@@ -273,7 +273,7 @@ def _oscillatory(s: np.ndarray) -> int:
 
 
 #: Wake lengths whose rest geometry and influences a LinearFlutter keeps (a seed ladder has ≤ 7).
-_INFLUENCE_CACHE = 8
+_REST_CACHE = 8
 
 
 @functools.lru_cache(maxsize=1)
@@ -313,8 +313,8 @@ class LinearFlutter:
         self.wake_chords = wake_chords
         self.dt = dt
         self.rho = rho
-        #: (wake slots, step length) -> (rest geometry, its influences), oldest first
-        self._influence_cache: dict[tuple[int, float], tuple[fl.LinearGeometry, tuple[dict, dict]]] = {}
+        #: (wake slots, step length) -> [rest geometry, its influences], oldest first (:meth:`_rest`)
+        self._rest_cache: dict[tuple[int, float], list] = {}
         # check once that no flat wake cuts a plate (the wake spans wake_chords at every speed)
         dx = min(h.chord for h in layout.harvesters) / panels
         fl.geometry(layout, panels, fl.wake_slots_for(layout, panels, 2 * wake_chords, dx), dx)
@@ -325,24 +325,29 @@ class LinearFlutter:
             return self.dt
         return min(h.chord for h in self.layout.harvesters) / self.panels / speed
 
-    def _geometry(self, speed: float, wake_chords: float) -> fl.LinearGeometry:
+    def _rest(self, speed: float, wake_chords: float) -> list:
+        """[rest geometry, its influences or None until a step needs them] at ``speed``, kept per
+        (wake slots, step length): with Δt = Δx/U∞ both are the same at every speed, so a seed
+        ladder's few wake lengths are built once, not once per speed."""
         # Δt = Δx/U: a shed vortex travels exactly Δx per step (U·Δt may miss it in the last bit)
         step_length = speed * self.dt if self.dt is not None else min(h.chord for h in self.layout.harvesters) / self.panels
         slots = fl.wake_slots_for(self.layout, self.panels, wake_chords, step_length)
-        return fl.geometry(self.layout, self.panels, slots, step_length)
+        cache = self._rest_cache
+        key = (slots, step_length)
+        if key not in cache:
+            if len(cache) >= _REST_CACHE:
+                cache.pop(next(iter(cache)))  # the oldest
+            cache[key] = [fl.geometry(self.layout, self.panels, slots, step_length), None]
+        return cache[key]
+
+    def _geometry(self, speed: float, wake_chords: float) -> fl.LinearGeometry:
+        return self._rest(speed, wake_chords)[0]
 
     def _build(self, speed: float, wake_chords: float) -> fl.LinearStep:
-        # With Δt = Δx/U∞ the rest geometry, and so its influences, is the same at every speed: kept
-        # per wake length (the few lengths of the seed ladder), not rebuilt for each speed
-        geo = self._geometry(speed, wake_chords)
-        key = (geo.wake_slots, float(geo.x_wake[0][1] - geo.x_wake[0][0]) if geo.wake_slots > 1 else 0.0)
-        cache = self._influence_cache
-        if key not in cache:
-            if len(cache) >= _INFLUENCE_CACHE:
-                cache.pop(next(iter(cache)))
-            cache[key] = (geo, fl.influences(geo))
-        geo, infl = cache[key]
-        return fl.step(self.layout, geo, speed, self.time_step(speed), self.rho, infl)
+        rest = self._rest(speed, wake_chords)
+        if rest[1] is None:
+            rest[1] = fl.influences(rest[0])
+        return fl.step(self.layout, rest[0], speed, self.time_step(speed), self.rho, rest[1])
 
     def divergence(self, lo: float, wake_chords: float | None = None, start_vortex: bool = False,
                    hi: float = math.inf) -> list[tuple[float, np.ndarray]]:

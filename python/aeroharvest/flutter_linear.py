@@ -197,6 +197,16 @@ _RCOND_MIN = 1e-13
 _POWER_BLOCK = 64
 
 
+def _with_conjugates(roots: tuple[complex, ...]) -> list[complex]:
+    """Roots found already, and their conjugates (det Q is real on the real axis): Newton's deflation."""
+    return [complex(r) for r in roots] + [complex(r).conjugate() for r in roots]
+
+
+def _deflation(mu: complex, roots: list[complex]) -> complex:
+    """Σ 1/(μ − μ_k): taken from d ln det Q/dμ, it keeps Newton off the roots μ_k."""
+    return sum(1.0 / (mu - r) for r in roots)
+
+
 @dataclass(frozen=True)
 class LinearStep:
     """The linear step split into a small core and the wake shift register.
@@ -312,6 +322,11 @@ class LinearStep:
         B = np.concatenate([sum(RtEi[:, self.cp_rows(p)] @ self.W[(p, q)] for p in range(n)) for q in range(n)])
         return m, C, B
 
+    def _log_det_derivative_full(self, mu: complex) -> complex:
+        """tr(Q⁻¹ Q') from the k × k problem itself (LinAlgError where Q(μ) is singular)."""
+        Q, dQ = self.Q(mu)
+        return complex(np.trace(np.linalg.solve(Q, dQ)))
+
     def log_det_derivative(self, mu: complex) -> complex:
         """d/dμ ln det Q(μ) = tr(Q⁻¹ Q'), from the r × r matrix T(μ) of :attr:`_low_rank`:
         (k − r)/μ + tr(T⁻¹ T'), the same number (four times fewer wake products and an r × r solve
@@ -320,8 +335,7 @@ class LinearStep:
         mu = complex(mu)
         red = self._low_rank
         if red is None:
-            Q, dQ = self.Q(mu)
-            return complex(np.trace(np.linalg.solve(Q, dQ)))
+            return self._log_det_derivative_full(mu)
         m, C, B = red
         n, r, k = self.geo.n, C.shape[0], self.E_c.shape[0]
         w, dw = self.wake_series(mu)
@@ -346,14 +360,14 @@ class LinearStep:
         Raises RuntimeError when Newton does not converge (seeds of truncated-wake modes).
         """
         mu = complex(mu0)
-        roots = [complex(r) for r in found] + [complex(r).conjugate() for r in found]
+        roots = _with_conjugates(found)
         for it in range(maxiter):
             if any(abs(mu - r) < 1e-12 for r in roots):
                 raise RuntimeError(f"seed μ = {mu0} is a root found already")
             if mu == 0:
                 break  # no eigenvalue there (the wake weights μ^{−j} have none)
             try:
-                d = self.log_det_derivative(mu) - sum(1.0 / (mu - r) for r in roots)
+                d = self.log_det_derivative(mu) - _deflation(mu, roots)
             except np.linalg.LinAlgError:
                 return mu
             if not np.isfinite(d) or d == 0:
@@ -377,13 +391,12 @@ class LinearStep:
         root keeps them 1e-9 alike."""
         mu = complex(mu)
         start = mu
-        roots = [complex(r) for r in others] + [complex(r).conjugate() for r in others]
+        roots = _with_conjugates(others)
         for _ in range(steps):
             if any(mu == r for r in roots):
                 return start
-            Q, dQ = self.Q(mu)
             try:
-                d = complex(np.trace(np.linalg.solve(Q, dQ))) - sum(1.0 / (mu - r) for r in roots)
+                d = self._log_det_derivative_full(mu) - _deflation(mu, roots)
             except np.linalg.LinAlgError:
                 break  # singular to the last bit: the root itself
             if not np.isfinite(d) or d == 0:

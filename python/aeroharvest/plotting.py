@@ -1021,6 +1021,14 @@ def plot_result(
 _SWEEP_UNITS = {"W": (1e3, "mW"), "rad": (180.0 / np.pi, "deg"), "m": (1e3, "mm")}
 #: How a file's UDUNITS unit strings read on a figure.
 _UNIT_TEXT = {"ohm": "Ω", "kg/m^3": "kg/m³", "N/m^2": "N/m²", "N s/m^2": "N s/m²", "mW/mm^2": "mW/mm²"}
+
+
+def _display_unit(units: str, scaled: bool = True) -> tuple[float, str]:
+    """(scale, unit as written) for a sweep variable's ``units``: an output's SI unit shown scaled
+    (W as mW, rad as deg, m as mm) unless ``scaled`` is false, and UDUNITS strings as people write
+    them (ohm as Ω, kg/m^3 as kg/m³)."""
+    scale, unit = _SWEEP_UNITS.get(units, (1.0, units)) if scaled else (1.0, units)
+    return scale, _UNIT_TEXT.get(unit, unit)
 #: Index variables that describe a point rather than answer a question.
 _SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected", "growth_rate")
 
@@ -1074,13 +1082,13 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     if constant:
         said = []
         for n in constant:
-            scale, unit = _SWEEP_UNITS.get(index[n].attrs.get("units", ""), (1.0, index[n].attrs.get("units", "")))
+            scale, unit = _display_unit(index[n].attrs.get("units", ""))
             unit = "" if unit in ("", "1") else f" {unit}"
             said.append(f"{index[n].attrs.get('long_name', n)} = {scale * _constant_value(index[n]):.6g}{unit}")
         title += "\n" + textwrap.fill("the same at every point: " + ", ".join(said), 90)
     value_text = {k: _value_text(grid[k]) for k in others}
     xl = grid[x_key].attrs.get("long_name", x_key)
-    xu = _UNIT_TEXT.get(grid[x_key].attrs.get("units", ""), grid[x_key].attrs.get("units", ""))
+    xu = _display_unit(grid[x_key].attrs.get("units", ""), scaled=False)[1]  # the swept values as they are
     if not drawn:
         fig = _figure(figsize=(7.0, 3.4), layout="constrained")
         ax = fig.add_subplot()
@@ -1097,8 +1105,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
             hollow = [False]  # the panel's legend has said what a hollow marker means
             # a fixed averaging window never counts as detected: only an "auto" one tells a transient
             searched = index.attrs.get("window", "auto") == "auto"
-            scale, unit = _SWEEP_UNITS.get(var.attrs.get("units", ""), (1.0, var.attrs.get("units", "")))
-            unit = _UNIT_TEXT.get(unit, unit)
+            scale, unit = _display_unit(var.attrs.get("units", ""))
             harvesters = var["harvester"].values.tolist() if "harvester" in var.dims else [None]
             shown = []  # the panel's values as drawn, for its y-span
             for ci, combo in enumerate(combos):
@@ -1160,7 +1167,7 @@ def _value_text(coord: Any) -> Callable[[Any], str]:
     dimensionless ("1")."""
     values = np.asarray(coord.values)
     units = str(coord.attrs.get("units", ""))
-    suffix = f" {_UNIT_TEXT.get(units, units)}" if units and units != "1" else ""
+    suffix = f" {_display_unit(units, scaled=False)[1]}" if units and units != "1" else ""
     if values.dtype.kind in "iu":
         return lambda v: f"{v}{suffix}"
     if values.dtype.kind != "f":  # strings, booleans: as they are
