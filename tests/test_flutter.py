@@ -280,6 +280,29 @@ def test_a_singular_core_matrix_falls_back_to_the_full_reduced_problem():
         assert sing.log_det_derivative(mu) == np.trace(np.linalg.solve(*sing.Q(mu)))
 
 
+def test_lu_is_scipys_and_says_a_zero_pivot_without_a_warning_filter():
+    # LAPACK's getrf directly: lu_factor says a zero pivot by a LinAlgWarning, and catching it took
+    # the process's warning filters, which the threads of a threaded Dask worker share.
+    import warnings
+
+    import scipy.linalg
+
+    from aeroharvest.flutter_linear import _lu
+
+    rng = np.random.default_rng(3)
+    for a in (rng.normal(size=(9, 9)), rng.normal(size=(7, 7)) + 1j * rng.normal(size=(7, 7))):
+        lu, piv = _lu(a)
+        ref = scipy.linalg.lu_factor(a)
+        assert np.array_equal(lu, ref[0]) and np.array_equal(piv, ref[1])
+        b = rng.normal(size=a.shape[0])
+        assert np.allclose(a @ scipy.linalg.lu_solve((lu, piv), b), b, rtol=0, atol=1e-12)
+    zero = np.array([[1.0, 2.0], [2.0, 4.0]])  # an exactly zero second pivot
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _lu(zero) is None
+        assert _lu(zero.astype(complex)) is None
+
+
 def test_one_blas_thread_in_the_main_thread_only_and_restored():
     import threading
 

@@ -52,6 +52,40 @@ def test_one_step_is_modeled_formula_on_a_linear_equation():
     assert integ.y_n[0] == pytest.approx((112 * c + 9 * p) / 121, rel=1e-14)
 
 
+def test_rk4_starts_three_steps_and_the_modifier_seeds_the_corrector():
+    # One corrector evaluation per step (max_iterations=1), so the modifier m = p − (112/121)(p_n − c_n)
+    # shows in every result; the first three steps are classical RK4 and the first Hamming step has
+    # no (p_n, c_n) yet (m = p). Written here from MODEL.md's formulas, not from hamming.py.
+    lam, dt = -1.5, 0.04
+    z = lam * dt
+    integ = Hamming(lambda t, y: lam * y, 0.0, np.array([1.0]), dt, tol=1e300, max_iterations=1)
+    y = [1.0]
+    for _ in range(3):
+        y.append(y[-1] * (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24))
+    pc = None
+    for _ in range(9):
+        f = [lam * v for v in y]
+        p = y[-4] + 4 * dt / 3 * (2 * f[-1] - f[-2] + 2 * f[-3])
+        m = p if pc is None else p - 112 / 121 * (pc[0] - pc[1])
+        c = (9 * y[-1] - y[-3]) / 8 + 3 * dt / 8 * (lam * m + 2 * f[-1] - f[-2])
+        y.append(c + 9 / 121 * (p - c))
+        pc = (p, c)
+    infos = [integ.step() for _ in range(12)]
+    assert [i.rk4 for i in infos] == [True] * 3 + [False] * 9
+    assert [float(v[0]) for v in integ.y] == pytest.approx(y[-4:], rel=1e-14, abs=0)  # the last four
+    # 112/121 matters here: with 0 or 1 in its place the last state moves by far more than rounding
+    for wrong in (0.0, 1.0):
+        yy, pcw = y[:4], None
+        for _ in range(9):
+            f = [lam * v for v in yy]
+            p = yy[-4] + 4 * dt / 3 * (2 * f[-1] - f[-2] + 2 * f[-3])
+            m = p if pcw is None else p - wrong * (pcw[0] - pcw[1])
+            c = (9 * yy[-1] - yy[-3]) / 8 + 3 * dt / 8 * (lam * m + 2 * f[-1] - f[-2])
+            yy.append(c + 9 / 121 * (p - c))
+            pcw = (p, c)
+        assert abs(yy[-1] - y[-1]) > 1e-9 * abs(y[-1])
+
+
 def test_exponential_decay_and_time_bookkeeping():
     y, t = solve(lambda t, y: -3.0 * y, [2.0], 1e-3, 1.0)
     assert t == pytest.approx(1.0)

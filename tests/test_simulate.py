@@ -421,3 +421,44 @@ def test_a_results_timing_is_said_by_the_run_and_none_once_loaded(tmp_path):
     assert r.timing.steps == 5 and r.timing.total >= r.timing.core > 0
     r.save(tmp_path / "r.nc")
     assert ah.Result.load(tmp_path / "r.nc").timing is None  # it had been an AttributeError
+
+
+def test_the_at_rest_switch_is_the_threads_and_not_the_processes():
+    # A sweep quiets AtRestWarning for its own points. A warning filter would be the process's: while
+    # one thread's point ran under it, another thread's run (a threaded Dask worker) would be silenced.
+    import threading
+
+    from aeroharvest.simulate import AtRestWarning, at_rest_said
+
+    inside, done = threading.Event(), threading.Event()
+    errors = []
+
+    def quiet():
+        try:
+            with at_rest_said():
+                ah.simulate(ah.single(H), 9.0, 2, panels=4)
+                inside.set()
+                done.wait(60)
+        except BaseException as e:  # pragma: no cover - said below
+            errors.append(e)
+            inside.set()
+
+    def loud():
+        inside.wait(60)
+        try:
+            ah.simulate(ah.single(H), 9.0, 2, panels=4)
+        finally:
+            done.set()
+
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        a, b = threading.Thread(target=quiet), threading.Thread(target=loud)
+        a.start(), b.start()
+        a.join(120), b.join(120)
+    assert not errors
+    said = [w for w in got if issubclass(w.category, AtRestWarning)]
+    assert len(said) == 1  # the other thread's run, while the quiet one was inside its switch
+    with warnings.catch_warnings(record=True) as got:  # and the switch is off again after it
+        warnings.simplefilter("always")
+        ah.simulate(ah.single(H), 9.0, 2, panels=4)
+    assert sum(issubclass(w.category, AtRestWarning) for w in got) == 1

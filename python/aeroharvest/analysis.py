@@ -929,6 +929,17 @@ def mean_power(
     ``cycles`` are 0); True insists on whole cycles: a window that holds less than one whole voltage
     cycle of an oscillating harvester is a ValueError; False gives the plain mean of the samples.
     """
+    mp, said = _mean_power(ds, window, fraction, var, rtol, whole_cycles)
+    if said:
+        warnings.warn(said, UserWarning, stacklevel=2)
+    return mp
+
+
+def _mean_power(ds: Any, window: tuple[float, float] | None = None, fraction: float = 0.25, var: str = "theta",
+                rtol: float = 0.01, whole_cycles: bool | None = None) -> tuple[MeanPower, str | None]:
+    """:func:`mean_power`, and the warning it would give (None if none), for callers that say it at
+    their own caller's line: a warning filter is the process's, not the thread's, so catching a
+    warning to say it again is not safe in threads."""
     whole_cycles = checks.flag("whole_cycles", whole_cycles, allow_none=True)
     ds = _dataset(ds)
     _history_var(ds, var)
@@ -962,12 +973,13 @@ def mean_power(
         if whole_cycles:
             raise ValueError(f"{what}: no whole-cycle mean power; widen the window, or pass whole_cycles=False "
                              "(or None) for the plain mean of its samples")
-        warnings.warn(f"{what}: {'their values are' if len(short) > 1 else 'its value is'} the plain mean of the "
-                      "window's samples, biased by the partial cycle (widen the window for a whole-cycle mean)",
-                      UserWarning, stacklevel=2)
+        said = (f"{what}: {'their values are' if len(short) > 1 else 'its value is'} the plain mean of the "
+                "window's samples, biased by the partial cycle (widen the window for a whole-cycle mean)")
+    else:
+        said = None
     partial = np.zeros(P.shape[1], dtype=bool)
     partial[short] = True
-    return MeanPower(out, float(out.sum()), w, detected, cycles, partial)
+    return MeanPower(out, float(out.sum()), w, detected, cycles, partial), said
 
 
 @dataclass(frozen=True)

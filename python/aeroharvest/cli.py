@@ -42,9 +42,9 @@ PAPER_DEFAULT = {
     "initial": {"h": [0.02, -0.02]},
     "output": {"snapshots": [470, 3390, 13700]},
 }
-#: Far-wake cutoff of the default run (chords). It changes the mean power by +0.008 % (whole cycles, REPRODUCTION.md)
-#: and makes the 13,700-step run take about half a minute instead of two; --full-wake keeps the whole
-#: wake of MODEL.md.
+#: Far-wake cutoff of the default run (chords). It changes the mean power of the last 8 s by +0.027 % over
+#: whole voltage cycles (+0.012 % as a plain mean; REPRODUCTION.md) and makes the 13,700-step run take
+#: about half a minute instead of two; --full-wake keeps the whole wake of MODEL.md.
 DEFAULT_WAKE_CHORDS = 40.0
 
 

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import functools
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,6 +196,20 @@ _RCOND_MIN = 1e-13
 _POWER_BLOCK = 64
 
 
+def _lu(a: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """LU factors of square ``a`` for ``scipy.linalg.lu_solve``, or None at an exactly zero pivot.
+
+    LAPACK's getrf called directly: ``scipy.linalg.lu_factor`` says a zero pivot by a warning, and a
+    warning filter (``warnings.catch_warnings``) is the process's, not the thread's, so two flutter
+    points in the threads of one process (a threaded Dask worker) would change each other's filters.
+    """
+    (getrf,) = scipy.linalg.get_lapack_funcs(("getrf",), (a,))
+    lu, piv, info = getrf(a)
+    if info < 0:
+        raise ValueError(f"getrf: argument {-info} is invalid")
+    return None if info > 0 else (lu, piv)
+
+
 def _with_conjugates(roots: tuple[complex, ...]) -> list[complex]:
     """Roots found already, and their conjugates (det Q is real on the real axis): Newton's deflation."""
     return [complex(r) for r in roots] + [complex(r).conjugate() for r in roots]
@@ -303,12 +316,9 @@ class LinearStep:
             return None
         sc = np.exp2(-np.round(np.log2(big_c)))
         Es = E * sr[:, None] * sc[None, :]  # E = diag(1/sr) Es diag(1/sc)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", scipy.linalg.LinAlgWarning)  # an exactly zero pivot
-            try:
-                lu = scipy.linalg.lu_factor(Es, check_finite=False)
-            except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning, ValueError):
-                return None
+        lu = _lu(Es)
+        if lu is None:
+            return None  # an exactly zero pivot
         rcond, info = scipy.linalg.lapack.dgecon(lu[0], np.linalg.norm(Es, 1), norm="1")
         if info != 0 or not rcond >= _RCOND_MIN:
             return None
@@ -412,15 +422,15 @@ class LinearStep:
     def mode(self, mu: complex) -> np.ndarray:
         """Core eigenvector at eigenvalue ``mu`` (null vector of Q(μ)), by two steps of inverse iteration."""
         Q, _ = self.Q(mu)
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-            lu = scipy.linalg.lu_factor(Q, check_finite=False)
-            x = np.ones(Q.shape[0], dtype=complex)
-            for _ in range(2):
-                x = scipy.linalg.lu_solve(lu, x, check_finite=False)
-                x /= np.linalg.norm(x)
-        if np.all(np.isfinite(x)):
-            return x
+        lu = _lu(Q)
+        if lu is not None:
+            with np.errstate(all="ignore"):
+                x = np.ones(Q.shape[0], dtype=complex)
+                for _ in range(2):
+                    x = scipy.linalg.lu_solve(lu, x, check_finite=False)
+                    x /= np.linalg.norm(x)
+            if np.all(np.isfinite(x)):
+                return x
         # μ so close to the root that Q(μ) is singular to the last bit (a zero pivot): its null vector
         # is then the right singular vector of the smallest singular value
         return np.linalg.svd(Q)[2][-1].conj()

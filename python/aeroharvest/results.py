@@ -113,11 +113,9 @@ class Result:
                 raise ValueError(
                     f"window must have t0 < t1 within the run ({t[0]:.6g}, {t[-1]:.6g}) s, got ({t0}, {t1})"
                 )
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            mp = analysis.mean_power(self.ds, window=(float(t0), float(t1)), whole_cycles=whole_cycles)
-        for w_ in caught:  # the fallback to a plain mean, said where the caller asked for it
-            warnings.warn(w_.message, w_.category, stacklevel=2)
+        mp, said = analysis._mean_power(self.ds, window=(float(t0), float(t1)), whole_cycles=whole_cycles)
+        if said:  # the fallback to a plain mean, said where the caller asked for it
+            warnings.warn(said, UserWarning, stacklevel=2)
         # 0 cycles: the plain mean, of a partial cycle or of a constant power (exact then)
         plain = np.asarray(mp.cycles, dtype=np.int64) == 0
         span_s = f"{t0:.4g}..{t1:.4g} s"

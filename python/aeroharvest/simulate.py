@@ -12,11 +12,13 @@ The first three steps are RK4 (the impulsive start from rest, with the starting 
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 import warnings
 import os
 import time as _time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -330,7 +332,23 @@ MAX_INCOMPRESSIBLE_SPEED = 0.3 * 340.0
 
 
 class AtRestWarning(UserWarning):
-    """A run starts at rest, so nothing will move (sweeps filter it per point and say it once)."""
+    """A run starts at rest, so nothing will move (sweeps say it once, not per point)."""
+
+
+_quiet = threading.local()
+
+
+@contextlib.contextmanager
+def at_rest_said() -> Iterator[None]:
+    """Within it, this thread's runs do not give :class:`AtRestWarning` (a sweep has said it once for all
+    its points). A switch of the thread, where a warning filter would be the process's: the points of
+    a threaded Dask worker run side by side."""
+    before = getattr(_quiet, "at_rest", False)
+    _quiet.at_rest = True
+    try:
+        yield
+    finally:
+        _quiet.at_rest = before
 
 
 def starts_at_rest(q0: ArrayLike, qdot0: ArrayLike) -> bool:
@@ -345,7 +363,7 @@ def _warn_at_start(why: str | None, case: dict) -> None:
     move (a start at rest: the mean power of any speed is then 0 W)."""
     if why:
         warnings.warn(why, stacklevel=3)
-    if starts_at_rest(case["q0"], case["qdot0"]):
+    if starts_at_rest(case["q0"], case["qdot0"]) and not getattr(_quiet, "at_rest", False):
         warnings.warn("q0 and qdot0 are zero: flat plates at rest in a uniform stream feel no load, so nothing will "
                       "move at any speed (0 W); give an initial perturbation, e.g. q0=[[0.01, 0, 0]] * n (1 cm of "
                       "plunge; in a case file, initial.h)", AtRestWarning, stacklevel=3)

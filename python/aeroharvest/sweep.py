@@ -622,10 +622,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
         return ds
     stopped = None
     try:
-        from .simulate import AtRestWarning
+        from .simulate import at_rest_said
 
-        with warnings.catch_warnings():  # run_sweep said it once for the whole sweep
-            warnings.simplefilter("ignore", AtRestWarning)
+        with at_rest_said():  # run_sweep said it once for the whole sweep
             res = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
     except ah.SimulationError as e:
         # A run that diverged, passed a bound or made the plates touch is an outcome of this point
