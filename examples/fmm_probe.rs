@@ -3,7 +3,7 @@
 //! `cargo run --release --example fmm_probe -- N TOL LEAF THETA DELTA LENGTH [check]`
 //! (two rolled-up sheets of N/2 vortices over LENGTH m, Krasny core DELTA m; "check" also runs the
 //! direct sum and prints max|u_fmm − u_direct| / max|u_direct|; REPS=k sets the repeats, 5 by default; SCOPE=1 runs each on a
-//! rayon worker, as the Python bindings do). LENGTH may instead be `file:PATH`,
+//! rayon worker, as the Python bindings do; DUMP=PATH writes the velocities). LENGTH may instead be `file:PATH`,
 //! a little-endian f64 file of (x, y, Γ) rows (e.g. a simulator wake); N is then ignored.
 use aeroharvest::fmm::{FmmParams, SourceTree};
 use aeroharvest::kernel::self_induced_velocity;
@@ -88,6 +88,12 @@ fn main() {
         direct as f64 / (n as f64 * n as f64),
         100.0 * separated as f64 / direct.max(1) as f64
     );
+    // DUMP=PATH writes the velocities (u then v, little-endian f64, input order): for bit-for-bit
+    // comparisons of two builds.
+    if let Ok(path) = std::env::var("DUMP") {
+        let bytes: Vec<u8> = u.iter().chain(&v).flat_map(|f| f.to_le_bytes()).collect();
+        std::fs::write(&path, bytes).expect("writable DUMP path");
+    }
     if check {
         let (mut ud, mut vd) = (vec![0.0; n], vec![0.0; n]);
         let t0 = Instant::now();
