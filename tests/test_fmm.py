@@ -169,6 +169,43 @@ def test_a_target_where_the_field_cancels():
     assert np.abs(got - ref).max() <= 1e-10 * scale
 
 
+def _ring_about_a_centre() -> tuple[np.ndarray, np.ndarray, float]:
+    """1,000 equal vortices on a unit circle about an opposite one of 0.99 of the strength that
+    would hold the ring still: the field cancels to 2e-3 of its terms everywhere."""
+    a = 2 * np.pi * np.arange(1000) / 1000
+    p = np.vstack([np.column_stack([np.cos(a), np.sin(a)]), [[0.0, 0.0]]])
+    return p, np.concatenate([np.ones(1000), [-999 / 2 * 0.99]]), 0.0
+
+
+def _opposite_rows() -> tuple[np.ndarray, np.ndarray, float]:
+    """Two rows of 1,000 opposite vortices 1e-6 apart, δ = 0.01: a dipole sheet (2e-5)."""
+    x = np.linspace(0.0, 1.0, 1000)
+    p = np.concatenate([np.column_stack([x, 0 * x]), np.column_stack([x, 0 * x + 1e-6])])
+    return p, np.concatenate([np.ones(1000), -np.ones(1000)]), 0.01
+
+
+def _dipole_pairs() -> tuple[np.ndarray, np.ndarray, float]:
+    """1,500 random pairs of opposite vortices 1e-5 apart, δ = 0.01 (2e-5)."""
+    rng = np.random.default_rng(1)
+    c, a = rng.random((1500, 2)), rng.uniform(0, 2 * np.pi, 1500)
+    p = np.concatenate([c, c + 1e-5 * np.column_stack([np.cos(a), np.sin(a)])])
+    return p, np.concatenate([np.ones(1500), -np.ones(1500)]), 0.01
+
+
+@pytest.mark.parametrize("cloud", [_ring_about_a_centre, _opposite_rows, _dipole_pairs])
+@pytest.mark.parametrize("tol", [1e-6, 1e-10, 1e-13])
+def test_a_field_that_cancels_everywhere_keeps_the_bound_on_its_terms(cloud, tol):
+    # Found by an adversarial search (2026-12-24): where the field cancels over the whole cloud, the
+    # error relative to max|u| reached 3-65 × tol (kernels.py says so); what the a-priori bounds
+    # guarantee, tol × the terms' size, holds (measured at most 0.12 of it, on the ring).
+    p, g, delta = cloud()
+    ref = ah.self_induced_velocity(p, g, delta, method="direct")
+    got = ah.self_induced_velocity(p, g, delta, method="fmm", tol=tol)
+    scale = term_scale(p, p, g, delta)
+    assert np.abs(ref).max() < 3e-3 * scale  # the regime: |u| far below its terms everywhere
+    assert np.abs(got - ref).max() <= tol * scale
+
+
 def simulator_wake(rng: np.random.Generator, n: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """One wake sheet as the simulator sheds it: a vortex every `spacing` along x, rolling up into
     tight clusters every 200 spacings (points crowd to a few spacings of each centre), with a

@@ -16,9 +16,15 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
   all targets) for a self-induction or any field sampled where it is strong; measured errors are
   typically 100–1000× below. The a-priori bounds behind the choice of orders hold per interacting
   pair of cells, relative to Σ|Γ_s|/|c_t − c_s|, so what is guaranteed in every case is
-  ``tol · max_i Σ_k |Γ_k| r_ik/(2π(r_ik² + δ²))``, the size of the terms: at a few targets where the
-  field cancels (|u| far below its terms) no summation, the direct one included, is accurate
-  relative to |u| itself. Far cells use the singular kernel plus,
+  ``tol · S`` with ``S = max_i Σ_k |Γ_k| r_ik/(2π(r_ik² + δ²))``, the size of the terms (measured
+  errors at most 0.12·tol·S). The promise relative to max|u| rests on max|u| being comparable to S:
+  0.14–1 on the tests' clouds and simulator wakes (0.27 for two harvesters' 27,400 vortices). Where
+  the field cancels over the whole cloud it fails: a ring of equal vortices about an opposite one of
+  nearly the strength that holds it still (max|u| = 2e-3 S) gave 48–65 × tol·max|u|, two rows of
+  opposite vortices 1e-6 apart or dipole pairs far closer than δ (2e-5 S) 3–15 ×; ask for a tol
+  smaller by max|u|/S there (a field that cancels everywhere is also where the direct sum's own
+  round-off, ~1e-16 S, is largest relative to |u|). At a few targets where the field cancels no
+  summation is accurate relative to |u| itself. Far cells use the singular kernel plus,
   where the Krasny core is not negligible (δ²/r² > 0.1·tol), its far-field correction (the series
   Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in z and z̄, terms and orders chosen per pair so that it
   keeps 0.1·tol); pairs too close for that are summed directly (at tol ≥ 2.3e-11 with reciprocals
@@ -153,8 +159,9 @@ def induced_velocity(
     gamma : (N,) circulations (m²/s, clockwise positive).
     delta : Krasny core (m), >= 0; 0 is the singular kernel.
     method : "auto", "direct" or "fmm" (see the module docstring).
-    tol : relative tolerance of the FMM, in [1e-13, 1e-6]; checked for every method, used by "fmm" and
-        "auto" (when it takes the FMM).
+    tol : relative tolerance of the FMM, in [1e-13, 1e-6], relative to max|u| where the field does not
+        cancel over the whole cloud (the module docstring says what is promised and where it is
+        weaker); checked for every method, used by "fmm" and "auto" (when it takes the FMM).
 
     Returns
     -------
