@@ -18,7 +18,7 @@ fn wake(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     wake_cloud::wake(n, 100.0)
 }
 
-/// Two rolled-up wake sheets, 100 m long, 0.25 m apart at the plates, a spiral every 0.5 m
+/// Two rolled-up wake sheets, 100 m long, 0.125 m apart at the plates (y = ±0.0625 m), a spiral every 0.5 m
 /// (the same cloud as scripts/bench_fmm.py and tests/test_fmm.py).
 const TOL: f64 = 1e-10;
 

@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import shlex
 import statistics
 import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_fmm import machine  # noqa: E402  (CPU model, cores and load, as that benchmark records them)
 
 import numpy as np
 
@@ -114,7 +116,7 @@ def main() -> None:
                 row[f"fmm_ms_{tol:g}"], row[f"err_{tol:g}"] = t, err
             rows.append(row)
             print(json.dumps(row), flush=True)
-    meta = {"date": datetime.now(timezone.utc).isoformat(timespec="minutes"), "machine": platform.processor(),
+    meta = {"date": datetime.now(timezone.utc).isoformat(timespec="minutes"), "machine": machine(),
             "threads": _core.thread_count(), "simd": _core.simd_level(), "delta_m": delta,
             "auto_crossover_core": _core.FMM_AUTO_CROSSOVER_CORE}
     Path(a.out + ".json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
@@ -126,7 +128,7 @@ def main() -> None:
         cells += [f"{r[f'fmm_ms_{t:g}']:.2f} [{r[f'err_{t:g}']:.1e}]" for t in a.tols]
         cells.append(f"{r['direct_ms'] / r[f'fmm_ms_{a.tols[0]:g}']:.2f}×")
         lines.append("| " + " | ".join(cells) + " |")
-    note = (f"\n{meta['date']}, {meta['threads']} threads, SIMD {meta['simd']}, δ = {delta:.6g} m; "
+    note = (f"\n{meta['date']}, {meta['machine']}, {meta['threads']} threads, SIMD {meta['simd']}, δ = {delta:.6g} m; "
             f"`{shlex.join(['python', 'scripts/bench_fmm_core.py', *sys.argv[1:]])}`\n")
     Path(a.out + ".md").write_text("\n".join(lines) + "\n" + note)
     plot(rows, sorted(a.tols, reverse=True), Path(a.out + ".png"))

@@ -46,7 +46,7 @@ def clustered(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def wake(rng: np.random.Generator, n: int, length: float = 100.0) -> tuple[np.ndarray, np.ndarray]:
-    """Two rolled-up wake sheets, 0.25 m apart at the plates, ``length`` m long (a long thin cloud),
+    """Two rolled-up wake sheets, 0.125 m apart at the plates (y = ±0.0625 m), ``length`` m long (a long thin cloud),
     with a spiral every 0.5 m and sinusoidal, anti-phase shed circulation."""
     per = n // 2
     s = np.arange(per) / per * length
