@@ -786,6 +786,14 @@ def test_public_names_and_array_annotations():
         assert hints["x"] == ArrayLike and hints["t"] == ArrayLike, f.__name__
     assert typing.get_type_hints(an.fit_ellipse)["y"] == ArrayLike
     assert typing.get_type_hints(an.hopf_speed)["speeds"] == ArrayLike
+    # a run's result is typed as one (its Dataset, or the Result around it), not as Any
+    from aeroharvest import plotting as pl
+    from aeroharvest.results import Result, ResultLike
+
+    assert ResultLike == (xr.Dataset | Result)
+    for f in (an.mean_power, an.steady_window, an.harvester_params, an.wake_symmetry, an.plunge_growth_rates,
+              pl.time_histories, pl.phase_portrait, pl.wake_snapshot, pl.summary, pl.animate_wake, pl.case_title):
+        assert typing.get_type_hints(f)["ds"] == ResultLike, f.__name__
 
 
 def test_hopf_from_growth_rates_is_the_zero_of_sigma_and_its_error_is_calibrated():

@@ -27,10 +27,12 @@ import scipy.fft
 import scipy.optimize
 import scipy.signal
 import scipy.stats
+import xarray as xr
 from numpy.typing import ArrayLike
 
 from . import checks
 from .checks import integer, real
+from .results import ResultLike
 
 # numpy < 2 has it as trapz (the pinned minimum is 1.26)
 _trapezoid = getattr(np, "trapezoid", None) or np.trapz
@@ -706,7 +708,7 @@ def lco_amplitude(x: ArrayLike, xdot: ArrayLike) -> float:
 _DOT = {"h": "hdot", "theta": "thetadot"}
 
 
-def _dataset(ds: Any) -> Any:
+def _dataset(ds: ResultLike) -> xr.Dataset:
     """A result's Dataset: an xarray Dataset as it is, or a :class:`~aeroharvest.Result`'s ``.ds``."""
     inner = getattr(ds, "ds", None)
     if inner is not None and hasattr(inner, "data_vars"):
@@ -718,14 +720,14 @@ def _dataset(ds: Any) -> Any:
     return ds
 
 
-def _history_var(ds: Any, var: str) -> None:
+def _history_var(ds: ResultLike, var: str) -> None:
     """``var`` must be a time history per harvester (dimensions (time, harvester))."""
     names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "harvester")]
     if var not in names:
         raise ValueError(f"var must be a time history per harvester, one of {names}, got {var!r}")
 
 
-def _case(ds: Any) -> dict:
+def _case(ds: ResultLike) -> dict:
     c = ds.attrs.get("case")
     if c is None:
         return {}
@@ -737,7 +739,7 @@ def _case(ds: Any) -> dict:
     return dict(c)
 
 
-def harvester_params(ds: Any) -> list[dict]:
+def harvester_params(ds: ResultLike) -> list[dict]:
     """Per-harvester parameters from ``attrs['case']`` (``layout.harvesters``, ``harvesters`` or a
     single ``harvester`` dict), or from variables ``harvester_<name>`` on dimension harvester."""
     k = ds.sizes["harvester"]
@@ -762,7 +764,7 @@ def harvester_params(ds: Any) -> list[dict]:
     return hs
 
 
-def _steady_time(ds: Any, t: np.ndarray, n: int, var: str, rtol: float) -> tuple[float, float] | None:
+def _steady_time(ds: ResultLike, t: np.ndarray, n: int, var: str, rtol: float) -> tuple[float, float] | None:
     """Steady window common to every oscillating harvester (the latest start), from ``var``.
 
     A harvester that stays (nearly) at rest, e.g. the middle plate of a symmetric three-plate array,
@@ -786,7 +788,7 @@ def _steady_time(ds: Any, t: np.ndarray, n: int, var: str, rtol: float) -> tuple
     return max(starts), float(t[-1])
 
 
-def _completed(ds: Any) -> int:
+def _completed(ds: ResultLike) -> int:
     """Number of valid time samples (the run may have stopped on a fault)."""
     n = ds.sizes["time"]
     sc = ds.attrs.get("steps_completed")
@@ -796,7 +798,7 @@ def _completed(ds: Any) -> int:
 
 
 def steady_window(
-    ds: Any, var: str = "theta", rtol: float = 0.01, fraction: float = 0.25
+    ds: ResultLike, var: str = "theta", rtol: float = 0.01, fraction: float = 0.25
 ) -> tuple[tuple[float, float], bool]:
     """``(window, detected)``: the steady window of ``var`` for all harvesters if one is detected
     (see :func:`steady_state`), otherwise the last ``fraction`` of the run and ``detected = False``.
@@ -891,7 +893,7 @@ class MeanPower:
     partial cycle"""
 
 
-def _power(ds: Any, n: int) -> np.ndarray:
+def _power(ds: ResultLike, n: int) -> np.ndarray:
     """V²/R (W) on (time, harvester); R from the case, else the ``power`` variable."""
     if "V" in ds:
         hs = harvester_params(ds)
@@ -908,7 +910,7 @@ def _power(ds: Any, n: int) -> np.ndarray:
 
 
 def mean_power(
-    ds: Any,
+    ds: ResultLike,
     window: tuple[float, float] | None = None,
     fraction: float = 0.25,
     var: str = "theta",
@@ -935,7 +937,7 @@ def mean_power(
     return mp
 
 
-def _mean_power(ds: Any, window: tuple[float, float] | None = None, fraction: float = 0.25, var: str = "theta",
+def _mean_power(ds: ResultLike, window: tuple[float, float] | None = None, fraction: float = 0.25, var: str = "theta",
                 rtol: float = 0.01, whole_cycles: bool | None = None) -> tuple[MeanPower, str | None]:
     """:func:`mean_power`, and the warning it would give (None if none), for callers that say it at
     their own caller's line: a warning filter is the process's, not the thread's, so catching a
@@ -1020,7 +1022,7 @@ class LCOSummary:
         return d
 
 
-def _rate(ds: Any, name: str, n: int, t: np.ndarray) -> np.ndarray:
+def _rate(ds: ResultLike, name: str, n: int, t: np.ndarray) -> np.ndarray:
     dot = _DOT.get(name)
     if dot is not None and dot in ds:
         return np.asarray(ds[dot].values[:n], dtype=float)
@@ -1028,7 +1030,7 @@ def _rate(ds: Any, name: str, n: int, t: np.ndarray) -> np.ndarray:
 
 
 def lco_summary(
-    ds: Any,
+    ds: ResultLike,
     var: str = "theta",
     window: tuple[float, float] | None = None,
     rtol: float = 0.01,
@@ -1075,7 +1077,7 @@ def lco_summary(
 # plate geometry and wake snapshots from the Dataset
 
 
-def _positions(ds: Any) -> np.ndarray:
+def _positions(ds: ResultLike) -> np.ndarray:
     """Rest positions (K, 2) of the reference points (m), from attrs['case'] (``layout.positions`` or
     ``positions``) or variables ``harvester_x``/``harvester_y``."""
     case = _case(ds)
@@ -1091,7 +1093,7 @@ def _positions(ds: Any) -> np.ndarray:
     raise ValueError("the Dataset's attrs['case'] has no layout positions (case['layout']['positions'])")
 
 
-def _geometry(ds: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _geometry(ds: ResultLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rest positions (K, 2) in m, semichords b (K,) in m and reference-point parameters a (K,)."""
     pos = _positions(ds)
     hs = harvester_params(ds)
@@ -1103,7 +1105,7 @@ def _geometry(ds: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return pos, b, a
 
 
-def _snapshot(ds: Any, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _snapshot(ds: ResultLike, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(step, x, y, Γ, shedding plate) of the wake vortices of one snapshot, padding removed."""
     if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
         raise ValueError("the Dataset holds no wake snapshot (request snapshots when running)")
@@ -1122,7 +1124,7 @@ def _snapshot(ds: Any, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.n
 # mirror symmetry of a vertical array (the paper's Fig. 13 and 14)
 
 
-def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
+def _mirror_pairs(ds: ResultLike) -> tuple[list[tuple[int, int]], float]:
     """Pairs (i, j) of harvesters that mirror each other about the array's horizontal midline, and the
     midline's height y_m (m). Harvester i at y_i mirrors j with y_j = 2 y_m − y_i at the same x."""
     pos = _positions(ds)
@@ -1146,7 +1148,7 @@ def _mirror_pairs(ds: Any) -> tuple[list[tuple[int, int]], float]:
     return pairs, ym
 
 
-def plunge_growth_rates(ds: Any, window: tuple[float, float]) -> list[GrowthRate | None]:
+def plunge_growth_rates(ds: ResultLike, window: tuple[float, float]) -> list[GrowthRate | None]:
     """Each harvester's :func:`growth_rate` of its plunge h over ``window`` (s): about 0 on a limit
     cycle, < 0 a transient dying out, > 0 one still growing; None where the window holds too few
     cycles to tell."""
@@ -1163,7 +1165,7 @@ def plunge_growth_rates(ds: Any, window: tuple[float, float]) -> list[GrowthRate
     return out
 
 
-def mirror_symmetric_start(ds: Any) -> bool:
+def mirror_symmetric_start(ds: ResultLike) -> bool:
     """Whether a run started exactly mirror-symmetric: a layout of identical mirror pairs (about the
     array's horizontal midline) whose initial (h, θ, V, ḣ, θ̇) are each other's negatives (and zero
     for a plate on the midline), as the paper's anti-phase start h = ±20 mm. Such a start excites
@@ -1187,7 +1189,7 @@ def mirror_symmetric_start(ds: Any) -> bool:
 
 
 def symmetry_defect(
-    ds: Any, var: str = "h", window: tuple[float, float] | None = None
+    ds: ResultLike, var: str = "h", window: tuple[float, float] | None = None
 ) -> dict[tuple[int, int], float]:
     """How far the motion is from mirror symmetry about the array's midline, per mirror pair (i, j).
 
@@ -1217,7 +1219,7 @@ def symmetry_defect(
 
 
 def symmetry_trend(
-    ds: Any, var: str = "h", windows: int = 10
+    ds: ResultLike, var: str = "h", windows: int = 10
 ) -> tuple[np.ndarray, dict[tuple[int, int], np.ndarray]]:
     """:func:`symmetry_defect` in ``windows`` consecutive equal time windows: ``(t_mid, defects)``
     with t_mid (s) the window centres and one array of defects per mirror pair. A flow that tends to
@@ -1232,7 +1234,7 @@ def symmetry_trend(
     return 0.5 * (edges[:-1] + edges[1:]), {p: np.array([r[p] for r in res]) for p in res[0]}
 
 
-def wake_symmetry(ds: Any, snapshot: int = -1, extent: float | None = None) -> dict[tuple[int, int], dict[str, float]]:
+def wake_symmetry(ds: ResultLike, snapshot: int = -1, extent: float | None = None) -> dict[tuple[int, int], dict[str, float]]:
     """Mirror symmetry of the wake of one snapshot, per mirror pair (i, j) with i ≠ j.
 
     Each vortex of plate i is mirrored about the midline (y → 2 y_m − y, Γ → −Γ) and matched with the

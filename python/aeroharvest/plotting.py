@@ -33,6 +33,7 @@ from matplotlib.ticker import NullFormatter, ScalarFormatter
 from . import analysis as an
 from . import checks
 from .checks import flag, integer
+from .results import ResultLike
 
 __all__ = [
     "animate_wake",
@@ -91,7 +92,7 @@ def _maybe_save(fig: Figure, path: str | Path | None) -> Figure:
 # reading the case
 
 
-def plate_segments(ds: Any, step: int) -> np.ndarray:
+def plate_segments(ds: ResultLike, step: int) -> np.ndarray:
     """Leading- and trailing-edge positions (K, 2, 2) in m of every plate at time index ``step``.
 
     A chordwise offset s from the reference point sits at (x_ref, y_ref − h) + s (cos θ, −sin θ); the
@@ -109,7 +110,7 @@ def plate_segments(ds: Any, step: int) -> np.ndarray:
     return np.stack([np.stack([x[:, 0], y[:, 0]], -1), np.stack([x[:, 1], y[:, 1]], -1)], axis=1)
 
 
-def case_title(ds: Any) -> str:
+def case_title(ds: ResultLike) -> str:
     """A short title naming the case: number of harvesters, layout with its spacing (vertical d/b;
     tandem gap/b, trailing edge to the next leading edge; staggered d/b and stagger/b), U∞ and N, and
     where a run that did not complete stopped."""
@@ -186,7 +187,7 @@ def _layout_text(pos: np.ndarray, b: np.ndarray, a: np.ndarray) -> str:
     return "staggered"
 
 
-def _valid(ds: Any) -> int:
+def _valid(ds: ResultLike) -> int:
     return an._completed(ds)
 
 
@@ -200,7 +201,7 @@ def _label(var: str) -> str:
 
 
 def time_histories(
-    ds: Any,
+    ds: ResultLike,
     variables: Sequence[str] = ("h", "theta", "V", "power"),
     window: tuple[float, float] | None = None,
     path: str | Path | None = None,
@@ -271,7 +272,7 @@ def _line_style(i: int) -> str | tuple:
     return _STYLES[i % 4] if i < 20 else (0, (1 + i % 7, 1 + (i // 7) % 5))
 
 
-def _variable(ds: Any, var: str, n: int) -> np.ndarray:
+def _variable(ds: ResultLike, var: str, n: int) -> np.ndarray:
     if var == "power" and "power" not in ds:
         return an._power(ds, n)
     if var not in DISPLAY:
@@ -281,7 +282,7 @@ def _variable(ds: Any, var: str, n: int) -> np.ndarray:
     return np.asarray(ds[var].values[:n], dtype=float)
 
 
-def _run_window(ds: Any) -> tuple[tuple[float, float], bool] | None:
+def _run_window(ds: ResultLike) -> tuple[tuple[float, float], bool] | None:
     """``(window, detected)``: the one window every figure of a run uses, the window of
     :func:`aeroharvest.analysis.mean_power` (the steady window of θ, else the last quarter), as its
     first and last samples; None when the run is too short for one."""
@@ -295,7 +296,7 @@ def _run_window(ds: Any) -> tuple[tuple[float, float], bool] | None:
     return (float(t[m][0]), float(t[m][-1])), bool(detected)
 
 
-def _no_window_reason(ds: Any, n: int, what: str) -> str:
+def _no_window_reason(ds: ResultLike, n: int, what: str) -> str:
     """Why the run has no window for ``what`` ("a spectrum"): NaN samples of θ or V (the variables
     the window is found from; a run does not stop on them, so a fault inside it, or a damaged file)
     rather than the run's length, where there are any."""
@@ -325,7 +326,7 @@ def _one_cycle(x: np.ndarray, t: np.ndarray) -> bool:
 
 
 def phase_portrait(
-    ds: Any,
+    ds: ResultLike,
     var: str = "theta",
     window: tuple[float, float] | None = None,
     harvesters: Sequence[int] | None = None,
@@ -385,7 +386,7 @@ def phase_portrait(
 # wake
 
 
-def _time_index(ds: Any, snapshot: int, step: int) -> int:
+def _time_index(ds: ResultLike, snapshot: int, step: int) -> int:
     """Time index of a snapshot: the sample at its snapshot_time, else its step; never past the last
     completed sample (a stopped run's plates are drawn where it stopped)."""
     n = _valid(ds)
@@ -398,7 +399,7 @@ def _time_index(ds: Any, snapshot: int, step: int) -> int:
     return min(step, n - 1)
 
 
-def _stopped(ds: Any) -> tuple[int, float] | None:
+def _stopped(ds: ResultLike) -> tuple[int, float] | None:
     """(last completed step, its time in s) of a run that did not complete, else None."""
     if ds.attrs.get("status") in (None, "completed"):
         return None
@@ -406,7 +407,7 @@ def _stopped(ds: Any) -> tuple[int, float] | None:
     return n - 1, float(ds["time"].values[n - 1])
 
 
-def _snapshot_line(ds: Any, snapshot: int) -> str:
+def _snapshot_line(ds: ResultLike, snapshot: int) -> str:
     """The wake panel's second title line: the snapshot's step and time, and for a run that did not
     complete, that this is its last snapshot and where the run stopped."""
     s = snapshot % ds.sizes["snapshot"]
@@ -444,7 +445,7 @@ def _weak(g: np.ndarray, plate: np.ndarray) -> np.ndarray:
     return weak
 
 
-def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
+def _draw_wake(ax: Axes, ds: ResultLike, snapshot: int, size: float = 4.0) -> list:
     step, x, y, g, plate = an._snapshot(ds, snapshot)
     ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
     artists = []
@@ -462,7 +463,7 @@ def _draw_wake(ax: Axes, ds: Any, snapshot: int, size: float = 4.0) -> list:
     return artists
 
 
-def _plate_labels(ax: Axes, ds: Any, segs: np.ndarray, **kw: Any) -> list:
+def _plate_labels(ax: Axes, ds: ResultLike, segs: np.ndarray, **kw: Any) -> list:
     """Each harvester's index (as in the time histories' legend) left of its leading edge, offset by
     the edges' height order: the lowest one's below its edge, the highest one's above, any between
     beside it (the labels of plates that touch had sat on each other). Plates in one row at rest
@@ -501,7 +502,7 @@ def _wake_legend(ax: Axes, g: np.ndarray, plate: np.ndarray) -> None:
 
 
 def wake_snapshot(
-    ds: Any,
+    ds: ResultLike,
     snapshot: int = -1,
     ax: Axes | None = None,
     path: str | Path | None = None,
@@ -563,7 +564,7 @@ def _near_field_view(seg: np.ndarray, wakes: list, extent_chords: float) -> tupl
     return (x0, x1), (float(ys.min()) - 0.5 * c, float(ys.max()) + 0.5 * c)
 
 
-def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Figure:
+def summary(ds: ResultLike, path: str | Path | None = None, window: Any = "auto") -> Figure:
     """Time histories (h, θ, V, power) above the last wake snapshot, in one figure (for ``run``).
 
     ``window`` (s, a pair) is shaded in the time histories; "auto" (default) shades the window of
@@ -594,7 +595,7 @@ def summary(ds: Any, path: str | Path | None = None, window: Any = "auto") -> Fi
     return _maybe_save(fig, path)
 
 
-def _no_wake(ax: Axes, ds: Any) -> None:
+def _no_wake(ax: Axes, ds: ResultLike) -> None:
     """The wake panel of a result without a snapshot: the plates at their last pose, and why."""
     n = _valid(ds)
     stop = _stopped(ds)
@@ -630,7 +631,7 @@ def _no_wake(ax: Axes, ds: Any) -> None:
 
 
 def animate_wake(
-    ds: Any, path: str | Path, fps: int = 10, every: int = 1, dpi: int = 100, size: float = 3.0,
+    ds: ResultLike, path: str | Path, fps: int = 10, every: int = 1, dpi: int = 100, size: float = 3.0,
     extent_chords: float | None = 20.0,
 ) -> Path:
     """An animation of the wake snapshots (every ``every``-th) with the plates, written to ``path``.

@@ -205,6 +205,10 @@ class Result:
         return cls(ds)
 
 
+#: What the analysis and plotting functions take as a run's result: its Dataset, or the Result around it.
+ResultLike = xr.Dataset | Result
+
+
 #: Global attributes aeroharvest writes itself (results, sweeps, post-flutter), which simulate(attrs=...)
 #: may not set.
 RESERVED_ATTRS = ("Conventions", "format", "case", "status", "steps_completed", "aeroharvest_version", "sign_conventions",
