@@ -223,6 +223,39 @@ def test_a_checkpoint_loaded_as_a_result_says_what_it_is(tmp_path):
         Result.load(ck)
 
 
+def test_a_second_ctrl_c_before_the_first_checkpoint_says_nothing_was_saved(tmp_path, monkeypatch):
+    # Two Ctrl-C within one step, before any checkpoint: the message had said the file "holds the run up
+    # to its last checkpoint", and resume then found no file (a stress test)
+    import signal
+
+    from aeroharvest import aero
+
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        pytest.skip("SIGINT has a handler of its own here, or is ignored (a process started in the background)")
+    ck = tmp_path / "ck.nc"
+    calls, orig = {"n": 0}, aero.Aerodynamics.convect
+
+    def twice(self, dt):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), signal.SIGINT)
+        orig(self, dt)
+
+    monkeypatch.setattr(aero.Aerodynamics, "convect", twice)
+    kw = {**CASE, "snapshots": [0, 20]}
+    with pytest.raises(KeyboardInterrupt) as info:
+        ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **kw)
+    assert str(info.value) == f"the run stopped before its first checkpoint: {ck} was not written, so there is nothing to resume"
+    assert not ck.exists()
+    monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+    ah.simulate(layout(), 9.0, 30, checkpoint=ck, checkpoint_every=20, **kw)  # after one: it holds the run
+    calls["n"] = 0
+    monkeypatch.setattr(aero.Aerodynamics, "convect", twice)
+    with pytest.raises(KeyboardInterrupt, match=r"holds the run up to its last checkpoint"):
+        ah.resume(ck, steps=60)
+
+
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
 def test_a_signal_in_a_python_run_checkpoints_the_step_and_says_where(tmp_path, monkeypatch, name):
     # simulate() from Python: Ctrl-C raises KeyboardInterrupt naming the checkpoint and its step (it had
@@ -257,3 +290,22 @@ def test_a_signal_in_a_python_run_checkpoints_the_step_and_says_where(tmp_path, 
         assert info.value.code == 143 and info.value.checkpoint == str(ck) and isinstance(info.value, SystemExit)
     assert load_checkpoint(ck).step == 45
     assert_identical(full, ah.resume(ck))
+
+
+def test_a_checkpoint_path_that_holds_a_result_or_another_file_is_refused(tmp_path):
+    # checkpoint="run.nc" had overwritten the result run.nc without a word, and loading it then said the
+    # result was "beside it" (a stress test); an old checkpoint is still replaced, as by a rerun
+    kw = {**CASE, "snapshots": [0]}
+    res = tmp_path / "run.nc"
+    ah.simulate(layout(), 9.0, 5, **kw).save(res)
+    other = tmp_path / "notes.txt"
+    other.write_text("mine")
+    for path in (res, other):
+        before = path.read_bytes()
+        with pytest.raises(ValueError, match=r"checkpoint: .* exists and is not an aeroharvest checkpoint"):
+            ah.simulate(layout(), 9.0, 5, checkpoint=path, **kw)
+        assert path.read_bytes() == before
+    ck = tmp_path / "run.checkpoint.nc"
+    ah.simulate(layout(), 9.0, 5, checkpoint=ck, **kw)
+    ah.simulate(layout(), 9.0, 8, checkpoint=ck, **kw)
+    assert load_checkpoint(ck).step == 8

@@ -462,3 +462,48 @@ def test_the_at_rest_switch_is_the_threads_and_not_the_processes():
         warnings.simplefilter("always")
         ah.simulate(ah.single(H), 9.0, 2, panels=4)
     assert sum(issubclass(w.category, AtRestWarning) for w in got) == 1
+
+
+def test_a_fluid_whose_added_inertia_passes_the_plates_is_said_at_the_start_and_at_the_stop():
+    # At ρ = 30 kg/m³ (a stress test) the run stopped at step 4 with a bare "corrector did not converge",
+    # and in water as a physical fault (|θ| = 764° at step 2): the coupling iteration cannot converge once
+    # the fluid's apparent inertia passes the plate's (measured: 19 passes at 0.90, none converging at 1.02).
+    from aeroharvest.simulate import _heavy_fluid
+
+    ratio, why = _heavy_fluid(ah.single(H), 30.0)
+    # thin-aerofoil theory's apparent inertia about the reference point, ρπb⁴(1/8 + a²), over I_p
+    assert ratio == pytest.approx(30.0 * np.pi * H.b**4 * (1 / 8 + H.a**2) / H.I_p, rel=1e-14)
+    assert "in pitch" in why and _heavy_fluid(ah.single(H), 1.225) is None  # air: 0.05
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        with pytest.raises(ah.SimulationError, match=r"the fluid is heavy for the coupling iteration, so the stop may "
+                                                     r"be numerical: the fluid's added inertia is 1.22 x harvester 0"):
+            ah.simulate(ah.single(H), 5.0, 300, panels=10, rho=30.0, q0=[[0.01, 0, 0]])
+    assert any("added inertia is 1.22 x" in str(w.message) for w in got)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # air: no such warning
+        ah.simulate(ah.single(H), 5.0, 20, panels=10, q0=[[0.01, 0, 0]])
+
+
+def test_a_strong_coupling_counts_in_the_fastest_period_and_a_stiff_circuit_in_the_stop_message():
+    # λ = 1 N/V stiffens the open-circuit plunge to a 3.1 ms period, under one default step: the run had
+    # stopped "out of bounds" with no word of the step (a stress test)
+    from aeroharvest.simulate import shortest_period
+
+    strong = H.replace(lam=1.0)
+    k_open = H.k_h + 1.0 / (H.span * H.C_eq)
+    assert shortest_period(ah.single(strong)) < 2 * np.pi * np.sqrt((H.m + H.m_f) / k_open) * 1.01
+    sc = shortest_period(ah.single(H.replace(lam=0.0)))
+    assert shortest_period(ah.single(H)) == sc  # Erturk's own: R C_eq ω = 0.4, the short circuit's period
+    with pytest.warns(UserWarning, match="steps per period of the fastest structural mode"):
+        with pytest.raises(ah.SimulationError, match="the time step is coarse"):
+            ah.simulate(ah.single(strong), 5.0, 200, panels=10, q0=[[0.01, 0, 0]])
+    # dt/(R C_eq) = 1 under circuit="hamming": the corrector needs more than the default 20 passes
+    R = 0.005 / H.C_eq
+    with pytest.raises(ah.SimulationError, match=r"circuit of harvester 0 is stiff for the corrector \(dt/\(R C_eq\) = 1: "
+                                                 r"each pass shrinks its change only by 0.375\): use circuit='auto' or "
+                                                 r"'exact', or max_iterations >= 26"):
+        ah.simulate(ah.single(H.replace(R=R)), 5.0, 50, panels=10, q0=[[0.005, 0, 0]], circuit="hamming")
+    r = ah.simulate(ah.single(H.replace(R=R)), 5.0, 50, panels=10, q0=[[0.005, 0, 0]], circuit="hamming",
+                    max_iterations=26)
+    assert int(r.ds["iterations"].max()) <= 26

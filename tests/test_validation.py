@@ -378,3 +378,13 @@ def test_a_harvester_parameter_beyond_the_double_range_is_a_value_error():
 def test_complex_positions_are_refused_not_cut_to_their_real_parts():
     with pytest.raises(ValueError, match=r"^positions must be an \(n, 2\) array of numbers"):
         ah.Layout([H, H], np.array([[0.0, 0.0], [0.0, 0.1 + 1j]]))
+
+
+def test_the_least_gap_itself_is_accepted_for_any_number_of_plates():
+    # a centred stack's rounded positions left 0.1 chord refused at n = 6, 8-11 ("0.025 m apart: plates
+    # must be at least 0.1 chord (0.025 m) apart"; a stress test)
+    h = ah.Harvester.erturk2010()
+    for n in range(2, 16):
+        assert ah.vertical(h, n, 0.1 * h.chord).n == n
+    with pytest.raises(ValueError, match="at least 0.1 chord"):
+        ah.vertical(h, 8, 0.0999 * h.chord)

@@ -63,6 +63,16 @@ def result_for(checkpoint: Path) -> Path:
     return checkpoint.with_name(checkpoint.name[: -len(SUFFIX)] + ".nc")
 
 
+def is_checkpoint(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a file marked as an aeroharvest checkpoint (its format attribute only, read
+    without loading the file; damage is :func:`load_checkpoint`'s to find)."""
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            return ds.attrs.get("format") == FORMAT_MARK
+    except Exception:  # not NetCDF-4, damaged, unreadable: not a checkpoint
+        return False
+
+
 def save_checkpoint(path: str | os.PathLike, st: RunState) -> Path:
     """Write ``st`` to ``path`` atomically."""
     path = Path(path)

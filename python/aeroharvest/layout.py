@@ -176,7 +176,9 @@ def _check_gaps(layout: Layout) -> None:
     d, i, j = _pair_distances(layout.segments())
     chord = np.array([h.chord for h in layout.harvesters])
     c = np.minimum(chord[i], chord[j])
-    bad = np.flatnonzero(d < MIN_GAP_CHORDS * c)
+    # The least gap itself is allowed: positions built from it (centred stacks, i·spacing − offset)
+    # round, which left 0.1 chord refused for some n (6, 8-11), so the gaps get a slack of 1e-9 of it.
+    bad = np.flatnonzero(d < MIN_GAP_CHORDS * c * (1.0 - 1e-9))
     if bad.size:
         k = bad[0]  # the first pair in (i, j) order, as a loop over the pairs would find
         what = "overlap or touch" if d[k] <= 0.0 else f"are {d[k]:.4g} m apart"

@@ -227,7 +227,8 @@ def simulate(
         (while their handlers are the default), which then raise :class:`RunTerminated`, a
         SystemExit of status 143 or 129; :func:`resume` continues from it. A completed run writes its
         last step there too, so that ``resume(checkpoint, steps=more)`` can extend it.
-        Its directory must exist and be writable (checked before step 1).
+        Its directory must exist and be writable, and a file already there must be a checkpoint (which
+        the run replaces): a result or any other file is a ValueError (checked before step 1).
     checkpoint_every : write the checkpoint every this many steps (1 to 10,000,000).
     checkpoint_seconds : write the checkpoint every this many seconds of wall time (> 0). With
         neither given, a checkpoint is written every 1000 steps; both need ``checkpoint``.
@@ -278,6 +279,8 @@ def simulate(
     checks.flag("progress", progress)
     run = _Run(layout, case)
     _warn_at_start(run.coarse_dt, case)
+    if run.heavy is not None and run.heavy[0] >= 1.0:
+        warnings.warn(run.heavy[1] + "; expect the run to stop within a few steps", stacklevel=2)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
@@ -288,10 +291,22 @@ MIN_STEPS_PER_PERIOD = 20
 
 
 def shortest_period(layout: Layout) -> float:
-    """Period (s) of the fastest in-vacuo plunge–pitch mode of any harvester (short-circuit stiffness)."""
-    w2 = max(float(np.max(np.linalg.eigvals(np.linalg.solve(h.M[:2, :2], h.K[:2, :2])).real))
-             for h in layout.harvesters)
-    return 2.0 * math.pi / math.sqrt(w2)
+    """Period (s) of the fastest in-vacuo plunge–pitch mode of any harvester: with the short-circuit
+    stiffness, and also with the open circuit's, k_h + λ²/(l C_eq), where the circuit holds its charge
+    over that period (R C_eq ω ≥ 1): a strong coupling stiffens the plunge (λ = 1 N/V gives 3.3 ms
+    for the Erturk harvester, whose own coupling adds 0.9 % to k_h)."""
+    def fastest(m: np.ndarray, k: np.ndarray) -> float:
+        return math.sqrt(float(np.max(np.linalg.eigvals(np.linalg.solve(m, k)).real)))
+
+    w = 0.0
+    for h in layout.harvesters:
+        m, k = h.M[:2, :2], h.K[:2, :2].copy()
+        w = max(w, fastest(m, k))
+        k[0, 0] += h.lam**2 / (h.span * h.C_eq)
+        w_open = fastest(m, k)
+        if h.rc_time * w_open >= 1.0:
+            w = max(w, w_open)
+    return 2.0 * math.pi / w
 
 
 def _coarse_dt(layout: Layout, case: dict) -> str | None:
@@ -311,6 +326,33 @@ def _coarse_dt(layout: Layout, case: dict) -> str | None:
                 f"decides the motion; pass dt <= {period / MIN_STEPS_PER_PERIOD:.3g} s (the default dx/U is long "
                 "at low speeds)")
     return None
+
+
+#: Added (apparent) inertia of the fluid over the plate's own above which the coupling iteration is
+#: said to be at risk: the fixed-point iteration between structure and flow contracts by about this
+#: ratio per pass (measured with the Erturk harvester at 5 m/s: 19 iterations at 0.90, none converged
+#: at 1.02, i.e. ρ ≈ 25 kg/m³; air is 0.05).
+HEAVY_FLUID_RATIO = 0.5
+
+
+def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
+    """(ratio, why) where the fluid's added inertia — ρπb² in plunge, ρπb⁴(1/8 + a²) in pitch about the
+    reference point (thin-aerofoil theory's apparent mass) — is at least HEAVY_FLUID_RATIO of a
+    harvester's own (m + m_f, I_p); else None."""
+    worst = None
+    for i, h in enumerate(layout.harvesters):
+        plunge = rho * math.pi * h.b**2 / (h.m + h.m_f)
+        pitch = rho * math.pi * h.b**4 * (0.125 + h.a**2) / h.I_p
+        r, what = max((plunge, f"in plunge rho*pi*b^2 = {rho * math.pi * h.b**2:.4g} kg/m against m + m_f = "
+                                f"{h.m + h.m_f:.4g} kg/m"),
+                      (pitch, f"in pitch rho*pi*b^4*(1/8 + a^2) = {rho * math.pi * h.b**4 * (0.125 + h.a**2):.4g} "
+                              f"kg m against I_p = {h.I_p:.4g} kg m"))
+        if r >= HEAVY_FLUID_RATIO and (worst is None or r > worst[0]):
+            worst = (r, f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
+                        "each pass of MODEL.md's coupling iteration between structure and flow shrinks its error by "
+                        "only about that ratio, so it converges slowly near 1 and not at all above (a fluid far denser "
+                        "than air, or a very light plate); the linear flutter analysis has no such limit")
+    return worst
 
 
 def _check_memory(steps: int, k: int) -> None:
@@ -697,11 +739,12 @@ class _DeferredInterrupt:
     before it stops; a second one stops it at once (at the last checkpoint). Only signals whose
     handler is Python's default are taken over (a program's own handlers are left alone)."""
 
-    def __init__(self, checkpoint: str) -> None:
+    def __init__(self, checkpoint: str, saved: Callable[[], bool] = lambda: True) -> None:
         import signal
         import threading
 
         self.checkpoint = checkpoint
+        self.saved = saved  # whether the checkpoint holds this run (written by it, or resumed from it)
         self.asked: int | None = None  # the signal received
         self._old: dict = {}
         if threading.current_thread() is not threading.main_thread():
@@ -721,6 +764,9 @@ class _DeferredInterrupt:
         import signal
 
         if signum == signal.SIGINT:
+            if step is None and not self.saved():
+                raise KeyboardInterrupt(f"the run stopped before its first checkpoint: {self.checkpoint} was not "
+                                        "written, so there is nothing to resume")
             at = f"up to step {step}" if step is not None else "up to its last checkpoint"
             raise KeyboardInterrupt(f"{self.checkpoint} holds the run {at}; aeroharvest.resume() continues it")
         raise RunTerminated(signum, self.checkpoint)
@@ -743,6 +789,7 @@ class _Checkpointer:
         if self.every is None and self.seconds is None:
             self.every = 1000
         self.last = _time.monotonic()
+        self.written = False  # by this run
 
     @classmethod
     def make(cls, path, every, seconds) -> "_Checkpointer | None":
@@ -761,6 +808,14 @@ class _Checkpointer:
             raise ValueError(f"checkpoint: directory {str(parent)!r} does not exist")
         if not os.access(parent, os.W_OK):
             raise ValueError(f"checkpoint: directory {str(parent)!r} is not writable")
+        if p.exists():
+            from .checkpoint import SUFFIX, is_checkpoint
+
+            # An old checkpoint is replaced (a rerun); anything else there, a result above all, is not
+            if not is_checkpoint(p):
+                raise ValueError(f"checkpoint: {str(path)!r} exists and is not an aeroharvest checkpoint (a result, "
+                                 f"or another file), which the run would overwrite; name another file (beside a "
+                                 f"result r.nc, its checkpoint is r{SUFFIX})")
         return ck
 
     def due(self, step: int) -> bool:
@@ -773,6 +828,7 @@ class _Checkpointer:
 
         save_checkpoint(self.path, run.state(step))
         self.last = _time.monotonic()
+        self.written = True
 
 
 class _Run:
@@ -783,6 +839,7 @@ class _Run:
         self.steps, self.dt = case["steps"], case["dt"]
         k = layout.n
         self.coarse_dt = _coarse_dt(layout, case)  # said in every stop message: the stop may be numerical
+        self.heavy = _heavy_fluid(layout, case["rho"])  # likewise
         y0 = np.column_stack([np.array(case["q0"], dtype=float), np.array(case["qdot0"], dtype=float)])
         self.structure = ArrayStructure(layout.harvesters)
         chords = case.get("wake_chords")
@@ -874,7 +931,20 @@ class _Run:
                     return (f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): gap {d:.4g} m < "
                             f"{self.case['min_gap']:.4g} m in the coupling iteration, which then failed: {message}")
         hint = wake_passing_hint(self.layout, self.case["panels"], self.case["delta_plate"])
-        return f"{message} (t = {t:.6g} s){hint}"
+        return f"{message} (t = {t:.6g} s){hint}{self._stiff_circuit_hint()}"
+
+    def _stiff_circuit_hint(self) -> str:
+        """Where Hamming's method integrates a circuit with dt/(R C_eq) > EXACT_CIRCUIT_ABOVE: each pass
+        of the corrector shrinks the voltage's change only by 3 dt/(8 R C_eq), so the iteration needs
+        more passes than max_iterations may allow."""
+        for i, h in enumerate(self.layout.harvesters):
+            z = self.dt / h.rc_time
+            if not self.exact[i] and z > EXACT_CIRCUIT_ABOVE:
+                need = math.ceil(math.log(self.case["tol"]) / math.log(3.0 * z / 8.0)) + 2
+                return (f"; the circuit of harvester {i} is stiff for the corrector (dt/(R C_eq) = {z:.3g}: each "
+                        f"pass shrinks its change only by {3.0 * z / 8.0:.3g}): use circuit='auto' or 'exact', or "
+                        f"max_iterations >= {need}")
+        return ""
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         self._trials.append(y)
@@ -909,6 +979,8 @@ class _Run:
     def _fault(self, last: int, message: str, physical: bool = True):
         if self.coarse_dt:
             message += f" [the time step is coarse, so the stop may be numerical: {self.coarse_dt}]"
+        if self.heavy is not None:
+            message += f" [the fluid is heavy for the coupling iteration, so the stop may be numerical: {self.heavy[1]}]"
         return SimulationError(message, self._result(last, message), physical)
 
     def _stop_snapshot(self, step: int) -> None:
@@ -952,7 +1024,11 @@ class _Run:
         wall0 = _time.perf_counter()
         bar = tqdm(total=self.steps, initial=self.start, disable=not progress, unit="step", desc="simulate",
                    mininterval=0.5)
-        interrupt = _DeferredInterrupt(str(checkpointer.path)) if checkpointer is not None else None
+        interrupt = None
+        if checkpointer is not None:
+            # a resumed run's checkpoint holds it from the start (when it is the file it resumed from)
+            resumed = self.start > 0 and checkpointer.path.exists()
+            interrupt = _DeferredInterrupt(str(checkpointer.path), lambda: checkpointer.written or resumed)
         try:
             # A failing step's trial states may overflow (plates that overlap): every trial state is
             # checked for NaN and inf and every failure diagnosed, so numpy's warnings would only repeat it.
