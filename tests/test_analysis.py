@@ -791,9 +791,41 @@ def test_public_names_and_array_annotations():
     from aeroharvest.results import Result, ResultLike
 
     assert ResultLike == (xr.Dataset | Result)
-    for f in (an.mean_power, an.steady_window, an.harvester_params, an.wake_symmetry, an.plunge_growth_rates,
-              pl.time_histories, pl.phase_portrait, pl.wake_snapshot, pl.summary, pl.animate_wake, pl.case_title):
-        assert typing.get_type_hints(f)["ds"] == ResultLike, f.__name__
+    typed = [f for mod in (an, pl) for f in vars(mod).values()
+             if callable(f) and getattr(f, "__module__", "") == mod.__name__ and not f.__name__.startswith("_")
+             and typing.get_type_hints(f).get("ds") == ResultLike]
+    assert {f.__name__ for f in typed} >= {"mean_power", "steady_window", "harvester_params", "wake_symmetry",
+                                           "plunge_growth_rates", "time_histories", "summary", "case_title"}
+
+
+def test_every_function_typed_as_taking_a_result_takes_one(tmp_path):
+    # ResultLike promises a Result as well as its Dataset: harvester_params took only the Dataset
+    # (a review); each public function so typed gets both here, with the same answer
+    import typing
+
+    import matplotlib.pyplot as plt
+
+    import aeroharvest as ah
+    from aeroharvest import plotting as pl
+    from aeroharvest.results import ResultLike
+
+    h = ah.Harvester.erturk2010()
+    r = ah.simulate(ah.vertical(h, 2, 2 * h.b), 9.0, 600, panels=6, q0=[[0.01, 0, 0], [-0.01, 0, 0]],
+                    snapshots=[0, 300, 600])
+    extra = {"plunge_growth_rates": ((0.5, 2.5),), "animate_wake": (tmp_path / "w.gif",), "plate_segments": (300,)}
+    for mod in (an, pl):
+        for name, f in sorted(vars(mod).items()):
+            if not (callable(f) and getattr(f, "__module__", "") == mod.__name__ and not name.startswith("_")
+                    and typing.get_type_hints(f).get("ds") == ResultLike):
+                continue
+            args = extra.get(name, ())
+            if name == "animate_wake":
+                f(r, *args, every=300)
+                continue
+            a, b = f(r, *args), f(r.ds, *args)
+            if not hasattr(a, "savefig"):
+                assert repr(a) == repr(b), name
+            plt.close("all")
 
 
 def test_hopf_from_growth_rates_is_the_zero_of_sigma_and_its_error_is_calibrated():

@@ -254,6 +254,10 @@ def test_a_second_ctrl_c_before_the_first_checkpoint_says_nothing_was_saved(tmp_
     monkeypatch.setattr(aero.Aerodynamics, "convect", twice)
     with pytest.raises(KeyboardInterrupt, match=r"holds the run up to its last checkpoint"):
         ah.resume(ck, steps=60)
+    calls["n"] = 0  # a fresh run over an older checkpoint: that file still holds the older run
+    with pytest.raises(KeyboardInterrupt) as info:
+        ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **kw)
+    assert str(info.value) == f"the run stopped before its first checkpoint: {ck} still holds an earlier run, not this one"
 
 
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
@@ -309,3 +313,16 @@ def test_a_checkpoint_path_that_holds_a_result_or_another_file_is_refused(tmp_pa
     ah.simulate(layout(), 9.0, 5, checkpoint=ck, **kw)
     ah.simulate(layout(), 9.0, 8, checkpoint=ck, **kw)
     assert load_checkpoint(ck).step == 8
+    # a damaged checkpoint is not taken for one (parsing damaged HDF5 could hang; the checksum goes
+    # first), nor is a FIFO opened (it would block)
+    from aeroharvest.checkpoint import is_checkpoint
+
+    bad = tmp_path / "bad.checkpoint.nc"
+    data = bytearray(ck.read_bytes())
+    data[1316] ^= 0b100
+    bad.write_bytes(bytes(data))
+    fifo = tmp_path / "fifo.nc"
+    os.mkfifo(fifo)
+    assert is_checkpoint(ck) and not is_checkpoint(bad) and not is_checkpoint(fifo) and not is_checkpoint(res)
+    with pytest.raises(ValueError, match=r"exists and is not an aeroharvest checkpoint"):
+        ah.simulate(layout(), 9.0, 5, checkpoint=fifo, **kw)

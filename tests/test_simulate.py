@@ -507,3 +507,9 @@ def test_a_strong_coupling_counts_in_the_fastest_period_and_a_stiff_circuit_in_t
     r = ah.simulate(ah.single(H.replace(R=R)), 5.0, 50, panels=10, q0=[[0.005, 0, 0]], circuit="hamming",
                     max_iterations=26)
     assert int(r.ds["iterations"].max()) <= 26
+    # where the default passes suffice for the circuit (dt/(R C_eq) = 0.6 needs 18), a failure for another
+    # reason (a heavy fluid here) does not blame it
+    with pytest.raises(ah.SimulationError) as info, pytest.warns(UserWarning, match="added inertia"):
+        ah.simulate(ah.single(H.replace(R=0.005 / 0.6 / H.C_eq)), 5.0, 300, panels=10, rho=30.0,
+                    q0=[[0.01, 0, 0]], circuit="hamming")
+    assert "stiff for the corrector" not in str(info.value) and "the fluid is heavy" in str(info.value)

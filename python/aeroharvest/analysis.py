@@ -720,14 +720,14 @@ def _dataset(ds: ResultLike) -> xr.Dataset:
     return ds
 
 
-def _history_var(ds: ResultLike, var: str) -> None:
+def _history_var(ds: xr.Dataset, var: str) -> None:
     """``var`` must be a time history per harvester (dimensions (time, harvester))."""
     names = [k for k, v in ds.data_vars.items() if v.dims == ("time", "harvester")]
     if var not in names:
         raise ValueError(f"var must be a time history per harvester, one of {names}, got {var!r}")
 
 
-def _case(ds: ResultLike) -> dict:
+def _case(ds: xr.Dataset) -> dict:
     c = ds.attrs.get("case")
     if c is None:
         return {}
@@ -742,6 +742,9 @@ def _case(ds: ResultLike) -> dict:
 def harvester_params(ds: ResultLike) -> list[dict]:
     """Per-harvester parameters from ``attrs['case']`` (``layout.harvesters``, ``harvesters`` or a
     single ``harvester`` dict), or from variables ``harvester_<name>`` on dimension harvester."""
+    inner = getattr(ds, "ds", None)  # a Result: its Dataset
+    if inner is not None and hasattr(inner, "data_vars"):
+        ds = inner
     k = ds.sizes["harvester"]
     case = _case(ds)
     hs = None
@@ -764,7 +767,7 @@ def harvester_params(ds: ResultLike) -> list[dict]:
     return hs
 
 
-def _steady_time(ds: ResultLike, t: np.ndarray, n: int, var: str, rtol: float) -> tuple[float, float] | None:
+def _steady_time(ds: xr.Dataset, t: np.ndarray, n: int, var: str, rtol: float) -> tuple[float, float] | None:
     """Steady window common to every oscillating harvester (the latest start), from ``var``.
 
     A harvester that stays (nearly) at rest, e.g. the middle plate of a symmetric three-plate array,
@@ -788,7 +791,7 @@ def _steady_time(ds: ResultLike, t: np.ndarray, n: int, var: str, rtol: float) -
     return max(starts), float(t[-1])
 
 
-def _completed(ds: ResultLike) -> int:
+def _completed(ds: xr.Dataset) -> int:
     """Number of valid time samples (the run may have stopped on a fault)."""
     n = ds.sizes["time"]
     sc = ds.attrs.get("steps_completed")
@@ -893,7 +896,7 @@ class MeanPower:
     partial cycle"""
 
 
-def _power(ds: ResultLike, n: int) -> np.ndarray:
+def _power(ds: xr.Dataset, n: int) -> np.ndarray:
     """V²/R (W) on (time, harvester); R from the case, else the ``power`` variable."""
     if "V" in ds:
         hs = harvester_params(ds)
@@ -1022,7 +1025,7 @@ class LCOSummary:
         return d
 
 
-def _rate(ds: ResultLike, name: str, n: int, t: np.ndarray) -> np.ndarray:
+def _rate(ds: xr.Dataset, name: str, n: int, t: np.ndarray) -> np.ndarray:
     dot = _DOT.get(name)
     if dot is not None and dot in ds:
         return np.asarray(ds[dot].values[:n], dtype=float)
@@ -1077,7 +1080,7 @@ def lco_summary(
 # plate geometry and wake snapshots from the Dataset
 
 
-def _positions(ds: ResultLike) -> np.ndarray:
+def _positions(ds: xr.Dataset) -> np.ndarray:
     """Rest positions (K, 2) of the reference points (m), from attrs['case'] (``layout.positions`` or
     ``positions``) or variables ``harvester_x``/``harvester_y``."""
     case = _case(ds)
@@ -1093,7 +1096,7 @@ def _positions(ds: ResultLike) -> np.ndarray:
     raise ValueError("the Dataset's attrs['case'] has no layout positions (case['layout']['positions'])")
 
 
-def _geometry(ds: ResultLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _geometry(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rest positions (K, 2) in m, semichords b (K,) in m and reference-point parameters a (K,)."""
     pos = _positions(ds)
     hs = harvester_params(ds)
@@ -1105,7 +1108,7 @@ def _geometry(ds: ResultLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return pos, b, a
 
 
-def _snapshot(ds: ResultLike, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _snapshot(ds: xr.Dataset, snapshot: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(step, x, y, Γ, shedding plate) of the wake vortices of one snapshot, padding removed."""
     if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
         raise ValueError("the Dataset holds no wake snapshot (request snapshots when running)")
@@ -1124,7 +1127,7 @@ def _snapshot(ds: ResultLike, snapshot: int) -> tuple[int, np.ndarray, np.ndarra
 # mirror symmetry of a vertical array (the paper's Fig. 13 and 14)
 
 
-def _mirror_pairs(ds: ResultLike) -> tuple[list[tuple[int, int]], float]:
+def _mirror_pairs(ds: xr.Dataset) -> tuple[list[tuple[int, int]], float]:
     """Pairs (i, j) of harvesters that mirror each other about the array's horizontal midline, and the
     midline's height y_m (m). Harvester i at y_i mirrors j with y_j = 2 y_m − y_i at the same x."""
     pos = _positions(ds)

@@ -64,12 +64,17 @@ def result_for(checkpoint: Path) -> Path:
 
 
 def is_checkpoint(path: str | os.PathLike) -> bool:
-    """Whether ``path`` is a file marked as an aeroharvest checkpoint (its format attribute only, read
-    without loading the file; damage is :func:`load_checkpoint`'s to find)."""
+    """Whether ``path`` is a regular file holding an aeroharvest checkpoint: its checksum trailer
+    verified first (damaged HDF5 can hang the library that parses it, and a FIFO would block), then
+    its format attribute."""
+    path = Path(path)
+    if not path.is_file():
+        return False
     try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
+        body = verified_bytes(path, "required")
+        with xr.open_dataset(io.BytesIO(body), engine="h5netcdf") as ds:
             return ds.attrs.get("format") == FORMAT_MARK
-    except Exception:  # not NetCDF-4, damaged, unreadable: not a checkpoint
+    except Exception:  # no or a bad trailer, not NetCDF-4, unreadable: not a checkpoint
         return False
 
 

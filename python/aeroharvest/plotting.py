@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import xarray as xr
 from matplotlib import animation
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -187,7 +188,7 @@ def _layout_text(pos: np.ndarray, b: np.ndarray, a: np.ndarray) -> str:
     return "staggered"
 
 
-def _valid(ds: ResultLike) -> int:
+def _valid(ds: xr.Dataset) -> int:
     return an._completed(ds)
 
 
@@ -272,7 +273,7 @@ def _line_style(i: int) -> str | tuple:
     return _STYLES[i % 4] if i < 20 else (0, (1 + i % 7, 1 + (i // 7) % 5))
 
 
-def _variable(ds: ResultLike, var: str, n: int) -> np.ndarray:
+def _variable(ds: xr.Dataset, var: str, n: int) -> np.ndarray:
     if var == "power" and "power" not in ds:
         return an._power(ds, n)
     if var not in DISPLAY:
@@ -282,7 +283,7 @@ def _variable(ds: ResultLike, var: str, n: int) -> np.ndarray:
     return np.asarray(ds[var].values[:n], dtype=float)
 
 
-def _run_window(ds: ResultLike) -> tuple[tuple[float, float], bool] | None:
+def _run_window(ds: xr.Dataset) -> tuple[tuple[float, float], bool] | None:
     """``(window, detected)``: the one window every figure of a run uses, the window of
     :func:`aeroharvest.analysis.mean_power` (the steady window of θ, else the last quarter), as its
     first and last samples; None when the run is too short for one."""
@@ -296,7 +297,7 @@ def _run_window(ds: ResultLike) -> tuple[tuple[float, float], bool] | None:
     return (float(t[m][0]), float(t[m][-1])), bool(detected)
 
 
-def _no_window_reason(ds: ResultLike, n: int, what: str) -> str:
+def _no_window_reason(ds: xr.Dataset, n: int, what: str) -> str:
     """Why the run has no window for ``what`` ("a spectrum"): NaN samples of θ or V (the variables
     the window is found from; a run does not stop on them, so a fault inside it, or a damaged file)
     rather than the run's length, where there are any."""
@@ -386,7 +387,7 @@ def phase_portrait(
 # wake
 
 
-def _time_index(ds: ResultLike, snapshot: int, step: int) -> int:
+def _time_index(ds: xr.Dataset, snapshot: int, step: int) -> int:
     """Time index of a snapshot: the sample at its snapshot_time, else its step; never past the last
     completed sample (a stopped run's plates are drawn where it stopped)."""
     n = _valid(ds)
@@ -399,7 +400,7 @@ def _time_index(ds: ResultLike, snapshot: int, step: int) -> int:
     return min(step, n - 1)
 
 
-def _stopped(ds: ResultLike) -> tuple[int, float] | None:
+def _stopped(ds: xr.Dataset) -> tuple[int, float] | None:
     """(last completed step, its time in s) of a run that did not complete, else None."""
     if ds.attrs.get("status") in (None, "completed"):
         return None
@@ -407,7 +408,7 @@ def _stopped(ds: ResultLike) -> tuple[int, float] | None:
     return n - 1, float(ds["time"].values[n - 1])
 
 
-def _snapshot_line(ds: ResultLike, snapshot: int) -> str:
+def _snapshot_line(ds: xr.Dataset, snapshot: int) -> str:
     """The wake panel's second title line: the snapshot's step and time, and for a run that did not
     complete, that this is its last snapshot and where the run stopped."""
     s = snapshot % ds.sizes["snapshot"]
@@ -445,7 +446,7 @@ def _weak(g: np.ndarray, plate: np.ndarray) -> np.ndarray:
     return weak
 
 
-def _draw_wake(ax: Axes, ds: ResultLike, snapshot: int, size: float = 4.0) -> list:
+def _draw_wake(ax: Axes, ds: xr.Dataset, snapshot: int, size: float = 4.0) -> list:
     step, x, y, g, plate = an._snapshot(ds, snapshot)
     ti = _time_index(ds, snapshot % ds.sizes["snapshot"], step)
     artists = []
@@ -463,7 +464,7 @@ def _draw_wake(ax: Axes, ds: ResultLike, snapshot: int, size: float = 4.0) -> li
     return artists
 
 
-def _plate_labels(ax: Axes, ds: ResultLike, segs: np.ndarray, **kw: Any) -> list:
+def _plate_labels(ax: Axes, ds: xr.Dataset, segs: np.ndarray, **kw: Any) -> list:
     """Each harvester's index (as in the time histories' legend) left of its leading edge, offset by
     the edges' height order: the lowest one's below its edge, the highest one's above, any between
     beside it (the labels of plates that touch had sat on each other). Plates in one row at rest
@@ -595,7 +596,7 @@ def summary(ds: ResultLike, path: str | Path | None = None, window: Any = "auto"
     return _maybe_save(fig, path)
 
 
-def _no_wake(ax: Axes, ds: ResultLike) -> None:
+def _no_wake(ax: Axes, ds: xr.Dataset) -> None:
     """The wake panel of a result without a snapshot: the plates at their last pose, and why."""
     n = _valid(ds)
     stop = _stopped(ds)

@@ -279,8 +279,8 @@ def simulate(
     checks.flag("progress", progress)
     run = _Run(layout, case)
     _warn_at_start(run.coarse_dt, case)
-    if run.heavy is not None and run.heavy[0] >= 1.0:
-        warnings.warn(run.heavy[1] + "; expect the run to stop within a few steps", stacklevel=2)
+    if run.heavy is not None and run.heavy[0] >= HEAVY_FLUID_WARN:
+        warnings.warn(run.heavy[1], stacklevel=2)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
@@ -293,7 +293,7 @@ MIN_STEPS_PER_PERIOD = 20
 def shortest_period(layout: Layout) -> float:
     """Period (s) of the fastest in-vacuo plunge–pitch mode of any harvester: with the short-circuit
     stiffness, and also with the open circuit's, k_h + λ²/(l C_eq), where the circuit holds its charge
-    over that period (R C_eq ω ≥ 1): a strong coupling stiffens the plunge (λ = 1 N/V gives 3.3 ms
+    over that period (R C_eq ω ≥ 1): a strong coupling stiffens the plunge (λ = 1 N/V gives 3.1 ms
     for the Erturk harvester, whose own coupling adds 0.9 % to k_h)."""
     def fastest(m: np.ndarray, k: np.ndarray) -> float:
         return math.sqrt(float(np.max(np.linalg.eigvals(np.linalg.solve(m, k)).real)))
@@ -328,11 +328,13 @@ def _coarse_dt(layout: Layout, case: dict) -> str | None:
     return None
 
 
-#: Added (apparent) inertia of the fluid over the plate's own above which the coupling iteration is
-#: said to be at risk: the fixed-point iteration between structure and flow contracts by about this
-#: ratio per pass (measured with the Erturk harvester at 5 m/s: 19 iterations at 0.90, none converged
-#: at 1.02, i.e. ρ ≈ 25 kg/m³; air is 0.05).
+#: Added (apparent) inertia of the fluid over the plate's own from which stop messages name it, and
+#: from which the run warns at its start. Measured with the Erturk harvester at 5 m/s, N = 10 (air:
+#: 0.05, 6 coupling passes per step): 16-17 passes at 0.90, 18-19 at 0.98 (ρ = 24 just misses the
+#: default 20); above about 1 every step can converge (max_iterations = 1000: 19-24 passes at 1.04 and
+#: 1.10) and the time stepping still turns unstable, NaN within ~100 steps.
 HEAVY_FLUID_RATIO = 0.5
+HEAVY_FLUID_WARN = 0.9
 
 
 def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
@@ -349,9 +351,10 @@ def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
                               f"kg m against I_p = {h.I_p:.4g} kg m"))
         if r >= HEAVY_FLUID_RATIO and (worst is None or r > worst[0]):
             worst = (r, f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
-                        "each pass of MODEL.md's coupling iteration between structure and flow shrinks its error by "
-                        "only about that ratio, so it converges slowly near 1 and not at all above (a fluid far denser "
-                        "than air, or a very light plate); the linear flutter analysis has no such limit")
+                        "MODEL.md's coupling of structure and flow, made for air (0.05), needs more passes of its "
+                        "iteration per step as this nears 1 (raise max_iterations there) and above about 1 its time "
+                        "stepping is unstable, however many passes (a fluid far denser than air, or a very light "
+                        "plate); the linear flutter analysis has no such limit")
     return worst
 
 
@@ -765,8 +768,9 @@ class _DeferredInterrupt:
 
         if signum == signal.SIGINT:
             if step is None and not self.saved():
-                raise KeyboardInterrupt(f"the run stopped before its first checkpoint: {self.checkpoint} was not "
-                                        "written, so there is nothing to resume")
+                what = ("still holds an earlier run, not this one" if Path(self.checkpoint).exists()
+                        else "was not written, so there is nothing to resume")
+                raise KeyboardInterrupt(f"the run stopped before its first checkpoint: {self.checkpoint} {what}")
             at = f"up to step {step}" if step is not None else "up to its last checkpoint"
             raise KeyboardInterrupt(f"{self.checkpoint} holds the run {at}; aeroharvest.resume() continues it")
         raise RunTerminated(signum, self.checkpoint)
@@ -941,6 +945,8 @@ class _Run:
             z = self.dt / h.rc_time
             if not self.exact[i] and z > EXACT_CIRCUIT_ABOVE:
                 need = math.ceil(math.log(self.case["tol"]) / math.log(3.0 * z / 8.0)) + 2
+                if need <= self.case["max_iterations"]:
+                    continue  # the passes are there: the circuit is not why the corrector failed
                 return (f"; the circuit of harvester {i} is stiff for the corrector (dt/(R C_eq) = {z:.3g}: each "
                         f"pass shrinks its change only by {3.0 * z / 8.0:.3g}): use circuit='auto' or 'exact', or "
                         f"max_iterations >= {need}")
