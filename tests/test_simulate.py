@@ -466,8 +466,8 @@ def test_the_at_rest_switch_is_the_threads_and_not_the_processes():
 
 def test_a_fluid_whose_added_inertia_passes_the_plates_is_said_at_the_start_and_at_the_stop():
     # At ρ = 30 kg/m³ (a stress test) the run stopped at step 4 with a bare "corrector did not converge",
-    # and in water as a physical fault (|θ| = 764° at step 2): the coupling iteration cannot converge once
-    # the fluid's apparent inertia passes the plate's (measured: 19 passes at 0.90, none converging at 1.02).
+    # and in water as a physical fault (|θ| = 764° at step 2): MODEL.md's partitioned coupling turns
+    # unstable as the fluid's apparent inertia nears the plate's (measured: from about 0.9 of it).
     from aeroharvest.simulate import _heavy_fluid
 
     ratio, why = _heavy_fluid(ah.single(H), 30.0)

@@ -329,12 +329,13 @@ def _coarse_dt(layout: Layout, case: dict) -> str | None:
 
 
 #: Added (apparent) inertia of the fluid over the plate's own from which stop messages name it, and
-#: from which the run warns at its start. Measured with the Erturk harvester at 5 m/s, N = 10 (air:
-#: 0.05, 6 coupling passes per step): 16-17 passes at 0.90, 18-19 at 0.98 (ρ = 24 just misses the
-#: default 20); above about 1 every step can converge (max_iterations = 1000: 19-24 passes at 1.04 and
-#: 1.10) and the time stepping still turns unstable, NaN within ~100 steps.
+#: from which the run warns at its start. Measured with the Erturk harvester at 5 m/s, N = 10, with
+#: max_iterations = 1000 (air: 0.05, 6 coupling passes per step): smooth up to 0.855 (16 passes, 1,500
+#: steps); at 0.896 (22 passes) a step-to-step oscillation of θ larger than its amplitude by step
+#: 1,200; NaN at step 311 at 0.936, at step 181 at 0.977, at step 117 at 1.04, though every step's
+#: iteration converged. With the default 20 passes ρ = 24 (0.977) stops at its corrector.
 HEAVY_FLUID_RATIO = 0.5
-HEAVY_FLUID_WARN = 0.9
+HEAVY_FLUID_WARN = 0.85
 
 
 def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
@@ -352,9 +353,10 @@ def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
         if r >= HEAVY_FLUID_RATIO and (worst is None or r > worst[0]):
             worst = (r, f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
                         "MODEL.md's coupling of structure and flow, made for air (0.05), needs more passes of its "
-                        "iteration per step as this nears 1 (raise max_iterations there) and above about 1 its time "
-                        "stepping is unstable, however many passes (a fluid far denser than air, or a very light "
-                        "plate); the linear flutter analysis has no such limit")
+                        "iteration per step as this grows (raise max_iterations), and from about 0.9 its time "
+                        "stepping is unstable however many passes (measured: a step-to-step oscillation, then NaN; a "
+                        "fluid far denser than air, or a very light plate); the linear flutter analysis has no such "
+                        "limit")
     return worst
 
 
