@@ -1246,3 +1246,36 @@ def test_flutter_set_changes_the_case_files_keys(tmp_path, capsys):
     assert "--set changes keys of a case file" in capsys.readouterr().err
     assert cli.main(["flutter", str(case), "--set", "harvester.R=-1"]) == 2
     assert "--set: harvester.R: must be a number in (0, inf) (ohm)" in capsys.readouterr().err
+
+
+def test_a_wide_speed_range_from_a_low_speed_finds_the_same_flutter():
+    # A 25-speed grid over (0.5, 500) m/s bracketed flutter between 0.5 and 21.3 m/s, where Δt = Δx/U
+    # changes 40-fold and the tracked mode jumps: 10.01 m/s for 9.056, and over (0.1, 2000) a static
+    # divergence that is none (a stress test). Wide brackets are now narrowed by tracked speeds first.
+    ref = flutter_speed(ah.single(H), panels=10, convergence_check=False)
+    assert "bracket_speeds" not in ref.diagnostics  # the default grid's brackets need no narrowing
+    for rng in ((0.5, 500.0), (0.2, 1000.0), (0.1, 2000.0)):
+        r = flutter_speed(ah.single(H), panels=10, speed_range=rng, convergence_check=False)
+        assert r.speed == pytest.approx(ref.speed, rel=1e-8), (rng, r.message)
+        assert r.frequency == pytest.approx(ref.frequency, rel=1e-6)
+        b = r.diagnostics["bracket_speeds"]
+        assert len(b) == len(r.diagnostics["bracket_growth_rates"]) >= 2
+    # a range narrower than the default xtol per grid step takes the step as its tolerance
+    narrow = flutter_speed(ah.single(H), panels=10, speed_range=(9.05, 9.06), convergence_check=False)
+    assert narrow.speed == pytest.approx(ref.speed, abs=1e-3)
+    assert "no flutter below 9.00001" in flutter_speed(ah.single(H), panels=10, speed_range=(9.0, 9.00001)).message
+
+
+def test_theodorsen_finds_the_flutter_of_an_undamped_section():
+    # With d_h = d_θ = λ = 0 every mode is neutral as U → 0: that limit was taken for flutter ("already
+    # unstable ... at 1.05e-11 m/s"), and from 2 m/s a trial step gave NaN inside scipy (a stress test)
+    from aeroharvest.theodorsen import flutter_matrix
+
+    h = H.replace(d_h=0.0, d_theta=0.0, lam=0.0)
+    found = [flutter_speed(ah.single(h), method="theodorsen", speed_range=rng) for rng in ((0.5, 20.0), (2.0, 20.0))]
+    r = found[0]
+    assert r.speed is not None and found[1].speed == r.speed and 5.0 < r.speed < 9.65  # below the damped 9.65
+    w = 2 * np.pi * r.frequency
+    D = flutter_matrix(h, r.speed, w, 1.225)
+    assert abs(np.linalg.det(D)) < 1e-9 * h.k_h * h.k_theta  # a neutral point of the flutter determinant
+    assert r.speed == pytest.approx(min(u for u, _ in r.diagnostics["roots"]), abs=1e-8)  # (rounded to 1e-9)

@@ -54,6 +54,14 @@ MAX_WAKE_SLOTS = 50_000  # per plate: the step map's size, and memory, grow with
 _NEUTRAL_TOL = 1e-7
 #: Lengths (chords) of the short wakes whose dense spectrum seeds the Newton refinement, tried in turn.
 _SEED_WAKE_CHORDS = (4.0, 8.0)
+#: A bracket of the flutter speed wider than this, relative to its lower end, is narrowed by tracked
+#: speeds inside it before the root is sought: across a wide one Δt = Δx/U∞ changes so much that the
+#: tracked critical mode jumps and the spectral radius is not continuous (speed_range = (0.5, 500) had
+#: given flutter at 10.01 m/s for 9.056, (0.1, 2000) a static divergence that is none; a stress test).
+#: The default grid's brackets (2–20 m/s in 25 speeds: 0.75 m/s) are narrower from 3 m/s up.
+_BRACKET_REL = 0.25
+#: |μ| − 1 at the root found, above which it is not taken for a neutral mode.
+_ROOT_RADIUS_TOL = 1e-6
 
 
 @dataclass
@@ -97,6 +105,8 @@ class FlutterResult:
         "diagnostics.wake_chords": "chords", "diagnostics.wake_slots": "1 (vortices per plate)",
         "diagnostics.grid_speeds": "m/s", "diagnostics.grid_growth_rates": "1/s",
         "diagnostics.unsolved_speeds": "m/s",
+        "diagnostics.bracket_speeds": "m/s", "diagnostics.bracket_growth_rates": "1/s",
+        "diagnostics.jump_speed": "m/s", "diagnostics.jump_radius": "1 (|mu| - 1 of the step map)",
         "diagnostics.eigenvalues": "1 (eigenvalues of the step map, per step; complex as [re, im])",
         "diagnostics.growth_rates": "1/s", "diagnostics.frequencies": "Hz",
         "diagnostics.plunge_amplitude": "1 (relative to the largest plunge)", "diagnostics.plunge_phase_deg": "degree",
@@ -163,7 +173,8 @@ def flutter_speed(
         structural mode, is warned about (RuntimeWarning): the result is then the time step's, not the flow's.
     rho : air density (kg/m³), in (0, 10⁵].
     grid : number of speeds of the coarse bracketing grid (≥ 2; linear).
-    xtol : absolute tolerance (m/s) of the root finder (linear).
+    xtol : absolute tolerance (m/s) of the root finder (linear), at most the grid spacing; the default 1e-6
+        becomes the grid spacing where the range is narrower than that.
     convergence_check : also solve with the wake twice as long and report the change (linear); True or False.
     mode_phase : two harvesters only (linear): None (default) for the least stable mode of any kind,
         or "in-phase" / "anti-phase" for the flutter speed of that family of modes (plunges within 90°
@@ -230,6 +241,8 @@ def flutter_speed(
         return time_flutter(layout, panels=panels, speed_range=(lo, hi), rho=rho, dt=dt, **time_options)
     wake_chords = checks.real("wake_chords", wake_chords, 0.0, None, unit="chords", lo_open=True)
     grid = checks.integer("grid", grid, 2, 10_000)
+    if xtol == 1e-6:  # the default, for a range narrower than 1e-6 m/s per grid step: the grid's step
+        xtol = min(xtol, (hi - lo) / (grid - 1))
     xtol = checks.real("xtol", xtol, 0.0, (hi - lo) / (grid - 1), unit="m/s (at most the grid spacing)",
                        lo_open=True)
     # The linearised wake holds wake_chords·c / (U Δt) vortices per plate (twice that for the check).
@@ -629,12 +642,40 @@ class LinearFlutter:
                 res.diagnostics["wake_doubling_change"] = 0.0
             return res
         k = len(modes) - 1
+        a, b, ma, mb = solved[k - 1], solved[k], modes[k - 1], modes[k]
+        narrowed: list[tuple[float, float]] = []
+        while b - a > _BRACKET_REL * a:
+            before = (a, b)
+            for U in np.linspace(a, b, 6)[1:-1]:  # tracked upwards from the bracket's stable end
+                try:
+                    s, i = self._grid_exponents(float(U), ma)
+                except RuntimeError:
+                    continue
+                narrowed.append((float(U), float(s[i].real)))
+                if s[i].real > 0.0:
+                    b, mb = float(U), s
+                    break
+                a, ma = float(U), s
+            if (a, b) == before:  # no speed inside could be solved
+                break
+        if narrowed:
+            diag["bracket_speeds"] = [u for u, _ in narrowed]  # m/s: tracked speeds inside a wide bracket
+            diag["bracket_growth_rates"] = [g for _, g in narrowed]  # 1/s
         # track every structural mode from both ends of the bracket, so that a switch of the
         # least stable mode inside it is seen; least stable first, since a seed set is continued
         # only until it yields 2 modes per harvester
-        seeds = np.concatenate([modes[k - 1], modes[k]])
+        seeds = np.concatenate([ma, mb])
         seeds = seeds[np.argsort(-seeds.real, kind="stable")]
-        U_f = brentq(lambda U: self.radius(U, seeds=seeds), solved[k - 1], solved[k], xtol=xtol, rtol=1e-12)
+        U_f = brentq(lambda U: self.radius(U, seeds=seeds), a, b, xtol=xtol, rtol=1e-12)
+        off = self.radius(U_f, seeds=seeds)
+        if not abs(off) <= _ROOT_RADIUS_TOL:
+            # a jump of the tracked mode, not a neutral one: say so rather than report it
+            diag["jump_speed"], diag["jump_radius"] = U_f, off
+            return _no_result(
+                self.layout, "linear",
+                f"the least stable mode becomes unstable between {a:.6g} and {b:.6g} m/s, but the tracked spectral "
+                f"radius jumps there (|mu| - 1 = {off:.3g} at {U_f:.6g} m/s) instead of crossing 1: no neutral "
+                f"speed found; narrow speed_range around it or raise grid", diag)
         res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01

@@ -65,11 +65,14 @@ def flutter_matrix(h: Harvester, speed: float, omega: float, rho: float) -> np.n
 
 def _residual(x: np.ndarray, h: Harvester, rho: float) -> np.ndarray:
     U, w = x
-    if U <= 0 or w <= 0:
+    if not (U > 0 and w > 0):  # NaN too: Newton's trial steps can leave the domain (an undamped harvester)
         return np.array([1e6, 1e6])
-    D = flutter_matrix(h, U, w, rho)
-    # scale by the structural stiffnesses so both equations weigh alike
-    d = np.linalg.det(D) / (h.k_h * h.k_theta)
+    with np.errstate(all="ignore"):  # C(k) at the huge k of a trial step near U = 0: inf/inf
+        D = flutter_matrix(h, U, w, rho)
+        # scale by the structural stiffnesses so both equations weigh alike
+        d = np.linalg.det(D) / (h.k_h * h.k_theta)
+    if not np.isfinite(d):
+        return np.array([1e6, 1e6])
     return np.array([d.real, d.imag])
 
 
@@ -98,7 +101,9 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
             if not sol.success:
                 continue
             U, w = sol.x
-            if 0.0 < U <= hi and w > 0 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
+            # U → 0 is neutral for a structure without damping (each mode free in vacuo), not flutter
+            # (an undamped harvester had been "already unstable", at 1e-11 m/s; a stress test)
+            if 1e-6 * hi < U <= hi and w > 0 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
                 roots.append((float(U), float(w)))
     # Static divergence: the same matrix at ω → 0 (C = 1), where det D = k_h (k_θ − 2πρU²b²(a + ½))
     # vanishes; only an elastic axis behind the quarter chord (a > −½) can diverge.
