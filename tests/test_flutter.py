@@ -1279,3 +1279,40 @@ def test_theodorsen_finds_the_flutter_of_an_undamped_section():
     D = flutter_matrix(h, r.speed, w, 1.225)
     assert abs(np.linalg.det(D)) < 1e-9 * h.k_h * h.k_theta  # a neutral point of the flutter determinant
     assert r.speed == pytest.approx(min(u for u, _ in r.diagnostics["roots"]), abs=1e-8)  # (rounded to 1e-9)
+
+
+def test_a_coarse_xtol_is_no_jump_and_a_real_jump_is_said_with_exit_status_3(monkeypatch, capsys):
+    # the neutrality check must allow what a coarse xtol leaves (|mu| - 1 = -2.3e-6 at xtol = 0.1 had been
+    # refused as a jump; a review), and a tracked mode that does jump is said, not reported, with the CLI's
+    # "no answer" status
+    from aeroharvest.cli import main
+    from aeroharvest.flutter import LinearFlutter
+
+    ref = flutter_speed(ah.single(H), panels=10, convergence_check=False)
+    coarse = flutter_speed(ah.single(H), panels=10, xtol=0.1, convergence_check=False)
+    assert coarse.speed == pytest.approx(ref.speed, abs=0.1) and "jump_speed" not in coarse.diagnostics
+    grid = set(np.linspace(0.5, 500.0, 25).tolist())
+    orig = LinearFlutter._grid_exponents
+
+    def grid_only(self, U, previous):  # no speed inside the wide bracket can be solved: it stays wide
+        if U not in grid:
+            raise RuntimeError("not solved")
+        return orig(self, U, previous)
+
+    monkeypatch.setattr(LinearFlutter, "_grid_exponents", grid_only)
+    r = flutter_speed(ah.single(H), panels=10, speed_range=(0.5, 500.0), convergence_check=False)
+    assert r.speed is None and "jumps there" in r.message and r.diagnostics["jump_radius"] != 0.0
+    assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "0.5", "500"]) == 3
+    assert "jumps there" in capsys.readouterr().out
+
+
+def test_theodorsen_keeps_a_real_flutter_at_a_tiny_speed_over_a_wide_range():
+    # the U -> 0 limit of an undamped section is left out by its reduced frequency, not by a fraction of
+    # the range's top, which had dropped a harvester scaled to flutter at 0.00965 m/s over (0.001, 1e4)
+    s = 1e-3  # stiffnesses × s², damping and coupling × s, load / s: the flutter speed × s
+    h = H.replace(k_h=H.k_h * s**2, k_theta=H.k_theta * s**2, d_h=H.d_h * s, d_theta=H.d_theta * s,
+                  lam=H.lam * s, R=H.R / s)
+    ref = flutter_speed(ah.single(H), method="theodorsen")
+    for rng in ((0.001, 1.0), (0.001, 10_000.0)):
+        r = flutter_speed(ah.single(h), method="theodorsen", speed_range=rng)
+        assert r.speed == pytest.approx(s * ref.speed, rel=1e-9), (rng, r.message)

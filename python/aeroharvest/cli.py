@@ -539,10 +539,14 @@ def _flutter(args: argparse.Namespace) -> int:
     except RuntimeError as e:  # the eigen-solver found no answer at these settings
         print(f"error: flutter_speed failed: {e}", file=sys.stderr)
         return 3
+    # a tracked mode that jumped across the bracket: the eigen-solver found no neutral speed (exit 3)
+    status = 3 if "jump_speed" in res.diagnostics else 0
     if args.json:
         print(json.dumps(res.to_dict()))
-        return 0
+        return status
     print(f"{res.method}: {res.message}")
+    if status:
+        return status
     if res.found:
         amp, phase = res.diagnostics.get("plunge_amplitude"), res.diagnostics.get("plunge_phase_deg")
         for i in range(layout.n):
@@ -836,8 +840,9 @@ EXIT_CODES = """exit status:
   2    bad input: a case, sweep or result file, or an argument (the message names it); sweep:
        an optional dependency missing (dask)
   3    run: the run stopped (diverged, passed a bound, plates touched, no convergence); what it
-       had is written. flutter: the eigen-solver found no answer at these settings, or a run of
-       --method time stopped (the message says why)
+       had is written. flutter: the eigen-solver found no answer at these settings (also a tracked
+       mode that jumped instead of crossing neutral), or a run of --method time stopped (the
+       message says why)
   4    run: the result or its figure could not be written (the checkpoint, if any, still holds
        the run; a figure's failure comes after the result is written)
   129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume

@@ -60,7 +60,8 @@ _SEED_WAKE_CHORDS = (4.0, 8.0)
 #: given flutter at 10.01 m/s for 9.056, (0.1, 2000) a static divergence that is none; a stress test).
 #: The default grid's brackets (2–20 m/s in 25 speeds: 0.75 m/s) are narrower from 3 m/s up.
 _BRACKET_REL = 0.25
-#: |μ| − 1 at the root found, above which it is not taken for a neutral mode.
+#: |μ| − 1 at the root found, above which (and above what the bracket's slope allows within a few
+#: xtol) it is not taken for a neutral mode.
 _ROOT_RADIUS_TOL = 1e-6
 
 
@@ -669,6 +670,12 @@ class LinearFlutter:
         U_f = brentq(lambda U: self.radius(U, seeds=seeds), a, b, xtol=xtol, rtol=1e-12)
         off = self.radius(U_f, seeds=seeds)
         if not abs(off) <= _ROOT_RADIUS_TOL:
+            # a coarse xtol leaves the root that far off: what the bracket's slope allows within 4 xtol
+            slope = (self.radius(b, seeds=seeds) - self.radius(a, seeds=seeds)) / (b - a)
+            allowed = 4.0 * abs(slope) * xtol
+        else:
+            allowed = math.inf
+        if not abs(off) <= max(_ROOT_RADIUS_TOL, allowed):
             # a jump of the tracked mode, not a neutral one: say so rather than report it
             diag["jump_speed"], diag["jump_radius"] = U_f, off
             return _no_result(

@@ -333,9 +333,10 @@ def _coarse_dt(layout: Layout, case: dict) -> str | None:
 #: max_iterations = 1000 (air: 0.05, 6 coupling passes per step): smooth up to 0.855 (16 passes, 1,500
 #: steps); at 0.896 (22 passes) a step-to-step oscillation of θ larger than its amplitude by step
 #: 1,200; NaN at step 311 at 0.936, at step 181 at 0.977, at step 117 at 1.04, though every step's
-#: iteration converged. With the default 20 passes ρ = 24 (0.977) stops at its corrector.
+#: iteration converged. With the default 20 passes ρ = 24 (0.977) stops at its corrector. A close
+#: array goes sooner: the paper's pair at d/b = 1 is smooth at 0.733 and NaN at step 404 at 0.774.
 HEAVY_FLUID_RATIO = 0.5
-HEAVY_FLUID_WARN = 0.85
+HEAVY_FLUID_WARN = 0.7
 
 
 def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
@@ -353,10 +354,10 @@ def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
         if r >= HEAVY_FLUID_RATIO and (worst is None or r > worst[0]):
             worst = (r, f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
                         "MODEL.md's coupling of structure and flow, made for air (0.05), needs more passes of its "
-                        "iteration per step as this grows (raise max_iterations), and from about 0.9 its time "
-                        "stepping is unstable however many passes (measured: a step-to-step oscillation, then NaN; a "
-                        "fluid far denser than air, or a very light plate); the linear flutter analysis has no such "
-                        "limit")
+                        "iteration per step as this grows (raise max_iterations), and from about 0.9 for one "
+                        "harvester (0.77 for a close pair) its time stepping is unstable however many passes "
+                        "(measured: a step-to-step oscillation, then NaN; a fluid far denser than air, or a very light "
+                        "plate); the linear flutter analysis has no such limit")
     return worst
 
 

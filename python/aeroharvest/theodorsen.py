@@ -102,8 +102,9 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
                 continue
             U, w = sol.x
             # U → 0 is neutral for a structure without damping (each mode free in vacuo), not flutter
-            # (an undamped harvester had been "already unstable", at 1e-11 m/s; a stress test)
-            if 1e-6 * hi < U <= hi and w > 0 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
+            # (an undamped harvester had been "already unstable", at 1e-11 m/s; a stress test): that
+            # limit's reduced frequency ωb/U is huge, a flutter's is O(1) at any scale
+            if 0.0 < U <= hi and w > 0 and w * h.b / U < 1e4 and np.max(np.abs(_residual(sol.x, h, rho))) < 1e-9:
                 roots.append((float(U), float(w)))
     # Static divergence: the same matrix at ω → 0 (C = 1), where det D = k_h (k_θ − 2πρU²b²(a + ½))
     # vanishes; only an elastic axis behind the quarter chord (a > −½) can diverge.
