@@ -62,6 +62,13 @@ def plate_velocity(pose, s):
     return np.column_stack([-s * thd * math.sin(th), -hd - s * thd * math.cos(th)])
 
 
+def euler(w0: np.ndarray, wg0: np.ndarray, vp: np.ndarray, g0: np.ndarray, delta: float) -> np.ndarray:
+    """MODEL.md's step 1: wake vortices w0 (strengths wg0) moved over Δt with U∞ plus the velocities of
+    the wake and of the bound vortices at vp (strengths g0), core δ."""
+    vel = velocity(w0, w0, wg0, delta) + velocity(w0, vp, g0, delta)
+    return w0 + DT * (vel + [U, 0.0])
+
+
 @pytest.fixture(scope="module")
 def run():
     """Each step of the core beside the oracle's version of it: the worst relative differences."""
@@ -79,14 +86,12 @@ def run():
         wx0, wy0, wg0 = (np.array(a) for a in core.wake()[:3])
         g0, p0 = np.array(core.bound_gamma()), np.array(core.poses())
         aero.convect(DT)
-        wx, wy, wg, wplate = (np.array(a) for a in core.wake()[:4])
+        wx, wy, wg = (np.array(a) for a in core.wake()[:3])
         if len(wx0):
             # 1. Euler: every wake vortex moves with U∞ plus wake-on-wake and bound-on-wake velocities,
             # core δ, the bound vortices at their time-t poses and strengths.
             vp0 = np.concatenate([points(refs[i], p0[i], s_vp) for i in range(2)])
-            w0 = np.column_stack([wx0, wy0])
-            vel = velocity(w0, w0, wg0, DELTA) + velocity(w0, vp0, g0, DELTA)
-            moved = w0 + DT * (vel + [U, 0.0])
+            moved = euler(np.column_stack([wx0, wy0]), wg0, vp0, g0, DELTA)
             note("convection", np.abs(moved - np.column_stack([wx, wy])).max() / (U * DT))
             assert np.array_equal(wg, wg0)  # convection carries circulation unchanged
         p = prescribed((n + 1) * DT)
@@ -161,8 +166,7 @@ def test_the_oracle_sees_a_wrong_core_and_time_level():
     vp_next = np.concatenate([points(layout.positions[i], prescribed(14 * DT)[i], s_vp) for i in range(2)])
 
     def err(delta, vp):
-        vel = velocity(w0, w0, wg0, delta) + velocity(w0, vp, g0, delta)
-        return np.abs(w0 + DT * (vel + [U, 0.0]) - got).max() / (U * DT)
+        return np.abs(euler(w0, wg0, vp, g0, delta) - got).max() / (U * DT)
 
     assert err(DELTA, vp_now) < 1e-12
     assert err(0.0, vp_now) > 1e-4

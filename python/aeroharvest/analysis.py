@@ -708,11 +708,15 @@ def lco_amplitude(x: ArrayLike, xdot: ArrayLike) -> float:
 _DOT = {"h": "hdot", "theta": "thetadot"}
 
 
-def _dataset(ds: ResultLike) -> xr.Dataset:
-    """A result's Dataset: an xarray Dataset as it is, or a :class:`~aeroharvest.Result`'s ``.ds``."""
+def _unwrap(ds: ResultLike) -> xr.Dataset:
+    """An xarray Dataset as it is, or a :class:`~aeroharvest.Result`'s ``.ds``."""
     inner = getattr(ds, "ds", None)
-    if inner is not None and hasattr(inner, "data_vars"):
-        ds = inner
+    return inner if inner is not None and hasattr(inner, "data_vars") else ds
+
+
+def _dataset(ds: ResultLike) -> xr.Dataset:
+    """A result's Dataset (:func:`_unwrap`), checked to be a simulation result's."""
+    ds = _unwrap(ds)
     if not (hasattr(ds, "data_vars") and hasattr(ds, "sizes")):
         raise TypeError(f"ds must be an xarray Dataset or an aeroharvest Result, got {type(ds).__name__}")
     if "time" not in ds.sizes or "harvester" not in ds.sizes:
@@ -742,9 +746,7 @@ def _case(ds: xr.Dataset) -> dict:
 def harvester_params(ds: ResultLike) -> list[dict]:
     """Per-harvester parameters from ``attrs['case']`` (``layout.harvesters``, ``harvesters`` or a
     single ``harvester`` dict), or from variables ``harvester_<name>`` on dimension harvester."""
-    inner = getattr(ds, "ds", None)  # a Result: its Dataset
-    if inner is not None and hasattr(inner, "data_vars"):
-        ds = inner
+    ds = _unwrap(ds)
     k = ds.sizes["harvester"]
     case = _case(ds)
     hs = None

@@ -48,6 +48,7 @@ MODE_PHASES = (None, "in-phase", "anti-phase")
 DEFAULT_RHO = 1.225  # kg/m³, MODEL.md
 DEFAULT_WAKE_CHORDS = 160.0
 DEFAULT_SPEED_RANGE = (2.0, 20.0)
+DEFAULT_XTOL = 1e-6  # m/s, the linear method's root tolerance
 MAX_WAKE_SLOTS = 50_000  # per plate: the step map's size, and memory, grow with it
 
 #: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.
@@ -153,7 +154,7 @@ def flutter_speed(
     dt: float | None = None,
     rho: float = DEFAULT_RHO,
     grid: int = 25,
-    xtol: float = 1e-6,
+    xtol: float = DEFAULT_XTOL,
     convergence_check: bool = True,
     mode_phase: str | None = None,
     **time_options,
@@ -221,7 +222,7 @@ def flutter_speed(
         raise ValueError(f"mode_phase applies to method='linear' only, got method={method!r}")
     # the linear method's own options, set away from their defaults for another method: refused, as a
     # file's [flutter] refuses them (they would be ignored)
-    linear_only = {"wake_chords": (wake_chords, DEFAULT_WAKE_CHORDS), "grid": (grid, 25), "xtol": (xtol, 1e-6),
+    linear_only = {"wake_chords": (wake_chords, DEFAULT_WAKE_CHORDS), "grid": (grid, 25), "xtol": (xtol, DEFAULT_XTOL),
                    "convergence_check": (convergence_check, True)}
     given = [k for k, (v, d) in linear_only.items() if method != "linear" and v != d]
     if given:
@@ -242,7 +243,7 @@ def flutter_speed(
         return time_flutter(layout, panels=panels, speed_range=(lo, hi), rho=rho, dt=dt, **time_options)
     wake_chords = checks.real("wake_chords", wake_chords, 0.0, None, unit="chords", lo_open=True)
     grid = checks.integer("grid", grid, 2, 10_000)
-    if xtol == 1e-6:  # the default, for a range narrower than 1e-6 m/s per grid step: the grid's step
+    if xtol == DEFAULT_XTOL:  # the default, for a range narrower than it per grid step: the grid's step
         xtol = min(xtol, (hi - lo) / (grid - 1))
     xtol = checks.real("xtol", xtol, 0.0, (hi - lo) / (grid - 1), unit="m/s (at most the grid spacing)",
                        lo_open=True)
@@ -568,22 +569,10 @@ class LinearFlutter:
         speeds = np.linspace(lo, hi, grid)
         if U_stop is not None:
             speeds = np.append(speeds[speeds < U_stop], U_stop)
-        modes: list[np.ndarray] = []
-        growth: list[float] = []
-        solved: list[float] = []
-        unsolved: list[float] = []
-        for U in speeds:
-            try:
-                s, k = self._grid_exponents(float(U), modes[-1] if modes else None)
-            except RuntimeError:
-                # At low speed Δt = Δx/U is long and Newton may find no root: leave the speed out
-                unsolved.append(float(U))
-                continue
-            modes.append(s)
-            growth.append(float(s[k].real))
-            solved.append(float(U))
-            if growth[-1] > 0.0:
-                break
+        rows, unsolved = self._march(speeds, None)
+        solved = [u for u, _, _ in rows]
+        modes = [s for _, s, _ in rows]
+        growth = [g for _, _, g in rows]
         diag = {
             "panels": self.panels,
             "wake_chords": self.wake_chords,
@@ -644,24 +633,20 @@ class LinearFlutter:
             return res
         k = len(modes) - 1
         a, b, ma, mb = solved[k - 1], solved[k], modes[k - 1], modes[k]
-        narrowed: list[tuple[float, float]] = []
+        narrowed: list[tuple[float, np.ndarray, float]] = []
         while b - a > _BRACKET_REL * a:
-            before = (a, b)
-            for U in np.linspace(a, b, 6)[1:-1]:  # tracked upwards from the bracket's stable end
-                try:
-                    s, i = self._grid_exponents(float(U), ma)
-                except RuntimeError:
-                    continue
-                narrowed.append((float(U), float(s[i].real)))
-                if s[i].real > 0.0:
-                    b, mb = float(U), s
-                    break
-                a, ma = float(U), s
-            if (a, b) == before:  # no speed inside could be solved
+            inside, _ = self._march(np.linspace(a, b, 6)[1:-1], ma)  # upwards from the stable end
+            if not inside:  # no speed inside could be solved
                 break
+            narrowed += inside
+            stable = [r for r in inside if r[2] <= 0.0]
+            if stable:
+                a, ma = stable[-1][0], stable[-1][1]
+            if inside[-1][2] > 0.0:
+                b, mb = inside[-1][0], inside[-1][1]
         if narrowed:
-            diag["bracket_speeds"] = [u for u, _ in narrowed]  # m/s: tracked speeds inside a wide bracket
-            diag["bracket_growth_rates"] = [g for _, g in narrowed]  # 1/s
+            diag["bracket_speeds"] = [u for u, _, _ in narrowed]  # m/s: tracked speeds inside a wide bracket
+            diag["bracket_growth_rates"] = [g for _, _, g in narrowed]  # 1/s
         # track every structural mode from both ends of the bracket, so that a switch of the
         # least stable mode inside it is seen; least stable first, since a seed set is continued
         # only until it yields 2 modes per harvester
@@ -669,20 +654,17 @@ class LinearFlutter:
         seeds = seeds[np.argsort(-seeds.real, kind="stable")]
         U_f = brentq(lambda U: self.radius(U, seeds=seeds), a, b, xtol=xtol, rtol=1e-12)
         off = self.radius(U_f, seeds=seeds)
+        # neutral to 1e-6, or within what the bracket's slope allows 4 xtol away (a coarse xtol);
+        # else a jump of the tracked mode, not a neutral one: said rather than reported
         if not abs(off) <= _ROOT_RADIUS_TOL:
-            # a coarse xtol leaves the root that far off: what the bracket's slope allows within 4 xtol
             slope = (self.radius(b, seeds=seeds) - self.radius(a, seeds=seeds)) / (b - a)
-            allowed = 4.0 * abs(slope) * xtol
-        else:
-            allowed = math.inf
-        if not abs(off) <= max(_ROOT_RADIUS_TOL, allowed):
-            # a jump of the tracked mode, not a neutral one: say so rather than report it
-            diag["jump_speed"], diag["jump_radius"] = U_f, off
-            return _no_result(
-                self.layout, "linear",
-                f"the least stable mode becomes unstable between {a:.6g} and {b:.6g} m/s, but the tracked spectral "
-                f"radius jumps there (|mu| - 1 = {off:.3g} at {U_f:.6g} m/s) instead of crossing 1: no neutral "
-                f"speed found; narrow speed_range around it or raise grid", diag)
+            if not abs(off) <= 4.0 * abs(slope) * xtol:
+                diag["jump_speed"], diag["jump_radius"] = U_f, off
+                return _no_result(
+                    self.layout, "linear",
+                    f"the least stable mode becomes unstable between {a:.6g} and {b:.6g} m/s, but the tracked "
+                    f"spectral radius jumps there (|mu| - 1 = {off:.3g} at {U_f:.6g} m/s) instead of crossing 1: "
+                    f"no neutral speed found; narrow speed_range around it or raise grid", diag)
         res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
@@ -696,6 +678,24 @@ class LinearFlutter:
                 res.diagnostics["wake_doubling_change"] = math.nan
                 res.diagnostics["note"] = "the root left ±1 % of the speed when the wake was doubled"
         return res
+
+    def _march(self, speeds, previous: np.ndarray | None) -> tuple[list[tuple[float, np.ndarray, float]], list[float]]:
+        """The exponents at ``speeds`` in turn, each tracked from the last solved one (``previous``
+        first), up to the first unstable one: [(U, exponents, growth rate of the critical mode)], and
+        the speeds at which no eigenvalue converged (at low speed Δt = Δx/U is long and Newton may
+        find no root: left out)."""
+        rows: list[tuple[float, np.ndarray, float]] = []
+        unsolved: list[float] = []
+        for U in speeds:
+            try:
+                s, k = self._grid_exponents(float(U), rows[-1][1] if rows else previous)
+            except RuntimeError:
+                unsolved.append(float(U))
+                continue
+            rows.append((float(U), s, float(s[k].real)))
+            if rows[-1][2] > 0.0:
+                break
+        return rows, unsolved
 
     def _lowest_workable_speed(self, hi: float) -> float | None:
         """The lowest of a few speeds above ``hi`` (up to 4 hi) at which the eigenproblem is solved."""

@@ -278,9 +278,7 @@ def simulate(
                          snapshots, max_plunge, max_pitch, min_gap, circuit, wake_solver, wake_tol, wake_chords, attrs)
     checks.flag("progress", progress)
     run = _Run(layout, case)
-    _warn_at_start(run.coarse_dt, case)
-    if run.heavy is not None and run.heavy[0] >= HEAVY_FLUID_WARN:
-        warnings.warn(run.heavy[1], stacklevel=2)
+    _warn_at_start(run, case)
     return run.execute(progress, _Checkpointer.make(checkpoint, checkpoint_every, checkpoint_seconds))
 
 
@@ -345,12 +343,11 @@ def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
     harvester's own (m + m_f, I_p); else None."""
     worst = None
     for i, h in enumerate(layout.harvesters):
-        plunge = rho * math.pi * h.b**2 / (h.m + h.m_f)
-        pitch = rho * math.pi * h.b**4 * (0.125 + h.a**2) / h.I_p
-        r, what = max((plunge, f"in plunge rho*pi*b^2 = {rho * math.pi * h.b**2:.4g} kg/m against m + m_f = "
-                                f"{h.m + h.m_f:.4g} kg/m"),
-                      (pitch, f"in pitch rho*pi*b^4*(1/8 + a^2) = {rho * math.pi * h.b**4 * (0.125 + h.a**2):.4g} "
-                              f"kg m against I_p = {h.I_p:.4g} kg m"))
+        mass, inertia = rho * math.pi * h.b**2, rho * math.pi * h.b**4 * (0.125 + h.a**2)
+        r, what = max((mass / (h.m + h.m_f), f"in plunge rho*pi*b^2 = {mass:.4g} kg/m against m + m_f = "
+                                             f"{h.m + h.m_f:.4g} kg/m"),
+                      (inertia / h.I_p, f"in pitch rho*pi*b^4*(1/8 + a^2) = {inertia:.4g} kg m against I_p = "
+                                        f"{h.I_p:.4g} kg m"))
         if r >= HEAVY_FLUID_RATIO and (worst is None or r > worst[0]):
             worst = (r, f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
                         "MODEL.md's coupling of structure and flow, made for air (0.05), needs more passes of its "
@@ -405,12 +402,15 @@ def starts_at_rest(q0: ArrayLike, qdot0: ArrayLike) -> bool:
     return not np.any(q0) and not np.any(qdot0)
 
 
-def _warn_at_start(why: str | None, case: dict) -> None:
-    """Say when the run starts that Δt is too coarse (``why``, from :func:`_coarse_dt`), that the
-    speed is beyond the incompressible model (often a unit slip: km/h, mm/s), or that nothing will
-    move (a start at rest: the mean power of any speed is then 0 W)."""
-    if why:
-        warnings.warn(why, stacklevel=3)
+def _warn_at_start(run: "_Run", case: dict) -> None:
+    """Say when the run starts that Δt is too coarse (:func:`_coarse_dt`), that the fluid is too heavy
+    for the coupling (:func:`_heavy_fluid`), that the speed is beyond the incompressible model (often
+    a unit slip: km/h, mm/s), or that nothing will move (a start at rest: the mean power of any speed
+    is then 0 W)."""
+    if run.coarse_dt:
+        warnings.warn(run.coarse_dt, stacklevel=3)
+    if run.heavy is not None and run.heavy[0] >= HEAVY_FLUID_WARN:
+        warnings.warn(run.heavy[1], stacklevel=3)
     if starts_at_rest(case["q0"], case["qdot0"]) and not getattr(_quiet, "at_rest", False):
         warnings.warn("q0 and qdot0 are zero: flat plates at rest in a uniform stream feel no load, so nothing will "
                       "move at any speed (0 W); give an initial perturbation, e.g. q0=[[0.01, 0, 0]] * n (1 cm of "
@@ -745,12 +745,12 @@ class _DeferredInterrupt:
     before it stops; a second one stops it at once (at the last checkpoint). Only signals whose
     handler is Python's default are taken over (a program's own handlers are left alone)."""
 
-    def __init__(self, checkpoint: str, saved: Callable[[], bool] = lambda: True) -> None:
+    def __init__(self, checkpointer: "_Checkpointer") -> None:
         import signal
         import threading
 
-        self.checkpoint = checkpoint
-        self.saved = saved  # whether the checkpoint holds this run (written by it, or resumed from it)
+        self.checkpointer = checkpointer
+        self.checkpoint = str(checkpointer.path)
         self.asked: int | None = None  # the signal received
         self._old: dict = {}
         if threading.current_thread() is not threading.main_thread():
@@ -770,7 +770,7 @@ class _DeferredInterrupt:
         import signal
 
         if signum == signal.SIGINT:
-            if step is None and not self.saved():
+            if step is None and not self.checkpointer.holds_run:
                 what = ("still holds an earlier run, not this one" if Path(self.checkpoint).exists()
                         else "was not written, so there is nothing to resume")
                 raise KeyboardInterrupt(f"the run stopped before its first checkpoint: {self.checkpoint} {what}")
@@ -796,7 +796,7 @@ class _Checkpointer:
         if self.every is None and self.seconds is None:
             self.every = 1000
         self.last = _time.monotonic()
-        self.written = False  # by this run
+        self.holds_run = False  # the file holds this run: written by it (or the one it resumed from)
 
     @classmethod
     def make(cls, path, every, seconds) -> "_Checkpointer | None":
@@ -835,7 +835,7 @@ class _Checkpointer:
 
         save_checkpoint(self.path, run.state(step))
         self.last = _time.monotonic()
-        self.written = True
+        self.holds_run = True
 
 
 class _Run:
@@ -1035,9 +1035,9 @@ class _Run:
                    mininterval=0.5)
         interrupt = None
         if checkpointer is not None:
-            # a resumed run's checkpoint holds it from the start (when it is the file it resumed from)
-            resumed = self.start > 0 and checkpointer.path.exists()
-            interrupt = _DeferredInterrupt(str(checkpointer.path), lambda: checkpointer.written or resumed)
+            # a resumed run's checkpoint holds it from the start (the file it resumed from)
+            checkpointer.holds_run = self.start > 0 and checkpointer.path.exists()
+            interrupt = _DeferredInterrupt(checkpointer)
         try:
             # A failing step's trial states may overflow (plates that overlap): every trial state is
             # checked for NaN and inf and every failure diagnosed, so numpy's warnings would only repeat it.
