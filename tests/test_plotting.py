@@ -286,12 +286,13 @@ def test_every_harvester_of_a_large_array_has_its_own_line():
 
 def test_plot_result_from_a_saved_file(ds, tmp_path):
     pytest.importorskip("aeroharvest.results")
-    from aeroharvest.results import FORMAT_MARK, Result
+    from aeroharvest.results import FORMAT_MARK, VARIABLES, Result
 
     d = ds.copy()
     d.attrs["format"] = FORMAT_MARK
     for name in ("lift", "moment", "bound_circulation", "wake_circulation"):
         d[name] = d["h"] * 0.0
+        d[name].attrs["units"] = VARIABLES[name][0]  # not h's m: Result.load checks the units
     d["iterations"] = ("time", np.zeros(d.sizes["time"], dtype=np.int32))
     path = Result(d).save(tmp_path / "run.nc")
     written = pl.plot_result(path, animate=True)
@@ -982,3 +983,109 @@ def test_a_run_with_nan_samples_is_not_called_too_short(ds):
         with pytest.raises(ValueError, match=r"NaN samples") as e:
             f(d)
         assert "too short" not in str(e.value)
+
+
+def _texts(fig):
+    import matplotlib.text
+
+    return " | ".join(t.get_text() for t in fig.findobj(matplotlib.text.Text))
+
+
+def _with_plate_at_rest(ds, i):
+    """ds with harvester i moving by round-off only (1e-12 of its motion), as the middle plate of a
+    mirror-symmetric three-plate start."""
+    d = ds.copy(deep=True)
+    for name in ("h", "theta", "V", "hdot", "thetadot", "power"):
+        d[name].values[:, i] *= 1e-12
+    return d
+
+
+def test_a_plate_at_rest_has_no_ellipse_and_is_drawn_on_the_others_scale(ds):
+    """Review, 2026-12-24: the plate at rest had its own 1e-11 deg axis and a "fitted ellipse" of round-off."""
+    fig = pl.phase_portrait(_with_plate_at_rest(ds, 1))
+    a0, a1 = [ax for ax in fig.axes if ax.get_visible()]
+    assert a1.get_xlim() == a0.get_xlim() and a1.get_ylim() == a0.get_ylim()
+    leg0 = " ".join(t.get_text() for t in a0.get_legend().get_texts())
+    leg1 = " ".join(t.get_text() for t in a1.get_legend().get_texts())
+    assert "fitted ellipse" in leg0 and "at rest" not in leg0
+    assert "at rest to round-off" in leg1 and "ellipse" not in leg1
+    # the same plate moving (the fixture's own): an ellipse in both
+    fig = pl.phase_portrait(ds)
+    assert all("fitted ellipse" in " ".join(t.get_text() for t in ax.get_legend().get_texts()) for ax in fig.axes)
+
+
+def test_phase_portraits_wrap_into_rows_of_four():
+    d = synthetic_result(k=3)
+    fig = pl.phase_portrait(d)  # 3: one row
+    assert len(fig.axes) == 3 and fig.get_size_inches()[1] == pytest.approx(4.2)
+    per_harvester = [v for v in d.data_vars if "harvester" in d[v].dims]
+    d6 = xr.concat([d[per_harvester], d[per_harvester].assign_coords(harvester=d.harvester + 3)], dim="harvester",
+                   data_vars="all")
+    d6.attrs = dict(d.attrs)
+    case = json.loads(d.attrs["case"])
+    case["layout"]["positions"] = [[0.0, 0.1 * i] for i in range(6)]
+    case["layout"]["harvesters"] = case["layout"]["harvesters"] * 2
+    d6.attrs["case"] = json.dumps(case)
+    fig = pl.phase_portrait(d6)
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(shown) == 6 and len({round(ax.get_position().y0, 3) for ax in shown}) == 2  # two rows
+    w, h = fig.get_size_inches()
+    assert w == pytest.approx(4 * 4.2) and h == pytest.approx(2 * 4.2)
+
+
+def test_plot_result_draws_the_spectrum_of_the_plate_that_moves(ds, tmp_path):
+    """Harvester 0 at rest: the spectrum (of harvester 0 until 2026-12-24) is the moving one's."""
+    import matplotlib.image
+
+    d = _with_plate_at_rest(ds, 0)
+    out = pl.plot_result(d, out=tmp_path)
+    assert sorted(p.name for p in out) == ["result_phase.png", "result_spectrum.png", "result_summary.png"]
+    assert "harvester 1" in pl.spectrum_plot(d, harvester=1).axes[0].get_title()
+    out2 = pl.plot_result(d, out=tmp_path / "h0", harvester=0)  # asked for: drawn as asked
+    assert matplotlib.image.imread(out2[-1]).shape == matplotlib.image.imread(out[-1]).shape
+    with pytest.raises(ValueError, match="harvester"):
+        pl.plot_result(d, out=tmp_path, harvester=2)
+
+
+def test_plot_result_says_why_a_figure_is_left_out(ds, tmp_path):
+    d = ds.drop_vars(["wake_x", "wake_y", "wake_gamma", "wake_plate"]).drop_dims("snapshot", errors="ignore")
+    with pytest.warns(UserWarning, match="no wake animation: the result holds no wake snapshot"):
+        out = pl.plot_result(d, out=tmp_path, animate=True)
+    assert [p.name for p in out] == ["result_summary.png", "result_phase.png", "result_spectrum.png"]
+    nan = ds.copy(deep=True)
+    nan["theta"].values[500:510, 0] = np.nan
+    with pytest.warns(UserWarning, match="no phase or spectrum figure: .*10 NaN samples"):
+        assert [p.name for p in pl.plot_result(nan, out=tmp_path / "nan")] == ["result_summary.png"]
+    flat = ds.copy(deep=True)
+    flat["V"].values[:] = 0.0
+    with pytest.warns(UserWarning, match="no phase or spectrum figure: the voltage V is constant"):
+        assert len(pl.plot_result(flat, out=tmp_path / "flat", var="V")) == 1
+    written = []
+    pl.plot_result(ds, out=tmp_path / "w", written=written)
+    assert len(written) == 3
+
+
+def test_the_summary_of_a_stopped_run_does_not_claim_a_steady_cycle():
+    """Review, 2026-12-24: `aeroharvest run` called such a run a transient, its figure a steady limit cycle."""
+    def labels(d):
+        return " | ".join(p.get_label() for p in pl.summary(d).get_axes()[0].patches)
+
+    ds = synthetic_result(steps=6000)
+    assert "steady limit cycle" in labels(ds)
+    ds.attrs["status"] = "corrector did not converge at step 6000: residual 1e-3"
+    assert "steady limit cycle" not in labels(ds) and "before the run stopped: a transient" in labels(ds)
+
+
+def test_window_bounds_keep_the_digits_that_tell_them_apart():
+    from aeroharvest.analysis import _window_text
+
+    assert _window_text((5.53, 8.62)) == "5.53–8.62 s"
+    assert _window_text((0.0067, 0.0086), "-") == "0.0067-0.0086 s"  # was "0.01-0.01 s"
+    assert _window_text((0.1, 0.15)) == "0.100–0.150 s"
+
+
+def test_the_title_of_a_vertical_array_listed_out_of_order_names_its_spacing():
+    pos = np.array([[0.0, 0.0], [0.0, 0.25], [0.0, -0.25]])
+    b = np.full(3, 0.125)
+    assert pl._layout_text(pos, b, np.full(3, -0.5)) == "vertical, d/b = 2"
+    assert pl._layout_text(pos[[1, 0, 2]], b, np.full(3, -0.5)) == "vertical, d/b = 2"

@@ -142,6 +142,39 @@ def test_corrupted_result_file_is_a_clear_error(tmp_path):
         ah.Result.load(tmp_path / "junk.nc")
 
 
+def test_a_hand_edited_result_that_the_figures_would_misread_is_refused(tmp_path):
+    """Review, 2026-12-24: a result without its case, with a time that goes back, or a variable
+    converted to mm loaded, then failed in the figures (a traceback) or was drawn 1000x too large."""
+    import xarray as xr
+
+    r = ah.simulate(ah.single(H), 9.0, 20, panels=10)
+    ah.Result.load(r.save(tmp_path / "ok.nc"))  # the file as written loads
+
+    def edited(name, change):
+        ds = r.ds.copy(deep=True)
+        change(ds)
+        path = tmp_path / f"{name}.nc"
+        ah.Result(ds).save(path)
+        return path
+
+    cases = {
+        "no_case": (lambda ds: ds.attrs.pop("case"), "attribute 'case' .* is missing"),
+        "bad_json": (lambda ds: ds.attrs.update(case="{not json"), "'case' is not valid JSON"),
+        "no_layout": (lambda ds: ds.attrs.update(case=json.dumps({"speed": 9.0})), "no layout positions"),
+        "time_back": (lambda ds: ds.update({"time": ("time", np.where(np.arange(ds.sizes["time"]) == 5, ds["time"].values[3],
+                                                                     ds["time"].values), ds["time"].attrs)}),
+                      r"time does not increase \(sample 5"),
+        "h_in_mm": (lambda ds: ds["h"].attrs.update(units="mm"), "h is in 'mm'.*SI \\('m'\\)"),
+        "t_in_ms": (lambda ds: ds["time"].attrs.update(units="ms"), "time is in 'ms'"),
+    }
+    for name, (change, match) in cases.items():
+        with pytest.raises(ah.results.ResultFileError, match=match):
+            ah.Result.load(edited(name, change))
+    # units left out (an attribute dropped) are read as SI, as before
+    ah.Result.load(edited("no_units", lambda ds: ds["h"].attrs.pop("units")))
+    assert isinstance(xr.load_dataset(tmp_path / "h_in_mm.nc", engine="h5netcdf"), xr.Dataset)  # xarray still reads it
+
+
 @pytest.mark.parametrize(
     "kwargs,match",
     [

@@ -61,6 +61,7 @@ __all__ = [
     "mean_power",
     "mirror_symmetric_start",
     "plunge_growth_rates",
+    "resting",
     "sidebands",
     "spectrum",
     "steady_state",
@@ -769,11 +770,28 @@ def harvester_params(ds: ResultLike) -> list[dict]:
     return hs
 
 
+#: A harvester whose swing (peak to peak) of a variable is at most this fraction of the largest
+#: harvester's stays at rest to round-off (the middle plate of a mirror-symmetric three-plate start:
+#: 1e-12 of its neighbours'): it has no limit cycle, amplitude or frequency of its own.
+REST_SWING = 1e-6
+
+
+def resting(x: ArrayLike) -> np.ndarray:
+    """Which columns (harvesters) of ``x`` (samples × harvesters) stay at rest: a swing of at most
+    ``REST_SWING`` of the largest column's (every column, when none moves). NaN samples are ignored."""
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    swing = np.max(np.where(ok, x, -np.inf), axis=0, initial=-np.inf) - np.min(np.where(ok, x, np.inf), axis=0,
+                                                                              initial=np.inf)
+    swing = np.where(np.isfinite(swing), swing, 0.0)  # a column of NaN only: no swing seen
+    return swing <= REST_SWING * swing.max(initial=0.0)
+
+
 def _steady_time(ds: xr.Dataset, t: np.ndarray, n: int, var: str, rtol: float) -> tuple[float, float] | None:
     """Steady window common to every oscillating harvester (the latest start), from ``var``.
 
     A harvester that stays (nearly) at rest, e.g. the middle plate of a symmetric three-plate array,
-    does not take part: its swing is below 1e-6 of the largest."""
+    does not take part (:func:`resting`)."""
     x = np.asarray(ds[var].values[:n], dtype=float)
     bad = ~np.isfinite(x)
     if bad.any():  # NaN had given "max() arg is an empty sequence" (a review)
@@ -781,16 +799,23 @@ def _steady_time(ds: xr.Dataset, t: np.ndarray, n: int, var: str, rtol: float) -
         raise ValueError(f"{var} has {int(bad.sum())} non-finite samples within the run's completed steps (from "
                          f"t = {t[i]:.4g} s, harvester {j}): no steady window; pass mean_power(window=(t0, t1)) "
                          "a window that avoids them")
-    swing = np.ptp(x, axis=0)
-    if not np.any(swing > 0):
+    if not np.any(np.ptp(x, axis=0) > 0):
         return None
     starts = []
-    for i in np.flatnonzero(swing > 1e-6 * swing.max()):
+    for i in np.flatnonzero(~resting(x)):
         w = steady_state(x[:, i], t, rtol=rtol)
         if w is None:
             return None
         starts.append(w[0])
     return max(starts), float(t[-1])
+
+
+def _window_text(window: tuple[float, float], sep: str = "–") -> str:
+    """A window's bounds (s) with the decimals that tell them apart: "5.53–8.62 s", "0.0067–0.0086 s"."""
+    t0, t1 = (float(v) for v in window)
+    span = abs(t1 - t0)
+    digits = 2 if not np.isfinite(span) or span >= 0.1 or span == 0.0 else min(12, int(np.ceil(-np.log10(span))) + 1)
+    return f"{t0:.{digits}f}{sep}{t1:.{digits}f} s"
 
 
 def _completed(ds: xr.Dataset) -> int:
@@ -1043,6 +1068,9 @@ def lco_summary(
 ) -> LCOSummary:
     """LCO amplitude (ellipse fit of (var, var_dot) on the steady window), voltage amplitude,
     dominant frequency and mean power of every harvester of one run, and the window used.
+    A harvester that moves only by round-off (:func:`resting` tells it) gets the figures of its
+    round-off: amplitudes of ~1e-12 of the others' (its rest, to round-off), and the frequency of the
+    disturbance growing on it, not of a limit cycle of its own.
 
     The rate of ``var`` is ``hdot``/``thetadot`` when present, else a finite difference.
     """

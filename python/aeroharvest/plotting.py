@@ -175,7 +175,7 @@ def _layout_text(pos: np.ndarray, b: np.ndarray, a: np.ndarray) -> str:
 
     b0 = float(b[0])
     if np.allclose(pos[:, 0], pos[0, 0]):
-        d = np.abs(np.diff(pos[:, 1]))
+        d = np.diff(np.sort(pos[:, 1]))  # in height order: a layout may list its plates in any order
         return f"vertical, d/b = {d.mean() / b0:.3g}" if uniform(d) else "vertical"
     if np.allclose(pos[:, 1], pos[0, 1]):
         order = np.argsort(pos[:, 0], kind="stable")
@@ -326,6 +326,10 @@ def _one_cycle(x: np.ndarray, t: np.ndarray) -> bool:
     return a.size >= 2
 
 
+#: Phase portraits per row: an array of eight had made one row 5,000 pixels wide.
+PHASE_COLUMNS = 4
+
+
 def phase_portrait(
     ds: ResultLike,
     var: str = "theta",
@@ -357,12 +361,20 @@ def phase_portrait(
     scale, unit, name = DISPLAY[var]
     k = ds.sizes["harvester"]
     idx = list(range(k)) if harvesters is None else [integer("harvesters[]", i, 0, k - 1) for i in harvesters]
-    fig = _figure(figsize=(4.2 * len(idx), 4.2), layout="constrained")
-    axes = fig.subplots(1, len(idx), squeeze=False)[0]
-    for ax, i in zip(axes, idx):
+    cols = min(len(idx), PHASE_COLUMNS)
+    rows = -(-len(idx) // cols)
+    fig = _figure(figsize=(4.2 * cols, 4.2 * rows), layout="constrained")
+    grid = fig.subplots(rows, cols, squeeze=False)
+    for ax in grid.flat[len(idx):]:
+        ax.set_visible(False)
+    still = an.resting(x[m])
+    for ax, i in zip(grid.flat, idx):
         ax.plot(scale * x[:, i], scale * xd[:, i], lw=0.4, color="tab:blue", alpha=0.4, label="transient")
         ax.plot(scale * x[m, i], scale * xd[m, i], lw=0.6, color="k", label=what)
-        if not _one_cycle(x[m, i], t[m]):
+        if still[i] and not still.all():
+            # round-off's orbit (the middle plate of a mirror-symmetric start): no ellipse, no amplitude
+            ax.plot([], [], ls="", label=f"at rest to round-off (swing ≤ {an.REST_SWING:g} of the largest)")
+        elif not _one_cycle(x[m, i], t[m]):
             # an "amplitude" of part of a cycle (a run that stopped early) would be a guess
             if np.ptp(x[m, i]) > 0:
                 ax.plot([], [], ls="", label="no ellipse: less than one cycle in the window")
@@ -376,9 +388,17 @@ def phase_portrait(
                 pass
         ax.set_xlabel(f"{name} ({unit})")
         ax.set_ylabel(f"{name} rate ({unit}/s)")
-        ax.set_title(f"harvester {i}, {what}\n{window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
-        ax.legend(fontsize="x-small", loc="best")
+        ax.set_title(f"harvester {i}, {what}\n{an._window_text(window)}", fontsize="medium")
+        # below the panel: the orbits fill it, and "best" had put the legend on them
+        ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.16), frameon=False)
         ax.grid(True, lw=0.3)
+    moving = [ax for ax, i in zip(grid.flat, idx) if not still[i]]
+    if moving:  # a plate at rest on the moving ones' scale, as in the time histories: a dot, not 1e-11 deg
+        ref = moving[int(np.argmax([np.ptp(ax.get_xlim()) for ax in moving]))]
+        for ax, i in zip(grid.flat, idx):
+            if still[i]:
+                ax.set_xlim(ref.get_xlim())
+                ax.set_ylim(ref.get_ylim())
     fig.suptitle(_fit_title(case_title(ds), fig))
     return _maybe_save(fig, path)
 
@@ -580,11 +600,13 @@ def summary(ds: ResultLike, path: str | Path | None = None, window: Any = "auto"
         rw = _run_window(ds)
         window = None if rw is None else rw[0]  # too short a run for a mean power: nothing to shade
         if rw is not None:
-            label = (f"mean-power window {window[0]:.2f}–{window[1]:.2f} s, "
-                     + ("steady limit cycle" if rw[1] else "last quarter (not steady)"))
+            how = "steady limit cycle" if rw[1] else "last quarter (not steady)"
+            if ds.attrs.get("status", "completed") != "completed":  # what `aeroharvest run` says of it too
+                how = "before the run stopped: a transient"
+            label = f"mean-power window {an._window_text(window)}, {how}"
     elif window is not None:
         w = tuple(float(v) for v in window)
-        label = f"window {w[0]:.2f}–{w[1]:.2f} s"
+        label = f"window {an._window_text(w)}"
     fig = _figure(figsize=(14.0, 10.0), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.5, 1.0])
     time_histories(ds, fig=top, ncols=2, window=window, window_label=label)
@@ -751,7 +773,7 @@ def spectrum_plot(
         scale, unit, name = DISPLAY[var]
         x = scale * y[:, harvester]
         title = title or (f"{case_title(ds)}\nspectrum of {name}, harvester {harvester}, "
-                          f"{_window_name(detected)} {window[0]:.2f}–{window[1]:.2f} s")
+                          f"{_window_name(detected)} {an._window_text(window)}")
     else:
         x, tt = np.asarray(data, dtype=float), np.asarray(t, dtype=float)
         unit, name = units or "–", "signal"
@@ -976,21 +998,30 @@ def _legend_outside(ax: Axes, fontsize: str) -> None:
 
 
 def plot_result(
-    result: Any, out: str | Path | None = None, animate: bool = False, var: str = "theta"
+    result: Any,
+    out: str | Path | None = None,
+    animate: bool = False,
+    var: str = "theta",
+    harvester: int | None = None,
+    written: list[Path] | None = None,
 ) -> list[Path]:
     """Every figure of one run, for ``aeroharvest plot RESULT.nc [--animate]``.
 
     ``result`` is a Dataset, a Result (``.ds``) or a path to a saved result. Writes, into ``out``
     (default: beside the file, or the working directory): ``<stem>_summary.png`` (time histories and
     last wake), ``<stem>_phase.png`` (phase portraits of ``var`` with the fitted ellipses),
-    ``<stem>_spectrum.png`` (spectrum of ``var`` of harvester 0 over the steady window) and, with
-    ``animate``, ``<stem>_wake.gif`` (or .mp4 when ffmpeg exists). Returns the paths written.
-    Every figure uses one window, the run's (the steady window of θ, else the last quarter: the one
-    of the mean power), and names it. A figure the run cannot give (a window of fewer than
-    ``MIN_SPECTRUM_SAMPLES`` samples for the spectrum, NaN samples) is left out with a warning
-    saying why.
+    ``<stem>_spectrum.png`` (spectrum of ``var`` of ``harvester``, by default the one that swings
+    most, over the steady window) and, with ``animate``, ``<stem>_wake.gif`` (or .mp4 when ffmpeg
+    exists). Returns the paths written. Every figure uses one window, the run's (the steady window
+    of θ, else the last quarter: the one of the mean power), and names it. A figure the run cannot
+    give (a constant or NaN ``var``, a window of fewer than ``MIN_SPECTRUM_SAMPLES`` samples for the
+    spectrum, no wake snapshot to animate) is left out with a warning saying why. The paths are
+    also appended to ``written`` as each is written, when given (a failure to write one, an
+    OSError, then leaves the caller the list of those before it).
     """
     animate = flag("animate", animate)
+    if var not in _RATE:
+        raise ValueError(f"var must be one of {sorted(_RATE)}, got {var!r}")
     stem, base = "result", Path.cwd()
     if isinstance(result, (str, Path)):
         from .results import Result
@@ -1002,17 +1033,39 @@ def plot_result(
         ds = getattr(result, "ds", result)
     out = Path(out) if out is not None else base
     out.mkdir(parents=True, exist_ok=True)
-    written = [save(summary(ds), out / f"{stem}_summary.png")]
     n = _valid(ds)
-    if n >= 8 and np.ptp(np.asarray(ds[var].values[:n], dtype=float)) > 0:
-        for what, make in (("phase", lambda: phase_portrait(ds, var)), ("spectrum", lambda: spectrum_plot(ds, var=var))):
+    x = np.asarray(ds[var].values[:n], dtype=float)
+    if harvester is not None:
+        harvester = integer("harvester", harvester, 0, ds.sizes["harvester"] - 1)
+    written = [] if written is None else written
+    written.append(save(summary(ds), out / f"{stem}_summary.png"))
+    name = DISPLAY[var][2]
+    if n < 8:
+        why = f"the run has {n} samples (8 or more make a phase portrait or a spectrum)"
+    elif not np.isfinite(x).all():
+        why = _no_window_reason(ds, n, "these figures") if _run_window(ds) is None else \
+            f"the {name} has {int((~np.isfinite(x)).sum())} NaN samples"
+    elif not np.ptp(x) > 0:
+        why = f"the {name} is constant ({DISPLAY[var][0] * x.flat[0]:.6g} {DISPLAY[var][1]}): no motion to draw"
+    else:
+        why = None
+        if harvester is None:  # a plate at rest (round-off only) has no spectrum of its own
+            harvester = int(np.argmax(np.ptp(x, axis=0)))
+        for what, make in (("phase", lambda: phase_portrait(ds, var)),
+                           ("spectrum", lambda: spectrum_plot(ds, var=var, harvester=harvester))):
             try:
                 written.append(save(make(), out / f"{stem}_{what}.png"))
             except ValueError as e:  # a window too short for a portrait, or to hold a peak
                 warnings.warn(f"no {what} figure: {e}", stacklevel=2)
+    if why is not None:
+        warnings.warn(f"no phase or spectrum figure: {why}", stacklevel=2)
     if animate:
-        suffix = ".mp4" if shutil.which("ffmpeg") else ".gif"
-        written.append(animate_wake(ds, out / f"{stem}_wake{suffix}"))
+        if "wake_x" not in ds or ds.sizes.get("snapshot", 0) == 0:
+            warnings.warn("no wake animation: the result holds no wake snapshot (simulate(..., snapshots=...), "
+                          "or output.snapshots in a case file, stores them)", stacklevel=2)
+        else:
+            suffix = ".mp4" if shutil.which("ffmpeg") else ".gif"
+            written.append(animate_wake(ds, out / f"{stem}_wake{suffix}"))
     return written
 
 

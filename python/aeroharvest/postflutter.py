@@ -769,7 +769,7 @@ def _fig11_figure(ds, window, detected, quick):
     if g is not None:
         axs[0, 1].plot(t[g], th[g], lw=0.6, color="0.65", label="approach to contact (left out)")
         axs[0, 1].legend(fontsize="x-small", loc="upper left")
-    axs[0, 1].set_title(f"(b) {what}, {window[0]:.2f}–{window[1]:.2f} s", fontsize="medium")
+    axs[0, 1].set_title(f"(b) {what}, {an._window_text(window)}", fontsize="medium")
     for ax in axs[0, :2]:
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("pitch θ (deg)")

@@ -6,6 +6,7 @@ case, and a ``status`` attribute that says whether the run completed or why it s
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -202,7 +203,36 @@ class Result:
             raise ResultFileError(f"{path}: not an aeroharvest result (format attribute missing)")
         if missing:
             raise ResultFileError(f"{path}: incomplete result, missing variables {missing}")
+        _check_content(path, ds)
         return cls(ds)
+
+
+def _check_content(path: Path, ds: xr.Dataset) -> None:
+    """What the analysis and figures rely on and a hand-edited copy may have lost: the case (JSON,
+    with the layout's positions), a time that increases, and SI units (a variable converted to mm
+    but read as m would be drawn 1000× too large)."""
+    try:
+        case = json.loads(ds.attrs["case"])
+    except KeyError:
+        raise ResultFileError(f"{path}: the attribute 'case' (the run's inputs, JSON) is missing; the figures and "
+                              "the analysis need its layout") from None
+    except (TypeError, ValueError) as e:
+        raise ResultFileError(f"{path}: the attribute 'case' is not valid JSON ({e})") from None
+    layout = case.get("layout") if isinstance(case, dict) else None
+    if not isinstance(layout, dict) or "positions" not in layout:
+        raise ResultFileError(f"{path}: the attribute 'case' holds no layout positions (case['layout']['positions'])")
+    n = ds.sizes["time"]
+    with contextlib.suppress(KeyError, TypeError, ValueError):
+        n = min(n, int(ds.attrs["steps_completed"]) + 1)
+    t = np.asarray(ds["time"].values[:n], dtype=float)
+    if t.size > 1 and not np.all(np.diff(t) > 0):
+        i = int(np.flatnonzero(~(np.diff(t) > 0))[0])
+        raise ResultFileError(f"{path}: time does not increase (sample {i + 1}: {float(t[i + 1])!r} s after {float(t[i])!r} s)")
+    for name, (unit, _) in {**VARIABLES, "time": ("s", "")}.items():
+        got = ds[name].attrs.get("units") if name in ds.variables else None
+        if got is not None and got != unit:
+            raise ResultFileError(f"{path}: {name} is in {got!r}; aeroharvest reads results in SI ({unit!r}): convert "
+                                  f"it back, or read the file with xarray")
 
 
 #: What the analysis and plotting functions take as a run's result: its Dataset, or the Result around it.
