@@ -593,3 +593,72 @@ def test_set_changes_keys_of_the_case_as_a_case_file_would(tmp_path, capsys):
                  "--set", "layout.spacing_b=2", "--set", "initial.h=", "--steps", "10"], capsys)
     got = Result.load(tmp_path / "c" / "r.nc").case
     assert rc == 0 and len(got["layout"]["positions"]) == 2 and got["q0"] == [[0.0, 0.0, 0.0]] * 2
+
+
+def test_plot_of_an_odd_result_is_a_message_not_a_traceback(tmp_path, capsys, monkeypatch):
+    """Review, 2026-12-24: --animate on a result without snapshots, an --out that cannot be made and a
+    full disk each ended in a traceback (exit 1)."""
+    import aeroharvest as ah
+    from aeroharvest import plotting
+
+    res = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.6, 40, panels=8, q0=[[0.002, 0, 0]])
+    path = res.save(tmp_path / "r.nc")
+    assert cli.main(["plot", str(path), "--out", "/proc/no/such/dir"]) == 2
+    assert "--out: cannot make the directory /proc/no/such/dir" in capsys.readouterr().err
+    assert cli.main(["plot", str(path), "--harvester", "1"]) == 2
+    assert "--harvester must be in [0, 0] (the result has 1 harvesters), got 1" in capsys.readouterr().err
+    assert cli.main(["plot", str(path), "--animate", "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr()
+    assert "no wake animation: the result holds no wake snapshot" in out.err
+    assert f"wrote {tmp_path / 'a' / 'r_summary.png'}" in out.out
+
+    real, calls = plotting.save, []
+
+    def full_disk(fig, p, *a, **k):
+        calls.append(p)
+        if len(calls) > 1:
+            raise OSError(28, "No space left on device")
+        return real(fig, p, *a, **k)
+
+    monkeypatch.setattr(plotting, "save", full_disk)
+    assert cli.main(["plot", str(path), "--out", str(tmp_path / "b")]) == 4
+    out = capsys.readouterr()
+    assert f"wrote {tmp_path / 'b' / 'r_summary.png'}" in out.out  # what was written before the failure
+    assert "could not write a figure into" in out.err and "No space left on device" in out.err
+
+
+def test_run_lines_for_a_short_run_a_plate_at_rest_and_a_tiny_power(tmp_path, capsys):
+    from types import SimpleNamespace
+
+    assert cli.main(["run", "--out", str(tmp_path), "--set", "numerics.panels=8", "--steps", "3", "--no-plot"]) == 0
+    assert "no mean power: the run has 4 samples (a mean power needs 9 or more)" in capsys.readouterr().out
+    assert cli.main(["run", "--out", str(tmp_path / "j"), "--set", "numerics.panels=8", "--steps", "3", "--no-plot",
+                     "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["mean_power_W"] is None and summary["mean_power_note"].startswith("no mean power")
+    # a short circuit's yield is not "0.000 mW"; the README's digits stay
+    assert cli._milliwatts(4.63e-9) == "4.63e-06 mW" and cli._milliwatts(0.063023) == "63.023 mW"
+    assert cli._milliwatts(0.0) == "0.000 mW"
+    # the middle plate of a mirror-symmetric start: at rest, not "still growing: run longer"
+    t = np.linspace(0.0, 1.0, 200)
+    h = 0.01 * np.sin(30 * t)[:, None] * np.array([1.0, 1e-12, -1.0])
+    ds = xr.Dataset({"h": (("time", "harvester"), h)}, coords={"time": t})
+    grows = SimpleNamespace(sigma=0.585, stderr=0.01)
+    assert "at rest to round-off" in cli._trend(ds, 1, grows) and "0.585 1/s" in cli._trend(ds, 1, grows)
+    assert "still grows" in cli._trend(ds, 0, grows) and "at rest" not in cli._trend(ds, 0, grows)
+
+
+def test_a_resume_to_the_checkpoint_step_says_the_run_now_ends_there(tmp_path, capsys, monkeypatch):
+    """Review, 2026-12-24: `--resume --steps K` at the checkpoint's step said "its result is written
+    again" (none had been) and moved the run's end without a word."""
+    case = write_case(tmp_path, "plot = false")
+    assert interrupted_in_step_45(monkeypatch, [str(case), "--out", str(tmp_path), "--checkpoint-every", "20"]) == 130
+    capsys.readouterr()
+    with xr.open_dataset(tmp_path / "result.checkpoint.nc", engine="h5netcdf") as ck:
+        step, target = int(ck.attrs["step"]), json.loads(ck.attrs["case"])["steps"]
+    assert target == 60 and 0 < step < 60
+    assert cli.main(["run", "--resume", "--out", str(tmp_path), "--steps", str(step)]) == 0
+    out = capsys.readouterr().out
+    assert "written again" not in out
+    assert f"the run now ends at step {step}; `--resume --steps 60` goes on to its first end" in out
+    assert Result.load(tmp_path / "result.nc").ds.attrs["steps_completed"] == step

@@ -27,6 +27,7 @@ from aeroharvest.sweep import (
     _payload_digest,
     available_cores,
     load_result_checked,
+    as_grid,
     load_sweep,
     open_sweep,
     local_executor,
@@ -598,6 +599,14 @@ def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
             for pid in pids:
                 ign = next(ln for ln in open(f"/proc/{pid}/status") if ln.startswith("SigIgn"))
                 assert int(ign.split()[1], 16) >> (signal.SIGINT - 1) & 1, pid
+        # with a Client active in this process, a result is saved and read back (its in-memory
+        # serialisation had taken a distributed lock named after a BytesIO: RuntimeError, or a hang)
+        import aeroharvest as ah
+        from aeroharvest.integrity import netcdf_bytes
+
+        res = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 5, panels=6)
+        assert netcdf_bytes(res.ds) is None  # the file path, not the in-memory one
+        assert ah.Result.load(res.save(tmp_path / "with_client.nc")).ds["h"].equals(res.ds["h"])
     finally:
         close()
     assert rep.computed == 6 and rep.failed == 0
@@ -1536,3 +1545,161 @@ def test_lco_amplitudes_of_a_mirror_pair_are_alike_on_a_short_window():
     assert a0 == pytest.approx(0.02, rel=1e-3) and a1 == pytest.approx(a0, rel=1e-12)
     short = ds.isel(time=slice(0, 300))  # 0.6 cycle: no whole cycle for either
     assert np.isnan(_lco(short, "h", "hdot", 0)) and np.isnan(_lco(short, "h", "hdot", 1))
+
+
+# --- review of 2026-12-24: odd sweeps and stores ---------------------------------------------------------
+
+
+def _threads(n: int = 1) -> concurrent.futures.ThreadPoolExecutor:
+    return concurrent.futures.ThreadPoolExecutor(n)  # cheap: no spawned interpreter
+
+
+def test_a_one_key_grid_listed_out_of_order_is_indexed_and_drawn_in_order(tmp_path):
+    from aeroharvest import plotting
+
+    sw = Sweep.grid(base_case(), {"flow.speed": [9.0, 8.0, 8.5]})
+    with _threads() as ex:
+        rep = run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False)
+    grid = as_grid(rep.index)
+    assert grid["flow.speed"].values.tolist() == [8.0, 8.5, 9.0]  # was 9.0, 8.5, 8.7 as listed
+    assert grid.downwash.sel({"flow.speed": slice(8.2, 9.5)}).sizes["flow.speed"] == 2  # had been a KeyError
+    line = plotting.sweep_figure(rep.index).axes[0].get_lines()[0]
+    assert np.all(np.diff(line.get_xdata()) > 0)  # a line that does not double back
+
+
+def test_a_point_that_sets_a_swept_key_is_refused():
+    with pytest.raises(CaseError, match=r"sweep\.points\.0\.flow\.speed.*swept by \[sweep\.grid\] too"):
+        Sweep.grid(base_case(), {"flow.speed": [8.5, 9.0]}, [{"flow.speed": 8.7}])
+    Sweep.grid(base_case(), {"flow.speed": [8.5, 9.0]}, [{"layout.spacing_b": 2.0}])  # other keys: fine
+
+
+def test_spellings_of_one_meaning_hash_alike():
+    """Review, 2026-12-24: reordered outputs, window = 1 against 1.0 ... had recomputed every point."""
+    def h(**kw):
+        return point_hash(Sweep.grid(base_case().with_steps(1000), {"flow.speed": [9.0]}, **kw).point_params()[0])
+
+    assert h(outputs=["mean_power", "lco_amplitude"]) == h(outputs=["lco_amplitude", "mean_power"]) \
+        == h(outputs=["mean_power", "lco_amplitude", "mean_power"])
+    assert h(options={"window": 1}) == h(options={"window": 1.0}) != h(options={"window": 1.25})
+    assert h(options={"window": "auto"}) == h()
+    assert h(outputs=["lco_amplitude"]) != h()
+
+    def hf(**fl):
+        return point_hash(Sweep.grid(base_case(), {"layout.spacing_b": [1.0]}, kind="flutter",
+                                     options={"flutter": fl}).point_params()[0])
+
+    assert hf(method="linear") == hf() and hf(speed_range=[2, 20]) == hf(speed_range=[2.0, 20.0])
+    assert hf(method="time") != hf() and hf(speed_range=[2.0, 19.0]) != hf(speed_range=[2.0, 20.0])
+
+
+def test_a_grid_of_more_points_than_any_sweep_takes_is_refused_at_once():
+    from aeroharvest.sweep import MAX_POINTS
+
+    t0 = time.perf_counter()
+    values = list(np.linspace(8.0, 9.0, 50))
+    with pytest.raises(CaseError, match=r"sweep\.grid.*makes 125,000 points \(50 × 50 × 50\), more than 100,000"):
+        Sweep.grid(base_case(), {"flow.speed": values, "harvester.R": [1e5 + i for i in range(50)],
+                                 "layout.spacing_b": [1.0 + 0.01 * i for i in range(50)]})
+    assert time.perf_counter() - t0 < 5.0 and MAX_POINTS == 100_000  # before 125,000 cases are built
+
+
+def test_a_store_in_a_directory_of_other_files_is_refused_and_their_temporaries_kept(tmp_path):
+    from aeroharvest.sweep import StoreError
+
+    sw = Sweep.grid(base_case(), {"flow.speed": [9.0]})
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("my notes")
+    with pytest.raises(StoreError, match="holds other files \\(notes.txt\\) and no sweep store"):
+        run_sweep(sw, mine, func=sweep_points.kernel_point, progress=False)
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(theirs / "index.nc", engine="h5netcdf")
+    with pytest.raises(StoreError, match="its index.nc is not a sweep's index"):
+        run_sweep(sw, theirs, func=sweep_points.kernel_point, progress=False)
+    # a new store, then the same store again (a rerun), with a user's .tmp- file beside its own
+    store = tmp_path / "store"
+    with _threads() as ex:
+        run_sweep(sw, store, executor=ex, func=sweep_points.kernel_point, progress=False)
+    (store / ".tmp-mydata").write_text("keep")
+    (store / ".tmp-abc123.nc").write_bytes(b"half a point")  # a killed writer's
+    with _threads() as ex:
+        rep = run_sweep(sw, store, executor=ex, func=sweep_points.kernel_point, progress=False)
+    assert rep.skipped == 1 and (store / ".tmp-mydata").read_text() == "keep"
+    assert not (store / ".tmp-abc123.nc").exists()
+    bad = tmp_path / "s.toml"
+    bad.write_text('[sweep]\nkind = "simulate"\nstore = ""\n[sweep.grid]\n"flow.speed" = [9.0]\n'
+                   '[layout]\nkind = "single"\n')
+    with pytest.raises(CaseError, match="sweep.store.*non-empty"):
+        load_sweep(bad)
+
+
+def test_a_full_disk_stops_the_sweep_and_keeps_the_points_written(tmp_path, monkeypatch):
+    """Review, 2026-12-24: a failed write was recorded as a failed point, and the next write crashed
+    the process (a half-written HDF5 file's finaliser)."""
+    from aeroharvest import sweep as sweep_module
+    from aeroharvest.sweep import StoreWriteError
+
+    real, calls = sweep_module.write_atomically, []
+
+    def fill_up(path, write, **kw):
+        calls.append(Path(path).name)
+        if len([c for c in calls if c != "index.nc"]) > 2:
+            raise OSError(28, "No space left on device")
+        return real(path, write, **kw)
+
+    monkeypatch.setattr(sweep_module, "write_atomically", fill_up)
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0, 9.5]})
+    with _threads() as ex, pytest.raises(StoreWriteError, match="could not write .*No space left on device"):
+        run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False)
+    st = SweepStore(tmp_path / "s")
+    assert len(st.finished()) == 2 and not list((tmp_path / "s").glob("*.error.json"))  # no point blamed
+    monkeypatch.undo()
+    with _threads() as ex:
+        rep = run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False)
+    assert rep.skipped == 2 and rep.computed == 2 and rep.failed == 0
+
+
+def test_sigterm_stops_a_sweep_with_its_index_written(tmp_path, monkeypatch):
+    from aeroharvest.sweep import SweepTerminated
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("SIGTERM has a handler in this process")
+    monkeypatch.setenv("SWEEP_TEST_SLEEP", "0.3")
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0 + 0.1 * i for i in range(12)]})
+    timer = __import__("threading").Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM))
+    timer.start()
+    with _threads() as ex, pytest.raises(SweepTerminated) as e:
+        run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.slow_point, progress=False, index_interval=1e9)
+    timer.cancel()
+    assert e.value.code == 128 + signal.SIGTERM and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    index = SweepStore(tmp_path / "s").load_index()
+    done = len(SweepStore(tmp_path / "s").finished())
+    assert 0 < done < 12 and int(index.attrs["completed"]) == done  # the index as the store, not stale
+
+
+def test_a_rerun_that_reuses_no_stored_point_says_so(tmp_path):
+    with _threads() as ex:
+        run_sweep(Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}), tmp_path / "s", executor=ex,
+                  func=sweep_points.kernel_point, progress=False)
+        edited = Sweep.grid(base_case().with_overrides({"numerics.panels": 7}), {"flow.speed": [8.0, 9.0]})
+        with pytest.warns(UserWarning, match="none of its 2 stored point files is a point of this sweep"):
+            run_sweep(edited, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False)
+
+
+def test_plot_finds_a_sweep_index_by_its_attributes_or_its_store(tmp_path, capsys):
+    import shutil
+
+    with _threads() as ex:
+        run_sweep(Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}), tmp_path / "s", executor=ex,
+                  func=sweep_points.kernel_point, progress=False)
+    shutil.copy(tmp_path / "s" / "index.nc", tmp_path / "copy.nc")
+    assert cli.main(["plot", str(tmp_path / "copy.nc")]) == 0  # had been "not an aeroharvest result"
+    assert (tmp_path / "copy.png").stat().st_size > 0
+    assert cli.main(["plot", str(tmp_path / "s"), "--out", str(tmp_path / "o")]) == 0  # the store itself
+    assert (tmp_path / "o" / "index.png").stat().st_size > 0
+    (tmp_path / "afile").write_text("")
+    from aeroharvest.sweep import StoreError
+
+    with pytest.raises(StoreError, match="not a directory"):
+        SweepStore(tmp_path / "afile")

@@ -97,6 +97,17 @@ def _warnings_as_notes():
         yield
 
 
+def _is_sweep_index(path) -> bool:
+    """Whether ``path`` is a sweep's index (its ``swept`` attribute; no data is read), under any name."""
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            return "swept" in f.attrs and "sweep_kind" in f.attrs
+    except Exception:  # not HDF5: Result.load says what it is
+        return False
+
+
 def _is_result(path) -> bool:
     """Whether ``path`` is an aeroharvest result file (its format attribute; no data is read)."""
     from .results import FORMAT_MARK
@@ -192,8 +203,12 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             finished_as_is = st.step == (st.case["steps"] if args.steps is None else args.steps)
             if not args.json:
                 to = "" if args.steps in (None, st.case["steps"]) else f", run to step {args.steps} instead"
-                done = " (nothing to run: its result is written again; --steps N extends it)" \
-                    if finished_as_is else ""
+                done = ""
+                if finished_as_is and st.step == st.case["steps"]:
+                    done = " (nothing to run: its result is written again; --steps N extends it)"
+                elif finished_as_is:  # the run up to here as a result; the checkpoint now ends there too
+                    done = (f" (nothing to run: the result up to here is written, and the run now ends at step "
+                            f"{st.step}; `--resume --steps {st.case['steps']}` goes on to its first end)")
                 print(f"resuming {ck}: step {st.step} of {st.case['steps']}{to}{done}")
             _say_if_case_file_changed(st.case.get("attrs", {}))  # stderr, so also with --json
     else:
@@ -333,7 +348,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         ck.unlink(missing_ok=True)
     if args.resume:  # output.plot of the case file the run started from (recorded by this command)
         plot = plot and bool(res.ds.attrs.get("output_plot", 1))
-    from .analysis import mean_power, mirror_symmetric_start, plunge_growth_rates
+    from .analysis import _window_text, mean_power, mirror_symmetric_start, plunge_growth_rates
 
     t = res.ds["time"].values
     import warnings
@@ -341,6 +356,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     with warnings.catch_warnings():  # a window of less than one voltage cycle is said in the lines below
         warnings.simplefilter("ignore", UserWarning)
         mp = mean_power(res.ds) if len(t) > 8 else None
+    no_power = None if mp is not None else \
+        f"no mean power: the run has {len(t)} samples (a mean power needs 9 or more)"
     rates = None if mp is None else plunge_growth_rates(res.ds, mp.window)
     summary = {
         "status": res.ds.attrs["status"],
@@ -351,6 +368,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         "mean_power_window_s": None if mp is None else list(map(float, mp.window)),
         "steady_state_detected": None if mp is None else bool(mp.detected),
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
+        "mean_power_note": no_power,  # why there is none (else null)
         # about 0 on a limit cycle, < 0 a transient dying out (below flutter), > 0 one still growing
         "growth_rate_per_s": None if rates is None else [None if g is None else float(g.sigma) for g in rates],
         "result": str(path),
@@ -368,7 +386,6 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             how = "steady limit cycle" if mp.detected else "no steady state detected; last quarter"
             if not res.completed:  # the run stopped itself: what it had is a transient, not a yield
                 how = f"the run stopped after step {int(res.ds.attrs['steps_completed'])}: a transient, not a steady yield"
-            t0, t1 = mp.window
             decayed = False
             for i, p in enumerate(mp.per_harvester):
                 unsettled = not mp.detected and res.completed
@@ -376,9 +393,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 decayed = decayed or (unsettled and _decays(rates[i]))
                 if mp.partial is not None and mp.partial[i]:
                     trend += "; less than one voltage cycle in the window: a plain mean of its samples"
-                print(f"harvester {i}: mean power {1e3 * p:.3f} mW over {t0:.2f}-{t1:.2f} s ({how}){trend}")
+                print(f"harvester {i}: mean power {_milliwatts(p)} over {_window_text(mp.window, '-')} ({how}){trend}")
             if len(mp.per_harvester) > 1:
-                print(f"array: mean power {1e3 * mp.total:.3f} mW in all")
+                print(f"array: mean power {_milliwatts(mp.total)} in all")
             if decayed and mirror_symmetric_start(res.ds):
                 n = len(mp.per_harvester)
                 hint = "initial.h = [0.02, -0.01]" if n == 2 else \
@@ -387,6 +404,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                       "which excites only the anti-phase modes: if an in-phase mode flutters at this speed (the "
                       "first to at wider spacings; `aeroharvest flutter` says which), it grows from round-off "
                       f"only; break the symmetry to excite it, e.g. {hint}")
+        if no_power is not None:
+            print(no_power)
         png, failed = _draw_summary(res, path, plot)  # after the numbers: a figure that fails loses none
         if png is not None:
             print(f"wrote {png}")
@@ -439,6 +458,13 @@ def _set_overrides(items: list[str]) -> dict:
     return out
 
 
+def _milliwatts(p: float) -> str:
+    """A power (W) in mW, to the digit the README quotes (63.023 mW), or to 3 significant figures
+    where that would round a real yield to 0.000 (a short circuit's 4.63e-06 mW)."""
+    mw = 1e3 * p
+    return f"{mw:.3f} mW" if mw == 0.0 or abs(mw) >= 0.01 or not np.isfinite(mw) else f"{mw:.3g} mW"
+
+
 def _decays(g) -> bool:
     """Whether a growth rate (or None: too few cycles) says the motion decays, beyond 3 standard errors."""
     return g is not None and g.sigma + 3.0 * g.stderr < 0.0
@@ -447,9 +473,16 @@ def _decays(g) -> bool:
 def _trend(ds, i: int, g) -> str:
     """What a run without a steady state did, for its power line: no motion, decay, growth; ``g`` is
     harvester i's plunge growth rate over the window (None: too few cycles to tell)."""
-    if not np.any(ds["h"].values[:, i]):
+    from .analysis import REST_SWING, resting
+
+    h = np.asarray(ds["h"].values, dtype=float)
+    if not np.any(h[:, i]):
         return ("; nothing moved: the harvesters start at rest in a uniform stream, which exerts no load; "
                 "give an initial plunge (initial.h)")
+    if resting(h)[i]:  # e.g. the middle plate of a mirror-symmetric start: its growth is round-off's
+        grows = "" if g is None else f" (round-off grows on it at {g.sigma:.3g} 1/s)"
+        return (f"; at rest to round-off (its plunge swings at most {REST_SWING:g} of the largest): a "
+                f"mirror-symmetric start keeps it there{grows}")
     if g is None:
         return ""
     if _decays(g):
@@ -625,15 +658,38 @@ def _plot(args: argparse.Namespace) -> int:
     from . import plotting
     from .results import Result, ResultFileError
 
-    if Path(args.result).name == "index.nc" and Path(args.result).is_file() and not _is_result(Path(args.result)):
-        return _plot_sweep_index(Path(args.result), args)  # a sweep's: its figure again
+    given = Path(args.result)
+    if given.is_dir() and (given / "index.nc").is_file():  # a sweep store: its index
+        given = given / "index.nc"
+    if given.is_file() and not _is_result(given) and (given.name == "index.nc" or _is_sweep_index(given)):
+        return _plot_sweep_index(given, args)  # a sweep's: its figure again
     try:
         Result.load(args.result)
     except ResultFileError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    with _warnings_as_notes():
-        written = plotting.plot_result(args.result, out=args.out, animate=args.animate, var=args.var)
+    out = Path(args.out) if args.out else Path(args.result).parent
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        print(f"error: --out: cannot make the directory {out}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    if args.harvester is not None:
+        k = Result.load(args.result).ds.sizes["harvester"]
+        if not 0 <= args.harvester < k:
+            print(f"error: --harvester must be in [0, {k - 1}] (the result has {k} harvesters), got {args.harvester}",
+                  file=sys.stderr)
+            return 2
+    written: list[Path] = []
+    try:
+        with _warnings_as_notes():
+            written = plotting.plot_result(args.result, out=out, animate=args.animate, var=args.var,
+                                           harvester=args.harvester, written=written)
+    except OSError as e:  # a full disk, a read-only directory: what was written stays, and is listed
+        for path in written:
+            print(f"wrote {path}")
+        print(f"error: could not write a figure into {out}: {e.strerror or e}", file=sys.stderr)
+        return 4
     for path in written:
         print(f"wrote {path}")
     return 0
@@ -642,10 +698,11 @@ def _plot(args: argparse.Namespace) -> int:
 def _plot_sweep_index(index_path: Path, args: argparse.Namespace) -> int:
     """`aeroharvest plot STORE/index.nc`: the sweep's figure again (index.png beside it, or in --out)."""
     from . import plotting
-    from .sweep import StoreError, SweepStore
+    from .sweep import StoreError, SweepStore, load_result_checked
 
     try:
-        index = SweepStore(index_path.parent).load_index()
+        index = SweepStore(index_path.parent).load_index() if index_path.name == "index.nc" else \
+            load_result_checked(index_path, variables=("status",), marker="payload_sha256", checksum="required")
     except (StoreError, OSError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -653,14 +710,15 @@ def _plot_sweep_index(index_path: Path, args: argparse.Namespace) -> int:
         print("error: --animate and --var draw a simulation result; a sweep's index has one figure", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else index_path.parent
+    png = out / f"{index_path.stem}.png"  # index.png beside index.nc; a copy's beside it
     try:
         out.mkdir(parents=True, exist_ok=True)
-        png = plotting.save(plotting.sweep_figure(index), out / "index.png", dpi=110)
+        png = plotting.save(plotting.sweep_figure(index), png, dpi=110)
     except ValueError as e:  # nothing numeric to draw
         print(f"error: no sweep figure: {e}", file=sys.stderr)
         return 2
     except OSError as e:
-        print(f"error: could not write {out / 'index.png'}: {e.strerror or e}", file=sys.stderr)
+        print(f"error: could not write {png}: {e.strerror or e}", file=sys.stderr)
         return 4
     print(f"wrote {png}")
     return 0
@@ -739,7 +797,7 @@ def _check_store_free(store) -> None:
 def _sweep(args: argparse.Namespace) -> int:
     """`aeroharvest sweep SWEEP.toml`: run (or resume) a sweep; see aeroharvest.sweep."""
     from .case import CaseError
-    from .sweep import dask_executor, load_sweep, run_sweep
+    from .sweep import StoreWriteError, SweepTerminated, dask_executor, load_sweep, run_sweep
 
     try:
         sweep = load_sweep(args.sweep)
@@ -765,6 +823,10 @@ def _sweep(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
             reuse_other_versions=args.reuse_other_versions,
         )
+    except StoreWriteError as e:  # a full disk: the sweep stopped, its points so far are kept
+        print(f"error: {e}; the points written before are kept: make room and run the same command again to "
+              f"go on", file=sys.stderr)
+        return 4
     except (RuntimeError, ImportError, ValueError, OSError) as e:  # no simulator, no dask, bad --workers ...
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -772,6 +834,11 @@ def _sweep(args: argparse.Namespace) -> int:
         print("\ninterrupted: the finished points are in the store; run the same command again to go on",
               file=sys.stderr)
         return 130
+    except SweepTerminated as e:
+        with contextlib.suppress(OSError):  # a closed terminal (SIGHUP) cannot take the message
+            print(f"\nterminated ({_signal_name(e.signal)}): the finished points are in the store and its index; "
+                  f"run the same command again to go on", file=sys.stderr)
+        return int(e.code)
     finally:
         if close is not None:
             close()
@@ -844,13 +911,16 @@ EXIT_CODES = """exit status:
        mode that jumped instead of crossing neutral), or a run of --method time stopped (the
        message says why)
   4    run: the result or its figure could not be written (the checkpoint, if any, still holds
-       the run; a figure's failure comes after the result is written)
-  129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume
+       the run; a figure's failure comes after the result is written). sweep: a point or the index
+       could not be written (the points before are kept; rerun to go on). plot: a figure could not
+       be written (those before are listed)
+  129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume.
+       sweep: SIGHUP, after writing the index; rerun to go on
   130  interrupted (Ctrl-C); run: continue with --resume
   141  the output was closed by its reader (e.g. piped into head); the command still did its work
        (a run wrote its result)
   143  run: SIGTERM (a scheduler's time limit, kill), after checkpointing the step; continue with
-       --resume"""
+       --resume. sweep: SIGTERM, after writing the index; rerun to go on"""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -930,6 +1000,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--animate", action="store_true", help="also write an animation of the wake (MP4 if ffmpeg is installed, else GIF)")
     plot.add_argument("--var", default="theta", choices=("h", "theta", "V"),
                       help="variable for the phase portrait and spectrum (default theta)")
+    plot.add_argument("--harvester", type=int, default=None, metavar="K",
+                      help="harvester whose spectrum is drawn (default: the one that swings most)")
     plot.set_defaults(func=_plot)
     _add_sweep_parser(sub)
     return p

@@ -130,9 +130,8 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
         kw["encoding"] = enc
 
     def write(tmp: str) -> None:
-        try:
-            body = bytes(ds.to_netcdf(engine="h5netcdf", **kw))
-        except ValueError:  # an xarray that writes h5netcdf to files only
+        body = netcdf_bytes(ds, **kw)
+        if body is None:
             try:
                 ds.to_netcdf(tmp, engine="h5netcdf", **kw)
             finally:
@@ -140,9 +139,36 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
             append_checksum(tmp)
         else:
             with open(tmp, "wb") as f:
-                f.write(body + _trailer(body))
+                f.write(body + checksum_trailer(body))
 
     return write_atomically(path, write)
+
+
+def netcdf_bytes(ds: Any, **kw: Any) -> bytes | None:
+    """``ds`` as the bytes of a NetCDF-4 file (h5netcdf), made in memory; None where xarray cannot
+    write it there: an xarray that writes h5netcdf to files only, or a dask.distributed client active
+    in this process (xarray then takes a distributed lock named after the in-memory buffer, which
+    fails or hangs: Result.save in a session with a Client had raised "Semaphore or Lock not known")."""
+    if _distributed_locks():
+        return None
+    try:
+        return bytes(ds.to_netcdf(engine="h5netcdf", **kw))
+    except ValueError:  # an xarray that writes h5netcdf to files only
+        return None
+
+
+def _distributed_locks() -> bool:
+    """Whether xarray would lock its writes with dask.distributed's locks (a Client is active)."""
+    import sys
+
+    if "distributed" not in sys.modules:  # no Client without it
+        return False
+    try:
+        from xarray.backends.locks import get_dask_scheduler
+
+        return get_dask_scheduler() == "distributed"
+    except Exception:  # an xarray that moved it: write to a file, which works either way
+        return True
 
 
 def fsync_dir(path: str | os.PathLike) -> None:
@@ -155,8 +181,10 @@ def fsync_dir(path: str | os.PathLike) -> None:
             os.close(fd)
 
 
-def _trailer(body: bytes) -> bytes:
+def checksum_trailer(body: bytes) -> bytes:
+    """The trailer that :func:`append_checksum` appends to a file holding ``body``."""
     return _TRAILER_TAG + hashlib.sha256(body).hexdigest().encode() + b"\n"
+
 
 
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -187,7 +215,7 @@ def _is_whole_hdf5(data: bytes) -> bool:
 def append_checksum(path: str | os.PathLike) -> None:
     """Append the checksum trailer to a finished NetCDF file (before it is renamed into place)."""
     with open(path, "rb+") as f:
-        f.write(_trailer(f.read()))
+        f.write(checksum_trailer(f.read()))
 
 
 def verified_bytes(path: Path, checksum: str) -> bytes | None:

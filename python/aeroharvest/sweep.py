@@ -88,6 +88,7 @@ import json
 import math
 import multiprocessing
 import os
+import re
 import time
 import tomllib
 import traceback
@@ -103,7 +104,7 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import append_checksum, coordinate_encoding, try_lock, write_atomically
+from .integrity import append_checksum, checksum_trailer, coordinate_encoding, netcdf_bytes, try_lock, write_atomically
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError, quantity
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
@@ -113,6 +114,8 @@ __all__ = [
     "Sweep",
     "SweepStore",
     "StoreError",
+    "StoreWriteError",
+    "SweepTerminated",
     "ResultFileError",
     "load_sweep",
     "run_sweep",
@@ -131,7 +134,12 @@ OUTPUTS = {"simulate": ("mean_power", "lco_amplitude", "result"), "flutter": ("f
 DEFAULT_OUTPUTS = {"simulate": ("mean_power",), "flutter": ("flutter_speed",)}
 #: Variables every Result file has (results.VARIABLES); load_result_checked's default.
 RESULT_VARIABLES = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power")
+#: The most points one sweep may have (a grid typed 100 × 100 × 100 by mistake is refused at once,
+#: before its cases are built and checked, about 1.5 ms each).
+MAX_POINTS = 100_000
 _INDEX = "index.nc"
+#: A store's own files: points and their error records (by the hash), and points moved aside.
+_POINT_FILE = re.compile(r"[0-9a-f]{64}(\.nc|\.error\.json|\.nc\.corrupt.*)")
 _TMP_PREFIX = ".tmp-"
 
 
@@ -145,6 +153,11 @@ except ImportError:  # pragma: no cover - a build without the simulator
 
 class StoreError(ResultFileError):
     """A sweep store that cannot be used (a corrupted point file, a foreign directory ...)."""
+
+
+class StoreWriteError(StoreError):
+    """A point, an error record or the index that could not be written (a full disk, a read-only
+    store): the sweep stops, keeping every point written before it."""
 
 
 # --- canonical parameters and hashing ---------------------------------------------------------------
@@ -277,14 +290,28 @@ class Sweep:
                 raise CaseError(
                     source, "sweep.outputs", f"{o!r} is not an output of kind = {kind!r}; allowed: {', '.join(OUTPUTS[kind])}"
                 )
+        # One spelling per meaning, as each point's hash sees it: reordered outputs had made a rerun
+        # compute every point again (a review)
+        outputs = tuple(o for o in OUTPUTS[kind] if o in outputs)
         from .case import _plain
 
-        options = check_options(kind, options, source)
+        options = _normal_options(check_options(kind, options, source))
         grid = {k: _plain(v) for k, v in (grid or {}).items()}
         for key, values in grid.items():
             if not isinstance(values, (list, tuple)) or not values:
                 raise CaseError(source, f"sweep.grid.{key}", f"must be a non-empty list of values, got {values!r}")
         explicit = [{k: _plain(v) for k, v in p.items()} for p in (points or [{}])]
+        for i, p in enumerate(explicit if points else []):
+            for key in p:
+                if key in grid:  # each point is crossed with the grid: it would replace every grid value
+                    raise CaseError(source, f"sweep.points.{i}.{key}", f"is swept by [sweep.grid] too, and a point "
+                                    f"is combined with every grid value (so the grid of {key} would collapse into "
+                                    "this one value); set it in one of the two")
+        size = math.prod(len(v) for v in grid.values()) * len(explicit)
+        if size > MAX_POINTS:  # one list typed too long; checked before millions of cases are built
+            shape = " × ".join(str(len(v)) for v in grid.values()) + (f" × {len(explicit)} points" if points else "")
+            raise CaseError(source, "sweep.grid", f"makes {size:,} points ({shape}), more than {MAX_POINTS:,}: each "
+                            "point is a whole simulation or flutter search; sweep coarser, or split the sweep")
         combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
         pts = tuple({**c, **p} for c in combos for p in explicit)
         sweep = cls(base, pts, kind, outputs, options, Path(store) if store else None, source)
@@ -476,8 +503,9 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         for key in _flatten(p):
             _check_dotted(src, f"sweep.points.{i}.{key}", key)
     store = spec.get("store", f"{path.stem}.sweep")
-    if not isinstance(store, str):
-        raise CaseError(src, "sweep.store", "must be a directory path (a string)")
+    if not isinstance(store, str) or not store.strip():
+        raise CaseError(src, "sweep.store", "must be a directory path (a non-empty string; the default is "
+                        f"{path.stem}.sweep beside the sweep file)")
     return Sweep.grid(
         base,
         grid,
@@ -531,7 +559,11 @@ def check_options(kind: str, options: Mapping[str, Any] | None, source: str = "<
     if "function" in options:
         try:
             resolve_function(options["function"])
-        except (TypeError, ValueError, ImportError, AttributeError) as e:
+        except ImportError as e:  # the workers import it by name too: it must be on their path
+            raise CaseError(source, "sweep.function", f'must name a point function as "module:name" of a module '
+                            f'Python can import (installed, or its directory on PYTHONPATH, for this process and '
+                            f'the workers alike: `PYTHONPATH=DIR aeroharvest sweep ...`): {e}') from None
+        except (TypeError, ValueError, AttributeError) as e:
             raise CaseError(source, "sweep.function", f'must name a point function as "module:name": {e}') from None
     if "flutter" in options:
         options["flutter"] = _check_flutter_options(options["flutter"], source)
@@ -550,6 +582,34 @@ def _check_dotted(src: str, where: str, key: str) -> None:
 
 
 # --- the default point function -----------------------------------------------------------------
+
+
+def _normal_options(options: dict[str, Any]) -> dict[str, Any]:
+    """Checked options in one spelling of their meaning, since they are hashed with each point: a
+    default given (window "auto", flutter method "linear") as left out, whole numbers of a real
+    option (window = 1, speed_range = [2, 20]) as floats. The meaning is unchanged."""
+    from .flutter_case import FLUTTER_OPTIONS
+
+    out = dict(options)
+    if out.get("window") == "auto":
+        del out["window"]
+    elif isinstance(out.get("window"), int) and not isinstance(out["window"], bool):
+        out["window"] = float(out["window"])
+    if "flutter" in out:
+        fl = {}
+        for key, value in out["flutter"].items():
+            check = FLUTTER_OPTIONS[key][0]
+            if key == "method" and value == "linear":
+                continue
+            if key == "speed_range" and isinstance(value, (list, tuple)):
+                value = [float(v) for v in value]
+            elif getattr(check, "kind", None) == "float" and isinstance(value, int) and not isinstance(value, bool):
+                value = float(value)
+            fl[key] = value
+        out["flutter"] = fl
+        if not fl:
+            del out["flutter"]
+    return out
 
 
 def resolve_function(name: str) -> Callable[[Mapping[str, Any]], xr.Dataset]:
@@ -887,7 +947,10 @@ class SweepStore:
 
     def __init__(self, root: str | os.PathLike) -> None:
         self.root = Path(root)
-        self.root.mkdir(parents=True, exist_ok=True)
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            raise StoreError(f"sweep store {self.root}: not a directory (a store is a directory of point files)") from None
 
     def lock(self):
         """An exclusive lock on the store (``.lock``, released when the returned file is closed or
@@ -912,10 +975,36 @@ class SweepStore:
         """Hashes of the point files present (not checked)."""
         return sorted(p.stem for p in self.root.glob("*.nc") if p.name != _INDEX and not p.name.startswith("."))
 
+    def check_not_foreign(self) -> None:
+        """A StoreError for a directory that holds files but nothing of a sweep store (no lock, point,
+        error record or index of one), or an ``index.nc`` a store did not write: a sweep there would
+        overwrite the user's index.nc and index.png. An empty or new directory is a new store."""
+        entries = [p for p in self.root.iterdir()]
+        ours = [p for p in entries if p.name == ".lock" or _POINT_FILE.fullmatch(p.name)]
+        index = self.index_path
+        if index.exists():
+            try:
+                import h5py
+
+                with h5py.File(index, "r") as f:
+                    is_ours = "swept" in f.attrs and "payload_sha256" in f.attrs
+            except Exception:  # not HDF5 (damaged, foreign): a store's damaged index is rebuilt below
+                is_ours = bool(ours)
+            if not is_ours:
+                raise StoreError(f"sweep store {self.root}: its index.nc is not a sweep's index (no 'swept' "
+                                 "attribute), and a sweep would overwrite it; give another store directory")
+            return
+        if entries and not ours:
+            names = ", ".join(sorted(p.name for p in entries)[:3]) + (", ..." if len(entries) > 3 else "")
+            raise StoreError(f"sweep store {self.root}: the directory holds other files ({names}) and no sweep "
+                             "store; give an empty or new directory (sweep.store, --store)")
+
     def clean_temporaries(self) -> int:
-        """Remove temporary files left by a writer that was killed; returns how many."""
+        """Remove temporary files left by a writer of this store that was killed; returns how many."""
         n = 0
         for p in self.root.glob(f"{_TMP_PREFIX}*"):
+            if p.suffix not in (".nc", ".json"):  # ours are point, error and index files
+                continue
             with contextlib.suppress(FileNotFoundError):
                 p.unlink()
                 n += 1
@@ -923,21 +1012,46 @@ class SweepStore:
 
     def _atomic(self, final: Path, write: Callable[[Path], None]) -> None:
         # temporaries named as clean_temporaries finds them
-        write_atomically(final, lambda tmp: write(Path(tmp)), prefix=_TMP_PREFIX, suffix=final.suffix)
+        try:
+            write_atomically(final, lambda tmp: write(Path(tmp)), prefix=_TMP_PREFIX, suffix=final.suffix)
+        except OSError as e:
+            raise StoreWriteError(f"sweep store {self.root}: could not write {final.name}: {e.strerror or e}") from e
 
     def _write_netcdf(self, final: Path, ds: xr.Dataset) -> None:
-        def write(tmp: Path) -> None:
-            ds.to_netcdf(tmp, engine="h5netcdf", encoding=coordinate_encoding(ds))
-            # The digest is taken of what a reader decodes, so writer and reader agree exactly.
-            with xr.open_dataset(tmp, engine="h5netcdf") as back:
-                digest = _payload_digest(back.load())
-            import h5py
+        """``ds`` signed (``payload_sha256``, the digest of what a reader decodes, so writer and
+        reader agree exactly) and with the checksum trailer, written atomically. The file is made in
+        memory and written with one plain write: HDF5 writing to the disk itself had, on a full disk,
+        left a half-written file whose finaliser crashed the process in a later write (a review)."""
+        enc = coordinate_encoding(ds)
+        body = netcdf_bytes(ds, encoding=enc)
+        if body is None:  # see netcdf_bytes
+            self._atomic(final, lambda tmp: self._write_netcdf_on_disk(tmp, ds, enc))
+            return
+        signed = ds.copy()
+        signed.attrs["payload_sha256"] = _payload_digest(xr.load_dataset(io.BytesIO(body), engine="h5netcdf"))
+        body = netcdf_bytes(signed, encoding=enc)
 
-            with h5py.File(tmp, "a") as f:
-                f.attrs["payload_sha256"] = digest
-            append_checksum(tmp)
+        def write(tmp: Path) -> None:
+            with open(tmp, "wb") as f:
+                f.write(body + checksum_trailer(body))
 
         self._atomic(final, write)
+
+    @staticmethod
+    def _write_netcdf_on_disk(tmp: Path, ds: xr.Dataset, enc: dict) -> None:
+        import gc
+
+        import h5py
+
+        try:
+            ds.to_netcdf(tmp, engine="h5netcdf", encoding=enc)
+            with xr.open_dataset(tmp, engine="h5netcdf") as back:
+                digest = _payload_digest(back.load())
+            with h5py.File(tmp, "a") as f:
+                f.attrs["payload_sha256"] = digest
+        finally:
+            gc.collect()  # close a half-written HDF5 file now, not in a later finaliser
+        append_checksum(tmp)
 
     def write_point(self, h: str, params: Mapping[str, Any], ds: xr.Dataset, function: str | None = None) -> None:
         """Write a finished point atomically (and drop any earlier error record of it); ``function``
@@ -1151,7 +1265,8 @@ def build_index(
 
 def as_grid(index: xr.Dataset) -> xr.Dataset:
     """The index with its swept parameters as dimensions (``index.set_index(...).unstack``), for
-    ``.sel(...)`` by value and ``.plot()``; combinations that were not swept are NaN.
+    ``.sel(...)`` by value and ``.plot()``, each in ascending order; combinations that were not
+    swept are NaN.
 
     Example: ``as_grid(report.index).mean_power.sel(harvester=0).plot(x="flow.speed", hue="harvester.R")``.
     """
@@ -1159,8 +1274,9 @@ def as_grid(index: xr.Dataset) -> xr.Dataset:
     if not keys:
         return index
     attrs = {k: dict(index[k].attrs) for k in keys}
-    if len(keys) == 1:  # one key: a plain index, nothing to unstack
-        grid = index.swap_dims(point=keys[0]).drop_vars("point")
+    if len(keys) == 1:  # one key: a plain index, nothing to unstack; in order, as unstack leaves two
+        # (a grid listed 9.0, 8.5, 8.7 had drawn a line that doubles back, and refused .sel(slice))
+        grid = index.swap_dims(point=keys[0]).drop_vars("point").sortby(keys[0])
     else:
         # combinations not swept: a flag's "none" (-1) keeps it an int8 flag, text is empty, numbers NaN
         try:  # xarray's own default: promote the dtype and fill with its missing value
@@ -1262,6 +1378,7 @@ def run_sweep(
     if root is None:
         raise ValueError("store: give a directory for the sweep's results")
     st = SweepStore(root)
+    st.check_not_foreign()
     lock = st.lock()  # held to the end: a second sweep on this store would delete our temporaries
     st.clean_temporaries()
     params = sweep.point_params(cases)
@@ -1298,6 +1415,11 @@ def run_sweep(
             continue
         todo.append(h)
     skipped = len(outputs) + len(errors)
+    orphans = len(present - set(unique))
+    if orphans and not skipped:
+        warnings.warn(f"{st.root}: none of its {orphans} stored point files is a point of this sweep (each point is "
+                      "stored by the hash of all its inputs: an edited case, numerics, window or outputs makes new "
+                      "points); they are kept, outside the index", stacklevel=2)
     if other_versions:
         found = ", ".join(f"{n} by {v}" for v, n in sorted(other_versions.items()))
         warnings.warn(f"{st.root}: stored points computed by another aeroharvest version ({found}; this is "
@@ -1346,6 +1468,8 @@ def run_sweep(
             st.write_point(h, unique[h], ds, fname)
             outputs[h] = _index_part(ds)
             errors.pop(h, None)
+        except StoreWriteError:  # the store's fault, not the point's: stop (a rerun computes it again)
+            raise
         except Exception as err:  # the point failed: record it and go on
             msg = f"{type(err).__name__}: {err}"
             st.write_error(h, unique[h], msg + "\n" + "".join(traceback.format_exception(err)))
@@ -1356,6 +1480,8 @@ def run_sweep(
             bar.set_postfix(done=len(outputs), failed=len(errors), left=left, refresh=False)
             bar.update(1)
 
+    terminations = contextlib.ExitStack()
+    terminations.enter_context(_terminations_raise())  # SIGTERM, SIGHUP: stop as at Ctrl-C, index written
     try:
         # A bounded number of points in flight: finished results are dropped as soon as they are
         # written (a Result can be large), and an interrupted sweep has little work to cancel.
@@ -1425,8 +1551,8 @@ def run_sweep(
             if fut.done() and not fut.cancelled() and fut.exception() is None:
                 with contextlib.suppress(Exception):
                     record(h, fut.result(), None)
-        if own and executor is not None and isinstance(stop, KeyboardInterrupt):
-            _stop_pool(executor)
+        if own and executor is not None and isinstance(stop, (KeyboardInterrupt, SystemExit, StoreWriteError)):
+            _stop_pool(executor)  # nobody waits for the points in flight, or can store them
             executor = None
         try:
             write_index()
@@ -1435,6 +1561,7 @@ def run_sweep(
         lock.close()  # not held by a traceback kept alive (an interactive session's): a rerun may go on
         raise
     finally:
+        terminations.close()
         if bar is not None:
             bar.close()
         if own and executor is not None:
@@ -1443,6 +1570,40 @@ def run_sweep(
     lock.close()
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
                        sum(other_versions.values()))
+
+
+class SweepTerminated(SystemExit):
+    """:func:`run_sweep` stopped by SIGTERM (a batch scheduler's time limit, ``kill``) or SIGHUP (a
+    closed terminal), after writing the index of the points done: a SystemExit of status 128 + the
+    signal's number (143, 129). ``signal`` is the signal's number."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(128 + signum)
+        self.signal = signum
+
+
+@contextlib.contextmanager
+def _terminations_raise():
+    """SIGTERM and SIGHUP raise :class:`SweepTerminated` in the main thread while the sweep runs,
+    where their handlers are the default (which would end the process with a stale index); a
+    program's own handlers, and other threads, are left alone."""
+    import signal
+    import threading
+
+    old: dict = {}
+    if threading.current_thread() is threading.main_thread():
+        def handle(signum, frame):
+            raise SweepTerminated(signum)
+
+        for name in ("SIGTERM", "SIGHUP"):
+            sig = getattr(signal, name, None)
+            if sig is not None and signal.getsignal(sig) is signal.SIG_DFL:
+                old[sig] = signal.signal(sig, handle)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 def _stop_pool(executor: ProcessPoolExecutor) -> None:
