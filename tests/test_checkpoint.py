@@ -326,3 +326,42 @@ def test_a_checkpoint_path_that_holds_a_result_or_another_file_is_refused(tmp_pa
     assert is_checkpoint(ck) and not is_checkpoint(bad) and not is_checkpoint(fifo) and not is_checkpoint(res)
     with pytest.raises(ValueError, match=r"exists and is not an aeroharvest checkpoint"):
         ah.simulate(layout(), 9.0, 5, checkpoint=fifo, **kw)
+
+
+@pytest.mark.skipif(not hasattr(__import__("signal"), "SIGXFSZ"), reason="needs RLIMIT_FSIZE and SIGXFSZ (POSIX)")
+def test_a_write_that_hits_a_full_disk_fails_cleanly_and_the_process_goes_on(tmp_path):
+    """A file-size limit stands in for a full disk. HDF5 writing to the disk itself had crashed the
+    process in a later write (a half-written file's finaliser; review of 2026-12-24, exit 139): results
+    and sweep points are made in memory and written with one plain write."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent(f"""
+        import resource, signal
+        import numpy as np, xarray as xr
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
+        from aeroharvest.integrity import write_netcdf
+        from aeroharvest.sweep import SweepStore, StoreWriteError
+        big = xr.Dataset({{"a": ("x", np.random.default_rng(0).random(200_000))}}, attrs={{"status": "completed"}})
+        small = xr.Dataset({{"a": ("x", np.arange(10.0))}}, attrs={{"status": "completed"}})
+        store = SweepStore({str(tmp_path / "store")!r})
+        resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, 100_000))
+        for i in range(4):
+            try:
+                write_netcdf(big, {str(tmp_path)!r} + f"/big{{i}}.nc")
+                raise SystemExit("a 1.6 MB file past a 100 kB limit")
+            except OSError as e:
+                assert e.errno == 27, e
+            try:
+                store.write_point("a" * 64, {{"i": i}}, big)
+                raise SystemExit("a point past the limit")
+            except StoreWriteError:
+                pass
+            write_netcdf(small, {str(tmp_path)!r} + f"/small{{i}}.nc")
+            store.write_point("b" * 64, {{"i": i}}, small)
+        print("went on")
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "went on" in r.stdout, (r.returncode, r.stderr[-2000:])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small0.nc", "small1.nc", "small2.nc", "small3.nc", "store"]

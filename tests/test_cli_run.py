@@ -606,7 +606,7 @@ def test_plot_of_an_odd_result_is_a_message_not_a_traceback(tmp_path, capsys, mo
     assert cli.main(["plot", str(path), "--out", "/proc/no/such/dir"]) == 2
     assert "--out: cannot make the directory /proc/no/such/dir" in capsys.readouterr().err
     assert cli.main(["plot", str(path), "--harvester", "1"]) == 2
-    assert "--harvester must be in [0, 0] (the result has 1 harvesters), got 1" in capsys.readouterr().err
+    assert "--harvester must be in [0, 0] (the result has 1 harvester), got 1" in capsys.readouterr().err
     assert cli.main(["plot", str(path), "--animate", "--out", str(tmp_path / "a")]) == 0
     out = capsys.readouterr()
     assert "no wake animation: the result holds no wake snapshot" in out.err
@@ -644,8 +644,10 @@ def test_run_lines_for_a_short_run_a_plate_at_rest_and_a_tiny_power(tmp_path, ca
     h = 0.01 * np.sin(30 * t)[:, None] * np.array([1.0, 1e-12, -1.0])
     ds = xr.Dataset({"h": (("time", "harvester"), h)}, coords={"time": t})
     grows = SimpleNamespace(sigma=0.585, stderr=0.01)
-    assert "at rest to round-off" in cli._trend(ds, 1, grows) and "0.585 1/s" in cli._trend(ds, 1, grows)
-    assert "still grows" in cli._trend(ds, 0, grows) and "at rest" not in cli._trend(ds, 0, grows)
+    note = cli._at_rest_note(ds, 1, grows)
+    assert "at rest to round-off" in note and "0.585 1/s" in note
+    assert "mirror-symmetric" not in note  # this Dataset says nothing of its start
+    assert cli._at_rest_note(ds, 0, grows) == "" and "still grows" in cli._trend(ds, 0, grows)
 
 
 def test_a_resume_to_the_checkpoint_step_says_the_run_now_ends_there(tmp_path, capsys, monkeypatch):

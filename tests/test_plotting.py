@@ -1040,9 +1040,9 @@ def test_plot_result_draws_the_spectrum_of_the_plate_that_moves(ds, tmp_path):
     d = _with_plate_at_rest(ds, 0)
     out = pl.plot_result(d, out=tmp_path)
     assert sorted(p.name for p in out) == ["result_phase.png", "result_spectrum.png", "result_summary.png"]
-    assert "harvester 1" in pl.spectrum_plot(d, harvester=1).axes[0].get_title()
-    out2 = pl.plot_result(d, out=tmp_path / "h0", harvester=0)  # asked for: drawn as asked
-    assert matplotlib.image.imread(out2[-1]).shape == matplotlib.image.imread(out[-1]).shape
+    drawn = {k: matplotlib.image.imread(pl.plot_result(d, out=tmp_path / f"h{k}", harvester=k)[-1]) for k in (0, 1)}
+    default = matplotlib.image.imread(tmp_path / "result_spectrum.png")
+    assert np.array_equal(default, drawn[1]) and not np.array_equal(default, drawn[0])  # the moving one's
     with pytest.raises(ValueError, match="harvester"):
         pl.plot_result(d, out=tmp_path, harvester=2)
 

@@ -164,14 +164,17 @@ def test_a_hand_edited_result_that_the_figures_would_misread_is_refused(tmp_path
         "time_back": (lambda ds: ds.update({"time": ("time", np.where(np.arange(ds.sizes["time"]) == 5, ds["time"].values[3],
                                                                      ds["time"].values), ds["time"].attrs)}),
                       r"time does not increase \(sample 5"),
-        "h_in_mm": (lambda ds: ds["h"].attrs.update(units="mm"), "h is in 'mm'.*SI \\('m'\\)"),
-        "t_in_ms": (lambda ds: ds["time"].attrs.update(units="ms"), "time is in 'ms'"),
+        "h_in_mm": (lambda ds: ds["h"].attrs.update(units="mm"), "h is in 'mm', not 'm'"),
+        "t_in_ms": (lambda ds: ds["time"].attrs.update(units="ms"), "time is in 'ms', not 's'"),
+        "deg": (lambda ds: ds["theta"].attrs.update(units="degrees"), "theta is in 'degrees', not 'rad'"),
+        "mW": (lambda ds: ds["power"].attrs.update(units="mW"), "power is in 'mW', not 'W'"),
     }
     for name, (change, match) in cases.items():
         with pytest.raises(ah.results.ResultFileError, match=match):
             ah.Result.load(edited(name, change))
-    # units left out (an attribute dropped) are read as SI, as before
+    # units left out (an attribute dropped), or SI spelt another way, are read as SI, as before
     ah.Result.load(edited("no_units", lambda ds: ds["h"].attrs.pop("units")))
+    ah.Result.load(edited("spelt", lambda ds: (ds["h"].attrs.update(units="meter"), ds["time"].attrs.update(units="second"))))
     assert isinstance(xr.load_dataset(tmp_path / "h_in_mm.nc", engine="h5netcdf"), xr.Dataset)  # xarray still reads it
 
 

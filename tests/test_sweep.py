@@ -605,7 +605,7 @@ def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
         from aeroharvest.integrity import netcdf_bytes
 
         res = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 5, panels=6)
-        assert netcdf_bytes(res.ds) is None  # the file path, not the in-memory one
+        assert netcdf_bytes(res.ds) is not None  # in memory (the safe path on a full disk), with a plain lock
         assert ah.Result.load(res.save(tmp_path / "with_client.nc")).ds["h"].equals(res.ds["h"])
     finally:
         close()
@@ -1601,6 +1601,8 @@ def test_a_grid_of_more_points_than_any_sweep_takes_is_refused_at_once():
         Sweep.grid(base_case(), {"flow.speed": values, "harvester.R": [1e5 + i for i in range(50)],
                                  "layout.spacing_b": [1.0 + 0.01 * i for i in range(50)]})
     assert time.perf_counter() - t0 < 5.0 and MAX_POINTS == 100_000  # before 125,000 cases are built
+    with pytest.raises(CaseError, match=r"sweep\.points: makes 100,001 points \(100001 points\)"):
+        Sweep.grid(base_case(), None, [{"flow.speed": 8.0 + 1e-6 * i} for i in range(100_001)])
 
 
 def test_a_store_in_a_directory_of_other_files_is_refused_and_their_temporaries_kept(tmp_path):
@@ -1612,6 +1614,18 @@ def test_a_store_in_a_directory_of_other_files_is_refused_and_their_temporaries_
     (mine / "notes.txt").write_text("my notes")
     with pytest.raises(StoreError, match="holds other files \\(notes.txt\\) and no sweep store"):
         run_sweep(sw, mine, func=sweep_points.kernel_point, progress=False)
+    with pytest.raises(StoreError, match="holds other files"):  # the lock (--dask's check takes it first)
+        SweepStore(mine).lock()
+    assert not (mine / ".lock").exists()  # which would have marked it a store
+    finder = tmp_path / "finder"
+    finder.mkdir()
+    (finder / ".DS_Store").write_bytes(b"\0")  # hidden files are not in the way
+    SweepStore(finder).lock().close()
+    damaged = tmp_path / "damaged"
+    damaged.mkdir()
+    (damaged / "index.nc").write_bytes(b"\x89HDF\r\n\x1a\n truncated")
+    with pytest.raises(StoreError, match="its index.nc is damaged, and no point of a sweep is beside it"):
+        SweepStore(damaged).lock()
     theirs = tmp_path / "theirs"
     theirs.mkdir()
     xr.Dataset({"a": ("x", [1.0])}).to_netcdf(theirs / "index.nc", engine="h5netcdf")
@@ -1665,13 +1679,16 @@ def test_sigterm_stops_a_sweep_with_its_index_written(tmp_path, monkeypatch):
 
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM has a handler in this process")
-    monkeypatch.setenv("SWEEP_TEST_SLEEP", "0.3")
     sw = Sweep.grid(base_case(), {"flow.speed": [8.0 + 0.1 * i for i in range(12)]})
-    timer = __import__("threading").Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM))
-    timer.start()
+
+    def third_is_killed(params):  # as a scheduler's time limit would, while the third point runs
+        if params["case"]["flow"]["speed"] == pytest.approx(8.2):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(2.0)
+        return sweep_points.kernel_point(params)
+
     with _threads() as ex, pytest.raises(SweepTerminated) as e:
-        run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.slow_point, progress=False, index_interval=1e9)
-    timer.cancel()
+        run_sweep(sw, tmp_path / "s", executor=ex, func=third_is_killed, progress=False, index_interval=1e9)
     assert e.value.code == 128 + signal.SIGTERM and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     index = SweepStore(tmp_path / "s").load_index()
     done = len(SweepStore(tmp_path / "s").finished())
@@ -1703,3 +1720,33 @@ def test_plot_finds_a_sweep_index_by_its_attributes_or_its_store(tmp_path, capsy
 
     with pytest.raises(StoreError, match="not a directory"):
         SweepStore(tmp_path / "afile")
+
+
+def test_a_missing_base_case_names_sweep_base(tmp_path):
+    for base, what in (("nope.toml", "is no such file"), (".", "is a directory")):
+        f = tmp_path / "s.toml"
+        f.write_text(f'[sweep]\nbase = "{base}"\n[sweep.grid]\n"flow.speed" = [9.0]\n')
+        with pytest.raises(CaseError, match=f"sweep.base: must be the path of a case file.*{what}"):
+            load_sweep(f)
+
+
+def test_sigterm_after_the_last_point_still_writes_the_whole_index(tmp_path, monkeypatch):
+    """Review of the diff, 2026-12-24: the default handler came back before the final index."""
+    from aeroharvest.sweep import SweepTerminated
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("SIGTERM has a handler in this process")
+    real, calls = SweepStore.write_index, []
+
+    def signalled(self, index):
+        calls.append(int(index.attrs["completed"]))
+        if len(calls) == 1:  # the final write (index_interval is never reached): a SIGTERM arrives
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real(self, index)
+
+    monkeypatch.setattr(SweepStore, "write_index", signalled)
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0]})
+    with _threads() as ex, pytest.raises(SweepTerminated):
+        run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False, index_interval=1e9)
+    assert calls == [3, 3] and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert int(SweepStore(tmp_path / "s").load_index().attrs["completed"]) == 3

@@ -98,14 +98,10 @@ def _warnings_as_notes():
 
 
 def _is_sweep_index(path) -> bool:
-    """Whether ``path`` is a sweep's index (its ``swept`` attribute; no data is read), under any name."""
-    try:
-        import h5py
+    """Whether ``path`` is a sweep's index (its attributes, read after its checksum), under any name."""
+    from .sweep import _sweep_index_kind
 
-        with h5py.File(path, "r") as f:
-            return "swept" in f.attrs and "sweep_kind" in f.attrs
-    except Exception:  # not HDF5: Result.load says what it is
-        return False
+    return _sweep_index_kind(Path(path)) == "index"
 
 
 def _is_result(path) -> bool:
@@ -389,8 +385,9 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             decayed = False
             for i, p in enumerate(mp.per_harvester):
                 unsettled = not mp.detected and res.completed
-                trend = _trend(res.ds, i, rates[i]) if unsettled else ""
-                decayed = decayed or (unsettled and _decays(rates[i]))
+                rest = _at_rest_note(res.ds, i, rates[i])
+                trend = rest or (_trend(res.ds, i, rates[i]) if unsettled else "")
+                decayed = decayed or (unsettled and not rest and _decays(rates[i]))
                 if mp.partial is not None and mp.partial[i]:
                     trend += "; less than one voltage cycle in the window: a plain mean of its samples"
                 print(f"harvester {i}: mean power {_milliwatts(p)} over {_window_text(mp.window, '-')} ({how}){trend}")
@@ -465,6 +462,19 @@ def _milliwatts(p: float) -> str:
     return f"{mw:.3f} mW" if mw == 0.0 or abs(mw) >= 0.01 or not np.isfinite(mw) else f"{mw:.3g} mW"
 
 
+def _at_rest_note(ds, i: int, g) -> str:
+    """For the power line of a harvester that moves by round-off only beside moving ones (the middle
+    plate of a mirror-symmetric start), whatever the window: it is at rest, not "still growing"."""
+    from .analysis import REST_SWING, mirror_symmetric_start, resting
+
+    h = np.asarray(ds["h"].values, dtype=float)
+    if not np.any(h[:, i]) or not resting(h)[i]:
+        return ""
+    why = "; a mirror-symmetric start keeps it there" if mirror_symmetric_start(ds) else ""
+    grows = "" if g is None else f" (round-off grows on it at {g.sigma:.3g} 1/s)"
+    return f"; at rest to round-off (its plunge swings at most {REST_SWING:g} of the largest){why}{grows}"
+
+
 def _decays(g) -> bool:
     """Whether a growth rate (or None: too few cycles) says the motion decays, beyond 3 standard errors."""
     return g is not None and g.sigma + 3.0 * g.stderr < 0.0
@@ -473,16 +483,9 @@ def _decays(g) -> bool:
 def _trend(ds, i: int, g) -> str:
     """What a run without a steady state did, for its power line: no motion, decay, growth; ``g`` is
     harvester i's plunge growth rate over the window (None: too few cycles to tell)."""
-    from .analysis import REST_SWING, resting
-
-    h = np.asarray(ds["h"].values, dtype=float)
-    if not np.any(h[:, i]):
+    if not np.any(ds["h"].values[:, i]):
         return ("; nothing moved: the harvesters start at rest in a uniform stream, which exerts no load; "
                 "give an initial plunge (initial.h)")
-    if resting(h)[i]:  # e.g. the middle plate of a mirror-symmetric start: its growth is round-off's
-        grows = "" if g is None else f" (round-off grows on it at {g.sigma:.3g} 1/s)"
-        return (f"; at rest to round-off (its plunge swings at most {REST_SWING:g} of the largest): a "
-                f"mirror-symmetric start keeps it there{grows}")
     if g is None:
         return ""
     if _decays(g):
@@ -677,8 +680,8 @@ def _plot(args: argparse.Namespace) -> int:
     if args.harvester is not None:
         k = Result.load(args.result).ds.sizes["harvester"]
         if not 0 <= args.harvester < k:
-            print(f"error: --harvester must be in [0, {k - 1}] (the result has {k} harvesters), got {args.harvester}",
-                  file=sys.stderr)
+            print(f"error: --harvester must be in [0, {k - 1}] (the result has {k} harvester{'s' * (k != 1)}), got "
+                  f"{args.harvester}", file=sys.stderr)
             return 2
     written: list[Path] = []
     try:
@@ -706,13 +709,18 @@ def _plot_sweep_index(index_path: Path, args: argparse.Namespace) -> int:
     except (StoreError, OSError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    if args.animate or args.var != "theta":
-        print("error: --animate and --var draw a simulation result; a sweep's index has one figure", file=sys.stderr)
+    if args.animate or args.var != "theta" or args.harvester is not None:
+        print("error: --animate, --var and --harvester draw a simulation result; a sweep's index has one figure",
+              file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else index_path.parent
     png = out / f"{index_path.stem}.png"  # index.png beside index.nc; a copy's beside it
     try:
         out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:  # as for a result's figures: the argument is at fault
+        print(f"error: --out: cannot make the directory {out}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    try:
         png = plotting.save(plotting.sweep_figure(index), png, dpi=110)
     except ValueError as e:  # nothing numeric to draw
         print(f"error: no sweep figure: {e}", file=sys.stderr)
@@ -824,8 +832,8 @@ def _sweep(args: argparse.Namespace) -> int:
             reuse_other_versions=args.reuse_other_versions,
         )
     except StoreWriteError as e:  # a full disk: the sweep stopped, its points so far are kept
-        print(f"error: {e}; the points written before are kept: make room and run the same command again to "
-              f"go on", file=sys.stderr)
+        print(f"error: {e}; the points written before are kept: make room (or make the store writable) and run "
+              f"the same command again to go on", file=sys.stderr)
         return 4
     except (RuntimeError, ImportError, ValueError, OSError) as e:  # no simulator, no dask, bad --workers ...
         print(f"error: {e}", file=sys.stderr)

@@ -82,7 +82,8 @@ def _flutter_default(name: str, method: str) -> Any:
 
 def check_flutter_options(table: Any, source: str, prefix: str = "sweep.flutter") -> dict[str, Any]:
     """[sweep.flutter] (or a flutter case's [flutter], ``prefix="flutter"``), checked: see
-    :data:`FLUTTER_OPTIONS`. The values are kept as given (they are part of each point's hash)."""
+    :data:`FLUTTER_OPTIONS`. The values are kept as given; a sweep then writes some of them in one
+    spelling (``sweep._normal_options``: they are part of each point's hash)."""
     from .case import _check_value, _plain
 
     if not isinstance(table, Mapping):

@@ -132,10 +132,7 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
     def write(tmp: str) -> None:
         body = netcdf_bytes(ds, **kw)
         if body is None:
-            try:
-                ds.to_netcdf(tmp, engine="h5netcdf", **kw)
-            finally:
-                gc.collect()  # close a half-written HDF5 file now, not in a later finaliser
+            to_netcdf_file(ds, tmp, **kw)
             append_checksum(tmp)
         else:
             with open(tmp, "wb") as f:
@@ -145,30 +142,50 @@ def write_netcdf(ds: Any, path: str | os.PathLike, **kw: Any) -> Path:
 
 
 def netcdf_bytes(ds: Any, **kw: Any) -> bytes | None:
-    """``ds`` as the bytes of a NetCDF-4 file (h5netcdf), made in memory; None where xarray cannot
-    write it there: an xarray that writes h5netcdf to files only, or a dask.distributed client active
-    in this process (xarray then takes a distributed lock named after the in-memory buffer, which
-    fails or hangs: Result.save in a session with a Client had raised "Semaphore or Lock not known")."""
-    if _distributed_locks():
-        return None
+    """``ds`` as the bytes of a NetCDF-4 file (h5netcdf), made in memory (so that a full disk fails
+    one plain write, not HDF5 half-way); None for an xarray that writes h5netcdf to files only.
+
+    With a dask.distributed Client in this process xarray would lock the write with a distributed
+    lock named after the in-memory buffer, which fails ("Semaphore or Lock not known": Result.save
+    in such a session) or hangs; dask's synchronous scheduler, for this call, gives it a plain
+    lock. Our Datasets hold NumPy arrays, so nothing else changes."""
     try:
-        return bytes(ds.to_netcdf(engine="h5netcdf", **kw))
+        with _plain_write_lock():
+            return bytes(ds.to_netcdf(engine="h5netcdf", **kw))
     except ValueError:  # an xarray that writes h5netcdf to files only
         return None
 
 
-def _distributed_locks() -> bool:
-    """Whether xarray would lock its writes with dask.distributed's locks (a Client is active)."""
+def to_netcdf_file(ds: Any, path: str | os.PathLike, **kw: Any) -> None:
+    """``ds.to_netcdf(path)`` (h5netcdf) for an xarray that cannot write to memory. A write that fails
+    half-way (a full disk) leaves an open HDF5 file in the exception's frames, whose finaliser crashes
+    the process in a later write: the frames are cleared and collected here, which narrows that but
+    does not remove it (measured 2026-12-24 under a file-size limit: HDF5's own cleanup of the failed
+    file still crashed). The in-memory path of :func:`netcdf_bytes`, which the current xarray takes,
+    is the safe one."""
+    import traceback
+
+    try:
+        with _plain_write_lock():
+            ds.to_netcdf(path, engine="h5netcdf", **kw)
+    except BaseException as e:
+        traceback.clear_frames(e.__traceback__)
+        gc.collect()
+        raise
+
+
+@contextlib.contextmanager
+def _plain_write_lock():
+    """dask's synchronous scheduler while a dask.distributed Client is active (see netcdf_bytes)."""
     import sys
 
     if "distributed" not in sys.modules:  # no Client without it
-        return False
-    try:
-        from xarray.backends.locks import get_dask_scheduler
+        yield
+        return
+    import dask
 
-        return get_dask_scheduler() == "distributed"
-    except Exception:  # an xarray that moved it: write to a file, which works either way
-        return True
+    with dask.config.set(scheduler="synchronous"):
+        yield
 
 
 def fsync_dir(path: str | os.PathLike) -> None:

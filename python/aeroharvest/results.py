@@ -210,7 +210,7 @@ class Result:
 def _check_content(path: Path, ds: xr.Dataset) -> None:
     """What the analysis and figures rely on and a hand-edited copy may have lost: the case (JSON,
     with the layout's positions), a time that increases, and SI units (a variable converted to mm
-    but read as m would be drawn 1000× too large)."""
+    but read as m would be drawn 1000× too large; see ``_SCALED_UNITS``)."""
     try:
         case = json.loads(ds.attrs["case"])
     except KeyError:
@@ -228,11 +228,25 @@ def _check_content(path: Path, ds: xr.Dataset) -> None:
     if t.size > 1 and not np.all(np.diff(t) > 0):
         i = int(np.flatnonzero(~(np.diff(t) > 0))[0])
         raise ResultFileError(f"{path}: time does not increase (sample {i + 1}: {float(t[i + 1])!r} s after {float(t[i])!r} s)")
-    for name, (unit, _) in {**VARIABLES, "time": ("s", "")}.items():
+    for name, unit in _SCALED_UNITS.items():
         got = ds[name].attrs.get("units") if name in ds.variables else None
-        if got is not None and got != unit:
-            raise ResultFileError(f"{path}: {name} is in {got!r}; aeroharvest reads results in SI ({unit!r}): convert "
-                                  f"it back, or read the file with xarray")
+        if isinstance(got, str) and got.strip() in unit[1]:
+            raise ResultFileError(f"{path}: {name} is in {got!r}, not {unit[0]!r}: aeroharvest reads results in the SI "
+                                  f"units it writes; convert it back, or read the file with xarray")
+
+
+#: Per variable the figures and analysis read: its SI unit and the scaled units a hand-converted copy
+#: may carry (a copy in mm read as m would be drawn 1000× too large). Other spellings of SI (meter,
+#: second) are accepted.
+_SCALED_UNITS = {
+    "time": ("s", {"ms", "millisecond", "milliseconds", "us", "µs", "min", "minute", "minutes", "h", "hour"}),
+    "h": ("m", {"mm", "millimeter", "millimetre", "cm", "centimeter", "centimetre", "um", "µm", "km", "in"}),
+    "theta": ("rad", {"deg", "degree", "degrees", "°", "mrad"}),
+    "V": ("V", {"mV", "kV", "millivolt"}),
+    "hdot": ("m/s", {"mm/s", "cm/s", "mm s-1", "km/h"}),
+    "thetadot": ("rad/s", {"deg/s", "degree/s", "°/s", "deg s-1"}),
+    "power": ("W", {"mW", "µW", "uW", "kW", "milliwatt", "microwatt"}),
+}
 
 
 #: What the analysis and plotting functions take as a run's result: its Dataset, or the Result around it.

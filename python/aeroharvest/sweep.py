@@ -104,7 +104,8 @@ import numpy as np
 import xarray as xr
 
 from . import checks
-from .integrity import append_checksum, checksum_trailer, coordinate_encoding, netcdf_bytes, try_lock, write_atomically
+from .integrity import (append_checksum, checksum_trailer, coordinate_encoding, netcdf_bytes, to_netcdf_file, try_lock,
+                        write_atomically)
 from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError, quantity
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
@@ -309,9 +310,10 @@ class Sweep:
                                     "this one value); set it in one of the two")
         size = math.prod(len(v) for v in grid.values()) * len(explicit)
         if size > MAX_POINTS:  # one list typed too long; checked before millions of cases are built
-            shape = " × ".join(str(len(v)) for v in grid.values()) + (f" × {len(explicit)} points" if points else "")
-            raise CaseError(source, "sweep.grid", f"makes {size:,} points ({shape}), more than {MAX_POINTS:,}: each "
-                            "point is a whole simulation or flutter search; sweep coarser, or split the sweep")
+            factors = [f"{len(v)}" for v in grid.values()] + ([f"{len(explicit)} points"] if points else [])
+            key = "sweep.grid" if grid else "sweep.points"
+            raise CaseError(source, key, f"makes {size:,} points ({' × '.join(factors)}), more than {MAX_POINTS:,}: "
+                            "each point is a whole simulation or flutter search; sweep coarser, or split the sweep")
         combos = [dict(zip(grid, vals)) for vals in itertools.product(*grid.values())]
         pts = tuple({**c, **p} for c in combos for p in explicit)
         sweep = cls(base, pts, kind, outputs, options, Path(store) if store else None, source)
@@ -480,7 +482,12 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
             raise CaseError(src, "sweep.base", "must be the path of a case file (a string)")
         from .case import load_case
 
-        base = load_case(path.parent / spec["base"], for_simulation=kind != "flutter")
+        where = path.parent / spec["base"]
+        if not where.is_file():  # say which key names it (load_case's message names only the file)
+            what = "a directory" if where.is_dir() else "no such file"
+            raise CaseError(src, "sweep.base", f"must be the path of a case file, relative to the sweep file; "
+                            f"{where} is {what}")
+        base = load_case(where, for_simulation=kind != "flutter")
     else:
         base = Case.from_dict(d, source=src, for_simulation=kind != "flutter")
     outputs = spec.get("outputs")
@@ -954,7 +961,9 @@ class SweepStore:
 
     def lock(self):
         """An exclusive lock on the store (``.lock``, released when the returned file is closed or
-        the process ends), or a StoreError when another sweep holds it."""
+        the process ends), or a StoreError when another sweep holds it, or when the directory is not
+        a store (:meth:`check_not_foreign`; before the lock file is made, which marks a store)."""
+        self.check_not_foreign()
         fh = try_lock(self.root / ".lock", "the sweep store against a second sweep")
         if fh is None:
             raise StoreError(f"sweep store {self.root} is in use by another running sweep; wait for it or give "
@@ -979,21 +988,17 @@ class SweepStore:
         """A StoreError for a directory that holds files but nothing of a sweep store (no lock, point,
         error record or index of one), or an ``index.nc`` a store did not write: a sweep there would
         overwrite the user's index.nc and index.png. An empty or new directory is a new store."""
-        entries = [p for p in self.root.iterdir()]
+        # hidden files (.DS_Store, a user's .tmp-notes) are neither ours nor in the way
+        entries = [p for p in self.root.iterdir() if not p.name.startswith(".") or p.name == ".lock"]
         ours = [p for p in entries if p.name == ".lock" or _POINT_FILE.fullmatch(p.name)]
         index = self.index_path
         if index.exists():
-            try:
-                import h5py
-
-                with h5py.File(index, "r") as f:
-                    is_ours = "swept" in f.attrs and "payload_sha256" in f.attrs
-            except Exception:  # not HDF5 (damaged, foreign): a store's damaged index is rebuilt below
-                is_ours = bool(ours)
-            if not is_ours:
-                raise StoreError(f"sweep store {self.root}: its index.nc is not a sweep's index (no 'swept' "
-                                 "attribute), and a sweep would overwrite it; give another store directory")
-            return
+            kind = _sweep_index_kind(index)
+            if kind == "index" or (kind == "damaged" and ours):  # a store's damaged index is rewritten
+                return
+            why = "is damaged" if kind == "damaged" else "is not a sweep's index (no 'swept' attribute)"
+            raise StoreError(f"sweep store {self.root}: its index.nc {why}, and no point of a sweep is beside it; a "
+                             "sweep would overwrite it: give another store directory")
         if entries and not ours:
             names = ", ".join(sorted(p.name for p in entries)[:3]) + (", ..." if len(entries) > 3 else "")
             raise StoreError(f"sweep store {self.root}: the directory holds other files ({names}) and no sweep "
@@ -1039,18 +1044,14 @@ class SweepStore:
 
     @staticmethod
     def _write_netcdf_on_disk(tmp: Path, ds: xr.Dataset, enc: dict) -> None:
-        import gc
-
+        """For an xarray that writes h5netcdf to files only."""
         import h5py
 
-        try:
-            ds.to_netcdf(tmp, engine="h5netcdf", encoding=enc)
-            with xr.open_dataset(tmp, engine="h5netcdf") as back:
-                digest = _payload_digest(back.load())
-            with h5py.File(tmp, "a") as f:
-                f.attrs["payload_sha256"] = digest
-        finally:
-            gc.collect()  # close a half-written HDF5 file now, not in a later finaliser
+        to_netcdf_file(ds, tmp, encoding=enc)
+        with xr.open_dataset(tmp, engine="h5netcdf") as back:
+            digest = _payload_digest(back.load())
+        with h5py.File(tmp, "a") as f:
+            f.attrs["payload_sha256"] = digest
         append_checksum(tmp)
 
     def write_point(self, h: str, params: Mapping[str, Any], ds: xr.Dataset, function: str | None = None) -> None:
@@ -1107,6 +1108,23 @@ class SweepStore:
             )
         except ResultFileError as e:
             raise StoreError(f"sweep store {self.root}: {e}") from None
+
+
+def _sweep_index_kind(path: Path) -> str:
+    """"index" for a sweep's index file, "damaged" for a file whose checksum trailer fails or that
+    HDF5 cannot read, "other" for any other file. Only the attributes are read, and only after the
+    trailer is verified (HDF5 can hang on a damaged file)."""
+    try:
+        body = _verified_bytes(path, "auto")
+        import h5py
+
+        with h5py.File(io.BytesIO(body) if body is not None else path, "r") as f:
+            attrs = set(f.attrs)
+    except ResultFileError:
+        return "damaged"
+    except Exception:  # not HDF5 at all (no trailer either): a damaged index or another file
+        return "damaged"
+    return "index" if {"swept", "sweep_kind"} <= attrs else "other"
 
 
 def _scalar_outputs(ds: xr.Dataset) -> dict[str, xr.DataArray]:
@@ -1356,7 +1374,14 @@ def run_sweep(
     points are submitted at a time (default: twice the workers of the local pool; all at once on a
     given executor, whose size is unknown here). The index is rewritten every ``index_interval`` s.
     A stored point computed by another aeroharvest version is recomputed (with a warning), unless
-    ``reuse_other_versions``: results of two versions are not mixed silently.
+    ``reuse_other_versions``: results of two versions are not mixed silently. A point function gets
+    the options as :meth:`Sweep.grid` keeps them (``_normal_options``: a default such as window
+    "auto" left out).
+
+    Raises StoreError for a store that cannot be used (another sweep holds it; a directory of other
+    files), StoreWriteError when a point or the index cannot be written (a full disk: the points
+    written before are kept), and SweepTerminated (a SystemExit, status 143 or 129) at SIGTERM or
+    SIGHUP in the main thread, after writing the index of what is done.
     """
     from . import __version__
 
@@ -1378,7 +1403,6 @@ def run_sweep(
     if root is None:
         raise ValueError("store: give a directory for the sweep's results")
     st = SweepStore(root)
-    st.check_not_foreign()
     lock = st.lock()  # held to the end: a second sweep on this store would delete our temporaries
     st.clean_temporaries()
     params = sweep.point_params(cases)
@@ -1542,6 +1566,7 @@ def run_sweep(
             if time.monotonic() - last > index_interval:
                 write_index()
                 last = time.monotonic()
+        index = write_index()  # the last points, while SIGTERM and SIGHUP still stop as below
     except BaseException as stop:
         # Ctrl-C (or a failure of the sweep itself): keep the points that finished meanwhile, stop
         # our pool's workers at once (a shutdown would wait for every point handed to the pool, and
@@ -1561,12 +1586,13 @@ def run_sweep(
         lock.close()  # not held by a traceback kept alive (an interactive session's): a rerun may go on
         raise
     finally:
-        terminations.close()
         if bar is not None:
             bar.close()
-        if own and executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
-    index = write_index()
+        try:
+            if own and executor is not None:
+                executor.shutdown(wait=True, cancel_futures=True)
+        finally:
+            terminations.close()  # last: a signal before here finds the index written, or writes it
     lock.close()
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
                        sum(other_versions.values()))
