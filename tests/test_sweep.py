@@ -1750,3 +1750,22 @@ def test_sigterm_after_the_last_point_still_writes_the_whole_index(tmp_path, mon
         run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False, index_interval=1e9)
     assert calls == [3, 3] and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
     assert int(SweepStore(tmp_path / "s").load_index().attrs["completed"]) == 3
+
+
+def test_a_termination_whose_exception_python_swallowed_is_still_seen():
+    """CI, 2026-12-24: the handler's SweepTerminated was raised inside a weakref callback, where Python
+    ignores exceptions, and the sweep went on; the loop checks the signal it recorded."""
+    from aeroharvest.sweep import SweepTerminated, _check_terminated, _terminations_raise
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("SIGTERM has a handler in this process")
+    with _terminations_raise() as asked:
+        _check_terminated(asked)  # nothing asked yet
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)
+        except SweepTerminated:
+            pass  # as a finaliser would swallow it
+        with pytest.raises(SweepTerminated) as e:
+            _check_terminated(asked)
+    assert e.value.code == 128 + signal.SIGTERM and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

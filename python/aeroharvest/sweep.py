@@ -1505,7 +1505,7 @@ def run_sweep(
             bar.update(1)
 
     terminations = contextlib.ExitStack()
-    terminations.enter_context(_terminations_raise())  # SIGTERM, SIGHUP: stop as at Ctrl-C, index written
+    asked = terminations.enter_context(_terminations_raise())  # SIGTERM, SIGHUP: stop as at Ctrl-C, index written
     try:
         # A bounded number of points in flight: finished results are dropped as soon as they are
         # written (a Result can be large), and an interrupted sweep has little work to cancel.
@@ -1536,7 +1536,9 @@ def run_sweep(
                 if source is suspects:
                     alone.add(h)
                 pending[fut] = h
-            done, _ = wait(pending, return_when=FIRST_COMPLETED) if pending else (set(), set())
+            # with a timeout, so that a signal whose exception was swallowed is seen within a second
+            done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED) if pending else (set(), set())
+            _check_terminated(asked)
             broken = []
             for fut in done:
                 h = pending.pop(fut)
@@ -1566,7 +1568,9 @@ def run_sweep(
             if time.monotonic() - last > index_interval:
                 write_index()
                 last = time.monotonic()
+        _check_terminated(asked)
         index = write_index()  # the last points, while SIGTERM and SIGHUP still stop as below
+        _check_terminated(asked)
     except BaseException as stop:
         # Ctrl-C (or a failure of the sweep itself): keep the points that finished meanwhile, stop
         # our pool's workers at once (a shutdown would wait for every point handed to the pool, and
@@ -1612,13 +1616,17 @@ class SweepTerminated(SystemExit):
 def _terminations_raise():
     """SIGTERM and SIGHUP raise :class:`SweepTerminated` in the main thread while the sweep runs,
     where their handlers are the default (which would end the process with a stale index); a
-    program's own handlers, and other threads, are left alone."""
+    program's own handlers, and other threads, are left alone. Yields a dict whose ``"signal"`` is
+    set too: an exception raised where Python ignores it (a finaliser, a weakref callback: seen in
+    CI) is raised again by the sweep's loop, which checks it (:func:`_check_terminated`)."""
     import signal
     import threading
 
     old: dict = {}
+    asked: dict = {"signal": None}
     if threading.current_thread() is threading.main_thread():
         def handle(signum, frame):
+            asked["signal"] = signum
             raise SweepTerminated(signum)
 
         for name in ("SIGTERM", "SIGHUP"):
@@ -1626,10 +1634,16 @@ def _terminations_raise():
             if sig is not None and signal.getsignal(sig) is signal.SIG_DFL:
                 old[sig] = signal.signal(sig, handle)
     try:
-        yield
+        yield asked
     finally:
         for sig, h in old.items():
             signal.signal(sig, h)
+
+
+def _check_terminated(asked: dict) -> None:
+    """Raise the SweepTerminated of a signal whose handler's exception was swallowed."""
+    if asked["signal"] is not None:
+        raise SweepTerminated(asked["signal"])
 
 
 def _stop_pool(executor: ProcessPoolExecutor) -> None:
