@@ -1752,20 +1752,18 @@ def test_sigterm_after_the_last_point_still_writes_the_whole_index(tmp_path, mon
     assert int(SweepStore(tmp_path / "s").load_index().attrs["completed"]) == 3
 
 
-def test_a_termination_whose_exception_python_swallowed_is_still_seen():
-    """CI, 2026-12-24: the handler's SweepTerminated was raised inside a weakref callback, where Python
-    ignores exceptions, and the sweep went on; the loop checks the signal it recorded."""
+def test_a_termination_is_recorded_by_the_handler_and_raised_where_the_loop_checks():
+    """CI, 2026-12-24: a SweepTerminated raised by the handler itself was swallowed by a weakref
+    callback and the sweep went on; the handler now only records the signal."""
     from aeroharvest.sweep import SweepTerminated, _check_terminated, _terminations_raise
 
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM has a handler in this process")
     with _terminations_raise() as asked:
         _check_terminated(asked)  # nothing asked yet
-        try:
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(1.0)
-        except SweepTerminated:
-            pass  # as a finaliser would swallow it
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.5)  # the handler runs here, and raises nothing
+        assert asked["signal"] == signal.SIGTERM
         with pytest.raises(SweepTerminated) as e:
             _check_terminated(asked)
     assert e.value.code == 128 + signal.SIGTERM and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

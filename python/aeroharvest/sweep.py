@@ -1482,8 +1482,11 @@ def run_sweep(
     queue: collections.deque[str] = collections.deque(todo)
     pending: dict[Future, str] = {}
 
+    recorded = [0, 0]  # points recorded, and as many at the last index write
+
     def record(h: str, ds: xr.Dataset | None, e: BaseException | None) -> None:
         nonlocal failed
+        recorded[0] += 1
         try:
             if e is not None:
                 raise e
@@ -1536,8 +1539,10 @@ def run_sweep(
                 if source is suspects:
                     alone.add(h)
                 pending[fut] = h
-            # with a timeout, so that a signal whose exception was swallowed is seen within a second
-            done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED) if pending else (set(), set())
+            # with a timeout, so that a recorded SIGTERM is seen within seconds; longer for very many
+            # futures in flight (a given executor's), since each wait costs O(pending)
+            timeout = max(1.0, 5e-5 * len(pending))
+            done, _ = wait(pending, timeout=timeout, return_when=FIRST_COMPLETED) if pending else (set(), set())
             _check_terminated(asked)
             broken = []
             for fut in done:
@@ -1565,9 +1570,9 @@ def run_sweep(
                         record(h, None, BrokenProcessPool("the worker process died while running this point alone"))
                     else:
                         suspects.append(h)
-            if time.monotonic() - last > index_interval:
-                write_index()
-                last = time.monotonic()
+            if time.monotonic() - last > index_interval and recorded[0] != recorded[1]:
+                write_index()  # only when a point was recorded since the last one
+                last, recorded[1] = time.monotonic(), recorded[0]
         _check_terminated(asked)
         index = write_index()  # the last points, while SIGTERM and SIGHUP still stop as below
         _check_terminated(asked)
@@ -1598,6 +1603,7 @@ def run_sweep(
         finally:
             terminations.close()  # last: a signal before here finds the index written, or writes it
     lock.close()
+    _check_terminated(asked)  # asked for after the final check: the sweep is done, the caller still told
     return SweepReport(index, st.root, len(unique), skipped, len(todo) - failed, failed, corrupt, time.perf_counter() - t0,
                        sum(other_versions.values()))
 
@@ -1614,11 +1620,14 @@ class SweepTerminated(SystemExit):
 
 @contextlib.contextmanager
 def _terminations_raise():
-    """SIGTERM and SIGHUP raise :class:`SweepTerminated` in the main thread while the sweep runs,
-    where their handlers are the default (which would end the process with a stale index); a
-    program's own handlers, and other threads, are left alone. Yields a dict whose ``"signal"`` is
-    set too: an exception raised where Python ignores it (a finaliser, a weakref callback: seen in
-    CI) is raised again by the sweep's loop, which checks it (:func:`_check_terminated`)."""
+    """SIGTERM and SIGHUP, while the sweep runs in the main thread and where their handlers are the
+    default (which would end the process with a stale index), are recorded in the yielded dict's
+    ``"signal"``; the sweep's loop raises :class:`SweepTerminated` where it checks
+    (:func:`_check_terminated`: after each wait, which lasts at most a few seconds, and after the
+    final index). The handler itself does not raise: an exception raised at an arbitrary line had
+    been swallowed by a weakref callback (CI), and could leave a future's lock held or the pool's
+    shutdown waiting for every point (a review). A program's own handlers, and other threads, are
+    left alone."""
     import signal
     import threading
 
@@ -1627,7 +1636,6 @@ def _terminations_raise():
     if threading.current_thread() is threading.main_thread():
         def handle(signum, frame):
             asked["signal"] = signum
-            raise SweepTerminated(signum)
 
         for name in ("SIGTERM", "SIGHUP"):
             sig = getattr(signal, name, None)
