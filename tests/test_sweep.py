@@ -1755,11 +1755,11 @@ def test_sigterm_after_the_last_point_still_writes_the_whole_index(tmp_path, mon
 def test_a_termination_is_recorded_by_the_handler_and_raised_where_the_loop_checks():
     """CI, 2026-12-24: a SweepTerminated raised by the handler itself was swallowed by a weakref
     callback and the sweep went on; the handler now only records the signal."""
-    from aeroharvest.sweep import SweepTerminated, _check_terminated, _terminations_raise
+    from aeroharvest.sweep import SweepTerminated, _check_terminated, _terminations_recorded
 
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM has a handler in this process")
-    with _terminations_raise() as asked:
+    with _terminations_recorded() as asked:
         _check_terminated(asked)  # nothing asked yet
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(0.5)  # the handler runs here, and raises nothing

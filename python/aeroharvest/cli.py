@@ -667,18 +667,15 @@ def _plot(args: argparse.Namespace) -> int:
     if given.is_file() and not _is_result(given) and (given.name == "index.nc" or _is_sweep_index(given)):
         return _plot_sweep_index(given, args)  # a sweep's: its figure again
     try:
-        Result.load(args.result)
+        res = Result.load(args.result)
     except ResultFileError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else Path(args.result).parent
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        print(f"error: --out: cannot make the directory {out}: {e.strerror or e}", file=sys.stderr)
+    if not _made_out(out):
         return 2
     if args.harvester is not None:
-        k = Result.load(args.result).ds.sizes["harvester"]
+        k = res.ds.sizes["harvester"]
         if not 0 <= args.harvester < k:
             print(f"error: --harvester must be in [0, {k - 1}] (the result has {k} harvester{'s' * (k != 1)}), got "
                   f"{args.harvester}", file=sys.stderr)
@@ -698,6 +695,16 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _made_out(out: Path) -> bool:
+    """`plot --out`'s directory made, or False after saying why (the argument is at fault: exit 2)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        return True
+    except OSError as e:
+        print(f"error: --out: cannot make the directory {out}: {e.strerror or e}", file=sys.stderr)
+        return False
+
+
 def _plot_sweep_index(index_path: Path, args: argparse.Namespace) -> int:
     """`aeroharvest plot STORE/index.nc`: the sweep's figure again (index.png beside it, or in --out)."""
     from . import plotting
@@ -715,10 +722,7 @@ def _plot_sweep_index(index_path: Path, args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out) if args.out else index_path.parent
     png = out / f"{index_path.stem}.png"  # index.png beside index.nc; a copy's beside it
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:  # as for a result's figures: the argument is at fault
-        print(f"error: --out: cannot make the directory {out}: {e.strerror or e}", file=sys.stderr)
+    if not _made_out(out):
         return 2
     try:
         png = plotting.save(plotting.sweep_figure(index), png, dpi=110)

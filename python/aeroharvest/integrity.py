@@ -203,7 +203,6 @@ def checksum_trailer(body: bytes) -> bytes:
     return _TRAILER_TAG + hashlib.sha256(body).hexdigest().encode() + b"\n"
 
 
-
 _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 

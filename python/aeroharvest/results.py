@@ -6,7 +6,6 @@ case, and a ``status`` attribute that says whether the run completed or why it s
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import json
 import os
@@ -221,31 +220,35 @@ def _check_content(path: Path, ds: xr.Dataset) -> None:
     layout = case.get("layout") if isinstance(case, dict) else None
     if not isinstance(layout, dict) or "positions" not in layout:
         raise ResultFileError(f"{path}: the attribute 'case' holds no layout positions (case['layout']['positions'])")
-    n = ds.sizes["time"]
-    with contextlib.suppress(KeyError, TypeError, ValueError):
-        n = min(n, int(ds.attrs["steps_completed"]) + 1)
-    t = np.asarray(ds["time"].values[:n], dtype=float)
+    from .analysis import _completed  # here: analysis imports this module
+
+    try:
+        t = np.asarray(ds["time"].values[:_completed(ds)], dtype=float)
+    except (TypeError, ValueError):
+        raise ResultFileError(f"{path}: the attribute 'steps_completed' is not a whole number "
+                              f"({ds.attrs.get('steps_completed')!r})") from None
     if t.size > 1 and not np.all(np.diff(t) > 0):
         i = int(np.flatnonzero(~(np.diff(t) > 0))[0])
         raise ResultFileError(f"{path}: time does not increase (sample {i + 1}: {float(t[i + 1])!r} s after {float(t[i])!r} s)")
-    for name, unit in _SCALED_UNITS.items():
+    for name, scaled in _SCALED_UNITS.items():
         got = ds[name].attrs.get("units") if name in ds.variables else None
-        if isinstance(got, str) and got.strip() in unit[1]:
-            raise ResultFileError(f"{path}: {name} is in {got!r}, not {unit[0]!r}: aeroharvest reads results in the SI "
+        if isinstance(got, str) and got.strip() in scaled:
+            si = "s" if name == "time" else VARIABLES[name][0]
+            raise ResultFileError(f"{path}: {name} is in {got!r}, not {si!r}: aeroharvest reads results in the SI "
                                   f"units it writes; convert it back, or read the file with xarray")
 
 
-#: Per variable the figures and analysis read: its SI unit and the scaled units a hand-converted copy
-#: may carry (a copy in mm read as m would be drawn 1000× too large). Other spellings of SI (meter,
+#: Per variable the figures and analysis read (time, and VARIABLES in their SI units): the scaled
+#: units a hand-converted copy may carry (a copy in mm read as m would be drawn 1000× too large). Other spellings of SI (meter,
 #: second) are accepted.
 _SCALED_UNITS = {
-    "time": ("s", {"ms", "millisecond", "milliseconds", "us", "µs", "min", "minute", "minutes", "h", "hour"}),
-    "h": ("m", {"mm", "millimeter", "millimetre", "cm", "centimeter", "centimetre", "um", "µm", "km", "in"}),
-    "theta": ("rad", {"deg", "degree", "degrees", "°", "mrad"}),
-    "V": ("V", {"mV", "kV", "millivolt"}),
-    "hdot": ("m/s", {"mm/s", "cm/s", "mm s-1", "km/h"}),
-    "thetadot": ("rad/s", {"deg/s", "degree/s", "°/s", "deg s-1"}),
-    "power": ("W", {"mW", "µW", "uW", "kW", "milliwatt", "microwatt"}),
+    "time": {"ms", "millisecond", "milliseconds", "us", "µs", "min", "minute", "minutes", "h", "hour"},
+    "h": {"mm", "millimeter", "millimetre", "cm", "centimeter", "centimetre", "um", "µm", "km", "in"},
+    "theta": {"deg", "degree", "degrees", "°", "mrad"},
+    "V": {"mV", "kV", "millivolt"},
+    "hdot": {"mm/s", "cm/s", "mm s-1", "km/h"},
+    "thetadot": {"deg/s", "degree/s", "°/s", "deg s-1"},
+    "power": {"mW", "µW", "uW", "kW", "milliwatt", "microwatt"},
 }
 
 

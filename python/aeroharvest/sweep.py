@@ -302,7 +302,7 @@ class Sweep:
             if not isinstance(values, (list, tuple)) or not values:
                 raise CaseError(source, f"sweep.grid.{key}", f"must be a non-empty list of values, got {values!r}")
         explicit = [{k: _plain(v) for k, v in p.items()} for p in (points or [{}])]
-        for i, p in enumerate(explicit if points else []):
+        for i, p in enumerate(explicit):  # ([{}] without points)
             for key in p:
                 if key in grid:  # each point is crossed with the grid: it would replace every grid value
                     raise CaseError(source, f"sweep.points.{i}.{key}", f"is swept by [sweep.grid] too, and a point "
@@ -1120,9 +1120,7 @@ def _sweep_index_kind(path: Path) -> str:
 
         with h5py.File(io.BytesIO(body) if body is not None else path, "r") as f:
             attrs = set(f.attrs)
-    except ResultFileError:
-        return "damaged"
-    except Exception:  # not HDF5 at all (no trailer either): a damaged index or another file
+    except Exception:  # a failed trailer (ResultFileError), or not HDF5 at all
         return "damaged"
     return "index" if {"swept", "sweep_kind"} <= attrs else "other"
 
@@ -1482,11 +1480,8 @@ def run_sweep(
     queue: collections.deque[str] = collections.deque(todo)
     pending: dict[Future, str] = {}
 
-    recorded = [0, 0]  # points recorded, and as many at the last index write
-
     def record(h: str, ds: xr.Dataset | None, e: BaseException | None) -> None:
         nonlocal failed
-        recorded[0] += 1
         try:
             if e is not None:
                 raise e
@@ -1508,12 +1503,12 @@ def run_sweep(
             bar.update(1)
 
     terminations = contextlib.ExitStack()
-    asked = terminations.enter_context(_terminations_raise())  # SIGTERM, SIGHUP: stop as at Ctrl-C, index written
+    asked = terminations.enter_context(_terminations_recorded())  # SIGTERM, SIGHUP: stop as at Ctrl-C, index written
     try:
         # A bounded number of points in flight: finished results are dropped as soon as they are
         # written (a Result can be large), and an interrupted sweep has little work to cancel.
         limit = max_pending or (2 * workers if own else len(todo))
-        last = time.monotonic()
+        last, indexed = time.monotonic(), len(outputs) + len(errors)
         suspects: collections.deque[str] = collections.deque()  # in flight when a worker died
         alone: set[str] = set()  # suspects run one at a time, so a second death names the culprit
         while queue or pending or suspects:
@@ -1570,9 +1565,9 @@ def run_sweep(
                         record(h, None, BrokenProcessPool("the worker process died while running this point alone"))
                     else:
                         suspects.append(h)
-            if time.monotonic() - last > index_interval and recorded[0] != recorded[1]:
+            if time.monotonic() - last > index_interval and len(outputs) + len(errors) != indexed:
                 write_index()  # only when a point was recorded since the last one
-                last, recorded[1] = time.monotonic(), recorded[0]
+                last, indexed = time.monotonic(), len(outputs) + len(errors)
         _check_terminated(asked)
         index = write_index()  # the last points, while SIGTERM and SIGHUP still stop as below
         _check_terminated(asked)
@@ -1619,7 +1614,7 @@ class SweepTerminated(SystemExit):
 
 
 @contextlib.contextmanager
-def _terminations_raise():
+def _terminations_recorded():
     """SIGTERM and SIGHUP, while the sweep runs in the main thread and where their handlers are the
     default (which would end the process with a stale index), are recorded in the yielded dict's
     ``"signal"``; the sweep's loop raises :class:`SweepTerminated` where it checks
