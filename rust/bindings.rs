@@ -166,7 +166,9 @@ fn lengths_in_range(arrays: &[(&str, &[Vec<f64>])], delta: f64) -> PyResult<()> 
 
 /// Velocity (M, 2) induced at `targets` (M, 2) by point vortices at `sources` (N, 2) of circulation
 /// `gamma` (N,), clockwise positive, with Krasny core `delta` (m). `method` is "direct", "fmm" (fast
-/// multipole, max error ≤ tol·max|u|) or "auto" (direct below the measured crossover).
+/// multipole, max error ≤ tol·S with S the largest sum of the terms' sizes at a target; tol·max|u|
+/// where the field does not cancel: aeroharvest.kernels says more) or "auto" (direct where it is
+/// the cheaper by the measured crossover).
 #[pyfunction]
 #[pyo3(signature = (targets, sources, gamma, delta=0.0, method="auto", tol=1e-10))]
 fn induced_velocity<'py>(

@@ -481,3 +481,14 @@ def test_positions_beyond_a_million_chords_are_refused():
     with pytest.raises(ValueError, match=r"positions must lie within 1e\+06 chords \(2\.5e\+05 m\) of the origin"):
         ah.Layout(h, [[0.0, 0.0], [0.0, 1e16]])
     assert ah.Layout(h, [[0.0, 0.0], [2e5, 0.0]]).n == 2  # far, but resolved
+
+
+def test_a_huge_bad_value_is_quoted_shortened():
+    """An int of 401 digits is quoted in a few dozen characters, not in full (reprlib)."""
+    pts, g = np.random.default_rng(0).random((10, 2)), np.ones(10)
+    with pytest.raises(ValueError, match=r"^delta must be a finite number in \[0, inf\) m, got 1000") as err:
+        ah.self_induced_velocity(pts, g, delta=10**400)
+    assert len(str(err.value)) < 120
+    with pytest.raises(ValueError, match="steps") as err:
+        ah.simulate(ah.single(ah.Harvester.erturk2010()), 8.7, 10**400)
+    assert len(str(err.value)) < 120

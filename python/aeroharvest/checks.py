@@ -1,9 +1,12 @@
-"""Argument checks of the public API: every bad value is a ValueError (TypeError for a wrong kind of
-object) that names the argument, the allowed range and its unit."""
+"""Argument checks of the public API: every bad value, a wrong kind of number or array included, is a
+ValueError that names the argument, the allowed range and its unit; a flag that is not a bool and an
+object of the wrong class (a layout that is not a Layout) are TypeErrors. Values are quoted
+shortened (reprlib): an int of 400 digits does not fill the message."""
 
 from __future__ import annotations
 
 import math
+import reprlib
 from typing import Any
 
 import numpy as np
@@ -51,7 +54,7 @@ def real(
     hi_open: bool = False,
 ) -> float:
     """``x`` as a float, finite and within the range (open ends where asked); else ValueError."""
-    what = f"{name} must be a finite number in {_range(lo, hi, lo_open, hi_open, unit)}, got {x!r}"
+    what = f"{name} must be a finite number in {_range(lo, hi, lo_open, hi_open, unit)}, got {reprlib.repr(x)}"
     if isinstance(x, (bool, np.bool_, str, bytes)):
         raise ValueError(what)
     try:
@@ -70,7 +73,7 @@ def real(
 def integer(name: str, x: Any, lo: int, hi: int) -> int:
     """``x`` as an int in [lo, hi] (an integral number, not a bool); else ValueError."""
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)) or not lo <= x <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {x!r}")
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {reprlib.repr(x)}")
     return int(x)
 
 

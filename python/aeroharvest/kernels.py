@@ -17,7 +17,7 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
   typically 100–1000× below. The a-priori bounds behind the choice of orders hold per interacting
   pair of cells, relative to Σ|Γ_s|/|c_t − c_s|, so what is guaranteed in every case is
   ``tol · S`` with ``S = max_i Σ_k |Γ_k| r_ik/(2π(r_ik² + δ²))``, the size of the terms (measured
-  errors at most 0.12·tol·S). The promise relative to max|u| rests on max|u| being comparable to S:
+  errors at most 0.15·tol·S, on a ring of vortices about a nearly opposite one). The promise relative to max|u| rests on max|u| being comparable to S:
   0.14–1 on the tests' clouds and simulator wakes (0.27 for two harvesters' 27,400 vortices). Where
   the field cancels over the whole cloud it fails: a ring of equal vortices about an opposite one of
   nearly the strength that holds it still (max|u| = 2e-3 S) gave 48–65 × tol·max|u|, two rows of
@@ -29,12 +29,23 @@ Both functions sum either directly (O(M·N)) or with the fast multipole method o
   Σ_m (−δ²)^m w^−(m+1) w̄^−m with moments in z and z̄, terms and orders chosen per pair so that it
   keeps 0.1·tol); pairs too close for that are summed directly (at tol ≥ 2.3e-11 with reciprocals
   accurate to 2⁻⁴² ≤ 0.01·tol of each term, below that to full precision).
-- ``"auto"`` (default): the direct sum below the measured crossover (``_core.FMM_AUTO_CROSSOVER``
-  sources for self-induction, ``_core.FMM_AUTO_CROSSOVER_CORE`` when the core correction is needed
-  across the cloud), the FMM above. Results never differ between the methods by more than ``tol``.
+- ``"auto"`` (default): the direct sum where it is the cheaper, the FMM elsewhere, by a cost model
+  with the measured crossover c (``_core.FMM_AUTO_CROSSOVER``, or ``_core.FMM_AUTO_CROSSOVER_CORE``
+  when the core correction is needed across the cloud): the FMM when there are at least c sources
+  and M·N > (M + N)·c/2. A self-induction of N points takes the FMM from N = c + 1 on; many
+  sources and few targets stay direct (1e5 sources: direct for 1,000 targets at c = 2,000, the FMM
+  for 1,100). Results differ between the methods by at most the FMM's bound above (``tol · S``;
+  ``tol · max|u|`` where the field does not cancel over the cloud).
+
+A direct sum costs about 0.75 ns a pair on two cores (a self-induction of 1e5 points 7.5 s) and
+cannot be interrupted by Ctrl-C until it returns (the GIL is released: other Python threads run).
+The FMM's tree splits cells until few points share one, so a cloud in which most points coincide
+(a case no wake makes) is summed at the direct sum's cost; the result stays right.
 
 Any unit of length works: clouds far from metre scale (largest |coordinate| or δ below 2^−64 or above
-2^64) are summed in an exact power-of-two unit, in which their largest coordinate is about 1. The sum
+2^64) are summed in an exact power-of-two unit, in which their largest coordinate is about 1. That
+unit is the whole call's (all targets and sources), so what counts as "near" below is relative to
+the cloud's extent: adding a target 1e30 away makes a pair 1e-140 apart coincident. The sum
 forms Γ/(r² + δ²) for each pair, so with δ = 0 two vortices nearer than about 1e-154 in that unit (in
 metres for ordinary clouds) are out of its range: a term beyond the double range (Γ/r² > 1.8e308,
 even where the velocity itself would fit) is a ValueError; a pair whose r² is subnormal loses
