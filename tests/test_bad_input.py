@@ -492,3 +492,16 @@ def test_a_huge_bad_value_is_quoted_shortened():
     with pytest.raises(ValueError, match="steps") as err:
         ah.simulate(ah.single(ah.Harvester.erturk2010()), 8.7, 10**400)
     assert len(str(err.value)) < 120
+
+
+@pytest.mark.parametrize("changes, expr", [
+    ({"C_eq": 1e-320}, r"1/\(R C_eq\)"),
+    ({"R": 1e-320}, r"1/\(R C_eq\)"),
+    ({"span": 1e-320}, r"lam/\(span \(m \+ m_f\)\)"),
+    ({"k_theta": 1e300, "I_p": 1e-10, "x_theta": 0.0}, "k_theta/I_p"),
+])
+def test_harvester_parameters_too_far_apart_are_refused(changes, expr):
+    """Each field in range but a rate of the equations of motion beyond the double range: a
+    ValueError naming it, not a ZeroDivisionError or LinAlgError inside simulate or flutter_speed."""
+    with pytest.raises(ValueError, match=rf"^Harvester: {expr} overflows the double range"):
+        ah.Harvester.erturk2010().replace(**changes)

@@ -69,7 +69,7 @@ def test_a_finished_run_extended_is_bit_identical_to_the_longer_run(tmp_path):
     assert list(longer.ds["snapshot_step"].values) == [0, 50, 150, 240]
     assert_identical(full, longer)
     assert load_checkpoint(ck).step == 240
-    with pytest.raises(ValueError, match=r"steps must be .*\[240, 10000000\]"):
+    with pytest.raises(ValueError, match=r"steps \(the checkpoint is at step 240\) must be .*\[240, 10000000\]"):
         ah.resume(ck, steps=200)
 
 
@@ -365,3 +365,20 @@ def test_a_write_that_hits_a_full_disk_fails_cleanly_and_the_process_goes_on(tmp
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "went on" in r.stdout, (r.returncode, r.stderr[-2000:])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["small0.nc", "small1.nc", "small2.nc", "small3.nc", "store"]
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc, a directory that refuses new files")
+def test_a_checkpoint_directory_that_refuses_new_files_is_refused_before_step_1(tmp_path):
+    # os.access(W_OK) says yes to root and to /proc: the run went to its end with only a warning that
+    # no checkpoint was written (a review); the check now makes a file there
+    with pytest.raises(ValueError, match=r"checkpoint: directory '/proc' is not writable"):
+        ah.simulate(layout(), 9.0, 5, checkpoint="/proc/run.checkpoint.nc", **{**CASE, "snapshots": [0]})
+    ah.simulate(layout(), 9.0, 5, checkpoint=tmp_path / "run.checkpoint.nc", **{**CASE, "snapshots": [0]})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.checkpoint.nc"]  # the probe is gone
+
+
+def test_resume_to_fewer_steps_than_done_names_the_checkpoint_step(tmp_path):
+    ck = tmp_path / "run.checkpoint.nc"
+    ah.simulate(layout(), 9.0, 6, checkpoint=ck, **{**CASE, "snapshots": [0]})
+    with pytest.raises(ValueError, match=r"steps \(the checkpoint is at step 6\) must be an integer in \[6, "):
+        ah.resume(ck, steps=3)

@@ -240,7 +240,7 @@ def test_figures_take_a_result_and_refuse_bad_indices(ds):
         assert_labelled(f(res), "d/b = 1")
     with pytest.raises(ValueError, match=r"^harvester must be an integer in \[0, 1\], got 5"):
         pl.spectrum_plot(ds, harvester=5)
-    with pytest.raises(ValueError, match=r"^harvesters\[\] must be an integer in \[0, 1\], got 7"):
+    with pytest.raises(ValueError, match=r"^harvesters\[0\] must be an integer in \[0, 1\], got 7"):
         pl.phase_portrait(ds, harvesters=[7])
     with pytest.raises(ValueError, match="variable must be one of"):
         pl.spectrum_plot(ds, var="bound_circulation")
@@ -1089,3 +1089,26 @@ def test_the_title_of_a_vertical_array_listed_out_of_order_names_its_spacing():
     b = np.full(3, 0.125)
     assert pl._layout_text(pos, b, np.full(3, -0.5)) == "vertical, d/b = 2"
     assert pl._layout_text(pos[[1, 0, 2]], b, np.full(3, -0.5)) == "vertical, d/b = 2"
+
+
+def test_time_histories_and_summary_check_their_window_and_panels(ds):
+    # a window past the run had stretched the time axis to it without a word, a reversed or NaN one
+    # was drawn, a number failed inside matplotlib, ncols=0 divided by zero, a string was read
+    # letter by letter (a review)
+    t = ds["time"].values
+    end = float(t[-1])
+    for bad, match in [((end + 100, end + 200), "lies outside the run's time range"), ((2.0, 1.0), "finite t0 < t1"),
+                       ((0.0, np.nan), "finite t0 < t1"), (0.5, "must be a pair"), ("bad", "must be a pair")]:
+        for draw in (pl.time_histories, pl.summary):
+            with pytest.raises(ValueError, match=rf"^window .*{match}|^window {match}"):
+                draw(ds, window=bad)
+    with pytest.raises(ValueError, match=r"^ncols must be an integer in \[1, 4\], got 0"):
+        pl.time_histories(ds, ncols=0)
+    with pytest.raises(ValueError, match=r"^variables must name at least one of"):
+        pl.time_histories(ds, variables=[])
+    assert [ax.get_ylabel() for ax in pl.time_histories(ds, variables="theta").get_axes()] == ["pitch θ (deg)"]
+    # a window that runs past the end is clipped to the run, and the axis stays on the run
+    fig = pl.time_histories(ds, window=(0.5 * end, 10 * end))
+    assert fig.get_axes()[0].get_xlim()[1] < 1.1 * end
+    with pytest.raises(ValueError, match=r"^harvesters\[1\] must be an integer in \[0, 1\], got 5"):
+        pl.phase_portrait(ds, harvesters=[0, 5])

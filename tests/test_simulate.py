@@ -1,6 +1,7 @@
 """The coupled simulator: flutter onset in the time domain, coupling iterations, faults, results."""
 
 import json
+import re
 import warnings
 
 import numpy as np
@@ -549,3 +550,25 @@ def test_a_strong_coupling_counts_in_the_fastest_period_and_a_stiff_circuit_in_t
         ah.simulate(ah.single(H.replace(R=0.005 / 0.6 / H.C_eq)), 5.0, 300, panels=10, rho=30.0,
                     q0=[[0.01, 0, 0]], circuit="hamming")
     assert "stiff for the corrector" not in str(info.value) and "the fluid is heavy" in str(info.value)
+
+
+def test_result_edges_say_what_is_wrong(tmp_path):
+    # Result.save("") said "Device or resource busy: '.'", Result(None) failed later in repr, a 1-step
+    # run's analysis spoke of an internal "x", the documented exception classes were not in the
+    # package (a review)
+    import aeroharvest.analysis as an
+
+    r1 = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.8, 1, panels=10, q0=[[0.01, 0, 0]])
+    for f in (an.mean_power, an.lco_summary, an.steady_window):
+        with pytest.raises(ValueError, match=r"^the run has 2 time samples \(1 step\): a steady window needs at least 3"):
+            f(r1)
+    for bad in ("", "."):
+        with pytest.raises(ValueError, match=rf"^path must name a file, got '{re.escape(bad)}'"):
+            r1.save(bad)
+    with pytest.raises(TypeError, match="Result wraps an xarray Dataset"):
+        ah.Result(None)
+    for name in ("AtRestWarning", "CheckpointError", "ResultFileError"):
+        assert name in ah.__all__ and issubclass(getattr(ah, name), Exception)
+    with pytest.raises(ah.CheckpointError):
+        ah.resume(tmp_path / "missing.checkpoint.nc")
+    assert {"analysis", "plotting", "simulate"} <= set(dir(ah))

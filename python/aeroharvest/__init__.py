@@ -14,16 +14,20 @@ from .flutter import FlutterResult, flutter_speed
 from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
-from .results import Result
-from .simulate import RunTerminated, SimulationError, resume, simulate, simulate_motion
+from .checkpoint import CheckpointError
+from .results import Result, ResultFileError
+from .simulate import AtRestWarning, RunTerminated, SimulationError, resume, simulate, simulate_motion
 
 __all__ = [
+    "AtRestWarning",
+    "CheckpointError",
     "FlutterResult",
     "Harvester",
     "Layout",
     "flutter_speed",
     "analysis",
     "Result",
+    "ResultFileError",
     "RunTerminated",
     "SimulationError",
     "induced_velocity",
@@ -50,3 +54,8 @@ def __getattr__(name: str):
 
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The public names, the lazily imported modules among them (for tab completion)."""
+    return sorted(set(globals()) | set(__all__))

@@ -18,6 +18,7 @@ harmonics and noise do not confuse.
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -94,14 +95,18 @@ def _signal(x: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = "window") -> np.ndarray:
+    """The samples of ``t`` in ``window`` = (t0, t1) s (all for None). A window that overlaps the
+    samples only in part is clipped to them (what the analysis functions say of their windows:
+    ``MeanPower.window`` gives the samples' bounds); one outside them, reversed, not finite or with
+    fewer than 3 samples is a ValueError naming ``name``."""
     if window is None:
         return np.ones(t.shape, dtype=bool)
     try:
         t0, t1 = (float(w) for w in window)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a pair (t0, t1) in s, got {window!r}") from None
-    if not t0 < t1:
-        raise ValueError(f"{name} must have t0 < t1 (s), got ({t0}, {t1})")
+    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+        raise ValueError(f"{name} must have finite t0 < t1 (s), got ({t0}, {t1})")
     if t1 < t[0] or t0 > t[-1]:
         raise ValueError(f"{name} ({t0}, {t1}) s lies outside the signal's time range ({t[0]}, {t[-1]}) s")
     mask = (t >= t0) & (t <= t1)
@@ -792,6 +797,8 @@ def _steady_time(ds: xr.Dataset, t: np.ndarray, n: int, var: str, rtol: float) -
 
     A harvester that stays (nearly) at rest, e.g. the middle plate of a symmetric three-plate array,
     does not take part (:func:`resting`)."""
+    if n < 3:
+        raise ValueError(f"the run has {n} time samples ({n - 1} step{'' if n == 2 else 's'}): a steady window needs at least 3")
     x = np.asarray(ds[var].values[:n], dtype=float)
     bad = ~np.isfinite(x)
     if bad.any():  # NaN had given "max() arg is an empty sequence" (a review)
@@ -947,7 +954,9 @@ def mean_power(
     rtol: float = 0.01,
     whole_cycles: bool | None = None,
 ) -> MeanPower:
-    """Mean of V²/R (W) per harvester and for the array over ``window`` = (t0, t1) in s.
+    """Mean of V²/R (W) per harvester and for the array over ``window`` = (t0, t1) in s (clipped
+    to the run's samples where it overlaps them in part; :meth:`Result.mean_power` refuses such a
+    window and also takes a length in s, the last seconds of the run).
 
     Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
     last ``fraction`` of the run. The average is taken over whole cycles of the voltage V inside the

@@ -96,6 +96,7 @@ class Harvester:
                 raise ValueError(f"Harvester.{name} must be >= 0 {UNITS[name]}, got {getattr(self, name)}")
         if not -1.0 <= self.a <= 1.0:
             raise ValueError(f"Harvester.a must lie in [-1, 1] (the reference point on the chord), got {self.a}")
+        self._check_rates()
         s = self.m * self.x_theta * self.b
         i_min = s * s / (self.m + self.m_f)
         if self.I_p <= i_min:
@@ -103,6 +104,30 @@ class Harvester:
                 f"Harvester.I_p = {self.I_p} kg m must exceed (m x_theta b)^2/(m + m_f) = {i_min:.6g} kg m "
                 f"for a positive-definite mass matrix (x_theta = {self.x_theta})"
             )
+
+    def _check_rates(self) -> None:
+        """The rates the equations of motion divide out must be finite and the circuit's time constant
+        positive: each field may be in range while a ratio of them overflows (C_eq = 1e-320 F makes
+        λ²/(l C_eq) inf) or underflows (R C_eq = 0 s)."""
+        mh = self.m + self.m_f
+        rates = (  # (expression, its value, the fields in it)
+            ("k_h/(m + m_f)", self.k_h / mh, ("k_h", "m", "m_f")),
+            ("k_theta/I_p", self.k_theta / self.I_p, ("k_theta", "I_p")),
+            ("d_h/(m + m_f)", self.d_h / mh, ("d_h", "m", "m_f")),
+            ("d_theta/I_p", self.d_theta / self.I_p, ("d_theta", "I_p")),
+            ("lam/(span (m + m_f))", self.lam / (self.span * mh), ("lam", "span", "m", "m_f")),
+            ("1/(R C_eq)", 1.0 / self.R / self.C_eq, ("R", "C_eq")),
+            ("lam/(span C_eq)", self.lam / self.span / self.C_eq, ("lam", "span", "C_eq")),
+            ("lam^2/(span C_eq (m + m_f))", self.lam / self.span * (self.lam / self.C_eq) / mh,
+             ("lam", "span", "C_eq", "m", "m_f")),
+        )
+        for expr, value, names in rates:
+            if not math.isfinite(value):
+                given = ", ".join(f"{n} = {getattr(self, n):g} {UNITS[n]}" for n in names)
+                raise ValueError(f"Harvester: {expr} overflows the double range ({given}): the parameters "
+                                 f"are too far apart")
+        if not self.R * self.C_eq > 0.0:
+            raise ValueError(f"Harvester: R C_eq underflows to 0 s (R = {self.R:g} ohm, C_eq = {self.C_eq:g} F)")
 
     @classmethod
     def erturk2010(cls) -> "Harvester":

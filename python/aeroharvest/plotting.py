@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 import shutil
 import textwrap
@@ -201,6 +202,24 @@ def _label(var: str) -> str:
 # time histories and phase portraits
 
 
+def _shaded(t: np.ndarray, window: Any) -> tuple[float, float] | None:
+    """A window (s) to shade over the samples ``t``: a pair t0 < t1 that meets the run, clipped to
+    it (a window past the run's end would stretch the time axis)."""
+    if window is None:
+        return None
+    try:
+        t0, t1 = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise ValueError(f"window must be a pair (t0, t1) in s, got {window!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+        raise ValueError(f"window must have finite t0 < t1 (s), got ({t0}, {t1})")
+    if not len(t):
+        return t0, t1
+    if t1 < t[0] or t0 > t[-1]:
+        raise ValueError(f"window ({t0}, {t1}) s lies outside the run's time range ({t[0]}, {t[-1]}) s")
+    return max(t0, float(t[0])), min(t1, float(t[-1]))
+
+
 def time_histories(
     ds: ResultLike,
     variables: Sequence[str] = ("h", "theta", "V", "power"),
@@ -217,8 +236,13 @@ def time_histories(
     to draw into.
     """
     ds = an._dataset(ds)  # a Result or its Dataset
+    variables = (variables,) if isinstance(variables, str) else tuple(variables)
+    if not variables:
+        raise ValueError(f"variables must name at least one of {sorted(DISPLAY)}, got none")
+    ncols = integer("ncols", ncols, 1, max(1, len(variables)))
     n = _valid(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
+    window = _shaded(t, window)
     nrows = -(-len(variables) // ncols)
     if fig is None:
         fig = _figure(figsize=(8.0 * ncols, 2.0 * nrows + 0.6), layout="constrained")
@@ -360,7 +384,7 @@ def phase_portrait(
     xd = an._rate(ds, var, n, t)
     scale, unit, name = DISPLAY[var]
     k = ds.sizes["harvester"]
-    idx = list(range(k)) if harvesters is None else [integer("harvesters[]", i, 0, k - 1) for i in harvesters]
+    idx = list(range(k)) if harvesters is None else [integer(f"harvesters[{j}]", i, 0, k - 1) for j, i in enumerate(harvesters)]
     cols = min(len(idx), PHASE_COLUMNS)
     rows = -(-len(idx) // cols)
     fig = _figure(figsize=(4.2 * cols, 4.2 * rows), layout="constrained")
@@ -605,8 +629,8 @@ def summary(ds: ResultLike, path: str | Path | None = None, window: Any = "auto"
                 how = "before the run stopped: a transient"
             label = f"mean-power window {an._window_text(window)}, {how}"
     elif window is not None:
-        w = tuple(float(v) for v in window)
-        label = f"window {an._window_text(w)}"
+        window = _shaded(np.asarray(ds["time"].values[:_valid(ds)], dtype=float), window)
+        label = f"window {an._window_text(window)}"
     fig = _figure(figsize=(14.0, 10.0), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.5, 1.0])
     time_histories(ds, fig=top, ncols=2, window=window, window_label=label)

@@ -46,6 +46,8 @@ class Result:
     """
 
     def __init__(self, ds: xr.Dataset) -> None:
+        if not isinstance(ds, xr.Dataset):
+            raise TypeError(f"Result wraps an xarray Dataset (of simulate, or Result.load), got {type(ds).__name__}")
         self.ds = ds
         #: wall time (s) of the call that computed it, in all and in the Rust core (``total``,
         #: ``core``, ``steps``): set by simulate and resume; None for a result loaded from a file
@@ -118,7 +120,7 @@ class Result:
             warnings.warn(said, UserWarning, stacklevel=2)
         # 0 cycles: the plain mean, of a partial cycle or of a constant power (exact then)
         plain = np.asarray(mp.cycles, dtype=np.int64) == 0
-        span_s = f"{t0:.4g}..{t1:.4g} s"
+        span_s = f"{mp.window[0]:.4g}..{mp.window[1]:.4g} s"  # the samples' bounds, as the warning says
         if whole_cycles is False:
             long_name = f"mean power, plain mean of the samples in {span_s}"
         elif plain.all():
@@ -148,7 +150,9 @@ class Result:
         any failure to create the temporary file beside it."""
         from .integrity import write_netcdf
 
-        path = Path(path)
+        given, path = path, Path(path)
+        if not path.name:  # "" and "." (a directory is an IsADirectoryError below, as the OS says)
+            raise ValueError(f"path must name a file, got {os.fspath(given)!r}")
         parent = path.parent
         if not parent.is_dir():
             what = "does not exist" if not parent.exists() else "is not a directory"

@@ -17,6 +17,7 @@ import math
 import threading
 import warnings
 import os
+import tempfile
 import time as _time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -497,7 +498,7 @@ def resume(
     state = load_checkpoint(checkpoint)
     layout = _check_restored(state, checkpoint)
     if steps is not None:
-        steps = _count("steps", steps, state.step, 10_000_000)
+        steps = _count(f"steps (the checkpoint is at step {state.step})", steps, state.step, 10_000_000)
         state.case = _case_with_steps(state.case, steps)
     if state.version != __version__:
         import warnings
@@ -678,7 +679,7 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     min_gap = 0.25 * dx if min_gap is None else checks.real("min_gap", min_gap, 0.0, None, unit="m", lo_open=True)
     if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
         raise ValueError(f"snapshots must be a sequence of steps in [0, {steps}], got {snapshots!r}")
-    snaps = sorted({_count("snapshots[i]", s, 0, steps) for s in snapshots})
+    snaps = sorted({_count(f"snapshots[{i}]", s, 0, steps) for i, s in enumerate(snapshots)})
     k = layout.n
     q = _states("q0", q0, k, (3,))
     qd = _states("qdot0", qdot0, k, (2, 3))[:, :2]
@@ -813,8 +814,12 @@ class _Checkpointer:
         parent = p.parent if str(p.parent) else Path(".")
         if not parent.is_dir():
             raise ValueError(f"checkpoint: directory {str(parent)!r} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise ValueError(f"checkpoint: directory {str(parent)!r} is not writable")
+        # make a file there (os.access says yes to root, and to /proc, which refuses new files)
+        try:
+            with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{p.name}.", suffix=".probe"):
+                pass
+        except OSError as e:
+            raise ValueError(f"checkpoint: directory {str(parent)!r} is not writable ({e.strerror or e})") from None
         if p.exists():
             from .checkpoint import SUFFIX, is_checkpoint
 
@@ -1186,7 +1191,7 @@ def simulate_motion(
     rho = checks.density(rho)
     if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
         raise ValueError(f"snapshots must be a sequence of steps in [0, {steps}], got {snapshots!r}")
-    snapshots = [_count("snapshots[i]", s_, 0, steps) for s_ in snapshots]
+    snapshots = [_count(f"snapshots[{i}]", s_, 0, steps) for i, s_ in enumerate(snapshots)]
     k = layout.n
     if callable(motion):
         def pose_at(n):
