@@ -1098,9 +1098,12 @@ def test_unknown_time_options_name_flutter_speed():
     assert set(ft.TIME_OPTIONS) <= set(inspect.signature(ft.time_flutter).parameters)
 
 
-def test_theodorsen_ignores_the_lattice_options():
-    r = flutter_speed(ah.single(H), method="theodorsen", panels=1)
+def test_theodorsen_has_no_lattice():
+    # panels had been ignored here while the CLI refused --panels (a review): refused now, as there
+    r = flutter_speed(ah.single(H), method="theodorsen")
     assert r.speed == pytest.approx(9.650, abs=0.005)
+    with pytest.raises(ValueError, match="panels is the lattice's"):
+        flutter_speed(ah.single(H), method="theodorsen", panels=1)
 
 
 def test_boolean_flags_must_be_booleans():
@@ -1316,3 +1319,53 @@ def test_theodorsen_keeps_a_real_flutter_at_a_tiny_speed_over_a_wide_range():
     for rng in ((0.001, 1.0), (0.001, 10_000.0)):
         r = flutter_speed(ah.single(h), method="theodorsen", speed_range=rng)
         assert r.speed == pytest.approx(s * ref.speed, rel=1e-9), (rng, r.message)
+
+
+def test_a_wake_of_fewer_than_two_vortices_is_refused():
+    # 0.05 and 0.1 chords had been rounded up to 2 slots, and the doubled wake of the convergence
+    # check too: it compared the map with itself and "confirmed" 8.842 m/s (converged: 9.056; a review)
+    for wc in (0.05, 0.1):
+        with pytest.raises(ValueError, match=r"^wake_chords = .* at least 2: wake_chords >= 0\.2 chords"):
+            flutter_speed(ah.single(H), panels=10, wake_chords=wc)
+    # a fixed dt: fewest vortices at the range's top speed, which the message names
+    with pytest.raises(ValueError, match=r"0\.5 wake vortices per plate at 20 m/s .* wake_chords >= 4 chords"):
+        flutter_speed(ah.single(H), panels=10, wake_chords=1.0, dt=0.025)
+
+
+def test_plates_too_far_apart_for_the_eigen_search_are_refused():
+    # 100,000 semichords apart the two plates' modes coincide to ~1e-9, the deflated search merged
+    # them and "no flutter below 20 m/s" came out with exit 0 (a review); up to 5,000 it held
+    from aeroharvest.flutter import MAX_NEIGHBOUR_SEMICHORDS, _check_not_decoupled
+
+    _check_not_decoupled(ah.vertical(H, 3, MAX_NEIGHBOUR_SEMICHORDS * H.b))
+    _check_not_decoupled(ah.single(H))
+    # the farthest plate of an otherwise close array counts: harvester 2, 2001 semichords above harvester 1
+    lay = ah.Layout([H] * 3, [[0.0, 0.0], [0.0, H.b], [0.0, (MAX_NEIGHBOUR_SEMICHORDS + 2.0) * H.b]])
+    with pytest.raises(fl.UnsupportedLayoutError, match=r"^harvester 2 is 2001 semichords from its nearest neighbour"):
+        _check_not_decoupled(lay)
+    with pytest.raises(fl.UnsupportedLayoutError, match="use method='time'"):
+        flutter_speed(ah.vertical(H, 2, 1e5 * H.b), panels=10)
+
+
+def test_theodorsen_refuses_the_lattice_options_and_a_case_gives_it_none():
+    for kw, name in ((dict(panels=10), "panels is"), (dict(dt=1e-3), "dt is"), (dict(panels=10, dt=1e-3), "panels, dt are")):
+        with pytest.raises(ValueError, match=rf"^{name} the lattice's \(methods linear and time\); method='theodorsen'"):
+            flutter_speed(ah.single(H), method="theodorsen", **kw)
+    from aeroharvest.case import Case
+    from aeroharvest.flutter_case import case_flutter_options
+
+    case = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 12, "dt": 1e-3}}, for_simulation=False)
+    assert case_flutter_options(case, method="theodorsen") == {"rho": 1.225}
+    assert case_flutter_options(case, method="linear") == {"panels": 12, "rho": 1.225, "dt": 1e-3}
+
+
+@pytest.mark.parametrize("bad", [(True, 20), (2, False), ("2", "20"), "2 20"])
+def test_a_speed_range_of_booleans_or_strings_is_refused(bad):
+    with pytest.raises(ValueError, match=r"^speed_range must be a pair \(lo, hi\) of speeds in m/s"):
+        flutter_speed(ah.single(H), panels=10, speed_range=bad)
+
+
+def test_mode_phases_are_said_in_the_half_open_interval():
+    from aeroharvest.cli import _degrees_said
+
+    assert [_degrees_said(p) for p in (-179.6, -180.0, 180.0, 179.4, -0.2, 90.5)] == [180, 180, 180, 179, 0, 90]

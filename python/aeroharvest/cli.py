@@ -532,6 +532,13 @@ def _flutter_layout(args: argparse.Namespace):
         raise ValueError(f"--spacing-b {spacing_b:g} (semichords): {why}") from None
 
 
+def _degrees_said(phase: float) -> int:
+    """A phase (deg) rounded to a whole degree in (−180, 180]: −179.6 rounds to −180, said as +180,
+    as the flutter result says ±180 exactly."""
+    deg = round(phase) + 0
+    return 180 if deg == -180 else deg
+
+
 def _flutter(args: argparse.Namespace) -> int:
     from .flutter import UnsupportedLayoutError, flutter_speed
 
@@ -555,7 +562,8 @@ def _flutter(args: argparse.Namespace) -> int:
     if opts["method"] == "time" and not args.json:
         opts.setdefault("progress", True)  # a minute or more of coupled runs
     try:
-        res = flutter_speed(layout, **opts)
+        with _warnings_as_notes():  # a fixed dt too coarse at the speed found: a note, not Python's warning line
+            res = flutter_speed(layout, **opts)
     except UnsupportedLayoutError as e:  # the layout rules the method out: no option is to blame
         # in the command line's words: --method X, not Python's method='X' (also when the case's
         # [flutter] chose the method: the flag is what the user would type next)
@@ -588,7 +596,7 @@ def _flutter(args: argparse.Namespace) -> int:
         for i in range(layout.n):
             # the mode's shape across the array: the ratios per mm of a plate's own plunge hide that one
             # plate may move (and harvest) far less than another
-            shape = (f"; plunge {amp[i]:.3g} of the largest at {round(phase[i]) + 0:+d} deg"
+            shape = (f"; plunge {amp[i]:.3g} of the largest at {_degrees_said(phase[i]):+d} deg"
                      if layout.n > 1 and amp is not None and phase is not None else "")
             print(f"harvester {i}: pitch/plunge {res.pitch_plunge[i]:.6f} deg/mm, voltage/plunge "
                   f"{res.voltage_plunge[i]:.6f} V/mm, P/h^2 {res.power_plunge[i]:.6f} mW/mm^2{shape}")

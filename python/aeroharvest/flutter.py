@@ -10,8 +10,11 @@
 - ``method="theodorsen"``: classical frequency-domain flutter of one harvester with the piezoelectric
   circuit and the exact C(k) (:mod:`aeroharvest.theodorsen`).
 - ``method="time"``: growth rates of the nonlinear simulator's response (a modal fit of every plate's
-  motion), bracketed and refined (:mod:`aeroharvest.flutter_time`); it needs no linear analysis, so it
-  also does layouts the linear method cannot, such as tandem rows.
+  motion), bracketed and refined (:mod:`aeroharvest.flutter_time`); it also does layouts the linear
+  method cannot, such as tandem rows. Without a ``guess`` it starts from the linear method's answer
+  where that method applies (and then says "linear pre-scan; no runs made" when the linear method
+  finds no flutter in the range); with a guess (and for several harvesters a ``q0``), or on a layout
+  the linear method refuses, it needs no linear analysis.
 
 >>> import aeroharvest as ah
 >>> res = ah.flutter_speed(ah.single(), panels=10)
@@ -47,9 +50,11 @@ METHODS = ("linear", "time", "theodorsen")
 MODE_PHASES = (None, "in-phase", "anti-phase")
 DEFAULT_RHO = 1.225  # kg/m³, MODEL.md
 DEFAULT_WAKE_CHORDS = 160.0
+DEFAULT_PANELS = 30
 DEFAULT_SPEED_RANGE = (2.0, 20.0)
 DEFAULT_XTOL = 1e-6  # m/s, the linear method's root tolerance
 MAX_WAKE_SLOTS = 50_000  # per plate: the step map's size, and memory, grow with it
+MIN_WAKE_SLOTS = 2  # per plate, at the range's top speed: fewer is no wake to converge
 
 #: Distance from μ = 1 below which an eigenvalue is the neutral mode of conserved circulation.
 _NEUTRAL_TOL = 1e-7
@@ -147,7 +152,7 @@ def mode_ratios(h: Harvester, plunge: complex, pitch: complex, voltage: complex)
 
 def flutter_speed(
     layout: Layout,
-    panels: int = 30,
+    panels: int = DEFAULT_PANELS,
     method: str = "linear",
     speed_range: tuple[float, float] = DEFAULT_SPEED_RANGE,
     wake_chords: float = DEFAULT_WAKE_CHORDS,
@@ -164,10 +169,14 @@ def flutter_speed(
     Parameters
     ----------
     layout : the harvesters and their rest positions (m).
-    panels : elements per plate, N ≥ 2 (linear and time methods; theodorsen ignores it).
+    panels : elements per plate, 2 ≤ N ≤ 1000 (linear and time methods; theodorsen has none, and refuses
+        panels and dt). With the default 160-chord wake the linear method takes N ≤ 312 (at most
+        50,000 wake vortices per plate: panels × wake_chords ≤ 50,000 with the default dt).
     method : "linear" (exact linearised UVLM, default), "time" (nonlinear simulator) or "theodorsen"
         (one harvester, exact C(k)). A layout in which a wake passes through another plate (a tandem
-        row) rules out "linear" (UnsupportedLayoutError, a ValueError); "time" handles it.
+        row) rules out "linear" (UnsupportedLayoutError, a ValueError); "time" handles it. So does a
+        harvester more than ``MAX_NEIGHBOUR_SEMICHORDS`` (2,000) semichords from its nearest neighbour,
+        where the plates no longer interact and their modes are too nearly equal for the eigen-search.
     speed_range : (lo, hi) free-stream speeds searched (m/s), 0.001 <= lo < hi <= 10,000.
     wake_chords : length of the linearised flat wake, in chords of the longest plate (> 0; linear).
     dt : time step (s), 1e-9 to 1000; default Δx/U∞ at every speed, so shed vortices are one element apart.
@@ -233,6 +242,11 @@ def flutter_speed(
     if method == "theodorsen":  # panels, wake_chords, dt, grid and xtol are the lattice's: not used
         from .theodorsen import theodorsen_flutter
 
+        lattice = [k for k, given in (("panels", panels != DEFAULT_PANELS), ("dt", dt is not None)) if given]
+        if lattice:
+            raise ValueError(f"{', '.join(lattice)} {'is' if len(lattice) == 1 else 'are'} the lattice's (methods "
+                             f"linear and time); method='theodorsen' has none")
+
         return theodorsen_flutter(layout, rho=rho, speed_range=(lo, hi))
     panels = checks.integer("panels", panels, 2, MAX_PANELS)
     if dt is not None:
@@ -247,13 +261,23 @@ def flutter_speed(
         xtol = min(xtol, (hi - lo) / (grid - 1))
     xtol = checks.real("xtol", xtol, 0.0, (hi - lo) / (grid - 1), unit="m/s (at most the grid spacing)",
                        lo_open=True)
-    # The linearised wake holds wake_chords·c / (U Δt) vortices per plate (twice that for the check).
-    step = lo * dt if dt is not None else min(h.chord for h in layout.harvesters) / panels
-    slots = wake_chords * max(h.chord for h in layout.harvesters) / step
+    # The linearised wake holds wake_chords·c / (U Δt) vortices per plate (twice that for the check):
+    # most at the range's lowest speed, fewest at its top (the same at every speed with Δt = Δx/U).
+    chord = max(h.chord for h in layout.harvesters)
+    step_lo = lo * dt if dt is not None else min(h.chord for h in layout.harvesters) / panels
+    step_hi = hi * dt if dt is not None else step_lo
+    at_lo, at_hi = (f" at {lo:g} m/s", f" at {hi:g} m/s") if dt is not None else ("", "")
+    slots = wake_chords * chord / step_lo
     if slots > MAX_WAKE_SLOTS:
         raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and dt = {dt} give {slots:.3g} wake "
-                         f"vortices per plate at {lo:g} m/s; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
+                         f"vortices per plate{at_lo}; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
                          f"lengthen dt)")
+    # Fewer than 2 would be rounded up to 2, and the doubled wake of the convergence check with them:
+    # it compared the map with itself and "confirmed" a speed 2.4 % low (a review: 0.1 chords, N = 10).
+    if wake_chords * chord / step_hi < MIN_WAKE_SLOTS:
+        raise ValueError(f"wake_chords = {wake_chords:g} gives {wake_chords * chord / step_hi:.3g} wake vortices per "
+                         f"plate{at_hi} with panels = {panels} and dt = {dt}; at least {MIN_WAKE_SLOTS}: wake_chords "
+                         f">= {MIN_WAKE_SLOTS * step_hi / chord:.4g} chords (default {DEFAULT_WAKE_CHORDS:g})")
     res = LinearFlutter(layout, panels, wake_chords, dt, rho, mode_phase).solve(lo, hi, grid, xtol, convergence_check)
     if dt is not None:  # a fixed Δt: at the speed found (or the range's top) it may be far too coarse
         from .simulate import _coarse_dt
@@ -267,6 +291,8 @@ def flutter_speed(
 
 def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
     try:
+        if isinstance(speed_range, (str, bytes)) or any(isinstance(v, (bool, np.bool_, str, bytes)) for v in speed_range):
+            raise TypeError  # float(True) is 1.0 and float("9") 9.0: not speeds
         lo, hi = (float(v) for v in speed_range)
     except (TypeError, ValueError):
         raise ValueError(f"speed_range must be a pair (lo, hi) of speeds in m/s, got {speed_range!r}") from None
@@ -311,6 +337,33 @@ def _one_blas_thread() -> Iterator[None]:
         yield
 
 
+#: Farthest (semichords of the largest plate) a harvester may sit from its nearest neighbour in the
+#: linear method: beyond, two plates' modes are equal to ~1e-9 and the deflated eigen-search merges
+#: them (a review: two plates 10,000 semichords apart gave a "jump", 100,000 "no flutter", exit 0),
+#: while at 2,000 (and 1,000) their flutter speed is the single plate's to 1e-6 (measured, N = 10
+#: and 30; fine up to 5,000).
+MAX_NEIGHBOUR_SEMICHORDS = 2000.0
+
+
+def _check_not_decoupled(layout: Layout) -> None:
+    """UnsupportedLayoutError when a harvester is farther than MAX_NEIGHBOUR_SEMICHORDS from its
+    nearest neighbour (see there)."""
+    if layout.n < 2:
+        return
+    p = np.asarray(layout.positions, dtype=float)
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    b = max(h.b for h in layout.harvesters)
+    far = float(d.min(axis=1).max()) / b
+    if far > MAX_NEIGHBOUR_SEMICHORDS:
+        i = int(np.argmax(d.min(axis=1)))
+        raise fl.UnsupportedLayoutError(
+            f"harvester {i} is {far:.4g} semichords from its nearest neighbour; the linear method takes at most "
+            f"{MAX_NEIGHBOUR_SEMICHORDS:g}, beyond which the plates' modes are too nearly equal for its eigen-search, "
+            f"and at which they no longer interact (the flutter speed of two plates {MAX_NEIGHBOUR_SEMICHORDS:g} "
+            f"semichords apart is a single plate's to 1e-6): compute the harvesters apart, or use method='time'")
+
+
 class LinearFlutter:
     """Spectrum of the linearised UVLM step as a function of free-stream speed, and its flutter point."""
 
@@ -322,6 +375,7 @@ class LinearFlutter:
             raise ValueError(f"mode_phase must be one of {MODE_PHASES}, got {mode_phase!r}")
         if mode_phase is not None and layout.n != 2:
             raise ValueError(f"mode_phase applies to two harvesters, the layout has {layout.n}")
+        _check_not_decoupled(layout)
         self.mode_phase = mode_phase
         self.layout = layout
         self.panels = panels

@@ -375,16 +375,17 @@ def time_flutter(
             raise ValueError(f"q0 must be an array of numbers, one row (h, θ, V) per harvester, got {q0!r}") from None
         if q0.ndim == 1 and layout.n == 1:
             q0 = q0.reshape(1, -1)
-        if q0.shape != (layout.n, 3) or not np.all(np.isfinite(q0)):
-            raise ValueError(f"q0 must be finite, of shape ({layout.n}, 3) (h, θ, V per harvester), got shape "
-                             f"{q0.shape}")
+        if q0.shape != (layout.n, 3):
+            raise ValueError(f"q0 must be of shape ({layout.n}, 3) (h, θ, V per harvester), got shape {q0.shape}")
+        if not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be finite (h in m, θ in rad, V in V), got {q0.tolist()}")
     diag: dict = {"panels": panels, "duration_s": duration, "skip_s": skip, "runs": []}
     lin = None
     if guess is None or (q0 is None and layout.n > 1):
         try:
             lin = flutter_speed(layout, panels=panels, speed_range=speed_range, rho=rho, dt=dt, convergence_check=False)
-        except UnsupportedLayoutError:
-            diag["linear"] = "not applicable: a wake passes another plate (no linear pre-scan)"
+        except UnsupportedLayoutError as e:  # a wake passes another plate, or the plates are decoupled
+            diag["linear"] = f"not applicable (no linear pre-scan): {e}"
         except (RuntimeError, ValueError) as e:  # e.g. no eigenvalue converged anywhere in speed_range
             diag["linear"] = f"failed: {e}"
         else:
