@@ -20,3 +20,25 @@ def crash_after_convections(monkeypatch, n, run):
     with pytest.raises(KeyboardInterrupt):
         run()
     monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
+
+
+def deaf_and_idle(_=None):
+    """A pool worker that records SIGTERM and then waits without CPU for ever, as a worker blocked on
+    the pool's queue lock does (the lock of a worker terminated while it read the queue)."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGTERM, lambda *a: None)
+    threading.Event().wait()
+
+
+def terminate_self_at(p, at=3):
+    """A point function for a thread pool: SIGTERM to this very process at point ``at``."""
+    import os
+    import signal
+    import time
+
+    if p == at:
+        os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(0.05)
+    return p

@@ -391,3 +391,55 @@ def test_a_diagram_without_a_steady_lco_has_no_legend_entries_for_its_empty_bran
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert not any("steady LCO" in lab for lab in labels), labels
     assert any(lab.startswith("stopped: plates touch") for lab in labels)
+
+
+def test_replot_refuses_damaged_files_naming_them_and_draws_nothing(quick, tmp_path):
+    import shutil
+
+    out, _ = quick
+    for name, damage, match in [
+        ("fig10_db2.csv", "", "fig10_db2.csv holds no runs"),
+        ("fig10_db2.csv", "speed,classification\n8.7,lco\n", "not a study's CSV"),
+        ("fig10_summary.json", "{not json", "fig10_summary.json is not JSON"),
+        ("fig10_summary.json", '{"quick": true}', "is not a fig10 summary"),
+    ]:
+        d = tmp_path / f"case{len(list(tmp_path.iterdir()))}"
+        shutil.copytree(out, d, ignore=shutil.ignore_patterns("runs"))
+        (d / name).write_text(damage)
+        png = (d / "fig10_db1.png").read_bytes()
+        with pytest.raises(ValueError, match=match):
+            pf.replot(d, "fig10")
+        assert (d / "fig10_db1.png").read_bytes() == png  # checked before any figure is drawn
+    rows = _csv(out / "fig10_db1.csv")
+    rows[0]["speed"] = "fast"
+    with open(d / "fig10_db1.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (d / "fig10_summary.json").write_text((out / "fig10_summary.json").read_text())
+    with pytest.raises(ValueError, match="fig10_db1.csv has a value that is not a number"):
+        pf.replot(d, "fig10")
+
+
+def test_a_cached_run_of_another_version_is_computed_again(tmp_path, monkeypatch):
+    spec = pf.RunSpec("v", 2, 1.0, 8.7, 20, 10)
+    first = pf.run_point(spec, tmp_path)
+    assert not first["cached"] and pf.run_point(spec, tmp_path)["cached"]
+    monkeypatch.setattr(pf, "__version__", "0.0.0-other")
+    assert not pf.run_point(spec, tmp_path)["cached"]
+
+
+def test_cli_reproduce_refuses_bad_arguments_before_any_work(tmp_path, capsys):
+    from aeroharvest.cli import main
+
+    assert main(["reproduce", "fig8", "--panels", "0", "--out", str(tmp_path / "a")]) == 2
+    assert "--panels must be an integer in [2, 1000], got 0" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists()  # nothing made
+    (tmp_path / "file").write_text("")
+    assert main(["reproduce", "table3", "--out", str(tmp_path / "file")]) == 2
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "fig11_summary.json").write_text(json.dumps({"quick": False}))
+    assert main(["reproduce", "fig11", "--quick", "--out", str(full)]) == 2
+    assert "holds the full runs' fig11_summary.json" in capsys.readouterr().err
+    assert json.loads((full / "fig11_summary.json").read_text()) == {"quick": False}  # kept

@@ -71,6 +71,7 @@ from typing import Any
 
 import numpy as np
 
+from ._errors import PicklableError
 from .checks import DT_RANGE, RHO_MAX, SPEED_RANGE, WAKE_CHORDS_MIN
 from .harvester import NON_NEGATIVE_FIELDS as HARVESTER_NON_NEGATIVE
 from .harvester import POSITIVE_FIELDS as HARVESTER_POSITIVE
@@ -81,7 +82,7 @@ from .layout import MAX_HARVESTERS, Layout, single, staggered, tandem, vertical
 __all__ = ["Case", "CaseError", "load_case", "SCHEMA"]
 
 
-class CaseError(ValueError):
+class CaseError(PicklableError, ValueError):
     """A case file or case dictionary that cannot be run; the message names the source and the key."""
 
     def __init__(self, source: str, key: str | None, message: str) -> None:

@@ -536,7 +536,7 @@ def _degrees_said(phase: float) -> int:
     """A phase (deg) rounded to a whole degree in (−180, 180]: −179.6 rounds to −180, said as +180,
     as the flutter result says ±180 exactly."""
     deg = round(phase) + 0
-    return 180 if deg == -180 else deg
+    return -deg if deg == -180 else deg
 
 
 def _flutter(args: argparse.Namespace) -> int:
@@ -638,31 +638,77 @@ def _reproduce(args: argparse.Namespace) -> int:
         print("wrote " + ", ".join(str(f) for f in files))
         return 0
     todo = ("table3", "fig8", "postflutter") if args.what == "all" else (args.what,)
-    if args.quick and args.what in ("table3", "fig8"):  # seconds already: nothing to shorten
-        print(f"note: --quick shortens the post-flutter runs only; {args.what} runs as always", file=sys.stderr)
+    if args.quick and args.what in ("table3", "fig8"):  # no simulation runs to shorten
+        print(f"note: --quick shortens the post-flutter runs only; {args.what} runs in full", file=sys.stderr)
     if args.panels is not None and args.what not in ("fig8", "all"):
         print("error: --panels sets fig8's elements per plate; it does not apply to " + args.what, file=sys.stderr)
         return 2
+    from .layout import MAX_PANELS
+
+    panels = 30 if args.panels is None else args.panels
+    if not 2 <= panels <= MAX_PANELS:  # before any work (and before --out is made)
+        print(f"error: --panels must be an integer in [2, {MAX_PANELS}], got {panels}", file=sys.stderr)
+        return 2
+    if args.quick and (clash := _full_summaries(out, todo)):
+        print(f"error: --out {out} holds the full runs' {', '.join(clash)}, which --quick's placeholders would "
+              f"replace; give --quick another --out", file=sys.stderr)
+        return 2
+    if not _made_out(out):
+        return 2
     t_all = time.perf_counter()
-    for what in todo:
-        t0 = time.perf_counter()
-        if what == "table3":
-            reproduce.table3(out)
-            print((out / "table3.md").read_text())
-        elif what == "fig8":
-            rows = reproduce.fig8(out, panels=30 if args.panels is None else args.panels)
-            print(f"wrote {out}/fig8.csv and {out}/fig8.png ({len(rows)} spacings)")
-        elif what == "postflutter":  # figs 10-14 and the sensitivity study, on one process pool
-            postflutter.reproduce_all(out, quick=args.quick)
-            print(f"wrote figs 10-14 and the sensitivity study into {out}/ (table: {out}/reproduction_table.md)")
-        else:
-            fn = postflutter.sensitivity if what == "sensitivity" else getattr(postflutter, f"reproduce_{what}")
-            fn(out, quick=args.quick)
-            print(f"wrote {what} into {out}/ (summary in {out}/{what}_summary.json)")
-        print(f"{what}: {time.perf_counter() - t0:.1f} s")
+    kept = (f"the runs done are kept in {out}/runs/ (and the checkpoints of those in flight); the same "
+            "command continues from them")
+    try:
+        for what in todo:
+            t0 = time.perf_counter()
+            if what == "table3":
+                reproduce.table3(out)
+                print((out / "table3.md").read_text())
+            elif what == "fig8":
+                rows = reproduce.fig8(out, panels=panels)
+                print(f"wrote {out}/fig8.csv and {out}/fig8.png ({len(rows)} spacings)")
+            elif what == "postflutter":  # figs 10-14 and the sensitivity study, on one process pool
+                s = postflutter.reproduce_all(out, quick=args.quick)
+                print(f"wrote figs 10-14 and the sensitivity study into {out}/ (table: {out}/reproduction_table.md; "
+                      f"{s['distinct_runs']} distinct runs)")
+            else:
+                fn = postflutter.sensitivity if what == "sensitivity" else getattr(postflutter, f"reproduce_{what}")
+                s = fn(out, quick=args.quick)
+                print(f"wrote {what} into {out}/ (summary in {out}/{what}_summary.json; {s['runs']} runs, "
+                      f"{s['runs_from_cache']} of them from {out}/runs/)")
+            print(f"{what}: {time.perf_counter() - t0:.1f} s")
+    except KeyboardInterrupt:
+        runs = any(w not in ("table3", "fig8") for w in todo)  # the post-flutter figures' simulation runs
+        print(f"\ninterrupted: {kept}" if runs else "\ninterrupted", file=sys.stderr)
+        return 130
+    except SystemExit as e:  # SIGTERM / SIGHUP while the runs went on (or a worker's run's own)
+        from .simulate import RunTerminated
+        from .sweep import SweepTerminated
+
+        if not isinstance(e, (SweepTerminated, RunTerminated)):
+            raise
+        print(f"terminated ({_signal_name(e.signal)}): {kept}", file=sys.stderr)
+        return int(e.code)
+    except OSError as e:  # a full disk, a file that cannot be written
+        print(f"error: {e}", file=sys.stderr)
+        return 4
     if args.what == "all":
         print(f"all: {time.perf_counter() - t_all:.1f} s")
     return 0
+
+
+def _full_summaries(out, todo) -> list[str]:
+    """The summaries in ``out`` of full post-flutter runs that ``todo`` with --quick would overwrite."""
+    names = {"postflutter": ["fig10", "fig12", "fig11", "fig13", "fig14", "sensitivity"]}
+    found = []
+    for what in (n for w in todo for n in names.get(w, [w])):
+        f = out / f"{what}_summary.json"
+        try:
+            if json.loads(f.read_text()).get("quick") is False:
+                found.append(f.name)
+        except (OSError, ValueError, AttributeError):  # absent or not a summary: nothing to keep
+            pass
+    return found
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -933,14 +979,16 @@ EXIT_CODES = """exit status:
   4    run: the result or its figure could not be written (the checkpoint, if any, still holds
        the run; a figure's failure comes after the result is written). sweep: a point or the index
        could not be written (the points before are kept; rerun to go on). plot: a figure could not
-       be written (those before are listed)
+       be written (those before are listed). reproduce: a file could not be written
   129  run: SIGHUP (a closed terminal), after checkpointing the step; continue with --resume.
-       sweep: SIGHUP, after writing the index; rerun to go on
-  130  interrupted (Ctrl-C); run: continue with --resume
+       sweep: SIGHUP, after writing the index; rerun to go on. reproduce: as for 143
+  130  interrupted (Ctrl-C); run: continue with --resume. reproduce: the runs in flight
+       checkpointed; the same command goes on
   141  the output was closed by its reader (e.g. piped into head); the command still did its work
        (a run wrote its result)
   143  run: SIGTERM (a scheduler's time limit, kill), after checkpointing the step; continue with
-       --resume. sweep: SIGTERM, after writing the index; rerun to go on"""
+       --resume. sweep: SIGTERM, after writing the index; rerun to go on. reproduce: SIGTERM,
+       after the runs in flight checkpointed; the same command goes on"""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -1090,7 +1138,12 @@ def _end_by_sigint() -> None:
 
     if not hasattr(signal, "SIGINT") or os.name != "posix":
         return
+    import atexit
+
     with contextlib.suppress(Exception):
+        # what a normal exit does first: multiprocessing's clean-up of a stopped pool's semaphores
+        # (else its resource tracker warns "leaked semaphore objects"), logging's flush
+        atexit._run_exitfuncs()
         sys.stdout.flush()
         sys.stderr.flush()
     signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._errors import PicklableError
 from . import checks
 from .layout import Layout
 
@@ -64,7 +65,7 @@ MIN_STATIC_SHARE = 0.5
 MIN_WINDOW_FRACTION = 0.5
 
 
-class TimeRunError(RuntimeError):
+class TimeRunError(PicklableError, RuntimeError):
     """A run of the time-domain search stopped before its growth rate could be measured: ``speed`` (m/s),
     ``reason`` (the simulator's own stop message) and ``t_end`` (s, the last time it reached)."""
 

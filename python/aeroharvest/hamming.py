@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._errors import PicklableError
+
 Rhs = Callable[[float, np.ndarray], np.ndarray]
 Norm = Callable[[np.ndarray, np.ndarray], float]
 
@@ -33,7 +35,7 @@ def relative_change(delta: np.ndarray, y: np.ndarray) -> float:
     return err / scale if scale > 0.0 else err
 
 
-class ConvergenceError(RuntimeError):
+class ConvergenceError(PicklableError, RuntimeError):
     """The corrector did not reach the tolerance within the iteration limit."""
 
     def __init__(self, step: int, residual: float, iterations: int, tol: float) -> None:

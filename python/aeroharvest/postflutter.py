@@ -18,6 +18,7 @@ W, s) unless the column name says otherwise (``_deg``, ``_mW``).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
@@ -38,6 +39,7 @@ import scipy.stats
 
 from . import analysis as an
 from ._json import jsonable
+from ._version import __version__
 
 __all__ = [
     "PAPER",
@@ -154,7 +156,9 @@ def _load_cached(path: Path, spec: RunSpec):
         res = Result.load(path)
     except ResultFileError:
         return None
-    return res if res.ds.attrs.get("postflutter_spec") == spec.to_json() else None
+    # another version's run may differ in its numbers: computed again, as a sweep store does
+    same = res.ds.attrs.get("postflutter_spec") == spec.to_json() and res.ds.attrs.get("aeroharvest_version") == __version__
+    return res if same else None
 
 
 def _simulate(spec: RunSpec, path: Path):
@@ -290,28 +294,99 @@ def worker_info(_: Any = None) -> dict[str, Any]:
 
 
 def run_many(
-    func: Callable[[Any], Any], points: Iterable[Any], executor: Executor | None = None, workers: int = 2
+    func: Callable[[Any], Any], points: Iterable[Any], executor: Executor | None = None, workers: int = 2,
+    progress: bool = True, desc: str = "runs",
 ) -> list[Any]:
-    """``[func(p) for p in points]``, in order, computed in parallel.
+    """``[func(p) for p in points]``, in order, computed in parallel, with a progress bar (``progress``).
 
     Without ``executor``: a spawn ``ProcessPoolExecutor`` with ``workers`` (default 2) processes, each
     with RAYON_NUM_THREADS=1. Any ``concurrent.futures.Executor`` (e.g. a Dask client's
-    ``get_executor()`` or the sweep module's) may be passed instead; its ``map`` is used. ``func`` and
-    the points must be picklable (module-level functions, ``functools.partial`` of them). A script
-    that calls this must guard its entry point with ``if __name__ == "__main__":`` (spawn re-imports
-    it). An exception in ``func`` propagates; results already cached by :func:`run_point` are kept.
+    ``get_executor()`` or the sweep module's) may be passed instead. ``func`` and the points must be
+    picklable (module-level functions, ``functools.partial`` of them). A script that calls this must
+    guard its entry point with ``if __name__ == "__main__":`` (spawn re-imports it).
+
+    An exception in ``func``, Ctrl-C, SIGTERM or SIGHUP (the last two as the sweep's
+    ``SweepTerminated``, a SystemExit of status 143 / 129) stops it at once: the points not started
+    are cancelled, and the own pool's workers are terminated mid-run (a simulation checkpoints on
+    SIGTERM, and :func:`run_point` resumes it next time); results already cached by :func:`run_point`
+    are kept. (The pool had run its queued points to the end after a Ctrl-C, and a SIGTERM had left
+    its workers running without a parent: a review.)
     """
     points = list(points)
     if not points:
         return []
     if executor is not None:
-        return list(executor.map(func, points))
+        return _gather(executor, func, points, progress, desc)
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers}")
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(int(workers), len(points)), mp_context=ctx,
-                             initializer=_worker_init) as ex:
-        return list(ex.map(func, points))
+    from .sweep import _stop_pool
+
+    ex = ProcessPoolExecutor(max_workers=min(int(workers), len(points)), mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_worker_init)
+    try:
+        out = _gather(ex, func, points, progress, desc)
+    except BaseException:
+        _stop_pool(ex)
+        raise
+    ex.shutdown(wait=True)
+    return out
+
+
+def _gather(ex: Executor, func: Callable[[Any], Any], points: list, progress: bool, desc: str) -> list[Any]:
+    """The results of ``func`` over ``points`` on ``ex``, in order; on any exception (SIGTERM and
+    SIGHUP included, recorded while it waits and raised as SweepTerminated) the futures not started
+    are cancelled and the exception raised."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from tqdm.auto import tqdm
+
+    from .sweep import _check_terminated, _terminations_recorded
+
+    results: list[Any] = [None] * len(points)
+    futures: dict = {}
+    with _terminations_recorded() as asked, tqdm(total=len(points), desc=desc, unit="run", disable=not progress,
+                                                 leave=False) as bar:
+        try:
+            futures = {ex.submit(func, p): i for i, p in enumerate(points)}
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)  # a signal: seen soon
+                _check_terminated(asked)  # first: the workers' own RunTerminated follows the signal
+                for f in done:
+                    results[futures[f]] = f.result()
+                    bar.update()
+        except BaseException as e:
+            for f in futures:
+                f.cancel()
+            if isinstance(e, (KeyboardInterrupt, SystemExit)):  # Ctrl-C, SIGTERM, SIGHUP
+                _let_checkpoints_finish(ex, futures, CHECKPOINT_GRACE_S if isinstance(e, KeyboardInterrupt)
+                                        else TERMINATION_GRACE_S)
+            raise
+    _check_terminated(asked)
+    return results
+
+
+#: After a Ctrl-C (which the terminal sends to the workers too), how long (s) the runs it interrupted
+#: may take to write their checkpoints before the pool is stopped (a second Ctrl-C stops it at once).
+CHECKPOINT_GRACE_S = 10.0
+#: The same after SIGTERM or SIGHUP, which may have reached the main process alone (``kill PID``):
+#: then the wait is for nothing, and the pool's stop (SIGTERM to each worker) has them checkpoint.
+TERMINATION_GRACE_S = 3.0
+
+
+def _let_checkpoints_finish(ex: Executor, futures: dict, grace_s: float) -> None:
+    """Wait until as many runs as the pool has workers have ended (each interrupted run writes its
+    checkpoint, then ends) or ``grace_s`` has passed. Without it the pool's stop signalled them a
+    second time in the middle of their checkpoints, which stops a run at once, and the minutes since
+    the last were lost."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    running = [f for f in futures if f.running()]  # also points queued for a worker, not yet started
+    want = min(len(running), int(getattr(ex, "_max_workers", 1) or 1))
+    deadline = time.monotonic() + grace_s
+    with contextlib.suppress(KeyboardInterrupt):
+        while sum(f.done() for f in running) < want and (left := deadline - time.monotonic()) > 0:
+            wait([f for f in running if not f.done()], timeout=left, return_when=FIRST_COMPLETED)
 
 
 def _run_specs(specs: Sequence[RunSpec], out: Path, executor: Executor | None) -> list[dict[str, Any]]:
@@ -660,22 +735,32 @@ def _fig12_figures(recs, d, nums, quick, out: Path) -> list[Path]:
 
 
 def _records_from_csv(path: Path) -> list[dict[str, Any]]:
-    """What :func:`_diagram` draws of each run, read back from a study's CSV (:func:`_records_rows`)."""
+    """What :func:`_diagram` draws of each run, read back from a study's CSV (:func:`_records_rows`);
+    a ValueError naming the file when it is empty, cut short or not such a CSV."""
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
 
     def pair(r, k):
         return [float(r[f"{k}_0"]), float(r[f"{k}_1"])]
 
-    return [{"speed": float(r["speed"]), "classification": r["classification"], "status": r["status"],
-             "pitch_amplitude_deg": pair(r, "pitch_amplitude_deg"), "voltage_amplitude_V": pair(r, "voltage_amplitude_V"),
-             "mean_power_W": [1e-3 * p for p in pair(r, "mean_power_mW")],
-             "max_abs_pitch_deg": pair(r, "max_abs_pitch_deg")} for r in rows]
+    if not rows:
+        raise ValueError(f"--replot: {path} holds no runs (empty or cut short); run `aeroharvest reproduce "
+                         f"{path.name.split('_')[0]}` again")
+    try:
+        return [{"speed": float(r["speed"]), "classification": r["classification"], "status": r["status"],
+                 "pitch_amplitude_deg": pair(r, "pitch_amplitude_deg"), "voltage_amplitude_V": pair(r, "voltage_amplitude_V"),
+                 "mean_power_W": [1e-3 * p for p in pair(r, "mean_power_mW")],
+                 "max_abs_pitch_deg": pair(r, "max_abs_pitch_deg")} for r in rows]
+    except KeyError as e:
+        raise ValueError(f"--replot: {path} is not a study's CSV (no column {e.args[0]!r})") from None
+    except (TypeError, ValueError) as e:  # a value that is no number, a row cut short (None)
+        raise ValueError(f"--replot: {path} has a value that is not a number ({e})") from None
 
 
 def replot(out: str | os.PathLike, what: str) -> list[Path]:
     """Redraw Fig. 10 or Fig. 12 from the CSV and summary files a run of it wrote into ``out``
-    (``aeroharvest reproduce fig10 --replot``): no simulation; the CSV and JSON files are left as they are."""
+    (``aeroharvest reproduce fig10 --replot``): no simulation; the CSV and JSON files are left as they
+    are. Every file is read and checked before a figure is drawn, so a damaged one replaces none."""
     draw = {"fig10": _fig10_figures, "fig12": _fig12_figures}
     if what not in draw:
         raise ValueError(f"replot draws fig10 or fig12, got {what!r}")
@@ -683,11 +768,24 @@ def replot(out: str | os.PathLike, what: str) -> list[Path]:
     summary_path = out / f"{what}_summary.json"
     if not summary_path.is_file():
         raise ValueError(f"--replot: no {summary_path.name} in {out}; run `aeroharvest reproduce {what}` first")
-    summary = json.loads(summary_path.read_text())
+    try:
+        summary = json.loads(summary_path.read_text())
+        cases = {d: summary["cases"][f"d/b={d}"] for d in (1, 2)}
+        quick = summary["quick"]
+        if not isinstance(quick, bool) or not all(isinstance(c, dict) for c in cases.values()):
+            raise TypeError
+    except ValueError as e:
+        raise ValueError(f"--replot: {summary_path} is not JSON ({e})") from None
+    except (KeyError, TypeError):
+        raise ValueError(f"--replot: {summary_path} is not a {what} summary (it needs 'quick' and 'cases' with "
+                         f"'d/b=1' and 'd/b=2')") from None
+    recs = {d: _records_from_csv(out / f"{what}_db{d}.csv") for d in (1, 2)}
     files = []
     for d in (1, 2):
-        recs = _records_from_csv(out / f"{what}_db{d}.csv")
-        files += draw[what](recs, d, summary["cases"][f"d/b={d}"], bool(summary["quick"]), out)
+        try:
+            files += draw[what](recs[d], d, cases[d], quick, out)
+        except (KeyError, TypeError) as e:
+            raise ValueError(f"--replot: {summary_path}'s cases['d/b={d}'] lacks what the figure needs ({e!r})") from None
     return files
 
 
@@ -1246,9 +1344,14 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
         for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
                         ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):
             s[name] = f(out, quick=quick, executor=executor)
-    finally:
+    except BaseException:  # Ctrl-C, SIGTERM, a failed run: the pool's workers stop now (run_many)
         if own:
-            executor.shutdown()
+            from .sweep import _stop_pool
+
+            _stop_pool(executor)
+        raise
+    if own:
+        executor.shutdown()
     s["total_wall_s"] = time.perf_counter() - t0
     # the cold cost: each distinct run's own compute time once (Figs 10 and 12, 11 and 13 share runs)
     runs = {k: v for f in s.values() if isinstance(f, dict) for k, v in f.get("run_compute_s", {}).items()}

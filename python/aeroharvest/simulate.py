@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._errors import PicklableError
 from . import checks
 from ._version import __version__
 from .aero import Aerodynamics, poses
@@ -62,7 +63,7 @@ def wake_passing_hint(layout: Layout, panels: int, delta_plate: float = 0.0) -> 
             f"N = 10, failed at 60 as at 30)")
 
 
-class SimulationError(RuntimeError):
+class SimulationError(PicklableError, RuntimeError):
     """A run that stopped early: divergence, a bound exceeded, plates touching, or no convergence.
 
     ``result`` holds the run up to the fault and can be saved: up to the last good step after a NaN,
@@ -705,7 +706,7 @@ def _validated_case(layout, speed, steps, panels, dt, delta, delta_plate, rho, q
     }
 
 
-class _NonFinite(ArithmeticError):
+class _NonFinite(PicklableError, ArithmeticError):
     """A trial state that is NaN or inf (raised before it reaches the core)."""
 
     def __init__(self, harvester: int) -> None:
@@ -721,7 +722,7 @@ def _first_bad_row(*arrays: np.ndarray) -> int | None:
     return None if ok.all() else int(np.argmin(ok))
 
 
-class RunTerminated(SystemExit):
+class RunTerminated(PicklableError, SystemExit):
     """A checkpointed run stopped by SIGTERM (a batch scheduler's time limit, ``kill``, ``docker
     stop``) or SIGHUP (a closed terminal) after writing its checkpoint: a SystemExit with status
     128 + the signal's number (143, 129), the status a shell reports for a process the signal killed

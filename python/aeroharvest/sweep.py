@@ -103,6 +103,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ._errors import PicklableError
 from . import checks
 from .integrity import (append_checksum, checksum_trailer, coordinate_encoding, netcdf_bytes, to_netcdf_file, try_lock,
                         write_atomically)
@@ -1603,7 +1604,7 @@ def run_sweep(
                        sum(other_versions.values()))
 
 
-class SweepTerminated(SystemExit):
+class SweepTerminated(PicklableError, SystemExit):
     """:func:`run_sweep` stopped by SIGTERM (a batch scheduler's time limit, ``kill``) or SIGHUP (a
     closed terminal), after writing the index of the points done: a SystemExit of status 128 + the
     signal's number (143, 129). ``signal`` is the signal's number."""
@@ -1649,18 +1650,53 @@ def _check_terminated(asked: dict) -> None:
         raise SweepTerminated(asked["signal"])
 
 
-def _stop_pool(executor: ProcessPoolExecutor) -> None:
+def _stop_pool(executor: ProcessPoolExecutor, grace_s: float = 10.0) -> None:
     """End a local pool now: its queued points are cancelled and its workers terminated mid-point
     (after the terminal's Ctrl-C, which reaches them too, they would take the points already in the
-    pool's call queue, which no cancel reaches, and compute them for nobody)."""
+    pool's call queue, which no cancel reaches, and compute them for nobody).
+
+    SIGTERM lets a worker's checkpointed run write its checkpoint (atomically) and end; a worker that
+    then waits on the pool's queue can wait for ever (another worker, terminated while it read the
+    queue, held its lock) and would outlive us. So a worker still alive whose CPU time stood still for
+    _STALL_S, or any still alive after ``grace_s`` seconds, is killed (SIGKILL)."""
     procs = list((getattr(executor, "_processes", None) or {}).values())
     executor.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         with contextlib.suppress(Exception):
             p.terminate()
+    deadline = time.monotonic() + grace_s
+    last: dict[int, tuple[float, float]] = {}  # pid -> (CPU s, when it last changed)
+    while (alive := [p for p in procs if p.is_alive()]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+        now = time.monotonic()
+        for p in alive:
+            cpu = _cpu_seconds(p.pid)
+            if cpu is None:
+                continue
+            if p.pid not in last or last[p.pid][0] != cpu:
+                last[p.pid] = (cpu, now)
+            elif now - last[p.pid][1] >= _STALL_S:
+                with contextlib.suppress(Exception):
+                    p.kill()
     for p in procs:
         with contextlib.suppress(Exception):
-            p.join(timeout=10.0)
+            if p.is_alive():
+                p.kill()
+            p.join(timeout=5.0)
+
+
+#: A terminated worker whose CPU time has not moved for this long (s) is idle, not checkpointing.
+_STALL_S = 1.0
+
+
+def _cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time (s) of process ``pid`` from /proc (None where there is no /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
 
 
 _GUARD_HINT = (

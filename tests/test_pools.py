@@ -1,0 +1,77 @@
+"""The local process pools' stop (sweep._stop_pool, postflutter.run_many) and the exceptions that
+cross them."""
+
+from __future__ import annotations
+
+import multiprocessing
+import pickle
+import signal
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+import pytest
+
+from aeroharvest import postflutter as pf
+from aeroharvest.case import CaseError
+from aeroharvest.flutter_time import TimeRunError
+from aeroharvest.hamming import ConvergenceError
+from aeroharvest.simulate import RunTerminated, SimulationError
+from aeroharvest.sweep import SweepTerminated, _stop_pool
+from interrupts import deaf_and_idle, terminate_self_at
+
+
+@pytest.mark.parametrize("err", [
+    RunTerminated(15, "/x/run.checkpoint.nc"), SweepTerminated(1), CaseError("case.toml", "speed", "must be > 0"),
+    TimeRunError("no growth", 8.5, "decay", 2.0), ConvergenceError(7, 1e-6, 20, 1e-10),
+    SimulationError("touch", None, physical=False),
+], ids=lambda e: type(e).__name__)
+def test_the_packages_exceptions_cross_a_process_pool_unchanged(err):
+    """Pickled as a pool sends a worker's exception back: the same class, message, status and fields
+    (RunTerminated had failed to unpickle, which broke the pool; SweepTerminated came back as 271)."""
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is type(err) and back.args == err.args and str(back) == str(err)
+    assert vars(back) == vars(err)
+    if isinstance(err, SystemExit):
+        assert back.code == err.code == 128 + err.signal
+
+
+def test_a_stopped_pool_kills_a_worker_that_outlives_sigterm():
+    """A worker that takes SIGTERM and then waits without CPU (as on a dead worker's queue lock) is
+    killed after it stalls, not left running after us."""
+    ex = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+    ex.submit(deaf_and_idle)
+    t0 = time.monotonic()
+    while not ex._processes and time.monotonic() - t0 < 30:
+        time.sleep(0.05)
+    (proc,) = list(ex._processes.values())
+    time.sleep(2.0)  # the worker has imported and installed its handler
+    t0 = time.monotonic()
+    _stop_pool(ex, grace_s=8.0)
+    took = time.monotonic() - t0
+    assert not proc.is_alive() and proc.exitcode == -signal.SIGKILL
+    assert took < 6.0  # the stall (1 s of CPU standing still) ended it, not the 8 s grace
+
+
+def test_run_many_stops_at_sigterm_and_cancels_the_points_not_started():
+    """SIGTERM while run_many waits is a SweepTerminated (status 143) once it next checks, and the
+    points not yet started never run."""
+    with ThreadPoolExecutor(2) as ex:
+        with pytest.raises(SweepTerminated) as info:
+            pf.run_many(terminate_self_at, range(200), executor=ex, progress=False)
+    assert info.value.code == 143 and info.value.signal == signal.SIGTERM
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
+
+
+def test_run_many_passes_a_failure_on_and_cancels_the_rest():
+    calls = []
+
+    def fail_at_2(p):
+        calls.append(p)
+        time.sleep(0.02)
+        if p == 2:
+            raise ZeroDivisionError("point 2")
+        return p
+
+    with ThreadPoolExecutor(1) as ex, pytest.raises(ZeroDivisionError, match="point 2"):
+        pf.run_many(fail_at_2, range(100), executor=ex, progress=False)
+    assert len(calls) < 10
