@@ -42,3 +42,15 @@ def terminate_self_at(p, at=3):
         os.kill(os.getpid(), signal.SIGTERM)
     time.sleep(0.05)
     return p
+
+
+def bar_then_sleep(_=None):
+    """A pool worker that draws a (hidden) tqdm bar, as a run does, then computes for a long time."""
+    import time
+
+    from tqdm import tqdm
+
+    with tqdm(total=1, disable=True):
+        pass
+    tqdm.get_lock()
+    time.sleep(60)

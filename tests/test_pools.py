@@ -75,3 +75,32 @@ def test_run_many_passes_a_failure_on_and_cancels_the_rest():
     with ThreadPoolExecutor(1) as ex, pytest.raises(ZeroDivisionError, match="point 2"):
         pf.run_many(fail_at_2, range(100), executor=ex, progress=False)
     assert len(calls) < 10
+
+
+_STOPPED_POOL_SCRIPT = """
+import multiprocessing, sys, time
+from concurrent.futures import ProcessPoolExecutor
+sys.path.insert(0, {tests!r})
+from aeroharvest.sweep import _init_worker, _stop_pool
+from interrupts import bar_then_sleep
+if __name__ == "__main__":
+    ex = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker, initargs=(1,))
+    futures = [ex.submit(bar_then_sleep) for _ in range(2)]
+    time.sleep(3.0)
+    _stop_pool(ex)
+    print("stopped", [f.done() for f in futures])
+"""
+
+
+def test_a_stopped_pool_leaves_no_leaked_semaphores_behind(tmp_path):
+    """Workers killed by the pool's stop had each left tqdm's multiprocessing lock behind, and the
+    resource tracker warned of 'leaked semaphore objects' after every Ctrl-C of a reproduction."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = tmp_path / "stop.py"
+    script.write_text(_STOPPED_POOL_SCRIPT.format(tests=str(Path(__file__).parent)))
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and "stopped" in done.stdout, done.stderr
+    assert "leaked" not in done.stderr, done.stderr

@@ -280,9 +280,12 @@ def run_point(spec: RunSpec, runs_dir: str | os.PathLike) -> dict[str, Any]:
 
 
 def _worker_init() -> None:
-    # Each worker runs the Rust core on one thread: 2 workers on 2 cores, no oversubscription. Set
-    # before the first kernel call, which is when rayon sizes its global pool.
-    os.environ["RAYON_NUM_THREADS"] = "1"
+    # Each worker runs the Rust core on one thread: 2 workers on 2 cores, no oversubscription (set
+    # before the first kernel call, which is when rayon sizes its global pool), and ends with its
+    # parent, as a sweep's worker does
+    from .sweep import _init_worker
+
+    _init_worker(1)
 
 
 def worker_info(_: Any = None) -> dict[str, Any]:

@@ -818,6 +818,14 @@ def _init_worker(threads: int) -> None:
     # Before the first Rust call in this process, so rayon's global pool takes this size.
     os.environ["RAYON_NUM_THREADS"] = str(threads)
     _die_with_parent()
+    # tqdm's write lock is a multiprocessing semaphore by default: one made in a worker that the
+    # pool's stop then kills is never unlinked, and the resource tracker warns of "leaked semaphore
+    # objects" at exit. A worker's bars (if any) need only a thread lock.
+    import threading
+
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
 
 
 def _die_with_parent() -> None:
