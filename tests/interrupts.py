@@ -54,3 +54,30 @@ def bar_then_sleep(_=None):
         pass
     tqdm.get_lock()
     time.sleep(60)
+
+
+def checkpoint_at_signal(path):
+    """A pool point that, like a checkpointed run, takes its first SIGINT or SIGTERM to write its
+    "checkpoint" (1.5 s of CPU), and is cut short by a second; ``path=None`` returns at once."""
+    import signal
+    import time
+    from pathlib import Path
+
+    if path is None:
+        return None
+    got = []
+
+    def handle(signum, frame):
+        got.append(signum)
+        if len(got) > 1:
+            raise SystemExit(f"cut short by a second signal: {got}")
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, handle)
+    while not got:  # computing
+        sum(range(1000))
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 1.5:  # writing the checkpoint
+        sum(range(1000))
+    Path(path).write_text(f"written after {got}")
+    raise KeyboardInterrupt if got[0] == signal.SIGINT else SystemExit(143)

@@ -1357,6 +1357,16 @@ def test_theodorsen_refuses_the_lattice_options_and_a_case_gives_it_none():
     case = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 12, "dt": 1e-3}}, for_simulation=False)
     assert case_flutter_options(case, method="theodorsen") == {"rho": 1.225}
     assert case_flutter_options(case, method="linear") == {"panels": 12, "rho": 1.225, "dt": 1e-3}
+    # a plate core is refused for theodorsen too (it had been dropped without a word: a review)
+    cored = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"delta_plate": 1e-3}}, for_simulation=False)
+    with pytest.raises(ValueError, match="the theodorsen flutter method models no plate core"):
+        case_flutter_options(cored, method="theodorsen")
+
+
+def test_a_speed_range_may_be_any_iterable_of_two_speeds():
+    from aeroharvest.flutter import _speed_range
+
+    assert _speed_range(iter([5, 12])) == _speed_range(v for v in (5, 12)) == _speed_range([5, 12]) == (5.0, 12.0)
 
 
 @pytest.mark.parametrize("bad", [(True, 20), (2, False), ("2", "20"), "2 20"])

@@ -104,3 +104,42 @@ def test_a_stopped_pool_leaves_no_leaked_semaphores_behind(tmp_path):
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "stopped" in done.stdout, done.stderr
     assert "leaked" not in done.stderr, done.stderr
+
+
+_GROUP_SIGNAL_SCRIPT = """
+import sys
+sys.path.insert(0, {tests!r})
+from aeroharvest import postflutter as pf
+from interrupts import checkpoint_at_signal
+if __name__ == "__main__":
+    # two workers, one run: the other worker is idle when the signal reaches the whole group
+    pf.run_many(checkpoint_at_signal, [{ck!r}, None], workers=2, progress=False)
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoint(tmp_path, sig):
+    """Ctrl-C (or a group's SIGTERM) reaches every worker: an idle one had died of it, the standard
+    pool then SIGTERMed the others, and that second signal cut the run's checkpoint short."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    ck = tmp_path / "run.checkpoint"
+    script = tmp_path / "group.py"
+    script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent), ck=str(ck)))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(6.0)  # the workers have started, one of them runs the point
+    assert proc.poll() is None
+    os.killpg(proc.pid, getattr(signal, sig))
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode != 0
+    assert ck.is_file() and ck.read_text().startswith("written"), err
+    assert "cut short" not in err and "leaked" not in err, err
+    t0 = time.monotonic()
+    while (left := subprocess.run(["pgrep", "-a", "-g", str(proc.pid)], capture_output=True, text=True).stdout) \
+            and time.monotonic() - t0 < 5.0:  # the resource tracker ends a moment after its last user
+        time.sleep(0.1)
+    assert left == ""  # no worker outlives the stop

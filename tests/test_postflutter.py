@@ -402,6 +402,7 @@ def test_replot_refuses_damaged_files_naming_them_and_draws_nothing(quick, tmp_p
         ("fig10_db2.csv", "speed,classification\n8.7,lco\n", "not a study's CSV"),
         ("fig10_summary.json", "{not json", "fig10_summary.json is not JSON"),
         ("fig10_summary.json", '{"quick": true}', "is not a fig10 summary"),
+        ("fig10_summary.json", '{"quick": true, "cases": {"d/b=1": {}, "d/b=2": {}}}', "each with a 'hopf_speed'"),
     ]:
         d = tmp_path / f"case{len(list(tmp_path.iterdir()))}"
         shutil.copytree(out, d, ignore=shutil.ignore_patterns("runs"))
@@ -443,3 +444,45 @@ def test_cli_reproduce_refuses_bad_arguments_before_any_work(tmp_path, capsys):
     assert main(["reproduce", "fig11", "--quick", "--out", str(full)]) == 2
     assert "holds the full runs' fig11_summary.json" in capsys.readouterr().err
     assert json.loads((full / "fig11_summary.json").read_text()) == {"quick": False}  # kept
+
+
+def test_a_checkpoint_of_another_version_is_not_resumed(tmp_path, monkeypatch):
+    """A run stopped under another version starts again, as a cached result of it does."""
+    from aeroharvest.checkpoint import checkpoint_for, load_checkpoint
+
+    spec = pf.RunSpec("ckv", 2, 1.0, 8.7, 40, 10)
+    layout, h = pf._layout(spec)
+    path = tmp_path / f"{spec.name}.nc"
+    ck = checkpoint_for(path)
+    import aeroharvest as ah
+
+    ah.simulate(layout, spec.speed, 20, panels=spec.panels, delta=h.chord / spec.panels,
+                q0=[list(r) for r in spec.q0], checkpoint=ck, checkpoint_every=10)
+    ck_same = ck.read_bytes()
+    import importlib
+
+    sim = importlib.import_module("aeroharvest.simulate")
+    resumed = []
+    real_resume = sim.resume
+    monkeypatch.setattr(sim, "resume", lambda *a, **k: resumed.append(a) or real_resume(*a, **k))
+    assert load_checkpoint(ck).step == 20
+    pf.run_point(spec, tmp_path)
+    assert len(resumed) == 1  # this version's checkpoint: resumed
+    path.unlink()
+    ck.write_bytes(ck_same)
+    monkeypatch.setattr(pf, "__version__", "0.0.0-other")
+    rec = pf.run_point(spec, tmp_path)
+    assert len(resumed) == 1 and rec["status"] == "completed" and not ck.exists()  # started again
+
+
+def test_cli_reproduce_says_where_ctrl_c_stopped_it(tmp_path, capsys, monkeypatch):
+    from aeroharvest import reproduce
+    from aeroharvest.cli import main
+
+    def interrupted(out):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reproduce, "table3", interrupted)
+    assert main(["reproduce", "all", "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted in table3" in err and "runs/" not in err  # no run had started

@@ -658,6 +658,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     t_all = time.perf_counter()
     kept = (f"the runs done are kept in {out}/runs/ (and the checkpoints of those in flight); the same "
             "command continues from them")
+    what = todo[0]
     try:
         for what in todo:
             t0 = time.perf_counter()
@@ -678,8 +679,8 @@ def _reproduce(args: argparse.Namespace) -> int:
                       f"{s['runs_from_cache']} of them from {out}/runs/)")
             print(f"{what}: {time.perf_counter() - t0:.1f} s")
     except KeyboardInterrupt:
-        runs = any(w not in ("table3", "fig8") for w in todo)  # the post-flutter figures' simulation runs
-        print(f"\ninterrupted: {kept}" if runs else "\ninterrupted", file=sys.stderr)
+        runs = what not in ("table3", "fig8")  # interrupted in the post-flutter figures' simulation runs
+        print(f"\ninterrupted: {kept}" if runs else f"\ninterrupted in {what}", file=sys.stderr)
         return 130
     except SystemExit as e:  # SIGTERM / SIGHUP while the runs went on (or a worker's run's own)
         from .simulate import RunTerminated

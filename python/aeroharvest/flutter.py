@@ -291,7 +291,10 @@ def flutter_speed(
 
 def _speed_range(speed_range: Sequence[float]) -> tuple[float, float]:
     try:
-        if isinstance(speed_range, (str, bytes)) or any(isinstance(v, (bool, np.bool_, str, bytes)) for v in speed_range):
+        if isinstance(speed_range, (str, bytes)):
+            raise TypeError
+        speed_range = tuple(speed_range)  # once: an iterator is read by the check below
+        if any(isinstance(v, (bool, np.bool_, str, bytes)) for v in speed_range):
             raise TypeError  # float(True) is 1.0 and float("9") 9.0: not speeds
         lo, hi = (float(v) for v in speed_range)
     except (TypeError, ValueError):

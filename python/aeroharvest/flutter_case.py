@@ -200,13 +200,13 @@ def case_flutter_options(case, source: str = "<case>", method: str = "linear") -
     for the other methods: they model none, and taking the case without it would answer another
     question."""
     num = case.data["numerics"]
-    if method == "theodorsen":  # no lattice: numerics.panels and dt are not read (CASE_KEYS_READ)
-        return {"rho": case.data["flow"]["rho"]}
-    opts = {"panels": case.panels, "rho": case.data["flow"]["rho"]}
     if num.get("delta_plate", 0.0) and method != "time":
         raise ValueError(f"{source}: numerics.delta_plate = {num['delta_plate']} m: the {method} flutter method "
                          "models no plate core; remove it (the default is 0), or use method = \"time\", whose "
                          "simulated runs take it")
+    if method == "theodorsen":  # no lattice: numerics.panels and dt are not read (CASE_KEYS_READ)
+        return {"rho": case.data["flow"]["rho"]}
+    opts = {"panels": case.panels, "rho": case.data["flow"]["rho"]}
     if num.get("dt", "auto") != "auto":
         opts["dt"] = float(num["dt"])
     if method == "time":

@@ -36,8 +36,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._errors import PicklableError
 from . import checks
+from ._errors import PicklableError
 from .layout import Layout
 
 if TYPE_CHECKING:

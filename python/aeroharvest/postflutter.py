@@ -161,6 +161,16 @@ def _load_cached(path: Path, spec: RunSpec):
     return res if same else None
 
 
+def _same_version_checkpoint(ck: Path) -> bool:
+    """Whether this version wrote the checkpoint ``ck`` (False for another's, or one unreadable)."""
+    from .checkpoint import CheckpointError, load_checkpoint
+
+    try:
+        return load_checkpoint(ck).version == __version__
+    except (CheckpointError, OSError):
+        return False
+
+
 def _simulate(spec: RunSpec, path: Path):
     """Run (or continue from the checkpoint) and save the result, faults included."""
     from .checkpoint import checkpoint_for
@@ -169,6 +179,8 @@ def _simulate(spec: RunSpec, path: Path):
     layout, h = _layout(spec)
     dx = h.chord / spec.panels
     ck = checkpoint_for(path)
+    if ck.is_file() and not _same_version_checkpoint(ck):
+        ck.unlink()  # another version's start: computed again, as a cached run of it is (_load_cached)
     try:
         if ck.is_file():
             res = resume(ck, checkpoint_seconds=300.0)
@@ -279,13 +291,62 @@ def run_point(spec: RunSpec, runs_dir: str | os.PathLike) -> dict[str, Any]:
 # running many
 
 
-def _worker_init() -> None:
+#: In a worker of our pool (:func:`_own_pool`): the pool's shared stop flag (a lock-free byte).
+_POOL_STOPPING: Any = None
+
+
+def _worker_init(stopping: Any = None) -> None:
     # Each worker runs the Rust core on one thread: 2 workers on 2 cores, no oversubscription (set
     # before the first kernel call, which is when rayon sizes its global pool), and ends with its
     # parent, as a sweep's worker does
+    global _POOL_STOPPING
     from .sweep import _init_worker
 
     _init_worker(1)
+    _stop_signals(ignored=True)
+    _POOL_STOPPING = stopping
+
+
+def _stop_signals(ignored: bool) -> None:
+    """SIGINT, SIGTERM and SIGHUP ignored (an idle worker) or at Python's defaults (a run).
+
+    An idle worker that the terminal's Ctrl-C (or a group's SIGTERM) ended had the standard pool
+    declare itself broken and SIGTERM every other worker: a second signal to the runs writing their
+    checkpoints, which stops them at once (a review). So a worker takes the signals only while it runs
+    a point (:func:`_in_worker`), and the pool's stop kills it once it is idle (sweep._stop_pool)."""
+    import signal
+
+    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    for sig in sigs:
+        default = signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL
+        signal.signal(sig, signal.SIG_IGN if ignored else default)
+
+
+class _PoolStopped(Exception):
+    """A point that reached a worker after its pool began to stop: not started."""
+
+
+def _in_worker(func: Callable[[Any], Any], point: Any) -> Any:
+    """``func(point)`` in one of our pool's workers, taking the stop signals for the call only; not
+    started once the pool stops (the points already in its call queue, which no cancel reaches, had
+    started after the stop's SIGTERM and run until the pool's grace ran out)."""
+    if _POOL_STOPPING is not None and _POOL_STOPPING.value:
+        raise _PoolStopped("the pool is stopping")
+    _stop_signals(ignored=False)
+    try:
+        return func(point)
+    finally:
+        _stop_signals(ignored=True)
+
+
+def _own_pool(workers: int) -> ProcessPoolExecutor:
+    """A spawn pool of ``workers`` processes set up by :func:`_worker_init`, whose points run_many
+    runs through :func:`_in_worker`."""
+    ctx = multiprocessing.get_context("spawn")
+    stopping = ctx.RawValue("b", 0)  # no lock: a worker killed while reading it leaves none held
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(stopping,))
+    ex._aeroharvest_stopping = stopping  # type: ignore[attr-defined]
+    return ex
 
 
 def worker_info(_: Any = None) -> dict[str, Any]:
@@ -324,8 +385,7 @@ def run_many(
         raise ValueError(f"workers must be an integer >= 1, got {workers}")
     from .sweep import _stop_pool
 
-    ex = ProcessPoolExecutor(max_workers=min(int(workers), len(points)), mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_worker_init)
+    ex = _own_pool(min(int(workers), len(points)))
     try:
         out = _gather(ex, func, points, progress, desc)
     except BaseException:
@@ -343,12 +403,15 @@ def _gather(ex: Executor, func: Callable[[Any], Any], points: list, progress: bo
 
     from tqdm.auto import tqdm
 
-    from .sweep import _check_terminated, _terminations_recorded
+    from .sweep import SweepTerminated, _check_terminated, _terminations_recorded
 
     results: list[Any] = [None] * len(points)
     futures: dict = {}
     with _terminations_recorded() as asked, tqdm(total=len(points), desc=desc, unit="run", disable=not progress,
                                                  leave=False) as bar:
+        stopping = getattr(ex, "_aeroharvest_stopping", None)
+        if stopping is not None:
+            func = partial(_in_worker, func)
         try:
             futures = {ex.submit(func, p): i for i, p in enumerate(points)}
             pending = set(futures)
@@ -359,11 +422,16 @@ def _gather(ex: Executor, func: Callable[[Any], Any], points: list, progress: bo
                     results[futures[f]] = f.result()
                     bar.update()
         except BaseException as e:
+            if stopping is not None:
+                stopping.value = 1
             for f in futures:
                 f.cancel()
             if isinstance(e, (KeyboardInterrupt, SystemExit)):  # Ctrl-C, SIGTERM, SIGHUP
                 _let_checkpoints_finish(ex, futures, CHECKPOINT_GRACE_S if isinstance(e, KeyboardInterrupt)
                                         else TERMINATION_GRACE_S)
+            if asked["signal"] is not None and not isinstance(e, (KeyboardInterrupt, SweepTerminated)):
+                # the signal also reached a worker, whose end (a broken pool, its RunTerminated) came first
+                raise SweepTerminated(asked["signal"]) from e
             raise
     _check_terminated(asked)
     return results
@@ -777,18 +845,19 @@ def replot(out: str | os.PathLike, what: str) -> list[Path]:
         quick = summary["quick"]
         if not isinstance(quick, bool) or not all(isinstance(c, dict) for c in cases.values()):
             raise TypeError
-    except ValueError as e:
+        for c in cases.values():  # what the figures read of it (_fig10_figures, _fig12_figures)
+            float(c["hopf_speed"])
+            if "max_power_speed" in c:
+                float(c["max_power_speed"]), float(c["max_power_mW"])
+    except json.JSONDecodeError as e:
         raise ValueError(f"--replot: {summary_path} is not JSON ({e})") from None
-    except (KeyError, TypeError):
-        raise ValueError(f"--replot: {summary_path} is not a {what} summary (it needs 'quick' and 'cases' with "
-                         f"'d/b=1' and 'd/b=2')") from None
+    except (KeyError, TypeError, ValueError):  # ValueError: a hopf_speed that is no number
+        raise ValueError(f"--replot: {summary_path} is not a {what} summary (it needs 'quick', and 'cases' with "
+                         f"'d/b=1' and 'd/b=2', each with a 'hopf_speed')") from None
     recs = {d: _records_from_csv(out / f"{what}_db{d}.csv") for d in (1, 2)}
     files = []
     for d in (1, 2):
-        try:
-            files += draw[what](recs[d], d, cases[d], quick, out)
-        except (KeyError, TypeError) as e:
-            raise ValueError(f"--replot: {summary_path}'s cases['d/b={d}'] lacks what the figure needs ({e!r})") from None
+        files += draw[what](recs[d], d, cases[d], quick, out)
     return files
 
 
@@ -1341,8 +1410,7 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
     s: dict[str, Any] = {}
     own = executor is None
     if own:  # one pool for every figure (spawning workers costs seconds)
-        executor = ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_worker_init)
+        executor = _own_pool(2)
     try:
         for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
                         ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._errors import PicklableError
 from . import checks
+from ._errors import PicklableError
 from ._version import __version__
 from .aero import Aerodynamics, poses
 from .circuit import phi

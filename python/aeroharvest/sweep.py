@@ -103,8 +103,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ._errors import PicklableError
 from . import checks
+from ._errors import PicklableError
 from .integrity import (append_checksum, checksum_trailer, coordinate_encoding, netcdf_bytes, to_netcdf_file, try_lock,
                         write_atomically)
 from .integrity import verified_bytes as _verified_bytes
@@ -1665,8 +1665,9 @@ def _stop_pool(executor: ProcessPoolExecutor, grace_s: float = 10.0) -> None:
 
     SIGTERM lets a worker's checkpointed run write its checkpoint (atomically) and end; a worker that
     then waits on the pool's queue can wait for ever (another worker, terminated while it read the
-    queue, held its lock) and would outlive us. So a worker still alive whose CPU time stood still for
-    _STALL_S, or any still alive after ``grace_s`` seconds, is killed (SIGKILL)."""
+    queue, held its lock) and would outlive us; the reproduction's workers ignore SIGTERM while idle.
+    So the workers still alive are killed (SIGKILL) once the CPU time of every one has stood still for
+    _STALL_S, or after ``grace_s`` seconds."""
     procs = list((getattr(executor, "_processes", None) or {}).values())
     executor.shutdown(wait=False, cancel_futures=True)
     for p in procs:
@@ -1677,6 +1678,7 @@ def _stop_pool(executor: ProcessPoolExecutor, grace_s: float = 10.0) -> None:
     while (alive := [p for p in procs if p.is_alive()]) and time.monotonic() < deadline:
         time.sleep(0.1)
         now = time.monotonic()
+        stalled = 0
         for p in alive:
             cpu = _cpu_seconds(p.pid)
             if cpu is None:
@@ -1684,12 +1686,17 @@ def _stop_pool(executor: ProcessPoolExecutor, grace_s: float = 10.0) -> None:
             if p.pid not in last or last[p.pid][0] != cpu:
                 last[p.pid] = (cpu, now)
             elif now - last[p.pid][1] >= _STALL_S:
-                with contextlib.suppress(Exception):
-                    p.kill()
+                stalled += 1
+        # all at once, when none works any more: a worker's death has the standard pool SIGTERM the
+        # others, which would stop one still writing its checkpoint at once
+        if stalled == len(alive):
+            break
     for p in procs:
         with contextlib.suppress(Exception):
             if p.is_alive():
                 p.kill()
+    for p in procs:
+        with contextlib.suppress(Exception):
             p.join(timeout=5.0)
 
 
