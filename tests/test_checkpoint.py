@@ -382,3 +382,11 @@ def test_resume_to_fewer_steps_than_done_names_the_checkpoint_step(tmp_path):
     ah.simulate(layout(), 9.0, 6, checkpoint=ck, **{**CASE, "snapshots": [0]})
     with pytest.raises(ValueError, match=r"steps \(the checkpoint is at step 6\) must be an integer in \[6, "):
         ah.resume(ck, steps=3)
+
+
+def test_a_checkpoint_name_too_long_for_the_file_system_is_said_so(tmp_path):
+    import aeroharvest as ah
+
+    with pytest.raises(ValueError, match=r"^checkpoint: the file name 'a{245}\.nc' \(248 characters\) is too long"):
+        ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 3, panels=4, q0=[[0.01, 0, 0]],
+                    checkpoint=tmp_path / ("a" * 245 + ".nc"))

@@ -820,6 +820,12 @@ class _Checkpointer:
             with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{p.name}.", suffix=".probe"):
                 pass
         except OSError as e:
+            import errno
+
+            if e.errno == errno.ENAMETOOLONG:  # the probe's name, as the checkpoint's own temporary file's, is longer
+                raise ValueError(f"checkpoint: the file name {p.name!r} ({len(p.name)} characters) is too long for "
+                                 f"its file system, with the temporary file's prefix and suffix; name a shorter "
+                                 f"file") from None
             raise ValueError(f"checkpoint: directory {str(parent)!r} is not writable ({e.strerror or e})") from None
         if p.exists():
             from .checkpoint import SUFFIX, is_checkpoint
