@@ -385,8 +385,6 @@ def test_resume_to_fewer_steps_than_done_names_the_checkpoint_step(tmp_path):
 
 
 def test_a_checkpoint_name_too_long_for_the_file_system_is_said_so(tmp_path):
-    import aeroharvest as ah
-
     with pytest.raises(ValueError, match=r"^checkpoint: the file name 'a{245}\.nc' \(248 characters\) is too long"):
         ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 3, panels=4, q0=[[0.01, 0, 0]],
                     checkpoint=tmp_path / ("a" * 245 + ".nc"))
