@@ -1053,12 +1053,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="speeds searched (m/s; default {:g} {:g})".format(*DEFAULT_SPEED_RANGE))
     fl.add_argument("--json", action="store_true", help="print the result as JSON")
     fl.set_defaults(func=_flutter)
-    rep = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (paper beside ours)")
+    rep = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (paper beside ours)",
+                         description="The paper's tables and figures, paper beside ours, into --out. The post-flutter "
+                                     "runs are cached in OUT/runs/ (reused by the same version); Ctrl-C or SIGTERM lets "
+                                     "the runs in flight write their checkpoints, and the same command goes on from them.")
     rep.add_argument("what", choices=("table3", "fig8") + POSTFLUTTER + ("all",))
     rep.add_argument("--quick", action="store_true",
                      help="short, coarse post-flutter runs (N = 10, 600 steps) to check the pipeline")
     rep.add_argument("--out", default="out", help="output directory (default out/)")
-    rep.add_argument("--panels", type=int, default=None, help="elements per plate for fig8 (default 30)")
+    rep.add_argument("--panels", type=int, default=None, help="elements per plate for fig8 and all (2 to 1000; default 30)")
     rep.add_argument("--replot", action="store_true",
                      help="fig10, fig12: redraw the figures from the CSV and summary files in --out (no runs)")
     rep.set_defaults(func=_reproduce)
