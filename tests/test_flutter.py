@@ -1113,6 +1113,24 @@ def test_boolean_flags_must_be_booleans():
         flutter_speed(ah.single(H), panels=10, method="time", guess=9.0, progress=1)
 
 
+def test_units_cover_the_time_methods_numeric_diagnostics():
+    """Read from the source (a time-method search is too slow here): every number the time method
+    puts in its diagnostics has a unit (stopped_runs and decaying_above had none: a review)."""
+    import inspect
+    import re
+
+    from aeroharvest import flutter_time
+
+    src = inspect.getsource(flutter_time)
+    keys = set(re.findall(r'diag\["([a-z_]+)"\]', src))
+    for block in re.findall(r"diag\.update\(\{(.*?)\}\)", src, flags=re.S):
+        keys |= set(re.findall(r'"([a-z_]+)":', block))
+    words = {"linear", "guess_from", "start", "runs", "root_finding", "growth_rate_fit"}  # text, or a unit's parts
+    assert {"stopped_runs", "decaying_above", "speeds"} <= keys
+    missing = {f"diagnostics.{k}" for k in keys - words} - set(ah.flutter.FlutterResult.UNITS)
+    assert not missing
+
+
 def test_units_cover_the_diagnostics():
     units = ah.flutter.FlutterResult.UNITS
     for key in ("grid_growth_rates", "grid_speeds", "frequencies", "dt", "speed_wake_doubled", "plunge_phase_deg"):

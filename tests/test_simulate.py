@@ -110,6 +110,7 @@ def test_circuit_energy_balance_and_mean_power_window():
     assert dissipated == pytest.approx(delivered, rel=1e-4)
     plain = r.mean_power((t[100], t[-1]), whole_cycles=False)
     assert plain.attrs["units"] == "W"
+    assert plain["harvester"].attrs == r.ds["harvester"].attrs and plain["harvester"].attrs["units"] == "1"
     assert float(plain[0]) == pytest.approx(trapezoid(v[100:] ** 2, t[100:]) / H.R / (t[-1] - t[100]), rel=1e-12)
     # Over whole cycles of V only: between its first and last upward (or downward) crossings of its
     # mean, whichever span more cycles; here the voltage's spans, written out (no hysteresis needed:

@@ -1331,6 +1331,9 @@ def test_the_index_has_its_outputs_when_every_point_failed(tmp_path, monkeypatch
         assert np.isnan(idx.mean_power.values).all() and np.isnan(idx.lco_h.values).all()
         assert idx.mean_power.attrs["units"] == "W" and idx.lco_theta.attrs["units"] == "rad"
         assert idx.steady_detected.dtype == np.int8 and list(idx.steady_detected.values) == [-1, -1]
+        # the coordinates say what they are, as a result's harvester does (they had no attributes)
+        assert idx.point.attrs["units"] == idx.harvester.attrs["units"] == "1"
+        assert "layout order" in idx.harvester.attrs["long_name"] and "hash" in idx.point_hash.attrs["long_name"]
     fl = Sweep.grid(Case.from_dict(base.to_dict(), for_simulation=False), {"flow.rho": [1.225]}, kind="flutter")
     import aeroharvest as ah
 
@@ -1767,3 +1770,4 @@ def test_a_termination_is_recorded_by_the_handler_and_raised_where_the_loop_chec
         with pytest.raises(SweepTerminated) as e:
             _check_terminated(asked)
     assert e.value.code == 128 + signal.SIGTERM and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+

@@ -1025,7 +1025,23 @@ def _mean_power(ds: ResultLike, window: tuple[float, float] | None = None, fract
 
 @dataclass(frozen=True)
 class LCOSummary:
-    """The numbers a bifurcation diagram needs from one run (arrays are per harvester)."""
+    """The numbers a bifurcation diagram needs from one run (arrays are per harvester).
+
+    Attributes (units)
+    ------------------
+    var : the time history summarised, "theta" (rad) or "h" (m)
+    amplitude, amplitude_peak : units of ``var`` (rad or m): the ellipse fit's, and the mean half
+        peak-to-peak over the window
+    voltage_amplitude : V
+    frequency : Hz
+    mean_power : W, per harvester (its whole span); total_power : W, their sum
+    window : (t0, t1), s
+    steady : whether the window is a detected steady state
+    speed : m/s (from the result's case), or None
+    ellipse_residual : 1 (rms relative radial misfit of the ellipse)
+
+    :meth:`to_dict` keeps these units under the field names (``amplitude_0`` in rad for theta).
+    """
 
     var: str
     """the time history summarised, e.g. "theta" (rad) or "h" (m)"""
@@ -1052,7 +1068,9 @@ class LCOSummary:
     a period-doubled orbit gives ~0.1–0.2, where ``amplitude_peak`` is the better measure)"""
 
     def to_dict(self) -> dict[str, Any]:
-        """Flat dict (one value per key and harvester), e.g. for a CSV row."""
+        """Flat dict (one value per key and harvester), e.g. for a CSV row, in the fields' units (the
+        class docstring): speed m/s, t0 and t1 s, amplitude_i and amplitude_peak_i those of ``var``
+        (rad or m), voltage_amplitude_i V, frequency_i Hz, mean_power_i and total_power W."""
         d: dict[str, Any] = {"var": self.var, "speed": self.speed, "t0": self.window[0], "t1": self.window[1],
                              "steady": self.steady, "total_power": self.total_power}
         for name in ("amplitude", "amplitude_peak", "voltage_amplitude", "frequency", "mean_power", "ellipse_residual"):
@@ -1082,6 +1100,19 @@ def lco_summary(
     disturbance growing on it, not of a limit cycle of its own.
 
     The rate of ``var`` is ``hdot``/``thetadot`` when present, else a finite difference.
+
+    Parameters
+    ----------
+    ds : a result (Result, Dataset or path)
+    var : "theta" (rad) or "h" (m), the history whose cycle is fitted
+    window : (t0, t1) in s; None: the detected steady window (:func:`steady_window`)
+    rtol, fraction : as :func:`steady_window`: the bound on the amplitudes' relative drift (1), and
+        the fraction of the run (1) taken when no steady window is detected
+
+    Returns
+    -------
+    LCOSummary : amplitudes in the units of ``var``, voltage amplitude V, frequency Hz, mean power W,
+    window s (its docstring lists every field)
     """
     ds = _dataset(ds)
     _history_var(ds, var)

@@ -123,6 +123,8 @@ class FlutterResult:
         "diagnostics.linear_speed": "m/s", "diagnostics.guess": "m/s", "diagnostics.duration_s": "s",
         "diagnostics.skip_s": "s", "diagnostics.slope_dsigma_dU": "1/m (growth rate per speed: (1/s)/(m/s))",
         "diagnostics.speed_upper_bound": "m/s", "diagnostics.speed_lower_bound": "m/s",
+        "diagnostics.stopped_runs": "m/s (the speeds of runs that stopped early)",
+        "diagnostics.decaying_above": "m/s (speeds above the flutter speed whose runs decayed)",
         "diagnostics.runs[].speed": "m/s", "diagnostics.runs[].sigma": "1/s", "diagnostics.runs[].sigma_half": "1/s",
         "diagnostics.runs[].sigma_window": "1/s", "diagnostics.runs[].frequency": "Hz", "diagnostics.runs[].t_end": "s",
         "diagnostics.runs[].modes": "[1/s, Hz, 1] (growth rate, frequency, relative amplitude at the window's end)",

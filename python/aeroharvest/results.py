@@ -22,7 +22,7 @@ VARIABLES = {
     "thetadot": ("rad/s", "pitch rate"),
     "lift": ("N/m", "aerodynamic force along +y per unit span"),
     "moment": ("N m/m", "aerodynamic moment about the reference point (nose-up) per unit span"),
-    "power": ("W", "electrical power V^2/R"),
+    "power": ("W", "electrical power V^2/R of the whole harvester (its span), not per unit span"),
     "bound_circulation": ("m^2/s", "total bound circulation of the plate (clockwise positive)"),
     "wake_circulation": ("m^2/s", "total circulation of the plate's wake (clockwise positive)"),
 }
@@ -134,7 +134,7 @@ class Result:
             long_name = f"mean power over the whole cycles in {span_s}"
         return xr.DataArray(
             mp.per_harvester,
-            coords={"harvester": self.ds["harvester"].values,
+            coords={"harvester": ("harvester", self.ds["harvester"].values, dict(self.ds["harvester"].attrs)),
                     "power_cycles": ("harvester", np.asarray(mp.cycles, dtype=np.int64),
                                      {"units": "1", "long_name": "whole voltage cycles averaged (0: the plain mean)"})},
             dims=("harvester",),

@@ -1221,7 +1221,11 @@ def build_index(
     keys: dict[str, None] = {}
     for p in params:
         keys.update(dict.fromkeys(p["overrides"]))
-    coords: dict[str, Any] = {"point": np.arange(n), "point_hash": ("point", np.array(hashes, dtype=object))}
+    coords: dict[str, Any] = {
+        "point": ("point", np.arange(n), {"units": "1", "long_name": "point index (the sweep's order)"}),
+        "point_hash": ("point", np.array(hashes, dtype=object),
+                       {"long_name": "hash of the point's parameters (its file's name in the store)"}),
+    }
     for key in keys:
         vals = [_point_value(p, key) for p in params]
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
@@ -1265,7 +1269,7 @@ def build_index(
                     arr[i] = v
         data[name] = (("point", "harvester") if per_k else ("point",), arr, attrs)
     if k_max:
-        coords["harvester"] = np.arange(k_max)
+        coords["harvester"] = ("harvester", np.arange(k_max), {"units": "1", "long_name": "harvester index (the case's layout order)"})
     index = xr.Dataset(data, coords=coords)
     index.attrs["swept"] = canonical_json(list(keys))
     index.attrs["points"] = n
