@@ -573,3 +573,18 @@ def test_result_edges_say_what_is_wrong(tmp_path):
     with pytest.raises(ah.CheckpointError):
         ah.resume(tmp_path / "missing.checkpoint.nc")
     assert {"analysis", "plotting", "simulate"} <= set(dir(ah))
+
+
+def test_every_number_of_the_case_attribute_has_its_unit():
+    """case_units names the unit of each input a result records (the case's ~30 numbers had none)."""
+    import json
+
+    r = ah.simulate(ah.tandem(H, 2, gap=0.5), 9.0, 3, panels=4, q0=[[0.01, 0, 0], [0, 0, 0]], wake_chords=10,
+                    attrs={"label": "x"})
+    case, units = json.loads(r.ds.attrs["case"]), json.loads(r.ds.attrs["case_units"])
+    numeric = {k for k, v in case.items() if k not in ("layout", "attrs")
+               and isinstance(v, (int, float, list)) or k in ("wake_solver", "wake_chords")}
+    assert numeric <= set(units), numeric - set(units)
+    assert {f"layout.harvesters[].{f}" for f in case["layout"]["harvesters"][0]} <= set(units)
+    assert units["speed"] == "m/s" and units["layout.harvesters[].k_theta"] == "N" and units["max_pitch"] == "rad"
+    assert "attrs" not in units and "layout.positions" in units

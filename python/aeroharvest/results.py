@@ -41,8 +41,8 @@ class Result:
     ``ds`` has the time histories h (m), theta (rad), V (V), hdot (m/s), thetadot (rad/s), lift (N/m),
     moment (N m/m), power (W), bound_circulation and wake_circulation (m²/s) on (time (s), harvester),
     each with ``units`` and ``long_name``; the wake snapshots asked for (wake_x, wake_y (m), wake_gamma
-    (m²/s) on (snapshot, vortex)); and every input in ``attrs["case"]`` (:attr:`case`). ``Result["h"]``
-    is ``ds["h"]``.
+    (m²/s) on (snapshot, vortex)); and every input in ``attrs["case"]`` (:attr:`case`), with their
+    units in ``attrs["case_units"]`` (JSON, by key: :data:`CASE_UNITS`). ``Result["h"]`` is ``ds["h"]``.
     """
 
     def __init__(self, ds: xr.Dataset) -> None:
@@ -279,6 +279,32 @@ def _input_coords(case: dict) -> dict:
     return out
 
 
+
+#: The units of the numbers in a result's ``case`` attribute (the inputs of ``simulate``), by key;
+#: "layout.harvesters[].<field>" for each harvester's parameters (harvester.UNITS). Written beside
+#: the case as the ``case_units`` attribute (an audit: the case's ~30 numbers had no units).
+CASE_UNITS: dict[str, str] = {
+    "layout.positions": "m (rest x, y of each harvester's reference point)",
+    "speed": "m/s", "steps": "1", "panels": "1 (elements per plate)", "dt": "s", "delta": "m",
+    "delta_plate": "m", "rho": "kg/m^3", "q0": "[m, rad, V] per harvester (h, theta, V)",
+    "qdot0": "[m/s, rad/s] per harvester (hdot, thetadot)", "tol": "1 (relative)", "max_iterations": "1",
+    "snapshots": "1 (step numbers)", "max_plunge": "m", "max_pitch": "rad", "min_gap": "m",
+    "circuit_exact": "1 (per harvester: the exact circuit integrator)", "wake_solver": "1 (a name)",
+    "wake_tol": "1 (relative)", "wake_chords": "chords, downstream of each plate (null: the whole wake)",
+}
+
+
+def case_units(case: dict) -> dict[str, str]:
+    """The units of the keys of ``case`` (a result's inputs) that :data:`CASE_UNITS` and the
+    harvester's UNITS know; the others (e.g. a caller's ``attrs``) are left out."""
+    from .harvester import UNITS as HARVESTER_UNITS
+
+    out = {k: u for k, u in CASE_UNITS.items() if k.split(".")[0] in case}
+    for field in {f for h in case.get("layout", {}).get("harvesters", []) for f in h}:
+        if field in HARVESTER_UNITS:
+            out[f"layout.harvesters[].{field}"] = HARVESTER_UNITS[field]
+    return dict(sorted(out.items()))
+
 def build_dataset(
     time: np.ndarray,
     records: dict[str, np.ndarray],
@@ -336,6 +362,7 @@ def build_dataset(
                           "the model's conventions: docs/MODEL.md",
             "format": FORMAT_MARK,
             "case": json.dumps(case),
+            "case_units": json.dumps(case_units(case)),
             "status": status,
             "steps_completed": int(len(time) - 1),
             "aeroharvest_version": version,
