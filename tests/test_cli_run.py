@@ -636,6 +636,11 @@ def test_run_lines_for_a_short_run_a_plate_at_rest_and_a_tiny_power(tmp_path, ca
                      "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["mean_power_W"] is None and summary["mean_power_note"].startswith("no mean power")
+    # under one voltage cycle: a plain mean, said in the JSON as in the text (it had been null)
+    assert cli.main(["run", "--out", str(tmp_path / "p"), "--set", "numerics.panels=6", "--steps", "60", "--no-plot",
+                     "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["mean_power_cycles"] == [0, 0] and "less than one voltage cycle" in summary["mean_power_note"]
     # a short circuit's yield is not "0.000 mW"; the README's digits stay
     assert cli._milliwatts(4.63e-9) == "4.63e-06 mW" and cli._milliwatts(0.063023) == "63.023 mW"
     assert cli._milliwatts(0.0) == "0.000 mW"

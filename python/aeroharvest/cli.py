@@ -354,6 +354,10 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         mp = mean_power(res.ds) if len(t) > 8 else None
     no_power = None if mp is not None else \
         f"no mean power: the run has {len(t)} samples (a mean power needs 9 or more)"
+    if mp is not None and mp.partial is not None and np.any(mp.partial):  # as the text lines say it
+        plain = ", ".join(str(i) for i in np.flatnonzero(mp.partial))
+        no_power = (f"harvester(s) {plain}: less than one voltage cycle in the window, so a plain mean of its "
+                    "samples (biased by the partial cycle); run longer")
     rates = None if mp is None else plunge_growth_rates(res.ds, mp.window)
     summary = {
         "status": res.ds.attrs["status"],
@@ -364,7 +368,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         "mean_power_window_s": None if mp is None else list(map(float, mp.window)),
         "steady_state_detected": None if mp is None else bool(mp.detected),
         "mean_power_cycles": None if mp is None or mp.cycles is None else [int(c) for c in mp.cycles],
-        "mean_power_note": no_power,  # why there is none (else null)
+        "mean_power_note": no_power,  # why there is none, or why it is a plain mean (else null)
         # about 0 on a limit cycle, < 0 a transient dying out (below flutter), > 0 one still growing
         "growth_rate_per_s": None if rates is None else [None if g is None else float(g.sigma) for g in rates],
         "result": str(path),
