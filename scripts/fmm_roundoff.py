@@ -1,6 +1,10 @@
 """How far the FMM's two-harvester run drifts from the direct sum's, against round-off.
 
     python scripts/fmm_roundoff.py [--steps 3000] [--start mirror|one-plate]      # ~60 s
+    python scripts/fmm_roundoff.py --fmm-tols 1e-10 1e-11 1e-12 1e-13               # ~30 s
+
+With ``--fmm-tols``: how the deviation from the direct run grows step by step, for the FMM at each
+tolerance and for the 1e-14 perturbation of h(0) (whether a tighter FMM gets any closer).
 
 Runs the default case (two harvesters, d/b = 1, 8.7 m/s, N = 30, h(0) = ±20 mm, mirror-symmetric;
 or, with ``--start one-plate``, h(0) = 20 mm on the lower plate only) four times: the direct sum,
@@ -48,6 +52,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--start", choices=("mirror", "one-plate"), default="mirror",
                     help="h(0) = ±20 mm (mirror-symmetric, the default case) or 20 mm on plate 0 only")
+    ap.add_argument("--fmm-tols", type=float, nargs="+", metavar="TOL",
+                    help="print the deviation's growth for the FMM at these tolerances (and the perturbation)")
     ap.add_argument("--direct-only", metavar="NC", help=argparse.SUPPRESS)  # the child's job
     a = ap.parse_args()
     h = ah.Harvester.erturk2010()
@@ -57,6 +63,9 @@ def main() -> None:
     if a.direct_only:
         r = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0, wake_solver="direct")
         r.ds[["h", "theta", "V"]].to_netcdf(a.direct_only)
+        return
+    if a.fmm_tols:
+        growth(lay, q0, h1, a.steps, a.fmm_tols)
         return
     snaps = list(range(100, a.steps + 1, 100))
     d = ah.simulate(lay, 8.7, a.steps, panels=30, q0=q0, wake_solver="direct", snapshots=snaps)
@@ -75,6 +84,25 @@ def main() -> None:
         print(f"{v:5s}  FMM − direct {rel(f, d, v):.2e}   h(0)·(1 + 1e-14) − direct {rel(p, d, v):.2e}"
               f"   scalar direct − direct {rel(s, d, v):.2e}   | first {half - 1} steps: "
               f"{rel(f, d, v, half):.2e}, {rel(p, d, v, half):.2e}, {rel(s, d, v, half):.2e}")
+
+
+def growth(lay, q0, h1, steps: int, tols) -> None:
+    """max |h − h_direct| / max |h_direct| over the steps up to k, for the perturbed start and the FMM
+    at each tolerance, and the whole run's h, θ, V."""
+    d = ah.simulate(lay, 8.7, steps, panels=30, q0=q0, wake_solver="direct", progress=False)
+    runs = {"h(0)·(1 + 1e-14)": ah.simulate(lay, 8.7, steps, panels=30, q0=[[0.02 * (1 + 1e-14), 0.0, 0.0],
+                                                                            [h1, 0.0, 0.0]],
+                                           wake_solver="direct", progress=False)}
+    for tol in tols:
+        runs[f"FMM tol {tol:g}"] = ah.simulate(lay, 8.7, steps, panels=30, q0=q0, wake_solver="fmm", wake_tol=tol,
+                                               progress=False)
+    ks = [k for k in (200, 400, 500, 600, 800, 1000, 1500, 2000, steps) if k <= steps]
+    print(f"kernels: {_core.simd_level()}; deviation of h up to step k, then the whole run's h, θ, V")
+    print("| run | " + " | ".join(f"k = {k:,}" for k in ks) + " | h | θ | V |")
+    print("|---" * (len(ks) + 4) + "|")
+    for name, r in runs.items():
+        cells = [f"{rel(r, d, 'h', k + 1):.1e}" for k in ks] + [f"{rel(r, d, v):.1e}" for v in ("h", "theta", "V")]
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
