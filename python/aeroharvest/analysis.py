@@ -94,6 +94,20 @@ def _signal(x: ArrayLike, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     return x, t
 
 
+def _window_bounds(t: np.ndarray, window: Any, name: str = "window", of: str = "the signal") -> tuple[float, float]:
+    """``window`` as (t0, t1) in s: a pair of finite numbers, t0 < t1, that meets the samples ``t``
+    (when there are any); else a ValueError naming ``name`` (and ``of``, whose time range it missed)."""
+    try:
+        t0, t1 = (float(w) for w in window)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (t0, t1) in s, got {window!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
+        raise ValueError(f"{name} must have finite t0 < t1 (s), got ({t0}, {t1})")
+    if len(t) and (t1 < t[0] or t0 > t[-1]):
+        raise ValueError(f"{name} ({t0}, {t1}) s lies outside {of}'s time range ({t[0]}, {t[-1]}) s")
+    return t0, t1
+
+
 def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = "window") -> np.ndarray:
     """The samples of ``t`` in ``window`` = (t0, t1) s (all for None). A window that overlaps the
     samples only in part is clipped to them (what the analysis functions say of their windows:
@@ -101,14 +115,7 @@ def _window_mask(t: np.ndarray, window: tuple[float, float] | None, name: str = 
     fewer than 3 samples is a ValueError naming ``name``."""
     if window is None:
         return np.ones(t.shape, dtype=bool)
-    try:
-        t0, t1 = (float(w) for w in window)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (t0, t1) in s, got {window!r}") from None
-    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
-        raise ValueError(f"{name} must have finite t0 < t1 (s), got ({t0}, {t1})")
-    if t1 < t[0] or t0 > t[-1]:
-        raise ValueError(f"{name} ({t0}, {t1}) s lies outside the signal's time range ({t[0]}, {t[-1]}) s")
+    t0, t1 = _window_bounds(t, window, name)
     mask = (t >= t0) & (t <= t1)
     if mask.sum() < 3:
         raise ValueError(f"{name} ({t0}, {t1}) s holds fewer than 3 samples")

@@ -1146,12 +1146,7 @@ def _end_by_sigint() -> None:
 
     if not hasattr(signal, "SIGINT") or os.name != "posix":
         return
-    import atexit
-
     with contextlib.suppress(Exception):
-        # what a normal exit does first: multiprocessing's clean-up of a stopped pool's semaphores
-        # (else its resource tracker warns "leaked semaphore objects"), logging's flush
-        atexit._run_exitfuncs()
         sys.stdout.flush()
         sys.stderr.flush()
     signal.signal(signal.SIGINT, signal.SIG_DFL)

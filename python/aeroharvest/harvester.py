@@ -108,7 +108,7 @@ class Harvester:
     def _check_rates(self) -> None:
         """The rates the equations of motion divide out must be finite and the circuit's time constant
         positive: each field may be in range while a ratio of them overflows (C_eq = 1e-320 F makes
-        λ²/(l C_eq) inf) or underflows (R C_eq = 0 s)."""
+        λ²/(l C_eq) inf; an R C_eq that underflows to 0 s makes 1/(R C_eq) inf)."""
         mh = self.m + self.m_f
         rates = (  # (expression, its value, the fields in it)
             ("k_h/(m + m_f)", self.k_h / mh, ("k_h", "m", "m_f")),
@@ -126,8 +126,6 @@ class Harvester:
                 given = ", ".join(f"{n} = {getattr(self, n):g} {UNITS[n]}" for n in names)
                 raise ValueError(f"Harvester: {expr} overflows the double range ({given}): the parameters "
                                  f"are too far apart")
-        if not self.R * self.C_eq > 0.0:
-            raise ValueError(f"Harvester: R C_eq underflows to 0 s (R = {self.R:g} ohm, C_eq = {self.C_eq:g} F)")
 
     @classmethod
     def erturk2010(cls) -> "Harvester":

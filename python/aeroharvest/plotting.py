@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 import re
 import shutil
 import textwrap
@@ -207,17 +206,8 @@ def _shaded(t: np.ndarray, window: Any) -> tuple[float, float] | None:
     it (a window past the run's end would stretch the time axis)."""
     if window is None:
         return None
-    try:
-        t0, t1 = (float(v) for v in window)
-    except (TypeError, ValueError):
-        raise ValueError(f"window must be a pair (t0, t1) in s, got {window!r}") from None
-    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
-        raise ValueError(f"window must have finite t0 < t1 (s), got ({t0}, {t1})")
-    if not len(t):
-        return t0, t1
-    if t1 < t[0] or t0 > t[-1]:
-        raise ValueError(f"window ({t0}, {t1}) s lies outside the run's time range ({t[0]}, {t[-1]}) s")
-    return max(t0, float(t[0])), min(t1, float(t[-1]))
+    t0, t1 = an._window_bounds(t, window, of="the run")
+    return (max(t0, float(t[0])), min(t1, float(t[-1]))) if len(t) else (t0, t1)
 
 
 def time_histories(

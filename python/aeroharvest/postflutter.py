@@ -27,7 +27,7 @@ import multiprocessing
 import os
 import time
 import warnings
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from functools import partial
@@ -339,14 +339,23 @@ def _in_worker(func: Callable[[Any], Any], point: Any) -> Any:
         _stop_signals(ignored=True)
 
 
-def _own_pool(workers: int) -> ProcessPoolExecutor:
+@contextlib.contextmanager
+def _own_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """A spawn pool of ``workers`` processes set up by :func:`_worker_init`, whose points run_many
-    runs through :func:`_in_worker`."""
+    runs through :func:`_in_worker`; shut down at the end, and stopped at once (its workers
+    terminated: sweep._stop_pool) when the block raises (Ctrl-C, SIGTERM, a failed run)."""
+    from .sweep import _stop_pool
+
     ctx = multiprocessing.get_context("spawn")
     stopping = ctx.RawValue("b", 0)  # no lock: a worker killed while reading it leaves none held
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(stopping,))
     ex._aeroharvest_stopping = stopping  # type: ignore[attr-defined]
-    return ex
+    try:
+        yield ex
+    except BaseException:
+        _stop_pool(ex)
+        raise
+    ex.shutdown(wait=True)
 
 
 def worker_info(_: Any = None) -> dict[str, Any]:
@@ -383,16 +392,8 @@ def run_many(
         return _gather(executor, func, points, progress, desc)
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers}")
-    from .sweep import _stop_pool
-
-    ex = _own_pool(min(int(workers), len(points)))
-    try:
-        out = _gather(ex, func, points, progress, desc)
-    except BaseException:
-        _stop_pool(ex)
-        raise
-    ex.shutdown(wait=True)
-    return out
+    with _own_pool(min(int(workers), len(points))) as ex:
+        return _gather(ex, func, points, progress, desc)
 
 
 def _gather(ex: Executor, func: Callable[[Any], Any], points: list, progress: bool, desc: str) -> list[Any]:
@@ -1408,21 +1409,11 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     s: dict[str, Any] = {}
-    own = executor is None
-    if own:  # one pool for every figure (spawning workers costs seconds)
-        executor = _own_pool(2)
-    try:
+    # one pool for every figure (spawning workers costs seconds)
+    with _own_pool(2) if executor is None else contextlib.nullcontext(executor) as executor:
         for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
                         ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):
             s[name] = f(out, quick=quick, executor=executor)
-    except BaseException:  # Ctrl-C, SIGTERM, a failed run: the pool's workers stop now (run_many)
-        if own:
-            from .sweep import _stop_pool
-
-            _stop_pool(executor)
-        raise
-    if own:
-        executor.shutdown()
     s["total_wall_s"] = time.perf_counter() - t0
     # the cold cost: each distinct run's own compute time once (Figs 10 and 12, 11 and 13 share runs)
     runs = {k: v for f in s.values() if isinstance(f, dict) for k, v in f.get("run_compute_s", {}).items()}

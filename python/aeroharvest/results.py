@@ -279,7 +279,6 @@ def _input_coords(case: dict) -> dict:
     return out
 
 
-
 #: The units of the numbers in a result's ``case`` attribute (the inputs of ``simulate``), by key;
 #: "layout.harvesters[].<field>" for each harvester's parameters (harvester.UNITS). Written beside
 #: the case as the ``case_units`` attribute (an audit: the case's ~30 numbers had no units).
@@ -304,6 +303,7 @@ def case_units(case: dict) -> dict[str, str]:
         if field in HARVESTER_UNITS:
             out[f"layout.harvesters[].{field}"] = HARVESTER_UNITS[field]
     return dict(sorted(out.items()))
+
 
 def build_dataset(
     time: np.ndarray,

@@ -1657,7 +1657,7 @@ def _terminations_recorded():
 
 
 def _check_terminated(asked: dict) -> None:
-    """Raise the SweepTerminated of a signal whose handler's exception was swallowed."""
+    """Raise SweepTerminated if :func:`_terminations_recorded` recorded a SIGTERM or SIGHUP."""
     if asked["signal"] is not None:
         raise SweepTerminated(asked["signal"])
 
