@@ -56,13 +56,16 @@ def bar_then_sleep(_=None):
     time.sleep(60)
 
 
-def checkpoint_at_signal(path):
+def checkpoint_at_signal(path, seconds=1.5):
     """A pool point that, like a checkpointed run, takes its first SIGINT or SIGTERM to write its
-    "checkpoint" (1.5 s of CPU), and is cut short by a second; ``path=None`` returns at once."""
+    "checkpoint" (``seconds`` of CPU), and is cut short by a second; ``path=None`` returns at once.
+    A (path, seconds) pair is taken as the two arguments."""
     import signal
     import time
     from pathlib import Path
 
+    if isinstance(path, tuple):
+        path, seconds = path
     if path is None:
         return None
     got = []
@@ -77,7 +80,7 @@ def checkpoint_at_signal(path):
     while not got:  # computing
         sum(range(1000))
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 1.5:  # writing the checkpoint
+    while time.monotonic() - t0 < seconds:  # writing the checkpoint
         sum(range(1000))
     Path(path).write_text(f"written after {got}")
     raise KeyboardInterrupt if got[0] == signal.SIGINT else SystemExit(143)

@@ -112,8 +112,8 @@ sys.path.insert(0, {tests!r})
 from aeroharvest import postflutter as pf
 from interrupts import checkpoint_at_signal
 if __name__ == "__main__":
-    # two workers, one run: the other worker is idle when the signal reaches the whole group
-    pf.run_many(checkpoint_at_signal, [{ck!r}, None], workers=2, progress=False)
+    # two workers; the signal reaches the whole group
+    pf.run_many(checkpoint_at_signal, {points!r}, workers=2, progress=False)
 """
 
 
@@ -128,7 +128,7 @@ def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoin
 
     ck = tmp_path / "run.checkpoint"
     script = tmp_path / "group.py"
-    script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent), ck=str(ck)))
+    script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent), points=[str(ck), None]))
     proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(6.0)  # the workers have started, one of them runs the point
@@ -143,3 +143,29 @@ def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoin
             and time.monotonic() - t0 < 5.0:  # the resource tracker ends a moment after its last user
         time.sleep(0.1)
     assert left == ""  # no worker outlives the stop
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_the_grace_waits_for_every_run_in_flight_not_for_the_queued_points(tmp_path, sig):
+    """Two runs in flight, one slow to checkpoint, and points queued behind them: the queued point
+    that the stop ends at once (_PoolStopped) had counted as a run ended, the wait stopped at the
+    quick run, and the pool's stop signalled the slow one a second time, cutting its checkpoint."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    quick, slow = tmp_path / "quick.checkpoint", tmp_path / "slow.checkpoint"
+    queued = [(str(tmp_path / f"q{i}.checkpoint"), 0.2) for i in range(3)]
+    script = tmp_path / "grace.py"
+    script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent),
+                                                  points=[(str(quick), 0.2), (str(slow), 3.0)] + queued))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(6.0)
+    assert proc.poll() is None
+    os.killpg(proc.pid, getattr(signal, sig))
+    err = proc.communicate(timeout=60)[1]
+    assert quick.is_file() and slow.is_file(), err
+    assert "cut short" not in err, err
+    assert not any(Path(q).exists() for q, _ in queued)  # the queued points never started

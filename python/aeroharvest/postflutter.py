@@ -447,14 +447,17 @@ TERMINATION_GRACE_S = 3.0
 
 
 def _let_checkpoints_finish(ex: Executor, futures: dict, grace_s: float) -> None:
-    """Wait until as many runs as the pool has workers have ended (each interrupted run writes its
-    checkpoint, then ends) or ``grace_s`` has passed. Without it the pool's stop signalled them a
+    """Wait until the runs in flight have ended (each interrupted run writes its checkpoint, then
+    ends; on another executor, as many as it has workers) or ``grace_s`` has passed. Without it the pool's stop signalled them a
     second time in the middle of their checkpoints, which stops a run at once, and the minutes since
     the last were lost."""
     from concurrent.futures import FIRST_COMPLETED, wait
 
     running = [f for f in futures if f.running()]  # also points queued for a worker, not yet started
-    want = min(len(running), int(getattr(ex, "_max_workers", 1) or 1))
+    # our pool ends its queued points at once (_PoolStopped), so all of them are awaited: counting
+    # those as runs ended had cut the wait short while a run still wrote its checkpoint
+    ours = getattr(ex, "_aeroharvest_stopping", None) is not None
+    want = len(running) if ours else min(len(running), int(getattr(ex, "_max_workers", 1) or 1))
     deadline = time.monotonic() + grace_s
     with contextlib.suppress(KeyboardInterrupt):
         while sum(f.done() for f in running) < want and (left := deadline - time.monotonic()) > 0:
