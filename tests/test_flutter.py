@@ -337,6 +337,7 @@ def test_no_flutter_in_range_is_a_result_not_an_error():
     r = flutter_speed(ah.single(H), panels=10, speed_range=(3.0, 8.0), grid=4)
     assert r.speed is None and not r.found
     assert r.message == "no flutter below 8 m/s"
+    assert r.status == "none_in_range" and r.to_dict()["found"] is False
     assert all(math.isnan(x) for x in r.pitch_plunge)
     json.dumps(r.to_dict(), allow_nan=False)
     # a stiff, heavily damped plunge does not flutter at all in the range
@@ -407,6 +408,7 @@ def test_result_to_dict_is_json():
     r = flutter_speed(ah.single(H), panels=6, speed_range=(6.0, 11.0), grid=3)
     d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
     assert d["method"] == "linear" and d["speed"] == pytest.approx(r.speed)
+    assert d["found"] is True and d["status"] == "flutter" and r.frequency > 0.0
     assert len(d["diagnostics"]["eigenvalues"][0]) == 2  # complex as [re, im]
 
 
@@ -613,6 +615,7 @@ def test_static_divergence_is_thin_airfoil_theorys_and_the_maps_converges_to_it(
     for chords, panels in ((80.0, 10), (160.0, 4), (320.0, 10)):
         r = flutter_speed(ah.single(H.replace(a=0.0)), panels=panels, wake_chords=chords)
         assert r.found and r.frequency == 0.0 and r.message.startswith("static divergence at "), chords
+        assert r.status == "divergence" and r.to_dict()["status"] == "divergence"
         assert r.speed == pytest.approx(u_d, rel=1e-13) and r.diagnostics["wake_doubling_change"] == 0.0
         maps[chords] = r.diagnostics["map_divergence_speed"]
     err = {c: u / u_d - 1.0 for c, u in maps.items()}
@@ -1323,8 +1326,11 @@ def test_a_coarse_xtol_is_no_jump_and_a_real_jump_is_said_with_exit_status_3(mon
     monkeypatch.setattr(LinearFlutter, "_grid_exponents", grid_only)
     r = flutter_speed(ah.single(H), panels=10, speed_range=(0.5, 500.0), convergence_check=False)
     assert r.speed is None and "jumps there" in r.message and r.diagnostics["jump_radius"] != 0.0
+    assert r.status == "no_neutral_speed" and r.to_dict()["status"] == "no_neutral_speed"
     assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "0.5", "500"]) == 3
     assert "jumps there" in capsys.readouterr().out
+    assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "0.5", "500", "--json"]) == 3
+    assert json.loads(capsys.readouterr().out)["status"] == "no_neutral_speed"  # a script's reason for the 3
 
 
 def test_theodorsen_keeps_a_real_flutter_at_a_tiny_speed_over_a_wide_range():

@@ -588,7 +588,7 @@ def _flutter(args: argparse.Namespace) -> int:
         print(f"error: flutter_speed failed: {e}", file=sys.stderr)
         return 3
     # a tracked mode that jumped across the bracket: the eigen-solver found no neutral speed (exit 3)
-    status = 3 if "jump_speed" in res.diagnostics else 0
+    status = 3 if res.status == "no_neutral_speed" else 0
     if args.json:
         print(json.dumps(res.to_dict()))
         return status

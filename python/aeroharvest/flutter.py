@@ -101,6 +101,20 @@ class FlutterResult:
         """True when a flutter speed was found in the searched range."""
         return self.speed is not None
 
+    @property
+    def status(self) -> str:
+        """What the search found, as one word for scripts (``to_dict``'s "status"):
+
+        - "flutter": an oscillating mode becomes unstable at ``speed`` (``frequency`` > 0);
+        - "divergence": a steady mode does (``frequency`` 0: static divergence);
+        - "no_neutral_speed": a mode becomes unstable inside the range but the tracked spectral radius
+          jumps there instead of crossing 1 (``diagnostics["jump_speed"]``; the CLI's exit status 3);
+        - "none_in_range": the layout is stable over the whole ``speed_range``.
+        """
+        if self.found:
+            return "divergence" if self.frequency == 0.0 else "flutter"
+        return "no_neutral_speed" if "jump_speed" in self.diagnostics else "none_in_range"
+
     #: Units of the result's fields and of the diagnostics of every method, for readers of ``to_dict``
     #: (keys of the time method's per-run records as "diagnostics.runs[].key").
     UNITS = {
@@ -137,8 +151,10 @@ class FlutterResult:
     }
 
     def to_dict(self) -> dict:
-        """A JSON-serialisable dict (complex numbers as [re, im]), with the ``units`` of its fields."""
+        """A JSON-serialisable dict (complex numbers as [re, im]), with ``found``, ``status`` and the
+        ``units`` of its fields."""
         d = jsonable(dataclasses.asdict(self))
+        d["found"], d["status"] = self.found, self.status  # properties, which asdict leaves out
         d["units"] = dict(self.UNITS)
         return d
 
