@@ -84,6 +84,7 @@ def test_two_vertical_harvesters(db, paper):
 def test_theodorsen_knows_when_the_range_starts_above_flutter():
     r = flutter_speed(ah.single(H), method="theodorsen", speed_range=(10.0, 20.0))
     assert not r.found and "already unstable at the lowest speed searched, 10 m/s" in r.message
+    assert r.status == "unstable_at_low_end"
     # where it does flutter (MODEL.md: 9.650 m/s)
     where = re.search(r"flutter at (\d+\.\d+) m/s", r.message)
     assert where, r.message
@@ -135,9 +136,25 @@ def test_a_divergence_of_the_short_wake_alone_is_not_reported_as_the_harvesters(
     r = flutter_speed(ah.single(H), panels=20, **kw)
     assert r.speed is None and r.diagnostics["divergence_speeds"] == []
     assert "steady flow does not" in r.message and "artefact" in r.message
+    assert r.status == "search_stopped"
     u_map = r.diagnostics["map_divergence_speed"]
     assert 7.0 < u_map < 9.0 and r.message.startswith(f"no flutter below {u_map:.6g} m/s")
     assert "wake_doubling_change" not in r.diagnostics
+
+
+def test_a_short_wakes_crossing_far_below_steady_divergence_is_not_a_divergence_result():
+    # The default pair (d/b = 1) diverges in steady flow at 18.52 m/s, and flutters at 7.77 m/s. With a
+    # 0.1-chord wake its step map crosses mu = 1 at 6.74 m/s, where the flutter search stops; the pair had
+    # been reported as "static divergence at 18.5181 m/s", unwarned, the flutter in the gap unsearched.
+    pair = ah.vertical(H, 2, H.b)
+    r = flutter_speed(pair, panels=30, wake_chords=0.1)
+    assert r.speed is None and r.status == "search_stopped"
+    assert r.diagnostics["divergence_speeds"] == [pytest.approx(18.5181, abs=1e-4)]
+    u_map = r.diagnostics["map_divergence_speed"]
+    assert 6.0 < u_map < 7.5 and r.message.startswith(f"no flutter below {u_map:.6g} m/s")
+    assert "far below steady flow's static divergence at 18.5181 m/s" in r.message and "artefact" in r.message
+    # a wake long enough finds the flutter, below the map's crossing
+    assert flutter_speed(pair, panels=30, wake_chords=4.0, convergence_check=False).speed == pytest.approx(7.78, abs=0.01)
 
 
 # ---------------------------------------------------------------- analytic checks of the pieces
@@ -402,6 +419,11 @@ def test_a_wake_too_short_to_double_says_so_beside_a_number():
     r = flutter_speed(ah.single(H), panels=10, wake_chords=2.0, speed_range=(8.0, 10.0), grid=3)
     assert math.isnan(r.diagnostics["wake_doubling_change"]) and "±1 %" in r.diagnostics["note"]
     assert json.loads(json.dumps(r.to_dict(), allow_nan=False))["diagnostics"]["wake_doubling_change"] is None
+
+
+def test_a_status_outside_the_list_is_refused():
+    with pytest.raises(ValueError, match="status must be one of"):
+        ah.FlutterResult(None, None, (), (), (), "linear", "", {}, "maybe")
 
 
 def test_result_to_dict_is_json():
@@ -700,8 +722,10 @@ def test_a_divergence_below_or_above_the_range_is_said_so():
     r = flutter_speed(one, panels=10, speed_range=(6.0, 10.0), convergence_check=False)
     assert not r.found and r.message == ("already unstable at the lowest speed searched, 6 m/s: static divergence "
                                          f"at {u_d:.6g} m/s, below the range")
+    assert r.status == "unstable_at_low_end"
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.0), convergence_check=False)
     assert not r.found and r.message == "no flutter below 5 m/s" and r.diagnostics["divergence_speeds"] == []
+    assert r.status == "none_in_range"
     r = flutter_speed(one, panels=10, speed_range=(3.0, 5.3), convergence_check=False)
     assert r.speed == pytest.approx(u_d, rel=1e-13) and r.diagnostics["grid_speeds"][-1] == r.speed
     # a range that starts at the divergence speed finds it (it had been "below the range")
@@ -985,11 +1009,13 @@ def test_every_run_growing_means_flutter_below_them(monkeypatch):
     r = flutter_speed(ah.single(H), panels=6, method="time", guess=9.0, max_runs=3)
     assert not r.found
     assert r.message.startswith("flutter speed below 8.1 m/s: every run grew (no bracket within max_runs = 3")
+    assert r.status == "search_stopped"
     assert r.diagnostics["speed_upper_bound"] == pytest.approx(8.1)
     # at the bottom of speed_range
     _synthetic_runs(monkeypatch, 1.0)
     r = flutter_speed(ah.single(H), panels=6, method="time", guess=3.0, speed_range=(2.5, 12.0))
     assert r.message.startswith("flutter speed below 2.5 m/s, the lowest speed searched")
+    assert r.status == "unstable_at_low_end"
 
 
 def test_every_run_decaying_means_no_flutter_up_to_them(monkeypatch):
@@ -997,9 +1023,11 @@ def test_every_run_decaying_means_no_flutter_up_to_them(monkeypatch):
     r = flutter_speed(ah.single(H), panels=6, method="time", guess=9.0, max_runs=3)
     assert not r.found
     assert r.message.startswith("no flutter up to 9.9 m/s: every run decayed (no bracket within max_runs = 3")
+    assert r.status == "search_stopped"
     assert r.diagnostics["speed_lower_bound"] == pytest.approx(9.9)
     r = flutter_speed(ah.single(H), panels=6, method="time", guess=11.0, speed_range=(2.0, 12.0))
     assert r.message.startswith("no flutter below 12 m/s: every run decayed, up to the top of speed_range")
+    assert r.status == "none_in_range"
 
 
 def test_the_bracket_widens_by_doubling_steps(monkeypatch):
@@ -1079,6 +1107,7 @@ def test_low_speeds_do_not_kill_the_linear_search(monkeypatch):
     r = flutter_speed(ah.single(H), panels=10, speed_range=(1.0, 9.0), grid=9, convergence_check=False, rho=4.9)
     assert not r.found and r.message.startswith("already unstable at 5 m/s, the lowest speed searched at which the "
                                                 "step map could be solved (4 grid speeds below it")
+    assert r.status == "unstable_at_low_end"
 
     def never(self, speed, *a, **k):
         raise RuntimeError("no eigenvalue of the linear step map converged")

@@ -85,6 +85,16 @@ class FlutterResult:
     method : "linear", "time" or "theodorsen".
     message : what was found, in words.
     diagnostics : method-specific details (eigenvalues, growth rates, wake length, convergence).
+    status : what the search found, as one word for scripts (also in ``to_dict``):
+
+        - "flutter": an oscillating mode becomes unstable at ``speed`` (``frequency`` > 0);
+        - "divergence": a steady mode does (``frequency`` 0: static divergence);
+        - "none_in_range": the layout is stable over the whole speed range;
+        - "unstable_at_low_end": it is already unstable at the lowest speed searched (lower the range);
+        - "search_stopped": stable up to a speed below the range's top, above which the method cannot
+          search (a short wake's artefact; the time method's run budget): the message says why;
+        - "no_neutral_speed": a mode becomes unstable inside the range, but the tracked spectral radius
+          jumps there instead of crossing 1 (``diagnostics["jump_speed"]``; the CLI's exit status 3).
     """
 
     speed: float | None
@@ -95,25 +105,24 @@ class FlutterResult:
     method: str
     message: str
     diagnostics: dict = field(default_factory=dict)
+    status: str = ""  # "" is derived from speed and frequency (a result found)
+
+    STATUSES = ("flutter", "divergence", "none_in_range", "unstable_at_low_end", "search_stopped", "no_neutral_speed")
+
+    def __post_init__(self) -> None:
+        if not self.status:
+            if self.speed is None:
+                self.status = "none_in_range"
+            else:
+                self.status = "divergence" if self.frequency == 0.0 else "flutter"
+        if self.status not in self.STATUSES:
+            raise ValueError(f"status must be one of {self.STATUSES}, got {self.status!r}")
 
     @property
     def found(self) -> bool:
         """True when a flutter speed was found in the searched range."""
         return self.speed is not None
 
-    @property
-    def status(self) -> str:
-        """What the search found, as one word for scripts (``to_dict``'s "status"):
-
-        - "flutter": an oscillating mode becomes unstable at ``speed`` (``frequency`` > 0);
-        - "divergence": a steady mode does (``frequency`` 0: static divergence);
-        - "no_neutral_speed": a mode becomes unstable inside the range but the tracked spectral radius
-          jumps there instead of crossing 1 (``diagnostics["jump_speed"]``; the CLI's exit status 3);
-        - "none_in_range": the layout is stable over the whole ``speed_range``.
-        """
-        if self.found:
-            return "divergence" if self.frequency == 0.0 else "flutter"
-        return "no_neutral_speed" if "jump_speed" in self.diagnostics else "none_in_range"
 
     #: Units of the result's fields and of the diagnostics of every method, for readers of ``to_dict``
     #: (keys of the time method's per-run records as "diagnostics.runs[].key").
@@ -151,10 +160,10 @@ class FlutterResult:
     }
 
     def to_dict(self) -> dict:
-        """A JSON-serialisable dict (complex numbers as [re, im]), with ``found``, ``status`` and the
-        ``units`` of its fields."""
+        """A JSON-serialisable dict (complex numbers as [re, im]), with ``found`` and the ``units`` of its
+        fields."""
         d = jsonable(dataclasses.asdict(self))
-        d["found"], d["status"] = self.found, self.status  # properties, which asdict leaves out
+        d["found"] = self.found  # a property, which asdict leaves out
         d["units"] = dict(self.UNITS)
         return d
 
@@ -635,7 +644,7 @@ class LinearFlutter:
             return _no_result(self.layout, "linear", f"already unstable at the lowest speed searched, {lo:g} m/s: "
                               f"static divergence at {below[0]:.6g} m/s, below the range",
                               {"panels": self.panels, "wake_chords": self.wake_chords, "rho": self.rho,
-                               "divergence_speeds": [u for u, _ in roots if u <= hi]})
+                               "divergence_speeds": [u for u, _ in roots if u <= hi]}, "unstable_at_low_end")
         mapped = self.divergence(lo, start_vortex=True, hi=hi)
         ahead = [(u, v) for u, v in roots if lo <= u <= hi]
         U_d, v_d = ahead[0] if ahead else (None, None)
@@ -673,10 +682,12 @@ class LinearFlutter:
                     f"already unstable at {solved[0]:.4g} m/s, the lowest speed searched at which the step map could "
                     f"be solved ({len(unsolved)} grid speeds below it, from {unsolved[0]:g} m/s, left out: no "
                     f"eigenvalue of the step map converged there): flutter below {solved[0]:.4g} m/s", diag,
+                    "unstable_at_low_end",
                 )
             return _no_result(
                 self.layout, "linear",
                 f"already unstable at the lowest speed searched, {lo:g} m/s: flutter below {lo:g} m/s", diag,
+                "unstable_at_low_end",
             )
         if not modes or growth[-1] <= 0.0:
             if U_stop is None:
@@ -693,7 +704,20 @@ class LinearFlutter:
                     f"no flutter below {U_stop:.6g} m/s, where the step map with its {self.wake_chords:g}-chord wake "
                     f"diverges though steady flow does not (no static divergence up to {hi:g} m/s): an artefact of "
                     f"the wake's length, above which this map cannot be searched; lengthen wake_chords "
-                    f"(default {DEFAULT_WAKE_CHORDS:g})", diag,
+                    f"(default {DEFAULT_WAKE_CHORDS:g})", diag, "search_stopped",
+                )
+            if U_stop < U_d and abs(U_stop / U_d - 1.0) > 0.2:
+                # The map's first crossing is a short wake's artefact far below steady flow's divergence
+                # (the 0.2 rule below): the search for flutter stopped there, so nothing is known
+                # between it and U_d (wake_chords = 0.1 for the default pair had reported "static
+                # divergence at 18.5 m/s", while its flutter at 7.8 m/s lay in the gap unsearched).
+                diag["map_divergence_speed"] = U_stop
+                return _no_result(
+                    self.layout, "linear",
+                    f"no flutter below {U_stop:.6g} m/s, where the step map with its {self.wake_chords:g}-chord wake "
+                    f"diverges, far below steady flow's static divergence at {U_d:.6g} m/s: an artefact of the "
+                    f"wake's length, above which this map cannot be searched; lengthen wake_chords "
+                    f"(default {DEFAULT_WAKE_CHORDS:g})", diag, "search_stopped",
                 )
             res = self._divergence_result(U_d, v_d, diag, modes[-1] if modes else None)
             # the map's own crossing of the same mode: the root within 20 % (a 20-chord wake moves it
@@ -739,7 +763,7 @@ class LinearFlutter:
                     self.layout, "linear",
                     f"the least stable mode becomes unstable between {a:.6g} and {b:.6g} m/s, but the tracked "
                     f"spectral radius jumps there (|mu| - 1 = {off:.3g} at {U_f:.6g} m/s) instead of crossing 1: "
-                    f"no neutral speed found; narrow speed_range around it or raise grid", diag)
+                    f"no neutral speed found; narrow speed_range around it or raise grid", diag, "no_neutral_speed")
         res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
@@ -848,6 +872,6 @@ class LinearFlutter:
         )
 
 
-def _no_result(layout: Layout, method: str, message: str, diag: dict) -> FlutterResult:
+def _no_result(layout: Layout, method: str, message: str, diag: dict, status: str = "none_in_range") -> FlutterResult:
     nan = (math.nan,) * layout.n
-    return FlutterResult(None, None, nan, nan, nan, method, message, diag)
+    return FlutterResult(None, None, nan, nan, nan, method, message, diag, status)

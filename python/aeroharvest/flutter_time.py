@@ -392,7 +392,7 @@ def time_flutter(
         else:
             diag["linear_speed"] = lin.speed
             if guess is None and not lin.found:
-                return _no_result(layout, "time", f"{lin.message} (linear pre-scan; no runs made)", diag)
+                return _no_result(layout, "time", f"{lin.message} (linear pre-scan; no runs made)", diag, lin.status)
     from_linear = False
     if guess is not None:
         diag["guess_from"] = "given"
@@ -503,17 +503,17 @@ def _search(layout, lo, hi, guess, bracket, sigma, runs, max_runs, rtol, diag):
                               f"speed_range ({listed} m/s)", diag)
         return _no_result(layout, "time", f"no flutter up to {top:.4g} m/s: every run decayed (no bracket within "
                           f"max_runs = {max_runs} runs: {listed} m/s); a flutter speed, if any, lies above "
-                          f"{top:.4g} m/s: raise guess or max_runs", diag)
+                          f"{top:.4g} m/s: raise guess or max_runs", diag, "search_stopped")
     r1 = pos[0]  # the slowest growing run
     below = [r for r in meas if r["speed"] < r1["speed"]]  # all decaying, by the choice of r1
     if not below:
         diag["speed_upper_bound"] = r1["speed"]
         if r1["speed"] <= lo:
             return _no_result(layout, "time", f"flutter speed below {lo:g} m/s, the lowest speed searched: the run "
-                              f"there grew ({listed} m/s)", diag)
+                              f"there grew ({listed} m/s)", diag, "unstable_at_low_end")
         every = "every run grew" if len(pos) == len(meas) else "the slowest run grew"
         return _no_result(layout, "time", f"flutter speed below {r1['speed']:.4g} m/s: {every} (no bracket within "
-                          f"max_runs = {max_runs} runs: {listed} m/s); lower guess or raise max_runs", diag)
+                          f"max_runs = {max_runs} runs: {listed} m/s); lower guess or raise max_runs", diag, "search_stopped")
     r0 = below[-1]
     slope = (r1["sigma"] - r0["sigma"]) / (r1["speed"] - r0["speed"])
     U_f = r0["speed"] - r0["sigma"] / slope

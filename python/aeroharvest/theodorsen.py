@@ -116,7 +116,7 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
     if u_div is not None and u_div < U and u_div <= hi:
         if u_div < lo:
             return _no_result(layout, "theodorsen", f"already unstable at the lowest speed searched, {lo:g} m/s: "
-                              f"static divergence at {u_div:.6g} m/s, below the range", diag)
+                              f"static divergence at {u_div:.6g} m/s, below the range", diag, "unstable_at_low_end")
         D = flutter_matrix(h, u_div, 0.0, rho)
         theta_h = -D[0, 0] / D[0, 1]  # θ̂/ĥ of the static mode (plunge row; V = 0 at ω = 0)
         r = mode_ratios(h, 1.0, complex(theta_h), 0.0)
@@ -127,7 +127,7 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
         return _no_result(layout, "theodorsen", f"no flutter below {hi:g} m/s (and no static divergence)", diag)
     if U < lo:
         return _no_result(layout, "theodorsen", f"already unstable at the lowest speed searched, {lo:g} m/s: "
-                          f"classical flutter at {U:.6g} m/s, below the range", diag)
+                          f"classical flutter at {U:.6g} m/s, below the range", diag, "unstable_at_low_end")
     D = flutter_matrix(h, U, w, rho)
     theta_h = -D[0, 0] / D[0, 1]  # θ̂/ĥ from the plunge row
     volt_h = -1j * w * h.lam / (1j * w * h.C_eq + 1.0 / h.R)
