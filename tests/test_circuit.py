@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import aeroharvest as ah
-from aeroharvest.hamming import ConvergenceError, Hamming
+from aeroharvest.hamming import Hamming
 from aeroharvest.simulate import HAMMING_STABLE_DT_OVER_TAU
 
 H = ah.Harvester.erturk2010()

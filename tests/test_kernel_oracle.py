@@ -8,7 +8,6 @@ scale, vortex_oracle.abs_scale), because a sum that cancels has no meaningful re
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import subprocess

@@ -700,8 +700,6 @@ def _fake_simulate(calls):
 
 
 def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
-    import types
-
     import aeroharvest
     from aeroharvest.sweep import run_point
 
@@ -913,6 +911,7 @@ def test_any_flipped_bit_is_detected_or_harmless(tmp_path_factory, n, seed, wher
     st_ = SweepStore(tmp_path_factory.mktemp("flip"))
     st_.write_point("p", {"seed": seed}, ds)
     good = st_.load_point("p")
+    np.testing.assert_array_equal(good["x"].values, ds["x"].values)  # the intact file reads back
     path = st_.point_path("p")
     raw = bytearray(path.read_bytes())
     raw[int(where * len(raw))] ^= 1 << bit
