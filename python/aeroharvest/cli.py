@@ -955,8 +955,8 @@ def _add_sweep_parser(sub) -> None:
     sw = sub.add_parser("sweep", help="run or resume a sweep over case parameters (SWEEP.toml)")
     sw.add_argument("sweep", help="sweep file: a case plus a [sweep] table")
     sw.add_argument("--store", help="result directory (default: sweep.store of the file)")
-    sw.add_argument("--workers", type=int, help="worker processes (default: one per core)")
-    sw.add_argument("--threads", type=int, help="RAYON_NUM_THREADS per local worker (default: cores / workers)")
+    sw.add_argument("--workers", type=int, help="worker processes of the local pool or --dask cluster, 1 to the cores available (default: one per core; not with --scheduler)")
+    sw.add_argument("--threads", type=int, help="RAYON_NUM_THREADS per local worker, 1 to cores / workers (default: cores / workers)")
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
     where.add_argument("--dask", action="store_true", help="run on a local dask.distributed cluster")
@@ -1007,7 +1007,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="simulate a case (default: the paper's two harvesters at d/b = 1, 8.7 m/s)")
     run.add_argument("case", nargs="?", help="TOML case file (default: the paper's case)")
     run.add_argument("--steps", type=int, default=None,
-                     help="override the number of steps (the case's wake snapshots past it are dropped, and the "
+                     help="override the number of steps, 1 to 10,000,000 (the case's wake snapshots past it are dropped, and the "
                           "last step is snapshotted instead); with --resume, the step to run on to (extends a run "
                           "kept by --keep-checkpoint)")
     run.add_argument("--out", default=None, metavar="DIR",
@@ -1032,9 +1032,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="keep the checkpoint when the run completes (it then holds the last step), so that "
                           "`run --resume --steps N` can extend the run later; by default it is deleted")
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
-                     help="save the full state every K steps (default 500)")
+                     help="save the full state every K steps, 1 to 10,000,000 (default 500)")
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
-                     help="and at least every T seconds of wall time (default 120)")
+                     help="and at least every T seconds of wall time, T > 0 (default 120)")
     run.set_defaults(func=_run)
     fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: the paper's default case (two Erturk "
                                         "harvesters at d/b = 1), linear UVLM")
@@ -1044,17 +1044,19 @@ def build_parser() -> argparse.ArgumentParser:
                          "layout.spacing_b=3 --set flutter.speed_range=[5,12]")
     fl.add_argument("--method", choices=("linear", "time", "theodorsen"), default=None,
                     help="linear (default), time or theodorsen; overrides the case file's [flutter] method")
-    fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file (default 2, as the paper's default case)")
+    fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file, 1 to 256 (default 2, as the paper's default case)")
     fl.add_argument("--spacing-b", type=float, default=None,
-                    help="vertical spacing d/b without a case file (default 1)")
+                    help="vertical spacing d/b without a case file, > 0 (default 1)")
     fl.add_argument("--mode-phase", choices=("in-phase", "anti-phase"), default=None,
                     help="two harvesters, linear method: the flutter of that mode family only")
-    fl.add_argument("--panels", type=int, default=None, help="elements per plate (default 30)")
+    fl.add_argument("--panels", type=int, default=None,
+                    help="elements per plate, 2 to 1000; linear: panels x wake chords <= 50,000 (default 30)")
     fl.add_argument("--wake-chords", type=float, default=None,
-                    help=f"linearised wake length in chords (linear method; default {FLUTTER_WAKE_CHORDS:g})")
-    fl.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), default 1.225")
+                    help=f"linearised wake length in chords, > 0, at least 2 wake vortices per plate at the top speed "
+                         f"(linear method; default {FLUTTER_WAKE_CHORDS:g})")
+    fl.add_argument("--rho", type=float, default=None, help="air density (kg/m^3), in (0, 100000]; default 1.225")
     fl.add_argument("--speed-range", type=float, nargs=2, metavar=("LO", "HI"),
-                    help="speeds searched (m/s; default {:g} {:g})".format(*DEFAULT_SPEED_RANGE))
+                    help="speeds searched (m/s), 0.001 <= LO < HI <= 10000 (default {:g} {:g})".format(*DEFAULT_SPEED_RANGE))
     fl.add_argument("--json", action="store_true", help="print the result as JSON")
     fl.set_defaults(func=_flutter)
     rep = sub.add_parser("reproduce", help="reproduce the paper's tables and figures (paper beside ours)",
