@@ -46,18 +46,20 @@ class Harvester:
 
     Attributes
     ----------
-    m : airfoil mass (kg/m).
-    m_f : fixture mass, plunge only (kg/m).
-    I_p : pitch inertia about the reference point (kg m).
-    b : semichord (m); the chord is 2b.
-    a : reference point (spring joint) at b(1 + a) aft of the leading edge; -0.5 is the quarter chord.
-    x_theta : mass centre aft of the reference point by x_theta·b.
-    span : span l (m), which enters the electromechanical term λ/l.
-    k_h, k_theta : plunge (N/m²) and pitch (N) stiffness.
-    d_h, d_theta : plunge (N s/m²) and pitch (N s) damping.
-    lam : electromechanical coupling λ (N/V).
-    C_eq : equivalent capacitance of the piezo layers (F).
-    R : load resistance (Ω).
+    m : airfoil mass (kg/m), > 0.
+    m_f : fixture mass, plunge only (kg/m), ≥ 0.
+    I_p : pitch inertia about the reference point (kg m), > (m x_θ b)²/(m + m_f) (a positive-definite
+        mass matrix).
+    b : semichord (m), > 0; the chord is 2b.
+    a : reference point (spring joint) at b(1 + a) aft of the leading edge (dimensionless, in
+        semichords; in [-1, 1]); -0.5 is the quarter chord.
+    x_theta : mass centre aft of the reference point by x_theta·b (dimensionless, in semichords; any sign).
+    span : span l (m), > 0, which enters the electromechanical term λ/l.
+    k_h, k_theta : plunge (N/m²) and pitch (N) stiffness, > 0.
+    d_h, d_theta : plunge (N s/m²) and pitch (N s) damping, ≥ 0.
+    lam : electromechanical coupling λ (N/V), ≥ 0.
+    C_eq : equivalent capacitance of the piezo layers (F), > 0.
+    R : load resistance (Ω), > 0.
     """
 
     m: float = 1.7799
