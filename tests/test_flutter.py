@@ -155,6 +155,14 @@ def test_a_short_wakes_crossing_far_below_steady_divergence_is_not_a_divergence_
     assert "far below steady flow's static divergence at 18.5181 m/s" in r.message and "artefact" in r.message
     # a wake long enough finds the flutter, below the map's crossing
     assert flutter_speed(pair, panels=30, wake_chords=4.0, convergence_check=False).speed == pytest.approx(7.78, abs=0.01)
+    # damped so that it does not flutter, with a 1-chord wake the pair's divergence is found (the map's
+    # crossing at 16.54 m/s lies within 20 % of it), and that flutter was searched only up to 16.54 is said
+    damped = ah.vertical(H.replace(d_h=200.0), 2, H.b)
+    r = flutter_speed(damped, panels=30, wake_chords=1.0)
+    assert r.status == "divergence" and r.speed == pytest.approx(18.5181, abs=1e-4)
+    assert r.diagnostics["flutter_searched_to"] == r.diagnostics["map_divergence_speed"] == r.diagnostics["grid_speeds"][-1]
+    assert 16.0 < r.diagnostics["flutter_searched_to"] < 17.0
+    assert r.diagnostics["note"].startswith("flutter searched up to 16.5376 m/s only (10.7 % below the divergence)")
 
 
 # ---------------------------------------------------------------- analytic checks of the pieces
@@ -638,6 +646,7 @@ def test_static_divergence_is_thin_airfoil_theorys_and_the_maps_converges_to_it(
         r = flutter_speed(ah.single(H.replace(a=0.0)), panels=panels, wake_chords=chords)
         assert r.found and r.frequency == 0.0 and r.message.startswith("static divergence at "), chords
         assert r.status == "divergence" and r.to_dict()["status"] == "divergence"
+        assert "flutter_searched_to" not in r.diagnostics  # the map crosses above: searched up to U_d
         assert r.speed == pytest.approx(u_d, rel=1e-13) and r.diagnostics["wake_doubling_change"] == 0.0
         maps[chords] = r.diagnostics["map_divergence_speed"]
     err = {c: u / u_d - 1.0 for c, u in maps.items()}

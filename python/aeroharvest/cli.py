@@ -610,6 +610,8 @@ def _flutter(args: argparse.Namespace) -> int:
             print("a steady state, whose starting vortex is infinitely far: no wake length changes it"
                   + (f" (the step map with its {res.diagnostics['wake_chords']:g}-chord wake crosses at {u_map:.6g} m/s, "
                      f"{100 * (u_map / res.speed - 1):+.3g} %)" if u_map else ""))
+            if "note" in res.diagnostics:  # the search for flutter stopped short of the divergence
+                print(res.diagnostics["note"])
         elif isinstance(ch, float) and math.isfinite(ch):
             print(f"wake {res.diagnostics['wake_chords']:g} chords; doubling it changes U_F by {100 * ch:+.2e} %")
         elif isinstance(ch, float):

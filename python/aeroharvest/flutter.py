@@ -136,7 +136,7 @@ class FlutterResult:
         "diagnostics.grid_speeds": "m/s", "diagnostics.grid_growth_rates": "1/s",
         "diagnostics.unsolved_speeds": "m/s",
         "diagnostics.bracket_speeds": "m/s", "diagnostics.bracket_growth_rates": "1/s",
-        "diagnostics.jump_speed": "m/s", "diagnostics.jump_radius": "1 (|mu| - 1 of the step map)",
+        "diagnostics.jump_speed": "m/s", "diagnostics.flutter_searched_to": "m/s", "diagnostics.jump_radius": "1 (|mu| - 1 of the step map)",
         "diagnostics.eigenvalues": "1 (eigenvalues of the step map, per step; complex as [re, im])",
         "diagnostics.growth_rates": "1/s", "diagnostics.frequencies": "Hz",
         "diagnostics.plunge_amplitude": "1 (relative to the largest plunge)", "diagnostics.plunge_phase_deg": "degree",
@@ -726,6 +726,12 @@ class LinearFlutter:
             near = [(u, v) for u, v in mapped if abs(u / U_d - 1.0) <= 0.2]
             res.diagnostics["map_divergence_speed"] = (
                 max(near, key=lambda r: abs(r[1] @ v_d) / np.linalg.norm(r[1]))[0] if near else None)
+            if U_stop < U_d:  # the map's own crossing ended the search for flutter short of U_d: said
+                res.diagnostics["flutter_searched_to"] = U_stop
+                res.diagnostics["note"] = (
+                    f"flutter searched up to {U_stop:.6g} m/s only ({100 * (1 - U_stop / U_d):.3g} % below the "
+                    f"divergence), where the step map with its {self.wake_chords:g}-chord wake diverges; a longer "
+                    f"wake_chords searches closer to it")
             if convergence_check:  # a steady state's starting vortex is infinitely far: no wake in it
                 res.diagnostics["speed_wake_doubled"] = U_d
                 res.diagnostics["wake_doubling_change"] = 0.0
