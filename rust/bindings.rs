@@ -164,6 +164,18 @@ fn lengths_in_range(arrays: &[(&str, &[Vec<f64>])], delta: f64) -> PyResult<()> 
     within("delta", &[delta], 0.0)
 }
 
+/// δ as the kernels take it: a δ whose square is subnormal (δ < 2⁻⁵¹¹ ≈ 1.5e-154 in the call's unit)
+/// is 0. Its square had made Γ/δ² overflow for a coincident pair (a vortex and itself, a target on a
+/// source), whose term is 0 (Δx = Δy = 0): 0·∞ = NaN; it changes any other term by δ²/r², below
+/// round-off unless the pair is nearer than ~2e-146, where δ² has lost its precision anyway.
+fn kernel_delta(delta: f64) -> f64 {
+    if delta * delta < f64::MIN_POSITIVE {
+        0.0
+    } else {
+        delta
+    }
+}
+
 /// Velocity (M, 2) induced at `targets` (M, 2) by point vortices at `sources` (N, 2) of circulation
 /// `gamma` (N,), clockwise positive, with Krasny core `delta` (m). `method` is "direct", "fmm" (fast
 /// multipole, max error ≤ tol·S with S the largest sum of the terms' sizes at a target; tol·max|u|
@@ -186,6 +198,7 @@ fn induced_velocity<'py>(
     let s = columns("sources", &sources, 2)?;
     let g = vector("gamma", &gamma)?;
     lengths_in_range(&[("targets", &t), ("sources", &s)], delta)?;
+    let delta = kernel_delta(delta);
     if g.len() != s[0].len() {
         return Err(PyValueError::new_err(format!(
             "gamma has length {} but sources has {} rows",
@@ -234,6 +247,7 @@ fn self_induced_velocity<'py>(
     let p = columns("points", &points, 2)?;
     let g = vector("gamma", &gamma)?;
     lengths_in_range(&[("points", &p)], delta)?;
+    let delta = kernel_delta(delta);
     if g.len() != p[0].len() {
         return Err(PyValueError::new_err(format!(
             "gamma has length {} but points has {} rows",

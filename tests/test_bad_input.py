@@ -221,7 +221,10 @@ def test_raw_self_induced_velocity_raises_or_returns(p, g, d):
 def _valid_odd_layout(draw, rows, cols):
     """A valid float64 array of shape (rows, cols) with a finite value in each entry, laid out as the
     fuzz tests above lay theirs out (C order, reversed, Fortran order)."""
-    a = draw(arrays(np.float64, (rows, cols) if cols else (rows,), elements=st.floats(-10.0, 10.0)))
+    # ordinary magnitudes (0, or 1e-3 to 10 m): a coordinate of 1e-237 makes a cloud that the public
+    # functions sum in another unit and the raw core, by contract, does not (their sums then differ)
+    ordinary = st.one_of(st.just(0.0), st.floats(1e-3, 10.0), st.floats(-10.0, -1e-3))
+    a = draw(arrays(np.float64, (rows, cols) if cols else (rows,), elements=ordinary))
     if draw(st.booleans()):
         a = a[::-1].copy()[::-1]  # a negative stride over the same values
     if a.ndim == 2 and draw(st.booleans()):
@@ -230,7 +233,8 @@ def _valid_odd_layout(draw, rows, cols):
 
 
 @settings(max_examples=60, deadline=None)
-@given(data=st.data(), m=st.integers(0, 6), n=st.integers(0, 6), d=st.floats(0.0, 0.25))
+@given(data=st.data(), m=st.integers(0, 6), n=st.integers(0, 6),
+       d=st.one_of(st.just(0.0), st.floats(1e-140, 0.25), st.floats(0.0, 1.4e-154)))
 def test_the_fuzzed_functions_return_for_valid_input_in_any_layout(data, m, n, d):
     # The fuzz tests above accept any error; here the same layouts of valid input must give the
     # velocities (a function that refused everything would pass those, not this).
@@ -245,6 +249,26 @@ def test_the_fuzzed_functions_return_for_valid_input_in_any_layout(data, m, n, d
     for out in (_core.self_induced_velocity(s, g, d), ah.self_induced_velocity(s, g, d)):
         _check(out, n)
         np.testing.assert_array_equal(out, own)
+
+
+@pytest.mark.parametrize("delta", [5e-324, 2.455e-159, 1.4e-154])
+@pytest.mark.parametrize("at", [(0.0, 0.0), (1.0, 1.0), (-7.5, 3.0)])
+def test_a_delta_whose_square_is_subnormal_leaves_coincident_pairs_at_zero(delta, at):
+    # A vortex on itself (or a target on a source) adds nothing for any δ: Γ/δ² had overflowed for a
+    # subnormal δ², and 0·inf gave NaN (the raw core) or "beyond double precision" (the public
+    # functions); at the origin the unit had been taken from δ alone, and Γ overflowed in it (found
+    # by the fuzz test above, in about a third of its seeds).
+    p, g = np.array([at, (at[0] + 1.0, at[1])]), np.array([1.0, -2.0])
+    want = ah.self_induced_velocity(p, g, 0.0, method="direct")
+    # v = −Γ Δx/(2π r²): at the first, Γ = −2 one metre downstream (Δx = −1); at the second, Γ = 1 upstream
+    assert want[0, 1] == pytest.approx(-2.0 / (2.0 * np.pi)) and want[1, 1] == pytest.approx(-1.0 / (2.0 * np.pi))
+    for out in (_core.self_induced_velocity(p, g, delta), ah.self_induced_velocity(p, g, delta),
+                ah.self_induced_velocity(p, g, delta, method="fmm")):
+        np.testing.assert_allclose(out, want, rtol=1e-15, atol=0.0)
+    one = np.array([at])
+    for out in (_core.self_induced_velocity(one, g[:1], delta), ah.self_induced_velocity(one, g[:1], delta),
+                _core.induced_velocity(one, one, g[:1], delta), ah.induced_velocity(one, one, g[:1], delta)):
+        np.testing.assert_array_equal(out, np.zeros((1, 2)))
 
 
 @pytest.mark.parametrize("call,name", [

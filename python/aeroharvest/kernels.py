@@ -50,7 +50,10 @@ forms Γ/(r² + δ²) for each pair, so with δ = 0 two vortices nearer than abo
 metres for ordinary clouds) are out of its range: a term beyond the double range (Γ/r² > 1.8e308,
 even where the velocity itself would fit) is a ValueError; a pair whose r² is subnormal loses
 precision, and one whose r² underflows to zero counts as coincident (no contribution), as the
-self-term does.
+self-term does. A δ whose square is subnormal in that unit (δ below 2⁻⁵¹¹ ≈ 1.5e-154) is taken as 0:
+its Γ/δ² had overflowed on coincident pairs (0·∞), and it moves no other term by more than round-off
+unless the pair is nearer than ~1e-146. A coincident pair's term is 0 whenever Γ/δ² fits a double;
+with a δ just above 1.5e-154 and a large Γ it does not, and the sum is the ValueError above.
 """
 
 from __future__ import annotations
@@ -112,9 +115,10 @@ _SCALE_EXPONENTS = (-64, 64)
 
 def _exponent(*arrays: np.ndarray, delta: float) -> int:
     """The power of two to divide lengths (and circulations) by, 0 for ordinary clouds."""
-    size = max([delta] + [float(np.abs(a).max()) for a in arrays if a.size])
-    if size == 0.0:
-        return 0
+    extent = max([0.0] + [float(np.abs(a).max()) for a in arrays if a.size])
+    if extent == 0.0:  # every point at the origin: every pair coincident, every term 0 in any unit
+        return 0  # (a unit from a tiny δ alone had made Γ overflow: one vortex at 0, δ = 5e-324)
+    size = max(delta, extent)
     e = int(np.frexp(size)[1])
     return 0 if _SCALE_EXPONENTS[0] <= e <= _SCALE_EXPONENTS[1] else e
 
