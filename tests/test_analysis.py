@@ -728,6 +728,34 @@ def test_result_mean_power_labels_a_plain_mean_as_one():
         r.mean_power(1.0, whole_cycles="no")
 
 
+def test_result_mean_power_defaults_to_the_last_quarter_and_says_its_samples():
+    # (a review's mutants: the default's 0.75 and the window's end had changed unseen)
+    from aeroharvest.results import Result
+
+    ds = _five_hz()  # 0 .. 3.999 s
+    t = ds["time"].values
+    mp = Result(ds).mean_power()
+    t0 = t[t >= t[0] + 0.75 * (t[-1] - t[0])][0]
+    assert mp.attrs["long_name"] == f"mean power over the whole cycles in {t0:.4g}..{t[-1]:.4g} s"
+    # the power of V = 100 sin(ωt) over R = 100 kΩ: 100²/2/1e5 W, whole cycles exactly
+    np.testing.assert_allclose(mp.values, 0.05, rtol=1e-6)
+    got = an.mean_power(ds, window=(1.0005, 2.5005))
+    m = (t >= 1.0005) & (t <= 2.5005)
+    assert got.window == (t[m][0], t[m][-1]) and got.window[1] < 2.5005  # the samples' bounds, not the ask
+
+
+def test_a_window_of_two_samples_and_a_zero_load_are_refused():
+    ds = _five_hz(0.1)
+    t = ds["time"].values
+    with pytest.raises(ValueError, match="fewer than 3 samples"):
+        an.mean_power(ds, window=(t[10], t[11]))
+    an.mean_power(ds, window=(t[10], t[12]), whole_cycles=False)  # 3 samples: a mean
+    V = ds["V"].values
+    zero = synthetic_ds(t, ds["theta"].values, V, R=(0.0, 100e3))
+    with pytest.raises(ValueError, match=r"harvester R must be > 0 ohm"):
+        an.mean_power(zero)
+
+
 def test_result_mean_power_of_a_constant_power_is_labelled_a_plain_mean():
     import aeroharvest as ah
 
