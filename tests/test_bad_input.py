@@ -523,9 +523,38 @@ def test_a_huge_bad_value_is_quoted_shortened():
     ({"R": 1e-320}, r"1/\(R C_eq\)"),
     ({"span": 1e-320}, r"lam/\(span \(m \+ m_f\)\)"),
     ({"k_theta": 1e300, "I_p": 1e-10, "x_theta": 0.0}, "k_theta/I_p"),
+    # one case per remaining rate (a review's mutants had zeroed them unseen)
+    ({"k_h": 1e300, "m": 1e-10, "m_f": 0.0, "x_theta": 0.0}, r"k_h/\(m \+ m_f\)"),
+    ({"d_h": 1e300, "k_h": 1e-300, "m": 1e-10, "m_f": 0.0, "x_theta": 0.0}, r"d_h/\(m \+ m_f\)"),
+    ({"d_theta": 1e300, "k_theta": 1e-300, "I_p": 1e-10, "x_theta": 0.0}, "d_theta/I_p"),
+    ({"lam": 1e300, "span": 1e-10}, r"lam/\(span \(m \+ m_f\)\)"),
+    ({"lam": 1e10, "C_eq": 1e-300, "R": 1e300}, r"lam/\(span C_eq\)"),
+    ({"lam": 1e160, "C_eq": 1.0, "R": 1.0, "m": 1e-5, "m_f": 0.0, "span": 1e10, "x_theta": 0.0},
+     r"lam\^2/\(span C_eq \(m \+ m_f\)\)"),
 ])
 def test_harvester_parameters_too_far_apart_are_refused(changes, expr):
     """Each field in range but a rate of the equations of motion beyond the double range: a
     ValueError naming it, not a ZeroDivisionError or LinAlgError inside simulate or flutter_speed."""
     with pytest.raises(ValueError, match=rf"^Harvester: {expr} overflows the double range"):
         ah.Harvester.erturk2010().replace(**changes)
+
+
+@pytest.mark.parametrize("name", ["m", "I_p", "b", "span", "k_h", "k_theta", "C_eq", "R"])
+def test_a_harvester_parameter_that_must_be_positive_is_refused_at_zero(name):
+    # 0 had to be refused by the range check itself (R = 0 would divide by zero further on)
+    with pytest.raises(ValueError, match=rf"^Harvester\.{name} must be > 0 "):
+        ah.Harvester.erturk2010().replace(**{name: 0.0})
+
+
+def test_the_harvester_range_boundaries():
+    h = ah.Harvester.erturk2010()
+    for a in (-1.0, 1.0):  # the chord's ends are allowed
+        assert h.replace(a=a).a == a
+    with pytest.raises(ValueError, match=r"^Harvester\.a must lie in \[-1, 1\]"):
+        h.replace(a=1.0 + 1e-12)
+    for name in ("m_f", "d_h", "d_theta", "lam"):
+        assert getattr(h.replace(**{name: 0.0}), name) == 0.0
+    i_min = (h.m * h.x_theta * h.b) ** 2 / (h.m + h.m_f)
+    with pytest.raises(ValueError, match="positive-definite mass matrix"):
+        h.replace(I_p=i_min)  # singular: refused
+    assert h.replace(I_p=i_min * (1 + 1e-9)).I_p > i_min
