@@ -533,6 +533,21 @@ def test_reproduce_writes_table_and_figure(tmp_path):
     md = (tmp_path / "table3.md").read_text()
     assert "Theodorsen" in md and "| 10 |" in md
     assert (tmp_path / "table3.csv").read_text().count("\n") == 3
+    # every difference is (ours − paper)/paper in %, and the speed's against Theodorsen's (a review's
+    # mutants of the sign, the factor 100 and the denominator had passed the ±0.1 % check above)
+    th = rows[-1]["speed_ours"]
+    for name in ("speed", "pitch_plunge", "voltage_plunge", "power_plunge"):
+        ours, paper = rows[0][f"{name}_ours"], rows[0][f"{name}_paper"]
+        assert rows[0][f"{name}_diff_pct"] == pytest.approx(100.0 * (ours - paper) / paper, rel=1e-12)
+    assert rows[0]["speed_vs_theodorsen_pct"] == pytest.approx(100.0 * (rows[0]["speed_ours"] - th) / th, rel=1e-12)
+    assert rows[0]["speed_vs_theodorsen_pct"] < 0.0  # the lattice's speed lies below Theodorsen's
+    two = reproduce.table3(tmp_path / "two", panels=(6, 8), progress=False)
+    u6, u8 = two[0]["speed_ours"], two[1]["speed_ours"]
+    u_inf = (8 * u8 - 6 * u6) / 2  # U(N) ≈ U∞ − c/N through both meshes
+    assert u6 < u8 < u_inf  # the speed converges from below
+    md = (tmp_path / "two" / "table3.md").read_text()
+    assert (f"Richardson extrapolation of N = 6 and 8 (error ∝ 1/N): {u_inf:.4f} m/s, "
+            f"{100 * (u_inf - th) / th:+.3f} % from Theodorsen.") in md
     rows = reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
     assert len(rows) == 2
     for r in rows:  # the array flutters with the lower of its two mode families, and says which
