@@ -669,3 +669,37 @@ def test_a_resume_to_the_checkpoint_step_says_the_run_now_ends_there(tmp_path, c
     assert "written again" not in out
     assert f"the run now ends at step {step}; `--resume --steps 60` goes on to its first end" in out
     assert Result.load(tmp_path / "result.nc").ds.attrs["steps_completed"] == step
+
+
+@pytest.mark.parametrize("signum, status", [(15, 143), (1, 129)])
+def test_reproduce_and_sweep_return_the_signals_exit_status(tmp_path, capsys, monkeypatch, signum, status):
+    # A SIGTERM (SIGHUP) that stopped the reproduction's or a sweep's runs is the command's exit status
+    # 128 + signal (a review's mutants that returned 1 or 130 had passed); a full disk is 4.
+    from pathlib import Path
+
+    from aeroharvest import reproduce, sweep
+    from aeroharvest.sweep import StoreWriteError, SweepTerminated
+
+    def terminated(*args, **kwargs):
+        raise SweepTerminated(signum)
+
+    monkeypatch.setattr(reproduce, "table3", terminated)
+    assert cli.main(["reproduce", "table3", "--out", str(tmp_path / "r")]) == status
+    assert "terminated (SIG" in capsys.readouterr().err
+    sweep_file = Path(__file__).resolve().parents[1] / "cases" / "demo-sweep.toml"
+    monkeypatch.setattr(sweep, "run_sweep", terminated)
+    assert cli.main(["sweep", str(sweep_file), "--store", str(tmp_path / "s"), "--no-progress"]) == status
+    assert "the finished points are in the store" in capsys.readouterr().err
+
+    def full(*args, **kwargs):
+        raise StoreWriteError("no space left on device")
+
+    monkeypatch.setattr(sweep, "run_sweep", full)
+    assert cli.main(["sweep", str(sweep_file), "--store", str(tmp_path / "s"), "--no-progress"]) == 4
+    assert "the points written before are kept" in capsys.readouterr().err
+
+    def disk(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(reproduce, "table3", disk)
+    assert cli.main(["reproduce", "table3", "--out", str(tmp_path / "r")]) == 4
