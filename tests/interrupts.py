@@ -22,13 +22,17 @@ def crash_after_convections(monkeypatch, n, run):
     monkeypatch.setattr(aero.Aerodynamics, "convect", orig)
 
 
-def deaf_and_idle(_=None):
+def deaf_and_idle(ready=None):
     """A pool worker that records SIGTERM and then waits without CPU for ever, as a worker blocked on
-    the pool's queue lock does (the lock of a worker terminated while it read the queue)."""
+    the pool's queue lock does (the lock of a worker terminated while it read the queue). ``ready``:
+    a file made once the handler is in place."""
     import signal
     import threading
+    from pathlib import Path
 
     signal.signal(signal.SIGTERM, lambda *a: None)
+    if ready is not None:
+        Path(ready).touch()
     threading.Event().wait()
 
 
@@ -77,6 +81,7 @@ def checkpoint_at_signal(path, seconds=1.5):
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, handle)
+    Path(f"{path}.ready").touch()  # the handlers are in place
     while not got:  # computing
         sum(range(1000))
     t0 = time.monotonic()

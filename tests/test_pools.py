@@ -35,16 +35,20 @@ def test_the_packages_exceptions_cross_a_process_pool_unchanged(err):
         assert back.code == err.code == 128 + err.signal
 
 
-def test_a_stopped_pool_kills_a_worker_that_outlives_sigterm():
+def _wait_for(*files, timeout=60.0):
+    t0 = time.monotonic()
+    while not all(f.exists() for f in files):  # a loaded host can take seconds to spawn and import
+        assert time.monotonic() - t0 < timeout, f"{files} not made in {timeout} s"
+        time.sleep(0.05)
+
+
+def test_a_stopped_pool_kills_a_worker_that_outlives_sigterm(tmp_path):
     """A worker that takes SIGTERM and then waits without CPU (as on a dead worker's queue lock) is
     killed after it stalls, not left running after us."""
     ex = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-    ex.submit(deaf_and_idle)
-    t0 = time.monotonic()
-    while not ex._processes and time.monotonic() - t0 < 30:
-        time.sleep(0.05)
+    ex.submit(deaf_and_idle, str(tmp_path / "ready"))
+    _wait_for(tmp_path / "ready")  # its handler is in place (a fixed 2 s wait had been short under load)
     (proc,) = list(ex._processes.values())
-    time.sleep(2.0)  # the worker has imported and installed its handler
     t0 = time.monotonic()
     _stop_pool(ex, grace_s=8.0)
     took = time.monotonic() - t0
@@ -52,13 +56,65 @@ def test_a_stopped_pool_kills_a_worker_that_outlives_sigterm():
     assert took < 6.0  # the stall (1 s of CPU standing still) ended it, not the 8 s grace
 
 
+def test_a_stopped_pool_lets_a_checkpointing_worker_finish_beside_an_idle_one(tmp_path):
+    """The stop SIGTERMs every worker, waits while any of them still works (the one writing its
+    checkpoint, 2 s of CPU) though another stands idle, and only then kills what is left; a review's
+    mutants (no SIGTERM, no grace, kill once any worker stalls) each lost the checkpoint."""
+    from interrupts import checkpoint_at_signal
+
+    ck, ready = tmp_path / "run.checkpoint", tmp_path / "idle.ready"
+    ex = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"))
+    busy = ex.submit(checkpoint_at_signal, (str(ck), 2.0))
+    ex.submit(deaf_and_idle, str(ready))
+    _wait_for(ready, tmp_path / "run.checkpoint.ready")
+    procs = list(ex._processes.values())
+    t0 = time.monotonic()
+    _stop_pool(ex)  # its default grace, 10 s
+    took = time.monotonic() - t0
+    assert ck.is_file() and ck.read_text() == f"written after [{int(signal.SIGTERM)}]"
+    assert busy.exception() is not None  # the point ended by its signal, not as a result
+    assert not any(p.is_alive() for p in procs)
+    assert 2.0 <= took < 8.0  # the checkpoint's 2 s, then the idle one's 1 s stall: not the 10 s grace
+
+
+def test_cpu_seconds_reads_this_process_cpu_time():
+    from aeroharvest.sweep import _cpu_seconds
+
+    import os
+
+    before = _cpu_seconds(os.getpid())
+    t0 = time.process_time()
+    while time.process_time() - t0 < 0.5:
+        sum(range(1000))
+    after = _cpu_seconds(os.getpid())
+    assert before is not None and 0.3 <= after - before <= 5.0  # clock ticks of 10 ms
+
+
+def test_a_pool_worker_dies_with_its_parent():
+    """_init_worker (every local pool's initializer) asks Linux for SIGKILL when the parent dies."""
+    import subprocess
+    import sys
+
+    code = ("import ctypes; from aeroharvest.sweep import _init_worker; _init_worker(1); "
+            "v = ctypes.c_int(); ctypes.CDLL(None).prctl(2, ctypes.byref(v)); print(v.value)")  # PR_GET_PDEATHSIG
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and int(out.stdout) == int(signal.SIGKILL), out.stderr
+
+
 def test_run_many_stops_at_sigterm_and_cancels_the_points_not_started():
     """SIGTERM while run_many waits is a SweepTerminated (status 143) once it next checks, and the
     points not yet started never run."""
+    ran = []
+
+    def point(p):
+        ran.append(p)
+        return terminate_self_at(p)
+
     with ThreadPoolExecutor(2) as ex:
         with pytest.raises(SweepTerminated) as info:
-            pf.run_many(terminate_self_at, range(200), executor=ex, progress=False)
+            pf.run_many(point, range(200), executor=ex, progress=False)
     assert info.value.code == 143 and info.value.signal == signal.SIGTERM
+    assert len(ran) < 50  # the rest were cancelled (4 ran: a signal is seen within 0.25 s)
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
 
 
