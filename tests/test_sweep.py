@@ -1217,6 +1217,11 @@ def test_sweep_flutter_options_are_checked_when_the_file_loads(tmp_path):
     bad("method = 'time'\nguess = 25.0", "sweep.flutter.guess", "within speed_range [2, 20]")
     bad("method = 'time'\nduration = 0.5", "sweep.flutter.duration", "longer than skip = 1 s")
     bad("method = 'time'\nq0 = [[0.001, 0.0]]", "sweep.flutter.q0", "[h (m), theta (rad), V (V)]")
+    # the boundaries (a review's mutants): a NaN in q0 and a duration equal to skip are refused
+    bad("method = 'time'\nq0 = [[nan, 0.0, 0.0], [0.0, 0.0, 0.0]]", "sweep.flutter.q0", "finite numbers")
+    bad("method = 'time'\nduration = 1.0", "sweep.flutter.duration", "longer than skip = 1 s")
+    bad("grid = 25\nxtol = 0.7500001", "sweep.flutter.xtol", "at most the grid spacing")
+    bad("method = 'time'\nguess = 20.000001", "sweep.flutter.guess", "within speed_range [2, 20]")
     # and against each point's case
     bad("method = 'time'\nq0 = [[0.001, 0.0, 0.0]]", "point 0", "sweep.flutter.q0", "n = 2")
     bad("method = 'theodorsen'", "point 0", "one harvester", "n = 2")
@@ -1235,6 +1240,12 @@ def test_sweep_flutter_options_are_checked_when_the_file_loads(tmp_path):
     p.write_text("[layout]\nspacing_b = 1.0\n[flutter]\nmethod = 'time'\n")
     with pytest.raises(CaseError, match="this is a flutter case .* `aeroharvest flutter "):
         load_sweep(p)
+    # ... and what lies on them is accepted: a guess at the range's end, an xtol of the grid's spacing
+    for ok in ("method = 'time'\nguess = 20.0", "grid = 25\nxtol = 0.75", "method = 'time'\nduration = 1.5"):
+        p.write_text("[numerics]\npanels = 10\n[layout]\nkind = 'vertical'\nspacing_b = 1.0\n"
+                     f"[sweep]\nkind = 'flutter'\nstore = 'out'\n[sweep.flutter]\n{ok}\n"
+                     "[sweep.grid]\n'layout.spacing_b' = [4.0]\n")
+        assert load_sweep(p).kind == "flutter", ok
     # Good tables load (the shipped fig8 files: tests/test_case.py), with None for a default from Python.
     base = Case.from_dict({"layout": {"kind": "vertical", "spacing_b": 1.0}, "numerics": {"panels": 10}}, for_simulation=False)
     sw = Sweep.grid(base, {"layout.spacing_b": [1.0, 2.0]}, kind="flutter",
