@@ -102,6 +102,31 @@ def test_damaged_checkpoint_is_a_clear_error(tmp_path):
         ah.resume(tmp_path / "result.nc")
 
 
+def test_a_checkpoint_short_of_a_variable_or_of_iterations_is_a_clear_error(tmp_path):
+    # A well-formed file (valid checksum) whose content is incomplete: a CheckpointError naming what is
+    # wrong, not a KeyError or a run resumed with a record of the wrong length (a review's mutants).
+    import io
+
+    import xarray as xr
+
+    from aeroharvest.integrity import write_netcdf
+
+    ck = tmp_path / "ck.nc"
+    ah.simulate(layout(), 9.0, 60, checkpoint=ck, checkpoint_every=20, **dict(CASE, snapshots=[0, 50]))
+    with xr.open_dataset(io.BytesIO(ck.read_bytes().split(b"\naeroharvest-sha256:")[0]), engine="h5netcdf") as ds:
+        ds = ds.load()
+    write_netcdf(ds.drop_vars("wake_gamma"), tmp_path / "no_gamma.nc")
+    with pytest.raises(CheckpointError, match=r"no_gamma.nc: incomplete checkpoint, missing \['wake_gamma'\]"):
+        load_checkpoint(tmp_path / "no_gamma.nc")
+    short = ds.isel({ds["iterations"].dims[0]: slice(0, -1)}) if ds["iterations"].dims[0] != "time" else None
+    if short is None:  # iterations shares the records' dimension: cut it alone
+        short = ds.assign(iterations=(("it",), ds["iterations"].values[:-1]))
+    write_netcdf(short, tmp_path / "short.nc")
+    with pytest.raises(CheckpointError, match="records do not match the checkpoint step"):
+        load_checkpoint(tmp_path / "short.nc")
+    assert load_checkpoint(ck).step == 60  # the intact file loads
+
+
 SCRIPT = """
 import sys, aeroharvest as ah
 h = ah.Harvester.erturk2010()
