@@ -1708,6 +1708,52 @@ def test_sigterm_stops_a_sweep_with_its_index_written(tmp_path, monkeypatch):
     assert 0 < done < 12 and int(index.attrs["completed"]) == done  # the index as the store, not stale
 
 
+def test_sigterm_is_seen_within_a_second_while_long_points_run(tmp_path):
+    # The wait for points has a 1 s timeout so that a recorded SIGTERM stops the sweep at once, not
+    # when the next (long) point ends: a scheduler's kill grace is short (a review's mutant of 30 s)
+    from aeroharvest.sweep import SweepTerminated
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("SIGTERM has a handler in this process")
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0]})
+    sent = []
+
+    def long_point(params):
+        if not sent:
+            sent.append(time.monotonic())
+            os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5.0)
+        return sweep_points.kernel_point(params)
+
+    with _threads(2) as ex:
+        with pytest.raises(SweepTerminated):
+            run_sweep(sw, tmp_path / "s", executor=ex, func=long_point, progress=False)
+        took = time.monotonic() - sent[0]
+    assert took < 3.0, took  # the 5 s points still ran on in the caller's threads
+
+
+def test_a_programs_own_sigterm_handler_is_left_in_place_by_a_sweep(tmp_path):
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("SIGTERM has a handler in this process")
+    seen = []
+
+    def mine(signum, frame):
+        seen.append(signum)
+
+    def point(params):
+        seen.append(signal.getsignal(signal.SIGTERM) is mine)
+        return sweep_points.kernel_point(params)
+
+    signal.signal(signal.SIGTERM, mine)
+    try:
+        with _threads() as ex:
+            run_sweep(Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}), tmp_path / "s", executor=ex, func=point,
+                      progress=False)
+        assert seen == [True, True] and signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def test_a_rerun_that_reuses_no_stored_point_says_so(tmp_path):
     with _threads() as ex:
         run_sweep(Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]}), tmp_path / "s", executor=ex,
