@@ -486,3 +486,18 @@ def test_cli_reproduce_says_where_ctrl_c_stopped_it(tmp_path, capsys, monkeypatc
     assert main(["reproduce", "all", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert "interrupted in table3" in err and "runs/" not in err  # no run had started
+
+
+@pytest.mark.parametrize("sigma, label", [(0.4, "growing"), (-0.4, "decaying")])
+def test_summarise_labels_an_unsettled_run_by_the_sign_of_its_growth(sigma, label):
+    # θ = 0.1 e^{σt} sin(2π 5 t): no steady limit cycle; the late growth rate is σ and names the run
+    # (a review's mutant that swapped the two labels had passed)
+    from test_analysis import synthetic_ds
+
+    t = np.arange(0.0, 6.0, 1e-3)
+    env = np.exp(sigma * t)[:, None]
+    wave = np.sin(2 * np.pi * 5.0 * t[:, None] + np.array([0.0, np.pi]))
+    rec = pf.summarise(synthetic_ds(t, 0.1 * env * wave, 50.0 * env * wave))
+    assert rec["status"] == "completed" and not rec["steady"]
+    assert rec["late_growth_rate"] == pytest.approx(sigma, rel=0.05)
+    assert rec["classification"] == label
