@@ -42,6 +42,15 @@ def _wait_for(*files, timeout=60.0):
         time.sleep(0.05)
 
 
+def _exit_codes(procs, timeout=10.0):
+    """The workers' exit codes, once known: the pool's own thread reaps a killed worker too, and the
+    one of two waits that loses the race sees it 'alive' for a moment (1 run in 12 had failed so)."""
+    t0 = time.monotonic()
+    while any(p.exitcode is None for p in procs) and time.monotonic() - t0 < timeout:
+        time.sleep(0.05)
+    return [p.exitcode for p in procs]
+
+
 def test_a_stopped_pool_kills_a_worker_that_outlives_sigterm(tmp_path):
     """A worker that takes SIGTERM and then waits without CPU (as on a dead worker's queue lock) is
     killed after it stalls, not left running after us."""
@@ -52,7 +61,7 @@ def test_a_stopped_pool_kills_a_worker_that_outlives_sigterm(tmp_path):
     t0 = time.monotonic()
     _stop_pool(ex, grace_s=8.0)
     took = time.monotonic() - t0
-    assert not proc.is_alive() and proc.exitcode == -signal.SIGKILL
+    assert _exit_codes([proc]) == [-signal.SIGKILL]
     assert took < 6.0  # the stall (1 s of CPU standing still) ended it, not the 8 s grace
 
 
@@ -73,7 +82,7 @@ def test_a_stopped_pool_lets_a_checkpointing_worker_finish_beside_an_idle_one(tm
     took = time.monotonic() - t0
     assert ck.is_file() and ck.read_text() == f"written after [{int(signal.SIGTERM)}]"
     assert busy.exception() is not None  # the point ended by its signal, not as a result
-    assert not any(p.is_alive() for p in procs)
+    assert None not in _exit_codes(procs)
     assert 2.0 <= took < 8.0  # the checkpoint's 2 s, then the idle one's 1 s stall: not the 10 s grace
 
 
@@ -189,10 +198,13 @@ def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoin
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(6.0)  # the workers have started, one of them runs the point
     assert proc.poll() is None
+    t_sig = time.monotonic()
     os.killpg(proc.pid, getattr(signal, sig))
     err = proc.communicate(timeout=60)[1]
+    took = time.monotonic() - t_sig
     assert proc.returncode != 0
     assert ck.is_file() and ck.read_text().startswith("written"), err
+    assert took < 8.0, took  # the 1.5 s checkpoint, not the whole 10 s grace (a review's mutant waited it out)
     assert "cut short" not in err and "leaked" not in err, err
     t0 = time.monotonic()
     while (left := subprocess.run(["pgrep", "-a", "-g", str(proc.pid)], capture_output=True, text=True).stdout) \
