@@ -1732,6 +1732,25 @@ def test_sigterm_is_seen_within_a_second_while_long_points_run(tmp_path):
     assert took < 3.0, took  # the 5 s points still ran on in the caller's threads
 
 
+def test_ctrl_c_keeps_the_points_that_finished_while_it_waited(tmp_path, monkeypatch):
+    # Ctrl-C lands in the wait for points: those that finished meanwhile are stored, not dropped with
+    # the interrupt (a review's mutant that skipped them had passed)
+    import concurrent.futures
+
+    from aeroharvest import sweep as sweep_mod
+
+    def wait_then_interrupt(fs, timeout=None, return_when=None):
+        concurrent.futures.wait(fs)  # every point in flight has finished ...
+        raise KeyboardInterrupt  # ... when Ctrl-C arrives
+
+    monkeypatch.setattr(sweep_mod, "wait", wait_then_interrupt)
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 8.5, 9.0]})
+    with _threads(3) as ex, pytest.raises(KeyboardInterrupt):
+        run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=False)
+    st = SweepStore(tmp_path / "s")
+    assert len(st.finished()) == 3 and int(st.load_index().attrs["completed"]) == 3
+
+
 def test_a_programs_own_sigterm_handler_is_left_in_place_by_a_sweep(tmp_path):
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM has a handler in this process")
