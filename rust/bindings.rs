@@ -167,7 +167,7 @@ fn lengths_in_range(arrays: &[(&str, &[Vec<f64>])], delta: f64) -> PyResult<()> 
 /// δ as the kernels take it: a δ whose square is subnormal (δ < 2⁻⁵¹¹ ≈ 1.5e-154 in the call's unit)
 /// is 0. Its square had made Γ/δ² overflow for a coincident pair (a vortex and itself, a target on a
 /// source), whose term is 0 (Δx = Δy = 0): 0·∞ = NaN; it changes any other term by δ²/r², below
-/// round-off unless the pair is nearer than ~2e-146, where δ² has lost its precision anyway.
+/// round-off unless the pair is nearer than ~1.4e-146, where δ² has lost its precision anyway.
 fn kernel_delta(delta: f64) -> f64 {
     if delta * delta < f64::MIN_POSITIVE {
         0.0

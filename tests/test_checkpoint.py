@@ -118,9 +118,7 @@ def test_a_checkpoint_short_of_a_variable_or_of_iterations_is_a_clear_error(tmp_
     write_netcdf(ds.drop_vars("wake_gamma"), tmp_path / "no_gamma.nc")
     with pytest.raises(CheckpointError, match=r"no_gamma.nc: incomplete checkpoint, missing \['wake_gamma'\]"):
         load_checkpoint(tmp_path / "no_gamma.nc")
-    short = ds.isel({ds["iterations"].dims[0]: slice(0, -1)}) if ds["iterations"].dims[0] != "time" else None
-    if short is None:  # iterations shares the records' dimension: cut it alone
-        short = ds.assign(iterations=(("it",), ds["iterations"].values[:-1]))
+    short = ds.assign(iterations=(("it",), ds["iterations"].values[:-1]))  # on "time" with the records: cut alone
     write_netcdf(short, tmp_path / "short.nc")
     with pytest.raises(CheckpointError, match="records do not match the checkpoint step"):
         load_checkpoint(tmp_path / "short.nc")

@@ -429,9 +429,14 @@ def test_a_wake_too_short_to_double_says_so_beside_a_number():
     assert json.loads(json.dumps(r.to_dict(), allow_nan=False))["diagnostics"]["wake_doubling_change"] is None
 
 
-def test_a_status_outside_the_list_is_refused():
+def test_a_status_outside_the_list_or_at_odds_with_the_speed_is_refused():
     with pytest.raises(ValueError, match="status must be one of"):
         ah.FlutterResult(None, None, (), (), (), "linear", "", {}, "maybe")
+    with pytest.raises(ValueError, match="does not fit speed = None"):
+        ah.FlutterResult(None, None, (), (), (), "linear", "", {}, "flutter")
+    with pytest.raises(ValueError, match="does not fit speed = 9.0"):
+        ah.FlutterResult(9.0, 5.0, (), (), (), "linear", "", {}, "none_in_range")
+    assert ah.FlutterResult(9.0, 0.0, (), (), (), "linear", "", {}).status == "divergence"
 
 
 def test_result_to_dict_is_json():
@@ -1384,6 +1389,12 @@ def test_a_coarse_xtol_is_no_jump_and_a_real_jump_is_said_with_exit_status_3(mon
     assert "jumps there" in capsys.readouterr().out
     assert main(["flutter", "--n", "1", "--panels", "10", "--speed-range", "0.5", "500", "--json"]) == 3
     assert json.loads(capsys.readouterr().out)["status"] == "no_neutral_speed"  # a script's reason for the 3
+    # the time method's linear pre-scan says the same, with the speed to give its runs as a guess
+    # (its advice had been to raise grid, an option the time method refuses)
+    t = flutter_speed(ah.single(H), panels=10, method="time", speed_range=(0.5, 500.0))
+    assert t.status == "no_neutral_speed" and t.diagnostics["jump_speed"] == r.diagnostics["jump_speed"]
+    assert "raise grid" not in t.message and t.message.endswith(
+        f"give guess = {r.diagnostics['jump_speed']:.4g} m/s to search there with runs")
 
 
 def test_theodorsen_keeps_a_real_flutter_at_a_tiny_speed_over_a_wide_range():

@@ -81,7 +81,7 @@ def test_a_stopped_pool_lets_a_checkpointing_worker_finish_beside_an_idle_one(tm
     _stop_pool(ex)  # its default grace, 10 s
     took = time.monotonic() - t0
     assert ck.is_file() and ck.read_text() == f"written after [{int(signal.SIGTERM)}]"
-    assert busy.exception() is not None  # the point ended by its signal, not as a result
+    assert busy.exception(timeout=30) is not None  # the point ended by its signal, not as a result
     assert None not in _exit_codes(procs)
     assert 2.0 <= took < 8.0  # the checkpoint's 2 s, then the idle one's 1 s stall: not the 10 s grace
 
@@ -196,7 +196,8 @@ def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoin
     script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent), points=[str(ck), None]))
     proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(6.0)  # the workers have started, one of them runs the point
+    _wait_for(tmp_path / "run.checkpoint.ready")  # a worker runs the point, its handlers in place
+    time.sleep(2.0)  # the other worker, spawned with it, idles (the point None returned at once)
     assert proc.poll() is None
     t_sig = time.monotonic()
     os.killpg(proc.pid, getattr(signal, sig))
@@ -230,7 +231,7 @@ def test_the_grace_waits_for_every_run_in_flight_not_for_the_queued_points(tmp_p
                                                   points=[(str(quick), 0.2), (str(slow), 3.0)] + queued))
     proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(6.0)
+    _wait_for(tmp_path / "quick.checkpoint.ready", tmp_path / "slow.checkpoint.ready")  # both in flight
     assert proc.poll() is None
     os.killpg(proc.pid, getattr(signal, sig))
     err = proc.communicate(timeout=60)[1]

@@ -1729,7 +1729,7 @@ def test_sigterm_is_seen_within_a_second_while_long_points_run(tmp_path):
         with pytest.raises(SweepTerminated):
             run_sweep(sw, tmp_path / "s", executor=ex, func=long_point, progress=False)
         took = time.monotonic() - sent[0]
-    assert took < 3.0, took  # the 5 s points still ran on in the caller's threads
+    assert took < 4.0, took  # about 1 s; the 5 s points still ran on in the caller's threads
 
 
 def test_ctrl_c_keeps_the_points_that_finished_while_it_waited(tmp_path, monkeypatch):

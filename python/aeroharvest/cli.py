@@ -958,7 +958,8 @@ def _add_sweep_parser(sub) -> None:
     sw.add_argument("sweep", help="sweep file: a case plus a [sweep] table")
     sw.add_argument("--store", help="result directory (default: sweep.store of the file)")
     sw.add_argument("--workers", type=int, help="worker processes of the local pool or --dask cluster, 1 to the cores available (default: one per core; not with --scheduler)")
-    sw.add_argument("--threads", type=int, help="RAYON_NUM_THREADS per local worker, 1 to cores / workers (default: cores / workers)")
+    sw.add_argument("--threads", type=int, help="RAYON_NUM_THREADS per worker of the local pool or --dask cluster, 1 to cores / workers "
+                         "(default: cores / workers; not with --scheduler)")
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing dask.distributed scheduler")
     where.add_argument("--dask", action="store_true", help="run on a local dask.distributed cluster")
@@ -1036,7 +1037,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-every", type=int, default=500, metavar="K",
                      help="save the full state every K steps, 1 to 10,000,000 (default 500)")
     run.add_argument("--checkpoint-seconds", type=float, default=120.0, metavar="T",
-                     help="and at least every T seconds of wall time, T > 0 (default 120)")
+                     help="and at least every T seconds of wall time, finite T > 0 (default 120)")
     run.set_defaults(func=_run)
     fl = sub.add_parser("flutter", help="flutter (cut-in) speed; default: the paper's default case (two Erturk "
                                         "harvesters at d/b = 1), linear UVLM")
@@ -1048,11 +1049,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="linear (default), time or theodorsen; overrides the case file's [flutter] method")
     fl.add_argument("--n", type=int, default=None, help="number of vertical harvesters without a case file, 1 to 256 (default 2, as the paper's default case)")
     fl.add_argument("--spacing-b", type=float, default=None,
-                    help="vertical spacing d/b without a case file, > 0 (default 1)")
+                    help="vertical spacing d/b without a case file, >= 0.2 (plates at least 0.1 chord apart; default 1)")
     fl.add_argument("--mode-phase", choices=("in-phase", "anti-phase"), default=None,
                     help="two harvesters, linear method: the flutter of that mode family only")
     fl.add_argument("--panels", type=int, default=None,
-                    help="elements per plate, 2 to 1000; linear: panels x wake chords <= 50,000 (default 30)")
+                    help="elements per plate, 2 to 1000; linear method: panels x wake chords <= 50,000 (equal "
+                         "plates, default dt; default 30)")
     fl.add_argument("--wake-chords", type=float, default=None,
                     help=f"linearised wake length in chords, > 0, at least 2 wake vortices per plate at the top speed "
                          f"(linear method; default {FLUTTER_WAKE_CHORDS:g})")

@@ -91,8 +91,9 @@ class FlutterResult:
         - "divergence": a steady mode does (``frequency`` 0: static divergence);
         - "none_in_range": the layout is stable over the whole speed range;
         - "unstable_at_low_end": it is already unstable at the lowest speed searched (lower the range);
-        - "search_stopped": stable up to a speed below the range's top, above which the method cannot
-          search (a short wake's artefact; the time method's run budget): the message says why;
+        - "search_stopped": the search ended before it bracketed the onset: stable up to a speed below
+          the range's top, above which the linear method's short wake cannot search, or the time
+          method's runs used up (all decaying, or all growing) before a bracket: the message says why;
         - "no_neutral_speed": a mode becomes unstable inside the range, but the tracked spectral radius
           jumps there instead of crossing 1 (``diagnostics["jump_speed"]``; the CLI's exit status 3).
     """
@@ -117,6 +118,9 @@ class FlutterResult:
                 self.status = "divergence" if self.frequency == 0.0 else "flutter"
         if self.status not in self.STATUSES:
             raise ValueError(f"status must be one of {self.STATUSES}, got {self.status!r}")
+        if (self.status in ("flutter", "divergence")) != (self.speed is not None):
+            raise ValueError(f"status {self.status!r} does not fit speed = {self.speed!r}: 'flutter' and "
+                             f"'divergence' have a speed, the others none")
 
     @property
     def found(self) -> bool:

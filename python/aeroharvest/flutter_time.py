@@ -392,7 +392,13 @@ def time_flutter(
         else:
             diag["linear_speed"] = lin.speed
             if guess is None and not lin.found:
-                return _no_result(layout, "time", f"{lin.message} (linear pre-scan; no runs made)", diag, lin.status)
+                msg = f"{lin.message} (linear pre-scan; no runs made)"
+                if lin.status == "no_neutral_speed":  # unstable in the range, no neutral crossing: runs can tell
+                    diag["jump_speed"], diag["jump_radius"] = lin.diagnostics["jump_speed"], lin.diagnostics["jump_radius"]
+                    msg = (lin.message.replace("; narrow speed_range around it or raise grid", "")
+                           + f" (linear pre-scan; no runs made): give guess = {diag['jump_speed']:.4g} m/s to search "
+                             f"there with runs")
+                return _no_result(layout, "time", msg, diag, lin.status)
     from_linear = False
     if guess is not None:
         diag["guess_from"] = "given"

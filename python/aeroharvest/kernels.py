@@ -43,8 +43,8 @@ The FMM's tree splits cells until few points share one, so a cloud in which most
 (a case no wake makes) is summed at the direct sum's cost; the result stays right.
 
 Any unit of length works: clouds far from metre scale (largest |coordinate| or δ below 2^−64 or above
-2^64) are summed in an exact power-of-two unit, in which their largest coordinate is about 1. That
-unit is the whole call's (all targets and sources), so what counts as "near" below is relative to
+2^64; a cloud whose points are all at the origin excepted, where every term is 0) are summed in an
+exact power-of-two unit, in which their largest coordinate is about 1. That unit is the whole call's (all targets and sources), so what counts as "near" below is relative to
 the cloud's extent: adding a target 1e30 away makes a pair 1e-140 apart coincident. The sum
 forms Γ/(r² + δ²) for each pair, so with δ = 0 two vortices nearer than about 1e-154 in that unit (in
 metres for ordinary clouds) are out of its range: a term beyond the double range (Γ/r² > 1.8e308,
@@ -52,7 +52,7 @@ even where the velocity itself would fit) is a ValueError; a pair whose r² is s
 precision, and one whose r² underflows to zero counts as coincident (no contribution), as the
 self-term does. A δ whose square is subnormal in that unit (δ below 2⁻⁵¹¹ ≈ 1.5e-154) is taken as 0:
 its Γ/δ² had overflowed on coincident pairs (0·∞), and it moves no other term by more than round-off
-unless the pair is nearer than ~1e-146. A coincident pair's term is 0 whenever Γ/δ² fits a double;
+unless the pair is nearer than ~1.4e-146. A coincident pair's term is 0 whenever Γ/δ² fits a double;
 with a δ just above 1.5e-154 and a large Γ it does not, and the sum is the ValueError above.
 """
 
