@@ -127,6 +127,28 @@ def test_run_many_stops_at_sigterm_and_cancels_the_points_not_started():
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
 
 
+def test_run_many_turns_a_workers_own_stop_after_a_signal_into_sweep_terminated(monkeypatch):
+    """A SIGTERM that reached a worker too can surface first as that worker's RunTerminated (or a
+    broken pool) before run_many's own check sees it: still SweepTerminated, status 143 (the check is
+    disabled here to reach that order every time; a review's mutant that re-raised as is had passed)."""
+    import os
+
+    from aeroharvest import sweep
+
+    def point(p):
+        if p == 0:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.3)  # the main thread's handler records it
+            raise RunTerminated(signal.SIGTERM, "/x/run.checkpoint.nc")
+        time.sleep(0.05)
+        return p
+
+    monkeypatch.setattr(sweep, "_check_terminated", lambda asked: None)
+    with ThreadPoolExecutor(1) as ex, pytest.raises(SweepTerminated) as info:
+        pf.run_many(point, range(5), executor=ex, progress=False)
+    assert info.value.code == 143 and isinstance(info.value.__cause__, RunTerminated)
+
+
 def test_run_many_passes_a_failure_on_and_cancels_the_rest():
     calls = []
 
