@@ -1830,6 +1830,33 @@ def test_sigterm_after_the_last_point_still_writes_the_whole_index(tmp_path, mon
     assert int(SweepStore(tmp_path / "s").load_index().attrs["completed"]) == 3
 
 
+def test_sigterm_while_the_sweep_closes_down_is_still_said(tmp_path, monkeypatch):
+    # After the final index and its check, the progress bar closes and the pool shuts down before the
+    # default handler comes back: a SIGTERM there is recorded, and the sweep, done, still raises it
+    # (a review's mutant without the last check returned normally: exit 0 for a killed job)
+    import tqdm.std
+
+    from aeroharvest.sweep import SweepTerminated
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        pytest.skip("SIGTERM has a handler in this process")
+    real, sent = tqdm.std.tqdm.close, []
+
+    def close(self):
+        if not sent and getattr(self, "desc", "") == "sweep":
+            sent.append(1)
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.2)
+        return real(self)
+
+    monkeypatch.setattr(tqdm.std.tqdm, "close", close)
+    sw = Sweep.grid(base_case(), {"flow.speed": [8.0, 9.0]})
+    with _threads() as ex, pytest.raises(SweepTerminated):
+        run_sweep(sw, tmp_path / "s", executor=ex, func=sweep_points.kernel_point, progress=True)
+    assert sent and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert int(SweepStore(tmp_path / "s").load_index().attrs["completed"]) == 2  # all done and indexed
+
+
 def test_a_termination_is_recorded_by_the_handler_and_raised_where_the_loop_checks():
     """CI, 2026-12-24: a SweepTerminated raised by the handler itself was swallowed by a weakref
     callback and the sweep went on; the handler now only records the signal."""
