@@ -166,6 +166,11 @@ def test_a_hand_edited_result_that_the_figures_would_misread_is_refused(tmp_path
         "time_back": (lambda ds: ds.update({"time": ("time", np.where(np.arange(ds.sizes["time"]) == 5, ds["time"].values[3],
                                                                      ds["time"].values), ds["time"].attrs)}),
                       r"time does not increase \(sample 5"),
+        # a sample repeated (not only one going back), and a unit spelt with a space (a review's mutants)
+        "time_repeated": (lambda ds: ds.update({"time": ("time", np.where(np.arange(ds.sizes["time"]) == 5,
+                                                                         ds["time"].values[4], ds["time"].values),
+                                                         ds["time"].attrs)}), r"time does not increase \(sample 5"),
+        "h_in_mm_spaced": (lambda ds: ds["h"].attrs.update(units=" mm "), "h is in ' mm ', not 'm'"),
         "h_in_mm": (lambda ds: ds["h"].attrs.update(units="mm"), "h is in 'mm', not 'm'"),
         "t_in_ms": (lambda ds: ds["time"].attrs.update(units="ms"), "time is in 'ms', not 's'"),
         "deg": (lambda ds: ds["theta"].attrs.update(units="degrees"), "theta is in 'degrees', not 'rad'"),
