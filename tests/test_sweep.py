@@ -790,6 +790,20 @@ def test_a_flutter_point_keeps_the_modes_shape():
     assert ds.plunge_phase.attrs["units"] == "degree" and ds.plunge_amplitude.attrs["units"] == "1"
 
 
+def test_a_flutter_point_keeps_the_results_status_and_caveat():
+    # a divergence whose flutter search a 1-chord wake stopped short of it: the point says so beside
+    # its number (a sweep had kept the speed alone)
+    from aeroharvest.sweep import run_point
+
+    base = Case.from_dict({"layout": {"kind": "vertical", "spacing_b": 1.0}, "harvester": {"d_h": 200.0}},
+                          for_simulation=False)
+    p = Sweep.grid(base, {"layout.spacing_b": [1.0]}, kind="flutter").point_params()[0]
+    ds = run_point(dict(p, options={"flutter": {"wake_chords": 1.0}}))
+    assert ds.flutter_speed.item() == pytest.approx(18.5181, abs=1e-4) and ds.flutter_frequency.item() == 0.0
+    assert ds.attrs["flutter_status"] == "divergence"
+    assert ds.attrs["flutter_note"].startswith("flutter searched up to 16.5376 m/s only")
+
+
 def test_missing_simulator_fails_before_any_point(tmp_path, monkeypatch):
     import aeroharvest
 

@@ -650,7 +650,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
       static divergence), ``flutter_speed_uncertainty`` (m/s, the time method's ±), with the mode's
       ``pitch_plunge`` (°/mm), ``voltage_plunge`` (V/mm) and
       ``power_plunge`` (mW/mm²) per harvester when flutter_speed gives them, and (linear method) its
-      shape: ``plunge_amplitude`` (each plate's |h| relative to the largest) and ``plunge_phase`` (deg).
+      shape: ``plunge_amplitude`` (each plate's |h| relative to the largest) and ``plunge_phase`` (deg);
+      attributes ``flutter_status`` (:attr:`aeroharvest.FlutterResult.status`) and, where the result has
+      one, ``flutter_note`` (its caveat).
     """
     import aeroharvest as ah  # the simulator and flutter modules are imported lazily, in the worker
 
@@ -687,6 +689,11 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
             if vals is not None and len(vals) == case.n:
                 ds[name] = ("harvester", np.asarray(vals, dtype=float), {"units": units, "long_name": long_name})
         ds.attrs["status"] = "completed" if fr.speed is not None else f"no flutter: {getattr(fr, 'message', '')}"
+        # what the search found (FlutterResult.status), and its caveat (a flutter search stopped short
+        # of a divergence, a wake too short to double): a number alone would drop them
+        ds.attrs["flutter_status"] = str(getattr(fr, "status", ""))
+        if diag.get("note"):
+            ds.attrs["flutter_note"] = str(diag["note"])
         return ds
     stopped = None
     try:
