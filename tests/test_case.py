@@ -459,3 +459,19 @@ def test_a_flutter_case_or_a_sweep_file_is_named_as_such_with_its_command(tmp_pa
     assert load_flutter_case(f)[1]["method"] == "linear"
     s = write(tmp_path, layout + "[sweep.grid]\n'flow.speed' = [8.0, 9.0]\n", "s.toml")
     assert len(load_sweep(s).points) == 2
+
+
+def test_a_case_maps_its_initial_rates_and_sizes_its_lengths_by_harvester_0():
+    # A second mutation review (physics modules): ḣ and θ̇ swapped, and the *_b lengths taken from the
+    # last harvester's semichord, had passed every test
+    import aeroharvest as ah
+
+    c = Case.from_dict({"layout": {"kind": "vertical", "n": 2, "spacing_b": 3.0},
+                        "initial": {"hdot": [0.1, -0.1], "thetadot": 0.2, "h": 0.01}})
+    q0, qdot0 = c.initial_state()
+    assert qdot0.tolist() == [[0.1, 0.2], [-0.1, 0.2]] and q0[:, 0].tolist() == [0.01, 0.01]
+    mixed = Case.from_dict({"layout": {"kind": "vertical", "n": 2, "spacing_b": 3.0},
+                            "harvesters": [{"b": 0.1}, {"b": 0.2}]})
+    y = mixed.layout().positions[:, 1]
+    assert abs(y[0] - y[1]) == pytest.approx(3.0 * 0.1)  # in semichords of harvester 0
+    assert mixed.harvesters()[1].b == 0.2 and ah.Harvester.erturk2010().b != 0.1  # not the default's

@@ -388,3 +388,21 @@ def test_the_least_gap_itself_is_accepted_for_any_number_of_plates():
         assert ah.vertical(h, n, 0.1 * h.chord).n == n
     with pytest.raises(ValueError, match="at least 0.1 chord"):
         ah.vertical(h, 8, 0.0999 * h.chord)
+
+
+def test_mixed_plates_in_a_row_keep_their_gap_and_the_least_gap_is_the_smaller_chords():
+    # A second mutation review: a tandem of unequal plates measured from the wrong edges, and the 0.1
+    # chord minimum gap taken from the larger chord, had passed every test
+    import aeroharvest as ah
+
+    h = ah.Harvester.erturk2010()
+    big = h.replace(b=2 * h.b, a=0.0, I_p=4 * h.I_p)
+    row = ah.tandem([h, big], gap=0.05)
+    le = row.positions[1, 0] + big.s_le  # the second plate's leading edge
+    te = row.positions[0, 0] + h.s_te  # the first plate's trailing edge
+    assert le - te == pytest.approx(0.05, abs=1e-12)
+    # 0.15 chords of the smaller plate apart: allowed, though it is 0.075 of the larger one's chord
+    ok = ah.Layout([h, big], [[0.0, 0.0], [0.0, -(0.15 * h.chord)]])
+    assert ok.n == 2
+    with pytest.raises(ValueError):
+        ah.Layout([h, big], [[0.0, 0.0], [0.0, -(0.05 * h.chord)]])
