@@ -593,3 +593,38 @@ def test_every_number_of_the_case_attribute_has_its_unit():
     assert {f"layout.harvesters[].{f}" for f in case["layout"]["harvesters"][0]} <= set(units)
     assert units["speed"] == "m/s" and units["layout.harvesters[].k_theta"] == "N" and units["max_pitch"] == "rad"
     assert "attrs" not in units and "layout.positions" in units
+
+
+def test_snapshots_are_timed_by_their_step_and_the_wake_circulation_is_the_shed_vortices():
+    # A second mutation review (physics modules): a snapshot's time at (step - 1)·dt, and the bound
+    # and wake circulation records swapped, had passed every test (the Kelvin checks see the sum only)
+    h = ah.Harvester.erturk2010()
+    r = ah.simulate(ah.vertical(h, 2, h.b), 9.0, 30, panels=6, q0=[[0.01, 0, 0], [-0.01, 0, 0]], snapshots=[20])
+    ds = r.ds
+    dt = float(ds["time"].values[1] - ds["time"].values[0])
+    assert ds.snapshot_step.values.tolist() == [20]
+    assert ds.snapshot_time.values[0] == pytest.approx(20 * dt, rel=1e-12)
+    assert ds.snapshot_time.values[0] == pytest.approx(float(ds["time"].values[20]), rel=1e-12)
+    g, plate = ds["wake_gamma"].values[0], ds["wake_plate"].values[0]
+    for k in range(2):  # each plate's wake circulation at step 20 is the sum of the vortices it shed
+        shed = float(np.nansum(g[plate == k]))
+        assert ds["wake_circulation"].values[20, k] == pytest.approx(shed, rel=1e-9, abs=1e-15)
+        assert abs(shed) > 0.0
+        # Kelvin: bound + wake = 0 per plate (each starts from rest)
+        assert ds["bound_circulation"].values[20, k] == pytest.approx(-shed, rel=1e-9)
+
+
+def test_hammings_circuit_limit_is_a_sharp_bound():
+    # circuit="hamming" is refused from dt/(R C_eq) = HAMMING_STABLE_DT_OVER_TAU on, and runs below it
+    # (a review's mutant that doubled the bound had passed: only dt/RC = 8 was tried)
+    from aeroharvest.simulate import HAMMING_STABLE_DT_OVER_TAU as Z
+
+    h0 = ah.Harvester.erturk2010()
+    dt = 1e-3
+    for z, refused in ((1.001 * Z, True), (0.999 * Z, False), (1.3 * Z, True)):
+        h = h0.replace(R=dt / (z * h0.C_eq))
+        if refused:
+            with pytest.raises(ValueError, match="stiff for Hamming's method"):
+                ah.simulate(ah.single(h), 9.0, 2, panels=4, dt=dt, circuit="hamming")
+        else:
+            assert ah.simulate(ah.single(h), 9.0, 2, panels=4, dt=dt, circuit="hamming").ds.sizes["time"] == 3
