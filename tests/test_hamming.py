@@ -123,3 +123,18 @@ def test_non_convergence_raises_with_step_and_residual():
 def test_bad_dt(bad):
     with pytest.raises(ValueError, match="dt"):
         Hamming(lambda t, y: y, 0.0, np.zeros(1), bad)
+
+
+def test_the_default_norm_is_relative_and_the_settings_are_checked():
+    # A second mutation review: an absolute default norm, and tol = 0 accepted, had passed
+    from aeroharvest.hamming import Hamming, relative_change
+
+    assert relative_change(np.array([1.0, -2.0]), np.array([10.0, -20.0])) == pytest.approx(0.1)
+    assert relative_change(np.array([3.0]), np.array([0.0])) == 3.0  # nothing to scale by: absolute
+    assert relative_change(np.zeros(0), np.zeros(0)) == 0.0
+    f = lambda t, y: -y  # noqa: E731
+    for kw, name in (({"tol": 0.0}, "tol"), ({"tol": float("nan")}, "tol"), ({"max_iterations": 0}, "max_iterations")):
+        with pytest.raises(ValueError, match=rf"^{name} must be"):
+            Hamming(f, 0.0, np.array([1.0]), 0.1, **kw)
+    with pytest.raises(ValueError, match=r"^dt must be a finite number > 0"):
+        Hamming(f, 0.0, np.array([1.0]), 0.0)
