@@ -137,3 +137,21 @@ def test_phi_functions_join_at_the_branch_point():
 
     np.testing.assert_allclose(phi(np.array([np.nextafter(_SERIES_BELOW, 0.0)]))[:, 0],
                                phi(np.array([_SERIES_BELOW]))[:, 0], rtol=1e-14)
+
+
+@pytest.mark.parametrize("frac", [0.5, 1.0])
+def test_the_exact_circuit_step_at_a_half_step_and_a_whole_one(frac):
+    # V' = −V/τ − (λ/C) ḣ with ḣ linear in t (which the cubic fit holds exactly), against quadrature at
+    # s = dt/2 (the RK4 start's half-steps) and s = dt (a second mutation review: the decay taken over
+    # dt at a half-step had passed every test)
+    from scipy.integrate import quad
+
+    from aeroharvest.circuit import voltage
+
+    tau, lam_c, dt = np.array([0.012]), np.array([25.0]), 0.005
+    a, c, v0 = 0.3, -4.0, 1.5  # ḣ(u) = a + c u (m/s), V(0) (V)
+    s = frac * dt
+    got = voltage(s, tau, lam_c, np.array([v0]), np.array([a]), np.array([c]), np.array([a - c * dt]), dt,
+                  np.array([a + c * s]))
+    conv, _ = quad(lambda u: np.exp(-(s - u) / tau[0]) * (a + c * u), 0.0, s, epsabs=1e-14, epsrel=1e-13)
+    assert got[0] == pytest.approx(np.exp(-s / tau[0]) * v0 - lam_c[0] * conv, rel=1e-12)
