@@ -336,6 +336,11 @@ def test_a_stopped_run_keeps_the_wake_where_it_stopped():
     stop = int(ds.attrs["steps_completed"])
     assert stop < 150 and ds.snapshot_step.values.tolist() == [stop]
     assert np.isfinite(ds.wake_x.values).sum() == stop  # one vortex shed per step
+    # a snapshot asked for at the very step it stops is kept, once (a second mutation review's mutant
+    # that kept only later ones had passed)
+    with pytest.raises(ah.SimulationError) as e:
+        ah.simulate(lay, 14.0, 150, panels=8, q0=[[1e-3, 0.0, 0.0]], max_plunge=1.5e-3, snapshots=[stop])
+    assert e.value.result.ds.snapshot_step.values.tolist() == [stop]
 
 
 def test_result_files_carry_the_main_inputs_with_units(tmp_path):
