@@ -71,7 +71,7 @@ def checkpoint_at_signal(path, seconds=1.5):
     if isinstance(path, tuple):
         path, seconds = path
     if path is None:
-        return None
+        return
     got = []
 
     def handle(signum, frame):

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 import xarray as xr
-
 from aeroharvest.case import Case
 
 

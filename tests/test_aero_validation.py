@@ -1,10 +1,9 @@
 """The UVLM against analytic aerodynamics: thin-airfoil theory, Wagner, Theodorsen, Kelvin."""
 
+import aeroharvest as ah
 import numpy as np
 import pytest
 from theory import harmonic_fit, jones_wagner, theodorsen_lift, theodorsen_moment
-
-import aeroharvest as ah
 
 H = ah.Harvester.erturk2010()
 B, RHO, U = H.b, 1.225, 10.0

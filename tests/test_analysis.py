@@ -7,10 +7,9 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
+from aeroharvest import analysis as an
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
-from aeroharvest import analysis as an
 
 TWO_PI = 2.0 * np.pi
 
@@ -831,9 +830,8 @@ def test_every_function_typed_as_taking_a_result_takes_one(tmp_path):
     # (a review); each public function so typed gets both here, with the same answer
     import typing
 
-    import matplotlib.pyplot as plt
-
     import aeroharvest as ah
+    import matplotlib.pyplot as plt
     from aeroharvest import plotting as pl
     from aeroharvest.results import ResultLike
 
@@ -885,7 +883,7 @@ def test_a_mirror_symmetric_start_is_recognised():
 
     h = ah.Harvester.erturk2010()
     pair = ah.vertical(h, 2, 5 * h.b)
-    run = lambda lay, q0: ah.simulate(lay, 9.2, 3, panels=6, q0=q0)  # noqa: E731
+    run = lambda lay, q0: ah.simulate(lay, 9.2, 3, panels=6, q0=q0)
     assert mirror_symmetric_start(run(pair, [[0.02, 0.01, 0], [-0.02, -0.01, 0]]))
     assert not mirror_symmetric_start(run(pair, [[0.02, 0, 0], [-0.01, 0, 0]]))
     assert not mirror_symmetric_start(run(pair, [[0.02, 0, 0], [0.02, 0, 0]]))  # in phase: not invariant

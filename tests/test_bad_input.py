@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import math
 
+import aeroharvest as ah
 import numpy as np
 import pytest
+from aeroharvest import _core
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import array_shapes, arrays
-
-import aeroharvest as ah
-from aeroharvest import _core
 
 T = np.array([[0.0, 1.0], [2.0, -1.0], [0.5, 0.25]])
 S = np.array([[0.1, 0.0], [-1.0, 0.5]])
@@ -304,10 +303,10 @@ def test_simulate_motion_checks_like_simulate():
     import numpy as np
 
     h = ah.Harvester.erturk2010()
-    still = lambda t: np.zeros((1, 4))  # noqa: E731
-    for kw, what in ((dict(delta=5.0), r"^delta must be a finite number in \[0, 0.25\] m"),
-                     (dict(delta="a"), r"^delta must be a finite number"),
-                     (dict(delta_plate=-1.0), r"^delta_plate must be a finite number")):
+    still = lambda t: np.zeros((1, 4))
+    for kw, what in (({"delta": 5.0}, r"^delta must be a finite number in \[0, 0.25\] m"),
+                     ({"delta": "a"}, r"^delta must be a finite number"),
+                     ({"delta_plate": -1.0}, r"^delta_plate must be a finite number")):
         with pytest.raises(ValueError, match=what):
             ah.simulate_motion(ah.single(h), 8.7, 5, still, panels=6, **kw)
     m = np.zeros((6, 1, 4))
@@ -384,9 +383,9 @@ def test_masked_arrays_are_refused():
 # --- the aerodynamic core -----------------------------------------------------------------------
 
 def _core_args(**change):
-    args = dict(b=np.array([0.125]), a=np.array([-0.5]), x_ref=np.array([0.0]), y_ref=np.array([0.0]),
-                panels=10, u_inf=8.0, rho=1.225, delta_plate=0.0, delta_wake=0.025,
-                poses=np.zeros((1, 4)))
+    args = {"b": np.array([0.125]), "a": np.array([-0.5]), "x_ref": np.array([0.0]), "y_ref": np.array([0.0]),
+                "panels": 10, "u_inf": 8.0, "rho": 1.225, "delta_plate": 0.0, "delta_wake": 0.025,
+                "poses": np.zeros((1, 4))}
     args.update(change)
     return args
 

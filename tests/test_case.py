@@ -5,13 +5,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import aeroharvest as ah
 import numpy as np
 import pytest
+from aeroharvest.case import SCHEMA, Case, CaseError, load_case
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import aeroharvest as ah
-from aeroharvest.case import SCHEMA, Case, CaseError, load_case
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -137,7 +136,7 @@ def test_with_steps_drops_snapshots_past_the_end():
 
 def test_antiphase_and_scalar_initial_state_follow_n():
     c = Case.from_dict({"layout": {"n": 3, "spacing_b": 1.5}, "initial": {"h": 0.01, "antiphase": True}})
-    q0, qdot0 = c.initial_state()
+    q0, _ = c.initial_state()
     np.testing.assert_array_equal(q0[:, 0], [0.01, -0.01, 0.01])
     c4 = c.with_overrides({"layout.n": 4})
     np.testing.assert_array_equal(c4.initial_state()[0][:, 0], [0.01, -0.01, 0.01, -0.01])

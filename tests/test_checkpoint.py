@@ -4,15 +4,14 @@ import os
 import subprocess
 import sys
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-
-import aeroharvest as ah
 from aeroharvest.checkpoint import CheckpointError, load_checkpoint
 from interrupts import crash_after_convections
 
 H = ah.Harvester.erturk2010()
-CASE = dict(panels=12, q0=[[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], snapshots=[0, 50, 150, 240])
+CASE = {"panels": 12, "q0": [[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], "snapshots": [0, 50, 150, 240]}
 VARS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound_circulation",
         "wake_circulation", "iterations", "wake_x", "wake_y", "wake_gamma", "wake_plate")
 
@@ -22,7 +21,7 @@ VARS = ("h", "theta", "V", "hdot", "thetadot", "lift", "moment", "power", "bound
 def test_resume_with_exact_circuit_and_far_wake_cutoff(tmp_path, monkeypatch, crash_after, every):
     # Exercises the far vortices, the exact-circuit path and a crash inside the RK4 start.
     lay = ah.vertical(H.replace(R=2e3), 2, 1.5 * H.b)
-    kw = dict(panels=10, q0=[[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], wake_chords=2.0, snapshots=[40])
+    kw = {"panels": 10, "q0": [[0.01, 0.0, 0.0], [-0.01, 0.02, 0.0]], "wake_chords": 2.0, "snapshots": [40]}
     full = ah.simulate(lay, 9.0, 80, **kw)
     assert full.case["circuit_exact"] == [True, True]
     ck = tmp_path / "ck.nc"
@@ -108,7 +107,6 @@ def test_a_checkpoint_short_of_a_variable_or_of_iterations_is_a_clear_error(tmp_
     import io
 
     import xarray as xr
-
     from aeroharvest.integrity import write_netcdf
 
     ck = tmp_path / "ck.nc"
@@ -161,7 +159,6 @@ def test_resume_is_bit_identical_with_the_fmm(tmp_path, monkeypatch):
 
 def test_a_failed_write_leaves_nothing_behind_and_the_old_file_intact(tmp_path, monkeypatch):
     import xarray as xr
-
     from aeroharvest import integrity
 
     path = tmp_path / "f.nc"
@@ -385,7 +382,7 @@ def test_a_write_that_hits_a_full_disk_fails_cleanly_and_the_process_goes_on(tmp
             store.write_point("b" * 64, {{"i": i}}, small)
         print("went on")
     """)
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "went on" in r.stdout, (r.returncode, r.stderr[-2000:])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["small0.nc", "small1.nc", "small2.nc", "small3.nc", "store"]
 

@@ -1,16 +1,15 @@
 """The piezoelectric circuit: Hamming's stability limit and the exact integrator for stiff circuits."""
 
+import aeroharvest as ah
 import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
 import scipy.optimize
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-import aeroharvest as ah
 from aeroharvest.hamming import Hamming
 from aeroharvest.simulate import HAMMING_STABLE_DT_OVER_TAU
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 H = ah.Harvester.erturk2010()
 
@@ -128,7 +127,7 @@ def test_phi_functions_are_their_integrals(x):
 
     p = phi(np.array([x]))[:, 0]
     for k in range(4):
-        ref = scipy.integrate.quad(lambda s: np.exp(-x * (1.0 - s)) * s**k, 0.0, 1.0, epsabs=0, epsrel=2e-14)[0]
+        ref = scipy.integrate.quad(lambda s, k=k: np.exp(-x * (1.0 - s)) * s**k, 0.0, 1.0, epsabs=0, epsrel=2e-14)[0]
         assert p[k] == pytest.approx(ref, rel=1e-12)
 
 
@@ -144,9 +143,8 @@ def test_the_exact_circuit_step_at_a_half_step_and_a_whole_one(frac):
     # V' = −V/τ − (λ/C) ḣ with ḣ linear in t (which the cubic fit holds exactly), against quadrature at
     # s = dt/2 (the RK4 start's half-steps) and s = dt (a second mutation review: the decay taken over
     # dt at a half-step had passed every test)
-    from scipy.integrate import quad
-
     from aeroharvest.circuit import voltage
+    from scipy.integrate import quad
 
     tau, lam_c, dt = np.array([0.012]), np.array([25.0]), 0.005
     a, c, v0 = 0.3, -4.0, 1.5  # ḣ(u) = a + c u (m/s), V(0) (V)

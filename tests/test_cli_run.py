@@ -6,7 +6,6 @@ import os
 import numpy as np
 import pytest
 import xarray as xr
-
 from aeroharvest import cli
 from aeroharvest.results import Result
 
@@ -517,9 +516,9 @@ def test_the_command_line_process_ends_by_sigint_after_its_ctrl_c(tmp_path):
     code = ("import sys\nfrom aeroharvest import cli\n"
             "def interrupted(args):\n    raise KeyboardInterrupt\n"
             "cli._info = interrupted\nsys.argv = ['aeroharvest', 'info']\nsys.exit(cli.main())\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    p = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=60)
     assert p.returncode == -signal.SIGINT and p.stderr.strip() == "interrupted"
-    p = subprocess.run(["bash", "-c", f"{sys.executable} -c \"$0\"; echo status $?", code], capture_output=True,
+    p = subprocess.run(["bash", "-c", f"{sys.executable} -c \"$0\"; echo status $?", code], check=False, capture_output=True,
                        text=True, timeout=60)
     assert "status 130" in p.stdout
 

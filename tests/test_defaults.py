@@ -1,8 +1,7 @@
 """The paper's harvester and the simulator's defaults, pinned to MODEL.md (not to the code)."""
 
-import pytest
-
 import aeroharvest as ah
+import pytest
 
 # MODEL.md, "Parameters (Table 2 of the paper, plus what it omits)", SI per unit span.
 TABLE2 = {

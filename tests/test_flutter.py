@@ -6,17 +6,15 @@ import json
 import math
 import re
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
-from hypothesis import strategies as st
-
-import aeroharvest as ah
 from aeroharvest import flutter_linear as fl
 from aeroharvest import reproduce
 from aeroharvest.flutter import LinearFlutter, flutter_speed
 from aeroharvest.theodorsen import theodorsen_c
-
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 # The paper's Table 3 (Roccia et al. 2020): N -> (U_F m/s, θ̄/h̄ °/mm,
 # V̄/h̄ V/mm, P̄/h̄² mW/mm²), written here, not imported, so that an edit of the code's copy cannot
@@ -127,7 +125,7 @@ def test_a_heavier_plate_flutters_a_little_below_theodorsen(m):
     assert r.frequency == pytest.approx(th.frequency, rel=0.03)
 
 
-@pytest.mark.parametrize("kw", [dict(wake_chords=0.1), dict(rho=1e5)])
+@pytest.mark.parametrize("kw", [{"wake_chords": 0.1}, {"rho": 1e5}])
 def test_a_divergence_of_the_short_wake_alone_is_not_reported_as_the_harvesters(kw):
     # With the pivot at the quarter chord steady flow has no divergence (thin-aerofoil theory), but
     # the step map with a 0.1-chord wake, or at ρ = 1e5 kg/m³ with its 160 chords, crosses μ = 1 at
@@ -265,7 +263,7 @@ def test_low_rank_reduction_is_the_determinant_of_the_reduced_problem(case):
     geo = fl.geometry(layout, N, fl.wake_slots_for(layout, N, wc, step_length), step_length)
     st = fl.step(layout, geo, U, dt if dt is not None else dx / U, 1.225)
     m, C, B = st._low_rank
-    k, r = st.E_c.shape[0], C.shape[0]
+    r = C.shape[0]
     assert r == m + n and m == (7 if case == "no coupling" else 8 * n) and B.shape == (n * r, st.geo.wake_slots)
     for mu in (0.999 + 0.04j, 1.02 - 0.1j, 0.97 + 0.0j, 1.3 + 0.5j):
         Q, dQ = st.Q(mu)
@@ -281,7 +279,7 @@ def test_the_rest_geometrys_influences_are_kept_across_speeds_and_equal_fresh_on
     lf = LinearFlutter(ah.vertical(H, 2, 2.0 * H.b), 8, 8.0, None, 1.225)
     a, b = lf._build(7.0, 8.0), lf._build(9.5, 8.0)
     assert a.W is b.W  # Δt = Δx/U∞: the same slots at every speed, built once
-    K, W = fl.influences(b.geo)
+    _, W = fl.influences(b.geo)
     assert all(np.array_equal(W[k], b.W[k]) for k in W)
     fresh = fl.step(lf.layout, b.geo, 9.5, b.dt, 1.225)
     assert np.array_equal(fresh.E_c, b.E_c) and np.array_equal(fresh.H_c, b.H_c)
@@ -311,7 +309,6 @@ def test_lu_is_scipys_and_says_a_zero_pivot_without_a_warning_filter():
     import warnings
 
     import scipy.linalg
-
     from aeroharvest.flutter_linear import _lu
 
     rng = np.random.default_rng(3)
@@ -936,7 +933,7 @@ def test_cli_flutter_defaults_to_the_run_commands_case(capsys):
 
 # ---------------------------------------------------------------- walkthrough fixes (tandem rows, stops, ±, low speeds)
 
-from aeroharvest import flutter_time as ft  # noqa: E402
+from aeroharvest import flutter_time as ft
 
 TANDEM3 = ah.tandem(H, 3, 2.0 * H.b)  # /tmp/walkA/tandem3.toml: three in a row, gap_b = 2
 
@@ -1184,7 +1181,7 @@ def test_units_cover_the_time_methods_numeric_diagnostics():
 
     src = inspect.getsource(flutter_time)
     keys = set(re.findall(r'diag\["([a-z_]+)"\]', src))
-    for block in re.findall(r"diag\.update\(\{(.*?)\}\)", src, flags=re.S):
+    for block in re.findall(r"diag\.update\(\{(.*?)\}\)", src, flags=re.DOTALL):
         keys |= set(re.findall(r'"([a-z_]+)":', block))
     words = {"linear", "guess_from", "start", "runs", "root_finding", "growth_rate_fit"}  # text, or a unit's parts
     assert {"stopped_runs", "decaying_above", "speeds"} <= keys
@@ -1311,9 +1308,9 @@ def test_the_cli_says_a_layout_error_in_its_own_words(capsys):
 
 
 def test_flutter_set_changes_the_case_files_keys(tmp_path, capsys):
-    from aeroharvest import cli
-
     from pathlib import Path
+
+    from aeroharvest import cli
 
     case = Path(__file__).resolve().parents[1] / "cases" / "paper-default.toml"
     speeds = {}
@@ -1436,7 +1433,7 @@ def test_plates_too_far_apart_for_the_eigen_search_are_refused():
 
 
 def test_theodorsen_refuses_the_lattice_options_and_a_case_gives_it_none():
-    for kw, name in ((dict(panels=10), "panels is"), (dict(dt=1e-3), "dt is"), (dict(panels=10, dt=1e-3), "panels, dt are")):
+    for kw, name in (({"panels": 10}, "panels is"), ({"dt": 1e-3}, "dt is"), ({"panels": 10, "dt": 1e-3}, "panels, dt are")):
         with pytest.raises(ValueError, match=rf"^{name} the lattice's \(methods linear and time\); method='theodorsen'"):
             flutter_speed(ah.single(H), method="theodorsen", **kw)
     from aeroharvest.case import Case

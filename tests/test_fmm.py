@@ -15,13 +15,12 @@ import os
 import subprocess
 import sys
 
+import aeroharvest as ah
 import numpy as np
 import pytest
+from aeroharvest import _core
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import aeroharvest as ah
-from aeroharvest import _core
 
 TOLS = [1e-6, 1e-8, 1e-10, 1e-12, 1e-13]
 
@@ -362,12 +361,12 @@ def test_auto_is_direct_below_crossover_and_fmm_above():
 @pytest.mark.parametrize(
     "kwargs, word",
     [
-        (dict(method="multipole"), "method"),
-        (dict(method=None), "method"),
-        (dict(tol=1e-3), "tol"),
-        (dict(tol=1e-14), "tol"),
-        (dict(tol=float("nan")), "tol"),
-        (dict(tol="tight"), "tol"),
+        ({"method": "multipole"}, "method"),
+        ({"method": None}, "method"),
+        ({"tol": 1e-3}, "tol"),
+        ({"tol": 1e-14}, "tol"),
+        ({"tol": float("nan")}, "tol"),
+        ({"tol": "tight"}, "tol"),
     ],
 )
 def test_bad_arguments_name_themselves(kwargs, word):

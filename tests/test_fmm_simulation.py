@@ -2,10 +2,9 @@
 
 import copy
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-
-import aeroharvest as ah
 from aeroharvest.checkpoint import load_checkpoint
 from aeroharvest.simulate import _Run, layout_from_dict
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from aeroharvest.hamming import ConvergenceError, Hamming
 
 
@@ -13,7 +12,7 @@ def oscillator(w):
 
 def solve(f, y0, dt, t_end, **kw):
     integ = Hamming(f, 0.0, np.array(y0, float), dt, **kw)
-    steps = int(round(t_end / dt))
+    steps = round(t_end / dt)
     for _ in range(steps):
         integ.step()
     return integ.y_n, integ.t
@@ -132,7 +131,7 @@ def test_the_default_norm_is_relative_and_the_settings_are_checked():
     assert relative_change(np.array([1.0, -2.0]), np.array([10.0, -20.0])) == pytest.approx(0.1)
     assert relative_change(np.array([3.0]), np.array([0.0])) == 3.0  # nothing to scale by: absolute
     assert relative_change(np.zeros(0), np.zeros(0)) == 0.0
-    f = lambda t, y: -y  # noqa: E731
+    f = lambda t, y: -y
     for kw, name in (({"tol": 0.0}, "tol"), ({"tol": float("nan")}, "tol"), ({"max_iterations": 0}, "max_iterations")):
         with pytest.raises(ValueError, match=rf"^{name} must be"):
             Hamming(f, 0.0, np.array([1.0]), 0.1, **kw)

@@ -16,14 +16,13 @@ import textwrap
 from fractions import Fraction
 from pathlib import Path
 
+import aeroharvest as ah
 import numpy as np
 import pytest
+from aeroharvest import _core
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-
-import aeroharvest as ah
-from aeroharvest import _core
 from vortex_oracle import EPS, INV_TWO_PI, abs_scale, pair_terms, velocity
 
 PATHS = ["scalar", "avx2", "avx512-div", "avx512"]

@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import math
 
+import aeroharvest as ah
 import numpy as np
 import pytest
+from aeroharvest.kernels import BEYOND_DOUBLE
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-
-import aeroharvest as ah
-from aeroharvest.kernels import BEYOND_DOUBLE
 from vortex_oracle import EPS, INV_TWO_PI, abs_scale, perturbation_scale
 
 SETTINGS = settings(max_examples=60, deadline=None)

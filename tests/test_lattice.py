@@ -14,10 +14,9 @@ import math
 
 import numpy as np
 import pytest
+from aeroharvest import Harvester, _core
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from aeroharvest import Harvester, _core
 
 
 def _frame(x_ref, y_ref, pose):

@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import json
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-
-import aeroharvest as ah
 from aeroharvest import analysis as an
 from aeroharvest import cli
 

@@ -8,11 +8,10 @@ import re
 import numpy as np
 import pytest
 import xarray as xr
-from matplotlib.figure import Figure
-from PIL import Image
-
 from aeroharvest import plotting as pl
 from figures import kept_figures
+from matplotlib.figure import Figure
+from PIL import Image
 
 TWO_PI = 2.0 * np.pi
 B = 0.125
@@ -29,7 +28,7 @@ def synthetic_result(steps=2000, k=2, snapshots=(200, 1000, 1999), status="compl
     theta = np.deg2rad(15.0) * env * np.sin(w * t + 1.0)[:, None] * sign
     V = 100.0 * env * np.sin(w * t + 0.3)[:, None] * sign
     dims = ("time", "harvester")
-    u = lambda a, unit, name: (dims, a, {"units": unit, "long_name": name})  # noqa: E731
+    u = lambda a, unit, name: (dims, a, {"units": unit, "long_name": name})
     positions = [[0.0, ((k - 1) / 2 - i) * B] for i in range(k)]
     case = {
         "layout": {"positions": positions, "harvesters": [{"b": B, "a": -0.5, "R": 100e3}] * k},
@@ -172,7 +171,7 @@ def test_wake_snapshot_and_summary(ds, tmp_path):
     assert_labelled(fig)
     assert (tmp_path / "summary.png").stat().st_size > 1000
     # the case is named once, in the figure's title, not again over its wake panel
-    wake_ax = [a for a in fig.get_axes() if a.get_xlabel().startswith("x (m)")][0]
+    wake_ax = next(a for a in fig.get_axes() if a.get_xlabel().startswith("x (m)"))
     assert pl.case_title(ds) not in wake_ax.get_title() and "step 1999" in wake_ax.get_title()
     assert pl.case_title(ds) in pl.wake_snapshot(ds, -1).get_axes()[0].get_title()
     with pytest.raises(ValueError, match="snapshot"):
@@ -407,7 +406,7 @@ def test_sweep_figure_draws_each_output_against_the_swept_speed(tmp_path):
 
 
 def _wake_axes(fig):
-    return [ax for ax in fig.get_axes() if ax.get_xlabel() == "x (m), downstream"][0]
+    return next(ax for ax in fig.get_axes() if ax.get_xlabel() == "x (m), downstream")
 
 
 def test_wake_panel_says_how_far_the_wake_extends_beyond_the_view(ds):
@@ -776,7 +775,7 @@ def test_the_band_of_marks_stays_a_strip_with_many_combinations():
         attrs={"swept": _json.dumps(["layout.spacing_b", "harvester.R"]), "completed": len(pts) - 1, "stopped": 1})
     (ax,) = pl.sweep_figure(index).get_axes()
     lo, hi = ax.get_ylim()
-    assert lo < 11.0 < 32.0 < hi  # every value in view
+    assert lo < 11.0 and 32.0 < hi  # every value in view
     assert (11.0 - lo) / (hi - lo) < 0.3  # one row of marks: a strip, not most of the panel
 
 
@@ -844,7 +843,7 @@ def test_a_one_point_sweep_keeps_its_equal_harvesters_output():
 
 def test_sweep_marks_a_harvester_without_a_value_where_another_has_one():
     fig = pl.sweep_figure(_one_point_index())
-    ax = [a for a in fig.get_axes() if a.get_ylabel() == "LCO amplitude of h (mm)"][0]
+    ax = next(a for a in fig.get_axes() if a.get_ylabel() == "LCO amplitude of h (mm)")
     marks = [ln for ln in ax.get_lines() if ln.get_label() == "harvester 0: no value where another has one"]
     assert len(marks) == 1 and marks[0].get_marker() == "o" and marks[0].get_xdata().tolist() == [8.7]
     # at one point of three: marked there only, and only in the panel of the output it lacks
@@ -874,7 +873,7 @@ def test_a_missing_point_mark_names_its_combination():
     ax = pl.sweep_figure(index).get_axes()[0]
     (mark,) = [ln for ln in ax.get_lines() if ln.get_marker() == "X"]
     assert mark.get_label() == "stopped: harvesters 0 and 1 touch (layout.spacing_b = 1)"
-    line = [ln for ln in ax.get_lines() if ln.get_label() == "layout.spacing_b = 1, harvester 0"][0]
+    line = next(ln for ln in ax.get_lines() if ln.get_label() == "layout.spacing_b = 1, harvester 0")
     assert mc.to_hex(mark.get_markeredgecolor()) == mc.to_hex(line.get_color())  # the edge in its line's colour
     # with one combination the mark needs no name
     one = _sweep_index("flow.speed", [8.7, 9.2], [[0.05, 0.05], [np.nan, np.nan]], status=["completed", "stopped"])

@@ -10,7 +10,6 @@ import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import pytest
-
 from aeroharvest import postflutter as pf
 from aeroharvest.case import CaseError
 from aeroharvest.flutter_time import TimeRunError
@@ -87,9 +86,9 @@ def test_a_stopped_pool_lets_a_checkpointing_worker_finish_beside_an_idle_one(tm
 
 
 def test_cpu_seconds_reads_this_process_cpu_time():
-    from aeroharvest.sweep import _cpu_seconds
-
     import os
+
+    from aeroharvest.sweep import _cpu_seconds
 
     before = _cpu_seconds(os.getpid())
     t0 = time.process_time()
@@ -106,7 +105,7 @@ def test_a_pool_worker_dies_with_its_parent():
 
     code = ("import ctypes; from aeroharvest.sweep import _init_worker; _init_worker(1); "
             "v = ctypes.c_int(); ctypes.CDLL(None).prctl(2, ctypes.byref(v)); print(v.value)")  # PR_GET_PDEATHSIG
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    out = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and int(out.stdout) == int(signal.SIGKILL), out.stderr
 
 
@@ -119,9 +118,8 @@ def test_run_many_stops_at_sigterm_and_cancels_the_points_not_started():
         ran.append(p)
         return terminate_self_at(p)
 
-    with ThreadPoolExecutor(2) as ex:
-        with pytest.raises(SweepTerminated) as info:
-            pf.run_many(point, range(200), executor=ex, progress=False)
+    with ThreadPoolExecutor(2) as ex, pytest.raises(SweepTerminated) as info:
+        pf.run_many(point, range(200), executor=ex, progress=False)
     assert info.value.code == 143 and info.value.signal == signal.SIGTERM
     assert len(ran) < 50  # the rest were cancelled (4 ran: a signal is seen within 0.25 s)
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handler is restored
@@ -188,13 +186,14 @@ def test_a_stopped_pool_leaves_no_leaked_semaphores_behind(tmp_path):
 
     script = tmp_path / "stop.py"
     script.write_text(_STOPPED_POOL_SCRIPT.format(tests=str(Path(__file__).parent)))
-    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    done = subprocess.run([sys.executable, str(script)], check=False, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and "stopped" in done.stdout, done.stderr
     assert "leaked" not in done.stderr, done.stderr
 
 
 _GROUP_SIGNAL_SCRIPT = """
-import sys
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as a terminal's program (pytest's may ignore it)
 sys.path.insert(0, {tests!r})
 from aeroharvest import postflutter as pf
 from interrupts import checkpoint_at_signal
@@ -216,8 +215,7 @@ def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoin
     ck = tmp_path / "run.checkpoint"
     script = tmp_path / "group.py"
     script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent), points=[str(ck), None]))
-    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True)
     _wait_for(tmp_path / "run.checkpoint.ready")  # a worker runs the point, its handlers in place
     time.sleep(2.0)  # the other worker, spawned with it, idles (the point None returned at once)
     assert proc.poll() is None
@@ -230,7 +228,7 @@ def test_a_signal_to_the_whole_group_lets_the_run_in_flight_finish_its_checkpoin
     assert took < 8.0, took  # the 1.5 s checkpoint, not the whole 10 s grace (a review's mutant waited it out)
     assert "cut short" not in err and "leaked" not in err, err
     t0 = time.monotonic()
-    while (left := subprocess.run(["pgrep", "-a", "-g", str(proc.pid)], capture_output=True, text=True).stdout) \
+    while (left := subprocess.run(["pgrep", "-a", "-g", str(proc.pid)], check=False, capture_output=True, text=True).stdout) \
             and time.monotonic() - t0 < 5.0:  # the resource tracker ends a moment after its last user
         time.sleep(0.1)
     assert left == ""  # no worker outlives the stop
@@ -251,8 +249,7 @@ def test_the_grace_waits_for_every_run_in_flight_not_for_the_queued_points(tmp_p
     script = tmp_path / "grace.py"
     script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent),
                                                   points=[(str(quick), 0.2), (str(slow), 3.0)] + queued))
-    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True)
     _wait_for(tmp_path / "quick.checkpoint.ready", tmp_path / "slow.checkpoint.ready")  # both in flight
     assert proc.poll() is None
     os.killpg(proc.pid, getattr(signal, sig))

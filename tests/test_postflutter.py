@@ -12,11 +12,10 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from aeroharvest import postflutter as pf
 from figures import kept_figures
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 TWO_PI = 2.0 * np.pi
 
@@ -141,7 +140,7 @@ def _csv(path):
 
 
 def test_quick_all_writes_every_file_and_a_machine_readable_summary(quick):
-    out, s = quick
+    out, _ = quick
     for name in ("fig10", "fig11", "fig12", "fig13", "fig14", "sensitivity"):
         summ = json.loads((out / f"{name}_summary.json").read_text())
         assert summ["quick"] is True and summ["placeholder"] is True
@@ -297,9 +296,8 @@ def test_run_point_continues_an_interrupted_run_from_its_checkpoint(tmp_path, mo
     ck = tmp_path / "runs" / f"{spec.name}.checkpoint.nc"
     ck.parent.mkdir()
     # killed in step 211, it leaves the checkpoint of step 200 behind
-    from interrupts import crash_after_convections
-
     from aeroharvest.checkpoint import load_checkpoint
+    from interrupts import crash_after_convections
 
     crash_after_convections(monkeypatch, 210, lambda: ah.simulate(
         layout, spec.speed, spec.steps, panels=spec.panels, delta=h.chord / spec.panels,

@@ -4,12 +4,11 @@ import json
 import re
 import warnings
 
-import numpy as np
-from scipy.integrate import trapezoid
-import pytest
-
 import aeroharvest as ah
+import numpy as np
+import pytest
 from aeroharvest.structure import ArrayStructure
+from scipy.integrate import trapezoid
 
 H = ah.Harvester.erturk2010()
 
@@ -422,9 +421,9 @@ def test_too_few_steps_per_structural_period_warns_and_marks_the_stop():
     w = np.sqrt(np.linalg.eigvals(np.linalg.solve(m, k)).real.max())
     assert shortest_period(lay) == pytest.approx(2 * np.pi / w, rel=1e-12)
     assert 0.15 < shortest_period(lay) < 0.25
-    with pytest.warns(UserWarning, match="steps per period of the fastest structural mode"):
-        with pytest.raises(ah.SimulationError, match="the stop may be numerical") as e:
-            ah.simulate(lay, 0.3, 600, panels=10, q0=[[0.01, 0, 0]], snapshots=[600])
+    with pytest.warns(UserWarning, match="steps per period of the fastest structural mode"), \
+            pytest.raises(ah.SimulationError, match="the stop may be numerical") as e:
+        ah.simulate(lay, 0.3, 600, panels=10, q0=[[0.01, 0, 0]], snapshots=[600])
     ds = e.value.result.ds
     assert "corrector did not converge" in str(e.value)
     assert ds["snapshot_step"].values.tolist() == [int(ds.attrs["steps_completed"]) + 1]
@@ -487,7 +486,7 @@ def test_the_at_rest_switch_is_the_threads_and_not_the_processes():
                 ah.simulate(ah.single(H), 9.0, 2, panels=4)
                 inside.set()
                 done.wait(60)
-        except BaseException as e:  # pragma: no cover - said below
+        except BaseException as e:  # pragma: no cover - said below  # noqa: BLE001
             errors.append(e)
             inside.set()
 
@@ -543,9 +542,9 @@ def test_a_strong_coupling_counts_in_the_fastest_period_and_a_stiff_circuit_in_t
     assert shortest_period(ah.single(strong)) < 2 * np.pi * np.sqrt((H.m + H.m_f) / k_open) * 1.01
     sc = shortest_period(ah.single(H.replace(lam=0.0)))
     assert shortest_period(ah.single(H)) == sc  # Erturk's own: R C_eq ω = 0.4, the short circuit's period
-    with pytest.warns(UserWarning, match="steps per period of the fastest structural mode"):
-        with pytest.raises(ah.SimulationError, match="the time step is coarse"):
-            ah.simulate(ah.single(strong), 5.0, 200, panels=10, q0=[[0.01, 0, 0]])
+    with pytest.warns(UserWarning, match="steps per period of the fastest structural mode"), \
+            pytest.raises(ah.SimulationError, match="the time step is coarse"):
+        ah.simulate(ah.single(strong), 5.0, 200, panels=10, q0=[[0.01, 0, 0]])
     # dt/(R C_eq) = 1 under circuit="hamming": the corrector needs more than the default 20 passes
     R = 0.005 / H.C_eq
     with pytest.raises(ah.SimulationError, match=r"circuit of harvester 0 is stiff for the corrector \(dt/\(R C_eq\) = 1: "

@@ -14,12 +14,10 @@ from __future__ import annotations
 
 import math
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-
-import aeroharvest as ah
 from aeroharvest.aero import Aerodynamics
-
 from vortex_oracle import velocity
 
 H = ah.Harvester.erturk2010()

@@ -1,14 +1,13 @@
 """The piezoelastic structure, against MODEL.md's equations of motion written out here term by term,
 and against the energy it must conserve or dissipate."""
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-import aeroharvest as ah
 from aeroharvest import flutter_linear
 from aeroharvest.structure import ArrayStructure, first_order
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 
 @st.composite

@@ -12,11 +12,11 @@ import textwrap
 import time
 from pathlib import Path
 
+import aeroharvest
 import numpy as np
 import pytest
-import xarray as xr
-
 import sweep_points
+import xarray as xr
 from aeroharvest import cli
 from aeroharvest.case import Case, CaseError, load_case
 from aeroharvest.sweep import (
@@ -25,17 +25,15 @@ from aeroharvest.sweep import (
     Sweep,
     SweepStore,
     _payload_digest,
+    as_grid,
     available_cores,
     load_result_checked,
-    as_grid,
     load_sweep,
-    open_sweep,
     local_executor,
+    open_sweep,
     point_hash,
     run_sweep,
 )
-
-import aeroharvest  # noqa: E402
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -391,7 +389,7 @@ def test_store_files_get_the_modes_open_would_give(tmp_path, monkeypatch):
 def test_a_point_file_read_as_a_result_says_what_it_is(finished_store):
     from aeroharvest.results import Result, ResultFileError
 
-    sw, st = finished_store
+    _, st = finished_store
     with pytest.raises(ResultFileError, match=r"a sweep point file holding the sweep's outputs.*index\.nc"):
         Result.load(st.point_path(st.finished()[0]))
 
@@ -433,7 +431,7 @@ def test_store_coordinates_have_no_fill_value(finished_store):
     # CF allows no missing values in coordinates; the store's writer follows write_netcdf's rule.
     import h5py
 
-    sw, st = finished_store
+    _, st = finished_store
     for path in (st.index_path, *map(st.point_path, st.finished())):
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             floats = [n for n, c in ds.coords.items() if c.dtype.kind == "f"]
@@ -561,7 +559,7 @@ def test_sigkill_mid_sweep_then_resume(tmp_path, monkeypatch):
     # Resume (no pause now) and compare with an uninterrupted sweep.
     monkeypatch.setenv("SWEEP_TEST_SLEEP", "0")
     ns: dict = {"__name__": "killed_sweep"}
-    exec(compile(KILLED_SWEEP, "killed_sweep", "exec"), ns)
+    exec(compile(KILLED_SWEEP, "killed_sweep", "exec"), ns)  # noqa: S102 (the test's own script, run as a user's would be)
     sw = ns["sw"]
     rep = run_sweep(sw, store, func=sweep_points.slow_point, workers=2, progress=False)
     assert rep.skipped == done_at_kill and rep.computed == 12 - done_at_kill and rep.failed == 0
@@ -582,7 +580,7 @@ def test_sigkill_mid_sweep_then_resume(tmp_path, monkeypatch):
 
 
 def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     sw = small_sweep(3)
     run_sweep(sw, tmp_path / "pool", func=sweep_points.kernel_point, workers=2, progress=False)
     import signal
@@ -597,7 +595,7 @@ def test_dask_local_cluster_matches_the_local_pool_bit_for_bit(tmp_path):
         pids = set(executor._client.run(os.getpid).values())
         if Path("/proc/self/status").exists():  # Linux: the workers ignore SIGINT (the sweep handles Ctrl-C)
             for pid in pids:
-                ign = next(ln for ln in open(f"/proc/{pid}/status") if ln.startswith("SigIgn"))
+                ign = next(ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("SigIgn"))
                 assert int(ign.split()[1], 16) >> (signal.SIGINT - 1) & 1, pid
         # with a Client active in this process, a result is saved and read back (its in-memory
         # serialisation had taken a distributed lock named after a BytesIO: RuntimeError, or a hang)
@@ -679,7 +677,7 @@ class _FakeResult:
 
 def _fake_simulate(calls):
     def simulate(layout, speed, steps, *, panels, dt, delta, rho, q0, qdot0, tol, max_iterations, snapshots, **other):
-        calls.append(dict(layout=layout, speed=speed, steps=steps, panels=panels, q0=q0, rho=rho, dt=dt))
+        calls.append({"layout": layout, "speed": speed, "steps": steps, "panels": panels, "q0": q0, "rho": rho, "dt": dt})
         t = np.linspace(0.0, 10.0, 1001)
         k = layout.n
         amp = np.arange(1, k + 1) * 0.01
@@ -902,8 +900,8 @@ def test_a_worker_that_dies_fails_only_its_own_point(tmp_path):
     assert (rep.computed, rep.failed) == (5, 1)
 
 
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 
 @pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # h5netcdf's __del__ after a failed open
@@ -979,7 +977,7 @@ def test_pool_workers_die_with_the_sweep():
 
 
 def test_one_sweep_at_a_time_per_store(tmp_path):
-    from aeroharvest.sweep import SweepStore, StoreError
+    from aeroharvest.sweep import StoreError, SweepStore
 
     held = SweepStore(tmp_path).lock()
     base = Case.from_dict({"layout": {"kind": "single"}, "numerics": {"panels": 6, "steps": 2}})
@@ -1274,8 +1272,8 @@ def test_every_sweep_flutter_option_is_one_flutter_speed_takes():
     import inspect
 
     from aeroharvest.flutter import flutter_speed
-    from aeroharvest.flutter_time import TIME_SIM_OPTIONS, time_flutter
     from aeroharvest.flutter_case import FLUTTER_OPTIONS as _FLUTTER_OPTIONS
+    from aeroharvest.flutter_time import TIME_SIM_OPTIONS, time_flutter
 
     linear = set(inspect.signature(flutter_speed).parameters) - {"layout", "time_options"}
     time_ = (linear | set(inspect.signature(time_flutter).parameters) - {"layout", "sim_kwargs", "progress"}
@@ -1316,7 +1314,7 @@ class _InlineCatching(concurrent.futures.Executor):
         f = concurrent.futures.Future()
         try:
             f.set_result(fn(*args, **kwargs))
-        except Exception as e:
+        except Exception as e:  # noqa: BLE001 (any failure of the loader is reported below)
             f.set_exception(e)
         return f
 
@@ -1419,7 +1417,7 @@ def test_a_script_without_a_main_guard_is_told_so_instead_of_failing_every_point
     script.write_text(UNGUARDED_SWEEP)
     store = tmp_path / "store"
     t = time.perf_counter()
-    out = subprocess.run([sys.executable, str(script), str(store)], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, str(script), str(store)], check=False, capture_output=True, text=True, timeout=300)
     assert out.returncode != 0 and "statuses" not in out.stdout, out.stdout + out.stderr
     last = out.stderr.strip().splitlines()[-1]
     assert last.startswith("RuntimeError: the sweep's worker processes died before running any point"), last
@@ -1433,13 +1431,12 @@ def test_a_script_without_a_main_guard_is_told_so_instead_of_failing_every_point
     # with the guard the same script runs
     script.write_text(UNGUARDED_SWEEP.replace("report = run_sweep", 'if __name__ == "__main__":\n    report = run_sweep')
                       .replace('print("statuses"', '    print("statuses"'))
-    out = subprocess.run([sys.executable, str(script), str(store)], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, str(script), str(store)], check=False, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and "statuses ['completed', 'completed', 'completed']" in out.stdout, out.stderr
 
 
 def test_lco_amplitude_of_a_window_without_a_whole_cycle_is_nan():
     import xarray as xr
-
     from aeroharvest.sweep import _lco
 
     def window(t):
@@ -1849,7 +1846,6 @@ def test_sigterm_while_the_sweep_closes_down_is_still_said(tmp_path, monkeypatch
     # default handler comes back: a SIGTERM there is recorded, and the sweep, done, still raises it
     # (a review's mutant without the last check returned normally: exit 0 for a killed job)
     import tqdm.std
-
     from aeroharvest.sweep import SweepTerminated
 
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
@@ -1874,7 +1870,11 @@ def test_sigterm_while_the_sweep_closes_down_is_still_said(tmp_path, monkeypatch
 def test_a_termination_is_recorded_by_the_handler_and_raised_where_the_loop_checks():
     """CI, 2026-12-24: a SweepTerminated raised by the handler itself was swallowed by a weakref
     callback and the sweep went on; the handler now only records the signal."""
-    from aeroharvest.sweep import SweepTerminated, _check_terminated, _terminations_recorded
+    from aeroharvest.sweep import (
+        SweepTerminated,
+        _check_terminated,
+        _terminations_recorded,
+    )
 
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM has a handler in this process")

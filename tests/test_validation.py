@@ -1,9 +1,8 @@
 """Bad input to the public API: an error before any work, naming the argument and what it allows."""
 
+import aeroharvest as ah
 import numpy as np
 import pytest
-
-import aeroharvest as ah
 from aeroharvest import checks
 
 H = ah.Harvester.erturk2010()
@@ -12,16 +11,16 @@ NAN, INF = float("nan"), float("inf")
 
 
 @pytest.mark.parametrize("kw,match", [
-    (dict(min_gap=NAN), "min_gap"), (dict(min_gap=-1.0), "min_gap"), (dict(min_gap=INF), "min_gap"),
-    (dict(min_gap="x"), "min_gap"),
-    (dict(checkpoint="/nonexistent-dir/ck.nc"), "does not exist"), (dict(checkpoint=""), "checkpoint"),
-    (dict(checkpoint_every=0), "checkpoint_every"), (dict(checkpoint_seconds=NAN), "checkpoint_seconds"),
-    (dict(q0=[[-0.06, 0, 0], [0.06, 0, 0]]), "q0 puts harvesters 0 and 1"),
-    (dict(q0=[[0.3, 0, 0], [0, 0, 0]]), r"q0\[0\]: plunge"),
-    (dict(q0=[[0, 1.2, 0], [0, 0, 0]]), r"q0\[0\]: pitch"),
-    (dict(q0=[["a", 0, 0], [0, 0, 0]]), "q0"), (dict(q0=[[0, 0, 0], [0, 0]]), "q0"),
-    (dict(delta_plate=1e300), "delta_plate"), (dict(delta=10.0), "delta"), (dict(delta="x"), "delta"),
-    (dict(wake_tol=None), "wake_tol"), (dict(snapshots=2), "snapshots"), (dict(max_pitch=100.0), "max_pitch"),
+    ({"min_gap": NAN}, "min_gap"), ({"min_gap": -1.0}, "min_gap"), ({"min_gap": INF}, "min_gap"),
+    ({"min_gap": "x"}, "min_gap"),
+    ({"checkpoint": "/nonexistent-dir/ck.nc"}, "does not exist"), ({"checkpoint": ""}, "checkpoint"),
+    ({"checkpoint_every": 0}, "checkpoint_every"), ({"checkpoint_seconds": NAN}, "checkpoint_seconds"),
+    ({"q0": [[-0.06, 0, 0], [0.06, 0, 0]]}, "q0 puts harvesters 0 and 1"),
+    ({"q0": [[0.3, 0, 0], [0, 0, 0]]}, r"q0\[0\]: plunge"),
+    ({"q0": [[0, 1.2, 0], [0, 0, 0]]}, r"q0\[0\]: pitch"),
+    ({"q0": [["a", 0, 0], [0, 0, 0]]}, "q0"), ({"q0": [[0, 0, 0], [0, 0]]}, "q0"),
+    ({"delta_plate": 1e300}, "delta_plate"), ({"delta": 10.0}, "delta"), ({"delta": "x"}, "delta"),
+    ({"wake_tol": None}, "wake_tol"), ({"snapshots": 2}, "snapshots"), ({"max_pitch": 100.0}, "max_pitch"),
 ])
 def test_simulate_rejects_before_the_first_step(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -37,14 +36,14 @@ def test_simulate_rejects_a_bool_speed_and_a_directory_checkpoint(tmp_path):
 
 
 @pytest.mark.parametrize("kw,err,match", [
-    (dict(bogus=1), TypeError, "bogus"),
-    (dict(mode_phase="bogus"), ValueError, "mode_phase"),
-    (dict(method="theodorsen", mode_phase="in-phase"), ValueError, "mode_phase"),
-    (dict(xtol=INF), ValueError, "xtol"), (dict(xtol=NAN), ValueError, "xtol"), (dict(xtol=-1.0), ValueError, "xtol"),
-    (dict(panels=5000), ValueError, "panels"), (dict(grid=2.7), ValueError, "grid"), (dict(rho="x"), ValueError, "rho"),
-    (dict(wake_chords=1e7), ValueError, "wake vortices per plate"), (dict(dt=1e-7), ValueError, "wake vortices"),
-    (dict(method="time", guess=100.0), ValueError, "guess"), (dict(method="time", guess=NAN), ValueError, "guess"),
-    (dict(method="time", max_runs=0), ValueError, "max_runs"),
+    ({"bogus": 1}, TypeError, "bogus"),
+    ({"mode_phase": "bogus"}, ValueError, "mode_phase"),
+    ({"method": "theodorsen", "mode_phase": "in-phase"}, ValueError, "mode_phase"),
+    ({"xtol": INF}, ValueError, "xtol"), ({"xtol": NAN}, ValueError, "xtol"), ({"xtol": -1.0}, ValueError, "xtol"),
+    ({"panels": 5000}, ValueError, "panels"), ({"grid": 2.7}, ValueError, "grid"), ({"rho": "x"}, ValueError, "rho"),
+    ({"wake_chords": 1e7}, ValueError, "wake vortices per plate"), ({"dt": 1e-7}, ValueError, "wake vortices"),
+    ({"method": "time", "guess": 100.0}, ValueError, "guess"), ({"method": "time", "guess": NAN}, ValueError, "guess"),
+    ({"method": "time", "max_runs": 0}, ValueError, "max_runs"),
 ])
 def test_flutter_speed_rejects_before_solving(kw, err, match):
     with pytest.raises(err, match=match):
@@ -80,8 +79,8 @@ def test_plate_segments_at_a_state_match_the_core():
 
 
 @pytest.mark.parametrize("x,lo,hi,kw,ok", [
-    (1.0, 0.0, None, dict(lo_open=True), True), (0.0, 0.0, None, dict(lo_open=True), False),
-    (0.0, 0.0, 1.0, {}, True), (1.0, 0.0, 1.0, dict(hi_open=True), False), (np.float32(0.5), 0, 1, {}, True),
+    (1.0, 0.0, None, {"lo_open": True}, True), (0.0, 0.0, None, {"lo_open": True}, False),
+    (0.0, 0.0, 1.0, {}, True), (1.0, 0.0, 1.0, {"hi_open": True}, False), (np.float32(0.5), 0, 1, {}, True),
     (True, None, None, {}, False), ("1", None, None, {}, False), (None, None, None, {}, False),
 ])
 def test_real_checks_kind_finiteness_and_range(x, lo, hi, kw, ok):
@@ -192,16 +191,16 @@ def test_a_time_step_far_above_the_element_transit_time_is_warned_about():
 
 
 @pytest.mark.parametrize("kwargs", [
-    dict(steps=0), dict(panels=0), dict(tol=0.01), dict(delta=1.0), dict(delta_plate=-1.0), dict(rho=0.0),
-    dict(q0=[[0.3, 0.0, 0.0]]), dict(q0=[[0.0, 2.0, 0.0]]), dict(max_iterations=0), dict(snapshots=[99]),
-    dict(circuit="rk4"), dict(wake_solver="tree"), dict(wake_tol=1e-3), dict(wake_chords=-1.0),
-    dict(attrs={"status": "x"}), dict(dt=-1.0), dict(speed=-1.0),
+    {"steps": 0}, {"panels": 0}, {"tol": 0.01}, {"delta": 1.0}, {"delta_plate": -1.0}, {"rho": 0.0},
+    {"q0": [[0.3, 0.0, 0.0]]}, {"q0": [[0.0, 2.0, 0.0]]}, {"max_iterations": 0}, {"snapshots": [99]},
+    {"circuit": "rk4"}, {"wake_solver": "tree"}, {"wake_tol": 1e-3}, {"wake_chords": -1.0},
+    {"attrs": {"status": "x"}}, {"dt": -1.0}, {"speed": -1.0},
 ])
 def test_check_arguments_refuses_what_simulate_refuses_with_the_same_message(kwargs):
     from aeroharvest.simulate import check_arguments
 
     h = ah.Harvester.erturk2010()
-    args = dict(layout=ah.single(h), speed=8.7, steps=10, panels=10)
+    args = {"layout": ah.single(h), "speed": 8.7, "steps": 10, "panels": 10}
     args.update(kwargs)
     layout, speed, steps = args.pop("layout"), args.pop("speed"), args.pop("steps")
     with pytest.raises(ValueError) as mine:
@@ -284,9 +283,9 @@ def test_a_layouts_repr_shows_where_the_plates_are():
 @pytest.mark.parametrize("speed,kw,match", [
     (1e300, {}, r"^speed must be a finite number in \[0.001, 10000\] m/s, got 1e\+300"),
     (5e-324, {}, r"^speed must be a finite number in \[0.001, 10000\] m/s"),
-    (8.7, dict(dt=5e-324), r"^dt must be a finite number in \[1e-09, 1000\] s"),
-    (8.7, dict(rho=1e300), r"^rho must be a finite number in \(0, 100000\] kg/m\^3"),
-    (8.7, dict(wake_chords=5e-324), r"^wake_chords must be a finite number in \[1, inf\) chords"),
+    (8.7, {"dt": 5e-324}, r"^dt must be a finite number in \[1e-09, 1000\] s"),
+    (8.7, {"rho": 1e300}, r"^rho must be a finite number in \(0, 100000\] kg/m\^3"),
+    (8.7, {"wake_chords": 5e-324}, r"^wake_chords must be a finite number in \[1, inf\) chords"),
 ])
 def test_flow_and_step_ranges_are_checked_before_any_step(speed, kw, match):
     from aeroharvest.simulate import check_arguments
@@ -301,10 +300,10 @@ def test_flow_and_step_ranges_are_checked_before_any_step(speed, kw, match):
 
 
 @pytest.mark.parametrize("kw,match", [
-    (dict(method="theodorsen", rho=1e300), r"^rho must be a finite number in \(0, 100000\]"),
-    (dict(speed_range=(1e-300, 1e-299)), r"^speed_range must satisfy 0.001 <= lo < hi <= 10000 \(m/s\)"),
-    (dict(speed_range=(1e300, 1.1e300)), r"^speed_range must satisfy"),
-    (dict(dt=1e-20), r"^dt must be a finite number in \[1e-09, 1000\] s"),
+    ({"method": "theodorsen", "rho": 1e300}, r"^rho must be a finite number in \(0, 100000\]"),
+    ({"speed_range": (1e-300, 1e-299)}, r"^speed_range must satisfy 0.001 <= lo < hi <= 10000 \(m/s\)"),
+    ({"speed_range": (1e300, 1.1e300)}, r"^speed_range must satisfy"),
+    ({"dt": 1e-20}, r"^dt must be a finite number in \[1e-09, 1000\] s"),
 ])
 def test_flutter_ranges_name_the_argument(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -343,7 +342,7 @@ def test_a_motion_beyond_its_bounds_or_through_another_plate_is_refused(edit, ma
     ("abc", {}, r"^motion must be real numbers"),
     (_pair_motion() + 1j, {}, r"^motion must be real numbers"),  # not cut to the real part
     (lambda t: np.array([[0.0, 0.0, 2e4, 0.0]] * 2), {}, r"^motion\(t\) at step 0 .*\|hdot\|"),
-    (_pair_motion(), dict(snapshots=None), r"^snapshots must be a sequence of steps in \[0, 3\]"),
+    (_pair_motion(), {"snapshots": None}, r"^snapshots must be a sequence of steps in \[0, 3\]"),
 ])
 def test_simulate_motion_names_a_motion_of_the_wrong_kind(motion, kw, match):
     with pytest.raises(ValueError, match=match):

@@ -8,15 +8,22 @@ free-wake unsteady vortex-lattice method (after Roccia et al. 2020).
 
 from __future__ import annotations
 
-from . import _core
+from . import _core as _core  # loaded first: a missing or stale build fails at import
 from ._version import __version__
+from .checkpoint import CheckpointError
 from .flutter import FlutterResult, flutter_speed
 from .harvester import Harvester
 from .kernels import induced_velocity, self_induced_velocity
 from .layout import Layout, single, staggered, tandem, vertical
-from .checkpoint import CheckpointError
 from .results import Result, ResultFileError
-from .simulate import AtRestWarning, RunTerminated, SimulationError, resume, simulate, simulate_motion
+from .simulate import (
+    AtRestWarning,
+    RunTerminated,
+    SimulationError,
+    resume,
+    simulate,
+    simulate_motion,
+)
 
 __all__ = [
     "AtRestWarning",
@@ -24,23 +31,23 @@ __all__ = [
     "FlutterResult",
     "Harvester",
     "Layout",
-    "flutter_speed",
-    "analysis",
     "Result",
     "ResultFileError",
     "RunTerminated",
     "SimulationError",
+    "__version__",
+    "analysis",
+    "flutter_speed",
     "induced_velocity",
     "plotting",
-    "self_induced_velocity",
     "resume",
+    "self_induced_velocity",
     "simulate",
     "simulate_motion",
     "single",
     "staggered",
     "tandem",
     "vertical",
-    "__version__",
 ]
 
 

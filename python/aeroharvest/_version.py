@@ -5,4 +5,4 @@ from importlib.metadata import PackageNotFoundError, version
 try:
     __version__ = version("aeroharvest")
 except PackageNotFoundError:  # running from a source tree
-    from ._core import __version__
+    pass

@@ -17,6 +17,7 @@ harmonics and noise do not confuse.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import warnings
@@ -334,7 +335,7 @@ def steady_state(
     need = int(np.ceil(cycles / block))
     if up.size - 1 < need:
         return None
-    amp = np.array([0.5 * np.ptp(x[i:j + 1]) for i, j in zip(up[:-1], up[1:])])
+    amp = np.array([0.5 * np.ptp(x[i:j + 1]) for i, j in itertools.pairwise(up)])
     best = None
     # grow the tail backwards while it stays within rtol of its mean
     for k in range(amp.size - 1, -1, -1):
@@ -448,7 +449,7 @@ class Spectrum:
         if not np.any(a > 0.0):
             return []
         # the Hann main lobe is 4 unpadded bins wide: peaks closer than 2 bins are one lobe
-        dist = max(1, int(round(2.0 * self.resolution / self.df)))
+        dist = max(1, int(round(2.0 * self.resolution / self.df)))  # noqa: RUF046 (numpy < 2 rounds a float64 to a float64)
         idx, _ = scipy.signal.find_peaks(a, height=min_rel * a.max(), distance=dist)
         out = [self._refine(int(i), polish) for i in idx]
         out = [p for p in out if p.frequency >= max(fmin, 2.0 * self.resolution)]
@@ -1310,7 +1311,7 @@ def symmetry_trend(
     n = _completed(ds)
     t = np.asarray(ds["time"].values[:n], dtype=float)
     edges = np.linspace(t[0], t[-1], int(windows) + 1)
-    res = [symmetry_defect(ds, var, (a, b)) for a, b in zip(edges[:-1], edges[1:])]
+    res = [symmetry_defect(ds, var, (a, b)) for a, b in itertools.pairwise(edges)]
     return 0.5 * (edges[:-1] + edges[1:]), {p: np.array([r[p] for r in res]) for p in res[0]}
 
 
@@ -1328,7 +1329,7 @@ def wake_symmetry(ds: ResultLike, snapshot: int = -1, extent: float | None = Non
     ds = _dataset(ds)
     if extent is not None:
         extent = real("extent", extent, 0.0, lo_open=True, unit="m")
-    step, x, y, g, plate = _snapshot(ds, snapshot)
+    _, x, y, g, plate = _snapshot(ds, snapshot)
     pos, b, _ = _geometry(ds)
     if extent is not None:
         keep = x <= pos[:, 0].min() + extent

@@ -79,7 +79,7 @@ from .harvester import UNITS as HARVESTER_UNITS
 from .harvester import Harvester
 from .layout import MAX_HARVESTERS, Layout, single, staggered, tandem, vertical
 
-__all__ = ["Case", "CaseError", "load_case", "SCHEMA"]
+__all__ = ["SCHEMA", "Case", "CaseError", "load_case"]
 
 
 class CaseError(PicklableError, ValueError):
@@ -143,9 +143,7 @@ class Spec:
             return False
         if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
             return False
-        if self.hi is not None and (x > self.hi or (self.hi_open and x == self.hi)):
-            return False
-        return True
+        return self.hi is None or not (x > self.hi or (self.hi_open and x == self.hi))
 
 
 def _pos(default, units, **kw) -> Spec:
@@ -444,7 +442,7 @@ class Case:
 
     # construction --------------------------------------------------------------------------------
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>", for_simulation: bool = True) -> "Case":
+    def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>", for_simulation: bool = True) -> Case:
         """Validate a case dictionary (the TOML structure) and fill in the defaults."""
         src = str(source)
         if not isinstance(d, Mapping):
@@ -690,7 +688,7 @@ class Case:
     def __hash__(self) -> int:
         return hash(self.to_json())
 
-    def with_steps(self, steps: int, source: str | None = None) -> "Case":
+    def with_steps(self, steps: int, source: str | None = None) -> Case:
         """The case run for ``steps`` steps instead (e.g. ``aeroharvest run --steps``): wake snapshots
         past the new end are dropped, and the last step is snapshotted instead if any were. ``source``
         names where ``steps`` came from in an error (default: the case's source)."""
@@ -700,7 +698,7 @@ class Case:
             keep.append(steps)
         return self.with_overrides({"numerics.steps": steps, "output.snapshots": keep}, source=source)
 
-    def with_overrides(self, overrides: Mapping[str, Any], source: str | None = None) -> "Case":
+    def with_overrides(self, overrides: Mapping[str, Any], source: str | None = None) -> Case:
         """A new case with dotted keys replaced, validated again.
 
         Keys are ``section.key`` (``flow.speed``, ``layout.spacing_b``, ``harvester.R``), ``name``, or

@@ -20,7 +20,7 @@ import xarray as xr
 
 from ._version import __version__
 from .aero import WakeSnapshot
-from .integrity import write_netcdf, verified_bytes
+from .integrity import verified_bytes, write_netcdf
 from .results import VARIABLES, ResultFileError
 
 FORMAT_MARK = "aeroharvest-checkpoint-1"
@@ -74,7 +74,7 @@ def is_checkpoint(path: str | os.PathLike) -> bool:
         body = verified_bytes(path, "required")
         with xr.open_dataset(io.BytesIO(body), engine="h5netcdf") as ds:
             return ds.attrs.get("format") == FORMAT_MARK
-    except Exception:  # no or a bad trailer, not NetCDF-4, unreadable: not a checkpoint
+    except Exception:  # no or a bad trailer, not NetCDF-4, unreadable: not a checkpoint  # noqa: BLE001
         return False
 
 
@@ -123,7 +123,7 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
         raise CheckpointError(head + msg[len(head):].replace("result", "checkpoint")) from None
     try:
         ds = xr.load_dataset(io.BytesIO(body), engine="h5netcdf")
-    except Exception as exc:  # damaged HDF5 raises many types
+    except Exception as exc:  # damaged HDF5 raises many types  # noqa: BLE001
         raise CheckpointError(f"{path}: not a readable NetCDF-4 checkpoint ({type(exc).__name__}: {exc})") from None
     if ds.attrs.get("format") != FORMAT_MARK:
         raise CheckpointError(f"{path}: not an aeroharvest checkpoint (format attribute missing)")

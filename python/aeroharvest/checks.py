@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 
-
 #: Ranges of the flow and step arguments of simulate, simulate_motion and a case (far wider than any
 #: harvester's, narrow enough that no product of them overflows in the core, which takes |x| ≤ 1e100).
 SPEED_RANGE = (1e-3, 1e4)  # m/s
@@ -56,7 +55,7 @@ def real(
     """``x`` as a float, finite and within the range (open ends where asked); else ValueError."""
     what = f"{name} must be a finite number in {_range(lo, hi, lo_open, hi_open, unit)}, got {reprlib.repr(x)}"
     if isinstance(x, (bool, np.bool_, str, bytes)):
-        raise ValueError(what)
+        raise ValueError(what)  # noqa: TRY004 (the boundary's rule: a ValueError naming the argument)
     try:
         v = float(x)
     except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond the double range

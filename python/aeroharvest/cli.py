@@ -8,8 +8,8 @@ import contextlib
 import dataclasses
 import json
 import math
-import re
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -114,7 +114,7 @@ def _is_result(path) -> bool:
         with h5py.File(path, "r") as f:
             mark = f.attrs.get("format")
         return (mark.decode() if isinstance(mark, bytes) else str(mark)) == FORMAT_MARK
-    except Exception:  # not HDF5, unreadable: not a result of ours
+    except Exception:  # not HDF5, unreadable: not a result of ours  # noqa: BLE001
         return False
 
 
@@ -136,7 +136,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     from .integrity import remove_stale_temporaries
     from .simulate import RunTerminated, SimulationError, resume, simulate
 
-    ck_args = dict(checkpoint_every=args.checkpoint_every, checkpoint_seconds=args.checkpoint_seconds)
+    ck_args = {"checkpoint_every": args.checkpoint_every, "checkpoint_seconds": args.checkpoint_seconds}
     plot = not args.no_plot
     finished_as_is = False  # a --resume with no step left to run
     if args.steps is not None and not 1 <= args.steps <= 10_000_000:
@@ -265,8 +265,8 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
     for f in (path, ck, path.with_suffix(".png")):
         remove_stale_temporaries(f)
     if not args.resume and ck.is_file():
-        kind, how = ("a finished run's last state", "extend it with `aeroharvest run --resume --steps N --out "
-                     f"{ck.parent}`") if _checkpoint_finished(ck) else \
+        kind, how = ("a finished run's last state", ("extend it with `aeroharvest run --resume --steps N --out "
+                                                     f"{ck.parent}`")) if _checkpoint_finished(ck) else \
             ("an unfinished run", f"continue it with `aeroharvest run --resume --out {ck.parent}`")
         if not args.restart:
             print(f"error: {ck} holds {kind} ({_checkpoint_step(ck)}): {how}, or give --restart to replace it",
@@ -344,7 +344,12 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         ck.unlink(missing_ok=True)
     if args.resume:  # output.plot of the case file the run started from (recorded by this command)
         plot = plot and bool(res.ds.attrs.get("output_plot", 1))
-    from .analysis import _window_text, mean_power, mirror_symmetric_start, plunge_growth_rates
+    from .analysis import (
+        _window_text,
+        mean_power,
+        mirror_symmetric_start,
+        plunge_growth_rates,
+    )
 
     t = res.ds["time"].values
     import warnings
@@ -870,7 +875,13 @@ def _check_store_free(store) -> None:
 def _sweep(args: argparse.Namespace) -> int:
     """`aeroharvest sweep SWEEP.toml`: run (or resume) a sweep; see aeroharvest.sweep."""
     from .case import CaseError
-    from .sweep import StoreWriteError, SweepTerminated, dask_executor, load_sweep, run_sweep
+    from .sweep import (
+        StoreWriteError,
+        SweepTerminated,
+        dask_executor,
+        load_sweep,
+        run_sweep,
+    )
 
     try:
         sweep = load_sweep(args.sweep)

@@ -14,17 +14,15 @@
 
 from __future__ import annotations
 
-import tomllib
-from pathlib import Path
-
 import math
+import tomllib
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
-from .checks import DT_RANGE, RHO_MAX, SPEED_RANGE
 from .case import Case, CaseError, Spec
+from .checks import DT_RANGE, RHO_MAX, SPEED_RANGE
 from .layout import Layout
-
 
 _ALL_METHODS = ("linear", "time", "theodorsen")
 #: [flutter] and [sweep.flutter]: the keyword arguments of aeroharvest.flutter_speed a file may set -> (their

@@ -82,7 +82,7 @@ def wake_slots_for(layout: Layout, panels: int, wake_chords: float, step_length:
     chord = max(h.chord for h in layout.harvesters)
     # a relative slack, so that a step length U·(Δx/U) that misses Δx in the last bit does not add a slot
     # at some speeds and not at others (that made the spectral radius jump by ~1e-7 between speeds)
-    return max(2, int(math.ceil(wake_chords * chord / step_length * (1.0 - 1e-12))))
+    return max(2, math.ceil(wake_chords * chord / step_length * (1.0 - 1e-12)))
 
 
 def geometry(layout: Layout, panels: int, wake_slots: int, step_length: float, check: bool = True) -> LinearGeometry:

@@ -201,7 +201,7 @@ def growth_rate_at(
     from .simulate import SimulationError, default_dt, simulate
 
     step = dt if dt is not None else default_dt(layout, speed, panels)
-    steps = int(math.ceil(duration / step))
+    steps = math.ceil(duration / step)
     stop = None
     try:
         res = simulate(layout, speed, steps, panels=panels, dt=dt, rho=rho, q0=q0, **sim_kwargs)
@@ -225,7 +225,7 @@ def growth_rate_at(
             return rec
         raise TimeRunError(
             f"the time-domain run at {speed:.5g} m/s stopped at t = {t_end:.4g} s (step "
-            f"{int(round(t_end / step))} of {steps}), before half of its growth-rate window ({skip:g} to "
+            f"{int(round(t_end / step))} of {steps}), before half of its growth-rate window ({skip:g} to "  # noqa: RUF046 (numpy < 2 rounds a float64 to a float64)
             f"{duration:g} s) was covered, so its growth rate cannot be measured: {stop}"
             + _wake_hint(layout, panels, stop, sim_kwargs), speed, stop, t_end,
         )

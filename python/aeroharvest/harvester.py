@@ -130,11 +130,11 @@ class Harvester:
                                  f"are too far apart")
 
     @classmethod
-    def erturk2010(cls) -> "Harvester":
+    def erturk2010(cls) -> Harvester:
         """The paper's harvester (Table 2 of Roccia et al. 2020, after Erturk et al. 2010, plus MODEL.md)."""
         return cls()
 
-    def replace(self, **changes: float) -> "Harvester":
+    def replace(self, **changes: float) -> Harvester:
         """A copy with some parameters changed (validated again)."""
         return dataclasses.replace(self, **changes)
 

@@ -99,7 +99,7 @@ def try_lock(path: str | os.PathLike, what: str):
     or the process ends; None when another process holds it. Where there is no lock to take (not
     POSIX; a file system without locks, e.g. Lustre without -o flock: ENOSYS) the file is returned
     unlocked, with a RuntimeWarning that ``what`` would not be protected."""
-    fh = open(path, "a+")
+    fh = open(path, "a+")  # noqa: SIM115 (held open: the lock lasts as long as the file)
     try:
         import fcntl
 

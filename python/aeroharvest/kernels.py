@@ -68,7 +68,7 @@ from . import _core, checks
 
 def _array(name: str, a) -> np.ndarray:
     if isinstance(a, np.ma.MaskedArray):
-        raise ValueError(f"{name} is a masked array; pass the values to use (e.g. {name}.compressed())")
+        raise ValueError(f"{name} is a masked array; pass the values to use (e.g. {name}.compressed())")  # noqa: TRY004 (the boundary's rule: a ValueError naming the argument)
     try:
         return np.asarray(a)
     except (ValueError, TypeError) as exc:  # ragged lists and the like

@@ -42,8 +42,8 @@ __all__ = [
     "case_title",
     "flutter_curve",
     "phase_portrait",
-    "plot_result",
     "plate_segments",
+    "plot_result",
     "save",
     "spectrum_plot",
     "summary",
@@ -193,7 +193,7 @@ def _valid(ds: xr.Dataset) -> int:
 
 
 def _label(var: str) -> str:
-    scale, unit, name = DISPLAY[var]
+    _, unit, name = DISPLAY[var]
     return f"{name} ({unit})"
 
 

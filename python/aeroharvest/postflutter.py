@@ -43,8 +43,8 @@ from ._version import __version__
 
 __all__ = [
     "PAPER",
-    "RunSpec",
     "LandauFit",
+    "RunSpec",
     "choose_delta",
     "landau_fit",
     "reproduce_all",
@@ -615,7 +615,7 @@ def _linear_flutter(d_over_b: float, panels: int) -> float | None:
     """The linear flutter speed of the pair (aeroharvest.flutter_speed), for the Hopf check."""
     from .flutter import flutter_speed
 
-    layout, h = _layout(RunSpec("lin", 2, float(d_over_b), 1.0, 1, panels))
+    layout, _ = _layout(RunSpec("lin", 2, float(d_over_b), 1.0, 1, panels))
     res = flutter_speed(layout, panels=panels)
     return None if res.speed is None else float(res.speed)
 
@@ -1413,10 +1413,10 @@ def reproduce_all(out: str | os.PathLike, quick: bool = False, executor: Executo
     out.mkdir(parents=True, exist_ok=True)
     s: dict[str, Any] = {}
     # one pool for every figure (spawning workers costs seconds)
-    with _own_pool(2) if executor is None else contextlib.nullcontext(executor) as executor:
+    with _own_pool(2) if executor is None else contextlib.nullcontext(executor) as pool:
         for name, f in (("fig10", reproduce_fig10), ("fig12", reproduce_fig12), ("fig11", reproduce_fig11),
                         ("fig13", reproduce_fig13), ("fig14", reproduce_fig14), ("sensitivity", sensitivity)):
-            s[name] = f(out, quick=quick, executor=executor)
+            s[name] = f(out, quick=quick, executor=pool)
     s["total_wall_s"] = time.perf_counter() - t0
     # the cold cost: each distinct run's own compute time once (Figs 10 and 12, 11 and 13 share runs)
     runs = {k: v for f in s.values() if isinstance(f, dict) for k, v in f.get("run_compute_s", {}).items()}

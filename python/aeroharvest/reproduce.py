@@ -99,11 +99,11 @@ def _table3_markdown(rows: list[dict], theodorsen: float, wake_chords: float) ->
     lines = [
         "# Table 3: flutter onset against the mesh (one Erturk harvester)",
         "",
-        f"Linear eigen-analysis of the UVLM step map (Δt = Δx/U∞, flat wake of {wake_chords:g} chords), "
-        "against Roccia et al. (2020), Table 3. Differences in %.",
+        (f"Linear eigen-analysis of the UVLM step map (Δt = Δx/U∞, flat wake of {wake_chords:g} chords), "
+         "against Roccia et al. (2020), Table 3. Differences in %."),
         "",
-        "| N | U_F paper (m/s) | U_F ours (m/s) | Δ % | θ/h paper (°/mm) | ours | Δ % | V/h paper (V/mm) | ours "
-        "| Δ % | P/h² paper (mW/mm²) | ours | Δ % | f (Hz) | U_F vs Theodorsen % |",
+        ("| N | U_F paper (m/s) | U_F ours (m/s) | Δ % | θ/h paper (°/mm) | ours | Δ % | V/h paper (V/mm) | ours "
+         "| Δ % | P/h² paper (mW/mm²) | ours | Δ % | f (Hz) | U_F vs Theodorsen % |"),
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -118,9 +118,9 @@ def _table3_markdown(rows: list[dict], theodorsen: float, wake_chords: float) ->
         )
     lines += [
         "",
-        f"Theodorsen (exact C(k), a = −0.5, ρ = 1.225 kg/m³): {theodorsen:.4f} m/s. The UVLM flutter speed rises "
-        "toward it as N grows (last column). Erturk et al. (2010): analytical "
-        f"{ERTURK_ANALYTICAL} m/s, experimental {ERTURK_EXPERIMENTAL} m/s.",
+        (f"Theodorsen (exact C(k), a = −0.5, ρ = 1.225 kg/m³): {theodorsen:.4f} m/s. The UVLM flutter speed rises "
+         "toward it as N grows (last column). Erturk et al. (2010): analytical "
+         f"{ERTURK_ANALYTICAL} m/s, experimental {ERTURK_EXPERIMENTAL} m/s."),
     ]
     mesh = [r for r in rows if isinstance(r["panels"], int)]
     if len(mesh) >= 2:
@@ -186,7 +186,9 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
 
 
 def _fig8_plot(rows: list[dict], single_speed: float, panels: int, path: Path) -> None:
-    from .plotting import _figure  # the Agg canvas, without pyplot (a caller's backend is left alone)
+    from .plotting import (
+        _figure,  # the Agg canvas, without pyplot (a caller's backend is left alone)
+    )
 
     def col(name):
         return np.array([np.nan if r[name] is None else r[name] for r in rows])

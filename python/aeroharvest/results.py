@@ -169,7 +169,7 @@ class Result:
             raise
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> "Result":
+    def load(cls, path: str | os.PathLike) -> Result:
         """Read a result written by :meth:`save`; a truncated or foreign file raises ResultFileError."""
         import io
 
@@ -181,9 +181,11 @@ class Result:
         body = verified_bytes(path, "auto")  # before HDF5 sees a damaged file (it can hang on some)
         try:
             ds = xr.load_dataset(io.BytesIO(body) if body is not None else path, engine="h5netcdf")
-        except Exception as exc:  # h5py/h5netcdf raise many types for damaged files
+        except Exception as exc:  # h5py/h5netcdf raise many types for damaged files  # noqa: BLE001
             raise ResultFileError(f"{path}: not a readable NetCDF-4 file ({type(exc).__name__}: {exc})") from None
-        from .checkpoint import FORMAT_MARK as CHECKPOINT_MARK  # here: checkpoint imports this module
+        from .checkpoint import (
+            FORMAT_MARK as CHECKPOINT_MARK,  # here: checkpoint imports this module
+        )
 
         if ds.attrs.get("format") == CHECKPOINT_MARK:
             try:

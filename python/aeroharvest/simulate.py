@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import contextlib
 import math
-import threading
-import warnings
 import os
 import tempfile
+import threading
 import time as _time
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +43,9 @@ RHO_AIR = 1.225  # kg/m³ (MODEL.md)
 def wake_passing_hint(layout: Layout, panels: int, delta_plate: float = 0.0) -> str:
     """A hint for runs whose coupling fails when a wake passes another plate (a tandem row) and that
     have no plate core (``delta_plate``, m) yet, else ""."""
-    from . import flutter_linear as fl  # its rest geometry and flat wakes (only when a run has failed)
+    from . import (
+        flutter_linear as fl,  # its rest geometry and flat wakes (only when a run has failed)
+    )
 
     if layout.n < 2 or delta_plate:
         return ""
@@ -346,17 +348,17 @@ def _heavy_fluid(layout: Layout, rho: float) -> tuple[float, str] | None:
     worst = None
     for i, h in enumerate(layout.harvesters):
         mass, inertia = rho * math.pi * h.b**2, rho * math.pi * h.b**4 * (0.125 + h.a**2)
-        r, what = max((mass / (h.m + h.m_f), f"in plunge rho*pi*b^2 = {mass:.4g} kg/m against m + m_f = "
-                                             f"{h.m + h.m_f:.4g} kg/m"),
-                      (inertia / h.I_p, f"in pitch rho*pi*b^4*(1/8 + a^2) = {inertia:.4g} kg m against I_p = "
-                                        f"{h.I_p:.4g} kg m"))
+        r, what = max((mass / (h.m + h.m_f), (f"in plunge rho*pi*b^2 = {mass:.4g} kg/m against m + m_f = "
+                                              f"{h.m + h.m_f:.4g} kg/m")),
+                      (inertia / h.I_p, (f"in pitch rho*pi*b^4*(1/8 + a^2) = {inertia:.4g} kg m against I_p = "
+                                         f"{h.I_p:.4g} kg m")))
         if r >= HEAVY_FLUID_RATIO and (worst is None or r > worst[0]):
-            worst = (r, f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
+            worst = (r, (f"the fluid's added inertia is {r:.3g} x harvester {i}'s own ({what}, rho = {rho:g} kg/m^3): "
                         "MODEL.md's coupling of structure and flow, made for air (0.05), needs more passes of its "
                         "iteration per step as this grows (raise max_iterations), and from about 0.9 for one "
                         "harvester (0.77 for a close pair) its time stepping is unstable however many passes "
                         "(measured: a step-to-step oscillation, then NaN; a fluid far denser than air, or a very light "
-                        "plate); the linear flutter analysis has no such limit")
+                        "plate); the linear flutter analysis has no such limit"))
     return worst
 
 
@@ -404,7 +406,7 @@ def starts_at_rest(q0: ArrayLike, qdot0: ArrayLike) -> bool:
     return not np.any(q0) and not np.any(qdot0)
 
 
-def _warn_at_start(run: "_Run", case: dict) -> None:
+def _warn_at_start(run: _Run, case: dict) -> None:
     """Say when the run starts that Δt is too coarse (:func:`_coarse_dt`), that the fluid is too heavy
     for the coupling (:func:`_heavy_fluid`), that the speed is beyond the incompressible model (often
     a unit slip: km/h, mm/s), or that nothing will move (a start at rest: the mean power of any speed
@@ -585,7 +587,7 @@ def _user_attrs(attrs) -> dict:
     from .results import RESERVED_ATTRS
 
     if not isinstance(attrs, Mapping):
-        raise ValueError(f"attrs must be a mapping of names to str, int or float, got {type(attrs).__name__}")
+        raise ValueError(f"attrs must be a mapping of names to str, int or float, got {type(attrs).__name__}")  # noqa: TRY004 (the boundary's rule: a ValueError naming the argument)
     out = {}
     for k, v in attrs.items():
         if not isinstance(k, str) or not k.isidentifier() or k.startswith("_"):
@@ -594,7 +596,7 @@ def _user_attrs(attrs) -> dict:
             raise ValueError(f"attrs: {k!r} is reserved (by aeroharvest or by the file format): "
                              f"{', '.join(RESERVED_ATTRS + _FORMAT_ATTRS)}")
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (str, int, float, np.integer, np.floating)):
-            raise ValueError(f"attrs[{k!r}] must be a str, int or float (NetCDF attribute), got {v!r}")
+            raise ValueError(f"attrs[{k!r}] must be a str, int or float (NetCDF attribute), got {v!r}")  # noqa: TRY004 (the boundary's rule: a ValueError naming the argument)
         if isinstance(v, (float, np.floating)) and not math.isfinite(v):
             raise ValueError(f"attrs[{k!r}] must be finite, got {v!r}")
         if isinstance(v, (int, np.integer)) and not -(2**63) <= int(v) < 2**63:
@@ -747,7 +749,7 @@ class _DeferredInterrupt:
     before it stops; a second one stops it at once (at the last checkpoint). Only signals whose
     handler is Python's default are taken over (a program's own handlers are left alone)."""
 
-    def __init__(self, checkpointer: "_Checkpointer") -> None:
+    def __init__(self, checkpointer: _Checkpointer) -> None:
         import signal
         import threading
 
@@ -801,7 +803,7 @@ class _Checkpointer:
         self.holds_run = False  # the file holds this run: written by it (or the one it resumed from)
 
     @classmethod
-    def make(cls, path, every, seconds) -> "_Checkpointer | None":
+    def make(cls, path, every, seconds) -> _Checkpointer | None:
         """The checkpointer for ``path``, every argument checked before step 1 (even without a path)."""
         ck = cls(path if path is not None else "unused.nc", every, seconds)
         if path is None:
@@ -842,7 +844,7 @@ class _Checkpointer:
             return True
         return self.seconds is not None and _time.monotonic() - self.last >= self.seconds
 
-    def write(self, run: "_Run", step: int) -> None:
+    def write(self, run: _Run, step: int) -> None:
         from .checkpoint import save_checkpoint
 
         save_checkpoint(self.path, run.state(step))
@@ -1034,7 +1036,7 @@ class _Run:
                 raise self._fault(step, f"harvesters {i} and {j} touch at step {step} (t = {t:.6g} s): "
                                         f"gap {d:.4g} m < {c['min_gap']:.4g} m")
 
-    def execute(self, progress: bool, checkpointer: "_Checkpointer | None" = None) -> Result:
+    def execute(self, progress: bool, checkpointer: _Checkpointer | None = None) -> Result:
         from tqdm.auto import tqdm
 
         snapset = set(self.case["snapshots"])
@@ -1218,7 +1220,7 @@ def simulate_motion(
         def pose_at(n):
             return arr[n]
     p0 = pose_at(0)
-    y_of = lambda p: np.column_stack([p[:, 0], p[:, 1], np.zeros(k), p[:, 2], p[:, 3]])  # noqa: E731
+    y_of = lambda p: np.column_stack([p[:, 0], p[:, 1], np.zeros(k), p[:, 2], p[:, 3]])
     aero = Aerodynamics(layout, speed, panels, rho, delta, delta_plate, y_of(p0))
     min_gap = 0.25 * min(h.chord for h in layout.harvesters) / panels  # simulate's default: touching
 
@@ -1260,4 +1262,4 @@ def simulate_motion(
     return Result(ds)
 
 
-__all__ = ["SimulationError", "RunTerminated", "AtRestWarning", "simulate", "resume", "simulate_motion", "layout_from_dict", "default_dt", "default_delta", "poses"]
+__all__ = ["AtRestWarning", "RunTerminated", "SimulationError", "default_delta", "default_dt", "layout_from_dict", "poses", "resume", "simulate", "simulate_motion"]

@@ -94,7 +94,13 @@ import tomllib
 import traceback
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    wait,
+)
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -105,30 +111,38 @@ import xarray as xr
 
 from . import checks
 from ._errors import PicklableError
-from .integrity import (append_checksum, checksum_trailer, coordinate_encoding, netcdf_bytes, to_netcdf_file, try_lock,
-                        write_atomically)
-from .integrity import verified_bytes as _verified_bytes
 from .case import SCHEMA, Case, CaseError, quantity
+
 # one table of flutter_speed options for a flutter case's [flutter] and a sweep's [sweep.flutter]
 from .flutter_case import check_flutter_options as _check_flutter_options
+from .integrity import (
+    append_checksum,
+    checksum_trailer,
+    coordinate_encoding,
+    netcdf_bytes,
+    to_netcdf_file,
+    try_lock,
+    write_atomically,
+)
+from .integrity import verified_bytes as _verified_bytes
 
 __all__ = [
-    "Sweep",
-    "SweepStore",
+    "ResultFileError",
     "StoreError",
     "StoreWriteError",
+    "Sweep",
+    "SweepStore",
     "SweepTerminated",
-    "ResultFileError",
-    "load_sweep",
-    "run_sweep",
-    "run_point",
+    "append_checksum",
     "as_grid",
-    "local_executor",
+    "canonical_json",
     "dask_executor",
     "load_result_checked",
-    "append_checksum",
+    "load_sweep",
+    "local_executor",
     "point_hash",
-    "canonical_json",
+    "run_point",
+    "run_sweep",
 ]
 
 KINDS = ("simulate", "flutter")
@@ -224,7 +238,7 @@ def load_result_checked(
         source = io.BytesIO(body) if body is not None else path
         with xr.open_dataset(source, engine="h5netcdf") as ds:
             ds = ds.load()
-    except Exception as e:  # h5py raises OSError, KeyError, ValueError ... on damaged files
+    except Exception as e:  # h5py raises OSError, KeyError, ValueError ... on damaged files  # noqa: BLE001
         raise ResultFileError(
             f"{path}: not a readable NetCDF-4 file (truncated or corrupted?): {type(e).__name__}: {e}"
         ) from None
@@ -279,7 +293,7 @@ class Sweep:
         options: Mapping[str, Any] | None = None,
         store: str | os.PathLike | None = None,
         source: str = "<sweep>",
-    ) -> "Sweep":
+    ) -> Sweep:
         """The cartesian product of ``grid`` (dotted key -> values), times each explicit point."""
         if kind not in KINDS:
             raise CaseError(source, "sweep.kind", f"must be one of {', '.join(map(repr, KINDS))}, got {kind!r}")
@@ -405,7 +419,11 @@ class Sweep:
         fl = self.options.get("flutter", {})
         method = fl.get("method", "linear")
         try:
-            from .flutter_case import CASE_KEYS_READ, case_flutter_options, reads_case_key
+            from .flutter_case import (
+                CASE_KEYS_READ,
+                case_flutter_options,
+                reads_case_key,
+            )
         except ImportError:  # pragma: no cover - a build without flutter: no point will run
             return
         for i, (case, point) in enumerate(zip(cases, self.points)):
@@ -1136,7 +1154,7 @@ def _sweep_index_kind(path: Path) -> str:
 
         with h5py.File(io.BytesIO(body) if body is not None else path, "r") as f:
             attrs = set(f.attrs)
-    except Exception:  # a failed trailer (ResultFileError), or not HDF5 at all
+    except Exception:  # a failed trailer (ResultFileError), or not HDF5 at all  # noqa: BLE001
         return "damaged"
     return "index" if {"swept", "sweep_kind"} <= attrs else "other"
 
@@ -1203,9 +1221,9 @@ def _key_attrs(key: str) -> dict[str, str]:
 #: Flags (boolean outputs) in the index: name -> (flag_meanings of -1, 0, 1; comment). Others: the default.
 _INDEX_FLAGS = {
     "steady_detected": ("no_window not_detected detected",
-                        "1: the averaging window is a detected steady limit cycle; 0: it is not (a fixed sweep.window, "
-                        "or the last quarter of the run when no steady state was found); -1: no window (the run "
-                        "stopped, or the point failed or is pending)"),
+                        ("1: the averaging window is a detected steady limit cycle; 0: it is not (a fixed sweep.window, "
+                         "or the last quarter of the run when no steady state was found); -1: no window (the run "
+                         "stopped, or the point failed or is pending)")),
 }
 _DEFAULT_FLAG = ("no_value false true", "1: true, 0: false, -1: no value (the point stopped, failed or is pending)")
 
@@ -1512,7 +1530,7 @@ def run_sweep(
             errors.pop(h, None)
         except StoreWriteError:  # the store's fault, not the point's: stop (a rerun computes it again)
             raise
-        except Exception as err:  # the point failed: record it and go on
+        except Exception as err:  # the point failed: record it and go on  # noqa: BLE001
             msg = f"{type(err).__name__}: {err}"
             st.write_error(h, unique[h], msg + "\n" + "".join(traceback.format_exception(err)))
             errors[h] = msg
@@ -1605,7 +1623,7 @@ def run_sweep(
             executor = None
         try:
             write_index()
-        except Exception as err:  # the store is what counts; the index is rebuilt by a rerun
+        except Exception as err:  # the store is what counts; the index is rebuilt by a rerun  # noqa: BLE001
             warnings.warn(f"the sweep's index was not written: {err}", RuntimeWarning, stacklevel=2)
         lock.close()  # not held by a traceback kept alive (an interactive session's): a rerun may go on
         raise

@@ -82,7 +82,9 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
     from .flutter import FlutterResult, _no_result, mode_ratios
 
     if layout.n != 1:
-        from .flutter_linear import UnsupportedLayoutError  # the layout, not an option, rules it out
+        from .flutter_linear import (
+            UnsupportedLayoutError,  # the layout, not an option, rules it out
+        )
 
         raise UnsupportedLayoutError(
             f"method='theodorsen' is the classical flutter of one isolated harvester; the layout has "
@@ -109,7 +111,7 @@ def theodorsen_flutter(layout: Layout, rho: float = 1.225, speed_range: tuple[fl
     # Static divergence: the same matrix at ω → 0 (C = 1), where det D = k_h (k_θ − 2πρU²b²(a + ½))
     # vanishes; only an elastic axis behind the quarter chord (a > −½) can diverge.
     u_div = math.sqrt(h.k_theta / (2.0 * math.pi * rho * h.b**2 * (h.a + 0.5))) if h.a > -0.5 else None
-    diag = {"rho": rho, "roots": sorted(set((round(U, 9), round(w, 9)) for U, w in roots)),
+    diag = {"rho": rho, "roots": sorted({(round(U, 9), round(w, 9)) for U, w in roots}),
             "divergence_speed": u_div,  # m/s, the steady (ω → 0) limit; None: the harvester cannot diverge
             "note": "classical flutter (ω > 0) and static divergence (ω → 0, steady thin-aerofoil loads)"}
     U, w = min(roots) if roots else (math.inf, 0.0)
