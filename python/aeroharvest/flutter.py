@@ -32,14 +32,15 @@ import threading
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy.optimize import brentq
 from threadpoolctl import ThreadpoolController
 
 from . import checks
-from ._json import jsonable
 from . import flutter_linear as fl
+from ._json import jsonable
 from .flutter_linear import UnsupportedLayoutError
 from .harvester import Harvester
 from .layout import MAX_PANELS, Layout
@@ -66,6 +67,9 @@ _SEED_WAKE_CHORDS = (4.0, 8.0)
 #: given flutter at 10.01 m/s for 9.056, (0.1, 2000) a static divergence that is none; a stress test).
 #: The default grid's brackets (2–20 m/s in 25 speeds: 0.75 m/s) are narrower from 3 m/s up.
 _BRACKET_REL = 0.25
+#: The step map's divergence (its finite wake's) within this of steady flow's, relative, is the same
+#: mode's (a 20-chord wake moves it by 1 %); a first crossing farther below is the short wake's artefact.
+_MAP_DIVERGENCE_REL = 0.2
 #: |μ| − 1 at the root found, above which (and above what the bracket's slope allows within a few
 #: xtol) it is not taken for a neutral mode.
 _ROOT_RADIUS_TOL = 1e-6
@@ -108,7 +112,7 @@ class FlutterResult:
     diagnostics: dict = field(default_factory=dict)
     status: str = ""  # "" is derived from speed and frequency (a result found)
 
-    STATUSES = ("flutter", "divergence", "none_in_range", "unstable_at_low_end", "search_stopped", "no_neutral_speed")
+    STATUSES: ClassVar[tuple[str, ...]] = ("flutter", "divergence", "none_in_range", "unstable_at_low_end", "search_stopped", "no_neutral_speed")
 
     def __post_init__(self) -> None:
         if not self.status:
@@ -130,7 +134,7 @@ class FlutterResult:
 
     #: Units of the result's fields and of the diagnostics of every method, for readers of ``to_dict``
     #: (keys of the time method's per-run records as "diagnostics.runs[].key").
-    UNITS = {
+    UNITS: ClassVar[dict[str, str]] = {
         "speed": "m/s", "frequency": "Hz", "pitch_plunge": "degree/mm", "voltage_plunge": "V/mm",
         "power_plunge": "mW/mm^2",
         # common
@@ -697,37 +701,27 @@ class LinearFlutter:
             if U_stop is None:
                 return _no_result(self.layout, "linear", f"no flutter below {hi:g} m/s", diag)
             # no mode but the divergence's lost stability up to U_stop (its own is neutral there)
-            if U_d is None:
-                # Only the finite-wake map diverges: steady flow does not (its root would lie below the
-                # map's), so the crossing is the short wake's, not the harvester's (wake_chords = 0.1
-                # had been reported as a converged static divergence; found by a review). Above it
-                # the map's real mode hides the flutter modes: no answer, and why.
+            # The map's first crossing is the short wake's, not the harvester's, when steady flow does
+            # not diverge at all (its root would lie below the map's) or only far above it: the search
+            # for flutter stopped there, and above it the map's real mode hides the flutter modes, so
+            # nothing is known beyond (wake_chords = 0.1 had been reported as a converged static
+            # divergence of one plate, and for the default pair as one at 18.5 m/s while its flutter
+            # at 7.8 m/s lay in the gap unsearched; reviews). No answer, and why.
+            if U_d is None or abs(U_stop / U_d - 1.0) > _MAP_DIVERGENCE_REL:
                 diag["map_divergence_speed"] = U_stop
+                steady = (f" though steady flow does not (no static divergence up to {hi:g} m/s)" if U_d is None
+                          else f", far below steady flow's static divergence at {U_d:.6g} m/s")
                 return _no_result(
                     self.layout, "linear",
                     f"no flutter below {U_stop:.6g} m/s, where the step map with its {self.wake_chords:g}-chord wake "
-                    f"diverges though steady flow does not (no static divergence up to {hi:g} m/s): an artefact of "
-                    f"the wake's length, above which this map cannot be searched; lengthen wake_chords "
-                    f"(default {DEFAULT_WAKE_CHORDS:g})", diag, "search_stopped",
-                )
-            if U_stop < U_d and abs(U_stop / U_d - 1.0) > 0.2:
-                # The map's first crossing is a short wake's artefact far below steady flow's divergence
-                # (the 0.2 rule below): the search for flutter stopped there, so nothing is known
-                # between it and U_d (wake_chords = 0.1 for the default pair had reported "static
-                # divergence at 18.5 m/s", while its flutter at 7.8 m/s lay in the gap unsearched).
-                diag["map_divergence_speed"] = U_stop
-                return _no_result(
-                    self.layout, "linear",
-                    f"no flutter below {U_stop:.6g} m/s, where the step map with its {self.wake_chords:g}-chord wake "
-                    f"diverges, far below steady flow's static divergence at {U_d:.6g} m/s: an artefact of the "
-                    f"wake's length, above which this map cannot be searched; lengthen wake_chords "
-                    f"(default {DEFAULT_WAKE_CHORDS:g})", diag, "search_stopped",
+                    f"diverges{steady}: an artefact of the wake's length, above which this map cannot be searched; "
+                    f"lengthen wake_chords (default {DEFAULT_WAKE_CHORDS:g})", diag, "search_stopped",
                 )
             res = self._divergence_result(U_d, v_d, diag, modes[-1] if modes else None)
             # the map's own crossing of the same mode: the root within 20 % (a 20-chord wake moves it
             # by 1 %) whose fixed point is most alike (two distant plates have two close roots, whose
             # order the wake's end may swap)
-            near = [(u, v) for u, v in mapped if abs(u / U_d - 1.0) <= 0.2]
+            near = [(u, v) for u, v in mapped if abs(u / U_d - 1.0) <= _MAP_DIVERGENCE_REL]
             res.diagnostics["map_divergence_speed"] = (
                 max(near, key=lambda r: abs(r[1] @ v_d) / np.linalg.norm(r[1]))[0] if near else None)
             if U_stop < U_d:  # the map's own crossing ended the search for flutter short of U_d: said
@@ -777,7 +771,7 @@ class LinearFlutter:
         res = self.result_at(U_f, diag, seeds)
         if convergence_check:
             a, b = U_f * 0.99, U_f * 1.01
-            f2 = lambda U: self.radius(U, 2 * self.wake_chords, seeds)  # noqa: E731
+            f2 = lambda U: self.radius(U, 2 * self.wake_chords, seeds)
             try:
                 U_2 = brentq(f2, a, b, xtol=xtol, rtol=1e-12)
                 res.diagnostics["speed_wake_doubled"] = U_2
