@@ -702,3 +702,17 @@ def test_reproduce_and_sweep_return_the_signals_exit_status(tmp_path, capsys, mo
 
     monkeypatch.setattr(reproduce, "table3", disk)
     assert cli.main(["reproduce", "table3", "--out", str(tmp_path / "r")]) == 4
+
+
+def test_run_line_says_over_how_many_whole_voltage_cycles_the_mean_runs(tmp_path, capsys):
+    """The mean is over the whole voltage cycles inside the window, not the window's samples: the line
+    says how many, as the JSON's mean_power_cycles does (it had named the window alone)."""
+    case = tmp_path / "case.toml"
+    case.write_text(CASE.replace("panels = 10", "panels = 6").replace("steps = 60", "steps = 600").format(output=""))
+    rc, s = run([str(case), "--out", str(tmp_path / "j"), "--no-plot"], capsys)
+    (c,) = s["mean_power_cycles"]
+    assert rc == 0 and c >= 2
+    assert cli.main(["run", str(case), "--out", str(tmp_path / "t"), "--no-plot"]) == 0
+    (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("harvester 0: ")]
+    t0, t1 = s["mean_power_window_s"]
+    assert f" over {c} whole voltage cycles in {t0:.2f}-{t1:.2f} s (" in line

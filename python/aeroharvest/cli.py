@@ -399,7 +399,11 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 decayed = decayed or (unsettled and not rest and _decays(rates[i]))
                 if mp.partial is not None and mp.partial[i]:
                     trend += "; less than one voltage cycle in the window: a plain mean of its samples"
-                print(f"harvester {i}: mean power {_milliwatts(p)} over {_window_text(mp.window, '-')} ({how}){trend}")
+                # the mean runs over the whole voltage cycles inside the window: say how many
+                c = 0 if mp.cycles is None else int(mp.cycles[i])
+                span = (f"{c} whole voltage cycle{'s' if c != 1 else ''} in " if c > 0 else "") + \
+                    _window_text(mp.window, '-')
+                print(f"harvester {i}: mean power {_milliwatts(p)} over {span} ({how}){trend}")
             if len(mp.per_harvester) > 1:
                 print(f"array: mean power {_milliwatts(mp.total)} in all")
             if decayed and mirror_symmetric_start(res.ds):
