@@ -563,6 +563,26 @@ def test_reproduce_writes_table_and_figure(tmp_path):
     assert (tmp_path / "fig8.png").stat().st_size > 10_000
 
 
+def test_reproduce_fig8_keeps_the_spacings_done_when_stopped_part_way(tmp_path, monkeypatch):
+    """fig8.csv had been written only at the end: a Ctrl-C at the last of 20 spacings lost them all."""
+    from aeroharvest import reproduce
+
+    real, calls = reproduce.flutter_speed, {"n": 0}
+
+    def stopped_at_the_second_spacing(*a, **k):  # the reference, then two mode families a spacing
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(reproduce, "flutter_speed", stopped_at_the_second_spacing)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
+    lines = (tmp_path / "fig8.csv").read_text().splitlines()
+    assert len(lines) == 2 and lines[0].startswith("d_over_b,speed,") and lines[1].startswith("1.0,")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig8.csv"]  # no half-written file beside it
+
+
 # ---------------------------------------------------------------- time-domain search
 
 

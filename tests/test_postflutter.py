@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -484,6 +485,27 @@ def test_cli_reproduce_says_where_ctrl_c_stopped_it(tmp_path, capsys, monkeypatc
     assert main(["reproduce", "all", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert "interrupted in table3" in err and "runs/" not in err  # no run had started
+    assert "done are in" not in err  # no mesh was done
+    # fig8 stopped at its second spacing: the first is in fig8.csv, and the message says so; a CSV
+    # left from an earlier command is not taken for this one's
+    real, calls = reproduce.flutter_speed, {"n": 0}
+
+    def stopped_at_the_second_spacing(*a, **k):  # the reference, then two mode families a spacing
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(reproduce, "flutter_speed", stopped_at_the_second_spacing)
+    assert main(["reproduce", "fig8", "--panels", "6", "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert f"interrupted in fig8 (the spacings done are in {tmp_path / 'fig8.csv'}; " in err
+    assert len((tmp_path / "fig8.csv").read_text().splitlines()) == 2
+    os.utime(tmp_path / "fig8.csv", (1e9, 1e9))  # an earlier command's
+    calls["n"] = 3
+    assert main(["reproduce", "fig8", "--panels", "6", "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted in fig8" in err and "done are in" not in err
 
 
 @pytest.mark.parametrize("sigma, label", [(0.4, "growing"), (-0.4, "decaying")])

@@ -676,7 +676,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     what = todo[0]
     try:
         for what in todo:
-            t0 = time.perf_counter()
+            t0, started = time.perf_counter(), time.time()
             if what == "table3":
                 reproduce.table3(out)
                 print((out / "table3.md").read_text())
@@ -695,7 +695,12 @@ def _reproduce(args: argparse.Namespace) -> int:
             print(f"{what}: {time.perf_counter() - t0:.1f} s")
     except KeyboardInterrupt:
         runs = what not in ("table3", "fig8")  # interrupted in the post-flutter figures' simulation runs
-        print(f"\ninterrupted: {kept}" if runs else f"\ninterrupted in {what}", file=sys.stderr)
+        done = {"table3": "meshes", "fig8": "spacings"}.get(what)
+        part = out / f"{what}.csv"  # written after each row: this command's if newer than its start
+        fresh = part.is_file() and part.stat().st_mtime >= started
+        print(f"\ninterrupted: {kept}" if runs else f"\ninterrupted in {what}" + (
+            f" (the {done} done are in {part}; the same command computes them again)" if fresh else ""),
+            file=sys.stderr)
         return 130
     except SystemExit as e:  # SIGTERM / SIGHUP while the runs went on (or a worker's run's own)
         from .simulate import RunTerminated
