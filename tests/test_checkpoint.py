@@ -97,8 +97,15 @@ def test_damaged_checkpoint_is_a_clear_error(tmp_path):
         ah.resume(tmp_path / "missing.nc")
     r = ah.simulate(ah.single(H), 9.0, 10, panels=8)
     r.save(tmp_path / "result.nc")
-    with pytest.raises(CheckpointError, match="not an aeroharvest checkpoint"):
+    # a result is said to be one (it had been "not an aeroharvest checkpoint (format attribute missing)")
+    with pytest.raises(CheckpointError, match=r"result.nc: a result, not a checkpoint: resume reads the file"):
         ah.resume(tmp_path / "result.nc")
+    import xarray as xr
+    from aeroharvest.integrity import write_netcdf
+
+    write_netcdf(xr.Dataset(attrs={"format": "someone-else-2"}), tmp_path / "other.nc")
+    with pytest.raises(CheckpointError, match=r"not an aeroharvest checkpoint \(format 'someone-else-2'\)"):
+        ah.resume(tmp_path / "other.nc")
 
 
 def test_a_checkpoint_short_of_a_variable_or_of_iterations_is_a_clear_error(tmp_path):

@@ -716,3 +716,33 @@ def test_run_line_says_over_how_many_whole_voltage_cycles_the_mean_runs(tmp_path
     (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("harvester 0: ")]
     t0, t1 = s["mean_power_window_s"]
     assert f" over {c} whole voltage cycles in {t0:.2f}-{t1:.2f} s (" in line
+
+
+def test_run_set_errors_are_clean_and_full_wake_does_not_lose_to_a_set_wake_length(tmp_path, capsys):
+    """A fresh user's review, 2026-12-25: --set numerics.steps='100' was a TypeError traceback, and
+    --full-wake with --set numerics.wake_chords=40 ran with 40 chords (the header then advised --full-wake)."""
+    for value in ("'100'", "abc", "[10]", "0"):
+        assert cli.main(["run", "--steps", "3", "--set", f"numerics.steps={value}", "--no-plot",
+                         "--out", str(tmp_path)]) == 2
+        assert "error: --set: numerics.steps: must be an integer in [1, 1e+07], got" in capsys.readouterr().err
+    assert cli.main(["run", "--steps", "3", "--full-wake", "--set", "numerics.wake_chords=40", "--no-plot",
+                     "--out", str(tmp_path)]) == 2
+    assert "--full-wake keeps the whole wake, and --set numerics.wake_chords=40" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # refused before any run
+    # another layout kind on the built-in default: the keys it keeps are said, with what works
+    assert cli.main(["run", "--steps", "3", "--set", "layout.kind=single", "--no-plot", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "layout.spacing_b: is not used by kind = 'single'" in err and "built-in default case's" in err
+    works = err.split("e.g. ")[1].split(";")[0].split()
+    assert works[::2] == ["--set"] * 4
+    assert cli.main(["run", "--steps", "3", *works, "--no-plot", "--out", str(tmp_path)]) == 0
+    assert Result.load(tmp_path / "result.nc").ds.sizes["harvester"] == 1
+
+
+def test_python_dash_m_aeroharvest_is_the_command():
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-m", "aeroharvest", "run", "--help"], capture_output=True, text=True,
+                       check=False)
+    assert p.returncode == 0 and "usage: aeroharvest run" in p.stdout

@@ -884,7 +884,8 @@ def test_flutter_cli_errors_name_the_argument_and_the_file(tmp_path, capsys):
     from aeroharvest.cli import main
 
     assert main(["flutter", "--n", "2", "--spacing-b", "-1"]) == 2
-    assert "--spacing-b must be a number > 0 (semichords), got -1.0" in capsys.readouterr().err
+    assert "--spacing-b must be a finite number >= 0.2 (semichords: plates at least 0.1 chord apart), got -1.0" \
+        in capsys.readouterr().err
     missing = tmp_path / "nope.toml"
     assert main(["flutter", str(missing)]) == 2
     assert f"cannot read the case file {missing}: No such file or directory" in capsys.readouterr().err

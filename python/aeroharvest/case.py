@@ -692,6 +692,8 @@ class Case:
         """The case run for ``steps`` steps instead (e.g. ``aeroharvest run --steps``): wake snapshots
         past the new end are dropped, and the last step is snapshotted instead if any were. ``source``
         names where ``steps`` came from in an error (default: the case's source)."""
+        checked = self.with_overrides({"numerics.steps": steps, "output.snapshots": []}, source=source)
+        steps = checked.data["numerics"]["steps"]  # a CaseError naming the key if not an integer in range
         snaps = self.data["output"]["snapshots"]
         keep = [s for s in snaps if s <= steps]
         if len(keep) < len(snaps) and steps not in keep:

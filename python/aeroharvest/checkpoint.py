@@ -125,8 +125,16 @@ def load_checkpoint(path: str | os.PathLike) -> RunState:
         ds = xr.load_dataset(io.BytesIO(body), engine="h5netcdf")
     except Exception as exc:  # damaged HDF5 raises many types  # noqa: BLE001
         raise CheckpointError(f"{path}: not a readable NetCDF-4 checkpoint ({type(exc).__name__}: {exc})") from None
-    if ds.attrs.get("format") != FORMAT_MARK:
-        raise CheckpointError(f"{path}: not an aeroharvest checkpoint (format attribute missing)")
+    fmt = ds.attrs.get("format")
+    if fmt != FORMAT_MARK:
+        if isinstance(fmt, str) and fmt.startswith("aeroharvest-result"):  # a run's result, not its checkpoint
+            what = ("a sweep point file, not a checkpoint" if "sweep_point" in ds.attrs else
+                    "a result, not a checkpoint: resume reads the file a run was given as simulate's "
+                    "checkpoint= (`aeroharvest run` keeps its *.checkpoint.nc once finished only with "
+                    "--keep-checkpoint)")
+            raise CheckpointError(f"{path}: {what}")
+        said = "format attribute missing" if fmt is None else f"format {fmt!r}"
+        raise CheckpointError(f"{path}: not an aeroharvest checkpoint ({said})")
     missing = [v for v in _REQUIRED if v not in ds]
     if missing:
         raise CheckpointError(f"{path}: incomplete checkpoint, missing {missing}")

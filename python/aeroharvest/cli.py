@@ -208,6 +208,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 print(f"resuming {ck}: step {st.step} of {st.case['steps']}{to}{done}")
             _say_if_case_file_changed(st.case.get("attrs", {}))  # stderr, so also with --json
     else:
+        overrides: dict = {}
         try:
             if args.case:
                 case = load_case(args.case)
@@ -216,9 +217,14 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                 if not args.full_wake:
                     d["numerics"]["wake_chords"] = DEFAULT_WAKE_CHORDS
                 case = Case.from_dict(d, source="<paper default case>")
+            overrides = _set_overrides(args.set)
+            if args.full_wake and "numerics.wake_chords" in overrides:
+                print(f"error: --full-wake keeps the whole wake, and --set numerics.wake_chords="
+                      f"{overrides['numerics.wake_chords']!r} merges it beyond that many chords: give one",
+                      file=sys.stderr)
+                return 2
             if args.full_wake:
                 case = case.with_overrides({"numerics.wake_chords": None})
-            overrides = _set_overrides(args.set)
             set_steps = overrides.pop("numerics.steps", None)
             if overrides:  # errors say --set; output.path stays relative to the case file
                 case = dataclasses.replace(case.with_overrides(overrides, source="--set"), source=case.source)
@@ -230,6 +236,16 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
             kwargs = case.simulate_kwargs()
         except CaseError as e:
             print(f"error: {e}", file=sys.stderr)
+            if e.source == "--set" and (e.key or "").startswith(("layout.", "initial.")) \
+                    and any(k in ("layout.kind", "layout.n") for k in overrides) \
+                    and ("is not used by kind" in str(e) or "values but the layout has" in str(e)):
+                base = (f"{args.case}'s" if args.case else "the built-in default case's (two vertical harvesters, "
+                        "spacing_b = 1, initial.h = [0.02, -0.02])")
+                print(f"note: --set changes only the keys it names; {base} other layout and initial keys stay: remove "
+                      "a key the new layout does not use with an empty value (--set layout.spacing_b=) and give "
+                      "one initial value per harvester, e.g. --set layout.spacing_b= --set layout.kind=single "
+                      "--set layout.n=1 --set initial.h=0.01; or start from a case file (cases/single.toml)",
+                      file=sys.stderr)
             return 2
         # output.path names the result (relative to the case file); --out DIR puts it in DIR instead.
         path = case.output_path() if args.out is None else Path(args.out) / case.output_path().name
@@ -532,7 +548,8 @@ def _flutter_layout(args: argparse.Namespace):
     if n < 1:
         raise ValueError(f"--n must be an integer >= 1, got {n}")
     if not 0.0 < spacing_b < float("inf"):
-        raise ValueError(f"--spacing-b must be a number > 0 (semichords), got {spacing_b}")
+        raise ValueError(f"--spacing-b must be a finite number >= 0.2 (semichords: plates at least 0.1 chord apart), "
+                         f"got {spacing_b}")
     h = Harvester.erturk2010()
     if n == 1:
         if args.spacing_b is not None:
