@@ -1111,3 +1111,15 @@ def test_time_histories_and_summary_check_their_window_and_panels(ds):
     assert fig.get_axes()[0].get_xlim()[1] < 1.1 * end
     with pytest.raises(ValueError, match=r"^harvesters\[1\] must be an integer in \[0, 1\], got 5"):
         pl.phase_portrait(ds, harvesters=[0, 5])
+
+
+def test_sweep_figure_crosses_a_mean_power_over_less_than_one_voltage_cycle():
+    index = _sweep_index("flow.speed", [8.0, 9.0, 10.0], [[0.01, 0.01], [0.02, 0.02], [0.03, 0.0]])
+    index["mean_power_cycles"] = (("point", "harvester"), np.array([[3.0, 3.0], [0.0, 2.0], [4.0, 0.0]]),
+                                  {"units": "1"})
+    fig = pl.sweep_figure(index)
+    (ax,) = fig.get_axes()  # the count is bookkeeping, not a panel of its own
+    crosses = [ln for ln in ax.get_lines() if ln.get_marker() == "x"]
+    # harvester 0's plain mean at 9 m/s; harvester 1's at 10 m/s is 0 W (at rest: no cycle, no bias)
+    assert [ln.get_xdata().tolist() for ln in crosses] == [[9.0]]
+    assert crosses[0].get_label().startswith("×: less than one voltage cycle in the window")

@@ -733,6 +733,29 @@ def test_run_point_simulate_passes_the_case_and_keeps_the_outputs(monkeypatch):
     assert "h" in full and full.sizes["time"] == 1001
 
 
+def test_run_point_says_a_mean_power_over_less_than_one_voltage_cycle(monkeypatch, recwarn):
+    """A fresh user's review, 2026-12-25: the demo sweep's windows held less than one voltage cycle,
+    and the only sign was a worker's UserWarning on stderr naming no point; the index had no count."""
+    import aeroharvest
+    from aeroharvest.sweep import build_index, run_point
+
+    monkeypatch.setattr(aeroharvest, "simulate", _fake_simulate([]), raising=False)
+    sw = Sweep.grid(load_case(ROOT / "cases" / "paper-default.toml"), {"harvester.R": [5e4, 2e5]},
+                    outputs=["mean_power"], options={"window": 5.0})
+    p = sw.point_params()[1]
+    whole, short = run_point(p), run_point(dict(p, options={"window": 0.5}))  # V's period is 1 s
+    assert whole.mean_power_cycles.values.tolist() == [4.0, 4.0] and "mean_power_note" not in whole.attrs
+    assert short.mean_power_cycles.values.tolist() == [0.0, 0.0]
+    assert "less than one whole voltage cycle of harvesters 0, 1" in short.attrs["mean_power_note"]
+    assert short.mean_power_cycles.attrs["units"] == "1" and "biased" in short.mean_power_cycles.attrs["comment"]
+    assert not [w for w in recwarn if issubclass(w.category, UserWarning)]  # said by the point, not warned
+    index = build_index([p, p], ["a", "b"], {"a": whole, "b": short}, {})
+    assert index.mean_power_cycles.values.tolist() == [[4.0, 4.0], [0.0, 0.0]]
+    from aeroharvest.cli import _partial_cycle_points
+
+    assert _partial_cycle_points(index) == [1]
+
+
 def test_run_point_flutter(monkeypatch):
     import dataclasses
 

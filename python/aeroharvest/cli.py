@@ -975,19 +975,37 @@ def _sweep(args: argparse.Namespace) -> int:
         "stopped_points": {str(i): m for i, m in report.stopped_points.items()},
         "failed_points": {str(i): str(report.index.error[i].values) for i in range(report.total)
                           if str(report.index.status[i].values) == "failed"},
+        # mean powers that are plain means over less than one whole voltage cycle (biased)
+        "partial_cycle_points": _partial_cycle_points(report.index),
     }
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            if k not in ("stopped_points", "failed_points") and not (k == "figure" and v is None):  # listed below
+            if k not in ("stopped_points", "failed_points", "partial_cycle_points") and not (k == "figure" and v is None):  # listed below
                 print(f"{k}: {v}")
         for i in range(report.total):
             if str(report.index.status[i].values) == "failed":
                 print(f"failed point {i} ({report.index.point_hash[i].values}): {report.index.error[i].values}")
             elif str(report.index.status[i].values) == "stopped":
                 print(f"stopped point {i} ({report.index.point_hash[i].values}): {report.stopped_points[i]}")
+        if summary["partial_cycle_points"]:
+            pts = ", ".join(map(str, summary["partial_cycle_points"]))
+            print(f"note: at point(s) {pts} the averaging window holds less than one whole voltage cycle, so "
+                  "mean_power there is a plain mean of its samples, biased by the partial cycle "
+                  "(mean_power_cycles = 0 in the index, crossed in its figure): lengthen the runs "
+                  "(numerics.steps) or sweep.window")
     return 1 if summary["failed"] else 0
+
+
+def _partial_cycle_points(index) -> list[int]:
+    """The points whose mean power (of some harvester) is a plain mean over less than one whole voltage
+    cycle: ``mean_power_cycles`` 0 with a power that is not 0 (a plate at rest has no cycle and no bias)."""
+    if "mean_power_cycles" not in index or "mean_power" not in index:
+        return []
+    c, p = (np.asarray(index[v].values, dtype=float) for v in ("mean_power_cycles", "mean_power"))
+    bad = (c == 0) & np.isfinite(p) & (p != 0)
+    return [int(i) for i in np.flatnonzero(bad.any(axis=tuple(range(1, bad.ndim))) if bad.ndim > 1 else bad)]
 
 
 def _add_sweep_parser(sub) -> None:

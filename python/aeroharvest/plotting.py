@@ -1099,7 +1099,7 @@ def _display_unit(units: str, scaled: bool = True) -> tuple[float, str]:
     scale, unit = _SWEEP_UNITS.get(units, (1.0, units)) if scaled else (1.0, units)
     return scale, _UNIT_TEXT.get(unit, unit)
 #: Index variables that describe a point rather than answer a question.
-_SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected", "growth_rate")
+_SWEEP_BOOKKEEPING = ("window_start", "window_end", "steady_detected", "growth_rate", "mean_power_cycles")
 
 
 def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -> Figure:
@@ -1107,7 +1107,8 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     a line per value of the other swept parameters and per harvester (W shown in mW, rad in deg, m in
     mm). A swept parameter that is positive and spans more than a decade (a load resistance) has a
     log axis, its values written in one format. Points whose run found no steady limit cycle
-    (``steady_detected`` = 0 with the automatic window) are drawn hollow: a transient's numbers.
+    (``steady_detected`` = 0 with the automatic window) are drawn hollow: a transient's numbers; a
+    mean power over less than one whole voltage cycle (``mean_power_cycles`` = 0) is crossed.
     Points without a value (stopped, failed, pending, or a completed point whose answer is no
     number, e.g. no flutter) are gaps in the lines, marked in a grey band along the bottom of each
     panel, and so is a harvester without a value where another has one; with several lines, each
@@ -1172,6 +1173,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
         for ax, name in zip(axes, drawn):
             var = grid[name]
             hollow = [False]  # the panel's legend has said what a hollow marker means
+            crossed = [False]  # ... and what a cross does
             # a fixed averaging window never counts as detected: only an "auto" one tells a transient
             searched = index.attrs.get("window", "auto") == "auto"
             scale, unit = _display_unit(var.attrs.get("units", ""))
@@ -1196,6 +1198,12 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                         ax.plot(x[transient], scale * y[transient], ls="none", marker=marker, ms=ms, mfc="white",
                                 mec=colour, label=None if hollow[0] else "hollow: no steady state (a transient)")
                         hollow[0] = True
+                    partial = _partial_cycle(grid, name, sel, h, x_key) & np.isfinite(y) & (y != 0.0)
+                    if partial.any():  # a plain mean over less than one voltage cycle is biased
+                        ax.plot(x[partial], scale * y[partial], ls="none", marker="x", ms=ms + 3, color=colour,
+                                label=None if crossed[0] else "×: less than one voltage cycle in the window "
+                                                              "(a biased plain mean)")
+                        crossed[0] = True
             rows = _mark_missing(ax, grid, x, x_key, others, combos, name)
             long = var.attrs.get("long_name", name)
             if len(long) > 40 and " (" in long:  # a long_name's explanation belongs in the file, not the axis
@@ -1308,6 +1316,20 @@ def _not_steady(grid: Any, sel: dict, x_key: str) -> np.ndarray:
         return np.zeros(grid.sizes[x_key], dtype=bool)
     v = grid["steady_detected"].sel(sel) if sel else grid["steady_detected"]
     return np.asarray(v.transpose(x_key).values) == 0
+
+
+def _partial_cycle(grid: Any, name: str, sel: dict, h: Any, x_key: str) -> np.ndarray:
+    """Along the swept x, for the mean power of one combination and harvester: True where the mean is
+    a plain mean of the window's samples (``mean_power_cycles`` = 0); all False for other outputs or an
+    index without the count."""
+    if name != "mean_power" or "mean_power_cycles" not in grid:
+        return np.zeros(grid.sizes[x_key], dtype=bool)
+    c, sub = grid["mean_power_cycles"], dict(sel)
+    if h is not None and "harvester" in c.dims:
+        sub["harvester"] = h
+    if sub:
+        c = c.sel(sub)
+    return np.asarray(c.transpose(x_key).values, dtype=float) == 0
 
 
 def _grid_strings(grid: Any, name: str, sel: dict, x_key: str) -> list[str]:

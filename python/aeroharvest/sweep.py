@@ -656,7 +656,9 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
 
     Outputs (``params["outputs"]``):
 
-    - simulate: ``mean_power`` (W, per harvester, over whole cycles of the window), ``lco_amplitude``
+    - simulate: ``mean_power`` (W, per harvester, over whole cycles of the window; with
+      ``mean_power_cycles``, how many, 0 where the window holds less than one and the value is a plain
+      mean of its samples, said then in the attribute ``mean_power_note``), ``lco_amplitude``
       (plunge m and pitch rad amplitudes per harvester, from the ellipse fit of aeroharvest.analysis
       over the window), ``result`` (the whole Result Dataset). The window is ``options["window"]``:
       the last that many seconds, or with "auto" (the default) the detected steady window of the
@@ -755,8 +757,15 @@ def run_point(params: Mapping[str, Any]) -> xr.Dataset:
     g = nan if stopped else np.array([np.nan if r is None else r.sigma for r in analysis.plunge_growth_rates(full, w)])
     out["growth_rate"] = ("harvester", g, dict(_POINT_VARIABLES["growth_rate"][2]))
     if "mean_power" in outputs:
-        p = nan if stopped else analysis.mean_power(full, window=w).per_harvester
-        out["mean_power"] = ("harvester", p, dict(_POINT_VARIABLES["mean_power"][2]))
+        # a window of less than one voltage cycle: the point says so (mean_power_cycles = 0 and a note),
+        # instead of a worker's UserWarning on stderr that names no point
+        mp, said = (None, None) if stopped else analysis._mean_power(full, window=w)
+        out["mean_power"] = ("harvester", nan if mp is None else mp.per_harvester,
+                             dict(_POINT_VARIABLES["mean_power"][2]))
+        out["mean_power_cycles"] = ("harvester", nan if mp is None else mp.cycles.astype(float),
+                                    dict(_POINT_VARIABLES["mean_power_cycles"][2]))
+        if said:
+            out.attrs["mean_power_note"] = said
     if "lco_amplitude" in outputs:
         steady = None if stopped else full.sel(time=slice(*w))
         for var, rate, units in (("h", "hdot", "m"), ("theta", "thetadot", "rad")):
@@ -792,6 +801,12 @@ _POINT_VARIABLES: dict[str, tuple[bool, str, dict[str, str]]] = {
     "mean_power": (True, "f8", {"units": "W", "long_name": "mean harvested power",
                                 "comment": "over whole voltage cycles of the window; the plain mean of its samples "
                                            "where it holds less than one"}),
+    "mean_power_cycles": (True, "f8", {"units": "1", "long_name": "whole voltage cycles of the mean power",
+                                       "comment": "how many whole cycles of V the mean power runs over; 0: a "
+                                                  "plain mean of the window's samples, biased by the partial "
+                                                  "cycle where the power oscillates (the window holds less than "
+                                                  "one whole cycle: lengthen the run or the window); NaN: a "
+                                                  "stopped run, or a point computed before this output existed"}),
     "lco_h": (True, "f8", {"units": "m", "long_name": "LCO amplitude of h",
                            "comment": "NaN: less than one whole cycle in the window"}),
     "lco_theta": (True, "f8", {"units": "rad", "long_name": "LCO amplitude of theta",
@@ -817,7 +832,7 @@ def point_variables(kind: str, outputs: Sequence[str], method: str = "linear") -
         if {"mean_power", "lco_amplitude"} & set(outputs):
             names += ["window_start", "window_end", "steady_detected", "growth_rate"]
         if "mean_power" in outputs:
-            names.append("mean_power")
+            names += ["mean_power", "mean_power_cycles"]
         if "lco_amplitude" in outputs:
             names += ["lco_h", "lco_theta"]
     out = {}
