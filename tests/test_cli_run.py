@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -63,6 +64,10 @@ def test_default_names_in_out_dir(tmp_path, capsys):
     assert ds.sizes["time"] == 41 and ds.sizes["harvester"] == 2
     assert ds.attrs["title"] == "aeroharvest simulation: paper-default"  # the default case's name
     assert s["mean_power_total_W"] == pytest.approx(sum(s["mean_power_W"]), rel=1e-12)
+    # README lists every key of the summary (time_s had been found only in cli.py)
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    said = readme.split("`run`'s: ")[1].split("`sweep`'s")[0]
+    assert [k for k in s if f"`{k}`" not in said] == []
     rc = cli.main(["run", "--steps", "40", "--out", str(tmp_path), "--no-plot"])
     lines = capsys.readouterr().out.splitlines()
     per = [float(x.split("mean power ")[1].split(" mW")[0]) for x in lines if x.startswith("harvester ")]
@@ -674,7 +679,6 @@ def test_a_resume_to_the_checkpoint_step_says_the_run_now_ends_there(tmp_path, c
 def test_reproduce_and_sweep_return_the_signals_exit_status(tmp_path, capsys, monkeypatch, signum, status):
     # A SIGTERM (SIGHUP) that stopped the reproduction's or a sweep's runs is the command's exit status
     # 128 + signal (a review's mutants that returned 1 or 130 had passed); a full disk is 4.
-    from pathlib import Path
 
     from aeroharvest import reproduce, sweep
     from aeroharvest.sweep import StoreWriteError, SweepTerminated

@@ -512,6 +512,23 @@ def test_flutter_json_carries_units(capsys):
     assert d["units"]["power_plunge"] == "mW/mm^2" and d["units"]["frequency"] == "Hz"
 
 
+def test_cli_flutter_says_a_set_key_its_search_does_not_read(tmp_path, capsys):
+    """A fresh user's review, 2026-12-25: `flutter case.toml --set flow.speed=20` was accepted and
+    silently ignored (a flutter sweep refuses such a key)."""
+    from aeroharvest.cli import main
+
+    case = tmp_path / "case.toml"
+    case.write_text('[layout]\nkind = "single"\n[flutter]\npanels = 10\nspeed_range = [8.0, 10.0]\n')
+    assert main(["flutter", str(case), "--set", "flow.speed=20", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "note: --set flow.speed: the linear flutter search does not read it" in err
+    assert json.loads(out)["speed"] == pytest.approx(9.05642, abs=1e-5)  # the file's answer
+    assert main(["flutter", str(case), "--set", "harvester.R=2e5", "--json"]) == 0
+    assert "does not read" not in capsys.readouterr().err  # a key it reads: no note
+    assert main(["flutter", str(case), "--method", "theodorsen", "--set", "numerics.panels=20", "--json"]) == 0
+    assert "--set numerics.panels: the theodorsen flutter search does not read it" in capsys.readouterr().err
+
+
 def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
     from aeroharvest.cli import main
 

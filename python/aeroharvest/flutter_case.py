@@ -185,6 +185,13 @@ def load_flutter_case(path: str | Path, method: str | None = None,
     case = Case.from_dict(data, source=str(path), for_simulation=False)
     if case_overrides:
         case = case.with_overrides(case_overrides, source="--set")
+        unread = [k for k, v in case_overrides.items() if v is not None and not reads_case_key(k, method)]
+        if unread:  # checked, but no part of the answer: said, as a sweep refuses such a key
+            import warnings
+
+            warnings.warn(f"--set {', '.join(unread)}: the {method} flutter search does not read "
+                          f"{'it' if len(unread) == 1 else 'them'} (flow.speed is its answer; it reads "
+                          f"{CASE_KEYS_READ[method]}): the answer is the same without", stacklevel=2)
     for key, value in case_flutter_options(case, source=str(path), method=method).items():
         opts.setdefault(key, value)
     return case.layout(), opts
