@@ -750,3 +750,21 @@ def test_python_dash_m_aeroharvest_is_the_command():
     p = subprocess.run([sys.executable, "-m", "aeroharvest", "run", "--help"], capture_output=True, text=True,
                        check=False)
     assert p.returncode == 0 and "usage: aeroharvest run" in p.stdout
+
+
+def test_run_refuses_to_replace_a_file_that_is_not_a_result(tmp_path, capsys):
+    """A fresh user's review, 2026-12-25: a text file named result.nc in --out was replaced without a
+    word. A rerun still replaces its own earlier result."""
+    mine = tmp_path / "result.nc"
+    mine.write_text("my precious data")
+    assert cli.main(["run", "--steps", "3", "--no-plot", "--out", str(tmp_path)]) == 2
+    assert f"error: {mine} exists and is not an aeroharvest result" in capsys.readouterr().err
+    assert mine.read_text() == "my precious data" and sorted(p.name for p in tmp_path.iterdir()) == ["result.nc"]
+    mine.unlink()
+    mine.mkdir()
+    assert cli.main(["run", "--steps", "3", "--no-plot", "--out", str(tmp_path)]) == 2
+    assert "exists and is a directory" in capsys.readouterr().err
+    mine.rmdir()
+    for steps in ("3", "4"):  # a first run, then a rerun over its result
+        assert cli.main(["run", "--steps", steps, "--no-plot", "--out", str(tmp_path)]) == 0
+    assert Result.load(mine).ds.sizes["time"] == 5

@@ -252,6 +252,12 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
         if path.suffix != ".nc":
             print(f"error: output.path = {str(path)!r} must name a .nc file", file=sys.stderr)
             return 2
+        if os.path.lexists(path) and not (path.is_file() and _is_result(path)):
+            # a rerun replaces its own earlier result; anything else there is somebody's file
+            what = "a directory" if path.is_dir() else "not an aeroharvest result"
+            print(f"error: {path} exists and is {what}, which the run's result would replace: move it, or name "
+                  "another result (--out DIR, or the case's output.path)", file=sys.stderr)
+            return 2
         case_plot = bool(case.data["output"]["plot"])
         plot = plot and case_plot
         ck = checkpoint_for(path)
