@@ -545,6 +545,23 @@ def test_a_harvester_parameter_that_must_be_positive_is_refused_at_zero(name):
         ah.Harvester.erturk2010().replace(**{name: 0.0})
 
 
+def test_an_open_or_short_circuit_load_says_how_to_give_it(tmp_path, capsys):
+    """R = inf (open circuit) and R = 0 (short circuit) are outside the model's range; the message says
+    the large or small R that stands for each (a fresh user's review, 2026-12-25), and that R works."""
+    from aeroharvest import cli
+
+    h = ah.Harvester.erturk2010()
+    for R in (math.inf, 0.0):
+        with pytest.raises(ValueError, match=r"\(an open circuit is a large R, e.g. 1e12 ohm, a short circuit a small"):
+            h.replace(R=R)
+        assert cli.main(["run", "--steps", "3", "--set", f"harvester.R={'inf' if R else 0}", "--no-plot",
+                         "--out", str(tmp_path)]) == 2
+        assert "an open circuit is a large R, e.g. 1e12 ohm" in capsys.readouterr().err
+    for R in (1e12, 1e-3):  # the stand-ins run
+        r = ah.simulate(ah.single(h.replace(R=R)), 9.0, 20, panels=6, q0=[[0.01, 0.0, 0.0]])
+        assert r.completed and np.isfinite(r.ds.V.values).all()
+
+
 def test_the_harvester_range_boundaries():
     h = ah.Harvester.erturk2010()
     for a in (-1.0, 1.0):  # the chord's ends are allowed

@@ -1302,8 +1302,8 @@ def test_cli_flutter_prints_the_modes_shape_across_the_array(capsys):
     # the paper's pair flutters anti-phase, the plates mirror images: equal plunges, 180° apart, from
     # harvester 0 (the first of equal plunges is the reference: round-off had picked one)
     line = {ln.split(":")[0]: ln for ln in out.splitlines() if ln.startswith("harvester ")}
-    assert line["harvester 0"].endswith("plunge 1 of the largest at +0 deg")
-    assert line["harvester 1"].endswith("plunge 1 of the largest at +180 deg")
+    assert line["harvester 0"].endswith("mode: plunge amplitude 1 of the largest, phase +0 deg")
+    assert line["harvester 1"].endswith("mode: plunge amplitude 1 of the largest, phase +180 deg")
     assert main(["flutter", "--n", "1", "--panels", "10"]) == 0
     assert "of the largest" not in capsys.readouterr().out  # one harvester: no shape to give
 

@@ -75,8 +75,8 @@ from ._errors import PicklableError
 from .checks import DT_RANGE, RHO_MAX, SPEED_RANGE, WAKE_CHORDS_MIN
 from .harvester import NON_NEGATIVE_FIELDS as HARVESTER_NON_NEGATIVE
 from .harvester import POSITIVE_FIELDS as HARVESTER_POSITIVE
+from .harvester import R_LIMITS_SAID, Harvester
 from .harvester import UNITS as HARVESTER_UNITS
-from .harvester import Harvester
 from .layout import MAX_HARVESTERS, Layout, single, staggered, tandem, vertical
 
 __all__ = ["SCHEMA", "Case", "CaseError", "load_case"]
@@ -153,6 +153,9 @@ def _pos(default, units, **kw) -> Spec:
 def _harvester_spec(name: str) -> Spec:
     """A Harvester field's key, with the range Harvester checks (I_p's bound, which depends on the
     others, is Harvester's own message)."""
+    if name == "R":  # the reference loads of piezo harvesting are limits the circuit takes as values
+        return Spec("float", None, lo=0.0, lo_open=True, units=HARVESTER_UNITS[name],
+                    note=R_LIMITS_SAID)
     if name in HARVESTER_POSITIVE:
         return Spec("float", None, lo=0.0, lo_open=True, units=HARVESTER_UNITS[name])
     if name in HARVESTER_NON_NEGATIVE:

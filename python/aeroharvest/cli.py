@@ -632,7 +632,7 @@ def _flutter(args: argparse.Namespace) -> int:
         for i in range(layout.n):
             # the mode's shape across the array: the ratios per mm of a plate's own plunge hide that one
             # plate may move (and harvest) far less than another
-            shape = (f"; plunge {amp[i]:.3g} of the largest at {_degrees_said(phase[i]):+d} deg"
+            shape = (f"; mode: plunge amplitude {amp[i]:.3g} of the largest, phase {_degrees_said(phase[i]):+d} deg"
                      if layout.n > 1 and amp is not None and phase is not None else "")
             print(f"harvester {i}: pitch/plunge {res.pitch_plunge[i]:.6f} deg/mm, voltage/plunge "
                   f"{res.voltage_plunge[i]:.6f} V/mm, P/h^2 {res.power_plunge[i]:.6f} mW/mm^2{shape}")

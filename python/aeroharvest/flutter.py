@@ -303,15 +303,16 @@ def flutter_speed(
     step_hi = hi * dt if dt is not None else step_lo
     at_lo, at_hi = (f" at {lo:g} m/s", f" at {hi:g} m/s") if dt is not None else ("", "")
     slots = wake_chords * chord / step_lo
+    dt_said = "dt = Δx/U (the default)" if dt is None else f"dt = {dt:g} s"
     if slots > MAX_WAKE_SLOTS:
-        raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and dt = {dt} give {slots:.3g} wake "
+        raise ValueError(f"wake_chords = {wake_chords:g}, panels = {panels} and {dt_said} give {slots:.3g} wake "
                          f"vortices per plate{at_lo}; at most {MAX_WAKE_SLOTS:,} (shorten the wake or "
                          f"lengthen dt)")
     # Fewer than 2 would be rounded up to 2, and the doubled wake of the convergence check with them:
     # it compared the map with itself and "confirmed" a speed 2.4 % low (a review: 0.1 chords, N = 10).
     if wake_chords * chord / step_hi < MIN_WAKE_SLOTS:
         raise ValueError(f"wake_chords = {wake_chords:g} gives {wake_chords * chord / step_hi:.3g} wake vortices per "
-                         f"plate{at_hi} with panels = {panels} and dt = {dt}; at least {MIN_WAKE_SLOTS}: wake_chords "
+                         f"plate{at_hi} with panels = {panels} and {dt_said}; at least {MIN_WAKE_SLOTS}: wake_chords "
                          f">= {MIN_WAKE_SLOTS * step_hi / chord:.4g} chords (default {DEFAULT_WAKE_CHORDS:g})")
     res = LinearFlutter(layout, panels, wake_chords, dt, rho, mode_phase).solve(lo, hi, grid, xtol, convergence_check)
     if dt is not None:  # a fixed Δt: at the speed found (or the range's top) it may be far too coarse
@@ -779,7 +780,9 @@ class LinearFlutter:
             except ValueError:
                 # a number always (None in JSON), the reason beside it
                 res.diagnostics["wake_doubling_change"] = math.nan
-                res.diagnostics["note"] = "the root left ±1 % of the speed when the wake was doubled"
+                res.diagnostics["note"] = ("not converged in the wake's length: with the wake doubled the flutter "
+                                           "speed moves by more than 1 % (no root within ±1 %); lengthen "
+                                           f"wake_chords (default {DEFAULT_WAKE_CHORDS:g})")
         return res
 
     def _march(self, speeds, previous: np.ndarray | None) -> tuple[list[tuple[float, np.ndarray, float]], list[float]]:

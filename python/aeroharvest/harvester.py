@@ -36,6 +36,8 @@ UNITS: dict[str, str] = {
 }
 
 #: Fields that must be > 0, and >= 0 (case files check the same ranges).
+#: How the open and short circuits are given (R = inf and 0 are outside the model's range).
+R_LIMITS_SAID = "an open circuit is a large R, e.g. 1e12 ohm, a short circuit a small one, e.g. 1e-3 ohm"
 POSITIVE_FIELDS = ("m", "I_p", "b", "span", "k_h", "k_theta", "C_eq", "R")
 NON_NEGATIVE_FIELDS = ("m_f", "d_h", "d_theta", "lam")
 
@@ -88,11 +90,13 @@ class Harvester:
                 raise ValueError(f"Harvester.{f.name} must be finite, got an integer of {len(str(abs(value)))} "
                                  f"digits") from None
             if not math.isfinite(value):
-                raise ValueError(f"Harvester.{f.name} must be finite, got {value}")
+                hint = f" ({R_LIMITS_SAID})" if f.name == "R" else ""
+                raise ValueError(f"Harvester.{f.name} must be finite, got {value}{hint}")
             object.__setattr__(self, f.name, value)
         for name in POSITIVE_FIELDS:
             if getattr(self, name) <= 0.0:
-                raise ValueError(f"Harvester.{name} must be > 0 {UNITS[name]}, got {getattr(self, name)}")
+                hint = f" ({R_LIMITS_SAID})" if name == "R" else ""
+                raise ValueError(f"Harvester.{name} must be > 0 {UNITS[name]}, got {getattr(self, name)}{hint}")
         for name in NON_NEGATIVE_FIELDS:
             if getattr(self, name) < 0.0:
                 raise ValueError(f"Harvester.{name} must be >= 0 {UNITS[name]}, got {getattr(self, name)}")
