@@ -794,6 +794,28 @@ def test_run_point_flutter(monkeypatch):
     assert np.isnan(ds.flutter_speed_uncertainty.item())
 
 
+def test_a_flutter_index_tells_a_static_divergence_from_flutter():
+    """An API user's review, 2026-12-25: a divergence point (flutter_speed at 0 Hz) was "completed" in
+    the index like a flutter point; only its point file's attribute said which."""
+    from aeroharvest import plotting as pl
+    from aeroharvest.sweep import build_index, run_point
+
+    base = Case.from_dict({"numerics": {"panels": 8}, "layout": {"kind": "vertical", "n": 2, "spacing_b": 2.0}},
+                          for_simulation=False)
+    sw = Sweep.grid(base, {"harvester.a": [-0.5, 0.5]}, kind="flutter",
+                    options={"flutter": {"speed_range": [2.0, 12.0], "convergence_check": False}})
+    params = sw.point_params()
+    outs = {str(i): run_point(p) for i, p in enumerate(params)}
+    index = build_index(params, ["0", "1"], outs, {})
+    assert index.flutter_status.values.tolist() == ["flutter", "divergence"]
+    assert index.flutter_frequency.values[0] > 0 and index.flutter_frequency.values[1] == 0.0
+    assert "static divergence" in index.flutter_status.attrs["comment"]
+    fig = pl.sweep_figure(index)
+    ax = next(a for a in fig.get_axes() if a.get_ylabel().startswith("flutter speed"))
+    (ring,) = [ln for ln in ax.get_lines() if ln.get_marker() == "D"]
+    assert ring.get_xdata().tolist() == [0.5] and "static divergence" in ring.get_label()
+
+
 def test_a_flutter_point_keeps_the_modes_shape():
     # the paper's pair flutters anti-phase with equal plunges: the index can tell the mode family
     from aeroharvest.sweep import run_point
@@ -1910,3 +1932,23 @@ def test_a_termination_is_recorded_by_the_handler_and_raised_where_the_loop_chec
             _check_terminated(asked)
     assert e.value.code == 128 + signal.SIGTERM and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
+
+
+def test_as_grid_selects_a_swept_text_by_its_value():
+    """An API user's review, 2026-12-25: a swept string's coordinate held JSON text ('"fmm"'), so
+    as_grid(index).sel({"numerics.wake_solver": "fmm"}) was a KeyError."""
+    from aeroharvest.sweep import as_grid, build_index
+
+    base = load_case(ROOT / "cases" / "paper-default.toml")
+    sw = Sweep.grid(base, {"numerics.wake_solver": ["direct", "fmm"], "initial.h": [[0.02, -0.02], [0.01, -0.01]]})
+    params = sw.point_params()
+    hashes = [str(i) for i in range(len(params))]
+    outs = {h: xr.Dataset({"mean_power": ("harvester", [float(i), float(i)], {"units": "W"})},
+                          attrs={"status": "completed"}) for i, h in enumerate(hashes)}
+    grid = as_grid(build_index(params, hashes, outs, {}))
+    fmm = grid.mean_power.sel({"numerics.wake_solver": "fmm", "initial.h": "[0.01,-0.01]"})
+    (i,) = [k for k, p in enumerate(params) if p["overrides"] == {"numerics.wake_solver": "fmm",
+                                                                    "initial.h": [0.01, -0.01]}]
+    assert fmm.values.tolist() == [float(i), float(i)]
+    assert "comment" not in grid["numerics.wake_solver"].attrs
+    assert "JSON text" in grid["initial.h"].attrs["comment"]

@@ -1108,7 +1108,8 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
     mm). A swept parameter that is positive and spans more than a decade (a load resistance) has a
     log axis, its values written in one format. Points whose run found no steady limit cycle
     (``steady_detected`` = 0 with the automatic window) are drawn hollow: a transient's numbers; a
-    mean power over less than one whole voltage cycle (``mean_power_cycles`` = 0) is crossed.
+    mean power over less than one whole voltage cycle (``mean_power_cycles`` = 0) is crossed; a
+    flutter sweep's static divergence (``flutter_status`` = "divergence", 0 Hz) is ringed by a diamond.
     Points without a value (stopped, failed, pending, or a completed point whose answer is no
     number, e.g. no flutter) are gaps in the lines, marked in a grey band along the bottom of each
     panel, and so is a harvester without a value where another has one; with several lines, each
@@ -1174,6 +1175,7 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
             var = grid[name]
             hollow = [False]  # the panel's legend has said what a hollow marker means
             crossed = [False]  # ... and what a cross does
+            diamond = [False]  # ... and a diamond
             # a fixed averaging window never counts as detected: only an "auto" one tells a transient
             searched = index.attrs.get("window", "auto") == "auto"
             scale, unit = _display_unit(var.attrs.get("units", ""))
@@ -1204,6 +1206,12 @@ def sweep_figure(index: Any, path: str | Path | None = None, case: Any = None) -
                                 label=None if crossed[0] else "×: less than one voltage cycle in the window "
                                                               "(a biased plain mean)")
                         crossed[0] = True
+                    div = np.array([st == "divergence" for st in _grid_strings(grid, "flutter_status", sel, x_key)])
+                    div &= np.isfinite(y)
+                    if div.any():  # a static divergence's speed (0 Hz) is not a flutter speed
+                        ax.plot(x[div], scale * y[div], ls="none", marker="D", ms=ms + 2, mfc="none", mec=colour,
+                                label=None if diamond[0] else "◇: static divergence (0 Hz), not flutter")
+                        diamond[0] = True
             rows = _mark_missing(ax, grid, x, x_key, others, combos, name)
             long = var.attrs.get("long_name", name)
             if len(long) > 40 and " (" in long:  # a long_name's explanation belongs in the file, not the axis

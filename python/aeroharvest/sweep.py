@@ -1268,11 +1268,15 @@ def build_index(
     }
     for key in keys:
         vals = [_point_value(p, key) for p in params]
+        attrs = _key_attrs(key)
         if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
             arr = np.array(vals, dtype=float if any(isinstance(v, float) for v in vals) else np.int64)
-        else:
+        elif all(isinstance(v, str) for v in vals):  # plain text, so that .sel(...) takes the value itself
+            arr = np.array(vals, dtype=object)
+        else:  # lists, tables, mixed types: one JSON text each
             arr = np.array([canonical_json(v) for v in vals], dtype=object)
-        coords[key] = ("point", arr, _key_attrs(key))
+            attrs["comment"] = "each point's value as JSON text, as .sel takes it (e.g. '[0.02,-0.02]')"
+        coords[key] = ("point", arr, attrs)
     status = [_index_status(outputs[h]) if h in outputs else ("failed" if h in errors else "pending") for h in hashes]
     data: dict[str, Any] = {
         "status": ("point", np.array(status, dtype=object),
@@ -1283,6 +1287,19 @@ def build_index(
         "run_status": ("point", np.array([outputs[h].attrs.get("status", "") if h in outputs else "" for h in hashes], dtype=object),
                        {"long_name": "the run's own status: completed, or why it stopped"}),
     }
+    if any("flutter_status" in ds.attrs for ds in outputs.values()) or (params and params[0].get("kind") == "flutter"):
+        # what each search found: a static divergence's speed (0 Hz) is no flutter speed, and a plot of
+        # flutter_speed alone would mix the two
+        data["flutter_status"] = ("point", np.array([outputs[h].attrs.get("flutter_status", "") if h in outputs else ""
+                                                     for h in hashes], dtype=object),
+                                  {"long_name": "what the flutter search found (aeroharvest.FlutterResult.status)",
+                                   "comment": "flutter, divergence (a static divergence: flutter_speed is its "
+                                              "speed, at 0 Hz), none_in_range, unstable_at_low_end, "
+                                              "search_stopped or no_neutral_speed; empty where the point has "
+                                              "none (failed, pending, or stored before this variable existed)"})
+        data["flutter_note"] = ("point", np.array([outputs[h].attrs.get("flutter_note", "") if h in outputs else ""
+                                                   for h in hashes], dtype=object),
+                                {"long_name": "the flutter result's caveat, where it has one"})
     names: dict[str, xr.DataArray] = dict(expected or {})
     k_max = harvesters if any("harvester" in v.dims for v in names.values()) else 0
     for ds in outputs.values():
