@@ -613,6 +613,10 @@ def _check_time_vs_linear(N, duration):
     assert min(sig) < 0 < max(sig)  # the zero growth rate was bracketed by real runs
     assert r.frequency == pytest.approx(lin.frequency, rel=5e-3)
     assert r.pitch_plunge[0] == pytest.approx(lin.pitch_plunge[0], rel=5e-3)
+    # the same plain Python types from either method (the time method's had been np.float64)
+    for res in (r, lin):
+        assert type(res.speed) is float and type(res.frequency) is float
+        assert all(type(x) is float for f in (res.pitch_plunge, res.voltage_plunge, res.power_plunge) for x in f)
 
 
 def test_time_domain_search_agrees_with_linear_n10():

@@ -1952,3 +1952,7 @@ def test_as_grid_selects_a_swept_text_by_its_value():
     assert fmm.values.tolist() == [float(i), float(i)]
     assert "comment" not in grid["numerics.wake_solver"].attrs
     assert "JSON text" in grid["initial.h"].attrs["comment"]
+    # titled and sourced as a result file is (no CF claim: dotted names are no CF names)
+    index = build_index(params, hashes, outs, {}, base=base)
+    assert index.attrs["title"] == f"aeroharvest sweep: {base.data['name']}" and "Conventions" not in index.attrs
+    assert index.attrs["source"].startswith(f"aeroharvest {index.attrs['aeroharvest_version']}: ")

@@ -278,6 +278,13 @@ def test_a_layouts_repr_shows_where_the_plates_are():
     assert repr(ah.vertical([h, other], spacing=0.25)).endswith(f"(m), harvesters=({h!r}, {other!r}))")
 
 
+def test_a_results_repr_counts_its_harvesters_and_samples():
+    # "1 harvesters", and a Dataset cut with .isel had shown the whole run's step count
+    r = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 10, panels=6, q0=[[0.01, 0.0, 0.0]])
+    assert repr(r) == "Result(1 harvester, 10 steps, status='completed')"
+    assert repr(ah.Result(r.ds.isel(time=slice(0, 5)))) == "Result(1 harvester, 5 samples of a 10-step run, status='completed')"
+
+
 # --- ranges that keep the core's products finite (a fuzz of the boundary found these passing) ----
 
 @pytest.mark.parametrize("speed,kw,match", [

@@ -969,7 +969,8 @@ def mean_power(
     Without a window: the detected steady window of ``var`` (see :func:`steady_window`), or else the
     last ``fraction`` of the run. The average is taken over whole cycles of the voltage V inside the
     window (between the first and last upward crossings of V's mean, or its downward ones, whichever
-    span more cycles, so that mirror-image harvesters get the same value), which removes the bias
+    span more cycles, and the mean of the two averages when they span as many, so that mirror-image
+    harvesters get the same value to the bit), which removes the bias
     of a partial cycle for any periodic V; ``MeanPower.cycles`` says over how many. (A Dataset with
     a ``power`` variable but no V: whole cycles of P.)
 
@@ -1111,7 +1112,7 @@ def lco_summary(
 
     Parameters
     ----------
-    ds : a result (Result, Dataset or path)
+    ds : a result (Result or its Dataset; a file: ``Result.load(path)``)
     var : "theta" (rad) or "h" (m), the history whose cycle is fitted
     window : (t0, t1) in s; None: the detected steady window (:func:`steady_window`)
     rtol, fraction : as :func:`steady_window`: the bound on the amplitudes' relative drift (1), and

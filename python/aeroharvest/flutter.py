@@ -115,6 +115,12 @@ class FlutterResult:
     STATUSES: ClassVar[tuple[str, ...]] = ("flutter", "divergence", "none_in_range", "unstable_at_low_end", "search_stopped", "no_neutral_speed")
 
     def __post_init__(self) -> None:
+        # plain Python floats whichever method computed them (the time method's had been np.float64)
+        for name in ("speed", "frequency"):
+            if getattr(self, name) is not None:
+                setattr(self, name, float(getattr(self, name)))
+        for name in ("pitch_plunge", "voltage_plunge", "power_plunge"):
+            setattr(self, name, tuple(float(x) for x in getattr(self, name)))
         if not self.status:
             if self.speed is None:
                 self.status = "none_in_range"

@@ -54,18 +54,23 @@ class Result:
         self.timing = None
 
     def __repr__(self) -> str:
-        a = self.ds.attrs
-        return (
-            f"Result({self.ds.sizes['harvester']} harvesters, {a.get('steps_completed')} steps, "
-            f"status={a.get('status')!r})"
-        )
+        a, k, n = self.ds.attrs, self.ds.sizes["harvester"], self.ds.sizes["time"]
+        steps = a.get("steps_completed")
+        # a Dataset cut with .isel/.sel keeps the whole run's steps_completed: say both
+        span = f"{steps} steps" if steps is None or n == int(steps) + 1 else f"{n} samples of a {steps}-step run"
+        return f"Result({k} harvester{'' if k == 1 else 's'}, {span}, status={a.get('status')!r})"
 
     def __getitem__(self, name: str) -> xr.DataArray:
         return self.ds[name]
 
     @property
     def case(self) -> dict:
-        """Every input of the run (as passed to :func:`aeroharvest.simulate`)."""
+        """Every input of the run, as the simulator resolved it (units by key in
+        ``ds.attrs["case_units"]``): the arguments of :func:`aeroharvest.simulate` with defaults
+        filled in (``dt``, ``delta``, ``min_gap`` the values used), the layout as a dict (positions
+        and harvesters; :func:`aeroharvest.simulate.layout_from_dict` makes it a Layout again) and
+        the circuit as the integrator chosen per harvester (``circuit_exact``), so not a keyword
+        set to pass back to simulate as it is."""
         return json.loads(self.ds.attrs["case"])
 
     @property
@@ -82,7 +87,8 @@ class Result:
         ``window`` is (t0, t1) in seconds, or a float: the last that many seconds; by default the
         last quarter of the run. It must lie within the run. The average is taken over the whole
         cycles of the voltage inside the window (between the first and last upward, or downward,
-        crossings of its mean, whichever span more cycles), which removes the bias of a partial
+        crossings of its mean, whichever span more cycles; the mean of the two averages when they span
+        as many), which removes the bias of a partial
         cycle for any periodic V; for the detected steady window of the
         limit cycle, use :func:`aeroharvest.analysis.mean_power`.
 

@@ -1346,6 +1346,12 @@ def build_index(
     from . import __version__
 
     index.attrs["aeroharvest_version"] = __version__
+    # as a result file's (no CF "Conventions": the coordinates are named by dotted case keys, which CF
+    # names cannot be)
+    name = base.data.get("name") if base is not None else None
+    index.attrs["title"] = f"aeroharvest sweep: {name}" if name else "aeroharvest sweep"
+    index.attrs["source"] = (f"aeroharvest {__version__}: the index of a sweep's points (one "
+                             f"{'flutter search' if kind == 'flutter' else 'run'} each)")
     return index
 
 
