@@ -474,3 +474,33 @@ def test_a_case_maps_its_initial_rates_and_sizes_its_lengths_by_harvester_0():
     y = mixed.layout().positions[:, 1]
     assert abs(y[0] - y[1]) == pytest.approx(3.0 * 0.1)  # in semichords of harvester 0
     assert mixed.harvesters()[1].b == 0.2 and ah.Harvester.erturk2010().b != 0.1  # not the default's
+
+
+def test_a_case_from_a_python_simulation_runs_it_bit_for_bit():
+    """An API user's review, 2026-12-25: a sweep's base had to be a case dictionary, so layouts and
+    harvesters built in Python had to be written again in another vocabulary (semichords, kinds)."""
+    import aeroharvest as ah
+    from aeroharvest.case import Case
+    from aeroharvest.sweep import Sweep
+
+    h = ah.Harvester.erturk2010()
+    lay = ah.vertical([h, h.replace(R=2e5, k_h=1.1 * h.k_h)], spacing=h.b)
+    kw = {"panels": 8, "q0": [[0.01, 0.0, 0.0], [-0.01, 0.01, 0.5]], "qdot0": [[0.1, 0.0], [0.0, 0.2]],
+          "snapshots": [5], "wake_chords": 5.0, "dt": 2.5e-3, "max_pitch": 0.9, "rho": 1.2}
+    case = Case.from_simulation(lay, 9.0, 30, name="mine", **kw)
+    assert case.layout() == lay and case.data["name"] == "mine" and len(case.data["harvesters"]) == 2
+    a = ah.simulate(lay, 9.0, 30, **kw)
+    b = ah.simulate(*case.simulate_args(), **case.simulate_kwargs())
+    for v in ("h", "theta", "V", "wake_x"):
+        np.testing.assert_array_equal(a.ds[v].values, b.ds[v].values)
+    # equal harvesters are one [harvester] table; a sweep varies them over it
+    same = Case.from_simulation(ah.tandem(h, 2, gap=h.b), 9.0, 30)
+    assert same.data["harvester"]["R"] == h.R and not same.data.get("harvesters")
+    points = Sweep.grid(same, {"harvester.R": [1e5, 2e5]}).point_params()
+    assert [Case.from_dict(p["case"]).harvesters()[1].R for p in points] == [1e5, 2e5]
+    with pytest.raises(CaseError, match=r"q0: must have shape \(2, 3\), got \(1, 3\)"):
+        Case.from_simulation(lay, 9.0, 30, q0=[[0.01, 0.0, 0.0]])
+    with pytest.raises(CaseError, match=r"flow.speed: must be a number in \[0.001, 10000\]"):
+        Case.from_simulation(lay, -9.0, 30)
+    with pytest.raises(CaseError, match="layout: must be an aeroharvest Layout, got Harvester"):
+        Case.from_simulation(h, 9.0, 30)

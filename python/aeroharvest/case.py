@@ -445,6 +445,77 @@ class Case:
 
     # construction --------------------------------------------------------------------------------
     @classmethod
+    def from_simulation(
+        cls,
+        layout: Layout,
+        speed: float,
+        steps: int,
+        *,
+        name: str = "case",
+        panels: int = 30,
+        dt: float | None = None,
+        delta: float | None = None,
+        delta_plate: float = 0.0,
+        rho: float = 1.225,
+        q0: Any = None,
+        qdot0: Any = None,
+        tol: float = 1e-10,
+        max_iterations: int = 20,
+        snapshots: Any = (),
+        max_plunge: float | None = None,
+        max_pitch: float | None = None,
+        min_gap: float | None = None,
+        circuit: str = "auto",
+        wake_solver: str = "auto",
+        wake_tol: float = 1e-10,
+        wake_chords: float | None = None,
+    ) -> Case:
+        """The case of ``aeroharvest.simulate(layout, speed, steps, **kwargs)`` (its arguments, in its
+        units; None as "auto"), e.g. as a sweep's base from a layout and harvesters built in Python:
+        ``Sweep.grid(Case.from_simulation(layout, 9.0, 4000, panels=20), {"harvester.R": [...]})``.
+        ``simulate(*case.simulate_args(), **case.simulate_kwargs())`` is then the same run, bit for
+        bit. The layout becomes ``kind = "positions"`` (its rest positions, m) with the harvesters'
+        parameters, all of them ([harvester] when they are equal, else [[harvesters]]): a sweep may
+        vary the harvesters, the flow and the numerics, but not a spacing (build a vertical, tandem
+        or staggered case with :meth:`from_dict` for that). Checked as a case file is (CaseError)."""
+        if not isinstance(layout, Layout):
+            raise CaseError("<Case.from_simulation>", "layout", f"must be an aeroharvest Layout, got "
+                                                                f"{type(layout).__name__}")
+        fields = [dataclasses.asdict(h) for h in layout.harvesters]
+        d: dict[str, Any] = {
+            "name": name,
+            "flow": {"speed": speed, "rho": rho},
+            "numerics": {"panels": panels, "steps": steps, "dt": "auto" if dt is None else dt,
+                         "delta": "auto" if delta is None else delta, "delta_plate": delta_plate, "tol": tol,
+                         "max_iterations": max_iterations, "circuit": circuit, "wake_solver": wake_solver,
+                         "wake_tol": wake_tol, "wake_chords": "none" if wake_chords is None else wake_chords},
+            "limits": {"max_plunge": "auto" if max_plunge is None else max_plunge,
+                       "min_gap": "auto" if min_gap is None else min_gap},
+            "layout": {"kind": "positions", "positions": layout.positions.tolist()},
+            "output": {"snapshots": [int(s) for s in snapshots]},
+        }
+        if max_pitch is not None:
+            d["limits"]["max_pitch"] = max_pitch
+        if all(f == fields[0] for f in fields):
+            d["harvester"] = fields[0]
+        else:
+            d["harvesters"] = fields
+        n = layout.n
+        initial: dict[str, Any] = {}
+        for arr, cols, what in ((q0, ("h", "theta", "V"), "q0"), (qdot0, ("hdot", "thetadot"), "qdot0")):
+            if arr is None:
+                continue
+            a = np.asarray(arr, dtype=float)
+            if a.ndim != 2 or a.shape[0] != n or a.shape[1] < len(cols):
+                raise CaseError("<Case.from_simulation>", what, f"must have shape ({n}, {len(cols)}"
+                                f"{' or 3' if what == 'qdot0' else ''}), got {a.shape}")
+            for j, col in enumerate(cols):
+                initial[col] = a[:, j].tolist()
+        if initial:
+            d["initial"] = initial
+        return cls.from_dict(d, source="<Case.from_simulation>")
+
+    @classmethod
     def from_dict(cls, d: Mapping[str, Any], source: str = "<dict>", for_simulation: bool = True) -> Case:
         """Validate a case dictionary (the TOML structure) and fill in the defaults."""
         src = str(source)
