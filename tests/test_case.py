@@ -500,6 +500,19 @@ def test_a_case_from_a_python_simulation_runs_it_bit_for_bit():
     assert [Case.from_dict(p["case"]).harvesters()[1].R for p in points] == [1e5, 2e5]
     with pytest.raises(CaseError, match=r"q0: must have shape \(2, 3\), got \(1, 3\)"):
         Case.from_simulation(lay, 9.0, 30, q0=[[0.01, 0.0, 0.0]])
+    # what simulate refuses, refused (a diff review: extra columns had been cut, 5.7 taken as step 5)
+    for kw, match in (({"q0": [[0.01, 0, 0, 7], [0, 0, 0, 0]]}, r"q0: must have shape \(2, 3\), got \(2, 4\)"),
+                      ({"qdot0": np.zeros((2, 4))}, r"qdot0: must have shape \(2, 2 or 3\)"),
+                      ({"snapshots": [5.7]}, "snapshots: item 0 must be an integer step, got 5.7"),
+                      ({"snapshots": [5.0]}, "snapshots: item 0 must be an integer step"),
+                      ({"snapshots": [True]}, "output.snapshots: must be a list of integers"),
+                      ({"snapshots": 5}, "snapshots: must be a sequence of steps, got 5")):
+        with pytest.raises(CaseError, match=match):
+            Case.from_simulation(lay, 9.0, 30, **kw)
+        with pytest.raises(ValueError):
+            ah.simulate(lay, 9.0, 30, **kw)
+    assert Case.from_simulation(lay, 9.0, 30, snapshots=np.array([3, 1]), qdot0=np.zeros((2, 3))).data["output"][
+        "snapshots"] == [3, 1]
     with pytest.raises(CaseError, match=r"flow.speed: must be a number in \[0.001, 10000\]"):
         Case.from_simulation(lay, -9.0, 30)
     with pytest.raises(CaseError, match="layout: must be an aeroharvest Layout, got Harvester"):

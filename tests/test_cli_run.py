@@ -733,14 +733,27 @@ def test_run_set_errors_are_clean_and_full_wake_does_not_lose_to_a_set_wake_leng
                      "--out", str(tmp_path)]) == 2
     assert "--full-wake keeps the whole wake, and --set numerics.wake_chords=40" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())  # refused before any run
+    for agrees in ("none", ""):  # the whole wake too: no conflict
+        assert cli.main(["run", "--steps", "3", "--full-wake", "--set", f"numerics.wake_chords={agrees}", "--no-plot",
+                         "--out", str(tmp_path / "w")]) == 0
+        assert Result.load(tmp_path / "w" / "result.nc").case["wake_chords"] is None
     # another layout kind on the built-in default: the keys it keeps are said, with what works
     assert cli.main(["run", "--steps", "3", "--set", "layout.kind=single", "--no-plot", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "layout.spacing_b: is not used by kind = 'single'" in err and "built-in default case's" in err
-    works = err.split("e.g. ")[1].split(";")[0].split()
+    assert "remove it with an empty value (--set layout.spacing_b=)" in err
+    works = err.split("e.g. ")[1].split(", or a case file")[0].split()
     assert works[::2] == ["--set"] * 4
     assert cli.main(["run", "--steps", "3", *works, "--no-plot", "--out", str(tmp_path)]) == 0
     assert Result.load(tmp_path / "result.nc").ds.sizes["harvester"] == 1
+    # a case file's own keys: the note names the key the error names, and gives no built-in example
+    case = tmp_path / "vm.toml"
+    case.write_text('[layout]\nkind = "vertical"\nn = 2\nspacing = 0.05\n[initial]\ntheta = [0, 0.01]\n')
+    assert cli.main(["run", str(case), "--set", "layout.kind=tandem", "--no-plot", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "remove it with an empty value (--set layout.spacing=)" in err and "e.g." not in err
+    assert cli.main(["run", str(case), "--set", "layout.n=1", "--no-plot", "--out", str(tmp_path)]) == 2
+    assert "give initial.theta one value per harvester, or one number for all" in capsys.readouterr().err
 
 
 def test_python_dash_m_aeroharvest_is_the_command():

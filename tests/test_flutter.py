@@ -527,6 +527,11 @@ def test_cli_flutter_says_a_set_key_its_search_does_not_read(tmp_path, capsys):
     assert "does not read" not in capsys.readouterr().err  # a key it reads: no note
     assert main(["flutter", str(case), "--method", "theodorsen", "--set", "numerics.panels=20", "--json"]) == 0
     assert "--set numerics.panels: the theodorsen flutter search does not read it" in capsys.readouterr().err
+    # a key the [flutter] table sets too: the table's value wins, and that is said (a diff review)
+    assert main(["flutter", str(case), "--set", "numerics.panels=20", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "--set numerics.panels (the table's panels = 10): the [flutter] table's value is the one" in err
+    assert json.loads(out)["speed"] == pytest.approx(9.05642, abs=1e-5)
 
 
 def test_cli_flutter_method_flag_overrides_the_case_file(tmp_path, capsys):
@@ -593,11 +598,19 @@ def test_reproduce_fig8_keeps_the_spacings_done_when_stopped_part_way(tmp_path, 
         return real(*a, **k)
 
     monkeypatch.setattr(reproduce, "flutter_speed", stopped_at_the_second_spacing)
+    (tmp_path / "fig8.csv").write_text("an earlier complete table\n")  # with its figure: left as a pair
+    (tmp_path / "fig8.png").write_bytes(b"its figure")
     with pytest.raises(KeyboardInterrupt):
         reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
-    lines = (tmp_path / "fig8.csv").read_text().splitlines()
+    lines = (tmp_path / "fig8.partial.csv").read_text().splitlines()
     assert len(lines) == 2 and lines[0].startswith("d_over_b,speed,") and lines[1].startswith("1.0,")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig8.csv"]  # no half-written file beside it
+    # no half-written file beside them, and the earlier table is not replaced by a part of this one
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig8.csv", "fig8.partial.csv", "fig8.png"]
+    assert (tmp_path / "fig8.csv").read_text() == "an earlier complete table\n"
+    monkeypatch.setattr(reproduce, "flutter_speed", real)  # a whole run: the table, and no partial one
+    reproduce.fig8(tmp_path, spacings=(1.0, 4.0), panels=6, progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig8.csv", "fig8.png"]
+    assert len((tmp_path / "fig8.csv").read_text().splitlines()) == 3
 
 
 # ---------------------------------------------------------------- time-domain search
@@ -617,6 +630,21 @@ def _check_time_vs_linear(N, duration):
     for res in (r, lin):
         assert type(res.speed) is float and type(res.frequency) is float
         assert all(type(x) is float for f in (res.pitch_plunge, res.voltage_plunge, res.power_plunge) for x in f)
+
+
+def test_a_flutter_result_rebuilds_from_its_json_and_refuses_text_for_numbers():
+    # NaN ratios are null in to_dict's JSON: they read back as NaN (a float() of None had broken this)
+    import dataclasses
+
+    r = flutter_speed(ah.single(H), panels=6, speed_range=(2.0, 3.0), grid=3)
+    d = json.loads(json.dumps(r.to_dict()))
+    assert r.status == "none_in_range" and d["pitch_plunge"] == [None]
+    again = ah.FlutterResult(**{f.name: d[f.name] for f in dataclasses.fields(ah.FlutterResult)})
+    assert again.status == r.status and np.isnan(again.pitch_plunge[0]) and again.speed is None
+    for bad, field in (({"pitch_plunge": "12"}, "pitch_plunge"), ({"pitch_plunge": 5.0}, "pitch_plunge"),
+                       ({"frequency": 1j}, "frequency"), ({"speed": "9.0"}, "speed")):
+        with pytest.raises(ValueError, match=rf"^FlutterResult\.{field} must"):
+            dataclasses.replace(r, **bad)
 
 
 def test_time_domain_search_agrees_with_linear_n10():

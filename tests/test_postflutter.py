@@ -499,9 +499,9 @@ def test_cli_reproduce_says_where_ctrl_c_stopped_it(tmp_path, capsys, monkeypatc
     monkeypatch.setattr(reproduce, "flutter_speed", stopped_at_the_second_spacing)
     assert main(["reproduce", "fig8", "--panels", "6", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err
-    assert f"interrupted in fig8 (the spacings done are in {tmp_path / 'fig8.csv'}; " in err
-    assert len((tmp_path / "fig8.csv").read_text().splitlines()) == 2
-    os.utime(tmp_path / "fig8.csv", (1e9, 1e9))  # an earlier command's
+    assert f"interrupted in fig8 (the spacings done are in {tmp_path / 'fig8.partial.csv'}; " in err
+    assert len((tmp_path / "fig8.partial.csv").read_text().splitlines()) == 2
+    os.utime(tmp_path / "fig8.partial.csv", (1e9, 1e9))  # an earlier command's
     calls["n"] = 3
     assert main(["reproduce", "fig8", "--panels", "6", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err

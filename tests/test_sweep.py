@@ -737,7 +737,7 @@ def test_run_point_says_a_mean_power_over_less_than_one_voltage_cycle(monkeypatc
     """A fresh user's review, 2026-12-25: the demo sweep's windows held less than one voltage cycle,
     and the only sign was a worker's UserWarning on stderr naming no point; the index had no count."""
     import aeroharvest
-    from aeroharvest.sweep import build_index, run_point
+    from aeroharvest.sweep import build_index, point_variables, run_point
 
     monkeypatch.setattr(aeroharvest, "simulate", _fake_simulate([]), raising=False)
     sw = Sweep.grid(load_case(ROOT / "cases" / "paper-default.toml"), {"harvester.R": [5e4, 2e5]},
@@ -749,11 +749,13 @@ def test_run_point_says_a_mean_power_over_less_than_one_voltage_cycle(monkeypatc
     assert "less than one whole voltage cycle of harvesters 0, 1" in short.attrs["mean_power_note"]
     assert short.mean_power_cycles.attrs["units"] == "1" and "biased" in short.mean_power_cycles.attrs["comment"]
     assert not [w for w in recwarn if issubclass(w.category, UserWarning)]  # said by the point, not warned
-    index = build_index([p, p], ["a", "b"], {"a": whole, "b": short}, {})
-    assert index.mean_power_cycles.values.tolist() == [[4.0, 4.0], [0.0, 0.0]]
-    from aeroharvest.cli import _partial_cycle_points
+    old = whole.drop_vars("mean_power_cycles")  # a point stored before the count existed
+    index = build_index([p, p, p], ["a", "b", "c"], {"a": whole, "b": short, "c": old}, {},
+                        expected=point_variables("simulate", ["mean_power"]), harvesters=2)
+    np.testing.assert_array_equal(index.mean_power_cycles.values, [[4.0, 4.0], [0.0, 0.0], [np.nan, np.nan]])
+    from aeroharvest.cli import _partial_cycle_points, _uncounted_points
 
-    assert _partial_cycle_points(index) == [1]
+    assert _partial_cycle_points(index) == [1] and _uncounted_points(index) == [2]
 
 
 def test_run_point_flutter(monkeypatch):

@@ -283,6 +283,7 @@ def test_a_results_repr_counts_its_harvesters_and_samples():
     r = ah.simulate(ah.single(ah.Harvester.erturk2010()), 9.0, 10, panels=6, q0=[[0.01, 0.0, 0.0]])
     assert repr(r) == "Result(1 harvester, 10 steps, status='completed')"
     assert repr(ah.Result(r.ds.isel(time=slice(0, 5)))) == "Result(1 harvester, 5 samples of a 10-step run, status='completed')"
+    assert repr(ah.Result(r.ds.isel(time=-1))) == "Result(1 harvester, 10 steps, status='completed')"  # no time axis
 
 
 # --- ranges that keep the core's products finite (a fuzz of the boundary found these passing) ----

@@ -94,6 +94,18 @@ class CaseError(PicklableError, ValueError):
 # --- schema ---------------------------------------------------------------------------------------
 
 
+
+def _snapshot_list(snapshots: Any) -> list:
+    """simulate's ``snapshots`` as a case's list, NumPy integers as ints; anything else as given, for
+    the schema to check as simulate would (a float step, a bool, is refused)."""
+    if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
+        raise CaseError("<Case.from_simulation>", "snapshots", f"must be a sequence of steps, got {snapshots!r}")
+    out = [int(x) if isinstance(x, np.integer) else x for x in snapshots]
+    for i, x in enumerate(out):
+        if isinstance(x, (float, np.floating)):  # simulate refuses 5.0; a case file's TOML would take it
+            raise CaseError("<Case.from_simulation>", "snapshots", f"item {i} must be an integer step, got {x!r}")
+    return out
+
 @dataclass(frozen=True)
 class Spec:
     """One scalar key: its type, its allowed range and its default."""
@@ -472,7 +484,8 @@ class Case:
     ) -> Case:
         """The case of ``aeroharvest.simulate(layout, speed, steps, **kwargs)`` (its arguments, in its
         units; None as "auto"), e.g. as a sweep's base from a layout and harvesters built in Python:
-        ``Sweep.grid(Case.from_simulation(layout, 9.0, 4000, panels=20), {"harvester.R": [...]})``.
+        ``Sweep.grid(Case.from_simulation(layout, 8.5, 4000, panels=20, q0=[[0.02, 0, 0], [-0.02, 0, 0]]),
+        {"harvester.R": [5e4, 1e5, 2e5]})``.
         ``simulate(*case.simulate_args(), **case.simulate_kwargs())`` is then the same run, bit for
         bit. The layout becomes ``kind = "positions"`` (its rest positions, m) with the harvesters'
         parameters, all of them ([harvester] when they are equal, else [[harvesters]]): a sweep may
@@ -492,7 +505,7 @@ class Case:
             "limits": {"max_plunge": "auto" if max_plunge is None else max_plunge,
                        "min_gap": "auto" if min_gap is None else min_gap},
             "layout": {"kind": "positions", "positions": layout.positions.tolist()},
-            "output": {"snapshots": [int(s) for s in snapshots]},
+            "output": {"snapshots": _snapshot_list(snapshots)},
         }
         if max_pitch is not None:
             d["limits"]["max_pitch"] = max_pitch
@@ -506,7 +519,8 @@ class Case:
             if arr is None:
                 continue
             a = np.asarray(arr, dtype=float)
-            if a.ndim != 2 or a.shape[0] != n or a.shape[1] < len(cols):
+            widths = (2, 3) if what == "qdot0" else (3,)  # as simulate takes them (a V̇ column is ignored)
+            if a.ndim != 2 or a.shape[0] != n or a.shape[1] not in widths:
                 raise CaseError("<Case.from_simulation>", what, f"must have shape ({n}, {len(cols)}"
                                 f"{' or 3' if what == 'qdot0' else ''}), got {a.shape}")
             for j, col in enumerate(cols):

@@ -218,7 +218,7 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                     d["numerics"]["wake_chords"] = DEFAULT_WAKE_CHORDS
                 case = Case.from_dict(d, source="<paper default case>")
             overrides = _set_overrides(args.set)
-            if args.full_wake and "numerics.wake_chords" in overrides:
+            if args.full_wake and overrides.get("numerics.wake_chords", "none") not in (None, "none"):
                 print(f"error: --full-wake keeps the whole wake, and --set numerics.wake_chords="
                       f"{overrides['numerics.wake_chords']!r} merges it beyond that many chords: give one",
                       file=sys.stderr)
@@ -241,10 +241,12 @@ def _run_command(args: argparse.Namespace, held: list) -> int:
                     and ("is not used by kind" in str(e) or "values but the layout has" in str(e)):
                 base = (f"{args.case}'s" if args.case else "the built-in default case's (two vertical harvesters, "
                         "spacing_b = 1, initial.h = [0.02, -0.02])")
-                print(f"note: --set changes only the keys it names; {base} other layout and initial keys stay: remove "
-                      "a key the new layout does not use with an empty value (--set layout.spacing_b=) and give "
-                      "one initial value per harvester, e.g. --set layout.spacing_b= --set layout.kind=single "
-                      "--set layout.n=1 --set initial.h=0.01; or start from a case file (cases/single.toml)",
+                fix = (f"remove it with an empty value (--set {e.key}=)" if "is not used by kind" in str(e)
+                       else f"give {e.key} one value per harvester, or one number for all")
+                example = "" if args.case else ("; e.g. --set layout.spacing_b= --set layout.kind=single --set "
+                                                "layout.n=1 --set initial.h=0.01, or a case file (cases/single.toml)")
+                print(f"note: --set changes only the keys it names, and {base} other layout and initial keys "
+                      f"stay: {fix}{example}",
                       file=sys.stderr)
             return 2
         # output.path names the result (relative to the case file); --out DIR puts it in DIR instead.
@@ -719,7 +721,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         runs = what not in ("table3", "fig8")  # interrupted in the post-flutter figures' simulation runs
         done = {"table3": "meshes", "fig8": "spacings"}.get(what)
-        part = out / f"{what}.csv"  # written after each row: this command's if newer than its start
+        part = reproduce.partial_csv(out / f"{what}.csv")  # after each row: this command's if newer than its start
         fresh = part.is_file() and part.stat().st_mtime >= started
         print(f"\ninterrupted: {kept}" if runs else f"\ninterrupted in {what}" + (
             f" (the {done} done are in {part}; the same command computes them again)" if fresh else ""),
@@ -983,12 +985,15 @@ def _sweep(args: argparse.Namespace) -> int:
                           if str(report.index.status[i].values) == "failed"},
         # mean powers that are plain means over less than one whole voltage cycle (biased)
         "partial_cycle_points": _partial_cycle_points(report.index),
+        # points stored before the count existed (reused, not recomputed): unchecked
+        "points_without_cycle_count": _uncounted_points(report.index),
     }
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            if k not in ("stopped_points", "failed_points", "partial_cycle_points") and not (k == "figure" and v is None):  # listed below
+            if k not in ("stopped_points", "failed_points", "partial_cycle_points", "points_without_cycle_count") \
+                    and not (k == "figure" and v is None):  # listed below
                 print(f"{k}: {v}")
         for i in range(report.total):
             if str(report.index.status[i].values) == "failed":
@@ -1001,7 +1006,23 @@ def _sweep(args: argparse.Namespace) -> int:
                   "mean_power there is a plain mean of its samples, biased by the partial cycle "
                   "(mean_power_cycles = 0 in the index, crossed in its figure): lengthen the runs "
                   "(numerics.steps) or sweep.window")
+        if summary["points_without_cycle_count"]:
+            pts = ", ".join(map(str, summary["points_without_cycle_count"]))
+            print(f"note: point(s) {pts} were stored before points counted their voltage cycles (mean_power_cycles "
+                  "NaN), so whether their mean_power spans whole cycles is not checked; a sweep into a new store "
+                  "computes them again with the count")
     return 1 if summary["failed"] else 0
+
+
+def _uncounted_points(index) -> list[int]:
+    """Completed points with a mean power but no ``mean_power_cycles`` (stored before it existed)."""
+    if "mean_power" not in index:
+        return []
+    p = np.asarray(index["mean_power"].values, dtype=float)
+    c = np.asarray(index["mean_power_cycles"].values, dtype=float) if "mean_power_cycles" in index \
+        else np.full_like(p, np.nan)
+    bad = np.isfinite(p) & np.isnan(c)
+    return [int(i) for i in np.flatnonzero(bad.any(axis=tuple(range(1, bad.ndim))) if bad.ndim > 1 else bad)]
 
 
 def _partial_cycle_points(index) -> list[int]:

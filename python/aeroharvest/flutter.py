@@ -32,7 +32,7 @@ import threading
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.optimize import brentq
@@ -115,12 +115,22 @@ class FlutterResult:
     STATUSES: ClassVar[tuple[str, ...]] = ("flutter", "divergence", "none_in_range", "unstable_at_low_end", "search_stopped", "no_neutral_speed")
 
     def __post_init__(self) -> None:
-        # plain Python floats whichever method computed them (the time method's had been np.float64)
+        # plain Python floats whichever method computed them (the time method's had been np.float64);
+        # a ratio that is None (JSON's null for NaN, as to_dict writes it) is NaN again
+        def real(name: str, x: Any) -> float:
+            if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+                raise ValueError(f"FlutterResult.{name} must hold real numbers, got {x!r}")  # noqa: TRY004 - the rule: ValueError names the field
+            return float(x)
+
         for name in ("speed", "frequency"):
             if getattr(self, name) is not None:
-                setattr(self, name, float(getattr(self, name)))
+                setattr(self, name, real(name, getattr(self, name)))
         for name in ("pitch_plunge", "voltage_plunge", "power_plunge"):
-            setattr(self, name, tuple(float(x) for x in getattr(self, name)))
+            vals = getattr(self, name)
+            if isinstance(vals, (str, bytes)) or not hasattr(vals, "__iter__"):
+                raise ValueError(f"FlutterResult.{name} must be a sequence of numbers (one per harvester), "
+                                 f"got {vals!r}")
+            setattr(self, name, tuple(math.nan if x is None else real(name, x) for x in vals))
         if not self.status:
             if self.speed is None:
                 self.status = "none_in_range"

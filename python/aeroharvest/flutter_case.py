@@ -192,6 +192,16 @@ def load_flutter_case(path: str | Path, method: str | None = None,
             warnings.warn(f"--set {', '.join(unread)}: the {method} flutter search does not read "
                           f"{'it' if len(unread) == 1 else 'them'} (flow.speed is its answer; it reads "
                           f"{CASE_KEYS_READ[method]}): the answer is the same without", stacklevel=2)
+        # a case key the [flutter] table sets too: the table's value is the one the search takes
+        shadowed = [k for k, v in case_overrides.items() if v is not None and k not in unread
+                    and k.split(".")[0] in ("numerics", "flow", "limits") and k.split(".")[-1] in opts
+                    and isinstance(fl_table, dict) and k.split(".")[-1] in fl_table]
+        if shadowed:
+            import warnings
+
+            said = ", ".join(f"{k} (the table's {k.split('.')[-1]} = {fl_table[k.split('.')[-1]]!r})" for k in shadowed)
+            warnings.warn(f"--set {said}: the [flutter] table's value is the one the search takes; set "
+                          f"flutter.{shadowed[0].split('.')[-1]} to change it", stacklevel=2)
     for key, value in case_flutter_options(case, source=str(path), method=method).items():
         opts.setdefault(key, value)
     return case.layout(), opts

@@ -42,24 +42,37 @@ def _pct(ours: float, ref: float) -> float:
     return 100.0 * (ours - ref) / ref
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    """The rows so far, written whole and then moved into place: called after every row, so a crash or
-    Ctrl-C part-way keeps the rows already computed, and never leaves a half-written file."""
-    tmp = path.with_name(path.name + ".part")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
-    os.replace(tmp, path)
+def partial_csv(path: Path) -> Path:
+    """Where the rows of an unfinished table go (``fig8.csv`` -> ``fig8.partial.csv``)."""
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def _write_csv(path: Path, rows: list[dict], final: bool = True) -> None:
+    """The rows written whole and then moved into place, never a half-written file. Called after every
+    row with ``final=False``: the rows so far go to :func:`partial_csv`, so a crash or Ctrl-C part-way
+    keeps them, beside the last complete table and its figure, which stay a matching pair; the final
+    call writes ``path`` and removes the partial file."""
+    target = path if final else partial_csv(path)
+    tmp = target.with_name(target.name + ".tmp")
+    try:
+        with tmp.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    if final:
+        partial_csv(path).unlink(missing_ok=True)
 
 
 def table3(out: str | Path = "out", panels=tuple(TABLE3), wake_chords: float = DEFAULT_WAKE_CHORDS,
            progress: bool = True) -> list[dict]:
     """Table 3 (convergence with the mesh): paper against the linear UVLM, plus the Theodorsen limit.
 
-    Writes ``table3.md`` and ``table3.csv`` in ``out`` (the CSV after each mesh, so a stop part-way keeps
-    the meshes done). Returns one dict per row.
+    Writes ``table3.md`` and ``table3.csv`` in ``out`` (and ``table3.partial.csv`` after each mesh, so a
+    stop part-way keeps the meshes done; removed at the end). Returns one dict per row.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -81,7 +94,7 @@ def table3(out: str | Path = "out", panels=tuple(TABLE3), wake_chords: float = D
         row["wake_doubling_change_pct"] = 100.0 * r.diagnostics.get("wake_doubling_change", math.nan)
         row["seconds"] = time.perf_counter() - t0
         rows.append(row)
-        _write_csv(out / "table3.csv", rows)  # each mesh as it is done: a stop part-way keeps them
+        _write_csv(out / "table3.csv", rows, final=False)  # each mesh as it is done: a stop keeps them
         if progress:
             print(f"N = {N}: {r.speed:.5f} m/s (paper {paper[0]}), {row['seconds']:.1f} s", flush=True)
     theo = {
@@ -146,8 +159,8 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
          wake_chords: float = DEFAULT_WAKE_CHORDS, progress: bool = True) -> list[dict]:
     """Figure 8: flutter speed of two vertical harvesters against d/b, with the single-harvester line.
 
-    Writes ``fig8.csv`` (after each spacing, so a stop part-way keeps the spacings done) and ``fig8.png``
-    in ``out``. Returns one dict per d/b (harvester 0 is the bottom one).
+    Writes ``fig8.csv`` and ``fig8.png`` in ``out`` (and ``fig8.partial.csv`` after each spacing, so a
+    stop part-way keeps the spacings done; removed at the end). Returns one dict per d/b (harvester 0 is the bottom one).
     The flutter speeds of the anti-phase (mirror-symmetric) and in-phase families of modes are solved
     separately; the array's flutter speed is the lower of the two.
     """
@@ -182,7 +195,7 @@ def fig8(out: str | Path = "out", spacings=FIG8_SPACINGS, panels: int = 30,
             "single_speed": ref.speed,
             "seconds": time.perf_counter() - t0,
         })
-        _write_csv(out / "fig8.csv", rows)  # each spacing as it is done: a stop part-way keeps them
+        _write_csv(out / "fig8.csv", rows, final=False)  # each spacing as it is done: a stop keeps them
         if progress:
             def ms(u):
                 return "none" if u is None else f"{u:.5f} m/s"

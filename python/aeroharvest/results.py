@@ -54,10 +54,11 @@ class Result:
         self.timing = None
 
     def __repr__(self) -> str:
-        a, k, n = self.ds.attrs, self.ds.sizes["harvester"], self.ds.sizes["time"]
+        a, k, n = self.ds.attrs, self.ds.sizes.get("harvester"), self.ds.sizes.get("time")
         steps = a.get("steps_completed")
         # a Dataset cut with .isel/.sel keeps the whole run's steps_completed: say both
-        span = f"{steps} steps" if steps is None or n == int(steps) + 1 else f"{n} samples of a {steps}-step run"
+        span = (f"{steps} steps" if steps is None or n is None or n == int(steps) + 1
+                else f"{n} samples of a {steps}-step run")
         return f"Result({k} harvester{'' if k == 1 else 's'}, {span}, status={a.get('status')!r})"
 
     def __getitem__(self, name: str) -> xr.DataArray:
