@@ -248,7 +248,7 @@ def test_the_grace_waits_for_every_run_in_flight_not_for_the_queued_points(tmp_p
     queued = [(str(tmp_path / f"q{i}.checkpoint"), 0.2) for i in range(3)]
     script = tmp_path / "grace.py"
     script.write_text(_GROUP_SIGNAL_SCRIPT.format(tests=str(Path(__file__).parent),
-                                                  points=[(str(quick), 0.2), (str(slow), 3.0)] + queued))
+                                                  points=[(str(quick), 0.01), (str(slow), 3.0)] + queued))
     proc = subprocess.Popen([sys.executable, str(script)], start_new_session=True, stderr=subprocess.PIPE, text=True)
     _wait_for(tmp_path / "quick.checkpoint.ready", tmp_path / "slow.checkpoint.ready")  # both in flight
     assert proc.poll() is None
@@ -256,4 +256,4 @@ def test_the_grace_waits_for_every_run_in_flight_not_for_the_queued_points(tmp_p
     err = proc.communicate(timeout=60)[1]
     assert quick.is_file() and slow.is_file(), err
     assert "cut short" not in err, err
-    assert not any(Path(q).exists() for q, _ in queued)  # the queued points never started
+    assert not any(Path(q).exists() for q, _ in queued), (err, [Path(q).read_text() for q, _ in queued if Path(q).exists()])  # the queued points never started

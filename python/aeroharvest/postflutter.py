@@ -335,6 +335,13 @@ def _in_worker(func: Callable[[Any], Any], point: Any) -> Any:
     _stop_signals(ignored=False)
     try:
         return func(point)
+    except (KeyboardInterrupt, SystemExit):
+        # the stop's signal reached this worker too (a group's Ctrl-C or SIGTERM): the points queued
+        # behind it must not start, and the parent, whose handler may run in another thread, could
+        # raise the flag only at its next poll, after this worker had taken one (CI)
+        if _POOL_STOPPING is not None:
+            _POOL_STOPPING.value = 1
+        raise
     finally:
         _stop_signals(ignored=True)
 
@@ -408,9 +415,13 @@ def _gather(ex: Executor, func: Callable[[Any], Any], points: list, progress: bo
 
     results: list[Any] = [None] * len(points)
     futures: dict = {}
-    with _terminations_recorded() as asked, tqdm(total=len(points), desc=desc, unit="run", disable=not progress,
-                                                 leave=False) as bar:
-        stopping = getattr(ex, "_aeroharvest_stopping", None)
+    stopping = getattr(ex, "_aeroharvest_stopping", None)
+
+    def stop_flag() -> None:  # in the signal's handler: the loop sees the signal up to 0.25 s later, and a
+        stopping.value = 1  # worker freed meanwhile had taken a queued point from the call queue (CI)
+
+    with _terminations_recorded(stop_flag if stopping is not None else None) as asked, \
+            tqdm(total=len(points), desc=desc, unit="run", disable=not progress, leave=False) as bar:
         if stopping is not None:
             func = partial(_in_worker, func)
         try:

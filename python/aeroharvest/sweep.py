@@ -1690,7 +1690,7 @@ class SweepTerminated(PicklableError, SystemExit):
 
 
 @contextlib.contextmanager
-def _terminations_recorded():
+def _terminations_recorded(on_signal: Callable[[], None] | None = None):
     """SIGTERM and SIGHUP, while the sweep runs in the main thread and where their handlers are the
     default (which would end the process with a stale index), are recorded in the yielded dict's
     ``"signal"``; the sweep's loop raises :class:`SweepTerminated` where it checks
@@ -1698,7 +1698,8 @@ def _terminations_recorded():
     final index). The handler itself does not raise: an exception raised at an arbitrary line had
     been swallowed by a weakref callback (CI), and could leave a future's lock held or the pool's
     shutdown waiting for every point (a review). A program's own handlers, and other threads, are
-    left alone."""
+    left alone. ``on_signal`` (which must not raise) runs in the handler too: what cannot wait for
+    the loop's next check, e.g. raising the pool's stop flag before a freed worker takes a queued point."""
     import signal
     import threading
 
@@ -1707,6 +1708,8 @@ def _terminations_recorded():
     if threading.current_thread() is threading.main_thread():
         def handle(signum, frame):
             asked["signal"] = signum
+            if on_signal is not None:
+                on_signal()
 
         for name in ("SIGTERM", "SIGHUP"):
             sig = getattr(signal, name, None)
