@@ -89,3 +89,19 @@ def checkpoint_at_signal(path, seconds=1.5):
         sum(range(1000))
     Path(path).write_text(f"written after {got}")
     raise KeyboardInterrupt if got[0] == signal.SIGINT else SystemExit(143)
+
+
+def ctrl_c_at_call(real, n):
+    """``real`` wrapped to raise KeyboardInterrupt (a Ctrl-C) at its ``n``-th call, e.g. fig8's
+    flutter_speed at its fourth (the reference, then two mode families a spacing: the second spacing);
+    ``wrapper.calls["n"]`` counts the calls (set it to start again)."""
+    calls = {"n": 0}
+
+    def wrapper(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == n:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    wrapper.calls = calls
+    return wrapper

@@ -496,24 +496,29 @@ def test_a_case_from_a_python_simulation_runs_it_bit_for_bit():
     # equal harvesters are one [harvester] table; a sweep varies them over it
     same = Case.from_simulation(ah.tandem(h, 2, gap=h.b), 9.0, 30)
     assert same.data["harvester"]["R"] == h.R and not same.data.get("harvesters")
+    import inspect
+
+    defaults = {k: p.default for k, p in inspect.signature(ah.simulate).parameters.items()}
+    kw_back = same.simulate_kwargs()  # simulate's own defaults come back, None ("auto") included
+    assert {k: kw_back[k] for k in ("dt", "delta", "tol", "max_pitch", "wake_chords", "min_gap", "circuit")} == \
+        {k: defaults[k] for k in ("dt", "delta", "tol", "max_pitch", "wake_chords", "min_gap", "circuit")}
     points = Sweep.grid(same, {"harvester.R": [1e5, 2e5]}).point_params()
     assert [Case.from_dict(p["case"]).harvesters()[1].R for p in points] == [1e5, 2e5]
-    with pytest.raises(CaseError, match=r"q0: must have shape \(2, 3\), got \(1, 3\)"):
-        Case.from_simulation(lay, 9.0, 30, q0=[[0.01, 0.0, 0.0]])
-    # what simulate refuses, refused (a diff review: extra columns had been cut, 5.7 taken as step 5)
-    for kw, match in (({"q0": [[0.01, 0, 0, 7], [0, 0, 0, 0]]}, r"q0: must have shape \(2, 3\), got \(2, 4\)"),
-                      ({"qdot0": np.zeros((2, 4))}, r"qdot0: must have shape \(2, 2 or 3\)"),
-                      ({"snapshots": [5.7]}, "snapshots: item 0 must be an integer step, got 5.7"),
-                      ({"snapshots": [5.0]}, "snapshots: item 0 must be an integer step"),
-                      ({"snapshots": [True]}, "output.snapshots: must be a list of integers"),
-                      ({"snapshots": 5}, "snapshots: must be a sequence of steps, got 5")):
-        with pytest.raises(CaseError, match=match):
-            Case.from_simulation(lay, 9.0, 30, **kw)
-        with pytest.raises(ValueError):
-            ah.simulate(lay, 9.0, 30, **kw)
+    # what simulate refuses, refused with simulate's own message (its check_arguments; a diff review had
+    # found extra columns cut and 5.7 taken as step 5)
+    for kw in ({"q0": [[0.01, 0.0, 0.0]]}, {"q0": [[0.01, 0, 0, 7], [0, 0, 0, 0]]}, {"qdot0": np.zeros((2, 4))},
+               {"snapshots": [5.7]}, {"snapshots": [5.0]}, {"snapshots": [True]}, {"snapshots": 5},
+               {"speed": -9.0}, {"panels": 1}):
+        run = {"speed": 9.0, **kw}
+        speed = run.pop("speed")
+        with pytest.raises(ValueError) as theirs:
+            ah.simulate(lay, speed, 30, **run)
+        with pytest.raises(ValueError) as ours:
+            Case.from_simulation(lay, speed, 30, **run)
+        assert str(ours.value) == str(theirs.value)
+    with pytest.raises(TypeError, match="layout must be an aeroharvest.Layout, got Harvester"):
+        Case.from_simulation(h, 9.0, 30)
+    with pytest.raises(TypeError, match="simulate's arguments of the run, not attrs, progress"):
+        Case.from_simulation(lay, 9.0, 30, progress=True, attrs={"a": 1})
     assert Case.from_simulation(lay, 9.0, 30, snapshots=np.array([3, 1]), qdot0=np.zeros((2, 3))).data["output"][
         "snapshots"] == [3, 1]
-    with pytest.raises(CaseError, match=r"flow.speed: must be a number in \[0.001, 10000\]"):
-        Case.from_simulation(lay, -9.0, 30)
-    with pytest.raises(CaseError, match="layout: must be an aeroharvest Layout, got Harvester"):
-        Case.from_simulation(h, 9.0, 30)

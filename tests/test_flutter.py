@@ -588,16 +588,10 @@ def test_reproduce_writes_table_and_figure(tmp_path):
 def test_reproduce_fig8_keeps_the_spacings_done_when_stopped_part_way(tmp_path, monkeypatch):
     """fig8.csv had been written only at the end: a Ctrl-C at the last of 20 spacings lost them all."""
     from aeroharvest import reproduce
+    from interrupts import ctrl_c_at_call
 
-    real, calls = reproduce.flutter_speed, {"n": 0}
-
-    def stopped_at_the_second_spacing(*a, **k):  # the reference, then two mode families a spacing
-        calls["n"] += 1
-        if calls["n"] == 4:
-            raise KeyboardInterrupt
-        return real(*a, **k)
-
-    monkeypatch.setattr(reproduce, "flutter_speed", stopped_at_the_second_spacing)
+    real = reproduce.flutter_speed
+    monkeypatch.setattr(reproduce, "flutter_speed", ctrl_c_at_call(real, 4))  # at the second spacing
     (tmp_path / "fig8.csv").write_text("an earlier complete table\n")  # with its figure: left as a pair
     (tmp_path / "fig8.png").write_bytes(b"its figure")
     with pytest.raises(KeyboardInterrupt):

@@ -488,21 +488,16 @@ def test_cli_reproduce_says_where_ctrl_c_stopped_it(tmp_path, capsys, monkeypatc
     assert "done are in" not in err  # no mesh was done
     # fig8 stopped at its second spacing: the first is in fig8.csv, and the message says so; a CSV
     # left from an earlier command is not taken for this one's
-    real, calls = reproduce.flutter_speed, {"n": 0}
+    from interrupts import ctrl_c_at_call
 
-    def stopped_at_the_second_spacing(*a, **k):  # the reference, then two mode families a spacing
-        calls["n"] += 1
-        if calls["n"] == 4:
-            raise KeyboardInterrupt
-        return real(*a, **k)
-
-    monkeypatch.setattr(reproduce, "flutter_speed", stopped_at_the_second_spacing)
+    stopped = ctrl_c_at_call(reproduce.flutter_speed, 4)  # at the second spacing
+    monkeypatch.setattr(reproduce, "flutter_speed", stopped)
     assert main(["reproduce", "fig8", "--panels", "6", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert f"interrupted in fig8 (the spacings done are in {tmp_path / 'fig8.partial.csv'}; " in err
     assert len((tmp_path / "fig8.partial.csv").read_text().splitlines()) == 2
     os.utime(tmp_path / "fig8.partial.csv", (1e9, 1e9))  # an earlier command's
-    calls["n"] = 3
+    stopped.calls["n"] = 3  # the next call, the reference's, is the Ctrl-C: no spacing done
     assert main(["reproduce", "fig8", "--panels", "6", "--out", str(tmp_path)]) == 130
     err = capsys.readouterr().err
     assert "interrupted in fig8" in err and "done are in" not in err

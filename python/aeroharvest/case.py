@@ -82,6 +82,17 @@ from .layout import MAX_HARVESTERS, Layout, single, staggered, tandem, vertical
 __all__ = ["SCHEMA", "Case", "CaseError", "load_case"]
 
 
+#: simulate's keyword arguments of a run and the case keys that hold them (q0, qdot0 and snapshots
+#: apart), for :meth:`Case.from_simulation`; :meth:`Case.simulate_kwargs` maps them back.
+_SIMULATE_ARGS = {
+    "rho": ("flow", "rho"), "panels": ("numerics", "panels"), "dt": ("numerics", "dt"),
+    "delta": ("numerics", "delta"), "delta_plate": ("numerics", "delta_plate"), "tol": ("numerics", "tol"),
+    "max_iterations": ("numerics", "max_iterations"), "circuit": ("numerics", "circuit"),
+    "wake_solver": ("numerics", "wake_solver"), "wake_tol": ("numerics", "wake_tol"),
+    "wake_chords": ("numerics", "wake_chords"), "max_plunge": ("limits", "max_plunge"),
+    "max_pitch": ("limits", "max_pitch"), "min_gap": ("limits", "min_gap"),
+}
+
 class CaseError(PicklableError, ValueError):
     """A case file or case dictionary that cannot be run; the message names the source and the key."""
 
@@ -94,17 +105,6 @@ class CaseError(PicklableError, ValueError):
 # --- schema ---------------------------------------------------------------------------------------
 
 
-
-def _snapshot_list(snapshots: Any) -> list:
-    """simulate's ``snapshots`` as a case's list, NumPy integers as ints; anything else as given, for
-    the schema to check as simulate would (a float step, a bool, is refused)."""
-    if isinstance(snapshots, (str, bytes)) or not hasattr(snapshots, "__iter__"):
-        raise CaseError("<Case.from_simulation>", "snapshots", f"must be a sequence of steps, got {snapshots!r}")
-    out = [int(x) if isinstance(x, np.integer) else x for x in snapshots]
-    for i, x in enumerate(out):
-        if isinstance(x, (float, np.floating)):  # simulate refuses 5.0; a case file's TOML would take it
-            raise CaseError("<Case.from_simulation>", "snapshots", f"item {i} must be an integer step, got {x!r}")
-    return out
 
 @dataclass(frozen=True)
 class Spec:
@@ -457,74 +457,45 @@ class Case:
 
     # construction --------------------------------------------------------------------------------
     @classmethod
-    def from_simulation(
-        cls,
-        layout: Layout,
-        speed: float,
-        steps: int,
-        *,
-        name: str = "case",
-        panels: int = 30,
-        dt: float | None = None,
-        delta: float | None = None,
-        delta_plate: float = 0.0,
-        rho: float = 1.225,
-        q0: Any = None,
-        qdot0: Any = None,
-        tol: float = 1e-10,
-        max_iterations: int = 20,
-        snapshots: Any = (),
-        max_plunge: float | None = None,
-        max_pitch: float | None = None,
-        min_gap: float | None = None,
-        circuit: str = "auto",
-        wake_solver: str = "auto",
-        wake_tol: float = 1e-10,
-        wake_chords: float | None = None,
-    ) -> Case:
-        """The case of ``aeroharvest.simulate(layout, speed, steps, **kwargs)`` (its arguments, in its
-        units; None as "auto"), e.g. as a sweep's base from a layout and harvesters built in Python:
-        ``Sweep.grid(Case.from_simulation(layout, 8.5, 4000, panels=20, q0=[[0.02, 0, 0], [-0.02, 0, 0]]),
-        {"harvester.R": [5e4, 1e5, 2e5]})``.
+    def from_simulation(cls, layout: Layout, speed: float, steps: int, *, name: str = "case", **kwargs: Any) -> Case:
+        """The case of ``aeroharvest.simulate(layout, speed, steps, **kwargs)`` (its arguments of the
+        run, in its units, with its defaults), e.g. as a sweep's base from a layout and harvesters
+        built in Python: ``Sweep.grid(Case.from_simulation(layout, 8.5, 4000, panels=20, q0=[[0.02, 0,
+        0], [-0.02, 0, 0]]), {"harvester.R": [5e4, 1e5, 2e5]})``.
         ``simulate(*case.simulate_args(), **case.simulate_kwargs())`` is then the same run, bit for
         bit. The layout becomes ``kind = "positions"`` (its rest positions, m) with the harvesters'
         parameters, all of them ([harvester] when they are equal, else [[harvesters]]): a sweep may
         vary the harvesters, the flow and the numerics, but not a spacing (build a vertical, tandem
-        or staggered case with :meth:`from_dict` for that). Checked as a case file is (CaseError)."""
-        if not isinstance(layout, Layout):
-            raise CaseError("<Case.from_simulation>", "layout", f"must be an aeroharvest Layout, got "
-                                                                f"{type(layout).__name__}")
+        or staggered case with :meth:`from_dict` for that). The arguments are checked as simulate
+        checks them (:func:`aeroharvest.simulate.check_arguments`: ValueError or TypeError naming the
+        argument); ``progress``, ``checkpoint*`` and ``attrs`` are no part of a case (TypeError)."""
+        import inspect
+
+        from .simulate import _checked_case, check_arguments, simulate
+
+        run_args = set(inspect.signature(_checked_case).parameters) - {"layout", "speed", "steps", "attrs"}
+        other = sorted(set(kwargs) - run_args)
+        if other:
+            raise TypeError(f"Case.from_simulation takes simulate's arguments of the run, not {', '.join(other)}")
+        check_arguments(layout, speed, steps, **kwargs)
+        bound = inspect.signature(simulate).bind(layout, speed, steps, **kwargs)
+        bound.apply_defaults()
+        a = bound.arguments
+        d: dict[str, Any] = {"name": name, "flow": {"speed": speed}, "numerics": {"steps": steps}, "limits": {},
+                             "layout": {"kind": "positions", "positions": layout.positions.tolist()},
+                             "output": {"snapshots": [int(x) for x in a["snapshots"]]}}
+        for arg, (section, key) in _SIMULATE_ARGS.items():
+            # None, simulate's "the default", is the schema's "auto" (or "none" for wake_chords)
+            d[section][key] = SCHEMA[section][key].default if a[arg] is None else a[arg]
         fields = [dataclasses.asdict(h) for h in layout.harvesters]
-        d: dict[str, Any] = {
-            "name": name,
-            "flow": {"speed": speed, "rho": rho},
-            "numerics": {"panels": panels, "steps": steps, "dt": "auto" if dt is None else dt,
-                         "delta": "auto" if delta is None else delta, "delta_plate": delta_plate, "tol": tol,
-                         "max_iterations": max_iterations, "circuit": circuit, "wake_solver": wake_solver,
-                         "wake_tol": wake_tol, "wake_chords": "none" if wake_chords is None else wake_chords},
-            "limits": {"max_plunge": "auto" if max_plunge is None else max_plunge,
-                       "min_gap": "auto" if min_gap is None else min_gap},
-            "layout": {"kind": "positions", "positions": layout.positions.tolist()},
-            "output": {"snapshots": _snapshot_list(snapshots)},
-        }
-        if max_pitch is not None:
-            d["limits"]["max_pitch"] = max_pitch
         if all(f == fields[0] for f in fields):
             d["harvester"] = fields[0]
         else:
             d["harvesters"] = fields
-        n = layout.n
         initial: dict[str, Any] = {}
-        for arr, cols, what in ((q0, ("h", "theta", "V"), "q0"), (qdot0, ("hdot", "thetadot"), "qdot0")):
-            if arr is None:
-                continue
-            a = np.asarray(arr, dtype=float)
-            widths = (2, 3) if what == "qdot0" else (3,)  # as simulate takes them (a V̇ column is ignored)
-            if a.ndim != 2 or a.shape[0] != n or a.shape[1] not in widths:
-                raise CaseError("<Case.from_simulation>", what, f"must have shape ({n}, {len(cols)}"
-                                f"{' or 3' if what == 'qdot0' else ''}), got {a.shape}")
-            for j, col in enumerate(cols):
-                initial[col] = a[:, j].tolist()
+        for arg, cols in (("q0", ("h", "theta", "V")), ("qdot0", ("hdot", "thetadot"))):
+            if a[arg] is not None:  # shapes checked above; a V̇ column of qdot0 is ignored, as simulate does
+                initial.update(zip(cols, np.asarray(a[arg], dtype=float)[:, : len(cols)].T.tolist()))
         if initial:
             d["initial"] = initial
         return cls.from_dict(d, source="<Case.from_simulation>")

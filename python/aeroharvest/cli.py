@@ -1021,8 +1021,12 @@ def _uncounted_points(index) -> list[int]:
     p = np.asarray(index["mean_power"].values, dtype=float)
     c = np.asarray(index["mean_power_cycles"].values, dtype=float) if "mean_power_cycles" in index \
         else np.full_like(p, np.nan)
-    bad = np.isfinite(p) & np.isnan(c)
-    return [int(i) for i in np.flatnonzero(bad.any(axis=tuple(range(1, bad.ndim))) if bad.ndim > 1 else bad)]
+    return _points_where(np.isfinite(p) & np.isnan(c))
+
+
+def _points_where(bad: np.ndarray) -> list[int]:
+    """The point indices (the index's first axis) where ``bad`` holds for some harvester."""
+    return [int(i) for i in np.flatnonzero(bad.reshape(bad.shape[0], -1).any(axis=1))]
 
 
 def _partial_cycle_points(index) -> list[int]:
@@ -1031,8 +1035,7 @@ def _partial_cycle_points(index) -> list[int]:
     if "mean_power_cycles" not in index or "mean_power" not in index:
         return []
     c, p = (np.asarray(index[v].values, dtype=float) for v in ("mean_power_cycles", "mean_power"))
-    bad = (c == 0) & np.isfinite(p) & (p != 0)
-    return [int(i) for i in np.flatnonzero(bad.any(axis=tuple(range(1, bad.ndim))) if bad.ndim > 1 else bad)]
+    return _points_where((c == 0) & np.isfinite(p) & (p != 0))
 
 
 def _add_sweep_parser(sub) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -172,8 +173,6 @@ def load_flutter_case(path: str | Path, method: str | None = None,
         # the file's options of its own method that the given one does not take: said, then left out
         other = sorted(k for k in fl_table if k in FLUTTER_OPTIONS and method not in FLUTTER_OPTIONS[k][1])
         if other:
-            import warnings
-
             warnings.warn(f"{path}: [flutter] {', '.join(other)} do not apply to method = {method!r}; left out",
                           stacklevel=2)
         fl_table = {**{k: v for k, v in fl_table.items() if k not in other}, "method": method}
@@ -187,21 +186,16 @@ def load_flutter_case(path: str | Path, method: str | None = None,
         case = case.with_overrides(case_overrides, source="--set")
         unread = [k for k, v in case_overrides.items() if v is not None and not reads_case_key(k, method)]
         if unread:  # checked, but no part of the answer: said, as a sweep refuses such a key
-            import warnings
-
             warnings.warn(f"--set {', '.join(unread)}: the {method} flutter search does not read "
                           f"{'it' if len(unread) == 1 else 'them'} (flow.speed is its answer; it reads "
                           f"{CASE_KEYS_READ[method]}): the answer is the same without", stacklevel=2)
-        # a case key the [flutter] table sets too: the table's value is the one the search takes
-        shadowed = [k for k, v in case_overrides.items() if v is not None and k not in unread
-                    and k.split(".")[0] in ("numerics", "flow", "limits") and k.split(".")[-1] in opts
-                    and isinstance(fl_table, dict) and k.split(".")[-1] in fl_table]
+        # a case key the [flutter] table sets too (checked above, so a table): the table's value is taken
+        shadowed = {k: k.split(".")[-1] for k, v in case_overrides.items() if v is not None and k not in unread
+                    and k.split(".")[0] in ("numerics", "flow", "limits") and k.split(".")[-1] in fl_table}
         if shadowed:
-            import warnings
-
-            said = ", ".join(f"{k} (the table's {k.split('.')[-1]} = {fl_table[k.split('.')[-1]]!r})" for k in shadowed)
+            said = ", ".join(f"{k} (the table's {opt} = {fl_table[opt]!r})" for k, opt in shadowed.items())
             warnings.warn(f"--set {said}: the [flutter] table's value is the one the search takes; set "
-                          f"flutter.{shadowed[0].split('.')[-1]} to change it", stacklevel=2)
+                          f"flutter.{next(iter(shadowed.values()))} to change it", stacklevel=2)
     for key, value in case_flutter_options(case, source=str(path), method=method).items():
         opts.setdefault(key, value)
     return case.layout(), opts

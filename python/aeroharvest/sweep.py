@@ -1283,23 +1283,23 @@ def build_index(
                    {"long_name": "point status: completed, stopped (the run ended itself), failed or pending"}),
         "error": ("point", np.array([errors.get(h, "") for h in hashes], dtype=object),
                   {"long_name": "error of a failed point"}),
-        # The point's own status: "completed", or why its run stopped (diverged, plates touched ...).
-        "run_status": ("point", np.array([outputs[h].attrs.get("status", "") if h in outputs else "" for h in hashes], dtype=object),
-                       {"long_name": "the run's own status: completed, or why it stopped"}),
     }
+
+    def point_attr(name: str) -> np.ndarray:  # a text attribute of each point's output ("" without one)
+        return np.array([outputs[h].attrs.get(name, "") if h in outputs else "" for h in hashes], dtype=object)
+
+    # The point's own status: "completed", or why its run stopped (diverged, plates touched ...).
+    data["run_status"] = ("point", point_attr("status"), {"long_name": "the run's own status: completed, or why it stopped"})
     if any("flutter_status" in ds.attrs for ds in outputs.values()) or (params and params[0].get("kind") == "flutter"):
         # what each search found: a static divergence's speed (0 Hz) is no flutter speed, and a plot of
         # flutter_speed alone would mix the two
-        data["flutter_status"] = ("point", np.array([outputs[h].attrs.get("flutter_status", "") if h in outputs else ""
-                                                     for h in hashes], dtype=object),
+        data["flutter_status"] = ("point", point_attr("flutter_status"),
                                   {"long_name": "what the flutter search found (aeroharvest.FlutterResult.status)",
                                    "comment": "flutter, divergence (a static divergence: flutter_speed is its "
                                               "speed, at 0 Hz), none_in_range, unstable_at_low_end, "
                                               "search_stopped or no_neutral_speed; empty where the point has "
                                               "none (failed, pending, or stored before this variable existed)"})
-        data["flutter_note"] = ("point", np.array([outputs[h].attrs.get("flutter_note", "") if h in outputs else ""
-                                                   for h in hashes], dtype=object),
-                                {"long_name": "the flutter result's caveat, where it has one"})
+        data["flutter_note"] = ("point", point_attr("flutter_note"), {"long_name": "the flutter result's caveat, where it has one"})
     names: dict[str, xr.DataArray] = dict(expected or {})
     k_max = harvesters if any("harvester" in v.dims for v in names.values()) else 0
     for ds in outputs.values():
